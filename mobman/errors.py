@@ -1,0 +1,103 @@
+"""The exception hierarchy: one root, each subclass carrying what is needed to debug and fix it.
+
+Raise these at configure time. Inside a running loop, services catch them, fall back to the safe
+command and count the fault; nothing derived from :class:`MobmanError` is allowed to end a loop.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+class MobmanError(Exception):
+    """Root of every error mobman raises on purpose.
+
+    Args:
+        message: What went wrong, in one sentence.
+        hint: How to fix it (shown to users after the message).
+        **data: Values that help debugging (kept in ``self.data``).
+    """
+
+    def __init__(self, message: str, *, hint: str = "", **data: Any) -> None:
+        self.message = message
+        self.hint = hint
+        self.data = data
+        text = message if not hint else f"{message} (fix: {hint})"
+        super().__init__(text)
+
+
+class ConfigError(MobmanError):
+    """A configuration value is missing, of the wrong type or out of range.
+
+    Args:
+        key: Dotted path of the offending key, e.g. ``bus.mode``.
+        expected: What would have been accepted.
+        got: What was found.
+    """
+
+    def __init__(self, key: str, expected: str, got: Any, *, source: str = "") -> None:
+        where = f" in {source}" if source else ""
+        super().__init__(
+            f"config key '{key}'{where}: expected {expected}, got {got!r}",
+            hint=f"set '{key}' to {expected}",
+            key=key,
+            expected=expected,
+            got=got,
+            source=source,
+        )
+        self.key = key
+
+
+class MessageError(MobmanError):
+    """A payload could not be decoded or did not validate against its schema."""
+
+    def __init__(self, message: str, *, key_expr: str = "", type_name: str = "", **data: Any) -> None:
+        super().__init__(
+            message,
+            hint="send a payload that validates against schemas/" + (f"{type_name}.json" if type_name else ""),
+            key_expr=key_expr,
+            type_name=type_name,
+            **data,
+        )
+        self.key_expr = key_expr
+        self.type_name = type_name
+
+
+class BusError(MobmanError):
+    """Zenoh could not be opened or an operation on it failed."""
+
+
+class QueryTimeout(BusError):
+    """A query got no reply within its timeout."""
+
+    def __init__(self, key_expr: str, timeout_s: float) -> None:
+        super().__init__(
+            f"no reply from '{key_expr}' within {timeout_s:g} s",
+            hint="check that the service answering it is running (mobman up) and on the same key prefix",
+            key_expr=key_expr,
+            timeout_s=timeout_s,
+        )
+        self.key_expr = key_expr
+        self.timeout_s = timeout_s
+
+
+class RemoteError(BusError):
+    """A queryable answered with an Error reply."""
+
+    def __init__(self, key_expr: str, code: str, message: str, hint: str = "") -> None:
+        super().__init__(f"{key_expr}: {code}: {message}", hint=hint, key_expr=key_expr, code=code)
+        self.key_expr = key_expr
+        self.code = code
+        self.remote_message = message
+
+
+class ModelError(MobmanError):
+    """A robot model cannot be built or evaluated (bad URDF, singular configuration, ...)."""
+
+
+class UnreachableError(ModelError):
+    """An inverse-kinematics target is outside the workspace or the joint limits."""
+
+
+class ControllerError(MobmanError):
+    """A controller was misconfigured or asked for something its lifecycle state forbids."""
