@@ -1,1 +1,30 @@
-"""mobman.bus"""
+"""The typed Zenoh bus (the only package that imports zenoh)."""
+
+from mobman.bus.config import BusConfig, bus_config_from_env
+from mobman.bus.keys import Keys
+from mobman.bus.session import (
+    MAX_PAYLOAD_BYTES,
+    Bus,
+    IncomingQuery,
+    LivelinessWatcher,
+    Publisher,
+    Queryable,
+    Received,
+    Subscriber,
+    answer,
+)
+
+__all__ = [
+    "Bus",
+    "BusConfig",
+    "bus_config_from_env",
+    "Keys",
+    "Publisher",
+    "Subscriber",
+    "Queryable",
+    "IncomingQuery",
+    "LivelinessWatcher",
+    "Received",
+    "answer",
+    "MAX_PAYLOAD_BYTES",
+]

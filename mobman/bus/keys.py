@@ -1,0 +1,76 @@
+"""Key expressions of the stack, all under a prefix namespace (see schemas/README.md)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Keys:
+    """Builds every key expression of one stack.
+
+    Args:
+        prefix: The stack's namespace (``mobman`` by default).
+    """
+
+    prefix: str = "mobman"
+
+    def _k(self, *parts: str) -> str:
+        return "/".join((self.prefix, *parts))
+
+    # data plane
+    def joint_states(self, robot: str) -> str:
+        """JointState of ``robot`` every tick."""
+        return self._k(robot, "joint_states")
+
+    def effort_command(self, robot: str, controller: str = "*") -> str:
+        """JointEffortCommand of ``controller`` for ``robot`` (``*`` for all)."""
+        return self._k(robot, "effort_command", controller)
+
+    def reference(self, robot: str, controller: str) -> str:
+        """Controller-specific reference (goal, accelerations, joint targets)."""
+        return self._k(robot, controller, "reference")
+
+    def status(self, robot: str, controller: str = "*") -> str:
+        """ControllerStatus of a controller."""
+        return self._k(robot, controller, "status")
+
+    def ground_truth(self, robot: str) -> str:
+        """BasePose from the simulator."""
+        return self._k(robot, "ground_truth")
+
+    def odometry(self, robot: str) -> str:
+        """BasePose estimated from the wheels."""
+        return self._k(robot, "odometry")
+
+    def clock(self) -> str:
+        """Simulation Clock."""
+        return self._k("sim", "clock")
+
+    def sim(self, verb: str) -> str:
+        """Simulator control queries (pause, resume, step, claims, stats …)."""
+        return self._k("sim", verb)
+
+    def estimate(self, robot: str) -> str:
+        """ParameterEstimate from the identification service."""
+        return self._k("ident", robot, "estimate")
+
+    def supervisor(self, verb: str) -> str:
+        """Supervisor queries (list_controllers, switch …)."""
+        return self._k("supervisor", verb)
+
+    def host(self, host: str, verb: str) -> str:
+        """Controller-host lifecycle queries."""
+        return self._k("host", host, verb)
+
+    def activity(self, source: str = "*") -> str:
+        """ActivityEvent stream of a service."""
+        return self._k("activity", source)
+
+    def alive(self, service: str = "*") -> str:
+        """Liveliness token of a service."""
+        return self._k("alive", service)
+
+    def all(self) -> str:
+        """Every key of this stack."""
+        return self._k("**")

@@ -1,0 +1,580 @@
+"""The typed Zenoh bus: the only place in mobman that imports zenoh.
+
+Callbacks registered with Zenoh only copy the sample's bytes and hand them to a queue; decoding,
+validation and replies happen in the consumer's thread. A malformed payload is rejected, counted
+per key expression and logged at most once a second per key; a malformed query gets an Error
+reply. Nothing raised by a payload ever reaches a service loop.
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import threading
+import time
+from collections import Counter
+from dataclasses import dataclass
+from typing import Any, Callable, Generic, Iterator, Literal, TypeVar
+
+import zenoh
+
+from mobman.bus.config import BusConfig
+from mobman.errors import BusError, MessageError, QueryTimeout, RemoteError
+from mobman.msgs import Error, Message, codec
+from mobman.msgs.base import type_for_schema
+
+M = TypeVar("M", bound=Message)
+R = TypeVar("R", bound=Message)
+
+log = logging.getLogger("mobman.bus")
+
+#: Largest payload accepted from the wire [bytes]; anything bigger is rejected unread.
+MAX_PAYLOAD_BYTES = 4 * 1024 * 1024
+
+_ERROR_ENCODING = codec.encoding_for(Error)
+
+
+@dataclass(frozen=True)
+class Received(Generic[M]):
+    """A decoded sample with where and when it arrived.
+
+    Attributes:
+        key_expr: Key expression of the sample.
+        message: The validated message.
+        receive_ns: ``time.monotonic_ns()`` at hand-off in the Zenoh callback.
+        receive_wall_ns: ``time.time_ns()`` at hand-off.
+    """
+
+    key_expr: str
+    message: M
+    receive_ns: int
+    receive_wall_ns: int
+
+
+class RejectCounter:
+    """Thread-safe per-key-expression counts of rejected payloads, with rate-limited logging."""
+
+    def __init__(self, log_period_s: float = 1.0) -> None:
+        self._lock = threading.Lock()
+        self.by_key: Counter[str] = Counter()
+        self._last_log: dict[str, float] = {}
+        self._suppressed: Counter[str] = Counter()
+        self._log_period_s = log_period_s
+
+    def reject(self, key_expr: str, reason: str) -> None:
+        """Count one rejected payload on ``key_expr`` and log it (rate-limited)."""
+        now = time.monotonic()
+        with self._lock:
+            self.by_key[key_expr] += 1
+            last = self._last_log.get(key_expr, -1e18)
+            if now - last < self._log_period_s:
+                self._suppressed[key_expr] += 1
+                return
+            suppressed = self._suppressed.pop(key_expr, 0)
+            self._last_log[key_expr] = now
+        more = f" (+{suppressed} more since last report)" if suppressed else ""
+        log.warning("rejected payload on %s: %s%s", key_expr, reason[:300], more)
+
+    @property
+    def total(self) -> int:
+        """All rejections so far."""
+        with self._lock:
+            return sum(self.by_key.values())
+
+    def snapshot(self) -> dict[str, int]:
+        """Copy of the per-key counts."""
+        with self._lock:
+            return dict(self.by_key)
+
+
+class Publisher(Generic[M]):
+    """Publishes messages of one type on one key expression."""
+
+    def __init__(self, bus: "Bus", key_expr: str, message_type: type[M], express: bool) -> None:
+        self.key_expr = key_expr
+        self.message_type = message_type
+        self._encoding = zenoh.Encoding(codec.encoding_for(message_type))
+        self._publisher = bus.session.declare_publisher(
+            key_expr,
+            encoding=self._encoding,
+            express=express,
+            congestion_control=zenoh.CongestionControl.BLOCK if not express else zenoh.CongestionControl.DROP,
+        )
+        self.sent = 0
+
+    def put(self, message: M) -> None:
+        """Publish ``message`` (must be of this publisher's type)."""
+        if type(message) is not self.message_type:
+            raise BusError(
+                f"publisher on {self.key_expr} carries {self.message_type.__name__}, got {type(message).__name__}",
+                hint="publish through a publisher declared for that type",
+            )
+        self._publisher.put(codec.encode(message))
+        self.sent += 1
+
+    def put_raw(self, payload: bytes, encoding: str | None = None) -> None:
+        """Publish raw bytes (recorder replay and fault-injection tests); no validation."""
+        if encoding is None:
+            self._publisher.put(payload)
+        else:
+            self._publisher.put(payload, encoding=zenoh.Encoding(encoding))
+        self.sent += 1
+
+    def close(self) -> None:
+        """Undeclare the publisher."""
+        try:
+            self._publisher.undeclare()
+        except Exception:  # already closed with the session
+            pass
+
+
+class Subscriber(Generic[M]):
+    """Receives messages of one type (or any registered type) on a key expression.
+
+    ``mode="latest"`` keeps only the newest sample (states); ``mode="queue"`` keeps every sample
+    up to ``depth`` (events, commands); overflow drops the newest and is counted in ``dropped``.
+    """
+
+    def __init__(
+        self,
+        bus: "Bus",
+        key_expr: str,
+        message_type: type[M] | None,
+        mode: Literal["latest", "queue"],
+        depth: int,
+    ) -> None:
+        if mode not in ("latest", "queue"):
+            raise BusError(f"unknown subscriber mode {mode!r}", hint="use 'latest' or 'queue'")
+        self.key_expr = key_expr
+        self.message_type = message_type
+        self.mode = mode
+        self.depth = depth
+        self._rejects = bus.rejects
+        self._wake: queue.SimpleQueue[Any] = queue.SimpleQueue()
+        self._latest: tuple[str, bytes, str, int, int] | None = None
+        self._pending = False
+        self.received = 0
+        self.accepted = 0
+        self.dropped = 0
+        callback = self._on_sample_latest if mode == "latest" else self._on_sample_queue
+        self._subscriber = bus.session.declare_subscriber(key_expr, callback)
+
+    # Zenoh callbacks: copy, hand off, return. No decoding, no Zenoh calls, no blocking.
+    def _on_sample_latest(self, sample: zenoh.Sample) -> None:
+        self._latest = (
+            str(sample.key_expr),
+            sample.payload.to_bytes(),
+            str(sample.encoding),
+            time.monotonic_ns(),
+            time.time_ns(),
+        )
+        self.received += 1
+        if not self._pending:
+            self._pending = True
+            self._wake.put(None)
+
+    def _on_sample_queue(self, sample: zenoh.Sample) -> None:
+        self.received += 1
+        if self._wake.qsize() >= self.depth:
+            self.dropped += 1
+            return
+        self._wake.put(
+            (str(sample.key_expr), sample.payload.to_bytes(), str(sample.encoding), time.monotonic_ns(), time.time_ns())
+        )
+
+    def _decode(self, item: tuple[str, bytes, str, int, int]) -> Received[M] | None:
+        key_expr, payload, encoding, receive_ns, receive_wall_ns = item
+        if len(payload) > MAX_PAYLOAD_BYTES:
+            self._rejects.reject(key_expr, f"payload of {len(payload)} bytes exceeds {MAX_PAYLOAD_BYTES}")
+            return None
+        schema = codec.schema_of_encoding(encoding)
+        try:
+            if self.message_type is None:
+                message = codec.decode_any(payload, schema, key_expr=key_expr)
+            else:
+                message = codec.decode(payload, self.message_type, schema=schema, key_expr=key_expr)
+        except MessageError as exc:
+            self._rejects.reject(key_expr, exc.message)
+            return None
+        self.accepted += 1
+        return Received(key_expr, message, receive_ns, receive_wall_ns)  # type: ignore[arg-type]
+
+    def recv(self, timeout_s: float | None = None) -> Received[M] | None:
+        """Next valid sample, or None if none arrives within ``timeout_s`` (None = wait forever).
+
+        Invalid samples are rejected, counted and skipped while waiting.
+        """
+        deadline = None if timeout_s is None else time.monotonic() + timeout_s
+        while True:
+            remaining = None if deadline is None else max(0.0, deadline - time.monotonic())
+            try:
+                item = self._wake.get(timeout=remaining) if remaining != 0.0 else self._wake.get_nowait()
+            except queue.Empty:
+                return None
+            if self.mode == "latest":
+                self._pending = False
+                item = self._latest
+                if item is None:
+                    continue
+            decoded = self._decode(item)
+            if decoded is not None:
+                return decoded
+            if deadline is not None and time.monotonic() >= deadline:
+                return None
+
+    def poll(self) -> Received[M] | None:
+        """Next valid sample if one is waiting, else None (never blocks)."""
+        return self.recv(0.0)
+
+    def drain(self) -> list[Received[M]]:
+        """Every valid sample waiting now (queue mode), or the latest (latest mode)."""
+        out = []
+        while (item := self.recv(0.0)) is not None:
+            out.append(item)
+        return out
+
+    def __iter__(self) -> Iterator[Received[M]]:
+        while True:
+            item = self.recv(None)
+            if item is not None:
+                yield item
+
+    def close(self) -> None:
+        """Undeclare the subscriber."""
+        try:
+            self._subscriber.undeclare()
+        except Exception:
+            pass
+
+
+class IncomingQuery(Generic[M]):
+    """A decoded query; reply exactly once with :meth:`reply` or :meth:`error`."""
+
+    def __init__(self, query: zenoh.Query, key_expr: str, request: M, parameters: str) -> None:
+        self._query = query
+        self.key_expr = key_expr
+        self.request = request
+        self.parameters = parameters
+        self.answered = False
+
+    def reply(self, message: Message) -> None:
+        """Send the typed reply and finish the query."""
+        self._query.reply(self.key_expr, codec.encode(message), encoding=zenoh.Encoding(codec.encoding_for(type(message))))
+        self.finish()
+
+    def error(self, code: str, message: str, hint: str = "", **details: str) -> None:
+        """Send an Error reply and finish the query."""
+        err = Error(code=code, message=message[:4000], hint=hint, details={k: str(v)[:4000] for k, v in details.items()})
+        self._query.reply_err(codec.encode(err), encoding=zenoh.Encoding(_ERROR_ENCODING))
+        self.finish()
+
+    def finish(self) -> None:
+        """Release the query (the querier sees the end of replies)."""
+        self.answered = True
+        try:
+            self._query.drop()
+        except Exception:
+            pass
+
+
+class Queryable(Generic[M]):
+    """Answers queries whose payload is a ``request_type``.
+
+    Malformed requests are answered with an Error reply (code ``malformed``) and counted; they are
+    never returned by :meth:`recv`.
+    """
+
+    def __init__(self, bus: "Bus", key_expr: str, request_type: type[M]) -> None:
+        self.key_expr = key_expr
+        self.request_type = request_type
+        self._rejects = bus.rejects
+        self._queue: queue.SimpleQueue[zenoh.Query] = queue.SimpleQueue()
+        self.received = 0
+        self.rejected = 0
+        self._queryable = bus.session.declare_queryable(key_expr, self._on_query)
+        self._worker: threading.Thread | None = None
+        self._stop = threading.Event()
+
+    def _on_query(self, query: zenoh.Query) -> None:  # Zenoh callback: hand off only
+        self.received += 1
+        self._queue.put(query)
+
+    def recv(self, timeout_s: float | None = None) -> IncomingQuery[M] | None:
+        """Next valid query, or None on timeout. Malformed ones are answered with an Error here."""
+        deadline = None if timeout_s is None else time.monotonic() + timeout_s
+        while True:
+            remaining = None if deadline is None else max(0.0, deadline - time.monotonic())
+            try:
+                query = self._queue.get(timeout=remaining) if remaining != 0.0 else self._queue.get_nowait()
+            except queue.Empty:
+                return None
+            incoming = self._decode(query)
+            if incoming is not None:
+                return incoming
+
+    def _decode(self, query: zenoh.Query) -> IncomingQuery[M] | None:
+        key_expr = str(query.key_expr)
+        payload_z = query.payload
+        payload = payload_z.to_bytes() if payload_z is not None else b"{}"
+        encoding = str(query.encoding) if query.encoding is not None and payload_z is not None else ""
+        schema = codec.schema_of_encoding(encoding) if encoding else None
+        try:
+            if len(payload) > MAX_PAYLOAD_BYTES:
+                raise MessageError(f"payload of {len(payload)} bytes exceeds {MAX_PAYLOAD_BYTES}", key_expr=key_expr)
+            request = codec.decode(payload, self.request_type, schema=schema, key_expr=key_expr)
+        except MessageError as exc:
+            self.rejected += 1
+            self._rejects.reject(key_expr, exc.message)
+            err = Error(code="malformed", message=exc.message[:4000], hint=exc.hint)
+            try:
+                query.reply_err(codec.encode(err), encoding=zenoh.Encoding(_ERROR_ENCODING))
+                query.drop()
+            except Exception:
+                pass
+            return None
+        return IncomingQuery(query, key_expr, request, str(query.parameters))
+
+    def serve(self, handler: Callable[[M], Message], *, name: str = "") -> None:
+        """Answer queries in a worker thread with ``handler(request) -> reply``.
+
+        A :class:`mobman.errors.MobmanError` raised by the handler becomes an Error reply with its
+        message and hint; any other exception an Error with code ``internal``.
+        """
+
+        def run() -> None:
+            while not self._stop.is_set():
+                incoming = self.recv(0.1)
+                if incoming is None:
+                    continue
+                answer(incoming, handler)
+
+        self._worker = threading.Thread(target=run, name=name or f"serve:{self.key_expr}", daemon=True)
+        self._worker.start()
+
+    def close(self) -> None:
+        """Stop the worker (if any) and undeclare."""
+        self._stop.set()
+        if self._worker is not None:
+            self._worker.join(timeout=1.0)
+        try:
+            self._queryable.undeclare()
+        except Exception:
+            pass
+
+
+def answer(incoming: IncomingQuery[M], handler: Callable[[M], Message]) -> None:
+    """Run ``handler`` on a query and reply with its result or with an Error."""
+    from mobman.errors import MobmanError
+
+    try:
+        reply = handler(incoming.request)
+    except MobmanError as exc:
+        incoming.error(type(exc).__name__, exc.message, exc.hint)
+        return
+    except Exception as exc:  # a handler bug must not kill the service
+        log.exception("query handler for %s failed", incoming.key_expr)
+        incoming.error("internal", f"{type(exc).__name__}: {exc}")
+        return
+    if isinstance(reply, Error):
+        incoming._query.reply_err(codec.encode(reply), encoding=zenoh.Encoding(_ERROR_ENCODING))
+        incoming.finish()
+    else:
+        incoming.reply(reply)
+
+
+class LivelinessWatcher:
+    """Tracks which liveliness tokens under a key expression are alive, with an event queue."""
+
+    def __init__(self, bus: "Bus", key_expr: str) -> None:
+        self.key_expr = key_expr
+        self._events: queue.SimpleQueue[tuple[str, bool, int]] = queue.SimpleQueue()
+        self._lock = threading.Lock()
+        self._alive: set[str] = set()
+        self._subscriber = bus.session.liveliness().declare_subscriber(key_expr, self._on_sample, history=True)
+
+    def _on_sample(self, sample: zenoh.Sample) -> None:  # Zenoh callback: hand off only
+        key = str(sample.key_expr)
+        alive = sample.kind == zenoh.SampleKind.PUT
+        with self._lock:
+            if alive:
+                self._alive.add(key)
+            else:
+                self._alive.discard(key)
+        self._events.put((key, alive, time.monotonic_ns()))
+
+    @property
+    def alive(self) -> set[str]:
+        """Keys of the tokens alive now."""
+        with self._lock:
+            return set(self._alive)
+
+    def next_event(self, timeout_s: float | None = None) -> tuple[str, bool, int] | None:
+        """Next (key, alive, monotonic_ns) change, or None on timeout."""
+        try:
+            return self._events.get(timeout=timeout_s) if timeout_s != 0 else self._events.get_nowait()
+        except queue.Empty:
+            return None
+
+    def wait_for(self, key: str, alive: bool, timeout_s: float) -> bool:
+        """Wait until ``key`` is (alive=True) or is not (alive=False) alive; False on timeout."""
+        deadline = time.monotonic() + timeout_s
+        while True:
+            if (key in self.alive) == alive:
+                return True
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                return False
+            self.next_event(min(remaining, 0.05))
+
+    def close(self) -> None:
+        """Undeclare the watcher."""
+        try:
+            self._subscriber.undeclare()
+        except Exception:
+            pass
+
+
+class Bus:
+    """A Zenoh session with typed helpers. Use as a context manager; it always closes.
+
+    Args:
+        config: How to join the network (endpoints, mode, prefix).
+    """
+
+    def __init__(self, config: BusConfig | None = None) -> None:
+        self.config = config or BusConfig()
+        zconf = zenoh.Config.from_file(self.config.config_file) if self.config.config_file else zenoh.Config()
+        try:
+            import json
+
+            for key, value in self.config.zenoh_json().items():
+                zconf.insert_json5(key, json.dumps(value))
+            self.session = zenoh.open(zconf)
+        except zenoh.ZError as exc:
+            raise BusError(
+                f"cannot open a Zenoh session: {exc}",
+                hint="check the endpoints (is the port free? is the peer to connect to running?)",
+                config=self.config,
+            ) from None
+        self.rejects = RejectCounter()
+        self._closables: list[Any] = []
+        self._closed = False
+
+    # -- keys
+    @property
+    def prefix(self) -> str:
+        """The key namespace of this stack."""
+        return self.config.prefix
+
+    def key(self, *parts: str) -> str:
+        """``<prefix>/part/part…``."""
+        return "/".join((self.config.prefix, *parts))
+
+    # -- pub/sub
+    def publisher(self, key_expr: str, message_type: type[M], *, express: bool = True) -> Publisher[M]:
+        """Declare a typed publisher (``express`` = no batching, for per-tick topics)."""
+        pub = Publisher(self, key_expr, message_type, express)
+        self._closables.append(pub)
+        return pub
+
+    def subscriber(
+        self,
+        key_expr: str,
+        message_type: type[M] | None,
+        *,
+        mode: Literal["latest", "queue"] = "queue",
+        depth: int = 10_000,
+    ) -> Subscriber[M]:
+        """Declare a typed subscriber (``message_type=None`` accepts any registered schema)."""
+        sub = Subscriber(self, key_expr, message_type, mode, depth)
+        self._closables.append(sub)
+        return sub
+
+    # -- queries
+    def queryable(self, key_expr: str, request_type: type[M]) -> Queryable[M]:
+        """Declare a typed queryable."""
+        q = Queryable(self, key_expr, request_type)
+        self._closables.append(q)
+        return q
+
+    def query(self, key_expr: str, request: Message, reply_type: type[R], *, timeout_s: float = 2.0) -> R | Error:
+        """Send ``request`` and return the first valid reply, or the Error reply.
+
+        Raises:
+            QueryTimeout: No reply within ``timeout_s``.
+        """
+        replies = self.session.get(
+            key_expr,
+            payload=codec.encode(request),
+            encoding=zenoh.Encoding(codec.encoding_for(type(request))),
+            timeout=timeout_s,
+        )
+        error: Error | None = None
+        for reply in replies:
+            if reply.ok is not None:
+                sample = reply.ok
+                schema = codec.schema_of_encoding(str(sample.encoding))
+                try:
+                    return codec.decode(sample.payload.to_bytes(), reply_type, schema=schema, key_expr=key_expr)
+                except MessageError as exc:
+                    self.rejects.reject(key_expr, exc.message)
+                    error = Error(code="malformed_reply", message=exc.message)
+            else:
+                err = reply.err
+                try:
+                    error = codec.decode(err.payload.to_bytes(), Error, key_expr=key_expr)
+                except MessageError:
+                    error = Error(code="remote", message=err.payload.to_bytes().decode("utf-8", "replace")[:4000])
+        if error is not None:
+            return error
+        raise QueryTimeout(key_expr, timeout_s)
+
+    def call(self, key_expr: str, request: Message, reply_type: type[R], *, timeout_s: float = 2.0) -> R:
+        """Like :meth:`query` but raises :class:`RemoteError` on an Error reply."""
+        result = self.query(key_expr, request, reply_type, timeout_s=timeout_s)
+        if isinstance(result, Error) and reply_type is not Error:
+            raise RemoteError(key_expr, result.code, result.message, result.hint)
+        return result  # type: ignore[return-value]
+
+    # -- liveliness
+    def liveliness_token(self, key_expr: str) -> zenoh.LivelinessToken:
+        """Declare a liveliness token (alive while this session is)."""
+        token = self.session.liveliness().declare_token(key_expr)
+        self._closables.append(token)
+        return token
+
+    def liveliness_watcher(self, key_expr: str) -> LivelinessWatcher:
+        """Watch tokens matching ``key_expr`` (already-alive ones are reported too)."""
+        watcher = LivelinessWatcher(self, key_expr)
+        self._closables.append(watcher)
+        return watcher
+
+    # -- lifecycle
+    def close(self) -> None:
+        """Undeclare everything and close the session (idempotent)."""
+        if self._closed:
+            return
+        self._closed = True
+        for item in reversed(self._closables):
+            try:
+                if hasattr(item, "close"):
+                    item.close()
+                else:
+                    item.undeclare()
+            except Exception:
+                pass
+        try:
+            self.session.close()
+        except Exception:
+            pass
+
+    def __enter__(self) -> "Bus":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def schema_known(schema_name: str) -> bool:
+    """Whether ``schema_name`` is a registered message type."""
+    return type_for_schema(schema_name) is not None
