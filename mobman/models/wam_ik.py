@@ -61,6 +61,9 @@ Singular cases (documented behaviour):
 - **wrist centre on ``−z0``** (straight below the shoulder): the normalised frame, hence the
   origin of φ, is undefined there (``R_n`` is a half-turn about an arbitrary axis); this module
   takes the half-turn about ``y0``. Close to ``−z0`` φ's origin turns quickly with the target.
+  Within the joint limits the wrist centre stays at least 0.47 rad from ``−z0`` (largest angle
+  from ``z0`` about 2.664 rad, at θ2 = ±2, θ3 = 0, θ4 ≈ 2.4, by a grid search), so this
+  singularity only concerns ``within_limits=False``.
 - **wrist centre on ``+z0``**: ``R_n = I``, nothing special.
 """
 
@@ -73,15 +76,16 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from mobman.errors import ModelError, UnreachableError
+from mobman.models.wam import DH_A_M, DH_D_M, D7_THESIS_M, POSITION_LOWER_RAD, POSITION_UPPER_RAD
 
 FloatArray = NDArray[np.float64]
 
-# DH constants of the 7-DOF WAM (thesis Table 3, robots.md), metres.
-A3_M: Final = 0.045
-A4_M: Final = -0.045
-D3_M: Final = 0.55
-D5_M: Final = 0.3
-D7_M: Final = 0.06
+# DH constants of the 7-DOF WAM (thesis Table 3, robots.md), metres, from the single source.
+A3_M: Final = float(DH_A_M[2])
+A4_M: Final = float(DH_A_M[3])
+D3_M: Final = float(DH_D_M[2])
+D5_M: Final = float(DH_D_M[4])
+D7_M: Final = D7_THESIS_M
 """Tool offset of the thesis (libbarrett uses 0.0609 m)."""
 
 UPPER_ARM_LENGTH_M: Final = math.hypot(D3_M, A3_M)
@@ -95,8 +99,8 @@ MAX_REACH_M: Final = UPPER_ARM_LENGTH_M + FOREARM_LENGTH_M
 MIN_REACH_M: Final = abs(UPPER_ARM_LENGTH_M - FOREARM_LENGTH_M)
 """Smallest geometric |SW| (arm folded, θ4 = φ_off + π, outside the θ4 limit): 0.248482 m."""
 
-JOINT_LOWER_LIMITS_RAD: Final = np.array([-2.6, -2.0, -2.8, -0.9, -4.8, -1.6, -2.2])
-JOINT_UPPER_LIMITS_RAD: Final = np.array([2.6, 2.0, 2.8, 3.1, 1.3, 1.6, 2.2])
+JOINT_LOWER_LIMITS_RAD: Final = POSITION_LOWER_RAD
+JOINT_UPPER_LIMITS_RAD: Final = POSITION_UPPER_RAD
 LIMIT_TOLERANCE_RAD: Final = 1e-9
 """A solution this far outside a limit still counts as inside (rounding of targets on a limit)."""
 REFERENCE_ARM_ANGLE_RAD: Final = 0.0
@@ -105,8 +109,6 @@ REFERENCE_ARM_ANGLE_RAD: Final = 0.0
 _REACH_TOLERANCE_M: Final = 1e-12
 _TWO_PI: Final = 2.0 * math.pi
 _HALF_PI: Final = 0.5 * math.pi
-# Frame-3 position of the shoulder S (eq. (139) inverted): ³P_S = (−a3, d3, 0).
-_SHOULDER_IN_FRAME3: Final = np.array([-A3_M, D3_M, 0.0])
 _RX_HALF_PI: Final = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
 
 
