@@ -140,7 +140,7 @@ def normalised_frame(direction_shoulder_to_wrist: FloatArray) -> FloatArray:
     w = np.array([x, y, z])
     e1 -= (e1 @ w) * w
     e1 /= math.sqrt(e1 @ e1)
-    e2 = np.cross(w, e1)
+    e2 = _cross(w, e1)
     return np.column_stack((e1, e2, w))
 
 
@@ -159,6 +159,11 @@ def _arm_plane_in_frame3(theta4: float, elbow_out: bool) -> tuple[FloatArray, Fl
     wx, wy = wx / norm, wy / norm
     sign = 1.0 if elbow_out else -1.0
     return np.array([wx, wy, 0.0]), np.array([sign * wy, -sign * wx, 0.0])
+
+
+def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
+    """a × b for 3-vectors (np.cross costs ~20 µs per call on these sizes)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
 def _rz(angle: float) -> FloatArray:
@@ -190,21 +195,25 @@ def _rotation_0_to_3(q: FloatArray) -> FloatArray:
     return _rz(q[0]) @ _ry(q[1]) @ _rz(q[2]) @ _RX_HALF_PI.T
 
 
-def _into_limits(q: FloatArray) -> tuple[FloatArray, bool]:
+def _into_limits(q: FloatArray) -> tuple[FloatArray, NDArray[np.bool_]]:
     """Shift each angle by a multiple of 2π into its joint range if possible.
 
     Every joint range is narrower than 2π, so the shifted angle is unique. Angles that fit no
     range are wrapped into (−π, π].
 
+    Args:
+        q: (n, 7) configurations [rad].
+
     Returns:
-        The shifted angles and whether all of them lie within the limits (± tolerance).
+        The shifted configurations (n, 7) and, per configuration, whether all its angles lie
+        within the limits (± :data:`LIMIT_TOLERANCE_RAD`).
     """
     lo = JOINT_LOWER_LIMITS_RAD - LIMIT_TOLERANCE_RAD
     hi = JOINT_UPPER_LIMITS_RAD + LIMIT_TOLERANCE_RAD
     shifted = q + _TWO_PI * np.ceil((lo - q) / _TWO_PI)
     inside = shifted <= hi
     wrapped = np.where(inside, shifted, np.pi - np.mod(np.pi - q, _TWO_PI))
-    return wrapped, bool(inside.all())
+    return wrapped, inside.all(axis=1)
 
 
 def _check_pose(t: ArrayLike) -> FloatArray:
@@ -290,14 +299,14 @@ def inverse_kinematics(
     frame_n = normalised_frame(wrist / d)
     w_hat = frame_n[:, 2]
     u = math.cos(arm_angle_rad) * frame_n[:, 0] + math.sin(arm_angle_rad) * frame_n[:, 1]
-    arm_plane_in_0 = np.column_stack((w_hat, u, np.cross(w_hat, u)))
+    arm_plane_in_0 = np.column_stack((w_hat, u, _cross(w_hat, u)))
     # The elbow point itself, A = d_C·ŵ + R_C·u with d_C = l1 cos γ1 and R_C = l1 sin γ1 (133)-(134),
     # is implied by ⁰R₃ below (A = −⁰R₃·³P_S), so it is not computed.
 
     candidates: list[FloatArray] = []
     for theta4, elbow_out in ((theta4_out, True), (theta4_in, False)):
         w3, p3 = _arm_plane_in_frame3(theta4, elbow_out)
-        arm_plane_in_3 = np.column_stack((w3, p3, np.cross(w3, p3)))
+        arm_plane_in_3 = np.column_stack((w3, p3, _cross(w3, p3)))
         rotation_0_to_3 = arm_plane_in_0 @ arm_plane_in_3.T
         shoulder_zyz = rotation_0_to_3 @ _RX_HALF_PI  # = Rz(θ1) Ry(θ2) Rz(θ3), (162)-(165)
         c4, s4 = math.cos(theta4), math.sin(theta4)
@@ -312,14 +321,12 @@ def inverse_kinematics(
                 t5, t6, t7 = _zyz(wrist_zyz, wrist_sign)
                 candidates.append(np.array([t1, t2, t3, theta4, t5, t6, t7]))
 
+    wrapped, inside = _into_limits(np.array(candidates))
+    keep = inside if within_limits else np.ones(len(candidates), dtype=bool)
     solutions: list[FloatArray] = []
-    for q in candidates:
-        q_wrapped, inside = _into_limits(q)
-        if within_limits and not inside:
-            continue
-        if any(np.array_equal(q_wrapped, other) for other in solutions):
-            continue
-        solutions.append(q_wrapped)
+    for q, kept in zip(wrapped, keep):
+        if kept and not any(np.array_equal(q, other) for other in solutions):
+            solutions.append(q)
     if not solutions:
         raise UnreachableError(
             f"the wrist centre is reachable (|SW| = {d:.6f} m <= {MAX_REACH_M:.6f} m) but none of "
