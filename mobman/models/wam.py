@@ -333,7 +333,27 @@ PSEUDO_INERTIAS.flags.writeable = False
 #: Q of a revolute joint (§2.4.1): ∂A/∂θ = Q·A for a DH transform.
 _Q_REVOLUTE = np.array([[0.0, -1.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0]])
 _GRAVITY_ROW = np.append(GRAVITY_IN_SHOULDER_M_S2, 0.0)
-_LOWER = np.tril(np.ones((N_JOINTS, N_JOINTS), dtype=bool))
+_LOWER = np.tril(np.ones((N_JOINTS, N_JOINTS)))
+_MASS_MOMENTS = PSEUDO_INERTIAS[:, :, 3:4].copy()
+
+
+_LEVI_CIVITA = np.zeros((3, 3, 3))
+_LEVI_CIVITA[0, 1, 2] = _LEVI_CIVITA[1, 2, 0] = _LEVI_CIVITA[2, 0, 1] = 1.0
+_LEVI_CIVITA[0, 2, 1] = _LEVI_CIVITA[2, 1, 0] = _LEVI_CIVITA[1, 0, 2] = -1.0
+# Δ's 16 entries are linear in w = (z, p × z): Δ.flat = w @ _TWIST_BASIS.
+_TWIST_BASIS = np.zeros((6, 16))
+for _row, _entries in enumerate(
+    (
+        ((2, 1, 1.0), (1, 2, -1.0)),  # z_x: S(z)[2,1] = z_x, S(z)[1,2] = −z_x
+        ((0, 2, 1.0), (2, 0, -1.0)),  # z_y
+        ((1, 0, 1.0), (0, 1, -1.0)),  # z_z
+        ((0, 3, 1.0),),
+        ((1, 3, 1.0),),
+        ((2, 3, 1.0),),
+    )
+):
+    for _a, _b, _value in _entries:
+        _TWIST_BASIS[_row, 4 * _a + _b] = _value
 
 
 def _frames_and_twists(q: ArrayLike, d7: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -342,17 +362,11 @@ def _frames_and_twists(q: ArrayLike, d7: float) -> tuple[NDArray[np.float64], ND
     Δⱼ = [[S(z), p × z], [0, 0]] with z, p the axis and origin of frame j−1 in frame 0.
     """
     frames = joint_frames(q, d7)
-    axes = frames[:-1, :3, 2]
-    origins = frames[:-1, :3, 3]
-    twists = np.zeros((N_JOINTS, 4, 4))
-    twists[:, 0, 1] = -axes[:, 2]
-    twists[:, 0, 2] = axes[:, 1]
-    twists[:, 1, 0] = axes[:, 2]
-    twists[:, 1, 2] = -axes[:, 0]
-    twists[:, 2, 0] = -axes[:, 1]
-    twists[:, 2, 1] = axes[:, 0]
-    twists[:, :3, 3] = np.cross(origins, axes)
-    return frames[1:], twists
+    w = np.empty((N_JOINTS, 6))
+    z = frames[:-1, :3, 2]
+    w[:, :3] = z
+    w[:, 3:] = np.einsum("ijk,nj,nk->ni", _LEVI_CIVITA, frames[:-1, :3, 3], z, optimize=False)  # p × z
+    return frames[1:], (w @ _TWIST_BASIS).reshape(N_JOINTS, 4, 4)
 
 
 def _world_pseudo_inertias(frames: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -366,10 +380,10 @@ def _reverse_cumsum(array: NDArray[np.float64]) -> NDArray[np.float64]:
 
 def _mass_matrix(world_j: NDArray[np.float64], twists: NDArray[np.float64]) -> NDArray[np.float64]:
     # D_ik = Σ_{j ≥ max(i,k)} Tr(U_jk J_j U_jiᵀ) = Tr(Δ_k J̄_max(i,k) Δ_iᵀ), J̄_m = Σ_{j≥m} ⁰A_j J_j ⁰A_jᵀ.
-    composite = _reverse_cumsum(world_j)
-    # lower[i, k] = Tr(Δ_k J̄_i Δ_iᵀ), valid for i ≥ k.
-    lower = np.einsum("kab,ibc,iac->ik", twists, composite, twists)
-    lower = np.where(_LOWER, lower, 0.0)
+    # For i ≥ k: Tr(Δ_k Y_i) with Y_i = J̄_i Δ_iᵀ, i.e. the dot product of Δ_k and Y_iᵀ as 16-vectors.
+    y_t = twists @ _reverse_cumsum(world_j)  # Y_iᵀ = Δ_i J̄_i (J̄ symmetric)
+    lower = y_t.reshape(N_JOINTS, 16) @ twists.reshape(N_JOINTS, 16).T
+    lower *= _LOWER
     return lower + np.tril(lower, -1).T
 
 
@@ -379,19 +393,21 @@ def _velocity_terms(
     # h_i = Σ_j Σ_k Σ_m Tr(U_jkm J_j U_jiᵀ) q̇_k q̇_m with U_jkm = Δ_min(k,m) Δ_max(k,m) ⁰A_j.
     # S_j = Σ_{k,m ≤ j} Δ_min Δ_max q̇_k q̇_m grows by (2 ω_{j-1} + Δ_j q̇_j) Δ_j q̇_j, ω_j = Σ_{k≤j} Δ_k q̇_k.
     weighted = twists * qd[:, None, None]
-    omega = np.cumsum(weighted, axis=0)
-    omega_before = np.zeros_like(omega)
-    omega_before[1:] = omega[:-1]
-    s = np.cumsum((2.0 * omega_before + weighted) @ weighted, axis=0)
+    omega_before = np.cumsum(weighted, axis=0)
+    omega_before[1:] = omega_before[:-1].copy()
+    omega_before[0] = 0.0
+    omega_before *= 2.0
+    omega_before += weighted
+    s = np.cumsum(omega_before @ weighted, axis=0)
     composite = _reverse_cumsum(s @ world_j)
     return np.einsum("iab,iab->i", composite, twists)
 
 
 def _gravity(frames: NDArray[np.float64], twists: NDArray[np.float64]) -> NDArray[np.float64]:
     # c_i = Σ_{j ≥ i} −m_j gᵀ U_ji r̄_j = −gᵀ Δ_i Σ_{j≥i} ⁰A_j (m_j r̄_j).
-    moments = np.einsum("jab,jb->ja", frames, PSEUDO_INERTIAS[:, :, 3])
+    moments = frames @ _MASS_MOMENTS  # (7, 4, 1): ⁰A_j (m_j c_j, m_j)
     composite = _reverse_cumsum(moments)
-    return -np.einsum("a,iab,ib->i", _GRAVITY_ROW, twists, composite)
+    return -(_GRAVITY_ROW @ (twists @ composite))[:, 0]
 
 
 def lagrange_euler_dynamics(
