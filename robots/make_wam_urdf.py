@@ -127,7 +127,10 @@ def _geometry_xml(kind: str, size: tuple[float, ...]) -> str:
     return f'<box size="{_vec(size)}"/>'
 
 
-def _shapes_xml(shapes: list[tuple[str, tuple[float, ...], tuple[float, ...], tuple[float, ...], str]], *, collision: bool) -> list[str]:
+_Shape = tuple[str, tuple[float, ...], tuple[float, ...], tuple[float, ...], str]
+
+
+def _shapes_xml(shapes: list[_Shape], *, collision: bool) -> list[str]:
     lines: list[str] = []
     for kind, size, xyz, rpy, material in shapes:
         origin = f'<origin xyz="{_vec(xyz)}" rpy="{_vec(rpy)}"/>'

@@ -126,7 +126,11 @@ def test_pinocchio_model_uses_thesis_gravity() -> None:
 
 def test_pinocchio_model_rejects_a_non_wam_urdf() -> None:
     """A URDF without the WAM joints raises ModelError with a hint."""
-    xml = '<robot name="x"><link name="a"/><link name="b"/><joint name="j" type="revolute"><parent link="a"/><child link="b"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>'
+    xml = (
+        '<robot name="x"><link name="a"/><link name="b"/><joint name="j" type="revolute">'
+        '<parent link="a"/><child link="b"/><axis xyz="0 0 1"/>'
+        '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>'
+    )
     with pytest.raises(ModelError) as info:
         WamPinocchioModel(urdf_xml=xml)
     assert info.value.hint
