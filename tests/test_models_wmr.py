@@ -67,16 +67,16 @@ def test_integrated_motion_satisfies_rolling_and_sliding_geometrically(name: str
     q = np.zeros(base.n_q)
     q[3 : 3 + base.n_c] = base.beta_c0
     q[3 + base.n_c : 3 + base.n_c + base.n_o] = base.beta_o0
-    dt, n_u = 1e-3, base.configuration_model(q).shape[1]
+    dt, n_u = 2.5e-4, base.configuration_model(q).shape[1]
     dm = base.mobility().delta_m
     traj = [q]
-    for k in range(600):
-        if k % 100 == 0:
+    for k in range(2400):
+        if k % 400 == 0:
             u = np.concatenate([rng.uniform(-0.5, 0.5, dm), rng.uniform(-0.3, 0.3, n_u - dm)])
         traj.append(_rk4(base, traj[-1], u, dt))
     worst = 0.0
     radii = {i: base.wheels[i] for i in base.rolling}
-    for k in [k for k in range(1, len(traj) - 1) if k % 100 in (25, 50, 75)]:  # not across input switches
+    for k in [k for k in range(1, len(traj) - 1) if k % 400 in (100, 200, 300)]:  # not across input switches
         qk = traj[k]
         vel = (wheel_positions(base, traj[k + 1]) - wheel_positions(base, traj[k - 1])) / (2 * dt)
         dphi = (base.split_q(traj[k + 1])[3] - base.split_q(traj[k - 1])[3]) / (2 * dt)
@@ -91,7 +91,7 @@ def test_integrated_motion_satisfies_rolling_and_sliding_geometrically(name: str
                 rolling = vel[i] @ xw[i] - w.radius_m * dphi[j]
                 sliding = vel[i] @ [-xw[i, 1], xw[i, 0]]
                 worst = max(worst, abs(rolling), abs(sliding))
-    assert worst < 1e-5  # central differences over dt = 1 ms: O(dt^2) truncation only
+    assert worst < 5e-6  # central differences over dt = 0.25 ms: O(dt^2) truncation only
 
 
 @pytest.mark.parametrize("name", FREE)
