@@ -22,7 +22,8 @@ Frame layout (how the URDF realises the standard DH chain Tᵢ = Rz(θᵢ)Tz(d�
       ``<inertial>``: PyBullet would otherwise give each 1 kg and 1 kg·m². ``wam_tool`` is
       DH frame 7, at (0, 0, d₇) from ``wam_link_7``.
     * Joint damping and friction are 0: the controllers' model (Pinocchio / Lagrange–Euler) has
-      neither, and the simulator must match it (PyBullet's default link damping is zeroed by the sim).
+      neither, and the simulator must match it (PyBullet adds linear/angular link damping 0.04 by
+      default: the simulator has to set it to 0 with changeDynamics, or document the mismatch).
     * No rotor inertias (``<dynamics>`` has no armature in URDF) and no tool plate.
 """
 
