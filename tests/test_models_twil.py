@@ -24,7 +24,8 @@ CASES = [("twil.urdf", None), ("twil_wam.urdf", ARM_INITIAL_Q), ("twil_wam.urdf"
 
 def _k_from_generic(urdf: str, arm_q: tuple[float, ...] | None) -> dict[str, float]:
     # The K-form assumes no lateral COM offset (twil_wam has 2.6 mm): the generic model gets the same.
-    p = dataclasses.replace(twil_parameters_from_urdf(ROBOTS / urdf, arm_q), com_y_m=0.0)
+    p0 = twil_parameters_from_urdf(ROBOTS / urdf, arm_q)
+    p = dataclasses.replace(p0, com_y_m=0.0, body_inertia_z_kgm2=p0.body_inertia_z_kgm2 + p0.body_mass_kg * p0.com_y_m**2)
     base = generic_base(p)
     q = np.zeros(base.n_q)
     q[3] = np.pi / 2
