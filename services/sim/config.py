@@ -1,0 +1,97 @@
+"""Configuration of the simulator service (section ``[sim]`` of a stack file, env ``MOBMAN_SIM_*``)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+from mobman.bus.config import BusConfig
+from mobman.errors import ConfigError
+from mobman.runtime.config import load_config
+
+ENV_PREFIX = "MOBMAN_SIM_"
+SECTION = "sim"
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """What the simulator simulates and how it paces itself.
+
+    Attributes:
+        world: ``twil``, ``wam`` (fixed base) or ``twil_wam``.
+        mode: ``lockstep`` (wait for every owner's command of tick k, up to a deadline, then
+            step: deterministic, as fast as possible) or ``realtime`` (wall-clock period; late
+            commands are misses).
+        physics_dt_s: Physics step [s].
+        control_period_ticks: Physics steps per control tick (control period =
+            control_period_ticks · physics_dt_s).
+        lockstep_deadline_s: Lockstep: wall-clock limit [s] to wait for the commands of a tick.
+        republish_s: Lockstep: while waiting, send the tick's JointState again every this many
+            seconds (a controller that subscribed late still gets it; 0 = never).
+        watchdog_ticks: Consecutive missed control ticks after which an owner's watchdog trips.
+        gui: Open the PyBullet GUI.
+        start_paused: Start paused at tick 0 (resume, or step, through the control queries).
+        max_ticks: Stop after this many control ticks (0 = run until stopped).
+        publish_every_ticks: Publish the clock and ground truth every this many ticks.
+        claims: Initial claim table, ``<joint>/effort`` → controller.
+        initial_joint_positions: Joint name → initial position [rad] (others 0).
+        initial_base_pose: (x [m], y [m], θ [rad]) of the base's axle-centre frame.
+        bus: How to join the Zenoh network.
+    """
+
+    world: Literal["twil", "wam", "twil_wam"] = "twil_wam"
+    mode: Literal["lockstep", "realtime"] = "lockstep"
+    physics_dt_s: float = 0.001
+    control_period_ticks: int = 1
+    lockstep_deadline_s: float = 0.5
+    republish_s: float = 0.05
+    watchdog_ticks: int = 10
+    gui: bool = False
+    start_paused: bool = False
+    max_ticks: int = 0
+    publish_every_ticks: int = 1
+    claims: dict[str, str] = field(default_factory=dict)
+    initial_joint_positions: dict[str, float] = field(default_factory=dict)
+    initial_base_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    bus: BusConfig = field(default_factory=BusConfig)
+
+    def __post_init__(self) -> None:
+        if not 1e-5 <= self.physics_dt_s <= 0.1:
+            raise ConfigError("physics_dt_s", "a step in [1e-5, 0.1] s", self.physics_dt_s)
+        if self.control_period_ticks < 1:
+            raise ConfigError("control_period_ticks", "an integer >= 1", self.control_period_ticks)
+        if self.lockstep_deadline_s <= 0:
+            raise ConfigError("lockstep_deadline_s", "a positive number of seconds", self.lockstep_deadline_s)
+        if self.republish_s < 0:
+            raise ConfigError("republish_s", "a number of seconds >= 0", self.republish_s)
+        if self.watchdog_ticks < 1:
+            raise ConfigError("watchdog_ticks", "an integer >= 1", self.watchdog_ticks)
+        if self.max_ticks < 0:
+            raise ConfigError("max_ticks", "an integer >= 0", self.max_ticks)
+        if self.publish_every_ticks < 1:
+            raise ConfigError("publish_every_ticks", "an integer >= 1", self.publish_every_ticks)
+
+    @property
+    def period_s(self) -> float:
+        """Control period [s]."""
+        return self.physics_dt_s * self.control_period_ticks
+
+    @property
+    def period_ns(self) -> int:
+        """Control period [ns]."""
+        return int(round(self.period_s * 1e9))
+
+
+def load_sim_config(
+    path: str | Path | None = None, overrides: dict[str, Any] | None = None, environ: dict[str, str] | None = None
+) -> SimConfig:
+    """Defaults → ``[sim]`` section of ``path`` → ``MOBMAN_SIM_*`` → ``overrides`` (dotted keys).
+
+    Raises:
+        ConfigError: A bad key or value, naming it.
+    """
+    return load_config(SimConfig, path, section=SECTION, env_prefix=ENV_PREFIX, overrides=overrides, environ=environ)
+
+
+__all__ = ["SimConfig", "load_sim_config", "ENV_PREFIX", "SECTION"]

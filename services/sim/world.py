@@ -1,0 +1,273 @@
+"""The PyBullet world of the simulator: one robot body on a flat floor, its joints split into
+robots, efforts in, joint states and the base's ground-truth pose out.
+
+Modelling choices (they make the simulated robot the one the models in ``mobman.models``
+describe; change them only on purpose):
+
+* Gravity 9.81 m/s² along -z; a static plane at z = 0; physics step ``physics_dt_s`` (1 ms).
+* URDF loaded with ``URDF_USE_INERTIA_FROM_FILE`` (PyBullet otherwise recomputes inertias from
+  the collision shapes). ``wam`` has a fixed base at the world origin; ``twil`` and ``twil_wam``
+  are free bodies whose root link ``twil_base_link`` (the axle centre, at axle height) is placed
+  so that the lowest collision point touches the floor.
+* PyBullet's default linear and angular damping (0.04) is set to 0 on every link
+  (``changeDynamics``): the thesis's models have no such damping. Joint damping is set to the
+  URDF's ``<dynamics damping>``; the URDF's ``<dynamics friction>`` is realised as PyBullet's
+  velocity motor with target velocity 0 and maximum force = friction (Coulomb-like), 0 = motor
+  disabled, which is the default ``VELOCITY_CONTROL`` with force 0 that torque control needs.
+* A joint is **actuated** (gets an ``<joint>/effort`` command interface) when its URDF effort
+  limit is > 0 (Twil: the two wheels; WAM: its seven joints); the other movable joints (castor
+  swivel and wheel) are passive but have state interfaces. Commands are clamped to ±limit.
+* Torques go in with ``setJointMotorControlArray(TORQUE_CONTROL)``, re-applied before every
+  physics step (PyBullet forgets them after each step).
+* Measured effort = the effort applied to the joint over the last tick (after clamping) for
+  actuated joints, 0 for passive ones (PyBullet reports 0 motor torque under TORQUE_CONTROL; with
+  zero joint damping/friction nothing else acts on a joint).
+* Joint names decide the robot: ``twil_*`` → ``twil``, ``wam_*`` → ``wam``; in ``twil_wam`` one
+  body carries both robots.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import pybullet as pb
+
+from mobman.errors import ConfigError, ModelError
+
+ROBOTS_DIR = Path(__file__).resolve().parents[2] / "robots"
+GRAVITY_M_S2 = 9.81
+
+#: world name → (URDF file, fixed base)
+WORLDS: dict[str, tuple[str, bool]] = {
+    "twil": ("twil.urdf", False),
+    "wam": ("wam.urdf", True),
+    "twil_wam": ("twil_wam.urdf", False),
+}
+#: joint-name prefix → robot name
+ROBOT_PREFIXES: tuple[tuple[str, str], ...] = (("twil_", "twil"), ("wam_", "wam"))
+
+
+@dataclass(frozen=True)
+class JointSpec:
+    """A movable joint of the body.
+
+    Attributes:
+        name: URDF joint name.
+        index: PyBullet joint index.
+        robot: Robot it belongs to.
+        effort_limit: URDF effort limit [N·m] (0 = passive).
+        damping: URDF joint damping [N·m·s/rad].
+        friction: URDF joint friction [N·m].
+    """
+
+    name: str
+    index: int
+    robot: str
+    effort_limit: float
+    damping: float
+    friction: float
+
+    @property
+    def actuated(self) -> bool:
+        """Whether the joint has an effort command interface."""
+        return self.effort_limit > 0.0
+
+
+def robot_of_joint(name: str) -> str:
+    """The robot a joint belongs to, from its name prefix.
+
+    Raises:
+        ModelError: The name has no known prefix.
+    """
+    for prefix, robot in ROBOT_PREFIXES:
+        if name.startswith(prefix):
+            return robot
+    raise ModelError(f"joint {name!r} belongs to no known robot", hint="prefix joint names with twil_ or wam_")
+
+
+def _yaw_of(q: Sequence[float]) -> float:
+    x, y, z, w = q
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+class World:
+    """One PyBullet physics client with the world's robot body.
+
+    Args:
+        world: ``twil``, ``wam`` or ``twil_wam``.
+        physics_dt_s: Physics step [s].
+        gui: Open the PyBullet GUI instead of the headless DIRECT client.
+        robots_dir: Where the URDFs are.
+
+    Raises:
+        ConfigError: Unknown world or missing URDF.
+    """
+
+    def __init__(
+        self, world: str, *, physics_dt_s: float = 0.001, gui: bool = False, robots_dir: Path | None = None
+    ) -> None:
+        if world not in WORLDS:
+            raise ConfigError("world", "one of " + ", ".join(WORLDS), world)
+        file_name, fixed = WORLDS[world]
+        path = (robots_dir or ROBOTS_DIR) / file_name
+        if not path.is_file():
+            raise ConfigError("world", f"a world whose URDF exists ({path} is missing)", world)
+        self.name = world
+        self.fixed_base = fixed
+        self.physics_dt_s = physics_dt_s
+        self.cid = pb.connect(pb.GUI if gui else pb.DIRECT)
+        cid = self.cid
+        pb.resetSimulation(physicsClientId=cid)
+        pb.setGravity(0.0, 0.0, -GRAVITY_M_S2, physicsClientId=cid)
+        pb.setTimeStep(physics_dt_s, physicsClientId=cid)
+        plane = pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=cid)
+        self.floor = pb.createMultiBody(0.0, plane, physicsClientId=cid)
+        self.body = pb.loadURDF(
+            str(path), [0.0, 0.0, 0.0], useFixedBase=fixed, flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=cid
+        )
+        self.base_link = pb.getBodyInfo(self.body, physicsClientId=cid)[0].decode()
+
+        joints: list[JointSpec] = []
+        for j in range(pb.getNumJoints(self.body, physicsClientId=cid)):
+            info = pb.getJointInfo(self.body, j, physicsClientId=cid)
+            if info[2] == pb.JOINT_FIXED:
+                continue
+            name = info[1].decode()
+            joints.append(JointSpec(name, j, robot_of_joint(name), float(info[10]), float(info[6]), float(info[7])))
+        self.joints: tuple[JointSpec, ...] = tuple(joints)
+        self.joint_indices = [j.index for j in joints]
+        self.joint_names = tuple(j.name for j in joints)
+        self.actuated: tuple[JointSpec, ...] = tuple(j for j in joints if j.actuated)
+        self.actuated_indices = [j.index for j in self.actuated]
+        self.actuated_names = tuple(j.name for j in self.actuated)
+        self.effort_limits = tuple(j.effort_limit for j in self.actuated)
+        #: position of each actuated joint in the all-joints arrays
+        self._actuated_slot = [self.joint_names.index(n) for n in self.actuated_names]
+        self.robots: dict[str, tuple[int, ...]] = {}
+        for i, j in enumerate(joints):
+            self.robots.setdefault(j.robot, ())
+            self.robots[j.robot] += (i,)
+
+        for link in range(-1, pb.getNumJoints(self.body, physicsClientId=cid)):
+            pb.changeDynamics(self.body, link, linearDamping=0.0, angularDamping=0.0, physicsClientId=cid)
+        for j in joints:
+            pb.changeDynamics(self.body, j.index, jointDamping=j.damping, physicsClientId=cid)
+        pb.changeDynamics(self.body, -1, linearDamping=0.0, angularDamping=0.0, physicsClientId=cid)
+        pb.setJointMotorControlArray(
+            self.body,
+            self.joint_indices,
+            pb.VELOCITY_CONTROL,
+            targetVelocities=[0.0] * len(joints),
+            forces=[j.friction for j in joints],
+            physicsClientId=cid,
+        )
+        dyn = pb.getDynamicsInfo(self.body, -1, physicsClientId=cid)
+        self._inertial_in_link = (tuple(dyn[3]), tuple(dyn[4]))
+        self._link_in_inertial = pb.invertTransform(dyn[3], dyn[4])
+        self.spawn_height_m = 0.0 if fixed else self._lowest_point_below_base()
+        self.applied = [0.0] * len(self.actuated)
+        self.initial_positions: dict[str, float] = {n: 0.0 for n in self.joint_names}
+        self.initial_base: tuple[float, float, float] = (0.0, 0.0, 0.0)
+        self.reset()
+
+    # ------------------------------------------------------------------ set-up helpers
+    def _lowest_point_below_base(self) -> float:
+        cid = self.cid
+        pb.resetBasePositionAndOrientation(self.body, [0, 0, 0], [0, 0, 0, 1], physicsClientId=cid)
+        for idx in self.joint_indices:
+            pb.resetJointState(self.body, idx, 0.0, 0.0, physicsClientId=cid)
+        self._set_base_frame(0.0, 0.0, 0.0, 0.0)
+        low = min(
+            pb.getAABB(self.body, link, physicsClientId=cid)[0][2]
+            for link in range(-1, pb.getNumJoints(self.body, physicsClientId=cid))
+        )
+        return -low
+
+    def _set_base_frame(self, x: float, y: float, z: float, theta: float) -> None:
+        """Place the root link frame (not its centre of mass) at (x, y, z) with yaw theta."""
+        orn = (0.0, 0.0, math.sin(theta / 2.0), math.cos(theta / 2.0))
+        pos, quat = pb.multiplyTransforms((x, y, z), orn, *self._inertial_in_link, physicsClientId=self.cid)
+        pb.resetBasePositionAndOrientation(self.body, pos, quat, physicsClientId=self.cid)
+        pb.resetBaseVelocity(self.body, [0, 0, 0], [0, 0, 0], physicsClientId=self.cid)
+
+    # ------------------------------------------------------------------ state
+    def set_initial_state(
+        self, joint_positions: Mapping[str, float] | None = None, base_pose: tuple[float, float, float] | None = None
+    ) -> None:
+        """Store the state :meth:`reset` returns to (and apply it now).
+
+        Raises:
+            ConfigError: A joint name the world does not have.
+        """
+        for name, value in (joint_positions or {}).items():
+            if name not in self.initial_positions:
+                raise ConfigError(f"initial_joint_positions.{name}", "a joint of " + ", ".join(self.joint_names), value)
+            self.initial_positions[name] = float(value)
+        if base_pose is not None:
+            self.initial_base = (float(base_pose[0]), float(base_pose[1]), float(base_pose[2]))
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to the initial state, at rest, with zero applied efforts."""
+        cid = self.cid
+        for spec in self.joints:
+            pb.resetJointState(self.body, spec.index, self.initial_positions[spec.name], 0.0, physicsClientId=cid)
+        if not self.fixed_base:
+            x, y, theta = self.initial_base
+            self._set_base_frame(x, y, self.spawn_height_m, theta)
+        for i in range(len(self.applied)):
+            self.applied[i] = 0.0
+
+    def step(self, efforts: Sequence[float], substeps: int = 1) -> None:
+        """Apply ``efforts`` (already clamped, one per actuated joint) for ``substeps`` physics
+        steps, re-applying them before each."""
+        cid = self.cid
+        body = self.body
+        indices = self.actuated_indices
+        forces = list(efforts)
+        self.applied[:] = forces
+        for _ in range(substeps):
+            pb.setJointMotorControlArray(body, indices, pb.TORQUE_CONTROL, forces=forces, physicsClientId=cid)
+            pb.stepSimulation(physicsClientId=cid)
+
+    def read_joints(self) -> tuple[list[float], list[float], list[float]]:
+        """Positions [rad], velocities [rad/s] and measured efforts [N·m] of every movable joint
+        (order of :attr:`joint_names`)."""
+        states = pb.getJointStates(self.body, self.joint_indices, physicsClientId=self.cid)
+        position = [s[0] for s in states]
+        velocity = [s[1] for s in states]
+        effort = [0.0] * len(states)
+        for slot, value in zip(self._actuated_slot, self.applied):
+            effort[slot] = value
+        return position, velocity, effort
+
+    def base_pose(self) -> tuple[float, float, float, float, float]:
+        """Ground truth of the root link frame (Twil: twil_base_link, the axle centre).
+
+        Returns:
+            (x [m], y [m], θ [rad], v [m/s] forward speed of the frame origin, ω [rad/s] yaw rate).
+        """
+        cid = self.cid
+        com_pos, com_orn = pb.getBasePositionAndOrientation(self.body, physicsClientId=cid)
+        lin, ang = pb.getBaseVelocity(self.body, physicsClientId=cid)
+        pos, orn = pb.multiplyTransforms(com_pos, com_orn, *self._link_in_inertial, physicsClientId=cid)
+        theta = _yaw_of(orn)
+        # velocity of the frame origin: v_com + ω × (p_origin - p_com)
+        rx, ry, rz = pos[0] - com_pos[0], pos[1] - com_pos[1], pos[2] - com_pos[2]
+        vx = lin[0] + ang[1] * rz - ang[2] * ry
+        vy = lin[1] + ang[2] * rx - ang[0] * rz
+        v = vx * math.cos(theta) + vy * math.sin(theta)
+        return pos[0], pos[1], theta, v, ang[2]
+
+    def close(self) -> None:
+        """Disconnect the physics client (idempotent)."""
+        try:
+            pb.disconnect(physicsClientId=self.cid)
+        except pb.error:
+            pass
+
+
+__all__ = ["World", "JointSpec", "WORLDS", "robot_of_joint", "ROBOTS_DIR", "GRAVITY_M_S2"]
