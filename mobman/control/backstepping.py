@@ -278,7 +278,7 @@ class BacksteppingParams(TwilBaseParams):
     lambda3: float = 6.25
     lambda4: float = 1.0
     lambda5: float = 1.0
-    singular_radius_m: float = 1e-3
+    singular_radius_m: float = 1e-4
     goal_tolerance_m: float = 0.005
     goal_tolerance_rad: float = 0.005
     brake_gain: float = 5.0

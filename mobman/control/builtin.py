@@ -1,3 +1,11 @@
 """Imports the built-in controller modules, which register their types."""
 
-from mobman.control import backstepping, effort_forward, linearization  # noqa: F401
+from mobman.control import (  # noqa: F401
+    backstepping,
+    cartesian_goal,
+    computed_torque,
+    effort_forward,
+    gravity_hold,
+    joint_trajectory,
+    linearization,
+)

@@ -1,0 +1,247 @@
+"""``computed_torque``: the WAM's computed-torque law, thesis §3.4, eq. (257).
+
+    τ = D(q) [q̈r + Kd (q̇r − q̇) + Kp (qr − q)] + h(q, q̇) + c(q)
+
+With a perfect model the error e = qr − q obeys ë + Kd ė + Kp e = 0 (259): with the defaults
+Kp = 25, Kd = 10 (``ufrgs_wam``; ωn = 5 rad/s, ζ = 1) each joint is a critically damped
+second-order system. The torque is clamped to ``effort_limits`` (then (259) no longer holds).
+
+The model is anything with ``mass_matrix(q)`` and ``nonlinear_effects(q, qd)`` (= h + c), see
+:class:`ArmDynamics`. If it also has ``rnea(q, qd, qdd)`` (inverse dynamics, = D q̈ + h + c) the law
+is evaluated as one call ``rnea(q, q̇, a)`` with a the bracket of (257) — the same value, cheaper.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from mobman.control.interface import Controller, FloatArray, JointStateView, per_joint, register_controller_type
+from mobman.errors import ControllerError, MobmanError
+from mobman.msgs.types import JointTarget
+
+__all__ = [
+    "ArmDynamics",
+    "LagrangeEulerWamModel",
+    "make_arm_model",
+    "WAM_JOINTS",
+    "ArmControllerParams",
+    "ComputedTorqueParams",
+    "ComputedTorqueController",
+    "computed_torque",
+]
+
+WAM_JOINTS: tuple[str, ...] = tuple(f"wam_joint_{i}" for i in range(1, 8))
+
+
+@runtime_checkable
+class ArmDynamics(Protocol):
+    """What the arm controllers need of a rigid-body model (τ = D q̈ + h + c, eq. 186)."""
+
+    def mass_matrix(self, q: ArrayLike) -> NDArray[np.float64]:
+        """D(q) [kg·m²], (n, n)."""
+        ...
+
+    def nonlinear_effects(self, q: ArrayLike, qd: ArrayLike) -> NDArray[np.float64]:
+        """h(q, q̇) + c(q) [N·m], (n,)."""
+        ...
+
+
+class LagrangeEulerWamModel:
+    """The thesis's Lagrange–Euler WAM dynamics (:mod:`mobman.models.wam`, eqs. 186–189) as an
+    :class:`ArmDynamics` (with ``rnea`` from one evaluation of D, h, c)."""
+
+    def __init__(self, d7: float | None = None) -> None:
+        from mobman.models import wam
+
+        self._wam = wam
+        self._d7 = wam.D7_THESIS_M if d7 is None else d7
+
+    def mass_matrix(self, q: ArrayLike) -> NDArray[np.float64]:
+        return self._wam.lagrange_euler_mass_matrix(q, self._d7)
+
+    def nonlinear_effects(self, q: ArrayLike, qd: ArrayLike) -> NDArray[np.float64]:
+        _, h, c = self._wam.lagrange_euler_dynamics(q, qd, self._d7)
+        return h + c
+
+    def gravity(self, q: ArrayLike) -> NDArray[np.float64]:
+        return self._wam.lagrange_euler_gravity(q, self._d7)
+
+    def rnea(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> NDArray[np.float64]:
+        d, h, c = self._wam.lagrange_euler_dynamics(q, qd, self._d7)
+        return d @ np.asarray(qdd, dtype=np.float64) + h + c
+
+
+def make_arm_model(kind: str) -> ArmDynamics:
+    """``pinocchio`` (:class:`mobman.models.wam_pinocchio.WamPinocchioModel` on robots/wam.urdf) or
+    ``lagrange_euler`` (:class:`LagrangeEulerWamModel`).
+
+    Raises:
+        ControllerError: Unknown kind, or the model cannot be built.
+    """
+    try:
+        if kind == "pinocchio":
+            from mobman.models.wam_pinocchio import WamPinocchioModel
+
+            return WamPinocchioModel()
+        if kind == "lagrange_euler":
+            return LagrangeEulerWamModel()
+    except (MobmanError, ImportError, OSError) as exc:
+        raise ControllerError(
+            f"cannot build the '{kind}' arm model: {exc}", hint="check robots/wam.urdf and the model modules", key="model"
+        ) from None
+    raise ControllerError(
+        f"unknown arm model '{kind}'", hint="set 'model' to 'pinocchio' or 'lagrange_euler'", key="model", got=kind
+    )
+
+
+def computed_torque(
+    model: Any, q: FloatArray, qd: FloatArray, q_r: FloatArray, qd_r: FloatArray, qdd_r: FloatArray, kp: FloatArray, kd: FloatArray
+) -> FloatArray:
+    """τ of (257) [N·m], unclamped."""
+    a = qdd_r + kd * (qd_r - qd) + kp * (q_r - q)
+    rnea = getattr(model, "rnea", None)
+    if rnea is not None:
+        return rnea(q, qd, a)
+    return model.mass_matrix(q) @ a + model.nonlinear_effects(q, qd)
+
+
+@dataclass(frozen=True)
+class ArmControllerParams:
+    """Parameters shared by the arm controllers.
+
+    Attributes:
+        joints: Joints commanded (default the WAM's seven, in order).
+        effort_limits: |τ| limit [N·m], one number or one per joint; ``None``: the WAM's
+            peak torques (:data:`mobman.models.wam.EFFORT_LIMITS_NM`) for the WAM joints.
+        model: ``pinocchio`` or ``lagrange_euler`` (ignored when a model is passed to the constructor).
+    """
+
+    joints: tuple[str, ...] = WAM_JOINTS
+    effort_limits: float | tuple[float, ...] | None = None
+    model: str = "pinocchio"
+
+
+@dataclass(frozen=True)
+class ComputedTorqueParams(ArmControllerParams):
+    """Parameters of ``computed_torque``.
+
+    Attributes:
+        kp: Proportional gain Kp [1/s²], one number or one per joint (diagonal).
+        kd: Derivative gain Kd [1/s], one number or one per joint.
+    """
+
+    kp: float | tuple[float, ...] = 25.0
+    kd: float | tuple[float, ...] = 10.0
+
+
+class ComputedTorqueController(Controller):
+    """Tracks a :class:`JointTarget` (qr, q̇r, q̈r) with (257); holds the activation pose before one.
+
+    Args:
+        name: Controller name.
+        model: The arm model to use (otherwise built from the ``model`` parameter).
+
+    Status: ``error_<joint>`` (qr − q [rad]) per joint, ``error_norm`` [rad], ``saturated``.
+    """
+
+    type_name = "computed_torque"
+    description = "WAM computed torque (thesis 257): JointTarget -> joint torques"
+    reference_type: Any = JointTarget
+    params_type: Any = ComputedTorqueParams
+    structural_params = frozenset({"joints", "model"})
+
+    def __init__(self, name: str, model: ArmDynamics | None = None) -> None:
+        super().__init__(name)
+        self._given_model = model
+        self.model: Any = model
+        n = 0
+        self._kp = self._kd = self._limits = np.zeros(n)
+        self._q_r = self._qd_r = self._qdd_r = np.zeros(n)
+
+    @property
+    def status_names(self) -> tuple[str, ...]:
+        return tuple(f"error_{j}" for j in self.joints) + ("error_norm", "saturated")
+
+    # ---- configuration -------------------------------------------------------------------
+    def _limits_for(self, p: ArmControllerParams) -> FloatArray:
+        n = len(self.joints)
+        if p.effort_limits is None:
+            if self.joints == WAM_JOINTS:
+                from mobman.models.wam import EFFORT_LIMITS_NM
+
+                return EFFORT_LIMITS_NM.astype(np.float64).copy()
+            return np.full(n, math.inf)
+        limits = per_joint(p.effort_limits, n, "effort_limits", allow_inf=True)
+        if np.any(limits <= 0.0):
+            raise ControllerError("effort_limits must be > 0", hint="give positive limits [N·m]", key="effort_limits")
+        return limits
+
+    def _gains(self, p: Any) -> None:
+        n = len(self.joints)
+        self._kp = per_joint(p.kp, n, "kp")
+        self._kd = per_joint(p.kd, n, "kd")
+        if np.any(self._kp < 0.0) or np.any(self._kd < 0.0):
+            raise ControllerError("kp and kd must be >= 0", hint="give non-negative gains", key="kp")
+
+    def on_configure(self, params: Any) -> None:
+        self.model = self._given_model if self._given_model is not None else make_arm_model(params.model)
+        self._limits = self._limits_for(params)
+        self._gains(params)
+        n = len(self.joints)
+        self._q_r, self._qd_r, self._qdd_r = np.zeros(n), np.zeros(n), np.zeros(n)
+
+    def on_parameters(self, old: Any, new: Any) -> None:
+        self._limits = self._limits_for(new)
+        self._gains(new)
+
+    def on_cleanup(self) -> None:
+        self.model = self._given_model
+
+    def on_activate(self, state: JointStateView) -> None:
+        q, _, _ = self.select(state)
+        self.hold(q)
+
+    def hold(self, q: FloatArray) -> None:
+        """Reference := (q, 0, 0)."""
+        self._q_r = np.array(q, dtype=np.float64)
+        self._qd_r = np.zeros_like(self._q_r)
+        self._qdd_r = np.zeros_like(self._q_r)
+
+    def _vector(self, values: tuple[float, ...], order: Any, what: str) -> FloatArray:
+        n = len(self.joints)
+        if not values:
+            return np.zeros(n)
+        arr = np.asarray(values, dtype=np.float64)
+        if arr.shape != (n,):
+            raise ControllerError(f"reference {what} has {arr.size} values for {n} joints", hint=f"give {n} values")
+        return arr if order is None else arr[order]
+
+    def accept_reference(self, reference: JointTarget, t_s: float, state: JointStateView) -> None:
+        order = self.joint_order(reference.names)
+        self._q_r = self._vector(reference.position, order, "position")
+        self._qd_r = self._vector(reference.velocity, order, "velocity")
+        self._qdd_r = self._vector(reference.acceleration, order, "acceleration")
+
+    # ---- the law -------------------------------------------------------------------------
+    def reference_at(self, t_s: float, q: FloatArray, qd: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """(qr, q̇r, q̈r) at ``t_s`` (override for trajectories)."""
+        return self._q_r, self._qd_r, self._qdd_r
+
+    def compute(self, tick: int, t_s: float, dt_s: float, state: JointStateView) -> tuple[FloatArray, tuple[float, ...]]:
+        q, qd, _ = self.select(state)
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
+            raise ControllerError("joint state is not finite", hint="check the state source")
+        q_r, qd_r, qdd_r = self.reference_at(t_s, q, qd)
+        tau = computed_torque(self.model, q, qd, q_r, qd_r, qdd_r, self._kp, self._kd)
+        out = np.clip(tau, -self._limits, self._limits)
+        err = q_r - q
+        status = tuple(err.tolist()) + (float(np.linalg.norm(err)), float(np.count_nonzero(out != tau)))
+        return out, status
+
+
+register_controller_type(ComputedTorqueController.type_name, ComputedTorqueController)
