@@ -1,0 +1,105 @@
+# Controllers of the stack, in the spirit of ros2_control's controller YAML.
+# Loaded and validated by mobman.control.config.load_controllers_config.
+#   type: a registered controller type (mobman.control.controller_types())
+#   robot / host: which robot's joints it commands, which controller host runs it
+#   joints: joints it claims (<joint>/effort); empty = the type's default
+#   params: the type's parameters (see each type's *Params dataclass)
+#   update_rate: Hz, divides controller_manager.update_rate (0 = every tick)
+#   fallback_controllers: activated if it fails
+#   active: start active (at most one active owner per joint)
+controller_manager:
+  update_rate: 1000
+
+twil_effort:
+  type: effort_forward
+  robot: twil
+  host: twil_ctrl
+  joints: [twil_wheel_right_joint, twil_wheel_left_joint]
+  params:
+    command_timeout_s: 0.5
+    effort_limits: 20.0
+  active: true
+
+twil_linearizing:
+  type: linearizing
+  robot: twil
+  host: twil_ctrl
+  joints: [twil_wheel_right_joint, twil_wheel_left_joint]
+  params:
+    # wheel_radius_m, half_track_m, k5..k8 default to values computed from robots/<urdf>
+    urdf: twil.urdf
+    effort_limits: 20.0
+  fallback_controllers: [twil_effort]
+
+twil_backstepping:
+  type: nonsmooth_backstepping
+  robot: twil
+  host: twil_ctrl
+  joints: [twil_wheel_right_joint, twil_wheel_left_joint]
+  params:
+    urdf: twil.urdf
+    effort_limits: 20.0
+    gamma1: 0.5
+    gamma2: 2.5
+    gamma4: 4.0
+    gamma5: 4.0
+    lambda1: 1.0
+    lambda2: 1.0
+    lambda3: 6.25
+    lambda4: 1.0
+    lambda5: 1.0
+    singular_radius_m: 1.0e-4
+    goal_tolerance_m: 0.005
+    goal_tolerance_rad: 0.005
+  fallback_controllers: [twil_effort]
+
+wam_effort:
+  type: effort_forward
+  robot: wam
+  host: wam_ctrl
+  joints: [wam_joint_1, wam_joint_2, wam_joint_3, wam_joint_4, wam_joint_5, wam_joint_6, wam_joint_7]
+  params:
+    command_timeout_s: 0.5
+    effort_limits: [77.3, 160.6, 95.6, 29.4, 11.6, 11.6, 2.7]
+
+wam_computed_torque:
+  type: computed_torque
+  robot: wam
+  host: wam_ctrl
+  params:
+    model: pinocchio
+    kp: 25.0
+    kd: 10.0
+  fallback_controllers: [wam_gravity_hold]
+
+wam_trajectory:
+  type: joint_trajectory
+  robot: wam
+  host: wam_ctrl
+  params:
+    model: pinocchio
+    kp: 25.0
+    kd: 10.0
+    max_velocity: [1.57, 1.05, 2.09, 2.09, 4.19, 4.19, 1.05]
+    max_acceleration: [2.0, 2.0, 4.0, 4.0, 8.0, 8.0, 4.0]
+    max_jerk: [20.0, 20.0, 40.0, 40.0, 80.0, 80.0, 40.0]
+  fallback_controllers: [wam_gravity_hold]
+
+wam_cartesian:
+  type: cartesian_goal
+  robot: wam
+  host: wam_ctrl
+  params:
+    model: pinocchio
+    d7_m: 0.06
+  fallback_controllers: [wam_gravity_hold]
+
+wam_gravity_hold:
+  type: gravity_hold
+  robot: wam
+  host: wam_ctrl
+  params:
+    model: pinocchio
+    natural_frequency_rad_s: 10.0
+    damping_ratio: 1.0
+  active: true
