@@ -42,7 +42,7 @@ def bus_args(config: BusConfig) -> list[str]:
     return args
 
 
-@dataclass
+@dataclass(eq=False)
 class ServiceProcess:
     """One child process.
 

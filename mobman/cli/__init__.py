@@ -1,0 +1,32 @@
+"""The ``mobman`` command line (in the style of ``ros2 control …`` and ``ros2 bag …``)."""
+
+from __future__ import annotations
+
+import sys
+
+import typer
+
+from mobman.errors import MobmanError
+
+app = typer.Typer(
+    name="mobman",
+    help="Control stack for the Twil + Barrett WAM mobile manipulator over Zenoh.",
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    add_completion=False,
+)
+# Command groups: each module exposes register(app). One line per module.
+from mobman.cli import bus_cmds, model, schemas_cmd  # noqa: E402
+
+bus_cmds.register(app)
+schemas_cmd.register(app)
+model.register(app)
+
+
+def main() -> None:
+    """Console-script entry point: MobmanErrors become a one-line message and exit code 1."""
+    try:
+        app()
+    except MobmanError as exc:
+        typer.secho(f"error: {exc}", fg="red", err=True)
+        sys.exit(1)

@@ -1,0 +1,3 @@
+from mobman.cli import main
+
+main()
