@@ -13,8 +13,9 @@ smooth); otherwise the measured q, q̇ with zero acceleration.
 Default limits (WAM): velocity = the WAM's joint velocity limits 1.57, 1.05, 2.09, 2.09, 4.19,
 4.19, 1.05 rad/s; acceleration 2, 2, 4, 4, 8, 8, 4 rad/s²; jerk 10× the acceleration [rad/s³].
 With these, the move home (0, −2, 0, 3.1, 0, 0, 0) → initial (0, 0.75, 0, 1.5, 0, 0.9, 0) takes
-3.24 s and its inverse-dynamics torques stay within 21 % of the WAM's peak torques
-(``benchmarks/controllers.py`` prints the check).
+3.24 s and its inverse-dynamics torques stay within 17 % of the WAM's peak torques (joint 4;
+joint 2 at 15 %, mostly gravity; ``benchmarks/controllers.py`` prints the check). The thesis's
+0.05 rad steps (§5.6) need no trajectory; these limits are for large moves.
 """
 
 from __future__ import annotations
