@@ -93,12 +93,12 @@ def test_backstepping_u_converges_to_eta() -> None:
 
 @pytest.mark.parametrize("goal", GOALS)
 def test_backstepping_lyapunov_never_increases(goal: tuple[float, float, float]) -> None:
-    """V1 (228) is non-increasing at every 1 ms sample (tolerance 1e-9 of V1(0): the ZOH and the
-    O(alpha psi) step when the singular ball is entered)."""
+    """V1 (228) is non-increasing at every 1 ms sample (tolerance 1e-12 of V1(0): rounding, the
+    zero-order hold and the tiny step when the singular ball is entered)."""
     _, log = closed_loop(goal, 15.0, {"goal_tolerance_m": 0.0, "goal_tolerance_rad": 0.0})
     v1 = log["V1"]
     assert v1[0] > 0.0
-    assert np.max(np.diff(v1)) <= 1e-9 * v1[0]
+    assert np.max(np.diff(v1)) <= 1e-12 * v1[0]
     assert v1[-1] < 1e-3 * v1[0]
 
 
