@@ -129,8 +129,12 @@ class SimService:
             pub = bus.publisher(self.keys.joint_states(robot), JointState)
             names = tuple(w.joint_names[i] for i in slots)
             self._robots.append((robot, pub, None if slots == all_slots else slots, names))
-        self._clock_pub = bus.publisher(self.keys.clock(), Clock)
-        self._truth_pub = None if w.fixed_base else bus.publisher(self.keys.ground_truth("twil"), BasePose)
+        # Clock and ground truth are batched (express=False): an express put costs ~20 µs, a batched
+        # one ~2 µs, and nothing waits on these topics within the tick.
+        self._clock_pub = bus.publisher(self.keys.clock(), Clock, express=False)
+        self._truth_pub = (
+            None if w.fixed_base else bus.publisher(self.keys.ground_truth("twil"), BasePose, express=False)
+        )
         self._activity_pub = bus.publisher(self.keys.activity("sim"), ActivityEvent, express=False)
         self._commands = bus.subscriber(self.keys.effort_command("*", "*"), JointEffortCommand, mode="queue")
         self._queryables = []
