@@ -4,6 +4,7 @@ from mobman.msgs.base import Message, message_types, type_for_schema
 from mobman.msgs.codec import decode, decode_any, encode, encoding_for, schema_of_encoding
 from mobman.msgs.types import *  # noqa: F401,F403
 from mobman.msgs.sim import *  # noqa
+from mobman.msgs.player import *  # noqa
 from mobman.msgs.types import __dict__ as _types_dict
 
 __all__ = [
