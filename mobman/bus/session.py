@@ -113,11 +113,11 @@ class Publisher(Generic[M]):
         self.sent += 1
 
     def put_raw(self, payload: bytes, encoding: str | None = None) -> None:
-        """Publish raw bytes (recorder replay and fault-injection tests); no validation."""
-        if encoding is None:
-            self._publisher.put(payload)
-        else:
-            self._publisher.put(payload, encoding=zenoh.Encoding(encoding))
+        """Publish raw bytes (recorder replay and fault-injection tests); no validation.
+
+        ``encoding=None`` sends the bytes with no schema at all (``zenoh/bytes``).
+        """
+        self._publisher.put(payload, encoding=zenoh.Encoding(encoding) if encoding else zenoh.Encoding.ZENOH_BYTES)
         self.sent += 1
 
     def close(self) -> None:
@@ -521,13 +521,38 @@ class Bus:
                     error = Error(code="malformed_reply", message=exc.message)
             else:
                 err = reply.err
+                raw = err.payload.to_bytes()
+                if codec.schema_of_encoding(str(err.encoding)) != Error.schema_name:
+                    if raw == b"Timeout":  # zenoh's own end-of-query marker
+                        continue
+                    error = Error(code="remote", message=raw.decode("utf-8", "replace")[:4000])
+                    continue
                 try:
-                    error = codec.decode(err.payload.to_bytes(), Error, key_expr=key_expr)
-                except MessageError:
-                    error = Error(code="remote", message=err.payload.to_bytes().decode("utf-8", "replace")[:4000])
+                    error = codec.decode(raw, Error, key_expr=key_expr)
+                except MessageError as exc:
+                    self.rejects.reject(key_expr, exc.message)
+                    error = Error(code="malformed_reply", message=exc.message)
         if error is not None:
             return error
         raise QueryTimeout(key_expr, timeout_s)
+
+    def query_raw(
+        self, key_expr: str, payload: bytes, encoding: str | None, *, timeout_s: float = 2.0
+    ) -> list[tuple[bool, bytes, str]]:
+        """Send raw bytes as a query (fault injection, tools); returns (ok, payload, encoding) per reply."""
+        kwargs: dict[str, Any] = {"payload": payload, "timeout": timeout_s}
+        if encoding is not None:
+            kwargs["encoding"] = zenoh.Encoding(encoding)
+        out = []
+        for reply in self.session.get(key_expr, **kwargs):
+            if reply.ok is not None:
+                out.append((True, reply.ok.payload.to_bytes(), str(reply.ok.encoding)))
+            else:
+                raw = reply.err.payload.to_bytes()
+                if raw == b"Timeout" and codec.schema_of_encoding(str(reply.err.encoding)) != Error.schema_name:
+                    continue
+                out.append((False, raw, str(reply.err.encoding)))
+        return out
 
     def call(self, key_expr: str, request: Message, reply_type: type[R], *, timeout_s: float = 2.0) -> R:
         """Like :meth:`query` but raises :class:`RemoteError` on an Error reply."""

@@ -501,6 +501,28 @@ class ActivityEvent(Message, frozen=True):
     details: dict[Name, Text] = {}
 
 
+class Counters(Message, frozen=True):
+    """Named counters of a service (received, rejected, dropped …), the reply of ``stats`` queries.
+
+    Attributes:
+        source: Service that counts.
+        names: Counter names.
+        values: Counter values.
+    """
+
+    source: Name
+    names: Names
+    values: Annotated[tuple[int, ...], msgspec.Meta(max_length=MAX_ARRAY_LEN)]
+
+    def __post_init__(self) -> None:
+        if len(self.values) != len(self.names):
+            raise ValueError(f"values has {len(self.values)} elements for {len(self.names)} names")
+
+    def as_dict(self) -> dict[str, int]:
+        """The counters as a mapping."""
+        return dict(zip(self.names, self.values))
+
+
 class Error(Message, frozen=True):
     """Error reply to a query.
 
