@@ -27,7 +27,8 @@ Names = Annotated[tuple[Name, ...], msgspec.Meta(max_length=MAX_ARRAY_LEN)]
 Floats = Annotated[tuple[float, ...], msgspec.Meta(max_length=MAX_ARRAY_LEN)]
 Tick = Annotated[int, msgspec.Meta(ge=-1, le=2**62)]
 StampNs = Annotated[int, msgspec.Meta(ge=0, le=2**63 - 1)]
-ParamValue = float | int | bool | str | Floats
+#: A parameter value: a scalar, or a list of numbers and/or strings (gains per joint, joint names).
+ParamValue = float | int | bool | str | Annotated[tuple[float | str, ...], msgspec.Meta(max_length=MAX_ARRAY_LEN)]
 
 LifecycleState = Literal["unconfigured", "inactive", "active", "finalized", "dead"]
 Strictness = Literal["STRICT", "BEST_EFFORT"]
