@@ -1,0 +1,6 @@
+"""``python -m services.wam_ctrl [--config FILE] [--activate NAME …] [bus options]``."""
+
+from services.wam_ctrl.service import cli_app
+
+if __name__ == "__main__":
+    cli_app(prog_name="python -m services.wam_ctrl")
