@@ -1,0 +1,287 @@
+"""The recording loop: subscribe to key expressions, validate every sample, write its payload
+bytes exactly as received to MCAP, count lost messages per channel, flush periodically.
+"""
+
+from __future__ import annotations
+
+import logging
+import re
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+from mobman import CONFIG_DIR, ROBOTS_DIR
+from mobman.bus import Bus, Subscriber
+from mobman.errors import MessageError
+from mobman.msgs import BasePose, codec
+from mobman.record.lost import LostCounter, counter_of
+from mobman.record.writer import Attachment, McapRecordWriter, attachment_from_file
+from mobman.viz import foxglove
+
+log = logging.getLogger("mobman.record")
+
+
+@dataclass(frozen=True, slots=True)
+class RawReceived:
+    """A validated sample together with its payload bytes as received.
+
+    Attributes:
+        key_expr: Key expression.
+        schema_name: Schema name from the sample's encoding.
+        payload: Bytes as received.
+        message: The decoded, validated message.
+        receive_wall_ns: ``time.time_ns()`` in the Zenoh callback.
+    """
+
+    key_expr: str
+    schema_name: str
+    payload: bytes
+    message: Any
+    receive_wall_ns: int
+
+
+class RawSubscriber(Subscriber):  # type: ignore[type-arg]
+    """A queue subscriber accepting any registered type that also keeps the raw payload.
+
+    It reuses :class:`mobman.bus.Subscriber`'s callback and queue (the callback only copies) and
+    validates in the consumer's thread; invalid samples are rejected and counted by the bus.
+    """
+
+    def __init__(self, bus: Bus, key_expr: str, depth: int = 1_000_000) -> None:
+        super().__init__(bus, key_expr, None, "queue", depth)
+        bus._closables.append(self)  # noqa: SLF001 - closed with the bus like every subscriber
+
+    def _decode(self, item: tuple[str, bytes, str, int, int]) -> RawReceived | None:  # type: ignore[override]
+        key_expr, payload, encoding, _receive_ns, receive_wall_ns = item
+        schema = codec.schema_of_encoding(encoding)
+        if len(payload) > 4 * 1024 * 1024:
+            self._rejects.reject(key_expr, f"payload of {len(payload)} bytes too large")
+            return None
+        try:
+            message = codec.decode_any(payload, schema, key_expr=key_expr)
+        except MessageError as exc:
+            self._rejects.reject(key_expr, exc.message)
+            return None
+        self.accepted += 1
+        return RawReceived(key_expr, schema, payload, message, receive_wall_ns)
+
+
+def default_attachments(extra: Sequence[Path] = ()) -> list[Attachment]:
+    """The robots' URDFs, ``config/`` files and any extra files (stack configuration) in use."""
+    files = sorted(ROBOTS_DIR.glob("*.urdf")) + sorted(p for p in CONFIG_DIR.glob("*") if p.is_file())
+    out = [attachment_from_file(p, f"robots/{p.name}") for p in files if p.parent == ROBOTS_DIR]
+    out += [attachment_from_file(p, f"config/{p.name}") for p in files if p.parent == CONFIG_DIR]
+    out += [attachment_from_file(Path(p), f"config/{Path(p).name}") for p in extra]
+    return out
+
+
+@dataclass
+class RecorderStats:
+    """Counters of a recording.
+
+    Attributes:
+        messages: Messages written (received ones; Foxglove copies not included).
+        by_key: Messages per key expression.
+        lost: Lost messages per key expression (gaps in ticks).
+        excluded: Samples dropped by the exclude pattern.
+        rejected: Samples the bus rejected as invalid.
+        dropped: Samples dropped because the receive queue was full.
+        wall_s: Recording time [s].
+    """
+
+    messages: int = 0
+    by_key: dict[str, int] = field(default_factory=dict)
+    lost: dict[str, int] = field(default_factory=dict)
+    excluded: int = 0
+    rejected: int = 0
+    dropped: int = 0
+    wall_s: float = 0.0
+
+    @property
+    def lost_total(self) -> int:
+        """All lost messages."""
+        return sum(self.lost.values())
+
+
+class Recorder:
+    """Records key expressions of a bus into a :class:`McapRecordWriter`.
+
+    Args:
+        bus: Open bus.
+        writer: Where messages go.
+        key_exprs: Key expressions; relative ones are under the bus prefix (``twil/joint_states``);
+            empty = everything under the prefix (``-a``).
+        exclude: Regular expression; matching key expressions are not recorded.
+        foxglove_copies: Also write BasePose as ``foxglove.PoseInFrame``/``FrameTransform``.
+    """
+
+    def __init__(
+        self,
+        bus: Bus,
+        writer: McapRecordWriter,
+        key_exprs: Sequence[str] = (),
+        *,
+        exclude: str | None = None,
+        foxglove_copies: bool = True,
+    ) -> None:
+        self.bus = bus
+        self.writer = writer
+        prefix = bus.prefix + "/"
+        keys = [k if k.startswith(prefix) or k == bus.prefix else bus.key(k) for k in key_exprs] or [bus.key("**")]
+        self.key_exprs = keys
+        self.exclude = re.compile(exclude) if exclude else None
+        self.foxglove_copies = foxglove_copies
+        self.lost = LostCounter()
+        self.stats = RecorderStats()
+        self.subscribers = [RawSubscriber(bus, k) for k in keys]
+        self._pose_topics: dict[str, tuple[str, str]] = {}
+
+    def _write(self, item: RawReceived) -> None:
+        key = item.key_expr
+        if self.exclude is not None and self.exclude.search(key):
+            self.stats.excluded += 1
+            return
+        message = item.message
+        stamp = getattr(message, "stamp_ns", None)
+        publish_ns = stamp if stamp is not None else item.receive_wall_ns
+        self.writer.write(key, item.schema_name, item.payload, item.receive_wall_ns, publish_ns)
+        by_key = self.stats.by_key
+        by_key[key] = by_key.get(key, 0) + 1
+        self.stats.messages += 1
+        self.lost.add(key, counter_of(message))
+        if self.foxglove_copies and type(message) is BasePose:
+            topics = self._pose_topics.get(key)
+            if topics is None:
+                topics = self._pose_topics[key] = foxglove.derived_topics(key)
+            self.writer.write(topics[0], foxglove.POSE_IN_FRAME, foxglove.pose_in_frame(message), item.receive_wall_ns, publish_ns)
+            self.writer.write(topics[1], foxglove.FRAME_TRANSFORM, foxglove.frame_transform(message), item.receive_wall_ns, publish_ns)
+
+    def pump(self, timeout_s: float = 0.05) -> int:
+        """Write everything waiting (waiting up to ``timeout_s`` for the first); flush if due."""
+        n = 0
+        subs = self.subscribers
+        if len(subs) == 1:
+            item = subs[0].recv(timeout_s)
+            while item is not None:
+                self._write(item)  # type: ignore[arg-type]
+                n += 1
+                if n % 4096 == 0:
+                    self.writer.maybe_flush()
+                item = subs[0].recv(0.0)
+        else:
+            for sub in subs:
+                item = sub.recv(0.0)
+                while item is not None:
+                    self._write(item)  # type: ignore[arg-type]
+                    n += 1
+                    item = sub.recv(0.0)
+            if n == 0:
+                time.sleep(min(timeout_s, 0.005))
+        self.writer.maybe_flush()
+        return n
+
+    def run(self, stop: threading.Event, *, duration_s: float = 0.0, max_messages: int = 0) -> RecorderStats:
+        """Record until ``stop`` is set (or ``duration_s`` passed, or ``max_messages`` written)."""
+        start = time.monotonic()
+        while not stop.is_set():
+            self.pump(0.05)
+            if duration_s and time.monotonic() - start >= duration_s:
+                break
+            if max_messages and self.stats.messages >= max_messages:
+                break
+        self.pump(0.0)
+        self.stats.wall_s = time.monotonic() - start
+        return self.update_stats()
+
+    def update_stats(self) -> RecorderStats:
+        """Refresh the lost/rejected/dropped counters."""
+        self.stats.lost = self.lost.lost()
+        self.stats.rejected = self.bus.rejects.total
+        self.stats.dropped = sum(s.dropped for s in self.subscribers)
+        return self.stats
+
+    def final_metadata(self) -> dict[str, dict[str, str]]:
+        """Metadata records written at a clean end."""
+        s = self.update_stats()
+        return {
+            "mobman.lost": {k: str(v) for k, v in s.lost.items()},
+            "mobman.counts": {
+                **{k: str(v) for k, v in sorted(s.by_key.items())},
+                "_total": str(s.messages),
+                "_rejected": str(s.rejected),
+                "_dropped": str(s.dropped),
+                "_excluded": str(s.excluded),
+            },
+        }
+
+    def close(self) -> list[Path]:
+        """Finish the file(s) with the final counts."""
+        for sub in self.subscribers:
+            sub.close()
+        return self.writer.close(self.final_metadata())
+
+
+def recording_metadata(bus: Bus, key_exprs: Sequence[str]) -> dict[str, str]:
+    """The ``mobman.recording`` metadata: prefix, key expressions, start time, versions."""
+    import mobman
+
+    return {
+        "prefix": bus.prefix,
+        "key_exprs": ",".join(key_exprs),
+        "start_wall_ns": str(time.time_ns()),
+        "mobman_version": mobman.__version__,
+        "log_time": "receive time, ns since the Unix epoch",
+        "publish_time": "message stamp_ns (simulation time) when present, else receive time",
+    }
+
+
+__all__ = ["Recorder", "RecorderStats", "RawSubscriber", "RawReceived", "default_attachments", "recording_metadata"]
+
+
+def run_recording(
+    bus: Bus,
+    output: str | Path,
+    key_exprs: Sequence[str] = (),
+    *,
+    exclude: str | None = None,
+    split_size_bytes: int = 0,
+    split_duration_s: float = 0.0,
+    flush_period_s: float = 0.5,
+    compression: str = "zstd",
+    extra_attachments: Sequence[Path] = (),
+    stop: threading.Event | None = None,
+    duration_s: float = 0.0,
+    max_messages: int = 0,
+    ready: Callable[[Recorder], None] | None = None,
+) -> tuple[RecorderStats, list[Path]]:
+    """Record until ``stop`` (or the limits); the body of ``mobman bag record`` and of the
+    ``recorder`` service. Declares the liveliness token ``<prefix>/alive/recorder``.
+
+    Returns:
+        The counters and the files written.
+    """
+    stop = stop or threading.Event()
+    keys = list(key_exprs)
+    writer = McapRecordWriter(
+        output,
+        split_size_bytes=split_size_bytes,
+        split_duration_s=split_duration_s,
+        flush_period_s=flush_period_s,
+        compression=compression,
+        attachments=default_attachments(extra_attachments),
+        metadata=recording_metadata(bus, keys or [bus.key("**")]),
+    )
+    recorder = Recorder(bus, writer, keys, exclude=exclude)
+    bus.liveliness_token(bus.key("alive", "recorder"))
+    if ready is not None:
+        ready(recorder)
+    try:
+        stats = recorder.run(stop, duration_s=duration_s, max_messages=max_messages)
+    finally:
+        paths = recorder.close()
+    return stats, paths
+
+
+__all__ += ["run_recording"]

@@ -1,0 +1,289 @@
+"""MCAP writer of mobman recordings: ``json`` messages, ``jsonschema`` schemas, key-expression
+channels, attachments, periodic flushes and splitting by size or duration.
+
+Conventions of a mobman MCAP file (see ``mobman/record/README.md``):
+
+- one channel per key expression: ``topic`` = the key expression, ``message_encoding`` =
+  ``json``, metadata ``{"key_expr": …, "message_type": "mobman.JointState"}``;
+- one schema per message type: ``name`` = the schema name (``mobman.JointState``, or a Foxglove
+  name such as ``foxglove.PoseInFrame``), ``encoding`` = ``jsonschema``, ``data`` = the text of
+  ``schemas/<name>.json``;
+- ``log_time`` = receive time (wall clock, ns since the Unix epoch), ``publish_time`` = the
+  message's own ``stamp_ns`` (simulation time) when it has one, else the receive time;
+- ``sequence`` = per-channel message counter from 1;
+- attachments: the URDFs and configuration files in use; metadata record ``mobman.recording``
+  at the start and ``mobman.lost`` / ``mobman.counts`` at a clean end.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any
+
+from mcap.writer import CompressionType, Writer
+
+from mobman import SCHEMAS_DIR
+from mobman.errors import MobmanError
+
+#: Message encoding of every channel.
+MESSAGE_ENCODING = "json"
+#: Schema encoding of every schema.
+SCHEMA_ENCODING = "jsonschema"
+#: MCAP profile written in the header ('' = no ROS profile).
+PROFILE = ""
+LIBRARY = "mobman-record"
+
+
+class RecordingError(MobmanError):
+    """A recording could not be written or read."""
+
+
+def schema_text(schema_name: str, schemas_dir: Path = SCHEMAS_DIR) -> bytes:
+    """The JSON Schema text of ``schema_name``: ``schemas/<name>.json``, else generated from the
+    registered message type, else a Foxglove schema from :mod:`mobman.viz.foxglove`.
+
+    Raises:
+        RecordingError: No schema is known under that name.
+    """
+    path = schemas_dir / f"{schema_name}.json"
+    if path.exists():
+        return path.read_bytes()
+    from mobman.msgs import type_for_schema
+    from mobman.msgs.schema import render
+
+    message_type = type_for_schema(schema_name)
+    if message_type is not None:
+        return render(message_type).encode()
+    if schema_name.startswith("foxglove."):
+        from mobman.viz.foxglove import FOXGLOVE_SCHEMAS
+
+        if schema_name in FOXGLOVE_SCHEMAS:
+            return json.dumps(FOXGLOVE_SCHEMAS[schema_name], indent=2).encode()
+    raise RecordingError(
+        f"no schema named {schema_name!r}",
+        hint="record only registered message types (mobman schemas --write) or known foxglove.* types",
+    )
+
+
+@dataclass
+class Attachment:
+    """A file stored in every part of a recording.
+
+    Attributes:
+        name: Name in the file (e.g. ``robots/twil_wam.urdf``).
+        media_type: MIME type.
+        data: Contents.
+    """
+
+    name: str
+    media_type: str
+    data: bytes
+
+
+def attachment_from_file(path: Path, name: str | None = None) -> Attachment:
+    """An :class:`Attachment` with the contents of ``path`` (media type from the suffix)."""
+    media = {
+        ".urdf": "application/xml",
+        ".xml": "application/xml",
+        ".yaml": "application/yaml",
+        ".yml": "application/yaml",
+        ".toml": "application/toml",
+        ".json": "application/json",
+    }.get(path.suffix.lower(), "text/plain")
+    return Attachment(name or path.name, media, path.read_bytes())
+
+
+@dataclass
+class _Part:
+    path: Path
+    stream: IO[bytes]
+    writer: Writer
+    schema_ids: dict[str, int] = field(default_factory=dict)
+    channel_ids: dict[str, int] = field(default_factory=dict)
+    bytes_written: int = 0
+    first_log_time: int = -1
+
+
+class McapRecordWriter:
+    """Writes one recording, possibly split in several MCAP files.
+
+    Args:
+        path: File of the first part (``run.mcap``); later parts are ``run_1.mcap``, ``run_2.mcap`` …
+        split_size_bytes: Start a new part when a part reaches this many bytes (0 = never).
+        split_duration_s: Start a new part when a part spans this much log time (0 = never).
+        flush_period_s: Close the chunk in progress and flush to the OS at least this often, so a
+            killed writer loses at most about this much (0 = only when a chunk is full).
+        chunk_size: Target uncompressed chunk size [bytes].
+        compression: ``zstd``, ``lz4`` or ``none``.
+        attachments: Stored in every part.
+        metadata: Name → string map stored as the ``mobman.recording`` metadata of every part.
+        schemas_dir: Where the schema texts are read from.
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        *,
+        split_size_bytes: int = 0,
+        split_duration_s: float = 0.0,
+        flush_period_s: float = 0.5,
+        chunk_size: int = 1 << 20,
+        compression: str = "zstd",
+        attachments: list[Attachment] | None = None,
+        metadata: dict[str, str] | None = None,
+        schemas_dir: Path = SCHEMAS_DIR,
+    ) -> None:
+        self.base_path = Path(path)
+        if self.base_path.suffix != ".mcap":
+            raise RecordingError(f"{path} does not end in .mcap", hint="name the output FILE.mcap")
+        self.split_size_bytes = split_size_bytes
+        self.split_duration_ns = int(split_duration_s * 1e9)
+        self.flush_period_ns = int(flush_period_s * 1e9)
+        self.chunk_size = chunk_size
+        try:
+            self.compression = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}[
+                compression
+            ]
+        except KeyError:
+            raise RecordingError(f"unknown compression {compression!r}", hint="use zstd, lz4 or none") from None
+        self.attachments = list(attachments or [])
+        self.metadata = dict(metadata or {})
+        self.schemas_dir = schemas_dir
+        self._schema_texts: dict[str, bytes] = {}
+        self._sequences: dict[str, int] = {}
+        self.paths: list[Path] = []
+        self.messages = 0
+        self._last_flush_ns = time.monotonic_ns()
+        self._part: _Part | None = None
+        self._open_part()
+
+    # -- parts
+    def _part_path(self, index: int) -> Path:
+        if index == 0:
+            return self.base_path
+        return self.base_path.with_name(f"{self.base_path.stem}_{index}{self.base_path.suffix}")
+
+    def _open_part(self) -> None:
+        path = self._part_path(len(self.paths))
+        path.parent.mkdir(parents=True, exist_ok=True)
+        stream = open(path, "wb")
+        writer = Writer(stream, chunk_size=self.chunk_size, compression=self.compression)
+        writer.start(profile=PROFILE, library=LIBRARY)
+        part = _Part(path, stream, writer)
+        now = time.time_ns()
+        for att in self.attachments:
+            writer.add_attachment(create_time=now, log_time=now, name=att.name, media_type=att.media_type, data=att.data)
+        if self.metadata:
+            writer.add_metadata("mobman.recording", {**self.metadata, "part": str(len(self.paths))})
+        stream.flush()
+        self.paths.append(path)
+        self._part = part
+
+    def _close_part(self, final_metadata: dict[str, dict[str, str]] | None = None) -> None:
+        part = self._part
+        if part is None:
+            return
+        for name, data in (final_metadata or {}).items():
+            part.writer.add_metadata(name, data)
+        part.writer.finish()
+        part.stream.close()
+        self._part = None
+
+    # -- channels
+    def _schema(self, part: _Part, schema_name: str) -> int:
+        sid = part.schema_ids.get(schema_name)
+        if sid is None:
+            text = self._schema_texts.get(schema_name)
+            if text is None:
+                text = self._schema_texts[schema_name] = schema_text(schema_name, self.schemas_dir)
+            sid = part.schema_ids[schema_name] = part.writer.register_schema(
+                name=schema_name, encoding=SCHEMA_ENCODING, data=text
+            )
+        return sid
+
+    def _channel(self, part: _Part, key_expr: str, schema_name: str) -> int:
+        channel_key = key_expr + "\0" + schema_name
+        cid = part.channel_ids.get(channel_key)
+        if cid is None:
+            sid = self._schema(part, schema_name)
+            cid = part.channel_ids[channel_key] = part.writer.register_channel(
+                topic=key_expr,
+                message_encoding=MESSAGE_ENCODING,
+                schema_id=sid,
+                metadata={"key_expr": key_expr, "message_type": schema_name},
+            )
+        return cid
+
+    # -- data
+    def write(self, key_expr: str, schema_name: str, payload: bytes, log_time_ns: int, publish_time_ns: int) -> None:
+        """Append one message (payload bytes exactly as received).
+
+        Args:
+            key_expr: Key expression it arrived on (the channel's topic).
+            schema_name: Its type (``mobman.JointState``).
+            payload: JSON bytes.
+            log_time_ns: Receive time [ns since the Unix epoch].
+            publish_time_ns: The message's own stamp [ns] (or the receive time).
+        """
+        part = self._part
+        assert part is not None, "writer is closed"
+        if part.first_log_time < 0:
+            part.first_log_time = log_time_ns
+        elif (self.split_duration_ns and log_time_ns - part.first_log_time >= self.split_duration_ns) or (
+            self.split_size_bytes and part.bytes_written >= self.split_size_bytes
+        ):
+            self._close_part()
+            self._open_part()
+            part = self._part
+            assert part is not None
+            part.first_log_time = log_time_ns
+        cid = self._channel(part, key_expr, schema_name)
+        seq = self._sequences.get(key_expr, 0) + 1
+        self._sequences[key_expr] = seq
+        part.writer.add_message(channel_id=cid, log_time=log_time_ns, data=payload, publish_time=publish_time_ns, sequence=seq)
+        part.bytes_written += len(payload) + 31
+        self.messages += 1
+
+    def maybe_flush(self, now_ns: int | None = None) -> bool:
+        """Flush if ``flush_period_s`` passed since the last flush; True if it flushed."""
+        now_ns = time.monotonic_ns() if now_ns is None else now_ns
+        if self.flush_period_ns and now_ns - self._last_flush_ns >= self.flush_period_ns:
+            self.flush()
+            return True
+        return False
+
+    def flush(self) -> None:
+        """Close the chunk in progress and hand everything to the OS."""
+        if self._part is not None:
+            self._part.writer.flush()
+            self._part.bytes_written = self._part.stream.tell()
+        self._last_flush_ns = time.monotonic_ns()
+
+    def close(self, final_metadata: dict[str, dict[str, str]] | None = None) -> list[Path]:
+        """Finish the last part (summary, indexes, statistics); returns every part's path.
+
+        Args:
+            final_metadata: Metadata records (name → string map) written at the end of the last part.
+        """
+        self._close_part(final_metadata)
+        return list(self.paths)
+
+    def __enter__(self) -> "McapRecordWriter":
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+
+__all__ = [
+    "McapRecordWriter",
+    "Attachment",
+    "attachment_from_file",
+    "schema_text",
+    "RecordingError",
+    "MESSAGE_ENCODING",
+    "SCHEMA_ENCODING",
+]

@@ -1,0 +1,166 @@
+"""Foxglove well-known types for the base pose: ``foxglove.PoseInFrame`` and
+``foxglove.FrameTransform`` (JSON encoding), so a mobman MCAP opens usefully in Foxglove.
+
+Foxglove recognises a schema by its exact name; the JSON Schema texts below are written from
+Foxglove's published field lists (timestamp {sec, nsec}; frame_id; pose {position {x, y, z},
+orientation {x, y, z, w}}; parent_frame_id, child_frame_id, translation, rotation).
+The base pose is planar: z = 0 and the orientation is a rotation about z by θ.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import msgspec
+
+from mobman.msgs import BasePose
+
+POSE_IN_FRAME = "foxglove.PoseInFrame"
+FRAME_TRANSFORM = "foxglove.FrameTransform"
+
+
+def _number(description: str) -> dict[str, Any]:
+    return {"type": "number", "description": description}
+
+
+def _time(description: str) -> dict[str, Any]:
+    return {
+        "type": "object",
+        "title": "time",
+        "properties": {
+            "sec": {"type": "integer", "minimum": 0},
+            "nsec": {"type": "integer", "minimum": 0, "maximum": 999_999_999},
+        },
+        "description": description,
+    }
+
+
+def _vector3(description: str) -> dict[str, Any]:
+    return {
+        "title": "foxglove.Vector3",
+        "description": description,
+        "type": "object",
+        "properties": {
+            "x": _number("x coordinate length"),
+            "y": _number("y coordinate length"),
+            "z": _number("z coordinate length"),
+        },
+    }
+
+
+def _quaternion(description: str) -> dict[str, Any]:
+    return {
+        "title": "foxglove.Quaternion",
+        "description": description,
+        "type": "object",
+        "properties": {
+            "x": _number("x value"),
+            "y": _number("y value"),
+            "z": _number("z value"),
+            "w": _number("w value"),
+        },
+    }
+
+
+def _root(title: str, description: str, properties: dict[str, Any]) -> dict[str, Any]:
+    return {
+        "title": title,
+        "description": description,
+        "$comment": "Foxglove well-known schema (https://docs.foxglove.dev/docs/visualization/message-schemas), written by mobman",
+        "type": "object",
+        "properties": properties,
+    }
+
+
+FOXGLOVE_SCHEMAS: dict[str, dict[str, Any]] = {
+    POSE_IN_FRAME: _root(
+        POSE_IN_FRAME,
+        "A timestamped pose for an object or reference frame in 3D space",
+        {
+            "timestamp": _time("Timestamp of pose"),
+            "frame_id": {"type": "string", "description": "Frame of reference for pose position and orientation"},
+            "pose": {
+                "title": "foxglove.Pose",
+                "description": "Pose in 3D space",
+                "type": "object",
+                "properties": {
+                    "position": _vector3("Point denoting position in 3D space"),
+                    "orientation": _quaternion("Quaternion denoting orientation in 3D space"),
+                },
+            },
+        },
+    ),
+    FRAME_TRANSFORM: _root(
+        FRAME_TRANSFORM,
+        "A transform between two reference frames in 3D space",
+        {
+            "timestamp": _time("Timestamp of transform"),
+            "parent_frame_id": {"type": "string", "description": "Name of the parent frame"},
+            "child_frame_id": {"type": "string", "description": "Name of the child frame"},
+            "translation": _vector3("Translation component of the transform"),
+            "rotation": _quaternion("Rotation component of the transform"),
+        },
+    ),
+}
+
+_encoder = msgspec.json.Encoder()
+
+
+def timestamp(stamp_ns: int) -> dict[str, int]:
+    """Foxglove ``time`` of a stamp [ns]."""
+    sec, nsec = divmod(int(stamp_ns), 1_000_000_000)
+    return {"sec": sec, "nsec": nsec}
+
+
+def yaw_quaternion(theta_rad: float) -> dict[str, float]:
+    """Unit quaternion (x, y, z, w) of a rotation by ``theta_rad`` about z."""
+    return {"x": 0.0, "y": 0.0, "z": math.sin(0.5 * theta_rad), "w": math.cos(0.5 * theta_rad)}
+
+
+def child_frame(pose: BasePose) -> str:
+    """Frame the base pose places: ``<robot>_base_link`` in ``world`` (ground truth, matching
+    the URDF's root link), ``<robot>_base_link_<frame>`` in any other frame (odometry)."""
+    return f"{pose.robot}_base_link" if pose.frame == "world" else f"{pose.robot}_base_link_{pose.frame}"
+
+
+def pose_in_frame(pose: BasePose) -> bytes:
+    """``foxglove.PoseInFrame`` JSON of a planar base pose."""
+    return _encoder.encode(
+        {
+            "timestamp": timestamp(pose.stamp_ns),
+            "frame_id": pose.frame,
+            "pose": {"position": {"x": pose.x_m, "y": pose.y_m, "z": 0.0}, "orientation": yaw_quaternion(pose.theta_rad)},
+        }
+    )
+
+
+def frame_transform(pose: BasePose) -> bytes:
+    """``foxglove.FrameTransform`` JSON from ``pose.frame`` to :func:`child_frame`."""
+    return _encoder.encode(
+        {
+            "timestamp": timestamp(pose.stamp_ns),
+            "parent_frame_id": pose.frame,
+            "child_frame_id": child_frame(pose),
+            "translation": {"x": pose.x_m, "y": pose.y_m, "z": 0.0},
+            "rotation": yaw_quaternion(pose.theta_rad),
+        }
+    )
+
+
+def derived_topics(key_expr: str) -> tuple[str, str]:
+    """MCAP topics of the Foxglove copies of a BasePose channel: (PoseInFrame, FrameTransform)."""
+    return f"foxglove/pose/{key_expr}", f"foxglove/tf/{key_expr}"
+
+
+__all__ = [
+    "FOXGLOVE_SCHEMAS",
+    "POSE_IN_FRAME",
+    "FRAME_TRANSFORM",
+    "pose_in_frame",
+    "frame_transform",
+    "derived_topics",
+    "child_frame",
+    "yaw_quaternion",
+    "timestamp",
+]

@@ -1,0 +1,76 @@
+"""The recorder as a service of the stack: parse options, open the bus, record until SIGTERM.
+
+Same options as ``mobman bag record``; on SIGTERM/SIGINT it finishes the file (summary,
+indexes, final lost counts). A SIGKILL leaves a file readable up to the last flush (~0.5 s).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from mobman.bus import Bus
+from mobman.record.recorder import run_recording
+from mobman.runtime.service import (
+    ConnectOpt,
+    LeaseOpt,
+    ListenOpt,
+    MulticastOpt,
+    PrefixOpt,
+    ZenohModeOpt,
+    bus_config,
+    setup_logging,
+    stop_event_on_signals,
+)
+
+
+def record_command(
+    key_exprs: Optional[list[str]] = typer.Argument(None, help="Key expressions under the prefix (default: all)."),
+    all_keys: bool = typer.Option(False, "-a", "--all", help="Record every key under the prefix."),
+    exclude: Optional[str] = typer.Option(None, "-x", "--exclude", help="Regex of key expressions not to record."),
+    output: Path = typer.Option(..., "-o", "--output", help="Output FILE.mcap (split parts FILE_1.mcap …)."),
+    split_size: int = typer.Option(0, "--split-size", help="Start a new file after this many bytes (0 = never)."),
+    split_duration: float = typer.Option(0.0, "--split-duration", help="Start a new file after this many seconds (0 = never)."),
+    flush_period: float = typer.Option(0.5, "--flush-period", help="Flush to disk at least this often [s]."),
+    compression: str = typer.Option("zstd", "--compression", help="zstd, lz4 or none."),
+    attach: Optional[list[Path]] = typer.Option(None, "--attach", help="Extra file to attach (stack config; repeatable)."),
+    duration: float = typer.Option(0.0, "--duration", help="Stop after this many seconds (0 = until SIGINT/SIGTERM)."),
+    prefix: Optional[str] = PrefixOpt,
+    zenoh_mode: Optional[str] = ZenohModeOpt,
+    listen: Optional[list[str]] = ListenOpt,
+    connect: Optional[list[str]] = ConnectOpt,
+    multicast: Optional[bool] = MulticastOpt,
+    lease_ms: Optional[int] = LeaseOpt,
+) -> None:
+    """Record key expressions to MCAP (json messages, jsonschema schemas, URDFs attached)."""
+    log = setup_logging("recorder")
+    stop = stop_event_on_signals()
+    keys = [] if all_keys else list(key_exprs or [])
+    with Bus(bus_config(prefix, zenoh_mode, listen, connect, multicast, lease_ms)) as bus:
+        log.info("recording %s to %s", ", ".join(keys) or bus.key("**"), output)
+        stats, paths = run_recording(
+            bus,
+            output,
+            keys,
+            exclude=exclude,
+            split_size_bytes=split_size,
+            split_duration_s=split_duration,
+            flush_period_s=flush_period,
+            compression=compression,
+            extra_attachments=attach or (),
+            stop=stop,
+            duration_s=duration,
+        )
+    log.info(
+        "wrote %d messages to %s in %.1f s (%.0f msgs/s), lost %d, rejected %d, dropped %d",
+        stats.messages, ", ".join(map(str, paths)), stats.wall_s, stats.messages / max(stats.wall_s, 1e-9),
+        stats.lost_total, stats.rejected, stats.dropped,
+    )
+
+
+cli_app = typer.Typer(add_completion=False, pretty_exceptions_enable=False)
+cli_app.command()(record_command)
+
+__all__ = ["record_command", "cli_app"]
