@@ -21,6 +21,7 @@ from mobman.cli import bus_cmds, model, schemas_cmd  # noqa: E402
 bus_cmds.register(app)
 schemas_cmd.register(app)
 model.register(app)
+__import__("mobman.cli.bag", fromlist=["register"]).register(app)  # mobman bag, view, plot
 
 
 def main() -> None:
