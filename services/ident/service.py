@@ -1,0 +1,184 @@
+"""The identification service (thesis 3.2.5, Fig. 49): joint states in, ParameterEstimate out.
+
+``python -m services.ident [--robot twil] [--urdf robots/twil.urdf]
+[--decimation N] [bus options]``
+
+* Subscribes to ``<prefix>/<robot>/joint_states`` in **queue** mode (every sample is one
+  difference quotient: a dropped one is a gap, counted by the identifier).
+* Runs :class:`mobman.ident.estimator.TwilIdentifier` (r and b from the URDF) on every state,
+  in arrival order, in the service's one loop thread.
+* Publishes a :class:`~mobman.msgs.ParameterEstimate` on ``<prefix>/ident/<robot>/estimate``
+  every ``decimation`` accepted new ticks (``covariance`` = diag(sigma^2 P), see
+  :mod:`mobman.ident.rls`).
+* Liveliness token ``<prefix>/alive/ident``.
+* Queries ``<prefix>/ident/<verb>`` (request :class:`~mobman.msgs.Empty`), answered in the loop
+  thread between samples:
+
+  | verb | reply |
+  |---|---|
+  | ``estimate`` | ParameterEstimate now (flags not cleared) |
+  | ``stats`` | ControllerStatus with ``controller="ident"``: names = counters (states, samples, rejected, updates_linear, updates_angular, each guard flag, published, dropped, errors), values = counts |
+  | ``reset`` | ControllerStatus (counters after the reset): estimates back to the initial values, P to P0 |
+
+Never dies on bad input: malformed payloads are rejected by the bus (counted), bad samples by the
+identifier's guards (counted and flagged), and any exception of one sample is logged and counted
+(``errors``).
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from mobman.bus import Bus, Keys, answer
+from mobman.errors import MobmanError
+from mobman.ident.estimator import ConvergenceConfig, GuardConfig, TwilIdentifier
+from mobman.msgs import ControllerStatus, Empty, JointState, ParameterEstimate
+from mobman.runtime.service import (
+    ConnectOpt,
+    LeaseOpt,
+    ListenOpt,
+    MulticastOpt,
+    PrefixOpt,
+    ZenohModeOpt,
+    bus_config,
+    setup_logging,
+    stop_event_on_signals,
+)
+
+log = logging.getLogger("mobman.ident")
+
+DEFAULT_URDF = Path(__file__).resolve().parents[2] / "robots" / "twil.urdf"
+VERBS = ("estimate", "stats", "reset")
+
+
+def make_identifier(urdf: str | Path = DEFAULT_URDF, arm_q: list[float] | None = None, **kwargs: object) -> TwilIdentifier:
+    """The identifier the service runs (r, b from ``urdf``); offline tools use the same one."""
+    from mobman.models.twil import twil_parameters_from_urdf
+
+    return TwilIdentifier.from_parameters(twil_parameters_from_urdf(urdf, arm_q), **kwargs)  # type: ignore[arg-type]
+
+
+class IdentService:
+    """The loop of the identification service.
+
+    Args:
+        bus: An open bus (not closed by the service).
+        identifier: The estimator.
+        robot: Robot whose joint states to read.
+        decimation: Publish an estimate every this many new ticks.
+    """
+
+    def __init__(self, bus: Bus, identifier: TwilIdentifier, robot: str = "twil", decimation: int = 100) -> None:
+        if decimation < 1:
+            raise MobmanError(f"decimation {decimation} < 1", hint="publish every N >= 1 ticks")
+        self.bus = bus
+        self.identifier = identifier
+        self.robot = robot
+        self.decimation = decimation
+        keys = Keys(bus.prefix)
+        self._states = bus.subscriber(keys.joint_states(robot), JointState, mode="queue", depth=100_000)
+        self._pub = bus.publisher(keys.estimate(robot), ParameterEstimate, express=False)
+        self._queries = {verb: bus.queryable(bus.key("ident", verb), Empty) for verb in VERBS}
+        self._token = bus.liveliness_token(keys.alive("ident"))
+        self.published = 0
+        self.errors = 0
+        self._since_publish = 0
+
+    def _estimate(self, clear_flags: bool = True) -> ParameterEstimate:
+        return ParameterEstimate(robot=self.robot, **self.identifier.estimate(clear_flags))
+
+    def stats(self) -> ControllerStatus:
+        """The counters as a ControllerStatus (names = counter names)."""
+        counts = self.identifier.stats()
+        counts.update(published=self.published, dropped=self._states.dropped, errors=self.errors)
+        return ControllerStatus(
+            controller="ident", tick=max(self.identifier.last_tick, -1), stamp_ns=self.identifier.last_stamp_ns,
+            ok=self.errors == 0, names=tuple(counts), values=tuple(float(v) for v in counts.values()),
+        )
+
+    def _reset(self) -> ControllerStatus:
+        self.identifier.reset()
+        self._since_publish = 0
+        log.info("estimates reset")
+        return self.stats()
+
+    def handle(self, state: JointState) -> None:
+        """Feed one state; publish every ``decimation`` ticks that advanced the chain."""
+        before = self.identifier.last_tick
+        try:
+            self.identifier.update(state)
+        except Exception:  # noqa: BLE001 - one bad sample never ends the service
+            self.errors += 1
+            log.exception("sample at tick %s failed", getattr(state, "tick", "?"))
+            return
+        if self.identifier.last_tick != before:
+            self._since_publish += 1
+            if self._since_publish >= self.decimation:
+                self._since_publish = 0
+                self._pub.put(self._estimate())
+                self.published += 1
+
+    def _serve_queries(self) -> None:
+        handlers = {"estimate": lambda _: self._estimate(clear_flags=False), "stats": lambda _: self.stats(),
+                    "reset": lambda _: self._reset()}
+        for verb, q in self._queries.items():
+            while (incoming := q.recv(0.0)) is not None:
+                answer(incoming, handlers[verb])
+
+    def run(self, stop: threading.Event) -> None:
+        """Process states and queries until ``stop`` is set."""
+        log.info("identifying %s on prefix %s (publish every %d ticks)", self.robot, self.bus.prefix, self.decimation)
+        while not stop.is_set():
+            received = self._states.recv(0.02)
+            if received is not None:
+                self.handle(received.message)
+                # drain what is queued before looking at queries (keeps up with 1 kHz)
+                for _ in range(1000):
+                    more = self._states.poll()
+                    if more is None:
+                        break
+                    self.handle(more.message)
+            self._serve_queries()
+        log.info("ident stopped: %s", dict(zip(self.stats().names, self.stats().values)))
+
+
+def run(
+    robot: str = typer.Option("twil", "--robot", help="Robot whose joint_states to identify."),
+    urdf: Path = typer.Option(DEFAULT_URDF, "--urdf", help="URDF giving the wheel radius and track."),
+    decimation: int = typer.Option(100, "--decimation", help="Publish an estimate every N ticks."),
+    forgetting: float = typer.Option(1.0, "--forgetting", help="RLS forgetting factor lambda (1 = thesis)."),
+    p0: float = typer.Option(1e6, "--p0", help="Initial P = p0 I."),
+    min_phi_norm: float = typer.Option(GuardConfig.min_phi_norm, "--min-phi-norm", help="Excitation threshold on |phi|."),
+    prefix: Optional[str] = PrefixOpt,
+    zenoh_mode: Optional[str] = ZenohModeOpt,
+    listen: Optional[list[str]] = ListenOpt,
+    connect: Optional[list[str]] = ConnectOpt,
+    multicast: Optional[bool] = MulticastOpt,
+    lease_ms: Optional[int] = LeaseOpt,
+    log_level: str = typer.Option("INFO", "--log-level", help="Logging level."),
+) -> None:
+    """Identify the Twil's K5...K8 on line by recursive least squares (thesis 3.2.5)."""
+    setup_logging("ident", log_level)
+    try:
+        identifier = make_identifier(
+            urdf, None, p0=p0, forgetting=forgetting, guards=GuardConfig(min_phi_norm=min_phi_norm),
+            convergence=ConvergenceConfig(),
+        )
+        cfg = bus_config(prefix, zenoh_mode, listen, connect, multicast, lease_ms)
+    except MobmanError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+    stop = stop_event_on_signals()
+    with Bus(cfg) as bus:
+        IdentService(bus, identifier, robot, decimation).run(stop)
+
+
+cli_app = typer.Typer(add_completion=False, help="The identification service.")
+cli_app.command()(run)
+
+__all__ = ["IdentService", "make_identifier", "run", "cli_app", "VERBS"]

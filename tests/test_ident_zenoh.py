@@ -1,0 +1,89 @@
+"""Identification over Zenoh with the real simulator (thesis 5.3): sim (lockstep) + excitation
+source + ident service as processes; estimates vs the model of ``mobman model twil``.
+
+K5 and K6 scale with m_c d, which the K-model computes with the castor lumped rigidly: the
+base-model tests measured the castor's swivel to change the omega^2 term by 11-24 % in
+PyBullet. Those assertions are kept as specified; a failure reports the measurement.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from mobman.scenarios.identification import print_table, run_identification, write_summary
+
+pytestmark = pytest.mark.slow
+DURATION_S = 20.0
+K = ("K5", "K6", "K7", "K8")
+
+
+@pytest.fixture(scope="module")
+def twil(tmp_path_factory: pytest.TempPathFactory) -> dict:
+    d = tmp_path_factory.mktemp("ident_twil")
+    s = run_identification("twil", DURATION_S, log_dir=d)
+    print_table(s)
+    write_summary(s, d / "summary.json")
+    return s
+
+
+@pytest.fixture(scope="module")
+def twil_wam(tmp_path_factory: pytest.TempPathFactory) -> dict:
+    d = tmp_path_factory.mktemp("ident_twil_wam")
+    s = run_identification("twil_wam", DURATION_S, log_dir=d)
+    print_table(s)
+    write_summary(s, d / "summary.json")
+    return s
+
+
+def _rel(s: dict) -> dict[str, float]:
+    return {k: abs(s["relative_error"][k]) for k in K}
+
+
+def test_twil_k7_k8_within_5_percent_of_the_model(twil: dict) -> None:
+    """On twil, identified K7 and K8 are within 5 % of the model values."""
+    rel = _rel(twil)
+    assert rel["K7"] < 0.05 and rel["K8"] < 0.05, rel
+
+
+def test_twil_k5_k6_agree_within_3_sigma(twil: dict) -> None:
+    """On twil, K5 and K6 agree with the model within 3 standard deviations of sigma^2 P."""
+    assert twil["sigma_error"]["K5"] < 3.0 and twil["sigma_error"]["K6"] < 3.0, (
+        twil["relative_error"], twil["sigma_error"])
+
+
+def test_twil_wam_all_within_5_percent_arm_forward(twil_wam: dict) -> None:
+    """On twil_wam with the arm held at the forward 'initial' pose, K5...K8 are within 5 % of the model."""
+    rel = _rel(twil_wam)
+    assert twil_wam["arm_max_deviation_rad"] < 0.02
+    assert all(v < 0.05 for v in rel.values()), rel
+
+
+def test_service_used_every_tick_and_flagged_the_resends(twil: dict) -> None:
+    """The service saw every tick once (no gaps, nothing dropped); lockstep re-sends count as duplicates."""
+    st = twil["stats"]
+    assert st["gap"] == 0 and st["dropped"] == 0 and st["errors"] == 0
+    assert st["states"] - st["duplicate"] == int(DURATION_S * 1000)
+
+
+def test_offline_in_process_equals_online(twil: dict) -> None:
+    """The identifier run offline over the recorded states gives the service's estimates to 1e-9."""
+    assert twil["online_offline_max_abs_diff"] <= 1e-9
+    assert twil["offline_states"] >= int(DURATION_S * 1000)
+
+
+def test_offline_cli_over_the_jsonl_log_equals_online(twil: dict, tmp_path: Path) -> None:
+    """`mobman ident run LOG --json OUT` over the recorded JSON lines reproduces the on-line estimates to 1e-9."""
+    from mobman.cli import app
+
+    out = tmp_path / "offline.json"
+    result = CliRunner().invoke(app, ["ident", "run", twil["states_log"], "--json", str(out)])
+    assert result.exit_code == 0, result.output
+    offline = json.loads(out.read_text())
+    diff = max(abs(offline["estimates"][k] - twil["estimates"][k]) for k in K)
+    assert diff <= 1e-9
+    assert np.allclose([offline["covariance"][k] for k in K], [twil["covariance"][k] for k in K], rtol=1e-9)
