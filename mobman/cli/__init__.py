@@ -22,6 +22,7 @@ bus_cmds.register(app)
 schemas_cmd.register(app)
 model.register(app)
 __import__("mobman.cli.bag", fromlist=["register"]).register(app)  # mobman bag, view, plot
+__import__("mobman.cli.ident_cmd", fromlist=["register"]).register(app)  # mobman ident
 
 
 def main() -> None:
