@@ -5,6 +5,7 @@ bytes exactly as received to MCAP, count lost messages per channel, flush period
 from __future__ import annotations
 
 import logging
+import queue
 import re
 import threading
 import time
@@ -13,7 +14,7 @@ from pathlib import Path
 from typing import Any, Callable, Sequence
 
 from mobman import CONFIG_DIR, ROBOTS_DIR
-from mobman.bus import Bus, Subscriber
+from mobman.bus import MAX_PAYLOAD_BYTES, Bus
 from mobman.errors import MessageError
 from mobman.msgs import BasePose, codec
 from mobman.record.lost import LostCounter, counter_of
@@ -42,23 +43,57 @@ class RawReceived:
     receive_wall_ns: int
 
 
-class RawSubscriber(Subscriber):  # type: ignore[type-arg]
-    """A queue subscriber accepting any registered type that also keeps the raw payload.
+class RawSubscriber:
+    """A queue subscriber that keeps the raw payload of every sample and validates it as any
+    registered type.
 
-    It reuses :class:`mobman.bus.Subscriber`'s callback and queue (the callback only copies) and
-    validates in the consumer's thread; invalid samples are rejected and counted by the bus.
+    It uses only the session's public subscriber API with a callback that copies the sample
+    (key, bytes, encoding, wall-clock receive time) into a queue and returns; decoding and
+    validation happen in the consumer's thread. Invalid samples are rejected and counted in the
+    bus's reject counter; samples beyond ``depth`` waiting are dropped and counted.
     """
 
-    def __init__(self, bus: Bus, key_expr: str, depth: int = 1_000_000) -> None:
-        super().__init__(bus, key_expr, None, "queue", depth)
-        bus._closables.append(self)  # noqa: SLF001 - closed with the bus like every subscriber
+    def __init__(self, bus: Bus, key_expr: str, depth: int = 2_000_000) -> None:
+        self.key_expr = key_expr
+        self.depth = depth
+        self._rejects = bus.rejects
+        self._queue: queue.SimpleQueue[tuple[str, bytes, str, int]] = queue.SimpleQueue()
+        self.received = 0
+        self.accepted = 0
+        self.dropped = 0
+        self._subscriber = bus.session.declare_subscriber(key_expr, self._on_sample)
 
-    def _decode(self, item: tuple[str, bytes, str, int, int]) -> RawReceived | None:  # type: ignore[override]
-        key_expr, payload, encoding, _receive_ns, receive_wall_ns = item
-        schema = codec.schema_of_encoding(encoding)
-        if len(payload) > 4 * 1024 * 1024:
-            self._rejects.reject(key_expr, f"payload of {len(payload)} bytes too large")
+    def _on_sample(self, sample: Any) -> None:  # Zenoh callback: copy, hand off, return
+        self.received += 1
+        if self._queue.qsize() >= self.depth:
+            self.dropped += 1
+            return
+        self._queue.put((str(sample.key_expr), sample.payload.to_bytes(), str(sample.encoding), time.time_ns()))
+
+    def recv(self, timeout_s: float | None = None) -> RawReceived | None:
+        """Next valid sample, or None when none arrives within ``timeout_s``."""
+        deadline = None if timeout_s is None else time.monotonic() + timeout_s
+        while True:
+            try:
+                if timeout_s == 0.0:
+                    item = self._queue.get_nowait()
+                else:
+                    remaining = None if deadline is None else max(0.0, deadline - time.monotonic())
+                    item = self._queue.get(timeout=remaining)
+            except queue.Empty:
+                return None
+            decoded = self._decode(item)
+            if decoded is not None:
+                return decoded
+            if deadline is not None and time.monotonic() >= deadline:
+                return None
+
+    def _decode(self, item: tuple[str, bytes, str, int]) -> RawReceived | None:
+        key_expr, payload, encoding, receive_wall_ns = item
+        if len(payload) > MAX_PAYLOAD_BYTES:
+            self._rejects.reject(key_expr, f"payload of {len(payload)} bytes exceeds {MAX_PAYLOAD_BYTES}")
             return None
+        schema = codec.schema_of_encoding(encoding)
         try:
             message = codec.decode_any(payload, schema, key_expr=key_expr)
         except MessageError as exc:
@@ -66,6 +101,13 @@ class RawSubscriber(Subscriber):  # type: ignore[type-arg]
             return None
         self.accepted += 1
         return RawReceived(key_expr, schema, payload, message, receive_wall_ns)
+
+    def close(self) -> None:
+        """Undeclare the subscriber."""
+        try:
+            self._subscriber.undeclare()
+        except Exception:  # already closed with the session
+            pass
 
 
 def default_attachments(extra: Sequence[Path] = ()) -> list[Attachment]:
@@ -155,8 +197,8 @@ class Recorder:
             topics = self._pose_topics.get(key)
             if topics is None:
                 topics = self._pose_topics[key] = foxglove.derived_topics(key)
-            self.writer.write(topics[0], foxglove.POSE_IN_FRAME, foxglove.pose_in_frame(message), item.receive_wall_ns, publish_ns)
-            self.writer.write(topics[1], foxglove.FRAME_TRANSFORM, foxglove.frame_transform(message), item.receive_wall_ns, publish_ns)
+            self.writer.write(topics[0], foxglove.POSE_IN_FRAME, foxglove.pose_in_frame(message), item.receive_wall_ns, publish_ns, key)
+            self.writer.write(topics[1], foxglove.FRAME_TRANSFORM, foxglove.frame_transform(message), item.receive_wall_ns, publish_ns, key)
 
     def pump(self, timeout_s: float = 0.05) -> int:
         """Write everything waiting (waiting up to ``timeout_s`` for the first); flush if due."""

@@ -204,21 +204,23 @@ class McapRecordWriter:
             )
         return sid
 
-    def _channel(self, part: _Part, key_expr: str, schema_name: str) -> int:
+    def _channel(self, part: _Part, key_expr: str, schema_name: str, derived_from: str = "") -> int:
         channel_key = key_expr + "\0" + schema_name
         cid = part.channel_ids.get(channel_key)
         if cid is None:
             sid = self._schema(part, schema_name)
+            metadata = {"key_expr": key_expr, "message_type": schema_name}
+            if derived_from:
+                metadata["derived_from"] = derived_from
             cid = part.channel_ids[channel_key] = part.writer.register_channel(
-                topic=key_expr,
-                message_encoding=MESSAGE_ENCODING,
-                schema_id=sid,
-                metadata={"key_expr": key_expr, "message_type": schema_name},
+                topic=key_expr, message_encoding=MESSAGE_ENCODING, schema_id=sid, metadata=metadata
             )
         return cid
 
     # -- data
-    def write(self, key_expr: str, schema_name: str, payload: bytes, log_time_ns: int, publish_time_ns: int) -> None:
+    def write(
+        self, key_expr: str, schema_name: str, payload: bytes, log_time_ns: int, publish_time_ns: int, derived_from: str = ""
+    ) -> None:
         """Append one message (payload bytes exactly as received).
 
         Args:
@@ -227,6 +229,7 @@ class McapRecordWriter:
             payload: JSON bytes.
             log_time_ns: Receive time [ns since the Unix epoch].
             publish_time_ns: The message's own stamp [ns] (or the receive time).
+            derived_from: For a channel the recorder derives (Foxglove copies), the source key.
         """
         part = self._part
         assert part is not None, "writer is closed"
@@ -240,7 +243,7 @@ class McapRecordWriter:
             part = self._part
             assert part is not None
             part.first_log_time = log_time_ns
-        cid = self._channel(part, key_expr, schema_name)
+        cid = self._channel(part, key_expr, schema_name, derived_from)
         seq = self._sequences.get(key_expr, 0) + 1
         self._sequences[key_expr] = seq
         part.writer.add_message(channel_id=cid, log_time=log_time_ns, data=payload, publish_time=publish_time_ns, sequence=seq)
