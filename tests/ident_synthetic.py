@@ -60,6 +60,7 @@ def simulate(p: TwilParameters, torques: np.ndarray, rng: np.random.Generator, n
                 phi = phi + dt * u_to_wheel_speeds(u, p.radius_m, p.half_track_m)
             tau_prev = tau
         wheels = u_to_wheel_speeds(u, p.radius_m, p.half_track_m) + noise_rad_s * rng.standard_normal(2)
-        states.append(State(k, k * PERIOD_NS, NAMES, (0.0, phi[0], phi[1]), (0.0, wheels[0], wheels[1]),
+        states.append(State(k, k * PERIOD_NS, NAMES, (0.0, float(phi[0]), float(phi[1])),
+                            (0.0, float(wheels[0]), float(wheels[1])),
                             (0.0, float(tau_prev[0]), float(tau_prev[1]))))
     return states
