@@ -23,6 +23,7 @@ schemas_cmd.register(app)
 model.register(app)
 __import__("mobman.cli.bag", fromlist=["register"]).register(app)  # mobman bag, view, plot
 __import__("mobman.cli.ident_cmd", fromlist=["register"]).register(app)  # mobman ident
+__import__("mobman.cli.scenario", fromlist=["register"]).register(app)  # mobman scenario
 
 
 def main() -> None:

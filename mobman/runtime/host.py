@@ -404,6 +404,18 @@ class ControllerHost:
             return ListControllersReply(controllers=tuple(self.controller_state(s) for s in self.slots.values()))
         if verb == "list_controller_types":
             return ListControllerTypesReply(types=self.type_infos())
+        if verb == "set_parameters":
+            assert isinstance(request, SetParametersRequest)
+            name = request.name
+            slot = self._slot(name)
+            self._require(slot, "set parameters of", "inactive", "active")
+            params = {k: list(v) if isinstance(v, tuple) else v for k, v in request.parameters.items()}
+            try:
+                slot.controller.set_parameters(params)
+            except ControllerError as exc:
+                raise Refused("invalid_parameters", exc.message, exc.hint) from None
+            self._changed(slot, "set_parameters", parameters=",".join(sorted(params)))
+            return self._lifecycle_reply(slot, f"set {', '.join(sorted(params))} of '{name}' at tick {self.tick + 1}")
         assert isinstance(request, NameRequest)
         name = request.name
         if verb == "configure":
@@ -429,17 +441,6 @@ class ControllerHost:
             del self.slots[name]
             self._changed(slot, "unload")
             return self._lifecycle_reply(slot, f"unloaded '{name}'")
-        if verb == "set_parameters":
-            assert isinstance(request, SetParametersRequest)
-            slot = self._slot(name)
-            self._require(slot, "set parameters of", "inactive", "active")
-            params = {k: list(v) if isinstance(v, tuple) else v for k, v in request.parameters.items()}
-            try:
-                slot.controller.set_parameters(params)
-            except ControllerError as exc:
-                raise Refused("invalid_parameters", exc.message, exc.hint) from None
-            self._changed(slot, "set_parameters", parameters=",".join(sorted(params)))
-            return self._lifecycle_reply(slot, f"set {', '.join(sorted(params))} of '{name}' at tick {self.tick + 1}")
         if verb == "get_state":
             return self.report(self._slot(name))
         raise Refused("unknown_verb", f"unknown host verb {verb!r}", "use one of " + ", ".join(VERBS))

@@ -1,0 +1,115 @@
+"""``mobman scenario NAME [--json FILE] [--plot DIR]``: the thesis's chapter-5 experiments, with the
+simulator and the controller hosts as separate processes in lockstep over Zenoh."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any, Callable, Optional, Tuple
+
+import typer
+
+scenario_app = typer.Typer(help="Run a thesis experiment (sim + controller hosts over Zenoh): JSON summary, PNG plots.", no_args_is_help=True)
+
+JsonOpt = typer.Option(None, "--json", help="Write the summary to this JSON file.")
+PlotOpt = typer.Option(None, "--plot", help="Write PNG plots to this directory.")
+LogOpt = typer.Option(None, "--log-dir", help="Where the processes' logs go (default: a temporary directory).")
+
+
+def _finish(summary: dict[str, Any], data: Any, plot: Callable[..., list[Path]], json_file: Optional[Path], plot_dir: Optional[Path], **plot_kwargs: Any) -> None:
+    from mobman.scenarios.harness import write_json
+
+    if json_file is not None:
+        write_json(json_file, summary)
+    if plot_dir is not None:
+        files = plot(data, plot_dir, **plot_kwargs)
+        summary = {**summary, "plots": [str(p) for p in files]}
+    typer.echo(json.dumps(summary, indent=2))
+
+
+@scenario_app.command("open_loop")
+def open_loop(
+    torque: float = typer.Option(0.2, "--torque", help="Torque step [N·m]."),
+    delay: float = typer.Option(0.5, "--delay", help="Delay of the left step in the 'both' case [s]."),
+    duration: float = typer.Option(3.0, "--duration", help="Simulated time per case [s]."),
+    json_file: Optional[Path] = JsonOpt, plot_dir: Optional[Path] = PlotOpt, log_dir: Optional[Path] = LogOpt,
+) -> None:
+    """Thesis 5.2: torque steps left, right, both with a delay."""
+    from mobman.scenarios import open_loop as m
+
+    summary, data = m.run(torque_nm=torque, delay_s=delay, duration_s=duration, log_dir=log_dir)
+    _finish(summary, data, m.plot, json_file, plot_dir)
+
+
+@scenario_app.command("linearization")
+def linearization(
+    case: str = typer.Option("linear", "--case", help="linear, angular or both."),
+    acceleration: float = typer.Option(0.075, "--acceleration", help="Commanded acceleration [m/s², rad/s²]."),
+    duration: float = typer.Option(5.0, "--duration", help="Simulated time [s]."),
+    json_file: Optional[Path] = JsonOpt, plot_dir: Optional[Path] = PlotOpt, log_dir: Optional[Path] = LogOpt,
+) -> None:
+    """Thesis 5.4: constant accelerations into the linearized base."""
+    from mobman.scenarios import linearization as m
+
+    summary, data = m.run(case, acceleration=acceleration, duration_s=duration, log_dir=log_dir)
+    _finish(summary, data, m.plot, json_file, plot_dir, case=case)
+
+
+@scenario_app.command("backstepping")
+def backstepping(
+    goal: Tuple[float, float, float] = typer.Option(..., "--goal", help="Goal X Y THETA [m, m, rad] (negative values work)."),
+    duration: float = typer.Option(30.0, "--duration", help="Longest simulated time [s]."),
+    json_file: Optional[Path] = JsonOpt, plot_dir: Optional[Path] = PlotOpt, log_dir: Optional[Path] = LogOpt,
+) -> None:
+    """Thesis 5.5: drive the base to a goal pose with the non-smooth backstepping controller."""
+    from mobman.scenarios import backstepping as m
+
+    summary, data = m.run((goal[0], goal[1], goal[2]), duration_s=duration, log_dir=log_dir)
+    _finish(summary, data, m.plot, json_file, plot_dir)
+
+
+@scenario_app.command("wam_step")
+def wam_step(
+    step: float = typer.Option(0.05, "--step", help="Step on every joint [rad]."),
+    duration: float = typer.Option(2.0, "--duration", help="Simulated time [s]."),
+    json_file: Optional[Path] = JsonOpt, plot_dir: Optional[Path] = PlotOpt, log_dir: Optional[Path] = LogOpt,
+) -> None:
+    """Thesis 5.6: computed torque, a step on every joint from zero."""
+    from mobman.scenarios import wam_step as m
+
+    summary, data = m.run(step_rad=step, duration_s=duration, log_dir=log_dir)
+    _finish(summary, data, m.plot, json_file, plot_dir)
+
+
+@scenario_app.command("wam_trajectory")
+def wam_trajectory(
+    start: str = typer.Option("home", "--from", help="Start pose: zero, home or initial."),
+    goal: str = typer.Option("initial", "--to", help="Goal pose: zero, home or initial."),
+    json_file: Optional[Path] = JsonOpt, plot_dir: Optional[Path] = PlotOpt, log_dir: Optional[Path] = LogOpt,
+) -> None:
+    """A large WAM move along a jerk-limited trajectory with computed torque."""
+    from mobman.scenarios import wam_trajectory as m
+
+    summary, data = m.run(start, goal, log_dir=log_dir)
+    _finish(summary, data, m.plot, json_file, plot_dir)
+
+
+@scenario_app.command("wam_cartesian")
+def wam_cartesian(
+    count: int = typer.Option(5, "--count", help="Number of reachable tool goals."),
+    seed: int = typer.Option(1234, "--seed", help="Seed of the goals."),
+    json_file: Optional[Path] = JsonOpt, plot_dir: Optional[Path] = PlotOpt, log_dir: Optional[Path] = LogOpt,
+) -> None:
+    """Tool pose goals through the analytic IK, one after the other."""
+    from mobman.scenarios import wam_cartesian as m
+
+    summary, data = m.run(count=count, seed=seed, log_dir=log_dir)
+    _finish(summary, data, m.plot, json_file, plot_dir)
+
+
+def register(app: typer.Typer) -> None:
+    """Add the ``scenario`` command group."""
+    app.add_typer(scenario_app, name="scenario")
+
+
+__all__ = ["register", "scenario_app"]

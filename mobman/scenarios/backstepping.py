@@ -1,0 +1,174 @@
+"""Thesis §5.5: drive the Twil base to a goal pose with the non-smooth backstepping controller.
+
+``twil_backstepping`` (linearization ∘ coordinate transform ∘ non-smooth law ∘ backstepping,
+thesis §3.3) runs in the Twil host from the start pose (0, 0, 0); the goal (odom frame, which
+starts at the world origin) is sent at tick 1. The run ends ``settle_s`` after the ground truth is
+within the tolerances (default 2 cm, 2°), or at ``duration_s``. Measured: the final ground-truth
+and odometry poses and their errors, the time the tolerances were first reached (and held to the
+end), the largest wheel torque, and u − η (the backstepping errors e1, e2, which must vanish).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mobman.msgs import BaseGoal, BasePose, ControllerStatus, JointEffortCommand, LifecycleReply, SetParametersRequest
+from mobman.scenarios.harness import (
+    TWIL_WHEELS,
+    Stack,
+    claims_for,
+    command_rows,
+    pose_rows,
+    status_table,
+    twil_host,
+)
+from mobman.scenarios.plotting import line_plot
+
+CONTROLLER = "twil_backstepping"
+
+
+def _wrap(a: np.ndarray | float) -> np.ndarray | float:
+    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+
+
+def run(
+    goal: tuple[float, float, float],
+    *,
+    duration_s: float = 30.0,
+    tolerance_m: float = 0.02,
+    tolerance_rad: float = math.radians(2.0),
+    settle_s: float = 1.0,
+    chunk_ticks: int = 500,
+    parameters: dict[str, Any] | None = None,
+    log_dir: Path | None = None,
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Drive from (0, 0, 0) to ``goal`` = (x [m], y [m], θ [rad]); returns (summary, data).
+
+    ``parameters`` are set on the controller (``set_parameters``) before the goal is sent.
+    """
+    gx, gy, gth = (float(v) for v in goal)
+    stack = Stack(
+        "twil", [twil_host(CONTROLLER, args=("--status-every", "1"))], claims_for(CONTROLLER, TWIL_WHEELS), log_dir=log_dir
+    )
+    reached_at: float | None = None
+    with stack as s:
+        truth = s.collect(s.keys.ground_truth("twil"), BasePose)
+        odometry = s.collect(s.keys.odometry("twil"), BasePose)
+        commands = s.collect(s.keys.effort_command("twil", CONTROLLER), JointEffortCommand)
+        status = s.collect(s.keys.status("twil", CONTROLLER), ControllerStatus)
+        if parameters:
+            s.call_host("twil_ctrl", "set_parameters", SetParametersRequest(name=CONTROLLER, parameters=parameters), LifecycleReply)
+        s.step(1)
+        s.publish(s.keys.reference("twil", CONTROLLER), BaseGoal(x_m=gx, y_m=gy, theta_rad=gth, frame="odom"))
+        time.sleep(0.05)
+        total = int(round(duration_s * 1000))
+        done = 0
+        while done < total:
+            n = min(chunk_ticks, total - done)
+            s.step(n)
+            done += n
+            rows = truth.messages()
+            if not rows:
+                continue
+            if reached_at is None:
+                last = rows[-1]
+                if _within(last, gx, gy, gth, tolerance_m, tolerance_rad):
+                    # first time inside (and held since): search back in this chunk
+                    reached_at = last.stamp_ns * 1e-9
+                    for m in reversed(rows[-n:]):
+                        if not _within(m, gx, gy, gth, tolerance_m, tolerance_rad):
+                            break
+                        reached_at = m.stamp_ns * 1e-9
+            elif rows[-1].stamp_ns * 1e-9 >= reached_at + settle_s:
+                break
+        time.sleep(0.1)
+        gt = pose_rows(truth.messages())
+        od = pose_rows(odometry.messages())
+        cmd = command_rows(commands.messages(), TWIL_WHEELS)
+        st = status_table(status.messages())
+    # holding to the end: the tolerance must hold from reached_at on
+    inside = np.array([_within_row(r, gx, gy, gth, tolerance_m, tolerance_rad) for r in gt])
+    if reached_at is not None and not inside[gt[:, 0] >= reached_at].all():
+        later = np.nonzero(~inside)[0]
+        reached_at = float(gt[later[-1] + 1, 0]) if later[-1] + 1 < len(gt) else None
+    data = {"ground_truth": gt, "odometry": od, "commands": cmd, "status": st, "parameters": dict(parameters or {})}
+    return summarize((gx, gy, gth), data, reached_at), data
+
+
+def _within(m: BasePose, gx: float, gy: float, gth: float, tol_m: float, tol_rad: float) -> bool:
+    return math.hypot(m.x_m - gx, m.y_m - gy) < tol_m and abs(float(_wrap(m.theta_rad - gth))) < tol_rad
+
+
+def _within_row(r: np.ndarray, gx: float, gy: float, gth: float, tol_m: float, tol_rad: float) -> bool:
+    return math.hypot(r[1] - gx, r[2] - gy) < tol_m and abs(float(_wrap(r[3] - gth))) < tol_rad
+
+
+def summarize(goal: tuple[float, float, float], data: dict[str, Any], reached_at: float | None) -> dict[str, Any]:
+    """The summary of one run."""
+    gx, gy, gth = goal
+    gt, od, cmd, st = data["ground_truth"], data["odometry"], data["commands"], data["status"]
+    fx, fy, fth = gt[-1, 1:4]
+    ox, oy, oth = od[-1, 1:4]
+    e1 = st["u1"] - st["eta1"] if "u1" in st else np.zeros(0)
+    e2 = st["u2"] - st["eta2"] if "u2" in st else np.zeros(0)
+    late = st["t"] >= 2.0 if "t" in st else np.zeros(0, dtype=bool)
+    at_goal = st.get("at_goal", np.zeros(0))
+    before_brake = late & (at_goal < 0.5) if len(at_goal) else late
+    return {
+        "scenario": "backstepping",
+        "goal": [gx, gy, gth],
+        "parameters": data.get("parameters", {}),
+        "final_pose_ground_truth": [float(fx), float(fy), float(fth)],
+        "final_pose_odometry": [float(ox), float(oy), float(oth)],
+        "position_error_m": float(math.hypot(fx - gx, fy - gy)),
+        "heading_error_rad": float(abs(_wrap(fth - gth))),
+        "odometry_position_error_m": float(math.hypot(ox - gx, oy - gy)),
+        "odometry_drift_m": float(math.hypot(ox - fx, oy - fy)),
+        "time_s": reached_at,
+        "run_time_s": float(gt[-1, 0]),
+        "max_abs_effort_nm": float(np.abs(cmd[:, 1:]).max()) if len(cmd) else 0.0,
+        "max_abs_u_minus_eta_after_2s": [
+            float(np.abs(e1[before_brake]).max()) if before_brake.any() else 0.0,
+            float(np.abs(e2[before_brake]).max()) if before_brake.any() else 0.0,
+        ],
+        "max_abs_u_minus_eta_first_1s": [
+            float(np.abs(e1[st["t"] < 1.0]).max()) if len(e1) else 0.0,
+            float(np.abs(e2[st["t"] < 1.0]).max()) if len(e2) else 0.0,
+        ],
+        "final_u_minus_eta": [float(e1[-1]) if len(e1) else 0.0, float(e2[-1]) if len(e2) else 0.0],
+        "status_ok": bool(st["ok"].all()) if len(st["ok"]) else True,
+        "ticks": int(len(gt)),
+    }
+
+
+def plot(data: dict[str, Any], directory: Path) -> list[Path]:
+    """Torques, x, y, x–y, heading, η1, η2, u1, u2 (thesis Figs. 65–73)."""
+    gt, cmd, st = data["ground_truth"], data["commands"], data["status"]
+    t = gt[:, 0]
+    d = directory
+    out = [
+        line_plot(d / "backstepping_torques.png", cmd[:, 0], {"τ right": cmd[:, 1], "τ left": cmd[:, 2]}, xlabel="t [s]", ylabel="τ [N·m]", title="wheel torques"),
+        line_plot(d / "backstepping_x.png", t, {"x": gt[:, 1]}, xlabel="t [s]", ylabel="x [m]", title="x(t)"),
+        line_plot(d / "backstepping_y.png", t, {"y": gt[:, 2]}, xlabel="t [s]", ylabel="y [m]", title="y(t)"),
+        line_plot(d / "backstepping_xy.png", gt[:, 1], {"ground truth": gt[:, 2], "odometry": data["odometry"][:, 2]}, xs={"odometry": data["odometry"][:, 1]}, xlabel="x [m]", ylabel="y [m]", title="x–y", equal_axes=True),
+        line_plot(d / "backstepping_heading.png", t, {"θ": gt[:, 3]}, xlabel="t [s]", ylabel="θ [rad]", title="heading"),
+    ]
+    if "eta1" in st:
+        ts = st["t"]
+        out += [
+            line_plot(d / "backstepping_eta1_u1.png", ts, {"η1": st["eta1"], "u1": st["u1"]}, xlabel="t [s]", ylabel="[m/s]", title="η1 and u1"),
+            line_plot(d / "backstepping_eta2_u2.png", ts, {"η2": st["eta2"], "u2": st["u2"]}, xlabel="t [s]", ylabel="[rad/s]", title="η2 and u2"),
+            line_plot(d / "backstepping_eta1.png", ts, {"η1": st["eta1"]}, xlabel="t [s]", ylabel="η1 [m/s]", title="η1"),
+            line_plot(d / "backstepping_eta2.png", ts, {"η2": st["eta2"]}, xlabel="t [s]", ylabel="η2 [rad/s]", title="η2"),
+            line_plot(d / "backstepping_u1.png", ts, {"u1": st["u1"]}, xlabel="t [s]", ylabel="u1 [m/s]", title="u1"),
+            line_plot(d / "backstepping_u2.png", ts, {"u2": st["u2"]}, xlabel="t [s]", ylabel="u2 [rad/s]", title="u2"),
+        ]
+    return out
+
+
+__all__ = ["run", "plot", "summarize", "CONTROLLER"]
