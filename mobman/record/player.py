@@ -22,7 +22,7 @@ from typing import Callable, Sequence
 
 from mobman.bus import Bus, Keys, Publisher
 from mobman.errors import MobmanError
-from mobman.msgs import BurstRequest, Clock, Empty, Message, PlayerStatus, SeekRequest, SetRateRequest, type_for_schema
+from mobman.msgs import BurstRequest, Clock, Empty, Message, PlayerStatus, SeekRequest, SetRateRequest, codec, type_for_schema
 from mobman.record.reader import RecordedMessage, read_attachment, read_messages, recording_parts
 from mobman.record.writer import RecordingError
 
@@ -146,6 +146,7 @@ class Player:
         # publishers (remap the recorded prefix to the bus's)
         self._publishers: dict[str, Publisher] = {}  # type: ignore[type-arg]
         self._targets: list[Publisher] = []  # type: ignore[type-arg]
+        self._encodings: list[str] = []
         for m in messages:
             pub = self._publishers.get(m.key_expr)
             if pub is None:
@@ -154,8 +155,9 @@ class Player:
                     key = bus.prefix + key[len(recorded_prefix) :]
                 message_type = type_for_schema(m.schema_name)
                 assert message_type is not None
-                pub = self._publishers[m.key_expr] = bus.publisher(key, message_type, express=True)
+                pub = self._publishers[m.key_expr] = bus.publisher(key, message_type, express=False)  # BLOCK: never drop
             self._targets.append(pub)
+            self._encodings.append(codec.encoding_for(pub.message_type))
         self.keys = Keys(bus.prefix)
         self._clock_pub = bus.publisher(self.keys._k("player", "clock"), Clock, express=False) if options.clock_hz else None
         # state (guarded by _cond)
@@ -334,7 +336,7 @@ class Player:
                 with self._cond:
                     if self.index != i or (self.paused and not stepping):  # a control moved us meanwhile
                         continue
-                    self._targets[i].put_raw(self.messages[i].payload)
+                    self._targets[i].put_raw(self.messages[i].payload, self._encodings[i])
                     self.index = i + 1
                     self.played += 1
                     if stepping:
