@@ -1,0 +1,26 @@
+"""Thesis 5.5 over Zenoh: the non-smooth backstepping controller (twil_ctrl) drives the simulated base to goal poses."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from mobman.scenarios import backstepping
+
+pytestmark = pytest.mark.slow
+
+GOALS = [(1.0, 1.0, math.pi / 2), (-1.0, 0.5, 0.0), (0.0, 0.0, math.pi), (0.0, 1.0, 0.0)]
+
+
+@pytest.mark.parametrize("goal", GOALS, ids=["1_1_half_pi", "minus1_half_0", "turn_pi", "sideways"])
+def test_reaches_goal_in_ground_truth(goal: tuple[float, float, float], tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """From (0, 0, 0): ground-truth error < 2 cm and < 2° within 30 s of sim time, and u converges to η."""
+    summary, data = backstepping.run(goal, duration_s=30.0, log_dir=tmp_path)
+    assert summary["status_ok"]
+    assert summary["time_s"] is not None and summary["time_s"] <= 30.0, summary
+    assert summary["position_error_m"] < 0.02 and summary["heading_error_rad"] < math.radians(2.0), summary
+    st = data["status"]
+    e = np.hypot(st["u1"] - st["eta1"], st["u2"] - st["eta2"])
+    assert e[-1] < 0.01 * max(e[: max(1, len(e) // 10)].max(), 1e-9) + 5e-3
