@@ -1,6 +1,7 @@
 """Ping-pong round trips through mobman.bus typed pub/sub vs raw zenoh-python, same payload.
 
-Two processes on loopback (peer mode, multicast off). The typed path encodes a JointState with
+Three processes on loopback (peer mode, multicast off): this one and a pong for each path;
+round trips alternate between the paths so machine noise hits both alike. The typed path encodes a JointState with
 msgspec, validates on receipt and hands samples from the Zenoh callback to the consumer thread;
 the raw path publishes the same bytes and receives them with zenoh's own FIFO channel.
 
@@ -67,35 +68,6 @@ def percentile(sorted_values: list[float], q: float) -> float:
     return sorted_values[min(len(sorted_values) - 1, int(q * len(sorted_values)))]
 
 
-def run_raw(session: zenoh.Session, count: int, warmup: int, payload: bytes) -> list[float]:
-    sub = session.declare_subscriber("bench/raw/pong")
-    pub = session.declare_publisher("bench/raw/ping", express=True)
-    times = []
-    for i in range(warmup + count):
-        t0 = time.perf_counter_ns()
-        pub.put(payload)
-        sub.recv()
-        if i >= warmup:
-            times.append((time.perf_counter_ns() - t0) / 1000.0)
-    return times
-
-
-def run_typed(bus: Bus, count: int, warmup: int) -> list[float]:
-    sub = bus.subscriber("bench/typed/pong", msgs.JointState, mode="queue")
-    pub = bus.publisher("bench/typed/ping", msgs.JointState)
-    times = []
-    for i in range(warmup + count):
-        message = ping_message(i)
-        t0 = time.perf_counter_ns()
-        pub.put(message)
-        got = sub.recv(5.0)
-        if got is None or got.message.tick != i:
-            raise RuntimeError(f"typed round trip {i} lost")
-        if i >= warmup:
-            times.append((time.perf_counter_ns() - t0) / 1000.0)
-    return times
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--count", type=int, default=5000)
@@ -112,45 +84,54 @@ def main() -> None:
         return
 
     payload = msgs.encode(ping_message(0))
-    total = args.count + args.warmup
-    results: dict[str, list[float]] = {}
-    # Interleave rounds (raw, typed, raw, typed) so background load hits both alike.
-    rounds = 2
-    per_round = args.count // rounds
-    for kind in ["raw", "typed"] * rounds:
-        port = free_port()
-        endpoint = f"tcp/127.0.0.1:{port}"
-        n = per_round + args.warmup
-        if kind == "raw":
-            with zenoh.open(raw_config(endpoint, None)) as session:
-                watcher = session.liveliness().declare_subscriber("bench/alive/raw", history=True)
-                child = subprocess.Popen([sys.executable, __file__, "--role", "pong-raw", "--connect", endpoint, "--n", str(n)])
-                watcher.recv()  # pong is up
-                time.sleep(0.2)
-                results.setdefault(kind, []).extend(run_raw(session, per_round, args.warmup, payload))
-                child.wait(timeout=30)
-        else:
-            with Bus(BusConfig(listen=(endpoint,), prefix="bench")) as bus:
-                watcher = bus.liveliness_watcher("bench/alive/typed")
-                child = subprocess.Popen([sys.executable, __file__, "--role", "pong-typed", "--connect", endpoint, "--n", str(n)])
-                if not watcher.wait_for("bench/alive/typed", True, 20.0):
-                    raise RuntimeError("typed pong did not start")
-                time.sleep(0.2)
-                results.setdefault(kind, []).extend(run_typed(bus, per_round, args.warmup))
-                child.wait(timeout=30)
-    del total
+    n = args.count + args.warmup
+    raw_endpoint = f"tcp/127.0.0.1:{free_port()}"
+    typed_endpoint = f"tcp/127.0.0.1:{free_port()}"
+    # Both pongs run at once and the round trips alternate raw, typed, raw, typed …, so that
+    # whatever else the machine does at a given moment weighs on both paths alike.
+    with zenoh.open(raw_config(raw_endpoint, None)) as session, Bus(BusConfig(listen=(typed_endpoint,), prefix="bench")) as bus:
+        raw_alive = session.liveliness().declare_subscriber("bench/alive/raw", history=True)
+        typed_alive = bus.liveliness_watcher("bench/alive/typed")
+        children = [
+            subprocess.Popen([sys.executable, __file__, "--role", "pong-raw", "--connect", raw_endpoint, "--n", str(n)]),
+            subprocess.Popen([sys.executable, __file__, "--role", "pong-typed", "--connect", typed_endpoint, "--n", str(n)]),
+        ]
+        raw_alive.recv()
+        if not typed_alive.wait_for("bench/alive/typed", True, 20.0):
+            raise RuntimeError("typed pong did not start")
+        time.sleep(0.3)
+        raw_sub = session.declare_subscriber("bench/raw/pong")
+        raw_pub = session.declare_publisher("bench/raw/ping", express=True)
+        typed_sub = bus.subscriber("bench/typed/pong", msgs.JointState, mode="queue")
+        typed_pub = bus.publisher("bench/typed/ping", msgs.JointState)
+        time.sleep(0.3)
+        raw_times: list[float] = []
+        typed_times: list[float] = []
+        for i in range(n):
+            t0 = time.perf_counter_ns()
+            raw_pub.put(payload)
+            raw_sub.recv()
+            t1 = time.perf_counter_ns()
+            typed_pub.put(ping_message(i))
+            got = typed_sub.recv(5.0)
+            t2 = time.perf_counter_ns()
+            if got is None or got.message.tick != i:
+                raise RuntimeError(f"typed round trip {i} lost")
+            if i >= args.warmup:
+                raw_times.append((t1 - t0) / 1000.0)
+                typed_times.append((t2 - t1) / 1000.0)
+        for child in children:
+            child.wait(timeout=30)
     print(f"bus round trip, {len(payload)}-byte JointState payload, two processes, peer mode on loopback")
     print(f"{'path':<22}{'n':>7}{'p50 [us]':>12}{'p99 [us]':>12}")
     summary = {}
-    for kind in ("raw", "typed"):
-        values = sorted(results[kind])
+    for label, values in (("raw zenoh-python", raw_times), ("mobman.bus typed", typed_times)):
+        values = sorted(values)
         p50, p99 = statistics.median(values), percentile(values, 0.99)
-        summary[kind] = (p50, p99)
-        label = "raw zenoh-python" if kind == "raw" else "mobman.bus typed"
+        summary[label] = (p50, p99)
         print(f"{label:<22}{len(values):>7}{p50:>12.1f}{p99:>12.1f}")
-    ratio50 = summary["typed"][0] / summary["raw"][0]
-    ratio99 = summary["typed"][1] / summary["raw"][1]
-    print(f"ratio typed/raw: p50 {ratio50:.2f}x, p99 {ratio99:.2f}x (target p50 <= 1.2x)")
+    raw, typed = summary["raw zenoh-python"], summary["mobman.bus typed"]
+    print(f"ratio typed/raw: p50 {typed[0] / raw[0]:.2f}x, p99 {typed[1] / raw[1]:.2f}x (target p50 <= 1.2x)")
 
 
 if __name__ == "__main__":

@@ -8,6 +8,7 @@ reply. Nothing raised by a payload ever reaches a service loop.
 
 from __future__ import annotations
 
+import heapq
 import logging
 import queue
 import threading
@@ -98,7 +99,9 @@ class Publisher(Generic[M]):
             key_expr,
             encoding=self._encoding,
             express=express,
-            congestion_control=zenoh.CongestionControl.BLOCK if not express else zenoh.CongestionControl.DROP,
+            # BLOCK, not DROP: a state or command dropped under load is a lost tick for the
+            # recorder and a miss for the sim; on loopback the queue never stays full for long.
+            congestion_control=zenoh.CongestionControl.BLOCK,
         )
         self.sent = 0
 
@@ -128,11 +131,105 @@ class Publisher(Generic[M]):
             pass
 
 
+WAKE_ENCODING = "zenoh/bytes;mobman.wake"
+
+
+def wake_key(key_expr: str) -> str:
+    """A concrete key matching ``key_expr`` (wildcard chunks replaced), where wake-ups are put."""
+    chunks = []
+    for chunk in key_expr.split("/"):
+        chunks.append("_wake" if ("*" in chunk or "$" in chunk) else chunk)
+    return "/".join(chunks)
+
+
+class Alarms:
+    """Wakes blocked subscribers at their deadlines by putting a session-local wake sample.
+
+    Subscribers receive through Zenoh's own Rust channels (no Python runs on Zenoh's threads and
+    the consumer blocks with the GIL released), which have no receive-with-timeout; a timeout is
+    an alarm that, if still armed at the deadline, puts a ``WAKE_ENCODING`` sample carrying its id
+    on a key the subscriber matches, visible only inside this session.
+    """
+
+    def __init__(self, session: zenoh.Session) -> None:
+        self._session = session
+        self._cond = threading.Condition()
+        self._heap: list[tuple[int, int, str]] = []
+        self._armed: set[int] = set()
+        self._next_id = 1
+        self._closed = False
+        self._thread: threading.Thread | None = None
+
+    def arm(self, deadline_ns: int, key: str) -> int:
+        """Arm an alarm for ``deadline_ns`` (monotonic) on ``key``; returns its id."""
+        with self._cond:
+            alarm_id = self._next_id
+            self._next_id += 1
+            self._armed.add(alarm_id)
+            earliest = self._heap[0][0] if self._heap else None
+            heapq.heappush(self._heap, (deadline_ns, alarm_id, key))
+            if self._thread is None:
+                self._thread = threading.Thread(target=self._run, name="mobman-bus-alarms", daemon=True)
+                self._thread.start()
+            elif earliest is None or deadline_ns < earliest:
+                self._cond.notify()
+        return alarm_id
+
+    def disarm(self, alarm_id: int) -> None:
+        """Cancel an alarm (no-op if it already fired)."""
+        with self._cond:
+            self._armed.discard(alarm_id)
+
+    def _run(self) -> None:
+        while True:
+            with self._cond:
+                while not self._closed:
+                    now = time.monotonic_ns()
+                    while self._heap and self._heap[0][1] not in self._armed:
+                        heapq.heappop(self._heap)
+                    if self._heap and self._heap[0][0] <= now:
+                        break
+                    timeout = None if not self._heap else (self._heap[0][0] - now) / 1e9
+                    self._cond.wait(timeout)
+                if self._closed:
+                    return
+                _, alarm_id, key = heapq.heappop(self._heap)
+                self._armed.discard(alarm_id)
+            try:
+                self._session.put(
+                    key,
+                    str(alarm_id).encode(),
+                    encoding=zenoh.Encoding(WAKE_ENCODING),
+                    allowed_destination=zenoh.Locality.SESSION_LOCAL,
+                )
+            except Exception:  # session closing
+                return
+
+    def wake_now(self, key: str) -> None:
+        """Put a wake-up on ``key`` at once (unblocks a consumer that is closing)."""
+        try:
+            self._session.put(
+                key, b"0", encoding=zenoh.Encoding(WAKE_ENCODING), allowed_destination=zenoh.Locality.SESSION_LOCAL
+            )
+        except Exception:
+            pass
+
+    def close(self) -> None:
+        """Stop the alarm thread."""
+        with self._cond:
+            self._closed = True
+            self._cond.notify()
+        if self._thread is not None:
+            self._thread.join(timeout=1.0)
+
+
 class Subscriber(Generic[M]):
     """Receives messages of one type (or any registered type) on a key expression.
 
-    ``mode="latest"`` keeps only the newest sample (states); ``mode="queue"`` keeps every sample
-    up to ``depth`` (events, commands); overflow drops the newest and is counted in ``dropped``.
+    ``mode="latest"`` keeps only the newest samples (states: Zenoh ring channel);
+    ``mode="queue"`` keeps every sample up to ``depth`` (events, commands: Zenoh FIFO channel).
+    Decoding and validation happen in the consumer's thread; ``receive_ns`` is the time the
+    consumer took the sample from the channel.
     """
 
     def __init__(
@@ -150,40 +247,36 @@ class Subscriber(Generic[M]):
         self.mode = mode
         self.depth = depth
         self._rejects = bus.rejects
-        self._wake: queue.SimpleQueue[Any] = queue.SimpleQueue()
-        self._latest: tuple[str, bytes, str, int, int] | None = None
-        self._pending = False
+        self._alarms = bus.alarms
+        self._wake_key = wake_key(key_expr)
+        self._alarm_id = 0
         self.received = 0
         self.accepted = 0
-        self.dropped = 0
-        callback = self._on_sample_latest if mode == "latest" else self._on_sample_queue
-        self._subscriber = bus.session.declare_subscriber(key_expr, callback)
+        # A ring of 2, not 1: a wake-up racing a fresh sample must not evict it.
+        handler = zenoh.handlers.RingChannel(2) if mode == "latest" else zenoh.handlers.FifoChannel(depth)
+        self._subscriber = bus.session.declare_subscriber(key_expr, handler)
+        self._closed = False
 
-    # Zenoh callbacks: copy, hand off, return. No decoding, no Zenoh calls, no blocking.
-    def _on_sample_latest(self, sample: zenoh.Sample) -> None:
-        self._latest = (
-            str(sample.key_expr),
-            sample.payload.to_bytes(),
-            str(sample.encoding),
-            time.monotonic_ns(),
-            time.time_ns(),
-        )
+    @property
+    def dropped(self) -> int:
+        """Samples dropped by the channel (not measurable on Zenoh's channels: always 0)."""
+        return 0
+
+    def _take(self, blocking: bool) -> zenoh.Sample | None:
+        try:
+            return self._subscriber.recv() if blocking else self._subscriber.try_recv()
+        except Exception:  # channel closed with the subscriber or the session
+            self._closed = True
+            return None
+
+    def _decode(self, sample: zenoh.Sample) -> Received[M] | None:
+        receive_ns, receive_wall_ns = time.monotonic_ns(), time.time_ns()
+        encoding = str(sample.encoding)
+        if encoding == WAKE_ENCODING:
+            return None
         self.received += 1
-        if not self._pending:
-            self._pending = True
-            self._wake.put(None)
-
-    def _on_sample_queue(self, sample: zenoh.Sample) -> None:
-        self.received += 1
-        if self._wake.qsize() >= self.depth:
-            self.dropped += 1
-            return
-        self._wake.put(
-            (str(sample.key_expr), sample.payload.to_bytes(), str(sample.encoding), time.monotonic_ns(), time.time_ns())
-        )
-
-    def _decode(self, item: tuple[str, bytes, str, int, int]) -> Received[M] | None:
-        key_expr, payload, encoding, receive_ns, receive_wall_ns = item
+        key_expr = str(sample.key_expr)
+        payload = sample.payload.to_bytes()
         if len(payload) > MAX_PAYLOAD_BYTES:
             self._rejects.reject(key_expr, f"payload of {len(payload)} bytes exceeds {MAX_PAYLOAD_BYTES}")
             return None
@@ -199,28 +292,37 @@ class Subscriber(Generic[M]):
         self.accepted += 1
         return Received(key_expr, message, receive_ns, receive_wall_ns)  # type: ignore[arg-type]
 
+    def _newest(self, first: zenoh.Sample) -> zenoh.Sample:
+        """Latest mode: skip to the newest real sample waiting in the ring."""
+        newest = first
+        while (more := self._take(False)) is not None:
+            if str(more.encoding) != WAKE_ENCODING:
+                newest = more
+        return newest
+
     def recv(self, timeout_s: float | None = None) -> Received[M] | None:
         """Next valid sample, or None if none arrives within ``timeout_s`` (None = wait forever).
 
         Invalid samples are rejected, counted and skipped while waiting.
         """
-        deadline = None if timeout_s is None else time.monotonic() + timeout_s
-        while True:
-            remaining = None if deadline is None else max(0.0, deadline - time.monotonic())
-            try:
-                item = self._wake.get(timeout=remaining) if remaining != 0.0 else self._wake.get_nowait()
-            except queue.Empty:
-                return None
+        deadline_ns = None if timeout_s is None else time.monotonic_ns() + int(timeout_s * 1e9)
+        while not self._closed:
+            sample = self._take(False)
+            if sample is None:
+                if deadline_ns is not None and time.monotonic_ns() >= deadline_ns:
+                    return None
+                alarm_id = self._alarms.arm(deadline_ns, self._wake_key) if deadline_ns is not None else 0
+                sample = self._take(True)
+                if alarm_id:
+                    self._alarms.disarm(alarm_id)
+                if sample is None:
+                    return None
             if self.mode == "latest":
-                self._pending = False
-                item = self._latest
-                if item is None:
-                    continue
-            decoded = self._decode(item)
+                sample = self._newest(sample)
+            decoded = self._decode(sample)
             if decoded is not None:
                 return decoded
-            if deadline is not None and time.monotonic() >= deadline:
-                return None
+        return None
 
     def poll(self) -> Received[M] | None:
         """Next valid sample if one is waiting, else None (never blocks)."""
@@ -240,7 +342,10 @@ class Subscriber(Generic[M]):
                 yield item
 
     def close(self) -> None:
-        """Undeclare the subscriber."""
+        """Wake any blocked consumer (its recv returns None) and undeclare the subscriber."""
+        if not self._closed:
+            self._closed = True
+            self._alarms.wake_now(self._wake_key)
         try:
             self._subscriber.undeclare()
         except Exception:
@@ -457,6 +562,7 @@ class Bus:
                 config=self.config,
             ) from None
         self.rejects = RejectCounter()
+        self.alarms = Alarms(self.session)
         self._closables: list[Any] = []
         self._closed = False
 
@@ -588,6 +694,7 @@ class Bus:
                     item.undeclare()
             except Exception:
                 pass
+        self.alarms.close()
         try:
             self.session.close()
         except Exception:

@@ -44,7 +44,18 @@ def type_for_schema(schema_name: str) -> type[Message] | None:
 
 
 def check_finite(field: str, values: Iterable[float]) -> None:
-    """Raise ValueError if any value is NaN or infinite (msgspec turns it into a ValidationError)."""
+    """Raise ValueError if any value is NaN or infinite (msgspec turns it into a ValidationError).
+
+    The fast path sums in C: a NaN or an infinity makes the sum non-finite. Only then are the
+    values looked at one by one (which also lets a sum that merely overflowed through).
+    """
+    try:
+        if math.isfinite(math.fsum(values)):
+            return
+    except OverflowError:  # fsum of finite values too large to represent: all finite
+        return
+    except ValueError:  # fsum raises on inf + -inf
+        pass
     for i, value in enumerate(values):
         if not math.isfinite(value):
             raise ValueError(f"{field}[{i}] = {value!r} is not finite")
