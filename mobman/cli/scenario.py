@@ -108,7 +108,10 @@ def wam_cartesian(
 
 
 def register(app: typer.Typer) -> None:
-    """Add the ``scenario`` command group."""
+    """Add the ``scenario`` command group (identification comes from mobman.cli.ident_cmd)."""
+    from mobman.cli.ident_cmd import register_scenario
+
+    register_scenario(scenario_app)
     app.add_typer(scenario_app, name="scenario")
 
 
