@@ -1,0 +1,94 @@
+# The mobman stack: one Zenoh router and one container per service, all from one image of this
+# repository (Dockerfile). This file is THE definition of the topology: `mobman up` reads it and
+# runs the same services, commands and environment as local processes (no containers; a Python
+# Zenoh router replaces the eclipse/zenoh one), and tests/test_launch_compose.py checks it.
+#
+#   docker compose up --build                         # sim, twil_ctrl, wam_ctrl, ident, supervisor
+#   docker compose --profile record up                # … and the recorder (out/stack.mcap)
+#   MOBMAN_WORLD=twil MOBMAN_SIM_MODE=realtime docker compose up
+#   docker compose run --rm cli mobman list_controllers   # any mobman command against the stack
+#
+# Variables (also set by `mobman up` options): MOBMAN_PREFIX (key prefix, default mobman),
+# MOBMAN_WORLD (twil | wam | twil_wam), MOBMAN_SIM_MODE (lockstep | realtime),
+# MOBMAN_RECORD (recording path inside the container), MOBMAN_CONTROLLERS (controllers.yaml).
+#
+# x-mobman (ignored by docker compose) tells `mobman up` the liveliness token each service
+# declares (<prefix>/alive/<alive>) and, for the router, what runs locally instead of zenohd.
+
+x-bus: &bus
+  MOBMAN_BUS_MODE: peer
+  MOBMAN_BUS_CONNECT: tcp/zenoh:7447
+  MOBMAN_BUS_PREFIX: ${MOBMAN_PREFIX:-mobman}
+  PYTHONUNBUFFERED: "1"
+
+x-service: &service
+  image: mobman:latest
+  build: .
+  restart: "no"
+  depends_on: [zenoh]
+  working_dir: /mobman
+
+services:
+  zenoh:
+    image: eclipse/zenoh:1.10.0
+    command: ["--listen", "tcp/0.0.0.0:7447", "--no-multicast-scouting"]
+    ports: ["7447:7447"]
+    x-mobman:
+      role: router
+      local: ["python", "-m", "mobman.runtime.router", "--listen", "tcp/127.0.0.1:${MOBMAN_ROUTER_PORT:-7447}", "--prefix", "${MOBMAN_PREFIX:-mobman}"]
+      alive: router
+
+  sim:
+    <<: *service
+    command: ["python", "-m", "services.sim", "--world", "${MOBMAN_WORLD:-twil_wam}", "--mode", "${MOBMAN_SIM_MODE:-lockstep}"]
+    environment: *bus
+    x-mobman: {alive: sim}
+
+  twil_ctrl:
+    <<: *service
+    command: ["python", "-m", "services.twil_ctrl", "--config", "${MOBMAN_CONTROLLERS:-config/controllers.yaml}"]
+    environment: *bus
+    x-mobman: {alive: host/twil_ctrl}
+
+  wam_ctrl:
+    <<: *service
+    command: ["python", "-m", "services.wam_ctrl", "--config", "${MOBMAN_CONTROLLERS:-config/controllers.yaml}"]
+    environment: *bus
+    x-mobman: {alive: host/wam_ctrl}
+
+  ident:
+    <<: *service
+    command: ["python", "-m", "services.ident", "--robot", "twil"]
+    environment: *bus
+    x-mobman: {alive: ident}
+
+  supervisor:
+    <<: *service
+    command: ["python", "-m", "services.supervisor", "--config", "${MOBMAN_CONTROLLERS:-config/controllers.yaml}"]
+    environment: *bus
+    x-mobman: {alive: supervisor}
+
+  recorder:
+    <<: *service
+    profiles: [record]
+    command: ["python", "-m", "services.recorder", "-a", "-o", "${MOBMAN_RECORD:-/mobman/out/stack.mcap}"]
+    environment: *bus
+    volumes: ["./out:/mobman/out"]
+    x-mobman: {alive: recorder}
+
+  viewer:
+    <<: *service
+    profiles: [view]
+    command: ["mobman", "view", "--world", "${MOBMAN_WORLD:-twil_wam}", "--save", "/mobman/out/live.rrd"]
+    environment: *bus
+    volumes: ["./out:/mobman/out"]
+    x-mobman:
+      alive: null
+      local: ["mobman", "view", "--world", "${MOBMAN_WORLD:-twil_wam}", "--spawn"]
+
+  cli:
+    <<: *service
+    profiles: [cli]
+    command: ["mobman", "--help"]
+    environment: *bus
+    x-mobman: {alive: null}

@@ -1,0 +1,428 @@
+"""The stack's topology, read from ``docker-compose.yml``, run as local processes (``mobman up``).
+
+One definition serves both deployments: ``docker compose up`` runs the file's services in
+containers around an ``eclipse/zenoh`` router; :class:`LocalStack` runs the same services, with the
+same commands and environment, as child processes of this machine:
+
+* the service with ``x-mobman: {role: router}`` is replaced by its ``x-mobman.local`` command (a
+  Python Zenoh router, :mod:`mobman.runtime.router`) listening on a free ``tcp/127.0.0.1`` port;
+* every endpoint naming a compose service (``tcp/zenoh:7447``) is rewritten to that local port,
+  and each peer listens on a free loopback port of its own (peers then meet through gossip);
+* ``python`` in a command is this interpreter, ``mobman`` is ``python -m mobman.cli``;
+* ``${VAR}``, ``${VAR:-default}`` and ``$$`` are interpolated as docker compose does, from the
+  variables :func:`stack_variables` builds out of ``mobman up``'s options;
+* services with ``profiles`` start only when one of their profiles is enabled (``record``,
+  ``view``), as with ``docker compose --profile``.
+
+Each service declares a liveliness token ``<prefix>/alive/<x-mobman.alive>``; :meth:`LocalStack.start`
+waits for all of them, :meth:`LocalStack.poll` reports services that exited or lost their token,
+and :meth:`LocalStack.stop` terminates everything (SIGTERM, then SIGKILL per process group).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import sys
+import time
+import uuid
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import yaml
+
+from mobman.errors import ConfigError
+from mobman.runtime.launch import ProcessGroup, ServiceProcess, free_port
+
+ROOT = Path(__file__).resolve().parents[2]
+#: The compose file shipped with the repository.
+COMPOSE_FILE = ROOT / "docker-compose.yml"
+#: Environment variable set in every process ``mobman up`` starts (finds them all again).
+MARKER_ENV = "MOBMAN_UP_ID"
+
+_VAR = re.compile(r"\$(?:\$|\{(?P<braced>[A-Za-z_][A-Za-z0-9_]*)(?::?-(?P<default>[^}]*))?\}|(?P<plain>[A-Za-z_][A-Za-z0-9_]*))")
+
+
+def interpolate(text: str, variables: Mapping[str, str]) -> str:
+    """Compose-style interpolation: ``${VAR}``, ``${VAR:-default}``, ``${VAR-default}``, ``$VAR``, ``$$``."""
+
+    def sub(m: re.Match[str]) -> str:
+        if m.group(0) == "$$":
+            return "$"
+        name = m.group("braced") or m.group("plain")
+        value = variables.get(name)
+        if m.group("default") is not None:
+            if value is None or (value == "" and ":-" in m.group(0)):
+                return m.group("default")
+        return "" if value is None else value
+
+    return _VAR.sub(sub, text)
+
+
+def _deep(value: Any, variables: Mapping[str, str]) -> Any:
+    if isinstance(value, str):
+        return interpolate(value, variables)
+    if isinstance(value, list):
+        return [_deep(v, variables) for v in value]
+    if isinstance(value, dict):
+        return {k: _deep(v, variables) for k, v in value.items()}
+    return value
+
+
+@dataclass(frozen=True)
+class ServiceSpec:
+    """One service of the topology (after interpolation).
+
+    Attributes:
+        name: Compose service name.
+        command: Its command (as in the compose file).
+        environment: Its environment.
+        alive: Liveliness key under ``<prefix>/alive/`` (None: declares none).
+        profiles: Compose profiles that enable it (empty: always on).
+        role: ``router`` for the Zenoh router, else ``service``.
+        local_command: What runs locally instead of the container (router), else None.
+        image: Its image.
+    """
+
+    name: str
+    command: tuple[str, ...]
+    environment: Mapping[str, str]
+    alive: str | None
+    profiles: tuple[str, ...] = ()
+    role: str = "service"
+    local_command: tuple[str, ...] | None = None
+    image: str = ""
+
+    def enabled(self, profiles: Sequence[str]) -> bool:
+        """Whether it runs with these profiles enabled."""
+        return not self.profiles or any(p in profiles for p in self.profiles)
+
+
+@dataclass(frozen=True)
+class Topology:
+    """Every service of a compose file, in file order."""
+
+    services: tuple[ServiceSpec, ...]
+    path: Path
+
+    @property
+    def router(self) -> ServiceSpec:
+        """The Zenoh router service."""
+        for s in self.services:
+            if s.role == "router":
+                return s
+        raise ConfigError(f"{self.path}: services", "one service with x-mobman: {role: router}", "none")
+
+    def get(self, name: str) -> ServiceSpec:
+        """The service called ``name``."""
+        for s in self.services:
+            if s.name == name:
+                return s
+        raise ConfigError(f"{self.path}: services", f"a service named {name!r}", ", ".join(s.name for s in self.services))
+
+    def selected(self, profiles: Sequence[str] = (), without: Sequence[str] = ()) -> list[ServiceSpec]:
+        """The non-router services that run with ``profiles``, minus ``without``."""
+        names = {s.name for s in self.services}
+        for n in without:
+            if n not in names:
+                raise ConfigError("--without", f"one of {', '.join(sorted(names))}", n)
+        return [s for s in self.services if s.role != "router" and s.enabled(profiles) and s.name not in without]
+
+
+def load_topology(path: Path = COMPOSE_FILE, variables: Mapping[str, str] | None = None) -> Topology:
+    """Read the compose file's services (interpolated with ``variables``, default the environment).
+
+    Raises:
+        ConfigError: The file is missing or a service lacks a command list or an ``x-mobman`` entry.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError("compose", "an existing docker-compose.yml", str(path), hint="pass --compose FILE")
+    raw = yaml.safe_load(path.read_text()) or {}
+    variables = dict(os.environ if variables is None else variables)
+    services = []
+    for name, entry in (raw.get("services") or {}).items():
+        entry = _deep(entry, variables)
+        ext = entry.get("x-mobman")
+        if not isinstance(ext, dict):
+            raise ConfigError(f"services.{name}.x-mobman", "a mapping with 'alive' (and 'role'/'local' for the router)", ext, source=str(path))
+        role = str(ext.get("role", "service"))
+        command = entry.get("command")
+        if role != "router" and (not isinstance(command, list) or not command):
+            raise ConfigError(f"services.{name}.command", "a non-empty list (exec form)", command, source=str(path))
+        local = ext.get("local")
+        if role == "router" and not isinstance(local, list):
+            raise ConfigError(f"services.{name}.x-mobman.local", "the local router command (a list)", local, source=str(path))
+        env = entry.get("environment") or {}
+        if isinstance(env, list):
+            env = dict(item.split("=", 1) for item in env)
+        services.append(
+            ServiceSpec(
+                name=name,
+                command=tuple(str(c) for c in (command or ())),
+                environment={str(k): str(v) for k, v in env.items()},
+                alive=None if ext.get("alive") is None else str(ext["alive"]),
+                profiles=tuple(entry.get("profiles") or ()),
+                role=role,
+                local_command=tuple(str(c) for c in local) if local else None,
+                image=str(entry.get("image", "")),
+            )
+        )
+    return Topology(tuple(services), path)
+
+
+def stack_variables(
+    *,
+    prefix: str = "mobman",
+    world: str = "twil_wam",
+    realtime: bool = False,
+    record: Path | None = None,
+    controllers: Path | None = None,
+    router_port: int | None = None,
+    extra: Mapping[str, str] | None = None,
+) -> dict[str, str]:
+    """The interpolation variables of ``mobman up``'s options (on top of the environment)."""
+    if world not in ("twil", "wam", "twil_wam"):
+        raise ConfigError("--world", "twil, wam or twil_wam", world)
+    out = dict(os.environ)
+    out.update(extra or {})
+    out.update({"MOBMAN_PREFIX": prefix, "MOBMAN_WORLD": world, "MOBMAN_SIM_MODE": "realtime" if realtime else "lockstep"})
+    if record is not None:
+        out["MOBMAN_RECORD"] = str(Path(record).resolve())
+    if controllers is not None:
+        out["MOBMAN_CONTROLLERS"] = str(Path(controllers).resolve())
+    if router_port is not None:
+        out["MOBMAN_ROUTER_PORT"] = str(router_port)
+    return out
+
+
+def local_argv(command: Sequence[str]) -> list[str]:
+    """A compose command as a local command line (``python`` → this interpreter, ``mobman`` → its CLI)."""
+    argv = list(command)
+    if argv and argv[0] in ("python", "python3"):
+        argv[0] = sys.executable
+    elif argv and argv[0] == "mobman":
+        argv = [sys.executable, "-m", "mobman.cli", *argv[1:]]
+    return argv
+
+
+def rewrite_endpoints(value: str, hosts: Mapping[str, str]) -> str:
+    """Replace endpoints naming a compose service (``tcp/zenoh:7447``) by their local ones."""
+    parts = []
+    for endpoint in value.split(","):
+        endpoint = endpoint.strip()
+        m = re.fullmatch(r"(?P<proto>[a-z]+)/(?P<host>[^:/]+):(?P<port>\d+)", endpoint)
+        if m and m.group("host") in hosts:
+            endpoint = hosts[m.group("host")]
+        parts.append(endpoint)
+    return ",".join(parts)
+
+
+@dataclass
+class ServiceStatus:
+    """What :meth:`LocalStack.status` reports for one service."""
+
+    name: str
+    pid: int | None
+    running: bool
+    live: bool
+    exit_code: int | None
+    alive_key: str | None
+    since_s: float | None = None
+
+
+@dataclass
+class LocalStack:
+    """The compose topology as local processes.
+
+    Args:
+        topology: The services (from :func:`load_topology`).
+        prefix: Key prefix (must equal the one the variables gave the services).
+        log_dir: Where each service's log goes.
+        profiles: Enabled compose profiles.
+        without: Services not to start.
+        router_port: The local router's port (default: a free one).
+        wait_s: How long to wait for each liveliness token [s].
+    """
+
+    topology: Topology
+    prefix: str
+    log_dir: Path
+    profiles: Sequence[str] = ()
+    without: Sequence[str] = ()
+    router_port: int = 0
+    wait_s: float = 60.0
+    up_id: str = field(default_factory=lambda: uuid.uuid4().hex)
+    processes: dict[str, ServiceProcess] = field(default_factory=dict)
+    started_at: dict[str, float] = field(default_factory=dict)
+    live_at: dict[str, float] = field(default_factory=dict)
+    _bus: Any = None
+    _watcher: Any = None
+
+    def __post_init__(self) -> None:
+        self.group = ProcessGroup(Path(self.log_dir))
+        if not self.router_port:
+            self.router_port = free_port()
+        self.reported: set[str] = set()
+
+    @property
+    def router_endpoint(self) -> str:
+        """The local router's endpoint (what every service connects to)."""
+        return f"tcp/127.0.0.1:{self.router_port}"
+
+    def alive_key(self, spec: ServiceSpec) -> str | None:
+        """The full liveliness key of ``spec``."""
+        return None if spec.alive is None else f"{self.prefix}/alive/{spec.alive}"
+
+    def services(self) -> list[ServiceSpec]:
+        """Router first, then the selected services in file order."""
+        return [self.topology.router, *self.topology.selected(self.profiles, self.without)]
+
+    def environment(self, spec: ServiceSpec) -> dict[str, str]:
+        """``spec``'s compose environment made local (endpoints, a listen port, the marker)."""
+        hosts = {self.topology.router.name: self.router_endpoint}
+        env = {k: rewrite_endpoints(v, hosts) if k in ("MOBMAN_BUS_CONNECT", "MOBMAN_BUS_LISTEN") else v for k, v in spec.environment.items()}
+        if spec.role != "router" and "MOBMAN_BUS_LISTEN" not in spec.environment:
+            env["MOBMAN_BUS_LISTEN"] = f"tcp/127.0.0.1:{free_port()}"
+        env[MARKER_ENV] = self.up_id
+        return env
+
+    def argv(self, spec: ServiceSpec) -> list[str]:
+        """``spec``'s local command line."""
+        return local_argv(spec.local_command if spec.local_command is not None else spec.command)
+
+    # ------------------------------------------------------------------ lifecycle
+    def start(self, on_live: Any = None) -> "LocalStack":
+        """Start the router, then every service; wait for each liveliness token.
+
+        Raises:
+            TimeoutError: A service did not become live within ``wait_s`` (everything is stopped).
+            RuntimeError: A service exited during start (everything is stopped).
+        """
+        from mobman.bus import Bus, BusConfig
+
+        try:
+            router = self.topology.router
+            self._start(router)
+            self._wait(router)
+            self._bus = Bus(BusConfig(mode="peer", connect=(self.router_endpoint,), listen=(f"tcp/127.0.0.1:{free_port()}",), prefix=self.prefix))
+            self._watcher = self._bus.liveliness_watcher(f"{self.prefix}/alive/**")
+            specs = self.topology.selected(self.profiles, self.without)
+            for spec in specs:
+                self._start(spec)
+            for spec in specs:
+                self._wait(spec)
+                if on_live is not None:
+                    on_live(spec.name)
+        except BaseException:
+            self.stop()
+            raise
+        return self
+
+    def _start(self, spec: ServiceSpec) -> None:
+        self.processes[spec.name] = self.group.start(spec.name, self.argv(spec), self.environment(spec))
+        self.started_at[spec.name] = time.monotonic()
+
+    def _wait(self, spec: ServiceSpec) -> None:
+        proc = self.processes[spec.name]
+        key = self.alive_key(spec)
+        deadline = time.monotonic() + self.wait_s
+        if key is None:
+            return
+        if self._watcher is None:  # the router: its port accepting connections is its liveliness
+            import socket
+
+            while True:
+                try:
+                    with socket.create_connection(("127.0.0.1", self.router_port), timeout=0.2):
+                        break
+                except OSError:
+                    pass
+                self._check_start(spec, proc, deadline)
+                time.sleep(0.05)
+        else:
+            while not self._watcher.wait_for(key, True, 0.2):
+                self._check_start(spec, proc, deadline)
+        self.live_at[spec.name] = time.monotonic()
+
+    def _check_start(self, spec: ServiceSpec, proc: ServiceProcess, deadline: float) -> None:
+        if not proc.alive():
+            raise RuntimeError(f"{spec.name} exited during start (code {proc.popen.returncode if proc.popen else '?'}); log {proc.log_path}:\n{proc.log_tail()}")
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"{spec.name} did not declare {self.alive_key(spec)} within {self.wait_s:g} s; log {proc.log_path}:\n{proc.log_tail()}")
+
+    def status(self) -> list[ServiceStatus]:
+        """One row per started service."""
+        alive = self._watcher.alive if self._watcher is not None else set()
+        rows = []
+        for spec in self.services():
+            proc = self.processes.get(spec.name)
+            if proc is None:
+                continue
+            key = self.alive_key(spec)
+            running = proc.alive()
+            live = running and (key is None or key in alive or (spec.role == "router" and spec.name in self.live_at))
+            since = self.live_at.get(spec.name)
+            rows.append(ServiceStatus(spec.name, proc.pid, running, live, None if running else proc.popen.returncode, key,
+                                      None if since is None else since - self.started_at[spec.name]))
+        return rows
+
+    def poll(self) -> list[ServiceStatus]:
+        """Services whose state changed since the last poll: exited, lost their liveliness token, or
+        live again after losing it (each transition reported once)."""
+        if self._watcher is not None:
+            while self._watcher.next_event(0.0) is not None:
+                pass
+        out = []
+        for row in self.status():
+            if not row.live and row.name not in self.reported:
+                self.reported.add(row.name)
+                out.append(row)
+            elif row.live and row.name in self.reported:
+                self.reported.discard(row.name)
+                out.append(row)
+        return out
+
+    def pids(self) -> dict[str, int]:
+        """Process id of every started service."""
+        return {name: proc.pid for name, proc in self.processes.items()}
+
+    def stop(self) -> None:
+        """Close the session, then SIGTERM every service (reverse order; SIGKILL after 5 s), router last."""
+        if self._bus is not None:
+            try:
+                self._bus.close()
+            finally:
+                self._bus = None
+                self._watcher = None
+        self.group.stop()
+
+    def __enter__(self) -> "LocalStack":
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+
+def marked_processes(up_id: str) -> list[int]:
+    """Pids of live processes whose environment carries ``MOBMAN_UP_ID=up_id`` (Linux /proc)."""
+    needle = f"{MARKER_ENV}={up_id}".encode()
+    out = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            if needle in (entry / "environ").read_bytes().split(b"\0"):
+                stat = (entry / "stat").read_text()
+                if stat.rsplit(")", 1)[1].split()[0] != "Z":
+                    out.append(int(entry.name))
+        except (OSError, IndexError):
+            continue
+    return out
+
+
+__all__ = [
+    "COMPOSE_FILE", "MARKER_ENV", "ServiceSpec", "Topology", "LocalStack", "ServiceStatus", "load_topology",
+    "stack_variables", "interpolate", "local_argv", "rewrite_endpoints", "marked_processes",
+]
