@@ -544,15 +544,18 @@ class Bus:
 
     Args:
         config: How to join the network (endpoints, mode, prefix).
+        zenoh_overrides: Native Zenoh configuration entries (key path → value) applied last, e.g.
+            a router's ``access_control`` and ``transport/auth/usrpwd/dictionary_file``.
     """
 
-    def __init__(self, config: BusConfig | None = None) -> None:
+    def __init__(self, config: BusConfig | None = None, *, zenoh_overrides: dict[str, Any] | None = None) -> None:
         self.config = config or BusConfig()
         zconf = zenoh.Config.from_file(self.config.config_file) if self.config.config_file else zenoh.Config()
         try:
             import json
 
-            for key, value in self.config.zenoh_json().items():
+            entries = {**self.config.zenoh_json(), **(zenoh_overrides or {})}
+            for key, value in entries.items():
                 zconf.insert_json5(key, json.dumps(value))
             self.session = zenoh.open(zconf)
         except zenoh.ZError as exc:

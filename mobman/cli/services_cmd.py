@@ -18,6 +18,7 @@ SERVICES = {
     "twil-host": ("services.twil_ctrl.service", "Run the Twil controller host (twil_ctrl)."),
     "wam-host": ("services.wam_ctrl.service", "Run the WAM controller host (wam_ctrl)."),
     "ident-service": ("services.ident.service", "Run the identification service."),
+    "router": ("services.router.service", "Run a Zenoh router (optionally authenticating, with access control)."),
 }
 
 
