@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import os
 import re
+import signal
 import sys
 import time
 import uuid
@@ -388,15 +389,26 @@ class LocalStack:
         """Process id of every started service."""
         return {name: proc.pid for name, proc in self.processes.items()}
 
-    def stop(self) -> None:
-        """Close the session, then SIGTERM every service (reverse order; SIGKILL after 5 s), router last."""
+    def stop(self, timeout_s: float = 10.0) -> None:
+        """Close the session, SIGTERM every service at once, SIGKILL what is left after ``timeout_s``;
+        the router last (so the services can say goodbye through it)."""
         if self._bus is not None:
             try:
                 self._bus.close()
             finally:
                 self._bus = None
                 self._watcher = None
-        self.group.stop()
+        router = self.topology.router.name
+        services = [p for n, p in self.processes.items() if n != router]
+        for batch in (services, [p for n, p in self.processes.items() if n == router]):
+            for proc in batch:
+                proc.signal(signal.SIGTERM)
+            deadline = time.monotonic() + timeout_s
+            for proc in batch:
+                while proc.alive() and time.monotonic() < deadline:
+                    time.sleep(0.02)
+            for proc in batch:
+                proc.stop(timeout_s=0.0)  # SIGKILL if still running, reap, clear the group
 
     def __enter__(self) -> "LocalStack":
         return self.start()
