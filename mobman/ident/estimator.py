@@ -23,7 +23,7 @@ no information (zero torque at rest) and does not update that estimator (``unexc
 Convergence test: every ``window`` updates of both estimators the estimates are compared with
 those of ``window`` updates before; the identifier has converged when every relative change is
 below ``max_relative_change`` and every relative standard deviation sqrt(sigma^2 P_ii) / |theta_i|
-is below ``max_relative_std`` (see :mod:`mobman.ident.rls` for the sigma^2 scaling of P).
+is below ``max_relative_std`` (|theta_i| floored by ``scale_floor``) (see :mod:`mobman.ident.rls` for the sigma^2 scaling of P).
 
 Pure numpy (no message types: the caller builds a ``ParameterEstimate`` from :meth:`estimate`).
 """
@@ -94,11 +94,16 @@ class ConvergenceConfig:
         window: Updates between compared estimates.
         max_relative_change: Largest relative change of every estimate over one window.
         max_relative_std: Largest sqrt(sigma^2 P_ii) / |theta_i|.
+        scale_floor: Per (K5, K6, K7, K8), a floor of the scale |theta_i| in both relative
+            tests (units of the parameter). A parameter whose true value is near zero (the
+            Twil's K5 is ~1e-3) can never pass a purely relative test; the floor states which
+            absolute change and uncertainty are harmless. Zeros (default) = purely relative.
     """
 
     window: int = 1000
     max_relative_change: float = 0.01
     max_relative_std: float = 0.02
+    scale_floor: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
 
 
 class TwilIdentifier:
@@ -277,7 +282,7 @@ class TwilIdentifier:
         if prev is None:
             return
         c = self.convergence
-        scale = np.maximum(np.abs(theta), 1e-12)
+        scale = np.maximum(np.maximum(np.abs(theta), np.asarray(c.scale_floor, dtype=np.float64)), 1e-12)
         change_ok = bool(np.all(np.abs(theta - prev) / scale < c.max_relative_change))
         std_ok = bool(np.all(self.std / scale < c.max_relative_std))
         self.converged = change_ok and std_ok

@@ -1,7 +1,10 @@
 """The identification service (thesis 3.2.5, Fig. 49): joint states in, ParameterEstimate out.
 
 ``python -m services.ident [--robot twil] [--urdf robots/twil.urdf]
-[--decimation N] [bus options]``
+[--decimation N] [--config config/adapt.yaml] [bus options]``
+
+(``--config``: the ``ident.convergence`` table sets the convergence test, see
+:class:`mobman.ident.estimator.ConvergenceConfig`; used by the adaptive loop, ``services/adapt``.)
 
 * Subscribes to ``<prefix>/<robot>/joint_states`` in **queue** mode (every sample is one
   difference quotient: a dropped one is a gap, counted by the identifier).
@@ -61,6 +64,22 @@ def make_identifier(urdf: str | Path = DEFAULT_URDF, arm_q: list[float] | None =
     from mobman.models.twil import twil_parameters_from_urdf
 
     return TwilIdentifier.from_parameters(twil_parameters_from_urdf(urdf, arm_q), **kwargs)  # type: ignore[arg-type]
+
+
+def convergence_config(path: str | Path | None) -> ConvergenceConfig:
+    """The convergence test of the ``ident.convergence`` table of ``path`` (defaults without a file).
+
+    Raises:
+        ConfigError: A bad key or value.
+    """
+    from mobman.runtime.config import build, read_file
+
+    if path is None:
+        return ConvergenceConfig()
+    table = read_file(path).get("ident", {}).get("convergence", {})
+    if "scale_floor" in table:
+        table = {**table, "scale_floor": tuple(table["scale_floor"])}
+    return build(ConvergenceConfig, table, prefix="ident.convergence.", source=str(path))
 
 
 class IdentService:
@@ -154,6 +173,8 @@ def run(
     forgetting: float = typer.Option(1.0, "--forgetting", help="RLS forgetting factor lambda (1 = thesis)."),
     p0: float = typer.Option(1e6, "--p0", help="Initial P = p0 I."),
     min_phi_norm: float = typer.Option(GuardConfig.min_phi_norm, "--min-phi-norm", help="Excitation threshold on |phi|."),
+    config: Optional[Path] = typer.Option(
+        None, "--config", help="YAML/TOML with an 'ident.convergence' table (ConvergenceConfig), e.g. config/adapt.yaml."),
     prefix: Optional[str] = PrefixOpt,
     zenoh_mode: Optional[str] = ZenohModeOpt,
     listen: Optional[list[str]] = ListenOpt,
@@ -167,7 +188,7 @@ def run(
     try:
         identifier = make_identifier(
             urdf, None, p0=p0, forgetting=forgetting, guards=GuardConfig(min_phi_norm=min_phi_norm),
-            convergence=ConvergenceConfig(),
+            convergence=convergence_config(config),
         )
         cfg = bus_config(prefix, zenoh_mode, listen, connect, multicast, lease_ms)
     except MobmanError as exc:
@@ -181,4 +202,4 @@ def run(
 cli_app = typer.Typer(add_completion=False, help="The identification service.")
 cli_app.command()(run)
 
-__all__ = ["IdentService", "make_identifier", "run", "cli_app", "VERBS"]
+__all__ = ["IdentService", "make_identifier", "convergence_config", "run", "cli_app", "VERBS"]
