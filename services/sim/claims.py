@@ -154,6 +154,8 @@ class CommandMixer:
         self.effort = [0.0] * len(self.joints)
         self.tick = -1
         self.answered: set[str] = set()
+        #: Per joint, the controller whose command for the current tick was applied (None = safe).
+        self.applied_by: list[str | None] = [None] * len(self.joints)
         self.rejected = 0
         self.late = 0
         self._slot_owner: list[str | None] = [None] * len(self.joints)
@@ -170,8 +172,10 @@ class CommandMixer:
             self._refresh()
         self.tick = tick
         effort = self.effort
+        applied_by = self.applied_by
         for i in range(len(effort)):
             effort[i] = 0.0
+            applied_by[i] = None
         self.answered.clear()
 
     def offer(self, controller: str, tick: int, names: Iterable[str], efforts: Iterable[float]) -> bool:
@@ -197,14 +201,21 @@ class CommandMixer:
             if limit > 0.0:
                 value = limit if value > limit else (-limit if value < -limit else value)
             effort[slot] = value
+            self.applied_by[slot] = controller
         self.answered.add(controller)
         return True
+
+    @property
+    def slot_owners(self) -> list[str | None]:
+        """Per joint, the owner in the claim table read at :meth:`begin` (None = unowned)."""
+        return self._slot_owner
 
     def clear_owner(self, controller: str) -> None:
         """Put ``controller``'s joints back to the safe command for the current tick."""
         for i, owner in enumerate(self._slot_owner):
             if owner == controller:
                 self.effort[i] = 0.0
+                self.applied_by[i] = None
 
 
 __all__ = ["ClaimTable", "PendingClaims", "CommandMixer", "effort_interface", "joint_of_interface"]

@@ -64,6 +64,7 @@ from mobman.runtime.service import (
     setup_logging,
     stop_event_on_signals,
 )
+from services.sim.apply_log import ApplyLog
 from services.sim.claims import ClaimTable, CommandMixer, PendingClaims, effort_interface
 from services.sim.config import SimConfig, load_sim_config
 from services.sim.watchdog import Watchdog
@@ -93,9 +94,10 @@ class SimService:
     Args:
         config: Simulator configuration.
         bus: An open bus (the service does not close it).
+        apply_log: Write the per-tick applied-owner log here (:mod:`services.sim.apply_log`).
     """
 
-    def __init__(self, config: SimConfig, bus: Bus) -> None:
+    def __init__(self, config: SimConfig, bus: Bus, apply_log: str | Path | None = None) -> None:
         self.config = config
         self.bus = bus
         self.keys = Keys(bus.prefix)
@@ -144,6 +146,7 @@ class SimService:
             self._queryables.append(q)
         self._token = bus.liveliness_token(self.keys.alive("sim"))
         self._last_states: list[tuple[Any, JointState]] = []
+        self._apply_log = ApplyLog(apply_log, self.interfaces) if apply_log else None
 
     # ------------------------------------------------------------------ queries (worker threads)
     def _handler(self, verb: str) -> Callable[[Message], Message]:
@@ -388,6 +391,8 @@ class SimService:
             self._publish_truth(tick, stamp_ns)
         owners = self.table.owners()
         self._collect(owners)
+        if self._apply_log is not None:
+            self._apply_log.write(tick, self.mixer.slot_owners, self.mixer.applied_by)
         newly, recovered = self.watchdog.end_tick(owners, self.mixer.answered)
         for name in newly:
             self._event(
@@ -423,6 +428,8 @@ class SimService:
                 break
             if self.paused and self.step_budget == 0:
                 self.rtf.stop()
+                if self._apply_log is not None:
+                    self._apply_log.flush()
                 self._handle_control(0.05)
                 if not self.paused:
                     self.rtf.start()
@@ -458,6 +465,8 @@ class SimService:
         """Stop the query workers and disconnect the physics client."""
         for q in self._queryables:
             q.close()
+        if self._apply_log is not None:
+            self._apply_log.close()
         self.world.close()
 
 
@@ -473,6 +482,7 @@ def run(
     max_ticks: Optional[int] = typer.Option(None, "--max-ticks", help="Stop after this many ticks."),
     start_paused: Optional[bool] = typer.Option(None, "--start-paused/--no-start-paused", help="Start paused."),
     set_: Optional[list[str]] = typer.Option(None, "--set", help="Override any config key: KEY=VALUE (repeatable)."),
+    apply_log: Optional[Path] = typer.Option(None, "--apply-log", help="Write a per-tick JSON-lines log of the applied owners."),
     prefix: Optional[str] = PrefixOpt,
     zenoh_mode: Optional[str] = ZenohModeOpt,
     listen: Optional[list[str]] = ListenOpt,
@@ -496,7 +506,7 @@ def run(
     stop = stop_event_on_signals()
     with Bus(bus_cfg) as bus:
         try:
-            service = SimService(cfg, bus)
+            service = SimService(cfg, bus, apply_log=apply_log)
         except MobmanError as exc:
             typer.echo(f"error: {exc}", err=True)
             raise typer.Exit(2) from None
