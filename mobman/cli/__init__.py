@@ -27,6 +27,7 @@ __import__("mobman.cli.scenario", fromlist=["register"]).register(app)  # mobman
 __import__("mobman.cli.services_cmd", fromlist=["register"]).register(app)  # mobman sim, twil-host, …
 __import__("mobman.cli.auth_cmd", fromlist=["register"]).register(app)  # mobman auth
 __import__("mobman.cli.up", fromlist=["register"]).register(app)  # mobman up
+__import__("mobman.cli.main_cmd", fromlist=["register"]).register(app)  # mobman main, scenario mobile_manipulator/fault
 
 
 def main() -> None:

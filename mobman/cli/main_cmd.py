@@ -1,0 +1,107 @@
+"""``mobman main [--quick] [--out DIR] [--only NAME …]``: the thesis end to end.
+
+Runs every scenario of :mod:`mobman.scenarios.suite` against its stack over Zenoh (simulator,
+controller hosts … as separate processes) with the recorder service beside it
+(``out/<scenario>.mcap``), writes each summary (``out/<scenario>.json``), the figures
+(``out/figures/<scenario>/*.png``) and ``out/report.md`` (metrics, targets, thesis values). A
+scenario that fails is reported and the others still run; the exit code is 1 if one failed (with
+``--strict`` also if one missed a target).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+import traceback
+from pathlib import Path
+from typing import Any, Optional
+
+import typer
+
+
+def _jsonable(value: Any) -> Any:
+    import numpy as np
+
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, Path):
+        return str(value)
+    return value
+
+
+def run_main(out_dir: Path, *, quick: bool = False, only: list[str] | None = None, echo: Any = None) -> tuple[Path, list[dict[str, Any]]]:
+    """Run the suite into ``out_dir``; returns (report path, per-scenario results)."""
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from mobman.report import write_report
+    from mobman.scenarios.recording import record_stacks
+    from mobman.scenarios.suite import jobs
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    selected = [j for j in jobs(quick) if not only or j.name in only]
+    results: list[dict[str, Any]] = []
+    start = time.monotonic()
+    with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"), TimeElapsedColumn()) as progress:
+        task = progress.add_task("mobman main", total=len(selected))
+        for job in selected:
+            progress.update(task, description=f"{job.name:<26}")
+            t0 = time.monotonic()
+            plot_dir = out_dir / "figures" / job.name
+            result: dict[str, Any] = {"name": job.name, "title": job.title, "thesis": job.thesis, "rows": [], "plots": [],
+                                      "recordings": [], "error": None, "summary_file": None}
+            with record_stacks(out_dir / job.name) as recordings:
+                try:
+                    summary, plots = job.run(out_dir / "logs" / job.name, plot_dir)
+                    result["plots"] = [Path(p) for p in plots]
+                    summary_file = out_dir / f"{job.name}.json"
+                    summary_file.write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
+                    result["summary_file"] = summary_file
+                    result["rows"] = job.check(summary)
+                except Exception:  # one failing scenario must not stop the others
+                    result["error"] = traceback.format_exc()
+            result["recordings"] = [p for p in recordings if p.exists()]
+            result["wall_s"] = time.monotonic() - t0
+            results.append(result)
+            bad = [r.metric for r in result["rows"] if r.ok is False]
+            state = "[red]error[/]" if result["error"] else ("[yellow]missed: " + ", ".join(bad) + "[/]" if bad else "[green]ok[/]")
+            progress.console.print(f"{job.name:<26} {state} ({result['wall_s']:.0f} s)")
+            progress.advance(task)
+    report = write_report(out_dir, results, quick=quick, wall_s=time.monotonic() - start)
+    return report, results
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``mobman main`` (and the ``mobile_manipulator`` / ``fault`` scenarios to ``mobman scenario``)."""
+
+    @app.command("main")
+    def main(
+        quick: bool = typer.Option(False, "--quick", help="A short version for CI (fewer, shorter scenarios)."),
+        out: Path = typer.Option(Path("out"), "--out", help="Output directory (recordings, figures, report.md)."),
+        only: Optional[list[str]] = typer.Option(None, "--only", help="Run only this scenario (repeatable), e.g. backstepping_thesis."),
+        strict: bool = typer.Option(False, "--strict", help="Exit 1 when a scenario misses a target (not only when it fails)."),
+    ) -> None:
+        """Run every thesis experiment against the stack, record each, write out/report.md."""
+        report, results = run_main(out, quick=quick, only=only)
+        errors = [r["name"] for r in results if r["error"]]
+        missed = [r["name"] for r in results if any(row.ok is False for row in r["rows"])]
+        typer.echo(f"report: {report}")
+        if errors:
+            typer.echo(f"failed: {', '.join(errors)}")
+        if missed:
+            typer.echo(f"missing a target: {', '.join(missed)}")
+        raise typer.Exit(1 if errors or (strict and missed) else 0)
+
+    from mobman.cli.scenario import scenario_app
+    from mobman.cli.system_scenarios import register_scenarios
+
+    register_scenarios(scenario_app)
+
+
+__all__ = ["register", "run_main"]

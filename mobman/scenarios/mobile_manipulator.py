@@ -1,0 +1,211 @@
+"""Scenario ``mobile_manipulator``: both controllers at once on the ``twil_wam`` world — the
+thesis's proposal (chapter 6) of driving the base and moving the arm simultaneously.
+
+* the base: ``twil_backstepping`` (twil_ctrl) drives from (0, 0, 0) to ``base_goal`` (odom frame);
+* the arm, at the same time: ``wam_trajectory`` (wam_ctrl) moves home → initial along a jerk-limited
+  trajectory; then the arm's claims switch at a tick boundary to ``wam_cartesian`` (activate the
+  incoming controller on the host, install the new claim table in the simulator, deactivate the
+  outgoing one — the transaction the supervisor performs), which takes the tool to a Cartesian
+  goal (shoulder frame, reachable by construction) while the base is still driving.
+
+Measured: base position/heading errors and time to reach the goal (2 cm, 2°), the arm's largest
+tracking error along the trajectory and its joint error at the switch, the tool position and
+orientation errors at the end, efforts against the limits, and how long both moved together.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mobman.msgs import (
+    ActivateRequest,
+    BaseGoal,
+    BasePose,
+    CartesianTarget,
+    ClaimsReply,
+    ControllerStatus,
+    DeactivateRequest,
+    JointEffortCommand,
+    JointTarget,
+    LifecycleReply,
+    SetClaimsRequest,
+)
+from mobman.scenarios.harness import (
+    TWIL_WHEELS,
+    WAM_JOINTS,
+    Stack,
+    claims_for,
+    command_rows,
+    joint_rows,
+    pose_rows,
+    status_table,
+    twil_host,
+    wam_host,
+)
+from mobman.scenarios.plotting import line_plot
+
+BASE = "twil_backstepping"
+ARM_TRAJECTORY = "wam_trajectory"
+ARM_CARTESIAN = "wam_cartesian"
+D7_M = 0.06
+#: Default base goal (x [m], y [m], θ [rad]).
+BASE_GOAL = (1.0, 1.0, math.pi / 2)
+
+
+def cartesian_goal(seed: int = 1234) -> tuple[np.ndarray, np.ndarray]:
+    """A reachable tool goal: (joint configuration, 4x4 tool pose in the shoulder frame)."""
+    from mobman.scenarios.wam_cartesian import reachable_goals
+
+    return reachable_goals(1, seed)[0]
+
+
+def _wrap(a: float) -> float:
+    return float((a + math.pi) % (2 * math.pi) - math.pi)
+
+
+def run(
+    base_goal: tuple[float, float, float] = BASE_GOAL,
+    *,
+    duration_s: float = 25.0,
+    seed: int = 1234,
+    settle_s: float = 0.5,
+    tolerance_m: float = 0.02,
+    tolerance_rad: float = math.radians(2.0),
+    log_dir: Path | None = None,
+    on_stack: Any = None,
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Run both controllers together; returns (summary, data).
+
+    ``on_stack(stack)`` is called once the stack is up (e.g. to start a recorder beside it).
+    """
+    from scipy.spatial.transform import Rotation
+
+    from mobman.control.joint_trajectory import (
+        WAM_ACCELERATION_LIMITS_RAD_S2,
+        WAM_JERK_LIMITS_RAD_S3,
+        WAM_VELOCITY_LIMITS_RAD_S,
+        plan_trajectory,
+    )
+    from mobman.scenarios.wam_step import POSES
+
+    q_home, q_initial = np.array(POSES["home"]), np.array(POSES["initial"])
+    z = np.zeros(7)
+    planned_s = float(plan_trajectory(q_home, z, z, q_initial, z, z, np.array(WAM_VELOCITY_LIMITS_RAD_S),
+                                      np.array(WAM_ACCELERATION_LIMITS_RAD_S2), np.array(WAM_JERK_LIMITS_RAD_S3)).duration)
+    _, goal_pose = cartesian_goal(seed)
+    quat = Rotation.from_matrix(goal_pose[:3, :3]).as_quat()
+    gx, gy, gth = (float(v) for v in base_goal)
+    stack = Stack(
+        "twil_wam",
+        [twil_host(BASE, args=("--status-every", "1")), wam_host(ARM_TRAJECTORY, args=("--status-every", "1"))],
+        {**claims_for(BASE, TWIL_WHEELS), **claims_for(ARM_TRAJECTORY, WAM_JOINTS)},
+        log_dir=log_dir,
+    )
+    with stack as s:
+        if on_stack is not None:
+            on_stack(s)
+        s.set_initial_state(dict(zip(WAM_JOINTS, (float(v) for v in q_home))), base_pose=(0.0, 0.0, 0.0))
+        truth = s.collect(s.keys.ground_truth("twil"), BasePose)
+        arm = s.joint_states("wam")
+        base_cmd = s.collect(s.keys.effort_command("twil", BASE), JointEffortCommand)
+        arm_cmd = s.collect(s.keys.effort_command("wam", "*"), JointEffortCommand)
+        traj_status = s.collect(s.keys.status("wam", ARM_TRAJECTORY), ControllerStatus)
+        cart_status = s.collect(s.keys.status("wam", ARM_CARTESIAN), ControllerStatus)
+        base_status = s.collect(s.keys.status("twil", BASE), ControllerStatus)
+        s.step(1)
+        s.publish(s.keys.reference("twil", BASE), BaseGoal(x_m=gx, y_m=gy, theta_rad=gth, frame="odom"))
+        s.publish(s.keys.reference("wam", ARM_TRAJECTORY), JointTarget(position=tuple(float(v) for v in q_initial)))
+        time.sleep(0.05)
+        phase1 = int(round((planned_s + settle_s) * 1000))
+        s.step(phase1)
+        # switch the arm's claims: activate the incoming controller, commit the claim table, deactivate the outgoing one
+        s.call_host("wam_ctrl", "activate", ActivateRequest(name=ARM_CARTESIAN), LifecycleReply)
+        claims = s.call_sim("set_claims", SetClaimsRequest(claims={**claims_for(BASE, TWIL_WHEELS), **claims_for(ARM_CARTESIAN, WAM_JOINTS)}), ClaimsReply)
+        s.call_host("wam_ctrl", "deactivate", DeactivateRequest(name=ARM_TRAJECTORY), LifecycleReply)
+        switch_tick = int(claims.effective_tick)
+        s.publish(s.keys.reference("wam", ARM_CARTESIAN),
+                  CartesianTarget(position_m=tuple(float(v) for v in goal_pose[:3, 3]), quaternion_xyzw=tuple(float(v) for v in quat)))
+        time.sleep(0.05)
+        s.step(int(round(duration_s * 1000)) - phase1 - 1)
+        time.sleep(0.1)
+        gt = pose_rows(truth.messages())
+        t, q, qd, _ = joint_rows(arm.messages(), WAM_JOINTS)
+        data = {
+            "ground_truth": gt, "t": t, "q": q, "qd": qd,
+            "base_commands": command_rows(base_cmd.messages(), TWIL_WHEELS),
+            "arm_commands": command_rows(arm_cmd.messages(), WAM_JOINTS),
+            "trajectory_status": status_table(traj_status.messages()),
+            "cartesian_status": status_table(cart_status.messages()),
+            "base_status": status_table(base_status.messages()),
+            "switch_tick": switch_tick, "planned_s": planned_s, "goal_pose": goal_pose,
+            "base_goal": (gx, gy, gth), "q_initial": q_initial,
+        }
+    return summarize(data, tolerance_m, tolerance_rad), data
+
+
+def summarize(data: dict[str, Any], tolerance_m: float = 0.02, tolerance_rad: float = math.radians(2.0)) -> dict[str, Any]:
+    """The summary of one run (see the module docstring)."""
+    from mobman.models import wam
+    from mobman.scenarios.wam_step import effort_limits
+
+    gx, gy, gth = data["base_goal"]
+    gt, t, q, qd = data["ground_truth"], data["t"], data["q"], data["qd"]
+    err_m = np.hypot(gt[:, 1] - gx, gt[:, 2] - gy)
+    err_rad = np.abs((gt[:, 3] - gth + np.pi) % (2 * np.pi) - np.pi)
+    inside = (err_m < tolerance_m) & (err_rad < tolerance_rad)
+    reached = None
+    if inside[-1]:
+        outside = np.nonzero(~inside)[0]
+        reached = float(gt[outside[-1] + 1, 0]) if len(outside) else float(gt[0, 0])
+    switch_s = data["switch_tick"] * 1e-3
+    k_switch = max(int(np.searchsorted(t, switch_s)) - 1, 0)
+    ts = data["trajectory_status"]
+    errors = np.column_stack([ts[f"error_{j}"] for j in WAM_JOINTS]) if f"error_{WAM_JOINTS[0]}" in ts else np.zeros((0, 7))
+    tool = wam.forward_kinematics(q[-1], D7_M)
+    goal = data["goal_pose"]
+    rot = tool[:3, :3].T @ goal[:3, :3]
+    base_moving = np.interp(t, gt[:, 0], np.abs(gt[:, 4])) > 0.01
+    arm_moving = np.abs(qd).max(axis=1) > 0.01
+    arm_max = np.abs(data["arm_commands"][:, 1:]).max(axis=0) if len(data["arm_commands"]) else np.zeros(7)
+    limits = np.asarray(effort_limits())
+    statuses = [data[k]["ok"] for k in ("trajectory_status", "cartesian_status", "base_status") if len(data[k].get("ok", ()))]
+    return {
+        "scenario": "mobile_manipulator",
+        "base_goal": [gx, gy, gth],
+        "final_pose_ground_truth": [float(v) for v in gt[-1, 1:4]],
+        "base_position_error_m": float(err_m[-1]),
+        "base_heading_error_rad": float(err_rad[-1]),
+        "base_time_s": reached,
+        "arm_planned_trajectory_s": data["planned_s"],
+        "arm_max_tracking_error_rad": float(np.abs(errors).max()) if len(errors) else 0.0,
+        "arm_joint_error_at_switch_rad": float(np.abs(q[k_switch] - data["q_initial"]).max()),
+        "arm_switch_s": switch_s,
+        "tool_goal_m": [float(v) for v in goal[:3, 3]],
+        "tool_position_error_m": float(np.linalg.norm(tool[:3, 3] - goal[:3, 3])),
+        "tool_orientation_error_rad": float(np.arccos(np.clip((np.trace(rot) - 1.0) / 2.0, -1.0, 1.0))),
+        "max_abs_wheel_effort_nm": float(np.abs(data["base_commands"][:, 1:]).max()) if len(data["base_commands"]) else 0.0,
+        "arm_effort_within_limits": bool(np.all(arm_max <= limits + 1e-9)),
+        "simultaneous_motion_s": float(np.count_nonzero(base_moving & arm_moving) * (t[1] - t[0])) if len(t) > 1 else 0.0,
+        "status_ok": bool(all(np.all(s) for s in statuses)),
+        "duration_s": float(t[-1]) if len(t) else 0.0,
+    }
+
+
+def plot(data: dict[str, Any], directory: Path) -> list[Path]:
+    """Base x–y path, arm joint positions (switch marked in the title), wheel and arm torques."""
+    gt, t, q = data["ground_truth"], data["t"], data["q"]
+    d = directory
+    switch = data["switch_tick"] * 1e-3
+    return [
+        line_plot(d / "mobile_manipulator_xy.png", gt[:, 1], {"base": gt[:, 2]}, xlabel="x [m]", ylabel="y [m]", title="base x–y (backstepping)", equal_axes=True),
+        line_plot(d / "mobile_manipulator_arm.png", t, {j: q[:, i] for i, j in enumerate(WAM_JOINTS)}, xlabel="t [s]", ylabel="q [rad]", title=f"arm: trajectory, then Cartesian goal from t = {switch:.2f} s"),
+        line_plot(d / "mobile_manipulator_torques.png", data["base_commands"][:, 0], {"τ right": data["base_commands"][:, 1], "τ left": data["base_commands"][:, 2]}, xlabel="t [s]", ylabel="τ [N·m]", title="wheel torques"),
+    ]
+
+
+__all__ = ["run", "summarize", "plot", "cartesian_goal", "BASE_GOAL"]

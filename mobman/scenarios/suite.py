@@ -1,0 +1,216 @@
+"""The thesis end to end: every scenario of ``mobman main`` with its targets and the thesis's result.
+
+A :class:`Job` runs one scenario (its own stack over Zenoh), returns its summary and plots, and
+:func:`checks` turns the summary into report rows (metric, measured, target, pass). The targets are
+those of the acceptance tests (issues 4/9 and 6/9); the thesis column gives Table 4's K's for the
+identification and the qualitative result of chapter 5 otherwise.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+#: Thesis Table 4 (its Gazebo model; ours differ — the identified values must match OUR model).
+THESIS_TABLE4 = {"K5": 0.0043125446, "K6": 0.1851039578, "K7": 18.7807217774, "K8": -14.3839401898}
+#: Backstepping goals: the four of the acceptance test and the example of the README / thesis §5.5.
+BACKSTEPPING_GOALS = [(1.0, 1.0, math.pi / 2), (-1.0, 0.5, 0.0), (0.0, 0.0, math.pi), (0.0, 1.0, 0.0), (-0.5, -1.2, -2.0)]
+
+
+@dataclass
+class Row:
+    """One metric of the report."""
+
+    metric: str
+    measured: Any
+    target: str
+    ok: bool | None
+    thesis: str = ""
+
+
+@dataclass
+class Job:
+    """One scenario run of ``mobman main``.
+
+    Attributes:
+        name: File stem (``out/<name>.mcap``, ``out/figures/<name>/``).
+        title: Heading in the report.
+        run: ``run(log_dir, plot_dir) -> (summary, plots)``.
+        check: ``check(summary) -> rows``.
+        thesis: The thesis's result in one line.
+    """
+
+    name: str
+    title: str
+    run: Callable[[Path, Path], tuple[dict[str, Any], list[Path]]]
+    check: Callable[[dict[str, Any]], list[Row]]
+    thesis: str = ""
+    result: dict[str, Any] = field(default_factory=dict)
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    if isinstance(v, (list, tuple)):
+        return "(" + ", ".join(_fmt(x) for x in v) + ")"
+    return str(v)
+
+
+def _lt(name: str, value: float | None, bound: float, unit: str = "", thesis: str = "") -> Row:
+    ok = value is not None and value < bound
+    return Row(name, _fmt(value), f"< {bound:g} {unit}".strip(), ok, thesis)
+
+
+# ---------------------------------------------------------------------- scenario adapters
+
+
+def _module_job(module: str, **kwargs: Any) -> Callable[[Path, Path], tuple[dict[str, Any], list[Path]]]:
+    plot_kwargs = kwargs.pop("_plot", {})
+
+    def run(log_dir: Path, plot_dir: Path) -> tuple[dict[str, Any], list[Path]]:
+        m = importlib.import_module(f"mobman.scenarios.{module}")
+        summary, data = m.run(**kwargs, log_dir=log_dir)
+        return summary, list(m.plot(data, plot_dir, **plot_kwargs))
+
+    return run
+
+
+def _open_loop_check(s: dict[str, Any]) -> list[Row]:
+    left, right, both = s["left"]["curvature_1_m"], s["right"]["curvature_1_m"], s["both"]
+    circ = left is not None and right is not None and left[0] * left[1] > 0 and right[0] * right[1] > 0 and left[0] * right[0] < 0
+    return [
+        Row("curvature left / right [1/m]", f"{_fmt(left)} / {_fmt(right)}", "constant sign, opposite", circ, "circular paths"),
+        Row("final pose, both (x, y, θ)", _fmt(both["final_pose_ground_truth"]), "turn, then straight", None, "turn then straight line"),
+    ]
+
+
+def _linearization_check(case: str) -> Callable[[dict[str, Any]], list[Row]]:
+    def check(s: dict[str, Any]) -> list[Row]:
+        rel = [r for r in s["relative_error"] if r is not None]
+        rows = [_lt("acceleration rel. error", max(rel) if rel else None, 0.05)]
+        if case == "linear":
+            rows.append(_lt("max distance from line [m]", s["max_distance_from_straight_line_m"], 0.02, "m", "straight line"))
+        elif case == "angular":
+            rows.append(_lt("max distance from start [m]", s["max_distance_from_start_m"], 0.01, "m", "turn in place (circle)"))
+        else:
+            rows.append(Row("distance from start grows", s["distance_from_start_monotonic"], "true", bool(s["distance_from_start_monotonic"]), "spiral"))
+        return rows
+
+    return check
+
+
+def _backstepping_check(s: dict[str, Any]) -> list[Row]:
+    return [
+        _lt("position error [m]", s["position_error_m"], 0.02, "m", "reaches the goal"),
+        _lt("heading error [rad]", s["heading_error_rad"], math.radians(2.0), "rad"),
+        Row("time to goal [s]", _fmt(s["time_s"]), "≤ 30 s", s["time_s"] is not None and s["time_s"] <= 30.0),
+        Row("final u − η", _fmt(s["final_u_minus_eta"]), "→ 0", None, "u converges to η"),
+    ]
+
+
+def _wam_check(s: dict[str, Any]) -> list[Row]:
+    rows = []
+    if "final_joint_error_rad" in s:
+        rows.append(_lt("final joint error [rad]", max(abs(v) for v in s["final_joint_error_rad"]), 1e-3, "rad", "reaches the step"))
+    if s["scenario"] == "wam_trajectory":
+        rows.append(_lt("max tracking error [rad]", s["max_tracking_error_rad"], 0.01, "rad", "large moves need a trajectory"))
+    if s["scenario"] == "wam_cartesian":
+        rows.append(_lt("max tool position error [m]", s["max_position_error_m"], 0.002, "m"))
+    rows.append(Row("efforts within limits", s["effort_within_limits"], "true", bool(s["effort_within_limits"])))
+    rows.append(Row("saturated updates", s["saturated_updates"], "0", s["saturated_updates"] == 0))
+    return rows
+
+
+def _ident_run(world: str, duration_s: float) -> Callable[[Path, Path], tuple[dict[str, Any], list[Path]]]:
+    def run(log_dir: Path, plot_dir: Path) -> tuple[dict[str, Any], list[Path]]:
+        from mobman.scenarios.identification import run_identification
+
+        summary = run_identification(world, duration_s, log_dir=log_dir, plot_dir=plot_dir)
+        plots = [Path(p) for p in summary.get("plots", [])] or sorted(plot_dir.glob("*.png"))
+        return summary, plots
+
+    return run
+
+
+def _ident_check(s: dict[str, Any]) -> list[Row]:
+    rows = []
+    for k in ("K5", "K6", "K7", "K8"):
+        est, model, rel = s["estimates"][k], s["model"][k], abs(s["relative_error"][k])
+        rows.append(Row(f"{k} identified (model {model:.4g})", _fmt(est), "rel. error < 5 %", rel < 0.05, f"{THESIS_TABLE4[k]:.6g}"))
+    return rows
+
+
+def _adaptive_check(s: dict[str, Any]) -> list[Row]:
+    rows = []
+    for key in ("off_over_true", "adaptive_over_true"):
+        if key in s:
+            rows.append(Row(f"∫|e|dt ratio {key}", _fmt(s[key]), "adaptive < off", None, "Fig. 75: adaptation helps"))
+    if "off_over_true" in s and "adaptive_over_true" in s:
+        rows.append(Row("adaptive better than off", s["adaptive_over_true"] < s["off_over_true"], "true", bool(s["adaptive_over_true"] < s["off_over_true"])))
+    return rows
+
+
+def _mm_check(s: dict[str, Any]) -> list[Row]:
+    return [
+        _lt("base position error [m]", s["base_position_error_m"], 0.02, "m", "both controllers at once (proposal)"),
+        _lt("base heading error [rad]", s["base_heading_error_rad"], math.radians(2.0), "rad"),
+        _lt("arm tracking error [rad]", s["arm_max_tracking_error_rad"], 0.01, "rad"),
+        _lt("tool position error [m]", s["tool_position_error_m"], 0.002, "m"),
+        Row("both moving together [s]", _fmt(s["simultaneous_motion_s"]), "> 0", s["simultaneous_motion_s"] > 0),
+    ]
+
+
+def _fault_check(s: dict[str, Any]) -> list[Row]:
+    rows = []
+    if "detection_s" in s:
+        rows.append(Row("detection time [s]", _fmt(s["detection_s"]), "≤ lease (1 s)", s["detection_s"] is not None and s["detection_s"] <= 1.5))
+    if "safe_command_latency_ticks" in s:
+        rows.append(Row("safe command after [ticks]", _fmt(s["safe_command_latency_ticks"]), "≤ watchdog (10)", s["safe_command_latency_ticks"] is not None and s["safe_command_latency_ticks"] <= 10))
+    if "fallback_active" in s:
+        rows.append(Row("fallback took over", _fmt(s.get("fallback_controller")), "active", bool(s["fallback_active"])))
+    if "final_joint_drift_rad" in s:
+        rows.append(_lt("arm drift after the fault [rad]", s["final_joint_drift_rad"], 0.05, "rad", "(not in the thesis)"))
+    return rows
+
+
+def _available(module: str) -> bool:
+    return importlib.util.find_spec(f"mobman.scenarios.{module}") is not None
+
+
+def jobs(quick: bool = False) -> list[Job]:
+    """The scenarios of ``mobman main`` (``quick``: fewer and shorter, for CI)."""
+    out: list[Job] = []
+    out.append(Job("open_loop", "Open loop (§5.2)", _module_job("open_loop", duration_s=1.0 if quick else 3.0), _open_loop_check,
+                   "one-wheel steps: circles; equal torques: straight line"))
+    for case in (("linear",) if quick else ("linear", "angular", "both")):
+        out.append(Job(f"linearization_{case}", f"Linearization, {case} (§5.4)",
+                       _module_job("linearization", case=case, duration_s=2.0 if quick else 5.0, _plot={"case": case}),
+                       _linearization_check(case), "line / circle / spiral"))
+    for i, goal in enumerate(BACKSTEPPING_GOALS[-1:] if quick else BACKSTEPPING_GOALS):
+        tag = "thesis" if goal == BACKSTEPPING_GOALS[-1] else str(i + 1)
+        out.append(Job(f"backstepping_{tag}", f"Backstepping to {tuple(round(g, 3) for g in goal)} (§5.5)",
+                       _module_job("backstepping", goal=goal, duration_s=8.0 if quick else 30.0), _backstepping_check,
+                       "reaches the pose, u → η"))
+    out.append(Job("wam_step", "WAM computed torque, 0.05 rad step (§5.6)", _module_job("wam_step", duration_s=0.5 if quick else 2.0),
+                   _wam_check, "tracks the step"))
+    if not quick:
+        out.append(Job("wam_trajectory", "WAM home → initial along a trajectory", _module_job("wam_trajectory"), _wam_check,
+                       "large moves need a trajectory generator"))
+        out.append(Job("wam_cartesian", "WAM Cartesian goals (analytic IK)", _module_job("wam_cartesian", count=3), _wam_check, ""))
+    out.append(Job("identification_twil", "Identification on twil (§5.3)", _ident_run("twil", 3.0 if quick else 30.0), _ident_check, "Table 4"))
+    if not quick:
+        out.append(Job("identification_twil_wam", "Identification on twil_wam (arm forward)", _ident_run("twil_wam", 30.0), _ident_check, "Table 4"))
+        if _available("adaptive"):
+            out.append(Job("adaptive", "Adaptive backstepping (Fig. 75)", _module_job("adaptive"), _adaptive_check, "Fig. 75"))
+    out.append(Job("mobile_manipulator", "Mobile manipulator: base and arm at once",
+                   _module_job("mobile_manipulator", duration_s=8.0 if quick else 25.0), _mm_check, "chapter 6 proposal"))
+    if _available("fault"):
+        out.append(Job("fault", "Fault: WAM host killed mid-motion", _module_job("fault"), _fault_check, "(beyond the thesis)"))
+    return out
+
+
+__all__ = ["Job", "Row", "jobs", "THESIS_TABLE4", "BACKSTEPPING_GOALS"]
