@@ -1,6 +1,10 @@
 """``mobman ident run FILE``: the identification of K5...K8 offline, over a saved log; and the
 ``identification`` scenario command for the ``mobman scenario`` group.
 
+FILE is either an MCAP recording (``.mcap``, ``mobman bag record``: its ``mobman.JointState``
+messages of the robot, in file order = receive order, read by :mod:`mobman.record.reader`; split
+parts and unfinished files included) or JSON lines (anything else, below).
+
 The log is JSON lines as ``mobman echo`` prints them: one object per line with keys ``key``,
 ``type`` and ``message``; lines of type ``mobman.JointState`` for the robot are used, others are
 skipped. :func:`joint_states_from_jsonl` yields validated :class:`~mobman.msgs.JointState`, and the
@@ -58,6 +62,43 @@ def joint_states_from_jsonl(path: str | Path, robot: str = "twil", skipped: list
                 yield state
 
 
+def joint_states_from_mcap(path: str | Path, robot: str = "twil", skipped: list[int] | None = None) -> Iterator["JointState"]:  # type: ignore[name-defined]  # noqa: F821
+    """Validated JointStates of ``robot`` from an MCAP recording, in file (= receive) order.
+
+    Args:
+        path: The recording (first file; ``run_1.mcap`` … parts follow).
+        robot: Keep the states of this robot.
+        skipped: If given, receives the 1-based indexes (among the file's JointState messages)
+            of payloads that did not validate.
+
+    Raises:
+        MobmanError: The file cannot be read (``RecordingError``).
+    """
+    from mobman.msgs import JointState, codec
+    from mobman.record.reader import read_messages
+
+    index = 0
+    for m in read_messages(path, include_derived=False):
+        if m.schema_name != JointState.schema_name:
+            continue
+        index += 1
+        try:
+            state = codec.decode(m.payload, JointState, key_expr=m.key_expr)
+        except MessageError:
+            if skipped is not None:
+                skipped.append(index)
+            continue
+        if state.robot == robot:
+            yield state
+
+
+def joint_states_from_file(path: str | Path, robot: str = "twil", skipped: list[int] | None = None) -> Iterator["JointState"]:  # type: ignore[name-defined]  # noqa: F821
+    """:func:`joint_states_from_mcap` for ``.mcap`` files, :func:`joint_states_from_jsonl` otherwise."""
+    if Path(path).suffix == ".mcap":
+        return joint_states_from_mcap(path, robot, skipped)
+    return joint_states_from_jsonl(path, robot, skipped)
+
+
 def write_jsonl(states, path: str | Path, key: str = "mobman/twil/joint_states") -> None:  # type: ignore[no-untyped-def]
     """Write messages as ``mobman echo`` prints them (for tests and tools)."""
     import msgspec
@@ -79,7 +120,7 @@ def run_offline_file(path: str | Path, urdf: Path, arm_q: list[float] | None, ro
 
     ident = make_identifier(urdf)
     skipped: list[int] = []
-    history = run_offline(ident, joint_states_from_jsonl(path, robot, skipped), history_every)
+    history = run_offline(ident, joint_states_from_file(path, robot, skipped), history_every)
     params = twil_parameters_from_urdf(urdf, arm_q)
     model = np.array([params.K5, params.K6, params.K7, params.K8])
     values, std = ident.values, ident.std
@@ -113,7 +154,7 @@ def register(app: typer.Typer) -> None:
 
     @ident_app.command("run")
     def run(
-        file: Path = typer.Argument(..., help="JSON-lines log of JointState messages (mobman echo output)."),
+        file: Path = typer.Argument(..., help="MCAP recording (.mcap, mobman bag record) or JSON-lines log (mobman echo output)."),
         json_out: Optional[Path] = typer.Option(None, "--json", help="Write the summary JSON here."),
         robot: str = typer.Option("twil", "--robot", help="Robot whose states to use."),
         urdf: Path = typer.Option(_ROBOTS / "twil.urdf", "--urdf", help="URDF for r, b and the model values."),

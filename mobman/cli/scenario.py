@@ -107,6 +107,22 @@ def wam_cartesian(
     _finish(summary, data, m.plot, json_file, plot_dir)
 
 
+@scenario_app.command("adaptive")
+def adaptive(
+    world: str = typer.Option("twil", "--world", help="twil or twil_wam (arm moving between poses during the approach)."),
+    goal: Tuple[float, float, float] = typer.Option((1.0, 0.5, 1.5707963267948966), "--goal", help="Goal DX DY DTHETA relative to the start of the approach."),
+    excite: float = typer.Option(4.0, "--excite", help="Identification phase [s]."),
+    horizon: float = typer.Option(10.0, "--horizon", help="Goal approach, the horizon of the integrated error [s]."),
+    k_scale: float = typer.Option(1.3, "--k-scale", help="Factor on K5..K8 of the 'off' and 'adaptive' starts."),
+    json_file: Optional[Path] = JsonOpt, plot_dir: Optional[Path] = PlotOpt, log_dir: Optional[Path] = LogOpt,
+) -> None:
+    """Thesis Fig. 75: backstepping with true, 30 %-off and adapted K's (ident + services.adapt)."""
+    from mobman.scenarios import adaptive as m
+
+    summary, data = m.run(world=world, goal=goal, excite_s=excite, horizon_s=horizon, k_scale=k_scale, log_dir=log_dir)
+    _finish(summary, data, m.plot, json_file, plot_dir)
+
+
 def register(app: typer.Typer) -> None:
     """Add the ``scenario`` command group (identification comes from mobman.cli.ident_cmd)."""
     from mobman.cli.ident_cmd import register_scenario

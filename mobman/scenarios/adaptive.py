@@ -1,0 +1,360 @@
+"""Scenario ``adaptive`` (thesis Fig. 75): backstepping with identified K's pushed on line.
+
+``mobman scenario adaptive [--world twil|twil_wam] [--json FILE] [--plot DIR]``.
+
+The modes run one after the other on one stack (simulator, Twil host, on ``twil_wam`` the WAM
+host, excitation source; :func:`run`); between two modes the wheels go back to the excitation
+source and the simulator is reset to tick 0 (the host restarts its odometry at the reset pose),
+so each mode starts from the same initial state. ``services.ident`` (``--config
+config/adapt.yaml``) and ``services.adapt`` are started for the adaptive mode only (it runs last
+by default), so nothing can adapt the other modes. One mode, for ``mode`` ``true`` (controller K5...K8 = the model of the URDF),
+``off`` (every K times ``k_scale``, default 1.3: 30 % off) or ``adaptive`` (starts 30 % off;
+``services.ident`` + ``services.adapt`` push the identified K's), all with the same protocol:
+
+1. **identification phase** (``excite_s``, default 4 s): the wheels belong to the excitation source
+   (``services.ident.excitation``, controller ``excite``: torques that depend only on the base's
+   own states, not on the controller's K's), so in lockstep this phase is identical in every
+   mode and every mode starts the goal approach from the same state. ``twil_backstepping`` is
+   already active (its commands are not applied: the simulator takes only the owner's); in the
+   adaptive mode the identifier runs on these states and the adapt service pushes K's into
+   ``twil_backstepping`` as soon as its gate opens (ActivityEvent on ``<prefix>/activity/adapt``).
+2. **goal approach** (``horizon_s``, default 10 s): the goal, ``goal`` = (dx, dy, dθ) relative to
+   the pose at the switch, is sent to ``twil_backstepping`` (odom frame: odometry pose ⊕ goal) and
+   the claim table gives it the wheels at the next tick boundary (``set_claims``). Identification
+   and adaptation go on during the approach in the adaptive mode.
+
+Measured on the ground truth of the approach only: ``iae_m_s`` = ∫|e| dt, e = distance of the
+axle centre to the goal position (world frame: ground-truth pose at the switch ⊕ goal), over the
+fixed horizon (same start, goal and horizon in every mode); final position and heading errors.
+
+On ``twil_wam`` the arm (``wam_trajectory`` on the WAM host, computed torque along jerk-limited
+trajectories) starts at the forward ``initial`` pose and moves between ``arm_poses`` every
+``arm_period_s`` during the approach, shifting the mass distribution (K5...K8 change with it);
+"true" K's are those of the initial pose.
+
+:func:`run` runs the three modes and returns their summaries with the ratios
+``off_over_true`` and ``adaptive_over_true`` of ∫|e| dt.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+import time
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from mobman.models.twil import ARM_INITIAL_Q, ARM_JOINTS, twil_parameters_from_urdf
+from mobman.scenarios.harness import TWIL_WHEELS, Stack, claims_for, pose_rows, twil_host, wam_host
+
+CONTROLLER = "twil_backstepping"
+ARM_CONTROLLER = "wam_trajectory"
+MODES = ("true", "off", "adaptive")
+ROBOTS = Path(__file__).resolve().parents[2] / "robots"
+CONFIG = Path(__file__).resolve().parents[2] / "config" / "adapt.yaml"
+DEFAULT_GOAL = (1.0, 0.5, math.pi / 2)
+ARM_POSES: dict[str, tuple[float, ...]] = {
+    "initial": ARM_INITIAL_Q,
+    "home": (0.0, -2.0, 0.0, 3.1, 0.0, 0.0, 0.0),
+}
+
+__all__ = ["run", "run_one", "plot", "true_parameters", "compose", "iae", "MODES", "CONTROLLER", "DEFAULT_GOAL"]
+
+
+def _urdf(world: str) -> Path:
+    return ROBOTS / ("twil_wam.urdf" if world == "twil_wam" else "twil.urdf")
+
+
+def true_parameters(world: str) -> dict[str, float]:
+    """Model K5...K8 (controller names k5...k8) of ``world`` (``twil_wam``: arm at the initial pose)."""
+    p = twil_parameters_from_urdf(_urdf(world), list(ARM_INITIAL_Q) if world == "twil_wam" else None)
+    return {"k5": p.K5, "k6": p.K6, "k7": p.K7, "k8": p.K8}
+
+
+def compose(pose: Sequence[float], delta: Sequence[float]) -> tuple[float, float, float]:
+    """pose ⊕ delta: ``delta`` = (dx, dy, dθ) in the frame of ``pose`` = (x, y, θ)."""
+    x, y, th = (float(v) for v in pose)
+    c, s = math.cos(th), math.sin(th)
+    return x + c * delta[0] - s * delta[1], y + s * delta[0] + c * delta[1], th + float(delta[2])
+
+
+def iae(rows: np.ndarray, goal_xy: Sequence[float], period_s: float) -> float:
+    """∫|e| dt [m·s] of ground-truth rows (t, x, y, …): rectangle rule, one row per tick."""
+    return float(np.hypot(rows[:, 1] - goal_xy[0], rows[:, 2] - goal_xy[1]).sum() * period_s)
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+def _stack(world: str, log_dir: Path) -> Stack:
+    claims = claims_for("excite", TWIL_WHEELS)
+    sim_args = ["--set", "lockstep_deadline_s=2.0"]
+    hosts = [twil_host(CONTROLLER, args=("--status-every", "10"))]
+    if world == "twil_wam":
+        claims.update(claims_for(ARM_CONTROLLER, ARM_JOINTS))
+        for j, q in zip(ARM_JOINTS, ARM_INITIAL_Q):
+            sim_args += ["--set", f"initial_joint_positions.{j}={q}"]
+        hosts.append(wam_host(ARM_CONTROLLER))
+    return Stack(world, hosts, claims, log_dir=log_dir, sim_args=sim_args)
+
+
+def run(
+    *,
+    world: str = "twil",
+    goal: Sequence[float] = DEFAULT_GOAL,
+    excite_s: float = 4.0,
+    horizon_s: float = 10.0,
+    k_scale: float = 1.3,
+    modes: Sequence[str] = MODES,
+    arm_period_s: float = 3.0,
+    ident_forgetting: float = 1.0,
+    config: Path = CONFIG,
+    log_dir: Path | None = None,
+    chunk_ticks: int = 500,
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Every mode of ``modes``, in order, on one stack (the simulator is reset to tick 0 between
+    them: same start, goal and horizon); returns (summary, data).
+
+    Raises:
+        ValueError: Unknown mode or world.
+        RuntimeError: A process did not come up or exited.
+    """
+    from mobman.msgs import ActivityEvent, BasePose, ParameterEstimate
+    from mobman.runtime.launch import bus_args
+
+    for mode in modes:
+        if mode not in MODES:
+            raise ValueError(f"mode {mode!r}: use one of {', '.join(MODES)}")
+    if world not in ("twil", "twil_wam"):
+        raise ValueError(f"world {world!r}: use twil or twil_wam")
+    log_dir = Path(log_dir or tempfile.mkdtemp(prefix="mobman-adaptive-"))
+    runs: dict[str, Any] = {}
+    data: dict[str, Any] = {}
+    t0 = time.monotonic()
+    with _stack(world, log_dir) as s:
+        keys = s.keys
+        collectors = {
+            "truth": s.collect(keys.ground_truth("twil"), BasePose),
+            "odometry": s.collect(keys.odometry("twil"), BasePose),
+            "activity": s.collect(keys.activity("adapt"), ActivityEvent),
+            "estimates": s.collect(keys.estimate("twil"), ParameterEstimate),
+        }
+        watcher = s.bus.liveliness_watcher(keys.alive("**"))
+        exc_args = ["--world", world, "--arm-controller", "arm_hold_unclaimed"]
+        if world == "twil_wam":
+            exc_args += ["--arm", *map(str, ARM_INITIAL_Q)]
+        s.processes["excitation"] = s.group.start_module("excitation", "services.ident.excitation", [*exc_args, *bus_args(s.peer_config())])
+        s._wait_alive(watcher, "excitation", keys.alive("effort_player/excite"))
+        for i, mode in enumerate(modes):
+            if i > 0:
+                _back_to_start(s, world)
+            if mode == "adaptive":
+                s.processes["ident"] = s.group.start_module("ident", "services.ident", [
+                    "--robot", "twil", "--urdf", str(_urdf(world)), "--decimation", "100", "--config", str(config),
+                    "--forgetting", str(ident_forgetting), *bus_args(s.peer_config())])
+                s.processes["adapt"] = s.group.start_module("adapt", "services.adapt", [
+                    "--controller", f"{CONTROLLER}@twil_ctrl", "--config", str(config), *bus_args(s.peer_config())])
+                s._wait_alive(watcher, "ident", keys.alive("ident"))
+                s._wait_alive(watcher, "adapt", keys.alive("adapt"))
+            time.sleep(0.5)  # subscriptions propagate to every peer
+            for c in collectors.values():
+                c.clear()
+            runs[mode], data[mode] = _run_mode(s, collectors, mode, world=world, goal=goal, excite_s=excite_s,
+                                               horizon_s=horizon_s, k_scale=k_scale, arm_period_s=arm_period_s,
+                                               chunk_ticks=chunk_ticks)
+    summary: dict[str, Any] = {"scenario": "adaptive", "world": world, "runs": runs, "wall_s": time.monotonic() - t0}
+    iaes = {m: r["iae_m_s"] for m, r in runs.items()}
+    summary["iae_m_s"] = iaes
+    if "true" in iaes:
+        for m in ("off", "adaptive"):
+            if m in iaes:
+                summary[f"{m}_over_true"] = iaes[m] / iaes["true"]
+    return summary, data
+
+
+def run_one(mode: str, **kwargs: Any) -> tuple[dict[str, Any], dict[str, Any]]:
+    """One mode on a stack of its own; returns (summary, data) of that mode."""
+    summary, data = run(modes=(mode,), **kwargs)
+    return summary["runs"][mode], data[mode]
+
+
+def _step(s: Stack, ticks: int, chunk: int, counters: dict[str, int], start_tick: int) -> int:
+    """Run the paused simulator ``ticks`` ticks from ``start_tick``; returns the next tick.
+
+    A ``step`` reply that does not come (seen about once in 50 steps on a loaded 2-core
+    machine) is not fatal: the simulator's ``stats`` tell whether the ticks ran
+    (``counters["lost_step_replies"]`` counts those)."""
+    from mobman.errors import QueryTimeout
+    from mobman.msgs import Empty, SimControlReply, SimStats, StepRequest
+
+    tick = start_tick
+    left = ticks
+    while left > 0:
+        n = min(chunk, left)
+        target = tick + n
+        try:
+            reply = s.call_sim("step", StepRequest(ticks=n), SimControlReply, timeout_s=max(10.0, 0.02 * n))
+            if not reply.ok:
+                raise RuntimeError(f"step refused: {reply.message}")
+        except QueryTimeout:
+            deadline = time.monotonic() + 60.0
+            while True:
+                try:
+                    st = s.call_sim("stats", Empty(), SimStats, timeout_s=2.0)
+                    if st.tick >= target and st.paused:
+                        break
+                except QueryTimeout:
+                    pass
+                if time.monotonic() > deadline:
+                    s.check_alive()
+                    raise RuntimeError(f"the simulator did not reach tick {target}") from None
+                time.sleep(0.2)
+            counters["lost_step_replies"] = counters.get("lost_step_replies", 0) + 1
+        tick = target
+        left -= n
+    return tick
+
+
+def _back_to_start(s: Stack, world: str) -> None:
+    """Wheels back to the excitation source, simulator reset to tick 0 (the host restarts its odometry)."""
+    from mobman.msgs import ClaimsReply, Empty, SetClaimsRequest, SimControlReply
+
+    claims = claims_for("excite", TWIL_WHEELS)
+    if world == "twil_wam":
+        claims.update(claims_for(ARM_CONTROLLER, ARM_JOINTS))
+        from mobman.msgs import JointTarget
+
+        s.publish(s.keys.reference("wam", ARM_CONTROLLER), JointTarget(position=ARM_POSES["initial"]))
+    s.call_sim("set_claims", SetClaimsRequest(claims=claims), ClaimsReply)
+    reply = s.call_sim("reset", Empty(), SimControlReply)
+    if not reply.ok:
+        raise RuntimeError(f"simulator reset refused: {reply.message}")
+
+
+def _run_mode(s: Stack, collectors: dict[str, Any], mode: str, *, world: str, goal: Sequence[float], excite_s: float,
+              horizon_s: float, k_scale: float, arm_period_s: float, chunk_ticks: int) -> tuple[dict[str, Any], dict[str, Any]]:
+    from mobman.msgs import (
+        BaseGoal,
+        ClaimsReply,
+        ControllerStatus,
+        Empty,
+        JointTarget,
+        LifecycleReply,
+        ParameterEstimate,
+        SetClaimsRequest,
+        SetParametersRequest,
+    )
+
+    keys = s.keys
+    wam = world == "twil_wam"
+    true_k = true_parameters(world)
+    start_k = dict(true_k) if mode == "true" else {k: v * k_scale for k, v in true_k.items()}
+    reply = s.call_host("twil_ctrl", "set_parameters", SetParametersRequest(name=CONTROLLER, parameters=start_k), LifecycleReply)
+    if not reply.ok:
+        raise RuntimeError(f"set_parameters refused: {reply.message}")
+    truth, odometry = collectors["truth"], collectors["odometry"]
+    excite_ticks = int(round(excite_s * 1000))
+    horizon_ticks = int(round(horizon_s * 1000))
+    t0 = time.monotonic()
+    counters: dict[str, int] = {}
+    # 1. identification phase
+    tick = _step(s, excite_ticks, chunk_ticks, counters, 0)
+    time.sleep(0.1)
+    gt_switch = truth.messages()[-1]
+    od_switch = odometry.messages()[-1]
+    goal_world = compose((gt_switch.x_m, gt_switch.y_m, gt_switch.theta_rad), goal)
+    goal_odom = compose((od_switch.x_m, od_switch.y_m, od_switch.theta_rad), goal)
+    # 2. goal approach: the goal first, then the wheels
+    s.publish(keys.reference("twil", CONTROLLER), BaseGoal(x_m=goal_odom[0], y_m=goal_odom[1], theta_rad=goal_odom[2], frame="odom"))
+    time.sleep(0.1)
+    new_claims = claims_for(CONTROLLER, TWIL_WHEELS)
+    if wam:
+        new_claims.update(claims_for(ARM_CONTROLLER, ARM_JOINTS))
+    switch = s.call_sim("set_claims", SetClaimsRequest(claims=new_claims), ClaimsReply)
+    done = 0
+    arm_names = list(ARM_POSES)
+    arm_index = 0
+    next_arm_s = 0.0
+    while done < horizon_ticks:
+        if wam and done * 1e-3 >= next_arm_s:
+            arm_index = (arm_index + 1) % len(arm_names)
+            s.publish(keys.reference("wam", ARM_CONTROLLER), JointTarget(position=ARM_POSES[arm_names[arm_index]]))
+            time.sleep(0.05)
+            next_arm_s += arm_period_s
+        n = min(chunk_ticks, horizon_ticks - done)
+        tick = _step(s, n, n, counters, tick)
+        done += n
+    wall_s = time.monotonic() - t0
+    s.check_alive()
+    time.sleep(0.2)
+    final_estimate: ParameterEstimate | None = None
+    adapt_stats: dict[str, float] = {}
+    if mode == "adaptive":
+        final_estimate = s.bus.call(s.bus.key("ident", "estimate"), Empty(), ParameterEstimate, timeout_s=30.0)
+        st = s.bus.call(s.bus.key("adapt", "stats"), Empty(), ControllerStatus, timeout_s=30.0)
+        adapt_stats = dict(zip(st.names, st.values))
+    events = collectors["activity"].messages()
+    gt_all = pose_rows(truth.messages())
+    published = collectors["estimates"].messages()
+    effective = int(switch.effective_tick)
+    period_s = 1e-3
+    approach = gt_all[(gt_all[:, 0] >= effective * period_s - 1e-9) & (gt_all[:, 0] < (effective + horizon_ticks) * period_s - 1e-9)]
+    fx, fy, fth = approach[-1, 1:4]
+    pushes = [e for e in events if e.kind == "adapt"]
+    summary: dict[str, Any] = {
+        "mode": mode,
+        "world": world,
+        "goal_relative": [float(v) for v in goal],
+        "goal_world": list(goal_world),
+        "switch_tick": effective,
+        "switch_pose_ground_truth": [gt_switch.x_m, gt_switch.y_m, gt_switch.theta_rad],
+        "excite_s": excite_s,
+        "horizon_s": horizon_s,
+        "k_true": true_k,
+        "k_start": start_k,
+        "iae_m_s": iae(approach, goal_world[:2], period_s),
+        "approach_ticks": int(len(approach)),
+        "final_position_error_m": float(math.hypot(fx - goal_world[0], fy - goal_world[1])),
+        "final_heading_error_rad": float(abs(_wrap(fth - goal_world[2]))),
+        "pushes": [{"tick": e.tick, "via": e.details.get("via", ""), "reply": e.details.get("reply", ""),
+                    **{k: float(e.details[k]) for k in ("k5", "k6", "k7", "k8") if k in e.details}} for e in pushes],
+        "failed_pushes": len([e for e in events if e.kind == "adapt_failed"]),
+        "final_estimate": dict(zip(final_estimate.names, final_estimate.values)) if final_estimate else None,
+        "final_estimate_converged": final_estimate.converged if final_estimate else None,
+        "estimates_published": len(published),
+        "adapt_stats": adapt_stats,
+        "wall_s": wall_s,
+        "lost_step_replies": counters.get("lost_step_replies", 0),
+    }
+    data = {"ground_truth": gt_all, "approach": approach, "goal_world": goal_world, "mode": mode,
+            "estimates": [(m.stamp_ns * 1e-9, m.values, m.converged) for m in published]}
+    return summary, data
+
+
+def plot(data: dict[str, Any], directory: Path) -> list[Path]:
+    """|e|(t) of every mode and the x–y paths of the approach."""
+    from mobman.scenarios.plotting import line_plot
+
+    out: list[Path] = []
+    err: dict[str, np.ndarray] = {}
+    xs: dict[str, np.ndarray] = {}
+    ys: dict[str, np.ndarray] = {}
+    t = None
+    for mode, d in data.items():
+        a, g = d["approach"], d["goal_world"]
+        t = a[:, 0] - a[0, 0] if t is None else t
+        n = min(len(t), len(a))
+        err[mode] = np.hypot(a[:n, 1] - g[0], a[:n, 2] - g[1])
+        xs[mode], ys[mode] = a[:, 1], a[:, 2]
+    if t is None:
+        return out
+    n = min(len(v) for v in err.values())
+    out.append(line_plot(directory / "adaptive_error.png", t[:n], {m: v[:n] for m, v in err.items()}, xlabel="t [s]",
+                         ylabel="|e| [m]", title="distance to the goal (ground truth)"))
+    first = next(iter(xs))
+    out.append(line_plot(directory / "adaptive_xy.png", xs[first], ys, xs=xs, xlabel="x [m]", ylabel="y [m]",
+                         title="x–y during the approach", equal_axes=True))
+    return out
