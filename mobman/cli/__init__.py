@@ -24,6 +24,7 @@ model.register(app)
 __import__("mobman.cli.bag", fromlist=["register"]).register(app)  # mobman bag, view, plot
 __import__("mobman.cli.ident_cmd", fromlist=["register"]).register(app)  # mobman ident
 __import__("mobman.cli.scenario", fromlist=["register"]).register(app)  # mobman scenario
+__import__("mobman.cli.control", fromlist=["register"]).register(app)  # mobman control
 __import__("mobman.cli.services_cmd", fromlist=["register"]).register(app)  # mobman sim, twil-host, …
 __import__("mobman.cli.auth_cmd", fromlist=["register"]).register(app)  # mobman auth
 __import__("mobman.cli.up", fromlist=["register"]).register(app)  # mobman up

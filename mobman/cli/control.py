@@ -1,0 +1,337 @@
+"""``mobman control …``: the supervisor's queries from the command line (like ``ros2 control``).
+
+    mobman control list [-v] | types | interfaces
+    mobman control load NAME [--configure|--activate] [--type T] [--host H]
+    mobman control configure NAME | cleanup NAME | unload NAME
+    mobman control switch --activate A … --deactivate B … [--strict|--best-effort] [--timeout S] [--timeout-ticks N]
+    mobman control set-state NAME {active,inactive}
+    mobman control set-param NAME KEY=VALUE …
+
+Human-readable tables by default, ``--json`` for scripts (the reply message as JSON). Exit code 0
+on success; 1 with a one-line ``error: …`` on stderr when the supervisor refuses or is not there.
+Bus options as for every service (``--prefix``, ``--connect`` …, or ``MOBMAN_BUS_*``).
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Any, NoReturn, Optional
+
+import typer
+
+from mobman.runtime.service import ConnectOpt, LeaseOpt, ListenOpt, MulticastOpt, PrefixOpt, ZenohModeOpt
+
+control_app = typer.Typer(help="Controller manager: list, load, switch … controllers through the supervisor.", no_args_is_help=True)
+
+JsonOpt = typer.Option(False, "--json", help="Print the reply as JSON.")
+WaitOpt = typer.Option(3.0, "--wait", help="How long to wait for the supervisor to be reachable [s].")
+
+
+class _Bus:
+    """Bus options of every command, collected once."""
+
+    def __init__(self, prefix: Optional[str], zenoh_mode: Optional[str], listen: Optional[list[str]], connect: Optional[list[str]],
+                 multicast: Optional[bool], lease_ms: Optional[int], wait_s: float) -> None:
+        self.args = (prefix, zenoh_mode, listen, connect, multicast, lease_ms)
+        self.wait_s = wait_s
+
+
+def _fail(message: str) -> NoReturn:
+    typer.secho(f"error: {' '.join(message.split())}", fg="red", err=True)
+    raise typer.Exit(1)
+
+
+def _query(opts: _Bus, verb: str, request: Any, reply_type: type, timeout_s: float = 10.0) -> Any:
+    """One supervisor query; exits 1 with a one-line reason on an Error or no supervisor."""
+    from mobman.bus import Bus, Keys
+    from mobman.errors import MobmanError
+    from mobman.msgs import Error
+    from mobman.runtime.service import bus_config
+
+    try:
+        config = bus_config(*opts.args)
+        with Bus(config) as bus:
+            keys = Keys(bus.prefix)
+            watcher = bus.liveliness_watcher(keys.alive("supervisor"))
+            if not watcher.wait_for(keys.alive("supervisor"), True, opts.wait_s):
+                _fail(f"no supervisor on prefix '{bus.prefix}' (start it: python -m services.supervisor; check --prefix/--connect)")
+            reply = bus.query(keys.supervisor(verb), request, reply_type, timeout_s=timeout_s)
+    except MobmanError as exc:
+        _fail(str(exc))
+    if isinstance(reply, Error):
+        _fail(f"{reply.code}: {reply.message}" + (f" (hint: {reply.hint})" if reply.hint else ""))
+    return reply
+
+
+def _print_json(message: Any) -> None:
+    from mobman.msgs import encode
+
+    typer.echo(json.dumps(json.loads(encode(message)), indent=2))
+
+
+def _table(title: str, columns: list[str], rows: list[list[str]]) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title=title)
+    for c in columns:
+        table.add_column(c)
+    for r in rows:
+        table.add_row(*r)
+    Console(width=200).print(table)
+
+
+def _lifecycle(opts: _Bus, verb: str, request: Any, as_json: bool) -> Any:
+    from mobman.msgs import LifecycleReply
+
+    reply = _query(opts, verb, request, LifecycleReply)
+    if not reply.ok:
+        _fail(reply.message)
+    if as_json:
+        _print_json(reply)
+    else:
+        typer.echo(reply.message)
+    return reply
+
+
+def _switch(opts: _Bus, activate: list[str], deactivate: list[str], strict: bool, timeout_s: float, timeout_ticks: int, as_json: bool) -> None:
+    from mobman.msgs import SwitchReply, SwitchRequest
+
+    request = SwitchRequest(
+        activate=tuple(activate), deactivate=tuple(deactivate), strictness="STRICT" if strict else "BEST_EFFORT",
+        timeout_s=timeout_s, timeout_ticks=timeout_ticks,
+    )
+    reply = _query(opts, "switch", request, SwitchReply, timeout_s=(timeout_s or 60.0) + 5.0)
+    if as_json:
+        _print_json(reply)
+    if not reply.ok:
+        _fail(reply.message)
+    if not as_json:
+        typer.echo(reply.message)
+
+
+def _state_of(opts: _Bus, name: str) -> Any:
+    from mobman.msgs import Empty, ListControllersReply
+
+    reply = _query(opts, "list_controllers", Empty(), ListControllersReply)
+    for c in reply.controllers:
+        if c.name == name:
+            return c
+    _fail(f"unknown controller '{name}' (loaded: {', '.join(c.name for c in reply.controllers) or 'none'})")
+
+
+def _parse_value(text: str) -> Any:
+    import yaml
+
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError:
+        return text
+    if isinstance(value, list):
+        return tuple(value)
+    return text if value is None else value
+
+
+# ---------------------------------------------------------------------- commands
+
+
+@control_app.command("list")
+def list_cmd(
+    verbose: bool = typer.Option(False, "-v", "--verbose", help="Interfaces, rates, fallbacks and errors too."),
+    as_json: bool = JsonOpt, wait: float = WaitOpt, prefix: Optional[str] = PrefixOpt, zenoh_mode: Optional[str] = ZenohModeOpt,
+    listen: Optional[list[str]] = ListenOpt, connect: Optional[list[str]] = ConnectOpt, multicast: Optional[bool] = MulticastOpt,
+    lease_ms: Optional[int] = LeaseOpt,
+) -> None:
+    """List the controllers: name, type, host, state (like ros2 control list_controllers)."""
+    from mobman.msgs import Empty, ListControllersReply
+
+    reply = _query(_Bus(prefix, zenoh_mode, listen, connect, multicast, lease_ms, wait), "list_controllers", Empty(), ListControllersReply)
+    if as_json:
+        _print_json(reply)
+        return
+    columns = ["name", "type", "host", "state"]
+    if verbose:
+        columns += ["claimed", "required", "rate [Hz]", "fallbacks", "last error"]
+    rows = []
+    for c in reply.controllers:
+        row = [c.name, c.type, c.host, c.state]
+        if verbose:
+            row += [", ".join(c.claimed_interfaces), ", ".join(c.required_command_interfaces), f"{c.update_rate_hz:g}",
+                    ", ".join(c.fallback_controllers), c.last_error]
+        rows.append(row)
+    _table("controllers", columns, rows)
+
+
+@control_app.command("types")
+def types_cmd(
+    as_json: bool = JsonOpt, wait: float = WaitOpt, prefix: Optional[str] = PrefixOpt, zenoh_mode: Optional[str] = ZenohModeOpt,
+    listen: Optional[list[str]] = ListenOpt, connect: Optional[list[str]] = ConnectOpt, multicast: Optional[bool] = MulticastOpt,
+    lease_ms: Optional[int] = LeaseOpt,
+) -> None:
+    """List the controller types the hosts can instantiate."""
+    from mobman.msgs import Empty, ListControllerTypesReply
+
+    reply = _query(_Bus(prefix, zenoh_mode, listen, connect, multicast, lease_ms, wait), "list_controller_types", Empty(), ListControllerTypesReply)
+    if as_json:
+        _print_json(reply)
+        return
+    _table("controller types", ["type", "host"], [[t.type, t.host] for t in reply.types])
+
+
+@control_app.command("interfaces")
+def interfaces_cmd(
+    as_json: bool = JsonOpt, wait: float = WaitOpt, prefix: Optional[str] = PrefixOpt, zenoh_mode: Optional[str] = ZenohModeOpt,
+    listen: Optional[list[str]] = ListenOpt, connect: Optional[list[str]] = ConnectOpt, multicast: Optional[bool] = MulticastOpt,
+    lease_ms: Optional[int] = LeaseOpt,
+) -> None:
+    """List the hardware's command interfaces (with owners) and state interfaces."""
+    from mobman.msgs import Empty, ListHardwareInterfacesReply
+
+    reply = _query(_Bus(prefix, zenoh_mode, listen, connect, multicast, lease_ms, wait), "list_hardware_interfaces", Empty(), ListHardwareInterfacesReply)
+    if as_json:
+        _print_json(reply)
+        return
+    _table("command interfaces", ["interface", "robot", "owner", "limit"],
+           [[i.name, i.robot, i.owner or "-", f"{i.limit:g}"] for i in reply.command_interfaces])
+    _table("state interfaces", ["interface", "robot"], [[i.name, i.robot] for i in reply.state_interfaces])
+
+
+@control_app.command("load")
+def load_cmd(
+    name: str = typer.Argument(..., help="Controller name (configured in controllers.yaml, or give --type)."),
+    configure: bool = typer.Option(False, "--configure", help="Configure it too (inactive)."),
+    activate: bool = typer.Option(False, "--activate", help="Configure and activate it (STRICT switch)."),
+    type_: str = typer.Option("", "--type", help="Controller type (default: from the configuration)."),
+    host: str = typer.Option("", "--host", help="Host to load it on (default: from the configuration)."),
+    as_json: bool = JsonOpt, wait: float = WaitOpt, prefix: Optional[str] = PrefixOpt, zenoh_mode: Optional[str] = ZenohModeOpt,
+    listen: Optional[list[str]] = ListenOpt, connect: Optional[list[str]] = ConnectOpt, multicast: Optional[bool] = MulticastOpt,
+    lease_ms: Optional[int] = LeaseOpt,
+) -> None:
+    """Load a controller (unconfigured); --configure / --activate go further, like the spawner."""
+    from mobman.msgs import ConfigureRequest, LoadRequest
+
+    opts = _Bus(prefix, zenoh_mode, listen, connect, multicast, lease_ms, wait)
+    _lifecycle(opts, "load", LoadRequest(name=name, type=type_, host=host), as_json)
+    if configure or activate:
+        _lifecycle(opts, "configure", ConfigureRequest(name=name), as_json)
+    if activate:
+        _switch(opts, [name], [], True, 5.0, 0, as_json)
+
+
+@control_app.command("configure")
+def configure_cmd(
+    name: str = typer.Argument(..., help="Controller name."),
+    as_json: bool = JsonOpt, wait: float = WaitOpt, prefix: Optional[str] = PrefixOpt, zenoh_mode: Optional[str] = ZenohModeOpt,
+    listen: Optional[list[str]] = ListenOpt, connect: Optional[list[str]] = ConnectOpt, multicast: Optional[bool] = MulticastOpt,
+    lease_ms: Optional[int] = LeaseOpt,
+) -> None:
+    """Configure a loaded controller (unconfigured → inactive)."""
+    from mobman.msgs import ConfigureRequest
+
+    _lifecycle(_Bus(prefix, zenoh_mode, listen, connect, multicast, lease_ms, wait), "configure", ConfigureRequest(name=name), as_json)
+
+
+@control_app.command("cleanup")
+def cleanup_cmd(
+    name: str = typer.Argument(..., help="Controller name."),
+    as_json: bool = JsonOpt, wait: float = WaitOpt, prefix: Optional[str] = PrefixOpt, zenoh_mode: Optional[str] = ZenohModeOpt,
+    listen: Optional[list[str]] = ListenOpt, connect: Optional[list[str]] = ConnectOpt, multicast: Optional[bool] = MulticastOpt,
+    lease_ms: Optional[int] = LeaseOpt,
+) -> None:
+    """Clean up an inactive controller (inactive → unconfigured)."""
+    from mobman.msgs import CleanupRequest
+
+    _lifecycle(_Bus(prefix, zenoh_mode, listen, connect, multicast, lease_ms, wait), "cleanup", CleanupRequest(name=name), as_json)
+
+
+@control_app.command("unload")
+def unload_cmd(
+    name: str = typer.Argument(..., help="Controller name."),
+    as_json: bool = JsonOpt, wait: float = WaitOpt, prefix: Optional[str] = PrefixOpt, zenoh_mode: Optional[str] = ZenohModeOpt,
+    listen: Optional[list[str]] = ListenOpt, connect: Optional[list[str]] = ConnectOpt, multicast: Optional[bool] = MulticastOpt,
+    lease_ms: Optional[int] = LeaseOpt,
+) -> None:
+    """Unload a controller (refused while it is active)."""
+    from mobman.msgs import UnloadRequest
+
+    _lifecycle(_Bus(prefix, zenoh_mode, listen, connect, multicast, lease_ms, wait), "unload", UnloadRequest(name=name), as_json)
+
+
+@control_app.command("switch")
+def switch_cmd(
+    activate: Optional[list[str]] = typer.Option(None, "--activate", help="Controller to activate (repeatable)."),
+    deactivate: Optional[list[str]] = typer.Option(None, "--deactivate", help="Controller to deactivate (repeatable)."),
+    strict: bool = typer.Option(True, "--strict/--best-effort", help="All or nothing (default), or the valid subset."),
+    timeout: float = typer.Option(5.0, "--timeout", help="Wall-clock limit [s] (0 = 60 s)."),
+    timeout_ticks: int = typer.Option(0, "--timeout-ticks", help="Simulation-time limit [ticks] (0 = none)."),
+    as_json: bool = JsonOpt, wait: float = WaitOpt, prefix: Optional[str] = PrefixOpt, zenoh_mode: Optional[str] = ZenohModeOpt,
+    listen: Optional[list[str]] = ListenOpt, connect: Optional[list[str]] = ConnectOpt, multicast: Optional[bool] = MulticastOpt,
+    lease_ms: Optional[int] = LeaseOpt,
+) -> None:
+    """Switch controllers as one transaction at a tick boundary; prints the effective tick."""
+    if not activate and not deactivate:
+        _fail("nothing to switch: give --activate and/or --deactivate")
+    _switch(_Bus(prefix, zenoh_mode, listen, connect, multicast, lease_ms, wait), list(activate or []), list(deactivate or []),
+            strict, timeout, timeout_ticks, as_json)
+
+
+@control_app.command("set-state")
+def set_state_cmd(
+    name: str = typer.Argument(..., help="Controller name."),
+    state: str = typer.Argument(..., help="active or inactive."),
+    as_json: bool = JsonOpt, wait: float = WaitOpt, prefix: Optional[str] = PrefixOpt, zenoh_mode: Optional[str] = ZenohModeOpt,
+    listen: Optional[list[str]] = ListenOpt, connect: Optional[list[str]] = ConnectOpt, multicast: Optional[bool] = MulticastOpt,
+    lease_ms: Optional[int] = LeaseOpt,
+) -> None:
+    """Bring a controller to the active or inactive state (configuring it if needed)."""
+    from mobman.msgs import ConfigureRequest
+
+    if state not in ("active", "inactive"):
+        _fail(f"unknown state '{state}': use active or inactive")
+    opts = _Bus(prefix, zenoh_mode, listen, connect, multicast, lease_ms, wait)
+    current = _state_of(opts, name)
+    if current.state == "unconfigured":
+        _lifecycle(opts, "configure", ConfigureRequest(name=name), as_json)
+        if state == "inactive":
+            return
+    if state == "active":
+        if current.state == "active" and current.claimed_interfaces:
+            typer.echo(f"'{name}' is already active")
+            return
+        _switch(opts, [name], [], True, 5.0, 0, as_json)
+    elif current.state == "active":
+        _switch(opts, [], [name], True, 5.0, 0, as_json)
+    else:
+        typer.echo(f"'{name}' is already {current.state}")
+
+
+@control_app.command("set-param")
+def set_param_cmd(
+    name: str = typer.Argument(..., help="Controller name."),
+    assignments: list[str] = typer.Argument(..., help="KEY=VALUE (YAML values: 1.5, true, [1, 2])."),
+    as_json: bool = JsonOpt, wait: float = WaitOpt, prefix: Optional[str] = PrefixOpt, zenoh_mode: Optional[str] = ZenohModeOpt,
+    listen: Optional[list[str]] = ListenOpt, connect: Optional[list[str]] = ConnectOpt, multicast: Optional[bool] = MulticastOpt,
+    lease_ms: Optional[int] = LeaseOpt,
+) -> None:
+    """Set parameters of a controller (applied at a tick boundary)."""
+    from mobman.msgs import SetParametersRequest
+
+    params: dict[str, Any] = {}
+    for a in assignments:
+        if "=" not in a:
+            _fail(f"'{a}' is not KEY=VALUE")
+        key, value = a.split("=", 1)
+        params[key.strip()] = _parse_value(value)
+    try:
+        request = SetParametersRequest(name=name, parameters=params)
+    except Exception as exc:  # noqa: BLE001 - msgspec validation of the values
+        _fail(f"bad parameter values: {exc}")
+    _lifecycle(_Bus(prefix, zenoh_mode, listen, connect, multicast, lease_ms, wait), "set_parameters", request, as_json)
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``mobman control`` to the top-level app."""
+    app.add_typer(control_app, name="control")
+
+
+__all__ = ["control_app", "register"]
