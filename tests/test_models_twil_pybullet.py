@@ -2,7 +2,9 @@
 
 PyBullet only here (never in mobman.models). Setup: p.DIRECT, 1 ms step, flat plane from
 GEOM_PLANE, URDF_USE_INERTIA_FROM_FILE, default velocity motors off (VELOCITY_CONTROL, force 0),
-linear/angular damping 0, lateral friction 1, rolling/spinning friction 0. The base settles for
+linear/angular damping 0, and the simulator's own contact parameters (services.sim.world.
+configure_contacts with the default ContactParams, so the test measures the world the simulator
+runs). The base settles for
 0.3 s, then a torque step is applied; (v, omega) of the axle centre is read every step. Over a
 window after the step the measured change of u is compared with the change predicted by
 integrating each model from the measured u at the start of the window.
@@ -18,6 +20,9 @@ import pytest
 from mobman.models.twil import ARM_INITIAL_Q, ARM_JOINTS, generic_base, twil_parameters_from_urdf
 
 pb = pytest.importorskip("pybullet")
+from services.sim.config import ContactParams  # noqa: E402
+from services.sim.world import configure_contacts  # noqa: E402
+
 ROBOTS = Path(__file__).resolve().parents[1] / "robots"
 DT = 1e-3
 
@@ -29,13 +34,12 @@ def _simulate(urdf: Path, tau: tuple[float, float], arm_q: tuple[float, ...] | N
         pb.setGravity(0, 0, -9.81, physicsClientId=cid)
         pb.setTimeStep(DT, physicsClientId=cid)
         plane = pb.createMultiBody(0, pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=cid), physicsClientId=cid)
-        pb.changeDynamics(plane, -1, lateralFriction=1.0, physicsClientId=cid)
         body = pb.loadURDF(str(urdf), [0, 0, 0.1005], flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=cid)
         n = pb.getNumJoints(body, physicsClientId=cid)
         names = {pb.getJointInfo(body, i, physicsClientId=cid)[1].decode(): i for i in range(n)}
         for i in range(-1, n):
-            pb.changeDynamics(body, i, linearDamping=0.0, angularDamping=0.0, lateralFriction=1.0,
-                              rollingFriction=0.0, spinningFriction=0.0, physicsClientId=cid)
+            pb.changeDynamics(body, i, linearDamping=0.0, angularDamping=0.0, physicsClientId=cid)
+        configure_contacts(body, plane, ContactParams(), physics_client_id=cid)
         for i in range(n):
             pb.setJointMotorControl2(body, i, pb.VELOCITY_CONTROL, force=0.0, physicsClientId=cid)
         if arm_q is not None:  # freeze the arm: velocity motors holding zero speed (a rigid lock)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -12,6 +13,63 @@ from mobman.runtime.config import load_config
 
 ENV_PREFIX = "MOBMAN_SIM_"
 SECTION = "sim"
+
+
+@dataclass(frozen=True)
+class ContactParams:
+    """Contact parameters of the floor and the body's links (``[sim.contacts]``, applied by
+    :func:`services.sim.world.configure_contacts`).
+
+    Bullet combines the coefficients of two touching bodies by **multiplying** them (measured:
+    a box sliding on the plane decelerates at 0.27 g with PyBullet's defaults 0.5 × 0.5, at 1.03 g
+    with 1 × 1), so the effective wheel/floor coefficient is ``floor_lateral_friction ×
+    wheel_lateral_friction``. PyBullet's defaults (0.5 on every body) give an effective 0.25:
+    far below rubber on a floor, and the drive wheels slip under the accelerations the
+    controllers ask for.
+
+    Attributes:
+        floor_lateral_friction: Coulomb coefficient of the floor plane.
+        wheel_lateral_friction: Coulomb coefficient of the two drive wheels (rubber tyres:
+            1.0 × 1.0 = 1.0 on the floor, the upper end of rubber on dry concrete, 0.6–1.0).
+        castor_lateral_friction: Coulomb coefficient of the castor wheel (its swivel joint stays
+            free: zero damping and friction from the URDF).
+        body_lateral_friction: Every other link (chassis, battery, CPU, arm): PyBullet's default.
+        rolling_friction: Rolling-resistance coefficient of every link (torque = coefficient ×
+            normal force, opposing rolling); 0: the thesis's models have none.
+        spinning_friction: Torsional friction about the contact normal of every link; 0: the
+            castor turns on its contact point freely, the drive wheels pivot freely in a turn.
+        restitution: Coefficient of restitution of every link and the floor (0: no bounce).
+        contact_stiffness_n_m, contact_damping_n_s_m: Soft contact of every link (both > 0
+            enables it); 0, 0 (default): Bullet's rigid contact with its error reduction.
+    """
+
+    floor_lateral_friction: float = 1.0
+    wheel_lateral_friction: float = 1.0
+    castor_lateral_friction: float = 1.0
+    body_lateral_friction: float = 0.5
+    rolling_friction: float = 0.0
+    spinning_friction: float = 0.0
+    restitution: float = 0.0
+    contact_stiffness_n_m: float = 0.0
+    contact_damping_n_s_m: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in (
+            "floor_lateral_friction", "wheel_lateral_friction", "castor_lateral_friction",
+            "body_lateral_friction", "rolling_friction", "spinning_friction", "restitution",
+            "contact_stiffness_n_m", "contact_damping_n_s_m",
+        ):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ConfigError(f"contacts.{name}", "a finite number >= 0", value)
+        if self.restitution > 1.0:
+            raise ConfigError("contacts.restitution", "a number in [0, 1]", self.restitution)
+        if (self.contact_stiffness_n_m > 0.0) != (self.contact_damping_n_s_m > 0.0):
+            raise ConfigError(
+                "contacts.contact_stiffness_n_m",
+                "both contact_stiffness_n_m and contact_damping_n_s_m > 0 (soft contact) or both 0 (rigid)",
+                (self.contact_stiffness_n_m, self.contact_damping_n_s_m),
+            )
 
 
 @dataclass(frozen=True)
@@ -37,6 +95,8 @@ class SimConfig:
         claims: Initial claim table, ``<joint>/effort`` → controller.
         initial_joint_positions: Joint name → initial position [rad] (others 0).
         initial_base_pose: (x [m], y [m], θ [rad]) of the base's axle-centre frame.
+        contacts: Friction, restitution and stiffness of the floor and the links
+            (:class:`ContactParams`).
         bus: How to join the Zenoh network.
     """
 
@@ -54,6 +114,7 @@ class SimConfig:
     claims: dict[str, str] = field(default_factory=dict)
     initial_joint_positions: dict[str, float] = field(default_factory=dict)
     initial_base_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    contacts: ContactParams = field(default_factory=ContactParams)
     bus: BusConfig = field(default_factory=BusConfig)
 
     def __post_init__(self) -> None:
@@ -94,4 +155,4 @@ def load_sim_config(
     return load_config(SimConfig, path, section=SECTION, env_prefix=ENV_PREFIX, overrides=overrides, environ=environ)
 
 
-__all__ = ["SimConfig", "load_sim_config", "ENV_PREFIX", "SECTION"]
+__all__ = ["SimConfig", "ContactParams", "load_sim_config", "ENV_PREFIX", "SECTION"]

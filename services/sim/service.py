@@ -101,7 +101,7 @@ class SimService:
         self.config = config
         self.bus = bus
         self.keys = Keys(bus.prefix)
-        self.world = World(config.world, physics_dt_s=config.physics_dt_s, gui=config.gui)
+        self.world = World(config.world, physics_dt_s=config.physics_dt_s, gui=config.gui, contacts=config.contacts)
         w = self.world
         self.world.set_initial_state(
             config.initial_joint_positions, config.initial_base_pose if not w.fixed_base else None

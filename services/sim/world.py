@@ -22,6 +22,12 @@ describe; change them only on purpose):
 * Measured effort = the effort applied to the joint over the last tick (after clamping) for
   actuated joints, 0 for passive ones (PyBullet reports 0 motor torque under TORQUE_CONTROL; with
   zero joint damping/friction nothing else acts on a joint).
+* Contacts (:func:`configure_contacts`, values from :class:`services.sim.config.ContactParams`,
+  ``[sim.contacts]``): Bullet multiplies the two bodies' coefficients, so floor 1.0 × drive
+  wheels 1.0 = an effective 1.0 (rubber on a floor); castor wheel 1.0; other links PyBullet's
+  0.5; rolling and spinning friction 0 (the models have none; the castor swivels freely on its
+  contact point); restitution 0; Bullet's rigid contact. PyBullet's defaults (0.5 × 0.5 = 0.25)
+  let the wheels slip under the controllers' accelerations.
 * Joint names decide the robot: ``twil_*`` → ``twil``, ``wam_*`` → ``wam``; in ``twil_wam`` one
   body carries both robots.
 """
@@ -36,6 +42,7 @@ from typing import Mapping, Sequence
 import pybullet as pb
 
 from mobman.errors import ConfigError, ModelError
+from services.sim.config import ContactParams
 
 ROBOTS_DIR = Path(__file__).resolve().parents[2] / "robots"
 GRAVITY_M_S2 = 9.81
@@ -46,6 +53,9 @@ WORLDS: dict[str, tuple[str, bool]] = {
     "wam": ("wam.urdf", True),
     "twil_wam": ("twil_wam.urdf", False),
 }
+#: joints whose child link is a drive wheel / the castor wheel (contact classes of configure_contacts)
+DRIVE_WHEEL_JOINTS: tuple[str, ...] = ("twil_wheel_right_joint", "twil_wheel_left_joint")
+CASTOR_WHEEL_JOINTS: tuple[str, ...] = ("twil_castor_wheel_joint",)
 #: joint-name prefix → robot name
 ROBOT_PREFIXES: tuple[tuple[str, str], ...] = (("twil_", "twil"), ("wam_", "wam"))
 
@@ -93,6 +103,49 @@ def _yaw_of(q: Sequence[float]) -> float:
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
+def configure_contacts(body: int, floor: int | None, contacts: ContactParams, *, physics_client_id: int = 0) -> dict[int, float]:
+    """Set the contact parameters of ``body``'s links and of the ``floor`` (``changeDynamics``).
+
+    Drive wheels (children of :data:`DRIVE_WHEEL_JOINTS`) get ``wheel_lateral_friction``, the
+    castor wheel ``castor_lateral_friction``, every other link ``body_lateral_friction``; every
+    link and the floor get the rolling/spinning friction, restitution and (when enabled) contact
+    stiffness/damping. The simulator and ``tests/test_models_twil_pybullet.py`` both call this,
+    so the model tests measure the world the simulator runs.
+
+    Args:
+        body: PyBullet body id.
+        floor: Body id of the floor plane (None: leave it alone).
+        contacts: The parameters.
+        physics_client_id: PyBullet client.
+
+    Returns:
+        Link index (-1 = root) → the lateral friction set on it.
+    """
+    cid = physics_client_id
+    common: dict[str, float] = {
+        "rollingFriction": contacts.rolling_friction,
+        "spinningFriction": contacts.spinning_friction,
+        "restitution": contacts.restitution,
+    }
+    if contacts.contact_stiffness_n_m > 0.0:
+        common["contactStiffness"] = contacts.contact_stiffness_n_m
+        common["contactDamping"] = contacts.contact_damping_n_s_m
+    if floor is not None:
+        pb.changeDynamics(floor, -1, lateralFriction=contacts.floor_lateral_friction, physicsClientId=cid, **common)
+    set_on: dict[int, float] = {}
+    for link in range(-1, pb.getNumJoints(body, physicsClientId=cid)):
+        name = pb.getJointInfo(body, link, physicsClientId=cid)[1].decode() if link >= 0 else ""
+        if name in DRIVE_WHEEL_JOINTS:
+            mu = contacts.wheel_lateral_friction
+        elif name in CASTOR_WHEEL_JOINTS:
+            mu = contacts.castor_lateral_friction
+        else:
+            mu = contacts.body_lateral_friction
+        pb.changeDynamics(body, link, lateralFriction=mu, physicsClientId=cid, **common)
+        set_on[link] = mu
+    return set_on
+
+
 class World:
     """One PyBullet physics client with the world's robot body.
 
@@ -101,13 +154,20 @@ class World:
         physics_dt_s: Physics step [s].
         gui: Open the PyBullet GUI instead of the headless DIRECT client.
         robots_dir: Where the URDFs are.
+        contacts: Contact parameters (:func:`configure_contacts`); None: ``ContactParams()``.
 
     Raises:
         ConfigError: Unknown world or missing URDF.
     """
 
     def __init__(
-        self, world: str, *, physics_dt_s: float = 0.001, gui: bool = False, robots_dir: Path | None = None
+        self,
+        world: str,
+        *,
+        physics_dt_s: float = 0.001,
+        gui: bool = False,
+        robots_dir: Path | None = None,
+        contacts: ContactParams | None = None,
     ) -> None:
         if world not in WORLDS:
             raise ConfigError("world", "one of " + ", ".join(WORLDS), world)
@@ -156,6 +216,8 @@ class World:
         for j in joints:
             pb.changeDynamics(self.body, j.index, jointDamping=j.damping, physicsClientId=cid)
         pb.changeDynamics(self.body, -1, linearDamping=0.0, angularDamping=0.0, physicsClientId=cid)
+        self.contacts = contacts if contacts is not None else ContactParams()
+        self.lateral_friction = configure_contacts(self.body, self.floor, self.contacts, physics_client_id=cid)
         pb.setJointMotorControlArray(
             self.body,
             self.joint_indices,
@@ -270,4 +332,4 @@ class World:
             pass
 
 
-__all__ = ["World", "JointSpec", "WORLDS", "robot_of_joint", "ROBOTS_DIR", "GRAVITY_M_S2"]
+__all__ = ["World", "JointSpec", "configure_contacts", "DRIVE_WHEEL_JOINTS", "CASTOR_WHEEL_JOINTS", "WORLDS", "robot_of_joint", "ROBOTS_DIR", "GRAVITY_M_S2"]
