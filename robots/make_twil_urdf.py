@@ -31,7 +31,9 @@ Frames and conventions (documented once, here):
 * ``wam_mount`` (fixed, on the top plate) is where the WAM's mounting origin (the corner of its
   base plate) goes: the transform chassis_T_base of eq. (190) with theta_base = 0 and
   (x_base, y_base, z_base) below. The WAM's shoulder lies at (0.22, 0.14, 0.346) m from that
-  corner (thesis eq. 131), so y_base = -0.14 puts the shoulder on the robot's symmetry plane.
+  corner (thesis eq. 131), so y_base = -0.14 puts the shoulder on the robot's symmetry plane;
+  ``wam_mount_balance_y`` (-3.6 mm) then moves it so that the arm's mass, not its shoulder
+  axis, is on that plane.
   The shoulder is set back behind the axle (ASSUMED, x = -0.14 m): Twil has a single castor,
   behind the axle, and a centred arm reaching forward would put the centre of mass of the
   mobile manipulator in front of the axle, where nothing supports it.
@@ -71,17 +73,28 @@ PARAMS: dict[str, tuple[float, str, str]] = {
     "castor_offset_d3": (0.04, ASSUMED, "trail of the castor wheel behind its swivel axis"),
     "castor_wheel_radius": (0.04, ASSUMED, ""),
     "castor_wheel_width": (0.03, ASSUMED, ""),
-    "castor_wheel_mass": (0.15, ASSUMED, ""),
-    "castor_fork_mass": (0.10, ASSUMED, "fork + bearing, COM halfway along the trail"),
+    # A light castor (40 g with its fork): the K-model lumps it rigidly into the body, which is
+    # accurate only while its swivel inertia and mass are small next to the body's (with 250 g
+    # the identified K5, K6 came out ~10 % smaller than the model's).
+    "castor_wheel_mass": (0.025, ASSUMED, "small nylon wheel"),
+    "castor_fork_mass": (0.015, ASSUMED, "pressed-steel fork + bearing, COM halfway along the trail"),
     # Battery (Bosch 12 V lead-acid, thesis Fig. 29 lists it) and CPU: boxes.
     "battery_mass": (2.60, ASSUMED, "12 V 7 Ah lead-acid"),
-    "battery_x": (-0.12, ASSUMED, ""),
+    # The chassis inertial of Fig. 25 is on the axle (x = 6e-6 m) and the CPU is put there too,
+    # but the battery is ballast behind the axle, over the castor: Twil has a single castor,
+    # behind the axle, so a base whose COM were on the axle line would pitch forward onto its
+    # bottom plate under any braking (forward tipping starts at a deceleration
+    # g·|d|/h_COM; measured in PyBullet with both on the axle, d = -0.9 mm: 10-11 deg pitch in
+    # every backstepping goal). With the battery at -0.12 m the base's COM is 3 cm behind the
+    # axle (tipping starts at ~1.0 m/s², twice the largest deceleration the backstepping
+    # controller asks for), so K5, K6 are small but not zero.
+    "battery_x": (-0.12, ASSUMED, "ballast over the castor (forward-tipping margin)"),
     "battery_z": (-0.01, ASSUMED, ""),
     "battery_size_x": (0.15, ASSUMED, ""),
     "battery_size_y": (0.065, ASSUMED, ""),
     "battery_size_z": (0.095, ASSUMED, ""),
     "cpu_mass": (1.50, ASSUMED, "mini-ITX computer"),
-    "cpu_x": (-0.05, ASSUMED, ""),
+    "cpu_x": (0.0, ASSUMED, "on the axle line, with the chassis COM of Fig. 25"),
     "cpu_z": (0.15, ASSUMED, ""),
     "cpu_size_x": (0.17, ASSUMED, ""),
     "cpu_size_y": (0.17, ASSUMED, ""),
@@ -95,6 +108,12 @@ PARAMS: dict[str, tuple[float, str, str]] = {
     "wam_mount_theta": (0.0, THESIS, "eq. 190 with the arm aligned with the base"),
     "wam_shoulder_in_mount_x": (0.22, THESIS, "eq. 131"),
     "wam_shoulder_in_mount_y": (0.14, THESIS, "eq. 131"),
+    # The WAM's links carry their masses 3.6 mm (30 kg-weighted) to the +y side of the shoulder
+    # axis at every pose with joint 1 = 0 (INITIAL and HOME alike), which puts the mobile
+    # manipulator's COM 2.6 mm off the symmetry plane: a v/omega coupling (-m_c y_c) the K-form
+    # cannot hold (measured: 17 % of the K5 omega^2 effect in a turn). Shifting the mount by the
+    # same amount centres the arm's mass, not its shoulder axis, on the symmetry plane.
+    "wam_mount_balance_y": (-0.0036, ASSUMED, "arm's mass on the symmetry plane (twil_wam com_y ~ 0)"),
 }
 
 
@@ -166,7 +185,7 @@ def wam_mount_xyz() -> tuple[float, float, float]:
     """(x_base, y_base, z_base) of eq. (190): the WAM mounting corner in ``twil_base_link``."""
     return (
         value("wam_shoulder_x") - value("wam_shoulder_in_mount_x"),
-        -value("wam_shoulder_in_mount_y"),
+        -value("wam_shoulder_in_mount_y") + value("wam_mount_balance_y"),
         value("top_plate_z"),
     )
 

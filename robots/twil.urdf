@@ -99,8 +99,8 @@
   <link name="twil_castor_swivel_link">
     <inertial>
       <origin xyz="-0.02 0 -0.03" rpy="0 0 0"/>
-      <mass value="0.1"/>
-      <inertia ixx="5.08333333333e-05" ixy="0" ixz="0" iyy="6e-05" iyz="0" izz="5.08333333333e-05"/>
+      <mass value="0.015"/>
+      <inertia ixx="7.625e-06" ixy="0" ixz="0" iyy="9e-06" iyz="0" izz="7.625e-06"/>
     </inertial>
     <visual>
       <origin xyz="-0.02 0 -0.03" rpy="0 0 0"/>
@@ -118,8 +118,8 @@
   <link name="twil_castor_wheel_link">
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
-      <mass value="0.15"/>
-      <inertia ixx="7.125e-05" ixy="0" ixz="0" iyy="0.00012" iyz="0" izz="7.125e-05"/>
+      <mass value="0.025"/>
+      <inertia ixx="1.1875e-05" ixy="0" ixz="0" iyy="2e-05" iyz="0" izz="1.1875e-05"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="1.57079632679 0 0"/>
@@ -153,7 +153,7 @@
     </collision>
   </link>
   <joint name="twil_cpu_joint" type="fixed">
-    <origin xyz="-0.05 0 0.15" rpy="0 0 0"/>
+    <origin xyz="0 0 0.15" rpy="0 0 0"/>
     <parent link="twil_base_link"/>
     <child link="twil_cpu_link"/>
   </joint>
@@ -174,7 +174,7 @@
     </collision>
   </link>
   <joint name="twil_wam_mount_joint" type="fixed">
-    <origin xyz="-0.36 -0.14 0.5" rpy="0 0 0"/>
+    <origin xyz="-0.36 -0.1436 0.5" rpy="0 0 0"/>
     <parent link="twil_base_link"/>
     <child link="wam_mount"/>
   </joint>
