@@ -39,16 +39,17 @@ twil_backstepping:
   params:
     urdf: twil.urdf
     effort_limits: 20.0
-    gamma1: 0.5
-    gamma2: 2.5
-    gamma4: 4.0
-    gamma5: 4.0
-    lambda1: 1.0
-    lambda2: 1.0
-    lambda3: 6.25
+    # time-scaled gains (mobman/control/backstepping.py docstring): accelerations the wheels can transmit
+    gamma1: 0.15
+    gamma2: 0.75
+    gamma4: 1.2
+    gamma5: 1.2
+    lambda1: 0.09
+    lambda2: 0.09
+    lambda3: 0.5625
     lambda4: 1.0
     lambda5: 1.0
-    singular_radius_m: 1.0e-4
+    singular_radius_m: 0.005
     goal_tolerance_m: 0.005
     goal_tolerance_rad: 0.005
   fallback_controllers: [twil_effort]

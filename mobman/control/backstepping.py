@@ -33,8 +33,20 @@ figures are missing from the text), so the defaults are designed here: near the 
 linearises to ė = −γ1 e and (ψ̇, α̇) = [[0, −γ1], [γ1 λ3/λ2, −γ2]] (ψ, α), whose characteristic
 polynomial s² + γ2 s + γ1² λ3/λ2 is critically damped at λ3/λ2 = γ2²/(4 γ1²) with double root
 γ2/2. Choosing γ2/2 > γ1 makes α, ψ decay faster than e, so sin α / e (which enters η̇2 and v̄1)
-stays bounded as the base converges. Defaults: γ1 = 0.5, γ2 = 2.5 (roots −1.25, −1.25), λ1 = λ2 = 1,
-λ3 = 6.25, and for the backstepping error e1, e2: γ4 = γ5 = 4, λ4 = λ5 = 1.
+stays bounded as the base converges. The shape γ2 = 5 γ1, λ3/λ2 = 6.25, γ4 = γ5 = 8 γ1 is then
+**time-scaled** to what the wheels can transmit: scaling every γ by s and λ1, λ2, λ3 by s²
+(λ4 = λ5 = 1) scales every commanded acceleration by s² and the time to the goal by 1/s. With
+s = 1 (γ1 = 0.5) the pure model reaches the four acceptance goals in ≤ 5.6 s but asks for up to
+11 m/s², 5 m/s² of braking and 34 rad/s² (measured): far beyond rubber on a floor (μ ≈ 1) and
+beyond what the single-castor Twil can brake without pitching forward (≈ 1 m/s² with its COM
+3 cm behind the axle). Defaults, s = 0.3: γ1 = 0.15, γ2 = 0.75, γ4 = γ5 = 1.2, λ1 = λ2 = 0.09,
+λ3 = 0.5625, λ4 = λ5 = 1 — goals in ≤ 18.5 s, at most 1.0 m/s², 0.45 m/s² braking, 3.1 rad/s²
+(pure model), wheel torques ≤ 0.9 N·m in PyBullet.
+
+The singular ball defaults to ε = 5 mm (left above 1 cm, inside the 2 cm acceptance tolerance):
+with a smaller one, the few millimetres an in-place turn drifts in PyBullet take the base out of
+the ball, where the 1/e terms of v̄1 ask for hundreds of m/s² (measured: ε = 0.1 mm, goal
+(0, 0, π): |v1| up to 700 m/s², torques saturated, 5° heading error).
 """
 
 from __future__ import annotations
@@ -94,13 +106,13 @@ class BacksteppingGains:
     weights (the defaults use m and rad as they come).
     """
 
-    gamma1: float = 0.5
-    gamma2: float = 2.5
-    gamma4: float = 4.0
-    gamma5: float = 4.0
-    lambda1: float = 1.0
-    lambda2: float = 1.0
-    lambda3: float = 6.25
+    gamma1: float = 0.15
+    gamma2: float = 0.75
+    gamma4: float = 1.2
+    gamma5: float = 1.2
+    lambda1: float = 0.09
+    lambda2: float = 0.09
+    lambda3: float = 0.5625
     lambda4: float = 1.0
     lambda5: float = 1.0
 
@@ -269,16 +281,16 @@ class BacksteppingParams(TwilBaseParams):
         brake_gain: k [1/s] of the brake v = −k u inside the goal region.
     """
 
-    gamma1: float = 0.5
-    gamma2: float = 2.5
-    gamma4: float = 4.0
-    gamma5: float = 4.0
-    lambda1: float = 1.0
-    lambda2: float = 1.0
-    lambda3: float = 6.25
+    gamma1: float = 0.15
+    gamma2: float = 0.75
+    gamma4: float = 1.2
+    gamma5: float = 1.2
+    lambda1: float = 0.09
+    lambda2: float = 0.09
+    lambda3: float = 0.5625
     lambda4: float = 1.0
     lambda5: float = 1.0
-    singular_radius_m: float = 1e-4
+    singular_radius_m: float = 0.005
     goal_tolerance_m: float = 0.005
     goal_tolerance_rad: float = 0.005
     brake_gain: float = 5.0
