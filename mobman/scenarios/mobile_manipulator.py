@@ -76,6 +76,7 @@ def run(
     settle_s: float = 0.5,
     tolerance_m: float = 0.02,
     tolerance_rad: float = math.radians(2.0),
+    chunk_ticks: int = 500,
     log_dir: Path | None = None,
     on_stack: Any = None,
 ) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -102,7 +103,7 @@ def run(
     gx, gy, gth = (float(v) for v in base_goal)
     stack = Stack(
         "twil_wam",
-        [twil_host(BASE, args=("--status-every", "1")), wam_host(ARM_TRAJECTORY, args=("--status-every", "1"))],
+        [twil_host(BASE, args=("--status-every", "50")), wam_host(ARM_TRAJECTORY, args=("--status-every", "5"))],
         {**claims_for(BASE, TWIL_WHEELS), **claims_for(ARM_TRAJECTORY, WAM_JOINTS)},
         log_dir=log_dir,
     )
@@ -117,12 +118,22 @@ def run(
         traj_status = s.collect(s.keys.status("wam", ARM_TRAJECTORY), ControllerStatus)
         cart_status = s.collect(s.keys.status("wam", ARM_CARTESIAN), ControllerStatus)
         base_status = s.collect(s.keys.status("twil", BASE), ControllerStatus)
+        collectors = (truth, arm, base_cmd, arm_cmd, traj_status, cart_status, base_status)
+
+        def step(ticks: int) -> None:  # in chunks, draining the collectors (keeps the session's queues short)
+            while ticks > 0:
+                n = min(chunk_ticks, ticks)
+                s.step(n)
+                ticks -= n
+                for c in collectors:
+                    c.messages()
+
         s.step(1)
         s.publish(s.keys.reference("twil", BASE), BaseGoal(x_m=gx, y_m=gy, theta_rad=gth, frame="odom"))
         s.publish(s.keys.reference("wam", ARM_TRAJECTORY), JointTarget(position=tuple(float(v) for v in q_initial)))
         time.sleep(0.05)
         phase1 = int(round((planned_s + settle_s) * 1000))
-        s.step(phase1)
+        step(phase1)
         # switch the arm's claims: activate the incoming controller, commit the claim table, deactivate the outgoing one
         s.call_host("wam_ctrl", "activate", ActivateRequest(name=ARM_CARTESIAN), LifecycleReply)
         claims = s.call_sim("set_claims", SetClaimsRequest(claims={**claims_for(BASE, TWIL_WHEELS), **claims_for(ARM_CARTESIAN, WAM_JOINTS)}), ClaimsReply)
@@ -131,7 +142,7 @@ def run(
         s.publish(s.keys.reference("wam", ARM_CARTESIAN),
                   CartesianTarget(position_m=tuple(float(v) for v in goal_pose[:3, 3]), quaternion_xyzw=tuple(float(v) for v in quat)))
         time.sleep(0.05)
-        s.step(int(round(duration_s * 1000)) - phase1 - 1)
+        step(int(round(duration_s * 1000)) - phase1 - 1)
         time.sleep(0.1)
         gt = pose_rows(truth.messages())
         t, q, qd, _ = joint_rows(arm.messages(), WAM_JOINTS)
