@@ -4,11 +4,12 @@ per-tick apply log."""
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from pathlib import Path
 from typing import Callable, Sequence
 
-from mobman.bus import Keys
+from mobman.bus import Bus, BusConfig, Keys
 from mobman.msgs import (
     ControllerState,
     Empty,
@@ -33,9 +34,41 @@ class SupervisedStack(Stack):
     def __init__(self, world: str, hosts: Sequence[HostSpec], log_dir: Path, *, supervisor_args: Sequence[str] = (),
                  sim_args: Sequence[str] = ()) -> None:
         self.apply_log = Path(log_dir) / "apply.jsonl"
-        super().__init__(world, hosts, log_dir=Path(log_dir), sim_args=("--apply-log", str(self.apply_log), *sim_args))
+        # lockstep waits long for a tick's commands: on a loaded machine a late command must not
+        # become a miss (the switch audit checks every tick)
+        super().__init__(world, hosts, log_dir=Path(log_dir),
+                         sim_args=("--apply-log", str(self.apply_log), "--set", "lockstep_deadline_s=10", *sim_args))
         self.supervisor_args = tuple(supervisor_args)
         self.supervisor: ServiceProcess | None = None
+
+    #: Zenoh lease of every process [ms]: a loaded 2-core machine can stall a process for over a
+    #: second, which must not count as a death (SIGKILL is seen at once: the TCP links close).
+    LEASE_MS = 10_000
+
+    def peer_config(self) -> BusConfig:
+        """As Stack's, with a long lease."""
+        return dataclasses.replace(super().peer_config(), lease_ms=self.LEASE_MS)
+
+    def _start(self) -> None:
+        sim_bus = BusConfig(mode="peer", listen=(f"tcp/127.0.0.1:{self.sim_port}",), prefix=self.prefix, lease_ms=self.LEASE_MS)
+        self.processes["sim"] = self.group.start_module(
+            "sim", "services.sim", ["--world", self.world, "--mode", "lockstep", "--start-paused", *self.sim_args, *bus_args(sim_bus)],
+        )
+        self._bus = Bus(self.peer_config())
+        watcher = self._bus.liveliness_watcher(self.keys.alive("**"))
+        self._wait_alive(watcher, "sim", self.keys.alive("sim"))
+        for spec in self.hosts:
+            self.start_host(spec, watcher)
+        time.sleep(0.3)
+
+    def start_host(self, spec: HostSpec, watcher: object = None, extra: Sequence[str] = ()) -> ServiceProcess:
+        """Start (or restart) a host and wait for its liveliness token."""
+        watcher = watcher or self.bus.liveliness_watcher(self.keys.alive("**"))
+        self.processes[spec.host_name] = self.group.start_module(
+            spec.host_name, spec.module, [*spec.argv(), *extra, *bus_args(self.peer_config())]
+        )
+        self._wait_alive(watcher, spec.host_name, self.keys.alive(f"host/{spec.host_name}"))
+        return self.processes[spec.host_name]
 
     def start(self) -> "SupervisedStack":  # type: ignore[override]
         super().start()
@@ -74,7 +107,7 @@ class SupervisedStack(Stack):
         return reply.tick
 
     def switch(self, activate: Sequence[str] = (), deactivate: Sequence[str] = (), *, strict: bool = True,
-               timeout_s: float = 5.0, timeout_ticks: int = 0) -> SwitchReply | Error:
+               timeout_s: float = 20.0, timeout_ticks: int = 0) -> SwitchReply | Error:
         """A switch request to the supervisor (its reply or Error)."""
         request = SwitchRequest(
             activate=tuple(activate), deactivate=tuple(deactivate), strictness="STRICT" if strict else "BEST_EFFORT",

@@ -125,10 +125,10 @@ class Registry:
         return sorted(dead)
 
 
-def _replace(state: ControllerState, **changes: object) -> ControllerState:
+def _replace(controller: ControllerState, **changes: object) -> ControllerState:
     import msgspec
 
-    return msgspec.structs.replace(state, **changes)
+    return msgspec.structs.replace(controller, **changes)
 
 
 @dataclass

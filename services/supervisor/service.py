@@ -225,6 +225,11 @@ class SupervisorService:
         try:
             reply = self.bus.query(self.keys.host(host, verb), request, reply_type, timeout_s=max(timeout_s, 0.01))
         except QueryTimeout:
+            with self._lock:  # it may still happen: its event must then trigger a refresh
+                if self._expected[(name, verb)] > 0:
+                    self._expected[(name, verb)] -= 1
+                if verb == "activate":
+                    self._abandoned.add(name)
             return Error(code="timeout", message=f"host {host} did not answer {verb} '{name}' within {timeout_s:.3g} s",
                          hint="is the host alive and its loop running? (the switch changed nothing)")
         if isinstance(reply, Error):
@@ -628,6 +633,13 @@ class SupervisorService:
 
     # ------------------------------------------------------------------ background threads
     def _liveliness_loop(self) -> None:
+        while not self._stop.is_set():
+            try:
+                self._liveliness_events()
+            except Exception:  # noqa: BLE001 - the watcher must live on
+                log.exception("liveliness handling failed")
+
+    def _liveliness_events(self) -> None:
         host_prefix = self.keys.alive("host") + "/"
         sim_key = self.keys.alive("sim")
         while not self._stop.is_set():
