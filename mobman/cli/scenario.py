@@ -113,7 +113,7 @@ def adaptive(
     goal: Tuple[float, float, float] = typer.Option((1.0, 0.5, 1.5707963267948966), "--goal", help="Goal DX DY DTHETA relative to the start of the approach."),
     excite: float = typer.Option(4.0, "--excite", help="Identification phase [s]."),
     horizon: float = typer.Option(10.0, "--horizon", help="Goal approach, the horizon of the integrated error [s]."),
-    k_scale: float = typer.Option(1.3, "--k-scale", help="Factor on K5..K8 of the 'off' and 'adaptive' starts."),
+    k_scale: float = typer.Option(0.7, "--k-scale", help="Factor on K5..K8 of the 'off' and 'adaptive' starts."),
     json_file: Optional[Path] = JsonOpt, plot_dir: Optional[Path] = PlotOpt, log_dir: Optional[Path] = LogOpt,
 ) -> None:
     """Thesis Fig. 75: backstepping with true, 30 %-off and adapted K's (ident + services.adapt)."""

@@ -8,7 +8,7 @@ source and the simulator is reset to tick 0 (the host restarts its odometry at t
 so each mode starts from the same initial state. ``services.ident`` (``--config
 config/adapt.yaml``) and ``services.adapt`` are started for the adaptive mode only (it runs last
 by default), so nothing can adapt the other modes. One mode, for ``mode`` ``true`` (controller K5...K8 = the model of the URDF),
-``off`` (every K times ``k_scale``, default 1.3: 30 % off) or ``adaptive`` (starts 30 % off;
+``off`` (every K times ``k_scale``, default 0.7: 30 % off, the direction measured to degrade the tracking; 1.3 slightly improved it) or ``adaptive`` (starts 30 % off;
 ``services.ident`` + ``services.adapt`` push the identified K's), all with the same protocol:
 
 1. **identification phase** (``excite_s``, default 4 s): the wheels belong to the excitation source
@@ -91,7 +91,7 @@ def _wrap(a: float) -> float:
 
 def _stack(world: str, log_dir: Path) -> Stack:
     claims = claims_for("excite", TWIL_WHEELS)
-    sim_args = ["--set", "lockstep_deadline_s=2.0"]
+    sim_args = ["--set", "lockstep_deadline_s=10.0"]  # a loaded machine must not cost a tick
     hosts = [twil_host(CONTROLLER, args=("--status-every", "10"))]
     if world == "twil_wam":
         claims.update(claims_for(ARM_CONTROLLER, ARM_JOINTS))
@@ -107,7 +107,7 @@ def run(
     goal: Sequence[float] = DEFAULT_GOAL,
     excite_s: float = 4.0,
     horizon_s: float = 10.0,
-    k_scale: float = 1.3,
+    k_scale: float = 0.7,
     modes: Sequence[str] = MODES,
     arm_period_s: float = 3.0,
     ident_forgetting: float = 1.0,
@@ -293,9 +293,18 @@ def _run_mode(s: Stack, collectors: dict[str, Any], mode: str, *, world: str, go
     final_estimate: ParameterEstimate | None = None
     adapt_stats: dict[str, float] = {}
     if mode == "adaptive":
-        final_estimate = s.bus.call(s.bus.key("ident", "estimate"), Empty(), ParameterEstimate, timeout_s=30.0)
-        st = s.bus.call(s.bus.key("adapt", "stats"), Empty(), ControllerStatus, timeout_s=30.0)
-        adapt_stats = dict(zip(st.names, st.values))
+        from mobman.errors import QueryTimeout
+
+        try:  # reports only: the pushes are counted from the ActivityEvents
+            final_estimate = s.bus.call(s.bus.key("ident", "estimate"), Empty(), ParameterEstimate, timeout_s=30.0)
+            st = s.bus.call(s.bus.key("adapt", "stats"), Empty(), ControllerStatus, timeout_s=30.0)
+            adapt_stats = dict(zip(st.names, st.values))
+        except QueryTimeout as exc:
+            adapt_stats = {"unanswered_query": 1.0}
+            s.check_alive()
+            import logging
+
+            logging.getLogger("mobman.scenarios").warning("adaptive: %s", exc.message)
     events = collectors["activity"].messages()
     gt_all = pose_rows(truth.messages())
     published = collectors["estimates"].messages()
