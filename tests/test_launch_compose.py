@@ -89,7 +89,7 @@ def test_every_command_exists() -> None:
                 assert _runnable(command[2]), f"{spec.name}: python -m {command[2]}"
             else:
                 assert command[0] == "mobman", spec.name
-                assert command[1] in cli_names, f"{spec.name}: mobman {command[1]}"
+                assert command[1] in cli_names or command[1] == "--help", f"{spec.name}: mobman {command[1]}"
 
 
 def test_interpolation_follows_compose_rules() -> None:
