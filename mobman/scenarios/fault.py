@@ -7,8 +7,10 @@ the backup host; the supervisor runs beside them. At ``kill_at_s`` (sim time) wa
 while the harness keeps stepping the lockstep simulator. Measured:
 
 * ``detection_s``: wall-clock time from the kill to the supervisor's ``host_lost`` event;
-* ``safe_command_latency_ticks``: ticks from the kill to the simulator's watchdog trip event
-  (until then the lockstep simulator waited and applied the safe command on each missed tick);
+* ``safe_command_latency_ticks``: ticks from the kill until the arm's interfaces are safe — the
+  simulator's watchdog trip or the fallback's takeover tick (``switched at tick N``), whichever
+  comes first (in lockstep the simulator waits for the dead owner up to its deadline on each of
+  these ticks and applies the safe command);
 * ``fallback_s`` / ``fallback_controller``: the supervisor's ``fallback`` event and the owner of
   the arm's interfaces afterwards; ``fallback_active`` whether its commands are applied;
 * the final state: joint velocity and drift of the arm from the pose at the kill.
@@ -92,11 +94,20 @@ def summarize(data: dict[str, Any]) -> dict[str, Any]:
     owners = {data["claims"].get(f"{j}/effort") for j in WAM_JOINTS}
     owner = owners.pop() if len(owners) == 1 else None
     i0 = int(np.searchsorted(t, k0 * 1e-3))
+    import re
+
+    found = re.search(r"switched at tick (\d+)", fallback[1].message) if fallback is not None else None
+    takeover = int(found.group(1)) if found else None
+    # the lockstep simulator gives the dead owner's interfaces the safe command on every tick it
+    # misses (from the kill) until the watchdog trips or the fallback owns them, whichever is first
+    ends = [x for x in (None if trip is None else int(trip[1].tick), takeover) if x is not None]
     return {
         "scenario": "fault",
         "kill_tick": k0,
         "detection_s": None if lost is None else float(lost[0] - killed),
-        "safe_command_latency_ticks": None if trip is None else int(trip[1].tick - k0),
+        "watchdog_trip_tick": None if trip is None else int(trip[1].tick),
+        "takeover_tick": takeover,
+        "safe_command_latency_ticks": (min(ends) - k0) if ends else None,
         "fallback_s": None if fallback is None else float(fallback[0] - killed),
         "fallback_message": None if fallback is None else fallback[1].message,
         "fallback_controller": owner,
