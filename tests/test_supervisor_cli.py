@@ -19,7 +19,7 @@ pytestmark = pytest.mark.slow
 
 @pytest.fixture(scope="module")
 def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[SupervisedStack]:
-    with SupervisedStack("twil", [twil_host()], tmp_path_factory.mktemp("supervisor_cli")) as s:
+    with SupervisedStack("twil", [twil_host()], tmp_path_factory.mktemp("supervisor_cli"), supervisor_args=("--spawn", "twil_effort")) as s:
         s.wait_controllers(lambda st: owning(st, "twil_effort"))
         s.resume()
         yield s

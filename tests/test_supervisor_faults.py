@@ -45,7 +45,8 @@ def test_killed_host_falls_back_to_a_second_host_and_recovers(tmp_path: Path) ->
     path.write_text(yaml.safe_dump(config))
     main = HostSpec("services.wam_ctrl", "wam_ctrl", (), path)
     backup = HostSpec("services.wam_ctrl", "wam_ctrl_backup", (), path)
-    with SupervisedStack("wam", [main, backup], tmp_path / "logs", supervisor_args=("--config", str(path))) as s:
+    with SupervisedStack("wam", [main, backup], tmp_path / "logs", supervisor_args=("--config", str(path)),
+                         sim_args=("--set", "lockstep_deadline_s=0.5")) as s:  # the default: a dead owner delays each tick by it
         s.wait_controllers(lambda st: owning(st, "wam_gravity_hold"))
         reply = s.switch(["wam_computed_torque"], ["wam_gravity_hold"])
         assert isinstance(reply, SwitchReply) and reply.ok, reply

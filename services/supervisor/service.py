@@ -625,6 +625,10 @@ class SupervisorService:
         if not reply.ok:
             log.error("fallback switch refused (%s): releasing %s", reply.message, ", ".join(failed))
             reply = self.switch(SwitchRequest(deactivate=failed, strictness="BEST_EFFORT", timeout_s=self.config.fallback_timeout_s), reason=f"release ({why})")
+        if not reply.ok and not self._stop.is_set():  # retry while the failed controllers own interfaces
+            timer = threading.Timer(1.0, lambda: self._jobs.put(("fallback", (failed, why))))
+            timer.daemon = True
+            timer.start()
         self._event(
             "fallback", f"{', '.join(failed)} failed ({why}): {reply.message}", failed=",".join(failed),
             activated=",".join(reply.activated), ok=str(reply.ok), effective_tick=str(reply.effective_tick),
