@@ -72,6 +72,11 @@ def run(
             n = min(chunk_ticks, total - done)
             s.step(n)
             done += n
+            # drain every collector each chunk: undrained Zenoh channels stall the publishers
+            # (BLOCK congestion control) after ~14 s of sim time at 1 kHz
+            odometry.messages()
+            commands.messages()
+            status.messages()
             rows = truth.messages()
             if not rows:
                 continue
