@@ -26,7 +26,7 @@ def test_two_prefixes_on_one_router_do_not_interfere(tmp_path: Path) -> None:
     prefixes = (f"a{port}", f"b{port}")
     claims = [a for w in WHEELS for a in ("--claim", f"{w}/effort=twil_effort")]
     with ProcessGroup(tmp_path) as group:
-        group.start_module("router", "mobman.runtime.router", ["--listen", router])
+        group.start_module("router", "services.router", ["--listen", router])
         time.sleep(0.5)
         for p in prefixes:
             group.start_module(f"sim_{p}", "services.sim", ["--world", "twil", "--mode", "lockstep", "--start-paused", *claims, *bus_args(_peer(router, p))])

@@ -24,6 +24,8 @@ class BusConfig:
         multicast: Multicast scouting (off by default: explicit endpoints are deterministic).
         prefix: Key-expression namespace; two stacks with different prefixes never interfere.
         lease_ms: Session lease [ms]: a frozen peer is declared gone after this (liveliness).
+            A killed peer is seen at once (its TCP links close); 3 s keeps a peer starved of CPU
+            on a loaded machine from being taken for dead. Fault tests set 1000.
         user: User name for Zenoh user/password authentication ('' = none).
         password: Password for it.
         config_file: A native Zenoh JSON5 config file merged first ('' = none).
@@ -34,7 +36,7 @@ class BusConfig:
     connect: tuple[str, ...] = ()
     multicast: bool = False
     prefix: str = "mobman"
-    lease_ms: int = 1000
+    lease_ms: int = 3000
     user: str = ""
     password: str = ""
     config_file: str = ""

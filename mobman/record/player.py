@@ -155,11 +155,12 @@ class Player:
                     key = bus.prefix + key[len(recorded_prefix) :]
                 message_type = type_for_schema(m.schema_name)
                 assert message_type is not None
-                pub = self._publishers[m.key_expr] = bus.publisher(key, message_type, express=False)  # BLOCK: never drop
+                # express: no batching, so recorded timing survives; the bus publishes with BLOCK (never drops)
+                pub = self._publishers[m.key_expr] = bus.publisher(key, message_type, express=True)
             self._targets.append(pub)
             self._encodings.append(codec.encoding_for(pub.message_type))
         self.keys = Keys(bus.prefix)
-        self._clock_pub = bus.publisher(self.keys._k("player", "clock"), Clock, express=False) if options.clock_hz else None
+        self._clock_pub = bus.publisher(self.keys._k("player", "clock"), Clock, express=True) if options.clock_hz else None
         # state (guarded by _cond)
         self._cond = threading.Condition()
         self.index = self._first_index

@@ -66,8 +66,11 @@ class ServiceProcess:
         env.setdefault("PYTHONUNBUFFERED", "1")
         if self.env:
             env.update(self.env)
+        env["MOBMAN_GUARD_PARENT"] = str(os.getpid())
+        # Through the orphan guard: the child gets SIGTERM if this process dies, however it dies.
+        argv = [sys.executable, "-m", "mobman.runtime.orphan_guard", *self.argv]
         self.popen = subprocess.Popen(
-            self.argv, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env, start_new_session=True
+            argv, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env, start_new_session=True
         )
         log.close()
         _LIVE.add(self)

@@ -5,7 +5,7 @@ containers around an ``eclipse/zenoh`` router; :class:`LocalStack` runs the same
 same commands and environment, as child processes of this machine:
 
 * the service with ``x-mobman: {role: router}`` is replaced by its ``x-mobman.local`` command (a
-  Python Zenoh router, :mod:`mobman.runtime.router`) listening on a free ``tcp/127.0.0.1`` port;
+  Python Zenoh router, :mod:`services.router`) listening on a free ``tcp/127.0.0.1`` port;
 * every endpoint naming a compose service (``tcp/zenoh:7447``) is rewritten to that local port,
   and each peer listens on a free loopback port of its own (peers then meet through gossip);
 * ``python`` in a command is this interpreter, ``mobman`` is ``python -m mobman.cli``;

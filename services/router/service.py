@@ -1,6 +1,9 @@
-"""The router of an authenticated deployment (and a plain hub when no ACL is given).
+"""The stack's Zenoh router, in Python: what ``mobman up`` runs in place of the ``eclipse/zenoh``
+container, and the router of the authenticated deployment (``docker-compose.auth.yml``).
 
-Every other service connects to it in client mode. With ``--users`` it accepts only sessions
+Peers that connect to it learn each other through gossip and then talk directly, as behind
+``zenohd``. In the authenticated deployment every other service connects to it in client mode,
+so all traffic passes through it. With ``--users`` it accepts only sessions
 that present a user name and password from that dictionary; with ``--acl`` it applies the roles
 of ``config/acl.yaml`` (default deny). It holds the liveliness token ``<prefix>/alive/router``.
 """
@@ -42,7 +45,9 @@ def run(
             "router on %s (prefix %s, authentication %s, access control %s)",
             ", ".join(config.listen), config.prefix, "on" if users else "off", "on" if acl else "off",
         )
-        stop.wait()
+        while not stop.wait(0.5):  # wake regularly so signals are handled promptly
+            pass
+    log.info("router stopped")
 
 
 cli_app = typer.Typer(add_completion=False, help="The Zenoh router of the stack.")
