@@ -55,6 +55,14 @@ class Keys:
         """ParameterEstimate from the identification service."""
         return self._k("ident", robot, "estimate")
 
+    def ident(self, verb: str) -> str:
+        """Identification-service queries (estimate, stats, reset)."""
+        return self._k("ident", verb)
+
+    def player(self, verb: str) -> str:
+        """Bag-player controls (pause, resume, seek …) and its ``clock``."""
+        return self._k("player", verb)
+
     def supervisor(self, verb: str) -> str:
         """Supervisor queries (list_controllers, switch …)."""
         return self._k("supervisor", verb)

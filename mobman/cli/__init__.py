@@ -15,20 +15,23 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
     add_completion=False,
 )
-# Command groups: each module exposes register(app). One line per module.
-from mobman.cli import bus_cmds, model, schemas_cmd  # noqa: E402
+# Command groups: each module exposes register(app).
+from mobman.cli import (  # noqa: E402
+    auth_cmd,  # mobman auth
+    bag,  # mobman bag, view, plot
+    bus_cmds,  # mobman echo, ping, pong
+    control,  # mobman control
+    ident_cmd,  # mobman ident
+    main_cmd,  # mobman main (+ scenario mobile_manipulator, fault)
+    model,  # mobman model
+    scenario,  # mobman scenario
+    schemas_cmd,  # mobman schemas
+    services_cmd,  # mobman sim, twil-host, wam-host, ident-service, router
+    up,  # mobman up
+)
 
-bus_cmds.register(app)
-schemas_cmd.register(app)
-model.register(app)
-__import__("mobman.cli.bag", fromlist=["register"]).register(app)  # mobman bag, view, plot
-__import__("mobman.cli.ident_cmd", fromlist=["register"]).register(app)  # mobman ident
-__import__("mobman.cli.scenario", fromlist=["register"]).register(app)  # mobman scenario
-__import__("mobman.cli.control", fromlist=["register"]).register(app)  # mobman control
-__import__("mobman.cli.services_cmd", fromlist=["register"]).register(app)  # mobman sim, twil-host, …
-__import__("mobman.cli.auth_cmd", fromlist=["register"]).register(app)  # mobman auth
-__import__("mobman.cli.up", fromlist=["register"]).register(app)  # mobman up
-__import__("mobman.cli.main_cmd", fromlist=["register"]).register(app)  # mobman main, scenario mobile_manipulator/fault
+for _module in (bus_cmds, schemas_cmd, model, bag, ident_cmd, scenario, control, services_cmd, auth_cmd, up, main_cmd):
+    _module.register(app)
 
 
 def main() -> None:

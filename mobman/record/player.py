@@ -160,7 +160,7 @@ class Player:
             self._targets.append(pub)
             self._encodings.append(codec.encoding_for(pub.message_type))
         self.keys = Keys(bus.prefix)
-        self._clock_pub = bus.publisher(self.keys._k("player", "clock"), Clock, express=True) if options.clock_hz else None
+        self._clock_pub = bus.publisher(self.keys.player("clock"), Clock, express=True) if options.clock_hz else None
         # state (guarded by _cond)
         self._cond = threading.Condition()
         self.index = self._first_index
@@ -174,7 +174,7 @@ class Player:
         self.on_progress = on_progress
         self._queryables = []
         for verb, request_type in VERBS.items():
-            q = bus.queryable(self.keys._k("player", verb), request_type)
+            q = bus.queryable(self.keys.player(verb), request_type)
             q.serve(self._handler(verb), name=f"player:{verb}")
             self._queryables.append(q)
         self.finished = threading.Event()
