@@ -68,23 +68,10 @@ def percentile(sorted_values: list[float], q: float) -> float:
     return sorted_values[min(len(sorted_values) - 1, int(q * len(sorted_values)))]
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--count", type=int, default=5000)
-    parser.add_argument("--warmup", type=int, default=500)
-    parser.add_argument("--role", choices=["main", "pong-raw", "pong-typed"], default="main")
-    parser.add_argument("--connect", default="")
-    parser.add_argument("--n", type=int, default=0)
-    args = parser.parse_args()
-    if args.role == "pong-raw":
-        pong_raw(args.connect, args.n)
-        return
-    if args.role == "pong-typed":
-        pong_typed(args.connect, args.n)
-        return
-
+def measure(count: int = 5000, warmup: int = 500) -> dict[str, float]:
+    """Raw and typed round trips, alternating; returns p50/p99 [µs] of both, the ratios and the payload size."""
     payload = msgs.encode(ping_message(0))
-    n = args.count + args.warmup
+    n = count + warmup
     raw_endpoint = f"tcp/127.0.0.1:{free_port()}"
     typed_endpoint = f"tcp/127.0.0.1:{free_port()}"
     # Both pongs run at once and the round trips alternate raw, typed, raw, typed …, so that
@@ -93,8 +80,8 @@ def main() -> None:
         raw_alive = session.liveliness().declare_subscriber("bench/alive/raw", history=True)
         typed_alive = bus.liveliness_watcher("bench/alive/typed")
         children = [
-            subprocess.Popen([sys.executable, __file__, "--role", "pong-raw", "--connect", raw_endpoint, "--n", str(n)]),
-            subprocess.Popen([sys.executable, __file__, "--role", "pong-typed", "--connect", typed_endpoint, "--n", str(n)]),
+            subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--role", "pong-raw", "--connect", raw_endpoint, "--n", str(n)]),
+            subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--role", "pong-typed", "--connect", typed_endpoint, "--n", str(n)]),
         ]
         raw_alive.recv()
         if not typed_alive.wait_for("bench/alive/typed", True, 20.0):
@@ -117,21 +104,44 @@ def main() -> None:
             t2 = time.perf_counter_ns()
             if got is None or got.message.tick != i:
                 raise RuntimeError(f"typed round trip {i} lost")
-            if i >= args.warmup:
+            if i >= warmup:
                 raw_times.append((t1 - t0) / 1000.0)
                 typed_times.append((t2 - t1) / 1000.0)
         for child in children:
             child.wait(timeout=30)
-    print(f"bus round trip, {len(payload)}-byte JointState payload, two processes, peer mode on loopback")
+    raw_times.sort()
+    typed_times.sort()
+    out = {
+        "payload_bytes": float(len(payload)), "n": float(len(raw_times)),
+        "raw_p50_us": statistics.median(raw_times), "raw_p99_us": percentile(raw_times, 0.99),
+        "typed_p50_us": statistics.median(typed_times), "typed_p99_us": percentile(typed_times, 0.99),
+    }
+    out["ratio_p50"] = out["typed_p50_us"] / out["raw_p50_us"]
+    out["ratio_p99"] = out["typed_p99_us"] / out["raw_p99_us"]
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--count", type=int, default=5000)
+    parser.add_argument("--warmup", type=int, default=500)
+    parser.add_argument("--role", choices=["main", "pong-raw", "pong-typed"], default="main")
+    parser.add_argument("--connect", default="")
+    parser.add_argument("--n", type=int, default=0)
+    args = parser.parse_args()
+    if args.role == "pong-raw":
+        pong_raw(args.connect, args.n)
+        return
+    if args.role == "pong-typed":
+        pong_typed(args.connect, args.n)
+        return
+
+    r = measure(args.count, args.warmup)
+    print(f"bus round trip, {r['payload_bytes']:.0f}-byte JointState payload, two processes, peer mode on loopback")
     print(f"{'path':<22}{'n':>7}{'p50 [us]':>12}{'p99 [us]':>12}")
-    summary = {}
-    for label, values in (("raw zenoh-python", raw_times), ("mobman.bus typed", typed_times)):
-        values = sorted(values)
-        p50, p99 = statistics.median(values), percentile(values, 0.99)
-        summary[label] = (p50, p99)
-        print(f"{label:<22}{len(values):>7}{p50:>12.1f}{p99:>12.1f}")
-    raw, typed = summary["raw zenoh-python"], summary["mobman.bus typed"]
-    print(f"ratio typed/raw: p50 {typed[0] / raw[0]:.2f}x, p99 {typed[1] / raw[1]:.2f}x (target p50 <= 1.2x)")
+    print(f"{'raw zenoh-python':<22}{r['n']:>7.0f}{r['raw_p50_us']:>12.1f}{r['raw_p99_us']:>12.1f}")
+    print(f"{'mobman.bus typed':<22}{r['n']:>7.0f}{r['typed_p50_us']:>12.1f}{r['typed_p99_us']:>12.1f}")
+    print(f"ratio typed/raw: p50 {r['ratio_p50']:.2f}x, p99 {r['ratio_p99']:.2f}x (target p50 <= 1.2x)")
 
 
 if __name__ == "__main__":

@@ -32,10 +32,8 @@ def _time(controller, states, references, n: int) -> tuple[float, float]:
     return float(np.percentile(samples, 50)) / 1e3, float(np.percentile(samples, 99)) / 1e3
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser()
-    parser.add_argument("--n", type=int, default=5000)
-    n = parser.parse_args().n
+def measure(n: int = 5000, verbose: bool = False) -> dict[str, tuple[float, float]]:
+    """Update cost p50/p99 [µs] per controller case, keyed ``type`` or ``type[model]``."""
     rng = np.random.default_rng(1234)
     twil_states = [JointStateView(TWIL, rng.uniform(-1, 1, 2), rng.uniform(-5, 5, 2), np.zeros(2)) for _ in range(64)]
     from mobman.models.wam import INITIAL
@@ -61,23 +59,41 @@ def main() -> None:
     quat = tuple(Rotation.from_matrix(pose[:3, :3]).as_quat())
     cases.append(("cartesian_goal", {"model": "pinocchio"}, wam_states, [CartesianTarget(position_m=tuple(pose[:3, 3]), quaternion_xyzw=quat)]))
 
-    print(f"controller update cost over {n} updates (µs)")
-    print(f"{'type':24s} {'params':28s} {'p50':>8s} {'p99':>8s}")
-    results = {}
+    if verbose:
+        print(f"controller update cost over {n} updates (µs)")
+        print(f"{'type':24s} {'params':28s} {'p50':>8s} {'p99':>8s}")
+    results: dict[str, tuple[float, float]] = {}
     for type_name, params, states, refs in cases:
         c = create_controller(type_name, type_name)
         c.configure(params)
         c.activate(states[0])
         _time(c, states, [], 200)  # warm-up
         p50, p99 = _time(c, states, refs, n)
-        results[(type_name, params.get("model", ""))] = (p50, p99)
-        print(f"{type_name:24s} {str(params)[:28]:28s} {p50:8.1f} {p99:8.1f}")
-    pin50 = results[("computed_torque", "pinocchio")][0]
-    le50 = results[("computed_torque", "lagrange_euler")][0]
+        model = params.get("model")
+        results[f"{type_name}[{model}]" if model else type_name] = (p50, p99)
+        if verbose:
+            print(f"{type_name:24s} {str(params)[:28]:28s} {p50:8.1f} {p99:8.1f}")
+    return results
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--n", type=int, default=5000)
+    n = parser.parse_args().n
+    rng = np.random.default_rng(1234)
+    results = measure(n, verbose=True)
+    pin50 = results["computed_torque[pinocchio]"][0]
+    le50 = results["computed_torque[lagrange_euler]"][0]
     print(f"computed_torque p50: Lagrange–Euler / Pinocchio = {le50 / pin50:.1f}x")
+    from mobman.models.wam import INITIAL, forward_kinematics
+    from scipy.spatial.transform import Rotation
+
+    wam_states = [JointStateView(tuple(f"wam_joint_{i}" for i in range(1, 8)), INITIAL + rng.uniform(-0.05, 0.05, 7), rng.uniform(-0.2, 0.2, 7), np.zeros(7))]
+    pose = forward_kinematics(INITIAL + 0.1)
+    cartesian = CartesianTarget(position_m=tuple(pose[:3, 3]), quaternion_xyzw=tuple(Rotation.from_matrix(pose[:3, :3]).as_quat()))
 
     # first reference (trajectory planning / IK) cost, measured separately
-    for type_name, ref in (("joint_trajectory", JointTarget(position=tuple(INITIAL + 0.3))), ("cartesian_goal", cases[-1][3][0])):
+    for type_name, ref in (("joint_trajectory", JointTarget(position=tuple(INITIAL + 0.3))), ("cartesian_goal", cartesian)):
         c = create_controller(type_name, type_name)
         c.configure({})
         c.activate(wam_states[0])

@@ -24,7 +24,8 @@ WHEELS = ("twil_wheel_left_joint", "twil_wheel_right_joint")
 ARM = tuple(f"wam_joint_{i}" for i in range(1, 8))
 
 
-def main(seconds: float = 10.0) -> None:
+def measure(seconds: float = 10.0, verbose: bool = False) -> dict[str, float]:
+    """Recorder msgs/s vs an in-process baseline subscriber, lost messages and the sim's stats."""
     with tempfile.TemporaryDirectory() as tmp_dir:
         tmp = Path(tmp_dir)
         claims = [a for j in WHEELS for a in ("--claim", f"{j}/effort=base")] + [
@@ -48,10 +49,17 @@ def main(seconds: float = 10.0) -> None:
             stats = h.call("stats", Empty(), SimStats)
             time.sleep(0.5)
             rec.stop()
-            print(rec.log_tail(1))
+            if verbose:
+                print(rec.log_tail(1))
             info = bag_info(out)
         recorded = sum(c.count for c in info.channels.values() if not c.derived)
         baseline = sum(seen.values())
+    result = {
+        "seconds": wall, "ticks": float(stats.ticks), "real_time_factor": stats.real_time_factor, "misses": float(stats.misses),
+        "recorded": float(recorded), "recorded_per_s": recorded / wall, "lost": float(info.lost_total),
+        "baseline": float(baseline), "baseline_per_s": baseline / wall, "ratio": recorded / max(baseline, 1),
+    }
+    if verbose:
         print(f"sim: {stats.ticks} ticks in {wall:.1f} s (real-time factor {stats.real_time_factor:.3f}, misses {stats.misses})")
         print(f"recorder: {recorded} msgs, {recorded / wall:.0f} msgs/s, lost (tick gaps) {info.lost_total}")
         print(f"baseline subscriber in this process: {baseline} msgs, {baseline / wall:.0f} msgs/s")
@@ -59,6 +67,11 @@ def main(seconds: float = 10.0) -> None:
         for key, c in sorted(info.channels.items()):
             if not c.derived:
                 print(f"  {key:<45} {c.count:>7} {c.rate_hz:>8.1f} Hz lost {c.lost}  (baseline {seen.get(key, 0)})")
+    return result
+
+
+def main(seconds: float = 10.0) -> None:
+    measure(seconds, verbose=True)
 
 
 if __name__ == "__main__":

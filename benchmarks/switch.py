@@ -69,12 +69,16 @@ def run(mode: str, n: int) -> dict[str, float]:
     }
 
 
+def measure(n: int = 200, modes: tuple[str, ...] = ("lockstep", "realtime")) -> dict[str, dict[str, float]]:
+    """:func:`run` for each pacing mode."""
+    return {mode: run(mode, n) for mode in modes}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--n", type=int, default=200, help="Switches per mode.")
     args = parser.parse_args()
-    for mode in ("lockstep", "realtime"):
-        r = run(mode, args.n)
+    for mode, r in measure(args.n).items():
         print(
             f"{mode:9s} switch reply p50 {r['switch_p50_ms']:.2f} ms p99 {r['switch_p99_ms']:.2f} ms | "
             f"request→effective tick p50 {r['ticks_to_effect_p50']:.0f} p99 {r['ticks_to_effect_p99']:.0f} ticks | "
