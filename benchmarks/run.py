@@ -1,0 +1,308 @@
+"""All benchmarks in one command, each figure against a baseline measured in the same run.
+
+    python benchmarks/run.py [--quick] [--out out/benchmarks.md] [--only cycle,lockstep,realtime,controllers,switch,recorder,scaling]
+
+Rows (figure | baseline | ratio):
+
+* control cycle sim → controller → sim over Zenoh (lockstep ``twil``, one remote effort player;
+  tick-to-tick arrival interval of the JointState in this process) vs a bare zenoh-python
+  ping-pong of the same payload (:mod:`bus_roundtrip`);
+* lockstep real-time factor of ``twil``, ``wam``, ``twil_wam`` with every service of
+  ``docker-compose.yml`` running as local processes (``mobman up`` machinery: router, sim,
+  twil_ctrl, wam_ctrl, ident, supervisor with its spawn list, recorder) vs the bare PyBullet step;
+* realtime mode at 1 kHz (same full stack, ``twil_wam``): period error p50/p99 of the JointState
+  arrivals in this process and the deadline-miss rate (owner-ticks without the owner's command);
+* controller update costs (:mod:`controllers`), switch latency (:mod:`switch`), recorder
+  throughput (:mod:`recorder`);
+* scaling: N = 1, 2, 4, 8 Twil bases in one PyBullet world, one remote effort player per base
+  over Zenoh, lockstep. The simulator service has one robot per name, so this is a
+  benchmark-local loop (:func:`scaling`) that publishes N JointStates, waits for the N commands and
+  steps once, as the service's tick does; baseline: the same loop with no bus.
+
+The table goes to stdout and, as markdown, to ``--out``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Callable
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+import bus_roundtrip  # noqa: E402
+import controllers as controllers_bench  # noqa: E402
+import recorder as recorder_bench  # noqa: E402
+import sim_step  # noqa: E402
+import switch as switch_bench  # noqa: E402
+
+from mobman.msgs import ClaimsReply, Empty, JointEffortCommand, JointState, SimStats, SwitchReply, SwitchRequest  # noqa: E402
+
+Row = tuple[str, str, str, str]  # what, figure, baseline, ratio / note
+
+
+def pct(values: list[float], q: float) -> float:
+    """The q-quantile of ``values`` (nearest rank; NaN when empty)."""
+    if not values:
+        return float("nan")
+    values = sorted(values)
+    return values[min(len(values) - 1, int(q * len(values)))]
+
+
+# ---------------------------------------------------------------------- full stack (mobman up)
+def full_stack(world: str, *, realtime: bool, log_dir: Path, body: Callable[[object, object], dict[str, float]]) -> dict[str, float]:
+    """Run ``body(stack, bus)`` against the compose topology as local processes (recorder on)."""
+    from mobman.runtime.launch import free_port
+    from mobman.runtime.stack import COMPOSE_FILE, LocalStack, load_topology, stack_variables
+
+    port = free_port()
+    prefix = f"bench{port}"
+    variables = stack_variables(prefix=prefix, world=world, realtime=realtime, record=log_dir / "stack.mcap", router_port=port)
+    topology = load_topology(COMPOSE_FILE, variables)
+    with LocalStack(topology, prefix, log_dir, profiles=("record",), router_port=port, wait_s=90.0) as stack:
+        bus = stack._bus
+        # the supervisor's spawn list (twil_effort + wam_gravity_hold) is STRICT and needs both
+        # robots; a single-robot world gets its robot's controller by a switch of this run
+        own = {"twil": ("twil_effort",), "wam": ("wam_gravity_hold",)}.get(world, ())
+        deadline = time.monotonic() + 60.0
+        asked = time.monotonic() + 5.0
+        while time.monotonic() < deadline:
+            claims = bus.call(f"{prefix}/sim/get_claims", Empty(), ClaimsReply, timeout_s=10.0)
+            if claims.claims:
+                break
+            if own and time.monotonic() > asked:
+                bus.query(f"{prefix}/supervisor/switch", SwitchRequest(activate=own, strictness="BEST_EFFORT", timeout_s=10.0), SwitchReply, timeout_s=20.0)
+                asked = float("inf")
+            time.sleep(0.2)
+        time.sleep(1.0)
+        result = body(stack, bus)
+        result["owners"] = float(len(set(claims.claims.values())))
+        result["services"] = float(len(stack.processes))
+        dead = [n for n, p in stack.processes.items() if not p.alive()]
+        if dead:
+            raise RuntimeError(f"services died during the benchmark: {dead}")
+        return result
+
+
+def lockstep_rtf(world: str, seconds: float, log_dir: Path) -> dict[str, float]:
+    """Lockstep real-time factor of ``world`` with every service running."""
+
+    def body(stack: object, bus: object) -> dict[str, float]:
+        prefix = stack.prefix  # type: ignore[attr-defined]
+        s0 = bus.call(f"{prefix}/sim/stats", Empty(), SimStats, timeout_s=10.0)  # type: ignore[attr-defined]
+        time.sleep(seconds)
+        s1 = bus.call(f"{prefix}/sim/stats", Empty(), SimStats, timeout_s=10.0)  # type: ignore[attr-defined]
+        rate = (s1.ticks - s0.ticks) / max(s1.wall_s - s0.wall_s, 1e-9)
+        return {"rtf": rate * 1e-3, "misses": float(s1.misses - s0.misses), "ticks": float(s1.ticks - s0.ticks)}
+
+    out = full_stack(world, realtime=False, log_dir=log_dir, body=body)
+    out["bare_rtf"] = sim_step.bare_ticks_per_s(world) * 1e-3
+    return out
+
+
+def realtime_1khz(seconds: float, log_dir: Path) -> dict[str, float]:
+    """Realtime twil_wam at 1 kHz with every service: period error and deadline-miss rate."""
+
+    def body(stack: object, bus: object) -> dict[str, float]:
+        prefix = stack.prefix  # type: ignore[attr-defined]
+        states = bus.subscriber(f"{prefix}/twil/joint_states", JointState, mode="queue")  # type: ignore[attr-defined]
+        s0 = bus.call(f"{prefix}/sim/stats", Empty(), SimStats, timeout_s=10.0)  # type: ignore[attr-defined]
+        arrivals: list[tuple[int, int]] = []
+        end = time.monotonic() + seconds
+        states.drain()
+        while time.monotonic() < end:
+            got = states.recv(0.5)
+            if got is not None:
+                arrivals.append((got.message.tick, time.perf_counter_ns()))
+        s1 = bus.call(f"{prefix}/sim/stats", Empty(), SimStats, timeout_s=10.0)  # type: ignore[attr-defined]
+        errors = [abs((b[1] - a[1]) / 1e3 - 1000.0) for a, b in zip(arrivals, arrivals[1:]) if b[0] == a[0] + 1]
+        ticks = s1.ticks - s0.ticks
+        return {
+            "ticks": float(ticks), "wall_s": s1.wall_s - s0.wall_s, "rtf": ticks / max(s1.wall_s - s0.wall_s, 1e-9) * 1e-3,
+            "period_error_p50_us": pct(errors, 0.5), "period_error_p99_us": pct(errors, 0.99),
+            "misses": float(s1.misses - s0.misses), "late": float(s1.late_commands - s0.late_commands),
+        }
+
+    out = full_stack("twil_wam", realtime=True, log_dir=log_dir, body=body)
+    out["miss_rate"] = out["misses"] / max(out["ticks"] * out["owners"], 1.0)
+    return out
+
+
+# ---------------------------------------------------------------------- scaling (benchmark-local)
+def scaling(n_robots: int, ticks: int, log_dir: Path) -> dict[str, float]:
+    """N Twil bases in one PyBullet world, one effort player process per base over Zenoh, lockstep.
+
+    Returns the per-tick cost [µs] with the bus (p50, mean) and without it (physics + reads only).
+    """
+    import pybullet as pb
+
+    from mobman.bus import Bus, BusConfig, Keys
+    from mobman.runtime.launch import ProcessGroup, bus_args, free_port
+    from services.sim.world import ROBOTS_DIR
+
+    wheels = ("twil_wheel_right_joint", "twil_wheel_left_joint")
+    cid = pb.connect(pb.DIRECT)
+    pb.setGravity(0, 0, -9.81, physicsClientId=cid)
+    pb.setTimeStep(0.001, physicsClientId=cid)
+    import pybullet_data
+
+    pb.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=cid)
+    pb.loadURDF("plane.urdf", physicsClientId=cid)
+    bodies = []
+    for i in range(n_robots):
+        body = pb.loadURDF(str(ROBOTS_DIR / "twil.urdf"), [0.0, 2.0 * i, 0.2], flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=cid)
+        index = {pb.getJointInfo(body, j, physicsClientId=cid)[1].decode(): j for j in range(pb.getNumJoints(body, physicsClientId=cid))}
+        slots = [index[w] for w in wheels]
+        pb.setJointMotorControlArray(body, slots, pb.VELOCITY_CONTROL, forces=[0.0, 0.0], physicsClientId=cid)
+        bodies.append((body, slots))
+    names = ["twil" if i == 0 else f"twil_{i + 1}" for i in range(n_robots)]
+    efforts = {name: [0.0, 0.0] for name in names}
+
+    def physics_tick() -> list[tuple[list[float], list[float]]]:
+        out = []
+        for (body, slots), name in zip(bodies, names):
+            pb.setJointMotorControlArray(body, slots, pb.TORQUE_CONTROL, forces=efforts[name], physicsClientId=cid)
+        pb.stepSimulation(physicsClientId=cid)
+        for body, slots in bodies:
+            js = pb.getJointStates(body, slots, physicsClientId=cid)
+            out.append(([s[0] for s in js], [s[1] for s in js]))
+            pb.getBasePositionAndOrientation(body, physicsClientId=cid)
+        return out
+
+    t0 = time.perf_counter()
+    for _ in range(ticks):
+        physics_tick()
+    bare_us = (time.perf_counter() - t0) / ticks * 1e6
+
+    port = free_port()
+    prefix = f"scale{port}"
+    keys = Keys(prefix)
+    group = ProcessGroup(log_dir)
+    costs: list[float] = []
+    try:
+        with Bus(BusConfig(mode="peer", listen=(f"tcp/127.0.0.1:{port}",), multicast=False, prefix=prefix)) as bus:
+            pubs = [bus.publisher(keys.joint_states(name), JointState) for name in names]
+            commands = bus.subscriber(keys.effort_command("*", "*"), JointEffortCommand, mode="queue")
+            watcher = bus.liveliness_watcher(keys.alive("**"))
+            for name in names:
+                group.start_module(f"player_{name}", "services.sim.effort_player", [
+                    "--robot", name, "--controller", f"base_{name}", "--joints", ",".join(wheels),
+                    "--step", f"{wheels[0]}@0=0.1", "--step", f"{wheels[1]}@0=0.1",
+                    *bus_args(BusConfig(mode="peer", listen=(f"tcp/127.0.0.1:{free_port()}",), connect=(f"tcp/127.0.0.1:{port}",), multicast=False, prefix=prefix)),
+                ])
+            deadline = time.monotonic() + 60.0
+            while len([k for k in watcher.alive if "/alive/" in k]) < n_robots and time.monotonic() < deadline:
+                watcher.next_event(0.2)
+            time.sleep(0.5)
+            states = physics_tick()
+            owner_of = {f"base_{name}": name for name in names}
+            for tick in range(ticks + 200):
+                t_start = time.perf_counter_ns()
+                for pub, name, (q, v) in zip(pubs, names, states):
+                    pub.put(JointState(robot=name, tick=tick, stamp_ns=tick * 1_000_000, names=wheels, position=tuple(q), velocity=tuple(v), effort=tuple(efforts[name])))
+                waiting = set(owner_of)
+                wait_end = time.monotonic() + 0.5
+                while waiting and time.monotonic() < wait_end:
+                    got = commands.recv(0.5)
+                    if got is not None and got.message.tick == tick and got.message.controller in waiting:
+                        waiting.discard(got.message.controller)
+                        efforts[owner_of[got.message.controller]] = list(got.message.effort)
+                states = physics_tick()
+                if tick >= 200:  # warm-up
+                    costs.append((time.perf_counter_ns() - t_start) / 1e3)
+    finally:
+        group.stop()
+        pb.disconnect(physicsClientId=cid)
+    return {"tick_p50_us": pct(costs, 0.5), "tick_mean_us": statistics.fmean(costs), "bare_us": bare_us}
+
+
+# ---------------------------------------------------------------------- the table
+def build(quick: bool, only: set[str], tmp: Path) -> list[Row]:
+    rows: list[Row] = []
+
+    def add(what: str, figure: str, baseline: str, ratio: str) -> None:
+        rows.append((what, figure, baseline, ratio))
+        print(f"| {what} | {figure} | {baseline} | {ratio} |", flush=True)
+
+    if "cycle" in only:
+        rt = bus_roundtrip.measure(1000 if quick else 5000, 200 if quick else 500)
+        cyc = sim_step.measure("twil", 3.0 if quick else 10.0, tmp / "cycle")
+        add("bus round trip typed (mobman.bus) p50 / p99", f"{rt['typed_p50_us']:.0f} / {rt['typed_p99_us']:.0f} µs",
+            f"raw zenoh ping-pong {rt['raw_p50_us']:.0f} / {rt['raw_p99_us']:.0f} µs", f"{rt['ratio_p50']:.2f}× p50 (target ≤ 1.2×)")
+        add("control cycle sim→controller→sim (lockstep twil) p50 / p99", f"{cyc['cycle_p50_us']:.0f} / {cyc['cycle_p99_us']:.0f} µs",
+            f"raw zenoh ping-pong {rt['raw_p50_us']:.0f} µs (bare PyBullet tick {cyc['bare_step_us']:.0f} µs)",
+            f"{cyc['cycle_p50_us'] / rt['raw_p50_us']:.2f}× p50 (target ≤ 1.3×)")
+    if "lockstep" in only:
+        for world in ("twil", "wam", "twil_wam"):
+            r = lockstep_rtf(world, 3.0 if quick else 10.0, tmp / f"lockstep_{world}")
+            add(f"lockstep real-time factor `{world}`, all services ({r['services']:.0f} processes, {r['owners']:.0f} owners)",
+                f"{r['rtf']:.2f}×", f"bare PyBullet {r['bare_rtf']:.1f}×",
+                f"{r['rtf'] / r['bare_rtf']:.3f} of bare; misses {r['misses']:.0f}" + (" (target ≥ 2×)" if world == "twil_wam" else ""))
+    if "realtime" in only:
+        seconds = 10.0 if quick else 60.0
+        r = realtime_1khz(seconds, tmp / "realtime")
+        add(f"realtime 1 kHz `twil_wam`, all services, {r['wall_s']:.0f} s: period error p50 / p99",
+            f"{r['period_error_p50_us']:.0f} / {r['period_error_p99_us']:.0f} µs", "period 1000 µs",
+            f"{r['period_error_p50_us'] / 10:.1f}% / {r['period_error_p99_us'] / 10:.1f}% of the period")
+        add("realtime 1 kHz deadline misses (owner-ticks without a command)", f"{r['miss_rate'] * 100:.2f}% ({r['misses']:.0f} of {r['ticks'] * r['owners']:.0f})",
+            f"{r['ticks']:.0f} ticks, RTF {r['rtf']:.3f}", "target ≤ 0.5%")
+    if "controllers" in only:
+        costs = controllers_bench.measure(1000 if quick else 5000)
+        base = costs["effort_forward"][0]
+        for name, (p50, p99) in costs.items():
+            add(f"controller update `{name}` p50 / p99", f"{p50:.1f} / {p99:.1f} µs", f"effort_forward {base:.1f} µs", f"{p50 / base:.1f}×")
+    if "switch" in only:
+        for mode, r in switch_bench.measure(30 if quick else 200).items():
+            add(f"switch latency ({mode}) p50 / p99", f"{r['switch_p50_ms']:.1f} / {r['switch_p99_ms']:.1f} ms",
+                f"sim query {r['sim_query_p50_ms']:.2f} ms, host query {r['host_query_p50_ms']:.2f} ms",
+                f"{r['switch_p50_ms'] / r['sim_query_p50_ms']:.1f}× sim query; {r['ticks_to_effect_p50']:.0f} ticks to effect")
+    if "recorder" in only:
+        r = recorder_bench.measure(5.0 if quick else 20.0)
+        add("recorder throughput (twil_wam realtime, 2 players)", f"{r['recorded_per_s']:.0f} msgs/s, lost {r['lost']:.0f}",
+            f"in-process subscriber {r['baseline_per_s']:.0f} msgs/s", f"{r['ratio']:.4f}")
+    if "scaling" in only:
+        first = None
+        for n in (1, 2, 4, 8):
+            r = scaling(n, 1000 if quick else 5000, tmp / f"scaling_{n}")
+            first = first or r["tick_p50_us"]
+            add(f"scaling: {n} Twil base(s) + {n} Zenoh controller(s), tick p50 (benchmark-local loop)",
+                f"{r['tick_p50_us']:.0f} µs (mean {r['tick_mean_us']:.0f})", f"no bus {r['bare_us']:.0f} µs",
+                f"{r['tick_p50_us'] / first:.2f}× N=1; {r['tick_p50_us'] / n:.0f} µs per robot")
+    return rows
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--quick", action="store_true", help="Shorter runs (realtime 10 s instead of 60 s).")
+    parser.add_argument("--out", type=Path, default=ROOT / "out" / "benchmarks.md", help="Markdown table file.")
+    parser.add_argument("--only", default="cycle,lockstep,realtime,controllers,switch,recorder,scaling")
+    args = parser.parse_args()
+    only = set(args.only.split(","))
+    load_before = os.getloadavg()
+    started = time.monotonic()
+    print("| benchmark | figure | baseline (same run) | ratio / target |\n|---|---|---|---|", flush=True)
+    with tempfile.TemporaryDirectory(prefix="mobman_bench_") as tmp:
+        rows = build(args.quick, only, Path(tmp))
+    load_after = os.getloadavg()
+    header = (
+        f"mobman benchmarks ({'--quick' if args.quick else 'full'}), {time.strftime('%Y-%m-%d %H:%M')}, "
+        f"{os.cpu_count()} cores, load average before {load_before[0]:.2f} / after {load_after[0]:.2f} (1 min), "
+        f"{time.monotonic() - started:.0f} s"
+    )
+    lines = [header, "", "| benchmark | figure | baseline (same run) | ratio / target |", "|---|---|---|---|"]
+    lines += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in rows]
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text("\n".join(lines) + "\n")
+    print(header)
+    print(f"written to {args.out}")
+
+
+if __name__ == "__main__":
+    main()
