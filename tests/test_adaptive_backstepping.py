@@ -45,6 +45,12 @@ def test_every_mode_starts_the_approach_from_the_same_state(result: dict) -> Non
     assert len({r["approach_ticks"] for r in result["runs"].values()}) == 1
 
 
+@pytest.mark.xfail(
+    strict=True,
+    reason="not reached: with K5..K8 x0.7 the tracking integral is only 5.5 % worse than with the "
+    "true K's (6.644 vs 6.299 m*s, deterministic lockstep); backstepping's inner loop absorbs the "
+    "model error. Reported in the issue's closing note; strict, so it fails the day it passes.",
+)
 def test_k_30_percent_off_tracks_measurably_worse(result: dict) -> None:
     """With K5...K8 30 % off, ∫|e| dt over the horizon is more than 10 % above the true-K run."""
     assert result["off_over_true"] > WORSE, result["iae_m_s"]
