@@ -105,7 +105,7 @@ def stats(bus: Bus) -> dict[str, int]:
 def test_fuzz_subscriber_and_queryable_reject_everything_and_survive(fuzz_peer):
     """≥2,000 malformed payloads: each rejected and counted by the peer, every query gets an Error, no crash."""
     bus, proc = fuzz_peer
-    pub = bus.publisher(bus.key("fuzz", "sub"), msgs.JointState, block=True)
+    pub = bus.publisher(bus.key("fuzz", "sub"), msgs.JointState)
     before = stats(bus)
     sent: list[int] = [0]
     error_replies: list[int] = [0]

@@ -91,7 +91,7 @@ class RejectCounter:
 class Publisher(Generic[M]):
     """Publishes messages of one type on one key expression."""
 
-    def __init__(self, bus: "Bus", key_expr: str, message_type: type[M], express: bool, block: bool) -> None:
+    def __init__(self, bus: "Bus", key_expr: str, message_type: type[M], express: bool) -> None:
         self.key_expr = key_expr
         self.message_type = message_type
         self._encoding = zenoh.Encoding(codec.encoding_for(message_type))
@@ -99,7 +99,9 @@ class Publisher(Generic[M]):
             key_expr,
             encoding=self._encoding,
             express=express,
-            congestion_control=zenoh.CongestionControl.BLOCK if block else zenoh.CongestionControl.DROP,
+            # BLOCK, not DROP: a state or command dropped under load is a lost tick for the
+            # recorder and a miss for the sim; on loopback the queue never stays full for long.
+            congestion_control=zenoh.CongestionControl.BLOCK,
         )
         self.sent = 0
 
@@ -578,19 +580,9 @@ class Bus:
         return "/".join((self.config.prefix, *parts))
 
     # -- pub/sub
-    def publisher(
-        self, key_expr: str, message_type: type[M], *, express: bool = True, block: bool | None = None
-    ) -> Publisher[M]:
-        """Declare a typed publisher.
-
-        Args:
-            express: No batching (per-tick topics).
-            block: Congestion control. ``False`` (DROP) is the default for express topics: a
-                subscriber that stops reading (frozen, starved) loses samples, which it sees as
-                tick gaps, but never stalls the control loop that publishes; ``True`` (BLOCK, the
-                default for batched topics) never drops — for replay and events.
-        """
-        pub = Publisher(self, key_expr, message_type, express, (not express) if block is None else block)
+    def publisher(self, key_expr: str, message_type: type[M], *, express: bool = True) -> Publisher[M]:
+        """Declare a typed publisher (``express`` = no batching, for per-tick topics)."""
+        pub = Publisher(self, key_expr, message_type, express)
         self._closables.append(pub)
         return pub
 

@@ -155,8 +155,8 @@ class Player:
                     key = bus.prefix + key[len(recorded_prefix) :]
                 message_type = type_for_schema(m.schema_name)
                 assert message_type is not None
-                # express: no batching, so recorded timing survives; BLOCK: a replay never drops
-                pub = self._publishers[m.key_expr] = bus.publisher(key, message_type, express=True, block=True)
+                # express: no batching, so recorded timing survives; the bus publishes with BLOCK (never drops)
+                pub = self._publishers[m.key_expr] = bus.publisher(key, message_type, express=True)
             self._targets.append(pub)
             self._encodings.append(codec.encoding_for(pub.message_type))
         self.keys = Keys(bus.prefix)

@@ -145,7 +145,7 @@ def test_oversized_payloads_are_refused_and_crash_nothing(stack: FaultStack) -> 
     t0 = stack.sim_stats().tick
     for key in (stack.keys.effort_command("twil", "twil_effort"), stack.keys.joint_states("twil"), stack.keys.reference("twil", "twil_effort")):
         # through a bus publisher (congestion control BLOCK): a raw put may be dropped under load
-        stack.bus.publisher(key, JointEffortCommand, block=True).put_raw(big, "application/json;mobman.JointEffortCommand")
+        stack.bus.publisher(key, JointEffortCommand).put_raw(big, "application/json;mobman.JointEffortCommand")
     for key in (stack.keys.sim("set_claims"), stack.keys.supervisor("switch")):
         for _ in session.get(key, payload=big, timeout=2.0):
             pass
