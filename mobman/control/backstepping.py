@@ -123,6 +123,10 @@ class BacksteppingGains:
                 raise ValueError(f"{name} must be a finite number > 0, got {value}")
 
 
+#: The designed defaults, shared by :class:`BacksteppingParams`.
+_DEFAULT_GAINS = BacksteppingGains()
+
+
 @dataclass(frozen=True, slots=True)
 class BacksteppingTerms:
     """Every intermediate of one evaluation of the law (units: m, rad, m/s, rad/s, m/s², rad/s²).
@@ -281,15 +285,16 @@ class BacksteppingParams(TwilBaseParams):
         brake_gain: k [1/s] of the brake v = −k u inside the goal region.
     """
 
-    gamma1: float = 0.15
-    gamma2: float = 0.75
-    gamma4: float = 1.2
-    gamma5: float = 1.2
-    lambda1: float = 0.09
-    lambda2: float = 0.09
-    lambda3: float = 0.5625
-    lambda4: float = 1.0
-    lambda5: float = 1.0
+    # the defaults are BacksteppingGains' own (one place for the designed values)
+    gamma1: float = _DEFAULT_GAINS.gamma1
+    gamma2: float = _DEFAULT_GAINS.gamma2
+    gamma4: float = _DEFAULT_GAINS.gamma4
+    gamma5: float = _DEFAULT_GAINS.gamma5
+    lambda1: float = _DEFAULT_GAINS.lambda1
+    lambda2: float = _DEFAULT_GAINS.lambda2
+    lambda3: float = _DEFAULT_GAINS.lambda3
+    lambda4: float = _DEFAULT_GAINS.lambda4
+    lambda5: float = _DEFAULT_GAINS.lambda5
     singular_radius_m: float = 0.005
     goal_tolerance_m: float = 0.005
     goal_tolerance_rad: float = 0.005
