@@ -117,8 +117,8 @@ def _castor_model_change(urdf: str, tau: tuple[float, float], arm_q, u0: np.ndar
 
 def test_models_predict_pybullet_twil_wam_arm_forward() -> None:
     """On twil_wam.urdf (arm frozen at the initial pose), turning from rest: the K-model's omega
-    is within 5 %, and the COM-offset effect K5 omega^2 on v is within 5 % once the castor's
-    swivel dynamics are included (generic model) and within 15 % with the castor lumped (K-model)."""
+    is within 5 %, and the COM-offset effect K5 omega^2 on v is within 5 % both with the castor's
+    swivel dynamics (generic model) and with the (now light) castor lumped (K-model)."""
     urdf, tau, n = "twil_wam.urdf", (3.0, -3.0), 400
     p = twil_parameters_from_urdf(ROBOTS / urdf, ARM_INITIAL_Q)
     u = _simulate(ROBOTS / urdf, tau, ARM_INITIAL_Q, n + 1)
@@ -129,7 +129,7 @@ def test_models_predict_pybullet_twil_wam_arm_forward() -> None:
     assert abs(du_meas[0]) > 0.01  # the K5 omega^2 effect is measurable
     assert abs(du_k[1] - du_meas[1]) < 0.05 * abs(du_meas[1])
     assert abs(du_castor[0] - du_meas[0]) < 0.05 * abs(du_meas[0])
-    assert abs(du_k[0] - du_meas[0]) < 0.15 * abs(du_meas[0])
+    assert abs(du_k[0] - du_meas[0]) < 0.05 * abs(du_meas[0])
 
 
 def test_castor_dynamics_measured_effect() -> None:
