@@ -1,7 +1,11 @@
 """Scenario ``mobile_manipulator``: both controllers at once on the ``twil_wam`` world — the
 thesis's proposal (chapter 6) of driving the base and moving the arm simultaneously.
 
-* the base: ``twil_backstepping`` (twil_ctrl) drives from (0, 0, 0) to ``base_goal`` (odom frame);
+* the base: ``twil_backstepping`` (twil_ctrl) drives from (0, 0, 0) to ``base_goal`` (odom frame),
+  with K5...K8 of the whole body (``twil_wam.urdf``, arm at its forward ``initial`` pose, where it
+  spends most of the run) set through ``set_parameters`` before it starts: the host's default
+  K's are the bare base's (``twil.urdf``), about a third of the mass, which left the base 25 cm
+  and 13° off at 25 s (measured);
 * the arm, at the same time: ``wam_trajectory`` (wam_ctrl) moves home → initial along a jerk-limited
   trajectory; then the arm's claims switch at a tick boundary to ``wam_cartesian`` (activate the
   incoming controller on the host, install the new claim table in the simulator, deactivate the
@@ -34,6 +38,7 @@ from mobman.msgs import (
     JointTarget,
     LifecycleReply,
     SetClaimsRequest,
+    SetParametersRequest,
 )
 from mobman.scenarios.harness import (
     TWIL_WHEELS,
@@ -53,6 +58,10 @@ BASE = "twil_backstepping"
 ARM_TRAJECTORY = "wam_trajectory"
 ARM_CARTESIAN = "wam_cartesian"
 D7_M = 0.06
+#: Time scale s of the arm's limits while the base drives (velocity × s, acceleration × s², jerk ×
+#: s³). At s = 1 (the fixed-base WAM's limits) the arm's reaction on the base made the wheels slip:
+#: 0.17 rad of heading lost in one second of the Cartesian move (ground truth against odometry).
+ARM_TIME_SCALE = 0.5
 #: Default base goal (x [m], y [m], θ [rad]).
 BASE_GOAL = (1.0, 1.0, math.pi / 2)
 
@@ -64,6 +73,14 @@ def cartesian_goal(seed: int = 1234) -> tuple[np.ndarray, np.ndarray]:
     return reachable_goals(1, seed)[0]
 
 
+def whole_body_k() -> dict[str, float]:
+    """K5...K8 of twil_wam with the arm at its ``initial`` pose (controller parameter names)."""
+    from mobman.models.twil import ARM_INITIAL_Q, twil_parameters_from_urdf
+
+    p = twil_parameters_from_urdf(Path(__file__).resolve().parents[2] / "robots" / "twil_wam.urdf", list(ARM_INITIAL_Q))
+    return {"k5": p.K5, "k6": p.K6, "k7": p.K7, "k8": p.K8}
+
+
 def _wrap(a: float) -> float:
     return float((a + math.pi) % (2 * math.pi) - math.pi)
 
@@ -73,6 +90,7 @@ def run(
     *,
     duration_s: float = 25.0,
     seed: int = 1234,
+    arm_time_scale: float = ARM_TIME_SCALE,
     settle_s: float = 0.5,
     tolerance_m: float = 0.02,
     tolerance_rad: float = math.radians(2.0),
@@ -96,9 +114,16 @@ def run(
 
     q_home, q_initial = np.array(POSES["home"]), np.array(POSES["initial"])
     z = np.zeros(7)
-    planned_s = float(plan_trajectory(q_home, z, z, q_initial, z, z, np.array(WAM_VELOCITY_LIMITS_RAD_S),
-                                      np.array(WAM_ACCELERATION_LIMITS_RAD_S2), np.array(WAM_JERK_LIMITS_RAD_S3)).duration)
+    # time-scaled arm limits: velocity × s, acceleration × s², jerk × s³ (same shapes, 1/s as long)
+    sc = float(arm_time_scale)
+    arm_limits = {
+        "max_velocity": tuple(float(v) * sc for v in WAM_VELOCITY_LIMITS_RAD_S),
+        "max_acceleration": tuple(float(v) * sc**2 for v in WAM_ACCELERATION_LIMITS_RAD_S2),
+        "max_jerk": tuple(float(v) * sc**3 for v in WAM_JERK_LIMITS_RAD_S3),
+    }
+    planned_s = float(plan_trajectory(q_home, z, z, q_initial, z, z, *(np.array(arm_limits[k]) for k in ("max_velocity", "max_acceleration", "max_jerk"))).duration)
     _, goal_pose = cartesian_goal(seed)
+    base_k = whole_body_k()
     quat = Rotation.from_matrix(goal_pose[:3, :3]).as_quat()
     gx, gy, gth = (float(v) for v in base_goal)
     stack = Stack(
@@ -111,6 +136,13 @@ def run(
         if on_stack is not None:
             on_stack(s)
         s.set_initial_state(dict(zip(WAM_JOINTS, (float(v) for v in q_home))), base_pose=(0.0, 0.0, 0.0))
+        reply = s.call_host("twil_ctrl", "set_parameters", SetParametersRequest(name=BASE, parameters=base_k), LifecycleReply)
+        if not reply.ok:
+            raise RuntimeError(f"set_parameters on {BASE} refused: {reply.message}")
+        for arm_controller in (ARM_TRAJECTORY, ARM_CARTESIAN):
+            reply = s.call_host("wam_ctrl", "set_parameters", SetParametersRequest(name=arm_controller, parameters=arm_limits), LifecycleReply)
+            if not reply.ok:
+                raise RuntimeError(f"set_parameters on {arm_controller} refused: {reply.message}")
         truth = s.collect(s.keys.ground_truth("twil"), BasePose)
         arm = s.joint_states("wam")
         base_cmd = s.collect(s.keys.effort_command("twil", BASE), JointEffortCommand)
@@ -154,7 +186,7 @@ def run(
             "cartesian_status": status_table(cart_status.messages()),
             "base_status": status_table(base_status.messages()),
             "switch_tick": switch_tick, "planned_s": planned_s, "goal_pose": goal_pose,
-            "base_goal": (gx, gy, gth), "q_initial": q_initial,
+            "base_goal": (gx, gy, gth), "q_initial": q_initial, "base_k": base_k,
         }
     return summarize(data, tolerance_m, tolerance_rad), data
 
@@ -188,6 +220,7 @@ def summarize(data: dict[str, Any], tolerance_m: float = 0.02, tolerance_rad: fl
     return {
         "scenario": "mobile_manipulator",
         "base_goal": [gx, gy, gth],
+        "base_controller_k": dict(data.get("base_k", {})),
         "final_pose_ground_truth": [float(v) for v in gt[-1, 1:4]],
         "base_position_error_m": float(err_m[-1]),
         "base_heading_error_rad": float(err_rad[-1]),
@@ -219,4 +252,4 @@ def plot(data: dict[str, Any], directory: Path) -> list[Path]:
     ]
 
 
-__all__ = ["run", "summarize", "plot", "cartesian_goal", "BASE_GOAL"]
+__all__ = ["run", "summarize", "plot", "cartesian_goal", "whole_body_k", "BASE_GOAL"]
