@@ -10,7 +10,11 @@ thesis's proposal (chapter 6) of driving the base and moving the arm simultaneou
   trajectory; then the arm's claims switch at a tick boundary to ``wam_cartesian`` (activate the
   incoming controller on the host, install the new claim table in the simulator, deactivate the
   outgoing one — the transaction the supervisor performs), which takes the tool to a Cartesian
-  goal (shoulder frame, reachable by construction) while the base is still driving.
+  goal (shoulder frame, reachable by construction) while the base is still driving. Both arm
+  controllers run at half the fixed-base WAM's time scale (:data:`ARM_TIME_SCALE`: at full speed
+  the arm's reaction made the wheels slip) and with stiffer gains (:data:`ARM_KP`,
+  :data:`ARM_KD`: the base's motion is a disturbance to the arm's fixed-base model), both set
+  through ``set_parameters``.
 
 Measured: base position/heading errors and time to reach the goal (2 cm, 2°), the arm's largest
 tracking error along the trajectory and its joint error at the switch, the tool position and
@@ -62,6 +66,11 @@ D7_M = 0.06
 #: s³). At s = 1 (the fixed-base WAM's limits) the arm's reaction on the base made the wheels slip:
 #: 0.17 rad of heading lost in one second of the Cartesian move (ground truth against odometry).
 ARM_TIME_SCALE = 0.5
+#: Computed-torque gains of the arm while the base drives: ω_n = 20 rad/s, critically damped.
+#: The base's accelerations are disturbances the arm's fixed-base model does not see, and the
+#: tracking error they leave is about disturbance / Kp: with the fixed-base defaults (25, 10) the
+#: arm lagged 0.063 rad, with these 0.006 rad (measured), at 22 N·m peak on joint 2 (limit 160.6).
+ARM_KP, ARM_KD = 400.0, 40.0
 #: Default base goal (x [m], y [m], θ [rad]).
 BASE_GOAL = (1.0, 1.0, math.pi / 2)
 
@@ -88,7 +97,7 @@ def _wrap(a: float) -> float:
 def run(
     base_goal: tuple[float, float, float] = BASE_GOAL,
     *,
-    duration_s: float = 25.0,
+    duration_s: float = 30.0,
     seed: int = 1234,
     arm_time_scale: float = ARM_TIME_SCALE,
     settle_s: float = 0.5,
@@ -116,12 +125,13 @@ def run(
     z = np.zeros(7)
     # time-scaled arm limits: velocity × s, acceleration × s², jerk × s³ (same shapes, 1/s as long)
     sc = float(arm_time_scale)
-    arm_limits = {
+    arm_params: dict[str, Any] = {
+        "kp": ARM_KP, "kd": ARM_KD,
         "max_velocity": tuple(float(v) * sc for v in WAM_VELOCITY_LIMITS_RAD_S),
         "max_acceleration": tuple(float(v) * sc**2 for v in WAM_ACCELERATION_LIMITS_RAD_S2),
         "max_jerk": tuple(float(v) * sc**3 for v in WAM_JERK_LIMITS_RAD_S3),
     }
-    planned_s = float(plan_trajectory(q_home, z, z, q_initial, z, z, *(np.array(arm_limits[k]) for k in ("max_velocity", "max_acceleration", "max_jerk"))).duration)
+    planned_s = float(plan_trajectory(q_home, z, z, q_initial, z, z, *(np.array(arm_params[k]) for k in ("max_velocity", "max_acceleration", "max_jerk"))).duration)
     _, goal_pose = cartesian_goal(seed)
     base_k = whole_body_k()
     quat = Rotation.from_matrix(goal_pose[:3, :3]).as_quat()
@@ -140,7 +150,7 @@ def run(
         if not reply.ok:
             raise RuntimeError(f"set_parameters on {BASE} refused: {reply.message}")
         for arm_controller in (ARM_TRAJECTORY, ARM_CARTESIAN):
-            reply = s.call_host("wam_ctrl", "set_parameters", SetParametersRequest(name=arm_controller, parameters=arm_limits), LifecycleReply)
+            reply = s.call_host("wam_ctrl", "set_parameters", SetParametersRequest(name=arm_controller, parameters=arm_params), LifecycleReply)
             if not reply.ok:
                 raise RuntimeError(f"set_parameters on {arm_controller} refused: {reply.message}")
         truth = s.collect(s.keys.ground_truth("twil"), BasePose)

@@ -207,7 +207,7 @@ def jobs(quick: bool = False) -> list[Job]:
         if _available("adaptive"):
             out.append(Job("adaptive", "Adaptive backstepping (Fig. 75)", _module_job("adaptive"), _adaptive_check, "Fig. 75"))
     out.append(Job("mobile_manipulator", "Mobile manipulator: base and arm at once",
-                   _module_job("mobile_manipulator", duration_s=8.0 if quick else 25.0), _mm_check, "chapter 6 proposal"))
+                   _module_job("mobile_manipulator", duration_s=8.0 if quick else 30.0), _mm_check, "chapter 6 proposal"))
     if _available("fault"):
         out.append(Job("fault", "Fault: WAM host killed mid-motion", _module_job("fault"), _fault_check, "(beyond the thesis)"))
     return out
