@@ -52,6 +52,9 @@ twil_backstepping:
     singular_radius_m: 0.005
     goal_tolerance_m: 0.005
     goal_tolerance_rad: 0.005
+    # the single rear castor unloads below v_dot = -g d / h = -1.04 m/s^2 (measured lift-off ~ -0.9):
+    # a bound with margin (mobman/control/backstepping.py, BacksteppingParams)
+    min_linear_acceleration_m_s2: -0.5
   fallback_controllers: [twil_effort]
 
 wam_effort:

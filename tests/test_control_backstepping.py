@@ -172,3 +172,27 @@ def test_controller_at_goal_commands_finite_zero_effort() -> None:
         result = controller.update(tick, tick * DT_S, DT_S, state)
         assert result.ok and np.all(np.isfinite(result.efforts))
         np.testing.assert_allclose(result.efforts, 0.0, atol=1e-12)
+
+
+README_GOAL = (-0.5, -1.2, -2.0)
+
+
+def test_unbounded_law_asks_for_more_deceleration_than_the_castor_allows() -> None:
+    """Without a bound, the law's v̇ on the way to the README goal goes below −0.5 m/s² (the bound below is not idle)."""
+    _, log = closed_loop(README_GOAL, 3.0)
+    assert np.diff(log["u1"]).min() / DT_S < -0.5
+
+
+def test_min_linear_acceleration_bounds_the_commanded_v_dot() -> None:
+    """With min_linear_acceleration_m_s2 = −0.5, the pure-model base's v̇ never goes below −0.5 m/s²."""
+    _, log = closed_loop(README_GOAL, 30.0, {"min_linear_acceleration_m_s2": -0.5})
+    # 1e-4: the torque is held over the 1 ms step while ω (and so K5·ω²) moves a little
+    assert np.diff(log["u1"]).min() / DT_S >= -0.5 - 1e-4
+
+
+def test_min_linear_acceleration_must_be_negative() -> None:
+    """A bound of zero or above is refused at configure time (it would forbid braking)."""
+    controller = NonSmoothBacksteppingController("bs")
+    with pytest.raises(Exception) as info:
+        controller.configure({"min_linear_acceleration_m_s2": 0.2})
+    assert "min_linear_acceleration_m_s2" in str(info.value)

@@ -24,3 +24,11 @@ def test_reaches_goal_in_ground_truth(goal: tuple[float, float, float], tmp_path
     st = data["status"]
     e = np.hypot(st["u1"] - st["eta1"], st["u2"] - st["eta2"])
     assert e[-1] < 0.01 * max(e[: max(1, len(e) // 10)].max(), 1e-9) + 5e-3
+
+
+def test_readme_goal_with_negative_values_in_ground_truth(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """The README's goal (−0.5, −1.2, −2.0) is reached within 2 cm and 2° in ground truth, the castor kept on the floor."""
+    summary, data = backstepping.run((-0.5, -1.2, -2.0), duration_s=30.0, log_dir=tmp_path)
+    assert summary["time_s"] is not None, summary
+    assert summary["position_error_m"] < 0.02 and summary["heading_error_rad"] < math.radians(2.0), summary
+    assert data["status"]["v1_bounded"].max() == 1.0, "the start asks for more than the castor allows: the bound must act"

@@ -283,6 +283,13 @@ class BacksteppingParams(TwilBaseParams):
             undefined and the base only turns (module docstring); > 0.
         goal_tolerance_m, goal_tolerance_rad: Goal region (0 disables the brake at the goal).
         brake_gain: k [1/s] of the brake v = −k u inside the goal region.
+        min_linear_acceleration_m_s2: Lower bound on the commanded v̇ = v1 [m/s²] (negative;
+            ``None``: unbounded, the pure law). The Twil's single castor is behind the axle, so
+            a v̇ below −g·d/h (COM d behind the axle at height h: −1.04 m/s² on ``twil.urdf``)
+            unloads it and the base pitches onto its wheels and chassis: measured in PyBullet,
+            the castor lost contact at ≈ −0.9 m/s² on the way to (−0.5, −1.2, −2.0), the wheels
+            then slipped and the base ended 7 cm from where its odometry put it. Only v1 is
+            bounded; the yaw command v2 is not.
     """
 
     # the defaults are BacksteppingGains' own (one place for the designed values)
@@ -299,10 +306,14 @@ class BacksteppingParams(TwilBaseParams):
     goal_tolerance_m: float = 0.005
     goal_tolerance_rad: float = 0.005
     brake_gain: float = 5.0
+    min_linear_acceleration_m_s2: float | None = None
 
     def __post_init__(self) -> None:
         super().__post_init__()
         self.gains()  # validates
+        bound = self.min_linear_acceleration_m_s2
+        if bound is not None and not (math.isfinite(bound) and bound < 0.0):
+            raise ValueError(f"min_linear_acceleration_m_s2 must be a finite number < 0 (or unset), got {bound}")
         if not self.singular_radius_m > 0.0:
             raise ValueError("singular_radius_m must be > 0")
         for key in ("goal_tolerance_m", "goal_tolerance_rad"):
@@ -325,7 +336,8 @@ class NonSmoothBacksteppingController(LinearizingController):
     The pose comes from :attr:`odometry`, integrated here from the wheel angles at every update
     (the host publishes it as ``BasePose``). Before the first goal it holds the pose it had at
     activation. Status: ``e``, ``psi``, ``alpha``, ``eta1``, ``eta2``, ``u1``, ``u2``, ``V1``,
-    ``at_goal``, ``x_m``, ``y_m``, ``theta_rad``, ``saturated``.
+    ``at_goal``, ``x_m``, ``y_m``, ``theta_rad``, ``saturated``, ``v1_bounded`` (1 when v1 was raised to
+    ``min_linear_acceleration_m_s2``).
     """
 
     type_name = "nonsmooth_backstepping"
@@ -347,7 +359,10 @@ class NonSmoothBacksteppingController(LinearizingController):
 
     @property
     def status_names(self) -> tuple[str, ...]:
-        return ("e", "psi", "alpha", "eta1", "eta2", "u1", "u2", "V1", "at_goal", "x_m", "y_m", "theta_rad", "saturated")
+        return (
+            "e", "psi", "alpha", "eta1", "eta2", "u1", "u2", "V1", "at_goal", "x_m", "y_m", "theta_rad", "saturated",
+            "v1_bounded",
+        )
 
     def _apply(self, p: BacksteppingParams) -> None:  # type: ignore[override]
         super()._apply(p)
@@ -407,13 +422,17 @@ class NonSmoothBacksteppingController(LinearizingController):
             v1, v2 = -p.brake_gain * u1, -p.brake_gain * u2
         else:
             v1, v2 = terms.v1, terms.v2
+        bound = p.min_linear_acceleration_m_s2
+        v1_bounded = bound is not None and v1 < bound
+        if v1_bounded:
+            v1 = bound  # type: ignore[assignment]
         tr, tl = linearizing_torque(u1, u2, v1, v2, self.model)
         lr, ll = self._limits
         cr, cl = min(max(tr, -lr), lr), min(max(tl, -ll), ll)
         saturated = float((cr != tr) + (cl != tl))
         status = (
             e, terms.psi, terms.alpha, terms.eta1, terms.eta2, u1, u2, terms.V1,
-            float(self.at_goal), x, y, th, saturated,
+            float(self.at_goal), x, y, th, saturated, float(v1_bounded),
         )
         return np.array((cr, cl)), status
 
