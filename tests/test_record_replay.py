@@ -83,15 +83,19 @@ def test_rate_1_keeps_order_bytes_and_timing(net) -> None:  # type: ignore[no-un
 
 def test_rate_10_is_ten_times_faster(net) -> None:  # type: ignore[no-untyped-def]
     """At rate 10 the recording's span replays in about a tenth of the time."""
+    # 2 s at 200 Hz, replayed at 2 kHz: the rate scaling, not the player's throughput (a 1 kHz
+    # recording at rate 10 is 10,000 msg/s into a Python subscriber; on two shared cores it
+    # measured 7.4x once, throughput-bound: benchmarks/recorder.py measures throughput)
     bus, group, port, prefix, tmp = net
     path = tmp / "clock.mcap"
-    make_recording(path, prefix)
+    n, period_ns = 400, 5_000_000
+    make_recording(path, prefix, n=n, period_ns=period_ns)
     sub = bus.subscriber(f"{prefix}/sim/clock", Clock, mode="queue")
     start_player(group, path, port, prefix, "--rate", "10")
-    got = collect(sub, N, 20)
-    assert len(got) == N
+    got = collect(sub, n, 20)
+    assert len(got) == n
     span_s = (got[-1].receive_ns - got[0].receive_ns) * 1e-9
-    ratio = 2.0 / span_s
+    ratio = (n - 1) * period_ns * 1e-9 / span_s
     print(f"rate 10: replay span {span_s:.3f} s, speed-up {ratio:.2f}")
     assert 8.0 < ratio < 12.0
 
