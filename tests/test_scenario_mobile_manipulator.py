@@ -14,6 +14,7 @@ import math
 import pytest
 
 from mobman.scenarios import mobile_manipulator
+from mobman.scenarios.adaptive import true_parameters
 
 pytestmark = pytest.mark.slow
 
@@ -26,7 +27,7 @@ def summary(tmp_path_factory: pytest.TempPathFactory) -> dict:
 
 def test_base_controller_runs_with_the_whole_body_k(summary: dict) -> None:
     """The base controller's K5...K8 are twil_wam's at the arm's initial pose, not the bare base's."""
-    assert summary["base_controller_k"] == pytest.approx(mobile_manipulator.whole_body_k(), rel=1e-12)
+    assert summary["base_controller_k"] == pytest.approx(true_parameters("twil_wam"), rel=1e-12)
 
 
 def test_base_reaches_its_goal_while_the_arm_moves(summary: dict) -> None:

@@ -242,19 +242,15 @@ def _run_mode(s: Stack, collectors: dict[str, Any], mode: str, *, world: str, go
         ControllerStatus,
         Empty,
         JointTarget,
-        LifecycleReply,
         ParameterEstimate,
         SetClaimsRequest,
-        SetParametersRequest,
     )
 
     keys = s.keys
     wam = world == "twil_wam"
     true_k = true_parameters(world)
     start_k = dict(true_k) if mode == "true" else {k: v * k_scale for k, v in true_k.items()}
-    reply = s.call_host("twil_ctrl", "set_parameters", SetParametersRequest(name=CONTROLLER, parameters=start_k), LifecycleReply)
-    if not reply.ok:
-        raise RuntimeError(f"set_parameters refused: {reply.message}")
+    s.set_parameters("twil_ctrl", CONTROLLER, start_k)
     truth, odometry = collectors["truth"], collectors["odometry"]
     excite_ticks = int(round(excite_s * 1000))
     horizon_ticks = int(round(horizon_s * 1000))

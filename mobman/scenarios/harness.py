@@ -21,9 +21,11 @@ from mobman.bus import Bus, BusConfig, Keys, Subscriber
 from mobman.msgs import (
     Empty,
     JointState,
+    LifecycleReply,
     Message,
     PlanarPose,
     SetInitialStateRequest,
+    SetParametersRequest,
     SimControlReply,
     StepRequest,
 )
@@ -207,6 +209,16 @@ class Stack:
     def call_host(self, host: str, verb: str, request: Message | None, reply_type: type[R], timeout_s: float = 10.0) -> R:
         """A host lifecycle query; its typed reply (raises on an Error reply)."""
         return self.bus.call(self.keys.host(host, verb), request or Empty(), reply_type, timeout_s=timeout_s)
+
+    def set_parameters(self, host: str, controller: str, parameters: dict[str, Any]) -> None:
+        """Set parameters of ``controller`` on ``host`` (applied at a tick boundary).
+
+        Raises:
+            RuntimeError: The host refused them (its message says why).
+        """
+        reply = self.call_host(host, "set_parameters", SetParametersRequest(name=controller, parameters=parameters), LifecycleReply)
+        if not reply.ok:
+            raise RuntimeError(f"set_parameters on {controller} refused: {reply.message}")
 
     def set_initial_state(
         self, joint_positions: dict[str, float] | None = None, base_pose: tuple[float, float, float] | None = None

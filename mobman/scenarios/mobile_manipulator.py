@@ -42,8 +42,8 @@ from mobman.msgs import (
     JointTarget,
     LifecycleReply,
     SetClaimsRequest,
-    SetParametersRequest,
 )
+from mobman.scenarios.adaptive import true_parameters
 from mobman.scenarios.harness import (
     TWIL_WHEELS,
     WAM_JOINTS,
@@ -80,14 +80,6 @@ def cartesian_goal(seed: int = 1234) -> tuple[np.ndarray, np.ndarray]:
     from mobman.scenarios.wam_cartesian import reachable_goals
 
     return reachable_goals(1, seed)[0]
-
-
-def whole_body_k() -> dict[str, float]:
-    """K5...K8 of twil_wam with the arm at its ``initial`` pose (controller parameter names)."""
-    from mobman.models.twil import ARM_INITIAL_Q, twil_parameters_from_urdf
-
-    p = twil_parameters_from_urdf(Path(__file__).resolve().parents[2] / "robots" / "twil_wam.urdf", list(ARM_INITIAL_Q))
-    return {"k5": p.K5, "k6": p.K6, "k7": p.K7, "k8": p.K8}
 
 
 def _wrap(a: float) -> float:
@@ -133,7 +125,7 @@ def run(
     }
     planned_s = float(plan_trajectory(q_home, z, z, q_initial, z, z, *(np.array(arm_params[k]) for k in ("max_velocity", "max_acceleration", "max_jerk"))).duration)
     _, goal_pose = cartesian_goal(seed)
-    base_k = whole_body_k()
+    base_k = true_parameters("twil_wam")  # the arm at ``initial``
     quat = Rotation.from_matrix(goal_pose[:3, :3]).as_quat()
     gx, gy, gth = (float(v) for v in base_goal)
     stack = Stack(
@@ -146,13 +138,9 @@ def run(
         if on_stack is not None:
             on_stack(s)
         s.set_initial_state(dict(zip(WAM_JOINTS, (float(v) for v in q_home))), base_pose=(0.0, 0.0, 0.0))
-        reply = s.call_host("twil_ctrl", "set_parameters", SetParametersRequest(name=BASE, parameters=base_k), LifecycleReply)
-        if not reply.ok:
-            raise RuntimeError(f"set_parameters on {BASE} refused: {reply.message}")
+        s.set_parameters("twil_ctrl", BASE, base_k)
         for arm_controller in (ARM_TRAJECTORY, ARM_CARTESIAN):
-            reply = s.call_host("wam_ctrl", "set_parameters", SetParametersRequest(name=arm_controller, parameters=arm_params), LifecycleReply)
-            if not reply.ok:
-                raise RuntimeError(f"set_parameters on {arm_controller} refused: {reply.message}")
+            s.set_parameters("wam_ctrl", arm_controller, arm_params)
         truth = s.collect(s.keys.ground_truth("twil"), BasePose)
         arm = s.joint_states("wam")
         base_cmd = s.collect(s.keys.effort_command("twil", BASE), JointEffortCommand)
@@ -262,4 +250,4 @@ def plot(data: dict[str, Any], directory: Path) -> list[Path]:
     ]
 
 
-__all__ = ["run", "summarize", "plot", "cartesian_goal", "whole_body_k", "BASE_GOAL"]
+__all__ = ["run", "summarize", "plot", "cartesian_goal", "BASE_GOAL"]
