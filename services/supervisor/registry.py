@@ -17,7 +17,7 @@ is gone), the simulator's claim table (command interface → owner) and its inte
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Iterable, Mapping
+from typing import Callable, Iterable, Mapping
 
 from mobman.msgs import ControllerState, DroppedController, HardwareInterface, SwitchRequest
 
@@ -218,33 +218,22 @@ def plan_switch(reg: Registry, request: SwitchRequest) -> SwitchPlan:
     dropped: list[DroppedController] = []
     both = set(request.activate) & set(request.deactivate)
     plan = SwitchPlan([], [], [], [], dropped, {})
-    seen: set[str] = set()
-    for name in request.deactivate:
-        if name in seen:
-            continue
-        seen.add(name)
-        if name in both:
-            dropped.append(DroppedController(name=name, reason=f"'{name}' is both to activate and to deactivate"))
-            continue
-        kind, reason = _check_outgoing(reg, name)
-        if not kind:
-            dropped.append(DroppedController(name=name, reason=reason))
-        else:
-            getattr(plan, kind).append(name)
-    seen.clear()
-    for name in request.activate:
-        if name in seen:
-            continue
-        seen.add(name)
-        if name in both:
-            if not any(d.name == name for d in dropped):
-                dropped.append(DroppedController(name=name, reason=f"'{name}' is both to activate and to deactivate"))
-            continue
-        kind, reason = _check_incoming(reg, name)
-        if not kind:
-            dropped.append(DroppedController(name=name, reason=reason))
-        else:
-            getattr(plan, kind).append(name)
+
+    def sort(names: Iterable[str], check: Callable[[Registry, str], tuple[str, str]]) -> None:
+        """Each name once, into the plan list ``check`` names, or dropped with its reason."""
+        for name in dict.fromkeys(names):
+            if name in both:
+                if not any(d.name == name for d in dropped):
+                    dropped.append(DroppedController(name=name, reason=f"'{name}' is both to activate and to deactivate"))
+                continue
+            kind, reason = check(reg, name)
+            if not kind:
+                dropped.append(DroppedController(name=name, reason=reason))
+            else:
+                getattr(plan, kind).append(name)
+
+    sort(request.deactivate, _check_outgoing)
+    sort(request.activate, _check_incoming)
     if strict and dropped:
         code = "unknown_controller" if all(d.reason.startswith("unknown controller") for d in dropped) else "invalid_state"
         raise SwitchRejected(code, "; ".join(d.reason for d in dropped), tuple(dropped))
