@@ -17,7 +17,7 @@ def register_scenarios(scenario_app: typer.Typer) -> None:
     @scenario_app.command("mobile_manipulator")
     def mobile_manipulator(
         goal: Tuple[float, float, float] = typer.Option((1.0, 1.0, math.pi / 2), "--goal", help="Base goal X Y THETA [m, m, rad]."),
-        duration: float = typer.Option(25.0, "--duration", help="Simulated time [s]."),
+        duration: float = typer.Option(30.0, "--duration", help="Simulated time [s] (the backstepping acceptance's 30 s)."),
         seed: int = typer.Option(1234, "--seed", help="Seed of the reachable Cartesian tool goal."),
         json_file: Optional[Path] = JsonOpt, plot_dir: Optional[Path] = PlotOpt, log_dir: Optional[Path] = LogOpt,
     ) -> None:
