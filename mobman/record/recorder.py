@@ -23,6 +23,10 @@ from mobman.viz import foxglove
 
 log = logging.getLogger("mobman.record")
 
+#: When nothing is waiting, the recording loop sleeps this long before looking again [s]
+#: (the receive times are stamped in the Zenoh callback, so they do not depend on it).
+IDLE_POLL_S = 0.005
+
 
 @dataclass(frozen=True, slots=True)
 class RawReceived:
@@ -201,27 +205,30 @@ class Recorder:
             self.writer.write(topics[1], foxglove.FRAME_TRANSFORM, foxglove.frame_transform(message), item.receive_wall_ns, publish_ns, key)
 
     def pump(self, timeout_s: float = 0.05) -> int:
-        """Write everything waiting (waiting up to ``timeout_s`` for the first); flush if due."""
+        """Write everything waiting; if nothing was, sleep up to ``timeout_s`` (at most
+        :data:`IDLE_POLL_S`) first and write what arrived meanwhile. Flush if due.
+
+        The recorder never blocks on its queues: the Zenoh callback only appends (no thread is
+        waiting to be woken), so a 1 kHz stream costs one wake-up of this thread per poll
+        period instead of one per message.
+        """
+        n = self._drain()
+        if n == 0 and timeout_s > 0:
+            time.sleep(min(timeout_s, IDLE_POLL_S))
+            n = self._drain()
+        self.writer.maybe_flush()
+        return n
+
+    def _drain(self) -> int:
         n = 0
-        subs = self.subscribers
-        if len(subs) == 1:
-            item = subs[0].recv(timeout_s)
+        for sub in self.subscribers:
+            item = sub.recv(0.0)
             while item is not None:
-                self._write(item)  # type: ignore[arg-type]
+                self._write(item)
                 n += 1
                 if n % 4096 == 0:
                     self.writer.maybe_flush()
-                item = subs[0].recv(0.0)
-        else:
-            for sub in subs:
                 item = sub.recv(0.0)
-                while item is not None:
-                    self._write(item)  # type: ignore[arg-type]
-                    n += 1
-                    item = sub.recv(0.0)
-            if n == 0:
-                time.sleep(min(timeout_s, 0.005))
-        self.writer.maybe_flush()
         return n
 
     def run(self, stop: threading.Event, *, duration_s: float = 0.0, max_messages: int = 0) -> RecorderStats:

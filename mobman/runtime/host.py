@@ -301,7 +301,8 @@ class ControllerHost:
 
             model = twil_parameters_from_urdf(ROBOTS_DIR / "twil.urdf")
             self.odometry = Odometry(model.radius_m, model.half_track_m)
-            self._odom_pub = bus.publisher(self.keys.odometry(self.robot), BasePose)
+            # batched: nothing waits on odometry within the tick (the command went out first)
+            self._odom_pub = bus.publisher(self.keys.odometry(self.robot), BasePose, express=False)
         self._queryables = []
         for verb, request_type in VERBS.items():
             q = bus.queryable(self.keys.host(self.name, verb), request_type)

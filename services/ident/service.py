@@ -57,6 +57,8 @@ log = logging.getLogger("mobman.ident")
 
 DEFAULT_URDF = Path(__file__).resolve().parents[2] / "robots" / "twil.urdf"
 VERBS = ("estimate", "stats", "reset")
+#: When no state is waiting, the loop sleeps this long before looking again [s].
+IDLE_POLL_S = 0.005
 
 
 def make_identifier(urdf: str | Path = DEFAULT_URDF, arm_q: list[float] | None = None, **kwargs: object) -> TwilIdentifier:
@@ -153,16 +155,15 @@ class IdentService:
         """Process states and queries until ``stop`` is set."""
         log.info("identifying %s on prefix %s (publish every %d ticks)", self.robot, self.bus.prefix, self.decimation)
         while not stop.is_set():
-            received = self._states.recv(0.02)
-            if received is not None:
+            # drain in batches and sleep when caught up: the estimate is not needed within the
+            # tick, and a consumer that never blocks on the channel is never woken per message
+            handled = 0
+            while handled < 1000 and (received := self._states.poll()) is not None:
                 self.handle(received.message)
-                # drain what is queued before looking at queries (keeps up with 1 kHz)
-                for _ in range(1000):
-                    more = self._states.poll()
-                    if more is None:
-                        break
-                    self.handle(more.message)
+                handled += 1
             self._serve_queries()
+            if handled == 0:
+                stop.wait(IDLE_POLL_S)
         log.info("ident stopped: %s", dict(zip(self.stats().names, self.stats().values)))
 
 
