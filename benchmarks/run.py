@@ -14,10 +14,9 @@ Rows (figure | baseline | ratio):
   arrivals in this process and the deadline-miss rate (owner-ticks without the owner's command);
 * controller update costs (:mod:`controllers`), switch latency (:mod:`switch`), recorder
   throughput (:mod:`recorder`);
-* scaling: N = 1, 2, 4, 8 Twil bases in one PyBullet world, one remote effort player per base
-  over Zenoh, lockstep. The simulator service has one robot per name, so this is a
-  benchmark-local loop (:func:`scaling`) that publishes N JointStates, waits for the N commands and
-  steps once, as the service's tick does; baseline: the same loop with no bus.
+* scaling: N = 1, 2, 4, 8 Twil bases in one simulator service (``--copies N``: robots ``twil``,
+  ``twil_2`` …), one remote effort player process per base over Zenoh, lockstep: wall-clock cost
+  per tick vs the same N-robot world's bare PyBullet tick.
 
 The table goes to stdout and, as markdown, to ``--out``.
 """
@@ -135,92 +134,14 @@ def realtime_1khz(seconds: float, log_dir: Path) -> dict[str, float]:
     return out
 
 
-# ---------------------------------------------------------------------- scaling (benchmark-local)
-def scaling(n_robots: int, ticks: int, log_dir: Path) -> dict[str, float]:
-    """N Twil bases in one PyBullet world, one effort player process per base over Zenoh, lockstep.
-
-    Returns the per-tick cost [µs] with the bus (p50, mean) and without it (physics + reads only).
-    """
-    import pybullet as pb
-
-    from mobman.bus import Bus, BusConfig, Keys
-    from mobman.runtime.launch import ProcessGroup, bus_args, free_port
-    from services.sim.world import ROBOTS_DIR
-
-    wheels = ("twil_wheel_right_joint", "twil_wheel_left_joint")
-    cid = pb.connect(pb.DIRECT)
-    pb.setGravity(0, 0, -9.81, physicsClientId=cid)
-    pb.setTimeStep(0.001, physicsClientId=cid)
-    import pybullet_data
-
-    pb.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=cid)
-    pb.loadURDF("plane.urdf", physicsClientId=cid)
-    bodies = []
-    for i in range(n_robots):
-        body = pb.loadURDF(str(ROBOTS_DIR / "twil.urdf"), [0.0, 2.0 * i, 0.2], flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=cid)
-        index = {pb.getJointInfo(body, j, physicsClientId=cid)[1].decode(): j for j in range(pb.getNumJoints(body, physicsClientId=cid))}
-        slots = [index[w] for w in wheels]
-        pb.setJointMotorControlArray(body, slots, pb.VELOCITY_CONTROL, forces=[0.0, 0.0], physicsClientId=cid)
-        bodies.append((body, slots))
-    names = ["twil" if i == 0 else f"twil_{i + 1}" for i in range(n_robots)]
-    efforts = {name: [0.0, 0.0] for name in names}
-
-    def physics_tick() -> list[tuple[list[float], list[float]]]:
-        out = []
-        for (body, slots), name in zip(bodies, names):
-            pb.setJointMotorControlArray(body, slots, pb.TORQUE_CONTROL, forces=efforts[name], physicsClientId=cid)
-        pb.stepSimulation(physicsClientId=cid)
-        for body, slots in bodies:
-            js = pb.getJointStates(body, slots, physicsClientId=cid)
-            out.append(([s[0] for s in js], [s[1] for s in js]))
-            pb.getBasePositionAndOrientation(body, physicsClientId=cid)
-        return out
-
-    t0 = time.perf_counter()
-    for _ in range(ticks):
-        physics_tick()
-    bare_us = (time.perf_counter() - t0) / ticks * 1e6
-
-    port = free_port()
-    prefix = f"scale{port}"
-    keys = Keys(prefix)
-    group = ProcessGroup(log_dir)
-    costs: list[float] = []
-    try:
-        with Bus(BusConfig(mode="peer", listen=(f"tcp/127.0.0.1:{port}",), multicast=False, prefix=prefix)) as bus:
-            pubs = [bus.publisher(keys.joint_states(name), JointState) for name in names]
-            commands = bus.subscriber(keys.effort_command("*", "*"), JointEffortCommand, mode="queue")
-            watcher = bus.liveliness_watcher(keys.alive("**"))
-            for name in names:
-                group.start_module(f"player_{name}", "services.sim.effort_player", [
-                    "--robot", name, "--controller", f"base_{name}", "--joints", ",".join(wheels),
-                    "--step", f"{wheels[0]}@0=0.1", "--step", f"{wheels[1]}@0=0.1",
-                    *bus_args(BusConfig(mode="peer", listen=(f"tcp/127.0.0.1:{free_port()}",), connect=(f"tcp/127.0.0.1:{port}",), multicast=False, prefix=prefix)),
-                ])
-            deadline = time.monotonic() + 60.0
-            while len([k for k in watcher.alive if "/alive/" in k]) < n_robots and time.monotonic() < deadline:
-                watcher.next_event(0.2)
-            time.sleep(0.5)
-            states = physics_tick()
-            owner_of = {f"base_{name}": name for name in names}
-            for tick in range(ticks + 200):
-                t_start = time.perf_counter_ns()
-                for pub, name, (q, v) in zip(pubs, names, states):
-                    pub.put(JointState(robot=name, tick=tick, stamp_ns=tick * 1_000_000, names=wheels, position=tuple(q), velocity=tuple(v), effort=tuple(efforts[name])))
-                waiting = set(owner_of)
-                wait_end = time.monotonic() + 0.5
-                while waiting and time.monotonic() < wait_end:
-                    got = commands.recv(0.5)
-                    if got is not None and got.message.tick == tick and got.message.controller in waiting:
-                        waiting.discard(got.message.controller)
-                        efforts[owner_of[got.message.controller]] = list(got.message.effort)
-                states = physics_tick()
-                if tick >= 200:  # warm-up
-                    costs.append((time.perf_counter_ns() - t_start) / 1e3)
-    finally:
-        group.stop()
-        pb.disconnect(physicsClientId=cid)
-    return {"tick_p50_us": pct(costs, 0.5), "tick_mean_us": statistics.fmean(costs), "bare_us": bare_us}
+# ---------------------------------------------------------------------- scaling
+def scaling(n_robots: int, seconds: float, log_dir: Path) -> dict[str, float]:
+    """N Twil bases in one simulator service (``--copies N``), one effort player process per base
+    over Zenoh, lockstep: wall-clock cost per tick [µs], against the same world's bare PyBullet
+    tick (step + joint reads + N base poses, in process) measured in this run."""
+    rate, stats, _ = sim_step.remote_cycle("twil", seconds, log_dir, copies=n_robots, probe=False)
+    bare = sim_step.bare_ticks_per_s("twil", 2000, copies=n_robots)
+    return {"tick_us": 1e6 / rate, "bare_us": 1e6 / bare, "misses": float(stats.misses), "rtf": rate * 1e-3}
 
 
 # ---------------------------------------------------------------------- the table
@@ -270,11 +191,11 @@ def build(quick: bool, only: set[str], tmp: Path) -> list[Row]:
     if "scaling" in only:
         first = None
         for n in (1, 2, 4, 8):
-            r = scaling(n, 1000 if quick else 5000, tmp / f"scaling_{n}")
-            first = first or r["tick_p50_us"]
-            add(f"scaling: {n} Twil base(s) + {n} Zenoh controller(s), tick p50 (benchmark-local loop)",
-                f"{r['tick_p50_us']:.0f} µs (mean {r['tick_mean_us']:.0f})", f"no bus {r['bare_us']:.0f} µs",
-                f"{r['tick_p50_us'] / first:.2f}× N=1; {r['tick_p50_us'] / n:.0f} µs per robot")
+            r = scaling(n, 2.0 if quick else 5.0, tmp / f"scaling_{n}")
+            first = first or r["tick_us"]
+            add(f"scaling: {n} Twil base(s) in one sim (`--copies {n}`) + {n} effort player(s), lockstep tick",
+                f"{r['tick_us']:.0f} µs (RTF {r['rtf']:.2f}×, misses {r['misses']:.0f})", f"bare PyBullet {r['bare_us']:.0f} µs",
+                f"{r['tick_us'] / first:.2f}× N=1; {r['tick_us'] / n:.0f} µs per robot")
     return rows
 
 

@@ -1,6 +1,9 @@
 """Ticks per second of the simulator in lockstep with minimal remote controllers over Zenoh
 (one effort player per robot part), against the bare PyBullet step of the same world measured
-in this run. Prints one line per world with its real-time factor at the 1 ms control period.
+in this run. Prints one line per world with its real-time factor at the 1 ms control period
+(measured with no observer), the control-cycle p50/p99 seen by an observer in a second run, and
+the ceiling of the topology: the same tick (same payload sizes, same PyBullet world) with raw
+zenoh-python echo processes and no mobman code on the bus.
 
     python benchmarks/sim_step.py [--seconds 3] [--worlds twil,wam,twil_wam]
 """
@@ -8,32 +11,115 @@ in this run. Prints one line per world with its real-time factor at the 1 ms con
 from __future__ import annotations
 
 import argparse
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
 
+import zenoh  # the ceiling below is raw zenoh-python by definition
+
 from mobman.msgs import JointState, SimControlReply, SimStats
 from services.sim.harness import Player, SimHarness
-from services.sim.world import World
+from services.sim.world import World, copy_robot_name
 
 TWIL = ("twil_wheel_right_joint", "twil_wheel_left_joint")
 WAM = tuple(f"wam_joint_{i}" for i in range(1, 8))
 PARTS = {"twil": [("twil", "base", TWIL)], "wam": [("wam", "arm", WAM)], "twil_wam": [("twil", "base", TWIL), ("wam", "arm", WAM)]}
 
 
-def bare_ticks_per_s(world: str, ticks: int = 3000) -> float:
-    """Physics step + joint read + base pose of the world, in process, ticks per second."""
-    w = World(world)
+def bare_ticks_per_s(world: str, ticks: int = 3000, copies: int = 1) -> float:
+    """Physics step + joint read + base poses of the world (``copies`` robots), in process, ticks per second."""
+    w = World(world, copies=copies)
     zeros = [0.0] * len(w.actuated_names)
     t0 = time.perf_counter()
     for _ in range(ticks):
         w.step(zeros)
         w.read_joints()
-        if not w.fixed_base:
-            w.base_pose()
+        for copy in w.bases.values():
+            w.base_pose(copy)
     rate = ticks / (time.perf_counter() - t0)
     w.close()
     return rate
+
+
+def _raw_config(listen: str | None, connect: str | None) -> zenoh.Config:
+    conf = zenoh.Config()
+    conf.insert_json5("mode", '"peer"')
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    if listen:
+        conf.insert_json5("listen/endpoints", f'["{listen}"]')
+    if connect:
+        conf.insert_json5("connect/endpoints", f'["{connect}"]')
+    return conf
+
+
+def raw_echo(connect: str, part: str) -> None:
+    """A raw zenoh-python controller stand-in: echo every state of ``part`` as its command."""
+    with zenoh.open(_raw_config(None, connect)) as session:
+        states = session.declare_subscriber(f"bench/ceiling/state/{part}")
+        commands = session.declare_publisher(f"bench/ceiling/cmd/{part}", express=True)
+        token = session.liveliness().declare_token(f"bench/ceiling/alive/{part}")
+        while True:
+            try:
+                sample = states.recv()
+            except Exception:  # session closed
+                break
+            commands.put(sample.payload)
+        token.undeclare()
+
+
+def raw_ceiling_ticks_per_s(world: str, seconds: float) -> float:
+    """The same tick with no mobman code on the bus: this process publishes one raw payload per
+    robot part (the size of that part's encoded JointState), waits for the echo of each from one
+    raw zenoh-python process per part, then steps, reads and poses the same PyBullet world.
+    What zenoh-python and PyBullet allow for this topology on this machine, ticks per second."""
+    from mobman.bus.tools import ping_message
+    from mobman.msgs import codec
+    from mobman.runtime.launch import free_port
+
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    parts = [part for _, part, _ in PARTS[world]]
+    sizes = {part: len(codec.encode(ping_message(0, len(joints)))) for _, part, joints in PARTS[world]}
+    w = World(world)
+    zeros = [0.0] * len(w.actuated_names)
+    procs: list[subprocess.Popen[bytes]] = []
+    try:
+        with zenoh.open(_raw_config(endpoint, None)) as session:
+            alive = session.liveliness().declare_subscriber("bench/ceiling/alive/*", history=True)
+            pubs = [session.declare_publisher(f"bench/ceiling/state/{part}", express=True) for part in parts]
+            commands = session.declare_subscriber("bench/ceiling/cmd/*")
+            procs = [
+                subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--raw-echo", endpoint, part])
+                for part in parts
+            ]
+            for _ in parts:
+                alive.recv()
+            time.sleep(0.5)  # let the subscriptions reach every peer
+            payloads = [b"x" * sizes[part] for part in parts]
+
+            def tick() -> None:
+                for pub, payload in zip(pubs, payloads):
+                    pub.put(payload)
+                for _ in parts:
+                    commands.recv()
+                w.step(zeros)
+                w.read_joints()
+                for copy in w.bases.values():
+                    w.base_pose(copy)
+
+            for _ in range(300):  # warm-up
+                tick()
+            ticks, t0 = 0, time.perf_counter()
+            while time.perf_counter() - t0 < seconds:
+                tick()
+                ticks += 1
+            return ticks / (time.perf_counter() - t0)
+    finally:
+        for proc in procs:
+            proc.kill()
+            proc.wait()
+        w.close()
 
 
 def remote_ticks_per_s(world: str, seconds: float, log_dir: Path) -> tuple[float, SimStats]:
@@ -42,25 +128,37 @@ def remote_ticks_per_s(world: str, seconds: float, log_dir: Path) -> tuple[float
     return rate, stats
 
 
-def remote_cycle(world: str, seconds: float, log_dir: Path) -> tuple[float, SimStats, list[float]]:
-    """Lockstep ticks per second with one remote effort player per robot part, the final stats and
-    the tick-to-tick intervals [µs] of the first robot's JointState as this process receives them
-    (one full control cycle each: publish → controller → command → step)."""
+def remote_cycle(
+    world: str, seconds: float, log_dir: Path, copies: int = 1, probe: bool = True
+) -> tuple[float, SimStats, list[float]]:
+    """Lockstep ticks per second with one remote effort player per robot part (of each of
+    ``copies`` copies of the world), the final stats and, with ``probe``, the tick-to-tick
+    intervals [µs] of the first robot's JointState as this process receives them (one full
+    control cycle each: publish → controller → command → step)."""
     claims: list[str] = []
     players = []
-    for robot, name, joints in PARTS[world]:
-        claims += [a for j in joints for a in ("--claim", f"{j}/effort={name}")]
-        players.append(Player(robot, name, joints, tuple(f"{j}@0=0.0" for j in joints)))
-    with SimHarness(log_dir, world, [*claims, "--start-paused", "--log-level", "WARNING"], players) as h:
+    for copy in range(1, copies + 1):
+        for robot, name, joints in PARTS[world]:
+            robot_k = copy_robot_name(robot, copy)
+            owner = name if copy == 1 else f"{name}_{copy}"
+            qualified = [j if copy == 1 else f"{robot_k}/{j}" for j in joints]
+            claims += [a for j in qualified for a in ("--claim", f"{j}/effort={owner}")]
+            players.append(Player(robot_k, owner, joints, tuple(f"{j}@0=0.0" for j in joints)))
+    sim_args = [*claims, "--copies", str(copies), "--start-paused", "--log-level", "WARNING"]
+    with SimHarness(log_dir, world, sim_args, players) as h:
         assert h.bus is not None
-        states = h.bus.subscriber(h.keys.joint_states(PARTS[world][0][0]), JointState, mode="queue")
+        states = h.bus.subscriber(h.keys.joint_states(PARTS[world][0][0]), JointState, mode="queue") if probe else None
         h.call("resume", None, SimControlReply)
         time.sleep(0.5)  # warm-up
-        states.drain()
+        if states is not None:
+            states.drain()
         s0 = h.call("stats", None, SimStats)
         received: list[tuple[int, int]] = []  # (tick, arrival [ns]) stamped as each one is taken
         end = time.monotonic() + seconds
         while time.monotonic() < end:
+            if states is None:
+                time.sleep(min(0.1, max(0.0, end - time.monotonic())))
+                continue
             got = states.recv(0.5)
             if got is not None:
                 received.append((got.message.tick, time.perf_counter_ns()))
@@ -71,10 +169,17 @@ def remote_cycle(world: str, seconds: float, log_dir: Path) -> tuple[float, SimS
 
 
 def measure(world: str, seconds: float = 3.0, log_dir: Path | None = None) -> dict[str, float]:
-    """Bare PyBullet and remote-lockstep rates of ``world``; cycle p50/p99 [µs] from received ticks."""
+    """Bare PyBullet and remote-lockstep rates of ``world``; cycle p50/p99 [µs] from received ticks.
+
+    The rate comes from a run with no other subscriber (an observer of the JointStates would be
+    one more process woken every tick, on two cores a cost the simulator pays); the cycle
+    intervals from a second run with this process observing the first robot's JointState.
+    """
     with tempfile.TemporaryDirectory() as tmp:
         bare = bare_ticks_per_s(world)
-        rate, stats, intervals = remote_cycle(world, seconds, Path(log_dir or tmp) / world)
+        rate, stats, _ = remote_cycle(world, seconds, Path(log_dir or tmp) / world, probe=False)
+        observed_rate, _, intervals = remote_cycle(world, seconds, Path(log_dir or tmp) / f"{world}_observed")
+        ceiling = raw_ceiling_ticks_per_s(world, seconds)
     intervals.sort()
     p = lambda q: intervals[min(len(intervals) - 1, int(q * len(intervals)))] if intervals else float("nan")  # noqa: E731
     return {
@@ -82,6 +187,8 @@ def measure(world: str, seconds: float = 3.0, log_dir: Path | None = None) -> di
         "bare_step_us": 1e6 / bare, "bus_overhead_per_tick_us": (1 / rate - 1 / bare) * 1e6,
         "cycle_p50_us": p(0.5), "cycle_p99_us": p(0.99), "controllers": float(len(PARTS[world])),
         "misses": float(stats.misses), "late": float(stats.late_commands),
+        "observed_real_time_factor": observed_rate * 0.001,
+        "raw_ceiling_ticks_per_s": ceiling, "raw_ceiling_real_time_factor": ceiling * 0.001,
     }
 
 
@@ -89,7 +196,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=3.0)
     parser.add_argument("--worlds", default="twil,wam,twil_wam")
+    parser.add_argument("--raw-echo", nargs=2, metavar=("ENDPOINT", "PART"), help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.raw_echo:
+        raw_echo(*args.raw_echo)
+        return
     period_s = 0.001
     for world in args.worlds.split(","):
         r = measure(world, args.seconds)
@@ -100,6 +211,8 @@ def main() -> None:
             f"bare_pybullet_ticks_per_s={bare:.0f} bare_real_time_factor={bare * period_s:.2f} "
             f"bus_overhead_per_tick_us={r['bus_overhead_per_tick_us']:.0f} "
             f"cycle_p50_us={r['cycle_p50_us']:.0f} cycle_p99_us={r['cycle_p99_us']:.0f} "
+            f"observed_real_time_factor={r['observed_real_time_factor']:.2f} "
+            f"raw_zenoh_ceiling_real_time_factor={r['raw_ceiling_real_time_factor']:.2f} "
             f"misses={r['misses']:.0f} late={r['late']:.0f}",
             flush=True,
         )

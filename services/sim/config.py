@@ -13,6 +13,8 @@ from mobman.runtime.config import load_config
 
 ENV_PREFIX = "MOBMAN_SIM_"
 SECTION = "sim"
+#: Most copies of the world in one simulation.
+MAX_COPIES = 64
 
 
 @dataclass(frozen=True)
@@ -97,6 +99,10 @@ class SimConfig:
         initial_base_pose: (x [m], y [m], θ [rad]) of the base's axle-centre frame.
         contacts: Friction, restitution and stiffness of the floor and the links
             (:class:`ContactParams`).
+        copies: Copies of the world's body in one simulation (N robots, e.g. for scaling). Copy
+            k ≥ 2 has robots ``<robot>_k`` (``twil_2``) publishing on their own keys, with
+            interfaces ``<robot>_k/<joint>/effort`` (:mod:`services.sim.world`).
+        copy_spacing_m: Distance [m] between consecutive copies along +y.
         bus: How to join the Zenoh network.
     """
 
@@ -115,6 +121,8 @@ class SimConfig:
     initial_joint_positions: dict[str, float] = field(default_factory=dict)
     initial_base_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
     contacts: ContactParams = field(default_factory=ContactParams)
+    copies: int = 1
+    copy_spacing_m: float = 2.0
     bus: BusConfig = field(default_factory=BusConfig)
 
     def __post_init__(self) -> None:
@@ -132,6 +140,10 @@ class SimConfig:
             raise ConfigError("max_ticks", "an integer >= 0", self.max_ticks)
         if self.publish_every_ticks < 1:
             raise ConfigError("publish_every_ticks", "an integer >= 1", self.publish_every_ticks)
+        if not 1 <= self.copies <= MAX_COPIES:
+            raise ConfigError("copies", f"an integer in [1, {MAX_COPIES}]", self.copies)
+        if not (math.isfinite(self.copy_spacing_m) and self.copy_spacing_m >= 1.0):
+            raise ConfigError("copy_spacing_m", "a distance >= 1 m (the robots must not touch)", self.copy_spacing_m)
 
     @property
     def period_s(self) -> float:

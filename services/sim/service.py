@@ -101,7 +101,10 @@ class SimService:
         self.config = config
         self.bus = bus
         self.keys = Keys(bus.prefix)
-        self.world = World(config.world, physics_dt_s=config.physics_dt_s, gui=config.gui, contacts=config.contacts)
+        self.world = World(
+            config.world, physics_dt_s=config.physics_dt_s, gui=config.gui, contacts=config.contacts,
+            copies=config.copies, copy_spacing_m=config.copy_spacing_m,
+        )
         w = self.world
         self.world.set_initial_state(
             config.initial_joint_positions, config.initial_base_pose if not w.fixed_base else None
@@ -129,14 +132,17 @@ class SimService:
         self._robots: list[tuple[str, Any, tuple[int, ...] | None, tuple[str, ...]]] = []
         for robot, slots in w.robots.items():
             pub = bus.publisher(self.keys.joint_states(robot), JointState)
-            names = tuple(w.joint_names[i] for i in slots)
+            names = tuple(w.joints[i].urdf_name for i in slots)  # copies k >= 2: plain URDF names too
             self._robots.append((robot, pub, None if slots == all_slots else slots, names))
+        #: robots of copies k >= 2: their commands name plain URDF joints, qualified here
+        self._qualified = {j.robot for j in w.joints if j.name != j.urdf_name}
         # Clock and ground truth are batched (express=False): an express put costs ~20 µs, a batched
         # one ~2 µs, and nothing waits on these topics within the tick.
         self._clock_pub = bus.publisher(self.keys.clock(), Clock, express=False)
-        self._truth_pub = (
-            None if w.fixed_base else bus.publisher(self.keys.ground_truth("twil"), BasePose, express=False)
-        )
+        self._truth_pubs = [
+            (robot, copy, bus.publisher(self.keys.ground_truth(robot), BasePose, express=False))
+            for robot, copy in w.bases.items()
+        ]
         self._activity_pub = bus.publisher(self.keys.activity("sim"), ActivityEvent, express=False)
         self._commands = bus.subscriber(self.keys.effort_command("*", "*"), JointEffortCommand, mode="queue")
         self._queryables = []
@@ -324,11 +330,11 @@ class SimService:
 
     def _publish_truth(self, tick: int, stamp_ns: int) -> None:
         self._publish_clock()
-        if self._truth_pub is not None:
-            x, y, theta, v, omega = self.world.base_pose()
-            self._truth_pub.put(
+        for robot, copy, pub in self._truth_pubs:
+            x, y, theta, v, omega = self.world.base_pose(copy)
+            pub.put(
                 BasePose(
-                    robot="twil", frame="world", tick=tick, stamp_ns=stamp_ns,
+                    robot=robot, frame="world", tick=tick, stamp_ns=stamp_ns,
                     x_m=x, y_m=y, theta_rad=theta, v_m_s=v, omega_rad_s=omega,
                 )
             )
@@ -345,7 +351,12 @@ class SimService:
                 "watchdog", f"controller {msg.controller} answers again: its commands are applied",
                 controller=msg.controller, state="recovered",
             )
-        self.mixer.offer(msg.controller, msg.tick, msg.names, msg.effort)
+        names = msg.names
+        if self._qualified:  # <prefix>/<robot>/effort_command/<controller>
+            robot = received.key_expr.rsplit("/", 3)[-3]
+            if robot in self._qualified:
+                names = tuple(f"{robot}/{n}" for n in names)
+        self.mixer.offer(msg.controller, msg.tick, names, msg.effort)
 
     def _collect(self, owners: frozenset[str]) -> None:
         """Take commands until every awaited owner answered tick k or the deadline passed."""
@@ -479,6 +490,7 @@ def run(
     gui: Optional[bool] = typer.Option(None, "--gui/--no-gui", help="Open the PyBullet GUI."),
     config: Optional[Path] = typer.Option(None, "--config", help="Stack config file (its sim section)."),
     claim: Optional[list[str]] = typer.Option(None, "--claim", help="Initial claim INTERFACE=CONTROLLER (repeatable)."),
+    copies: Optional[int] = typer.Option(None, "--copies", help="Copies of the world's robots (twil, twil_2, …; default 1)."),
     max_ticks: Optional[int] = typer.Option(None, "--max-ticks", help="Stop after this many ticks."),
     start_paused: Optional[bool] = typer.Option(None, "--start-paused/--no-start-paused", help="Start paused."),
     set_: Optional[list[str]] = typer.Option(None, "--set", help="Override any config key: KEY=VALUE (repeatable)."),
@@ -494,7 +506,7 @@ def run(
     """Run the PyBullet simulator: the hardware of the stack (joint states out, efforts in)."""
     setup_logging("sim", log_level)
     overrides: dict[str, Any] = dict(parse_override(s) for s in (set_ or []))
-    overrides.update({"world": world, "mode": mode, "gui": gui, "max_ticks": max_ticks, "start_paused": start_paused})
+    overrides.update({"world": world, "mode": mode, "gui": gui, "max_ticks": max_ticks, "start_paused": start_paused, "copies": copies})
     if claim:
         overrides["claims"] = dict(c.split("=", 1) for c in claim)
     try:

@@ -30,6 +30,12 @@ describe; change them only on purpose):
   let the wheels slip under the controllers' accelerations.
 * Joint names decide the robot: ``twil_*`` → ``twil``, ``wam_*`` → ``wam``; in ``twil_wam`` one
   body carries both robots.
+* ``copies`` > 1 loads that many bodies of the same URDF (N robots in one world, for scaling).
+  Copy 1 is the world as above; copy k ≥ 2 stands ``copy_spacing_m`` · (k − 1) further along
+  +y, its robots are named ``<robot>_k`` (``twil_2``, ``wam_2``) and its joints are qualified
+  ``<robot>_k/<URDF joint>`` inside the simulator (interfaces ``twil_2/twil_wheel_left_joint/effort``),
+  while its JointState carries the plain URDF names, so a controller of ``twil`` runs unchanged
+  on ``twil_2``.
 """
 
 from __future__ import annotations
@@ -62,15 +68,17 @@ ROBOT_PREFIXES: tuple[tuple[str, str], ...] = (("twil_", "twil"), ("wam_", "wam"
 
 @dataclass(frozen=True)
 class JointSpec:
-    """A movable joint of the body.
+    """A movable joint of a body.
 
     Attributes:
-        name: URDF joint name.
+        name: Joint name in the simulator: the URDF name (copy 1) or ``<robot>/<URDF name>``.
         index: PyBullet joint index.
-        robot: Robot it belongs to.
+        robot: Robot it belongs to (``twil``, ``wam``, ``twil_2`` …).
         effort_limit: URDF effort limit [N·m] (0 = passive).
         damping: URDF joint damping [N·m·s/rad].
         friction: URDF joint friction [N·m].
+        body: PyBullet body id of the copy it is on.
+        urdf_name: URDF joint name (what the robot's JointState carries).
     """
 
     name: str
@@ -79,6 +87,8 @@ class JointSpec:
     effort_limit: float
     damping: float
     friction: float
+    body: int = 0
+    urdf_name: str = ""
 
     @property
     def actuated(self) -> bool:
@@ -146,8 +156,13 @@ def configure_contacts(body: int, floor: int | None, contacts: ContactParams, *,
     return set_on
 
 
+def copy_robot_name(robot: str, copy: int) -> str:
+    """Name of ``robot`` on copy ``copy`` of the world (1-based): ``twil``, ``twil_2`` …"""
+    return robot if copy == 1 else f"{robot}_{copy}"
+
+
 class World:
-    """One PyBullet physics client with the world's robot body.
+    """One PyBullet physics client with the world's robot body (or ``copies`` of it).
 
     Args:
         world: ``twil``, ``wam`` or ``twil_wam``.
@@ -155,9 +170,11 @@ class World:
         gui: Open the PyBullet GUI instead of the headless DIRECT client.
         robots_dir: Where the URDFs are.
         contacts: Contact parameters (:func:`configure_contacts`); None: ``ContactParams()``.
+        copies: Bodies of the world's URDF to load (robots of copy k ≥ 2 are ``<robot>_k``).
+        copy_spacing_m: Distance [m] along +y between consecutive copies.
 
     Raises:
-        ConfigError: Unknown world or missing URDF.
+        ConfigError: Unknown world, missing URDF or copies < 1.
     """
 
     def __init__(
@@ -168,9 +185,13 @@ class World:
         gui: bool = False,
         robots_dir: Path | None = None,
         contacts: ContactParams | None = None,
+        copies: int = 1,
+        copy_spacing_m: float = 2.0,
     ) -> None:
         if world not in WORLDS:
             raise ConfigError("world", "one of " + ", ".join(WORLDS), world)
+        if copies < 1:
+            raise ConfigError("copies", "an integer >= 1", copies)
         file_name, fixed = WORLDS[world]
         path = (robots_dir or ROBOTS_DIR) / file_name
         if not path.is_file():
@@ -178,6 +199,7 @@ class World:
         self.name = world
         self.fixed_base = fixed
         self.physics_dt_s = physics_dt_s
+        self.copy_spacing_m = float(copy_spacing_m)
         self.cid = pb.connect(pb.GUI if gui else pb.DIRECT)
         cid = self.cid
         pb.resetSimulation(physicsClientId=cid)
@@ -185,47 +207,68 @@ class World:
         pb.setTimeStep(physics_dt_s, physicsClientId=cid)
         plane = pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=cid)
         self.floor = pb.createMultiBody(0.0, plane, physicsClientId=cid)
-        self.body = pb.loadURDF(
-            str(path), [0.0, 0.0, 0.0], useFixedBase=fixed, flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=cid
+        self.bodies: tuple[int, ...] = tuple(
+            pb.loadURDF(
+                str(path), [0.0, self.copy_spacing_m * k, 0.0], useFixedBase=fixed,
+                flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=cid,
+            )
+            for k in range(copies)
         )
+        self.body = self.bodies[0]
         self.base_link = pb.getBodyInfo(self.body, physicsClientId=cid)[0].decode()
 
         joints: list[JointSpec] = []
-        for j in range(pb.getNumJoints(self.body, physicsClientId=cid)):
-            info = pb.getJointInfo(self.body, j, physicsClientId=cid)
-            if info[2] == pb.JOINT_FIXED:
-                continue
-            name = info[1].decode()
-            joints.append(JointSpec(name, j, robot_of_joint(name), float(info[10]), float(info[6]), float(info[7])))
+        for k, body in enumerate(self.bodies, start=1):
+            for j in range(pb.getNumJoints(body, physicsClientId=cid)):
+                info = pb.getJointInfo(body, j, physicsClientId=cid)
+                if info[2] == pb.JOINT_FIXED:
+                    continue
+                urdf_name = info[1].decode()
+                robot = copy_robot_name(robot_of_joint(urdf_name), k)
+                name = urdf_name if k == 1 else f"{robot}/{urdf_name}"
+                joints.append(
+                    JointSpec(name, j, robot, float(info[10]), float(info[6]), float(info[7]), body, urdf_name)
+                )
         self.joints: tuple[JointSpec, ...] = tuple(joints)
-        self.joint_indices = [j.index for j in joints]
         self.joint_names = tuple(j.name for j in joints)
         self.actuated: tuple[JointSpec, ...] = tuple(j for j in joints if j.actuated)
-        self.actuated_indices = [j.index for j in self.actuated]
         self.actuated_names = tuple(j.name for j in self.actuated)
         self.effort_limits = tuple(j.effort_limit for j in self.actuated)
         #: position of each actuated joint in the all-joints arrays
         self._actuated_slot = [self.joint_names.index(n) for n in self.actuated_names]
+        # per body: (body, its joint indices, its actuated joint indices, its actuated slice)
+        self._groups: list[tuple[int, list[int], list[int], slice]] = []
+        start = 0
+        for body in self.bodies:
+            act = [j.index for j in self.actuated if j.body == body]
+            self._groups.append((body, [j.index for j in joints if j.body == body], act, slice(start, start + len(act))))
+            start += len(act)
+        self.joint_indices = self._groups[0][1]
+        self.actuated_indices = self._groups[0][2]
         self.robots: dict[str, tuple[int, ...]] = {}
         for i, j in enumerate(joints):
             self.robots.setdefault(j.robot, ())
             self.robots[j.robot] += (i,)
+        #: free-base copies: the base robot's name (``twil``, ``twil_2`` …) → copy index (0-based)
+        self.bases: dict[str, int] = {} if fixed else {copy_robot_name("twil", k + 1): k for k in range(copies)}
 
-        for link in range(-1, pb.getNumJoints(self.body, physicsClientId=cid)):
-            pb.changeDynamics(self.body, link, linearDamping=0.0, angularDamping=0.0, physicsClientId=cid)
-        for j in joints:
-            pb.changeDynamics(self.body, j.index, jointDamping=j.damping, physicsClientId=cid)
-        pb.changeDynamics(self.body, -1, linearDamping=0.0, angularDamping=0.0, physicsClientId=cid)
         self.contacts = contacts if contacts is not None else ContactParams()
-        self.lateral_friction = configure_contacts(self.body, self.floor, self.contacts, physics_client_id=cid)
-        pb.setJointMotorControlArray(
-            self.body,
-            self.joint_indices,
-            pb.VELOCITY_CONTROL,
-            targetVelocities=[0.0] * len(joints),
-            forces=[j.friction for j in joints],
-            physicsClientId=cid,
-        )
+        for body in self.bodies:
+            for link in range(-1, pb.getNumJoints(body, physicsClientId=cid)):
+                pb.changeDynamics(body, link, linearDamping=0.0, angularDamping=0.0, physicsClientId=cid)
+            for j in joints:
+                if j.body == body:
+                    pb.changeDynamics(body, j.index, jointDamping=j.damping, physicsClientId=cid)
+            self.lateral_friction = configure_contacts(body, self.floor, self.contacts, physics_client_id=cid)
+            mine = [j for j in joints if j.body == body]
+            pb.setJointMotorControlArray(
+                body,
+                [j.index for j in mine],
+                pb.VELOCITY_CONTROL,
+                targetVelocities=[0.0] * len(mine),
+                forces=[j.friction for j in mine],
+                physicsClientId=cid,
+            )
         dyn = pb.getDynamicsInfo(self.body, -1, physicsClientId=cid)
         self._inertial_in_link = (tuple(dyn[3]), tuple(dyn[4]))
         self._link_in_inertial = pb.invertTransform(dyn[3], dyn[4])
@@ -241,25 +284,26 @@ class World:
         pb.resetBasePositionAndOrientation(self.body, [0, 0, 0], [0, 0, 0, 1], physicsClientId=cid)
         for idx in self.joint_indices:
             pb.resetJointState(self.body, idx, 0.0, 0.0, physicsClientId=cid)
-        self._set_base_frame(0.0, 0.0, 0.0, 0.0)
+        self._set_base_frame(self.body, 0.0, 0.0, 0.0, 0.0)
         low = min(
             pb.getAABB(self.body, link, physicsClientId=cid)[0][2]
             for link in range(-1, pb.getNumJoints(self.body, physicsClientId=cid))
         )
         return -low
 
-    def _set_base_frame(self, x: float, y: float, z: float, theta: float) -> None:
-        """Place the root link frame (not its centre of mass) at (x, y, z) with yaw theta."""
+    def _set_base_frame(self, body: int, x: float, y: float, z: float, theta: float) -> None:
+        """Place ``body``'s root link frame (not its centre of mass) at (x, y, z) with yaw theta."""
         orn = (0.0, 0.0, math.sin(theta / 2.0), math.cos(theta / 2.0))
         pos, quat = pb.multiplyTransforms((x, y, z), orn, *self._inertial_in_link, physicsClientId=self.cid)
-        pb.resetBasePositionAndOrientation(self.body, pos, quat, physicsClientId=self.cid)
-        pb.resetBaseVelocity(self.body, [0, 0, 0], [0, 0, 0], physicsClientId=self.cid)
+        pb.resetBasePositionAndOrientation(body, pos, quat, physicsClientId=self.cid)
+        pb.resetBaseVelocity(body, [0, 0, 0], [0, 0, 0], physicsClientId=self.cid)
 
     # ------------------------------------------------------------------ state
     def set_initial_state(
         self, joint_positions: Mapping[str, float] | None = None, base_pose: tuple[float, float, float] | None = None
     ) -> None:
-        """Store the state :meth:`reset` returns to (and apply it now).
+        """Store the state :meth:`reset` returns to (and apply it now). ``base_pose`` is copy 1's;
+        copy k stands ``copy_spacing_m`` · (k − 1) from it along +y, same heading.
 
         Raises:
             ConfigError: A joint name the world does not have.
@@ -276,10 +320,13 @@ class World:
         """Back to the initial state, at rest, with zero applied efforts."""
         cid = self.cid
         for spec in self.joints:
-            pb.resetJointState(self.body, spec.index, self.initial_positions[spec.name], 0.0, physicsClientId=cid)
-        if not self.fixed_base:
-            x, y, theta = self.initial_base
-            self._set_base_frame(x, y, self.spawn_height_m, theta)
+            pb.resetJointState(spec.body, spec.index, self.initial_positions[spec.name], 0.0, physicsClientId=cid)
+        x, y, theta = self.initial_base
+        for k, body in enumerate(self.bodies):
+            if self.fixed_base:
+                pb.resetBasePositionAndOrientation(body, [0.0, self.copy_spacing_m * k, 0.0], [0, 0, 0, 1], physicsClientId=cid)
+            else:
+                self._set_base_frame(body, x, y + self.copy_spacing_m * k, self.spawn_height_m, theta)
         for i in range(len(self.applied)):
             self.applied[i] = 0.0
 
@@ -287,18 +334,29 @@ class World:
         """Apply ``efforts`` (already clamped, one per actuated joint) for ``substeps`` physics
         steps, re-applying them before each."""
         cid = self.cid
-        body = self.body
-        indices = self.actuated_indices
         forces = list(efforts)
         self.applied[:] = forces
+        groups = self._groups
+        if len(groups) == 1:
+            body, indices = self.body, self.actuated_indices
+            for _ in range(substeps):
+                pb.setJointMotorControlArray(body, indices, pb.TORQUE_CONTROL, forces=forces, physicsClientId=cid)
+                pb.stepSimulation(physicsClientId=cid)
+            return
+        per_body = [(body, act, forces[part]) for body, _, act, part in groups]
         for _ in range(substeps):
-            pb.setJointMotorControlArray(body, indices, pb.TORQUE_CONTROL, forces=forces, physicsClientId=cid)
+            for body, act, f in per_body:
+                pb.setJointMotorControlArray(body, act, pb.TORQUE_CONTROL, forces=f, physicsClientId=cid)
             pb.stepSimulation(physicsClientId=cid)
 
     def read_joints(self) -> tuple[list[float], list[float], list[float]]:
         """Positions [rad], velocities [rad/s] and measured efforts [N·m] of every movable joint
         (order of :attr:`joint_names`)."""
-        states = pb.getJointStates(self.body, self.joint_indices, physicsClientId=self.cid)
+        cid = self.cid
+        if len(self._groups) == 1:
+            states = pb.getJointStates(self.body, self.joint_indices, physicsClientId=cid)
+        else:
+            states = [s for body, indices, _, _ in self._groups for s in pb.getJointStates(body, indices, physicsClientId=cid)]
         position = [s[0] for s in states]
         velocity = [s[1] for s in states]
         effort = [0.0] * len(states)
@@ -306,15 +364,19 @@ class World:
             effort[slot] = value
         return position, velocity, effort
 
-    def base_pose(self) -> tuple[float, float, float, float, float]:
-        """Ground truth of the root link frame (Twil: twil_base_link, the axle centre).
+    def base_pose(self, copy: int = 0) -> tuple[float, float, float, float, float]:
+        """Ground truth of a copy's root link frame (Twil: twil_base_link, the axle centre).
+
+        Args:
+            copy: Which copy (0-based; :attr:`bases` maps robot names to it).
 
         Returns:
             (x [m], y [m], θ [rad], v [m/s] forward speed of the frame origin, ω [rad/s] yaw rate).
         """
         cid = self.cid
-        com_pos, com_orn = pb.getBasePositionAndOrientation(self.body, physicsClientId=cid)
-        lin, ang = pb.getBaseVelocity(self.body, physicsClientId=cid)
+        body = self.bodies[copy]
+        com_pos, com_orn = pb.getBasePositionAndOrientation(body, physicsClientId=cid)
+        lin, ang = pb.getBaseVelocity(body, physicsClientId=cid)
         pos, orn = pb.multiplyTransforms(com_pos, com_orn, *self._link_in_inertial, physicsClientId=cid)
         theta = _yaw_of(orn)
         # velocity of the frame origin: v_com + ω × (p_origin - p_com)
@@ -332,4 +394,4 @@ class World:
             pass
 
 
-__all__ = ["World", "JointSpec", "configure_contacts", "DRIVE_WHEEL_JOINTS", "CASTOR_WHEEL_JOINTS", "WORLDS", "robot_of_joint", "ROBOTS_DIR", "GRAVITY_M_S2"]
+__all__ = ["World", "JointSpec", "copy_robot_name", "configure_contacts", "DRIVE_WHEEL_JOINTS", "CASTOR_WHEEL_JOINTS", "WORLDS", "robot_of_joint", "ROBOTS_DIR", "GRAVITY_M_S2"]
