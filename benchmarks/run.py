@@ -90,16 +90,36 @@ def full_stack(world: str, *, realtime: bool, log_dir: Path, body: Callable[[obj
         return result
 
 
+def cpu_s(pid: int) -> float:
+    """User + system CPU time [s] of every thread of process ``pid`` so far (Linux /proc)."""
+    total = 0
+    for task in os.listdir(f"/proc/{pid}/task"):
+        try:
+            with open(f"/proc/{pid}/task/{task}/stat") as f:
+                fields = f.read().rsplit(")", 1)[1].split()
+        except OSError:  # the thread ended meanwhile
+            continue
+        total += int(fields[11]) + int(fields[12])
+    return total / os.sysconf("SC_CLK_TCK")
+
+
 def lockstep_rtf(world: str, seconds: float, log_dir: Path) -> dict[str, float]:
-    """Lockstep real-time factor of ``world`` with every service running."""
+    """Lockstep real-time factor of ``world`` with every service running, and the CPU time each
+    service uses per simulated tick (``cpu_us.<service>``)."""
 
     def body(stack: object, bus: object) -> dict[str, float]:
         prefix = stack.prefix  # type: ignore[attr-defined]
+        pids = {name: p.popen.pid for name, p in stack.processes.items() if p.popen is not None}  # type: ignore[attr-defined]
+        c0 = {name: cpu_s(pid) for name, pid in pids.items()}
         s0 = bus.call(f"{prefix}/sim/stats", Empty(), SimStats, timeout_s=10.0)  # type: ignore[attr-defined]
         time.sleep(seconds)
         s1 = bus.call(f"{prefix}/sim/stats", Empty(), SimStats, timeout_s=10.0)  # type: ignore[attr-defined]
+        c1 = {name: cpu_s(pid) for name, pid in pids.items()}
+        ticks = max(s1.ticks - s0.ticks, 1)
         rate = (s1.ticks - s0.ticks) / max(s1.wall_s - s0.wall_s, 1e-9)
-        return {"rtf": rate * 1e-3, "misses": float(s1.misses - s0.misses), "ticks": float(s1.ticks - s0.ticks)}
+        out = {"rtf": rate * 1e-3, "misses": float(s1.misses - s0.misses), "ticks": float(s1.ticks - s0.ticks)}
+        out.update({f"cpu_us.{name}": (c1[name] - c0[name]) / ticks * 1e6 for name in pids})
+        return out
 
     out = full_stack(world, realtime=False, log_dir=log_dir, body=body)
     out["bare_rtf"] = sim_step.bare_ticks_per_s(world) * 1e-3
@@ -157,15 +177,27 @@ def build(quick: bool, only: set[str], tmp: Path) -> list[Row]:
         cyc = sim_step.measure("twil", 3.0 if quick else 10.0, tmp / "cycle")
         add("bus round trip typed (mobman.bus) p50 / p99", f"{rt['typed_p50_us']:.0f} / {rt['typed_p99_us']:.0f} µs",
             f"raw zenoh ping-pong {rt['raw_p50_us']:.0f} / {rt['raw_p99_us']:.0f} µs", f"{rt['ratio_p50']:.2f}× p50 (target ≤ 1.2×)")
+        ceiling_us = 1e6 / cyc["raw_ceiling_ticks_per_s"]
         add("control cycle sim→controller→sim (lockstep twil) p50 / p99", f"{cyc['cycle_p50_us']:.0f} / {cyc['cycle_p99_us']:.0f} µs",
-            f"raw zenoh ping-pong {rt['raw_p50_us']:.0f} µs (bare PyBullet tick {cyc['bare_step_us']:.0f} µs)",
+            f"raw zenoh ping-pong {rt['raw_p50_us']:.0f} µs (bare PyBullet tick {cyc['bare_step_us']:.0f} µs; "
+            f"the same tick over raw zenoh-python {ceiling_us:.0f} µs = {ceiling_us / rt['raw_p50_us']:.2f}× ping-pong)",
             f"{cyc['cycle_p50_us'] / rt['raw_p50_us']:.2f}× p50 (target ≤ 1.3×)")
+        add("lockstep real-time factor `twil`, sim + one effort player, no observer", f"{cyc['real_time_factor']:.2f}×",
+            f"the same tick over raw zenoh-python {cyc['raw_ceiling_real_time_factor']:.2f}×",
+            f"{cyc['real_time_factor'] / cyc['raw_ceiling_real_time_factor']:.2f} of the raw ceiling")
     if "lockstep" in only:
         for world in ("twil", "wam", "twil_wam"):
             r = lockstep_rtf(world, 3.0 if quick else 10.0, tmp / f"lockstep_{world}")
             add(f"lockstep real-time factor `{world}`, all services ({r['services']:.0f} processes, {r['owners']:.0f} owners)",
                 f"{r['rtf']:.2f}×", f"bare PyBullet {r['bare_rtf']:.1f}×",
                 f"{r['rtf'] / r['bare_rtf']:.3f} of bare; misses {r['misses']:.0f}" + (" (target ≥ 2×)" if world == "twil_wam" else ""))
+            if world == "twil_wam":
+                cpu = {k.split(".", 1)[1]: v for k, v in r.items() if k.startswith("cpu_us.") and v > 0.5}
+                total = sum(cpu.values())
+                add("CPU per simulated 1 ms tick, `twil_wam` lockstep, all services",
+                    f"{total:.0f} µs: " + ", ".join(f"{k} {v:.0f}" for k, v in sorted(cpu.items(), key=lambda kv: -kv[1])),
+                    f"{os.cpu_count()} cores = {1000 * (os.cpu_count() or 1)} µs of CPU per wall-clock ms",
+                    f"real time needs {total / 1000:.2f} cores; at most {1000 * (os.cpu_count() or 1) / max(total, 1e-9):.2f}× real time")
     if "realtime" in only:
         seconds = 10.0 if quick else 60.0
         r = realtime_1khz(seconds, tmp / "realtime")
@@ -174,6 +206,11 @@ def build(quick: bool, only: set[str], tmp: Path) -> list[Row]:
             f"{r['period_error_p50_us'] / 10:.1f}% / {r['period_error_p99_us'] / 10:.1f}% of the period")
         add("realtime 1 kHz deadline misses (owner-ticks without a command)", f"{r['miss_rate'] * 100:.2f}% ({r['misses']:.0f} of {r['ticks'] * r['owners']:.0f})",
             f"{r['ticks']:.0f} ticks, RTF {r['rtf']:.3f}", "target ≤ 0.5%")
+        for world in ("twil", "twil_wam"):
+            c = sim_step.realtime_misses(world, seconds / 2, tmp / f"realtime_{world}_players")
+            add(f"realtime 1 kHz deadline misses, `{world}`, sim + {c['owners']:.0f} effort player(s) only, {seconds / 2:.0f} s",
+                f"{c['miss_rate'] * 100:.2f}% ({c['misses']:.0f} of {c['ticks'] * c['owners']:.0f})",
+                f"{c['ticks']:.0f} ticks, RTF {c['rtf']:.3f}", "the control path alone (target ≤ 0.5%)")
     if "controllers" in only:
         costs = controllers_bench.measure(1000 if quick else 5000)
         base = costs["effort_forward"][0]

@@ -128,13 +128,8 @@ def remote_ticks_per_s(world: str, seconds: float, log_dir: Path) -> tuple[float
     return rate, stats
 
 
-def remote_cycle(
-    world: str, seconds: float, log_dir: Path, copies: int = 1, probe: bool = True
-) -> tuple[float, SimStats, list[float]]:
-    """Lockstep ticks per second with one remote effort player per robot part (of each of
-    ``copies`` copies of the world), the final stats and, with ``probe``, the tick-to-tick
-    intervals [µs] of the first robot's JointState as this process receives them (one full
-    control cycle each: publish → controller → command → step)."""
+def parts_of(world: str, copies: int = 1) -> tuple[list[str], list[Player]]:
+    """Claims (``--claim`` arguments) and one effort player per robot part of each copy."""
     claims: list[str] = []
     players = []
     for copy in range(1, copies + 1):
@@ -144,6 +139,37 @@ def remote_cycle(
             qualified = [j if copy == 1 else f"{robot_k}/{j}" for j in joints]
             claims += [a for j in qualified for a in ("--claim", f"{j}/effort={owner}")]
             players.append(Player(robot_k, owner, joints, tuple(f"{j}@0=0.0" for j in joints)))
+    return claims, players
+
+
+def realtime_misses(world: str, seconds: float, log_dir: Path) -> dict[str, float]:
+    """Realtime mode at 1 kHz with only the simulator and one effort player per robot part (no
+    observer): ticks, real-time factor, deadline misses and their rate over owner-ticks."""
+    claims, players = parts_of(world)
+    sim_args = [*claims, "--mode", "realtime", "--start-paused", "--log-level", "WARNING"]
+    with SimHarness(log_dir, world, sim_args, players) as h:
+        h.call("resume", None, SimControlReply)
+        time.sleep(1.0)  # warm-up
+        s0 = h.call("stats", None, SimStats)
+        time.sleep(seconds)
+        s1 = h.call("stats", None, SimStats)
+        h.call("pause", None, SimControlReply)
+    ticks = s1.ticks - s0.ticks
+    misses = s1.misses - s0.misses
+    return {
+        "ticks": float(ticks), "rtf": ticks / max(s1.wall_s - s0.wall_s, 1e-9) * 1e-3, "misses": float(misses),
+        "miss_rate": misses / max(ticks * len(players), 1), "owners": float(len(players)),
+    }
+
+
+def remote_cycle(
+    world: str, seconds: float, log_dir: Path, copies: int = 1, probe: bool = True
+) -> tuple[float, SimStats, list[float]]:
+    """Lockstep ticks per second with one remote effort player per robot part (of each of
+    ``copies`` copies of the world), the final stats and, with ``probe``, the tick-to-tick
+    intervals [µs] of the first robot's JointState as this process receives them (one full
+    control cycle each: publish → controller → command → step)."""
+    claims, players = parts_of(world, copies)
     sim_args = [*claims, "--copies", str(copies), "--start-paused", "--log-level", "WARNING"]
     with SimHarness(log_dir, world, sim_args, players) as h:
         assert h.bus is not None

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from mobman.msgs import BaseGoal, BasePose, ControllerStatus, JointEffortCommand, LifecycleReply, SetParametersRequest
+from mobman.msgs import BaseGoal, BasePose, ControllerStatus, JointEffortCommand
 from mobman.scenarios.harness import (
     TWIL_WHEELS,
     Stack,
@@ -62,7 +62,7 @@ def run(
         commands = s.collect(s.keys.effort_command("twil", CONTROLLER), JointEffortCommand)
         status = s.collect(s.keys.status("twil", CONTROLLER), ControllerStatus)
         if parameters:
-            s.call_host("twil_ctrl", "set_parameters", SetParametersRequest(name=CONTROLLER, parameters=parameters), LifecycleReply)
+            s.set_parameters("twil_ctrl", CONTROLLER, parameters)  # raises if the host refuses them
         s.step(1)
         s.publish(s.keys.reference("twil", CONTROLLER), BaseGoal(x_m=gx, y_m=gy, theta_rad=gth, frame="odom"))
         time.sleep(0.05)
