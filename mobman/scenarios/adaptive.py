@@ -30,7 +30,13 @@ fixed horizon (same start, goal and horizon in every mode); final position and h
 On ``twil_wam`` the arm (``wam_trajectory`` on the WAM host, computed torque along jerk-limited
 trajectories) starts at the forward ``initial`` pose and moves between ``arm_poses`` every
 ``arm_period_s`` during the approach, shifting the mass distribution (K5...K8 change with it);
-"true" K's are those of the initial pose.
+"true" K's are those of the initial pose. The arm runs with the mobile_manipulator scenario's
+parameters (:func:`mobman.scenarios.mobile_manipulator.arm_parameters`: half the fixed-base
+WAM's speed, kp 400, kd 40); at the fixed-base defaults its reaction made the wheels slip and
+every mode ended the 10 s approach 1.35 m from the goal (now 0.28–0.42 m). The identifier's
+model is the base's alone: while the arm moves, its reaction torques enter the regression
+(measured estimates K6 2.96 and K8 1.44 against 1.40 and 0.89 of the initial pose), the
+convergence test never passes, and the gate, correctly, pushes nothing.
 
 :func:`run` runs the three modes and returns their summaries with the ratios
 ``off_over_true`` and ``adaptive_over_true`` of ∫|e| dt.
@@ -148,6 +154,12 @@ def run(
             exc_args += ["--arm", *map(str, ARM_INITIAL_Q)]
         s.processes["excitation"] = s.group.start_module("excitation", "services.ident.excitation", [*exc_args, *bus_args(s.peer_config())])
         s._wait_alive(watcher, "excitation", keys.alive("effort_player/excite"))
+        if world == "twil_wam":
+            from mobman.scenarios.mobile_manipulator import arm_parameters
+
+            # the arm as in the mobile_manipulator scenario: at the fixed-base WAM's speed its
+            # reaction makes the wheels slip, and the base's motion disturbs its model
+            s.set_parameters("wam_ctrl", ARM_CONTROLLER, arm_parameters())
         for i, mode in enumerate(modes):
             if i > 0:
                 _back_to_start(s, world)

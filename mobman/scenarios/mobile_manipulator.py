@@ -75,6 +75,25 @@ ARM_KP, ARM_KD = 400.0, 40.0
 BASE_GOAL = (1.0, 1.0, math.pi / 2)
 
 
+def arm_parameters(time_scale: float = ARM_TIME_SCALE) -> dict[str, Any]:
+    """Parameters of the arm's ``joint_trajectory``/``cartesian_goal`` controllers while the base
+    drives: :data:`ARM_KP`, :data:`ARM_KD` and the WAM's limits time-scaled by ``time_scale``
+    (velocity × s, acceleration × s², jerk × s³: the same trajectory shapes, 1/s as long)."""
+    from mobman.control.joint_trajectory import (
+        WAM_ACCELERATION_LIMITS_RAD_S2,
+        WAM_JERK_LIMITS_RAD_S3,
+        WAM_VELOCITY_LIMITS_RAD_S,
+    )
+
+    sc = float(time_scale)
+    return {
+        "kp": ARM_KP, "kd": ARM_KD,
+        "max_velocity": tuple(float(v) * sc for v in WAM_VELOCITY_LIMITS_RAD_S),
+        "max_acceleration": tuple(float(v) * sc**2 for v in WAM_ACCELERATION_LIMITS_RAD_S2),
+        "max_jerk": tuple(float(v) * sc**3 for v in WAM_JERK_LIMITS_RAD_S3),
+    }
+
+
 def cartesian_goal(seed: int = 1234) -> tuple[np.ndarray, np.ndarray]:
     """A reachable tool goal: (joint configuration, 4x4 tool pose in the shoulder frame)."""
     from mobman.scenarios.wam_cartesian import reachable_goals
@@ -105,24 +124,12 @@ def run(
     """
     from scipy.spatial.transform import Rotation
 
-    from mobman.control.joint_trajectory import (
-        WAM_ACCELERATION_LIMITS_RAD_S2,
-        WAM_JERK_LIMITS_RAD_S3,
-        WAM_VELOCITY_LIMITS_RAD_S,
-        plan_trajectory,
-    )
+    from mobman.control.joint_trajectory import plan_trajectory
     from mobman.scenarios.wam_step import POSES
 
     q_home, q_initial = np.array(POSES["home"]), np.array(POSES["initial"])
     z = np.zeros(7)
-    # time-scaled arm limits: velocity × s, acceleration × s², jerk × s³ (same shapes, 1/s as long)
-    sc = float(arm_time_scale)
-    arm_params: dict[str, Any] = {
-        "kp": ARM_KP, "kd": ARM_KD,
-        "max_velocity": tuple(float(v) * sc for v in WAM_VELOCITY_LIMITS_RAD_S),
-        "max_acceleration": tuple(float(v) * sc**2 for v in WAM_ACCELERATION_LIMITS_RAD_S2),
-        "max_jerk": tuple(float(v) * sc**3 for v in WAM_JERK_LIMITS_RAD_S3),
-    }
+    arm_params = arm_parameters(arm_time_scale)
     planned_s = float(plan_trajectory(q_home, z, z, q_initial, z, z, *(np.array(arm_params[k]) for k in ("max_velocity", "max_acceleration", "max_jerk"))).duration)
     _, goal_pose = cartesian_goal(seed)
     base_k = true_parameters("twil_wam")  # the arm at ``initial``
@@ -250,4 +257,4 @@ def plot(data: dict[str, Any], directory: Path) -> list[Path]:
     ]
 
 
-__all__ = ["run", "summarize", "plot", "cartesian_goal", "BASE_GOAL"]
+__all__ = ["run", "summarize", "plot", "cartesian_goal", "arm_parameters", "BASE_GOAL", "ARM_TIME_SCALE", "ARM_KP", "ARM_KD"]
