@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 import zenoh  # the ceiling below is raw zenoh-python by definition
+from bus_roundtrip import raw_config  # same directory: the raw baseline's session config
 
 from mobman.msgs import JointState, SimControlReply, SimStats
 from services.sim.harness import Player, SimHarness
@@ -43,20 +44,9 @@ def bare_ticks_per_s(world: str, ticks: int = 3000, copies: int = 1) -> float:
     return rate
 
 
-def _raw_config(listen: str | None, connect: str | None) -> zenoh.Config:
-    conf = zenoh.Config()
-    conf.insert_json5("mode", '"peer"')
-    conf.insert_json5("scouting/multicast/enabled", "false")
-    if listen:
-        conf.insert_json5("listen/endpoints", f'["{listen}"]')
-    if connect:
-        conf.insert_json5("connect/endpoints", f'["{connect}"]')
-    return conf
-
-
 def raw_echo(connect: str, part: str) -> None:
     """A raw zenoh-python controller stand-in: echo every state of ``part`` as its command."""
-    with zenoh.open(_raw_config(None, connect)) as session:
+    with zenoh.open(raw_config(None, connect)) as session:
         states = session.declare_subscriber(f"bench/ceiling/state/{part}")
         commands = session.declare_publisher(f"bench/ceiling/cmd/{part}", express=True)
         token = session.liveliness().declare_token(f"bench/ceiling/alive/{part}")
@@ -85,7 +75,7 @@ def raw_ceiling_ticks_per_s(world: str, seconds: float) -> float:
     zeros = [0.0] * len(w.actuated_names)
     procs: list[subprocess.Popen[bytes]] = []
     try:
-        with zenoh.open(_raw_config(endpoint, None)) as session:
+        with zenoh.open(raw_config(endpoint, None)) as session:
             alive = session.liveliness().declare_subscriber("bench/ceiling/alive/*", history=True)
             pubs = [session.declare_publisher(f"bench/ceiling/state/{part}", express=True) for part in parts]
             commands = session.declare_subscriber("bench/ceiling/cmd/*")

@@ -30,6 +30,7 @@ def register(app: typer.Typer) -> None:
         typer.echo(json.dumps(summary.as_dict(), indent=2) if as_json else format_info(summary))
 
     @bag.command("play")
+    @service.with_bus_options
     def play(
         file: Path = typer.Argument(..., help="Recording to play."),
         rate: float = typer.Option(1.0, "--rate", "-r", help="Playback speed (1 = recorded timing)."),
@@ -42,12 +43,7 @@ def register(app: typer.Typer) -> None:
         clock: float = typer.Option(0.0, "--clock", help="Publish <prefix>/player/clock at this rate [Hz] (0 = off)."),
         delay: float = typer.Option(0.3, "--delay", help="Wait before playing [s] (subscriptions propagate)."),
         progress: bool = typer.Option(True, "--progress/--no-progress", help="Show a progress bar."),
-        prefix: Optional[str] = service.PrefixOpt,
-        zenoh_mode: Optional[str] = service.ZenohModeOpt,
-        listen: Optional[list[str]] = service.ListenOpt,
-        connect: Optional[list[str]] = service.ConnectOpt,
-        multicast: Optional[bool] = service.MulticastOpt,
-        lease_ms: Optional[int] = service.LeaseOpt,
+        *, bus_options: service.BusOptions,
     ) -> None:
         """Publish a recording back onto Zenoh with its timing; controls under <prefix>/player/<verb>."""
         from mobman.bus import Bus
@@ -58,7 +54,7 @@ def register(app: typer.Typer) -> None:
             exclude=exclude, start_paused=start_paused, clock_hz=clock, delay_s=delay,
         )
         stop = service.stop_event_on_signals()
-        config = service.bus_config(prefix, zenoh_mode, listen, connect, multicast, lease_ms)
+        config = bus_options.config()
         with Bus(config) as bus:
             if progress:
                 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
@@ -95,6 +91,7 @@ def register(app: typer.Typer) -> None:
     app.add_typer(bag)
 
     @app.command("view")
+    @service.with_bus_options
     def view(
         urdf: Optional[Path] = typer.Option(None, "--urdf", help="Robot description (default robots/<world>.urdf)."),
         world: str = typer.Option("twil_wam", "--world", help="twil, wam or twil_wam."),
@@ -102,19 +99,14 @@ def register(app: typer.Typer) -> None:
         url: Optional[str] = typer.Option(None, "--url", help="gRPC URL of a running Rerun viewer."),
         spawn: bool = typer.Option(False, "--spawn", help="Start a Rerun viewer."),
         duration: float = typer.Option(0.0, "--duration", help="Stop after this many seconds (0 = until Ctrl-C)."),
-        prefix: Optional[str] = service.PrefixOpt,
-        zenoh_mode: Optional[str] = service.ZenohModeOpt,
-        listen: Optional[list[str]] = service.ListenOpt,
-        connect: Optional[list[str]] = service.ConnectOpt,
-        multicast: Optional[bool] = service.MulticastOpt,
-        lease_ms: Optional[int] = service.LeaseOpt,
+        *, bus_options: service.BusOptions,
     ) -> None:
         """Show the live stack in Rerun (robot, paths, efforts, joints, status, estimates)."""
         from mobman.bus import Bus
         from mobman.viz.live import view_live
 
         stop = service.stop_event_on_signals()
-        with Bus(service.bus_config(prefix, zenoh_mode, listen, connect, multicast, lease_ms)) as bus:
+        with Bus(bus_options.config()) as bus:
             n = view_live(bus, urdf=urdf, world=world, save=save, connect_url=url, spawn=spawn, stop=stop,
                           duration_s=duration)
         typer.echo(f"logged {n} messages")

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import json
 import sys
-import threading
-from typing import Optional
 
 import msgspec
 import typer
@@ -17,20 +15,16 @@ def register(app: typer.Typer) -> None:
     """Add the bus commands."""
 
     @app.command("echo")
+    @service.with_bus_options
     def echo(
         key: str = typer.Argument(..., help="Key expression under the prefix, e.g. 'twil/joint_states' or '**'."),
         count: int = typer.Option(0, "--count", "-n", help="Stop after N messages (0 = forever)."),
-        prefix: Optional[str] = service.PrefixOpt,
-        zenoh_mode: Optional[str] = service.ZenohModeOpt,
-        listen: Optional[list[str]] = service.ListenOpt,
-        connect: Optional[list[str]] = service.ConnectOpt,
-        multicast: Optional[bool] = service.MulticastOpt,
-        lease_ms: Optional[int] = service.LeaseOpt,
+        *, bus_options: service.BusOptions,
     ) -> None:
         """Print every valid message on a key expression as JSON lines (like ``ros2 topic echo``)."""
         from mobman.bus import Bus
 
-        config = service.bus_config(prefix, zenoh_mode, listen, connect, multicast, lease_ms)
+        config = bus_options.config()
         seen = 0
         with Bus(config) as bus:
             sub = bus.subscriber(bus.key(key), None, mode="queue")
@@ -46,35 +40,27 @@ def register(app: typer.Typer) -> None:
                 pass
 
     @app.command("pong")
+    @service.with_bus_options
     def pong(
-        prefix: Optional[str] = service.PrefixOpt,
-        zenoh_mode: Optional[str] = service.ZenohModeOpt,
-        listen: Optional[list[str]] = service.ListenOpt,
-        connect: Optional[list[str]] = service.ConnectOpt,
-        multicast: Optional[bool] = service.MulticastOpt,
-        lease_ms: Optional[int] = service.LeaseOpt,
+        *, bus_options: service.BusOptions,
     ) -> None:
         """Run an echo service: every JointState on <prefix>/ping is sent back on <prefix>/pong."""
         from mobman.bus.tools import run_pong
 
-        config = service.bus_config(prefix, zenoh_mode, listen, connect, multicast, lease_ms)
+        config = bus_options.config()
         stop = service.stop_event_on_signals()
         n = run_pong(config, stop)
         typer.echo(f"pong: echoed {n} messages")
 
     @app.command("ping")
+    @service.with_bus_options
     def ping(
         count: int = typer.Option(1000, "--count", "-n", help="Round trips to time."),
         spawn: bool = typer.Option(True, "--spawn/--no-spawn", help="Start a local pong process first."),
-        prefix: Optional[str] = service.PrefixOpt,
-        zenoh_mode: Optional[str] = service.ZenohModeOpt,
-        listen: Optional[list[str]] = service.ListenOpt,
-        connect: Optional[list[str]] = service.ConnectOpt,
-        multicast: Optional[bool] = service.MulticastOpt,
-        lease_ms: Optional[int] = service.LeaseOpt,
+        *, bus_options: service.BusOptions,
     ) -> None:
         """Time typed round trips to a pong service (two real processes over Zenoh)."""
-        run_ping_command(count, spawn, service.bus_config(prefix, zenoh_mode, listen, connect, multicast, lease_ms))
+        run_ping_command(count, spawn, bus_options.config())
 
 
 def run_ping_command(count: int, spawn: bool, config) -> None:  # type: ignore[no-untyped-def]

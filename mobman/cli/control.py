@@ -19,7 +19,7 @@ from typing import Any, NoReturn, Optional
 
 import typer
 
-from mobman.runtime.service import ConnectOpt, LeaseOpt, ListenOpt, MulticastOpt, PrefixOpt, ZenohModeOpt
+from mobman.runtime.service import BusOptions, with_bus_options
 
 control_app = typer.Typer(help="Controller manager: list, load, switch … controllers through the supervisor.", no_args_is_help=True)
 
@@ -28,11 +28,10 @@ WaitOpt = typer.Option(3.0, "--wait", help="How long to wait for the supervisor 
 
 
 class _Bus:
-    """Bus options of every command, collected once."""
+    """Bus options of a command and how long to wait for the supervisor [s]."""
 
-    def __init__(self, prefix: Optional[str], zenoh_mode: Optional[str], listen: Optional[list[str]], connect: Optional[list[str]],
-                 multicast: Optional[bool], lease_ms: Optional[int], wait_s: float) -> None:
-        self.args = (prefix, zenoh_mode, listen, connect, multicast, lease_ms)
+    def __init__(self, options: BusOptions, wait_s: float) -> None:
+        self.options = options
         self.wait_s = wait_s
 
 
@@ -46,10 +45,8 @@ def _query(opts: _Bus, verb: str, request: Any, reply_type: type, timeout_s: flo
     from mobman.bus import Bus, Keys
     from mobman.errors import MobmanError
     from mobman.msgs import Error
-    from mobman.runtime.service import bus_config
-
     try:
-        config = bus_config(*opts.args)
+        config = opts.options.config()
         with Bus(config) as bus:
             keys = Keys(bus.prefix)
             watcher = bus.liveliness_watcher(keys.alive("supervisor"))
@@ -136,16 +133,15 @@ def _parse_value(text: str) -> Any:
 
 
 @control_app.command("list")
+@with_bus_options
 def list_cmd(
     verbose: bool = typer.Option(False, "-v", "--verbose", help="Interfaces, rates, fallbacks and errors too."),
-    as_json: bool = JsonOpt, wait: float = WaitOpt, prefix: Optional[str] = PrefixOpt, zenoh_mode: Optional[str] = ZenohModeOpt,
-    listen: Optional[list[str]] = ListenOpt, connect: Optional[list[str]] = ConnectOpt, multicast: Optional[bool] = MulticastOpt,
-    lease_ms: Optional[int] = LeaseOpt,
+    as_json: bool = JsonOpt, wait: float = WaitOpt, *, bus_options: BusOptions,
 ) -> None:
     """List the controllers: name, type, host, state (like ros2 control list_controllers)."""
     from mobman.msgs import Empty, ListControllersReply
 
-    reply = _query(_Bus(prefix, zenoh_mode, listen, connect, multicast, lease_ms, wait), "list_controllers", Empty(), ListControllersReply)
+    reply = _query(_Bus(bus_options, wait), "list_controllers", Empty(), ListControllersReply)
     if as_json:
         _print_json(reply)
         return
@@ -163,15 +159,14 @@ def list_cmd(
 
 
 @control_app.command("types")
+@with_bus_options
 def types_cmd(
-    as_json: bool = JsonOpt, wait: float = WaitOpt, prefix: Optional[str] = PrefixOpt, zenoh_mode: Optional[str] = ZenohModeOpt,
-    listen: Optional[list[str]] = ListenOpt, connect: Optional[list[str]] = ConnectOpt, multicast: Optional[bool] = MulticastOpt,
-    lease_ms: Optional[int] = LeaseOpt,
+    as_json: bool = JsonOpt, wait: float = WaitOpt, *, bus_options: BusOptions,
 ) -> None:
     """List the controller types the hosts can instantiate."""
     from mobman.msgs import Empty, ListControllerTypesReply
 
-    reply = _query(_Bus(prefix, zenoh_mode, listen, connect, multicast, lease_ms, wait), "list_controller_types", Empty(), ListControllerTypesReply)
+    reply = _query(_Bus(bus_options, wait), "list_controller_types", Empty(), ListControllerTypesReply)
     if as_json:
         _print_json(reply)
         return
@@ -179,15 +174,14 @@ def types_cmd(
 
 
 @control_app.command("interfaces")
+@with_bus_options
 def interfaces_cmd(
-    as_json: bool = JsonOpt, wait: float = WaitOpt, prefix: Optional[str] = PrefixOpt, zenoh_mode: Optional[str] = ZenohModeOpt,
-    listen: Optional[list[str]] = ListenOpt, connect: Optional[list[str]] = ConnectOpt, multicast: Optional[bool] = MulticastOpt,
-    lease_ms: Optional[int] = LeaseOpt,
+    as_json: bool = JsonOpt, wait: float = WaitOpt, *, bus_options: BusOptions,
 ) -> None:
     """List the hardware's command interfaces (with owners) and state interfaces."""
     from mobman.msgs import Empty, ListHardwareInterfacesReply
 
-    reply = _query(_Bus(prefix, zenoh_mode, listen, connect, multicast, lease_ms, wait), "list_hardware_interfaces", Empty(), ListHardwareInterfacesReply)
+    reply = _query(_Bus(bus_options, wait), "list_hardware_interfaces", Empty(), ListHardwareInterfacesReply)
     if as_json:
         _print_json(reply)
         return
@@ -197,20 +191,19 @@ def interfaces_cmd(
 
 
 @control_app.command("load")
+@with_bus_options
 def load_cmd(
     name: str = typer.Argument(..., help="Controller name (configured in controllers.yaml, or give --type)."),
     configure: bool = typer.Option(False, "--configure", help="Configure it too (inactive)."),
     activate: bool = typer.Option(False, "--activate", help="Configure and activate it (STRICT switch)."),
     type_: str = typer.Option("", "--type", help="Controller type (default: from the configuration)."),
     host: str = typer.Option("", "--host", help="Host to load it on (default: from the configuration)."),
-    as_json: bool = JsonOpt, wait: float = WaitOpt, prefix: Optional[str] = PrefixOpt, zenoh_mode: Optional[str] = ZenohModeOpt,
-    listen: Optional[list[str]] = ListenOpt, connect: Optional[list[str]] = ConnectOpt, multicast: Optional[bool] = MulticastOpt,
-    lease_ms: Optional[int] = LeaseOpt,
+    as_json: bool = JsonOpt, wait: float = WaitOpt, *, bus_options: BusOptions,
 ) -> None:
     """Load a controller (unconfigured); --configure / --activate go further, like the spawner."""
     from mobman.msgs import ConfigureRequest, LoadRequest
 
-    opts = _Bus(prefix, zenoh_mode, listen, connect, multicast, lease_ms, wait)
+    opts = _Bus(bus_options, wait)
     _lifecycle(opts, "load", LoadRequest(name=name, type=type_, host=host), as_json)
     if configure or activate:
         _lifecycle(opts, "configure", ConfigureRequest(name=name), as_json)
@@ -219,76 +212,71 @@ def load_cmd(
 
 
 @control_app.command("configure")
+@with_bus_options
 def configure_cmd(
     name: str = typer.Argument(..., help="Controller name."),
-    as_json: bool = JsonOpt, wait: float = WaitOpt, prefix: Optional[str] = PrefixOpt, zenoh_mode: Optional[str] = ZenohModeOpt,
-    listen: Optional[list[str]] = ListenOpt, connect: Optional[list[str]] = ConnectOpt, multicast: Optional[bool] = MulticastOpt,
-    lease_ms: Optional[int] = LeaseOpt,
+    as_json: bool = JsonOpt, wait: float = WaitOpt, *, bus_options: BusOptions,
 ) -> None:
     """Configure a loaded controller (unconfigured → inactive)."""
     from mobman.msgs import ConfigureRequest
 
-    _lifecycle(_Bus(prefix, zenoh_mode, listen, connect, multicast, lease_ms, wait), "configure", ConfigureRequest(name=name), as_json)
+    _lifecycle(_Bus(bus_options, wait), "configure", ConfigureRequest(name=name), as_json)
 
 
 @control_app.command("cleanup")
+@with_bus_options
 def cleanup_cmd(
     name: str = typer.Argument(..., help="Controller name."),
-    as_json: bool = JsonOpt, wait: float = WaitOpt, prefix: Optional[str] = PrefixOpt, zenoh_mode: Optional[str] = ZenohModeOpt,
-    listen: Optional[list[str]] = ListenOpt, connect: Optional[list[str]] = ConnectOpt, multicast: Optional[bool] = MulticastOpt,
-    lease_ms: Optional[int] = LeaseOpt,
+    as_json: bool = JsonOpt, wait: float = WaitOpt, *, bus_options: BusOptions,
 ) -> None:
     """Clean up an inactive controller (inactive → unconfigured)."""
     from mobman.msgs import CleanupRequest
 
-    _lifecycle(_Bus(prefix, zenoh_mode, listen, connect, multicast, lease_ms, wait), "cleanup", CleanupRequest(name=name), as_json)
+    _lifecycle(_Bus(bus_options, wait), "cleanup", CleanupRequest(name=name), as_json)
 
 
 @control_app.command("unload")
+@with_bus_options
 def unload_cmd(
     name: str = typer.Argument(..., help="Controller name."),
-    as_json: bool = JsonOpt, wait: float = WaitOpt, prefix: Optional[str] = PrefixOpt, zenoh_mode: Optional[str] = ZenohModeOpt,
-    listen: Optional[list[str]] = ListenOpt, connect: Optional[list[str]] = ConnectOpt, multicast: Optional[bool] = MulticastOpt,
-    lease_ms: Optional[int] = LeaseOpt,
+    as_json: bool = JsonOpt, wait: float = WaitOpt, *, bus_options: BusOptions,
 ) -> None:
     """Unload a controller (refused while it is active)."""
     from mobman.msgs import UnloadRequest
 
-    _lifecycle(_Bus(prefix, zenoh_mode, listen, connect, multicast, lease_ms, wait), "unload", UnloadRequest(name=name), as_json)
+    _lifecycle(_Bus(bus_options, wait), "unload", UnloadRequest(name=name), as_json)
 
 
 @control_app.command("switch")
+@with_bus_options
 def switch_cmd(
     activate: Optional[list[str]] = typer.Option(None, "--activate", help="Controller to activate (repeatable)."),
     deactivate: Optional[list[str]] = typer.Option(None, "--deactivate", help="Controller to deactivate (repeatable)."),
     strict: bool = typer.Option(True, "--strict/--best-effort", help="All or nothing (default), or the valid subset."),
     timeout: float = typer.Option(5.0, "--timeout", help="Wall-clock limit [s] (0 = 60 s)."),
     timeout_ticks: int = typer.Option(0, "--timeout-ticks", help="Simulation-time limit [ticks] (0 = none)."),
-    as_json: bool = JsonOpt, wait: float = WaitOpt, prefix: Optional[str] = PrefixOpt, zenoh_mode: Optional[str] = ZenohModeOpt,
-    listen: Optional[list[str]] = ListenOpt, connect: Optional[list[str]] = ConnectOpt, multicast: Optional[bool] = MulticastOpt,
-    lease_ms: Optional[int] = LeaseOpt,
+    as_json: bool = JsonOpt, wait: float = WaitOpt, *, bus_options: BusOptions,
 ) -> None:
     """Switch controllers as one transaction at a tick boundary; prints the effective tick."""
     if not activate and not deactivate:
         _fail("nothing to switch: give --activate and/or --deactivate")
-    _switch(_Bus(prefix, zenoh_mode, listen, connect, multicast, lease_ms, wait), list(activate or []), list(deactivate or []),
+    _switch(_Bus(bus_options, wait), list(activate or []), list(deactivate or []),
             strict, timeout, timeout_ticks, as_json)
 
 
 @control_app.command("set-state")
+@with_bus_options
 def set_state_cmd(
     name: str = typer.Argument(..., help="Controller name."),
     state: str = typer.Argument(..., help="active or inactive."),
-    as_json: bool = JsonOpt, wait: float = WaitOpt, prefix: Optional[str] = PrefixOpt, zenoh_mode: Optional[str] = ZenohModeOpt,
-    listen: Optional[list[str]] = ListenOpt, connect: Optional[list[str]] = ConnectOpt, multicast: Optional[bool] = MulticastOpt,
-    lease_ms: Optional[int] = LeaseOpt,
+    as_json: bool = JsonOpt, wait: float = WaitOpt, *, bus_options: BusOptions,
 ) -> None:
     """Bring a controller to the active or inactive state (configuring it if needed)."""
     from mobman.msgs import ConfigureRequest
 
     if state not in ("active", "inactive"):
         _fail(f"unknown state '{state}': use active or inactive")
-    opts = _Bus(prefix, zenoh_mode, listen, connect, multicast, lease_ms, wait)
+    opts = _Bus(bus_options, wait)
     current = _state_of(opts, name)
     if current.state == "unconfigured":
         _lifecycle(opts, "configure", ConfigureRequest(name=name), as_json)
@@ -306,12 +294,11 @@ def set_state_cmd(
 
 
 @control_app.command("set-param")
+@with_bus_options
 def set_param_cmd(
     name: str = typer.Argument(..., help="Controller name."),
     assignments: list[str] = typer.Argument(..., help="KEY=VALUE (YAML values: 1.5, true, [1, 2])."),
-    as_json: bool = JsonOpt, wait: float = WaitOpt, prefix: Optional[str] = PrefixOpt, zenoh_mode: Optional[str] = ZenohModeOpt,
-    listen: Optional[list[str]] = ListenOpt, connect: Optional[list[str]] = ConnectOpt, multicast: Optional[bool] = MulticastOpt,
-    lease_ms: Optional[int] = LeaseOpt,
+    as_json: bool = JsonOpt, wait: float = WaitOpt, *, bus_options: BusOptions,
 ) -> None:
     """Set parameters of a controller (applied at a tick boundary)."""
     from mobman.msgs import SetParametersRequest
@@ -326,7 +313,7 @@ def set_param_cmd(
         request = SetParametersRequest(name=name, parameters=params)
     except Exception as exc:  # noqa: BLE001 - msgspec validation of the values
         _fail(f"bad parameter values: {exc}")
-    _lifecycle(_Bus(prefix, zenoh_mode, listen, connect, multicast, lease_ms, wait), "set_parameters", request, as_json)
+    _lifecycle(_Bus(bus_options, wait), "set_parameters", request, as_json)
 
 
 def register(app: typer.Typer) -> None:

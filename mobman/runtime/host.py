@@ -65,9 +65,9 @@ import threading
 import time
 from concurrent.futures import Future
 from concurrent.futures import TimeoutError as FutureTimeout
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Mapping, Optional, Sequence
+from typing import Any, Callable, Optional, Sequence
 
 import numpy as np
 
@@ -821,17 +821,13 @@ def host_cli(default_host: str, default_robot: str) -> Any:
     import typer
 
     from mobman.runtime.service import (
-        ConnectOpt,
-        LeaseOpt,
-        ListenOpt,
-        MulticastOpt,
-        PrefixOpt,
-        ZenohModeOpt,
-        bus_config,
+        BusOptions,
         setup_logging,
         stop_event_on_signals,
+        with_bus_options,
     )
 
+    @with_bus_options
     def run(
         config: Path = typer.Option(DEFAULT_PATH, "--config", help="controllers.yaml (its entries with host: HOST)."),
         activate: Optional[list[str]] = typer.Option(
@@ -843,12 +839,7 @@ def host_cli(default_host: str, default_robot: str) -> Any:
         status_every: int = typer.Option(10, "--status-every", help="Publish each controller's status every N updates."),
         odometry: Optional[bool] = typer.Option(None, "--odometry/--no-odometry", help="Publish wheel odometry (default: robot twil)."),
         plugin: Optional[list[str]] = typer.Option(None, "--plugin", help="Module or .py file registering controller types (repeatable)."),
-        prefix: Optional[str] = PrefixOpt,
-        zenoh_mode: Optional[str] = ZenohModeOpt,
-        listen: Optional[list[str]] = ListenOpt,
-        connect: Optional[list[str]] = ConnectOpt,
-        multicast: Optional[bool] = MulticastOpt,
-        lease_ms: Optional[int] = LeaseOpt,
+        *, bus_options: BusOptions,
         log_level: str = typer.Option("INFO", "--log-level", help="Logging level."),
     ) -> None:
         """Run a controller host: lifecycle queries, one command per active controller per tick."""
@@ -862,7 +853,7 @@ def host_cli(default_host: str, default_robot: str) -> Any:
             for spec in cfg.plugins:  # before the config is validated: it may name plugin types
                 import_plugin(spec)
             controllers = load_controllers_config(cfg.controllers_file)
-            bus_cfg = bus_config(prefix, zenoh_mode, listen, connect, multicast, lease_ms)
+            bus_cfg = bus_options.config()
         except MobmanError as exc:
             typer.echo(f"error: {exc}", err=True)
             raise typer.Exit(2) from None

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import functools
+import inspect
 import logging
 import signal
 import threading
-from typing import Optional
+from dataclasses import dataclass
+from typing import Any, Callable, Optional, TypeVar
 
 import typer
 
@@ -39,6 +42,73 @@ def bus_config(
         multicast=multicast,
         lease_ms=lease_ms,
     )
+
+
+@dataclass(frozen=True)
+class BusOptions:
+    """The bus options of one command line (None = not given: environment, file or default).
+
+    Attributes:
+        prefix: ``--prefix``.
+        zenoh_mode: ``--zenoh-mode``.
+        listen: ``--listen`` (repeatable).
+        connect: ``--connect`` (repeatable).
+        multicast: ``--multicast/--no-multicast``.
+        lease_ms: ``--lease-ms``.
+    """
+
+    prefix: Optional[str] = None
+    zenoh_mode: Optional[str] = None
+    listen: Optional[list[str]] = None
+    connect: Optional[list[str]] = None
+    multicast: Optional[bool] = None
+    lease_ms: Optional[int] = None
+
+    def config(self, base: BusConfig | None = None) -> BusConfig:
+        """Defaults (or ``base``), then ``MOBMAN_BUS_*``, then these options (:func:`bus_config`).
+
+        Raises:
+            ConfigError: A value of the wrong form.
+        """
+        return bus_config(self.prefix, self.zenoh_mode, self.listen, self.connect, self.multicast, self.lease_ms, base=base)
+
+
+#: (parameter, typer option, annotation) of every bus option, in help order.
+_BUS_PARAMETERS: tuple[tuple[str, Any, Any], ...] = (
+    ("prefix", PrefixOpt, Optional[str]),
+    ("zenoh_mode", ZenohModeOpt, Optional[str]),
+    ("listen", ListenOpt, Optional[list[str]]),
+    ("connect", ConnectOpt, Optional[list[str]]),
+    ("multicast", MulticastOpt, Optional[bool]),
+    ("lease_ms", LeaseOpt, Optional[int]),
+)
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def with_bus_options(command: F) -> F:
+    """Give a typer command the bus options (``--prefix``, ``--zenoh-mode``, ``--listen``,
+    ``--connect``, ``--multicast/--no-multicast``, ``--lease-ms``); the command receives them as
+    one keyword-only argument ``bus_options: BusOptions`` (declared without a default)."""
+    signature = inspect.signature(command)
+    if "bus_options" not in signature.parameters:
+        raise TypeError(f"{command.__name__} must take a keyword-only 'bus_options: BusOptions' parameter")
+    kept = [p for name, p in signature.parameters.items() if name != "bus_options"]
+    added = [
+        inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY, default=option, annotation=annotation)
+        for name, option, annotation in _BUS_PARAMETERS
+    ]
+
+    @functools.wraps(command)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        options = BusOptions(**{name: kwargs.pop(name, None) for name, _, _ in _BUS_PARAMETERS})
+        return command(*args, bus_options=options, **kwargs)
+
+    wrapper.__signature__ = signature.replace(parameters=[*kept, *added])  # type: ignore[attr-defined]
+    annotations = {k: v for k, v in getattr(command, "__annotations__", {}).items() if k != "bus_options"}
+    annotations.update({name: annotation for name, _, annotation in _BUS_PARAMETERS})
+    wrapper.__annotations__ = annotations
+    return wrapper  # type: ignore[return-value]
 
 
 def setup_logging(name: str, level: str = "INFO") -> logging.Logger:

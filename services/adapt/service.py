@@ -40,15 +40,10 @@ from mobman.errors import BusError, MobmanError
 from mobman.ident.adaptation import AdaptationGate, AdaptConfig, controller_parameters
 from mobman.msgs import ActivityEvent, ControllerStatus, Empty, LifecycleReply, ParameterEstimate, SetParametersRequest
 from mobman.runtime.service import (
-    ConnectOpt,
-    LeaseOpt,
-    ListenOpt,
-    MulticastOpt,
-    PrefixOpt,
-    ZenohModeOpt,
-    bus_config,
+    BusOptions,
     setup_logging,
     stop_event_on_signals,
+    with_bus_options,
 )
 
 log = logging.getLogger("mobman.adapt")
@@ -186,6 +181,7 @@ class AdaptService:
                 answer(incoming, lambda _: self.stats())
 
 
+@with_bus_options
 def run(
     controller: str = typer.Option("twil_backstepping", "--controller", "--adapt",
                                    help="CONTROLLER[@HOST] to adapt (host default twil_ctrl)."),
@@ -194,12 +190,7 @@ def run(
     override: Optional[list[str]] = typer.Option(None, "--set", help="Override a gate threshold, KEY=VALUE (repeatable)."),
     via: str = typer.Option("auto", "--via", help="auto (supervisor if alive, else host), supervisor or host."),
     timeout: float = typer.Option(5.0, "--timeout", help="set_parameters query timeout in seconds."),
-    prefix: Optional[str] = PrefixOpt,
-    zenoh_mode: Optional[str] = ZenohModeOpt,
-    listen: Optional[list[str]] = ListenOpt,
-    connect: Optional[list[str]] = ConnectOpt,
-    multicast: Optional[bool] = MulticastOpt,
-    lease_ms: Optional[int] = LeaseOpt,
+    *, bus_options: BusOptions,
     log_level: str = typer.Option("INFO", "--log-level", help="Logging level."),
 ) -> None:
     """Push identified K5...K8 into the base controller when the estimates are trustworthy (thesis Fig. 75)."""
@@ -209,7 +200,7 @@ def run(
     try:
         name, host = parse_target(controller)
         gate = AdaptationGate(load_adapt_config(config, dict(parse_override(o) for o in (override or ()))))
-        cfg = bus_config(prefix, zenoh_mode, listen, connect, multicast, lease_ms)
+        cfg = bus_options.config()
         if via not in VIAS:
             raise MobmanError(f"--via {via!r}", hint="use auto, supervisor or host")
     except MobmanError as exc:

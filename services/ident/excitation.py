@@ -33,15 +33,10 @@ from mobman.ident.excitation import WheelExcitation, profile_for_world
 from mobman.ident.regressors import wheel_velocities_to_u
 from mobman.msgs import JointEffortCommand, JointState
 from mobman.runtime.service import (
-    ConnectOpt,
-    LeaseOpt,
-    ListenOpt,
-    MulticastOpt,
-    PrefixOpt,
-    ZenohModeOpt,
-    bus_config,
+    BusOptions,
     setup_logging,
     stop_event_on_signals,
+    with_bus_options,
 )
 
 log = logging.getLogger("mobman.ident.excitation")
@@ -106,6 +101,7 @@ def run_source(bus: Bus, world: str, controller: str, arm_controller: str, stop:
     return answered
 
 
+@with_bus_options
 def main(
     world: str = typer.Option("twil", "--world", help="twil or twil_wam."),
     controller: str = typer.Option("excite", "--controller", help="Controller name of the wheel torques."),
@@ -113,17 +109,12 @@ def main(
     arm: Optional[tuple[float, float, float, float, float, float, float]] = typer.Option(
         None, "--arm", help="Arm pose Q1..Q7 for the nominal K7, K8 (gain scaling only)."),
     arm_wn: float = typer.Option(ARM_WN_RAD_S, "--arm-wn", help="Arm hold natural frequency [rad/s]."),
-    prefix: Optional[str] = PrefixOpt,
-    zenoh_mode: Optional[str] = ZenohModeOpt,
-    listen: Optional[list[str]] = ListenOpt,
-    connect: Optional[list[str]] = ConnectOpt,
-    multicast: Optional[bool] = MulticastOpt,
-    lease_ms: Optional[int] = LeaseOpt,
+    *, bus_options: BusOptions,
 ) -> None:
     """Exciting wheel torques for identification (and an arm hold on twil_wam)."""
     setup_logging(f"excitation/{controller}")
     stop = stop_event_on_signals()
-    with Bus(bus_config(prefix, zenoh_mode, listen, connect, multicast, lease_ms)) as bus:
+    with Bus(bus_options.config()) as bus:
         n = run_source(bus, world, controller, arm_controller, stop, list(arm) if arm else None, arm_wn)
     log.info("answered %d ticks", n)
 

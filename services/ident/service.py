@@ -42,15 +42,10 @@ from mobman.errors import MobmanError
 from mobman.ident.estimator import ConvergenceConfig, GuardConfig, TwilIdentifier
 from mobman.msgs import ControllerStatus, Empty, JointState, ParameterEstimate
 from mobman.runtime.service import (
-    ConnectOpt,
-    LeaseOpt,
-    ListenOpt,
-    MulticastOpt,
-    PrefixOpt,
-    ZenohModeOpt,
-    bus_config,
+    BusOptions,
     setup_logging,
     stop_event_on_signals,
+    with_bus_options,
 )
 
 log = logging.getLogger("mobman.ident")
@@ -167,6 +162,7 @@ class IdentService:
         log.info("ident stopped: %s", dict(zip(self.stats().names, self.stats().values)))
 
 
+@with_bus_options
 def run(
     robot: str = typer.Option("twil", "--robot", help="Robot whose joint_states to identify."),
     urdf: Path = typer.Option(DEFAULT_URDF, "--urdf", help="URDF giving the wheel radius and track."),
@@ -176,12 +172,7 @@ def run(
     min_phi_norm: float = typer.Option(GuardConfig.min_phi_norm, "--min-phi-norm", help="Excitation threshold on |phi|."),
     config: Optional[Path] = typer.Option(
         None, "--config", help="YAML/TOML with an 'ident.convergence' table (ConvergenceConfig), e.g. config/adapt.yaml."),
-    prefix: Optional[str] = PrefixOpt,
-    zenoh_mode: Optional[str] = ZenohModeOpt,
-    listen: Optional[list[str]] = ListenOpt,
-    connect: Optional[list[str]] = ConnectOpt,
-    multicast: Optional[bool] = MulticastOpt,
-    lease_ms: Optional[int] = LeaseOpt,
+    *, bus_options: BusOptions,
     log_level: str = typer.Option("INFO", "--log-level", help="Logging level."),
 ) -> None:
     """Identify the Twil's K5...K8 on line by recursive least squares (thesis 3.2.5)."""
@@ -191,7 +182,7 @@ def run(
             urdf, None, p0=p0, forgetting=forgetting, guards=GuardConfig(min_phi_norm=min_phi_norm),
             convergence=convergence_config(config),
         )
-        cfg = bus_config(prefix, zenoh_mode, listen, connect, multicast, lease_ms)
+        cfg = bus_options.config()
     except MobmanError as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None

@@ -14,18 +14,14 @@ import typer
 from mobman.bus import Bus
 from mobman.record.recorder import run_recording
 from mobman.runtime.service import (
-    ConnectOpt,
-    LeaseOpt,
-    ListenOpt,
-    MulticastOpt,
-    PrefixOpt,
-    ZenohModeOpt,
-    bus_config,
+    BusOptions,
     setup_logging,
     stop_event_on_signals,
+    with_bus_options,
 )
 
 
+@with_bus_options
 def record_command(
     key_exprs: Optional[list[str]] = typer.Argument(None, help="Key expressions under the prefix (default: all)."),
     all_keys: bool = typer.Option(False, "-a", "--all", help="Record every key under the prefix."),
@@ -37,18 +33,13 @@ def record_command(
     compression: str = typer.Option("zstd", "--compression", help="zstd, lz4 or none."),
     attach: Optional[list[Path]] = typer.Option(None, "--attach", help="Extra file to attach (stack config; repeatable)."),
     duration: float = typer.Option(0.0, "--duration", help="Stop after this many seconds (0 = until SIGINT/SIGTERM)."),
-    prefix: Optional[str] = PrefixOpt,
-    zenoh_mode: Optional[str] = ZenohModeOpt,
-    listen: Optional[list[str]] = ListenOpt,
-    connect: Optional[list[str]] = ConnectOpt,
-    multicast: Optional[bool] = MulticastOpt,
-    lease_ms: Optional[int] = LeaseOpt,
+    *, bus_options: BusOptions,
 ) -> None:
     """Record key expressions to MCAP (json messages, jsonschema schemas, URDFs attached)."""
     log = setup_logging("recorder")
     stop = stop_event_on_signals()
     keys = [] if all_keys else list(key_exprs or [])
-    with Bus(bus_config(prefix, zenoh_mode, listen, connect, multicast, lease_ms)) as bus:
+    with Bus(bus_options.config()) as bus:
         log.info("recording %s to %s", ", ".join(keys) or bus.key("**"), output)
         stats, paths = run_recording(
             bus,

@@ -21,15 +21,10 @@ from mobman.bus import Bus, Keys
 from mobman.errors import ConfigError
 from mobman.msgs import JointEffortCommand, JointState
 from mobman.runtime.service import (
-    ConnectOpt,
-    LeaseOpt,
-    ListenOpt,
-    MulticastOpt,
-    PrefixOpt,
-    ZenohModeOpt,
-    bus_config,
+    BusOptions,
     setup_logging,
     stop_event_on_signals,
+    with_bus_options,
 )
 
 
@@ -110,23 +105,19 @@ def play(bus: Bus, robot: str, controller: str, profile: TorqueProfile, stop) ->
     return answered
 
 
+@with_bus_options
 def main(
     robot: str = typer.Option(..., "--robot", help="Robot whose joint_states to answer (twil, wam)."),
     controller: str = typer.Option("player", "--controller", help="Controller name (claim-table owner)."),
     joints: str = typer.Option(..., "--joints", help="Comma-separated joints to command."),
     step: Optional[list[str]] = typer.Option(None, "--step", help="JOINT@T=EFFORT (repeatable)."),
-    prefix: Optional[str] = PrefixOpt,
-    zenoh_mode: Optional[str] = ZenohModeOpt,
-    listen: Optional[list[str]] = ListenOpt,
-    connect: Optional[list[str]] = ConnectOpt,
-    multicast: Optional[bool] = MulticastOpt,
-    lease_ms: Optional[int] = LeaseOpt,
+    *, bus_options: BusOptions,
 ) -> None:
     """Play a scripted torque profile into the simulator (a minimal remote controller)."""
     log = setup_logging(f"effort_player/{controller}")
     profile = TorqueProfile.parse([j.strip() for j in joints.split(",") if j.strip()], step or [])
     stop = stop_event_on_signals()
-    with Bus(bus_config(prefix, zenoh_mode, listen, connect, multicast, lease_ms)) as bus:
+    with Bus(bus_options.config()) as bus:
         n = play(bus, robot, controller, profile, stop)
     log.info("answered %d ticks", n)
 

@@ -54,15 +54,10 @@ from mobman.msgs import (
 from mobman.runtime.config import parse_override
 from mobman.runtime.pacing import Pacer, RealTimeFactor
 from mobman.runtime.service import (
-    ConnectOpt,
-    LeaseOpt,
-    ListenOpt,
-    MulticastOpt,
-    PrefixOpt,
-    ZenohModeOpt,
-    bus_config,
+    BusOptions,
     setup_logging,
     stop_event_on_signals,
+    with_bus_options,
 )
 from services.sim.apply_log import ApplyLog
 from services.sim.claims import ClaimTable, CommandMixer, PendingClaims, effort_interface
@@ -484,6 +479,7 @@ class SimService:
 # ---------------------------------------------------------------------- CLI
 
 
+@with_bus_options
 def run(
     world: Optional[str] = typer.Option(None, "--world", help="twil, wam or twil_wam (default twil_wam)."),
     mode: Optional[str] = typer.Option(None, "--mode", help="lockstep or realtime (default lockstep)."),
@@ -495,12 +491,7 @@ def run(
     start_paused: Optional[bool] = typer.Option(None, "--start-paused/--no-start-paused", help="Start paused."),
     set_: Optional[list[str]] = typer.Option(None, "--set", help="Override any config key: KEY=VALUE (repeatable)."),
     apply_log: Optional[Path] = typer.Option(None, "--apply-log", help="Write a per-tick JSON-lines log of the applied owners."),
-    prefix: Optional[str] = PrefixOpt,
-    zenoh_mode: Optional[str] = ZenohModeOpt,
-    listen: Optional[list[str]] = ListenOpt,
-    connect: Optional[list[str]] = ConnectOpt,
-    multicast: Optional[bool] = MulticastOpt,
-    lease_ms: Optional[int] = LeaseOpt,
+    *, bus_options: BusOptions,
     log_level: str = typer.Option("INFO", "--log-level", help="Logging level."),
 ) -> None:
     """Run the PyBullet simulator: the hardware of the stack (joint states out, efforts in)."""
@@ -511,7 +502,7 @@ def run(
         overrides["claims"] = dict(c.split("=", 1) for c in claim)
     try:
         cfg = load_sim_config(config, overrides)
-        bus_cfg = bus_config(prefix, zenoh_mode, listen, connect, multicast, lease_ms, base=cfg.bus)
+        bus_cfg = bus_options.config(base=cfg.bus)
     except MobmanError as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None

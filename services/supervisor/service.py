@@ -821,29 +821,20 @@ def _make_cli() -> Any:
 
     from mobman.runtime.host import import_plugin
     from mobman.runtime.service import (
-        ConnectOpt,
-        LeaseOpt,
-        ListenOpt,
-        MulticastOpt,
-        PrefixOpt,
-        ZenohModeOpt,
-        bus_config,
+        BusOptions,
         setup_logging,
         stop_event_on_signals,
+        with_bus_options,
     )
 
+    @with_bus_options
     def main(
         config: Path = typer.Option(DEFAULT_PATH, "--config", help="controllers.yaml (fallbacks, hosts, active: true = start-up list)."),
         stack: Optional[Path] = typer.Option(None, "--stack", help="Stack file whose 'supervisor' section sets the start-up list and timeouts."),
         spawn: Optional[list[str]] = typer.Option(None, "--spawn", help="Controller to activate at start (repeatable; overrides the config)."),
         no_spawn: bool = typer.Option(False, "--no-spawn", help="Activate nothing at start (pure registry rebuild)."),
         plugin: Optional[list[str]] = typer.Option(None, "--plugin", help="Module or .py file registering controller types (repeatable)."),
-        prefix: Optional[str] = PrefixOpt,
-        zenoh_mode: Optional[str] = ZenohModeOpt,
-        listen: Optional[list[str]] = ListenOpt,
-        connect: Optional[list[str]] = ConnectOpt,
-        multicast: Optional[bool] = MulticastOpt,
-        lease_ms: Optional[int] = LeaseOpt,
+        *, bus_options: BusOptions,
         log_level: str = typer.Option("INFO", "--log-level", help="Logging level."),
     ) -> None:
         """Run the supervisor (controller manager): registry, switch transactions, fallbacks."""
@@ -863,7 +854,7 @@ def _make_cli() -> Any:
                 for name in cfg.spawn:
                     if name not in controllers.controllers:
                         raise ConfigError("supervisor.spawn", "configured controllers: " + ", ".join(sorted(controllers.controllers)), name)
-            bus_cfg = bus_config(prefix, zenoh_mode, listen, connect, multicast, lease_ms)
+            bus_cfg = bus_options.config()
         except MobmanError as exc:
             typer.echo(f"error: {exc}", err=True)
             raise typer.Exit(2) from None
