@@ -22,23 +22,28 @@ from bus_roundtrip import raw_config  # same directory: the raw baseline's sessi
 
 from mobman.msgs import JointState, SimControlReply, SimStats
 from services.sim.harness import Player, SimHarness
-from services.sim.world import World, copy_robot_name
+from services.sim.world import World, copy_joint_name, copy_robot_name
 
 TWIL = ("twil_wheel_right_joint", "twil_wheel_left_joint")
 WAM = tuple(f"wam_joint_{i}" for i in range(1, 8))
 PARTS = {"twil": [("twil", "base", TWIL)], "wam": [("wam", "arm", WAM)], "twil_wam": [("twil", "base", TWIL), ("wam", "arm", WAM)]}
 
 
+def physics_tick(w: World, efforts: list[float]) -> None:
+    """What the simulator's tick does in PyBullet: step, read every joint, pose every base."""
+    w.step(efforts)
+    w.read_joints()
+    for copy in w.bases.values():
+        w.base_pose(copy)
+
+
 def bare_ticks_per_s(world: str, ticks: int = 3000, copies: int = 1) -> float:
-    """Physics step + joint read + base poses of the world (``copies`` robots), in process, ticks per second."""
+    """:func:`physics_tick` of the world (``copies`` robots), in process, ticks per second."""
     w = World(world, copies=copies)
     zeros = [0.0] * len(w.actuated_names)
     t0 = time.perf_counter()
     for _ in range(ticks):
-        w.step(zeros)
-        w.read_joints()
-        for copy in w.bases.values():
-            w.base_pose(copy)
+        physics_tick(w, zeros)
     rate = ticks / (time.perf_counter() - t0)
     w.close()
     return rate
@@ -93,10 +98,7 @@ def raw_ceiling_ticks_per_s(world: str, seconds: float) -> float:
                     pub.put(payload)
                 for _ in parts:
                     commands.recv()
-                w.step(zeros)
-                w.read_joints()
-                for copy in w.bases.values():
-                    w.base_pose(copy)
+                physics_tick(w, zeros)
 
             for _ in range(300):  # warm-up
                 tick()
@@ -124,11 +126,9 @@ def parts_of(world: str, copies: int = 1) -> tuple[list[str], list[Player]]:
     players = []
     for copy in range(1, copies + 1):
         for robot, name, joints in PARTS[world]:
-            robot_k = copy_robot_name(robot, copy)
             owner = name if copy == 1 else f"{name}_{copy}"
-            qualified = [j if copy == 1 else f"{robot_k}/{j}" for j in joints]
-            claims += [a for j in qualified for a in ("--claim", f"{j}/effort={owner}")]
-            players.append(Player(robot_k, owner, joints, tuple(f"{j}@0=0.0" for j in joints)))
+            claims += [a for j in joints for a in ("--claim", f"{copy_joint_name(j, copy)}/effort={owner}")]
+            players.append(Player(copy_robot_name(robot, copy), owner, joints, tuple(f"{j}@0=0.0" for j in joints)))
     return claims, players
 
 

@@ -45,6 +45,7 @@ def _query(opts: _Bus, verb: str, request: Any, reply_type: type, timeout_s: flo
     from mobman.bus import Bus, Keys
     from mobman.errors import MobmanError
     from mobman.msgs import Error
+
     try:
         config = opts.options.config()
         with Bus(config) as bus:

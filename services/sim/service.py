@@ -129,8 +129,11 @@ class SimService:
             pub = bus.publisher(self.keys.joint_states(robot), JointState)
             names = tuple(w.joints[i].urdf_name for i in slots)  # copies k >= 2: plain URDF names too
             self._robots.append((robot, pub, None if slots == all_slots else slots, names))
-        #: robots of copies k >= 2: their commands name plain URDF joints, qualified here
-        self._qualified = {j.robot for j in w.joints if j.name != j.urdf_name}
+        #: robots of copies k >= 2: their commands name plain URDF joints → the simulator's names
+        self._qualified: dict[str, dict[str, str]] = {}
+        for j in w.joints:
+            if j.name != j.urdf_name:
+                self._qualified.setdefault(j.robot, {})[j.urdf_name] = j.name
         # Clock and ground truth are batched (express=False): an express put costs ~20 µs, a batched
         # one ~2 µs, and nothing waits on these topics within the tick.
         self._clock_pub = bus.publisher(self.keys.clock(), Clock, express=False)
@@ -348,9 +351,9 @@ class SimService:
             )
         names = msg.names
         if self._qualified:  # <prefix>/<robot>/effort_command/<controller>
-            robot = received.key_expr.rsplit("/", 3)[-3]
-            if robot in self._qualified:
-                names = tuple(f"{robot}/{n}" for n in names)
+            table = self._qualified.get(received.key_expr.rsplit("/", 3)[-3])
+            if table is not None:  # a name the robot does not have maps to "" (rejected by the mixer)
+                names = tuple(table.get(n, "") for n in names)
         self.mixer.offer(msg.controller, msg.tick, names, msg.effort)
 
     def _collect(self, owners: frozenset[str]) -> None:

@@ -161,6 +161,16 @@ def copy_robot_name(robot: str, copy: int) -> str:
     return robot if copy == 1 else f"{robot}_{copy}"
 
 
+def copy_joint_name(joint: str, copy: int) -> str:
+    """Simulator name of URDF joint ``joint`` on copy ``copy`` (1-based): the URDF name on copy 1,
+    ``<robot>_k/<joint>`` on copy k ≥ 2 (``twil_2/twil_wheel_left_joint``).
+
+    Raises:
+        ModelError: The joint belongs to no known robot.
+    """
+    return joint if copy == 1 else f"{copy_robot_name(robot_of_joint(joint), copy)}/{joint}"
+
+
 class World:
     """One PyBullet physics client with the world's robot body (or ``copies`` of it).
 
@@ -225,10 +235,9 @@ class World:
                     continue
                 urdf_name = info[1].decode()
                 robot = copy_robot_name(robot_of_joint(urdf_name), k)
-                name = urdf_name if k == 1 else f"{robot}/{urdf_name}"
-                joints.append(
-                    JointSpec(name, j, robot, float(info[10]), float(info[6]), float(info[7]), body, urdf_name)
-                )
+                joints.append(JointSpec(
+                    copy_joint_name(urdf_name, k), j, robot, float(info[10]), float(info[6]), float(info[7]), body, urdf_name,
+                ))
         self.joints: tuple[JointSpec, ...] = tuple(joints)
         self.joint_names = tuple(j.name for j in joints)
         self.actuated: tuple[JointSpec, ...] = tuple(j for j in joints if j.actuated)
@@ -243,6 +252,7 @@ class World:
             act = [j.index for j in self.actuated if j.body == body]
             self._groups.append((body, [j.index for j in joints if j.body == body], act, slice(start, start + len(act))))
             start += len(act)
+        #: PyBullet indices of copy 1's joints / actuated joints (every copy has the same ones)
         self.joint_indices = self._groups[0][1]
         self.actuated_indices = self._groups[0][2]
         self.robots: dict[str, tuple[int, ...]] = {}
@@ -253,13 +263,16 @@ class World:
         self.bases: dict[str, int] = {} if fixed else {copy_robot_name("twil", k + 1): k for k in range(copies)}
 
         self.contacts = contacts if contacts is not None else ContactParams()
-        for body in self.bodies:
+        for k, body in enumerate(self.bodies):
             for link in range(-1, pb.getNumJoints(body, physicsClientId=cid)):
                 pb.changeDynamics(body, link, linearDamping=0.0, angularDamping=0.0, physicsClientId=cid)
             for j in joints:
                 if j.body == body:
                     pb.changeDynamics(body, j.index, jointDamping=j.damping, physicsClientId=cid)
-            self.lateral_friction = configure_contacts(body, self.floor, self.contacts, physics_client_id=cid)
+            # the floor once; every copy's links get the same values (one URDF), kept from copy 1
+            friction = configure_contacts(body, self.floor if k == 0 else None, self.contacts, physics_client_id=cid)
+            if k == 0:
+                self.lateral_friction = friction
             mine = [j for j in joints if j.body == body]
             pb.setJointMotorControlArray(
                 body,
@@ -394,4 +407,4 @@ class World:
             pass
 
 
-__all__ = ["World", "JointSpec", "copy_robot_name", "configure_contacts", "DRIVE_WHEEL_JOINTS", "CASTOR_WHEEL_JOINTS", "WORLDS", "robot_of_joint", "ROBOTS_DIR", "GRAVITY_M_S2"]
+__all__ = ["World", "JointSpec", "copy_robot_name", "copy_joint_name", "configure_contacts", "DRIVE_WHEEL_JOINTS", "CASTOR_WHEEL_JOINTS", "WORLDS", "robot_of_joint", "ROBOTS_DIR", "GRAVITY_M_S2"]
