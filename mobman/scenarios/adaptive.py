@@ -31,7 +31,7 @@ On ``twil_wam`` the arm (``wam_trajectory`` on the WAM host, computed torque alo
 trajectories) starts at the forward ``initial`` pose and moves between ``arm_poses`` every
 ``arm_period_s`` during the approach, shifting the mass distribution (K5...K8 change with it);
 "true" K's are those of the initial pose. The arm runs with the mobile_manipulator scenario's
-parameters (:func:`mobman.scenarios.mobile_manipulator.arm_parameters`: half the fixed-base
+parameters (:func:`mobman.scenarios.harness.arm_parameters`: half the fixed-base
 WAM's speed, kp 400, kd 40); at the fixed-base defaults its reaction made the wheels slip and
 every mode ended the 10 s approach 1.35 m from the goal (now 0.28–0.42 m). The identifier's
 model is the base's alone: while the arm moves, its reaction torques enter the regression
@@ -53,7 +53,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from mobman.models.twil import ARM_INITIAL_Q, ARM_JOINTS, twil_parameters_from_urdf
-from mobman.scenarios.harness import TWIL_WHEELS, Stack, claims_for, pose_rows, twil_host, wam_host
+from mobman.scenarios.harness import TWIL_WHEELS, Stack, arm_parameters, claims_for, pose_rows, twil_host, wam_host
 
 CONTROLLER = "twil_backstepping"
 ARM_CONTROLLER = "wam_trajectory"
@@ -155,8 +155,6 @@ def run(
         s.processes["excitation"] = s.group.start_module("excitation", "services.ident.excitation", [*exc_args, *bus_args(s.peer_config())])
         s._wait_alive(watcher, "excitation", keys.alive("effort_player/excite"))
         if world == "twil_wam":
-            from mobman.scenarios.mobile_manipulator import arm_parameters
-
             # the arm as in the mobile_manipulator scenario: at the fixed-base WAM's speed its
             # reaction makes the wheels slip, and the base's motion disturbs its model
             s.set_parameters("wam_ctrl", ARM_CONTROLLER, arm_parameters())

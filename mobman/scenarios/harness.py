@@ -269,6 +269,35 @@ class Stack:
 TWIL_WHEELS: tuple[str, str] = ("twil_wheel_right_joint", "twil_wheel_left_joint")
 WAM_JOINTS: tuple[str, ...] = tuple(f"wam_joint_{i}" for i in range(1, 8))
 
+#: Time scale s of the arm's limits while the base drives (velocity × s, acceleration × s², jerk ×
+#: s³). At s = 1 (the fixed-base WAM's limits) the arm's reaction on the base made the wheels slip:
+#: 0.17 rad of heading lost in one second of the Cartesian move (ground truth against odometry).
+ARM_TIME_SCALE = 0.5
+#: Computed-torque gains of the arm while the base drives: ω_n = 20 rad/s, critically damped.
+#: The base's accelerations are disturbances the arm's fixed-base model does not see, and the
+#: tracking error they leave is about disturbance / Kp: with the fixed-base defaults (25, 10) the
+#: arm lagged 0.063 rad, with these 0.006 rad (measured), at 22 N·m peak on joint 2 (limit 160.6).
+ARM_KP, ARM_KD = 400.0, 40.0
+
+
+def arm_parameters(time_scale: float = ARM_TIME_SCALE) -> dict[str, Any]:
+    """Parameters of the arm's ``joint_trajectory``/``cartesian_goal`` controllers while the base
+    drives: :data:`ARM_KP`, :data:`ARM_KD` and the WAM's limits time-scaled by ``time_scale``
+    (velocity × s, acceleration × s², jerk × s³: the same trajectory shapes, 1/s as long)."""
+    from mobman.control.joint_trajectory import (
+        WAM_ACCELERATION_LIMITS_RAD_S2,
+        WAM_JERK_LIMITS_RAD_S3,
+        WAM_VELOCITY_LIMITS_RAD_S,
+    )
+
+    sc = float(time_scale)
+    return {
+        "kp": ARM_KP, "kd": ARM_KD,
+        "max_velocity": tuple(float(v) * sc for v in WAM_VELOCITY_LIMITS_RAD_S),
+        "max_acceleration": tuple(float(v) * sc**2 for v in WAM_ACCELERATION_LIMITS_RAD_S2),
+        "max_jerk": tuple(float(v) * sc**3 for v in WAM_JERK_LIMITS_RAD_S3),
+    }
+
 
 def claims_for(controller: str, joints: Sequence[str]) -> dict[str, str]:
     """A claim table giving ``joints`` to ``controller``."""
@@ -337,5 +366,6 @@ def write_json(path: Path, summary: dict[str, Any]) -> Path:
 
 __all__ = [
     "Stack", "HostSpec", "Collector", "twil_host", "wam_host", "claims_for", "pose_rows", "command_rows",
-    "status_table", "joint_rows", "write_json", "TWIL_WHEELS", "WAM_JOINTS",
+    "status_table", "joint_rows", "write_json", "TWIL_WHEELS", "WAM_JOINTS", "arm_parameters",
+    "ARM_TIME_SCALE", "ARM_KP", "ARM_KD",
 ]

@@ -11,10 +11,10 @@ thesis's proposal (chapter 6) of driving the base and moving the arm simultaneou
   incoming controller on the host, install the new claim table in the simulator, deactivate the
   outgoing one — the transaction the supervisor performs), which takes the tool to a Cartesian
   goal (shoulder frame, reachable by construction) while the base is still driving. Both arm
-  controllers run at half the fixed-base WAM's time scale (:data:`ARM_TIME_SCALE`: at full speed
-  the arm's reaction made the wheels slip) and with stiffer gains (:data:`ARM_KP`,
-  :data:`ARM_KD`: the base's motion is a disturbance to the arm's fixed-base model), both set
-  through ``set_parameters``.
+  controllers run with :func:`~mobman.scenarios.harness.arm_parameters`: half the fixed-base
+  WAM's time scale (``ARM_TIME_SCALE``: at full speed the arm's reaction made the wheels slip)
+  and stiffer gains (``ARM_KP``, ``ARM_KD``: the base's motion is a disturbance to the arm's
+  fixed-base model), both set through ``set_parameters``.
 
 Measured: base position/heading errors and time to reach the goal (2 cm, 2°), the arm's largest
 tracking error along the trajectory and its joint error at the switch, the tool position and
@@ -45,8 +45,12 @@ from mobman.msgs import (
 )
 from mobman.scenarios.adaptive import true_parameters
 from mobman.scenarios.harness import (
+    ARM_KD,
+    ARM_KP,
+    ARM_TIME_SCALE,
     TWIL_WHEELS,
     WAM_JOINTS,
+    arm_parameters,
     Stack,
     claims_for,
     command_rows,
@@ -62,36 +66,8 @@ BASE = "twil_backstepping"
 ARM_TRAJECTORY = "wam_trajectory"
 ARM_CARTESIAN = "wam_cartesian"
 D7_M = 0.06
-#: Time scale s of the arm's limits while the base drives (velocity × s, acceleration × s², jerk ×
-#: s³). At s = 1 (the fixed-base WAM's limits) the arm's reaction on the base made the wheels slip:
-#: 0.17 rad of heading lost in one second of the Cartesian move (ground truth against odometry).
-ARM_TIME_SCALE = 0.5
-#: Computed-torque gains of the arm while the base drives: ω_n = 20 rad/s, critically damped.
-#: The base's accelerations are disturbances the arm's fixed-base model does not see, and the
-#: tracking error they leave is about disturbance / Kp: with the fixed-base defaults (25, 10) the
-#: arm lagged 0.063 rad, with these 0.006 rad (measured), at 22 N·m peak on joint 2 (limit 160.6).
-ARM_KP, ARM_KD = 400.0, 40.0
 #: Default base goal (x [m], y [m], θ [rad]).
 BASE_GOAL = (1.0, 1.0, math.pi / 2)
-
-
-def arm_parameters(time_scale: float = ARM_TIME_SCALE) -> dict[str, Any]:
-    """Parameters of the arm's ``joint_trajectory``/``cartesian_goal`` controllers while the base
-    drives: :data:`ARM_KP`, :data:`ARM_KD` and the WAM's limits time-scaled by ``time_scale``
-    (velocity × s, acceleration × s², jerk × s³: the same trajectory shapes, 1/s as long)."""
-    from mobman.control.joint_trajectory import (
-        WAM_ACCELERATION_LIMITS_RAD_S2,
-        WAM_JERK_LIMITS_RAD_S3,
-        WAM_VELOCITY_LIMITS_RAD_S,
-    )
-
-    sc = float(time_scale)
-    return {
-        "kp": ARM_KP, "kd": ARM_KD,
-        "max_velocity": tuple(float(v) * sc for v in WAM_VELOCITY_LIMITS_RAD_S),
-        "max_acceleration": tuple(float(v) * sc**2 for v in WAM_ACCELERATION_LIMITS_RAD_S2),
-        "max_jerk": tuple(float(v) * sc**3 for v in WAM_JERK_LIMITS_RAD_S3),
-    }
 
 
 def cartesian_goal(seed: int = 1234) -> tuple[np.ndarray, np.ndarray]:
