@@ -91,7 +91,7 @@ class RejectCounter:
 class Publisher(Generic[M]):
     """Publishes messages of one type on one key expression."""
 
-    def __init__(self, bus: "Bus", key_expr: str, message_type: type[M], express: bool) -> None:
+    def __init__(self, bus: "Bus", key_expr: str, message_type: type[M], express: bool, remote_only: bool = False) -> None:
         self.key_expr = key_expr
         self.message_type = message_type
         self._encoding = zenoh.Encoding(codec.encoding_for(message_type))
@@ -102,6 +102,10 @@ class Publisher(Generic[M]):
             # BLOCK, not DROP: a state or command dropped under load is a lost tick for the
             # recorder and a miss for the sim; on loopback the queue never stays full for long.
             congestion_control=zenoh.CongestionControl.BLOCK,
+            # remote_only: a component whose in-process peers get the message directly (colocated
+            # controller hosts hand their commands to the simulator's loop) publishes for the
+            # other processes only, so nothing in this session receives it twice
+            allowed_destination=zenoh.Locality.REMOTE if remote_only else zenoh.Locality.ANY,
         )
         self.sent = 0
 
@@ -580,9 +584,12 @@ class Bus:
         return "/".join((self.config.prefix, *parts))
 
     # -- pub/sub
-    def publisher(self, key_expr: str, message_type: type[M], *, express: bool = True) -> Publisher[M]:
-        """Declare a typed publisher (``express`` = no batching, for per-tick topics)."""
-        pub = Publisher(self, key_expr, message_type, express)
+    def publisher(
+        self, key_expr: str, message_type: type[M], *, express: bool = True, remote_only: bool = False
+    ) -> Publisher[M]:
+        """Declare a typed publisher (``express`` = no batching, for per-tick topics;
+        ``remote_only`` = not delivered to subscribers of this session)."""
+        pub = Publisher(self, key_expr, message_type, express, remote_only)
         self._closables.append(pub)
         return pub
 
