@@ -15,6 +15,15 @@
 # x-mobman (ignored by docker compose) tells `mobman up` the liveliness token each service
 # declares (<prefix>/alive/<alive>) and, for the router, what runs locally instead of zenohd.
 
+x-mobman:
+  # Placements: which services share a process (`mobman up --placement NAME`, `mobman scenario …
+  # --placement NAME`). `isolated` (every service its own process, as below) is what docker compose
+  # runs; `colocated` runs the controller hosts inside the simulator's process (`services.sim
+  # --colocate "<host command>"`), as gz_ros2_control runs the controller manager inside Gazebo.
+  placements:
+    colocated:
+      sim: [twil_ctrl, wam_ctrl]
+
 x-bus: &bus
   MOBMAN_BUS_MODE: peer
   MOBMAN_BUS_CONNECT: tcp/zenoh:7447

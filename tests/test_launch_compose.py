@@ -12,6 +12,7 @@ import importlib.util
 import json
 import os
 import re
+import shlex
 import signal
 import subprocess
 import sys
@@ -21,6 +22,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+from mobman.errors import ConfigError
 from mobman.runtime.stack import COMPOSE_FILE, interpolate, load_topology, marked_processes, rewrite_endpoints, stack_variables
 
 ROOT = COMPOSE_FILE.parent
@@ -114,17 +116,37 @@ def test_up_options_reach_the_commands(tmp_path: Path) -> None:
     assert topo.get("sim").environment["MOBMAN_BUS_PREFIX"] == "p1"
 
 
+def test_colocated_placement_hands_the_hosts_to_the_sim() -> None:
+    """Placement colocated: the hosts leave the service list, the sim runs their compose commands
+    (--colocate) and waits for their liveliness tokens; isolated leaves the file as it is."""
+    topo = load_topology(COMPOSE_FILE, stack_variables(prefix="p1"))
+    assert topo.placed("isolated").services == topo.services
+    placed = topo.placed("colocated")
+    names = [s.name for s in placed.services]
+    assert "twil_ctrl" not in names and "wam_ctrl" not in names and "sim" in names
+    sim = placed.get("sim")
+    specs = [sim.command[i + 1] for i, a in enumerate(sim.command) if a == "--colocate"]
+    assert [shlex.split(s)[0] for s in specs] == ["services.twil_ctrl", "services.wam_ctrl"]
+    assert shlex.split(specs[0])[1:] == list(topo.get("twil_ctrl").command[3:])
+    assert sim.also_alive == ("host/twil_ctrl", "host/wam_ctrl")
+    only_twil = topo.placed("colocated", without=("wam_ctrl",)).get("sim")
+    assert only_twil.command.count("--colocate") == 1
+    with pytest.raises(ConfigError):
+        topo.placed("scattered")
+
+
 # ---------------------------------------------------------------------- the compose commands, run locally
 
 
 @pytest.fixture(scope="module")
 def up(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
-    """``mobman up --record`` as a subprocess (every compose service of the default and record profiles)."""
+    """``mobman up --placement isolated --record`` as a subprocess (every compose service of the
+    default and record profiles, each its own process)."""
     d = tmp_path_factory.mktemp("up")
     state = d / "state.json"
     out = open(d / "up.out", "wb")
     proc = subprocess.Popen(
-        [sys.executable, "-m", "mobman.cli", "up", "--world", "twil_wam", "--prefix", f"uptest{os.getpid()}",
+        [sys.executable, "-m", "mobman.cli", "up", "--world", "twil_wam", "--placement", "isolated", "--prefix", f"uptest{os.getpid()}",
          "--record", str(d / "stack.mcap"), "--log-dir", str(d / "logs"), "--state-file", str(state)],
         cwd=ROOT, stdout=out, stderr=subprocess.STDOUT, env={**os.environ, "COLUMNS": "200"},
     )

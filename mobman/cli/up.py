@@ -36,14 +36,14 @@ def _table(rows: list[Any], prefix: str, endpoint: str) -> Any:
 def read_stack_config(path: Path) -> dict[str, Any]:
     """The ``[stack]`` table of a stack.toml (or the whole file if it has none).
 
-    Keys: compose, prefix, world, realtime, record, view, without, log_dir, controllers, wait_s
+    Keys: compose, prefix, world, realtime, record, view, without, log_dir, controllers, wait_s, placement
     and an ``[stack.env]`` table of extra interpolation variables.
     """
     from mobman.runtime.config import read_file
 
     data = read_file(path)
     data = data.get("stack", data)
-    allowed = {"compose", "prefix", "world", "realtime", "record", "view", "without", "log_dir", "controllers", "wait_s", "env"}
+    allowed = {"compose", "prefix", "world", "realtime", "record", "view", "without", "log_dir", "controllers", "wait_s", "env", "placement"}
     for key in data:
         if key not in allowed:
             raise ConfigError(f"stack.{key}", f"one of {', '.join(sorted(allowed))}", key, source=str(path))
@@ -63,6 +63,7 @@ def run_up(
     controllers: Path | None = None,
     wait_s: float = 60.0,
     env: dict[str, str] | None = None,
+    placement: str | None = None,
     state_file: Path | None = None,
     stop: threading.Event | None = None,
     echo: Any = None,
@@ -72,14 +73,14 @@ def run_up(
     from rich.console import Console
 
     from mobman.runtime.launch import free_port
-    from mobman.runtime.stack import COMPOSE_FILE, LocalStack, load_topology, stack_variables
+    from mobman.runtime.stack import COMPOSE_FILE, DEFAULT_PLACEMENT, LocalStack, load_topology, stack_variables
 
     console = Console(stderr=False)
     say = echo or console.print
     port = free_port()
     variables = stack_variables(prefix=prefix, world=world, realtime=realtime, record=record, controllers=controllers,
                                 router_port=port, extra=env)
-    topology = load_topology(compose or COMPOSE_FILE, variables)
+    topology = load_topology(compose or COMPOSE_FILE, variables).placed(placement or DEFAULT_PLACEMENT, without or ())
     profiles = [p for p, on in (("record", record is not None), ("view", view)) if on]
     log_dir = Path(log_dir or Path("out") / "logs" / f"up_{time.strftime('%Y%m%d_%H%M%S')}")
     stack = LocalStack(topology, prefix, log_dir, profiles=profiles, without=without or (), router_port=port, wait_s=wait_s)
@@ -92,7 +93,7 @@ def run_up(
             pass
     failed = False
     try:
-        say(f"starting {', '.join(s.name for s in stack.services())} (logs in {log_dir})")
+        say(f"starting {', '.join(s.name for s in stack.services())} (placement {topology.placement}; logs in {log_dir})")
         stack.start(on_live=lambda name: say(f"  {name} live"))
         say(_table(stack.status(), prefix, stack.router_endpoint))
         if state_file is not None:
@@ -133,6 +134,11 @@ def register(app: typer.Typer) -> None:
         prefix: Optional[str] = typer.Option(None, "--prefix", help="Key prefix of this stack (default mobman)."),
         compose: Optional[Path] = typer.Option(None, "--compose", help="Topology file (default the repository's docker-compose.yml)."),
         without: Optional[list[str]] = typer.Option(None, "--without", help="A service not to start (repeatable)."),
+        placement: Optional[str] = typer.Option(
+            None, "--placement",
+            help="Which services share a process (x-mobman.placements of the compose file): isolated, or colocated "
+            "(controller hosts inside the simulator; the default).",
+        ),
         log_dir: Optional[Path] = typer.Option(None, "--log-dir", help="Service logs (default out/logs/up_<time>)."),
         state_file: Optional[Path] = typer.Option(None, "--state-file", help="Write prefix, router endpoint and pids as JSON here once up."),
     ) -> None:
@@ -157,6 +163,7 @@ def register(app: typer.Typer) -> None:
             controllers=path(file_cfg.get("controllers")),
             wait_s=float(file_cfg.get("wait_s", 60.0)),
             env={str(k): str(v) for k, v in (file_cfg.get("env") or {}).items()},
+            placement=pick(placement, "placement", None),
             state_file=state_file,
         )
         raise typer.Exit(code)

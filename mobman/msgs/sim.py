@@ -138,6 +138,13 @@ class SimStats(Message, frozen=True):
         watchdog_trips: Times an owner's watchdog tripped.
         tripped: Controllers whose watchdog is tripped now.
         republished: JointStates sent again while waiting in lockstep.
+        fresh_by_controller: Owner-ticks given the owner's command of that tick.
+        stale_by_controller: Owner-ticks given the owner's newest earlier command (realtime,
+            at most ``max_command_age_ticks`` old: the stale-command policy).
+        safe_by_controller: Owner-ticks given the safe command (no command young enough, or
+            the watchdog tripped).
+        host_faults: Exceptions raised by colocated controller hosts while stepping (the
+            owner then misses the tick; the simulator goes on).
     """
 
     world: Name
@@ -157,6 +164,10 @@ class SimStats(Message, frozen=True):
     watchdog_trips: Count = 0
     tripped: tuple[Name, ...] = ()
     republished: Count = 0
+    fresh_by_controller: dict[Name, Count] = {}
+    stale_by_controller: dict[Name, Count] = {}
+    safe_by_controller: dict[Name, Count] = {}
+    host_faults: Count = 0
 
 
 __all__ = [

@@ -270,7 +270,14 @@ class ControllerHost:
         controllers: Parsed controllers configuration (default: read ``config.controllers_file``).
     """
 
-    def __init__(self, config: HostConfig, bus: Bus, controllers: ControllersConfig | None = None) -> None:
+    def __init__(
+        self,
+        config: HostConfig,
+        bus: Bus,
+        controllers: ControllersConfig | None = None,
+        *,
+        command_sink: Callable[[JointEffortCommand], None] | None = None,
+    ) -> None:
         for plugin in config.plugins:
             import_plugin(plugin)
         self.config = config
@@ -288,7 +295,16 @@ class ControllerHost:
         self._control: queue.SimpleQueue[tuple[str, Message, Future[Message] | None]] = queue.SimpleQueue()
         self._waiting: list[tuple[str, Message, Future[Message] | None, float]] = []
         self._event_seq = 0
-        self._states = bus.subscriber(self.keys.joint_states(self.robot), JointState, mode="latest")
+        #: Colocated (placement ``colocated``): the simulator's loop calls :meth:`step` with each
+        #: state and takes every command through this sink, in its own thread; the commands still go
+        #: out on their keys, for the other processes only (observers), batched.
+        self.command_sink = command_sink
+        #: Called after a query is queued (colocated: wakes the simulator's loop while it is paused).
+        self.on_request: Callable[[], None] | None = None
+        self._states: Subscriber[JointState] | None = (
+            None if command_sink is not None
+            else bus.subscriber(self.keys.joint_states(self.robot), JointState, mode="latest")
+        )
         self._activity = bus.publisher(self.keys.activity(self.name), ActivityEvent, express=False)
         want_odometry = config.odometry if config.odometry is not None else self.robot == "twil"
         self.odometry: Odometry | None = None
@@ -335,6 +351,8 @@ class ControllerHost:
         def handle(request: Message) -> Message:
             future: Future[Message] = Future()
             self._control.put((verb, request, future))
+            if self.on_request is not None:
+                self.on_request()
             try:
                 return future.result(timeout=self.config.query_wait_s)
             except FutureTimeout:
@@ -510,7 +528,10 @@ class ControllerHost:
             entry.fallback_controllers if entry is not None else (), self.config.timing_window,
         )
         slot.divisor = self._divisor(rate, name)
-        slot.cmd_pub = self.bus.publisher(self.keys.effort_command(self.robot, name), JointEffortCommand)
+        colocated = self.command_sink is not None
+        slot.cmd_pub = self.bus.publisher(
+            self.keys.effort_command(self.robot, name), JointEffortCommand, express=not colocated, remote_only=colocated
+        )
         slot.status_pub = self.bus.publisher(self.keys.status(self.robot, name), ControllerStatus, express=False)
         ref_type = controller.reference_type
         if isinstance(ref_type, type) and issubclass(ref_type, Message):
@@ -738,9 +759,10 @@ class ControllerHost:
             if changed or slot.updates % self.config.status_every_ticks == 1 or self.config.status_every_ticks == 1:
                 self._publish_status(slot, view, ok, error, status)
         assert slot.cmd_pub is not None
-        slot.cmd_pub.put(
-            JointEffortCommand(controller=slot.name, tick=tick, names=c.joints, effort=slot.last_efforts, stamp_ns=view.stamp_ns)
-        )
+        command = JointEffortCommand(controller=slot.name, tick=tick, names=c.joints, effort=slot.last_efforts, stamp_ns=view.stamp_ns)
+        if self.command_sink is not None:
+            self.command_sink(command)
+        slot.cmd_pub.put(command)
         slot.ticks += 1
         slot.last_tick = tick
 
@@ -781,8 +803,17 @@ class ControllerHost:
         self._odometry_step(view)
         self._answered_tick = msg.tick
 
+    def idle(self) -> None:
+        """Between ticks (colocated, the simulator paused): apply the requests waiting."""
+        self._handle_control()
+
     def run(self, stop: threading.Event | None = None) -> None:
-        """Run until ``stop`` is set."""
+        """Run until ``stop`` is set (isolated placement; colocated, the simulator calls :meth:`step`)."""
+        if self._states is None:
+            raise ControllerError(
+                f"host {self.name} is colocated: the simulator's loop steps it",
+                hint="call step() with each JointState instead of run()",
+            )
         stop = stop or threading.Event()
         log.info(
             "host %s for robot %s on prefix %s: %s", self.name, self.robot, self.bus.prefix,
@@ -845,14 +876,10 @@ def host_cli(default_host: str, default_robot: str) -> Any:
         """Run a controller host: lifecycle queries, one command per active controller per tick."""
         setup_logging(host_name, log_level)
         try:
-            cfg = HostConfig(
-                host_name=host_name, robot=robot, controllers_file=config,
-                activate=tuple(activate) if activate else None, preload=preload,
-                status_every_ticks=status_every, odometry=odometry, plugins=tuple(plugin or ()),
+            cfg, controllers = _host_config(
+                config=config, activate=activate, host_name=host_name, robot=robot, preload=preload,
+                status_every=status_every, odometry=odometry, plugin=plugin,
             )
-            for spec in cfg.plugins:  # before the config is validated: it may name plugin types
-                import_plugin(spec)
-            controllers = load_controllers_config(cfg.controllers_file)
             bus_cfg = bus_options.config()
         except MobmanError as exc:
             typer.echo(f"error: {exc}", err=True)
@@ -874,4 +901,54 @@ def host_cli(default_host: str, default_robot: str) -> Any:
     return app
 
 
-__all__ = ["HostConfig", "ControllerHost", "Refused", "VERBS", "host_cli", "import_plugin"]
+def _host_config(
+    *, config: Path, activate: Sequence[str] | None, host_name: str, robot: str, preload: bool,
+    status_every: int, odometry: bool | None, plugin: Sequence[str] | None, **_: Any,
+) -> tuple[HostConfig, ControllersConfig]:
+    """A host's configuration from its command-line values (plugins imported first: the
+    controllers file may name their types).
+
+    Raises:
+        MobmanError: A bad value, plugin or controllers file.
+    """
+    cfg = HostConfig(
+        host_name=host_name, robot=robot, controllers_file=Path(config),
+        activate=tuple(activate) if activate else None, preload=preload,
+        status_every_ticks=status_every, odometry=odometry, plugins=tuple(plugin or ()),
+    )
+    for spec in cfg.plugins:
+        import_plugin(spec)
+    return cfg, load_controllers_config(cfg.controllers_file)
+
+
+def parse_host_command(argv: Sequence[str]) -> tuple[HostConfig, ControllersConfig]:
+    """A controller host's configuration from its service command, to run it in another
+    component's process (placement ``colocated``): ``services.twil_ctrl --config FILE --activate
+    NAME …`` takes the same options as ``python -m services.twil_ctrl``. Bus options, if any, are
+    ignored: a colocated host shares its process's session.
+
+    Raises:
+        ConfigError: Not a host service, or options it does not take.
+        MobmanError: See :func:`_host_config`.
+    """
+    import typer
+
+    if not argv:
+        raise ConfigError("colocate", "a host service command: services.twil_ctrl [OPTIONS]", "(empty)")
+    module_name = argv[0]
+    try:
+        module = importlib.import_module(module_name if module_name.endswith(".service") else module_name + ".service")
+        app = module.cli_app
+    except (ImportError, AttributeError):
+        raise ConfigError("colocate", "a host service module (services.twil_ctrl, services.wam_ctrl)", module_name) from None
+    command = typer.main.get_command(app)
+    try:
+        ctx = command.make_context(module_name, list(argv[1:]))
+    except Exception as exc:  # typer's (vendored click) usage errors
+        raise ConfigError("colocate", f"options of {module_name}", f"{' '.join(argv[1:])}: {getattr(exc, 'format_message', exc.__str__)()}") from None
+    return _host_config(**ctx.params)
+
+
+__all__ = [
+    "HostConfig", "ControllerHost", "Refused", "VERBS", "host_cli", "import_plugin", "parse_host_command",
+]

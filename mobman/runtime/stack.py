@@ -27,7 +27,8 @@ import signal
 import sys
 import time
 import uuid
-from dataclasses import dataclass, field
+import shlex
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
@@ -39,6 +40,10 @@ from mobman.runtime.launch import ProcessGroup, ServiceProcess, free_port
 ROOT = Path(__file__).resolve().parents[2]
 #: The compose file shipped with the repository.
 COMPOSE_FILE = ROOT / "docker-compose.yml"
+#: Placement of ``mobman up`` and of the main job: the controller hosts in the simulator's process.
+#: Measured (README, benchmarks): twil_wam lockstep with every service runs several times faster
+#: than ``isolated`` and realtime 1 kHz keeps its deadlines; compose keeps ``isolated``.
+DEFAULT_PLACEMENT = "colocated"
 #: Environment variable set in every process ``mobman up`` starts (finds them all again).
 MARKER_ENV = "MOBMAN_UP_ID"
 
@@ -84,6 +89,7 @@ class ServiceSpec:
         role: ``router`` for the Zenoh router, else ``service``.
         local_command: What runs locally instead of the container (router), else None.
         image: Its image.
+        also_alive: Liveliness keys of the services colocated in its process (placement).
     """
 
     name: str
@@ -94,6 +100,7 @@ class ServiceSpec:
     role: str = "service"
     local_command: tuple[str, ...] | None = None
     image: str = ""
+    also_alive: tuple[str, ...] = ()
 
     def enabled(self, profiles: Sequence[str]) -> bool:
         """Whether it runs with these profiles enabled."""
@@ -102,10 +109,55 @@ class ServiceSpec:
 
 @dataclass(frozen=True)
 class Topology:
-    """Every service of a compose file, in file order."""
+    """Every service of a compose file, in file order, and its placements.
+
+    Attributes:
+        services: The services.
+        path: The compose file.
+        placements: ``x-mobman.placements``: placement name → {host service: guest services run
+            inside the host's process}. ``isolated`` (every service its own process) always exists.
+        placement: The placement applied (:meth:`placed`).
+    """
 
     services: tuple[ServiceSpec, ...]
     path: Path
+    placements: Mapping[str, Mapping[str, tuple[str, ...]]] = field(default_factory=lambda: {"isolated": {}})
+    placement: str = "isolated"
+
+    def placed(self, placement: str, without: Sequence[str] = ()) -> "Topology":
+        """The topology with ``placement`` applied: each guest service leaves the list and its
+        command is handed to its host service as ``--colocate "<command>"`` (its liveliness
+        token is then declared by the host's process).
+
+        Raises:
+            ConfigError: An unknown placement, or one naming unknown services.
+        """
+        if placement not in self.placements:
+            raise ConfigError("--placement", "one of " + ", ".join(self.placements), placement, source=str(self.path))
+        groups = self.placements[placement]
+        by_name = {s.name: s for s in self.services}
+        guests = {g for members in groups.values() for g in members}
+        out = []
+        for spec in self.services:
+            if spec.name in guests:
+                continue
+            members = groups.get(spec.name, ())
+            if members:
+                extra: list[str] = []
+                alive: list[str] = []
+                for g in members:
+                    if g in without:
+                        continue
+                    guest = by_name[g]
+                    command = list(guest.command)
+                    if command[:2] == ["python", "-m"]:
+                        command = command[2:]
+                    extra += ["--colocate", shlex.join(command)]
+                    if guest.alive is not None:
+                        alive.append(guest.alive)
+                spec = replace(spec, command=spec.command + tuple(extra), also_alive=spec.also_alive + tuple(alive))
+            out.append(spec)
+        return replace(self, services=tuple(out), placement=placement)
 
     @property
     def router(self) -> ServiceSpec:
@@ -170,7 +222,21 @@ def load_topology(path: Path = COMPOSE_FILE, variables: Mapping[str, str] | None
                 image=str(entry.get("image", "")),
             )
         )
-    return Topology(tuple(services), path)
+    names = {s.name for s in services}
+    placements: dict[str, dict[str, tuple[str, ...]]] = {"isolated": {}}
+    ext = raw.get("x-mobman") or {}
+    for pname, groups in ((ext.get("placements") or {}) if isinstance(ext, dict) else {}).items():
+        if not isinstance(groups, dict):
+            raise ConfigError(f"x-mobman.placements.{pname}", "a mapping host service -> [guest services]", groups, source=str(path))
+        parsed: dict[str, tuple[str, ...]] = {}
+        for host, members in groups.items():
+            members = tuple(str(m) for m in (members or ()))
+            for n in (host, *members):
+                if n not in names:
+                    raise ConfigError(f"x-mobman.placements.{pname}", "services of this file", n, source=str(path))
+            parsed[str(host)] = members
+        placements[str(pname)] = parsed
+    return Topology(tuple(services), path, placements)
 
 
 def stack_variables(
@@ -343,8 +409,9 @@ class LocalStack:
                 self._check_start(spec, proc, deadline)
                 time.sleep(0.05)
         else:
-            while not self._watcher.wait_for(key, True, 0.2):
-                self._check_start(spec, proc, deadline)
+            for k in (key, *(f"{self.prefix}/alive/{a}" for a in spec.also_alive)):
+                while not self._watcher.wait_for(k, True, 0.2):
+                    self._check_start(spec, proc, deadline)
         self.live_at[spec.name] = time.monotonic()
 
     def _check_start(self, spec: ServiceSpec, proc: ServiceProcess, deadline: float) -> None:
@@ -435,6 +502,6 @@ def marked_processes(up_id: str) -> list[int]:
 
 
 __all__ = [
-    "COMPOSE_FILE", "MARKER_ENV", "ServiceSpec", "Topology", "LocalStack", "ServiceStatus", "load_topology",
+    "COMPOSE_FILE", "MARKER_ENV", "DEFAULT_PLACEMENT", "ServiceSpec", "Topology", "LocalStack", "ServiceStatus", "load_topology",
     "stack_variables", "interpolate", "local_argv", "rewrite_endpoints", "marked_processes",
 ]

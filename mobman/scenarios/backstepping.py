@@ -46,14 +46,17 @@ def run(
     chunk_ticks: int = 500,
     parameters: dict[str, Any] | None = None,
     log_dir: Path | None = None,
+    placement: str = "isolated",
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     """Drive from (0, 0, 0) to ``goal`` = (x [m], y [m], θ [rad]); returns (summary, data).
 
-    ``parameters`` are set on the controller (``set_parameters``) before the goal is sent.
+    ``parameters`` are set on the controller (``set_parameters``) before the goal is sent;
+    ``placement`` says where the controller host runs (:class:`Stack`).
     """
     gx, gy, gth = (float(v) for v in goal)
     stack = Stack(
-        "twil", [twil_host(CONTROLLER, args=("--status-every", "1"))], claims_for(CONTROLLER, TWIL_WHEELS), log_dir=log_dir
+        "twil", [twil_host(CONTROLLER, args=("--status-every", "1"))], claims_for(CONTROLLER, TWIL_WHEELS), log_dir=log_dir,
+        placement=placement,
     )
     reached_at: float | None = None
     with stack as s:

@@ -11,6 +11,7 @@ the slowest participant) and returns when they ran.
 from __future__ import annotations
 
 import logging
+import shlex
 import tempfile
 import time
 from dataclasses import dataclass, field
@@ -30,6 +31,9 @@ from mobman.msgs import (
     StepRequest,
 )
 from mobman.runtime.launch import ProcessGroup, ServiceProcess, bus_args, free_port
+
+#: Where controller hosts run: their own processes, or inside the simulator's.
+PLACEMENTS = ("isolated", "colocated")
 
 M = TypeVar("M", bound=Message)
 R = TypeVar("R", bound=Message)
@@ -104,6 +108,8 @@ class Stack:
         log_dir: Where the processes' logs go (default: a temporary directory).
         sim_args: Extra simulator arguments (``--set key=value`` …).
         wait_s: How long to wait for each process to come up [s].
+        placement: ``isolated`` (each host its own process) or ``colocated`` (the hosts run in
+            the simulator's process, ``mobman sim --colocate``); nothing else changes.
     """
 
     world: str
@@ -112,11 +118,14 @@ class Stack:
     log_dir: Path | None = None
     sim_args: Sequence[str] = ()
     wait_s: float = 30.0
+    placement: str = "isolated"
     group: ProcessGroup = field(init=False)
     prefix: str = field(init=False)
     processes: dict[str, ServiceProcess] = field(init=False, default_factory=dict)
 
     def __post_init__(self) -> None:
+        if self.placement not in PLACEMENTS:
+            raise ValueError(f"placement {self.placement!r}: use one of {', '.join(PLACEMENTS)}")
         if self.log_dir is None:
             self.log_dir = Path(tempfile.mkdtemp(prefix="mobman_stack_"))
         self.group = ProcessGroup(self.log_dir)
@@ -152,6 +161,10 @@ class Stack:
         claim_args: list[str] = []
         for interface, owner in self.claims.items():
             claim_args += ["--claim", f"{interface}={owner}"]
+        colocated = self.placement == "colocated"
+        if colocated:
+            for spec in self.hosts:
+                claim_args += ["--colocate", shlex.join([spec.module, *spec.argv()])]
         self.processes["sim"] = self.group.start_module(
             "sim", "services.sim",
             ["--world", self.world, "--mode", "lockstep", "--start-paused", *claim_args, *self.sim_args, *bus_args(sim_bus)],
@@ -159,12 +172,15 @@ class Stack:
         self._bus = Bus(self.peer_config())
         watcher = self._bus.liveliness_watcher(self.keys.alive("**"))
         self._wait_alive(watcher, "sim", self.keys.alive("sim"))
+        if not colocated:
+            for spec in self.hosts:
+                self.processes[spec.host_name] = self.group.start_module(
+                    spec.host_name, spec.module, [*spec.argv(), *bus_args(self.peer_config())]
+                )
         for spec in self.hosts:
-            self.processes[spec.host_name] = self.group.start_module(
-                spec.host_name, spec.module, [*spec.argv(), *bus_args(self.peer_config())]
+            self._wait_alive(
+                watcher, spec.host_name if not colocated else "sim", self.keys.alive(f"host/{spec.host_name}")
             )
-        for spec in self.hosts:
-            self._wait_alive(watcher, spec.host_name, self.keys.alive(f"host/{spec.host_name}"))
         time.sleep(0.3)  # let every subscription propagate to every peer
 
     def _wait_alive(self, watcher: Any, name: str, key: str) -> None:

@@ -160,6 +160,13 @@ class CommandMixer:
         self.late = 0
         self._slot_owner: list[str | None] = [None] * len(self.joints)
         self._version = -1
+        #: Per controller, its newest command: (tick, names, efforts), on time or late.
+        self.newest: dict[str, tuple[int, tuple[str, ...], tuple[float, ...]]] = {}
+        #: Per controller, the owner-ticks it was given its fresh command, its held (stale) one,
+        #: or the safe command (see :meth:`hold`).
+        self.fresh_by_controller: dict[str, int] = {}
+        self.stale_by_controller: dict[str, int] = {}
+        self.safe_by_controller: dict[str, int] = {}
 
     def _refresh(self) -> None:
         claims = self.table.claims
@@ -187,7 +194,17 @@ class CommandMixer:
         """
         if tick != self.tick:
             self.late += 1
+            held = self.newest.get(controller)
+            if tick < self.tick and (held is None or tick > held[0]):
+                self.newest[controller] = (tick, tuple(names), tuple(efforts))
             return False
+        names, efforts = tuple(names), tuple(efforts)
+        self.newest[controller] = (tick, names, efforts)
+        self._apply(controller, names, efforts)
+        self.answered.add(controller)
+        return True
+
+    def _apply(self, controller: str, names: Iterable[str], efforts: Iterable[float], count: bool = True) -> None:
         slot_of = self.slot_of
         slot_owner = self._slot_owner
         limits = self.limits
@@ -195,15 +212,47 @@ class CommandMixer:
         for name, value in zip(names, efforts):
             slot = slot_of.get(name)
             if slot is None or slot_owner[slot] != controller:
-                self.rejected += 1
+                self.rejected += count
                 continue
             limit = limits[slot]
             if limit > 0.0:
                 value = limit if value > limit else (-limit if value < -limit else value)
             effort[slot] = value
             self.applied_by[slot] = controller
-        self.answered.add(controller)
-        return True
+
+    def hold(self, owners: Iterable[str], max_age_ticks: int, exclude: Iterable[str] = ()) -> list[str]:
+        """End of the collection of the current tick: the stale-command policy.
+
+        An owner that answered the tick is counted fresh. One that did not gets its newest
+        command (late, or of an earlier tick) again if that command is at most ``max_age_ticks``
+        ticks old, as a real drive holds its last setpoint for a bounded time (counted stale);
+        otherwise, or if it is in ``exclude`` (tripped), its joints keep the safe command
+        (counted safe). ``max_age_ticks = 0`` never holds.
+
+        Returns:
+            The owners given their held command.
+        """
+        held: list[str] = []
+        excluded = set(exclude)
+        for owner in owners:
+            if owner in self.answered:
+                self.fresh_by_controller[owner] = self.fresh_by_controller.get(owner, 0) + 1
+                continue
+            newest = self.newest.get(owner)
+            if (
+                max_age_ticks > 0 and owner not in excluded and newest is not None
+                and 0 < self.tick - newest[0] <= max_age_ticks
+            ):
+                self._apply(owner, newest[1], newest[2], count=False)
+                self.stale_by_controller[owner] = self.stale_by_controller.get(owner, 0) + 1
+                held.append(owner)
+            else:
+                self.safe_by_controller[owner] = self.safe_by_controller.get(owner, 0) + 1
+        return held
+
+    def forget_commands(self) -> None:
+        """Drop every controller's newest command (a reset: the tick goes back)."""
+        self.newest.clear()
 
     @property
     def slot_owners(self) -> list[str | None]:

@@ -90,6 +90,10 @@ class SimConfig:
         republish_s: Lockstep: while waiting, send the tick's JointState again every this many
             seconds (a controller that subscribed late still gets it; 0 = never).
         watchdog_ticks: Consecutive missed control ticks after which an owner's watchdog trips.
+        max_command_age_ticks: Realtime: an owner whose command for tick k is late gets its
+            newest command again if that is at most this many ticks old (a drive holding its
+            last setpoint), then the safe command; below ``watchdog_ticks``; 0 = never hold.
+            Lockstep never holds (it waits for the fresh command).
         gui: Open the PyBullet GUI.
         start_paused: Start paused at tick 0 (resume, or step, through the control queries).
         max_ticks: Stop after this many control ticks (0 = run until stopped).
@@ -113,6 +117,7 @@ class SimConfig:
     lockstep_deadline_s: float = 0.5
     republish_s: float = 0.05
     watchdog_ticks: int = 10
+    max_command_age_ticks: int = 3
     gui: bool = False
     start_paused: bool = False
     max_ticks: int = 0
@@ -136,6 +141,11 @@ class SimConfig:
             raise ConfigError("republish_s", "a number of seconds >= 0", self.republish_s)
         if self.watchdog_ticks < 1:
             raise ConfigError("watchdog_ticks", "an integer >= 1", self.watchdog_ticks)
+        if not 0 <= self.max_command_age_ticks < self.watchdog_ticks:
+            raise ConfigError(
+                "max_command_age_ticks", f"an integer in [0, watchdog_ticks = {self.watchdog_ticks})",
+                self.max_command_age_ticks,
+            )
         if self.max_ticks < 0:
             raise ConfigError("max_ticks", "an integer >= 0", self.max_ticks)
         if self.publish_every_ticks < 1:

@@ -13,7 +13,20 @@ One tick k (DESIGN.md, "The data path: one tick"):
 4. Unowned interfaces and owners that missed get the safe command (zero effort); the watchdog
    counts the misses, trips an owner after ``watchdog_ticks`` in a row (ActivityEvent on
    ``<prefix>/activity/sim``) and recovers it when its commands return (another event).
+   Realtime: an owner that did not answer gets its newest command again if it is at most
+   ``max_command_age_ticks`` old (the stale-command policy; counted fresh / stale / safe per
+   owner in ``sim/stats`` and in the SimStats published on ``<prefix>/sim/statistics``).
 5. Step physics ``control_period_ticks`` times with the efforts, k ← k+1.
+
+Placement ``colocated`` (``--colocate "services.twil_ctrl --config …"``, repeatable): the
+controller hosts run in this process, as gz_ros2_control runs the controller manager inside
+Gazebo. At step 2 the loop hands each host its robot's JointState and takes the commands it
+returns directly (no wake-up of another process or thread); the hosts still declare their
+queries, liveliness tokens, statuses, events and references on the bus, and their commands still
+go out on their keys (to the other processes only), so the supervisor, the claim table, the
+watchdog and every observer see exactly what they see with ``isolated`` hosts. A host or a
+controller that raises is counted (``host_faults``) and its owner misses the tick: the safe
+command and the watchdog, as when a process dies.
 
 Control queries (``<prefix>/sim/<verb>``) are answered by worker threads that hand the request
 to the tick loop and wait for its answer, so every change happens at a tick boundary, in the
@@ -24,11 +37,12 @@ from __future__ import annotations
 
 import logging
 import queue
+import shlex
 import threading
 import time
 from concurrent.futures import Future
 from pathlib import Path
-from typing import Any, Callable, Optional
+from typing import Any, Callable, Optional, Sequence
 
 import typer
 
@@ -59,6 +73,8 @@ from mobman.runtime.service import (
     stop_event_on_signals,
     with_bus_options,
 )
+from mobman.control.config import ControllersConfig
+from mobman.runtime.host import ControllerHost, HostConfig, parse_host_command
 from services.sim.apply_log import ApplyLog
 from services.sim.claims import ClaimTable, CommandMixer, PendingClaims, effort_interface
 from services.sim.config import SimConfig, load_sim_config
@@ -69,6 +85,8 @@ log = logging.getLogger("mobman.sim")
 
 #: How long a control query waits for the tick loop [s] (set_claims at a far tick, long steps).
 QUERY_WAIT_S = 60.0
+#: SimStats on ``<prefix>/sim/statistics`` every this many ticks (and once at the end).
+STATISTICS_EVERY_TICKS = 1000
 #: Control verbs and their request types.
 VERBS: dict[str, type[Message]] = {
     "pause": Empty,
@@ -92,7 +110,13 @@ class SimService:
         apply_log: Write the per-tick applied-owner log here (:mod:`services.sim.apply_log`).
     """
 
-    def __init__(self, config: SimConfig, bus: Bus, apply_log: str | Path | None = None) -> None:
+    def __init__(
+        self,
+        config: SimConfig,
+        bus: Bus,
+        apply_log: str | Path | None = None,
+        hosts: Sequence[tuple[HostConfig, ControllersConfig]] = (),
+    ) -> None:
         self.config = config
         self.bus = bus
         self.keys = Keys(bus.prefix)
@@ -148,9 +172,30 @@ class SimService:
             q = bus.queryable(self.keys.sim(verb), request_type)
             q.serve(self._handler(verb), name=f"sim:{verb}")
             self._queryables.append(q)
-        self._token = bus.liveliness_token(self.keys.alive("sim"))
+        self._stats_pub = bus.publisher(self.keys.sim("statistics"), SimStats, express=False)
         self._last_states: list[tuple[Any, JointState]] = []
         self._apply_log = ApplyLog(apply_log, self.interfaces) if apply_log else None
+        self.host_faults = 0
+        self._hold_age = config.max_command_age_ticks if config.mode == "realtime" else 0
+        #: Colocated controller hosts, with the index of their robot in ``self._robots``.
+        self.hosts: list[tuple[ControllerHost, int]] = []
+        robot_index = {name: i for i, (name, *_rest) in enumerate(self._robots)}
+        try:
+            for host_config, controllers in hosts:
+                if host_config.robot not in robot_index:
+                    raise ControllerError(
+                        f"colocated host {host_config.host_name} serves robot {host_config.robot!r}, "
+                        f"which world {config.world!r} does not have",
+                        hint="robots of this world: " + ", ".join(robot_index),
+                    )
+                host = ControllerHost(host_config, bus, controllers, command_sink=self._offer_local)
+                host.on_request = self._wake
+                self.hosts.append((host, robot_index[host_config.robot]))
+        except BaseException:
+            for host, _ in self.hosts:
+                host.close()
+            raise
+        self._token = bus.liveliness_token(self.keys.alive("sim"))
 
     # ------------------------------------------------------------------ queries (worker threads)
     def _handler(self, verb: str) -> Callable[[Message], Message]:
@@ -167,6 +212,10 @@ class SimService:
             ok=ok, message=message, tick=self.tick, stamp_ns=self.tick * self.period_ns, paused=self.paused
         )
 
+    def _wake(self) -> None:
+        """A colocated host has a query waiting: wake the paused loop (it idles the hosts)."""
+        self._control.put(("_wake", Empty(), Future()))
+
     def _handle_control(self, block_s: float) -> None:
         while True:
             try:
@@ -174,6 +223,8 @@ class SimService:
             except queue.Empty:
                 return
             block_s = 0.0
+            if verb == "_wake":
+                continue
             try:
                 reply = self._do(verb, request, future)
             except MobmanError as exc:
@@ -210,6 +261,7 @@ class SimService:
             self.tick = 0
             self.watchdog = Watchdog(self.config.watchdog_ticks)
             self.mixer.tick = -1
+            self.mixer.forget_commands()
             return self._reply(True, "reset to the initial state at tick 0")
         if verb == "set_initial_state":
             assert isinstance(request, SetInitialStateRequest)
@@ -273,6 +325,10 @@ class SimService:
             watchdog_trips=self.watchdog.trips,
             tripped=tuple(sorted(self.watchdog.tripped)),
             republished=self.republished,
+            fresh_by_controller=dict(self.mixer.fresh_by_controller),
+            stale_by_controller=dict(self.mixer.stale_by_controller),
+            safe_by_controller=dict(self.mixer.safe_by_controller),
+            host_faults=self.host_faults,
         )
 
     # ------------------------------------------------------------------ events and outputs
@@ -356,6 +412,35 @@ class SimService:
                 names = tuple(table.get(n, "") for n in names)
         self.mixer.offer(msg.controller, msg.tick, names, msg.effort)
 
+    def _offer_local(self, msg: JointEffortCommand) -> None:
+        """A command from a colocated host (the loop's thread, inside :meth:`_step_hosts`)."""
+        if self.watchdog.heard(msg.controller):
+            self._event(
+                "watchdog", f"controller {msg.controller} answers again: its commands are applied",
+                controller=msg.controller, state="recovered",
+            )
+        self.mixer.offer(msg.controller, msg.tick, msg.names, msg.effort)
+
+    def _step_hosts(self) -> None:
+        """Hand each colocated host its robot's JointState of this tick (it answers through
+        :meth:`_offer_local`). A host that raises misses the tick; the loop goes on."""
+        states = self._last_states
+        for host, index in self.hosts:
+            try:
+                host.step(states[index][1])
+            except Exception:  # noqa: BLE001 - a colocated component must not take the simulator down
+                self.host_faults += 1
+                if self.host_faults <= 10 or self.host_faults % 1000 == 0:
+                    log.exception("colocated host %s failed at tick %d (fault %d)", host.name, self.tick, self.host_faults)
+
+    def _idle_hosts(self) -> None:
+        for host, _ in self.hosts:
+            try:
+                host.idle()
+            except Exception:  # noqa: BLE001
+                self.host_faults += 1
+                log.exception("colocated host %s failed while idle", host.name)
+
     def _collect(self, owners: frozenset[str]) -> None:
         """Take commands until every awaited owner answered tick k or the deadline passed."""
         lockstep = self.config.mode == "lockstep"
@@ -396,10 +481,15 @@ class SimService:
         stamp_ns = tick * self.period_ns
         self.mixer.begin(tick)
         self._publish_states(tick, stamp_ns)
+        if self.hosts:
+            self._step_hosts()
         if tick % self.config.publish_every_ticks == 0:
             self._publish_truth(tick, stamp_ns)
         owners = self.table.owners()
         self._collect(owners)
+        self.mixer.hold(owners, self._hold_age, self.watchdog.tripped)
+        if tick % STATISTICS_EVERY_TICKS == 0 and tick > 0:
+            self._stats_pub.put(self.stats())
         if self._apply_log is not None:
             self._apply_log.write(tick, self.mixer.slot_owners, self.mixer.applied_by)
         newly, recovered = self.watchdog.end_tick(owners, self.mixer.answered)
@@ -440,6 +530,8 @@ class SimService:
                 if self._apply_log is not None:
                     self._apply_log.flush()
                 self._handle_control(0.05)
+                if self.hosts:
+                    self._idle_hosts()
                 if not self.paused:
                     self.rtf.start()
                 continue
@@ -468,10 +560,14 @@ class SimService:
             f.set_result(self._reply(False, "simulator stopped"))
         for _, f in self._claim_waiters:
             f.set_result(ClaimsReply(claims=dict(self.table.claims), effective_tick=-1))
-        log.info("sim stopped: %s", self.stats())
+        final = self.stats()
+        self._stats_pub.put(final)
+        log.info("sim stopped: %s", final)
 
     def close(self) -> None:
-        """Stop the query workers and disconnect the physics client."""
+        """Stop the query workers and the colocated hosts, and disconnect the physics client."""
+        for host, _ in self.hosts:
+            host.close()
         for q in self._queryables:
             q.close()
         if self._apply_log is not None:
@@ -494,6 +590,11 @@ def run(
     start_paused: Optional[bool] = typer.Option(None, "--start-paused/--no-start-paused", help="Start paused."),
     set_: Optional[list[str]] = typer.Option(None, "--set", help="Override any config key: KEY=VALUE (repeatable)."),
     apply_log: Optional[Path] = typer.Option(None, "--apply-log", help="Write a per-tick JSON-lines log of the applied owners."),
+    colocate: Optional[list[str]] = typer.Option(
+        None, "--colocate",
+        help="Run a controller host in this process (placement colocated): its service command, e.g. "
+        "'services.twil_ctrl --config config/controllers.yaml' (repeatable).",
+    ),
     *, bus_options: BusOptions,
     log_level: str = typer.Option("INFO", "--log-level", help="Logging level."),
 ) -> None:
@@ -506,13 +607,14 @@ def run(
     try:
         cfg = load_sim_config(config, overrides)
         bus_cfg = bus_options.config(base=cfg.bus)
+        hosts = [parse_host_command(shlex.split(spec)) for spec in (colocate or [])]
     except MobmanError as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
     stop = stop_event_on_signals()
     with Bus(bus_cfg) as bus:
         try:
-            service = SimService(cfg, bus, apply_log=apply_log)
+            service = SimService(cfg, bus, apply_log=apply_log, hosts=hosts)
         except MobmanError as exc:
             typer.echo(f"error: {exc}", err=True)
             raise typer.Exit(2) from None
