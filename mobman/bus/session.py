@@ -9,14 +9,15 @@ reply. Nothing raised by a payload ever reaches a service loop.
 from __future__ import annotations
 
 import heapq
+import itertools
 import logging
 import queue
 import threading
 import time
 from collections import Counter
-from dataclasses import dataclass
 from typing import Any, Callable, Generic, Iterator, Literal, TypeVar
 
+import msgspec
 import zenoh
 
 from mobman.bus.config import BusConfig
@@ -34,16 +35,31 @@ MAX_PAYLOAD_BYTES = 4 * 1024 * 1024
 
 _ERROR_ENCODING = codec.encoding_for(Error)
 
+_zenoh_encodings: dict[str, zenoh.Encoding] = {}
 
-@dataclass(frozen=True)
-class Received(Generic[M]):
-    """A decoded sample with where and when it arrived.
+
+def zenoh_encoding(encoding: str) -> zenoh.Encoding:
+    """The (cached) Zenoh encoding object of an encoding string: built once, not per put."""
+    found = _zenoh_encodings.get(encoding)
+    if found is None:
+        found = _zenoh_encodings[encoding] = zenoh.Encoding(encoding)
+    return found
+
+
+def encoding_of(message_type: type[Message]) -> zenoh.Encoding:
+    """The (cached) Zenoh encoding of samples of ``message_type``."""
+    return zenoh_encoding(codec.encoding_for(message_type))
+
+
+class Received(msgspec.Struct, Generic[M], frozen=True, gc=False):
+    """A decoded sample with where and when it arrived (immutable; a msgspec Struct because one
+    is built per sample and that is ~6x cheaper than a frozen dataclass).
 
     Attributes:
         key_expr: Key expression of the sample.
         message: The validated message.
-        receive_ns: ``time.monotonic_ns()`` at hand-off in the Zenoh callback.
-        receive_wall_ns: ``time.time_ns()`` at hand-off.
+        receive_ns: ``time.monotonic_ns()`` when the consumer took the sample from the channel.
+        receive_wall_ns: ``time.time_ns()`` at the same moment.
     """
 
     key_expr: str
@@ -94,7 +110,7 @@ class Publisher(Generic[M]):
     def __init__(self, bus: "Bus", key_expr: str, message_type: type[M], express: bool, remote_only: bool = False) -> None:
         self.key_expr = key_expr
         self.message_type = message_type
-        self._encoding = zenoh.Encoding(codec.encoding_for(message_type))
+        self._encoding = encoding_of(message_type)
         self._publisher = bus.session.declare_publisher(
             key_expr,
             encoding=self._encoding,
@@ -136,6 +152,11 @@ class Publisher(Generic[M]):
 
 
 WAKE_ENCODING = "zenoh/bytes;mobman.wake"
+_WAKE = zenoh_encoding(WAKE_ENCODING)
+_NOT_WAITING = 0
+
+_monotonic_ns = time.monotonic_ns
+_time_ns = time.time_ns
 
 
 def wake_key(key_expr: str) -> str:
@@ -151,70 +172,92 @@ class Alarms:
 
     Subscribers receive through Zenoh's own Rust channels (no Python runs on Zenoh's threads and
     the consumer blocks with the GIL released), which have no receive-with-timeout; a timeout is
-    an alarm that, if still armed at the deadline, puts a ``WAKE_ENCODING`` sample carrying its id
-    on a key the subscriber matches, visible only inside this session.
+    an alarm that, if the consumer is still blocked past its deadline, puts a ``WAKE_ENCODING``
+    sample on a key the subscriber matches, visible only inside this session.
+
+    One alarm per subscriber, reused across receives: a consumer about to block writes its
+    deadline into ``Subscriber._waiting_until`` and only calls :meth:`watch` (lock, heap push,
+    maybe a notify) when the subscriber has no alarm due at or before that deadline. When the
+    alarm comes due, the thread looks at what the consumer waits for now: past the deadline → a
+    wake-up; a later deadline → the alarm moves there; not waiting → the alarm is dropped. So a
+    consumer receiving faster than its timeout costs the alarm thread one wake-up per timeout
+    period, not one lock round and possible thread switch per receive.
+
+    The consumer writes ``_waiting_until`` before it reads ``_alarm_at``; the thread clears
+    ``_alarm_at`` before it reads ``_waiting_until`` again (and before it puts a wake-up), so a
+    consumer that trusted an alarm being dropped is always seen waiting or woken. One consumer
+    thread per subscriber.
     """
 
     def __init__(self, session: zenoh.Session) -> None:
         self._session = session
         self._cond = threading.Condition()
-        self._heap: list[tuple[int, int, str]] = []
-        self._armed: set[int] = set()
-        self._next_id = 1
+        self._heap: list[tuple[int, int, Subscriber[Any]]] = []
+        self._seq = itertools.count(1)
         self._closed = False
         self._thread: threading.Thread | None = None
+        #: Times :meth:`watch` registered an alarm, and wake-ups put (for tests and profiling).
+        self.registrations = 0
+        self.wakeups = 0
 
-    def arm(self, deadline_ns: int, key: str) -> int:
-        """Arm an alarm for ``deadline_ns`` (monotonic) on ``key``; returns its id."""
+    def _push(self, sub: "Subscriber[Any]", deadline_ns: int) -> None:
+        """Make ``deadline_ns`` the subscriber's alarm (caller holds the lock)."""
+        seq = next(self._seq)
+        sub._alarm_at = deadline_ns
+        sub._alarm_seq = seq
+        heapq.heappush(self._heap, (deadline_ns, seq, sub))
+
+    def watch(self, sub: "Subscriber[Any]", deadline_ns: int) -> None:
+        """Make sure ``sub`` has an alarm due at or before ``deadline_ns`` (monotonic)."""
         with self._cond:
-            alarm_id = self._next_id
-            self._next_id += 1
-            self._armed.add(alarm_id)
+            if self._closed:
+                return
+            current = sub._alarm_at
+            if current is not None and current <= deadline_ns:
+                return
             earliest = self._heap[0][0] if self._heap else None
-            heapq.heappush(self._heap, (deadline_ns, alarm_id, key))
+            self._push(sub, deadline_ns)
+            self.registrations += 1
             if self._thread is None:
                 self._thread = threading.Thread(target=self._run, name="mobman-bus-alarms", daemon=True)
                 self._thread.start()
             elif earliest is None or deadline_ns < earliest:
                 self._cond.notify()
-        return alarm_id
-
-    def disarm(self, alarm_id: int) -> None:
-        """Cancel an alarm (no-op if it already fired)."""
-        with self._cond:
-            self._armed.discard(alarm_id)
 
     def _run(self) -> None:
         while True:
             with self._cond:
                 while not self._closed:
-                    now = time.monotonic_ns()
-                    while self._heap and self._heap[0][1] not in self._armed:
-                        heapq.heappop(self._heap)
+                    now = _monotonic_ns()
                     if self._heap and self._heap[0][0] <= now:
                         break
-                    timeout = None if not self._heap else (self._heap[0][0] - now) / 1e9
-                    self._cond.wait(timeout)
+                    self._cond.wait(None if not self._heap else (self._heap[0][0] - now) / 1e9)
                 if self._closed:
                     return
-                _, alarm_id, key = heapq.heappop(self._heap)
-                self._armed.discard(alarm_id)
+                _, seq, sub = heapq.heappop(self._heap)
+                if seq != sub._alarm_seq:  # superseded by an earlier alarm of the same subscriber
+                    continue
+                waiting = sub._waiting_until
+                if waiting == _NOT_WAITING or sub._closed:
+                    sub._alarm_at, sub._alarm_seq = None, 0
+                    waiting = sub._waiting_until  # started waiting meanwhile, trusting this alarm?
+                    if waiting == _NOT_WAITING or sub._closed:
+                        continue
+                if waiting > now:
+                    self._push(sub, waiting)
+                    continue
+                sub._alarm_at, sub._alarm_seq = None, 0
+                key = sub._wake_key
+            self.wakeups += 1
             try:
-                self._session.put(
-                    key,
-                    str(alarm_id).encode(),
-                    encoding=zenoh.Encoding(WAKE_ENCODING),
-                    allowed_destination=zenoh.Locality.SESSION_LOCAL,
-                )
+                self._session.put(key, b"", encoding=_WAKE, allowed_destination=zenoh.Locality.SESSION_LOCAL)
             except Exception:  # session closing
                 return
 
     def wake_now(self, key: str) -> None:
         """Put a wake-up on ``key`` at once (unblocks a consumer that is closing)."""
         try:
-            self._session.put(
-                key, b"0", encoding=zenoh.Encoding(WAKE_ENCODING), allowed_destination=zenoh.Locality.SESSION_LOCAL
-            )
+            self._session.put(key, b"0", encoding=_WAKE, allowed_destination=zenoh.Locality.SESSION_LOCAL)
         except Exception:
             pass
 
@@ -253,13 +296,23 @@ class Subscriber(Generic[M]):
         self._rejects = bus.rejects
         self._alarms = bus.alarms
         self._wake_key = wake_key(key_expr)
-        self._alarm_id = 0
+        # Alarm state, see Alarms: the deadline the consumer is blocked until (0 = not blocked)
+        # and the subscriber's one alarm (written under the alarm lock only).
+        self._waiting_until = _NOT_WAITING
+        self._alarm_at: int | None = None
+        self._alarm_seq = 0
         self.received = 0
         self.accepted = 0
+        self._closed = False
+        # Per-sample fast path: the type's Zenoh encoding (compared without formatting a
+        # string), its decoder, and the key itself when no other key can match.
+        self._own_encoding = encoding_of(message_type) if message_type is not None else None
+        self._decoder = codec.decoder_for(message_type) if message_type is not None else None
         # A ring of 2, not 1: a wake-up racing a fresh sample must not evict it.
         handler = zenoh.handlers.RingChannel(2) if mode == "latest" else zenoh.handlers.FifoChannel(depth)
         self._subscriber = bus.session.declare_subscriber(key_expr, handler)
-        self._closed = False
+        declared = str(self._subscriber.key_expr)
+        self._fixed_key = declared if ("*" not in declared and "$" not in declared) else None
 
     @property
     def dropped(self) -> int:
@@ -274,8 +327,24 @@ class Subscriber(Generic[M]):
             return None
 
     def _decode(self, sample: zenoh.Sample) -> Received[M] | None:
-        receive_ns, receive_wall_ns = time.monotonic_ns(), time.time_ns()
-        encoding = str(sample.encoding)
+        receive_ns, receive_wall_ns = _monotonic_ns(), _time_ns()
+        zencoding = sample.encoding
+        if self._own_encoding is not None and zencoding == self._own_encoding:
+            # Fast path, same checks as below: the encoding names this subscriber's type.
+            self.received += 1
+            key_expr = self._fixed_key or str(sample.key_expr)
+            payload = sample.payload.to_bytes()
+            if len(payload) > MAX_PAYLOAD_BYTES:
+                self._rejects.reject(key_expr, f"payload of {len(payload)} bytes exceeds {MAX_PAYLOAD_BYTES}")
+                return None
+            try:
+                message = self._decoder.decode(payload)  # type: ignore[union-attr]
+            except codec.DECODE_ERRORS as exc:
+                self._rejects.reject(key_expr, codec.decode_failure(exc, self.message_type, key_expr).message)  # type: ignore[arg-type]
+                return None
+            self.accepted += 1
+            return Received(key_expr, message, receive_ns, receive_wall_ns)
+        encoding = str(zencoding)
         if encoding == WAKE_ENCODING:
             return None
         self.received += 1
@@ -300,7 +369,7 @@ class Subscriber(Generic[M]):
         """Latest mode: skip to the newest real sample waiting in the ring."""
         newest = first
         while (more := self._take(False)) is not None:
-            if str(more.encoding) != WAKE_ENCODING:
+            if more.encoding != _WAKE:
                 newest = more
         return newest
 
@@ -309,16 +378,20 @@ class Subscriber(Generic[M]):
 
         Invalid samples are rejected, counted and skipped while waiting.
         """
-        deadline_ns = None if timeout_s is None else time.monotonic_ns() + int(timeout_s * 1e9)
+        deadline_ns = None if timeout_s is None else _monotonic_ns() + int(timeout_s * 1e9)
         while not self._closed:
             sample = self._take(False)
             if sample is None:
-                if deadline_ns is not None and time.monotonic_ns() >= deadline_ns:
-                    return None
-                alarm_id = self._alarms.arm(deadline_ns, self._wake_key) if deadline_ns is not None else 0
+                if deadline_ns is not None:
+                    if _monotonic_ns() >= deadline_ns:
+                        return None
+                    # Publish the deadline first, then look at the alarm (see Alarms).
+                    self._waiting_until = deadline_ns
+                    alarm_at = self._alarm_at
+                    if alarm_at is None or alarm_at > deadline_ns:
+                        self._alarms.watch(self, deadline_ns)
                 sample = self._take(True)
-                if alarm_id:
-                    self._alarms.disarm(alarm_id)
+                self._waiting_until = _NOT_WAITING
                 if sample is None:
                     return None
             if self.mode == "latest":
@@ -368,13 +441,13 @@ class IncomingQuery(Generic[M]):
 
     def reply(self, message: Message) -> None:
         """Send the typed reply and finish the query."""
-        self._query.reply(self.key_expr, codec.encode(message), encoding=zenoh.Encoding(codec.encoding_for(type(message))))
+        self._query.reply(self.key_expr, codec.encode(message), encoding=encoding_of(type(message)))
         self.finish()
 
     def error(self, code: str, message: str, hint: str = "", **details: str) -> None:
         """Send an Error reply and finish the query."""
         err = Error(code=code, message=message[:4000], hint=hint, details={k: str(v)[:4000] for k, v in details.items()})
-        self._query.reply_err(codec.encode(err), encoding=zenoh.Encoding(_ERROR_ENCODING))
+        self._query.reply_err(codec.encode(err), encoding=zenoh_encoding(_ERROR_ENCODING))
         self.finish()
 
     def finish(self) -> None:
@@ -436,7 +509,7 @@ class Queryable(Generic[M]):
             self._rejects.reject(key_expr, exc.message)
             err = Error(code="malformed", message=exc.message[:4000], hint=exc.hint)
             try:
-                query.reply_err(codec.encode(err), encoding=zenoh.Encoding(_ERROR_ENCODING))
+                query.reply_err(codec.encode(err), encoding=zenoh_encoding(_ERROR_ENCODING))
                 query.drop()
             except Exception:
                 pass
@@ -485,7 +558,7 @@ def answer(incoming: IncomingQuery[M], handler: Callable[[M], Message]) -> None:
         incoming.error("internal", f"{type(exc).__name__}: {exc}")
         return
     if isinstance(reply, Error):
-        incoming._query.reply_err(codec.encode(reply), encoding=zenoh.Encoding(_ERROR_ENCODING))
+        incoming._query.reply_err(codec.encode(reply), encoding=zenoh_encoding(_ERROR_ENCODING))
         incoming.finish()
     else:
         incoming.reply(reply)
@@ -622,7 +695,7 @@ class Bus:
         replies = self.session.get(
             key_expr,
             payload=codec.encode(request),
-            encoding=zenoh.Encoding(codec.encoding_for(type(request))),
+            encoding=encoding_of(type(request)),
             timeout=timeout_s,
         )
         error: Error | None = None

@@ -37,11 +37,23 @@ def encode(message: Message) -> bytes:
     return _encoder.encode(message)
 
 
-def _decoder(message_type: type[M]) -> msgspec.json.Decoder:
+def decoder_for(message_type: type[M]) -> msgspec.json.Decoder:
+    """The cached msgspec decoder of ``message_type`` (decodes and validates; raises
+    :data:`DECODE_ERRORS`, which :func:`decode_failure` turns into a MessageError)."""
     decoder = _decoders.get(message_type)
     if decoder is None:
         decoder = _decoders[message_type] = msgspec.json.Decoder(message_type)
     return decoder
+
+
+#: What a decoder from :func:`decoder_for` may raise on a bad payload.
+DECODE_ERRORS = (msgspec.DecodeError, msgspec.ValidationError, ValueError, TypeError, RecursionError)
+
+
+def decode_failure(exc: BaseException, message_type: type[Message], key_expr: str = "") -> MessageError:
+    """The MessageError for one of :data:`DECODE_ERRORS` raised decoding ``message_type``."""
+    text = str(exc) if isinstance(exc, msgspec.DecodeError) else repr(exc)
+    return MessageError(text, key_expr=key_expr, type_name=message_type.__name__)
 
 
 def decode(payload: bytes, message_type: type[M], *, schema: str | None = None, key_expr: str = "") -> M:
@@ -64,11 +76,9 @@ def decode(payload: bytes, message_type: type[M], *, schema: str | None = None, 
             type_name=message_type.__name__,
         )
     try:
-        return _decoder(message_type).decode(payload)
-    except (msgspec.DecodeError, msgspec.ValidationError) as exc:
-        raise MessageError(str(exc), key_expr=key_expr, type_name=message_type.__name__) from None
-    except (ValueError, TypeError, RecursionError) as exc:  # defensive: never let one escape
-        raise MessageError(repr(exc), key_expr=key_expr, type_name=message_type.__name__) from None
+        return decoder_for(message_type).decode(payload)
+    except DECODE_ERRORS as exc:  # ValueError etc.: defensive, never let one escape
+        raise decode_failure(exc, message_type, key_expr) from None
 
 
 def decode_any(payload: bytes, schema: str, *, key_expr: str = "") -> Message:
