@@ -155,6 +155,9 @@ WAKE_ENCODING = "zenoh/bytes;mobman.wake"
 _WAKE = zenoh_encoding(WAKE_ENCODING)
 _NOT_WAITING = 0
 
+#: recv(timeout) with less than this to wait tries the channel before blocking [s].
+_LOOK_FIRST_S = 0.001
+
 _monotonic_ns = time.monotonic_ns
 _time_ns = time.time_ns
 
@@ -378,27 +381,47 @@ class Subscriber(Generic[M]):
 
         Invalid samples are rejected, counted and skipped while waiting.
         """
-        deadline_ns = None if timeout_s is None else _monotonic_ns() + int(timeout_s * 1e9)
+        if timeout_s is None:
+            deadline_ns = None
+            block = True
+        else:
+            deadline_ns = _monotonic_ns() + int(timeout_s * 1e9)
+            # A blocking receive returns a waiting sample at once, so a receive with time to wait
+            # goes straight to it; a (nearly) expired one looks first, to return without an alarm.
+            block = timeout_s > _LOOK_FIRST_S
+        channel = self._subscriber
         while not self._closed:
-            sample = self._take(False)
-            if sample is None:
-                if deadline_ns is not None:
-                    if _monotonic_ns() >= deadline_ns:
+            if not block:
+                try:
+                    sample = channel.try_recv()
+                except Exception:  # channel closed with the subscriber or the session
+                    self._closed = True
+                    return None
+                if sample is None:
+                    if deadline_ns is not None and _monotonic_ns() >= deadline_ns:
                         return None
+                    block = True
+                    continue
+            else:
+                if deadline_ns is not None:
                     # Publish the deadline first, then look at the alarm (see Alarms).
                     self._waiting_until = deadline_ns
                     alarm_at = self._alarm_at
                     if alarm_at is None or alarm_at > deadline_ns:
                         self._alarms.watch(self, deadline_ns)
-                sample = self._take(True)
-                self._waiting_until = _NOT_WAITING
-                if sample is None:
+                try:
+                    sample = channel.recv()
+                except Exception:
+                    self._closed = True
                     return None
+                finally:
+                    self._waiting_until = _NOT_WAITING
             if self.mode == "latest":
                 sample = self._newest(sample)
             decoded = self._decode(sample)
             if decoded is not None:
                 return decoded
+            block = False  # skipped a wake-up or a rejected sample: look again, then mind the deadline
         return None
 
     def poll(self) -> Received[M] | None:
