@@ -5,7 +5,6 @@ bytes exactly as received to MCAP, count lost messages per channel, flush period
 from __future__ import annotations
 
 import logging
-import queue
 import re
 import threading
 import time
@@ -24,7 +23,7 @@ from mobman.viz import foxglove
 log = logging.getLogger("mobman.record")
 
 #: When nothing is waiting, the recording loop sleeps this long before looking again [s]
-#: (the receive times are stamped in the Zenoh callback, so they do not depend on it).
+#: (receive times come from the Zenoh timestamps stamped on arrival, so they do not depend on it).
 IDLE_POLL_S = 0.005
 
 
@@ -37,7 +36,7 @@ class RawReceived:
         schema_name: Schema name from the sample's encoding.
         payload: Bytes as received.
         message: The decoded, validated message.
-        receive_wall_ns: ``time.time_ns()`` in the Zenoh callback.
+        receive_wall_ns: Receive time [ns since the Unix epoch] (see :class:`RawSubscriber`).
     """
 
     key_expr: str
@@ -47,52 +46,75 @@ class RawReceived:
     receive_wall_ns: int
 
 
+#: Zenoh configuration entries of the recorder's session: with timestamping on, the session's
+#: hybrid logical clock stamps every sample as it arrives (in Zenoh's receiving thread, no
+#: Python), which gives the receive time without running Python per message.
+RECEIVE_TIMESTAMPING: dict[str, object] = {"timestamping/enabled": True}
+
 class RawSubscriber:
     """A queue subscriber that keeps the raw payload of every sample and validates it as any
     registered type.
 
-    It uses only the session's public subscriber API with a callback that copies the sample
-    (key, bytes, encoding, wall-clock receive time) into a queue and returns; decoding and
-    validation happen in the consumer's thread. Invalid samples are rejected and counted in the
-    bus's reject counter; samples beyond ``depth`` waiting are dropped and counted.
+    Samples wait in Zenoh's own FIFO channel (the session's default handler, 256 samples; when
+    it is full Zenoh's receiving thread waits, so a sample is never dropped) and are taken in
+    batches by the consumer's thread: no Python runs per message on Zenoh's threads and nothing
+    is woken per message. Decoding and validation happen in the consumer's thread; invalid
+    samples are rejected and counted in the bus's reject counter.
+
+    Receive time: the sample's Zenoh timestamp when it has one — stamped on arrival by this
+    session's clock when the bus was opened with :data:`RECEIVE_TIMESTAMPING` (as the recorder
+    service does; a router on the way that timestamps stamps it first, µs earlier) — else the
+    wall-clock time the consumer took it from the channel.
     """
 
     def __init__(self, bus: Bus, key_expr: str, depth: int = 2_000_000) -> None:
         self.key_expr = key_expr
-        self.depth = depth
+        self.depth = depth  # kept for callers; Zenoh's channel bounds the backlog (backpressure, not drops)
         self._rejects = bus.rejects
-        self._queue: queue.SimpleQueue[tuple[str, bytes, str, int]] = queue.SimpleQueue()
         self.received = 0
         self.accepted = 0
         self.dropped = 0
-        self._subscriber = bus.session.declare_subscriber(key_expr, self._on_sample)
+        self.untimestamped = 0
+        self._subscriber = bus.session.declare_subscriber(key_expr)
+        self._try_recv = self._subscriber.try_recv
+        self._closed = False
 
-    def _on_sample(self, sample: Any) -> None:  # Zenoh callback: copy, hand off, return
+    def take(self) -> tuple[str, bytes, str, int] | None:
+        """The next sample waiting, undecoded: (key, payload, encoding, receive ns), or None."""
+        if self._closed:
+            return None
+        try:
+            sample = self._try_recv()
+        except Exception:  # channel closed with the subscriber or the session
+            self._closed = True
+            return None
+        if sample is None:
+            return None
         self.received += 1
-        if self._queue.qsize() >= self.depth:
-            self.dropped += 1
-            return
-        self._queue.put((str(sample.key_expr), sample.payload.to_bytes(), str(sample.encoding), time.time_ns()))
+        ts = sample.timestamp
+        if ts is not None:
+            receive_ns = ts.get_time_as_ntp64().as_nanos()
+        else:
+            self.untimestamped += 1
+            receive_ns = time.time_ns()
+        return str(sample.key_expr), sample.payload.to_bytes(), str(sample.encoding), receive_ns
 
     def recv(self, timeout_s: float | None = None) -> RawReceived | None:
-        """Next valid sample, or None when none arrives within ``timeout_s``."""
+        """Next valid sample, or None when none arrives within ``timeout_s`` (polls every ms)."""
         deadline = None if timeout_s is None else time.monotonic() + timeout_s
         while True:
-            try:
-                if timeout_s == 0.0:
-                    item = self._queue.get_nowait()
-                else:
-                    remaining = None if deadline is None else max(0.0, deadline - time.monotonic())
-                    item = self._queue.get(timeout=remaining)
-            except queue.Empty:
-                return None
-            decoded = self._decode(item)
+            item = self.take()
+            if item is None:
+                if self._closed or (deadline is not None and time.monotonic() >= deadline):
+                    return None
+                time.sleep(0.001)
+                continue
+            decoded = self.decode(item)
             if decoded is not None:
                 return decoded
-            if deadline is not None and time.monotonic() >= deadline:
-                return None
 
-    def _decode(self, item: tuple[str, bytes, str, int]) -> RawReceived | None:
+    def decode(self, item: tuple[str, bytes, str, int]) -> RawReceived | None:
+        """Validate a taken sample; None (rejected and counted) when invalid."""
         key_expr, payload, encoding, receive_wall_ns = item
         if len(payload) > MAX_PAYLOAD_BYTES:
             self._rejects.reject(key_expr, f"payload of {len(payload)} bytes exceeds {MAX_PAYLOAD_BYTES}")
@@ -108,6 +130,7 @@ class RawSubscriber:
 
     def close(self) -> None:
         """Undeclare the subscriber."""
+        self._closed = True
         try:
             self._subscriber.undeclare()
         except Exception:  # already closed with the session
@@ -208,9 +231,9 @@ class Recorder:
         """Write everything waiting; if nothing was, sleep up to ``timeout_s`` (at most
         :data:`IDLE_POLL_S`) first and write what arrived meanwhile. Flush if due.
 
-        The recorder never blocks on its queues: the Zenoh callback only appends (no thread is
-        waiting to be woken), so a 1 kHz stream costs one wake-up of this thread per poll
-        period instead of one per message.
+        The recorder never blocks on its channels: Zenoh's receiving threads only append to
+        them (no thread is waiting to be woken), so a 1 kHz stream costs one wake-up of this
+        thread per poll period instead of one per message.
         """
         n = self._drain()
         if n == 0 and timeout_s > 0:
@@ -222,13 +245,14 @@ class Recorder:
     def _drain(self) -> int:
         n = 0
         for sub in self.subscribers:
-            item = sub.recv(0.0)
-            while item is not None:
-                self._write(item)
+            take, decode = sub.take, sub.decode
+            while (raw := take()) is not None:
+                item = decode(raw)
+                if item is not None:
+                    self._write(item)
                 n += 1
                 if n % 4096 == 0:
                     self.writer.maybe_flush()
-                item = sub.recv(0.0)
         return n
 
     def run(self, stop: threading.Event, *, duration_s: float = 0.0, max_messages: int = 0) -> RecorderStats:
@@ -286,7 +310,10 @@ def recording_metadata(bus: Bus, key_exprs: Sequence[str]) -> dict[str, str]:
     }
 
 
-__all__ = ["Recorder", "RecorderStats", "RawSubscriber", "RawReceived", "default_attachments", "recording_metadata"]
+__all__ = [
+    "Recorder", "RecorderStats", "RawSubscriber", "RawReceived", "default_attachments", "recording_metadata",
+    "RECEIVE_TIMESTAMPING",
+]
 
 
 def run_recording(

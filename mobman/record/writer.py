@@ -17,12 +17,15 @@ Conventions of a mobman MCAP file (see ``mobman/record/README.md``):
 
 from __future__ import annotations
 
+import io
 import json
+import struct
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
 
+from mcap.records import MessageIndex
 from mcap.writer import CompressionType, Writer
 
 from mobman import SCHEMAS_DIR
@@ -96,13 +99,70 @@ def attachment_from_file(path: Path, name: str | None = None) -> Attachment:
     return Attachment(name or path.name, media, path.read_bytes())
 
 
+#: A Message record's opcode, record length, channel id, sequence, log time and publish time.
+_MESSAGE_HEADER = struct.Struct("<BQHIQQ")
+_MESSAGE_OPCODE = 0x05
+_MESSAGE_FIXED_BYTES = 2 + 4 + 8 + 8
+
+
+class _FastWriter(Writer):
+    """``mcap.writer.Writer`` whose :meth:`add_message` appends a Message record to the chunk in
+    progress with one ``struct.pack`` instead of building a record object and seven writes.
+
+    Bytes, message indexes, chunk indexes and statistics are exactly those of the base class
+    (it does the same bookkeeping on the base class's own state); everything else — schemas,
+    channels, chunk compression, attachments, metadata, summary — is the base class's. When the
+    installed ``mcap`` lays out its state differently, it falls back to the base method.
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        builder = getattr(self, "_Writer__chunk_builder", None)
+        self._fast = (
+            builder is not None
+            and hasattr(self, "_Writer__statistics")
+            and isinstance(getattr(self, "_Writer__chunk_size", None), int)
+            and callable(getattr(self, "_Writer__finalize_chunk", None))
+            and isinstance(getattr(getattr(builder, "record_writer", None), "_buffer", None), io.BytesIO)
+            and all(hasattr(builder, a) for a in ("message_indices", "message_start_time", "message_end_time", "num_messages"))
+        )
+
+    def add_message(self, channel_id: int, log_time: int, data: bytes, publish_time: int, sequence: int = 0) -> None:
+        if not self._fast:
+            super().add_message(channel_id=channel_id, log_time=log_time, data=data, publish_time=publish_time, sequence=sequence)
+            return
+        stats = self._Writer__statistics  # type: ignore[attr-defined]
+        if stats.message_count == 0 or log_time < stats.message_start_time:
+            stats.message_start_time = log_time
+        if log_time > stats.message_end_time:
+            stats.message_end_time = log_time
+        stats.channel_message_counts[channel_id] += 1
+        stats.message_count += 1
+        chunk = self._Writer__chunk_builder  # type: ignore[attr-defined]
+        if chunk.num_messages == 0 or log_time < chunk.message_start_time:
+            chunk.message_start_time = log_time
+        if log_time > chunk.message_end_time:
+            chunk.message_end_time = log_time
+        index = chunk.message_indices.get(channel_id)
+        if index is None:
+            index = chunk.message_indices[channel_id] = MessageIndex(channel_id=channel_id, records=[])
+        buffer = chunk.record_writer._buffer
+        offset = buffer.tell()
+        index.records.append((log_time, offset))
+        chunk.num_messages += 1
+        buffer.write(_MESSAGE_HEADER.pack(_MESSAGE_OPCODE, _MESSAGE_FIXED_BYTES + len(data), channel_id, sequence, log_time, publish_time))
+        buffer.write(data)
+        if offset + 31 + len(data) > self._Writer__chunk_size:  # type: ignore[attr-defined]
+            self._Writer__finalize_chunk()  # type: ignore[attr-defined]
+
+
 @dataclass
 class _Part:
     path: Path
     stream: IO[bytes]
     writer: Writer
     schema_ids: dict[str, int] = field(default_factory=dict)
-    channel_ids: dict[str, int] = field(default_factory=dict)
+    channel_ids: dict[tuple[str, str], int] = field(default_factory=dict)
     bytes_written: int = 0
     first_log_time: int = -1
 
@@ -170,7 +230,7 @@ class McapRecordWriter:
         path = self._part_path(len(self.paths))
         path.parent.mkdir(parents=True, exist_ok=True)
         stream = open(path, "wb")
-        writer = Writer(stream, chunk_size=self.chunk_size, compression=self.compression)
+        writer = _FastWriter(stream, chunk_size=self.chunk_size, compression=self.compression)
         writer.start(profile=PROFILE, library=LIBRARY)
         part = _Part(path, stream, writer)
         now = time.time_ns()
@@ -205,7 +265,7 @@ class McapRecordWriter:
         return sid
 
     def _channel(self, part: _Part, key_expr: str, schema_name: str, derived_from: str = "") -> int:
-        channel_key = key_expr + "\0" + schema_name
+        channel_key = (key_expr, schema_name)
         cid = part.channel_ids.get(channel_key)
         if cid is None:
             sid = self._schema(part, schema_name)
@@ -243,7 +303,9 @@ class McapRecordWriter:
             part = self._part
             assert part is not None
             part.first_log_time = log_time_ns
-        cid = self._channel(part, key_expr, schema_name, derived_from)
+        cid = part.channel_ids.get((key_expr, schema_name))
+        if cid is None:
+            cid = self._channel(part, key_expr, schema_name, derived_from)
         seq = self._sequences.get(key_expr, 0) + 1
         self._sequences[key_expr] = seq
         part.writer.add_message(channel_id=cid, log_time=log_time_ns, data=payload, publish_time=publish_time_ns, sequence=seq)

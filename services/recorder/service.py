@@ -12,7 +12,7 @@ from typing import Optional
 import typer
 
 from mobman.bus import Bus
-from mobman.record.recorder import run_recording
+from mobman.record.recorder import RECEIVE_TIMESTAMPING, run_recording
 from mobman.runtime.service import (
     BusOptions,
     setup_logging,
@@ -39,7 +39,8 @@ def record_command(
     log = setup_logging("recorder")
     stop = stop_event_on_signals()
     keys = [] if all_keys else list(key_exprs or [])
-    with Bus(bus_options.config()) as bus:
+    # timestamping on: the session stamps each sample's receive time as it arrives (no Python per message)
+    with Bus(bus_options.config(), zenoh_overrides=RECEIVE_TIMESTAMPING) as bus:
         log.info("recording %s to %s", ", ".join(keys) or bus.key("**"), output)
         stats, paths = run_recording(
             bus,
