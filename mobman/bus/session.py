@@ -34,6 +34,7 @@ log = logging.getLogger("mobman.bus")
 MAX_PAYLOAD_BYTES = 4 * 1024 * 1024
 
 _ERROR_ENCODING = codec.encoding_for(Error)
+_encode = codec.encode_fast
 
 _zenoh_encodings: dict[str, zenoh.Encoding] = {}
 
@@ -123,6 +124,7 @@ class Publisher(Generic[M]):
             # other processes only, so nothing in this session receives it twice
             allowed_destination=zenoh.Locality.REMOTE if remote_only else zenoh.Locality.ANY,
         )
+        self._put = self._publisher.put
         self.sent = 0
 
     def put(self, message: M) -> None:
@@ -132,7 +134,7 @@ class Publisher(Generic[M]):
                 f"publisher on {self.key_expr} carries {self.message_type.__name__}, got {type(message).__name__}",
                 hint="publish through a publisher declared for that type",
             )
-        self._publisher.put(codec.encode(message))
+        self._put(_encode(message))
         self.sent += 1
 
     def put_raw(self, payload: bytes, encoding: str | None = None) -> None:

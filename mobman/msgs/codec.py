@@ -37,6 +37,10 @@ def encode(message: Message) -> bytes:
     return _encoder.encode(message)
 
 
+#: :func:`encode` without the Python call around it, for per-sample hot paths.
+encode_fast = _encoder.encode
+
+
 def decoder_for(message_type: type[M]) -> msgspec.json.Decoder:
     """The cached msgspec decoder of ``message_type`` (decodes and validates; raises
     :data:`DECODE_ERRORS`, which :func:`decode_failure` turns into a MessageError)."""
