@@ -143,3 +143,36 @@ def test_received_is_immutable(bus):
     with pytest.raises((AttributeError, TypeError)):
         r.key_expr = "other"  # type: ignore[misc]
     assert (r.key_expr, r.message.tick, r.receive_ns, r.receive_wall_ns) == ("k", 1, 1, 2)
+
+
+def test_mixed_timeouts_under_traffic_never_overstay(bus):
+    """Random timeouts (0-5 ms, and 2 s) against random traffic: no recv outlives its deadline by 1 s."""
+    import random
+
+    rng = random.Random(7)
+    sub = bus.subscriber(bus.key("h"), msgs.JointState)
+    pub = bus.publisher(bus.key("h"), msgs.JointState)
+    stop = threading.Event()
+
+    def traffic() -> None:
+        k = 0
+        while not stop.is_set():
+            pub.put(joint_state(k))
+            k += 1
+            time.sleep(rng.uniform(0.0, 0.006))
+
+    thread = threading.Thread(target=traffic, daemon=True)
+    thread.start()
+    try:
+        worst = 0.0
+        for i in range(400):
+            timeout = 2.0 if i % 5 == 0 else rng.uniform(0.0, 0.005)
+            t0 = time.monotonic()
+            got = sub.recv(timeout)
+            waited = time.monotonic() - t0
+            if got is None:
+                worst = max(worst, waited - timeout)
+        assert worst < 1.0
+    finally:
+        stop.set()
+        thread.join(timeout=2.0)
