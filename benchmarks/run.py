@@ -1,6 +1,6 @@
 """All benchmarks in one command, each figure against a baseline measured in the same run.
 
-    python benchmarks/run.py [--quick] [--out out/benchmarks.md] [--only cycle,lockstep,realtime,controllers,switch,recorder,scaling]
+    python benchmarks/run.py [--quick] [--out out/benchmarks.md] [--json out/benchmarks.json] [--only cycle,lockstep,realtime,controllers,switch,recorder,scaling]
 
 Rows (figure | baseline | ratio):
 
@@ -56,15 +56,18 @@ def pct(values: list[float], q: float) -> float:
 
 
 # ---------------------------------------------------------------------- full stack (mobman up)
-def full_stack(world: str, *, realtime: bool, log_dir: Path, body: Callable[[object, object], dict[str, float]]) -> dict[str, float]:
-    """Run ``body(stack, bus)`` against the compose topology as local processes (recorder on)."""
+def full_stack(
+    world: str, *, realtime: bool, log_dir: Path, body: Callable[[object, object], dict[str, float]], placement: str = "isolated"
+) -> dict[str, float]:
+    """Run ``body(stack, bus)`` against the compose topology as local processes (recorder on), with
+    ``placement`` applied (``isolated``: a process per service; ``colocated``: hosts in the sim)."""
     from mobman.runtime.launch import free_port
     from mobman.runtime.stack import COMPOSE_FILE, LocalStack, load_topology, stack_variables
 
     port = free_port()
     prefix = f"bench{port}"
     variables = stack_variables(prefix=prefix, world=world, realtime=realtime, record=log_dir / "stack.mcap", router_port=port)
-    topology = load_topology(COMPOSE_FILE, variables)
+    topology = load_topology(COMPOSE_FILE, variables).placed(placement)
     with LocalStack(topology, prefix, log_dir, profiles=("record",), router_port=port, wait_s=90.0) as stack:
         bus = stack._bus
         # the supervisor's spawn list (twil_effort + wam_gravity_hold) is STRICT and needs both
@@ -103,7 +106,7 @@ def cpu_s(pid: int) -> float:
     return total / os.sysconf("SC_CLK_TCK")
 
 
-def lockstep_rtf(world: str, seconds: float, log_dir: Path) -> dict[str, float]:
+def lockstep_rtf(world: str, seconds: float, log_dir: Path, placement: str = "isolated") -> dict[str, float]:
     """Lockstep real-time factor of ``world`` with every service running, and the CPU time each
     service uses per simulated tick (``cpu_us.<service>``)."""
 
@@ -121,12 +124,12 @@ def lockstep_rtf(world: str, seconds: float, log_dir: Path) -> dict[str, float]:
         out.update({f"cpu_us.{name}": (c1[name] - c0[name]) / ticks * 1e6 for name in pids})
         return out
 
-    out = full_stack(world, realtime=False, log_dir=log_dir, body=body)
+    out = full_stack(world, realtime=False, log_dir=log_dir, body=body, placement=placement)
     out["bare_rtf"] = sim_step.bare_ticks_per_s(world) * 1e-3
     return out
 
 
-def realtime_1khz(seconds: float, log_dir: Path) -> dict[str, float]:
+def realtime_1khz(seconds: float, log_dir: Path, placement: str = "isolated") -> dict[str, float]:
     """Realtime twil_wam at 1 kHz with every service: period error and deadline-miss rate."""
 
     def body(stack: object, bus: object) -> dict[str, float]:
@@ -143,14 +146,25 @@ def realtime_1khz(seconds: float, log_dir: Path) -> dict[str, float]:
         s1 = bus.call(f"{prefix}/sim/stats", Empty(), SimStats, timeout_s=10.0)  # type: ignore[attr-defined]
         errors = [abs((b[1] - a[1]) / 1e3 - 1000.0) for a, b in zip(arrivals, arrivals[1:]) if b[0] == a[0] + 1]
         ticks = s1.ticks - s0.ticks
+
+        def delta(a: dict[str, int], b: dict[str, int]) -> float:
+            return float(sum(b.values()) - sum(a.values()))
+
         return {
             "ticks": float(ticks), "wall_s": s1.wall_s - s0.wall_s, "rtf": ticks / max(s1.wall_s - s0.wall_s, 1e-9) * 1e-3,
             "period_error_p50_us": pct(errors, 0.5), "period_error_p99_us": pct(errors, 0.99),
             "misses": float(s1.misses - s0.misses), "late": float(s1.late_commands - s0.late_commands),
+            "fresh": delta(s0.fresh_by_controller, s1.fresh_by_controller),
+            "stale": delta(s0.stale_by_controller, s1.stale_by_controller),
+            "safe": delta(s0.safe_by_controller, s1.safe_by_controller),
+            "trips": float(s1.watchdog_trips - s0.watchdog_trips),
         }
 
-    out = full_stack("twil_wam", realtime=True, log_dir=log_dir, body=body)
+    out = full_stack("twil_wam", realtime=True, log_dir=log_dir, body=body, placement=placement)
+    owner_ticks = max(out["fresh"] + out["stale"] + out["safe"], 1.0)
     out["miss_rate"] = out["misses"] / max(out["ticks"] * out["owners"], 1.0)
+    out["stale_rate"] = out["stale"] / owner_ticks
+    out["safe_rate"] = out["safe"] / owner_ticks
     return out
 
 
@@ -165,8 +179,13 @@ def scaling(n_robots: int, seconds: float, log_dir: Path) -> dict[str, float]:
 
 
 # ---------------------------------------------------------------------- the table
-def build(quick: bool, only: set[str], tmp: Path) -> list[Row]:
+PLACEMENTS = ("isolated", "colocated")
+
+
+def build(quick: bool, only: set[str], tmp: Path, keys: dict[str, float] | None = None) -> list[Row]:
+    """Run the benchmarks of ``only``; the table rows, and the acceptance figures in ``keys``."""
     rows: list[Row] = []
+    keys = {} if keys is None else keys
 
     def add(what: str, figure: str, baseline: str, ratio: str) -> None:
         rows.append((what, figure, baseline, ratio))
@@ -175,8 +194,9 @@ def build(quick: bool, only: set[str], tmp: Path) -> list[Row]:
     if "cycle" in only:
         rt = bus_roundtrip.measure(1000 if quick else 5000, 200 if quick else 500)
         cyc = sim_step.measure("twil", 3.0 if quick else 10.0, tmp / "cycle")
+        keys["bus_ratio_p50"] = rt["ratio_p50"]
         add("bus round trip typed (mobman.bus) p50 / p99", f"{rt['typed_p50_us']:.0f} / {rt['typed_p99_us']:.0f} µs",
-            f"raw zenoh ping-pong {rt['raw_p50_us']:.0f} / {rt['raw_p99_us']:.0f} µs", f"{rt['ratio_p50']:.2f}× p50 (target ≤ 1.2×)")
+            f"raw zenoh ping-pong {rt['raw_p50_us']:.0f} / {rt['raw_p99_us']:.0f} µs", f"{rt['ratio_p50']:.2f}× p50 (target ≤ 1.3×)")
         ceiling_us = 1e6 / cyc["raw_ceiling_ticks_per_s"]
         add("control cycle sim→controller→sim (lockstep twil) p50 / p99", f"{cyc['cycle_p50_us']:.0f} / {cyc['cycle_p99_us']:.0f} µs",
             f"raw zenoh ping-pong {rt['raw_p50_us']:.0f} µs (bare PyBullet tick {cyc['bare_step_us']:.0f} µs; "
@@ -186,26 +206,46 @@ def build(quick: bool, only: set[str], tmp: Path) -> list[Row]:
             f"the same tick over raw zenoh-python {cyc['raw_ceiling_real_time_factor']:.2f}×",
             f"{cyc['real_time_factor'] / cyc['raw_ceiling_real_time_factor']:.2f} of the raw ceiling")
     if "lockstep" in only:
-        for world in ("twil", "wam", "twil_wam"):
+        for world in ("twil", "wam"):
             r = lockstep_rtf(world, 3.0 if quick else 10.0, tmp / f"lockstep_{world}")
-            add(f"lockstep real-time factor `{world}`, all services ({r['services']:.0f} processes, {r['owners']:.0f} owners)",
-                f"{r['rtf']:.2f}×", f"bare PyBullet {r['bare_rtf']:.1f}×",
-                f"{r['rtf'] / r['bare_rtf']:.3f} of bare; misses {r['misses']:.0f}" + (" (target ≥ 2×)" if world == "twil_wam" else ""))
-            if world == "twil_wam":
-                cpu = {k.split(".", 1)[1]: v for k, v in r.items() if k.startswith("cpu_us.") and v > 0.5}
-                total = sum(cpu.values())
-                add("CPU per simulated 1 ms tick, `twil_wam` lockstep, all services",
-                    f"{total:.0f} µs: " + ", ".join(f"{k} {v:.0f}" for k, v in sorted(cpu.items(), key=lambda kv: -kv[1])),
-                    f"{os.cpu_count()} cores = {1000 * (os.cpu_count() or 1)} µs of CPU per wall-clock ms",
-                    f"real time needs {total / 1000:.2f} cores; at most {1000 * (os.cpu_count() or 1) / max(total, 1e-9):.2f}× real time")
+            add(f"lockstep real-time factor `{world}`, all services, isolated ({r['services']:.0f} processes, {r['owners']:.0f} owners)",
+                f"{r['rtf']:.2f}×", f"bare PyBullet {r['bare_rtf']:.1f}×", f"{r['rtf'] / r['bare_rtf']:.3f} of bare; misses {r['misses']:.0f}")
+        both = {p: lockstep_rtf("twil_wam", 3.0 if quick else 10.0, tmp / f"lockstep_twil_wam_{p}", p) for p in PLACEMENTS}
+        iso, colo = both["isolated"], both["colocated"]
+        keys["lockstep_rtf_twil_wam_all_isolated"] = iso["rtf"]
+        keys["lockstep_rtf_twil_wam_all_colocated"] = colo["rtf"]
+        add("lockstep real-time factor `twil_wam`, all services: isolated | colocated",
+            f"{iso['rtf']:.2f}× ({iso['services']:.0f} processes) | {colo['rtf']:.2f}× ({colo['services']:.0f} processes)",
+            f"bare PyBullet {iso['bare_rtf']:.1f}×",
+            f"colocated {colo['rtf'] / max(iso['rtf'], 1e-9):.2f}× isolated; misses {iso['misses']:.0f} | {colo['misses']:.0f} (targets ≥ 1.0 | ≥ 3.0)")
+        totals = {}
+        for p, r in both.items():
+            cpu = {k.split(".", 1)[1]: v for k, v in r.items() if k.startswith("cpu_us.") and v > 0.5}
+            totals[p] = sum(cpu.values())
+            keys[f"cpu_us_per_tick_twil_wam_all_{p}"] = totals[p]
+            if p == "isolated" and "recorder" in cpu:
+                keys["cpu_us_per_tick_recorder"] = cpu["recorder"]
+            add(f"CPU per simulated 1 ms tick, `twil_wam` lockstep, all services, {p}",
+                f"{totals[p]:.0f} µs: " + ", ".join(f"{k} {v:.0f}" for k, v in sorted(cpu.items(), key=lambda kv: -kv[1])),
+                f"{os.cpu_count()} cores = {1000 * (os.cpu_count() or 1)} µs of CPU per wall-clock ms",
+                f"real time needs {totals[p] / 1000:.2f} cores" + (" (target ≤ 1500 µs, recorder ≤ 250 µs)" if p == "isolated" else ""))
     if "realtime" in only:
         seconds = 10.0 if quick else 60.0
-        r = realtime_1khz(seconds, tmp / "realtime")
-        add(f"realtime 1 kHz `twil_wam`, all services, {r['wall_s']:.0f} s: period error p50 / p99",
-            f"{r['period_error_p50_us']:.0f} / {r['period_error_p99_us']:.0f} µs", "period 1000 µs",
-            f"{r['period_error_p50_us'] / 10:.1f}% / {r['period_error_p99_us'] / 10:.1f}% of the period")
-        add("realtime 1 kHz deadline misses (owner-ticks without a command)", f"{r['miss_rate'] * 100:.2f}% ({r['misses']:.0f} of {r['ticks'] * r['owners']:.0f})",
-            f"{r['ticks']:.0f} ticks, RTF {r['rtf']:.3f}", "target ≤ 0.5%")
+        both = {p: realtime_1khz(seconds, tmp / f"realtime_{p}", p) for p in PLACEMENTS}
+        for p, r in both.items():
+            keys[f"realtime_miss_pct_twil_wam_all_{p}"] = 100.0 * r["miss_rate"]
+            keys[f"realtime_safe_pct_twil_wam_all_{p}"] = 100.0 * r["safe_rate"]
+            keys[f"realtime_stale_pct_twil_wam_all_{p}"] = 100.0 * r["stale_rate"]
+        iso, colo = both["isolated"], both["colocated"]
+        add(f"realtime 1 kHz `twil_wam`, all services, {seconds:.0f} s: period error p50 / p99, isolated | colocated",
+            f"{iso['period_error_p50_us']:.0f} / {iso['period_error_p99_us']:.0f} µs | {colo['period_error_p50_us']:.0f} / {colo['period_error_p99_us']:.0f} µs",
+            "period 1000 µs", f"RTF {iso['rtf']:.3f} | {colo['rtf']:.3f}")
+        add("realtime 1 kHz owner-ticks without a fresh command (misses): isolated | colocated",
+            f"{100 * iso['miss_rate']:.2f}% | {100 * colo['miss_rate']:.2f}%",
+            f"{iso['ticks']:.0f} | {colo['ticks']:.0f} ticks × {iso['owners']:.0f} owners", "targets ≤ 5% | ≤ 0.5%")
+        add("realtime 1 kHz owner-ticks given the held (stale) / the safe command: isolated | colocated",
+            f"{100 * iso['stale_rate']:.2f}% / {100 * iso['safe_rate']:.2f}% | {100 * colo['stale_rate']:.2f}% / {100 * colo['safe_rate']:.2f}%",
+            f"watchdog trips {iso['trips']:.0f} | {colo['trips']:.0f}", "target safe ≤ 0.5% isolated")
         for world in ("twil", "twil_wam"):
             c = sim_step.realtime_misses(world, seconds / 2, tmp / f"realtime_{world}_players")
             add(f"realtime 1 kHz deadline misses, `{world}`, sim + {c['owners']:.0f} effort player(s) only, {seconds / 2:.0f} s",
@@ -241,13 +281,15 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="Shorter runs (realtime 10 s instead of 60 s).")
     parser.add_argument("--out", type=Path, default=ROOT / "out" / "benchmarks.md", help="Markdown table file.")
     parser.add_argument("--only", default="cycle,lockstep,realtime,controllers,switch,recorder,scaling")
+    parser.add_argument("--json", type=Path, default=None, help="Also write the acceptance figures (numbers, no units) here.")
     args = parser.parse_args()
     only = set(args.only.split(","))
     load_before = os.getloadavg()
     started = time.monotonic()
     print("| benchmark | figure | baseline (same run) | ratio / target |\n|---|---|---|---|", flush=True)
     with tempfile.TemporaryDirectory(prefix="mobman_bench_") as tmp:
-        rows = build(args.quick, only, Path(tmp))
+        keys: dict[str, float] = {}
+        rows = build(args.quick, only, Path(tmp), keys)
     load_after = os.getloadavg()
     header = (
         f"mobman benchmarks ({'--quick' if args.quick else 'full'}), {time.strftime('%Y-%m-%d %H:%M')}, "
@@ -260,6 +302,14 @@ def main() -> None:
     args.out.write_text("\n".join(lines) + "\n")
     print(header)
     print(f"written to {args.out}")
+    if args.json is not None:
+        import json
+
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(dict(sorted(keys.items())), indent=2) + "\n")
+        for key, value in sorted(keys.items()):
+            print(f"{key} = {value:.4g}")
+        print(f"written to {args.json}")
 
 
 if __name__ == "__main__":

@@ -32,3 +32,17 @@ def test_readme_goal_with_negative_values_in_ground_truth(tmp_path) -> None:  # 
     assert summary["time_s"] is not None, summary
     assert summary["position_error_m"] < 0.02 and summary["heading_error_rad"] < math.radians(2.0), summary
     assert data["status"]["v1_bounded"].max() == 1.0, "the start asks for more than the castor allows: the bound must act"
+
+
+@pytest.mark.parametrize("placement", ["isolated", "colocated"])
+def test_realtime_whole_stack_reaches_the_goal(placement: str, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """Realtime 1 kHz with the recorder, ident and supervisor running (the compose stack, switched
+    through the supervisor): (1, 1, π/2) is reached within 2 cm and 2° in ground truth, and the
+    owner-ticks are accounted for (fresh + held + safe = 100 %)."""
+    summary, _ = backstepping.run_realtime((1.0, 1.0, math.pi / 2), placement=placement, duration_s=40.0, log_dir=tmp_path)
+    assert {"recorder", "ident", "supervisor", "sim"} <= set(summary["services"])
+    assert ("twil_ctrl" in summary["services"]) == (placement == "isolated")
+    assert summary["time_s"] is not None, summary
+    assert summary["position_error_m"] < 0.02 and summary["heading_error_rad"] < math.radians(2.0), summary
+    assert abs(summary["fresh_pct"] + summary["stale_pct"] + summary["safe_pct"] - 100.0) < 1e-6
+    assert (tmp_path / "stack.mcap").stat().st_size > 0

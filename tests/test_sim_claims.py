@@ -126,3 +126,52 @@ def test_watchdog_recovers_on_any_command() -> None:
     dog.end_tick({"a"}, set())
     assert dog.heard("a") and not dog.tripped
     assert not dog.heard("a")
+
+
+def test_late_owner_gets_its_newest_command_while_young_enough() -> None:
+    """Stale-command policy: an owner that misses tick k gets its newest command again while it is
+    at most max_age ticks old, then the safe command; each owner-tick is counted once."""
+    _, mixer = make({IFACES[0]: "a"})
+    mixer.begin(0)
+    mixer.offer("a", 0, (JOINTS[0],), (3.0,))
+    assert mixer.hold({"a"}, 2) == []
+    for tick in (1, 2):
+        mixer.begin(tick)
+        assert mixer.hold({"a"}, 2) == ["a"] and mixer.effort[0] == 3.0 and mixer.applied_by[0] == "a"
+    mixer.begin(3)
+    assert mixer.hold({"a"}, 2) == [] and mixer.effort[0] == 0.0
+    assert (mixer.fresh_by_controller, mixer.stale_by_controller, mixer.safe_by_controller) == ({"a": 1}, {"a": 2}, {"a": 1})
+
+
+def test_a_late_command_is_held_for_the_next_tick() -> None:
+    """A command of tick k-1 arriving during tick k is not applied to k as fresh, but becomes the
+    owner's newest command: held (stale, age 1) if k ends without a fresh one."""
+    _, mixer = make({IFACES[0]: "a"})
+    mixer.begin(5)
+    assert not mixer.offer("a", 4, (JOINTS[0],), (2.0,))
+    assert mixer.late == 1 and mixer.effort[0] == 0.0
+    assert mixer.hold({"a"}, 1) == ["a"] and mixer.effort[0] == 2.0
+
+
+def test_tripped_owner_and_zero_age_get_the_safe_command() -> None:
+    """max_age 0 (lockstep) never holds, and neither does a tripped owner's policy."""
+    _, mixer = make({IFACES[0]: "a"})
+    mixer.begin(0)
+    mixer.offer("a", 0, (JOINTS[0],), (3.0,))
+    mixer.hold({"a"}, 0)
+    mixer.begin(1)
+    assert mixer.hold({"a"}, 0) == [] and mixer.effort[0] == 0.0
+    mixer.begin(2)
+    assert mixer.hold({"a"}, 5, exclude={"a"}) == [] and mixer.effort[0] == 0.0
+    assert mixer.safe_by_controller == {"a": 2}
+
+
+def test_held_command_keeps_only_owned_entries() -> None:
+    """A held command is mixed like a fresh one: entries for joints the owner does not own stay safe."""
+    _, mixer = make({IFACES[0]: "a"})
+    mixer.begin(0)
+    mixer.offer("a", 0, JOINTS, (1.0, 9.0))
+    rejected = mixer.rejected
+    mixer.begin(1)
+    mixer.hold({"a"}, 3)
+    assert mixer.effort == [1.0, 0.0] and mixer.rejected == rejected

@@ -31,6 +31,15 @@ def test_bad_values_name_their_key() -> None:
         load_sim_config(None, {"control_period_ticks": 0}, environ={})
 
 
+def test_command_age_must_stay_below_the_watchdog_window() -> None:
+    """max_command_age_ticks >= watchdog_ticks (or negative) is refused, naming the key."""
+    with pytest.raises(ConfigError, match="max_command_age_ticks"):
+        load_sim_config(None, {"max_command_age_ticks": 10, "watchdog_ticks": 10}, environ={})
+    with pytest.raises(ConfigError, match="max_command_age_ticks"):
+        load_sim_config(None, {"max_command_age_ticks": -1}, environ={})
+    assert load_sim_config(None, {"max_command_age_ticks": 9, "watchdog_ticks": 10}, environ={}).max_command_age_ticks == 9
+
+
 def test_pacer_keeps_an_absolute_schedule() -> None:
     """Twenty 5 ms periods with 2 ms of work take 100 ms in total, not 140 ms."""
     pacer = Pacer(0.005)

@@ -14,6 +14,21 @@ scenario_app = typer.Typer(help="Run a thesis experiment (sim + controller hosts
 JsonOpt = typer.Option(None, "--json", help="Write the summary to this JSON file.")
 PlotOpt = typer.Option(None, "--plot", help="Write PNG plots to this directory.")
 LogOpt = typer.Option(None, "--log-dir", help="Where the processes' logs go (default: a temporary directory).")
+PlacementOpt = typer.Option(
+    None, "--placement",
+    help="isolated (each controller host its own process) or colocated (hosts inside the simulator's process; the default).",
+)
+
+
+def _place(placement: Optional[str]) -> None:
+    """Apply ``--placement`` to the stacks this command starts (a clear error if unknown)."""
+    from mobman.scenarios.harness import set_default_placement
+
+    try:
+        set_default_placement(placement)
+    except ValueError as exc:
+        typer.secho(f"error: {exc}", fg="red", err=True)
+        raise typer.Exit(2) from None
 
 
 def _finish(summary: dict[str, Any], data: Any, plot: Callable[..., list[Path]], json_file: Optional[Path], plot_dir: Optional[Path], **plot_kwargs: Any) -> None:
@@ -33,8 +48,10 @@ def open_loop(
     delay: float = typer.Option(0.5, "--delay", help="Delay of the left step in the 'both' case [s]."),
     duration: float = typer.Option(3.0, "--duration", help="Simulated time per case [s]."),
     json_file: Optional[Path] = JsonOpt, plot_dir: Optional[Path] = PlotOpt, log_dir: Optional[Path] = LogOpt,
+    placement: Optional[str] = PlacementOpt,
 ) -> None:
     """Thesis 5.2: torque steps left, right, both with a delay."""
+    _place(placement)
     from mobman.scenarios import open_loop as m
 
     summary, data = m.run(torque_nm=torque, delay_s=delay, duration_s=duration, log_dir=log_dir)
@@ -47,8 +64,10 @@ def linearization(
     acceleration: float = typer.Option(0.075, "--acceleration", help="Commanded acceleration [m/s², rad/s²]."),
     duration: float = typer.Option(5.0, "--duration", help="Simulated time [s]."),
     json_file: Optional[Path] = JsonOpt, plot_dir: Optional[Path] = PlotOpt, log_dir: Optional[Path] = LogOpt,
+    placement: Optional[str] = PlacementOpt,
 ) -> None:
     """Thesis 5.4: constant accelerations into the linearized base."""
+    _place(placement)
     from mobman.scenarios import linearization as m
 
     summary, data = m.run(case, acceleration=acceleration, duration_s=duration, log_dir=log_dir)
@@ -59,12 +78,23 @@ def linearization(
 def backstepping(
     goal: Tuple[float, float, float] = typer.Option(..., "--goal", help="Goal X Y THETA [m, m, rad] (negative values work)."),
     duration: float = typer.Option(30.0, "--duration", help="Longest simulated time [s]."),
+    mode: str = typer.Option(
+        "lockstep", "--mode",
+        help="lockstep (sim + host, deterministic) or realtime (the whole compose stack at 1 kHz wall clock: "
+        "recorder, ident and supervisor too; the switch goes through the supervisor).",
+    ),
     json_file: Optional[Path] = JsonOpt, plot_dir: Optional[Path] = PlotOpt, log_dir: Optional[Path] = LogOpt,
+    placement: Optional[str] = PlacementOpt,
 ) -> None:
     """Thesis 5.5: drive the base to a goal pose with the non-smooth backstepping controller."""
+    _place(placement)
     from mobman.scenarios import backstepping as m
 
-    summary, data = m.run((goal[0], goal[1], goal[2]), duration_s=duration, log_dir=log_dir)
+    if mode not in ("lockstep", "realtime"):
+        typer.secho(f"error: --mode {mode!r}: use lockstep or realtime", fg="red", err=True)
+        raise typer.Exit(2)
+    runner = m.run_realtime if mode == "realtime" else m.run
+    summary, data = runner((goal[0], goal[1], goal[2]), duration_s=duration, log_dir=log_dir)
     _finish(summary, data, m.plot, json_file, plot_dir)
 
 
@@ -73,8 +103,10 @@ def wam_step(
     step: float = typer.Option(0.05, "--step", help="Step on every joint [rad]."),
     duration: float = typer.Option(2.0, "--duration", help="Simulated time [s]."),
     json_file: Optional[Path] = JsonOpt, plot_dir: Optional[Path] = PlotOpt, log_dir: Optional[Path] = LogOpt,
+    placement: Optional[str] = PlacementOpt,
 ) -> None:
     """Thesis 5.6: computed torque, a step on every joint from zero."""
+    _place(placement)
     from mobman.scenarios import wam_step as m
 
     summary, data = m.run(step_rad=step, duration_s=duration, log_dir=log_dir)
@@ -86,8 +118,10 @@ def wam_trajectory(
     start: str = typer.Option("home", "--from", help="Start pose: zero, home or initial."),
     goal: str = typer.Option("initial", "--to", help="Goal pose: zero, home or initial."),
     json_file: Optional[Path] = JsonOpt, plot_dir: Optional[Path] = PlotOpt, log_dir: Optional[Path] = LogOpt,
+    placement: Optional[str] = PlacementOpt,
 ) -> None:
     """A large WAM move along a jerk-limited trajectory with computed torque."""
+    _place(placement)
     from mobman.scenarios import wam_trajectory as m
 
     summary, data = m.run(start, goal, log_dir=log_dir)
@@ -99,8 +133,10 @@ def wam_cartesian(
     count: int = typer.Option(5, "--count", help="Number of reachable tool goals."),
     seed: int = typer.Option(1234, "--seed", help="Seed of the goals."),
     json_file: Optional[Path] = JsonOpt, plot_dir: Optional[Path] = PlotOpt, log_dir: Optional[Path] = LogOpt,
+    placement: Optional[str] = PlacementOpt,
 ) -> None:
     """Tool pose goals through the analytic IK, one after the other."""
+    _place(placement)
     from mobman.scenarios import wam_cartesian as m
 
     summary, data = m.run(count=count, seed=seed, log_dir=log_dir)
@@ -115,8 +151,10 @@ def adaptive(
     horizon: float = typer.Option(10.0, "--horizon", help="Goal approach, the horizon of the integrated error [s]."),
     k_scale: float = typer.Option(0.7, "--k-scale", help="Factor on K5..K8 of the 'off' and 'adaptive' starts."),
     json_file: Optional[Path] = JsonOpt, plot_dir: Optional[Path] = PlotOpt, log_dir: Optional[Path] = LogOpt,
+    placement: Optional[str] = PlacementOpt,
 ) -> None:
     """Thesis Fig. 75: backstepping with true, 30 %-off and adapted K's (ident + services.adapt)."""
+    _place(placement)
     from mobman.scenarios import adaptive as m
 
     summary, data = m.run(world=world, goal=goal, excite_s=excite, horizon_s=horizon, k_scale=k_scale, log_dir=log_dir)

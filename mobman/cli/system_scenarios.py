@@ -12,7 +12,7 @@ import typer
 
 def register_scenarios(scenario_app: typer.Typer) -> None:
     """Add ``mobile_manipulator`` and ``fault`` to the ``mobman scenario`` group."""
-    from mobman.cli.scenario import JsonOpt, LogOpt, PlotOpt, _finish
+    from mobman.cli.scenario import JsonOpt, LogOpt, PlacementOpt, PlotOpt, _finish, _place
 
     @scenario_app.command("mobile_manipulator")
     def mobile_manipulator(
@@ -20,8 +20,10 @@ def register_scenarios(scenario_app: typer.Typer) -> None:
         duration: float = typer.Option(30.0, "--duration", help="Simulated time [s] (the backstepping acceptance's 30 s)."),
         seed: int = typer.Option(1234, "--seed", help="Seed of the reachable Cartesian tool goal."),
         json_file: Optional[Path] = JsonOpt, plot_dir: Optional[Path] = PlotOpt, log_dir: Optional[Path] = LogOpt,
+        placement: Optional[str] = PlacementOpt,
     ) -> None:
         """Base to a goal pose (backstepping) while the arm goes home → initial, then to a Cartesian goal."""
+        _place(placement)
         from mobman.scenarios import mobile_manipulator as m
 
         summary, data = m.run((goal[0], goal[1], goal[2]), duration_s=duration, seed=seed, log_dir=log_dir)

@@ -162,7 +162,7 @@ def per_joint(value: float | Sequence[float], n: int, key: str, *, allow_inf: bo
             key=key,
             got=value,
         )
-    if np.any(np.isnan(arr)) or (not allow_inf and not np.all(np.isfinite(arr))):
+    if np.any(np.isnan(arr)) or (not allow_inf and not np.isfinite(arr).all()):
         raise ControllerError(f"parameter '{key}' is not finite", hint=f"set '{key}' to finite numbers", key=key)
     return arr
 
@@ -424,7 +424,7 @@ class Controller:
         """
         self._require("activate", LifecycleState.INACTIVE)
         idx = self._indices(state)
-        if not (np.all(np.isfinite(state.position[idx])) and np.all(np.isfinite(state.velocity[idx]))):
+        if not (np.isfinite(state.position[idx]).all() and np.isfinite(state.velocity[idx]).all()):
             raise ControllerError(
                 f"controller '{self.name}': state at activation is not finite",
                 hint="activate on a valid joint state",
@@ -499,7 +499,7 @@ class Controller:
             if reference is not None:
                 self._take_reference(reference, t_s, state)
             efforts, status = self.compute(tick, t_s, dt_s, state)
-            if efforts.shape != self._safe.shape or not np.all(np.isfinite(efforts)):
+            if efforts.shape != self._safe.shape or not np.isfinite(efforts).all():
                 result = self._fail(f"non-finite or mis-shaped command {efforts!r}")
             else:
                 clean = tuple(v if math.isfinite(v) else 0.0 for v in status)

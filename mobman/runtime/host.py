@@ -124,6 +124,8 @@ LEFT_WHEEL_JOINT = "twil_wheel_left_joint"
 
 #: Idle wait for a joint state before handling queries between ticks [s].
 IDLE_S = 0.05
+#: References that reach inactive controllers are discarded every this many ticks.
+DISCARD_EVERY_TICKS = 100
 
 
 class Refused(MobmanError):
@@ -731,9 +733,11 @@ class ControllerHost:
             t0 = time.perf_counter_ns()
             try:
                 result = c.update(tick, t_s, dt_s, view, reference)
-                efforts = np.asarray(result.efforts, dtype=np.float64)
+                efforts = result.efforts
+                if type(efforts) is not np.ndarray or efforts.dtype != np.float64:
+                    efforts = np.asarray(efforts, dtype=np.float64)
                 ok, error, status = result.ok, result.error, result.status
-                if efforts.shape != (n,) or not np.all(np.isfinite(efforts)):
+                if efforts.shape != (n,) or not np.isfinite(efforts).all():
                     efforts, ok, error = np.zeros(n), False, f"bad command {result.efforts!r}"
             except Exception as exc:  # noqa: BLE001 - the contract says never; the host survives anyway
                 efforts, ok, error, status = np.zeros(n), False, f"{type(exc).__name__}: {exc}", ()
@@ -793,10 +797,13 @@ class ControllerHost:
         self.tick, self.stamp_ns = msg.tick, msg.stamp_ns
         self._state = view
         self._handle_control()
+        sweep = msg.tick % DISCARD_EVERY_TICKS == 0
         for slot in self.slots.values():
             if slot.active_since_tick >= 0 and slot.controller.state.value == "active":
                 self._answer(slot, view)
-            elif slot.ref_sub is not None:
+            elif sweep and slot.ref_sub is not None:
+                # references for an inactive controller are discarded (activation drains the
+                # rest); swept now and then, not polled every tick
                 slot.discarded_references += len(slot.ref_sub.drain())
         # after the commands (the simulator waits for those, not for this); a controller sharing
         # the integrator has already advanced it to this state, so this adds nothing twice

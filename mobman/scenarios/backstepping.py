@@ -6,6 +6,12 @@ starts at the world origin) is sent at tick 1. The run ends ``settle_s`` after t
 within the tolerances (default 2 cm, 2°), or at ``duration_s``. Measured: the final ground-truth
 and odometry poses and their errors, the time the tolerances were first reached (and held to the
 end), the largest wheel torque, and u − η (the backstepping errors e1, e2, which must vanish).
+
+:func:`run_realtime` runs the same goal on the whole stack of ``docker-compose.yml`` (router,
+simulator in ``realtime`` mode at 1 kHz, both controller hosts, ident, supervisor and the
+recorder), switched to ``twil_backstepping`` through the supervisor as an operator would, in
+wall-clock time; it adds the simulator's counters (fresh / held / safe owner-ticks, watchdog trips)
+to the summary.
 """
 
 from __future__ import annotations
@@ -17,7 +23,17 @@ from typing import Any
 
 import numpy as np
 
-from mobman.msgs import BaseGoal, BasePose, ControllerStatus, JointEffortCommand
+from mobman.msgs import (
+    BaseGoal,
+    BasePose,
+    ClaimsReply,
+    ControllerStatus,
+    Empty,
+    JointEffortCommand,
+    SimStats,
+    SwitchReply,
+    SwitchRequest,
+)
 from mobman.scenarios.harness import (
     TWIL_WHEELS,
     Stack,
@@ -46,7 +62,8 @@ def run(
     chunk_ticks: int = 500,
     parameters: dict[str, Any] | None = None,
     log_dir: Path | None = None,
-    placement: str = "isolated",
+    placement: str | None = None,
+    sim_args: tuple[str, ...] = (),
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     """Drive from (0, 0, 0) to ``goal`` = (x [m], y [m], θ [rad]); returns (summary, data).
 
@@ -56,7 +73,7 @@ def run(
     gx, gy, gth = (float(v) for v in goal)
     stack = Stack(
         "twil", [twil_host(CONTROLLER, args=("--status-every", "1"))], claims_for(CONTROLLER, TWIL_WHEELS), log_dir=log_dir,
-        placement=placement,
+        sim_args=sim_args, **({"placement": placement} if placement else {}),
     )
     reached_at: float | None = None
     with stack as s:
@@ -106,6 +123,114 @@ def run(
         reached_at = float(gt[later[-1] + 1, 0]) if later[-1] + 1 < len(gt) else None
     data = {"ground_truth": gt, "odometry": od, "commands": cmd, "status": st, "parameters": dict(parameters or {})}
     return summarize((gx, gy, gth), data, reached_at), data
+
+
+def run_realtime(
+    goal: tuple[float, float, float],
+    *,
+    placement: str | None = None,
+    duration_s: float = 30.0,
+    tolerance_m: float = 0.02,
+    tolerance_rad: float = math.radians(2.0),
+    settle_s: float = 1.0,
+    log_dir: Path | None = None,
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The goal on the whole compose stack with the simulator in realtime mode (1 kHz wall clock);
+    returns (summary, data) like :func:`run`, the summary with ``mode``, ``placement`` and the
+    simulator's counters of the approach.
+
+    The supervisor switches ``twil_effort`` → ``twil_backstepping`` (BEST_EFFORT: on ``twil`` the
+    WAM host has no robot), then the goal is published; the run ends ``settle_s`` of wall-clock
+    time after the ground truth is within the tolerances, or after ``duration_s``.
+    """
+    import tempfile
+
+    from mobman.runtime.launch import free_port
+    from mobman.runtime.stack import COMPOSE_FILE, LocalStack, load_topology, stack_variables
+    from mobman.scenarios.harness import default_placement
+
+    placement = placement or default_placement()
+    gx, gy, gth = (float(v) for v in goal)
+    log_dir = Path(log_dir or tempfile.mkdtemp(prefix="mobman_rt_"))
+    port = free_port()
+    prefix = f"rt{port}"
+    variables = stack_variables(prefix=prefix, world="twil", realtime=True, record=log_dir / "stack.mcap", router_port=port)
+    topology = load_topology(COMPOSE_FILE, variables).placed(placement)
+    reached_at: float | None = None
+    with LocalStack(topology, prefix, log_dir, profiles=("record",), router_port=port, wait_s=90.0) as stack:
+        bus = stack._bus
+        keys = f"{prefix}/twil"
+        truth = bus.subscriber(f"{keys}/ground_truth", BasePose, mode="queue", depth=10**7)
+        odometry = bus.subscriber(f"{keys}/odometry", BasePose, mode="queue", depth=10**7)
+        commands = bus.subscriber(f"{keys}/effort_command/{CONTROLLER}", JointEffortCommand, mode="queue", depth=10**7)
+        status = bus.subscriber(f"{keys}/{CONTROLLER}/status", ControllerStatus, mode="queue", depth=10**6)
+        reply = bus.call(
+            f"{prefix}/supervisor/switch",
+            SwitchRequest(activate=(CONTROLLER,), deactivate=("twil_effort",), strictness="BEST_EFFORT", timeout_s=10.0),
+            SwitchReply, timeout_s=20.0,
+        )
+        if not reply.ok or CONTROLLER not in bus.call(f"{prefix}/sim/get_claims", Empty(), ClaimsReply, timeout_s=5.0).claims.values():
+            raise RuntimeError(f"switch to {CONTROLLER} failed: {reply.message}")
+        goal_pub = bus.publisher(f"{keys}/{CONTROLLER}/reference", BaseGoal)
+        time.sleep(0.2)  # let the new publisher meet the host's subscriber
+        for sub in (truth, odometry, commands, status):
+            sub.drain()
+        s0 = bus.call(f"{prefix}/sim/stats", Empty(), SimStats, timeout_s=5.0)
+        goal_pub.put(BaseGoal(x_m=gx, y_m=gy, theta_rad=gth, frame="odom"))
+        t_goal = s0.stamp_ns * 1e-9
+        rows: list[BasePose] = []
+        others: dict[str, list[Any]] = {"odometry": [], "commands": [], "status": []}
+        end = time.monotonic() + duration_s
+        settled_by = float("inf")
+        while time.monotonic() < min(end, settled_by):
+            time.sleep(0.1)
+            fresh = [r.message for r in truth.drain()]
+            rows += fresh
+            others["odometry"] += [r.message for r in odometry.drain()]
+            others["commands"] += [r.message for r in commands.drain()]
+            others["status"] += [r.message for r in status.drain()]
+            if fresh and settled_by == float("inf") and _within(fresh[-1], gx, gy, gth, tolerance_m, tolerance_rad):
+                settled_by = time.monotonic() + settle_s
+        s1 = bus.call(f"{prefix}/sim/stats", Empty(), SimStats, timeout_s=5.0)
+        stack.poll()
+        dead = [r.name for r in stack.status() if not r.running]
+        if dead:
+            raise RuntimeError(f"services died during the run: {dead} (logs in {log_dir})")
+    rows = [m for m in rows if m.stamp_ns * 1e-9 >= t_goal]
+
+    def shifted(a: np.ndarray) -> np.ndarray:
+        if len(a):
+            a[:, 0] -= t_goal
+        return a
+
+    gt = shifted(pose_rows(rows))
+    od = shifted(pose_rows(others["odometry"]))
+    cmd = shifted(command_rows(others["commands"], TWIL_WHEELS))
+    st = status_table(others["status"])
+    if "t" in st:
+        st["t"] = st["t"] - t_goal
+    inside = np.array([_within_row(r, gx, gy, gth, tolerance_m, tolerance_rad) for r in gt], dtype=bool)
+    if inside.any() and inside[-1]:
+        later = np.nonzero(~inside)[0]
+        reached_at = float(gt[later[-1] + 1, 0]) if len(later) else float(gt[0, 0])
+    data = {"ground_truth": gt, "odometry": od, "commands": cmd, "status": st, "parameters": {}}
+    summary = summarize((gx, gy, gth), data, reached_at)
+
+    def delta(a: dict[str, int], b: dict[str, int]) -> int:
+        return sum(b.values()) - sum(a.values())
+
+    owner_ticks = max(delta(s0.fresh_by_controller, s1.fresh_by_controller) + delta(s0.stale_by_controller, s1.stale_by_controller)
+                      + delta(s0.safe_by_controller, s1.safe_by_controller), 1)
+    summary.update({
+        "mode": "realtime", "placement": placement, "services": sorted(stack.processes),
+        "sim_ticks": s1.ticks - s0.ticks, "sim_real_time_factor": (s1.ticks - s0.ticks) / max(s1.wall_s - s0.wall_s, 1e-9) * 1e-3,
+        "fresh_pct": 100.0 * delta(s0.fresh_by_controller, s1.fresh_by_controller) / owner_ticks,
+        "stale_pct": 100.0 * delta(s0.stale_by_controller, s1.stale_by_controller) / owner_ticks,
+        "safe_pct": 100.0 * delta(s0.safe_by_controller, s1.safe_by_controller) / owner_ticks,
+        "watchdog_trips": s1.watchdog_trips - s0.watchdog_trips,
+        "recording": str(log_dir / "stack.mcap"),
+    })
+    return summary, data
 
 
 def _within(m: BasePose, gx: float, gy: float, gth: float, tol_m: float, tol_rad: float) -> bool:

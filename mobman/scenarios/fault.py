@@ -39,7 +39,7 @@ def run(*, kill_at_s: float = 1.0, duration_s: float = 4.0, chunk_ticks: int = 5
 
     hosts = [wam_host(CONTROLLER, config=CONFIG, args=("--status-every", "10")),
              HostSpec("services.wam_ctrl", "wam_backup", (), CONFIG)]
-    stack = Stack("wam", hosts, claims_for(CONTROLLER, WAM_JOINTS), log_dir=log_dir)
+    stack = Stack("wam", hosts, claims_for(CONTROLLER, WAM_JOINTS), log_dir=log_dir, placement="isolated")
     events: list[tuple[float, ActivityEvent]] = []
     with stack as s:
         s.set_initial_state(dict(zip(WAM_JOINTS, POSES["home"])))

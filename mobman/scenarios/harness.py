@@ -34,6 +34,30 @@ from mobman.runtime.launch import ProcessGroup, ServiceProcess, bus_args, free_p
 
 #: Where controller hosts run: their own processes, or inside the simulator's.
 PLACEMENTS = ("isolated", "colocated")
+_placement: list[str] = []
+
+
+def default_placement() -> str:
+    """The placement of stacks that name none: :func:`set_default_placement`'s, else
+    :data:`mobman.runtime.stack.DEFAULT_PLACEMENT` (``mobman up``'s and the main job's)."""
+    if _placement:
+        return _placement[-1]
+    from mobman.runtime.stack import DEFAULT_PLACEMENT
+
+    return DEFAULT_PLACEMENT
+
+
+def set_default_placement(placement: str | None) -> None:
+    """Make ``placement`` the default of every stack started later in this process (None: keep).
+
+    Raises:
+        ValueError: Not one of :data:`PLACEMENTS`.
+    """
+    if placement is None:
+        return
+    if placement not in PLACEMENTS:
+        raise ValueError(f"placement {placement!r}: use one of {', '.join(PLACEMENTS)}")
+    _placement.append(placement)
 
 M = TypeVar("M", bound=Message)
 R = TypeVar("R", bound=Message)
@@ -109,7 +133,8 @@ class Stack:
         sim_args: Extra simulator arguments (``--set key=value`` …).
         wait_s: How long to wait for each process to come up [s].
         placement: ``isolated`` (each host its own process) or ``colocated`` (the hosts run in
-            the simulator's process, ``mobman sim --colocate``); nothing else changes.
+            the simulator's process, ``mobman sim --colocate``); nothing else changes. Default:
+            :func:`default_placement`.
     """
 
     world: str
@@ -118,7 +143,7 @@ class Stack:
     log_dir: Path | None = None
     sim_args: Sequence[str] = ()
     wait_s: float = 30.0
-    placement: str = "isolated"
+    placement: str = field(default_factory=default_placement)
     group: ProcessGroup = field(init=False)
     prefix: str = field(init=False)
     processes: dict[str, ServiceProcess] = field(init=False, default_factory=dict)
@@ -383,5 +408,5 @@ def write_json(path: Path, summary: dict[str, Any]) -> Path:
 __all__ = [
     "Stack", "HostSpec", "Collector", "twil_host", "wam_host", "claims_for", "pose_rows", "command_rows",
     "status_table", "joint_rows", "write_json", "TWIL_WHEELS", "WAM_JOINTS", "arm_parameters",
-    "ARM_TIME_SCALE", "ARM_KP", "ARM_KD",
+    "ARM_TIME_SCALE", "ARM_KP", "ARM_KD", "PLACEMENTS", "default_placement", "set_default_placement",
 ]

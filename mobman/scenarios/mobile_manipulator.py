@@ -93,10 +93,13 @@ def run(
     chunk_ticks: int = 500,
     log_dir: Path | None = None,
     on_stack: Any = None,
+    placement: str | None = None,
+    sim_args: tuple[str, ...] = (),
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     """Run both controllers together; returns (summary, data).
 
-    ``on_stack(stack)`` is called once the stack is up (e.g. to start a recorder beside it).
+    ``on_stack(stack)`` is called once the stack is up (e.g. to start a recorder beside it);
+    ``placement`` and ``sim_args`` go to the :class:`Stack` (default placement, no extra args).
     """
     from scipy.spatial.transform import Rotation
 
@@ -115,7 +118,7 @@ def run(
         "twil_wam",
         [twil_host(BASE, args=("--status-every", "50")), wam_host(ARM_TRAJECTORY, args=("--status-every", "5"))],
         {**claims_for(BASE, TWIL_WHEELS), **claims_for(ARM_TRAJECTORY, WAM_JOINTS)},
-        log_dir=log_dir,
+        log_dir=log_dir, sim_args=sim_args, **({"placement": placement} if placement else {}),
     )
     with stack as s:
         if on_stack is not None:

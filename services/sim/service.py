@@ -149,10 +149,16 @@ class SimService:
         # robots: (name, publisher, joint slots or None when the robot has every joint in order, names)
         all_slots = tuple(range(len(w.joint_names)))
         self._robots: list[tuple[str, Any, tuple[int, ...] | None, tuple[str, ...]]] = []
+        #: Per robot, a batched JointState publisher, used while every owner is a colocated
+        #: controller: then no process waits for the states within the tick (observers only), and
+        #: Zenoh sends the tick's messages in one batch instead of one write each.
+        self._batched_states: list[Any] = []
         for robot, slots in w.robots.items():
             pub = bus.publisher(self.keys.joint_states(robot), JointState)
             names = tuple(w.joints[i].urdf_name for i in slots)  # copies k >= 2: plain URDF names too
             self._robots.append((robot, pub, None if slots == all_slots else slots, names))
+            if hosts:
+                self._batched_states.append(bus.publisher(self.keys.joint_states(robot), JointState, express=False))
         #: robots of copies k >= 2: their commands name plain URDF joints → the simulator's names
         self._qualified: dict[str, dict[str, str]] = {}
         for j in w.joints:
@@ -176,21 +182,24 @@ class SimService:
         self._last_states: list[tuple[Any, JointState]] = []
         self._apply_log = ApplyLog(apply_log, self.interfaces) if apply_log else None
         self.host_faults = 0
+        self._local_key: tuple[int, int] = (-1, -1)
+        self._local = False
         self._hold_age = config.max_command_age_ticks if config.mode == "realtime" else 0
-        #: Colocated controller hosts, with the index of their robot in ``self._robots``.
+        #: Colocated controller hosts, with the index of their robot in ``self._robots`` (-1: the
+        #: world has no such robot; the host answers its queries, as an isolated one would, but
+        #: never gets a state).
         self.hosts: list[tuple[ControllerHost, int]] = []
         robot_index = {name: i for i, (name, *_rest) in enumerate(self._robots)}
         try:
             for host_config, controllers in hosts:
                 if host_config.robot not in robot_index:
-                    raise ControllerError(
-                        f"colocated host {host_config.host_name} serves robot {host_config.robot!r}, "
-                        f"which world {config.world!r} does not have",
-                        hint="robots of this world: " + ", ".join(robot_index),
+                    log.warning(
+                        "colocated host %s serves robot %r, which world %r does not have (robots: %s): it gets no state",
+                        host_config.host_name, host_config.robot, config.world, ", ".join(robot_index),
                     )
                 host = ControllerHost(host_config, bus, controllers, command_sink=self._offer_local)
                 host.on_request = self._wake
-                self.hosts.append((host, robot_index[host_config.robot]))
+                self.hosts.append((host, robot_index.get(host_config.robot, -1)))
         except BaseException:
             for host, _ in self.hosts:
                 host.close()
@@ -362,11 +371,23 @@ class SimService:
             **{k: v for k, v in sorted(self.table.claims.items())},
         )
 
-    def _publish_states(self, tick: int, stamp_ns: int) -> None:
+    def _all_local(self, owners: frozenset[str]) -> bool:
+        """Whether every owner is a controller of a colocated host (recomputed when the claim
+        table changes, and every second for controllers loaded or unloaded meanwhile)."""
+        key = (self.table.version, self.tick // 1000)
+        if key != self._local_key:
+            hosts = self.hosts
+            self._local_key = key
+            self._local = bool(hosts) and all(any(o in h.slots for h, _ in hosts) for o in owners)
+        return self._local
+
+    def _publish_states(self, tick: int, stamp_ns: int, batched: bool = False) -> None:
         position, velocity, effort = self.world.read_joints()
         last = self._last_states
         last.clear()
-        for robot, pub, slots, names in self._robots:
+        for index, (robot, pub, slots, names) in enumerate(self._robots):
+            if batched:
+                pub = self._batched_states[index]
             if slots is None:
                 msg = JointState(
                     robot=robot, tick=tick, stamp_ns=stamp_ns, names=names,
@@ -426,6 +447,8 @@ class SimService:
         :meth:`_offer_local`). A host that raises misses the tick; the loop goes on."""
         states = self._last_states
         for host, index in self.hosts:
+            if index < 0:
+                continue
             try:
                 host.step(states[index][1])
             except Exception:  # noqa: BLE001 - a colocated component must not take the simulator down
@@ -433,8 +456,10 @@ class SimService:
                 if self.host_faults <= 10 or self.host_faults % 1000 == 0:
                     log.exception("colocated host %s failed at tick %d (fault %d)", host.name, self.tick, self.host_faults)
 
-    def _idle_hosts(self) -> None:
-        for host, _ in self.hosts:
+    def _idle_hosts(self, robotless_only: bool = False) -> None:
+        for host, index in self.hosts:
+            if robotless_only and index >= 0:
+                continue
             try:
                 host.idle()
             except Exception:  # noqa: BLE001
@@ -480,12 +505,12 @@ class SimService:
         tick = self.tick
         stamp_ns = tick * self.period_ns
         self.mixer.begin(tick)
-        self._publish_states(tick, stamp_ns)
+        owners = self.table.owners()
+        self._publish_states(tick, stamp_ns, batched=self._all_local(owners))
         if self.hosts:
             self._step_hosts()
         if tick % self.config.publish_every_ticks == 0:
             self._publish_truth(tick, stamp_ns)
-        owners = self.table.owners()
         self._collect(owners)
         self.mixer.hold(owners, self._hold_age, self.watchdog.tripped)
         if tick % STATISTICS_EVERY_TICKS == 0 and tick > 0:
@@ -537,6 +562,8 @@ class SimService:
                 continue
             if not control.empty():
                 self._handle_control(0.0)
+                if self.hosts:  # a host without a robot never steps: its queries are answered here
+                    self._idle_hosts(robotless_only=True)
                 if self.paused and self.step_budget == 0:
                     continue
             if self.paused:
