@@ -15,8 +15,8 @@ from typing import Any, Callable, Sequence
 from mobman import CONFIG_DIR, ROBOTS_DIR
 from mobman.bus import MAX_PAYLOAD_BYTES, Bus
 from mobman.errors import MessageError
-from mobman.msgs import BasePose, codec
-from mobman.record.lost import LostCounter, counter_of
+from mobman.msgs import BasePose, codec, type_for_schema
+from mobman.record.lost import ChannelCounter, LostCounter, counter_of
 from mobman.record.writer import Attachment, McapRecordWriter, attachment_from_file
 from mobman.viz import foxglove
 
@@ -137,6 +137,21 @@ class RawSubscriber:
             pass
 
 
+class _Route:
+    """The recorder's per-(key, encoding) decisions; see :meth:`Recorder._route`."""
+
+    __slots__ = ("key", "schema_name", "message_type", "excluded", "has_stamp", "counter_field", "pose_topics")
+
+    def __init__(self, key: str, schema_name: str) -> None:
+        self.key = key
+        self.schema_name = schema_name
+        self.message_type: type | None = None
+        self.excluded = False
+        self.has_stamp = False
+        self.counter_field: str | None = None
+        self.pose_topics: tuple[str, str] | None = None
+
+
 def default_attachments(extra: Sequence[Path] = ()) -> list[Attachment]:
     """The robots' URDFs, ``config/`` files and any extra files (stack configuration) in use."""
     files = sorted(ROBOTS_DIR.glob("*.urdf")) + sorted(p for p in CONFIG_DIR.glob("*") if p.is_file())
@@ -205,9 +220,25 @@ class Recorder:
         self.lost = LostCounter()
         self.stats = RecorderStats()
         self.subscribers = [RawSubscriber(bus, k) for k in keys]
-        self._pose_topics: dict[str, tuple[str, str]] = {}
+        self._routes: dict[tuple[str, str], _Route] = {}
+
+    def _route(self, key: str, encoding: str) -> _Route:
+        """What to do with samples of ``key`` carrying ``encoding`` (computed once per pair)."""
+        route = _Route(key, codec.schema_of_encoding(encoding))
+        route.excluded = self.exclude is not None and self.exclude.search(key) is not None
+        message_type = type_for_schema(route.schema_name)
+        route.message_type = message_type
+        if message_type is not None:
+            fields = message_type.__struct_fields__
+            route.has_stamp = "stamp_ns" in fields
+            route.counter_field = "seq" if "seq" in fields else "tick" if "tick" in fields else None
+            if self.foxglove_copies and message_type is BasePose:
+                route.pose_topics = foxglove.derived_topics(key)
+        self._routes[(key, encoding)] = route
+        return route
 
     def _write(self, item: RawReceived) -> None:
+        """Write one validated sample (and its Foxglove copies)."""
         key = item.key_expr
         if self.exclude is not None and self.exclude.search(key):
             self.stats.excluded += 1
@@ -221,11 +252,12 @@ class Recorder:
         self.stats.messages += 1
         self.lost.add(key, counter_of(message))
         if self.foxglove_copies and type(message) is BasePose:
-            topics = self._pose_topics.get(key)
-            if topics is None:
-                topics = self._pose_topics[key] = foxglove.derived_topics(key)
-            self.writer.write(topics[0], foxglove.POSE_IN_FRAME, foxglove.pose_in_frame(message), item.receive_wall_ns, publish_ns, key)
-            self.writer.write(topics[1], foxglove.FRAME_TRANSFORM, foxglove.frame_transform(message), item.receive_wall_ns, publish_ns, key)
+            self._write_pose_copies(key, foxglove.derived_topics(key), message, item.receive_wall_ns, publish_ns)
+
+    def _write_pose_copies(self, key: str, topics: tuple[str, str], pose: BasePose, log_ns: int, publish_ns: int) -> None:
+        pose_in_frame, frame_transform = foxglove.pose_copies(pose)
+        self.writer.write(topics[0], foxglove.POSE_IN_FRAME, pose_in_frame, log_ns, publish_ns, key)
+        self.writer.write(topics[1], foxglove.FRAME_TRANSFORM, frame_transform, log_ns, publish_ns, key)
 
     def pump(self, timeout_s: float = 0.05) -> int:
         """Write everything waiting; if nothing was, sleep up to ``timeout_s`` (at most
@@ -243,16 +275,57 @@ class Recorder:
         return n
 
     def _drain(self) -> int:
+        """Validate and write every sample waiting; returns how many were taken.
+
+        The per-sample work is what a 1 kHz stream of several keys pays in this thread, so the
+        per-key decisions (schema, type, exclusion, stamp and counter fields, Foxglove topics)
+        are made once per (key, encoding) in :meth:`_route`.
+        """
         n = 0
+        routes = self._routes
+        write = self.writer.write
+        stats = self.stats
+        by_key = stats.by_key
+        lost_channels = self.lost.channels
+        rejects = self.bus.rejects
         for sub in self.subscribers:
-            take, decode = sub.take, sub.decode
+            take = sub.take
             while (raw := take()) is not None:
-                item = decode(raw)
-                if item is not None:
-                    self._write(item)
                 n += 1
                 if n % 4096 == 0:
                     self.writer.maybe_flush()
+                key, payload, encoding, receive_ns = raw
+                route = routes.get((key, encoding))
+                if route is None:
+                    route = self._route(key, encoding)
+                if route.excluded:
+                    stats.excluded += 1
+                    continue
+                if len(payload) > MAX_PAYLOAD_BYTES:
+                    rejects.reject(key, f"payload of {len(payload)} bytes exceeds {MAX_PAYLOAD_BYTES}")
+                    continue
+                if route.message_type is None:
+                    rejects.reject(key, f"unknown schema {route.schema_name!r}")
+                    continue
+                try:
+                    message = codec.decode(payload, route.message_type, key_expr=key)
+                except MessageError as exc:
+                    rejects.reject(key, exc.message)
+                    continue
+                sub.accepted += 1
+                publish_ns = message.stamp_ns if route.has_stamp else receive_ns
+                write(key, route.schema_name, payload, receive_ns, publish_ns)
+                by_key[key] = by_key.get(key, 0) + 1
+                stats.messages += 1
+                if route.counter_field is not None:
+                    value = getattr(message, route.counter_field)
+                    if value is not None and value >= 0:
+                        counter = lost_channels.get(key)
+                        if counter is None:
+                            counter = lost_channels[key] = ChannelCounter()
+                        counter.add(value)
+                if route.pose_topics is not None:
+                    self._write_pose_copies(key, route.pose_topics, message, receive_ns, publish_ns)
         return n
 
     def run(self, stop: threading.Event, *, duration_s: float = 0.0, max_messages: int = 0) -> RecorderStats:

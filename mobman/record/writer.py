@@ -20,11 +20,14 @@ from __future__ import annotations
 import io
 import json
 import struct
+import sys
 import time
+from array import array
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
 
+from mcap.opcode import Opcode
 from mcap.records import MessageIndex
 from mcap.writer import CompressionType, Writer
 
@@ -105,6 +108,26 @@ _MESSAGE_OPCODE = 0x05
 _MESSAGE_FIXED_BYTES = 2 + 4 + 8 + 8
 
 
+class _FastMessageIndex(MessageIndex):
+    """A MessageIndex record whose (log time, offset) entries are kept in one flat ``array('Q')``
+    and written with one copy (same bytes as the base class's per-entry writes)."""
+
+    def __init__(self, channel_id: int) -> None:
+        super().__init__(channel_id=channel_id, records=[])
+        self.flat = array("Q")
+
+    def write(self, stream: Any) -> None:
+        flat = self.flat
+        if sys.byteorder != "little":
+            flat = array("Q", flat)
+            flat.byteswap()
+        stream.start_record(Opcode.MESSAGE_INDEX)
+        stream.write2(self.channel_id)
+        stream.write4(len(flat) * 8)
+        stream.write(flat.tobytes())
+        stream.finish_record()
+
+
 class _FastWriter(Writer):
     """``mcap.writer.Writer`` whose :meth:`add_message` appends a Message record to the chunk in
     progress with one ``struct.pack`` instead of building a record object and seven writes.
@@ -126,34 +149,39 @@ class _FastWriter(Writer):
             and isinstance(getattr(getattr(builder, "record_writer", None), "_buffer", None), io.BytesIO)
             and all(hasattr(builder, a) for a in ("message_indices", "message_start_time", "message_end_time", "num_messages"))
         )
+        if self._fast:
+            self._stats = self._Writer__statistics  # type: ignore[attr-defined]
+            self._chunk = builder
+            self._chunk_limit = self._Writer__chunk_size  # type: ignore[attr-defined]
+            self._finalize = self._Writer__finalize_chunk  # type: ignore[attr-defined]
 
     def add_message(self, channel_id: int, log_time: int, data: bytes, publish_time: int, sequence: int = 0) -> None:
         if not self._fast:
             super().add_message(channel_id=channel_id, log_time=log_time, data=data, publish_time=publish_time, sequence=sequence)
             return
-        stats = self._Writer__statistics  # type: ignore[attr-defined]
+        stats = self._stats
         if stats.message_count == 0 or log_time < stats.message_start_time:
             stats.message_start_time = log_time
         if log_time > stats.message_end_time:
             stats.message_end_time = log_time
         stats.channel_message_counts[channel_id] += 1
         stats.message_count += 1
-        chunk = self._Writer__chunk_builder  # type: ignore[attr-defined]
+        chunk = self._chunk
         if chunk.num_messages == 0 or log_time < chunk.message_start_time:
             chunk.message_start_time = log_time
         if log_time > chunk.message_end_time:
             chunk.message_end_time = log_time
         index = chunk.message_indices.get(channel_id)
         if index is None:
-            index = chunk.message_indices[channel_id] = MessageIndex(channel_id=channel_id, records=[])
+            index = chunk.message_indices[channel_id] = _FastMessageIndex(channel_id)
         buffer = chunk.record_writer._buffer
         offset = buffer.tell()
-        index.records.append((log_time, offset))
+        index.flat.extend((log_time, offset))
         chunk.num_messages += 1
         buffer.write(_MESSAGE_HEADER.pack(_MESSAGE_OPCODE, _MESSAGE_FIXED_BYTES + len(data), channel_id, sequence, log_time, publish_time))
         buffer.write(data)
-        if offset + 31 + len(data) > self._Writer__chunk_size:  # type: ignore[attr-defined]
-            self._Writer__finalize_chunk()  # type: ignore[attr-defined]
+        if offset + 31 + len(data) > self._chunk_limit:
+            self._finalize()
 
 
 @dataclass
@@ -308,7 +336,7 @@ class McapRecordWriter:
             cid = self._channel(part, key_expr, schema_name, derived_from)
         seq = self._sequences.get(key_expr, 0) + 1
         self._sequences[key_expr] = seq
-        part.writer.add_message(channel_id=cid, log_time=log_time_ns, data=payload, publish_time=publish_time_ns, sequence=seq)
+        part.writer.add_message(cid, log_time_ns, payload, publish_time_ns, seq)
         part.bytes_written += len(payload) + 31
         self.messages += 1
 

@@ -148,6 +148,22 @@ def frame_transform(pose: BasePose) -> bytes:
     )
 
 
+def pose_copies(pose: BasePose) -> tuple[bytes, bytes]:
+    """``(pose_in_frame(pose), frame_transform(pose))`` — the same bytes — with the timestamp,
+    position and quaternion computed once (the recorder writes both for every base pose)."""
+    sec, nsec = divmod(int(pose.stamp_ns), 1_000_000_000)
+    stamp = {"sec": sec, "nsec": nsec}
+    half = 0.5 * pose.theta_rad
+    rotation = {"x": 0.0, "y": 0.0, "z": math.sin(half), "w": math.cos(half)}
+    position = {"x": pose.x_m, "y": pose.y_m, "z": 0.0}
+    encode = _encoder.encode
+    return (
+        encode({"timestamp": stamp, "frame_id": pose.frame, "pose": {"position": position, "orientation": rotation}}),
+        encode({"timestamp": stamp, "parent_frame_id": pose.frame, "child_frame_id": child_frame(pose),
+                "translation": position, "rotation": rotation}),
+    )
+
+
 def derived_topics(key_expr: str) -> tuple[str, str]:
     """MCAP topics of the Foxglove copies of a BasePose channel: (PoseInFrame, FrameTransform)."""
     return f"foxglove/pose/{key_expr}", f"foxglove/tf/{key_expr}"
@@ -159,6 +175,7 @@ __all__ = [
     "FRAME_TRANSFORM",
     "pose_in_frame",
     "frame_transform",
+    "pose_copies",
     "derived_topics",
     "child_frame",
     "yaw_quaternion",
