@@ -297,6 +297,7 @@ class Subscriber(Generic[M]):
         self.key_expr = key_expr
         self.message_type = message_type
         self.mode = mode
+        self._latest = mode == "latest"
         self.depth = depth
         self._rejects = bus.rejects
         self._alarms = bus.alarms
@@ -418,7 +419,7 @@ class Subscriber(Generic[M]):
                     return None
                 finally:
                     self._waiting_until = _NOT_WAITING
-            if self.mode == "latest":
+            if self._latest:
                 sample = self._newest(sample)
             decoded = self._decode(sample)
             if decoded is not None:
