@@ -1,6 +1,14 @@
 """``python -m services.ident [--robot twil] [--urdf robots/twil.urdf] [--decimation N] [bus options]``."""
 
-from services.ident.service import cli_app
+import os
+
+# One Zenoh rx worker thread instead of two: the service drains its queue in batches (nothing
+# waits on it within a tick), and with two workers each arriving joint state tends to wake both
+# (twil_wam lockstep: rx threads ~43 -> ~30 µs of CPU per simulated tick). Set before zenoh
+# starts its runtime; an explicit ZENOH_RUNTIME wins.
+os.environ.setdefault("ZENOH_RUNTIME", "(rx: (worker_threads: 1))")
+
+from services.ident.service import cli_app  # noqa: E402
 
 if __name__ == "__main__":
     cli_app(prog_name="python -m services.ident")
