@@ -3,12 +3,21 @@ base and the arm, the recorder service recording everything. Prints msgs/s and l
 and the baseline: an independent subscriber in this process counting the same traffic.
 
 ``python benchmarks/recorder.py [SECONDS]``
+
+``python benchmarks/recorder.py --cpu [SECONDS]``: CPU per simulated tick (from ``/proc``,
+per thread) of the recorder service and of its floor, measured in the same lockstep
+``twil_wam`` run (two effort players): the floor is a process that joins the bus the same way,
+subscribes to everything and only takes each sample from Zenoh (no decoding, no writing), i.e.
+what receiving the stack's per-tick traffic costs a process before any Python work.
 """
 
 from __future__ import annotations
 
+import os
+import signal
 import sys
 import tempfile
+import threading
 import time
 from collections import Counter
 from pathlib import Path
@@ -70,9 +79,95 @@ def measure(seconds: float = 10.0, verbose: bool = False) -> dict[str, float]:
     return result
 
 
-def main(seconds: float = 10.0) -> None:
-    measure(seconds, verbose=True)
+def thread_cpu_s(pid: int) -> dict[str, float]:
+    """User + system CPU [s] of each thread of ``pid`` (Linux /proc), keyed ``tid:name``."""
+    out = {}
+    for task in os.listdir(f"/proc/{pid}/task"):
+        try:
+            with open(f"/proc/{pid}/task/{task}/stat") as f:
+                stat = f.read()
+        except OSError:  # the thread ended meanwhile
+            continue
+        name = stat[stat.index("(") + 1 : stat.rindex(")")]
+        fields = stat.rsplit(")", 1)[1].split()
+        out[f"{task}:{name}"] = (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    return out
+
+
+def floor_main(argv: list[str]) -> None:
+    """The floor process: join the bus like the recorder service (one rx worker, timestamping
+    on), subscribe to everything, take every sample and drop it; poll like the recorder."""
+    os.environ.setdefault("ZENOH_RUNTIME", "(rx: (worker_threads: 1))")
+    from mobman.bus import Bus, BusConfig
+    from mobman.record.recorder import IDLE_POLL_S, RECEIVE_TIMESTAMPING
+
+    prefix, connect, listen = argv
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    with Bus(BusConfig(prefix=prefix, connect=(connect,), listen=(listen,)), zenoh_overrides=RECEIVE_TIMESTAMPING) as bus:
+        sub = bus.session.declare_subscriber(bus.key("**"))
+        bus.liveliness_token(bus.key("alive", "floor"))
+        taken = 0
+        while not stop.is_set():
+            while sub.try_recv() is not None:
+                taken += 1
+            time.sleep(IDLE_POLL_S)
+    print(f"floor took {taken} samples", flush=True)
+
+
+def measure_cpu(seconds: float = 10.0, verbose: bool = False) -> dict[str, float]:
+    """CPU per simulated tick [µs] of the recorder service and of the floor, same lockstep run."""
+    from mobman.runtime.launch import free_port
+
+    with tempfile.TemporaryDirectory() as tmp_dir:
+        tmp = Path(tmp_dir)
+        claims = [a for j in WHEELS for a in ("--claim", f"{j}/effort=base")] + [
+            a for j in ARM for a in ("--claim", f"{j}/effort=arm")
+        ]
+        players = [Player("twil", "base", WHEELS, (f"{WHEELS[0]}@0=0.2",)), Player("wam", "arm", ARM)]
+        with SimHarness(tmp / "logs", "twil_wam", ["--mode", "lockstep", "--start-paused", *claims], players) as h:
+            assert h.bus is not None
+            rec = h.group.start_module("recorder", "services.recorder", ["-a", "-o", str(tmp / "bench.mcap"), *bus_args(h.peer_config())])
+            floor = h.group.start("floor", [sys.executable, str(Path(__file__).resolve()), "--floor", h.prefix,
+                                            f"tcp/127.0.0.1:{h.sim_port}", f"tcp/127.0.0.1:{free_port()}"])
+            watcher = h.bus.liveliness_watcher(h.keys.alive("**"))
+            for name, proc in (("recorder", rec), ("floor", floor)):
+                assert watcher.wait_for(h.keys.alive(name), True, 30.0), proc.log_tail()
+            h.call("resume", Empty(), SimControlReply)
+            time.sleep(2.0)  # past the start-up (routes settle, caches warm)
+            pids = {"recorder": rec.pid, "floor": floor.pid}
+            c0 = {name: thread_cpu_s(pid) for name, pid in pids.items()}
+            s0 = h.call("stats", Empty(), SimStats)
+            time.sleep(seconds)
+            s1 = h.call("stats", Empty(), SimStats)
+            c1 = {name: thread_cpu_s(pid) for name, pid in pids.items()}
+            h.call("pause", Empty(), SimControlReply)
+            ticks = max(s1.ticks - s0.ticks, 1)
+            result: dict[str, float] = {"ticks": float(ticks), "real_time_factor": ticks / max(s1.wall_s - s0.wall_s, 1e-9) * 1e-3}
+            for name in pids:
+                per_thread = {t: (c1[name][t] - c0[name].get(t, 0.0)) / ticks * 1e6 for t in c1[name]}
+                result[f"cpu_us.{name}"] = sum(per_thread.values())
+                by_name: Counter[str] = Counter()
+                for t, v in per_thread.items():
+                    by_name[t.split(":", 1)[1]] += v
+                for thread, v in by_name.items():
+                    result[f"cpu_us.{name}.{thread}"] = v
+    if verbose:
+        print(f"{result['ticks']:.0f} lockstep twil_wam ticks, real-time factor {result['real_time_factor']:.2f}")
+        for name in ("recorder", "floor"):
+            threads = sorted(((k.rsplit(".", 1)[1], v) for k, v in result.items() if k.startswith(f"cpu_us.{name}.")), key=lambda kv: -kv[1])
+            print(f"  {name:<9} {result[f'cpu_us.{name}']:6.0f} µs CPU per tick  (" + ", ".join(f"{t} {v:.0f}" for t, v in threads if v >= 1) + ")")
+    return result
+
+
+def main(argv: list[str]) -> None:
+    if argv[:1] == ["--floor"]:
+        floor_main(argv[1:])
+    elif argv[:1] == ["--cpu"]:
+        measure_cpu(float(argv[1]) if len(argv) > 1 else 10.0, verbose=True)
+    else:
+        measure(float(argv[0]) if argv else 10.0, verbose=True)
 
 
 if __name__ == "__main__":
-    main(float(sys.argv[1]) if len(sys.argv) > 1 else 10.0)
+    main(sys.argv[1:])
