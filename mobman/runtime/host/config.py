@@ -1,0 +1,83 @@
+"""What a controller host runs (:class:`HostConfig`) and the plugins registering controller types."""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from mobman.control.config import DEFAULT_PATH
+from mobman.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class HostConfig:
+    """What a controller host runs.
+
+    Attributes:
+        host_name: Name of the host (``twil_ctrl``, ``wam_ctrl``): key of its queries and token.
+        robot: Robot whose joint states it reads and whose joints its controllers command.
+        controllers_file: ``controllers.yaml`` (its entries with ``host: <host_name>``).
+        activate: Controllers to activate on the first joint state; ``None`` = those with
+            ``active: true`` in the file.
+        preload: Load and configure every controller of this host in the file at start (else only
+            the ones to activate).
+        status_every_ticks: Publish each controller's status every this many updates (>= 1).
+        odometry: Publish wheel odometry; ``None`` = when the robot is ``twil``.
+        timing_window: Updates kept for the p50/p99 statistics.
+        query_wait_s: How long a query waits for the loop (and ``activate`` for a first state) [s].
+        plugins: Modules (dotted names or ``.py`` paths) imported at start to register more
+            controller types.
+    """
+
+    host_name: str
+    robot: str
+    controllers_file: Path = DEFAULT_PATH
+    activate: tuple[str, ...] | None = None
+    preload: bool = True
+    status_every_ticks: int = 10
+    odometry: bool | None = None
+    timing_window: int = 2000
+    query_wait_s: float = 30.0
+    plugins: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.status_every_ticks < 1:
+            raise ConfigError("status_every_ticks", "an integer >= 1", self.status_every_ticks)
+        if self.timing_window < 1:
+            raise ConfigError("timing_window", "an integer >= 1", self.timing_window)
+        if not self.query_wait_s > 0:
+            raise ConfigError("query_wait_s", "a number of seconds > 0", self.query_wait_s)
+
+
+def import_plugin(spec: str) -> None:
+    """Import a module that registers controller types: a dotted name or a ``.py`` file path.
+
+    Raises:
+        ConfigError: It cannot be imported.
+    """
+    if spec in _IMPORTED:
+        return
+    try:
+        if spec.endswith(".py"):
+            path = Path(spec).resolve()
+            name = f"mobman_plugin_{path.stem}"
+            module_spec = importlib.util.spec_from_file_location(name, path)
+            if module_spec is None or module_spec.loader is None:
+                raise ImportError(f"cannot load {path}")
+            module = importlib.util.module_from_spec(module_spec)
+            sys.modules[name] = module
+            module_spec.loader.exec_module(module)
+        else:
+            importlib.import_module(spec)
+    except Exception as exc:  # noqa: BLE001 - any import failure is a configuration error
+        raise ConfigError("plugin", "an importable module or .py file", f"{spec}: {type(exc).__name__}: {exc}") from None
+    _IMPORTED.add(spec)
+
+
+_IMPORTED: set[str] = set()
+
+
+__all__ = ["HostConfig", "import_plugin"]

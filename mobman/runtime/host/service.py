@@ -1,0 +1,202 @@
+"""The controller host component: its queries, its start-up, its loop (isolated) or its steps
+from the simulator's loop (colocated)."""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+import time
+from typing import Any, Callable, Sequence
+
+from mobman.bus import Bus, Keys, Publisher, Subscriber
+from mobman.control import JointStateView, Odometry
+from mobman.control.config import ControllersConfig, load_controllers_config
+from mobman.errors import ConfigError, ControllerError, MobmanError
+from mobman.msgs import ActivateRequest, ActivityEvent, BasePose, JointEffortCommand, JointState, LoadRequest, Message
+from mobman.runtime.component import ComponentBase, Deferred, ErrorCode, Query, Refused, code_of
+from mobman.runtime.host.config import HostConfig, import_plugin
+from mobman.runtime.host.lifecycle import VERBS, Lifecycle
+from mobman.runtime.host.slot import ControllerSlot
+from mobman.runtime.host.tick import Tick
+
+log = logging.getLogger("mobman.host")
+
+#: Idle wait for a joint state before handling queries between ticks [s].
+IDLE_S = 0.05
+
+
+class ControllerHost(Lifecycle, Tick, ComponentBase):
+    """Hosts controllers for one robot: the tick and the lifecycle queries.
+
+    Args:
+        config: What to host.
+        bus: An open bus (the host does not close it).
+        controllers: Parsed controllers configuration (default: read ``config.controllers_file``).
+        command_sink: Colocated placement: the simulator's loop calls :meth:`step` with each state
+            and takes every command through this sink, in its own thread; the commands still go
+            out on their keys for the other processes only (observers), batched. None: isolated,
+            the host subscribes to its robot's states and runs its own loop (:meth:`run`).
+    """
+
+    def __init__(
+        self,
+        config: HostConfig,
+        bus: Bus,
+        controllers: ControllersConfig | None = None,
+        *,
+        command_sink: Callable[[JointEffortCommand], None] | None = None,
+    ) -> None:
+        for plugin in config.plugins:
+            import_plugin(plugin)
+        self.config = config
+        self.bus = bus
+        self.keys = Keys(bus.prefix)
+        self.name = config.host_name
+        self.robot = config.robot
+        self.controllers_config = controllers if controllers is not None else load_controllers_config(config.controllers_file)
+        self.sim_rate_hz = self.controllers_config.controller_manager.update_rate
+        self.period_s = 1.0 / self.sim_rate_hz
+        self.slots: dict[str, ControllerSlot] = {}
+        self.tick = -1
+        self.stamp_ns = 0
+        self._state: JointStateView | None = None
+        #: Activations waiting for a first joint state: (request, deferred reply or None at
+        #: start-up, monotonic deadline).
+        self._waiting: list[tuple[ActivateRequest, Deferred | None, float]] = []
+        self._event_seq = 0
+        self.command_sink = command_sink
+        self._states: Subscriber[JointState] | None = (
+            None if command_sink is not None
+            else bus.subscriber(self.keys.joint_states(self.robot), JointState, mode="latest")
+        )
+        self._activity = bus.publisher(self.keys.activity(self.name), ActivityEvent, express=False)
+        want_odometry = config.odometry if config.odometry is not None else self.robot == "twil"
+        self.odometry: Odometry | None = None
+        self._odom_pub: Publisher[BasePose] | None = None
+        if want_odometry:
+            from mobman import ROBOTS_DIR
+            from mobman.models.twil import twil_parameters_from_urdf
+
+            model = twil_parameters_from_urdf(ROBOTS_DIR / "twil.urdf")
+            self.odometry = Odometry(model.radius_m, model.half_track_m)
+            # batched: nothing waits on odometry within the tick (the command went out first)
+            self._odom_pub = bus.publisher(self.keys.odometry(self.robot), BasePose, express=False)
+        self.open_queries(bus, lambda verb: self.keys.host(self.name, verb), idle_s=IDLE_S)
+        self._startup()
+        self._token = bus.liveliness_token(self.keys.alive(f"host/{self.name}"))
+
+    # ------------------------------------------------------------------ queries
+    def queries(self) -> Sequence[Query[Any]]:
+        """Every lifecycle verb, answered by the loop at a tick boundary."""
+        return tuple(Query(verb, request_type, self._handler(verb), runs_in="loop") for verb, request_type in VERBS.items())
+
+    def _handler(self, verb: str) -> Callable[[Message], Message | Deferred]:
+        def handle(request: Message) -> Message | Deferred:
+            if verb == "activate" and self._state is None:
+                assert isinstance(request, ActivateRequest)
+                deferred = Deferred()
+                self._waiting.append((request, deferred, time.monotonic() + 0.9 * self.config.query_wait_s))
+                return deferred
+            return self._do(verb, request)
+
+        return handle
+
+    # ------------------------------------------------------------------ startup
+    def _startup(self) -> None:
+        mine = self.controllers_config.for_host(self.name)
+        if self.config.activate is None:
+            to_activate = tuple(n for n, c in mine.items() if c.active)
+        else:
+            to_activate = self.config.activate
+            for name in to_activate:
+                if name not in mine:
+                    raise ConfigError(
+                        "activate", "controllers of host " + self.name + ": " + ", ".join(sorted(mine)), name
+                    )
+        names = list(mine) if self.config.preload else list(to_activate)
+        for name in names:
+            self._load(LoadRequest(name=name))
+            self._configure(name)
+        for name in to_activate:
+            self._waiting.append((ActivateRequest(name=name), None, math.inf))
+
+    # ------------------------------------------------------------------ the boundary
+    def _boundary(self) -> None:
+        """At a tick boundary (loop thread only): the activations that waited for a state, then
+        every query waiting."""
+        if self._waiting:
+            self._retry_waiting()
+        if self.dispatch is not None:
+            self.dispatch.poll()
+
+    def _retry_waiting(self) -> None:
+        still = []
+        now = time.monotonic()
+        for request, deferred, deadline in self._waiting:
+            if self._state is None:
+                if now < deadline:
+                    still.append((request, deferred, deadline))
+                    continue
+                code, message, hint = (
+                    ErrorCode.NO_STATE,
+                    f"host {self.name} has received no joint state of robot '{self.robot}'",
+                    "start the simulator (or resume it) on the same prefix",
+                )
+            else:
+                try:
+                    reply = self._do("activate", request)
+                except MobmanError as exc:
+                    code, message, hint = code_of(exc), exc.message, exc.hint
+                else:
+                    if deferred is not None:
+                        deferred.reply(reply)
+                    continue
+            if deferred is None:
+                log.error("activate %s: %s: %s", request.name, code, message)
+            else:
+                deferred.fail(code, message, hint)
+        self._waiting = still
+
+    def idle(self) -> None:
+        """Between ticks (no state for a while, or colocated with the simulator paused): apply
+        the requests waiting."""
+        self._boundary()
+
+    # ------------------------------------------------------------------ the loop (isolated)
+    def run(self, stop: threading.Event | None = None) -> None:
+        """Run until ``stop`` is set (isolated placement; colocated, the simulator calls :meth:`step`)."""
+        if self._states is None:
+            raise ControllerError(
+                f"host {self.name} is colocated: the simulator's loop steps it",
+                hint="call step() with each JointState instead of run()",
+            )
+        stop = stop or threading.Event()
+        log.info(
+            "host %s for robot %s on prefix %s: %s", self.name, self.robot, self.bus.prefix,
+            ", ".join(f"{n} ({s.controller.state.value})" for n, s in self.slots.items()) or "no controllers",
+        )
+        states = self._states
+        while not stop.is_set():
+            received = states.recv(IDLE_S)
+            if received is None:
+                self._boundary()
+                continue
+            msg = received.message
+            if msg.tick == self._answered_tick:  # re-sent while the simulator waits: answered already
+                self._boundary()
+                continue
+            self.step(msg)
+
+    def close(self) -> None:
+        """Stop answering queries and undeclare the controllers' endpoints."""
+        for _, deferred, _ in self._waiting:
+            if deferred is not None:
+                deferred.fail(ErrorCode.NO_STATE, f"host {self.name} stopped before a joint state arrived")
+        self._waiting = []
+        super().close()
+        for slot in self.slots.values():
+            slot.close()
+
+
+__all__ = ["ControllerHost", "IDLE_S", "VERBS", "Refused"]

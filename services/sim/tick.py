@@ -1,0 +1,176 @@
+"""The tick protocol of the simulator (see :mod:`services.sim.service` for the steps): the claim
+boundary, the states out, the commands in (from other processes over the bus, from colocated
+hosts directly), the stale-command policy, the watchdog and the physics step.
+
+:class:`TickProtocol` is a mixin of :class:`services.sim.service.SimService`.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from typing import Any
+
+from mobman.msgs import ActivityEvent, BasePose, ClaimsReply, Clock, JointEffortCommand, JointState
+
+log = logging.getLogger("mobman.sim")
+
+#: SimStats on ``<prefix>/sim/statistics`` every this many ticks (and once at the end).
+STATISTICS_EVERY_TICKS = 1000
+
+
+class TickProtocol:
+    """One tick of the simulator, and its events and outputs (mixin)."""
+
+    # ------------------------------------------------------------------ events and outputs
+    def _event(self, kind: str, message: str, **details: str) -> None:
+        self._activity_pub.put(
+            ActivityEvent(
+                seq=self._event_seq, source="sim", kind=kind, message=message, tick=self.tick,
+                stamp_ns=self.tick * self.period_ns, details=details,
+            )
+        )
+        self._event_seq += 1
+        log.info("%s: %s", kind, message)
+
+    def _publish_clock(self) -> None:
+        self._clock_pub.put(
+            Clock(tick=self.tick, stamp_ns=self.tick * self.period_ns, period_ns=self.period_ns, paused=self.paused)
+        )
+
+    def _boundary(self) -> None:
+        installed = self.table.boundary(self.tick)
+        if not installed:
+            return
+        reply = ClaimsReply(claims=dict(self.table.claims), effective_tick=self.tick)
+        done = [(p, d) for p, d in self._claim_waiters if p.installed]
+        self._claim_waiters = [(p, d) for p, d in self._claim_waiters if not p.installed]
+        for _, deferred in done:
+            deferred.reply(reply)
+        self.watchdog.forget(self.table.owners())
+        self._event(
+            "claims", f"claim table installed at tick {self.tick}",
+            **{k: v for k, v in sorted(self.table.claims.items())},
+        )
+
+    def _publish_states(self, tick: int, stamp_ns: int, batched: bool = False) -> None:
+        position, velocity, effort = self.world.read_joints()
+        last = self._last_states
+        last.clear()
+        for index, (robot, pub, slots, names) in enumerate(self._robots):
+            if batched:
+                pub = self._batched_states[index]
+            if slots is None:
+                msg = JointState(
+                    robot=robot, tick=tick, stamp_ns=stamp_ns, names=names,
+                    position=tuple(position), velocity=tuple(velocity), effort=tuple(effort),
+                )
+            else:
+                msg = JointState(
+                    robot=robot, tick=tick, stamp_ns=stamp_ns, names=names,
+                    position=tuple([position[i] for i in slots]),
+                    velocity=tuple([velocity[i] for i in slots]),
+                    effort=tuple([effort[i] for i in slots]),
+                )
+            pub.put(msg)
+            last.append((pub, msg))
+
+    def _publish_truth(self, tick: int, stamp_ns: int) -> None:
+        self._publish_clock()
+        for robot, copy, pub in self._truth_pubs:
+            x, y, theta, v, omega = self.world.base_pose(copy)
+            pub.put(
+                BasePose(
+                    robot=robot, frame="world", tick=tick, stamp_ns=stamp_ns,
+                    x_m=x, y_m=y, theta_rad=theta, v_m_s=v, omega_rad_s=omega,
+                )
+            )
+
+    # ------------------------------------------------------------------ the tick
+    def _accept(self, received: Any) -> None:
+        msg: JointEffortCommand = received.message
+        key_controller = received.key_expr.rsplit("/", 1)[-1]
+        if msg.controller != key_controller:
+            self.mixer.rejected += len(msg.names) or 1
+            return
+        if self.watchdog.heard(msg.controller):
+            self._event(
+                "watchdog", f"controller {msg.controller} answers again: its commands are applied",
+                controller=msg.controller, state="recovered",
+            )
+        names = msg.names
+        if self._qualified:  # <prefix>/<robot>/effort_command/<controller>
+            table = self._qualified.get(received.key_expr.rsplit("/", 3)[-3])
+            if table is not None:  # a name the robot does not have maps to "" (rejected by the mixer)
+                names = tuple(table.get(n, "") for n in names)
+        self.mixer.offer(msg.controller, msg.tick, names, msg.effort)
+
+    def _collect(self, owners: frozenset[str]) -> None:
+        """Take commands until every awaited owner answered tick k or the deadline passed."""
+        lockstep = self.config.mode == "lockstep"
+        answered = self.mixer.answered
+        tripped = self.watchdog.tripped
+        waiting = [o for o in owners if o not in tripped]
+        commands = self._commands
+        now = time.monotonic()
+        if lockstep:
+            deadline = now + self.config.lockstep_deadline_s
+            republish_s = self.config.republish_s
+            next_republish = now + republish_s if republish_s > 0 else float("inf")
+        else:
+            deadline = self.pacer.next_deadline_ns / 1e9
+            next_republish = float("inf")
+        # take what has already arrived (late ones are counted, early ones applied)
+        while (r := commands.poll()) is not None:
+            self._accept(r)
+        while True:
+            if all(o in answered for o in waiting):
+                return
+            now = time.monotonic()
+            if now >= deadline:
+                return
+            if now >= next_republish:
+                for pub, msg in self._last_states:
+                    pub.put(msg)
+                self.republished += 1
+                next_republish = now + self.config.republish_s
+            r = commands.recv(min(deadline, next_republish) - now)
+            if r is not None:
+                self._accept(r)
+
+    def run_tick(self) -> None:
+        """One tick of the protocol (boundary, publish, collect, apply, step)."""
+        self._boundary()
+        tick = self.tick
+        stamp_ns = tick * self.period_ns
+        self.mixer.begin(tick)
+        owners = self.table.owners()
+        self._publish_states(tick, stamp_ns, batched=self._all_local(owners))
+        if self.hosts:
+            self._step_hosts()
+        if tick % self.config.publish_every_ticks == 0:
+            self._publish_truth(tick, stamp_ns)
+        self._collect(owners)
+        self.mixer.hold(owners, self._hold_age, self.watchdog.tripped)
+        if tick % STATISTICS_EVERY_TICKS == 0 and tick > 0:
+            self._stats_pub.put(self.stats())
+        if self._apply_log is not None:
+            self._apply_log.write(tick, self.mixer.slot_owners, self.mixer.applied_by)
+        newly, recovered = self.watchdog.end_tick(owners, self.mixer.answered)
+        for name in newly:
+            self._event(
+                "watchdog",
+                f"controller {name} missed {self.config.watchdog_ticks} ticks: safe command on "
+                + ", ".join(self.table.interfaces_of(name)),
+                controller=name, state="tripped", interfaces=",".join(self.table.interfaces_of(name)),
+            )
+        for name in recovered:
+            self._event("watchdog", f"controller {name} answers again", controller=name, state="recovered")
+        self.world.step(self.mixer.effort, self.config.control_period_ticks)
+        self.physics_steps += self.config.control_period_ticks
+        self.rtf.advance(self.period_ns)
+        self.ticks += 1
+        self.tick = tick + 1
+
+
+__all__ = ["TickProtocol", "STATISTICS_EVERY_TICKS"]
