@@ -102,7 +102,8 @@ def test_rate_10_is_ten_times_faster(net) -> None:  # type: ignore[no-untyped-de
 
 def test_pause_step_burst_seek_set_rate_over_zenoh(net) -> None:  # type: ignore[no-untyped-def]
     """Start paused: nothing flows; step sends one message, burst(5) five; seek moves the position;
-    set_rate/get_rate round-trip; resume plays the rest from the seek point; stop ends the player."""
+    set_rate/get_rate round-trip; resume plays the rest from the seek point; stop ends the player
+    while it plays."""
     bus, group, port, prefix, tmp = net
     path = tmp / "clock.mcap"
     make_recording(path, prefix)
@@ -130,8 +131,9 @@ def test_pause_step_burst_seek_set_rate_over_zenoh(net) -> None:  # type: ignore
     assert abs(status.position_s - 1.5) < 0.01
     assert call("set_rate", SetRateRequest(rate=4.0)).rate == 4.0
     assert call("get_rate").rate == 4.0
+    call("set_rate", SetRateRequest(rate=1.0))  # the rest lasts 0.5 s: stop arrives while it plays
     assert not call("resume").paused
-    rest = collect(sub, 500, 5)
+    rest = collect(sub, 200, 5)
     first = rest[0].message.tick
     assert abs(first - 1500) < 10 and [r.message.tick for r in rest] == list(range(first, first + len(rest)))
     call("stop")

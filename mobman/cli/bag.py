@@ -69,10 +69,10 @@ def register(app: typer.Typer) -> None:
                         bar.update(task, completed=played, total=total, pos=position_s)
 
                     player = Player(bus, file, options, on_progress)
-                    _run_player(player, stop)
+                    player.run(stop)
             else:
                 player = Player(bus, file, options)
-                _run_player(player, stop)
+                player.run(stop)
             player.close()
         typer.echo(f"played {player.played} messages")
 
@@ -122,17 +122,6 @@ def register(app: typer.Typer) -> None:
 
         for path in figures_from_recording(file, figure, output):
             typer.echo(str(path))
-
-
-def _run_player(player: object, stop: object) -> None:
-    import threading
-
-    from mobman.record.player import Player
-
-    assert isinstance(player, Player) and isinstance(stop, threading.Event)
-    watcher = threading.Thread(target=lambda: (stop.wait(), player.stop()), daemon=True)
-    watcher.start()
-    player.run()
 
 
 __all__ = ["register"]

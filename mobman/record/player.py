@@ -1,6 +1,8 @@
 """The replay loop: publish a recording back onto Zenoh with its recorded timing, with controls
 as queries under ``<prefix>/player/<verb>`` (pause, resume, toggle, step, burst, seek, set_rate,
-get_rate, status, stop).
+get_rate, status, stop). The player is a component (:mod:`mobman.runtime.component`): the controls
+are answered on its dispatch's worker (``step`` and ``burst``, which wait for the loop to publish,
+on its pool).
 
 Timing: message i is due at ``anchor_wall + (log_time_i - anchor_log) / rate``; pausing,
 resuming, seeking and changing the rate move the anchor so playback never jumps. The loop
@@ -18,11 +20,12 @@ import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence
 
 from mobman.bus import Bus, Keys, Publisher
 from mobman.errors import MobmanError
 from mobman.msgs import BurstRequest, Clock, Empty, Message, PlayerStatus, SeekRequest, SetRateRequest, codec, type_for_schema
+from mobman.runtime.component import ComponentBase, Query
 from mobman.record.reader import RecordedMessage, read_attachment, read_messages, recording_parts
 from mobman.record.writer import RecordingError
 
@@ -98,8 +101,8 @@ class PlayerOptions:
     delay_s: float = 0.3
 
 
-class Player:
-    """Plays one recording onto a bus.
+class Player(ComponentBase):
+    """Plays one recording onto a bus (a component: its controls are queries, :meth:`run` the loop).
 
     Args:
         bus: Open bus; messages are published under its prefix (the recorded prefix is remapped).
@@ -107,6 +110,8 @@ class Player:
         options: Playback options.
         on_progress: Called as ``on_progress(played, total, position_s)`` about 10 times a second.
     """
+
+    name = "player"
 
     def __init__(
         self,
@@ -172,12 +177,8 @@ class Player:
         self._anchor_log = self.log_times[self.index] if self.index < len(messages) else 0
         self._stop = threading.Event()
         self.on_progress = on_progress
-        self._queryables = []
-        for verb, request_type in VERBS.items():
-            q = bus.queryable(self.keys.player(verb), request_type)
-            q.serve(self._handler(verb), name=f"player:{verb}")
-            self._queryables.append(q)
         self.finished = threading.Event()
+        self.open_queries(bus, self.keys.player)
 
     def _recorded_prefix(self) -> str:
         from mcap.reader import make_reader
@@ -269,38 +270,48 @@ class Player:
         with self._cond:
             self._cond.notify_all()
 
-    def _handler(self, verb: str) -> Callable[[Message], Message]:
-        def handle(request: Message) -> Message:
-            if verb == "pause":
-                self.pause()
-            elif verb == "resume":
-                self.resume()
-            elif verb == "toggle":
-                if self.paused:
-                    self.resume()
-                else:
-                    self.pause()
-            elif verb in ("step", "burst"):
+    # -- the queries (on the dispatch's worker; step and burst on its pool)
+    def queries(self) -> Sequence[Query[Any]]:
+        """The control verbs; each answers the status after the control."""
+
+        def control(verb: str, action: Callable[[Any], None]) -> Callable[[Any], Message]:
+            def handle(request: Any) -> Message:
+                action(request)
+                return self.status(True, verb)
+
+            return handle
+
+        def stepping(verb: str) -> Callable[[Any], Message]:
+            def handle(request: Any) -> Message:
                 n = request.n if isinstance(request, BurstRequest) else 1
                 if not self.paused:
                     return self.status(False, f"{verb} needs a paused player (pause first)")
                 if not self.step(n):
                     return self.status(False, f"{verb} did not complete")
-            elif verb == "seek":
-                assert isinstance(request, SeekRequest)
-                self.seek(request.time_s)
-            elif verb == "set_rate":
-                assert isinstance(request, SetRateRequest)
-                self.set_rate(request.rate)
-            elif verb == "stop":
-                self.stop()
-            return self.status(True, verb)
+                return self.status(True, verb)
 
-        return handle
+            return handle
+
+        def toggle(_: Any) -> None:
+            self.resume() if self.paused else self.pause()
+
+        handlers: dict[str, Callable[[Any], Message]] = {
+            "pause": control("pause", lambda _: self.pause()),
+            "resume": control("resume", lambda _: self.resume()),
+            "toggle": control("toggle", toggle),
+            "step": stepping("step"),
+            "burst": stepping("burst"),
+            "seek": control("seek", lambda r: self.seek(r.time_s)),
+            "set_rate": control("set_rate", lambda r: self.set_rate(r.rate)),
+            "get_rate": control("get_rate", lambda _: None),
+            "status": control("status", lambda _: None),
+            "stop": control("stop", lambda _: self.stop()),
+        }
+        return [Query(verb, request_type, handlers[verb], blocks=verb in ("step", "burst")) for verb, request_type in VERBS.items()]
 
     # -- the loop
-    def run(self) -> int:
-        """Play until the end (or ``stop``); returns the messages published."""
+    def run(self, stop: threading.Event | None = None) -> int:
+        """Play until the end, :meth:`stop` or ``stop`` set; returns the messages published."""
         if self.options.delay_s:
             time.sleep(self.options.delay_s)
         with self._cond:
@@ -308,8 +319,12 @@ class Player:
         last_progress = 0.0
         clock_period = 1.0 / self.options.clock_hz if self.options.clock_hz else 0.0
         next_clock = 0.0
+        ended = self._stop.is_set
+        if stop is not None:
+            own = self._stop.is_set
+            ended = lambda: own() or stop.is_set()  # noqa: E731
         try:
-            while not self._stop.is_set():
+            while not ended():
                 with self._cond:
                     if self.index >= self._end_index:
                         if self.options.loop and self._end_index > self._first_index:
@@ -368,8 +383,7 @@ class Player:
     def close(self) -> None:
         """Stop and undeclare the queryables."""
         self.stop()
-        for q in self._queryables:
-            q.close()
+        super().close()
 
 
 def urdf_of_recording(path: str | Path, name: str) -> bytes | None:

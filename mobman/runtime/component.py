@@ -249,6 +249,8 @@ class QueryDispatch:
         name: Names the threads and the log lines.
         idle_s: Longest sleep of the worker while no query waits [s] (its latency when idle).
         max_blocking: Threads of the pool for ``blocks=True`` handlers.
+        linger_s: :meth:`close` within this long of the last answer waits out the rest, so the
+            reply is on its way before the session closes (a ``stop`` query that ends the process).
     """
 
     def __init__(
@@ -260,6 +262,7 @@ class QueryDispatch:
         name: str = "component",
         idle_s: float = 0.01,
         max_blocking: int = 8,
+        linger_s: float = 0.1,
     ) -> None:
         verbs = [q.verb for q in queries]
         if len(set(verbs)) != len(verbs):
@@ -267,6 +270,8 @@ class QueryDispatch:
         self.name = name
         self.idle_s = max(idle_s, MIN_IDLE_S)
         self.max_blocking = max_blocking
+        self.linger_s = linger_s
+        self._answered_at = -1e18
         self._worker: list[_Declared] = []
         self._loop: list[_Declared] = []
         self._stop = threading.Event()
@@ -306,6 +311,7 @@ class QueryDispatch:
             result._bind(incoming)
         else:
             _send(incoming, result)
+        self._answered_at = time.monotonic()
 
     @staticmethod
     def _take(declared: list[_Declared]) -> tuple[_Declared, IncomingQuery[Any]] | None:
@@ -401,6 +407,9 @@ class QueryDispatch:
             self._jobs.put(None)
         for thread in pool:
             thread.join(timeout=timeout_s)
+        linger = self.linger_s - (time.monotonic() - self._answered_at)
+        if linger > 0:
+            time.sleep(linger)
         with self._lock:
             deferred, self._deferred = self._deferred, []
         for d in deferred:
