@@ -15,7 +15,7 @@
   :mod:`mobman.ident.rls`).
 * Liveliness token ``<prefix>/alive/ident``.
 * Queries ``<prefix>/ident/<verb>`` (request :class:`~mobman.msgs.Empty`), answered in the loop
-  thread between samples:
+  thread between samples (within :data:`IDLE_POLL_S`):
 
   | verb | reply |
   |---|---|
@@ -52,8 +52,11 @@ log = logging.getLogger("mobman.ident")
 
 DEFAULT_URDF = Path(__file__).resolve().parents[2] / "robots" / "twil.urdf"
 VERBS = ("estimate", "stats", "reset")
-#: When no state is waiting, the loop sleeps this long before looking again [s].
-IDLE_POLL_S = 0.005
+#: When no state is waiting, the loop sleeps this long before looking again [s]. Estimates (every
+#: ``decimation`` ticks) and query replies wait at most this long; each wake-up costs more than the
+#: states it finds at 1 kHz (twil_wam lockstep, CPU per simulated tick of the loop thread: 86 µs
+#: at 5 ms, 57 µs at 20 ms, 43 µs at 50 ms), so 20 ms.
+IDLE_POLL_S = 0.02
 
 
 def make_identifier(urdf: str | Path = DEFAULT_URDF, arm_q: list[float] | None = None, **kwargs: object) -> TwilIdentifier:
