@@ -96,10 +96,10 @@ def thread_cpu_s(pid: int) -> dict[str, float]:
 
 def floor_main(argv: list[str]) -> None:
     """The floor process: join the bus like the recorder service (one rx worker, timestamping
-    on), subscribe to everything, take every sample and drop it; poll like the recorder."""
+    on), subscribe to everything, take every sample and drop it; sleep like the recorder."""
     os.environ.setdefault("ZENOH_RUNTIME", "(rx: (worker_threads: 1))")
     from mobman.bus import Bus, BusConfig
-    from mobman.record.recorder import IDLE_POLL_S, RECEIVE_TIMESTAMPING
+    from mobman.record.recorder import IDLE_POLL_S, RECEIVE_TIMESTAMPING, idle_period_s
 
     prefix, connect, listen = argv
     stop = threading.Event()
@@ -107,11 +107,16 @@ def floor_main(argv: list[str]) -> None:
     with Bus(BusConfig(prefix=prefix, connect=(connect,), listen=(listen,)), zenoh_overrides=RECEIVE_TIMESTAMPING) as bus:
         sub = bus.session.declare_subscriber(bus.key("**"))
         bus.liveliness_token(bus.key("alive", "floor"))
-        taken = 0
+        taken = window = 0
+        idle_s, t0 = IDLE_POLL_S, time.monotonic()
         while not stop.is_set():
             while sub.try_recv() is not None:
                 taken += 1
-            time.sleep(IDLE_POLL_S)
+                window += 1
+            now = time.monotonic()
+            if now - t0 >= 0.1:
+                idle_s, window, t0 = idle_period_s(window / (now - t0)), 0, now
+            time.sleep(idle_s)
     print(f"floor took {taken} samples", flush=True)
 
 

@@ -22,9 +22,25 @@ from mobman.viz import foxglove
 
 log = logging.getLogger("mobman.record")
 
-#: When nothing is waiting, the recording loop sleeps this long before looking again [s]
+#: When nothing is waiting, the recording loop sleeps at least this long before looking again [s]
 #: (receive times come from the Zenoh timestamps stamped on arrival, so they do not depend on it).
 IDLE_POLL_S = 0.005
+#: … and at most this long [s]: each wake-up of the process costs more CPU than the samples it
+#: finds (twil_wam lockstep, recorder CPU per simulated tick: ~520 µs polling every 5 ms,
+#: ~480 µs every 20 ms, ~430 µs every 50 ms), so it sleeps as long as the stream allows.
+MAX_IDLE_POLL_S = 0.05
+#: The stream allows a sleep in which about this many samples arrive: half of the 256 that
+#: Zenoh's default subscriber channel holds (beyond it Zenoh's receiving thread waits, which
+#: loses nothing but holds back the senders).
+IDLE_BACKLOG_SAMPLES = 128
+
+
+def idle_period_s(samples_per_s: float) -> float:
+    """How long the recording loop sleeps when caught up, at a stream of ``samples_per_s``:
+    :data:`IDLE_BACKLOG_SAMPLES` worth, within [:data:`IDLE_POLL_S`, :data:`MAX_IDLE_POLL_S`]."""
+    if samples_per_s <= 0.0:
+        return MAX_IDLE_POLL_S
+    return min(MAX_IDLE_POLL_S, max(IDLE_POLL_S, IDLE_BACKLOG_SAMPLES / samples_per_s))
 
 
 @dataclass(frozen=True, slots=True)
@@ -221,6 +237,9 @@ class Recorder:
         self.stats = RecorderStats()
         self.subscribers = [RawSubscriber(bus, k) for k in keys]
         self._routes: dict[tuple[str, str], _Route] = {}
+        self._idle_s = IDLE_POLL_S
+        self._rate_n = 0
+        self._rate_t0 = time.monotonic()
 
     def _route(self, key: str, encoding: str) -> _Route:
         """What to do with samples of ``key`` carrying ``encoding`` (computed once per pair)."""
@@ -261,7 +280,8 @@ class Recorder:
 
     def pump(self, timeout_s: float = 0.05) -> int:
         """Write everything waiting; if nothing was, sleep up to ``timeout_s`` (at most
-        :data:`IDLE_POLL_S`) first and write what arrived meanwhile. Flush if due.
+        :func:`idle_period_s` of the recent sample rate) first and write what arrived
+        meanwhile. Flush if due.
 
         The recorder never blocks on its channels: Zenoh's receiving threads only append to
         them (no thread is waiting to be woken), so a 1 kHz stream costs one wake-up of this
@@ -269,8 +289,13 @@ class Recorder:
         """
         n = self._drain()
         if n == 0 and timeout_s > 0:
-            time.sleep(min(timeout_s, IDLE_POLL_S))
+            time.sleep(min(timeout_s, self._idle_s))
             n = self._drain()
+        self._rate_n += n
+        now = time.monotonic()
+        if now - self._rate_t0 >= 0.1:  # re-estimate the rate (and the sleep) every 100 ms
+            self._idle_s = idle_period_s(self._rate_n / (now - self._rate_t0))
+            self._rate_n, self._rate_t0 = 0, now
         self.writer.maybe_flush()
         return n
 
@@ -385,7 +410,7 @@ def recording_metadata(bus: Bus, key_exprs: Sequence[str]) -> dict[str, str]:
 
 __all__ = [
     "Recorder", "RecorderStats", "RawSubscriber", "RawReceived", "default_attachments", "recording_metadata",
-    "RECEIVE_TIMESTAMPING",
+    "RECEIVE_TIMESTAMPING", "idle_period_s",
 ]
 
 
