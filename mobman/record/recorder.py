@@ -79,8 +79,9 @@ class RawSubscriber:
 
     Receive time: the sample's Zenoh timestamp when it has one — stamped on arrival by this
     session's clock when the bus was opened with :data:`RECEIVE_TIMESTAMPING` (as the recorder
-    service does; a router on the way that timestamps stamps it first, µs earlier) — else the
-    wall-clock time the consumer took it from the channel.
+    service does; a router on the way that timestamps stamps it first, earlier by that hop's
+    latency) — else the wall-clock time the consumer took it from the channel (late by up to a
+    poll period; logged once).
     """
 
     def __init__(self, bus: Bus, key_expr: str, depth: int = 2_000_000) -> None:
@@ -111,6 +112,9 @@ class RawSubscriber:
         if ts is not None:
             receive_ns = ts.get_time_as_ntp64().as_nanos()
         else:
+            if not self.untimestamped:
+                log.warning("samples on %s carry no Zenoh timestamp: receive times are the times they were "
+                            "taken (open the bus with RECEIVE_TIMESTAMPING)", self.key_expr)
             self.untimestamped += 1
             receive_ns = time.time_ns()
         return str(sample.key_expr), sample.payload.to_bytes(), str(sample.encoding), receive_ns
@@ -187,7 +191,8 @@ class RecorderStats:
         lost: Lost messages per key expression (gaps in ticks).
         excluded: Samples dropped by the exclude pattern.
         rejected: Samples the bus rejected as invalid.
-        dropped: Samples dropped because the receive queue was full.
+        dropped: Samples dropped because the receive queue was full (0: a full Zenoh channel holds
+            back the senders instead of dropping; kept for the file format).
         wall_s: Recording time [s].
     """
 
