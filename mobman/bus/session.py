@@ -105,10 +105,43 @@ class RejectCounter:
             return dict(self.by_key)
 
 
-class Publisher(Generic[M]):
-    """Publishes messages of one type on one key expression."""
+class Outbox:
+    """Messages of one tick sent together: publishers declared with this outbox append their
+    encoded messages, :meth:`flush` puts them all at once, in order.
 
-    def __init__(self, bus: "Bus", key_expr: str, message_type: type[M], express: bool, remote_only: bool = False) -> None:
+    Zenoh writes a message as soon as its transmit task is free, so puts spread over a tick cost
+    one write (and one wake-up of the transmit thread, and of every receiver's) each; the same
+    puts in one burst share writes. Measured on two processes on loopback, 7 batched puts of
+    600 bytes per 1 ms tick: publisher 110–123 → 50–56 µs of CPU per tick, subscriber 190–197 →
+    110–126 µs. For messages nobody waits for within the tick (observers' topics) only.
+    """
+
+    def __init__(self) -> None:
+        self._items: list[tuple[Callable[[bytes], None], bytes]] = []
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def flush(self) -> int:
+        """Put every message waiting, in order; returns how many."""
+        items = self._items  # the publishers append to this very list
+        if not items:
+            return 0
+        batch = items[:]
+        items.clear()
+        for put, payload in batch:
+            put(payload)
+        return len(batch)
+
+
+class Publisher(Generic[M]):
+    """Publishes messages of one type on one key expression (at once, or at the flush of its
+    :class:`Outbox`)."""
+
+    def __init__(
+        self, bus: "Bus", key_expr: str, message_type: type[M], express: bool, remote_only: bool = False,
+        outbox: Outbox | None = None,
+    ) -> None:
         self.key_expr = key_expr
         self.message_type = message_type
         self._encoding = encoding_of(message_type)
@@ -125,6 +158,7 @@ class Publisher(Generic[M]):
             allowed_destination=zenoh.Locality.REMOTE if remote_only else zenoh.Locality.ANY,
         )
         self._put = self._publisher.put
+        self._outbox = outbox._items if outbox is not None else None
         self.sent = 0
 
     def put(self, message: M) -> None:
@@ -134,7 +168,10 @@ class Publisher(Generic[M]):
                 f"publisher on {self.key_expr} carries {self.message_type.__name__}, got {type(message).__name__}",
                 hint="publish through a publisher declared for that type",
             )
-        self._put(_encode(message))
+        if self._outbox is not None:
+            self._outbox.append((self._put, _encode(message)))
+        else:
+            self._put(_encode(message))
         self.sent += 1
 
     def put_raw(self, payload: bytes, encoding: str | None = None) -> None:
@@ -684,11 +721,13 @@ class Bus:
 
     # -- pub/sub
     def publisher(
-        self, key_expr: str, message_type: type[M], *, express: bool = True, remote_only: bool = False
+        self, key_expr: str, message_type: type[M], *, express: bool = True, remote_only: bool = False,
+        outbox: Outbox | None = None,
     ) -> Publisher[M]:
         """Declare a typed publisher (``express`` = no batching, for per-tick topics;
-        ``remote_only`` = not delivered to subscribers of this session)."""
-        pub = Publisher(self, key_expr, message_type, express, remote_only)
+        ``remote_only`` = not delivered to subscribers of this session; ``outbox`` = sent at the
+        outbox's flush, see :class:`Outbox`)."""
+        pub = Publisher(self, key_expr, message_type, express, remote_only, outbox)
         self._closables.append(pub)
         return pub
 

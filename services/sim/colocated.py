@@ -45,7 +45,7 @@ class Colocation:
                         "colocated host %s serves robot %r, which world %r does not have (robots: %s): it gets no state",
                         host_config.host_name, host_config.robot, self.config.world, ", ".join(robot_index),
                     )
-                host = ControllerHost(host_config, bus, controllers, command_sink=self._offer_local)
+                host = ControllerHost(host_config, bus, controllers, command_sink=self._offer_local, outbox=self.outbox)
                 self.hosts.append((host, robot_index.get(host_config.robot, -1)))
         except BaseException:
             self._close_hosts()

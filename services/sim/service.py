@@ -43,7 +43,7 @@ from typing import Any, Callable, Optional, Sequence
 
 import typer
 
-from mobman.bus import Bus, Keys
+from mobman.bus import Bus, Keys, Outbox
 from mobman.control.config import ControllersConfig
 from mobman.msgs import ActivityEvent, BasePose, ClaimsReply, Clock, JointEffortCommand, JointState, SimStats
 from mobman.runtime.component import ComponentBase, Deferred, ErrorCode
@@ -116,6 +116,9 @@ class SimService(TickProtocol, SimQueries, Colocation, ComponentBase):
         self._event_seq = 0
         self._hold_age = config.max_command_age_ticks if config.mode == "realtime" else 0
 
+        #: The tick's messages nobody waits for within it (observers' topics), sent together at the
+        #: end of the tick (:class:`mobman.bus.Outbox`); colocated hosts put theirs here too.
+        self.outbox = Outbox()
         # robots: (name, publisher, joint slots or None when the robot has every joint in order, names)
         all_slots = tuple(range(len(w.joint_names)))
         self._robots: list[tuple[str, Any, tuple[int, ...] | None, tuple[str, ...]]] = []
@@ -128,7 +131,9 @@ class SimService(TickProtocol, SimQueries, Colocation, ComponentBase):
             names = tuple(w.joints[i].urdf_name for i in slots)  # copies k >= 2: plain URDF names too
             self._robots.append((robot, pub, None if slots == all_slots else slots, names))
             if hosts:
-                self._batched_states.append(bus.publisher(self.keys.joint_states(robot), JointState, express=False))
+                self._batched_states.append(
+                    bus.publisher(self.keys.joint_states(robot), JointState, express=False, outbox=self.outbox)
+                )
         #: robots of copies k >= 2: their commands name plain URDF joints → the simulator's names
         self._qualified: dict[str, dict[str, str]] = {}
         for j in w.joints:
@@ -136,13 +141,13 @@ class SimService(TickProtocol, SimQueries, Colocation, ComponentBase):
                 self._qualified.setdefault(j.robot, {})[j.urdf_name] = j.name
         # Clock and ground truth are batched (express=False): an express put costs ~20 µs, a batched
         # one ~2 µs, and nothing waits on these topics within the tick.
-        self._clock_pub = bus.publisher(self.keys.clock(), Clock, express=False)
+        self._clock_pub = bus.publisher(self.keys.clock(), Clock, express=False, outbox=self.outbox)
         self._truth_pubs = [
-            (robot, copy, bus.publisher(self.keys.ground_truth(robot), BasePose, express=False))
+            (robot, copy, bus.publisher(self.keys.ground_truth(robot), BasePose, express=False, outbox=self.outbox))
             for robot, copy in w.bases.items()
         ]
         self._activity_pub = bus.publisher(self.keys.activity("sim"), ActivityEvent, express=False)
-        self._stats_pub = bus.publisher(self.keys.sim("statistics"), SimStats, express=False)
+        self._stats_pub = bus.publisher(self.keys.sim("statistics"), SimStats, express=False, outbox=self.outbox)
         self._commands = bus.subscriber(self.keys.effort_command("*", "*"), JointEffortCommand, mode="queue")
         self._last_states: list[tuple[Any, JointState]] = []
         self._apply_log = ApplyLog(apply_log, self.interfaces) if apply_log else None
@@ -165,11 +170,12 @@ class SimService(TickProtocol, SimQueries, Colocation, ComponentBase):
             dispatch.poll()
             if self.hosts:
                 self._idle_hosts()
-            return
-        if dispatch.waiting():
-            dispatch.poll()
-        if self.hosts and any(d.waiting() for d in self._host_dispatches(robotless_only=True)):
-            self._idle_hosts(robotless_only=True)
+        else:
+            if dispatch.waiting():
+                dispatch.poll()
+            if self.hosts and any(d.waiting() for d in self._host_dispatches(robotless_only=True)):
+                self._idle_hosts(robotless_only=True)
+        self.outbox.flush()
 
     def run(self, stop: threading.Event | None = None) -> None:
         """Run until ``stop`` is set or ``max_ticks`` ticks have run."""
@@ -224,6 +230,7 @@ class SimService(TickProtocol, SimQueries, Colocation, ComponentBase):
         self._claim_waiters.clear()
         final = self.stats()
         self._stats_pub.put(final)
+        self.outbox.flush()
         log.info("sim stopped: %s", final)
 
     def close(self) -> None:

@@ -166,6 +166,7 @@ class TickProtocol:
             )
         for name in recovered:
             self._event("watchdog", f"controller {name} answers again", controller=name, state="recovered")
+        self.outbox.flush()  # the tick's observer messages in one burst (states too, if all owners are colocated)
         self.world.step(self.mixer.effort, self.config.control_period_ticks)
         self.physics_steps += self.config.control_period_ticks
         self.rtf.advance(self.period_ns)

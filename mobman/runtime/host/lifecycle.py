@@ -184,9 +184,12 @@ class Lifecycle:
         slot.divisor = self._divisor(rate, name)
         colocated = self.command_sink is not None
         slot.cmd_pub = self.bus.publisher(
-            self.keys.effort_command(self.robot, name), JointEffortCommand, express=not colocated, remote_only=colocated
+            self.keys.effort_command(self.robot, name), JointEffortCommand, express=not colocated, remote_only=colocated,
+            outbox=self.outbox if colocated else None,  # isolated: the simulator waits for it, at once
         )
-        slot.status_pub = self.bus.publisher(self.keys.status(self.robot, name), ControllerStatus, express=False)
+        slot.status_pub = self.bus.publisher(
+            self.keys.status(self.robot, name), ControllerStatus, express=False, outbox=self.outbox
+        )
         ref_type = controller.reference_type
         if isinstance(ref_type, type) and issubclass(ref_type, Message):
             slot.ref_sub = self.bus.subscriber(self.keys.reference(self.robot, name), ref_type, mode="queue", depth=1000)

@@ -9,7 +9,7 @@ import threading
 import time
 from typing import Any, Callable, Sequence
 
-from mobman.bus import Bus, Keys, Publisher, Subscriber
+from mobman.bus import Bus, Keys, Outbox, Publisher, Subscriber
 from mobman.control import JointStateView, Odometry
 from mobman.control.config import ControllersConfig, load_controllers_config
 from mobman.errors import ConfigError, ControllerError, MobmanError
@@ -37,6 +37,9 @@ class ControllerHost(Lifecycle, Tick, ComponentBase):
             and takes every command through this sink, in its own thread; the commands still go
             out on their keys for the other processes only (observers), batched. None: isolated,
             the host subscribes to its robot's states and runs its own loop (:meth:`run`).
+        outbox: Where the per-tick messages nobody waits for (statuses, odometry; colocated also
+            the commands) go until the tick ends: the simulator's when colocated (it flushes once
+            per tick); by default the host's own, flushed at the end of each step.
     """
 
     def __init__(
@@ -46,6 +49,7 @@ class ControllerHost(Lifecycle, Tick, ComponentBase):
         controllers: ControllersConfig | None = None,
         *,
         command_sink: Callable[[JointEffortCommand], None] | None = None,
+        outbox: Outbox | None = None,
     ) -> None:
         for plugin in config.plugins:
             import_plugin(plugin)
@@ -66,6 +70,8 @@ class ControllerHost(Lifecycle, Tick, ComponentBase):
         self._waiting: list[tuple[ActivateRequest, Deferred | None, float]] = []
         self._event_seq = 0
         self.command_sink = command_sink
+        self._own_outbox = outbox is None
+        self.outbox = outbox if outbox is not None else Outbox()
         self._states: Subscriber[JointState] | None = (
             None if command_sink is not None
             else bus.subscriber(self.keys.joint_states(self.robot), JointState, mode="latest")
@@ -81,7 +87,7 @@ class ControllerHost(Lifecycle, Tick, ComponentBase):
             model = twil_parameters_from_urdf(ROBOTS_DIR / "twil.urdf")
             self.odometry = Odometry(model.radius_m, model.half_track_m)
             # batched: nothing waits on odometry within the tick (the command went out first)
-            self._odom_pub = bus.publisher(self.keys.odometry(self.robot), BasePose, express=False)
+            self._odom_pub = bus.publisher(self.keys.odometry(self.robot), BasePose, express=False, outbox=self.outbox)
         self.open_queries(bus, lambda verb: self.keys.host(self.name, verb), idle_s=IDLE_S)
         self._startup()
         self._token = bus.liveliness_token(self.keys.alive(f"host/{self.name}"))
@@ -162,6 +168,15 @@ class ControllerHost(Lifecycle, Tick, ComponentBase):
         """Between ticks (no state for a while, or colocated with the simulator paused): apply
         the requests waiting."""
         self._boundary()
+        if self._own_outbox:
+            self.outbox.flush()
+
+    def step(self, msg: JointState) -> None:
+        """Handle one new joint state (:meth:`Tick.step`), then send the tick's statuses and
+        odometry together (own outbox; colocated, the simulator flushes its outbox)."""
+        super().step(msg)
+        if self._own_outbox:
+            self.outbox.flush()
 
     # ------------------------------------------------------------------ the loop (isolated)
     def run(self, stop: threading.Event | None = None) -> None:
