@@ -4,6 +4,7 @@ from mobman.bus.config import BusConfig, bus_config_from_env
 from mobman.bus.keys import Keys
 from mobman.bus.session import (
     MAX_PAYLOAD_BYTES,
+    Arrivals,
     Bus,
     IncomingQuery,
     LivelinessWatcher,
@@ -16,6 +17,7 @@ from mobman.bus.session import (
 )
 
 __all__ = [
+    "Arrivals",
     "Bus",
     "BusConfig",
     "bus_config_from_env",

@@ -522,15 +522,33 @@ class IncomingQuery(Generic[M]):
             pass
 
 
+class Arrivals:
+    """Counts the queries arriving at a group of queryables and wakes who waits for one (a
+    component's dispatch: one thread can then block on every verb at once). The Zenoh callback
+    only bumps the count under a lock and sets the event."""
+
+    def __init__(self) -> None:
+        self.count = 0
+        self.event = threading.Event()
+        self._lock = threading.Lock()
+
+    def note(self) -> None:
+        """One query arrived (from the Zenoh callback)."""
+        with self._lock:
+            self.count += 1
+        self.event.set()
+
+
 class Queryable(Generic[M]):
     """Answers queries whose payload is a ``request_type``.
 
     Malformed requests are answered with an Error reply (code ``malformed``) and counted; they are
-    never returned by :meth:`recv`.
+    never returned by :meth:`recv`. ``arrivals`` (optional) is told of every query.
     """
 
-    def __init__(self, bus: "Bus", key_expr: str, request_type: type[M]) -> None:
+    def __init__(self, bus: "Bus", key_expr: str, request_type: type[M], arrivals: Arrivals | None = None) -> None:
         self.key_expr = key_expr
+        self._arrivals = arrivals
         self.request_type = request_type
         self._rejects = bus.rejects
         self._queue: queue.SimpleQueue[zenoh.Query] = queue.SimpleQueue()
@@ -543,6 +561,8 @@ class Queryable(Generic[M]):
     def _on_query(self, query: zenoh.Query) -> None:  # Zenoh callback: hand off only
         self.received += 1
         self._queue.put(query)
+        if self._arrivals is not None:
+            self._arrivals.note()
 
     def recv(self, timeout_s: float | None = None) -> IncomingQuery[M] | None:
         """Next valid query, or None on timeout. Malformed ones are answered with an Error here."""
@@ -745,9 +765,9 @@ class Bus:
         return sub
 
     # -- queries
-    def queryable(self, key_expr: str, request_type: type[M]) -> Queryable[M]:
-        """Declare a typed queryable."""
-        q = Queryable(self, key_expr, request_type)
+    def queryable(self, key_expr: str, request_type: type[M], *, arrivals: Arrivals | None = None) -> Queryable[M]:
+        """Declare a typed queryable (``arrivals``: told of every query, see :class:`Arrivals`)."""
+        q = Queryable(self, key_expr, request_type, arrivals)
         self._closables.append(q)
         return q
 

@@ -25,10 +25,11 @@ that does not decode ``malformed`` (answered by :class:`mobman.bus.Queryable`). 
 wire is an :class:`ErrorCode`; ``mobman.msgs.Error.code`` stays a string, the enum's values are the
 strings used on the wire.
 
-The dispatch uses only the bus's public API. Zenoh queryables hand queries to one queue each, so
-one thread cannot block on all of them: the worker (and :meth:`QueryDispatch.wait`) look at the
-queryables' ``received``/``rejected`` counters and sleep with a backoff (0.5 ms after a query,
-growing to ``idle_s``) while nothing waits.
+The dispatch uses only the bus's public API. Zenoh queryables hand queries to one queue each;
+every queryable of a dispatch also reports to one :class:`mobman.bus.Arrivals` (a counter and an
+event), so the worker (and :meth:`QueryDispatch.wait`) block on that event until a query of any
+verb arrives, and :meth:`QueryDispatch.poll` at a tick boundary costs one counter compare while
+nothing arrived. Dispatches served by one loop (a simulator and its colocated hosts) share one.
 """
 
 from __future__ import annotations
@@ -41,7 +42,7 @@ import time
 from dataclasses import dataclass
 from typing import Any, Callable, Generic, Literal, Protocol, Sequence, TypeVar
 
-from mobman.bus import Bus, BusConfig, IncomingQuery, Queryable
+from mobman.bus import Arrivals, Bus, BusConfig, IncomingQuery, Queryable
 from mobman.errors import MobmanError
 from mobman.msgs import Error, Message
 
@@ -251,6 +252,9 @@ class QueryDispatch:
         max_blocking: Threads of the pool for ``blocks=True`` handlers.
         linger_s: :meth:`close` within this long of the last answer waits out the rest, so the
             reply is on its way before the session closes (a ``stop`` query that ends the process).
+        arrivals: Counter and event the loop verbs' queryables report to (default: the
+            dispatch's own). Components whose loop serves several dispatches (a simulator with
+            colocated hosts) share one, so one event wakes the loop for any of them.
     """
 
     def __init__(
@@ -263,6 +267,7 @@ class QueryDispatch:
         idle_s: float = 0.01,
         max_blocking: int = 8,
         linger_s: float = 0.1,
+        arrivals: Arrivals | None = None,
     ) -> None:
         verbs = [q.verb for q in queries]
         if len(set(verbs)) != len(verbs):
@@ -282,11 +287,18 @@ class QueryDispatch:
         self._busy = 0
         self._closed = False
         self.key_exprs: dict[str, str] = {}
+        #: The loop verbs' arrivals (shareable, see ``arrivals``) and the worker verbs'.
+        self.loop_arrivals = arrivals if arrivals is not None else Arrivals()
+        self._worker_arrivals = Arrivals()
+        self._quiet_at = -1  # loop_arrivals.count when the loop verbs were last seen with nothing waiting
         for query in queries:
             key = key_of(query.verb)
             self.key_exprs[query.verb] = key
-            declared = _Declared(query, bus.queryable(key, query.request_type))
-            (self._loop if query.runs_in == "loop" else self._worker).append(declared)
+            loop = query.runs_in == "loop"
+            declared = _Declared(
+                query, bus.queryable(key, query.request_type, arrivals=self.loop_arrivals if loop else self._worker_arrivals)
+            )
+            (self._loop if loop else self._worker).append(declared)
         self._thread: threading.Thread | None = None
         if self._worker:
             self._thread = threading.Thread(target=self._serve, name=f"{name}:queries", daemon=True)
@@ -323,14 +335,13 @@ class QueryDispatch:
 
     # ------------------------------------------------------------------ worker thread and pool
     def _serve(self) -> None:
-        sleep_s = MIN_IDLE_S
+        event = self._worker_arrivals.event
         while not self._stop.is_set():
+            event.clear()  # before looking: a query arriving from now on sets it again
             got = self._take(self._worker)
             if got is None:
-                self._stop.wait(sleep_s)
-                sleep_s = min(sleep_s * 2, self.idle_s)
+                event.wait(1.0)  # woken by the next arrival; the timeout only re-checks ``stop``
                 continue
-            sleep_s = MIN_IDLE_S
             declared, incoming = got
             if declared.query.blocks:
                 self._submit(declared, incoming)
@@ -356,28 +367,36 @@ class QueryDispatch:
 
     # ------------------------------------------------------------------ the loop's side
     def waiting(self) -> bool:
-        """Whether a loop query waits (cheap: counters only)."""
-        return any(d.waiting() for d in self._loop)
+        """Whether a loop query waits (cheap: one counter compare while nothing arrived)."""
+        count = self.loop_arrivals.count
+        if count == self._quiet_at:
+            return False
+        if any(d.waiting() for d in self._loop):
+            return True
+        self._quiet_at = count  # every arrival counted so far is handled (or another dispatch's)
+        return False
 
     def wait(self, timeout_s: float, others: Sequence["QueryDispatch"] = ()) -> bool:
-        """Sleep until a loop query of this dispatch (or of ``others``) waits, at most ``timeout_s``;
-        True if one does."""
+        """Block until a loop query of this dispatch (or of ``others``) waits, at most
+        ``timeout_s``; True if one does. ``others`` sharing this dispatch's arrivals wake it at
+        once; others are looked at every ``idle_s``."""
         deadline = time.monotonic() + timeout_s
-        sleep_s = MIN_IDLE_S
+        event = self.loop_arrivals.event
+        shared = all(o.loop_arrivals is self.loop_arrivals for o in others)
         while True:
+            event.clear()  # before looking: a query arriving from now on sets it again
             if self.waiting() or any(o.waiting() for o in others):
                 return True
             remaining = deadline - time.monotonic()
             if remaining <= 0 or self._stop.is_set():
                 return False
-            time.sleep(min(sleep_s, remaining))
-            sleep_s = min(sleep_s * 2, self.idle_s)
+            event.wait(remaining if shared else min(remaining, self.idle_s))
 
     def poll(self, timeout_s: float = 0.0) -> int:
         """Answer every loop query waiting, in the caller's thread (the loop, at a tick boundary);
         with ``timeout_s`` > 0, first wait that long for one. Returns the queries handled."""
-        if timeout_s > 0 and not self.waiting():
-            self.wait(timeout_s)
+        if not self.waiting() and (timeout_s <= 0 or not self.wait(timeout_s)):
+            return 0
         handled = 0
         while (got := self._take(self._loop)) is not None:
             self._answer(*got)
@@ -399,6 +418,8 @@ class QueryDispatch:
             return
         self._closed = True
         self._stop.set()
+        self._worker_arrivals.event.set()  # wake the worker (and a loop waiting) now
+        self.loop_arrivals.event.set()
         if self._thread is not None:
             self._thread.join(timeout=timeout_s)
         with self._lock:
