@@ -1,4 +1,4 @@
-"""What every part of the supervisor shares: the registry and its locks, the simulator's clock,
+"""What every part of the supervisor shares: the registry and its locks, the simulator's tick,
 the activity events, the calls to the hosts, and the job queue of the changes made in the
 background (registry rebuilds, fallbacks, rollbacks, the start-up list).
 
@@ -17,8 +17,8 @@ from typing import Any
 
 from mobman.bus import Bus, Keys
 from mobman.control.config import ControllersConfig
-from mobman.errors import QueryTimeout
-from mobman.msgs import ActivityEvent, Clock, ControllerState, Error, LifecycleReply, Message
+from mobman.errors import MobmanError, QueryTimeout
+from mobman.msgs import ActivityEvent, ControllerState, Empty, Error, LifecycleReply, Message, SimStats
 from mobman.runtime.component import ErrorCode, error
 from services.supervisor.config import SOURCE, SupervisorConfig
 from services.supervisor.registry import HostInfo, Registry
@@ -61,15 +61,23 @@ class SupervisorContext:
         self.seq = 0
         self.last_event: ActivityEvent | None = None
         self.stop = threading.Event()
-        self._clock = bus.subscriber(self.keys.clock(), Clock, mode="latest")
         self._events = bus.publisher(self.keys.activity(SOURCE), ActivityEvent, express=False)
 
     def sim_tick(self) -> int:
-        """The simulator's newest tick (from its clock), -1 if unknown."""
-        got = self._clock.poll()
-        if got is not None:
-            self.tick = got.message.tick
-            self.paused = got.message.paused
+        """The simulator's current tick, asked of it (``sim/stats``); the last one known (-1 at
+        first) if it does not answer within 0.5 s.
+
+        Asked when needed (a switch's start and its ``timeout_ticks``, an event's stamp) rather
+        than followed on the 1 kHz clock topic: that subscription woke the supervisor's Zenoh
+        receive threads every tick (measured 40–75 µs of CPU per simulated tick).
+        """
+        if not self.sim_alive:
+            return self.tick
+        try:
+            stats = self.bus.call(self.keys.sim("stats"), Empty(), SimStats, timeout_s=0.5)
+        except MobmanError:
+            return self.tick
+        self.tick, self.paused = stats.tick, stats.paused
         return self.tick
 
     def acquire(self, timeout_s: float = 60.0) -> bool:
@@ -77,7 +85,9 @@ class SupervisorContext:
         return self.txn.acquire(timeout=timeout_s)
 
     def event(self, kind: str, message: str, **details: str) -> ActivityEvent:
-        """Publish an ActivityEvent carrying every controller's state (and keep it as the latest)."""
+        """Publish an ActivityEvent carrying every controller's state (and keep it as the latest),
+        stamped with the simulator's current tick."""
+        self.sim_tick()
         with self.lock:
             event = ActivityEvent(
                 seq=self.seq, source=SOURCE, kind=kind, message=message[:4000], tick=max(self.tick, -1),

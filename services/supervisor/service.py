@@ -88,7 +88,7 @@ class SupervisorService(ComponentBase):
         return queries.queries(self.ctx)
 
     def sim_tick(self) -> int:
-        """The simulator's newest tick (from its clock), -1 if unknown."""
+        """The simulator's current tick (asked of it), -1 if unknown."""
         return self.ctx.sim_tick()
 
     def spawn_list(self) -> tuple[str, ...]:
@@ -99,11 +99,10 @@ class SupervisorService(ComponentBase):
 
     # ------------------------------------------------------------------ the loop
     def run(self, stop: threading.Event) -> None:
-        """Handle the clock, liveliness and host events and the start-up list until ``stop`` is set."""
+        """Handle the liveliness and host events and the start-up list until ``stop`` is set."""
         ctx = self.ctx
         log.info("supervisor on prefix %s (spawn: %s)", self.bus.prefix, ", ".join(self._spawn_names) or "none")
         while not stop.is_set() and not ctx.stop.is_set():
-            ctx.sim_tick()
             ev = self._watch.next_event(LOOP_S)  # wakes at once on a liveliness change
             while ev is not None:
                 self._guarded(fallbacks.on_liveliness, ev[0], ev[1])
