@@ -122,25 +122,20 @@ class SimService(TickProtocol, SimQueries, Colocation, ComponentBase):
         # robots: (name, publisher, joint slots or None when the robot has every joint in order, names)
         all_slots = tuple(range(len(w.joint_names)))
         self._robots: list[tuple[str, Any, tuple[int, ...] | None, tuple[str, ...]]] = []
-        #: Per robot, a batched JointState publisher, used while every owner is a colocated
-        #: controller: then no process waits for the states within the tick (observers only), and
-        #: Zenoh sends the tick's messages in one batch instead of one write each.
-        self._batched_states: list[Any] = []
+        # The states go out with the clock and the ground truth in one burst (the outbox, flushed
+        # as soon as they are published): on loopback a non-express put leaves as soon as Zenoh's
+        # transmit task is free, as fast as an express one (measured: ping-pong p50 153-169 µs
+        # either way), and the burst shares the writes to the observers.
         for robot, slots in w.robots.items():
-            pub = bus.publisher(self.keys.joint_states(robot), JointState)
+            pub = bus.publisher(self.keys.joint_states(robot), JointState, express=False, outbox=self.outbox)
             names = tuple(w.joints[i].urdf_name for i in slots)  # copies k >= 2: plain URDF names too
             self._robots.append((robot, pub, None if slots == all_slots else slots, names))
-            if hosts:
-                self._batched_states.append(
-                    bus.publisher(self.keys.joint_states(robot), JointState, express=False, outbox=self.outbox)
-                )
         #: robots of copies k >= 2: their commands name plain URDF joints → the simulator's names
         self._qualified: dict[str, dict[str, str]] = {}
         for j in w.joints:
             if j.name != j.urdf_name:
                 self._qualified.setdefault(j.robot, {})[j.urdf_name] = j.name
-        # Clock and ground truth are batched (express=False): an express put costs ~20 µs, a batched
-        # one ~2 µs, and nothing waits on these topics within the tick.
+        # Clock and ground truth: nothing waits on these within the tick.
         self._clock_pub = bus.publisher(self.keys.clock(), Clock, express=False, outbox=self.outbox)
         self._truth_pubs = [
             (robot, copy, bus.publisher(self.keys.ground_truth(robot), BasePose, express=False, outbox=self.outbox))

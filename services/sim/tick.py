@@ -53,13 +53,11 @@ class TickProtocol:
             **{k: v for k, v in sorted(self.table.claims.items())},
         )
 
-    def _publish_states(self, tick: int, stamp_ns: int, batched: bool = False) -> None:
+    def _publish_states(self, tick: int, stamp_ns: int) -> None:
         position, velocity, effort = self.world.read_joints()
         last = self._last_states
         last.clear()
-        for index, (robot, pub, slots, names) in enumerate(self._robots):
-            if batched:
-                pub = self._batched_states[index]
+        for robot, pub, slots, names in self._robots:
             if slots is None:
                 msg = JointState(
                     robot=robot, tick=tick, stamp_ns=stamp_ns, names=names,
@@ -132,6 +130,7 @@ class TickProtocol:
             if now >= next_republish:
                 for pub, msg in self._last_states:
                     pub.put(msg)
+                self.outbox.flush()
                 self.republished += 1
                 next_republish = now + self.config.republish_s
             r = commands.recv(min(deadline, next_republish) - now)
@@ -145,11 +144,14 @@ class TickProtocol:
         stamp_ns = tick * self.period_ns
         self.mixer.begin(tick)
         owners = self.table.owners()
-        self._publish_states(tick, stamp_ns, batched=self._all_local(owners))
+        self._publish_states(tick, stamp_ns)
         if self.hosts:
+            if not self._all_local(owners):
+                self.outbox.flush()  # an owner in another process waits for the states: now
             self._step_hosts()
         if tick % self.config.publish_every_ticks == 0:
             self._publish_truth(tick, stamp_ns)
+        self.outbox.flush()  # states, clock, ground truth (colocated: the hosts' messages too) in one burst
         self._collect(owners)
         self.mixer.hold(owners, self._hold_age, self.watchdog.tripped)
         if tick % STATISTICS_EVERY_TICKS == 0 and tick > 0:
@@ -166,7 +168,7 @@ class TickProtocol:
             )
         for name in recovered:
             self._event("watchdog", f"controller {name} answers again", controller=name, state="recovered")
-        self.outbox.flush()  # the tick's observer messages in one burst (states too, if all owners are colocated)
+        self.outbox.flush()  # statistics, if due
         self.world.step(self.mixer.effort, self.config.control_period_ticks)
         self.physics_steps += self.config.control_period_ticks
         self.rtf.advance(self.period_ns)

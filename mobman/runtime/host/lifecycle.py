@@ -183,9 +183,11 @@ class Lifecycle:
         )
         slot.divisor = self._divisor(rate, name)
         colocated = self.command_sink is not None
+        # in the outbox with the tick's status and odometry: isolated, the host flushes it at the
+        # end of its step (one burst), colocated the simulator does
         slot.cmd_pub = self.bus.publisher(
-            self.keys.effort_command(self.robot, name), JointEffortCommand, express=not colocated, remote_only=colocated,
-            outbox=self.outbox if colocated else None,  # isolated: the simulator waits for it, at once
+            self.keys.effort_command(self.robot, name), JointEffortCommand, express=False, remote_only=colocated,
+            outbox=self.outbox,
         )
         slot.status_pub = self.bus.publisher(
             self.keys.status(self.robot, name), ControllerStatus, express=False, outbox=self.outbox
