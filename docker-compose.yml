@@ -30,6 +30,14 @@ x-bus: &bus
   MOBMAN_BUS_PREFIX: ${MOBMAN_PREFIX:-mobman}
   PYTHONUNBUFFERED: "1"
 
+# The control path (the simulator in realtime mode, the controller hosts) runs under SCHED_FIFO at
+# this priority when the process may (root or CAP_SYS_NICE; else a warning), so the observers'
+# load never delays a tick (measured, realtime twil_wam isolated with every service: 53 % of
+# owner-ticks fresh as ordinary processes, 100 % under SCHED_FIFO). 0 turns it off.
+x-control: &control
+  <<: *bus
+  MOBMAN_RT_PRIORITY: ${MOBMAN_RT_PRIORITY:-10}
+
 x-service: &service
   image: mobman:latest
   build: .
@@ -50,19 +58,19 @@ services:
   sim:
     <<: *service
     command: ["python", "-m", "services.sim", "--world", "${MOBMAN_WORLD:-twil_wam}", "--mode", "${MOBMAN_SIM_MODE:-lockstep}"]
-    environment: *bus
+    environment: *control
     x-mobman: {alive: sim}
 
   twil_ctrl:
     <<: *service
     command: ["python", "-m", "services.twil_ctrl", "--config", "${MOBMAN_CONTROLLERS:-config/controllers.yaml}"]
-    environment: *bus
+    environment: *control
     x-mobman: {alive: host/twil_ctrl}
 
   wam_ctrl:
     <<: *service
     command: ["python", "-m", "services.wam_ctrl", "--config", "${MOBMAN_CONTROLLERS:-config/controllers.yaml}"]
-    environment: *bus
+    environment: *control
     x-mobman: {alive: host/wam_ctrl}
 
   ident:

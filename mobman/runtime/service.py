@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import inspect
+import os
 import logging
 import signal
 import threading
@@ -115,6 +116,53 @@ def setup_logging(name: str, level: str = "INFO") -> logging.Logger:
     """Log lines ``time level service: message`` to stderr."""
     logging.basicConfig(level=level, format=f"%(asctime)s %(levelname)s {name}: %(message)s")
     return logging.getLogger(name)
+
+
+#: Environment variable: SCHED_FIFO priority (1–99) of the control path's threads, 0 or unset = off.
+RT_PRIORITY_ENV = "MOBMAN_RT_PRIORITY"
+
+
+def apply_realtime_priority(who: str, environ: dict[str, str] | None = None) -> int:
+    """Run this process's threads under SCHED_FIFO at ``$MOBMAN_RT_PRIORITY``, as a real robot's
+    control loop runs (ros2_control's controller manager does the same): a thread of the control
+    path that wakes up preempts every ordinary process at once, whatever the observers load.
+
+    Call it before the bus opens: the threads created afterwards (Zenoh's runtime, the bus's
+    alarm thread) inherit the policy. Only for processes whose threads block between ticks (the
+    simulator in realtime mode, controller hosts): a SCHED_FIFO thread that never blocks keeps a
+    core. Without the right (root or CAP_SYS_NICE) it logs a warning and leaves the process as
+    it is.
+
+    Returns:
+        The priority applied (0: none).
+
+    Raises:
+        ConfigError: The variable is not an integer in [0, 99].
+    """
+    from mobman.errors import ConfigError
+
+    raw = (os.environ if environ is None else environ).get(RT_PRIORITY_ENV, "").strip()
+    if not raw:
+        return 0
+    try:
+        priority = int(raw)
+    except ValueError:
+        raise ConfigError(RT_PRIORITY_ENV, "an integer in [0, 99]", raw) from None
+    if not 0 <= priority <= 99:
+        raise ConfigError(RT_PRIORITY_ENV, "an integer in [0, 99]", raw)
+    if priority == 0:
+        return 0
+    log = logging.getLogger(who)
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (OSError, AttributeError) as exc:
+        log.warning(
+            "cannot run under SCHED_FIFO priority %d (%s): needs root or CAP_SYS_NICE; running as an ordinary process",
+            priority, exc,
+        )
+        return 0
+    log.info("control path: SCHED_FIFO priority %d", priority)
+    return priority
 
 
 def stop_event_on_signals() -> threading.Event:

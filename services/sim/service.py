@@ -51,7 +51,7 @@ from mobman.runtime.config import parse_override
 from mobman.runtime.host import HostConfig, parse_host_command
 from mobman.runtime.pacing import Pacer, RealTimeFactor
 from mobman.runtime.component import run_component
-from mobman.runtime.service import BusOptions, with_bus_options
+from mobman.runtime.service import BusOptions, apply_realtime_priority, with_bus_options
 from services.sim.apply_log import ApplyLog
 from services.sim.claims import ClaimTable, CommandMixer, PendingClaims, effort_interface
 from services.sim.colocated import Colocation
@@ -268,6 +268,8 @@ def run(
             overrides["claims"] = dict(c.split("=", 1) for c in claim)
         cfg = load_sim_config(config, overrides)
         hosts = [parse_host_command(shlex.split(spec)) for spec in (colocate or [])]
+        if cfg.mode == "realtime":  # lockstep never sleeps: it must not hold a core at real-time priority
+            apply_realtime_priority("sim")
         return bus_options.config(base=cfg.bus), lambda bus: SimService(cfg, bus, apply_log=apply_log, hosts=hosts)
 
     run_component("sim", prepare, log_level=log_level)

@@ -24,7 +24,7 @@ def host_cli(default_host: str, default_robot: str) -> Any:
     """
     import typer
 
-    from mobman.runtime.service import BusOptions, with_bus_options
+    from mobman.runtime.service import BusOptions, apply_realtime_priority, with_bus_options
 
     @with_bus_options
     def run(
@@ -48,6 +48,7 @@ def host_cli(default_host: str, default_robot: str) -> Any:
                 config=config, activate=activate, host_name=host_name, robot=robot, preload=preload,
                 status_every=status_every, odometry=odometry, plugin=plugin,
             )
+            apply_realtime_priority(host_name)  # a host blocks between states
             return bus_options.config(), lambda bus: ControllerHost(cfg, bus, controllers)
 
         run_component(host_name, prepare, log_level=log_level)
