@@ -128,7 +128,7 @@ def test_colocated_placement_hands_the_hosts_to_the_sim() -> None:
     specs = [sim.command[i + 1] for i, a in enumerate(sim.command) if a == "--colocate"]
     assert [shlex.split(s)[0] for s in specs] == ["services.twil_ctrl", "services.wam_ctrl"]
     assert shlex.split(specs[0])[1:] == list(topo.get("twil_ctrl").command[3:])
-    assert sim.also_alive == ("host/twil_ctrl", "host/wam_ctrl")
+    assert sim.also_alive == ("host/twil_ctrl", "host/wam_ctrl") and sim.guests == ("twil_ctrl", "wam_ctrl")
     only_twil = topo.placed("colocated", without=("wam_ctrl",)).get("sim")
     assert only_twil.command.count("--colocate") == 1
     with pytest.raises(ConfigError):

@@ -175,3 +175,13 @@ def test_held_command_keeps_only_owned_entries() -> None:
     mixer.begin(1)
     mixer.hold({"a"}, 3)
     assert mixer.effort == [1.0, 0.0] and mixer.rejected == rejected
+
+
+def test_late_command_from_a_non_owner_is_rejected_too() -> None:
+    """A command for another tick is late whoever sends it, and its entries for joints the sender
+    does not own are rejected as well: the count does not depend on when it arrives."""
+    _, mixer = make({IFACES[0]: "a"})
+    mixer.begin(3)
+    assert not mixer.offer("a", 2, (JOINTS[1],), (1.0,))
+    assert not mixer.offer("a", 2, (JOINTS[0],), (1.0,))
+    assert (mixer.late, mixer.rejected) == (2, 1) and mixer.effort == [0.0, 0.0]

@@ -107,8 +107,8 @@ def run_up(
                     continue
                 failed = failed or not row.running
                 what = f"exited with code {row.exit_code}" if not row.running else f"lost its liveliness token {row.alive_key}"
-                say(f"[red]service {row.name} {what}[/] (log {log_dir / (row.name + '.log')})")
-                say(stack.processes[row.name].log_tail(10))
+                say(f"[red]service {row.name} {what}[/] (log {log_dir / (row.process_name + '.log')})")
+                say(stack.processes[row.process_name].log_tail(10))
     except (RuntimeError, TimeoutError) as exc:
         say(f"[red]{exc}[/]")
         failed = True

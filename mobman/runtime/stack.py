@@ -90,6 +90,7 @@ class ServiceSpec:
         local_command: What runs locally instead of the container (router), else None.
         image: Its image.
         also_alive: Liveliness keys of the services colocated in its process (placement).
+        guests: Names of those services, in the order of ``also_alive``.
     """
 
     name: str
@@ -101,6 +102,7 @@ class ServiceSpec:
     local_command: tuple[str, ...] | None = None
     image: str = ""
     also_alive: tuple[str, ...] = ()
+    guests: tuple[str, ...] = ()
 
     def enabled(self, profiles: Sequence[str]) -> bool:
         """Whether it runs with these profiles enabled."""
@@ -145,6 +147,7 @@ class Topology:
             if members:
                 extra: list[str] = []
                 alive: list[str] = []
+                names: list[str] = []
                 for g in members:
                     if g in without:
                         continue
@@ -155,7 +158,11 @@ class Topology:
                     extra += ["--colocate", shlex.join(command)]
                     if guest.alive is not None:
                         alive.append(guest.alive)
-                spec = replace(spec, command=spec.command + tuple(extra), also_alive=spec.also_alive + tuple(alive))
+                        names.append(g)
+                spec = replace(
+                    spec, command=spec.command + tuple(extra), also_alive=spec.also_alive + tuple(alive),
+                    guests=spec.guests + tuple(names),
+                )
             out.append(spec)
         return replace(self, services=tuple(out), placement=placement)
 
@@ -297,6 +304,12 @@ class ServiceStatus:
     exit_code: int | None
     alive_key: str | None
     since_s: float | None = None
+    process: str = ""  # the service whose process it runs in ("" = its own)
+
+    @property
+    def process_name(self) -> str:
+        """The started service whose process (and log) this row's service runs in."""
+        return self.process or self.name
 
 
 @dataclass
@@ -434,6 +447,13 @@ class LocalStack:
             since = self.live_at.get(spec.name)
             rows.append(ServiceStatus(spec.name, proc.pid, running, live, None if running else proc.popen.returncode, key,
                                       None if since is None else since - self.started_at[spec.name]))
+            for guest, guest_alive in zip(spec.guests, spec.also_alive):  # colocated in this process
+                guest_key = f"{self.prefix}/alive/{guest_alive}"
+                rows.append(ServiceStatus(
+                    f"{guest} (in {spec.name})", proc.pid, running, running and guest_key in alive,
+                    None if running else proc.popen.returncode, guest_key,
+                    None if since is None else since - self.started_at[spec.name], process=spec.name,
+                ))
         return rows
 
     def poll(self) -> list[ServiceStatus]:

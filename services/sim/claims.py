@@ -190,10 +190,16 @@ class CommandMixer:
 
         Returns:
             True if it answered the current tick (even if some entries were rejected), False if
-            it is late/stale (counted in ``late``, nothing applied).
+            it is late/stale (counted in ``late``, nothing applied; its entries for joints the
+            sender does not own are counted in ``rejected`` all the same).
         """
         if tick != self.tick:
             self.late += 1
+            slot_of, slot_owner = self.slot_of, self._slot_owner
+            for name in names:
+                slot = slot_of.get(name)
+                if slot is None or slot_owner[slot] != controller:
+                    self.rejected += 1
             held = self.newest.get(controller)
             if tick < self.tick and (held is None or tick > held[0]):
                 self.newest[controller] = (tick, tuple(names), tuple(efforts))
