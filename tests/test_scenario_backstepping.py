@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import json
 import math
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -36,10 +40,19 @@ def test_readme_goal_with_negative_values_in_ground_truth(tmp_path) -> None:  # 
 
 @pytest.mark.parametrize("placement", ["isolated", "colocated"])
 def test_realtime_whole_stack_reaches_the_goal(placement: str, tmp_path) -> None:  # type: ignore[no-untyped-def]
-    """Realtime 1 kHz with the recorder, ident and supervisor running (the compose stack, switched
-    through the supervisor): (1, 1, π/2) is reached within 2 cm and 2° in ground truth, and the
-    owner-ticks are accounted for (fresh + held + safe = 100 %)."""
-    summary, _ = backstepping.run_realtime((1.0, 1.0, math.pi / 2), placement=placement, duration_s=40.0, log_dir=tmp_path)
+    """`mobman scenario backstepping --goal 1 1 1.5708 --mode realtime --placement P --json F`, with
+    the recorder, ident and supervisor running (the compose stack, switched through the
+    supervisor): the goal is reached within 2 cm and 2° in ground truth, and the owner-ticks are
+    accounted for (fresh + held + safe = 100 %)."""
+    out = tmp_path / "rt.json"
+    subprocess.run(
+        [sys.executable, "-m", "mobman.cli", "scenario", "backstepping", "--goal", "1", "1", "1.5708", "--mode", "realtime",
+         "--placement", placement, "--duration", "40", "--json", str(out), "--log-dir", str(tmp_path / "logs")],
+        check=True, capture_output=True, timeout=300, cwd=Path(__file__).resolve().parents[1],
+    )
+    summary = json.loads(out.read_text())
+    assert summary["mode"] == "realtime" and summary["placement"] == placement
+    tmp_path = tmp_path / "logs"
     assert {"recorder", "ident", "supervisor", "sim"} <= set(summary["services"])
     assert ("twil_ctrl" in summary["services"]) == (placement == "isolated")
     assert summary["time_s"] is not None, summary
