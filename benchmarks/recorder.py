@@ -33,15 +33,20 @@ WHEELS = ("twil_wheel_left_joint", "twil_wheel_right_joint")
 ARM = tuple(f"wam_joint_{i}" for i in range(1, 8))
 
 
+def two_player_harness(tmp: Path, mode: str) -> SimHarness:
+    """twil_wam in ``mode``, paused, with one effort player for the wheels and one for the arm."""
+    claims = [a for j in WHEELS for a in ("--claim", f"{j}/effort=base")] + [
+        a for j in ARM for a in ("--claim", f"{j}/effort=arm")
+    ]
+    players = [Player("twil", "base", WHEELS, (f"{WHEELS[0]}@0=0.2",)), Player("wam", "arm", ARM)]
+    return SimHarness(tmp / "logs", "twil_wam", ["--mode", mode, "--start-paused", *claims], players)
+
+
 def measure(seconds: float = 10.0, verbose: bool = False) -> dict[str, float]:
     """Recorder msgs/s vs an in-process baseline subscriber, lost messages and the sim's stats."""
     with tempfile.TemporaryDirectory() as tmp_dir:
         tmp = Path(tmp_dir)
-        claims = [a for j in WHEELS for a in ("--claim", f"{j}/effort=base")] + [
-            a for j in ARM for a in ("--claim", f"{j}/effort=arm")
-        ]
-        players = [Player("twil", "base", WHEELS, (f"{WHEELS[0]}@0=0.2",)), Player("wam", "arm", ARM)]
-        with SimHarness(tmp / "logs", "twil_wam", ["--mode", "realtime", "--start-paused", *claims], players) as h:
+        with two_player_harness(tmp, "realtime") as h:
             assert h.bus is not None
             seen: Counter[str] = Counter()
             h.bus.session.declare_subscriber(h.keys.all(), lambda s: seen.update((str(s.key_expr),)))
@@ -126,11 +131,7 @@ def measure_cpu(seconds: float = 10.0, verbose: bool = False) -> dict[str, float
 
     with tempfile.TemporaryDirectory() as tmp_dir:
         tmp = Path(tmp_dir)
-        claims = [a for j in WHEELS for a in ("--claim", f"{j}/effort=base")] + [
-            a for j in ARM for a in ("--claim", f"{j}/effort=arm")
-        ]
-        players = [Player("twil", "base", WHEELS, (f"{WHEELS[0]}@0=0.2",)), Player("wam", "arm", ARM)]
-        with SimHarness(tmp / "logs", "twil_wam", ["--mode", "lockstep", "--start-paused", *claims], players) as h:
+        with two_player_harness(tmp, "lockstep") as h:
             assert h.bus is not None
             rec = h.group.start_module("recorder", "services.recorder", ["-a", "-o", str(tmp / "bench.mcap"), *bus_args(h.peer_config())])
             floor = h.group.start("floor", [sys.executable, str(Path(__file__).resolve()), "--floor", h.prefix,
