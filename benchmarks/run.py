@@ -223,8 +223,8 @@ def build(quick: bool, only: set[str], tmp: Path, keys: dict[str, float] | None 
             cpu = {k.split(".", 1)[1]: v for k, v in r.items() if k.startswith("cpu_us.") and v > 0.5}
             totals[p] = sum(cpu.values())
             keys[f"cpu_us_per_tick_twil_wam_all_{p}"] = totals[p]
-            if p == "isolated" and "recorder" in cpu:
-                keys["cpu_us_per_tick_recorder"] = cpu["recorder"]
+            if "recorder" in cpu:  # the acceptance key is the isolated run's (the baseline)
+                keys["cpu_us_per_tick_recorder" + ("" if p == "isolated" else "_colocated")] = cpu["recorder"]
             add(f"CPU per simulated 1 ms tick, `twil_wam` lockstep, all services, {p}",
                 f"{totals[p]:.0f} µs: " + ", ".join(f"{k} {v:.0f}" for k, v in sorted(cpu.items(), key=lambda kv: -kv[1])),
                 f"{os.cpu_count()} cores = {1000 * (os.cpu_count() or 1)} µs of CPU per wall-clock ms",

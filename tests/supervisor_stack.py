@@ -5,6 +5,7 @@ per-tick apply log."""
 from __future__ import annotations
 
 import dataclasses
+import shlex
 import time
 from pathlib import Path
 from typing import Callable, Sequence
@@ -29,15 +30,17 @@ class SupervisedStack(Stack):
 
     Args (beyond Stack's):
         supervisor_args: Extra supervisor arguments (``--config``, ``--spawn``, ``--plugin`` …).
+        placement: ``isolated`` (hosts as processes) or ``colocated`` (in the simulator's process).
     """
 
     def __init__(self, world: str, hosts: Sequence[HostSpec], log_dir: Path, *, supervisor_args: Sequence[str] = (),
-                 sim_args: Sequence[str] = ()) -> None:
+                 sim_args: Sequence[str] = (), placement: str = "isolated") -> None:
         self.apply_log = Path(log_dir) / "apply.jsonl"
         # lockstep waits long for a tick's commands: on a loaded machine a late command must not
         # become a miss (the switch audit checks every tick)
         super().__init__(world, hosts, log_dir=Path(log_dir),
-                         sim_args=("--apply-log", str(self.apply_log), "--set", "lockstep_deadline_s=10", *sim_args))
+                         sim_args=("--apply-log", str(self.apply_log), "--set", "lockstep_deadline_s=10", *sim_args),
+                         placement=placement)
         self.supervisor_args = tuple(supervisor_args)
         self.supervisor: ServiceProcess | None = None
 
@@ -51,14 +54,20 @@ class SupervisedStack(Stack):
 
     def _start(self) -> None:
         sim_bus = BusConfig(mode="peer", listen=(f"tcp/127.0.0.1:{self.sim_port}",), prefix=self.prefix, lease_ms=self.LEASE_MS)
+        colocated = [a for spec in self.hosts for a in ("--colocate", shlex.join([spec.module, *spec.argv()]))] \
+            if self.placement == "colocated" else []
         self.processes["sim"] = self.group.start_module(
-            "sim", "services.sim", ["--world", self.world, "--mode", "lockstep", "--start-paused", *self.sim_args, *bus_args(sim_bus)],
+            "sim", "services.sim",
+            ["--world", self.world, "--mode", "lockstep", "--start-paused", *self.sim_args, *colocated, *bus_args(sim_bus)],
         )
         self._bus = Bus(self.peer_config())
         watcher = self._bus.liveliness_watcher(self.keys.alive("**"))
         self._wait_alive(watcher, "sim", self.keys.alive("sim"))
         for spec in self.hosts:
-            self.start_host(spec, watcher)
+            if colocated:
+                self._wait_alive(watcher, "sim", self.keys.alive(f"host/{spec.host_name}"))
+            else:
+                self.start_host(spec, watcher)
         time.sleep(0.3)
 
     def start_host(self, spec: HostSpec, watcher: object = None, extra: Sequence[str] = ()) -> ServiceProcess:

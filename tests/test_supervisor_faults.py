@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import textwrap
 import time
 from pathlib import Path
 
@@ -28,6 +29,80 @@ def control(s: SupervisedStack, *args: str) -> subprocess.CompletedProcess[str]:
         [sys.executable, "-m", "mobman.cli", "control", *args, *bus_args(s.peer_config())],
         capture_output=True, text=True, timeout=60,
     )
+
+
+FLAKY = textwrap.dedent(
+    '''
+    """A controller type whose update raises from sim time fail_after_s on."""
+    from dataclasses import dataclass
+
+    import numpy as np
+
+    from mobman.control import Controller, register_controller_type
+
+
+    @dataclass(frozen=True)
+    class FlakyParams:
+        joints: tuple[str, ...] = ()
+        fail_after_s: float = 0.05
+
+
+    class Flaky(Controller):
+        type_name = "test_flaky_fallback"
+        description = "commands 1 N·m, then raises"
+        params_type = FlakyParams
+
+        def update(self, tick, t_s, dt_s, state, reference=None):  # bypasses the never-raise wrapper
+            if t_s >= self.params.fail_after_s:
+                raise RuntimeError("boom")
+            return super().update(tick, t_s, dt_s, state, reference)
+
+        def compute(self, tick, t_s, dt_s, state):
+            return np.ones(len(self.joints)), ()
+
+
+    register_controller_type("test_flaky_fallback", Flaky)
+    '''
+)
+
+
+@pytest.mark.parametrize("placement", ["isolated", "colocated"])
+def test_raising_controller_falls_back_and_the_simulator_lives_on(tmp_path: Path, placement: str) -> None:
+    """A controller that raises in update (in its own host process, or in a host inside the
+    simulator's process): the safe command on its ticks, the supervisor switches its wheels to its
+    fallback, whose commands are then applied, and the simulator keeps stepping."""
+    plugin = tmp_path / "flaky_fallback.py"
+    plugin.write_text(FLAKY)
+    full = yaml.safe_load(DEFAULT_PATH.read_text())
+    config = {"controller_manager": full["controller_manager"], "twil_effort": dict(full["twil_effort"])}
+    config["twil_effort"]["active"] = False
+    config["flaky"] = {
+        "type": "test_flaky_fallback", "robot": "twil", "host": "twil_ctrl", "joints": list(full["twil_effort"]["joints"]),
+        "params": {"fail_after_s": 0.05}, "fallback_controllers": ["twil_effort"],
+    }
+    path = tmp_path / "controllers.yaml"
+    path.write_text(yaml.safe_dump(config))
+    host = HostSpec("services.twil_ctrl", "twil_ctrl", (), path, ("--plugin", str(plugin)))
+    with SupervisedStack("twil", [host], tmp_path / "logs", placement=placement,
+                         supervisor_args=("--config", str(path), "--plugin", str(plugin), "--spawn", "flaky")) as s:
+        s.wait_controllers(lambda st: owning(st, "flaky"))
+        states = s.joint_states("twil")
+        time.sleep(0.2)
+        s.resume()
+        s.wait_controllers(lambda st: owning(st, "twil_effort"), timeout_s=30.0)
+        time.sleep(0.3)
+        s.pause()
+        time.sleep(0.2)
+        _, records = s.read_log()
+        applied = [(int(r["tick"]), r["applied"][0]) for r in records]  # type: ignore[index, arg-type]
+        first_fb = min(t for t, a in applied if a == "twil_effort")
+        assert all(a == "twil_effort" for t, a in applied if t > first_fb)  # the fallback's, every tick since
+        # measured = applied effort: the flaky controller's 1 N·m, then from its fault on the safe command
+        effort = {m.tick: m.effort[m.names.index("twil_wheel_right_joint")] for m in states.messages()}
+        flaky_ticks = [t for t, a in applied if a == "flaky"]
+        assert any(effort.get(t + 1) == 1.0 for t in flaky_ticks if t < 40)
+        assert all(effort[t] == 0.0 for t in effort if 60 <= t)
+        assert s.processes["sim"].alive() and max(t for t, _ in applied) > first_fb + 100
 
 
 def test_killed_host_falls_back_to_a_second_host_and_recovers(tmp_path: Path) -> None:
