@@ -45,11 +45,12 @@ def test_realtime_whole_stack_reaches_the_goal(placement: str, tmp_path) -> None
     supervisor): the goal is reached within 2 cm and 2° in ground truth, and the owner-ticks are
     accounted for (fresh + held + safe = 100 %)."""
     out = tmp_path / "rt.json"
-    subprocess.run(
+    done = subprocess.run(
         [sys.executable, "-m", "mobman.cli", "scenario", "backstepping", "--goal", "1", "1", "1.5708", "--mode", "realtime",
          "--placement", placement, "--duration", "40", "--json", str(out), "--log-dir", str(tmp_path / "logs")],
-        check=True, capture_output=True, timeout=300, cwd=Path(__file__).resolve().parents[1],
+        capture_output=True, text=True, timeout=300, cwd=Path(__file__).resolve().parents[1],
     )
+    assert done.returncode == 0, done.stderr[-3000:]
     summary = json.loads(out.read_text())
     assert summary["mode"] == "realtime" and summary["placement"] == placement
     tmp_path = tmp_path / "logs"

@@ -30,6 +30,7 @@ from mobman.msgs import (
     ControllerStatus,
     Empty,
     JointEffortCommand,
+    ListControllersReply,
     SimStats,
     SwitchReply,
     SwitchRequest,
@@ -164,6 +165,14 @@ def run_realtime(
         odometry = bus.subscriber(f"{keys}/odometry", BasePose, mode="queue", depth=10**7)
         commands = bus.subscriber(f"{keys}/effort_command/{CONTROLLER}", JointEffortCommand, mode="queue", depth=10**7)
         status = bus.subscriber(f"{keys}/{CONTROLLER}/status", ControllerStatus, mode="queue", depth=10**6)
+        # every token is up, but the supervisor builds its registry from the hosts asynchronously
+        known_by = time.monotonic() + 30.0
+        while CONTROLLER not in {
+            c.name for c in bus.call(f"{prefix}/supervisor/list_controllers", Empty(), ListControllersReply, timeout_s=5.0).controllers
+        }:
+            if time.monotonic() > known_by:
+                raise RuntimeError(f"the supervisor does not know {CONTROLLER} after 30 s (logs in {log_dir})")
+            time.sleep(0.1)
         reply = bus.call(
             f"{prefix}/supervisor/switch",
             SwitchRequest(activate=(CONTROLLER,), deactivate=("twil_effort",), strictness="BEST_EFFORT", timeout_s=10.0),
