@@ -67,9 +67,10 @@ class SupervisorContext:
         """The simulator's current tick, asked of it (``sim/stats``); the last one known (-1 at
         first) if it does not answer within 0.5 s.
 
-        Asked when needed (a switch's start and its ``timeout_ticks``, an event's stamp) rather
-        than followed on the 1 kHz clock topic: that subscription woke the supervisor's Zenoh
-        receive threads every tick (measured 40–75 µs of CPU per simulated tick).
+        Asked when needed (a switch's start and its ``timeout_ticks``) rather than followed on
+        the 1 kHz clock topic: that subscription woke the supervisor's Zenoh receive threads every
+        tick (measured 40–75 µs of CPU per simulated tick). Between two questions ``tick`` follows
+        the stamps of the activity events the supervisor receives.
         """
         if not self.sim_alive:
             return self.tick
@@ -86,8 +87,8 @@ class SupervisorContext:
 
     def event(self, kind: str, message: str, **details: str) -> ActivityEvent:
         """Publish an ActivityEvent carrying every controller's state (and keep it as the latest),
-        stamped with the simulator's current tick."""
-        self.sim_tick()
+        stamped with the newest tick known (never a query: an event must not wait for a
+        simulator that is itself waiting, e.g. in lockstep for a dead owner)."""
         with self.lock:
             event = ActivityEvent(
                 seq=self.seq, source=SOURCE, kind=kind, message=message[:4000], tick=max(self.tick, -1),

@@ -108,6 +108,8 @@ class SupervisorService(ComponentBase):
                 self._guarded(fallbacks.on_liveliness, ev[0], ev[1])
                 ev = self._watch.next_event(0)
             while (got := self._activity.poll()) is not None:
+                if got.message.tick >= 0:
+                    ctx.tick = got.message.tick  # the newest tick known between two sim_tick() questions
                 self._guarded(fallbacks.on_activity, got.message)
             if not self._spawn_queued and self._spawn_names:
                 self._check_spawn()

@@ -51,7 +51,9 @@ log = logging.getLogger("mobman.supervisor")
 def switch(ctx: SupervisorContext, request: SwitchRequest, *, reason: str = "request") -> SwitchReply:
     """Run one switch transaction (the caller holds ``ctx.txn``)."""
     t0 = time.monotonic()
-    tick0 = ctx.sim_tick()
+    # asked of the simulator only for a tick limit: a lockstep simulator waiting for a dead owner
+    # answers at its next tick boundary, which must not delay a fallback
+    tick0 = ctx.sim_tick() if request.timeout_ticks > 0 else ctx.tick
     wall_s = request.timeout_s if request.timeout_s > 0 else MAX_SWITCH_S
     deadline = t0 + wall_s
     tick_deadline = tick0 + request.timeout_ticks if request.timeout_ticks > 0 and tick0 >= 0 else None
