@@ -33,20 +33,16 @@ from __future__ import annotations
 import logging
 import threading
 from pathlib import Path
-from typing import Optional
+from typing import Any, Callable, Optional, Sequence
 
 import typer
 
-from mobman.bus import Bus, Keys, answer
+from mobman.bus import Bus, Keys
 from mobman.errors import MobmanError
 from mobman.ident.estimator import ConvergenceConfig, GuardConfig, TwilIdentifier
 from mobman.msgs import ControllerStatus, Empty, JointState, ParameterEstimate
-from mobman.runtime.service import (
-    BusOptions,
-    setup_logging,
-    stop_event_on_signals,
-    with_bus_options,
-)
+from mobman.runtime.component import ComponentBase, Query, run_component
+from mobman.runtime.service import BusOptions, with_bus_options
 
 log = logging.getLogger("mobman.ident")
 
@@ -82,7 +78,7 @@ def convergence_config(path: str | Path | None) -> ConvergenceConfig:
     return build(ConvergenceConfig, table, prefix="ident.convergence.", source=str(path))
 
 
-class IdentService:
+class IdentService(ComponentBase):
     """The loop of the identification service.
 
     Args:
@@ -91,6 +87,8 @@ class IdentService:
         robot: Robot whose joint states to read.
         decimation: Publish an estimate every this many new ticks.
     """
+
+    name = "ident"
 
     def __init__(self, bus: Bus, identifier: TwilIdentifier, robot: str = "twil", decimation: int = 100) -> None:
         if decimation < 1:
@@ -102,7 +100,7 @@ class IdentService:
         keys = Keys(bus.prefix)
         self._states = bus.subscriber(keys.joint_states(robot), JointState, mode="queue", depth=100_000)
         self._pub = bus.publisher(keys.estimate(robot), ParameterEstimate, express=False)
-        self._queries = {verb: bus.queryable(bus.key("ident", verb), Empty) for verb in VERBS}
+        self.open_queries(bus, lambda verb: bus.key("ident", verb))
         self._token = bus.liveliness_token(keys.alive("ident"))
         self.published = 0
         self.errors = 0
@@ -142,12 +140,13 @@ class IdentService:
                 self._pub.put(self._estimate())
                 self.published += 1
 
-    def _serve_queries(self) -> None:
-        handlers = {"estimate": lambda _: self._estimate(clear_flags=False), "stats": lambda _: self.stats(),
-                    "reset": lambda _: self._reset()}
-        for verb, q in self._queries.items():
-            while (incoming := q.recv(0.0)) is not None:
-                answer(incoming, handlers[verb])
+    def queries(self) -> Sequence[Query[Any]]:
+        """``estimate``, ``stats`` and ``reset``: loop queries, answered between two batches of states."""
+        handlers: dict[str, Callable[[Empty], Any]] = {
+            "estimate": lambda _: self._estimate(clear_flags=False), "stats": lambda _: self.stats(),
+            "reset": lambda _: self._reset(),
+        }
+        return tuple(Query(verb, Empty, handlers[verb], runs_in="loop") for verb in VERBS)
 
     def run(self, stop: threading.Event) -> None:
         """Process states and queries until ``stop`` is set."""
@@ -159,7 +158,8 @@ class IdentService:
             while handled < 1000 and (received := self._states.poll()) is not None:
                 self.handle(received.message)
                 handled += 1
-            self._serve_queries()
+            assert self.dispatch is not None
+            self.dispatch.poll()
             if handled == 0:
                 stop.wait(IDLE_POLL_S)
         log.info("ident stopped: %s", dict(zip(self.stats().names, self.stats().values)))
@@ -179,19 +179,15 @@ def run(
     log_level: str = typer.Option("INFO", "--log-level", help="Logging level."),
 ) -> None:
     """Identify the Twil's K5...K8 on line by recursive least squares (thesis 3.2.5)."""
-    setup_logging("ident", log_level)
-    try:
+
+    def prepare() -> tuple[Any, Callable[[Bus], IdentService]]:
         identifier = make_identifier(
             urdf, None, p0=p0, forgetting=forgetting, guards=GuardConfig(min_phi_norm=min_phi_norm),
             convergence=convergence_config(config),
         )
-        cfg = bus_options.config()
-    except MobmanError as exc:
-        typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(2) from None
-    stop = stop_event_on_signals()
-    with Bus(cfg) as bus:
-        IdentService(bus, identifier, robot, decimation).run(stop)
+        return bus_options.config(), lambda bus: IdentService(bus, identifier, robot, decimation)
+
+    run_component("ident", prepare, log_level=log_level)
 
 
 cli_app = typer.Typer(add_completion=False, help="The identification service.")
