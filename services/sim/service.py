@@ -161,6 +161,7 @@ class SimService(TickProtocol, SimQueries, Colocation, ComponentBase):
         dispatch = self.dispatch
         assert dispatch is not None
         if wait_s > 0:
+            self.outbox.flush()  # what the last step or query published (a clock) leaves before the wait
             dispatch.wait(wait_s, self._host_dispatches())
             dispatch.poll()
             if self.hosts:
