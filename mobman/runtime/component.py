@@ -128,8 +128,14 @@ def error(code: ErrorCode | str, message: str, hint: str = "") -> Error:
     return Error(code=ErrorCode(code).value, message=message[:4000], hint=hint)
 
 
+#: monotonic time of the last reply sent by any dispatch of this process (error, deferred or
+#: direct): :meth:`QueryDispatch.close` lingers after it, so the reply leaves before the session closes
+_last_reply_s = [-1e18]
+
+
 def _send(incoming: IncomingQuery[Any], result: Message) -> None:
     """Reply with ``result`` (an Error goes out as an error reply)."""
+    _last_reply_s[0] = time.monotonic()
     try:
         if isinstance(result, Error):
             incoming.error(result.code, result.message, result.hint, **result.details)
@@ -428,7 +434,7 @@ class QueryDispatch:
             self._jobs.put(None)
         for thread in pool:
             thread.join(timeout=timeout_s)
-        linger = self.linger_s - (time.monotonic() - self._answered_at)
+        linger = self.linger_s - (time.monotonic() - max(self._answered_at, _last_reply_s[0]))
         if linger > 0:
             time.sleep(linger)
         with self._lock:

@@ -45,7 +45,10 @@ class Colocation:
                         "colocated host %s serves robot %r, which world %r does not have (robots: %s): it gets no state",
                         host_config.host_name, host_config.robot, self.config.world, ", ".join(robot_index),
                     )
-                host = ControllerHost(host_config, bus, controllers, command_sink=self._offer_local, outbox=self.outbox)
+                host = ControllerHost(
+                    host_config, bus, controllers, command_sink=self._offer_local, outbox=self.outbox,
+                    arrivals=self.dispatch.loop_arrivals,  # a query to a host wakes the paused loop
+                )
                 self.hosts.append((host, robot_index.get(host_config.robot, -1)))
         except BaseException:
             self._close_hosts()

@@ -146,8 +146,7 @@ class SimService(TickProtocol, SimQueries, Colocation, ComponentBase):
         self._commands = bus.subscriber(self.keys.effort_command("*", "*"), JointEffortCommand, mode="queue")
         self._last_states: list[tuple[Any, JointState]] = []
         self._apply_log = ApplyLog(apply_log, self.interfaces) if apply_log else None
-        # paused, the loop waits for queries polling with a backoff of at most 2 ms (its latency)
-        self.open_queries(bus, self.keys.sim, idle_s=0.002)
+        self.open_queries(bus, self.keys.sim, idle_s=PAUSED_WAIT_S)  # the paused loop blocks on its arrivals
         self._start_hosts(bus, hosts)
         self._token = bus.liveliness_token(self.keys.alive("sim"))
 

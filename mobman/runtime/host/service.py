@@ -9,7 +9,7 @@ import threading
 import time
 from typing import Any, Callable, Sequence
 
-from mobman.bus import Bus, Keys, Outbox, Publisher, Subscriber
+from mobman.bus import Arrivals, Bus, Keys, Outbox, Publisher, Subscriber
 from mobman.control import JointStateView, Odometry
 from mobman.control.config import ControllersConfig, load_controllers_config
 from mobman.errors import ConfigError, ControllerError, MobmanError
@@ -40,6 +40,8 @@ class ControllerHost(Lifecycle, Tick, ComponentBase):
         outbox: Where the per-tick messages nobody waits for (statuses, odometry; colocated also
             the commands) go until the tick ends: the simulator's when colocated (it flushes once
             per tick); by default the host's own, flushed at the end of each step.
+        arrivals: Colocated: the simulator's dispatch arrivals, so a query to this host wakes the
+            simulator's paused loop (:class:`mobman.runtime.component.QueryDispatch`).
     """
 
     def __init__(
@@ -50,6 +52,7 @@ class ControllerHost(Lifecycle, Tick, ComponentBase):
         *,
         command_sink: Callable[[JointEffortCommand], None] | None = None,
         outbox: Outbox | None = None,
+        arrivals: Arrivals | None = None,
     ) -> None:
         for plugin in config.plugins:
             import_plugin(plugin)
@@ -88,7 +91,7 @@ class ControllerHost(Lifecycle, Tick, ComponentBase):
             self.odometry = Odometry(model.radius_m, model.half_track_m)
             # batched: nothing waits on odometry within the tick (the command went out first)
             self._odom_pub = bus.publisher(self.keys.odometry(self.robot), BasePose, express=False, outbox=self.outbox)
-        self.open_queries(bus, lambda verb: self.keys.host(self.name, verb), idle_s=IDLE_S)
+        self.open_queries(bus, lambda verb: self.keys.host(self.name, verb), idle_s=IDLE_S, arrivals=arrivals)
         self._startup()
         self._token = bus.liveliness_token(self.keys.alive(f"host/{self.name}"))
 
