@@ -98,3 +98,37 @@ def test_colocated_host_that_raises_is_counted_and_the_sim_goes_on(colocated_sim
     assert stats.host_faults == 10 and stats.tick == 13
     assert stats.safe_by_controller == {"twil_effort": 10} and stats.watchdog_trips == 1
     assert colocated_sim.mixer.effort == [0.0, 0.0] and "twil_effort" in stats.tripped
+
+
+def test_realtime_steps_keep_the_period() -> None:
+    """Stepping a paused realtime simulator runs the ticks at its period (remote owners get theirs
+    to answer; a real-time-priority loop never spins): 200 ticks take about 200 ms, none missed."""
+    import threading
+    import time
+
+    from mobman.msgs import Empty, SimControlReply, SimStats, StepRequest
+
+    port = free_port()
+    prefix = f"rtstep{port}"
+    cfg = load_sim_config(None, {"world": "twil", "claims": TWIL_CLAIMS, "mode": "realtime", "start_paused": True})
+    bus = Bus(BusConfig(mode="peer", listen=(f"tcp/127.0.0.1:{port}",), multicast=False, prefix=prefix))
+    service = SimService(cfg, bus, hosts=[parse_host_command(["services.twil_ctrl", "--activate", "twil_effort"])])
+    stop = threading.Event()
+    loop = threading.Thread(target=service.run, args=(stop,), daemon=True)
+    loop.start()
+    try:
+        with Bus(BusConfig(mode="peer", connect=(f"tcp/127.0.0.1:{port}",), listen=(f"tcp/127.0.0.1:{free_port()}",),
+                           multicast=False, prefix=prefix)) as client:
+            time.sleep(0.5)
+            t0 = time.monotonic()
+            reply = client.call(f"{prefix}/sim/step", StepRequest(ticks=200), SimControlReply, timeout_s=10.0)
+            wall_s = time.monotonic() - t0
+            stats = client.call(f"{prefix}/sim/stats", Empty(), SimStats, timeout_s=5.0)
+        assert reply.ok and reply.tick == 200
+        assert 0.18 <= wall_s < 2.0, wall_s
+        assert stats.fresh_by_controller == {"twil_effort": 200} and stats.misses == 0
+    finally:
+        stop.set()
+        loop.join(timeout=5.0)
+        service.close()
+        bus.close()

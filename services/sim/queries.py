@@ -80,6 +80,8 @@ class SimQueries:
     def _q_step(self, request: StepRequest) -> Message | Deferred:
         if not self.paused:
             return self._reply(False, "step needs a paused simulator (pause first)")
+        if self.step_budget == 0:
+            self.pacer.reset()  # realtime: the stepped ticks are paced from now
         self.step_budget += request.ticks
         deferred = Deferred()
         self._step_waiters.append(deferred)

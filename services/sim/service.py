@@ -36,6 +36,7 @@ happens between two ticks, in the loop's thread.
 from __future__ import annotations
 
 import logging
+import os
 import shlex
 import threading
 from pathlib import Path
@@ -65,6 +66,9 @@ log = logging.getLogger("mobman.sim")
 
 #: How long the paused loop waits for a query before looking again [s].
 PAUSED_WAIT_S = 0.05
+#: A realtime simulator under SCHED_FIFO that misses its period this many ticks in a row (it never
+#: sleeps: overloaded) drops to the ordinary scheduler for the rest of the run.
+FIFO_GIVE_UP_TICKS = 1000
 
 
 class SimService(TickProtocol, SimQueries, Colocation, ComponentBase):
@@ -186,6 +190,8 @@ class SimService(TickProtocol, SimQueries, Colocation, ComponentBase):
         if not self.paused:
             self.rtf.start()
         self.pacer.reset()
+        fifo = realtime and os.sched_getscheduler(0) == os.SCHED_FIFO
+        late_in_row = 0
         while not stop.is_set():
             if max_ticks and self.ticks >= max_ticks:
                 break
@@ -212,8 +218,18 @@ class SimService(TickProtocol, SimQueries, Colocation, ComponentBase):
                     self._step_waiters.clear()
                     self.rtf.stop()
                     self._publish_clock()
+                elif realtime:  # stepped ticks keep the period too: remote owners get theirs to answer
+                    self.pacer.wait()
             elif realtime:
-                self.pacer.wait()
+                late_in_row = late_in_row + 1 if self.pacer.wait() else 0
+                if late_in_row >= FIFO_GIVE_UP_TICKS and fifo:
+                    # a SCHED_FIFO loop that never sleeps would keep a core from everything else
+                    os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+                    fifo = False
+                    log.warning(
+                        "the simulator missed its period %d ticks in a row: it leaves SCHED_FIFO for the rest of the run",
+                        late_in_row,
+                    )
         self.rtf.stop()
         # answer whatever still waits
         self._between_ticks()
