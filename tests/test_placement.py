@@ -132,3 +132,32 @@ def test_realtime_steps_keep_the_period() -> None:
         loop.join(timeout=5.0)
         service.close()
         bus.close()
+
+
+def test_an_always_late_owner_stays_tripped_in_realtime() -> None:
+    """Realtime: an owner whose command always comes one tick late is held (stale) at first, then
+    trips once and keeps the safe command; it does not trip and recover every few ticks."""
+    from mobman.msgs import JointEffortCommand
+
+    cfg = load_sim_config(None, {"world": "twil", "claims": TWIL_CLAIMS, "mode": "realtime", "watchdog_ticks": 5})
+    bus = Bus(BusConfig(mode="peer", listen=(f"tcp/127.0.0.1:{free_port()}",), multicast=False, prefix=f"late{free_port()}"))
+    service = SimService(cfg, bus, hosts=[parse_host_command(["services.twil_ctrl", "--activate", "twil_effort"])])
+    try:
+        host, _ = service.hosts[0]
+        names = ("twil_wheel_right_joint", "twil_wheel_left_joint")
+
+        def late(msg: Any) -> None:  # answers the previous tick only
+            service._offer_local(JointEffortCommand(controller="twil_effort", tick=msg.tick - 1, names=names, effort=(1.0, 1.0)))
+
+        host.step = late  # type: ignore[method-assign]
+        service.pacer.reset()
+        for _ in range(40):
+            service.run_tick()
+            service.pacer.wait()
+        stats = service.stats()
+        assert stats.watchdog_trips == 1 and stats.tripped == ("twil_effort",)
+        assert stats.stale_by_controller["twil_effort"] >= 3 and stats.safe_by_controller["twil_effort"] >= 30
+        assert service.mixer.effort == [0.0, 0.0]
+    finally:
+        service.close()
+        bus.close()

@@ -75,7 +75,7 @@ class Colocation:
 
     def _offer_local(self, msg: JointEffortCommand) -> None:
         """A command from a colocated host (the loop's thread, inside :meth:`_step_hosts`)."""
-        if self.watchdog.heard(msg.controller):
+        if self._recovers(msg.tick) and self.watchdog.heard(msg.controller):
             self._event(
                 "watchdog", f"controller {msg.controller} answers again: its commands are applied",
                 controller=msg.controller, state="recovered",

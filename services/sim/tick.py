@@ -22,6 +22,14 @@ STATISTICS_EVERY_TICKS = 1000
 class TickProtocol:
     """One tick of the simulator, and its events and outputs (mixin)."""
 
+    def _recovers(self, tick: int) -> bool:
+        """Whether a command of ``tick`` may recover a tripped owner: any command in lockstep (which
+        stopped waiting for it, so its commands arrive late until it is waited for again); in
+        realtime only one for the current tick: an owner that is always late stays tripped and
+        gets the safe command, instead of tripping and recovering every few ticks on held
+        commands (the stale-command policy)."""
+        return self._hold_age == 0 or tick == self.mixer.tick
+
     # ------------------------------------------------------------------ events and outputs
     def _event(self, kind: str, message: str, **details: str) -> None:
         self._activity_pub.put(
@@ -91,7 +99,7 @@ class TickProtocol:
         if msg.controller != key_controller:
             self.mixer.rejected += len(msg.names) or 1
             return
-        if self.watchdog.heard(msg.controller):
+        if self._recovers(msg.tick) and self.watchdog.heard(msg.controller):
             self._event(
                 "watchdog", f"controller {msg.controller} answers again: its commands are applied",
                 controller=msg.controller, state="recovered",
