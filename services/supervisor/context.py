@@ -72,12 +72,17 @@ class SupervisorContext:
         tick (measured 40–75 µs of CPU per simulated tick). Between two questions ``tick`` follows
         the stamps of the activity events the supervisor receives.
         """
+        asked = self.ask_tick()
+        return self.tick if asked is None else asked
+
+    def ask_tick(self) -> int | None:
+        """The simulator's current tick if it answers ``sim/stats`` within 0.5 s, else None."""
         if not self.sim_alive:
-            return self.tick
+            return None
         try:
             stats = self.bus.call(self.keys.sim("stats"), Empty(), SimStats, timeout_s=0.5)
         except MobmanError:
-            return self.tick
+            return None
         self.tick, self.paused = stats.tick, stats.paused
         return self.tick
 

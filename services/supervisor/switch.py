@@ -47,16 +47,21 @@ from services.supervisor.registry import SwitchRejected, plan_switch
 
 log = logging.getLogger("mobman.supervisor")
 
+#: While a switch with a tick limit prepares, the simulator's tick is asked at most this often [s].
+TICK_ASK_S = 0.05
+
 
 def switch(ctx: SupervisorContext, request: SwitchRequest, *, reason: str = "request") -> SwitchReply:
     """Run one switch transaction (the caller holds ``ctx.txn``)."""
     t0 = time.monotonic()
-    # asked of the simulator only for a tick limit: a lockstep simulator waiting for a dead owner
-    # answers at its next tick boundary, which must not delay a fallback
-    tick0 = ctx.sim_tick() if request.timeout_ticks > 0 else ctx.tick
+    # the tick is asked of the simulator only for a tick limit (a lockstep simulator waiting for a
+    # dead owner answers at its next tick boundary, which must not delay a fallback), and at most
+    # every TICK_ASK_S; the limit counts from its first answer
+    tick_limit = request.timeout_ticks
+    tick_from: list[int | None] = [ctx.ask_tick() if tick_limit > 0 else None]
+    next_ask = [time.monotonic() + TICK_ASK_S]
     wall_s = request.timeout_s if request.timeout_s > 0 else MAX_SWITCH_S
     deadline = t0 + wall_s
-    tick_deadline = tick0 + request.timeout_ticks if request.timeout_ticks > 0 and tick0 >= 0 else None
     strict = request.strictness == "STRICT"
 
     def fail(message: str, dropped: tuple[DroppedController, ...] = ()) -> SwitchReply:
@@ -78,11 +83,18 @@ def switch(ctx: SupervisorContext, request: SwitchRequest, *, reason: str = "req
         return SwitchReply(ok=True, message="nothing to switch", effective_tick=-1)
 
     # prepare: activate the incoming controllers on their hosts (computing, not owning)
-    def expired() -> str:
-        if time.monotonic() >= deadline:
+    def expired(force: bool = False) -> str:
+        now = time.monotonic()
+        if now >= deadline:
             return f"timeout: the switch did not complete within {wall_s:g} s (wall clock)"
-        if tick_deadline is not None and ctx.sim_tick() > tick_deadline:
-            return f"timeout: the switch did not complete within {request.timeout_ticks} ticks (from tick {tick0} to {ctx.tick})"
+        if tick_limit > 0 and (force or now >= next_ask[0]):
+            next_ask[0] = now + TICK_ASK_S
+            tick = ctx.ask_tick()
+            if tick is not None:
+                if tick_from[0] is None:
+                    tick_from[0] = tick
+                elif tick > tick_from[0] + tick_limit:
+                    return f"timeout: the switch did not complete within {tick_limit} ticks (from tick {tick_from[0]} to {tick})"
         return ""
 
     futures: dict[Future[tuple[bool, str]], str] = {
@@ -106,7 +118,7 @@ def switch(ctx: SupervisorContext, request: SwitchRequest, *, reason: str = "req
             ctx.abandoned.add(name)
         f.add_done_callback(lambda fut, n=name: ctx.jobs.put(("orphan", n)) if fut.result()[0] else None)
     if not timed_out:
-        timed_out = expired()
+        timed_out = expired(force=True)
     if timed_out or (failures and strict):
         rollback(ctx, activated)
         why = timed_out or "; ".join(failures.values())
