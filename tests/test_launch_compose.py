@@ -131,6 +131,8 @@ def test_colocated_placement_hands_the_hosts_to_the_sim() -> None:
     assert sim.also_alive == ("host/twil_ctrl", "host/wam_ctrl") and sim.guests == ("twil_ctrl", "wam_ctrl")
     only_twil = topo.placed("colocated", without=("wam_ctrl",)).get("sim")
     assert only_twil.command.count("--colocate") == 1
+    no_sim = [s.name for s in topo.placed("colocated", without=("sim",)).services]
+    assert "twil_ctrl" in no_sim and "wam_ctrl" in no_sim  # without their host, guests run on their own
     with pytest.raises(ConfigError):
         topo.placed("scattered")
 

@@ -136,7 +136,8 @@ class Topology:
         """
         if placement not in self.placements:
             raise ConfigError("--placement", "one of " + ", ".join(self.placements), placement, source=str(self.path))
-        groups = self.placements[placement]
+        # a host service left out (--without sim) leaves its guests as services of their own
+        groups = {h: m for h, m in self.placements[placement].items() if h not in without}
         by_name = {s.name: s for s in self.services}
         guests = {g for members in groups.values() for g in members}
         out = []
