@@ -185,3 +185,17 @@ def test_late_command_from_a_non_owner_is_rejected_too() -> None:
     assert not mixer.offer("a", 2, (JOINTS[1],), (1.0,))
     assert not mixer.offer("a", 2, (JOINTS[0],), (1.0,))
     assert (mixer.late, mixer.rejected) == (2, 1) and mixer.effort == [0.0, 0.0]
+
+
+def test_a_new_owner_is_never_given_a_command_from_before_its_claim() -> None:
+    """Forgetting the new owners' commands at a claim change: a command computed while not owning
+    (tick N-1 of a switch's prepare phase) is not held for tick N."""
+    table, mixer = make({IFACES[0]: "a"})
+    mixer.begin(4)
+    mixer.offer("b", 4, (JOINTS[0],), (7.0,))  # b prepares: computes, does not own
+    table.request({IFACES[0]: "b"})
+    before = table.owners()
+    table.boundary(5)
+    mixer.forget_commands(table.owners() - before)
+    mixer.begin(5)
+    assert mixer.hold({"b"}, 3) == [] and mixer.effort[0] == 0.0

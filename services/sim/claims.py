@@ -256,9 +256,15 @@ class CommandMixer:
                 self.safe_by_controller[owner] = self.safe_by_controller.get(owner, 0) + 1
         return held
 
-    def forget_commands(self) -> None:
-        """Drop every controller's newest command (a reset: the tick goes back)."""
-        self.newest.clear()
+    def forget_commands(self, controllers: Iterable[str] | None = None) -> None:
+        """Drop the newest command of ``controllers`` (None: of every controller; a reset, the tick
+        goes back). At a claim change, the new owners' (their commands of before it, computed while
+        not owning, are never held)."""
+        if controllers is None:
+            self.newest.clear()
+            return
+        for name in controllers:
+            self.newest.pop(name, None)
 
     @property
     def slot_owners(self) -> list[str | None]:

@@ -172,7 +172,10 @@ class SimService(TickProtocol, SimQueries, Colocation, ComponentBase):
         else:
             if dispatch.waiting():
                 dispatch.poll()
-            if self.hosts and any(d.waiting() for d in self._host_dispatches(robotless_only=True)):
+            if self.hosts and (
+                any(d.waiting() for d in self._host_dispatches(robotless_only=True))
+                or any(h.has_waiting for h, i in self.hosts if i < 0)  # an activation to time out
+            ):
                 self._idle_hosts(robotless_only=True)
         self.outbox.flush()
 

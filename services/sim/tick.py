@@ -47,9 +47,11 @@ class TickProtocol:
         )
 
     def _boundary(self) -> None:
+        before = self.table.owners()
         installed = self.table.boundary(self.tick)
         if not installed:
             return
+        self.mixer.forget_commands(self.table.owners() - before)
         reply = ClaimsReply(claims=dict(self.table.claims), effective_tick=self.tick)
         done = [(p, d) for p, d in self._claim_waiters if p.installed]
         self._claim_waiters = [(p, d) for p, d in self._claim_waiters if not p.installed]

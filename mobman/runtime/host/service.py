@@ -167,6 +167,11 @@ class ControllerHost(Lifecycle, Tick, ComponentBase):
                 deferred.fail(code, message, hint)
         self._waiting = still
 
+    @property
+    def has_waiting(self) -> bool:
+        """Whether activations wait for a first joint state (they time out in :meth:`idle`)."""
+        return bool(self._waiting)
+
     def idle(self) -> None:
         """Between ticks (no state for a while, or colocated with the simulator paused): apply
         the requests waiting."""
