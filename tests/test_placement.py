@@ -161,3 +161,36 @@ def test_an_always_late_owner_stays_tripped_in_realtime() -> None:
     finally:
         service.close()
         bus.close()
+
+
+def test_a_tripped_owner_that_answers_on_time_again_recovers_in_realtime() -> None:
+    """Realtime: an owner tripped while it was late recovers as soon as it answers on time again."""
+    from mobman.msgs import JointEffortCommand
+
+    cfg = load_sim_config(None, {"world": "twil", "claims": TWIL_CLAIMS, "mode": "realtime", "watchdog_ticks": 5})
+    bus = Bus(BusConfig(mode="peer", listen=(f"tcp/127.0.0.1:{free_port()}",), multicast=False, prefix=f"back{free_port()}"))
+    service = SimService(cfg, bus, hosts=[parse_host_command(["services.twil_ctrl", "--activate", "twil_effort"])])
+    try:
+        host, _ = service.hosts[0]
+        answer = host.step
+        names = ("twil_wheel_right_joint", "twil_wheel_left_joint")
+
+        def late(msg: Any) -> None:
+            service._offer_local(JointEffortCommand(controller="twil_effort", tick=msg.tick - 1, names=names, effort=(1.0, 1.0)))
+
+        host.step = late  # type: ignore[method-assign]
+        service.pacer.reset()
+        for _ in range(20):
+            service.run_tick()
+            service.pacer.wait()
+        assert service.stats().tripped == ("twil_effort",)
+        host.step = answer  # type: ignore[method-assign]
+        for _ in range(5):
+            service.run_tick()
+            service.pacer.wait()
+        stats = service.stats()
+        assert stats.tripped == () and stats.fresh_by_controller["twil_effort"] >= 4
+    finally:
+        service.close()
+        bus.close()
+

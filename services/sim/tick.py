@@ -118,7 +118,10 @@ class TickProtocol:
         lockstep = self.config.mode == "lockstep"
         answered = self.mixer.answered
         tripped = self.watchdog.tripped
-        waiting = [o for o in owners if o not in tripped]
+        # lockstep stops waiting for a tripped owner (a dead one must not slow the run); realtime
+        # waits for every owner until the period ends anyway, so a tripped one that answers on
+        # time again is heard within its tick (and recovers: see _recovers)
+        waiting = [o for o in owners if o not in tripped] if lockstep else list(owners)
         commands = self._commands
         now = time.monotonic()
         if lockstep:
