@@ -13,39 +13,7 @@ from mobman.scenarios.harness import TWIL_WHEELS, Stack, claims_for, twil_host
 
 pytestmark = pytest.mark.slow
 
-PLUGIN = textwrap.dedent(
-    '''
-    """A test controller type whose update raises from sim time fail_after_s on."""
-    from dataclasses import dataclass
-
-    import numpy as np
-
-    from mobman.control import Controller, register_controller_type
-
-
-    @dataclass(frozen=True)
-    class FlakyParams:
-        joints: tuple[str, ...] = ()
-        fail_after_s: float = 0.01
-
-
-    class Flaky(Controller):
-        type_name = "test_flaky"
-        description = "commands 1 N·m, then raises"
-        params_type = FlakyParams
-
-        def update(self, tick, t_s, dt_s, state, reference=None):  # bypasses the never-raise wrapper
-            if t_s >= self.params.fail_after_s:
-                raise RuntimeError("boom at %.3f s" % t_s)
-            return super().update(tick, t_s, dt_s, state, reference)
-
-        def compute(self, tick, t_s, dt_s, state):
-            return np.ones(len(self.joints)), ()
-
-
-    register_controller_type("test_flaky", Flaky)
-    '''
-)
+PLUGIN = Path(__file__).resolve().parent / "flaky_plugin.py"
 
 CONFIG = textwrap.dedent(
     """
@@ -66,8 +34,7 @@ def test_raising_controller_gets_safe_command_and_error_status(tmp_path: Path, p
     """Before the fault it commands 1 N·m; after, zero efforts every tick, ok=False with the error,
     last_error set, a controller_error event, and the host (and, colocated, the simulator it
     runs in) still answers queries and ticks."""
-    plugin = tmp_path / "flaky_plugin.py"
-    plugin.write_text(PLUGIN)
+    plugin = PLUGIN
     config = tmp_path / "controllers.yaml"
     config.write_text(CONFIG)
     host = twil_host(args=("--plugin", str(plugin), "--status-every", "1"), config=config)

@@ -3,8 +3,9 @@ colocated host that fails cannot take the simulator down."""
 
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable, Iterator
 
 import numpy as np
 import pytest
@@ -134,63 +135,60 @@ def test_realtime_steps_keep_the_period() -> None:
         bus.close()
 
 
-def test_an_always_late_owner_stays_tripped_in_realtime() -> None:
-    """Realtime: an owner whose command always comes one tick late is held (stale) at first, then
-    trips once and keeps the safe command; it does not trip and recover every few ticks."""
+@contextlib.contextmanager
+def realtime_sim_answering_late(prefix: str) -> Iterator[tuple[SimService, Callable[[bool], None]]]:
+    """An in-process realtime simulator (twil, watchdog 5 ticks) with the twil host colocated, and
+    ``late(on)``: with True, the host answers every tick with a command of the tick before (1 N·m);
+    with False, it answers on time again."""
     from mobman.msgs import JointEffortCommand
 
     cfg = load_sim_config(None, {"world": "twil", "claims": TWIL_CLAIMS, "mode": "realtime", "watchdog_ticks": 5})
-    bus = Bus(BusConfig(mode="peer", listen=(f"tcp/127.0.0.1:{free_port()}",), multicast=False, prefix=f"late{free_port()}"))
+    bus = Bus(BusConfig(mode="peer", listen=(f"tcp/127.0.0.1:{free_port()}",), multicast=False, prefix=f"{prefix}{free_port()}"))
     service = SimService(cfg, bus, hosts=[parse_host_command(["services.twil_ctrl", "--activate", "twil_effort"])])
+    host, _ = service.hosts[0]
+    on_time = host.step
+    names = ("twil_wheel_right_joint", "twil_wheel_left_joint")
+
+    def answer_late(msg: Any) -> None:
+        service._offer_local(JointEffortCommand(controller="twil_effort", tick=msg.tick - 1, names=names, effort=(1.0, 1.0)))
+
+    def late(on: bool) -> None:
+        host.step = answer_late if on else on_time  # type: ignore[method-assign]
+
+    service.pacer.reset()
     try:
-        host, _ = service.hosts[0]
-        names = ("twil_wheel_right_joint", "twil_wheel_left_joint")
+        yield service, late
+    finally:
+        service.close()
+        bus.close()
 
-        def late(msg: Any) -> None:  # answers the previous tick only
-            service._offer_local(JointEffortCommand(controller="twil_effort", tick=msg.tick - 1, names=names, effort=(1.0, 1.0)))
 
-        host.step = late  # type: ignore[method-assign]
-        service.pacer.reset()
-        for _ in range(40):
-            service.run_tick()
-            service.pacer.wait()
+def run_paced(service: SimService, ticks: int) -> None:
+    """``ticks`` ticks at the realtime period."""
+    for _ in range(ticks):
+        service.run_tick()
+        service.pacer.wait()
+
+
+def test_an_always_late_owner_stays_tripped_in_realtime() -> None:
+    """Realtime: an owner whose command always comes one tick late is held (stale) at first, then
+    trips once and keeps the safe command; it does not trip and recover every few ticks."""
+    with realtime_sim_answering_late("late") as (service, late):
+        late(True)
+        run_paced(service, 40)
         stats = service.stats()
         assert stats.watchdog_trips == 1 and stats.tripped == ("twil_effort",)
         assert stats.stale_by_controller["twil_effort"] >= 3 and stats.safe_by_controller["twil_effort"] >= 30
         assert service.mixer.effort == [0.0, 0.0]
-    finally:
-        service.close()
-        bus.close()
 
 
 def test_a_tripped_owner_that_answers_on_time_again_recovers_in_realtime() -> None:
     """Realtime: an owner tripped while it was late recovers as soon as it answers on time again."""
-    from mobman.msgs import JointEffortCommand
-
-    cfg = load_sim_config(None, {"world": "twil", "claims": TWIL_CLAIMS, "mode": "realtime", "watchdog_ticks": 5})
-    bus = Bus(BusConfig(mode="peer", listen=(f"tcp/127.0.0.1:{free_port()}",), multicast=False, prefix=f"back{free_port()}"))
-    service = SimService(cfg, bus, hosts=[parse_host_command(["services.twil_ctrl", "--activate", "twil_effort"])])
-    try:
-        host, _ = service.hosts[0]
-        answer = host.step
-        names = ("twil_wheel_right_joint", "twil_wheel_left_joint")
-
-        def late(msg: Any) -> None:
-            service._offer_local(JointEffortCommand(controller="twil_effort", tick=msg.tick - 1, names=names, effort=(1.0, 1.0)))
-
-        host.step = late  # type: ignore[method-assign]
-        service.pacer.reset()
-        for _ in range(20):
-            service.run_tick()
-            service.pacer.wait()
+    with realtime_sim_answering_late("back") as (service, late):
+        late(True)
+        run_paced(service, 20)
         assert service.stats().tripped == ("twil_effort",)
-        host.step = answer  # type: ignore[method-assign]
-        for _ in range(5):
-            service.run_tick()
-            service.pacer.wait()
+        late(False)
+        run_paced(service, 5)
         stats = service.stats()
         assert stats.tripped == () and stats.fresh_by_controller["twil_effort"] >= 4
-    finally:
-        service.close()
-        bus.close()
-

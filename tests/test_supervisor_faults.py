@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import subprocess
 import sys
-import textwrap
 import time
 from pathlib import Path
 
@@ -31,39 +30,7 @@ def control(s: SupervisedStack, *args: str) -> subprocess.CompletedProcess[str]:
     )
 
 
-FLAKY = textwrap.dedent(
-    '''
-    """A controller type whose update raises from sim time fail_after_s on."""
-    from dataclasses import dataclass
-
-    import numpy as np
-
-    from mobman.control import Controller, register_controller_type
-
-
-    @dataclass(frozen=True)
-    class FlakyParams:
-        joints: tuple[str, ...] = ()
-        fail_after_s: float = 0.05
-
-
-    class Flaky(Controller):
-        type_name = "test_flaky_fallback"
-        description = "commands 1 N·m, then raises"
-        params_type = FlakyParams
-
-        def update(self, tick, t_s, dt_s, state, reference=None):  # bypasses the never-raise wrapper
-            if t_s >= self.params.fail_after_s:
-                raise RuntimeError("boom")
-            return super().update(tick, t_s, dt_s, state, reference)
-
-        def compute(self, tick, t_s, dt_s, state):
-            return np.ones(len(self.joints)), ()
-
-
-    register_controller_type("test_flaky_fallback", Flaky)
-    '''
-)
+FLAKY_PLUGIN = Path(__file__).resolve().parent / "flaky_plugin.py"
 
 
 @pytest.mark.parametrize("placement", ["isolated", "colocated"])
@@ -71,13 +38,12 @@ def test_raising_controller_falls_back_and_the_simulator_lives_on(tmp_path: Path
     """A controller that raises in update (in its own host process, or in a host inside the
     simulator's process): the safe command on its ticks, the supervisor switches its wheels to its
     fallback, whose commands are then applied, and the simulator keeps stepping."""
-    plugin = tmp_path / "flaky_fallback.py"
-    plugin.write_text(FLAKY)
+    plugin = FLAKY_PLUGIN
     full = yaml.safe_load(DEFAULT_PATH.read_text())
     config = {"controller_manager": full["controller_manager"], "twil_effort": dict(full["twil_effort"])}
     config["twil_effort"]["active"] = False
     config["flaky"] = {
-        "type": "test_flaky_fallback", "robot": "twil", "host": "twil_ctrl", "joints": list(full["twil_effort"]["joints"]),
+        "type": "test_flaky", "robot": "twil", "host": "twil_ctrl", "joints": list(full["twil_effort"]["joints"]),
         "params": {"fail_after_s": 0.05}, "fallback_controllers": ["twil_effort"],
     }
     path = tmp_path / "controllers.yaml"
