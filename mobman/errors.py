@@ -81,6 +81,36 @@ class QueryTimeout(BusError):
         self.timeout_s = timeout_s
 
 
+class StackNotFound(BusError):
+    """No mobman stack (nor any other peer) answered at the endpoints a command connects to."""
+
+    def __init__(self, endpoints: tuple[str, ...], waited_s: float) -> None:
+        super().__init__(
+            f"no mobman stack at {', '.join(endpoints)} (waited {waited_s:g} s)",
+            hint="start one with `mobman up --detach` (or `mobman bag play FILE`), or point to it with "
+            "--connect ENDPOINT or MOBMAN_CONNECT=ENDPOINT",
+            endpoints=endpoints,
+            waited_s=waited_s,
+        )
+        self.endpoints = endpoints
+
+
+class EndpointTaken(BusError):
+    """The endpoint a stack would listen on is already held by another process."""
+
+    def __init__(self, endpoint: str, holder: str) -> None:
+        super().__init__(
+            f"{endpoint} is already taken by {holder}",
+            hint="stop that one first (`mobman down` stops a stack started by `mobman up`), or start this one "
+            "on another endpoint: `mobman up --endpoint tcp/127.0.0.1:7450` (and MOBMAN_CONNECT=tcp/127.0.0.1:7450 "
+            "for the commands that talk to it)",
+            endpoint=endpoint,
+            holder=holder,
+        )
+        self.endpoint = endpoint
+        self.holder = holder
+
+
 class RemoteError(BusError):
     """A queryable answered with an Error reply."""
 

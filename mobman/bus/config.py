@@ -12,6 +12,44 @@ from mobman.errors import ConfigError
 
 ENV_PREFIX = "MOBMAN_BUS_"
 
+#: The one well-known endpoint of a local stack: ``mobman up``'s router and the compose router
+#: listen on it, and every ``mobman …`` command connects to it unless told otherwise.
+DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+
+#: Environment variable naming the stack's endpoint (comma-separated for several); it replaces
+#: :data:`DEFAULT_ENDPOINT` for ``mobman up`` (where its router listens) and for every command.
+CONNECT_ENV = "MOBMAN_CONNECT"
+
+
+def stack_endpoints(environ: dict[str, str] | None = None) -> tuple[str, ...]:
+    """Where the local stack is reached: ``$MOBMAN_CONNECT`` if set, else :data:`DEFAULT_ENDPOINT`.
+
+    Raises:
+        ConfigError: ``$MOBMAN_CONNECT`` holds something that is not an endpoint.
+    """
+    env = os.environ if environ is None else environ
+    raw = env.get(CONNECT_ENV, "").strip()
+    if not raw:
+        return (DEFAULT_ENDPOINT,)
+    endpoints = _split(raw)
+    for endpoint in endpoints:
+        if "/" not in endpoint:
+            raise ConfigError(CONNECT_ENV, "endpoints like tcp/127.0.0.1:7447", raw, source="environment")
+    return endpoints
+
+
+def endpoint_host_port(endpoint: str) -> tuple[str, int]:
+    """``tcp/127.0.0.1:7447`` → ``("127.0.0.1", 7447)``.
+
+    Raises:
+        ConfigError: Not a ``tcp/<host>:<port>`` endpoint.
+    """
+    proto, _, rest = endpoint.partition("/")
+    host, _, port = rest.split("#")[0].rpartition(":")
+    if proto != "tcp" or not host or not port.isdigit():
+        raise ConfigError("endpoint", "tcp/<host>:<port>, e.g. tcp/127.0.0.1:7447", endpoint)
+    return host.strip("[]"), int(port)
+
 
 @dataclass(frozen=True)
 class BusConfig:
@@ -79,6 +117,10 @@ class BusConfig:
             entries["listen/endpoints"] = list(self.listen)
         if self.connect:
             entries["connect/endpoints"] = list(self.connect)
+            # A peer whose endpoint is not up yet keeps trying (Zenoh's default); retry every
+            # 0.2 … 1 s rather than up to every 4 s, so a command started before the stack (or a
+            # bag player) finds it within a second of its coming up.
+            entries["connect/retry"] = {"period_init_ms": 200, "period_max_ms": 1000, "period_increase_factor": 2}
         if self.user:
             entries["transport/auth/usrpwd/user"] = self.user
             entries["transport/auth/usrpwd/password"] = self.password
@@ -125,4 +167,7 @@ def zenoh_config_text(config: BusConfig) -> str:
     return json.dumps(config.zenoh_json(), sort_keys=True)
 
 
-__all__ = ["BusConfig", "bus_config_from_env", "zenoh_config_text", "field"]
+__all__ = [
+    "BusConfig", "CONNECT_ENV", "DEFAULT_ENDPOINT", "bus_config_from_env", "endpoint_host_port", "stack_endpoints",
+    "zenoh_config_text", "field",
+]

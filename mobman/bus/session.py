@@ -835,6 +835,24 @@ class Bus:
             raise RemoteError(key_expr, result.code, result.message, result.hint)
         return result  # type: ignore[return-value]
 
+    # -- connectivity
+    def connected(self) -> int:
+        """How many peers and routers this session has a link to right now."""
+        info = self.session.info
+        return len(list(info.peers_zid())) + len(list(info.routers_zid()))
+
+    def wait_connected(self, timeout_s: float, *, settle_s: float = 0.2) -> bool:
+        """Block until the session has a link to a peer or router (at most ``timeout_s``), then
+        ``settle_s`` more so the other side's declarations (queryables, subscribers) have arrived
+        and the first query or put is routed; returns whether a link came up."""
+        deadline = time.monotonic() + timeout_s
+        while not self.connected():
+            if time.monotonic() >= deadline:
+                return False
+            time.sleep(0.02)
+        time.sleep(settle_s)
+        return True
+
     # -- liveliness
     def liveliness_token(self, key_expr: str) -> zenoh.LivelinessToken:
         """Declare a liveliness token (alive while this session is)."""

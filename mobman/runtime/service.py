@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import inspect
 import os
@@ -9,11 +10,11 @@ import logging
 import signal
 import threading
 from dataclasses import dataclass
-from typing import Any, Callable, Optional, TypeVar
+from typing import Any, Callable, Iterator, Literal, Optional, TypeVar
 
 import typer
 
-from mobman.bus.config import BusConfig, bus_config_from_env
+from mobman.bus.config import BusConfig, bus_config_from_env, endpoint_host_port, stack_endpoints
 
 # Typer option declarations reused by every service command (``mobman sim``, ``python -m services.sim``).
 PrefixOpt = typer.Option(None, "--prefix", help="Key-expression namespace (default mobman).")
@@ -65,13 +66,28 @@ class BusOptions:
     multicast: Optional[bool] = None
     lease_ms: Optional[int] = None
 
-    def config(self, base: BusConfig | None = None) -> BusConfig:
-        """Defaults (or ``base``), then ``MOBMAN_BUS_*``, then these options (:func:`bus_config`).
+    def config(self, base: BusConfig | None = None, *, find: Literal["stack", "hub", "none"] = "stack") -> BusConfig:
+        """Defaults (or ``base``), then ``MOBMAN_BUS_*``, then these options (:func:`bus_config`);
+        then, if nothing says where to listen or connect, where the local stack is.
+
+        Args:
+            base: Values from a file.
+            find: With no endpoint given: ``stack`` connects to the stack's endpoint
+                (``$MOBMAN_CONNECT`` or ``tcp/127.0.0.1:7447``, retrying until it is up);
+                ``hub`` (a bag player, a lone simulator: a process others look for) listens on
+                it when it is free and connects to it when a stack holds it; ``none`` leaves the
+                config as it is.
 
         Raises:
             ConfigError: A value of the wrong form.
         """
-        return bus_config(self.prefix, self.zenoh_mode, self.listen, self.connect, self.multicast, self.lease_ms, base=base)
+        config = bus_config(self.prefix, self.zenoh_mode, self.listen, self.connect, self.multicast, self.lease_ms, base=base)
+        if find == "none" or config.listen or config.connect or config.mode == "router" or config.config_file:
+            return config
+        endpoints = stack_endpoints()
+        if find == "hub" and endpoint_free(endpoints[0]):
+            return config.with_overrides(listen=endpoints[:1])
+        return config.with_overrides(connect=endpoints)
 
 
 #: (parameter, typer option, annotation) of every bus option, in help order.
@@ -110,6 +126,55 @@ def with_bus_options(command: F) -> F:
     annotations.update({name: annotation for name, _, annotation in _BUS_PARAMETERS})
     wrapper.__annotations__ = annotations
     return wrapper  # type: ignore[return-value]
+
+
+def endpoint_free(endpoint: str) -> bool:
+    """Whether nothing listens on the ``tcp/<host>:<port>`` endpoint (a bind succeeds)."""
+    import socket
+
+    try:
+        host, port = endpoint_host_port(endpoint)
+    except Exception:
+        return False
+    with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET, socket.SOCK_STREAM) as probe:
+        try:
+            probe.bind((host, port))
+        except OSError:
+            return False
+    return True
+
+
+@contextlib.contextmanager
+def cli_bus(options: BusOptions, *, require: bool = True, wait_s: float = 5.0, find: Literal["stack", "hub", "none"] = "stack") -> Iterator[Any]:
+    """Open the bus of a command that talks to a stack (``mobman control …``, ``topic …``,
+    ``call``): connect where :meth:`BusOptions.config` says, and wait until a peer is linked,
+    so the first query is routed rather than timing out.
+
+    Args:
+        options: The command's bus options.
+        require: Raise :class:`~mobman.errors.StackNotFound` when no peer links within ``wait_s``
+            (queries); False only says so on stderr and keeps waiting in the background (echo).
+        wait_s: How long to wait for a link [s].
+        find: See :meth:`BusOptions.config`.
+
+    Yields:
+        The open :class:`~mobman.bus.Bus` (closed on exit).
+    """
+    import sys
+
+    from mobman.bus import Bus
+    from mobman.errors import StackNotFound
+
+    config = options.config(find=find)
+    with Bus(config) as bus:
+        if config.connect and not bus.wait_connected(wait_s):
+            if require:
+                raise StackNotFound(config.connect, wait_s)
+            sys.stderr.write(
+                f"waiting for a stack at {', '.join(config.connect)} "
+                f"(start one with `mobman up --detach` or `mobman bag play FILE`; or --connect / MOBMAN_CONNECT)\n"
+            )
+        yield bus
 
 
 def setup_logging(name: str, level: str = "INFO") -> logging.Logger:
