@@ -52,7 +52,7 @@ services:
     ports: ["7447:7447"]
     x-mobman:
       role: router
-      local: ["python", "-m", "services.router", "--listen", "tcp/127.0.0.1:${MOBMAN_ROUTER_PORT:-7447}", "--prefix", "${MOBMAN_PREFIX:-mobman}"]
+      local: ["python", "-m", "services.router", "--listen", "tcp/${MOBMAN_ROUTER_HOST:-127.0.0.1}:${MOBMAN_ROUTER_PORT:-7447}", "--prefix", "${MOBMAN_PREFIX:-mobman}"]
       alive: router
 
   sim:

@@ -23,6 +23,7 @@ import pytest
 import yaml
 
 from mobman.errors import ConfigError
+from mobman.runtime.launch import free_port
 from mobman.runtime.stack import COMPOSE_FILE, interpolate, load_topology, marked_processes, rewrite_endpoints, stack_variables
 
 ROOT = COMPOSE_FILE.parent
@@ -149,7 +150,8 @@ def up(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def
     out = open(d / "up.out", "wb")
     proc = subprocess.Popen(
         [sys.executable, "-m", "mobman.cli", "up", "--world", "twil_wam", "--placement", "isolated", "--prefix", f"uptest{os.getpid()}",
-         "--record", str(d / "stack.mcap"), "--log-dir", str(d / "logs"), "--state-file", str(state)],
+         "--record", str(d / "stack.mcap"), "--log-dir", str(d / "logs"), "--state-file", str(state),
+         "--endpoint", f"tcp/127.0.0.1:{free_port()}"],
         cwd=ROOT, stdout=out, stderr=subprocess.STDOUT, env={**os.environ, "COLUMNS": "200"},
     )
     deadline = time.monotonic() + 150

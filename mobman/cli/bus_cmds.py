@@ -60,7 +60,8 @@ def register(app: typer.Typer) -> None:
         *, bus_options: service.BusOptions,
     ) -> None:
         """Time typed round trips to a pong service (two real processes over Zenoh)."""
-        run_ping_command(count, spawn, bus_options.config())
+        # With --spawn and no endpoint, ping and its pong meet on a port of their own (not the stack's).
+        run_ping_command(count, spawn, bus_options.config(find="none" if spawn else "stack"))
 
 
 def run_ping_command(count: int, spawn: bool, config) -> None:  # type: ignore[no-untyped-def]

@@ -1,15 +1,20 @@
-"""``mobman up``: the whole stack of ``docker-compose.yml`` as local processes, without containers.
+"""``mobman up``, ``status``, ``logs``, ``down``: the whole stack of ``docker-compose.yml`` as local
+processes, without containers.
 
-``mobman up [--config stack.toml] [--world twil|wam|twil_wam] [--realtime] [--record FILE] [--view]``
-starts the router and sim, twil_ctrl, wam_ctrl, ident, supervisor (and the recorder with
-``--record``, the Rerun viewer with ``--view``), waits for their liveliness, prints a status
-table and keeps watching: a service that exits or loses its liveliness is reported. Ctrl-C or
-SIGTERM stops everything (SIGTERM to each process group, SIGKILL after 5 s).
+``mobman up [--config stack.toml] [--world twil|wam|twil_wam] [--realtime] [--record FILE] [--view]
+[--endpoint E] [--detach]`` starts the router on the stack's endpoint (``tcp/127.0.0.1:7447``,
+or ``$MOBMAN_CONNECT``: the one every other ``mobman`` command connects to by default) and sim,
+twil_ctrl, wam_ctrl, ident, supervisor (and the recorder with ``--record``, the Rerun viewer with
+``--view``), waits for their liveliness, prints a status table and keeps watching: a service that
+exits or loses its liveliness is reported. Ctrl-C, SIGTERM or ``mobman down`` stops everything
+(SIGTERM to each process group, SIGKILL after 5 s). With ``--detach`` it returns once every
+service is live and the stack runs on in the background.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import signal
 import threading
 import time
@@ -65,25 +70,38 @@ def run_up(
     env: dict[str, str] | None = None,
     placement: str | None = None,
     state_file: Path | None = None,
+    endpoint: str | None = None,
     stop: threading.Event | None = None,
     echo: Any = None,
 ) -> int:
     """Start the stack, watch it until ``stop`` (or SIGTERM/SIGINT), stop it; returns the exit code
-    (0, or 1 if a service died on the way)."""
+    (0, or 1 if a service died on the way).
+
+    Raises:
+        EndpointTaken: Something already listens on ``endpoint`` (the message says what).
+        ConfigError: ``endpoint`` is not ``tcp/<host>:<port>``.
+    """
     from rich.console import Console
 
-    from mobman.runtime.launch import free_port
+    from mobman.bus.config import endpoint_host_port, stack_endpoints
+    from mobman.errors import EndpointTaken
+    from mobman.runtime import stack_state
+    from mobman.runtime.service import endpoint_free
     from mobman.runtime.stack import COMPOSE_FILE, DEFAULT_PLACEMENT, LocalStack, load_topology, stack_variables
 
     console = Console(stderr=False)
     say = echo or console.print
-    port = free_port()
+    endpoint = endpoint or stack_endpoints()[0]
+    host, port = endpoint_host_port(endpoint)
+    if not endpoint_free(endpoint):
+        raise EndpointTaken(endpoint, stack_state.endpoint_holder(endpoint))
     variables = stack_variables(prefix=prefix, world=world, realtime=realtime, record=record, controllers=controllers,
-                                router_port=port, extra=env)
+                                router_port=port, router_host=host, extra=env)
     topology = load_topology(compose or COMPOSE_FILE, variables).placed(placement or DEFAULT_PLACEMENT, without or ())
     profiles = [p for p, on in (("record", record is not None), ("view", view)) if on]
-    log_dir = Path(log_dir or Path("out") / "logs" / f"up_{time.strftime('%Y%m%d_%H%M%S')}")
-    stack = LocalStack(topology, prefix, log_dir, profiles=profiles, without=without or (), router_port=port, wait_s=wait_s)
+    log_dir = Path(log_dir or Path("out") / "logs" / f"up_{time.strftime('%Y%m%d_%H%M%S')}").resolve()
+    stack = LocalStack(topology, prefix, log_dir, profiles=profiles, without=without or (), router_port=port,
+                       router_host=host, wait_s=wait_s)
     stop = stop or threading.Event()
     previous = {}
     for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP):
@@ -92,14 +110,23 @@ def run_up(
         except ValueError:  # not the main thread (tests)
             pass
     failed = False
+    state: Any = None
     try:
-        say(f"starting {', '.join(s.name for s in stack.services())} (placement {topology.placement}; logs in {log_dir})")
+        say(f"starting {', '.join(s.name for s in stack.services())} on {stack.router_endpoint} "
+            f"(placement {topology.placement}; logs in {log_dir})")
         stack.start(on_live=lambda name: say(f"  {name} live"))
         say(_table(stack.status(), prefix, stack.router_endpoint))
+        state = stack_state.StackState(
+            endpoint=stack.router_endpoint, prefix=prefix, up_pid=os.getpid(), up_id=stack.up_id, log_dir=str(log_dir),
+            placement=topology.placement,
+            services=tuple(stack_state.ServiceRow(r.name, int(r.pid or 0), r.alive_key, r.process) for r in stack.status()),
+        )
+        stack_state.write_state(state)
         if state_file is not None:
             state_file.write_text(json.dumps({"prefix": prefix, "router": stack.router_endpoint, "pids": stack.pids(),
                                               "up_id": stack.up_id, "log_dir": str(log_dir)}))
-        say("stack up: Ctrl-C or SIGTERM stops it")
+        say(f"stack up on {stack.router_endpoint}: `mobman status`, `mobman logs SERVICE`, "
+            "`mobman down` (or Ctrl-C / SIGTERM) stops it")
         while not stop.wait(0.2):
             for row in stack.poll():
                 if row.live:
@@ -115,14 +142,93 @@ def run_up(
     finally:
         say("stopping the stack …")
         stack.stop()
+        if state is not None:
+            stack_state.remove_state(state)
         for sig, handler in previous.items():
             signal.signal(sig, handler)
         say("stack stopped")
     return 1 if failed else 0
 
 
+def detach_up(argv: list[str], endpoint: str, log_dir: Path, wait_s: float, echo: Any) -> int:
+    """Run ``mobman up ARGV`` in the background (its own session, output to ``log_dir/up.log``) and
+    return once its state file says every service is live (0), or once it has exited (1, with the
+    tail of its log).
+
+    Raises:
+        EndpointTaken: Something already listens on ``endpoint``.
+    """
+    import subprocess
+    import sys
+
+    from mobman.errors import EndpointTaken
+    from mobman.runtime import stack_state
+    from mobman.runtime.service import endpoint_free
+
+    if not endpoint_free(endpoint):  # fail here, with the reason, rather than in the background
+        raise EndpointTaken(endpoint, stack_state.endpoint_holder(endpoint))
+    log_dir.mkdir(parents=True, exist_ok=True)
+    log_path = log_dir / "up.log"
+    with open(log_path, "ab") as log:
+        child = subprocess.Popen(
+            [sys.executable, "-m", "mobman.cli", "up", *argv, "--endpoint", endpoint, "--log-dir", str(log_dir)],
+            stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
+            env={**os.environ, "PYTHONUNBUFFERED": "1", "COLUMNS": os.environ.get("COLUMNS", "120")},
+        )
+    deadline = time.monotonic() + wait_s + 30.0
+    while True:
+        state = stack_state.read_state(endpoint)
+        if state is not None and state.up_pid == child.pid:
+            break
+        if child.poll() is not None or time.monotonic() > deadline:
+            if child.poll() is None:
+                child.terminate()
+            tail = log_path.read_text(errors="replace").splitlines()[-25:]
+            echo(f"[red]mobman up did not come up[/] (log {log_path}):\n" + "\n".join(tail))
+            return 1
+        time.sleep(0.1)
+    echo(_table(status_rows(state), state.prefix, state.endpoint))
+    echo(f"stack up on {state.endpoint} (mobman up pid {child.pid}; logs in {log_dir})")
+    echo("  mobman status · mobman logs SERVICE [-f] · mobman down")
+    return 0
+
+
+def status_rows(state: Any, alive: set[str] | None = None) -> list[Any]:
+    """The rows of ``mobman up``'s table for a stack known from its state file: running from the
+    process table, live from the liveliness tokens in ``alive`` (None: not asked, taken as live
+    while running)."""
+    from mobman.runtime import stack_state
+    from mobman.runtime.stack import ServiceStatus
+
+    rows = []
+    for row in state.services:
+        running = stack_state.pid_running(row.pid)
+        live = running and (row.alive_key is None or alive is None or row.alive_key in alive)
+        rows.append(ServiceStatus(row.name, row.pid, running, live, None, row.alive_key, None, process=row.process))
+    return rows
+
+
+def _stack_or_exit(endpoint: str | None, echo: Any) -> Any:
+    from mobman.bus.config import stack_endpoints
+    from mobman.runtime import stack_state
+
+    endpoint = endpoint or stack_endpoints()[0]
+    state = stack_state.read_state(endpoint)
+    if state is None:
+        echo(f"[red]error:[/] no stack started by `mobman up` runs on {endpoint} (no state in {stack_state.state_dir()})")
+        echo("  start one with `mobman up --detach`, or name its endpoint with --endpoint / MOBMAN_CONNECT; "
+             "a docker compose stack is stopped with `docker compose down`")
+        raise typer.Exit(1)
+    return state
+
+
 def register(app: typer.Typer) -> None:
-    """Add ``mobman up``."""
+    """Add ``mobman up``, ``status``, ``logs`` and ``down``."""
+
+    EndpointOpt = typer.Option(
+        None, "--endpoint",
+        help="The stack's endpoint: where its router listens (default $MOBMAN_CONNECT or tcp/127.0.0.1:7447).",
+    )
 
     @app.command("up")
     def up(
@@ -141,8 +247,16 @@ def register(app: typer.Typer) -> None:
         ),
         log_dir: Optional[Path] = typer.Option(None, "--log-dir", help="Service logs (default out/logs/up_<time>)."),
         state_file: Optional[Path] = typer.Option(None, "--state-file", help="Write prefix, router endpoint and pids as JSON here once up."),
+        endpoint: Optional[str] = EndpointOpt,
+        detach: bool = typer.Option(False, "--detach", "-d", help="Run in the background: return once every service is live."),
     ) -> None:
         """Start the stack (router, sim, twil_ctrl, wam_ctrl, ident, supervisor) as local processes."""
+        import sys
+
+        from rich.console import Console
+
+        from mobman.bus.config import endpoint_host_port, stack_endpoints
+
         file_cfg = read_stack_config(config) if config is not None else {}
 
         def pick(value: Any, key: str, default: Any) -> Any:
@@ -151,6 +265,12 @@ def register(app: typer.Typer) -> None:
         def path(value: Any) -> Path | None:
             return None if value in (None, "") else Path(value)
 
+        endpoint = endpoint or stack_endpoints()[0]
+        endpoint_host_port(endpoint)  # a ConfigError before anything starts
+        if detach:
+            argv = [a for a in sys.argv[2:] if a not in ("--detach", "-d")] if sys.argv[1:2] == ["up"] else []
+            chosen = path(pick(log_dir, "log_dir", None)) or Path("out") / "logs" / f"up_{time.strftime('%Y%m%d_%H%M%S')}"
+            raise typer.Exit(detach_up(argv, endpoint, chosen.resolve(), float(file_cfg.get("wait_s", 60.0)), Console().print))
         code = run_up(
             compose=path(pick(compose, "compose", None)),
             prefix=str(pick(prefix, "prefix", "mobman")),
@@ -165,8 +285,123 @@ def register(app: typer.Typer) -> None:
             env={str(k): str(v) for k, v in (file_cfg.get("env") or {}).items()},
             placement=pick(placement, "placement", None),
             state_file=state_file,
+            endpoint=endpoint,
         )
         raise typer.Exit(code)
 
+    @app.command("status")
+    def status(
+        endpoint: Optional[str] = EndpointOpt,
+        as_json: bool = typer.Option(False, "--json", help="One JSON object instead of the table."),
+    ) -> None:
+        """Show the stack started by ``mobman up``: services, pids, liveliness (exit 1 if one is down)."""
+        from rich.console import Console
 
-__all__ = ["register", "run_up", "read_stack_config"]
+        from mobman.bus import Bus, BusConfig
+
+        console = Console()
+        state = _stack_or_exit(endpoint, console.print)
+        alive: set[str] | None = None
+        try:
+            with Bus(BusConfig(connect=(state.endpoint,), prefix=state.prefix)) as bus:
+                if bus.wait_connected(3.0, settle_s=0.0):
+                    watcher = bus.liveliness_watcher(f"{state.prefix}/alive/**")
+                    time.sleep(0.3)
+                    alive = set(watcher.alive)
+        except Exception as exc:  # the table still says what runs
+            console.print(f"[yellow]could not ask the stack's liveliness: {exc}[/]")
+        rows = status_rows(state, alive if alive is not None else set())
+        if as_json:
+            typer.echo(json.dumps({
+                "endpoint": state.endpoint, "prefix": state.prefix, "up_pid": state.up_pid, "log_dir": state.log_dir,
+                "placement": state.placement,
+                "services": [{"name": r.name, "pid": r.pid, "running": r.running, "live": r.live, "alive_key": r.alive_key}
+                             for r in rows],
+            }))
+        else:
+            console.print(_table(rows, state.prefix, state.endpoint))
+            if alive is None:
+                console.print(f"[red]the router at {state.endpoint} does not answer[/]")
+        raise typer.Exit(0 if alive is not None and all(r.live for r in rows) else 1)
+
+    @app.command("logs")
+    def logs(
+        service: str = typer.Argument(..., help="A service of the stack (sim, twil_ctrl, supervisor …; `up` for mobman up's own)."),
+        follow: bool = typer.Option(False, "--follow", "-f", help="Keep printing what it writes (Ctrl-C stops)."),
+        lines: int = typer.Option(50, "--tail", "-n", help="Print the last N lines first (0 = all)."),
+        endpoint: Optional[str] = EndpointOpt,
+    ) -> None:
+        """Print a service's log (like ``docker compose logs SERVICE``)."""
+        import sys
+
+        from rich.console import Console
+
+        from mobman.runtime import stack_state
+
+        console = Console(stderr=True)
+        state = _stack_or_exit(endpoint, console.print)
+        names = ["up", *(r.name.split(" ")[0] for r in state.services)]
+        if service not in names:
+            console.print(f"[red]error:[/] no service {service!r} in the stack on {state.endpoint}; one of: {', '.join(names)}")
+            raise typer.Exit(2)
+        log_path = Path(state.log_dir) / "up.log" if service == "up" else state.log_path(service)
+        if not log_path.exists():
+            console.print(f"[red]error:[/] {log_path} does not exist (the stack was started in the foreground: its output is in that terminal)"
+                          if service == "up" else f"[red]error:[/] {log_path} does not exist")
+            raise typer.Exit(1)
+        with open(log_path, "rb") as f:
+            text = f.read()
+            out = text.splitlines(keepends=True)
+            sys.stdout.buffer.write(b"".join(out[-lines:] if lines else out))
+            sys.stdout.flush()
+            if not follow:
+                return
+            try:
+                while True:
+                    chunk = f.read()
+                    if chunk:
+                        sys.stdout.buffer.write(chunk)
+                        sys.stdout.flush()
+                    elif not stack_state.pid_running(state.up_pid):
+                        break
+                    else:
+                        time.sleep(0.2)
+            except KeyboardInterrupt:
+                pass
+
+    @app.command("down")
+    def down(
+        endpoint: Optional[str] = EndpointOpt,
+        timeout_s: float = typer.Option(30.0, "--timeout", help="Seconds to wait for a clean stop before killing what is left."),
+    ) -> None:
+        """Stop the stack started by ``mobman up`` (``--detach`` or not): every service, cleanly."""
+        from rich.console import Console
+
+        from mobman.runtime import stack_state
+        from mobman.runtime.stack import marked_processes
+
+        console = Console()
+        state = _stack_or_exit(endpoint, console.print)
+        console.print(f"stopping the stack on {state.endpoint} (mobman up pid {state.up_pid}) …")
+        try:
+            os.kill(state.up_pid, signal.SIGTERM)
+        except ProcessLookupError:
+            pass
+        deadline = time.monotonic() + timeout_s
+        while stack_state.pid_running(state.up_pid) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        left = [pid for pid in marked_processes(state.up_id) if pid != state.up_pid]
+        if stack_state.pid_running(state.up_pid):
+            left.append(state.up_pid)
+        for pid in left:
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+        stack_state.remove_state(state)
+        if left:
+            console.print(f"[yellow]killed {len(left)} process(es) that did not stop within {timeout_s:g} s: {left}[/]")
+        console.print(f"stack on {state.endpoint} stopped")
+
+
+__all__ = ["detach_up", "read_stack_config", "register", "run_up", "status_rows"]

@@ -255,6 +255,7 @@ def stack_variables(
     record: Path | None = None,
     controllers: Path | None = None,
     router_port: int | None = None,
+    router_host: str | None = None,
     extra: Mapping[str, str] | None = None,
 ) -> dict[str, str]:
     """The interpolation variables of ``mobman up``'s options (on top of the environment)."""
@@ -269,6 +270,8 @@ def stack_variables(
         out["MOBMAN_CONTROLLERS"] = str(Path(controllers).resolve())
     if router_port is not None:
         out["MOBMAN_ROUTER_PORT"] = str(router_port)
+    if router_host is not None:
+        out["MOBMAN_ROUTER_HOST"] = router_host
     return out
 
 
@@ -324,6 +327,7 @@ class LocalStack:
         profiles: Enabled compose profiles.
         without: Services not to start.
         router_port: The local router's port (default: a free one).
+        router_host: The address it listens on (127.0.0.1 by default).
         wait_s: How long to wait for each liveliness token [s].
     """
 
@@ -334,6 +338,7 @@ class LocalStack:
     without: Sequence[str] = ()
     router_port: int = 0
     wait_s: float = 60.0
+    router_host: str = "127.0.0.1"
     up_id: str = field(default_factory=lambda: uuid.uuid4().hex)
     processes: dict[str, ServiceProcess] = field(default_factory=dict)
     started_at: dict[str, float] = field(default_factory=dict)
@@ -350,7 +355,8 @@ class LocalStack:
     @property
     def router_endpoint(self) -> str:
         """The local router's endpoint (what every service connects to)."""
-        return f"tcp/127.0.0.1:{self.router_port}"
+        host = f"[{self.router_host}]" if ":" in self.router_host else self.router_host
+        return f"tcp/{host}:{self.router_port}"
 
     def alive_key(self, spec: ServiceSpec) -> str | None:
         """The full liveliness key of ``spec``."""
@@ -416,7 +422,7 @@ class LocalStack:
 
             while True:
                 try:
-                    with socket.create_connection(("127.0.0.1", self.router_port), timeout=0.2):
+                    with socket.create_connection((self.router_host, self.router_port), timeout=0.2):
                         break
                 except OSError:
                     pass
