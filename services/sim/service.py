@@ -289,7 +289,9 @@ def run(
         hosts = [parse_host_command(shlex.split(spec)) for spec in (colocate or [])]
         if cfg.mode == "realtime":  # lockstep never sleeps: it must not hold a core at real-time priority
             apply_realtime_priority("sim")
-        return bus_options.config(base=cfg.bus), lambda bus: SimService(cfg, bus, apply_log=apply_log, hosts=hosts)
+        # A lone simulator is a hub: with no endpoint it listens on the stack's (when free), so
+        # `mobman topic echo …` in another terminal finds it with no flags.
+        return bus_options.config(base=cfg.bus, find="hub"), lambda bus: SimService(cfg, bus, apply_log=apply_log, hosts=hosts)
 
     run_component("sim", prepare, log_level=log_level)
 
