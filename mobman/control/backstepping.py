@@ -28,6 +28,15 @@ Deviations from the printed text, each derived and tested:
   by a brake v = −k·u (u → 0); it resumes when the error grows past twice the tolerances. Zero
   tolerances disable this and run the pure law down to e = 0.
 
+Goal reached (the ``goal_reached`` flag of the status, :mod:`mobman.control.goal`): the base is
+*within* the goal region when, in its odometry, e ≤ ``reached_tolerance_m`` (2 cm),
+|x̄3| ≤ ``reached_tolerance_rad`` (2°), |v| ≤ ``reached_speed_m_s`` (2 cm/s) and
+|ω| ≤ ``reached_rate_rad_s`` (0.05 rad/s); the goal is reached once that has held for
+``settle_time_s`` (0.25 s of simulation time). These are looser than the brake's region above:
+the law keeps converging inside them; they say when a client waiting for the goal may stop
+waiting. They are judged on the odometry, the controller's only pose: the ground truth differs
+from it by the odometry's drift (wheel slip).
+
 Gains. The thesis gives no numerical values for γ and λ (chapter 5.5 shows only plots, whose
 figures are missing from the text), so the defaults are designed here: near the goal (212)
 linearises to ė = −γ1 e and (ψ̇, α̇) = [[0, −γ1], [γ1 λ3/λ2, −γ2]] (ψ, α), whose characteristic
@@ -56,6 +65,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mobman.control.goal import check_goal_tolerances
 from mobman.control.interface import FloatArray, JointStateView, register_controller_type
 from mobman.control.linearization import (
     LinearizingController,
@@ -283,6 +293,12 @@ class BacksteppingParams(TwilBaseParams):
             undefined and the base only turns (module docstring); > 0.
         goal_tolerance_m, goal_tolerance_rad: Goal region (0 disables the brake at the goal).
         brake_gain: k [1/s] of the brake v = −k u inside the goal region.
+        reached_tolerance_m: Distance e [m] within which the goal counts as reached (> 0).
+        reached_tolerance_rad: Heading error |x̄3| [rad] within which it counts as reached (> 0).
+        reached_speed_m_s: |v| [m/s] at most, for the base to count as settled (> 0).
+        reached_rate_rad_s: |ω| [rad/s] at most, for the base to count as settled (> 0).
+        settle_time_s: How long [s, simulation time] all four must hold before ``goal_reached``
+            is raised (>= 0); see the module docstring.
         min_linear_acceleration_m_s2: Lower bound on the commanded v̇ = v1 [m/s²] (negative;
             ``None``: unbounded, the pure law). The Twil's single castor is behind the axle, so
             a v̇ below −g·d/h (COM d behind the axle at height h: −1.04 m/s² on ``twil.urdf``)
@@ -307,6 +323,11 @@ class BacksteppingParams(TwilBaseParams):
     goal_tolerance_rad: float = 0.005
     brake_gain: float = 5.0
     min_linear_acceleration_m_s2: float | None = None
+    reached_tolerance_m: float = 0.02
+    reached_tolerance_rad: float = math.radians(2.0)
+    reached_speed_m_s: float = 0.02
+    reached_rate_rad_s: float = 0.05
+    settle_time_s: float = 0.25
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -321,6 +342,11 @@ class BacksteppingParams(TwilBaseParams):
                 raise ValueError(f"{key} must be >= 0")
         if not self.brake_gain > 0.0:
             raise ValueError("brake_gain must be > 0")
+        check_goal_tolerances(
+            reached_tolerance_m=self.reached_tolerance_m, reached_tolerance_rad=self.reached_tolerance_rad,
+            reached_speed_m_s=self.reached_speed_m_s, reached_rate_rad_s=self.reached_rate_rad_s,
+            settle_time_s=self.settle_time_s,
+        )
 
     def gains(self) -> BacksteppingGains:
         """The gains as :class:`BacksteppingGains`."""
@@ -337,7 +363,8 @@ class NonSmoothBacksteppingController(LinearizingController):
     (the host publishes it as ``BasePose``). Before the first goal it holds the pose it had at
     activation. Status: ``e``, ``psi``, ``alpha``, ``eta1``, ``eta2``, ``u1``, ``u2``, ``V1``,
     ``at_goal``, ``x_m``, ``y_m``, ``theta_rad``, ``saturated``, ``v1_bounded`` (1 when v1 was raised to
-    ``min_linear_acceleration_m_s2``).
+    ``min_linear_acceleration_m_s2``), ``heading_error_rad`` (x̄3 = θ − θ_goal wrapped to (−π, π]).
+    ``e`` is the distance to the goal [m]. ``goal_reached``: see the module docstring.
     """
 
     type_name = "nonsmooth_backstepping"
@@ -361,7 +388,7 @@ class NonSmoothBacksteppingController(LinearizingController):
     def status_names(self) -> tuple[str, ...]:
         return (
             "e", "psi", "alpha", "eta1", "eta2", "u1", "u2", "V1", "at_goal", "x_m", "y_m", "theta_rad", "saturated",
-            "v1_bounded",
+            "v1_bounded", "heading_error_rad",
         )
 
     def _apply(self, p: BacksteppingParams) -> None:  # type: ignore[override]
@@ -384,6 +411,7 @@ class NonSmoothBacksteppingController(LinearizingController):
         self._psi = self._alpha = None
         self.in_singular_ball = False
         self.at_goal = False
+        self.goal_monitor.reset()
 
     def accept_reference(self, reference: BaseGoal, t_s: float, state: JointStateView) -> None:  # type: ignore[override]
         if reference.frame != "odom":
@@ -418,6 +446,12 @@ class NonSmoothBacksteppingController(LinearizingController):
                 self.at_goal = e <= tol_m and abs(xb3) <= tol_rad
         else:
             self.at_goal = False
+        self.goal_monitor.update(
+            t_s,
+            e <= p.reached_tolerance_m and abs(xb3) <= p.reached_tolerance_rad
+            and abs(u1) <= p.reached_speed_m_s and abs(u2) <= p.reached_rate_rad_s,
+            p.settle_time_s,
+        )
         if self.at_goal:
             v1, v2 = -p.brake_gain * u1, -p.brake_gain * u2
         else:
@@ -432,7 +466,7 @@ class NonSmoothBacksteppingController(LinearizingController):
         saturated = float((cr != tr) + (cl != tl))
         status = (
             e, terms.psi, terms.alpha, terms.eta1, terms.eta2, u1, u2, terms.V1,
-            float(self.at_goal), x, y, th, saturated, float(v1_bounded),
+            float(self.at_goal), x, y, th, saturated, float(v1_bounded), xb3,
         )
         return np.array((cr, cl)), status
 

@@ -9,6 +9,13 @@ second-order system. The torque is clamped to ``effort_limits`` (then (259) no l
 The model is anything with ``mass_matrix(q)`` and ``nonlinear_effects(q, qd)`` (= h + c), see
 :class:`ArmDynamics`. If it also has ``rnea(q, qd, qdd)`` (inverse dynamics, = D q̈ + h + c) the law
 is evaluated as one call ``rnea(q, q̇, a)`` with a the bracket of (257) — the same value, cheaper.
+
+Goal reached (the ``goal_reached`` flag of the status, :mod:`mobman.control.goal`): the arm is
+*within* the goal region when every joint is within ``reached_tolerance_rad`` (0.01 rad ≈ 0.57°)
+of the goal position and moves slower than ``reached_velocity_rad_s`` (0.05 rad/s); the goal is
+reached once that has held for ``settle_time_s`` (0.25 s of simulation time). The goal position
+is the reference qr here (a reference with a non-zero q̇r is tracked, not reached), the end of
+the trajectory in ``joint_trajectory`` and ``cartesian_goal``.
 """
 
 from __future__ import annotations
@@ -20,6 +27,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from mobman.control.goal import check_goal_tolerances
 from mobman.control.interface import Controller, FloatArray, JointStateView, per_joint, register_controller_type
 from mobman.errors import ControllerError, MobmanError
 from mobman.msgs.types import JointTarget
@@ -133,10 +141,24 @@ class ComputedTorqueParams(ArmControllerParams):
     Attributes:
         kp: Proportional gain Kp [1/s²], one number or one per joint (diagonal).
         kd: Derivative gain Kd [1/s], one number or one per joint.
+        reached_tolerance_rad: max |q_goal − q| over the joints [rad] within which the goal
+            counts as reached (> 0; module docstring).
+        reached_velocity_rad_s: max |q̇| [rad/s] at most, for the arm to count as settled (> 0).
+        settle_time_s: How long [s, simulation time] both must hold before ``goal_reached`` is
+            raised (>= 0).
     """
 
     kp: float | tuple[float, ...] = 25.0
     kd: float | tuple[float, ...] = 10.0
+    reached_tolerance_rad: float = 0.01
+    reached_velocity_rad_s: float = 0.05
+    settle_time_s: float = 0.25
+
+    def __post_init__(self) -> None:
+        check_goal_tolerances(
+            reached_tolerance_rad=self.reached_tolerance_rad, reached_velocity_rad_s=self.reached_velocity_rad_s,
+            settle_time_s=self.settle_time_s,
+        )
 
 
 class ComputedTorqueController(Controller):
@@ -146,7 +168,9 @@ class ComputedTorqueController(Controller):
         name: Controller name.
         model: The arm model to use (otherwise built from the ``model`` parameter).
 
-    Status: ``error_<joint>`` (qr − q [rad]) per joint, ``error_norm`` [rad], ``saturated``.
+    Status: ``error_<joint>`` (qr − q [rad]) per joint, ``error_norm`` [rad], ``saturated``,
+    ``goal_error_rad`` (max |q_goal − q| over the joints [rad], :meth:`goal_position`).
+    ``goal_reached``: see the module docstring.
     """
 
     type_name = "computed_torque"
@@ -165,7 +189,7 @@ class ComputedTorqueController(Controller):
 
     @property
     def status_names(self) -> tuple[str, ...]:
-        return tuple(f"error_{j}" for j in self.joints) + ("error_norm", "saturated")
+        return tuple(f"error_{j}" for j in self.joints) + ("error_norm", "saturated", "goal_error_rad")
 
     # ---- configuration -------------------------------------------------------------------
     def _limits_for(self, p: ArmControllerParams) -> FloatArray:
@@ -228,6 +252,10 @@ class ComputedTorqueController(Controller):
         self._qdd_r = self._vector(reference.acceleration, order, "acceleration")
 
     # ---- the law -------------------------------------------------------------------------
+    def goal_position(self) -> FloatArray:
+        """Where the arm is going [rad] (the reference position here; override for trajectories)."""
+        return self._q_r
+
     def reference_at(self, t_s: float, q: FloatArray, qd: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """(qr, q̇r, q̈r) at ``t_s`` (override for trajectories)."""
         return self._q_r, self._qd_r, self._qdd_r
@@ -240,7 +268,14 @@ class ComputedTorqueController(Controller):
         tau = computed_torque(self.model, q, qd, q_r, qd_r, qdd_r, self._kp, self._kd)
         out = np.clip(tau, -self._limits, self._limits)
         err = q_r - q
-        status = tuple(err.tolist()) + (float(np.linalg.norm(err)), float(np.count_nonzero(out != tau)))
+        goal_error = float(np.max(np.abs(self.goal_position() - q))) if len(q) else 0.0
+        p = self.params
+        self.goal_monitor.update(
+            t_s,
+            goal_error <= p.reached_tolerance_rad and float(np.max(np.abs(qd), initial=0.0)) <= p.reached_velocity_rad_s,
+            p.settle_time_s,
+        )
+        status = tuple(err.tolist()) + (float(np.linalg.norm(err)), float(np.count_nonzero(out != tau)), goal_error)
         return out, status
 
 

@@ -60,6 +60,10 @@ class GravityHoldController(ComputedTorqueController):
         super().__init__(name, model)
         self._zero = np.zeros(0)
 
+    @property
+    def status_names(self) -> tuple[str, ...]:
+        return tuple(f"error_{j}" for j in self.joints) + ("error_norm", "saturated")
+
     def _gains(self, p: Any) -> None:
         n = len(self.joints)
         self._explicit_kp = None if p.kp is None else per_joint(p.kp, n, "kp")

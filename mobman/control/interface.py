@@ -22,7 +22,12 @@ Contract of :meth:`Controller.update` (the host relies on it):
   stays valid;
 * ``t_s`` is simulation time [s]; timeouts inside controllers count in it, so a paused simulator
   does not time anything out;
-* the efforts are ordered as :attr:`Controller.joints`.
+* the efforts are ordered as :attr:`Controller.joints`;
+* ``goal_reached`` of the result is what the controller's :attr:`Controller.goal_monitor` says
+  (:mod:`mobman.control.goal`): a controller driving to a goal feeds it, on every update, whether
+  the robot is within the goal region of its parameters; it is False for a failed update, and
+  it starts over on activation and on every accepted reference. Controllers without a goal
+  leave it False.
 
 Subclasses override the ``on_*`` hooks and :meth:`Controller.compute`; they declare their
 parameters as a frozen dataclass :attr:`Controller.params_type` (see :func:`parse_params`).
@@ -41,6 +46,7 @@ from typing import Any, ClassVar, Mapping, Sequence, Union, get_args, get_origin
 import numpy as np
 from numpy.typing import NDArray
 
+from mobman.control.goal import GoalMonitor
 from mobman.errors import ControllerError
 
 __all__ = [
@@ -135,12 +141,15 @@ class UpdateResult:
         ok: False when the update failed and ``efforts`` is the safe command.
         error: Why it failed (empty when ok).
         status: Status values, parallel to :attr:`Controller.status_names` (NaN-free).
+        goal_reached: The goal is reached within the controller's tolerances and the robot has
+            settled (:class:`mobman.control.goal.GoalMonitor`); always False when not ok.
     """
 
     efforts: FloatArray
     ok: bool = True
     error: str = ""
     status: tuple[float, ...] = ()
+    goal_reached: bool = False
 
 
 # --------------------------------------------------------------------------- parameters
@@ -295,8 +304,10 @@ class Controller:
         self._safe: FloatArray = np.zeros(0)
         self._last: UpdateResult = UpdateResult(np.zeros(0))
         self.rejected_references = 0
+        self.accepted_references = 0
         self.last_reference_error = ""
         self.failed_updates = 0
+        self.goal_monitor = GoalMonitor()
 
     # ---- declarations --------------------------------------------------------------------
     @property
@@ -332,6 +343,11 @@ class Controller:
     def status(self) -> dict[str, float]:
         """Status values of the last update by name (for ``ControllerStatus``)."""
         return dict(zip(self.status_names, self._last.status))
+
+    @property
+    def goal_reached(self) -> bool:
+        """Whether the last update found the goal reached (see :mod:`mobman.control.goal`)."""
+        return self._last.goal_reached
 
     @property
     def last_result(self) -> UpdateResult:
@@ -429,6 +445,7 @@ class Controller:
                 f"controller '{self.name}': state at activation is not finite",
                 hint="activate on a valid joint state",
             )
+        self.goal_monitor.reset()
         self.on_activate(state)
         self._state = LifecycleState.ACTIVE
 
@@ -475,6 +492,7 @@ class Controller:
 
     def _fail(self, error: str) -> UpdateResult:
         self.failed_updates += 1
+        self.goal_monitor.reset()
         n = len(self.status_names)
         prev = self._last.status if len(self._last.status) == n else (0.0,) * n
         return UpdateResult(self._safe.copy(), ok=False, error=error, status=prev)
@@ -503,7 +521,7 @@ class Controller:
                 result = self._fail(f"non-finite or mis-shaped command {efforts!r}")
             else:
                 clean = tuple(v if math.isfinite(v) else 0.0 for v in status)
-                result = UpdateResult(efforts, True, "", clean)
+                result = UpdateResult(efforts, True, "", clean, self.goal_monitor.reached)
         except Exception as exc:  # noqa: BLE001 - the contract: update never raises
             result = self._fail(f"{type(exc).__name__}: {exc}")
         self._last = result
@@ -518,6 +536,8 @@ class Controller:
                     hint=f"send a {expected} to this controller",
                 )
             self.accept_reference(reference, t_s, state)
+            self.accepted_references += 1
+            self.goal_monitor.reset()
             self.last_reference_error = ""
         except Exception as exc:  # noqa: BLE001 - a bad reference is rejected, never fatal
             self.rejected_references += 1

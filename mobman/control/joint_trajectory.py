@@ -99,8 +99,8 @@ class JointTrajectoryController(ComputedTorqueController):
     """Computed torque along a ruckig trajectory to each :class:`JointTarget` (its position, and
     optionally final velocity/acceleration).
 
-    Status: as ``computed_torque`` plus ``trajectory_time_s`` (time along it, −1 when none) and
-    ``trajectory_duration_s``.
+    Status: as ``computed_torque`` (``goal_error_rad`` to the trajectory's end) plus
+    ``trajectory_time_s`` (time along it, −1 when none) and ``trajectory_duration_s``.
     """
 
     type_name = "joint_trajectory"
@@ -112,6 +112,7 @@ class JointTrajectoryController(ComputedTorqueController):
         super().__init__(name, model)
         self.trajectory: Trajectory | None = None
         self.trajectory_start_s = 0.0
+        self.target_position: FloatArray | None = None
         self._vmax = self._amax = self._jmax = np.zeros(0)
 
     @property
@@ -171,6 +172,7 @@ class JointTrajectoryController(ComputedTorqueController):
         qdd1 = np.zeros(n) if qdd1 is None else qdd1
         self.trajectory = plan_trajectory(q0, qd0, qdd0, q1, qd1, qdd1, self._vmax, self._amax, self._jmax, minimum_duration_s)
         self.trajectory_start_s = t_s
+        self.target_position = np.array(q1, dtype=np.float64)
 
     def accept_reference(self, reference: JointTarget, t_s: float, state: JointStateView) -> None:
         order = self.joint_order(reference.names)
@@ -184,6 +186,12 @@ class JointTrajectoryController(ComputedTorqueController):
         tt = min(max(t_s - self.trajectory_start_s, 0.0), self.trajectory.duration)
         p, v, a = self.trajectory.at_time(tt)
         return np.asarray(p), np.asarray(v), np.asarray(a)
+
+    def goal_position(self) -> FloatArray:
+        """The end of the trajectory [rad] (the hold position before the first one)."""
+        if self.trajectory is None or self.target_position is None:
+            return self._q_r
+        return self.target_position
 
     def reference_at(self, t_s: float, q: FloatArray, qd: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         if self.trajectory is None:

@@ -249,6 +249,14 @@ class ControllerStatus(Message, frozen=True):
         error: Why the last update failed (empty when ok).
         names: Names of the values.
         values: Values (units in the controller type's documentation).
+        goal_reached: The controller's goal is reached: its errors are within the tolerances of
+            its parameters and the robot has settled, held for its ``settle_time_s`` (see
+            ``mobman.control.goal``); False for controllers without a goal and when not ok.
+        accepted_references: References (goals) the controller has taken since it was created:
+            a client that sent one knows it was taken when this count passes the one it saw
+            before sending (and that ``goal_reached`` is about its goal from then on).
+        rejected_references: References it has refused (wrong type or joints, unreachable …).
+        reference_error: Why the last one was refused (empty when the last one was taken).
     """
 
     controller: Name
@@ -258,6 +266,10 @@ class ControllerStatus(Message, frozen=True):
     error: Text = ""
     names: Names = ()
     values: Floats = ()
+    goal_reached: bool = False
+    accepted_references: Annotated[int, msgspec.Meta(ge=0)] = 0
+    rejected_references: Annotated[int, msgspec.Meta(ge=0)] = 0
+    reference_error: Text = ""
 
     def __post_init__(self) -> None:
         if len(self.values) != len(self.names):

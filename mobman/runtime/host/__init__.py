@@ -21,7 +21,9 @@ types registered in :mod:`mobman.control` (plus ``--plugin`` modules), for one r
   to the controller's next update. References that arrive while the controller is not active are
   discarded (a reference is for the active controller, never a stale goal for a later activation).
 * **status** — ControllerStatus on ``<prefix>/<robot>/<name>/status`` every
-  ``status_every_ticks`` updates, and at once whenever the update goes from ok to failed or back.
+  ``status_every_ticks`` updates, and at once whenever the update goes from ok to failed or back,
+  the goal is reached or lost (``goal_reached``) or a reference is taken or refused (the counts
+  ``accepted_references`` / ``rejected_references``).
 * **faults** — :meth:`Controller.update` never raises by contract; should a (third-party)
   controller raise anyway or return a bad command, the host sends the safe command (zero effort
   on its joints), publishes ``ok=False`` with the error and keeps the error in

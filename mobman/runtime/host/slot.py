@@ -44,6 +44,8 @@ class ControllerSlot:
         self.last_update_t_s: float | None = None
         self.ok = True
         self.last_error = ""
+        #: (goal_reached, accepted, rejected references) of the last status published
+        self.last_goal: tuple[bool, int, int] = (False, 0, 0)
         self.durations_ns: collections.deque[int] = collections.deque(maxlen=timing_window)
         self.max_ns = 0
         self.overruns = 0

@@ -85,10 +85,12 @@ class Tick:
                 if type(efforts) is not np.ndarray or efforts.dtype != np.float64:
                     efforts = np.asarray(efforts, dtype=np.float64)
                 ok, error, status = result.ok, result.error, result.status
+                reached = bool(result.goal_reached)
                 if efforts.shape != (n,) or not np.isfinite(efforts).all():
                     efforts, ok, error = np.zeros(n), False, f"bad command {result.efforts!r}"
             except Exception as exc:  # noqa: BLE001 - the contract says never; the host survives anyway
                 efforts, ok, error, status = np.zeros(n), False, f"{type(exc).__name__}: {exc}", ()
+                reached = False
             dt_ns = time.perf_counter_ns() - t0
             slot.durations_ns.append(dt_ns)
             slot.max_ns = max(slot.max_ns, dt_ns)
@@ -108,8 +110,14 @@ class Tick:
                     self._event("controller_recovered", f"controller {slot.name} updates fine again at tick {tick}", (), controller=slot.name)
                 else:
                     self._event("controller_error", f"controller {slot.name} failed at tick {tick}: {error}", (self.controller_state(slot),), controller=slot.name, error=error)
+            # a goal reached or lost, a reference taken or refused: published at once too, so a
+            # client waiting for its goal (mobman control goal --wait) hears of it without the decimation
+            goal = (ok and reached, c.accepted_references, c.rejected_references)
+            if goal != slot.last_goal:
+                slot.last_goal = goal
+                changed = True
             if changed or slot.updates % self.config.status_every_ticks == 1 or self.config.status_every_ticks == 1:
-                self._publish_status(slot, view, ok, error, status)
+                self._publish_status(slot, view, ok, error, status, goal[0])
         assert slot.cmd_pub is not None
         command = JointEffortCommand(controller=slot.name, tick=tick, names=c.joints, effort=slot.last_efforts, stamp_ns=view.stamp_ns)
         if self.command_sink is not None:
@@ -118,8 +126,11 @@ class Tick:
         slot.ticks += 1
         slot.last_tick = tick
 
-    def _publish_status(self, slot: ControllerSlot, view: JointStateView, ok: bool, error: str, status: Sequence[float]) -> None:
-        names = slot.controller.status_names
+    def _publish_status(
+        self, slot: ControllerSlot, view: JointStateView, ok: bool, error: str, status: Sequence[float], goal_reached: bool
+    ) -> None:
+        c = slot.controller
+        names = c.status_names
         values = tuple(float(v) if math.isfinite(v) else 0.0 for v in status)
         if len(values) != len(names):
             names, values = (), ()
@@ -127,7 +138,9 @@ class Tick:
         slot.status_pub.put(
             ControllerStatus(
                 controller=slot.name, tick=view.tick, stamp_ns=view.stamp_ns, ok=ok,
-                error=error[:4000], names=names, values=values,
+                error=error[:4000], names=names, values=values, goal_reached=goal_reached,
+                accepted_references=c.accepted_references, rejected_references=c.rejected_references,
+                reference_error=c.last_reference_error[:4000],
             )
         )
 
