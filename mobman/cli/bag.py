@@ -45,7 +45,7 @@ def register(app: typer.Typer) -> None:
         progress: bool = typer.Option(True, "--progress/--no-progress", help="Show a progress bar."),
         *, bus_options: service.BusOptions,
     ) -> None:
-        """Publish a recording back onto Zenoh with its timing; controls under <prefix>/player/<verb>."""
+        """Publish a recording back onto Zenoh with its timing; control it with `mobman bag pause|resume|step|seek|rate|status`."""
         from mobman.bus import Bus
         from mobman.record.player import Player, PlayerOptions
 
@@ -54,7 +54,11 @@ def register(app: typer.Typer) -> None:
             exclude=exclude, start_paused=start_paused, clock_hz=clock, delay_s=delay,
         )
         stop = service.stop_event_on_signals()
-        config = bus_options.config()
+        # no endpoint given: listen where the shell commands look (or join the stack holding it)
+        config = bus_options.config(find="hub")
+        where = [f"listening on {', '.join(config.listen)}"] if config.listen else []
+        where += [f"connecting to {', '.join(config.connect)}"] if config.connect else []
+        typer.echo(f"player: {'; '.join(where + ['controls: mobman bag status|pause|resume|step|seek|rate'])}", err=True)
         with Bus(config) as bus:
             if progress:
                 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
@@ -88,6 +92,9 @@ def register(app: typer.Typer) -> None:
         counts = mcap_to_rrd(file, output, urdf=urdf)
         typer.echo(f"wrote {output} from {sum(counts.values())} messages")
 
+    from mobman.cli.bag_control import register_controls
+
+    register_controls(bag)  # pause, resume, step, seek, rate, status of a running `bag play`
     app.add_typer(bag)
 
     @app.command("view")

@@ -66,6 +66,8 @@ class PlayerStatus(Message, frozen=True):
         position_s: Log-time offset of the next message from the first one [s].
         duration_s: Duration of the recording [s].
         played: Messages published so far.
+        file: Recording being played (its path as the player was given it).
+        loop: Whether playback starts over at the end.
     """
 
     ok: bool
@@ -75,6 +77,8 @@ class PlayerStatus(Message, frozen=True):
     position_s: float = 0.0
     duration_s: float = 0.0
     played: Annotated[int, msgspec.Meta(ge=0)] = 0
+    file: Text = ""
+    loop: bool = False
 
 
 __all__ = ["BurstRequest", "SeekRequest", "SetRateRequest", "PlayerStatus"]

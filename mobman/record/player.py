@@ -9,6 +9,9 @@ resuming, seeking and changing the rate move the anchor so playback never jumps.
 sleeps until shortly before a message is due and spins the last fraction of a millisecond.
 Payloads go out byte for byte as recorded, with the encoding ``application/json;<schema>``.
 Channels the recorder derived (Foxglove copies) are not published.
+
+From the shell: ``mobman bag pause|resume|step|seek T|rate [R]|status`` (:func:`control_player`;
+``step`` publishes the next single message of a paused player).
 """
 
 from __future__ import annotations
@@ -23,7 +26,7 @@ from pathlib import Path
 from typing import Any, Callable, Sequence
 
 from mobman.bus import Bus, Keys, Publisher
-from mobman.errors import MobmanError
+from mobman.errors import BusError, MobmanError, QueryTimeout, RemoteError
 from mobman.msgs import BurstRequest, Clock, Empty, Message, PlayerStatus, SeekRequest, SetRateRequest, codec, type_for_schema
 from mobman.runtime.component import ComponentBase, Query
 from mobman.record.reader import RecordedMessage, read_attachment, read_messages, recording_parts
@@ -212,6 +215,8 @@ class Player(ComponentBase):
                 position_s=self._position_s_locked(),
                 duration_s=(self.end_log_ns - self.start_log_ns) * 1e-9,
                 played=self.played,
+                file=str(self.path.resolve()),
+                loop=self.options.loop,
             )
 
     def _rebase_locked(self) -> None:
@@ -386,9 +391,52 @@ class Player(ComponentBase):
         super().close()
 
 
+class PlayerNotFound(BusError):
+    """Nothing answers the bag player's queries (no ``mobman bag play`` on this bus and prefix)."""
+
+    def __init__(self, key_expr: str, prefix: str) -> None:
+        super().__init__(
+            f"no bag player answers on '{key_expr}'",
+            hint="start one with `mobman bag play FILE` (on the same prefix as this command, "
+            f"'{prefix}', and endpoint: --connect/--listen or MOBMAN_CONNECT)",
+            key_expr=key_expr,
+            prefix=prefix,
+        )
+        self.key_expr = key_expr
+
+
+def control_player(bus: Bus, verb: str, request: Message | None = None, *, timeout_s: float = 3.0) -> PlayerStatus:
+    """Send one control query to a running player (``<prefix>/player/<verb>``) and return its status.
+
+    Args:
+        bus: Open bus on the player's prefix.
+        verb: One of :data:`VERBS`.
+        request: The verb's request (default ``Empty()``).
+        timeout_s: How long to wait for the reply [s].
+
+    Returns:
+        The player's status after the control (``ok`` False: it did not take effect, ``message``
+        says why).
+
+    Raises:
+        PlayerNotFound: No player answered.
+        RemoteError: The player answered with an Error (a malformed request).
+    """
+    if verb not in VERBS:
+        raise MobmanError(f"unknown player verb '{verb}'", hint=f"use one of {', '.join(VERBS)}")
+    key = Keys(bus.prefix).player(verb)
+    try:
+        return bus.call(key, request if request is not None else Empty(), PlayerStatus, timeout_s=timeout_s)
+    except QueryTimeout:
+        raise PlayerNotFound(key, bus.prefix) from None
+
+
 def urdf_of_recording(path: str | Path, name: str) -> bytes | None:
     """A URDF attached to a recording (``robots/<name>.urdf``), None if absent."""
     return read_attachment(path, f"robots/{name}.urdf")
 
 
-__all__ = ["Player", "PlayerOptions", "VERBS", "keyexpr_regex", "urdf_of_recording", "MobmanError"]
+__all__ = [
+    "Player", "PlayerOptions", "PlayerNotFound", "VERBS", "control_player", "keyexpr_regex", "urdf_of_recording",
+    "MobmanError", "RemoteError",
+]
