@@ -5,7 +5,9 @@
 # for the listed key expressions under the stack's prefix ("{p}"), and denies everything else.
 # "publish" = put; "subscribe" = declare a subscriber and receive puts; "serve" = declare a
 # queryable and reply; "call" = send queries and receive replies; "alive" = liveliness token;
-# "watch" = liveliness subscriber/query.
+# "watch" = liveliness subscriber/query. Every typed publisher also holds a liveliness token
+# "{p}/_pub/<session>/<type>/<key>" (what `mobman topic list` reads); mobman/bus/acl.py lets each
+# role declare the tokens of exactly what it may publish, so they need no line here.
 #
 # The property this file guarantees: only the simulator publishes joint states, only controller
 # hosts publish efforts, only the supervisor installs claim tables, and only the operator (the
@@ -51,8 +53,8 @@ roles:
     call: ["{p}/supervisor/**", "{p}/ident/**", "{p}/player/**",
            "{p}/sim/pause", "{p}/sim/resume", "{p}/sim/step", "{p}/sim/reset", "{p}/sim/stats",
            "{p}/sim/set_initial_state", "{p}/sim/get_claims", "{p}/sim/list_interfaces"]
-    watch: ["{p}/alive/**"]
+    watch: ["{p}/alive/**", "{p}/_pub/**"]
   viewer:
     users: [viewer]
     subscribe: ["{p}/**"]
-    watch: ["{p}/alive/**"]
+    watch: ["{p}/alive/**", "{p}/_pub/**"]

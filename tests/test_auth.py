@@ -153,3 +153,17 @@ def test_only_the_supervisor_installs_claim_tables(router):
                 with pytest.raises(QueryTimeout):
                     bus.query("mobman/sim/set_claims", request, msgs.ClaimsReply, timeout_s=1.0)
         assert q.received == 1
+
+
+def test_publisher_tokens_follow_the_publish_rights(router):
+    """The operator sees the sim's joint-state publisher token through the router, never the token of a publisher the role may not publish on."""
+    endpoint, passwords = router
+    with session(endpoint, passwords, "sim") as sim, session(endpoint, passwords, "twil_ctrl") as forger, \
+            session(endpoint, passwords, "operator") as operator:
+        sim.publisher("mobman/wam/joint_states", msgs.JointState)
+        forger.publisher("mobman/wam/joint_states", msgs.JointState)
+        expected = f"mobman/_pub/{sim.session_id}/mobman.JointState/wam/joint_states"
+        assert wait_until(lambda: expected in operator.liveliness_keys("mobman/_pub/**", timeout_s=1.0), 5.0)
+        time.sleep(0.3)
+        keys = operator.liveliness_keys("mobman/_pub/**", timeout_s=1.0)
+    assert [k for k in keys if "/wam/joint_states" in k] == [expected]

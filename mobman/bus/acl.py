@@ -12,6 +12,11 @@ policy is enforced: default deny, and per role an allow rule for each verb:
 | call | ``query`` in; ``reply`` out |
 | alive | ``liveliness_token`` in |
 | watch | ``declare_liveliness_subscriber``, ``liveliness_query`` in; ``liveliness_token``, ``reply`` out |
+
+Every typed publisher also declares a liveliness token ``{p}/_pub/<session>/<schema>/<key>``
+(:meth:`mobman.bus.Keys.publisher_token`, read by ``mobman topic list``). A role may declare the
+tokens of exactly what it may publish: each ``publish`` key ``{p}/K`` grants ``alive`` on
+``{p}/_pub/*/*/K``, so a token can never claim a publisher the router would not let through.
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ from typing import Any
 
 import yaml
 
+from mobman.bus.keys import PUBLISHER_TOKENS
 from mobman.errors import ConfigError
 
 VERBS: dict[str, list[tuple[str, list[str]]]] = {
@@ -89,7 +95,7 @@ def access_control(roles: list[Role], prefix: str) -> dict[str, Any]:
     policies: list[dict[str, Any]] = []
     for role in roles:
         rule_ids = []
-        for verb, keys in role.grants.items():
+        for verb, keys in with_publisher_tokens(role.grants).items():
             key_exprs = [k.replace("{p}", prefix) for k in keys]
             for flow, messages in VERBS[verb]:
                 rule_id = f"{role.name}:{verb}:{flow}"
@@ -101,6 +107,21 @@ def access_control(roles: list[Role], prefix: str) -> dict[str, Any]:
         if rule_ids:
             policies.append({"id": f"policy:{role.name}", "rules": rule_ids, "subjects": [f"subject:{role.name}"]})
     return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects, "policies": policies}
+
+
+def with_publisher_tokens(grants: dict[str, tuple[str, ...]]) -> dict[str, tuple[str, ...]]:
+    """``grants`` plus the ``alive`` grants of the publisher tokens of what they may publish
+    (``{p}/K`` → ``{p}/_pub/*/*/K``, see the module docstring)."""
+    published = grants.get("publish", ())
+    if not published:
+        return grants
+    head = "{p}/"
+    tokens = tuple(
+        f"{{p}}/{PUBLISHER_TOKENS}/*/*/{key[len(head):]}" for key in published if key.startswith(head)
+    )
+    out = dict(grants)
+    out["alive"] = (*grants.get("alive", ()), *tokens)
+    return out
 
 
 def write_credentials(roles: list[Role], directory: str | Path, router_user: str = "router") -> dict[str, str]:

@@ -4,6 +4,25 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+#: The chunk under the prefix holding one liveliness token per typed publisher (no ``@``: chunks
+#: starting with ``@`` are reserved by Zenoh and match no wildcard).
+PUBLISHER_TOKENS = "_pub"
+
+
+@dataclass(frozen=True)
+class PublisherToken:
+    """What a publisher's liveliness token says: who publishes what, where.
+
+    Attributes:
+        session: Zenoh id of the publishing session (hex).
+        schema: Schema name of the messages (``mobman.JointState``).
+        key: The publisher's key under the prefix (``twil/joint_states``).
+    """
+
+    session: str
+    schema: str
+    key: str
+
 
 @dataclass(frozen=True)
 class Keys:
@@ -78,6 +97,25 @@ class Keys:
     def alive(self, service: str = "*") -> str:
         """Liveliness token of a service."""
         return self._k("alive", service)
+
+    def publisher_token(self, session: str, schema: str, key: str) -> str:
+        """Liveliness token of a typed publisher: ``<prefix>/_pub/<session>/<schema>/<key>``
+        (``key`` under the prefix, ``session`` the Zenoh id of the publishing session)."""
+        return self._k(PUBLISHER_TOKENS, session, schema, key)
+
+    def publisher_tokens(self) -> str:
+        """Every publisher token of this stack."""
+        return self._k(PUBLISHER_TOKENS, "**")
+
+    def parse_publisher_token(self, token_key: str) -> PublisherToken | None:
+        """The :class:`PublisherToken` a token key names, or None if it is not one of this prefix."""
+        head = self._k(PUBLISHER_TOKENS, "")
+        if not token_key.startswith(head):
+            return None
+        parts = token_key[len(head):].split("/", 2)
+        if len(parts) != 3 or not all(parts):
+            return None
+        return PublisherToken(session=parts[0], schema=parts[1], key=parts[2])
 
     def all(self) -> str:
         """Every key of this stack."""

@@ -21,6 +21,7 @@ import msgspec
 import zenoh
 
 from mobman.bus.config import BusConfig
+from mobman.bus.keys import Keys
 from mobman.errors import BusError, MessageError, QueryTimeout, RemoteError
 from mobman.msgs import Error, Message, codec
 from mobman.msgs.base import type_for_schema
@@ -160,6 +161,9 @@ class Publisher(Generic[M]):
         self._put = self._publisher.put
         self._outbox = outbox._items if outbox is not None else None
         self.sent = 0
+        # Declared once here, undeclared at close: `mobman topic list` finds the stack's topics,
+        # their types and publishers from these tokens even while nothing is being published.
+        self._token = bus._declare_publisher_token(key_expr, message_type)
 
     def put(self, message: M) -> None:
         """Publish ``message`` (must be of this publisher's type)."""
@@ -182,12 +186,27 @@ class Publisher(Generic[M]):
         self._publisher.put(payload, encoding=zenoh.Encoding(encoding) if encoding else zenoh.Encoding.ZENOH_BYTES)
         self.sent += 1
 
+    def wait_matched(self, timeout_s: float) -> bool:
+        """Wait until a subscriber matching this publisher is known (in this session or one
+        reachable), at most ``timeout_s``; returns whether one is (a put before that reaches
+        nobody: ``mobman topic pub --once``)."""
+        deadline = time.monotonic() + timeout_s
+        while not self._publisher.matching_status.matching:
+            if time.monotonic() >= deadline:
+                return False
+            time.sleep(0.01)
+        return True
+
     def close(self) -> None:
-        """Undeclare the publisher."""
-        try:
-            self._publisher.undeclare()
-        except Exception:  # already closed with the session
-            pass
+        """Undeclare the publisher and its liveliness token."""
+        for declared in (self._token, self._publisher):
+            if declared is None:
+                continue
+            try:
+                declared.undeclare()
+            except Exception:  # already closed with the session
+                pass
+        self._token = None
 
 
 WAKE_ENCODING = "zenoh/bytes;mobman.wake"
@@ -728,6 +747,7 @@ class Bus:
         self.alarms = Alarms(self.session)
         self._closables: list[Any] = []
         self._closed = False
+        self._zid: str | None = None
 
     # -- keys
     @property
@@ -854,6 +874,36 @@ class Bus:
         return True
 
     # -- liveliness
+    @property
+    def session_id(self) -> str:
+        """The Zenoh id of this session (hex), as publisher tokens carry it."""
+        if self._zid is None:
+            self._zid = str(self.session.info.zid())
+        return self._zid
+
+    def _declare_publisher_token(self, key_expr: str, message_type: type[Message]) -> zenoh.LivelinessToken | None:
+        """The liveliness token announcing a typed publisher (see :meth:`Keys.publisher_token`),
+        or None for a key outside the prefix (not part of the stack) or a concrete key Zenoh
+        refuses as a token."""
+        head = self.config.prefix + "/"
+        if not key_expr.startswith(head) or "*" in key_expr or "$" in key_expr:
+            return None
+        token_key = Keys(self.config.prefix).publisher_token(self.session_id, message_type.schema_name, key_expr[len(head):])
+        try:
+            return self.session.liveliness().declare_token(token_key)
+        except zenoh.ZError as exc:  # e.g. a publisher key with an '@' chunk
+            log.debug("no publisher token for %s: %s", key_expr, exc)
+            return None
+
+    def liveliness_keys(self, key_expr: str, *, timeout_s: float = 1.0) -> list[str]:
+        """Keys of the liveliness tokens alive now matching ``key_expr`` (a liveliness query:
+        every reachable session answers; waits at most ``timeout_s``)."""
+        keys = []
+        for reply in self.session.liveliness().get(key_expr, timeout=timeout_s):
+            if reply.ok is not None:
+                keys.append(str(reply.ok.key_expr))
+        return sorted(set(keys))
+
     def liveliness_token(self, key_expr: str) -> zenoh.LivelinessToken:
         """Declare a liveliness token (alive while this session is)."""
         token = self.session.liveliness().declare_token(key_expr)
