@@ -1,24 +1,27 @@
 """The recording loop: subscribe to key expressions, validate every sample, write its payload
-bytes exactly as received to MCAP, count lost messages per channel, flush periodically.
+bytes exactly as received to MCAP in receive-time order, count lost messages and gaps per channel
+(:mod:`mobman.record.lost`), flush periodically.
 """
 
 from __future__ import annotations
 
+import heapq
 import logging
 import re
 import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Iterable, Iterator, Sequence
 
 from mobman import CONFIG_DIR, ROBOTS_DIR
 from mobman.bus import MAX_PAYLOAD_BYTES, Bus
 from mobman.errors import MessageError
-from mobman.msgs import BasePose, codec, type_for_schema
-from mobman.record.lost import ChannelCounter, LostCounter, counter_of
+from mobman.msgs import ActivityEvent, BasePose, JointState, codec, type_for_schema
+from mobman.record.lost import ChannelCounter, LossCounter, counter_of
 from mobman.record.writer import Attachment, McapRecordWriter, attachment_from_file
 from mobman.viz import foxglove
+from mobman.viz.link_frames import DEFAULT_RATE_HZ, LinkFrameStream, link_topic
 
 log = logging.getLogger("mobman.record")
 
@@ -160,7 +163,8 @@ class RawSubscriber:
 class _Route:
     """The recorder's per-(key, encoding) decisions; see :meth:`Recorder._route`."""
 
-    __slots__ = ("key", "schema_name", "message_type", "excluded", "has_stamp", "counter_field", "pose_topics")
+    __slots__ = ("key", "schema_name", "message_type", "excluded", "has_stamp", "counter_field", "pose_topics", "links_topic",
+                 "is_event")
 
     def __init__(self, key: str, schema_name: str) -> None:
         self.key = key
@@ -170,6 +174,8 @@ class _Route:
         self.has_stamp = False
         self.counter_field: str | None = None
         self.pose_topics: tuple[str, str] | None = None
+        self.links_topic: str | None = None
+        self.is_event = False
 
 
 def default_attachments(extra: Sequence[Path] = ()) -> list[Attachment]:
@@ -188,7 +194,8 @@ class RecorderStats:
     Attributes:
         messages: Messages written (received ones; Foxglove copies not included).
         by_key: Messages per key expression.
-        lost: Lost messages per key expression (gaps in ticks).
+        lost: Lost messages per key expression (see :mod:`mobman.record.lost`).
+        gaps: Per key expression with gaps (its publisher was gone): (count, ticks).
         excluded: Samples dropped by the exclude pattern.
         rejected: Samples the bus rejected as invalid.
         dropped: Samples dropped because the receive queue was full (0: a full Zenoh channel holds
@@ -199,6 +206,7 @@ class RecorderStats:
     messages: int = 0
     by_key: dict[str, int] = field(default_factory=dict)
     lost: dict[str, int] = field(default_factory=dict)
+    gaps: dict[str, tuple[int, int]] = field(default_factory=dict)
     excluded: int = 0
     rejected: int = 0
     dropped: int = 0
@@ -219,7 +227,9 @@ class Recorder:
         key_exprs: Key expressions; relative ones are under the bus prefix (``twil/joint_states``);
             empty = everything under the prefix (``-a``).
         exclude: Regular expression; matching key expressions are not recorded.
-        foxglove_copies: Also write BasePose as ``foxglove.PoseInFrame``/``FrameTransform``.
+        foxglove_copies: Also write BasePose as ``foxglove.PoseInFrame``/``FrameTransform``, the
+            per-link ``foxglove.FrameTransform`` of ``links`` and the URDF on ``/robot_description``.
+        links: The per-link transforms (default: ``robots/twil_wam.urdf`` at 30 Hz of sim time).
     """
 
     def __init__(
@@ -230,6 +240,7 @@ class Recorder:
         *,
         exclude: str | None = None,
         foxglove_copies: bool = True,
+        links: LinkFrameStream | None = None,
     ) -> None:
         self.bus = bus
         self.writer = writer
@@ -238,7 +249,10 @@ class Recorder:
         self.key_exprs = keys
         self.exclude = re.compile(exclude) if exclude else None
         self.foxglove_copies = foxglove_copies
-        self.lost = LostCounter()
+        self.links = (links or LinkFrameStream.for_world("twil_wam")) if foxglove_copies else None
+        self._base_height_m = self.links.base_height_m if self.links is not None else 0.0
+        self._description_part = -1
+        self.lost = LossCounter()
         self.stats = RecorderStats()
         self.subscribers = [RawSubscriber(bus, k) for k in keys]
         self._routes: dict[tuple[str, str], _Route] = {}
@@ -256,8 +270,11 @@ class Recorder:
             fields = message_type.__struct_fields__
             route.has_stamp = "stamp_ns" in fields
             route.counter_field = "seq" if "seq" in fields else "tick" if "tick" in fields else None
+            route.is_event = message_type is ActivityEvent
             if self.foxglove_copies and message_type is BasePose:
                 route.pose_topics = foxglove.derived_topics(key)
+            if self.links is not None and message_type in (JointState, BasePose):
+                route.links_topic = link_topic(key)
         self._routes[(key, encoding)] = route
         return route
 
@@ -274,14 +291,35 @@ class Recorder:
         by_key = self.stats.by_key
         by_key[key] = by_key.get(key, 0) + 1
         self.stats.messages += 1
-        self.lost.add(key, counter_of(message))
+        if type(message) is ActivityEvent:
+            self.lost.add_event(key, message, item.receive_wall_ns)
+        else:
+            self.lost.add(key, counter_of(message), item.receive_wall_ns)
         if self.foxglove_copies and type(message) is BasePose:
             self._write_pose_copies(key, foxglove.derived_topics(key), message, item.receive_wall_ns, publish_ns)
+        if self.links is not None and type(message) in (JointState, BasePose):
+            self._write_links(key, link_topic(key), message, item.receive_wall_ns)
 
     def _write_pose_copies(self, key: str, topics: tuple[str, str], pose: BasePose, log_ns: int, publish_ns: int) -> None:
-        pose_in_frame, frame_transform = foxglove.pose_copies(pose)
+        pose_in_frame, frame_transform = foxglove.pose_copies(pose, self._base_height_m)
         self.writer.write(topics[0], foxglove.POSE_IN_FRAME, pose_in_frame, log_ns, publish_ns, key)
         self.writer.write(topics[1], foxglove.FRAME_TRANSFORM, frame_transform, log_ns, publish_ns, key)
+
+    def _write_links(self, key: str, topic: str, message: Any, log_ns: int) -> None:
+        """The per-link transforms ``message`` gives (when due), after the URDF once per file part."""
+        links = self.links
+        assert links is not None
+        transforms = links.add(message)
+        if not transforms:
+            return
+        if self._description_part != len(self.writer.paths):
+            self._description_part = len(self.writer.paths)
+            self.writer.write(foxglove.ROBOT_DESCRIPTION_TOPIC, foxglove.ROBOT_DESCRIPTION,
+                              foxglove.robot_description(links.kinematics.urdf_xml), log_ns, log_ns,
+                              f"robots/{Path(links.kinematics.source).name}")
+        write = self.writer.write
+        for t in transforms:
+            write(topic, foxglove.FRAME_TRANSFORM, t.payload, log_ns, t.stamp_ns, key)
 
     def pump(self, timeout_s: float = 0.05) -> int:
         """Write everything waiting; if nothing was, sleep up to ``timeout_s`` (at most
@@ -304,6 +342,30 @@ class Recorder:
         self.writer.maybe_flush()
         return n
 
+    def _batches(self) -> Iterator[tuple[RawSubscriber, Iterable[tuple[str, bytes, str, int]]]]:
+        """The samples waiting, in receive-time order, as runs of one subscriber's samples.
+
+        One subscriber's channel is in arrival order already (its samples go as they come);
+        several subscribers' (``mobman bag record`` with several key expressions) are merged by
+        receive time, so the file is in log-time order across channels too.
+        """
+        subscribers = self.subscribers
+        if len(subscribers) == 1:
+            sub = subscribers[0]
+            yield sub, iter(sub.take, None)
+            return
+        taken = [[(raw[3], i, raw) for raw in iter(sub.take, None)] for i, sub in enumerate(subscribers)]
+        run: list[tuple[str, bytes, str, int]] = []
+        run_i = -1
+        for _, i, raw in heapq.merge(*taken):
+            if i != run_i and run:
+                yield subscribers[run_i], run
+                run = []
+            run_i = i
+            run.append(raw)
+        if run:
+            yield subscribers[run_i], run
+
     def _drain(self) -> int:
         """Validate and write every sample waiting; returns how many were taken.
 
@@ -318,9 +380,8 @@ class Recorder:
         by_key = stats.by_key
         lost_channels = self.lost.channels
         rejects = self.bus.rejects
-        for sub in self.subscribers:
-            take = sub.take
-            while (raw := take()) is not None:
+        for sub, batch in self._batches():
+            for raw in batch:
                 n += 1
                 if n % 4096 == 0:
                     self.writer.maybe_flush()
@@ -349,13 +410,17 @@ class Recorder:
                 stats.messages += 1
                 if route.counter_field is not None:
                     value = getattr(message, route.counter_field)
-                    if value is not None and value >= 0:
+                    if route.is_event:
+                        self.lost.add_event(key, message, receive_ns)
+                    elif value is not None and value >= 0:
                         counter = lost_channels.get(key)
                         if counter is None:
                             counter = lost_channels[key] = ChannelCounter()
-                        counter.add(value)
+                        counter.add(value, receive_ns)
                 if route.pose_topics is not None:
                     self._write_pose_copies(key, route.pose_topics, message, receive_ns, publish_ns)
+                if route.links_topic is not None:
+                    self._write_links(key, route.links_topic, message, receive_ns)
         return n
 
     def run(self, stop: threading.Event, *, duration_s: float = 0.0, max_messages: int = 0) -> RecorderStats:
@@ -373,7 +438,9 @@ class Recorder:
 
     def update_stats(self) -> RecorderStats:
         """Refresh the lost/rejected/dropped counters."""
-        self.stats.lost = self.lost.lost()
+        report = self.lost.report()
+        self.stats.lost = {k: v.lost for k, v in report.items()}
+        self.stats.gaps = {k: (len(v.gaps), v.gap_ticks) for k, v in report.items() if v.gaps}
         self.stats.rejected = self.bus.rejects.total
         self.stats.dropped = sum(s.dropped for s in self.subscribers)
         return self.stats
@@ -383,6 +450,7 @@ class Recorder:
         s = self.update_stats()
         return {
             "mobman.lost": {k: str(v) for k, v in s.lost.items()},
+            "mobman.gaps": {k: f"{count} gaps, {ticks} ticks" for k, (count, ticks) in s.gaps.items()},
             "mobman.counts": {
                 **{k: str(v) for k, v in sorted(s.by_key.items())},
                 "_total": str(s.messages),
@@ -434,9 +502,15 @@ def run_recording(
     duration_s: float = 0.0,
     max_messages: int = 0,
     ready: Callable[[Recorder], None] | None = None,
+    world: str = "twil_wam",
+    urdf: str | Path | None = None,
+    tf_rate_hz: float = DEFAULT_RATE_HZ,
 ) -> tuple[RecorderStats, list[Path]]:
     """Record until ``stop`` (or the limits); the body of ``mobman bag record`` and of the
     ``recorder`` service. Declares the liveliness token ``<prefix>/alive/recorder``.
+
+    ``world`` (its URDF, or ``urdf``) and ``tf_rate_hz`` [Hz of simulation time] make the
+    per-link Foxglove transforms (:mod:`mobman.viz.link_frames`).
 
     Returns:
         The counters and the files written.
@@ -452,7 +526,8 @@ def run_recording(
         attachments=default_attachments(extra_attachments),
         metadata=recording_metadata(bus, keys or [bus.key("**")]),
     )
-    recorder = Recorder(bus, writer, keys, exclude=exclude)
+    links = LinkFrameStream.for_world(world, urdf=urdf, rate_hz=tf_rate_hz)
+    recorder = Recorder(bus, writer, keys, exclude=exclude, links=links)
     bus.liveliness_token(bus.key("alive", "recorder"))
     if ready is not None:
         ready(recorder)

@@ -63,11 +63,10 @@ def schema_text(schema_name: str, schemas_dir: Path = SCHEMAS_DIR) -> bytes:
     message_type = type_for_schema(schema_name)
     if message_type is not None:
         return render(message_type).encode()
-    if schema_name.startswith("foxglove."):
-        from mobman.viz.foxglove import FOXGLOVE_SCHEMAS
+    from mobman.viz.foxglove import FOXGLOVE_SCHEMAS
 
-        if schema_name in FOXGLOVE_SCHEMAS:
-            return json.dumps(FOXGLOVE_SCHEMAS[schema_name], indent=2).encode()
+    if schema_name in FOXGLOVE_SCHEMAS:  # foxglove.* and std_msgs/String (the robot description)
+        return json.dumps(FOXGLOVE_SCHEMAS[schema_name], indent=2).encode()
     raise RecordingError(
         f"no schema named {schema_name!r}",
         hint="record only registered message types (mobman schemas --write) or known foxglove.* types",

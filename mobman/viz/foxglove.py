@@ -1,16 +1,19 @@
 """Foxglove well-known types for the base pose: ``foxglove.PoseInFrame`` and
-``foxglove.FrameTransform`` (JSON encoding), so a mobman MCAP opens usefully in Foxglove.
+``foxglove.FrameTransform`` (JSON encoding), so a mobman MCAP opens usefully in Foxglove; the
+per-link ``foxglove.FrameTransform`` messages of :mod:`mobman.viz.link_frames` and the URDF as a
+``std_msgs/String`` (``/robot_description``, what Foxglove's URDF layer reads from a topic).
 
 Foxglove recognises a schema by its exact name; the JSON Schema texts below are written from
 Foxglove's published field lists (timestamp {sec, nsec}; frame_id; pose {position {x, y, z},
 orientation {x, y, z, w}}; parent_frame_id, child_frame_id, translation, rotation).
-The base pose is planar: z = 0 and the orientation is a rotation about z by θ.
+The base pose is planar: z is the root link's height above the floor (``base_height_m``, 0 by
+default) and the orientation is a rotation about z by θ.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, Sequence
 
 import msgspec
 
@@ -18,6 +21,10 @@ from mobman.msgs import BasePose
 
 POSE_IN_FRAME = "foxglove.PoseInFrame"
 FRAME_TRANSFORM = "foxglove.FrameTransform"
+#: Schema of the ``/robot_description`` channel: ROS's ``std_msgs/String`` (one ``data`` string).
+ROBOT_DESCRIPTION = "std_msgs/String"
+#: Topic of the URDF text in recordings and on the live server.
+ROBOT_DESCRIPTION_TOPIC = "/robot_description"
 
 
 def _number(description: str) -> dict[str, Any]:
@@ -102,6 +109,13 @@ FOXGLOVE_SCHEMAS: dict[str, dict[str, Any]] = {
             "rotation": _quaternion("Rotation component of the transform"),
         },
     ),
+    ROBOT_DESCRIPTION: {
+        "title": ROBOT_DESCRIPTION,
+        "description": "A string (the robot's URDF text), as ROS's std_msgs/String, which Foxglove's URDF layer reads from a topic",
+        "$comment": "written by mobman",
+        "type": "object",
+        "properties": {"data": {"type": "string", "description": "URDF XML"}},
+    },
 }
 
 _encoder = msgspec.json.Encoder()
@@ -148,20 +162,52 @@ def frame_transform(pose: BasePose) -> bytes:
     )
 
 
-def pose_copies(pose: BasePose) -> tuple[bytes, bytes]:
-    """``(pose_in_frame(pose), frame_transform(pose))`` — the same bytes — with the timestamp,
-    position and quaternion computed once (the recorder writes both for every base pose)."""
+def pose_copies(pose: BasePose, base_height_m: float = 0.0) -> tuple[bytes, bytes]:
+    """``(pose_in_frame(pose), frame_transform(pose))`` — the same bytes, with z =
+    ``base_height_m`` [m] — with the timestamp, position and quaternion computed once (the
+    recorder writes both for every base pose)."""
     sec, nsec = divmod(int(pose.stamp_ns), 1_000_000_000)
     stamp = {"sec": sec, "nsec": nsec}
     half = 0.5 * pose.theta_rad
     rotation = {"x": 0.0, "y": 0.0, "z": math.sin(half), "w": math.cos(half)}
-    position = {"x": pose.x_m, "y": pose.y_m, "z": 0.0}
+    position = {"x": pose.x_m, "y": pose.y_m, "z": base_height_m}
     encode = _encoder.encode
     return (
         encode({"timestamp": stamp, "frame_id": pose.frame, "pose": {"position": position, "orientation": rotation}}),
         encode({"timestamp": stamp, "parent_frame_id": pose.frame, "child_frame_id": child_frame(pose),
                 "translation": position, "rotation": rotation}),
     )
+
+
+def link_transform(
+    stamp_ns: int, parent_frame: str, child_frame: str, translation_m: Sequence[float], rotation_xyzw: Sequence[float]
+) -> bytes:
+    """``foxglove.FrameTransform`` JSON placing ``child_frame`` in ``parent_frame``.
+
+    Args:
+        stamp_ns: Timestamp [ns] (simulation time, as the messages' ``stamp_ns``).
+        parent_frame: Parent frame (URDF parent link, or ``world``).
+        child_frame: Child frame (URDF child link).
+        translation_m: Child origin in the parent frame (x, y, z) [m].
+        rotation_xyzw: Child orientation in the parent frame, unit quaternion (x, y, z, w).
+    """
+    sec, nsec = divmod(int(stamp_ns), 1_000_000_000)
+    x, y, z = translation_m
+    qx, qy, qz, qw = rotation_xyzw
+    return _encoder.encode(
+        {
+            "timestamp": {"sec": sec, "nsec": nsec},
+            "parent_frame_id": parent_frame,
+            "child_frame_id": child_frame,
+            "translation": {"x": float(x), "y": float(y), "z": float(z)},
+            "rotation": {"x": float(qx), "y": float(qy), "z": float(qz), "w": float(qw)},
+        }
+    )
+
+
+def robot_description(urdf_xml: str) -> bytes:
+    """``std_msgs/String`` JSON carrying the URDF text."""
+    return _encoder.encode({"data": urdf_xml})
 
 
 def derived_topics(key_expr: str) -> tuple[str, str]:
@@ -173,6 +219,10 @@ __all__ = [
     "FOXGLOVE_SCHEMAS",
     "POSE_IN_FRAME",
     "FRAME_TRANSFORM",
+    "ROBOT_DESCRIPTION",
+    "ROBOT_DESCRIPTION_TOPIC",
+    "link_transform",
+    "robot_description",
     "pose_in_frame",
     "frame_transform",
     "pose_copies",

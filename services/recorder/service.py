@@ -33,6 +33,9 @@ def record_command(
     compression: str = typer.Option("zstd", "--compression", help="zstd, lz4 or none."),
     attach: Optional[list[Path]] = typer.Option(None, "--attach", help="Extra file to attach (stack config; repeatable)."),
     duration: float = typer.Option(0.0, "--duration", help="Stop after this many seconds (0 = until SIGINT/SIGTERM)."),
+    world: str = typer.Option("twil_wam", "--world", envvar="MOBMAN_WORLD", help="twil, wam or twil_wam: the URDF of the Foxglove link transforms."),
+    urdf: Optional[Path] = typer.Option(None, "--urdf", help="URDF of the link transforms instead of the world's."),
+    tf_rate: float = typer.Option(30.0, "--tf-rate", help="Per-link Foxglove transforms per second of sim time [Hz]."),
     *, bus_options: BusOptions,
 ) -> None:
     """Record key expressions to MCAP (json messages, jsonschema schemas, URDFs attached)."""
@@ -54,6 +57,9 @@ def record_command(
             extra_attachments=attach or (),
             stop=stop,
             duration_s=duration,
+            world=world,
+            urdf=urdf,
+            tf_rate_hz=tf_rate,
         )
     log.info(
         "wrote %d messages to %s in %.1f s (%.0f msgs/s), lost %d, rejected %d, dropped %d",
