@@ -1,24 +1,22 @@
 """The recording loop: subscribe to key expressions, validate every sample, write its payload
-bytes exactly as received to MCAP in receive-time order, count lost messages and gaps per channel
-(:mod:`mobman.record.lost`), flush periodically.
+bytes exactly as received to MCAP, count lost messages per channel, flush periodically.
 """
 
 from __future__ import annotations
 
-import heapq
 import logging
 import re
 import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterable, Iterator, Sequence
+from typing import Any, Callable, Sequence
 
 from mobman import CONFIG_DIR, ROBOTS_DIR
 from mobman.bus import MAX_PAYLOAD_BYTES, Bus
 from mobman.errors import MessageError
-from mobman.msgs import ActivityEvent, BasePose, JointState, codec, type_for_schema
-from mobman.record.lost import ChannelCounter, LossCounter, counter_of
+from mobman.msgs import BasePose, JointState, codec, type_for_schema
+from mobman.record.lost import ChannelCounter, LostCounter, counter_of
 from mobman.record.writer import Attachment, McapRecordWriter, attachment_from_file
 from mobman.viz import foxglove
 from mobman.viz.link_frames import DEFAULT_RATE_HZ, LinkFrameStream, link_topic
@@ -163,8 +161,7 @@ class RawSubscriber:
 class _Route:
     """The recorder's per-(key, encoding) decisions; see :meth:`Recorder._route`."""
 
-    __slots__ = ("key", "schema_name", "message_type", "excluded", "has_stamp", "counter_field", "pose_topics", "links_topic",
-                 "is_event")
+    __slots__ = ("key", "schema_name", "message_type", "excluded", "has_stamp", "counter_field", "pose_topics", "links_topic")
 
     def __init__(self, key: str, schema_name: str) -> None:
         self.key = key
@@ -175,7 +172,6 @@ class _Route:
         self.counter_field: str | None = None
         self.pose_topics: tuple[str, str] | None = None
         self.links_topic: str | None = None
-        self.is_event = False
 
 
 def default_attachments(extra: Sequence[Path] = ()) -> list[Attachment]:
@@ -194,8 +190,7 @@ class RecorderStats:
     Attributes:
         messages: Messages written (received ones; Foxglove copies not included).
         by_key: Messages per key expression.
-        lost: Lost messages per key expression (see :mod:`mobman.record.lost`).
-        gaps: Per key expression with gaps (its publisher was gone): (count, ticks).
+        lost: Lost messages per key expression (gaps in ticks).
         excluded: Samples dropped by the exclude pattern.
         rejected: Samples the bus rejected as invalid.
         dropped: Samples dropped because the receive queue was full (0: a full Zenoh channel holds
@@ -206,7 +201,6 @@ class RecorderStats:
     messages: int = 0
     by_key: dict[str, int] = field(default_factory=dict)
     lost: dict[str, int] = field(default_factory=dict)
-    gaps: dict[str, tuple[int, int]] = field(default_factory=dict)
     excluded: int = 0
     rejected: int = 0
     dropped: int = 0
@@ -252,7 +246,7 @@ class Recorder:
         self.links = (links or LinkFrameStream.for_world("twil_wam")) if foxglove_copies else None
         self._base_height_m = self.links.base_height_m if self.links is not None else 0.0
         self._description_part = -1
-        self.lost = LossCounter()
+        self.lost = LostCounter()
         self.stats = RecorderStats()
         self.subscribers = [RawSubscriber(bus, k) for k in keys]
         self._routes: dict[tuple[str, str], _Route] = {}
@@ -270,7 +264,6 @@ class Recorder:
             fields = message_type.__struct_fields__
             route.has_stamp = "stamp_ns" in fields
             route.counter_field = "seq" if "seq" in fields else "tick" if "tick" in fields else None
-            route.is_event = message_type is ActivityEvent
             if self.foxglove_copies and message_type is BasePose:
                 route.pose_topics = foxglove.derived_topics(key)
             if self.links is not None and message_type in (JointState, BasePose):
@@ -291,10 +284,7 @@ class Recorder:
         by_key = self.stats.by_key
         by_key[key] = by_key.get(key, 0) + 1
         self.stats.messages += 1
-        if type(message) is ActivityEvent:
-            self.lost.add_event(key, message, item.receive_wall_ns)
-        else:
-            self.lost.add(key, counter_of(message), item.receive_wall_ns)
+        self.lost.add(key, counter_of(message))
         if self.foxglove_copies and type(message) is BasePose:
             self._write_pose_copies(key, foxglove.derived_topics(key), message, item.receive_wall_ns, publish_ns)
         if self.links is not None and type(message) in (JointState, BasePose):
@@ -342,30 +332,6 @@ class Recorder:
         self.writer.maybe_flush()
         return n
 
-    def _batches(self) -> Iterator[tuple[RawSubscriber, Iterable[tuple[str, bytes, str, int]]]]:
-        """The samples waiting, in receive-time order, as runs of one subscriber's samples.
-
-        One subscriber's channel is in arrival order already (its samples go as they come);
-        several subscribers' (``mobman bag record`` with several key expressions) are merged by
-        receive time, so the file is in log-time order across channels too.
-        """
-        subscribers = self.subscribers
-        if len(subscribers) == 1:
-            sub = subscribers[0]
-            yield sub, iter(sub.take, None)
-            return
-        taken = [[(raw[3], i, raw) for raw in iter(sub.take, None)] for i, sub in enumerate(subscribers)]
-        run: list[tuple[str, bytes, str, int]] = []
-        run_i = -1
-        for _, i, raw in heapq.merge(*taken):
-            if i != run_i and run:
-                yield subscribers[run_i], run
-                run = []
-            run_i = i
-            run.append(raw)
-        if run:
-            yield subscribers[run_i], run
-
     def _drain(self) -> int:
         """Validate and write every sample waiting; returns how many were taken.
 
@@ -380,8 +346,9 @@ class Recorder:
         by_key = stats.by_key
         lost_channels = self.lost.channels
         rejects = self.bus.rejects
-        for sub, batch in self._batches():
-            for raw in batch:
+        for sub in self.subscribers:
+            take = sub.take
+            while (raw := take()) is not None:
                 n += 1
                 if n % 4096 == 0:
                     self.writer.maybe_flush()
@@ -410,13 +377,11 @@ class Recorder:
                 stats.messages += 1
                 if route.counter_field is not None:
                     value = getattr(message, route.counter_field)
-                    if route.is_event:
-                        self.lost.add_event(key, message, receive_ns)
-                    elif value is not None and value >= 0:
+                    if value is not None and value >= 0:
                         counter = lost_channels.get(key)
                         if counter is None:
                             counter = lost_channels[key] = ChannelCounter()
-                        counter.add(value, receive_ns)
+                        counter.add(value)
                 if route.pose_topics is not None:
                     self._write_pose_copies(key, route.pose_topics, message, receive_ns, publish_ns)
                 if route.links_topic is not None:
@@ -438,9 +403,7 @@ class Recorder:
 
     def update_stats(self) -> RecorderStats:
         """Refresh the lost/rejected/dropped counters."""
-        report = self.lost.report()
-        self.stats.lost = {k: v.lost for k, v in report.items()}
-        self.stats.gaps = {k: (len(v.gaps), v.gap_ticks) for k, v in report.items() if v.gaps}
+        self.stats.lost = self.lost.lost()
         self.stats.rejected = self.bus.rejects.total
         self.stats.dropped = sum(s.dropped for s in self.subscribers)
         return self.stats
@@ -450,7 +413,6 @@ class Recorder:
         s = self.update_stats()
         return {
             "mobman.lost": {k: str(v) for k, v in s.lost.items()},
-            "mobman.gaps": {k: f"{count} gaps, {ticks} ticks" for k, (count, ticks) in s.gaps.items()},
             "mobman.counts": {
                 **{k: str(v) for k, v in sorted(s.by_key.items())},
                 "_total": str(s.messages),
