@@ -48,6 +48,17 @@ def write_report(out_dir: Path, results: Sequence[dict[str, Any]], *, quick: boo
         recs = ", ".join(f"[{Path(p).name}]({_rel(p, out_dir)})" for p in r["recordings"]) or "—"
         lines.append(f"| {r['title']} | {verdict} | {passed}/{len(checks)} | {r['wall_s']:.0f} | {recs} |")
     lines += ["", "✅ meets the target, ❌ misses it, — reported only (qualitative).", ""]
+    missed = [(r, row) for r in results for row in r["rows"] if row.ok is False]
+    failed = [r for r in results if r["error"]]
+    if missed or failed:
+        lines += ["## Targets missed", ""]
+        if failed:
+            lines += ["Failed (no result): " + ", ".join(r["title"] for r in failed) + ".", ""]
+        if missed:
+            lines += ["| scenario | metric | measured | target | missed by |", "|---|---|---|---|---|"]
+            for r, row in missed:
+                lines.append(f"| {r['title']} | {row.metric} | {row.measured} | {row.target} | {getattr(row, 'missed_by', '') or '—'} |")
+            lines.append("")
     for r in results:
         lines += [f"## {r['title']}", ""]
         if r["thesis"]:

@@ -23,13 +23,23 @@ BACKSTEPPING_GOALS = [(1.0, 1.0, math.pi / 2), (-1.0, 0.5, 0.0), (0.0, 0.0, math
 
 @dataclass
 class Row:
-    """One metric of the report."""
+    """One metric of the report.
+
+    Attributes:
+        metric: Name and unit.
+        measured: The value, formatted.
+        target: What meets the target, in words.
+        ok: Met (True), missed (False) or reported only (None).
+        thesis: The thesis's value or result.
+        missed_by: For a numeric target that was missed: by how much (e.g. ``0.011 m over``).
+    """
 
     metric: str
     measured: Any
     target: str
     ok: bool | None
     thesis: str = ""
+    missed_by: str = ""
 
 
 @dataclass
@@ -60,9 +70,19 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
+def _over(value: float | None, bound: float, unit: str = "") -> str:
+    """How far ``value`` is past ``bound`` (empty when it is not): ``0.011 m over (1.55×)``."""
+    if value is None:
+        return "no value measured"
+    if value <= bound:
+        return ""
+    ratio = f" ({value / bound:.3g}×)" if bound > 0 else ""
+    return f"{value - bound:.3g} {unit} over{ratio}".replace("  ", " ")
+
+
 def _lt(name: str, value: float | None, bound: float, unit: str = "", thesis: str = "") -> Row:
     ok = value is not None and value < bound
-    return Row(name, _fmt(value), f"< {bound:g} {unit}".strip(), ok, thesis)
+    return Row(name, _fmt(value), f"< {bound:g} {unit}".strip(), ok, thesis, "" if ok else _over(value, bound, unit) or "at the bound")
 
 
 # ---------------------------------------------------------------------- scenario adapters
@@ -107,7 +127,7 @@ def _backstepping_check(s: dict[str, Any]) -> list[Row]:
     return [
         _lt("position error [m]", s["position_error_m"], 0.02, "m", "reaches the goal"),
         _lt("heading error [rad]", s["heading_error_rad"], math.radians(2.0), "rad"),
-        Row("time to goal [s]", _fmt(s["time_s"]), "≤ 30 s", s["time_s"] is not None and s["time_s"] <= 30.0),
+        Row("time to goal [s]", _fmt(s["time_s"]), "≤ 30 s", s["time_s"] is not None and s["time_s"] <= 30.0, "", _over(s["time_s"], 30.0, "s")),
         Row("final u − η", _fmt(s["final_u_minus_eta"]), "→ 0", None, "u converges to η"),
     ]
 
@@ -140,7 +160,8 @@ def _ident_check(s: dict[str, Any]) -> list[Row]:
     rows = []
     for k in ("K5", "K6", "K7", "K8"):
         est, model, rel = s["estimates"][k], s["model"][k], abs(s["relative_error"][k])
-        rows.append(Row(f"{k} identified (model {model:.4g})", _fmt(est), "rel. error < 5 %", rel < 0.05, f"{THESIS_TABLE4[k]:.6g}"))
+        rows.append(Row(f"{k} identified (model {model:.4g})", _fmt(est), "rel. error < 5 %", rel < 0.05, f"{THESIS_TABLE4[k]:.6g}",
+                        "" if rel < 0.05 else f"rel. error {100 * rel:.3g} %"))
     return rows
 
 
@@ -167,9 +188,11 @@ def _mm_check(s: dict[str, Any]) -> list[Row]:
 def _fault_check(s: dict[str, Any]) -> list[Row]:
     rows = []
     if "detection_s" in s:
-        rows.append(Row("detection time [s]", _fmt(s["detection_s"]), "≤ lease (1 s)", s["detection_s"] is not None and s["detection_s"] <= 1.5))
+        rows.append(Row("detection time [s]", _fmt(s["detection_s"]), "≤ lease (1 s)", s["detection_s"] is not None and s["detection_s"] <= 1.5,
+                        "", _over(s["detection_s"], 1.5, "s")))
     if "safe_command_latency_ticks" in s:
-        rows.append(Row("safe command after [ticks]", _fmt(s["safe_command_latency_ticks"]), "≤ watchdog (10)", s["safe_command_latency_ticks"] is not None and s["safe_command_latency_ticks"] <= 10))
+        rows.append(Row("safe command after [ticks]", _fmt(s["safe_command_latency_ticks"]), "≤ watchdog (10)", s["safe_command_latency_ticks"] is not None and s["safe_command_latency_ticks"] <= 10,
+                        "", _over(s["safe_command_latency_ticks"], 10, "ticks")))
     if "fallback_active" in s:
         rows.append(Row("fallback took over", _fmt(s.get("fallback_controller")), "active", bool(s["fallback_active"])))
     if "final_joint_drift_rad" in s:
