@@ -19,7 +19,7 @@ app = typer.Typer(
 from mobman.cli import (  # noqa: E402
     auth_cmd,  # mobman auth
     bag,  # mobman bag, view, plot
-    bus_cmds,  # mobman echo, ping, pong
+    bus_cmds,  # mobman ping, pong
     control,  # mobman control
     ident_cmd,  # mobman ident
     main_cmd,  # mobman main (+ scenario mobile_manipulator, fault)
@@ -27,10 +27,11 @@ from mobman.cli import (  # noqa: E402
     scenario,  # mobman scenario
     schemas_cmd,  # mobman schemas
     services_cmd,  # mobman sim, twil-host, wam-host, ident-service, router
+    topic_cmds,  # mobman topic list/echo/hz/pub, call, echo
     up,  # mobman up
 )
 
-for _module in (bus_cmds, schemas_cmd, model, bag, ident_cmd, scenario, control, services_cmd, auth_cmd, up, main_cmd):
+for _module in (bus_cmds, topic_cmds, schemas_cmd, model, bag, ident_cmd, scenario, control, services_cmd, auth_cmd, up, main_cmd):
     _module.register(app)
 
 

@@ -1,11 +1,8 @@
-"""``mobman echo``, ``mobman ping`` and ``mobman pong``: look at the bus and measure it."""
+"""``mobman ping`` and ``mobman pong``: measure the bus (``mobman topic …`` and ``mobman echo``
+are in :mod:`mobman.cli.topic_cmds`)."""
 
 from __future__ import annotations
 
-import json
-import sys
-
-import msgspec
 import typer
 
 from mobman.runtime import service
@@ -13,31 +10,6 @@ from mobman.runtime import service
 
 def register(app: typer.Typer) -> None:
     """Add the bus commands."""
-
-    @app.command("echo")
-    @service.with_bus_options
-    def echo(
-        key: str = typer.Argument(..., help="Key expression under the prefix, e.g. 'twil/joint_states' or '**'."),
-        count: int = typer.Option(0, "--count", "-n", help="Stop after N messages (0 = forever)."),
-        *, bus_options: service.BusOptions,
-    ) -> None:
-        """Print every valid message on a key expression as JSON lines (like ``ros2 topic echo``)."""
-        from mobman.bus import Bus
-
-        config = bus_options.config()
-        seen = 0
-        with Bus(config) as bus:
-            sub = bus.subscriber(bus.key(key), None, mode="queue")
-            try:
-                for got in sub:
-                    line = {"key": got.key_expr, "type": got.message.schema_name, "message": msgspec.to_builtins(got.message)}
-                    sys.stdout.write(json.dumps(line) + "\n")
-                    sys.stdout.flush()
-                    seen += 1
-                    if count and seen >= count:
-                        break
-            except KeyboardInterrupt:
-                pass
 
     @app.command("pong")
     @service.with_bus_options
