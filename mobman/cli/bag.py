@@ -106,13 +106,26 @@ def register(app: typer.Typer) -> None:
         url: Optional[str] = typer.Option(None, "--url", help="gRPC URL of a running Rerun viewer."),
         spawn: bool = typer.Option(False, "--spawn", help="Start a Rerun viewer."),
         duration: float = typer.Option(0.0, "--duration", help="Stop after this many seconds (0 = until Ctrl-C)."),
+        foxglove: bool = typer.Option(False, "--foxglove", help="Serve a Foxglove WebSocket instead (needs the foxglove extra)."),
+        port: int = typer.Option(8765, "--port", help="--foxglove: TCP port of the server."),
+        host: str = typer.Option("127.0.0.1", "--host", help="--foxglove: address to bind (0.0.0.0 for other machines)."),
+        tf_rate: float = typer.Option(30.0, "--tf-rate", help="--foxglove: link transforms per second of sim time [Hz]."),
         *, bus_options: service.BusOptions,
     ) -> None:
-        """Show the live stack in Rerun (robot, paths, efforts, joints, status, estimates)."""
+        """Show the live stack in Rerun (robot, paths, efforts, joints, status, estimates), or with
+        --foxglove serve it to Foxglove (ws://HOST:PORT: messages, link transforms, URDF)."""
         from mobman.bus import Bus
         from mobman.viz.live import view_live
 
         stop = service.stop_event_on_signals()
+        if foxglove:
+            from mobman.viz.foxglove_live import serve_foxglove
+
+            with service.cli_bus(bus_options, require=False) as bus:
+                bridge = serve_foxglove(bus, host=host, port=port, world=world, urdf=urdf, tf_rate_hz=tf_rate, stop=stop,
+                                        duration_s=duration, ready=lambda p: typer.echo(f"foxglove: ws://{host}:{p}"))
+            typer.echo(f"served {bridge.messages} messages and {bridge.transforms} link transforms")
+            return
         with Bus(bus_options.config()) as bus:
             n = view_live(bus, urdf=urdf, world=world, save=save, connect_url=url, spawn=spawn, stop=stop,
                           duration_s=duration)

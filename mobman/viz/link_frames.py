@@ -18,6 +18,14 @@ into transforms, all stamped with that message's ``stamp_ns``; the others give n
 copies ≥ 2 (``twil_2`` …) name no URDF joint and give nothing.
 
 The maths is :mod:`mobman.models.urdf_kinematics`; the JSON is :func:`mobman.viz.foxglove.link_transform`.
+
+In Foxglove, the 3D panel picks the transforms up by itself (display frame ``world``); the robot's
+geometry comes from the URDF: recordings carry it on ``/robot_description`` (``std_msgs/String``,
+once per file part) and as the attachment ``robots/<world>.urdf``, the live server
+(``mobman view --foxglove``) on the same topic, as the ``/robot_description`` parameter and as the
+asset ``package://mobman/robots/<world>.urdf``. Add it with the 3D panel's *Custom layers → URDF*,
+source *Topic* ``/robot_description`` (or *URL* ``package://mobman/robots/twil_wam.urdf`` live,
+or the file ``robots/twil_wam.urdf``).
 """
 
 from __future__ import annotations
