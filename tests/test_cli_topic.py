@@ -31,7 +31,7 @@ def sim(tmp_path_factory: pytest.TempPathFactory) -> SimHarness:
 def mobman(*args: str, endpoint: str, prefix: str, timeout_s: float = 60.0) -> subprocess.CompletedProcess[str]:
     """Run ``mobman ARGS --connect ENDPOINT --prefix PREFIX`` and return what it did."""
     argv = [sys.executable, "-m", "mobman.cli", *args, "--connect", endpoint, "--prefix", prefix]
-    return subprocess.run(argv, capture_output=True, text=True, timeout=timeout_s)
+    return subprocess.run(argv, capture_output=True, text=True, timeout=timeout_s, check=False)
 
 
 def at_sim(sim: SimHarness, *args: str) -> subprocess.CompletedProcess[str]:

@@ -17,6 +17,7 @@ too; ``-v`` also subscribes to ``<prefix>/**`` for ``--window`` seconds to measu
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import re
@@ -24,7 +25,7 @@ import sys
 import time
 from collections import deque
 from dataclasses import dataclass, field
-from typing import Any, Optional
+from typing import Any
 
 import msgspec
 import typer
@@ -46,7 +47,7 @@ JsonArg = typer.Argument("{}", help="The message as a JSON object, e.g. '{\"x_m\
 
 def short_name(schema: str) -> str:
     """``mobman.JointState`` → ``JointState`` (other names unchanged)."""
-    return schema[len(SCHEMA_PREFIX):] if schema.startswith(SCHEMA_PREFIX) else schema
+    return schema.removeprefix(SCHEMA_PREFIX)
 
 
 def message_type_named(name: str) -> type[Message]:
@@ -235,15 +236,14 @@ class RateStats:
         if len(stamps) < 2:
             return RateSummary(len(stamps), 0.0, 0.0, 0.0, 0.0)
         values = list(stamps)
-        periods = [(b - a) / 1e9 for a, b in zip(values, values[1:])]
+        periods = [(b - a) / 1e9 for a, b in itertools.pairwise(values)]
         mean = sum(periods) / len(periods)
         std = math.sqrt(sum((p - mean) ** 2 for p in periods) / len(periods))
         return RateSummary(len(values), 1.0 / mean if mean > 0 else math.inf, min(periods), max(periods), std)
 
 
 def _relative(prefix: str, key_expr: str) -> str:
-    head = prefix + "/"
-    return key_expr[len(head):] if key_expr.startswith(head) else key_expr
+    return key_expr.removeprefix(prefix + "/")
 
 
 # -- topic list ----------------------------------------------------------------------------------
@@ -263,7 +263,7 @@ class TopicInfo:
     key: str
     types: set[str] = field(default_factory=set)
     sessions: set[str] = field(default_factory=set)
-    rate_hz: Optional[float] = None
+    rate_hz: float | None = None
 
     def as_json(self) -> dict[str, Any]:
         """The ``--json`` object of this topic."""
