@@ -16,6 +16,7 @@ from mobman import ROBOTS_DIR
 from mobman.models.wam import JOINT_NAMES, forward_kinematics_in_mount
 from mobman.msgs import SimControlReply, StepRequest
 from mobman.runtime.launch import bus_args
+from mobman.viz.link_frames import link_topic
 from services.sim.harness import SimHarness
 from tests.record_helpers import validate_mcap
 
@@ -68,14 +69,14 @@ def recording(tmp_path_factory: pytest.TempPathFactory) -> dict:
 def test_file_with_link_channels_passes_independent_validator(recording: dict) -> None:
     """The file, link transforms and robot description included, validates against its schemas."""
     counts = validate_mcap(recording["path"])
-    assert counts[f"foxglove/links/{recording['prefix']}/wam/joint_states"] > 0
+    assert counts[link_topic(f"{recording['prefix']}/wam/joint_states")] > 0
 
 
 def test_link_transforms_come_at_the_configured_rate(recording: dict) -> None:
     """Each source's transforms are stamped every 1/rate s of sim time (±1 tick), not at the 1 kHz of the states."""
     prefix = recording["prefix"]
     for source in ("wam/joint_states", "twil/joint_states", "twil/ground_truth"):
-        messages = recording["by_topic"][f"foxglove/links/{prefix}/{source}"]
+        messages = recording["by_topic"][link_topic(f"{prefix}/{source}")]
         assert {name for name, _ in messages} == {"foxglove.FrameTransform"}
         stamps = np.array(sorted({_stamp_ns(m) for _, m in messages}), dtype=float) * 1e-9
         duration_s = (TICKS - 1) * 1e-3
@@ -91,7 +92,7 @@ def test_tool_chain_equals_wam_forward_kinematics(recording: dict) -> None:
     prefix = recording["prefix"]
     states = {m["stamp_ns"]: m for _, m in recording["by_topic"][f"{prefix}/wam/joint_states"]}
     frames: dict[int, dict[str, dict]] = defaultdict(dict)
-    for _, m in recording["by_topic"][f"foxglove/links/{prefix}/wam/joint_states"]:
+    for _, m in recording["by_topic"][link_topic(f"{prefix}/wam/joint_states")]:
         frames[_stamp_ns(m)][m["child_frame_id"]] = m
     chain = ["wam_link_base", *[f"wam_link_{i}" for i in range(1, 8)], "wam_tool"]
     positions = []
@@ -115,7 +116,7 @@ def test_world_to_base_follows_ground_truth(recording: dict) -> None:
     base's chain reaches wam_mount, so world → wam_tool is connected."""
     prefix = recording["prefix"]
     truth = {m["stamp_ns"]: m for _, m in recording["by_topic"][f"{prefix}/twil/ground_truth"]}
-    base = recording["by_topic"][f"foxglove/links/{prefix}/twil/ground_truth"]
+    base = recording["by_topic"][link_topic(f"{prefix}/twil/ground_truth")]
     assert len(base) > 50
     for _, m in base:
         pose = truth[_stamp_ns(m)]
@@ -123,7 +124,7 @@ def test_world_to_base_follows_ground_truth(recording: dict) -> None:
         assert m["translation"]["x"] == pose["x_m"] and m["translation"]["y"] == pose["y_m"]
         assert m["translation"]["z"] == pytest.approx(0.1)
         assert 2 * np.arctan2(m["rotation"]["z"], m["rotation"]["w"]) == pytest.approx(pose["theta_rad"], abs=1e-12)
-    twil_children = {m["child_frame_id"]: m["parent_frame_id"] for _, m in recording["by_topic"][f"foxglove/links/{prefix}/twil/joint_states"]}
+    twil_children = {m["child_frame_id"]: m["parent_frame_id"] for _, m in recording["by_topic"][link_topic(f"{prefix}/twil/joint_states")]}
     assert twil_children["wam_mount"] == "twil_base_link"
     assert {"twil_wheel_left_link", "twil_wheel_right_link", "twil_castor_wheel_link"} <= set(twil_children)
 

@@ -22,6 +22,7 @@ from mobman import ROBOTS_DIR  # noqa: E402
 from mobman.models.wam import JOINT_NAMES, forward_kinematics_in_mount  # noqa: E402
 from mobman.msgs import JointState  # noqa: E402
 from mobman.runtime.launch import bus_args, free_port  # noqa: E402
+from mobman.viz.link_frames import link_topic  # noqa: E402
 from services.sim.harness import SimHarness  # noqa: E402
 from tests.test_record_link_frames import _matrix, _stamp_ns  # noqa: E402
 
@@ -95,7 +96,7 @@ def live(tmp_path_factory: pytest.TempPathFactory) -> dict:
         )
         _wait_for_port(port, proc)
         prefix = h.prefix
-        topics = [f"{prefix}/wam/joint_states", f"foxglove/links/{prefix}/wam/joint_states", "/robot_description",
+        topics = [f"{prefix}/wam/joint_states", link_topic(f"{prefix}/wam/joint_states"), "/robot_description",
                   f"{prefix}/twil/ground_truth"]
         result = asyncio.run(_session(port, topics, states_wanted=1500, link_sets_wanted=20))
         assert proc.alive(), proc.log_tail()

@@ -6,7 +6,7 @@ What a client (Foxglove: Open connection → Foxglove WebSocket → ``ws://local
 | topic | schema | content |
 |---|---|---|
 | ``<prefix>/<key>`` (every key under the prefix) | ``mobman.<Type>`` (JSON Schema) | the message as on the bus (JSON): joint states, ground truth, odometry, statuses, commands … |
-| ``foxglove/links/<key>`` | ``foxglove.FrameTransform`` | per-link transforms from each joint-state and ground-truth key, at ``tf_rate_hz`` of sim time (:mod:`mobman.viz.link_frames`) |
+| ``foxglove/links/<key>/tf`` | ``foxglove.FrameTransform`` | per-link transforms from each joint-state and ground-truth key, at ``tf_rate_hz`` of sim time (:mod:`mobman.viz.link_frames`) |
 | ``/robot_description`` | ``std_msgs/String`` | the URDF text (sent when a client subscribes, and every few seconds) |
 
 The URDF is also the ``/robot_description`` parameter (Parameters capability) and the asset

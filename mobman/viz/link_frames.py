@@ -54,8 +54,9 @@ WORLD_URDFS: dict[str, tuple[str, bool]] = {
 
 
 def link_topic(key_expr: str) -> str:
-    """MCAP / WebSocket topic of the link transforms derived from ``key_expr``."""
-    return f"foxglove/links/{key_expr}"
+    """MCAP / WebSocket topic of the link transforms derived from ``key_expr``
+    (``foxglove/links/<key>/tf``: it does not end like the key, so a match on a key's end finds only the key)."""
+    return f"foxglove/links/{key_expr}/tf"
 
 
 @dataclass(frozen=True, slots=True)
