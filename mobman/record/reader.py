@@ -1,9 +1,10 @@
-"""Reading mobman recordings: messages in file order, summaries for ``bag info``, and recovery of
-files a killed recorder never finished (NonSeekingReader up to the last complete chunk).
+"""Reading mobman recordings: messages in log-time order, summaries for ``bag info``, and recovery
+of files a killed recorder never finished (NonSeekingReader up to the last complete chunk).
 """
 
 from __future__ import annotations
 
+import heapq
 import json
 from collections import Counter
 from dataclasses import dataclass, field
@@ -13,7 +14,8 @@ from typing import Iterable, Iterator
 import msgspec
 from mcap.reader import NonSeekingReader, make_reader
 
-from mobman.record.lost import LostCounter
+from mobman.msgs import ActivityEvent
+from mobman.record.lost import ChannelLoss, LossCounter
 from mobman.record.writer import RecordingError
 
 _MAGIC = b"\x89MCAP0\r\n"
@@ -70,11 +72,18 @@ def is_finished(path: str | Path) -> bool:
         return f.read() == _MAGIC
 
 
-def _iter_file(path: Path, topics: Iterable[str] | None, stats: dict[str, int] | None) -> Iterator[RecordedMessage]:
+def _iter_file(
+    path: Path, topics: Iterable[str] | None, stats: dict[str, int] | None, log_time_order: bool = False
+) -> Iterator[RecordedMessage]:
+    """The messages of one file, in file order or (``log_time_order``) in log-time order, ties in
+    file order (a finished file through its chunk index; an unfinished one sorted in memory)."""
     finished = is_finished(path)
+    if log_time_order and not finished:
+        yield from sorted(_iter_file(path, topics, stats), key=lambda m: m.log_time_ns)
+        return
     with open(path, "rb") as f:
         reader = make_reader(f) if finished else NonSeekingReader(f)
-        iterator = reader.iter_messages(topics=list(topics) if topics is not None else None, log_time_order=False)
+        iterator = reader.iter_messages(topics=list(topics) if topics is not None else None, log_time_order=log_time_order)
         derived_cache: dict[int, bool] = {}
         while True:
             try:
@@ -102,20 +111,22 @@ def _iter_file(path: Path, topics: Iterable[str] | None, stats: dict[str, int] |
 def read_messages(
     path: str | Path, *, topics: Iterable[str] | None = None, include_derived: bool = True
 ) -> Iterator[RecordedMessage]:
-    """Every message of a recording (all its parts) in file order, which is receive order.
+    """Every message of a recording (all its parts) in log-time (receive-time) order.
 
-    A finished file is read through its index (seeking reader); an unfinished one (recorder
-    killed) with the NonSeekingReader up to its last complete record.
+    The recorder writes in receive order, but nothing here relies on it: each part is read in
+    log-time order (a finished file through its chunk index, an unfinished one — recorder killed
+    — up to its last complete record and sorted) and the parts are merged by log time; messages
+    with the same log time keep their file order.
 
     Args:
         path: First file of the recording.
         topics: Only these channel topics (None = all).
         include_derived: Also the Foxglove copies the recorder derived.
     """
-    for part in recording_parts(path):
-        for msg in _iter_file(part, topics, None):
-            if include_derived or not msg.derived:
-                yield msg
+    parts = [_iter_file(part, topics, None, log_time_order=True) for part in recording_parts(path)]
+    for msg in parts[0] if len(parts) == 1 else heapq.merge(*parts, key=lambda m: m.log_time_ns):
+        if include_derived or not msg.derived:
+            yield msg
 
 
 @dataclass
@@ -127,8 +138,9 @@ class ChannelInfo:
         schema_name: Message type.
         count: Messages.
         rate_hz: Mean rate over the channel's own span [Hz].
-        lost: Lost messages (ticks missing), -1 when the channel carries no counter.
+        lost: Lost messages (see :mod:`mobman.record.lost`), -1 when the channel carries no counter.
         derived: A Foxglove copy made by the recorder.
+        loss: The full verdict (period, gaps, inactive stretches), None without a counter.
     """
 
     key_expr: str
@@ -139,6 +151,17 @@ class ChannelInfo:
     derived: bool = False
     first_ns: int = 0
     last_ns: int = 0
+    loss: ChannelLoss | None = None
+
+    @property
+    def gaps(self) -> int:
+        """Stretches while the channel's publisher was gone."""
+        return len(self.loss.gaps) if self.loss is not None else 0
+
+    @property
+    def gap_ticks(self) -> int:
+        """Ticks (counter units) spent in gaps."""
+        return self.loss.gap_ticks if self.loss is not None else 0
 
 
 @dataclass
@@ -176,6 +199,11 @@ class BagInfo:
         """Lost messages over all channels."""
         return sum(c.lost for c in self.channels.values() if c.lost > 0)
 
+    @property
+    def gaps_total(self) -> int:
+        """Gaps over all channels."""
+        return sum(c.gaps for c in self.channels.values())
+
     def as_dict(self) -> dict[str, object]:
         """JSON-ready form (``bag info --json``)."""
         return {
@@ -186,8 +214,10 @@ class BagInfo:
             "end_ns": self.end_ns,
             "messages": self.messages,
             "lost": self.lost_total,
+            "gaps": self.gaps_total,
             "channels": {
-                k: {"type": c.schema_name, "count": c.count, "rate_hz": c.rate_hz, "lost": c.lost, "derived": c.derived}
+                k: {"type": c.schema_name, "count": c.count, "rate_hz": c.rate_hz, "lost": c.lost, "derived": c.derived,
+                    **(_loss_dict(c.loss) if c.loss is not None else {})}
                 for k, c in sorted(self.channels.items())
             },
             "schemas": self.schemas,
@@ -196,23 +226,35 @@ class BagInfo:
         }
 
 
+def _loss_dict(loss: ChannelLoss) -> dict[str, object]:
+    return {
+        "period": loss.period, "gaps": len(loss.gaps), "gap_ticks": loss.gap_ticks, "inactive": loss.inactive,
+        "gap_list": [
+            {"before": g.before, "after": g.after, "ticks": g.ticks, "duration_s": g.duration_s, "cause": g.cause}
+            for g in loss.gaps
+        ],
+    }
+
+
 class _Counters(msgspec.Struct):
     tick: int | None = None
     seq: int | None = None
 
 
 _counter_decoder = msgspec.json.Decoder(_Counters)
+_event_decoder = msgspec.json.Decoder(ActivityEvent)
 
 
 def bag_info(path: str | Path) -> BagInfo:
-    """Summarise a recording by reading it through: counts, rates, schemas, lost counts.
+    """Summarise a recording by reading it through: counts, rates, schemas, lost counts and gaps.
 
-    Lost counts are computed from the recorded ticks (the same rule as the recorder's, see
-    :mod:`mobman.record.lost`), so they are also available for a recovered file.
+    Lost counts and gaps are computed from the recorded ticks and activity events (the same rule
+    as the recorder's, see :mod:`mobman.record.lost`), so they are also available for a
+    recovered file.
     """
     parts = recording_parts(path)
     info = BagInfo(parts, finished=all(is_finished(p) for p in parts))
-    lost = LostCounter()
+    lost = LossCounter()
     counts: Counter[str] = Counter()
     for part in parts:
         with open(part, "rb") as f:
@@ -226,7 +268,7 @@ def bag_info(path: str | Path) -> BagInfo:
                         info.metadata[value.name] = dict(value.metadata)
             except Exception:
                 pass
-        for msg in _iter_file(part, None, None):
+        for msg in _iter_file(part, None, None, log_time_order=True):
             channel = info.channels.get(msg.key_expr)
             if channel is None:
                 channel = info.channels[msg.key_expr] = ChannelInfo(msg.key_expr, msg.schema_name, derived=msg.derived)
@@ -241,17 +283,24 @@ def bag_info(path: str | Path) -> BagInfo:
             info.end_ns = max(info.end_ns, msg.log_time_ns)
             info.messages += 1
             if not msg.derived:
+                if msg.schema_name == ActivityEvent.schema_name:
+                    try:
+                        lost.add_event(msg.key_expr, _event_decoder.decode(msg.payload), msg.log_time_ns)
+                    except msgspec.DecodeError:
+                        pass
+                    continue
                 try:
                     c = _counter_decoder.decode(msg.payload)
                 except msgspec.DecodeError:
                     continue
                 value = c.seq if c.seq is not None else c.tick
-                lost.add(msg.key_expr, value)
-    per_channel_lost = lost.lost()
+                lost.add(msg.key_expr, value, msg.log_time_ns)
+    verdicts = lost.report()
     for key, channel in info.channels.items():
         span = (channel.last_ns - channel.first_ns) * 1e-9
         channel.rate_hz = (channel.count - 1) / span if span > 0 and channel.count > 1 else 0.0
-        channel.lost = per_channel_lost.get(key, -1)
+        channel.loss = verdicts.get(key)
+        channel.lost = channel.loss.lost if channel.loss is not None else -1
     return info
 
 
@@ -293,6 +342,7 @@ def format_info(info: BagInfo) -> str:
         f"duration:    {info.duration_s:.3f} s",
         f"messages:    {info.messages}",
         f"lost:        {info.lost_total}",
+        f"gaps:        {info.gaps_total}  (publisher gone: reset, restart, host lost; not loss)",
         f"attachments: {', '.join(info.attachments) or '-'}",
         f"schemas:     {', '.join(sorted(info.schemas))}",
         "channels:",
@@ -300,7 +350,8 @@ def format_info(info: BagInfo) -> str:
     width = max((len(k) for k in info.channels), default=10)
     for key, c in sorted(info.channels.items()):
         lost = "-" if c.lost < 0 else str(c.lost)
-        lines.append(f"  {key:<{width}}  {c.schema_name:<28} {c.count:>9}  {c.rate_hz:>9.1f} Hz  lost {lost}")
+        gaps = "-" if c.loss is None else f"{c.gaps}" + (f" ({c.gap_ticks} ticks)" if c.gaps else "")
+        lines.append(f"  {key:<{width}}  {c.schema_name:<28} {c.count:>9}  {c.rate_hz:>9.1f} Hz  lost {lost:<6} gaps {gaps}")
     if "mobman.lost" in info.metadata:
         lines.append("recorder's lost counts: " + json.dumps(info.metadata["mobman.lost"]))
     return "\n".join(lines)

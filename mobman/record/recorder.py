@@ -1,22 +1,24 @@
 """The recording loop: subscribe to key expressions, validate every sample, write its payload
-bytes exactly as received to MCAP, count lost messages per channel, flush periodically.
+bytes exactly as received to MCAP in receive-time order, count lost messages and gaps per channel
+(:mod:`mobman.record.lost`), flush periodically.
 """
 
 from __future__ import annotations
 
+import bisect
 import logging
 import re
 import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Iterable, Iterator, Sequence
 
 from mobman import CONFIG_DIR, ROBOTS_DIR
 from mobman.bus import MAX_PAYLOAD_BYTES, Bus
 from mobman.errors import MessageError
-from mobman.msgs import BasePose, JointState, codec, type_for_schema
-from mobman.record.lost import ChannelCounter, LostCounter, counter_of
+from mobman.msgs import ActivityEvent, BasePose, JointState, codec, type_for_schema
+from mobman.record.lost import ChannelCounter, LossCounter, counter_of
 from mobman.record.writer import Attachment, McapRecordWriter, attachment_from_file
 from mobman.viz import foxglove
 from mobman.viz.link_frames import DEFAULT_RATE_HZ, LinkFrameStream, link_topic
@@ -34,6 +36,15 @@ MAX_IDLE_POLL_S = 0.05
 #: Zenoh's default subscriber channel holds (beyond it Zenoh's receiving thread waits, which
 #: loses nothing but holds back the senders).
 IDLE_BACKLOG_SAMPLES = 128
+
+
+#: Samples of several subscribers are merged in receive-time order, holding back those stamped
+#: within this long before a drain [ns] (the time between a sample's stamp and its append).
+MERGE_HOLD_BACK_NS = 2_000_000
+
+
+def _receive_ns(item: tuple[int, int, Any]) -> int:
+    return item[0]
 
 
 def idle_period_s(samples_per_s: float) -> float:
@@ -161,7 +172,8 @@ class RawSubscriber:
 class _Route:
     """The recorder's per-(key, encoding) decisions; see :meth:`Recorder._route`."""
 
-    __slots__ = ("key", "schema_name", "message_type", "excluded", "has_stamp", "counter_field", "pose_topics", "links_topic")
+    __slots__ = ("key", "schema_name", "message_type", "excluded", "has_stamp", "counter_field", "pose_topics", "links_topic",
+                 "is_event")
 
     def __init__(self, key: str, schema_name: str) -> None:
         self.key = key
@@ -172,6 +184,7 @@ class _Route:
         self.counter_field: str | None = None
         self.pose_topics: tuple[str, str] | None = None
         self.links_topic: str | None = None
+        self.is_event = False
 
 
 def default_attachments(extra: Sequence[Path] = ()) -> list[Attachment]:
@@ -190,7 +203,8 @@ class RecorderStats:
     Attributes:
         messages: Messages written (received ones; Foxglove copies not included).
         by_key: Messages per key expression.
-        lost: Lost messages per key expression (gaps in ticks).
+        lost: Lost messages per key expression (see :mod:`mobman.record.lost`).
+        gaps: Per key expression with gaps (its publisher was gone): (count, ticks).
         excluded: Samples dropped by the exclude pattern.
         rejected: Samples the bus rejected as invalid.
         dropped: Samples dropped because the receive queue was full (0: a full Zenoh channel holds
@@ -201,6 +215,7 @@ class RecorderStats:
     messages: int = 0
     by_key: dict[str, int] = field(default_factory=dict)
     lost: dict[str, int] = field(default_factory=dict)
+    gaps: dict[str, tuple[int, int]] = field(default_factory=dict)
     excluded: int = 0
     rejected: int = 0
     dropped: int = 0
@@ -246,7 +261,9 @@ class Recorder:
         self.links = (links or LinkFrameStream.for_world("twil_wam")) if foxglove_copies else None
         self._base_height_m = self.links.base_height_m if self.links is not None else 0.0
         self._description_part = -1
-        self.lost = LostCounter()
+        self.lost = LossCounter()
+        self._held_back: list[tuple[int, int, tuple[str, bytes, str, int]]] = []
+        self._final = False
         self.stats = RecorderStats()
         self.subscribers = [RawSubscriber(bus, k) for k in keys]
         self._routes: dict[tuple[str, str], _Route] = {}
@@ -264,6 +281,7 @@ class Recorder:
             fields = message_type.__struct_fields__
             route.has_stamp = "stamp_ns" in fields
             route.counter_field = "seq" if "seq" in fields else "tick" if "tick" in fields else None
+            route.is_event = message_type is ActivityEvent
             if self.foxglove_copies and message_type is BasePose:
                 route.pose_topics = foxglove.derived_topics(key)
             if self.links is not None and message_type in (JointState, BasePose):
@@ -284,7 +302,10 @@ class Recorder:
         by_key = self.stats.by_key
         by_key[key] = by_key.get(key, 0) + 1
         self.stats.messages += 1
-        self.lost.add(key, counter_of(message))
+        if type(message) is ActivityEvent:
+            self.lost.add_event(key, message, item.receive_wall_ns)
+        else:
+            self.lost.add(key, counter_of(message), item.receive_wall_ns)
         if self.foxglove_copies and type(message) is BasePose:
             self._write_pose_copies(key, foxglove.derived_topics(key), message, item.receive_wall_ns, publish_ns)
         if self.links is not None and type(message) in (JointState, BasePose):
@@ -332,6 +353,40 @@ class Recorder:
         self.writer.maybe_flush()
         return n
 
+    def _batches(self) -> Iterator[tuple[RawSubscriber, Iterable[tuple[str, bytes, str, int]]]]:
+        """The samples waiting, in receive-time order, as runs of one subscriber's samples.
+
+        One subscriber's channel is in arrival order already (its samples go as they come);
+        several subscribers' (``mobman bag record`` with several key expressions) are merged by
+        receive time, so the file is in log-time order across channels too.
+        """
+        subscribers = self.subscribers
+        if len(subscribers) == 1:
+            sub = subscribers[0]
+            yield sub, iter(sub.take, None)
+            return
+        # A sample is stamped on arrival and then appended to its subscriber's channel, and the
+        # channels are read one after the other: one stamped before the cut-off is in its channel
+        # by now; later ones wait for the next drain (all of them at the end), so no sample can
+        # come after a later-stamped one of another subscriber.
+        cutoff_ns = time.time_ns() - MERGE_HOLD_BACK_NS
+        taken = self._held_back
+        for i, sub in enumerate(subscribers):
+            taken.extend((raw[3], i, raw) for raw in iter(sub.take, None))
+        taken.sort(key=_receive_ns)
+        split = len(taken) if self._final else bisect.bisect_right(taken, cutoff_ns, key=_receive_ns)
+        self._held_back = taken[split:]
+        run: list[tuple[str, bytes, str, int]] = []
+        run_i = -1
+        for _, i, raw in taken[:split]:
+            if i != run_i and run:
+                yield subscribers[run_i], run
+                run = []
+            run_i = i
+            run.append(raw)
+        if run:
+            yield subscribers[run_i], run
+
     def _drain(self) -> int:
         """Validate and write every sample waiting; returns how many were taken.
 
@@ -346,9 +401,8 @@ class Recorder:
         by_key = stats.by_key
         lost_channels = self.lost.channels
         rejects = self.bus.rejects
-        for sub in self.subscribers:
-            take = sub.take
-            while (raw := take()) is not None:
+        for sub, batch in self._batches():
+            for raw in batch:
                 n += 1
                 if n % 4096 == 0:
                     self.writer.maybe_flush()
@@ -377,11 +431,13 @@ class Recorder:
                 stats.messages += 1
                 if route.counter_field is not None:
                     value = getattr(message, route.counter_field)
-                    if value is not None and value >= 0:
+                    if route.is_event:
+                        self.lost.add_event(key, message, receive_ns)
+                    elif value is not None and value >= 0:
                         counter = lost_channels.get(key)
                         if counter is None:
                             counter = lost_channels[key] = ChannelCounter()
-                        counter.add(value)
+                        counter.add(value, receive_ns)
                 if route.pose_topics is not None:
                     self._write_pose_copies(key, route.pose_topics, message, receive_ns, publish_ns)
                 if route.links_topic is not None:
@@ -397,13 +453,16 @@ class Recorder:
                 break
             if max_messages and self.stats.messages >= max_messages:
                 break
+        self._final = True  # the last drain holds nothing back
         self.pump(0.0)
         self.stats.wall_s = time.monotonic() - start
         return self.update_stats()
 
     def update_stats(self) -> RecorderStats:
         """Refresh the lost/rejected/dropped counters."""
-        self.stats.lost = self.lost.lost()
+        report = self.lost.report()
+        self.stats.lost = {k: v.lost for k, v in report.items()}
+        self.stats.gaps = {k: (len(v.gaps), v.gap_ticks) for k, v in report.items() if v.gaps}
         self.stats.rejected = self.bus.rejects.total
         self.stats.dropped = sum(s.dropped for s in self.subscribers)
         return self.stats
@@ -413,6 +472,7 @@ class Recorder:
         s = self.update_stats()
         return {
             "mobman.lost": {k: str(v) for k, v in s.lost.items()},
+            "mobman.gaps": {k: f"{count} gaps, {ticks} ticks" for k, (count, ticks) in s.gaps.items()},
             "mobman.counts": {
                 **{k: str(v) for k, v in sorted(s.by_key.items())},
                 "_total": str(s.messages),
@@ -424,6 +484,9 @@ class Recorder:
 
     def close(self) -> list[Path]:
         """Finish the file(s) with the final counts."""
+        if self._held_back:
+            self._final = True
+            self._drain()
         for sub in self.subscribers:
             sub.close()
         return self.writer.close(self.final_metadata())
