@@ -4,7 +4,6 @@ processes — a fake host skipping ticks on purpose, and a supervised stack with
 from __future__ import annotations
 
 import json
-import sys
 import time
 from pathlib import Path
 
@@ -13,7 +12,14 @@ import pytest
 from mcap.reader import make_reader
 
 from mobman.bus import Bus, BusConfig
-from mobman.msgs import ActivityEvent, Clock, ControllerState, SimControlReply, SwitchReply, encode
+from mobman.msgs import (
+    ActivityEvent,
+    Clock,
+    ControllerState,
+    SimControlReply,
+    SwitchReply,
+    encode,
+)
 from mobman.record.lost import ChannelCounter, LossCounter, missed
 from mobman.record.player import Player, PlayerOptions
 from mobman.record.reader import bag_info, read_messages
@@ -83,7 +89,7 @@ def test_final_short_step_is_no_loss() -> None:
 def test_switched_out_controller_is_inactive_not_lost() -> None:
     """A controller deactivated at tick 500 and activated again at 2003 (its status grid moved)
     loses nothing and has no gap; without the events the same ticks would be 1503 lost."""
-    cmd = [*range(0, 500), *range(2003, 3000)]
+    cmd = [*range(500), *range(2003, 3000)]
     status = [*range(0, 500, 10), *range(2003, 3000, 10)]
     c = LossCounter()
     feed(c, CMD, cmd)
@@ -114,7 +120,7 @@ def test_restarted_host_is_a_gap() -> None:
     c = LossCounter()
     state_event(0, 0, "active", 0, c)
     state_event(1, 0, "active", 0, c)
-    feed(c, CMD, [*range(0, 800), *range(1500, 2000)])
+    feed(c, CMD, [*range(800), *range(1500, 2000)])
     state_event(0, -1, "inactive", 1400 * MS, c)  # the new process: load, configure, activate
     state_event(1, 1500, "active", 1500 * MS, c)
     verdict = c.judge(CMD)
@@ -129,7 +135,7 @@ def test_host_lost_is_a_gap_for_its_odometry() -> None:
     c = LossCounter()
     state_event(0, 0, "active", 0, c, source="twil_ctrl")
     key = f"{P}/twil/odometry"
-    feed(c, key, [*range(0, 400), *range(900, 1000)])
+    feed(c, key, [*range(400), *range(900, 1000)])
     lost = ActivityEvent(seq=0, source="supervisor", kind="host_lost", message="", details={"host": "twil_ctrl"})
     c.add_event(f"{P}/activity/supervisor", lost, 450 * MS)
     verdict = c.judge(key)
@@ -139,8 +145,8 @@ def test_host_lost_is_a_gap_for_its_odometry() -> None:
 def test_simulator_reset_is_a_gap() -> None:
     """Ticks going back to 0 (a simulator reset, also from a run that began at 0) are a reset gap."""
     c = LossCounter()
-    feed(c, f"{P}/sim/clock", list(range(0, 700)))
-    feed(c, f"{P}/sim/clock", list(range(0, 300)), t0_ns=10**9)
+    feed(c, f"{P}/sim/clock", list(range(700)))
+    feed(c, f"{P}/sim/clock", list(range(300)), t0_ns=10**9)
     verdict = c.judge(f"{P}/sim/clock")
     assert verdict.lost == 0 and [(g.before, g.after, g.cause) for g in verdict.gaps] == [(699, 0, "reset")]
 
@@ -148,7 +154,7 @@ def test_simulator_reset_is_a_gap() -> None:
 def test_late_message_fills_its_hole() -> None:
     """A message received after a newer one is late, not a loss of its tick."""
     c = ChannelCounter()
-    for t in [*range(0, 50), 51, 52, 50, *range(53, 100)]:
+    for t in [*range(50), 51, 52, 50, *range(53, 100)]:
         c.add(t, t * MS)
     counter = LossCounter()
     counter.channels[CMD] = c

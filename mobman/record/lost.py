@@ -33,6 +33,7 @@ counts. Pure: no I/O, no bus.
 from __future__ import annotations
 
 import bisect
+import itertools
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -327,7 +328,7 @@ class LossCounter:
                 i, j = bisect.bisect_right(late, step.before), bisect.bisect_left(late, step.after)
                 inside = sorted(set(late[i:j]))
                 points = [step.before, *inside, step.after]
-                lost += sum(missed(b - a, period) for a, b in zip(points, points[1:]))
+                lost += sum(missed(b - a, period) for a, b in itertools.pairwise(points))
         for reset in counter.resets:
             result.gaps.append(Gap(reset.before, reset.after, reset.after, max(0, reset.after_ns - reset.before_ns) * 1e-9, "reset"))
         result.lost = max(0, lost)

@@ -12,7 +12,8 @@ Conventions of a mobman MCAP file (see ``mobman/record/README.md``):
   message's own ``stamp_ns`` (simulation time) when it has one, else the receive time;
 - ``sequence`` = per-channel message counter from 1;
 - attachments: the URDFs and configuration files in use; metadata record ``mobman.recording``
-  at the start and ``mobman.lost`` / ``mobman.counts`` at a clean end.
+  at the start and ``mobman.lost`` / ``mobman.gaps`` / ``mobman.counts`` at a clean end
+  (see :mod:`mobman.record.lost`).
 """
 
 from __future__ import annotations

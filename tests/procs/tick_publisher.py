@@ -23,7 +23,12 @@ import sys
 import time
 
 from mobman.bus import Bus, BusConfig
-from mobman.msgs import ActivityEvent, ControllerState, ControllerStatus, JointEffortCommand
+from mobman.msgs import (
+    ActivityEvent,
+    ControllerState,
+    ControllerStatus,
+    JointEffortCommand,
+)
 
 HOST, CONTROLLER, ROBOT = "fakehost", "skipper", "twil"
 JOINTS = ("twil_wheel_right_joint", "twil_wheel_left_joint")
