@@ -88,7 +88,7 @@ services:
   recorder:
     <<: *service
     profiles: [record]
-    command: ["python", "-m", "services.recorder", "-a", "-o", "${MOBMAN_RECORD:-/mobman/out/stack.mcap}"]
+    command: ["python", "-m", "services.recorder", "-a", "-o", "${MOBMAN_RECORD:-/mobman/out/stack.mcap}", "--world", "${MOBMAN_WORLD:-twil_wam}"]
     environment: *bus
     volumes: ["./out:/mobman/out"]
     x-mobman: {alive: recorder}
