@@ -55,6 +55,13 @@ twil_backstepping:
     # the single rear castor unloads below v_dot = -g d / h = -1.04 m/s^2 (measured lift-off ~ -0.9):
     # a bound with margin (mobman/control/backstepping.py, BacksteppingParams)
     min_linear_acceleration_m_s2: -0.5
+    # goal_reached in the status (mobman control goal --wait): within these on the odometry for
+    # settle_time_s of sim time; a quarter inside 2 cm / 2 deg for the odometry's drift
+    reached_tolerance_m: 0.015
+    reached_tolerance_rad: 0.02618  # 1.5 deg
+    reached_speed_m_s: 0.02
+    reached_rate_rad_s: 0.05
+    settle_time_s: 0.25
   fallback_controllers: [twil_effort]
 
 wam_effort:
@@ -87,6 +94,11 @@ wam_trajectory:
     max_velocity: [1.57, 1.05, 2.09, 2.09, 4.19, 4.19, 1.05]
     max_acceleration: [2.0, 2.0, 4.0, 4.0, 8.0, 8.0, 4.0]
     max_jerk: [20.0, 20.0, 40.0, 40.0, 80.0, 80.0, 40.0]
+    # goal_reached: every joint within reached_tolerance_rad of the trajectory's end, slower
+    # than reached_velocity_rad_s, for settle_time_s of sim time
+    reached_tolerance_rad: 0.01
+    reached_velocity_rad_s: 0.05
+    settle_time_s: 0.25
   fallback_controllers: [wam_gravity_hold]
 
 wam_cartesian:

@@ -54,16 +54,17 @@ def _backstepping_run(goal: tuple[float, float, float], t_end_s: float) -> tuple
 
 
 def test_backstepping_flag_goes_true_within_tolerance_and_only_then() -> None:
-    """To (1, 1, π/2): the flag rises within 30 s, never while e > 2 cm or the heading error > 2°,
-    and only after 0.25 s without a break inside that region at under 2 cm/s."""
+    """To (1, 1, π/2): the flag rises within 30 s, never while e > 1.5 cm or the heading error > 1.5°,
+    and only after 0.25 s without a break inside that region at under 2 cm/s (the defaults)."""
     c, plant, log = _backstepping_run((1.0, 1.0, math.pi / 2), 30.0)
     p = c.params
-    assert p.reached_tolerance_m == 0.02 and p.reached_tolerance_rad == pytest.approx(math.radians(2.0))
+    assert p.reached_tolerance_m == 0.015 and p.reached_tolerance_rad == pytest.approx(math.radians(1.5))
     first = next(i for i, row in enumerate(log) if row[4])
-    for t, e, heading, speed, reached in log:
+    tol_m, tol_rad = p.reached_tolerance_m, p.reached_tolerance_rad
+    for _, e, heading, speed, reached in log:
         if reached:
-            assert e <= 0.02 and heading <= math.radians(2.0) and speed <= 0.02
-    inside = [row[1] <= 0.02 and row[2] <= math.radians(2.0) and row[3] <= 0.02 for row in log]
+            assert e <= tol_m and heading <= tol_rad and speed <= p.reached_speed_m_s
+    inside = [row[1] <= tol_m and row[2] <= tol_rad and row[3] <= p.reached_speed_m_s for row in log]
     run_start = first
     while run_start > 0 and inside[run_start - 1]:
         run_start -= 1

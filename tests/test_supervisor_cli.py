@@ -2,15 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import subprocess
 import sys
-from pathlib import Path
 from typing import Iterator
 
 import pytest
 
-from mobman.runtime.launch import bus_args
+from mobman.runtime.launch import bus_args, free_port
 from mobman.scenarios.harness import twil_host
 from tests.supervisor_stack import SupervisedStack, owning
 
@@ -83,10 +83,21 @@ def test_set_param_and_lifecycle(stack: SupervisedStack) -> None:
     assert stack.controllers()["twil_backstepping"].state == "inactive"
 
 
-def test_no_supervisor_is_a_clear_error(tmp_path: Path) -> None:
-    """Without a supervisor on the prefix the CLI exits 1 saying so, within its wait."""
+def test_no_supervisor_is_a_clear_error(stack: SupervisedStack) -> None:
+    """Linked to a stack with no supervisor on the prefix, the CLI exits 1 saying so, within its wait."""
     out = subprocess.run(
-        [sys.executable, "-m", "mobman.cli", "control", "list", "--prefix", f"nobody{tmp_path.name[-6:]}", "--wait", "0.5"],
+        [sys.executable, "-m", "mobman.cli", "control", "list", "--wait", "0.5",
+         *bus_args(dataclasses.replace(stack.peer_config(), prefix=f"nobody{stack.sim_port}"))],
         capture_output=True, text=True, timeout=60,
     )
     assert out.returncode == 1 and "no supervisor" in out.stderr
+
+
+def test_no_stack_is_a_clear_error() -> None:
+    """With nothing at the endpoint given, the CLI exits 1 saying there is no stack there and how to start one."""
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    out = subprocess.run(
+        [sys.executable, "-m", "mobman.cli", "control", "list", "--wait", "0.5", "--connect", endpoint, "--no-multicast"],
+        capture_output=True, text=True, timeout=60,
+    )
+    assert out.returncode == 1 and f"no mobman stack at {endpoint}" in out.stderr and "mobman up" in out.stderr

@@ -6,16 +6,21 @@
     mobman control switch --activate A … --deactivate B … [--strict|--best-effort] [--timeout S] [--timeout-ticks N]
     mobman control set-state NAME {active,inactive}
     mobman control set-param NAME KEY=VALUE …
+    mobman control goal NAME ARGS… [--wait] [--timeout S] [--json]   (mobman.cli.control_goal)
 
 Human-readable tables by default, ``--json`` for scripts (the reply message as JSON). Exit code 0
-on success; 1 with a one-line ``error: …`` on stderr when the supervisor refuses or is not there.
-Bus options as for every service (``--prefix``, ``--connect`` …, or ``MOBMAN_BUS_*``).
+on success; 1 with a one-line ``error: …`` on stderr when the supervisor refuses or is not there
+(``goal`` has more, see :data:`mobman.cli.control_goal.EXIT_CODES_HELP`). Bus options as for every
+service (``--prefix``, ``--connect`` …, or ``MOBMAN_BUS_*``); with none, the command connects to
+the local stack (:func:`mobman.runtime.service.cli_bus`) and waits until it is linked.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
-from typing import Any, NoReturn, Optional
+import sys
+from typing import Any, Iterator, NoReturn, Optional
 
 import typer
 
@@ -24,41 +29,62 @@ from mobman.runtime.service import BusOptions, with_bus_options
 control_app = typer.Typer(help="Controller manager: list, load, switch … controllers through the supervisor.", no_args_is_help=True)
 
 JsonOpt = typer.Option(False, "--json", help="Print the reply as JSON.")
-WaitOpt = typer.Option(3.0, "--wait", help="How long to wait for the supervisor to be reachable [s].")
+WaitOpt = typer.Option(3.0, "--wait", help="How long to wait for the stack's link and the supervisor [s].")
 
 
-class _Bus:
-    """Bus options of a command and how long to wait for the supervisor [s]."""
-
-    def __init__(self, options: BusOptions, wait_s: float) -> None:
-        self.options = options
-        self.wait_s = wait_s
-
-
-def _fail(message: str) -> NoReturn:
+def _fail(message: str, code: int = 1) -> NoReturn:
     typer.secho(f"error: {' '.join(message.split())}", fg="red", err=True)
-    raise typer.Exit(1)
+    raise typer.Exit(code)
 
 
-def _query(opts: _Bus, verb: str, request: Any, reply_type: type, timeout_s: float = 10.0) -> Any:
-    """One supervisor query; exits 1 with a one-line reason on an Error or no supervisor."""
-    from mobman.bus import Bus, Keys
+class _Supervisor:
+    """The supervisor's queries over one open bus (the command's session)."""
+
+    def __init__(self, bus: Any, wait_s: float) -> None:
+        from mobman.bus import Keys
+
+        self.bus = bus
+        self.keys = Keys(bus.prefix)
+        self.wait_s = wait_s
+        self._seen = False
+
+    def query(self, verb: str, request: Any, reply_type: type, timeout_s: float = 10.0) -> Any:
+        """One supervisor query; exits 1 with a one-line reason on an Error or no supervisor."""
+        from mobman.errors import MobmanError
+        from mobman.msgs import Error
+
+        if not self._seen:
+            watcher = self.bus.liveliness_watcher(self.keys.alive("supervisor"))
+            if not watcher.wait_for(self.keys.alive("supervisor"), True, self.wait_s):
+                _fail(f"no supervisor on prefix '{self.bus.prefix}' (start it: python -m services.supervisor; check --prefix/--connect)")
+            watcher.close()
+            self._seen = True
+        try:
+            reply = self.bus.query(self.keys.supervisor(verb), request, reply_type, timeout_s=timeout_s)
+        except MobmanError as exc:
+            _fail(str(exc))
+        if isinstance(reply, Error):
+            _fail(f"{reply.code}: {reply.message}" + (f" (hint: {reply.hint})" if reply.hint else ""))
+        return reply
+
+
+@contextlib.contextmanager
+def _supervisor(options: BusOptions, wait_s: float) -> Iterator[_Supervisor]:
+    """The command's bus (:func:`mobman.runtime.service.cli_bus`: the local stack unless told
+    otherwise, linked before the first query); exits 1 with the reason when there is none."""
     from mobman.errors import MobmanError
-    from mobman.msgs import Error
+    from mobman.runtime.service import cli_bus
 
     try:
-        config = opts.options.config()
-        with Bus(config) as bus:
-            keys = Keys(bus.prefix)
-            watcher = bus.liveliness_watcher(keys.alive("supervisor"))
-            if not watcher.wait_for(keys.alive("supervisor"), True, opts.wait_s):
-                _fail(f"no supervisor on prefix '{bus.prefix}' (start it: python -m services.supervisor; check --prefix/--connect)")
-            reply = bus.query(keys.supervisor(verb), request, reply_type, timeout_s=timeout_s)
+        with cli_bus(options, wait_s=max(wait_s, 0.5)) as bus:
+            yield _Supervisor(bus, wait_s)
     except MobmanError as exc:
         _fail(str(exc))
-    if isinstance(reply, Error):
-        _fail(f"{reply.code}: {reply.message}" + (f" (hint: {reply.hint})" if reply.hint else ""))
-    return reply
+
+
+def _query(opts: _Supervisor, verb: str, request: Any, reply_type: type, timeout_s: float = 10.0) -> Any:
+    """One supervisor query (see :meth:`_Supervisor.query`)."""
+    return opts.query(verb, request, reply_type, timeout_s)
 
 
 def _print_json(message: Any) -> None:
@@ -79,7 +105,7 @@ def _table(title: str, columns: list[str], rows: list[list[str]]) -> None:
     Console(width=200).print(table)
 
 
-def _lifecycle(opts: _Bus, verb: str, request: Any, as_json: bool) -> Any:
+def _lifecycle(opts: _Supervisor, verb: str, request: Any, as_json: bool) -> Any:
     from mobman.msgs import LifecycleReply
 
     reply = _query(opts, verb, request, LifecycleReply)
@@ -92,7 +118,7 @@ def _lifecycle(opts: _Bus, verb: str, request: Any, as_json: bool) -> Any:
     return reply
 
 
-def _switch(opts: _Bus, activate: list[str], deactivate: list[str], strict: bool, timeout_s: float, timeout_ticks: int, as_json: bool) -> None:
+def _switch(opts: _Supervisor, activate: list[str], deactivate: list[str], strict: bool, timeout_s: float, timeout_ticks: int, as_json: bool) -> None:
     from mobman.msgs import SwitchReply, SwitchRequest
 
     request = SwitchRequest(
@@ -108,7 +134,7 @@ def _switch(opts: _Bus, activate: list[str], deactivate: list[str], strict: bool
         typer.echo(reply.message)
 
 
-def _state_of(opts: _Bus, name: str) -> Any:
+def _state_of(opts: _Supervisor, name: str) -> Any:
     from mobman.msgs import Empty, ListControllersReply
 
     reply = _query(opts, "list_controllers", Empty(), ListControllersReply)
@@ -142,7 +168,8 @@ def list_cmd(
     """List the controllers: name, type, host, state (like ros2 control list_controllers)."""
     from mobman.msgs import Empty, ListControllersReply
 
-    reply = _query(_Bus(bus_options, wait), "list_controllers", Empty(), ListControllersReply)
+    with _supervisor(bus_options, wait) as opts:
+        reply = _query(opts, "list_controllers", Empty(), ListControllersReply)
     if as_json:
         _print_json(reply)
         return
@@ -167,7 +194,8 @@ def types_cmd(
     """List the controller types the hosts can instantiate."""
     from mobman.msgs import Empty, ListControllerTypesReply
 
-    reply = _query(_Bus(bus_options, wait), "list_controller_types", Empty(), ListControllerTypesReply)
+    with _supervisor(bus_options, wait) as opts:
+        reply = _query(opts, "list_controller_types", Empty(), ListControllerTypesReply)
     if as_json:
         _print_json(reply)
         return
@@ -182,7 +210,8 @@ def interfaces_cmd(
     """List the hardware's command interfaces (with owners) and state interfaces."""
     from mobman.msgs import Empty, ListHardwareInterfacesReply
 
-    reply = _query(_Bus(bus_options, wait), "list_hardware_interfaces", Empty(), ListHardwareInterfacesReply)
+    with _supervisor(bus_options, wait) as opts:
+        reply = _query(opts, "list_hardware_interfaces", Empty(), ListHardwareInterfacesReply)
     if as_json:
         _print_json(reply)
         return
@@ -204,12 +233,12 @@ def load_cmd(
     """Load a controller (unconfigured); --configure / --activate go further, like the spawner."""
     from mobman.msgs import ConfigureRequest, LoadRequest
 
-    opts = _Bus(bus_options, wait)
-    _lifecycle(opts, "load", LoadRequest(name=name, type=type_, host=host), as_json)
-    if configure or activate:
-        _lifecycle(opts, "configure", ConfigureRequest(name=name), as_json)
-    if activate:
-        _switch(opts, [name], [], True, 5.0, 0, as_json)
+    with _supervisor(bus_options, wait) as opts:
+        _lifecycle(opts, "load", LoadRequest(name=name, type=type_, host=host), as_json)
+        if configure or activate:
+            _lifecycle(opts, "configure", ConfigureRequest(name=name), as_json)
+        if activate:
+            _switch(opts, [name], [], True, 5.0, 0, as_json)
 
 
 @control_app.command("configure")
@@ -221,7 +250,8 @@ def configure_cmd(
     """Configure a loaded controller (unconfigured → inactive)."""
     from mobman.msgs import ConfigureRequest
 
-    _lifecycle(_Bus(bus_options, wait), "configure", ConfigureRequest(name=name), as_json)
+    with _supervisor(bus_options, wait) as opts:
+        _lifecycle(opts, "configure", ConfigureRequest(name=name), as_json)
 
 
 @control_app.command("cleanup")
@@ -233,7 +263,8 @@ def cleanup_cmd(
     """Clean up an inactive controller (inactive → unconfigured)."""
     from mobman.msgs import CleanupRequest
 
-    _lifecycle(_Bus(bus_options, wait), "cleanup", CleanupRequest(name=name), as_json)
+    with _supervisor(bus_options, wait) as opts:
+        _lifecycle(opts, "cleanup", CleanupRequest(name=name), as_json)
 
 
 @control_app.command("unload")
@@ -245,7 +276,8 @@ def unload_cmd(
     """Unload a controller (refused while it is active)."""
     from mobman.msgs import UnloadRequest
 
-    _lifecycle(_Bus(bus_options, wait), "unload", UnloadRequest(name=name), as_json)
+    with _supervisor(bus_options, wait) as opts:
+        _lifecycle(opts, "unload", UnloadRequest(name=name), as_json)
 
 
 @control_app.command("switch")
@@ -261,8 +293,9 @@ def switch_cmd(
     """Switch controllers as one transaction at a tick boundary; prints the effective tick."""
     if not activate and not deactivate:
         _fail("nothing to switch: give --activate and/or --deactivate")
-    _switch(_Bus(bus_options, wait), list(activate or []), list(deactivate or []),
-            strict, timeout, timeout_ticks, as_json)
+    with _supervisor(bus_options, wait) as opts:
+        _switch(opts, list(activate or []), list(deactivate or []),
+                strict, timeout, timeout_ticks, as_json)
 
 
 @control_app.command("set-state")
@@ -277,21 +310,21 @@ def set_state_cmd(
 
     if state not in ("active", "inactive"):
         _fail(f"unknown state '{state}': use active or inactive")
-    opts = _Bus(bus_options, wait)
-    current = _state_of(opts, name)
-    if current.state == "unconfigured":
-        _lifecycle(opts, "configure", ConfigureRequest(name=name), as_json)
-        if state == "inactive":
-            return
-    if state == "active":
-        if current.state == "active" and current.claimed_interfaces:
-            typer.echo(f"'{name}' is already active")
-            return
-        _switch(opts, [name], [], True, 5.0, 0, as_json)
-    elif current.state == "active":
-        _switch(opts, [], [name], True, 5.0, 0, as_json)
-    else:
-        typer.echo(f"'{name}' is already {current.state}")
+    with _supervisor(bus_options, wait) as opts:
+        current = _state_of(opts, name)
+        if current.state == "unconfigured":
+            _lifecycle(opts, "configure", ConfigureRequest(name=name), as_json)
+            if state == "inactive":
+                return
+        if state == "active":
+            if current.state == "active" and current.claimed_interfaces:
+                typer.echo(f"'{name}' is already active")
+                return
+            _switch(opts, [name], [], True, 5.0, 0, as_json)
+        elif current.state == "active":
+            _switch(opts, [], [name], True, 5.0, 0, as_json)
+        else:
+            typer.echo(f"'{name}' is already {current.state}")
 
 
 @control_app.command("set-param")
@@ -314,7 +347,109 @@ def set_param_cmd(
         request = SetParametersRequest(name=name, parameters=params)
     except Exception as exc:  # noqa: BLE001 - msgspec validation of the values
         _fail(f"bad parameter values: {exc}")
-    _lifecycle(_Bus(bus_options, wait), "set_parameters", request, as_json)
+    with _supervisor(bus_options, wait) as opts:
+        _lifecycle(opts, "set_parameters", request, as_json)
+
+
+@control_app.command(
+    "goal", context_settings={"ignore_unknown_options": True, "allow_interspersed_args": True},
+)
+@with_bus_options
+def goal_cmd(
+    name: str = typer.Argument(..., help="Controller name (its type says what the goal is)."),
+    values: Optional[list[str]] = typer.Argument(
+        None, metavar="ARGS...",
+        help="nonsmooth_backstepping: X Y THETA \\[m, m, rad] (odom frame); linearizing: V_DOT OMEGA_DOT "
+        "\\[m/s², rad/s²]; computed_torque, joint_trajectory: one position per joint \\[rad] or a pose "
+        "(home, home_libbarrett, initial, zero); cartesian_goal: X Y Z QX QY QZ QW or X Y Z ROLL PITCH YAW "
+        "(shoulder frame). Angles may end in 'deg'.",
+    ),
+    wait: bool = typer.Option(False, "--wait", help="Follow the controller's status until the goal is reached (feedback on the way)."),
+    timeout: float = typer.Option(60.0, "--timeout", help="Wall-clock limit of --wait \\[s] (0 = none)."),
+    arm_angle: Optional[float] = typer.Option(None, "--arm-angle", help="cartesian_goal: arm angle φ of the IK \\[rad] (default: keep)."),
+    duration: float = typer.Option(0.0, "--duration", help="cartesian_goal: minimum duration of the motion \\[s]."),
+    as_json: bool = typer.Option(False, "--json", help="Print a final JSON result (goal, outcome, reached, errors, elapsed_s)."),
+    *, bus_options: BusOptions,
+) -> None:
+    """Send a controller its goal (like ros2 action send_goal): a base pose, accelerations, joint
+    positions or a named pose, or a tool pose, checked against the controller's type. With --wait,
+    print the distance/heading or joint error once a second (a live line on a terminal) until the
+    controller reports the goal reached within its tolerances (its parameters).
+
+    Exit codes: 0 reached (with --wait) or taken; 1 no stack/supervisor, refused, not active or no
+    status; 2 arguments do not fit the type; 3 --timeout; 4 switched away or deactivated while
+    waiting; 5 controller error status or goal rejected.
+    """
+    from mobman.cli import control_goal as g
+    from mobman.msgs import Empty, ListControllersReply
+
+    args = list(values or [])
+    if args and args[0] == "--":
+        args = args[1:]
+    with _supervisor(bus_options, 3.0) as opts:
+        reply = _query(opts, "list_controllers", Empty(), ListControllersReply)
+        state = next((c for c in reply.controllers if c.name == name), None)
+        if state is None:
+            _fail(f"unknown controller '{name}' (loaded: {', '.join(c.name for c in reply.controllers) or 'none'})")
+        joints = tuple(i.rsplit("/", 1)[0] for i in state.required_command_interfaces)
+        try:
+            reference = g.build_reference(name, state.type, args, joints, arm_angle_rad=arm_angle, duration_s=duration)
+        except g.GoalArgumentError as exc:
+            _fail(str(exc), g.EXIT_USAGE)
+        kind = g.GOAL_KINDS[state.type]
+        if wait and not kind.has_goal:
+            _fail(f"'{name}' ({state.type}) takes {kind.meaning}, which are applied, not reached: drop --wait", g.EXIT_USAGE)
+        if state.state != "active":
+            _fail(f"'{name}' is {state.state}: a goal goes to an active controller "
+                  f"(activate it: mobman control switch --activate {name} --deactivate <the current owner>)")
+        robot = state.robot or (joints[0].split("_", 1)[0] if joints else "")
+
+        def controller_state() -> Any:
+            from mobman.errors import MobmanError
+            from mobman.msgs import Error
+
+            try:
+                now = opts.bus.query(opts.keys.supervisor("list_controllers"), Empty(), ListControllersReply, timeout_s=2.0)
+            except MobmanError:
+                return None
+            if isinstance(now, Error):
+                return None
+            return next((c for c in now.controllers if c.name == name), None)
+
+        stream = sys.stderr if as_json else sys.stdout
+        live = stream.isatty()
+        printed: list[int] = [0]
+
+        def feedback(line: str) -> None:
+            if live:
+                stream.write("\r" + line.ljust(printed[0]))
+                printed[0] = len(line)
+            else:
+                stream.write(line + "\n")
+            stream.flush()
+
+        outcome = g.send_goal(
+            opts.bus, robot, name, state.type, reference, wait=wait, timeout_s=timeout,
+            controller_state=controller_state, feedback=feedback, feedback_every_s=0.2 if live else 1.0,
+        )
+        if live and printed[0]:
+            stream.write("\n")
+    if as_json:
+        import msgspec
+
+        typer.echo(json.dumps({
+            "controller": name, "type": state.type, "robot": robot,
+            "goal": {"message": type(reference).schema_name, **msgspec.to_builtins(reference)},
+            "outcome": outcome.outcome, "reached": outcome.reached, "errors": g.goal_errors(state.type, outcome.status),
+            "elapsed_s": round(outcome.elapsed_s, 3), "sim_elapsed_s": round(outcome.sim_elapsed_s, 3),
+            "exit_code": outcome.code, "message": outcome.message,
+        }, indent=2))
+    if outcome.code != g.EXIT_REACHED:
+        if as_json:
+            raise typer.Exit(outcome.code)
+        _fail(outcome.message, outcome.code)
+    if not as_json:
+        typer.echo(outcome.message)
 
 
 def register(app: typer.Typer) -> None:

@@ -29,13 +29,17 @@ Deviations from the printed text, each derived and tested:
   tolerances disable this and run the pure law down to e = 0.
 
 Goal reached (the ``goal_reached`` flag of the status, :mod:`mobman.control.goal`): the base is
-*within* the goal region when, in its odometry, e ≤ ``reached_tolerance_m`` (2 cm),
-|x̄3| ≤ ``reached_tolerance_rad`` (2°), |v| ≤ ``reached_speed_m_s`` (2 cm/s) and
+*within* the goal region when, in its odometry, e ≤ ``reached_tolerance_m`` (1.5 cm),
+|x̄3| ≤ ``reached_tolerance_rad`` (1.5°), |v| ≤ ``reached_speed_m_s`` (2 cm/s) and
 |ω| ≤ ``reached_rate_rad_s`` (0.05 rad/s); the goal is reached once that has held for
 ``settle_time_s`` (0.25 s of simulation time). These are looser than the brake's region above:
 the law keeps converging inside them; they say when a client waiting for the goal may stop
-waiting. They are judged on the odometry, the controller's only pose: the ground truth differs
-from it by the odometry's drift (wheel slip).
+waiting. They are judged on the odometry, the controller's only pose, so the ground truth
+differs from it by the odometry's drift: the defaults are a quarter inside the 2 cm / 2°
+acceptance of the experiments to leave room for it (measured in PyBullet at the goal
+(1, 1, π/2) from the origin: 0.2–1.6 mm and 0.1° between odometry and ground truth; with a
+2 cm tolerance the ground truth stood 2.02 cm from the goal when the flag rose). Near the goal
+the base creeps at about γ1·e (3 mm/s at 2 cm), so 1.5 cm costs about 2 s more than 2 cm.
 
 Gains. The thesis gives no numerical values for γ and λ (chapter 5.5 shows only plots, whose
 figures are missing from the text), so the defaults are designed here: near the goal (212)
@@ -323,8 +327,8 @@ class BacksteppingParams(TwilBaseParams):
     goal_tolerance_rad: float = 0.005
     brake_gain: float = 5.0
     min_linear_acceleration_m_s2: float | None = None
-    reached_tolerance_m: float = 0.02
-    reached_tolerance_rad: float = math.radians(2.0)
+    reached_tolerance_m: float = 0.015
+    reached_tolerance_rad: float = math.radians(1.5)
     reached_speed_m_s: float = 0.02
     reached_rate_rad_s: float = 0.05
     settle_time_s: float = 0.25
