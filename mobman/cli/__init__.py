@@ -13,6 +13,7 @@ app = typer.Typer(
     help="Control stack for the Twil + Barrett WAM mobile manipulator over Zenoh.",
     no_args_is_help=True,
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,  # help texts are plain: units like [s] stay visible
     add_completion=False,
 )
 # Command groups: each module exposes register(app).

@@ -359,15 +359,15 @@ def goal_cmd(
     name: str = typer.Argument(..., help="Controller name (its type says what the goal is)."),
     values: Optional[list[str]] = typer.Argument(
         None, metavar="ARGS...",
-        help="nonsmooth_backstepping: X Y THETA \\[m, m, rad] (odom frame); linearizing: V_DOT OMEGA_DOT "
-        "\\[m/s², rad/s²]; computed_torque, joint_trajectory: one position per joint \\[rad] or a pose "
+        help="nonsmooth_backstepping: X Y THETA [m, m, rad] (odom frame); linearizing: V_DOT OMEGA_DOT "
+        "[m/s², rad/s²]; computed_torque, joint_trajectory: one position per joint [rad] or a pose "
         "(home, home_libbarrett, initial, zero); cartesian_goal: X Y Z QX QY QZ QW or X Y Z ROLL PITCH YAW "
         "(shoulder frame). Angles may end in 'deg'.",
     ),
     wait: bool = typer.Option(False, "--wait", help="Follow the controller's status until the goal is reached (feedback on the way)."),
-    timeout: float = typer.Option(60.0, "--timeout", help="Wall-clock limit of --wait \\[s] (0 = none)."),
-    arm_angle: Optional[float] = typer.Option(None, "--arm-angle", help="cartesian_goal: arm angle φ of the IK \\[rad] (default: keep)."),
-    duration: float = typer.Option(0.0, "--duration", help="cartesian_goal: minimum duration of the motion \\[s]."),
+    timeout: float = typer.Option(60.0, "--timeout", help="Wall-clock limit of --wait [s] (0 = none)."),
+    arm_angle: Optional[float] = typer.Option(None, "--arm-angle", help="cartesian_goal: arm angle φ of the IK [rad] (default: keep)."),
+    duration: float = typer.Option(0.0, "--duration", help="cartesian_goal: minimum duration of the motion [s]."),
     as_json: bool = typer.Option(False, "--json", help="Print a final JSON result (goal, outcome, reached, errors, elapsed_s)."),
     *, bus_options: BusOptions,
 ) -> None:
