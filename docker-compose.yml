@@ -63,13 +63,13 @@ services:
 
   twil_ctrl:
     <<: *service
-    command: ["python", "-m", "services.twil_ctrl", "--config", "${MOBMAN_CONTROLLERS:-config/controllers.yaml}"]
+    command: ["python", "-m", "services.twil_ctrl", "--config", "${MOBMAN_CONTROLLERS:-config/controllers.yaml}", "--robot-description", "${MOBMAN_WORLD:-twil_wam}.urdf"]
     environment: *control
     x-mobman: {alive: host/twil_ctrl}
 
   wam_ctrl:
     <<: *service
-    command: ["python", "-m", "services.wam_ctrl", "--config", "${MOBMAN_CONTROLLERS:-config/controllers.yaml}"]
+    command: ["python", "-m", "services.wam_ctrl", "--config", "${MOBMAN_CONTROLLERS:-config/controllers.yaml}", "--robot-description", "${MOBMAN_WORLD:-twil_wam}.urdf"]
     environment: *control
     x-mobman: {alive: host/wam_ctrl}
 

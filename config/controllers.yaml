@@ -26,8 +26,9 @@ twil_linearizing:
   host: twil_ctrl
   joints: [twil_wheel_right_joint, twil_wheel_left_joint]
   params:
-    # wheel_radius_m, half_track_m, k5..k8 default to values computed from robots/<urdf>
-    urdf: twil.urdf
+    # wheel_radius_m, half_track_m, k5..k8 default to values computed from the host's robot
+    # description (--robot-description: the world's URDF under mobman up and compose, so on twil_wam
+    # the base with the arm), else from robots/twil.urdf; `urdf: FILE` here would fix it
     effort_limits: 20.0
   fallback_controllers: [twil_effort]
 
@@ -37,7 +38,7 @@ twil_backstepping:
   host: twil_ctrl
   joints: [twil_wheel_right_joint, twil_wheel_left_joint]
   params:
-    urdf: twil.urdf
+    # model: as twil_linearizing (the host's robot description, else robots/twil.urdf)
     effort_limits: 20.0
     # time-scaled gains (mobman/control/backstepping.py docstring): accelerations the wheels can transmit
     gamma1: 0.15

@@ -99,8 +99,8 @@ def test_operator_flow_reaches_the_goal_in_ground_truth(stack) -> None:  # type:
     assert echoed.returncode == 0, echoed.stdout + echoed.stderr
     line = json.loads(echoed.stdout.strip().splitlines()[-1])
     pose = line["message"]
-    position_error_m = math.hypot(pose["x"] - 1.0, pose["y"] - 1.0)
-    heading_error_rad = abs(math.remainder(pose["theta"] - 1.5708, 2 * math.pi))
+    position_error_m = math.hypot(pose["x_m"] - 1.0, pose["y_m"] - 1.0)
+    heading_error_rad = abs(math.remainder(pose["theta_rad"] - 1.5708, 2 * math.pi))
     assert position_error_m <= 0.02, pose
     assert heading_error_rad <= math.radians(2.0), pose
 
@@ -168,3 +168,15 @@ def test_down_stops_everything(stack) -> None:  # type: ignore[no-untyped-def]
     assert not os.path.exists(f"/proc/{state.up_pid}") or "Z" in open(f"/proc/{state.up_pid}/stat").read().rsplit(")", 1)[1][:3]
     status = mobman(stack["env"], "status")
     assert status.returncode == 1 and "no stack" in (status.stdout + status.stderr)
+
+
+@pytest.mark.slow
+def test_up_again_right_after_down(stack, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    """Right after `mobman down`, `mobman up --detach` on the same endpoint comes up (the old stack's connections do not hold the port)."""
+    env = stack["env"]
+    up = mobman(env, "up", "--detach", "--world", "twil", "--log-dir", str(tmp_path / "logs"), timeout_s=180)
+    try:
+        assert up.returncode == 0, up.stdout + up.stderr
+        assert mobman(env, "status").returncode == 0
+    finally:
+        assert mobman(env, "down", timeout_s=60).returncode == 0

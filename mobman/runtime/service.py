@@ -137,6 +137,9 @@ def endpoint_free(endpoint: str) -> bool:
     except Exception:
         return False
     with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET, socket.SOCK_STREAM) as probe:
+        # As a listener binds (Zenoh's does): connections of a stack just stopped, lingering in
+        # TIME_WAIT, do not make the port taken; a listening socket does.
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
             probe.bind((host, port))
         except OSError:

@@ -38,6 +38,10 @@ def host_cli(default_host: str, default_robot: str) -> Any:
         status_every: int = typer.Option(10, "--status-every", help="Publish each controller's status every N updates."),
         odometry: Optional[bool] = typer.Option(None, "--odometry/--no-odometry", help="Publish wheel odometry (default: robot twil)."),
         plugin: Optional[list[str]] = typer.Option(None, "--plugin", help="Module or .py file registering controller types (repeatable)."),
+        robot_description: str = typer.Option(
+            "", "--robot-description",
+            help="URDF of the simulated robot (robots/ file name or path): the model of controllers whose config sets no 'urdf'.",
+        ),
         *, bus_options: BusOptions,
         log_level: str = typer.Option("INFO", "--log-level", help="Logging level."),
     ) -> None:
@@ -46,7 +50,7 @@ def host_cli(default_host: str, default_robot: str) -> Any:
         def prepare() -> tuple[Any, Callable[[Bus], ControllerHost]]:
             cfg, controllers = _host_config(
                 config=config, activate=activate, host_name=host_name, robot=robot, preload=preload,
-                status_every=status_every, odometry=odometry, plugin=plugin,
+                status_every=status_every, odometry=odometry, plugin=plugin, robot_description=robot_description,
             )
             apply_realtime_priority(host_name)  # a host blocks between states
             return bus_options.config(), lambda bus: ControllerHost(cfg, bus, controllers)
@@ -60,7 +64,7 @@ def host_cli(default_host: str, default_robot: str) -> Any:
 
 def _host_config(
     *, config: Path, activate: Sequence[str] | None, host_name: str, robot: str, preload: bool,
-    status_every: int, odometry: bool | None, plugin: Sequence[str] | None, **_: Any,
+    status_every: int, odometry: bool | None, plugin: Sequence[str] | None, robot_description: str = "", **_: Any,
 ) -> tuple[HostConfig, ControllersConfig]:
     """A host's configuration from its command-line values (plugins imported first: the
     controllers file may name their types).
@@ -72,6 +76,7 @@ def _host_config(
         host_name=host_name, robot=robot, controllers_file=Path(config),
         activate=tuple(activate) if activate else None, preload=preload,
         status_every_ticks=status_every, odometry=odometry, plugins=tuple(plugin or ()),
+        robot_description=robot_description,
     )
     for spec in cfg.plugins:
         import_plugin(spec)

@@ -30,6 +30,13 @@ class HostConfig:
         query_wait_s: How long a query waits for the loop (and ``activate`` for a first state) [s].
         plugins: Modules (dotted names or ``.py`` paths) imported at start to register more
             controller types.
+        robot_description: URDF of the robot as it is simulated (a file in ``robots/`` or a
+            path; ros2_control's ``robot_description``): a controller whose parameters take a
+            ``urdf`` and whose configuration sets none computes its model from it, if it has the
+            controller's joints ('' = each controller's own default). ``mobman up`` and compose
+            give the world's URDF, so on ``twil_wam`` the base controllers use K5…K8 of the
+            base with the arm (at the arm's zero pose, where the simulator starts it) rather
+            than of the bare base.
     """
 
     host_name: str
@@ -42,6 +49,7 @@ class HostConfig:
     timing_window: int = 2000
     query_wait_s: float = 30.0
     plugins: tuple[str, ...] = ()
+    robot_description: str = ""
 
     def __post_init__(self) -> None:
         if self.status_every_ticks < 1:

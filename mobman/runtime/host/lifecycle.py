@@ -8,10 +8,12 @@ finalized), applied at tick boundaries, and what the host reports about its cont
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import inspect
 import logging
 import math
-from typing import Any
+from typing import Any, Sequence
 
 from mobman.control import controller_types, create_controller
 from mobman.control.config import ControllerConfig
@@ -169,6 +171,9 @@ class Lifecycle:
         if joints:
             params["joints"] = list(joints)
         cls = types_[type_name]
+        model_urdf = robot_description_for(cls, params, self.config.robot_description)
+        if model_urdf:
+            params["urdf"] = model_urdf
         kwargs: dict[str, Any] = {}
         if self.odometry is not None and "odometry" in inspect.signature(cls.__init__).parameters:
             kwargs["odometry"] = self.odometry
@@ -337,3 +342,49 @@ class Lifecycle:
 
 
 __all__ = ["Lifecycle", "VERBS"]
+
+
+def robot_description_for(cls: type[Any], params: dict[str, Any], robot_description: str) -> str:
+    """The ``urdf`` a controller of type ``cls`` configured with ``params`` gets from its host's
+    robot description: the description, if the type's parameters take a ``urdf``, ``params`` set
+    none and the description has the controller's joints; else '' (the controller's own
+    default, or what its configuration says)."""
+    if not robot_description or "urdf" in params or not _takes_urdf(cls):
+        return ""
+    joints = params.get("joints") or _default_joints(cls)
+    return robot_description if urdf_has_joints(robot_description, joints) else ""
+
+
+def _takes_urdf(cls: type[Any]) -> bool:
+    """Whether a controller type's parameters have a ``urdf`` (the model it computes from)."""
+    params_type = getattr(cls, "params_type", None)
+    return dataclasses.is_dataclass(params_type) and any(f.name == "urdf" for f in dataclasses.fields(params_type))
+
+
+def _default_joints(cls: type[Any]) -> tuple[str, ...]:
+    """The joints a controller type commands when its configuration names none."""
+    for f in dataclasses.fields(cls.params_type):
+        if f.name == "joints" and f.default is not dataclasses.MISSING:
+            return tuple(f.default)  # type: ignore[arg-type]
+    return ()
+
+
+@functools.lru_cache(maxsize=16)
+def _urdf_joint_names(urdf: str) -> frozenset[str]:
+    import xml.etree.ElementTree as ET
+    from pathlib import Path
+
+    from mobman import ROBOTS_DIR
+
+    path = Path(urdf) if Path(urdf).is_absolute() else ROBOTS_DIR / urdf
+    try:
+        return frozenset(j.get("name", "") for j in ET.parse(path).getroot().iter("joint"))
+    except (OSError, ET.ParseError):
+        return frozenset()
+
+
+def urdf_has_joints(urdf: str, joints: Sequence[str]) -> bool:
+    """Whether the URDF (a ``robots/`` file name or a path) declares every joint in ``joints``
+    (and, with none given, exists and has joints)."""
+    names = _urdf_joint_names(urdf)
+    return bool(names) and all(j in names for j in joints)
