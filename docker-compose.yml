@@ -28,6 +28,11 @@ x-bus: &bus
   MOBMAN_BUS_MODE: peer
   MOBMAN_BUS_CONNECT: tcp/zenoh:7447
   MOBMAN_BUS_PREFIX: ${MOBMAN_PREFIX:-mobman}
+  # What publishers do when a subscriber's link is full: block (lockstep: complete recordings, the
+  # slowest subscriber paces the run) or drop (give MOBMAN_CONGESTION_CONTROL=drop together with
+  # MOBMAN_SIM_MODE=realtime, as `mobman up --realtime` does: a frozen observer must not stall the
+  # control loop). A realtime simulator drops whatever this says.
+  MOBMAN_BUS_CONGESTION_CONTROL: ${MOBMAN_CONGESTION_CONTROL:-block}
   PYTHONUNBUFFERED: "1"
 
 # The control path (the simulator in realtime mode, the controller hosts) runs under SCHED_FIFO at

@@ -67,6 +67,11 @@ class BusConfig:
         user: User name for Zenoh user/password authentication ('' = none).
         password: Password for it.
         config_file: A native Zenoh JSON5 config file merged first ('' = none).
+        congestion_control: What a publisher does when a subscriber's link is full: ``block``
+            waits (a slow or frozen subscriber paces the publisher: lockstep, where a complete
+            recording is worth waiting for; Zenoh closes a link blocked for 5 s) or ``drop``
+            (that subscriber misses the message, the others get it: realtime, where the control
+            loop must never wait on an observer; as rmw_zenoh and DDS's keep-last history do).
     """
 
     mode: Literal["peer", "client", "router"] = "peer"
@@ -78,10 +83,13 @@ class BusConfig:
     user: str = ""
     password: str = ""
     config_file: str = ""
+    congestion_control: Literal["block", "drop"] = "block"
 
     def __post_init__(self) -> None:
         if self.mode not in ("peer", "client", "router"):
             raise ConfigError("bus.mode", "one of peer, client, router", self.mode)
+        if self.congestion_control not in ("block", "drop"):
+            raise ConfigError("bus.congestion_control", "block or drop", self.congestion_control)
         for name in ("listen", "connect"):
             for endpoint in getattr(self, name):
                 if "/" not in endpoint:
@@ -133,7 +141,7 @@ def _split(text: str) -> tuple[str, ...]:
 
 def bus_config_from_env(base: BusConfig | None = None, environ: dict[str, str] | None = None) -> BusConfig:
     """Apply ``MOBMAN_BUS_*`` variables (MODE, LISTEN, CONNECT, MULTICAST, PREFIX, LEASE_MS,
-    USER, PASSWORD, CONFIG_FILE) on top of ``base``.
+    USER, PASSWORD, CONFIG_FILE, CONGESTION_CONTROL) on top of ``base``.
 
     Raises:
         ConfigError: A variable has a value of the wrong form.

@@ -150,9 +150,14 @@ class Publisher(Generic[M]):
             key_expr,
             encoding=self._encoding,
             express=express,
-            # BLOCK, not DROP: a state or command dropped under load is a lost tick for the
-            # recorder and a miss for the sim; on loopback the queue never stays full for long.
-            congestion_control=zenoh.CongestionControl.BLOCK,
+            # BLOCK by default: in lockstep a state or command dropped under load would be a
+            # lost tick for the recorder and a miss for the sim, and the slowest subscriber may
+            # pace the run. DROP in realtime (BusConfig.congestion_control): a frozen observer
+            # must not stall the control loop; its link alone drops (Zenoh marks it congested
+            # after one 1 ms wait and drops at once until it drains), the others still get it.
+            congestion_control=(
+                zenoh.CongestionControl.DROP if bus.config.congestion_control == "drop" else zenoh.CongestionControl.BLOCK
+            ),
             # remote_only: a component whose in-process peers get the message directly (colocated
             # controller hosts hand their commands to the simulator's loop) publishes for the
             # other processes only, so nothing in this session receives it twice

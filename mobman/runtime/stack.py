@@ -264,6 +264,9 @@ def stack_variables(
     out = dict(os.environ)
     out.update(extra or {})
     out.update({"MOBMAN_PREFIX": prefix, "MOBMAN_WORLD": world, "MOBMAN_SIM_MODE": "realtime" if realtime else "lockstep"})
+    # realtime: publishers drop for a subscriber whose link is full rather than wait for it
+    # (BusConfig.congestion_control); lockstep: they wait, so recordings are complete
+    out.setdefault("MOBMAN_CONGESTION_CONTROL", "drop" if realtime else "block")
     if record is not None:
         out["MOBMAN_RECORD"] = str(Path(record).resolve())
     if controllers is not None:

@@ -291,7 +291,10 @@ def run(
             apply_realtime_priority("sim")
         # A lone simulator is a hub: with no endpoint it listens on the stack's (when free), so
         # `mobman topic echo …` in another terminal finds it with no flags.
-        return bus_options.config(base=cfg.bus, find="hub"), lambda bus: SimService(cfg, bus, apply_log=apply_log, hosts=hosts)
+        bus_config = bus_options.config(base=cfg.bus, find="hub")
+        if cfg.mode == "realtime":  # the clock is the wall's: never wait for a subscriber's full link
+            bus_config = bus_config.with_overrides(congestion_control="drop")
+        return bus_config, lambda bus: SimService(cfg, bus, apply_log=apply_log, hosts=hosts)
 
     run_component("sim", prepare, log_level=log_level)
 

@@ -1,0 +1,76 @@
+"""A recorder really stopped (SIGSTOP) under a realtime stack: the control loop runs on at the
+wall clock, and the recording's ``lost`` is the ticks the recorder really missed, not a gap."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from mobman.runtime.launch import free_port
+from mobman.runtime.stack import marked_processes
+from mobman.runtime.stack_state import read_state
+
+ROOT = Path(__file__).resolve().parents[1]
+STOP_S = 6.0
+
+pytestmark = pytest.mark.slow
+
+
+def _mobman(env: dict[str, str], *args: str, timeout_s: float = 120.0) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "mobman.cli", *args], cwd=ROOT, env=env, capture_output=True,
+                          text=True, timeout=timeout_s)
+
+
+def _sim_tick(env: dict[str, str]) -> tuple[int, float]:
+    reply = _mobman(env, "call", "sim/stats", "Empty", "--json")
+    assert reply.returncode == 0, reply.stdout + reply.stderr
+    return int(json.loads(reply.stdout)["message"]["tick"]), time.monotonic()
+
+
+def test_a_stopped_recorder_loses_what_it_missed_and_stalls_nothing(tmp_path: Path) -> None:
+    """SIGSTOP on the recorder for 6 s (longer than the lease): the realtime sim keeps ≥ 90 % of real time and bag info counts ~the stopped ticks as lost on the per-tick keys."""
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    env = {**os.environ, "MOBMAN_CONNECT": endpoint, "COLUMNS": "200"}  # state files: the tests' folder (conftest)
+    env.setdefault("MOBMAN_CONGESTION_CONTROL", "drop")  # what mobman up --realtime gives (set here so a run can compare block)
+    record = tmp_path / "stopped.mcap"
+    up = _mobman(env, "up", "--detach", "--realtime", "--world", "twil_wam", "--record", str(record),
+                 "--log-dir", str(tmp_path / "logs"), timeout_s=180)
+    state = read_state(endpoint)
+    try:
+        assert up.returncode == 0 and state is not None, up.stdout + up.stderr
+        recorder = next(row.pid for row in state.services if row.name == "recorder")
+        time.sleep(2.0)
+        tick_before, wall_before = _sim_tick(env)
+        os.kill(recorder, signal.SIGSTOP)
+        try:
+            time.sleep(STOP_S)
+        finally:
+            os.kill(recorder, signal.SIGCONT)
+        tick_after, wall_after = _sim_tick(env)
+        time.sleep(1.0)
+    finally:
+        down = _mobman(env, "down", timeout_s=60)
+        if state is not None:
+            for pid in marked_processes(state.up_id):
+                os.kill(pid, signal.SIGKILL)
+    assert down.returncode == 0, down.stdout + down.stderr
+    real_time_fraction = (tick_after - tick_before) * 1e-3 / (wall_after - wall_before)
+    print(f"sim at {real_time_fraction:.3f} of real time while the recorder was stopped {STOP_S:g} s")
+    assert real_time_fraction >= 0.9, f"the sim ran at {real_time_fraction:.2f} of real time while the recorder was stopped"
+    info = _mobman(env, "bag", "info", str(record), "--json")
+    assert info.returncode == 0, info.stderr
+    channels = json.loads(info.stdout)["channels"]
+    for key in ("mobman/twil/joint_states", "mobman/twil/ground_truth", "mobman/twil/effort_command/twil_effort"):
+        channel = channels[key]
+        # what the kernel's socket buffers held while it was stopped still arrives: the loss is
+        # most of the stopped ticks, never more than them
+        assert 0.3 * STOP_S * 1000 <= channel["lost"] <= 1.2 * STOP_S * 1000, (key, channel)
+        assert channel["gaps"] == 0, (key, channel)
+        print(key, "lost", channel["lost"], "gaps", channel["gaps"])
