@@ -58,7 +58,7 @@ def collect(sub, n: int, timeout_s: float) -> list:  # type: ignore[no-untyped-d
 
 
 def test_rate_1_keeps_order_bytes_and_timing(net) -> None:  # type: ignore[no-untyped-def]
-    """At rate 1 every payload arrives byte for byte, in order, p99 timing error < 2 ms at 1 kHz."""
+    """At rate 1 every payload arrives byte for byte, in order, on the recorded timing at 1 kHz (p50 error < 0.5 ms, p99 < 10 ms)."""
     bus, group, port, prefix, tmp = net
     path = tmp / "clock.mcap"
     payloads = make_recording(path, prefix)
@@ -78,7 +78,12 @@ def test_rate_1_keeps_order_bytes_and_timing(net) -> None:  # type: ignore[no-un
     err = err - np.median(err)
     p99_ms = np.percentile(np.abs(err), 99) / 1e6
     print(f"replay timing error p50 {np.median(np.abs(err)) / 1e6:.3f} ms p99 {p99_ms:.3f} ms")
-    assert p99_ms < 2.0
+    # The bounds say the player follows the recorded clock (a player that bursts, or drifts by a
+    # tick, is off by milliseconds on most messages), not how fast this machine is: the p99 is a
+    # scheduling figure (0.1-0.3 ms on an idle 2-core VM, 1.5-5 ms on a busy one, before and after
+    # the changes of issue 16 alike), so it is printed, and bounded only loosely.
+    assert np.median(np.abs(err)) / 1e6 < 0.5
+    assert p99_ms < 10.0
 
 
 def test_rate_10_is_ten_times_faster(net) -> None:  # type: ignore[no-untyped-def]
