@@ -4,11 +4,12 @@ per-tick apply log."""
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import shlex
 import time
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Callable, Iterator, Sequence
 
 from mobman.bus import Bus, BusConfig, Keys
 from mobman.msgs import (
@@ -155,3 +156,13 @@ def owning(states: dict[str, ControllerState], *names: str) -> bool:
 
 
 __all__ = ["SupervisedStack", "owning"]
+
+
+@contextlib.contextmanager
+def running(world: str, hosts: Sequence[HostSpec], log_dir: Path, spawn: str) -> Iterator[SupervisedStack]:
+    """A supervised stack whose supervisor spawned ``spawn``, running (resumed) once it owns its
+    interfaces: the module fixture of the CLI tests."""
+    with SupervisedStack(world, hosts, log_dir, supervisor_args=("--spawn", spawn)) as s:
+        s.wait_controllers(lambda st: owning(st, spawn))
+        s.resume()
+        yield s

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import math
 
 import numpy as np
@@ -74,14 +76,20 @@ def test_backstepping_flag_goes_true_within_tolerance_and_only_then() -> None:
     assert math.hypot(xb1, xb2) < 0.02 and abs(xb3) < math.radians(2.0)
 
 
-def test_backstepping_new_goal_lowers_the_flag_on_its_update() -> None:
-    """Reached at the activation pose (the held goal); a new goal 1 m away clears the flag at once."""
+def _at_the_held_goal() -> tuple[NonSmoothBacksteppingController, "TwilPlant", Any]:
+    """A backstepping controller 0.4 s after activation at rest (its held goal), and its last result."""
     c = NonSmoothBacksteppingController("bs")
     c.configure({})
     plant = TwilPlant(c)
     c.activate(plant.state(0.0))
     for tick in range(400):
         result = c.update(tick, tick * DT_S, DT_S, plant.state(tick * DT_S))
+    return c, plant, result
+
+
+def test_backstepping_new_goal_lowers_the_flag_on_its_update() -> None:
+    """Reached at the activation pose (the held goal); a new goal 1 m away clears the flag at once."""
+    c, plant, result = _at_the_held_goal()
     assert result.goal_reached
     moved = c.update(400, 0.4, DT_S, plant.state(0.4), BaseGoal(x_m=1.0, y_m=0.0, theta_rad=0.0))
     assert not moved.goal_reached and c.accepted_references == 1
@@ -89,12 +97,7 @@ def test_backstepping_new_goal_lowers_the_flag_on_its_update() -> None:
 
 def test_failed_update_clears_the_flag() -> None:
     """A non-finite state gives the safe command with goal_reached False, even at the goal."""
-    c = NonSmoothBacksteppingController("bs")
-    c.configure({})
-    plant = TwilPlant(c)
-    c.activate(plant.state(0.0))
-    for tick in range(400):
-        result = c.update(tick, tick * DT_S, DT_S, plant.state(tick * DT_S))
+    c, plant, result = _at_the_held_goal()
     assert result.ok and result.goal_reached
     bad = JointStateView(c.joints, np.array([math.nan, 0.0]), np.zeros(2), np.zeros(2))
     result = c.update(400, 0.4, DT_S, bad)

@@ -15,7 +15,7 @@ from mobman.control.backstepping import wrap_angle
 from mobman.msgs import BasePose
 from mobman.runtime.launch import bus_args
 from mobman.scenarios.harness import twil_host
-from tests.supervisor_stack import SupervisedStack, owning
+from tests.supervisor_stack import SupervisedStack, owning, running
 
 pytestmark = pytest.mark.slow
 
@@ -24,9 +24,7 @@ GOAL = (1.0, 1.0, 1.5708)
 
 @pytest.fixture(scope="module")
 def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[SupervisedStack]:
-    with SupervisedStack("twil", [twil_host()], tmp_path_factory.mktemp("goal_cli"), supervisor_args=("--spawn", "twil_effort")) as s:
-        s.wait_controllers(lambda st: owning(st, "twil_effort"))
-        s.resume()
+    with running("twil", [twil_host()], tmp_path_factory.mktemp("goal_cli"), "twil_effort") as s:
         yield s
 
 

@@ -15,16 +15,14 @@ from mobman.models.wam import INITIAL
 from mobman.msgs import JointState
 from mobman.runtime.launch import bus_args
 from mobman.scenarios.harness import wam_host
-from tests.supervisor_stack import SupervisedStack, owning
+from tests.supervisor_stack import SupervisedStack, owning, running
 
 pytestmark = pytest.mark.slow
 
 
 @pytest.fixture(scope="module")
 def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[SupervisedStack]:
-    with SupervisedStack("wam", [wam_host()], tmp_path_factory.mktemp("goal_cli_wam"), supervisor_args=("--spawn", "wam_gravity_hold")) as s:
-        s.wait_controllers(lambda st: owning(st, "wam_gravity_hold"))
-        s.resume()
+    with running("wam", [wam_host()], tmp_path_factory.mktemp("goal_cli_wam"), "wam_gravity_hold") as s:
         yield s
 
 

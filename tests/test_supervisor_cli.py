@@ -12,16 +12,14 @@ import pytest
 
 from mobman.runtime.launch import bus_args, free_port
 from mobman.scenarios.harness import twil_host
-from tests.supervisor_stack import SupervisedStack, owning
+from tests.supervisor_stack import SupervisedStack, owning, running
 
 pytestmark = pytest.mark.slow
 
 
 @pytest.fixture(scope="module")
 def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[SupervisedStack]:
-    with SupervisedStack("twil", [twil_host()], tmp_path_factory.mktemp("supervisor_cli"), supervisor_args=("--spawn", "twil_effort")) as s:
-        s.wait_controllers(lambda st: owning(st, "twil_effort"))
-        s.resume()
+    with running("twil", [twil_host()], tmp_path_factory.mktemp("supervisor_cli"), "twil_effort") as s:
         yield s
 
 
