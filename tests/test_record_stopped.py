@@ -34,6 +34,12 @@ def _sim_tick(env: dict[str, str]) -> tuple[int, float]:
     return int(json.loads(reply.stdout)["message"]["tick"]), time.monotonic()
 
 
+def _recorder_live(env: dict[str, str]) -> bool:
+    status = _mobman(env, "status", "--json")
+    rows = json.loads(status.stdout)["services"] if status.stdout.strip().startswith("{") else []
+    return any(row["name"] == "recorder" and row["live"] for row in rows)
+
+
 def test_a_stopped_recorder_loses_what_it_missed_and_stalls_nothing(tmp_path: Path) -> None:
     """SIGSTOP on the recorder for 6 s (longer than the lease): the realtime sim keeps ≥ 90 % of real time and bag info counts ~the stopped ticks as lost on the per-tick keys."""
     endpoint = f"tcp/127.0.0.1:{free_port()}"
@@ -54,7 +60,12 @@ def test_a_stopped_recorder_loses_what_it_missed_and_stalls_nothing(tmp_path: Pa
         finally:
             os.kill(recorder, signal.SIGCONT)
         tick_after, wall_after = _sim_tick(env)
-        time.sleep(1.0)
+        # Zenoh's lease (3 s) closed the frozen recorder's links: it reconnects (retrying every
+        # ≤ 1 s), then records on; give it that time so the file has ticks after the hole
+        deadline = time.monotonic() + 20.0
+        while time.monotonic() < deadline and not _recorder_live(env):
+            time.sleep(0.5)
+        time.sleep(3.0)
     finally:
         down = _mobman(env, "down", timeout_s=60)
         if state is not None:
@@ -69,6 +80,7 @@ def test_a_stopped_recorder_loses_what_it_missed_and_stalls_nothing(tmp_path: Pa
     channels = json.loads(info.stdout)["channels"]
     for key in ("mobman/twil/joint_states", "mobman/twil/ground_truth", "mobman/twil/effort_command/twil_effort"):
         channel = channels[key]
+        assert channel["count"] >= 4000, (key, channel)  # about 2 s before the stop and 3 s after it
         # what the kernel's socket buffers held while it was stopped still arrives: the loss is
         # most of the stopped ticks, never more than them
         assert 0.3 * STOP_S * 1000 <= channel["lost"] <= 1.2 * STOP_S * 1000, (key, channel)
