@@ -6,7 +6,7 @@
 #   docker compose up --build                         # sim, twil_ctrl, wam_ctrl, ident, supervisor
 #   docker compose --profile record up                # … and the recorder (out/stack.mcap)
 #   MOBMAN_WORLD=twil MOBMAN_SIM_MODE=realtime docker compose up
-#   docker compose run --rm cli mobman list_controllers   # any mobman command against the stack
+#   docker compose run --rm cli mobman control list    # any mobman command against the stack
 #
 # Variables (also set by `mobman up` options): MOBMAN_PREFIX (key prefix, default mobman),
 # MOBMAN_WORLD (twil | wam | twil_wam), MOBMAN_SIM_MODE (lockstep | realtime),
@@ -43,6 +43,14 @@ x-control: &control
   <<: *bus
   MOBMAN_RT_PRIORITY: ${MOBMAN_RT_PRIORITY:-10}
 
+# A service is healthy once its liveliness token is on the bus (`python -m mobman.bus.health KEY`,
+# ~0.2 s of CPU a check), so `depends_on: condition: service_healthy` orders start-up.
+x-health: &health
+  interval: 10s
+  timeout: 8s
+  retries: 3
+  start_period: 120s
+
 x-service: &service
   image: mobman:latest
   build: .
@@ -62,32 +70,44 @@ services:
 
   sim:
     <<: *service
+    # last: its first tick finds the hosts and the supervisor ready, so the claim table comes within
+    # a few ticks (started first, an unowned arm fell under zero effort while they came up)
+    depends_on:
+      zenoh: {condition: service_started}
+      twil_ctrl: {condition: service_healthy}
+      wam_ctrl: {condition: service_healthy}
+      supervisor: {condition: service_healthy}
     command: ["python", "-m", "services.sim", "--world", "${MOBMAN_WORLD:-twil_wam}", "--mode", "${MOBMAN_SIM_MODE:-lockstep}"]
     environment: *control
+    healthcheck: {<<: *health, test: ["CMD", "python", "-m", "mobman.bus.health", "sim"]}
     x-mobman: {alive: sim}
 
   twil_ctrl:
     <<: *service
     command: ["python", "-m", "services.twil_ctrl", "--config", "${MOBMAN_CONTROLLERS:-config/controllers.yaml}", "--robot-description", "${MOBMAN_WORLD:-twil_wam}.urdf"]
     environment: *control
+    healthcheck: {<<: *health, test: ["CMD", "python", "-m", "mobman.bus.health", "host/twil_ctrl"]}
     x-mobman: {alive: host/twil_ctrl}
 
   wam_ctrl:
     <<: *service
     command: ["python", "-m", "services.wam_ctrl", "--config", "${MOBMAN_CONTROLLERS:-config/controllers.yaml}", "--robot-description", "${MOBMAN_WORLD:-twil_wam}.urdf"]
     environment: *control
+    healthcheck: {<<: *health, test: ["CMD", "python", "-m", "mobman.bus.health", "host/wam_ctrl"]}
     x-mobman: {alive: host/wam_ctrl}
 
   ident:
     <<: *service
     command: ["python", "-m", "services.ident", "--robot", "twil"]
     environment: *bus
+    healthcheck: {<<: *health, test: ["CMD", "python", "-m", "mobman.bus.health", "ident"]}
     x-mobman: {alive: ident}
 
   supervisor:
     <<: *service
     command: ["python", "-m", "services.supervisor", "--config", "${MOBMAN_CONTROLLERS:-config/controllers.yaml}"]
     environment: *bus
+    healthcheck: {<<: *health, test: ["CMD", "python", "-m", "mobman.bus.health", "supervisor"]}
     x-mobman: {alive: supervisor}
 
   recorder:
@@ -96,6 +116,7 @@ services:
     command: ["python", "-m", "services.recorder", "-a", "-o", "${MOBMAN_RECORD:-/mobman/out/stack.mcap}", "--world", "${MOBMAN_WORLD:-twil_wam}"]
     environment: *bus
     volumes: ["./out:/mobman/out"]
+    healthcheck: {<<: *health, test: ["CMD", "python", "-m", "mobman.bus.health", "recorder"]}
     x-mobman: {alive: recorder}
 
   viewer:

@@ -1,0 +1,125 @@
+#!/usr/bin/env bash
+# The compose deployment, built and run for real: bash scripts/compose-test.sh
+#
+#  1. installs docker.io (and Debian's docker-compose when no `docker compose` plugin exists);
+#  2. starts dockerd when none runs (and stops it at the end);
+#  3. builds the base image with debootstrap when $BASE_IMAGE is absent, and a wheelhouse on the
+#     host (containers reach no package index here); both are cached in $MOBMAN_CACHE;
+#  4. builds the image, brings the stack up with the recorder, on the local-router override;
+#  5. from the host: lists the controllers, switches to backstepping and sends it a goal;
+#  6. from the cli container: lists the controllers;
+#  7. kills the wam_ctrl container mid-motion: the supervisor reports the lost host and falls back;
+#  8. docker compose down;
+#  9. validates the MCAP written to ./out through the volume, and that nothing is left.
+# Prints one summary line with the timings. Needs root (apt, dockerd).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+ROOT=$(pwd)
+CACHE=${MOBMAN_CACHE:-$HOME/.cache/mobman}
+BASE_IMAGE=${BASE_IMAGE:-mobman-base:bookworm}
+PROJECT=${COMPOSE_PROJECT:-mobmantest}
+RECORD=out/compose-test.mcap
+t0=$(date +%s)
+stamp() { echo $(( $(date +%s) - t0 )); }
+say() { echo "compose-test [$(stamp) s]: $*"; }
+
+# 1. the tools
+if ! command -v dockerd >/dev/null; then
+  say "installing docker.io"
+  DEBIAN_FRONTEND=noninteractive apt-get install -y -q docker.io >/dev/null
+fi
+if docker compose version >/dev/null 2>&1; then
+  COMPOSE=(docker compose)
+else
+  command -v docker-compose >/dev/null || { say "installing docker-compose"; DEBIAN_FRONTEND=noninteractive apt-get install -y -q docker-compose >/dev/null; }
+  COMPOSE=(docker-compose)
+fi
+command -v debootstrap >/dev/null || DEBIAN_FRONTEND=noninteractive apt-get install -y -q debootstrap >/dev/null
+
+# 2. the engine
+STARTED_DOCKERD=""
+if ! docker info >/dev/null 2>&1; then
+  say "starting dockerd"
+  dockerd >/tmp/mobman-dockerd.log 2>&1 &
+  STARTED_DOCKERD=$!
+  for _ in $(seq 60); do docker info >/dev/null 2>&1 && break; sleep 1; done
+fi
+FILES=(-f docker-compose.yml -f docker-compose.local-router.yml)
+dc() { "${COMPOSE[@]}" -p "$PROJECT" "${FILES[@]}" "$@"; }
+cleanup() {
+  dc --profile record --profile cli down -v --remove-orphans >/dev/null 2>&1 || true
+  rm -rf "$ROOT/wheelhouse"
+  if [ -n "$STARTED_DOCKERD" ]; then kill "$STARTED_DOCKERD" 2>/dev/null || true; wait "$STARTED_DOCKERD" 2>/dev/null || true; fi
+}
+trap cleanup EXIT
+t_tools=$(stamp)
+
+# 3. base image and wheelhouse (cached)
+if ! docker image inspect "$BASE_IMAGE" >/dev/null 2>&1; then
+  say "building $BASE_IMAGE with debootstrap"
+  rootfs=$(mktemp -d)
+  debootstrap --variant=minbase --include=python3,python3-venv,ca-certificates bookworm "$rootfs" >/dev/null
+  tar -C "$rootfs" -c . | docker import - "$BASE_IMAGE" >/dev/null
+  rm -rf "$rootfs"
+fi
+PY=${PYTHON:-python3}
+[ -x "$ROOT/.venv/bin/python" ] && PY="$ROOT/.venv/bin/python"
+mkdir -p "$CACHE/wheelhouse"
+say "wheelhouse in $CACHE/wheelhouse"
+"$PY" -m pip download -q -d "$CACHE/wheelhouse" --only-binary=:all: --python-version 3.11 \
+  --platform manylinux2014_x86_64 --platform manylinux_2_17_x86_64 --platform manylinux_2_28_x86_64 \
+  . setuptools wheel pip 2>&1 | grep -v "^WARNING: Location" || true
+rm -rf "$ROOT/wheelhouse" && cp -al "$CACHE/wheelhouse" "$ROOT/wheelhouse" 2>/dev/null || cp -r "$CACHE/wheelhouse" "$ROOT/wheelhouse"
+t_base=$(stamp)
+
+# 4. image and stack
+say "building mobman:latest FROM $BASE_IMAGE"
+docker build -q -t mobman:latest --build-arg BASE_IMAGE="$BASE_IMAGE" --build-arg WHEELHOUSE=wheelhouse . >/dev/null
+rm -rf "$ROOT/wheelhouse"
+t_build=$(stamp)
+mkdir -p out && chmod a+rwx out && rm -f "$RECORD"
+export MOBMAN_RECORD=/mobman/$RECORD
+dc --profile record up -d >/dev/null 2>&1
+t_up=$(stamp)
+say "stack up"
+
+# 5. from the host (the router's port is published on 7447)
+unset MOBMAN_CONNECT
+MOBMAN=("$PY" -m mobman.cli)
+"${MOBMAN[@]}" control list --wait 30 | grep -q twil_backstepping
+"${MOBMAN[@]}" control switch --activate twil_backstepping --deactivate twil_effort >/dev/null
+"${MOBMAN[@]}" control goal twil_backstepping 1 1 1.5708 --wait --timeout 180 --json > /tmp/mobman-compose-goal.json
+goal_line=$("$PY" -c "import json; r=json.load(open('/tmp/mobman-compose-goal.json')); print(f\"goal {r['outcome']} {r['errors']['distance_m']*100:.1f} cm in {r['elapsed_s']:.0f} s\")")
+t_goal=$(stamp)
+say "$goal_line"
+
+# 6. from the cli container
+dc --profile cli run --rm cli mobman control list | grep -q wam_gravity_hold
+say "cli container lists the controllers"
+
+# 7. kill wam_ctrl mid-motion
+"${MOBMAN[@]}" control switch --activate wam_trajectory --deactivate wam_gravity_hold >/dev/null
+("${MOBMAN[@]}" control goal wam_trajectory home --wait --timeout 30 >/dev/null 2>&1 || true) &
+sleep 0.3
+docker kill "$(dc ps -q wam_ctrl)" >/dev/null
+detected=""
+for _ in $(seq 30); do
+  if dc logs supervisor 2>&1 | grep -q "host_lost.*wam_ctrl\|wam_ctrl.*lost"; then detected=yes; break; fi
+  sleep 0.5
+done
+[ -n "$detected" ] || { dc logs supervisor | tail -20; say "FAILED: the supervisor did not report the killed wam_ctrl"; exit 1; }
+wait || true
+say "killed wam_ctrl: $(dc logs supervisor 2>&1 | grep -m1 -o 'host_lost.*' | cut -c1-100)"
+
+# 8. down
+dc --profile record --profile cli down -v --remove-orphans >/dev/null 2>&1
+t_down=$(stamp)
+
+# 9. the recording and leftovers
+"${MOBMAN[@]}" bag info "$RECORD" --json > /tmp/mobman-compose-info.json
+rec_line=$("$PY" -c "import json; i=json.load(open('/tmp/mobman-compose-info.json')); assert i['finished'] and i['messages'] > 10000, i; print(f\"recording {i['messages']} messages, {i['duration_s']:.0f} s, lost {i['lost']}, gaps {i['gaps']}\")")
+left=$(docker ps -aq --filter "label=com.docker.compose.project=$PROJECT" | wc -l)
+nets=$(docker network ls -q --filter "label=com.docker.compose.project=$PROJECT" | wc -l)
+vols=$(docker volume ls -q --filter "label=com.docker.compose.project=$PROJECT" | wc -l)
+[ "$left$nets$vols" = "000" ] || { say "FAILED: left behind: $left containers, $nets networks, $vols volumes"; exit 1; }
+echo "compose-test: ok in $(stamp) s (tools ${t_tools} s, base+wheels $((t_base - t_tools)) s, build $((t_build - t_base)) s, up $((t_up - t_build)) s, $goal_line at $((t_goal - t_up)) s, down at ${t_down} s); $rec_line; nothing left"
