@@ -13,7 +13,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import socket
 import subprocess
 import sys
 import time
@@ -23,19 +22,11 @@ import pytest
 
 from mobman.bus.config import DEFAULT_ENDPOINT, endpoint_host_port
 from mobman.runtime.launch import free_port
+from mobman.runtime.service import endpoint_free
 from mobman.runtime.stack import marked_processes
 from mobman.runtime.stack_state import read_state
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def _port_free(port: int) -> bool:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
-        try:
-            probe.bind(("127.0.0.1", port))
-        except OSError:
-            return False
-    return True
 
 
 def _environment(endpoint: str | None) -> dict[str, str]:
@@ -55,8 +46,7 @@ def mobman(env: dict[str, str], *args: str, timeout_s: float = 120.0) -> subproc
 @pytest.fixture(scope="module")
 def stack(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
     """``mobman up --detach``, on the default endpoint when it is free; always taken down."""
-    default_port = endpoint_host_port(DEFAULT_ENDPOINT)[1]
-    endpoint = None if _port_free(default_port) else f"tcp/127.0.0.1:{free_port()}"
+    endpoint = None if endpoint_free(DEFAULT_ENDPOINT) else f"tcp/127.0.0.1:{free_port()}"
     env = _environment(endpoint)
     env["MOBMAN_STATE_DIR"] = str(tmp_path_factory.mktemp("state"))
     up = mobman(env, "up", "--detach", "--log-dir", str(tmp_path_factory.mktemp("logs")), timeout_s=180)

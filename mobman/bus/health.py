@@ -2,8 +2,8 @@
 
 Exits 0 when ``<prefix>/alive/KEY`` is declared on the bus the ``MOBMAN_BUS_*`` variables name
 (the service's own environment), 1 when it is not within ``--timeout`` seconds, 2 on a bad
-configuration. Only zenoh and the bus config are imported, so a check every few seconds costs
-about 0.2 s of CPU, not the whole CLI's start-up.
+configuration. Only the bus is imported, so a check every few seconds costs about 0.2 s of CPU,
+not the whole CLI's start-up.
 """
 
 from __future__ import annotations
@@ -16,9 +16,8 @@ def main(argv: list[str] | None = None) -> int:
     """Run the check; returns the exit code."""
     import argparse
 
-    import zenoh
-
     from mobman.bus.config import bus_config_from_env
+    from mobman.bus.session import Bus
     from mobman.errors import ConfigError
 
     parser = argparse.ArgumentParser(prog="python -m mobman.bus.health", description=__doc__.splitlines()[0])
@@ -26,28 +25,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--timeout", type=float, default=3.0, help="seconds to wait for the token")
     args = parser.parse_args(argv)
     try:
+        # a checker listens nowhere (the service holds its port) and is never a router
         config = bus_config_from_env()
+        config = config.with_overrides(listen=(), mode="peer" if config.mode == "router" else None)
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    zconf = zenoh.Config()
-    import json
-
-    for key, value in config.with_overrides(mode="peer" if config.mode == "router" else None).zenoh_json().items():
-        zconf.insert_json5(key, json.dumps(value))
-    zconf.insert_json5("listen/endpoints", "[]")  # a checker listens nowhere (the service holds its port)
     token = f"{config.prefix}/alive/{args.key}"
-    session = zenoh.open(zconf)
-    try:
-        deadline = time.monotonic() + args.timeout
+    deadline = time.monotonic() + args.timeout
+    with Bus(config) as bus:
         while time.monotonic() < deadline:
-            replies = session.liveliness().get(token, timeout=min(1.0, max(0.1, deadline - time.monotonic())))
-            if any(reply.ok is not None for reply in replies):
+            if token in bus.liveliness_keys(token, timeout_s=min(1.0, max(0.1, deadline - time.monotonic()))):
                 print(f"{token}: live")
                 return 0
             time.sleep(0.1)
-    finally:
-        session.close()
     print(f"{token}: not declared within {args.timeout:g} s", file=sys.stderr)
     return 1
 

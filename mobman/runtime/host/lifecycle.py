@@ -371,15 +371,16 @@ def _default_joints(cls: type[Any]) -> tuple[str, ...]:
 
 @functools.lru_cache(maxsize=16)
 def _urdf_joint_names(urdf: str) -> frozenset[str]:
-    import xml.etree.ElementTree as ET
     from pathlib import Path
 
     from mobman import ROBOTS_DIR
+    from mobman.errors import ModelError
+    from mobman.models.urdf_kinematics import UrdfKinematics
 
     path = Path(urdf) if Path(urdf).is_absolute() else ROBOTS_DIR / urdf
     try:
-        return frozenset(j.get("name", "") for j in ET.parse(path).getroot().iter("joint"))
-    except (OSError, ET.ParseError):
+        return frozenset(j.name for j in UrdfKinematics.from_file(path).joints)
+    except ModelError:
         return frozenset()
 
 
