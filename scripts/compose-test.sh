@@ -100,6 +100,7 @@ say "cli container lists the controllers"
 # 7. kill wam_ctrl mid-motion
 "${MOBMAN[@]}" control switch --activate wam_trajectory --deactivate wam_gravity_hold >/dev/null
 ("${MOBMAN[@]}" control goal wam_trajectory home --wait --timeout 30 >/dev/null 2>&1 || true) &
+goal_pid=$!
 sleep 0.3
 docker kill "$(dc ps -q wam_ctrl)" >/dev/null
 detected=""
@@ -108,7 +109,7 @@ for _ in $(seq 30); do
   sleep 0.5
 done
 [ -n "$detected" ] || { dc logs supervisor | tail -20; say "FAILED: the supervisor did not report the killed wam_ctrl"; exit 1; }
-wait || true
+wait "$goal_pid" || true  # only the goal: a bare `wait` would also wait for the dockerd this script started
 say "killed wam_ctrl: $(dc logs supervisor 2>&1 | grep -m1 -o 'host_lost.*' | cut -c1-100)"
 
 # 8. down
