@@ -17,12 +17,17 @@ from mobman.runtime.launch import ProcessGroup, bus_args, free_port
 N = 2000  # 2 s at 1 kHz
 
 
-def make_recording(path: Path, prefix: str, n: int = N, period_ns: int = 1_000_000) -> list[bytes]:
-    """A 1 kHz Clock recording with slightly irregular log times (seeded jitter); its payloads."""
+def make_recording(path: Path, prefix: str, n: int = N, period_ns: int = 1_000_000, pause_every: int = 0,
+                   pause_ns: int = 0) -> list[bytes]:
+    """A 1 kHz Clock recording with slightly irregular log times (seeded jitter), and optionally a
+    pause of ``pause_ns`` after every ``pause_every`` messages; its payloads."""
     rng = np.random.default_rng(1234)
     payloads = []
     t0 = time.time_ns()
-    log = t0 + np.cumsum(period_ns + rng.integers(-200_000, 200_000, n))
+    steps = period_ns + rng.integers(-200_000, 200_000, n)
+    if pause_every:
+        steps[pause_every::pause_every] += pause_ns
+    log = t0 + np.cumsum(steps)
     with McapRecordWriter(path, metadata={"prefix": prefix}) as writer:
         for k in range(n):
             payload = encode(Clock(tick=k, stamp_ns=k * period_ns))
@@ -58,10 +63,12 @@ def collect(sub, n: int, timeout_s: float) -> list:  # type: ignore[no-untyped-d
 
 
 def test_rate_1_keeps_order_bytes_and_timing(net) -> None:  # type: ignore[no-untyped-def]
-    """At rate 1 every payload arrives byte for byte, in order, on the recorded timing at 1 kHz (p50 error < 0.5 ms, p99 < 10 ms)."""
+    """At rate 1 every payload arrives byte for byte, in order, and on the recorded timing: in every tenth of the replay the median arrival is within 3 ms of the recorded clock."""
     bus, group, port, prefix, tmp = net
     path = tmp / "clock.mcap"
-    payloads = make_recording(path, prefix)
+    # 1 kHz with a 25 ms pause after every 100 messages: a player that ignores the log times (a
+    # fixed rate), bursts, or runs at another rate is off by tens of milliseconds within a window
+    payloads = make_recording(path, prefix, pause_every=100, pause_ns=25_000_000)
     from mobman.record.reader import read_messages
 
     log_ns = np.array([m.log_time_ns for m in read_messages(path)])
@@ -76,14 +83,14 @@ def test_rate_1_keeps_order_bytes_and_timing(net) -> None:  # type: ignore[no-un
     recv = np.array([t for _, t in raw], dtype=np.int64)
     err = (recv - recv[0]) - (log_ns - log_ns[0])
     err = err - np.median(err)
-    p99_ms = np.percentile(np.abs(err), 99) / 1e6
-    print(f"replay timing error p50 {np.median(np.abs(err)) / 1e6:.3f} ms p99 {p99_ms:.3f} ms")
-    # The bounds say the player follows the recorded clock (a player that bursts, or drifts by a
-    # tick, is off by milliseconds on most messages), not how fast this machine is: the p99 is a
-    # scheduling figure (0.1-0.3 ms on an idle 2-core VM, 1.5-5 ms on a busy one, before and after
-    # the changes of issue 16 alike), so it is printed, and bounded only loosely.
-    assert np.median(np.abs(err)) / 1e6 < 0.5
-    assert p99_ms < 10.0
+    window_ms = [float(np.median(chunk)) / 1e6 for chunk in np.array_split(err, 10)]
+    print(f"replay timing error p50 {np.median(np.abs(err)) / 1e6:.3f} ms p99 {np.percentile(np.abs(err), 99) / 1e6:.3f} ms;"
+          f" median per tenth {', '.join(f'{w:+.2f}' for w in window_ms)} ms")
+    # The bound is on the median of each window, not on single messages: how late one message
+    # arrives is this machine's scheduling (p99 0.1-0.3 ms on an idle 2-core VM, 1.5-5 ms on a busy
+    # one, 64 ms once on a CI machine, when p50 was 2.5 ms), and a stall of a few tens of
+    # milliseconds moves a window's median by nothing. A wrong player moves it by ≥ 25 ms.
+    assert max(abs(w) for w in window_ms) < 3.0, window_ms
 
 
 def test_rate_10_is_ten_times_faster(net) -> None:  # type: ignore[no-untyped-def]

@@ -19,6 +19,7 @@ from mobman.runtime.stack_state import read_state
 
 ROOT = Path(__file__).resolve().parents[1]
 STOP_S = 6.0
+BASELINE_S = 4.0
 
 pytestmark = pytest.mark.slow
 
@@ -41,10 +42,10 @@ def _recorder_live(env: dict[str, str]) -> bool:
 
 
 def test_a_stopped_recorder_loses_what_it_missed_and_stalls_nothing(tmp_path: Path) -> None:
-    """SIGSTOP on the recorder for 6 s (longer than the lease): the realtime sim keeps ≥ 90 % of real time and bag info counts ~the stopped ticks as lost on the per-tick keys."""
+    """SIGSTOP on the recorder for 6 s (longer than the lease): the realtime sim keeps ≥ 75 % of real time (0.31 when publishers block) and bag info counts ~the stopped ticks as lost on the per-tick keys."""
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     env = {**os.environ, "MOBMAN_CONNECT": endpoint, "COLUMNS": "200"}  # state files: the tests' folder (conftest)
-    env.setdefault("MOBMAN_CONGESTION_CONTROL", "drop")  # what mobman up --realtime gives (set here so a run can compare block)
+    env.setdefault("MOBMAN_CONGESTION_CONTROL", "drop")  # what mobman up --realtime gives the others (a realtime sim always drops)
     record = tmp_path / "stopped.mcap"
     up = _mobman(env, "up", "--detach", "--realtime", "--world", "twil_wam", "--record", str(record),
                  "--log-dir", str(tmp_path / "logs"), timeout_s=180)
@@ -53,6 +54,8 @@ def test_a_stopped_recorder_loses_what_it_missed_and_stalls_nothing(tmp_path: Pa
         assert up.returncode == 0 and state is not None, up.stdout + up.stderr
         recorder = next(row.pid for row in state.services if row.name == "recorder")
         time.sleep(2.0)
+        tick_start, wall_start = _sim_tick(env)
+        time.sleep(BASELINE_S)  # the same stack with nothing stopped: this machine's real-time fraction now
         tick_before, wall_before = _sim_tick(env)
         os.kill(recorder, signal.SIGSTOP)
         try:
@@ -72,15 +75,22 @@ def test_a_stopped_recorder_loses_what_it_missed_and_stalls_nothing(tmp_path: Pa
             for pid in marked_processes(state.up_id):
                 os.kill(pid, signal.SIGKILL)
     assert down.returncode == 0, down.stdout + down.stderr
+    baseline_fraction = (tick_before - tick_start) * 1e-3 / (wall_before - wall_start)
     real_time_fraction = (tick_after - tick_before) * 1e-3 / (wall_after - wall_before)
-    print(f"sim at {real_time_fraction:.3f} of real time while the recorder was stopped {STOP_S:g} s")
-    assert real_time_fraction >= 0.9, f"the sim ran at {real_time_fraction:.2f} of real time while the recorder was stopped"
+    print(f"sim at {real_time_fraction:.3f} of real time while the recorder was stopped {STOP_S:g} s"
+          f" ({baseline_fraction:.3f} in the {BASELINE_S:g} s before)")
+    # A sim that blocks on the stopped recorder stalls the loop: 0.31 of real time measured
+    # (congestion control "block" in the sim, before a realtime sim forced "drop"). Not blocked, the loop keeps what this machine gives it: 0.97-1.0
+    # on a quiet machine, 0.88 once on a busy CI machine; so the floor sits between the two.
+    assert real_time_fraction >= 0.75, (
+        f"the sim ran at {real_time_fraction:.2f} of real time while the recorder was stopped"
+        f" ({baseline_fraction:.2f} before)")
     info = _mobman(env, "bag", "info", str(record), "--json")
     assert info.returncode == 0, info.stderr
     channels = json.loads(info.stdout)["channels"]
     for key in ("mobman/twil/joint_states", "mobman/twil/ground_truth", "mobman/twil/effort_command/twil_effort"):
         channel = channels[key]
-        assert channel["count"] >= 4000, (key, channel)  # about 2 s before the stop and 3 s after it
+        assert channel["count"] >= 4000, (key, channel)  # about 6 s before the stop and 3 s after it
         # what the kernel's socket buffers held while it was stopped still arrives: the loss is
         # most of the stopped ticks, never more than them
         assert 0.3 * STOP_S * 1000 <= channel["lost"] <= 1.2 * STOP_S * 1000, (key, channel)
