@@ -60,3 +60,15 @@ def test_plots_are_written(tmp_path: Path, tmp_path_factory: pytest.TempPathFact
     _, data = result("linear", tmp_path_factory)
     files = linearization.plot(data, tmp_path, case="linear")
     assert files and all(f.stat().st_size > 1000 and f.read_bytes()[:4] == b"\x89PNG" for f in files)
+
+
+@pytest.mark.parametrize("case", ["linear", "angular", "both"])
+def test_ground_truth_follows_the_analytic_path(case: str, tmp_path_factory: pytest.TempPathFactory) -> None:
+    """Within 1 cm of the path of the commanded accelerations over 5 s (measured 0.7 / 0.4 / 1.8 mm);
+    ``both``: the path radius v/ω within 5 % of a1/a2 = 1 m (measured 0.7 %)."""
+    summary, _ = result(case, tmp_path_factory)
+    assert summary["path_error_max_m"] < 0.01
+    if case == "both":
+        assert summary["radius_analytic_m"] == pytest.approx(1.0)
+        assert summary["radius_measured_m"] == pytest.approx(1.0, rel=0.05)
+        assert summary["curvature_measured_1_m"] == pytest.approx(1.0, rel=0.05)

@@ -118,6 +118,10 @@ def _linearization_check(case: str) -> Callable[[dict[str, Any]], list[Row]]:
             rows.append(_lt("max distance from start [m]", s["max_distance_from_start_m"], 0.01, "m", "turn in place (circle)"))
         else:
             rows.append(Row("distance from start grows", s["distance_from_start_monotonic"], "true", bool(s["distance_from_start_monotonic"]), "spiral"))
+            r_meas, r_ref = s.get("radius_measured_m"), s.get("radius_analytic_m")
+            rows.append(_lt("path radius v/ω rel. error vs a1/a2", abs(r_meas - r_ref) / abs(r_ref) if r_meas is not None and r_ref else None, 0.05))
+        if "path_error_max_m" in s:  # measured 0.7 / 0.4 / 1.8 mm over 5 s (linear / angular / both)
+            rows.append(_lt("max distance from analytic path [m]", s["path_error_max_m"], 0.01, "m", "exact linearization: u̇ = a"))
         return rows
 
     return check
