@@ -3,8 +3,11 @@
 
 Cases: ``left`` (τ on the left wheel only), ``right``, ``both`` (right at 0, the same torque on
 the left ``delay_s`` later). The reference is sent at tick 1 (and the left one of ``both`` at
-``delay_s``); the controller's command timeout is lifted for the run. Plots x–y, x(t), y(t) and
-the wheel speeds.
+``delay_s``); the controller's command timeout is lifted for the run.
+
+Figures (``plot``), per case, as the thesis's Figs. 37–48: the torque step on the wheels (the
+efforts the simulator applied, from the joint states: Figs. 37, 41, 45), the x–y path (38, 42,
+46), x(t) and y(t) (39, 43, 47) and the wheel speeds (40, 44, 48).
 """
 
 from __future__ import annotations
@@ -21,10 +24,20 @@ from mobman.scenarios.plotting import line_plot
 
 CONTROLLER = "twil_effort"
 RIGHT, LEFT = TWIL_WHEELS
+#: Thesis figure numbers per case: (torque step, x–y, x(t) and y(t), wheel speeds).
+FIGURES: dict[str, tuple[int, int, int, int]] = {"left": (37, 38, 39, 40), "right": (41, 42, 43, 44), "both": (45, 46, 47, 48)}
+TITLES = {"left": "torque step on the left wheel", "right": "torque step on the right wheel",
+          "both": "torque steps on both wheels, the left one delayed"}
 
 
 def run_case(case: str, *, torque_nm: float = 0.2, delay_s: float = 0.5, duration_s: float = 3.0, log_dir: Path | None = None) -> dict[str, Any]:
-    """One case; returns its data (``ground_truth`` rows, ``t``, ``wheel_speeds``)."""
+    """One case; returns its data.
+
+    Returns:
+        ``ground_truth`` rows (t [s], x [m], y [m], θ [rad], v [m/s], ω [rad/s]), ``t`` [s] of the
+        joint states, ``wheel_speeds`` [rad/s] and ``wheel_efforts`` [N·m] (applied by the
+        simulator) at ``t``, columns (right, left).
+    """
     steps = {"left": [(0.001, (0.0, torque_nm))], "right": [(0.001, (torque_nm, 0.0))],
              "both": [(0.001, (torque_nm, 0.0)), (delay_s, (torque_nm, torque_nm))]}[case]
     with Stack("twil", [twil_host(CONTROLLER)], claims_for(CONTROLLER, TWIL_WHEELS), log_dir=log_dir) as s:
@@ -43,8 +56,8 @@ def run_case(case: str, *, torque_nm: float = 0.2, delay_s: float = 0.5, duratio
         s.step(int(round((duration_s - now) * 1000)))
         time.sleep(0.1)
         gt = pose_rows(truth.messages())
-        t, _, qd, _ = joint_rows(states.messages(), TWIL_WHEELS)
-    return {"ground_truth": gt, "t": t, "wheel_speeds": qd}
+        t, _, qd, tau = joint_rows(states.messages(), TWIL_WHEELS)
+    return {"ground_truth": gt, "t": t, "wheel_speeds": qd, "wheel_efforts": tau}
 
 
 def run(*, torque_nm: float = 0.2, delay_s: float = 0.5, duration_s: float = 3.0, log_dir: Path | None = None) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -65,17 +78,29 @@ def run(*, torque_nm: float = 0.2, delay_s: float = 0.5, duration_s: float = 3.0
 
 
 def plot(data: dict[str, Any], directory: Path) -> list[Path]:
-    """x–y, x(t), y(t), wheel speeds for each case."""
+    """Per case: torque step (Figs. 37, 41, 45), x–y (38, 42, 46), x(t) and y(t) (39, 43, 47),
+    wheel speeds (40, 44, 48). The torque figure needs ``wheel_efforts`` (what :func:`run_case`
+    returns); data without it gets the other three."""
     out = []
     for case, d in data.items():
         gt = d["ground_truth"]
+        n_tau, n_xy, n_x_y, n_speeds = (f" (thesis Fig. {n})" for n in FIGURES[case]) if case in FIGURES else ("",) * 4
+        what = TITLES.get(case, case)
+        if "wheel_efforts" in d:
+            tau = np.asarray(d["wheel_efforts"])
+            out.append(line_plot(directory / f"open_loop_{case}_torques.png", d["t"], {"τ right": tau[:, 0], "τ left": tau[:, 1]},
+                                 xlabel="t [s]", ylabel="τ [N·m]", styles={"τ left": "--"},
+                                 title=f"open loop: {what}{n_tau}\napplied wheel torques"))
         out += [
-            line_plot(directory / f"open_loop_{case}_xy.png", gt[:, 1], {"path": gt[:, 2]}, xlabel="x [m]", ylabel="y [m]", title=f"open loop ({case}): x–y", equal_axes=True),
-            line_plot(directory / f"open_loop_{case}_x.png", gt[:, 0], {"x": gt[:, 1]}, xlabel="t [s]", ylabel="x [m]", title=f"open loop ({case}): x(t)"),
-            line_plot(directory / f"open_loop_{case}_y.png", gt[:, 0], {"y": gt[:, 2]}, xlabel="t [s]", ylabel="y [m]", title=f"open loop ({case}): y(t)"),
-            line_plot(directory / f"open_loop_{case}_wheel_speeds.png", d["t"], {"right": d["wheel_speeds"][:, 0], "left": d["wheel_speeds"][:, 1]}, xlabel="t [s]", ylabel="φ̇ [rad/s]", title=f"open loop ({case}): wheel speeds"),
+            line_plot(directory / f"open_loop_{case}_xy.png", gt[:, 1], {"path (ground truth)": gt[:, 2]}, xlabel="x [m]", ylabel="y [m]",
+                      equal_axes=True, markers={"start": (float(gt[0, 1]), float(gt[0, 2]))},
+                      title=f"open loop: {what}\nx(t) × y(t){n_xy}"),
+            line_plot(directory / f"open_loop_{case}_x_y.png", gt[:, 0], {"x": gt[:, 1], "y": gt[:, 2]}, xlabel="t [s]", ylabel="position [m]",
+                      title=f"open loop: {what}\nx(t) and y(t){n_x_y}"),
+            line_plot(directory / f"open_loop_{case}_wheel_speeds.png", d["t"], {"right": d["wheel_speeds"][:, 0], "left": d["wheel_speeds"][:, 1]},
+                      xlabel="t [s]", ylabel="φ̇ [rad/s]", title=f"open loop: {what}\nwheel speeds{n_speeds}"),
         ]
     return out
 
 
-__all__ = ["run", "run_case", "plot", "CONTROLLER"]
+__all__ = ["run", "run_case", "plot", "CONTROLLER", "FIGURES"]
