@@ -25,6 +25,10 @@ services:
     command: ["python", "-m", "services.router", "--listen", "tcp/0.0.0.0:7447", "--prefix", "${MOBMAN_PREFIX:-mobman}",
               "--acl", "config/acl.yaml", "--users", "/run/secrets/users.txt"]
     volumes: ["./secrets/users.txt:/run/secrets/users.txt:ro"]
+    # root, as eclipse/zenoh runs: `mobman auth init` writes users.txt readable by its owner only
+    # (0600), and its owner on the host is rarely the image's uid 1000; the other services get
+    # their one password through env_file, which compose reads on the host
+    user: root
   sim:
     environment: *client
     env_file: [secrets/sim.env]

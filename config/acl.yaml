@@ -20,12 +20,14 @@ roles:
     subscribe: ["{p}/*/effort_command/*"]
     serve: ["{p}/sim/**"]
     alive: ["{p}/alive/sim"]
+    watch: ["{p}/alive/sim"]  # its container's health check (python -m mobman.bus.health) asks for its own token
   controller_host:
     users: [twil_ctrl, wam_ctrl, wam_ctrl_backup]
     publish: ["{p}/*/effort_command/*", "{p}/*/*/status", "{p}/*/odometry", "{p}/activity/*"]
     subscribe: ["{p}/*/joint_states", "{p}/*/*/reference", "{p}/ident/*/estimate"]
     serve: ["{p}/host/**"]
     alive: ["{p}/alive/host/*"]
+    watch: ["{p}/alive/host/*"]
   supervisor:
     users: [supervisor]
     publish: ["{p}/activity/supervisor"]
@@ -41,6 +43,7 @@ roles:
     serve: ["{p}/ident/**"]
     call: ["{p}/supervisor/set_parameters"]
     alive: ["{p}/alive/ident"]
+    watch: ["{p}/alive/ident"]
   recorder:
     users: [recorder]
     subscribe: ["{p}/**"]

@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
-# The compose deployment, built and run for real: bash scripts/compose-test.sh
+# The compose deployment, built and run for real: bash scripts/compose-test.sh [--auth]
 #
 #  1. installs docker.io (and Debian's docker-compose when no `docker compose` plugin exists);
+#     MOBMAN_COMPOSE=v2 insists on Compose v2 (the `docker compose` plugin, else Debian's v2 build,
+#     fetched from Debian's archive into $MOBMAN_CACHE), v1 on Debian's docker-compose 1.29;
 #  2. starts dockerd when none runs (and stops it at the end);
 #  3. builds the base image with debootstrap when $BASE_IMAGE is absent, and a wheelhouse on the
 #     host (containers reach no package index here); both are cached in $MOBMAN_CACHE;
@@ -11,6 +13,10 @@
 #  7. kills the wam_ctrl container mid-motion: the supervisor reports the lost host and falls back;
 #  8. docker compose down;
 #  9. validates the MCAP written to ./out through the volume, and that nothing is left.
+# --auth: the same on top of docker-compose.auth.yml (every service logs in, the router enforces
+# config/acl.yaml): passwords from `mobman auth init` (into secrets/, removed after unless it was
+# there), the host's CLI logs in as the operator, and a session without credentials, from the
+# host and from a container, is refused.
 # Prints one summary line with the timings. Needs root (apt, dockerd).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -23,18 +29,52 @@ t0=$(date +%s)
 stamp() { echo $(( $(date +%s) - t0 )); }
 say() { echo "compose-test [$(stamp) s]: $*"; }
 
+AUTH=""
+for arg in "$@"; do
+  case "$arg" in
+    --auth) AUTH=yes ;;
+    *) echo "usage: $0 [--auth]" >&2; exit 2 ;;
+  esac
+done
+FLAVOUR=${MOBMAN_COMPOSE:-auto}
+case "$FLAVOUR" in auto|v1|v2) ;; *) echo "MOBMAN_COMPOSE=$FLAVOUR: use auto, v1 or v2" >&2; exit 2 ;; esac
+apt_install() { DEBIAN_FRONTEND=noninteractive apt-get install -y -q "$@" >/dev/null || { apt-get update -q >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install -y -q "$@" >/dev/null; }; }
+
 # 1. the tools
 if ! command -v dockerd >/dev/null; then
   say "installing docker.io"
-  DEBIAN_FRONTEND=noninteractive apt-get install -y -q docker.io >/dev/null
+  apt_install docker.io
 fi
-if docker compose version >/dev/null 2>&1; then
+command -v debootstrap >/dev/null || apt_install debootstrap
+# Compose v2 from Debian's archive (trixie ships it; bookworm only has 1.29): its static binary
+# runs as a standalone docker-compose on any Debian
+compose_v2() {
+  local bin="$CACHE/compose-v2/docker-compose"
+  if [ ! -x "$bin" ]; then
+    say "fetching Debian's docker-compose v2"
+    local tmp; tmp=$(mktemp -d)
+    curl -fsSL -m 120 -o "$tmp/Packages.xz" http://deb.debian.org/debian/dists/trixie/main/binary-amd64/Packages.xz
+    local file; file=$(xz -dc "$tmp/Packages.xz" | awk '/^Package: docker-compose$/{p=1} p&&/^Filename:/{print $2; exit}')
+    curl -fsSL -m 300 -o "$tmp/dc.deb" "http://deb.debian.org/debian/$file"
+    dpkg-deb -x "$tmp/dc.deb" "$tmp/x"
+    mkdir -p "$CACHE/compose-v2" && install -m 755 "$tmp/x/usr/libexec/docker/cli-plugins/docker-compose" "$bin"
+    rm -rf "$tmp"
+  fi
+  COMPOSE=("$bin")
+}
+if [ "$FLAVOUR" != v1 ] && docker compose version >/dev/null 2>&1; then
   COMPOSE=(docker compose)
+elif [ "$FLAVOUR" = v2 ]; then
+  compose_v2
 else
-  command -v docker-compose >/dev/null || { say "installing docker-compose"; DEBIAN_FRONTEND=noninteractive apt-get install -y -q docker-compose >/dev/null; }
+  command -v docker-compose >/dev/null || { say "installing docker-compose"; apt_install docker-compose; }
   COMPOSE=(docker-compose)
+  if [ "$FLAVOUR" = v1 ] && ! docker-compose version 2>/dev/null | grep -q "version 1\."; then
+    say "FAILED: MOBMAN_COMPOSE=v1 but $(command -v docker-compose) is not Compose 1.x"; exit 1
+  fi
 fi
-command -v debootstrap >/dev/null || DEBIAN_FRONTEND=noninteractive apt-get install -y -q debootstrap >/dev/null
+compose_version=$("${COMPOSE[@]}" version 2>/dev/null | grep -o -m1 -E '[0-9]+\.[0-9]+\.[0-9]+' | head -1 || true)
+say "compose: ${COMPOSE[*]} $compose_version${AUTH:+, authenticated}"
 
 # 2. the engine
 STARTED_DOCKERD=""
@@ -44,11 +84,17 @@ if ! docker info >/dev/null 2>&1; then
   STARTED_DOCKERD=$!
   for _ in $(seq 60); do docker info >/dev/null 2>&1 && break; sleep 1; done
 fi
-FILES=(-f docker-compose.yml -f docker-compose.local-router.yml)
+if [ -n "$AUTH" ]; then
+  FILES=(-f docker-compose.yml -f docker-compose.auth.yml)  # its router is the image's Python one
+else
+  FILES=(-f docker-compose.yml -f docker-compose.local-router.yml)
+fi
 dc() { "${COMPOSE[@]}" -p "$PROJECT" "${FILES[@]}" "$@"; }
+MADE_SECRETS=""
 cleanup() {
   dc --profile record --profile cli down -v --remove-orphans >/dev/null 2>&1 || true
   rm -rf "$ROOT/wheelhouse"
+  if [ -n "$MADE_SECRETS" ]; then rm -rf "$ROOT/secrets"; fi
   if [ -n "$STARTED_DOCKERD" ]; then kill "$STARTED_DOCKERD" 2>/dev/null || true; wait "$STARTED_DOCKERD" 2>/dev/null || true; fi
 }
 trap cleanup EXIT
@@ -79,13 +125,28 @@ rm -rf "$ROOT/wheelhouse"
 t_build=$(stamp)
 mkdir -p out && chmod a+rwx out && rm -f "$RECORD"
 export MOBMAN_RECORD=/mobman/$RECORD
-dc --profile record up -d >/dev/null 2>&1
+MOBMAN=("$PY" -m mobman.cli)
+unset MOBMAN_CONNECT MOBMAN_BUS_USER MOBMAN_BUS_PASSWORD
+if [ -n "$AUTH" ] && [ ! -f secrets/users.txt ]; then
+  MADE_SECRETS=yes
+  "${MOBMAN[@]}" auth init secrets/ >/dev/null
+fi
+if ! dc --profile record up -d >/tmp/mobman-compose-up.log 2>&1; then
+  tail -20 /tmp/mobman-compose-up.log; dc ps; say "FAILED: the stack did not come up"; exit 1
+fi
 t_up=$(stamp)
 say "stack up"
 
 # 5. from the host (the router's port is published on 7447)
-unset MOBMAN_CONNECT
-MOBMAN=("$PY" -m mobman.cli)
+if [ -n "$AUTH" ]; then
+  # no credentials: the router refuses the session
+  if MOBMAN_BUS_MODE=client "${MOBMAN[@]}" control list --wait 5 >/tmp/mobman-compose-anon.log 2>&1; then
+    cat /tmp/mobman-compose-anon.log; say "FAILED: a session without credentials listed the controllers"; exit 1
+  fi
+  say "refused without credentials: $(grep -m1 -o 'error:.*' /tmp/mobman-compose-anon.log | cut -c1-80)"
+  set -a; source secrets/operator.env; set +a  # the operator's CLI
+  export MOBMAN_BUS_MODE=client
+fi
 "${MOBMAN[@]}" control list --wait 30 | grep -q twil_backstepping
 "${MOBMAN[@]}" control switch --activate twil_backstepping --deactivate twil_effort >/dev/null
 "${MOBMAN[@]}" control goal twil_backstepping 1 1 1.5708 --wait --timeout 180 --json > /tmp/mobman-compose-goal.json
@@ -96,6 +157,15 @@ say "$goal_line"
 # 6. from the cli container
 dc --profile cli run --rm cli mobman control list | grep -q wam_gravity_hold
 say "cli container lists the controllers"
+if [ -n "$AUTH" ]; then
+  # a container on the stack's network without credentials
+  network=$(docker network ls -q --filter "label=com.docker.compose.project=$PROJECT" | head -1)
+  if docker run --rm --network "$network" -e MOBMAN_BUS_MODE=client -e MOBMAN_BUS_CONNECT=tcp/zenoh:7447 \
+      mobman:latest mobman control list --wait 5 >/tmp/mobman-compose-anon.log 2>&1; then
+    cat /tmp/mobman-compose-anon.log; say "FAILED: a container without credentials listed the controllers"; exit 1
+  fi
+  say "a container without credentials is refused"
+fi
 
 # 7. kill wam_ctrl mid-motion
 "${MOBMAN[@]}" control switch --activate wam_trajectory --deactivate wam_gravity_hold >/dev/null
@@ -123,4 +193,4 @@ left=$(docker ps -aq --filter "label=com.docker.compose.project=$PROJECT" | wc -
 nets=$(docker network ls -q --filter "label=com.docker.compose.project=$PROJECT" | wc -l)
 vols=$(docker volume ls -q --filter "label=com.docker.compose.project=$PROJECT" | wc -l)
 [ "$left$nets$vols" = "000" ] || { say "FAILED: left behind: $left containers, $nets networks, $vols volumes"; exit 1; }
-echo "compose-test: ok in $(stamp) s (tools ${t_tools} s, base+wheels $((t_base - t_tools)) s, build $((t_build - t_base)) s, up $((t_up - t_build)) s, $goal_line at $((t_goal - t_up)) s, down at ${t_down} s); $rec_line; nothing left"
+echo "compose-test${AUTH:+ --auth}: ok with ${COMPOSE[*]##*/} $compose_version in $(stamp) s (tools ${t_tools} s, base+wheels $((t_base - t_tools)) s, build $((t_build - t_base)) s, up $((t_up - t_build)) s, $goal_line at $((t_goal - t_up)) s, down at ${t_down} s); $rec_line; nothing left"

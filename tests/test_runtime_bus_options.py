@@ -56,6 +56,18 @@ def test_no_endpoint_connects_to_the_stack_endpoint(monkeypatch) -> None:  # typ
     assert BusOptions().config(find="none").connect == ()
 
 
+def test_client_mode_with_no_endpoint_connects_to_the_stack(monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """MOBMAN_BUS_MODE=client (an authenticated operator) with no endpoint given connects to the stack's, not fails on an empty connect list."""
+    monkeypatch.delenv("MOBMAN_BUS_CONNECT", raising=False)
+    monkeypatch.delenv("MOBMAN_BUS_LISTEN", raising=False)
+    monkeypatch.setenv("MOBMAN_BUS_MODE", "client")
+    monkeypatch.setenv("MOBMAN_CONNECT", "tcp/127.0.0.1:7999")
+    for find in ("stack", "hub"):
+        config = BusOptions().config(find=find)  # type: ignore[arg-type]
+        assert (config.mode, config.connect, config.listen) == ("client", ("tcp/127.0.0.1:7999",), ())
+    assert BusOptions(connect=["tcp/127.0.0.1:7001"]).config().connect == ("tcp/127.0.0.1:7001",)
+
+
 def test_a_hub_listens_on_a_free_stack_endpoint_and_connects_to_a_taken_one(monkeypatch) -> None:  # type: ignore[no-untyped-def]
     """find="hub" listens on the stack endpoint while it is free and connects to it once something holds it."""
     import socket

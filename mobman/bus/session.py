@@ -743,11 +743,12 @@ class Bus:
                 zconf.insert_json5(key, json.dumps(value))
             self.session = zenoh.open(zconf)
         except zenoh.ZError as exc:
-            raise BusError(
-                f"cannot open a Zenoh session: {exc}",
-                hint="check the endpoints (is the port free? is the peer to connect to running?)",
-                config=self.config,
-            ) from None
+            hint = "check the endpoints (is the port free? is the peer to connect to running?)"
+            if self.config.mode == "client" and not self.config.user:
+                # a router that requires authentication closes a link without credentials at once,
+                # which Zenoh reports like an absent router
+                hint += "; an authenticated router refuses a session without credentials: set MOBMAN_BUS_USER and MOBMAN_BUS_PASSWORD (mobman auth init)"
+            raise BusError(f"cannot open a Zenoh session: {exc}", hint=hint, config=self.config) from None
         self.rejects = RejectCounter()
         self.alarms = Alarms(self.session)
         self._closables: list[Any] = []

@@ -15,6 +15,7 @@ from typing import Any, Callable, Iterator, Literal, Optional, TypeVar
 import typer
 
 from mobman.bus.config import BusConfig, bus_config_from_env, endpoint_host_port, stack_endpoints
+from mobman.errors import ConfigError
 
 # Typer option declarations reused by every service command (``mobman sim``, ``python -m services.sim``).
 PrefixOpt = typer.Option(None, "--prefix", help="Key-expression namespace (default mobman).")
@@ -81,7 +82,18 @@ class BusOptions:
         Raises:
             ConfigError: A value of the wrong form.
         """
-        config = bus_config(self.prefix, self.zenoh_mode, self.listen, self.connect, self.multicast, self.lease_ms, base=base)
+        try:
+            config = bus_config(self.prefix, self.zenoh_mode, self.listen, self.connect, self.multicast, self.lease_ms, base=base)
+        except ConfigError as exc:
+            # client mode from the environment (MOBMAN_BUS_MODE=client, as an authenticated
+            # operator runs) is checked before the command line's endpoints are applied: a client
+            # connects to the --connect given, else to the stack's
+            connect = tuple(self.connect) if self.connect else (stack_endpoints() if find != "none" else ())
+            if exc.key != "bus.connect" or not connect:
+                raise
+            with_connect = (base or BusConfig()).with_overrides(connect=connect)
+            return bus_config(self.prefix, self.zenoh_mode, self.listen, self.connect, self.multicast, self.lease_ms,
+                              base=with_connect)
         if find == "none" or config.listen or config.connect or config.mode == "router" or config.config_file:
             return config
         endpoints = stack_endpoints()
