@@ -171,6 +171,17 @@ def test_base_constants_are_the_k_form_of_h_and_f(model: WholeBodyModel) -> None
         np.testing.assert_allclose(rhs / np.diag(h_bb), expected, rtol=1e-9, atol=1e-12)
 
 
+def test_base_constants_inertias_equal_reduced_mass_matrix(model: WholeBodyModel) -> None:
+    """base_constants' H_vv, H_ωω, H_vω (one CRBA, closed form) equal the (v, ω) block of S_νᵀ M S_ν at random poses."""
+    rng = np.random.default_rng(15)
+    for _ in range(10):
+        q_arm = rng.uniform(wam.POSITION_LOWER_RAD, wam.POSITION_UPPER_RAD)
+        k = model.base_constants(q_arm)
+        h_bb = model.mass_matrix(model.configuration(q_arm=q_arm))[:2, :2]
+        got = [k.effective_mass_kg, k.effective_inertia_kgm2, k.inertia_coupling_kgm]
+        np.testing.assert_allclose(got, [h_bb[0, 0], h_bb[1, 1], h_bb[0, 1]], rtol=1e-12, atol=1e-12)
+
+
 def test_k7_does_not_depend_on_the_arm(model: WholeBodyModel) -> None:
     """K7 = 1/(r m_e) is the same at every arm pose (the mass does not move with the arm)."""
     rng = np.random.default_rng(8)

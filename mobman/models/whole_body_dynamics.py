@@ -191,9 +191,7 @@ class WholeBodyModel:
         selection[self._v_arm, 2:] = np.eye(_N_ARM)
         self._g = s_nu.T @ selection
         self._q_template = pin.neutral(model)
-        # Base-constant shortcuts: the (v, ω) columns of S_ν touch rows 0, 2 and the two wheels.
-        self._rows_b = np.array([0, 2, self._v_right, self._v_left])
-        self._s_b = s_nu[self._rows_b, :2]
+        self._lower = np.tril_indices(model.nv, -1)
 
     # ------------------------------------------------------------------ configuration
     @property
@@ -313,17 +311,20 @@ class WholeBodyModel:
         """
         q = self._q_template.copy()
         q[self._q_arm] = self._arm(q_arm)
-        m = pin.crba(self.model, self.data, q)  # upper triangle is what the rows/cols below read
-        rows = self._rows_b
-        block = np.triu(m[np.ix_(rows, rows)])
-        block = block + np.triu(block, 1).T
-        h_bb = self._s_b.T @ block @ self._s_b
-        mass_com_x = float(m[1, 2])
-        h_vv, h_ww = float(h_bb[0, 0]), float(h_bb[1, 1])
+        m = pin.crba(self.model, self.data, q).item  # read from the upper triangle only
+        ja, jb = sorted((self._v_right, self._v_left))  # upper-triangle order of the two wheels
+        sign = 1.0 if ja == self._v_right else -1.0  # turns (a - b) into (right - left)
         r, b = self.wheel_radius_m, self.half_track_m
+        spin_sum = m(ja, ja) + m(jb, jb)
+        # H_bb = S_bᵀ M S_b with the (v, ω) columns of S_ν: e_vx + (e_r + e_l)/r, e_ωz + b (e_r - e_l)/r
+        h_vv = m(0, 0) + 2.0 / r * (m(0, ja) + m(0, jb)) + (spin_sum + 2.0 * m(ja, jb)) / r**2
+        h_ww = m(2, 2) + 2.0 * b / r * sign * (m(2, ja) - m(2, jb)) + (b / r) ** 2 * (spin_sum - 2.0 * m(ja, jb))
+        h_vw = (m(0, 2) + b / r * sign * (m(0, ja) - m(0, jb)) + (m(2, ja) + m(2, jb)) / r
+                + b / r**2 * sign * (m(ja, ja) - m(jb, jb)))
+        mass_com_x = m(1, 2)
         return BaseConstants(
             K5=mass_com_x / h_vv, K6=-mass_com_x / h_ww, K7=1.0 / (r * h_vv), K8=b / (r * h_ww),
-            effective_mass_kg=h_vv, effective_inertia_kgm2=h_ww, inertia_coupling_kgm=float(h_bb[0, 1]),
+            effective_mass_kg=h_vv, effective_inertia_kgm2=h_ww, inertia_coupling_kgm=h_vw,
             mass_com_x_kgm=mass_com_x,
         )
 
@@ -356,8 +357,8 @@ class WholeBodyModel:
     # ------------------------------------------------------------------ helpers
     def _full_mass_matrix(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
         m = pin.crba(self.model, self.data, q)
-        upper = np.triu(m)
-        return upper + np.triu(upper, 1).T
+        m[self._lower] = m.T[self._lower]  # CRBA fills the upper triangle
+        return m
 
     @staticmethod
     def _arm(q_arm: ArrayLike) -> NDArray[np.float64]:
