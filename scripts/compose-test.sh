@@ -54,7 +54,7 @@ compose_v2() {
     say "fetching Debian's docker-compose v2"
     local tmp; tmp=$(mktemp -d)
     curl -fsSL -m 120 -o "$tmp/Packages.xz" http://deb.debian.org/debian/dists/trixie/main/binary-amd64/Packages.xz
-    local file; file=$(xz -dc "$tmp/Packages.xz" | awk '/^Package: docker-compose$/{p=1} p&&/^Filename:/{print $2; exit}')
+    local file; file=$(xz -dc "$tmp/Packages.xz" | awk '/^Package: docker-compose$/{p=1} p&&/^Filename:/&&!f{print $2; f=1}')
     curl -fsSL -m 300 -o "$tmp/dc.deb" "http://deb.debian.org/debian/$file"
     dpkg-deb -x "$tmp/dc.deb" "$tmp/x"
     mkdir -p "$CACHE/compose-v2" && install -m 755 "$tmp/x/usr/libexec/docker/cli-plugins/docker-compose" "$bin"
