@@ -14,15 +14,15 @@ Pure numpy.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["UnicyclePath", "commanded_path", "constant_acceleration_radius_m", "constant_acceleration_curvature_1_m"]
+__all__ = ["UnicyclePath", "commanded_path", "constant_acceleration_curvature_1_m", "constant_acceleration_radius_m"]
 
 
 @dataclass(frozen=True)

@@ -204,12 +204,19 @@ def print_table(summary: dict[str, Any], title: str = "") -> None:
 
 
 def plot_history(summary: dict[str, Any], plot_dir: Path, path: np.ndarray | None = None) -> list[str]:
-    """PNG plots like the thesis's Figs. 50-57 (estimate and diag P of each K over time) and the
-    x-y path; returns the file paths."""
+    """PNG plots like the thesis's Figs. 50-57 and the x-y path; returns the file paths.
+
+    Per K (in the thesis's order K5, K6, K7, K8): ``<world>_estimate_<K>.png`` (the estimate and
+    the model value: Figs. 50-53) and ``<world>_covariance_<K>.png`` (diag P of the RLS, eq. 256,
+    as the thesis's Figs. 54-57 and Table 4 show it, with σ̂²P, the variance of the estimate,
+    dashed for comparison).
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
+    from mobman.viz.plots import K_UNITS
 
     plot_dir.mkdir(parents=True, exist_ok=True)
     hist = summary["history"]
@@ -225,8 +232,9 @@ def plot_history(summary: dict[str, Any], plot_dir: Path, path: np.ndarray | Non
         ax.plot(t, vals[:, i], label=f"{k} estimate")
         ax.axhline(summary["model"][k], color="k", ls="--", lw=1, label=f"{k} model")
         ax.set_xlabel("t [s]")
-        ax.set_ylabel(k)
-        ax.set_title(f"{world}: estimated {k} (cf. thesis Figs. 50-53)")
+        ax.set_ylabel(f"{k} [{K_UNITS[k]}]")
+        ax.set_title(f"{world}: estimated {k} (cf. thesis Fig. {50 + i})")
+        ax.grid(True, alpha=0.3)
         lo, hi = sorted((summary["model"][k] * 0.5, summary["model"][k] * 1.5))
         ax.set_ylim(min(lo, vals[-1, i]), max(hi, vals[-1, i]))
         ax.legend()
@@ -236,10 +244,15 @@ def plot_history(summary: dict[str, Any], plot_dir: Path, path: np.ndarray | Non
         plt.close(fig)
         out.append(str(f))
         fig, ax = plt.subplots(figsize=(6, 3.5))
-        ax.semilogy(t, pd[:, i])
+        ax.semilogy(t, pd[:, i], label=f"diag P [{k}]")
+        if "covariance" in hist[0]:
+            ax.semilogy(t, np.maximum(np.array([h["covariance"][i] for h in hist]), 1e-300), "--",
+                        label=f"σ̂²P [{k}] (variance of the estimate)")
         ax.set_xlabel("t [s]")
-        ax.set_ylabel(f"P[{k}]")
-        ax.set_title(f"{world}: covariance diagonal for {k} (cf. thesis Figs. 54-57)")
+        ax.set_ylabel(f"P[{k}, {k}]")
+        ax.set_title(f"{world}: diagonal of the RLS matrix P (eq. 256) for {k}\n(thesis Fig. {54 + i}: diag P, not σ̂²P)", fontsize=10)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize="small")
         fig.tight_layout()
         f = plot_dir / f"{world}_covariance_{k}.png"
         fig.savefig(f, dpi=100)

@@ -214,4 +214,4 @@ def plot(data: dict[str, np.ndarray], directory: Path, case: str = "") -> list[P
     ]
 
 
-__all__ = ["run", "plot", "summarize", "analytic_path", "CASES", "FIGURES", "COMMAND_START_S", "CONTROLLER"]
+__all__ = ["CASES", "COMMAND_START_S", "CONTROLLER", "FIGURES", "analytic_path", "plot", "run", "summarize"]
