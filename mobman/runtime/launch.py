@@ -42,6 +42,30 @@ def bus_args(config: BusConfig) -> list[str]:
     return args
 
 
+@dataclass(frozen=True)
+class Machine:
+    """Another machine that service processes run on, reached over the network (a stack spread
+    over hosts: :class:`mobman.runtime.stack.LocalStack`'s ``machines``, the scenario
+    :class:`~mobman.scenarios.harness.Stack`'s ``hosts_on``).
+
+    Attributes:
+        address: Its IP address: its processes listen on it (``tcp/<address>:0``, a port of
+            Zenoh's choosing), so the other machine's processes must reach it.
+        launcher: The command prefix that runs a command there, e.g. ``("ip", "netns", "exec",
+            "lab")`` for a network namespace (``tests/test_distributed_netem.py``). The command
+            run is this interpreter's own command line, so the other machine needs the same paths.
+    """
+
+    address: str
+    launcher: tuple[str, ...] = ()
+
+    @property
+    def listen_endpoint(self) -> str:
+        """Where a process of this machine listens."""
+        host = f"[{self.address}]" if ":" in self.address else self.address
+        return f"tcp/{host}:0"
+
+
 @dataclass(eq=False)
 class ServiceProcess:
     """One child process.
@@ -50,12 +74,16 @@ class ServiceProcess:
         name: Service name (for logs and reports).
         argv: Command line.
         log_path: Where its stdout and stderr go.
+        env: Environment entries on top of this process's.
+        launcher: Command prefix that runs ``argv`` elsewhere (:attr:`Machine.launcher`); it must
+            exec the command, so that the process group and its signals reach it.
     """
 
     name: str
     argv: list[str]
     log_path: Path
     env: dict[str, str] | None = None
+    launcher: tuple[str, ...] = ()
     popen: subprocess.Popen[bytes] | None = field(default=None, repr=False)
 
     def start(self) -> "ServiceProcess":
@@ -68,7 +96,7 @@ class ServiceProcess:
             env.update(self.env)
         env["MOBMAN_GUARD_PARENT"] = str(os.getpid())
         # Through the orphan guard: the child gets SIGTERM if this process dies, however it dies.
-        argv = [sys.executable, "-m", "mobman.runtime.orphan_guard", *self.argv]
+        argv = [sys.executable, "-m", "mobman.runtime.orphan_guard", *self.launcher, *self.argv]
         self.popen = subprocess.Popen(
             argv, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env, start_new_session=True
         )
@@ -133,15 +161,20 @@ class ProcessGroup:
         self.log_dir = Path(log_dir)
         self.processes: list[ServiceProcess] = []
 
-    def start(self, name: str, argv: Sequence[str], env: dict[str, str] | None = None) -> ServiceProcess:
-        """Start ``argv`` as service ``name``."""
-        proc = ServiceProcess(name, list(argv), self.log_dir / f"{name}.log", env).start()
+    def start(
+        self, name: str, argv: Sequence[str], env: dict[str, str] | None = None, machine: Machine | None = None
+    ) -> ServiceProcess:
+        """Start ``argv`` as service ``name`` (on ``machine``, None: here)."""
+        launcher = machine.launcher if machine is not None else ()
+        proc = ServiceProcess(name, list(argv), self.log_dir / f"{name}.log", env, launcher).start()
         self.processes.append(proc)
         return proc
 
-    def start_module(self, name: str, module: str, args: Sequence[str], env: dict[str, str] | None = None) -> ServiceProcess:
-        """Start ``python -m module args…`` with this interpreter."""
-        return self.start(name, [sys.executable, "-m", module, *args], env)
+    def start_module(
+        self, name: str, module: str, args: Sequence[str], env: dict[str, str] | None = None, machine: Machine | None = None
+    ) -> ServiceProcess:
+        """Start ``python -m module args…`` with this interpreter (on ``machine``, None: here)."""
+        return self.start(name, [sys.executable, "-m", module, *args], env, machine)
 
     def dead(self) -> list[ServiceProcess]:
         """Processes that have exited."""

@@ -7,7 +7,11 @@ same commands and environment, as child processes of this machine:
 * the service with ``x-mobman: {role: router}`` is replaced by its ``x-mobman.local`` command (a
   Python Zenoh router, :mod:`services.router`) listening on a free ``tcp/127.0.0.1`` port;
 * every endpoint naming a compose service (``tcp/zenoh:7447``) is rewritten to that local port,
-  and each peer listens on a free loopback port of its own (peers then meet through gossip);
+  and each peer listens on a free port of its own on the router's address (peers then meet
+  through gossip);
+* services given a :class:`~mobman.runtime.launch.Machine` in ``machines`` run there (through its
+  launcher, listening on its address, connected to the router's endpoint): a stack spread over
+  hosts, whose router address must then be one that machine reaches;
 * ``python`` in a command is this interpreter, ``mobman`` is ``python -m mobman.cli``;
 * ``${VAR}``, ``${VAR:-default}`` and ``$$`` are interpolated as docker compose does, from the
   variables :func:`stack_variables` builds out of ``mobman up``'s options;
@@ -35,7 +39,7 @@ from typing import Any, Mapping, Sequence
 import yaml
 
 from mobman.errors import ConfigError
-from mobman.runtime.launch import ProcessGroup, ServiceProcess, free_port
+from mobman.runtime.launch import Machine, ProcessGroup, ServiceProcess, free_port
 
 ROOT = Path(__file__).resolve().parents[2]
 #: The compose file shipped with the repository.
@@ -330,8 +334,10 @@ class LocalStack:
         profiles: Enabled compose profiles.
         without: Services not to start.
         router_port: The local router's port (default: a free one).
-        router_host: The address it listens on (127.0.0.1 by default).
+        router_host: The address it listens on (127.0.0.1 by default); the services of this
+            machine and the stack's own session listen on it too.
         wait_s: How long to wait for each liveliness token [s].
+        machines: Services that run on another machine (service name → machine).
     """
 
     topology: Topology
@@ -342,6 +348,7 @@ class LocalStack:
     router_port: int = 0
     wait_s: float = 60.0
     router_host: str = "127.0.0.1"
+    machines: Mapping[str, Machine] = field(default_factory=dict)
     up_id: str = field(default_factory=lambda: uuid.uuid4().hex)
     processes: dict[str, ServiceProcess] = field(default_factory=dict)
     started_at: dict[str, float] = field(default_factory=dict)
@@ -352,7 +359,10 @@ class LocalStack:
     def __post_init__(self) -> None:
         self.group = ProcessGroup(Path(self.log_dir))
         if not self.router_port:
-            self.router_port = free_port()
+            self.router_port = free_port(self.router_host)
+        unknown = sorted(set(self.machines) - {s.name for s in self.topology.services if s.role != "router"})
+        if unknown:
+            raise ConfigError("machines", "services of the topology (not the router)", ", ".join(unknown))
         self.reported: set[str] = set()
 
     @property
@@ -374,9 +384,15 @@ class LocalStack:
         hosts = {self.topology.router.name: self.router_endpoint}
         env = {k: rewrite_endpoints(v, hosts) if k in ("MOBMAN_BUS_CONNECT", "MOBMAN_BUS_LISTEN") else v for k, v in spec.environment.items()}
         if spec.role != "router" and "MOBMAN_BUS_LISTEN" not in spec.environment:
-            env["MOBMAN_BUS_LISTEN"] = f"tcp/127.0.0.1:{free_port()}"
+            machine = self.machines.get(spec.name)
+            env["MOBMAN_BUS_LISTEN"] = machine.listen_endpoint if machine is not None else self._local_endpoint()
         env[MARKER_ENV] = self.up_id
         return env
+
+    def _local_endpoint(self) -> str:
+        """A free port on the router's address, for a peer of this machine."""
+        host = f"[{self.router_host}]" if ":" in self.router_host else self.router_host
+        return f"tcp/{host}:{free_port(self.router_host)}"
 
     def argv(self, spec: ServiceSpec) -> list[str]:
         """``spec``'s local command line."""
@@ -396,7 +412,7 @@ class LocalStack:
             router = self.topology.router
             self._start(router)
             self._wait(router)
-            self._bus = Bus(BusConfig(mode="peer", connect=(self.router_endpoint,), listen=(f"tcp/127.0.0.1:{free_port()}",), prefix=self.prefix))
+            self._bus = Bus(BusConfig(mode="peer", connect=(self.router_endpoint,), listen=(self._local_endpoint(),), prefix=self.prefix))
             self._watcher = self._bus.liveliness_watcher(f"{self.prefix}/alive/**")
             specs = self.topology.selected(self.profiles, self.without)
             for spec in specs:
@@ -411,7 +427,7 @@ class LocalStack:
         return self
 
     def _start(self, spec: ServiceSpec) -> None:
-        self.processes[spec.name] = self.group.start(spec.name, self.argv(spec), self.environment(spec))
+        self.processes[spec.name] = self.group.start(spec.name, self.argv(spec), self.environment(spec), self.machines.get(spec.name))
         self.started_at[spec.name] = time.monotonic()
 
     def _wait(self, spec: ServiceSpec) -> None:

@@ -35,6 +35,7 @@ from mobman.msgs import (
     SwitchReply,
     SwitchRequest,
 )
+from mobman.runtime.launch import Machine
 from mobman.scenarios.harness import (
     TWIL_WHEELS,
     Stack,
@@ -135,10 +136,16 @@ def run_realtime(
     tolerance_rad: float = math.radians(2.0),
     settle_s: float = 1.0,
     log_dir: Path | None = None,
+    hosts_on: Machine | None = None,
+    address: str = "127.0.0.1",
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     """The goal on the whole compose stack with the simulator in realtime mode (1 kHz wall clock);
     returns (summary, data) like :func:`run`, the summary with ``mode``, ``placement`` and the
     simulator's counters of the approach.
+
+    ``hosts_on`` (a :class:`~mobman.runtime.launch.Machine`, placement ``isolated``) runs both
+    controller hosts on another machine; ``address`` is where the router and this machine's
+    services listen (one that machine reaches; default loopback).
 
     The supervisor switches ``twil_effort`` → ``twil_backstepping`` (BEST_EFFORT: on ``twil`` the
     WAM host has no robot), then the goal is published; the run ends ``settle_s`` of wall-clock
@@ -153,12 +160,15 @@ def run_realtime(
     placement = placement or default_placement()
     gx, gy, gth = (float(v) for v in goal)
     log_dir = Path(log_dir or tempfile.mkdtemp(prefix="mobman_rt_"))
-    port = free_port()
+    port = free_port(address)
     prefix = f"rt{port}"
-    variables = stack_variables(prefix=prefix, world="twil", realtime=True, record=log_dir / "stack.mcap", router_port=port)
+    variables = stack_variables(prefix=prefix, world="twil", realtime=True, record=log_dir / "stack.mcap", router_port=port,
+                                router_host=address)
     topology = load_topology(COMPOSE_FILE, variables).placed(placement)
+    machines = {} if hosts_on is None else {"twil_ctrl": hosts_on, "wam_ctrl": hosts_on}
     reached_at: float | None = None
-    with LocalStack(topology, prefix, log_dir, profiles=("record",), router_port=port, wait_s=90.0) as stack:
+    with LocalStack(topology, prefix, log_dir, profiles=("record",), router_port=port, router_host=address, wait_s=90.0,
+                    machines=machines) as stack:
         bus = stack._bus
         keys = f"{prefix}/twil"
         truth = bus.subscriber(f"{keys}/ground_truth", BasePose, mode="queue", depth=10**7)
@@ -232,7 +242,7 @@ def run_realtime(
                       + delta(s0.safe_by_controller, s1.safe_by_controller), 1)
     summary.update({
         "mode": "realtime", "placement": placement, "services": sorted(stack.processes),
-        "sim_ticks": s1.ticks - s0.ticks, "sim_real_time_factor": (s1.ticks - s0.ticks) / max(s1.wall_s - s0.wall_s, 1e-9) * 1e-3,
+        "sim_ticks": s1.ticks - s0.ticks, "sim_real_time_factor": (s1.stamp_ns - s0.stamp_ns) * 1e-9 / max(s1.wall_s - s0.wall_s, 1e-9),
         "fresh_pct": 100.0 * delta(s0.fresh_by_controller, s1.fresh_by_controller) / owner_ticks,
         "stale_pct": 100.0 * delta(s0.stale_by_controller, s1.stale_by_controller) / owner_ticks,
         "safe_pct": 100.0 * delta(s0.safe_by_controller, s1.safe_by_controller) / owner_ticks,

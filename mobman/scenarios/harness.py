@@ -3,7 +3,9 @@ Zenoh on loopback, with a session of its own that sets the initial state, sends 
 steps the simulator and collects topics. Everything is stopped on exit, even on error.
 
 Each stack gets a fresh key prefix and fresh TCP ports (peer mode, multicast off, explicit
-``tcp/127.0.0.1`` endpoints): several stacks (parallel tests) never see each other. The
+``tcp/127.0.0.1`` endpoints): several stacks (parallel tests) never see each other. With
+``hosts_on`` the controller hosts run on another machine (:class:`~mobman.runtime.launch.Machine`),
+and the simulator and the harness listen on ``address``, which that machine reaches. The
 simulator starts paused at tick 0; :meth:`Stack.step` runs it for a number of ticks (as fast as
 the slowest participant) and returns when they ran.
 """
@@ -30,7 +32,7 @@ from mobman.msgs import (
     SimControlReply,
     StepRequest,
 )
-from mobman.runtime.launch import ProcessGroup, ServiceProcess, bus_args, free_port
+from mobman.runtime.launch import Machine, ProcessGroup, ServiceProcess, bus_args, free_port
 
 #: Where controller hosts run: their own processes, or inside the simulator's.
 PLACEMENTS = ("isolated", "colocated")
@@ -135,6 +137,9 @@ class Stack:
         placement: ``isolated`` (each host its own process) or ``colocated`` (the hosts run in
             the simulator's process, ``mobman sim --colocate``); nothing else changes. Default:
             :func:`default_placement`.
+        hosts_on: The machine the controller hosts run on (None: this one); ``isolated`` only.
+        address: The address the simulator and the harness's session listen on: one the
+            machine of ``hosts_on`` reaches (default loopback).
     """
 
     world: str
@@ -144,6 +149,8 @@ class Stack:
     sim_args: Sequence[str] = ()
     wait_s: float = 30.0
     placement: str = field(default_factory=default_placement)
+    hosts_on: Machine | None = None
+    address: str = "127.0.0.1"
     group: ProcessGroup = field(init=False)
     prefix: str = field(init=False)
     processes: dict[str, ServiceProcess] = field(init=False, default_factory=dict)
@@ -151,10 +158,12 @@ class Stack:
     def __post_init__(self) -> None:
         if self.placement not in PLACEMENTS:
             raise ValueError(f"placement {self.placement!r}: use one of {', '.join(PLACEMENTS)}")
+        if self.hosts_on is not None and self.placement != "isolated":
+            raise ValueError(f"hosts_on another machine needs placement isolated, not {self.placement!r}")
         if self.log_dir is None:
             self.log_dir = Path(tempfile.mkdtemp(prefix="mobman_stack_"))
         self.group = ProcessGroup(self.log_dir)
-        self.sim_port = free_port()
+        self.sim_port = free_port(self.address)
         self.prefix = f"stack{self.sim_port}"
         self._bus: Bus | None = None
         self._publishers: dict[str, Any] = {}
@@ -164,10 +173,12 @@ class Stack:
         """Key builder of this stack's prefix."""
         return Keys(self.prefix)
 
-    def peer_config(self) -> BusConfig:
-        """A peer listening on a fresh loopback port, connected to the simulator."""
+    def peer_config(self, machine: Machine | None = None) -> BusConfig:
+        """A peer listening on a fresh port of :attr:`address` (of ``machine``'s address, if
+        given), connected to the simulator."""
+        listen = f"tcp/{self.address}:{free_port(self.address)}" if machine is None else machine.listen_endpoint
         return BusConfig(
-            mode="peer", listen=(f"tcp/127.0.0.1:{free_port()}",), connect=(f"tcp/127.0.0.1:{self.sim_port}",),
+            mode="peer", listen=(listen,), connect=(f"tcp/{self.address}:{self.sim_port}",),
             multicast=False, prefix=self.prefix,
         )
 
@@ -182,7 +193,7 @@ class Stack:
         return self
 
     def _start(self) -> None:
-        sim_bus = BusConfig(mode="peer", listen=(f"tcp/127.0.0.1:{self.sim_port}",), prefix=self.prefix)
+        sim_bus = BusConfig(mode="peer", listen=(f"tcp/{self.address}:{self.sim_port}",), prefix=self.prefix)
         claim_args: list[str] = []
         for interface, owner in self.claims.items():
             claim_args += ["--claim", f"{interface}={owner}"]
@@ -200,7 +211,8 @@ class Stack:
         if not colocated:
             for spec in self.hosts:
                 self.processes[spec.host_name] = self.group.start_module(
-                    spec.host_name, spec.module, [*spec.argv(), *bus_args(self.peer_config())]
+                    spec.host_name, spec.module, [*spec.argv(), *bus_args(self.peer_config(self.hosts_on))],
+                    machine=self.hosts_on,
                 )
         for spec in self.hosts:
             self._wait_alive(

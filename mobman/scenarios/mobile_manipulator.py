@@ -43,6 +43,7 @@ from mobman.msgs import (
     LifecycleReply,
     SetClaimsRequest,
 )
+from mobman.runtime.launch import Machine
 from mobman.scenarios.adaptive import true_parameters
 from mobman.scenarios.harness import (
     ARM_KD,
@@ -95,11 +96,14 @@ def run(
     on_stack: Any = None,
     placement: str | None = None,
     sim_args: tuple[str, ...] = (),
+    hosts_on: Machine | None = None,
+    address: str = "127.0.0.1",
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     """Run both controllers together; returns (summary, data).
 
     ``on_stack(stack)`` is called once the stack is up (e.g. to start a recorder beside it);
-    ``placement`` and ``sim_args`` go to the :class:`Stack` (default placement, no extra args).
+    ``placement``, ``sim_args``, ``hosts_on`` and ``address`` go to the :class:`Stack` (default
+    placement, no extra args, the hosts on this machine, loopback).
     """
     from scipy.spatial.transform import Rotation
 
@@ -118,7 +122,8 @@ def run(
         "twil_wam",
         [twil_host(BASE, args=("--status-every", "50")), wam_host(ARM_TRAJECTORY, args=("--status-every", "5"))],
         {**claims_for(BASE, TWIL_WHEELS), **claims_for(ARM_TRAJECTORY, WAM_JOINTS)},
-        log_dir=log_dir, sim_args=sim_args, **({"placement": placement} if placement else {}),
+        log_dir=log_dir, sim_args=sim_args, hosts_on=hosts_on, address=address,
+        **({"placement": placement} if placement else {}),
     )
     with stack as s:
         if on_stack is not None:
