@@ -1,12 +1,13 @@
 # One image for every service of docker-compose.yml (the command picks the service).
 #
 #   docker build -t mobman .                                   # FROM python:3.11-slim, pip from PyPI
-#   docker build -t mobman --build-arg BASE_IMAGE=debian-py:bookworm --build-arg WHEELHOUSE=wheelhouse .
+#   bash scripts/base-image.sh && bash scripts/wheelhouse.sh   # no registry, no index in containers
+#   docker build -t mobman --build-arg BASE_IMAGE=mobman-base:bookworm --build-arg WHEELHOUSE=wheelhouse .
 #
 # BASE_IMAGE: any Debian-based image with python3 (python:3.11-slim, or a bare bookworm minbase
-# made with debootstrap where registries cannot be reached: scripts/compose-test.sh makes one).
-# WHEELHOUSE: a folder of the build context holding every wheel (`pip download -d wheelhouse .
-# setuptools wheel`), for sites whose containers reach no package index; empty = PyPI.
+# made with debootstrap where registries cannot be reached: scripts/base-image.sh).
+# WHEELHOUSE: a folder of the build context holding every wheel (scripts/wheelhouse.sh: pip
+# download for Python 3.11), for sites whose containers reach no package index; empty = PyPI.
 ARG BASE_IMAGE=python:3.11-slim
 FROM ${BASE_IMAGE}
 ARG WHEELHOUSE=""

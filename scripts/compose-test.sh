@@ -45,7 +45,7 @@ if ! command -v dockerd >/dev/null; then
   say "installing docker.io"
   apt_install docker.io
 fi
-command -v debootstrap >/dev/null || apt_install debootstrap
+command -v debootstrap >/dev/null || apt_install debootstrap  # for scripts/base-image.sh
 # Compose v2 from Debian's archive (trixie ships it; bookworm only has 1.29): its static binary
 # runs as a standalone docker-compose on any Debian
 compose_v2() {
@@ -101,20 +101,10 @@ trap cleanup EXIT
 t_tools=$(stamp)
 
 # 3. base image and wheelhouse (cached)
-if ! docker image inspect "$BASE_IMAGE" >/dev/null 2>&1; then
-  say "building $BASE_IMAGE with debootstrap"
-  rootfs=$(mktemp -d)
-  debootstrap --variant=minbase --include=python3,python3-venv,ca-certificates bookworm "$rootfs" >/dev/null
-  tar -C "$rootfs" -c . | docker import - "$BASE_IMAGE" >/dev/null
-  rm -rf "$rootfs"
-fi
+bash scripts/base-image.sh "$BASE_IMAGE" | sed "s/^/compose-test [$(stamp) s]: /"
 PY=${PYTHON:-python3}
 [ -x "$ROOT/.venv/bin/python" ] && PY="$ROOT/.venv/bin/python"
-mkdir -p "$CACHE/wheelhouse"
-say "wheelhouse in $CACHE/wheelhouse"
-"$PY" -m pip download -q -d "$CACHE/wheelhouse" --only-binary=:all: --python-version 3.11 \
-  --platform manylinux2014_x86_64 --platform manylinux_2_17_x86_64 --platform manylinux_2_28_x86_64 \
-  . setuptools wheel pip 2>&1 | grep -v "^WARNING: Location" || true
+bash scripts/wheelhouse.sh "$CACHE/wheelhouse" | sed "s/^/compose-test [$(stamp) s]: /"
 rm -rf "$ROOT/wheelhouse" && cp -al "$CACHE/wheelhouse" "$ROOT/wheelhouse" 2>/dev/null || cp -r "$CACHE/wheelhouse" "$ROOT/wheelhouse"
 t_base=$(stamp)
 
