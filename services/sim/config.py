@@ -43,6 +43,14 @@ class ContactParams:
         restitution: Coefficient of restitution of every link and the floor (0: no bounce).
         contact_stiffness_n_m, contact_damping_n_s_m: Soft contact of every link (both > 0
             enables it); 0, 0 (default): Bullet's rigid contact with its error reduction.
+        cone_friction: Bullet's implicit friction cone (PyBullet's default) instead of its
+            pyramid of two friction directions (False, the default here). The cone lets a
+            contact creep with (almost) no friction force (bullet3 issue #1473): measured on
+            the Twil under torque control at a few mm/s, a drive wheel's contact point slid at
+            ≈ 1 mm/s under 0.01 N of friction (μN ≈ 50 N), so the base yawed ≈ 0.2°/s that its
+            wheels (and its odometry) never saw — 3.0° of heading by the end of a 2.8 m
+            backstepping goal. With the pyramid the same run drifts 0.2° and the controller's
+            path is unchanged (goals of ``mobman scenario backstepping_set``).
     """
 
     floor_lateral_friction: float = 1.0
@@ -54,6 +62,7 @@ class ContactParams:
     restitution: float = 0.0
     contact_stiffness_n_m: float = 0.0
     contact_damping_n_s_m: float = 0.0
+    cone_friction: bool = False
 
     def __post_init__(self) -> None:
         for name in (

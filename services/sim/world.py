@@ -27,7 +27,9 @@ describe; change them only on purpose):
   wheels 1.0 = an effective 1.0 (rubber on a floor); castor wheel 1.0; other links PyBullet's
   0.5; rolling and spinning friction 0 (the models have none; the castor swivels freely on its
   contact point); restitution 0; Bullet's rigid contact. PyBullet's defaults (0.5 × 0.5 = 0.25)
-  let the wheels slip under the controllers' accelerations.
+  let the wheels slip under the controllers' accelerations. Friction is Bullet's pyramid, not its
+  cone (``enableConeFriction=0``): the cone lets slowly rolling wheels creep sideways with no
+  friction force, a heading drift the odometry cannot see (``ContactParams.cone_friction``).
 * Joint names decide the robot: ``twil_*`` → ``twil``, ``wam_*`` → ``wam``; in ``twil_wam`` one
   body carries both robots.
 * ``copies`` > 1 loads that many bodies of the same URDF (N robots in one world, for scaling).
@@ -119,7 +121,7 @@ def configure_contacts(body: int, floor: int | None, contacts: ContactParams, *,
     Drive wheels (children of :data:`DRIVE_WHEEL_JOINTS`) get ``wheel_lateral_friction``, the
     castor wheel ``castor_lateral_friction``, every other link ``body_lateral_friction``; every
     link and the floor get the rolling/spinning friction, restitution and (when enabled) contact
-    stiffness/damping. The simulator and ``tests/test_models_twil_pybullet.py`` both call this,
+    stiffness/damping; the engine gets the friction model (cone or pyramid). The simulator and ``tests/test_models_twil_pybullet.py`` both call this,
     so the model tests measure the world the simulator runs.
 
     Args:
@@ -132,6 +134,8 @@ def configure_contacts(body: int, floor: int | None, contacts: ContactParams, *,
         Link index (-1 = root) → the lateral friction set on it.
     """
     cid = physics_client_id
+    # an engine-wide setting, set with the contacts it shapes (ContactParams.cone_friction)
+    pb.setPhysicsEngineParameter(enableConeFriction=int(contacts.cone_friction), physicsClientId=cid)
     common: dict[str, float] = {
         "rollingFriction": contacts.rolling_friction,
         "spinningFriction": contacts.spinning_friction,
