@@ -84,6 +84,30 @@ class ContactParams:
 
 
 @dataclass(frozen=True)
+class PayloadParams:
+    """A payload at the WAM's tool that only the simulator knows (``[sim.payload]``,
+    ``--payload-kg``/``--payload-com``; :mod:`mobman.models.payload`).
+
+    A point mass written into the URDF's massless ``wam_tool`` link (its inertial), so PyBullet
+    lumps it into ``wam_link_7`` as it lumps any fixed link.
+
+    Attributes:
+        mass_kg: Mass [kg] (0: no payload).
+        com_in_tool_m: Its centre of mass in the tool frame ``wam_tool`` (DH frame 7: joint 7's
+            frame moved d7 = 0.06 m along its z axis, same axes) [m].
+    """
+
+    mass_kg: float = 0.0
+    com_in_tool_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.mass_kg) and self.mass_kg >= 0.0):
+            raise ConfigError("payload.mass_kg", "a finite mass >= 0 kg", self.mass_kg)
+        if len(self.com_in_tool_m) != 3 or not all(math.isfinite(v) for v in self.com_in_tool_m):
+            raise ConfigError("payload.com_in_tool_m", "three finite numbers [m]", self.com_in_tool_m)
+
+
+@dataclass(frozen=True)
 class SimConfig:
     """What the simulator simulates and how it paces itself.
 
@@ -116,6 +140,7 @@ class SimConfig:
             k ≥ 2 has robots ``<robot>_k`` (``twil_2``) publishing on their own keys, with
             interfaces ``<robot>_k/<joint>/effort`` (:mod:`services.sim.world`).
         copy_spacing_m: Distance [m] between consecutive copies along +y.
+        payload: A payload at the WAM's tool (:class:`PayloadParams`; worlds with the WAM only).
         bus: How to join the Zenoh network.
     """
 
@@ -137,6 +162,7 @@ class SimConfig:
     contacts: ContactParams = field(default_factory=ContactParams)
     copies: int = 1
     copy_spacing_m: float = 2.0
+    payload: PayloadParams = field(default_factory=PayloadParams)
     bus: BusConfig = field(default_factory=BusConfig)
 
     def __post_init__(self) -> None:
@@ -163,6 +189,8 @@ class SimConfig:
             raise ConfigError("copies", f"an integer in [1, {MAX_COPIES}]", self.copies)
         if not (math.isfinite(self.copy_spacing_m) and self.copy_spacing_m >= 1.0):
             raise ConfigError("copy_spacing_m", "a distance >= 1 m (the robots must not touch)", self.copy_spacing_m)
+        if self.payload.mass_kg > 0.0 and self.world == "twil":
+            raise ConfigError("payload.mass_kg", "0 on the world twil (it has no arm)", self.payload.mass_kg)
 
     @property
     def period_s(self) -> float:
@@ -186,4 +214,4 @@ def load_sim_config(
     return load_config(SimConfig, path, section=SECTION, env_prefix=ENV_PREFIX, overrides=overrides, environ=environ)
 
 
-__all__ = ["SimConfig", "ContactParams", "load_sim_config", "ENV_PREFIX", "SECTION"]
+__all__ = ["SimConfig", "ContactParams", "PayloadParams", "load_sim_config", "ENV_PREFIX", "SECTION"]

@@ -40,12 +40,13 @@ import os
 import shlex
 import threading
 from pathlib import Path
-from typing import Any, Callable, Optional, Sequence
+from typing import Any, Callable, Optional, Sequence, Tuple
 
 import typer
 
 from mobman.bus import Bus, Keys, Outbox
 from mobman.control.config import ControllersConfig
+from mobman.models.payload import Payload
 from mobman.msgs import ActivityEvent, BasePose, ClaimsReply, Clock, JointEffortCommand, JointState, SimStats
 from mobman.runtime.component import ComponentBase, Deferred, ErrorCode
 from mobman.runtime.config import parse_override
@@ -97,6 +98,7 @@ class SimService(TickProtocol, SimQueries, Colocation, ComponentBase):
         self.world = World(
             config.world, physics_dt_s=config.physics_dt_s, gui=config.gui, contacts=config.contacts,
             copies=config.copies, copy_spacing_m=config.copy_spacing_m,
+            payload=Payload(config.payload.mass_kg, config.payload.com_in_tool_m),
         )
         w = self.world
         self.world.set_initial_state(
@@ -267,6 +269,13 @@ def run(
     config: Optional[Path] = typer.Option(None, "--config", help="Stack config file (its sim section)."),
     claim: Optional[list[str]] = typer.Option(None, "--claim", help="Initial claim INTERFACE=CONTROLLER (repeatable)."),
     copies: Optional[int] = typer.Option(None, "--copies", help="Copies of the world's robots (twil, twil_2, …; default 1)."),
+    payload_kg: Optional[float] = typer.Option(
+        None, "--payload-kg", help="A point-mass payload at the WAM's tool in kg, unknown to the controllers (payload.mass_kg)."),
+    payload_com: Optional[Tuple[float, float, float]] = typer.Option(
+        None, "--payload-com",
+        help="The payload's centre of mass X Y Z in metres in the tool frame wam_tool (DH frame 7: joint 7's axes, "
+        "0.06 m beyond joint 7's origin along its z) (payload.com_in_tool_m).",
+    ),
     max_ticks: Optional[int] = typer.Option(None, "--max-ticks", help="Stop after this many ticks."),
     start_paused: Optional[bool] = typer.Option(None, "--start-paused/--no-start-paused", help="Start paused."),
     set_: Optional[list[str]] = typer.Option(None, "--set", help="Override any config key: KEY=VALUE (repeatable)."),
@@ -285,6 +294,10 @@ def run(
         overrides.update({"world": world, "mode": mode, "gui": gui, "max_ticks": max_ticks, "start_paused": start_paused, "copies": copies})
         if claim:
             overrides["claims"] = dict(c.split("=", 1) for c in claim)
+        if payload_kg is not None:
+            overrides["payload.mass_kg"] = payload_kg
+        if payload_com is not None:
+            overrides["payload.com_in_tool_m"] = list(payload_com)
         cfg = load_sim_config(config, overrides)
         hosts = [parse_host_command(shlex.split(spec)) for spec in (colocate or [])]
         if cfg.mode == "realtime":  # lockstep never sleeps: it must not hold a core at real-time priority

@@ -38,11 +38,18 @@ describe; change them only on purpose):
   ``<robot>_k/<URDF joint>`` inside the simulator (interfaces ``twil_2/twil_wheel_left_joint/effort``),
   while its JointState carries the plain URDF names, so a controller of ``twil`` runs unchanged
   on ``twil_2``.
+* ``payload`` (worlds with the WAM): a point mass at the tool, written into the URDF's massless
+  ``wam_tool`` link (its ``<inertial>``: the mass at the centre of mass given in the tool frame,
+  :func:`mobman.models.payload.urdf_with_payload`) before loading, so PyBullet lumps it into
+  ``wam_link_7`` as it does any fixed link, and Pinocchio's model of that URDF (or
+  :func:`mobman.models.payload.add_payload`) is the same robot. The controllers are not told.
 """
 
 from __future__ import annotations
 
 import math
+import os
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping, Sequence
@@ -50,6 +57,7 @@ from typing import Mapping, Sequence
 import pybullet as pb
 
 from mobman.errors import ConfigError, ModelError
+from mobman.models.payload import Payload, urdf_with_payload
 from services.sim.config import ContactParams
 
 ROBOTS_DIR = Path(__file__).resolve().parents[2] / "robots"
@@ -186,9 +194,11 @@ class World:
         contacts: Contact parameters (:func:`configure_contacts`); None: ``ContactParams()``.
         copies: Bodies of the world's URDF to load (robots of copy k ≥ 2 are ``<robot>_k``).
         copy_spacing_m: Distance [m] along +y between consecutive copies.
+        payload: A point mass at the WAM's tool (None or mass 0: none; module docstring).
 
     Raises:
-        ConfigError: Unknown world, missing URDF or copies < 1.
+        ConfigError: Unknown world, missing URDF, copies < 1, or a payload on a world without
+            the WAM's tool.
     """
 
     def __init__(
@@ -201,6 +211,7 @@ class World:
         contacts: ContactParams | None = None,
         copies: int = 1,
         copy_spacing_m: float = 2.0,
+        payload: Payload | None = None,
     ) -> None:
         if world not in WORLDS:
             raise ConfigError("world", "one of " + ", ".join(WORLDS), world)
@@ -210,6 +221,12 @@ class World:
         path = (robots_dir or ROBOTS_DIR) / file_name
         if not path.is_file():
             raise ConfigError("world", f"a world whose URDF exists ({path} is missing)", world)
+        self.payload = payload if payload is not None and payload.mass_kg > 0.0 else None
+        if self.payload is not None:
+            try:
+                payload_xml = urdf_with_payload(path.read_text(), self.payload)
+            except ModelError as exc:
+                raise ConfigError("payload.mass_kg", f"0 on a world without the WAM's tool ({exc})", self.payload.mass_kg) from None
         self.name = world
         self.fixed_base = fixed
         self.physics_dt_s = physics_dt_s
@@ -221,13 +238,22 @@ class World:
         pb.setTimeStep(physics_dt_s, physicsClientId=cid)
         plane = pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=cid)
         self.floor = pb.createMultiBody(0.0, plane, physicsClientId=cid)
-        self.bodies: tuple[int, ...] = tuple(
-            pb.loadURDF(
-                str(path), [0.0, self.copy_spacing_m * k, 0.0], useFixedBase=fixed,
-                flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=cid,
+        load_path = str(path)
+        if self.payload is not None:
+            fd, load_path = tempfile.mkstemp(prefix="mobman_payload_", suffix=".urdf")
+            with os.fdopen(fd, "w") as f:
+                f.write(payload_xml)
+        try:
+            self.bodies: tuple[int, ...] = tuple(
+                pb.loadURDF(
+                    load_path, [0.0, self.copy_spacing_m * k, 0.0], useFixedBase=fixed,
+                    flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=cid,
+                )
+                for k in range(copies)
             )
-            for k in range(copies)
-        )
+        finally:
+            if self.payload is not None:
+                os.unlink(load_path)
         self.body = self.bodies[0]
         self.base_link = pb.getBodyInfo(self.body, physicsClientId=cid)[0].decode()
 
