@@ -1,0 +1,275 @@
+"""On-line identification of a payload at the WAM's tool by recursive least squares.
+
+The arm's known model (Pinocchio, ``robots/wam.urdf``, no payload) gives τ_model = RNEA(q, q̇, q̈).
+A payload rigidly fixed to link 7 adds torques linear in its 10 inertial parameters θ (in joint
+7's frame, Pinocchio's order m, m·c, I about joint 7's origin, :mod:`mobman.models.payload`):
+
+    τ_measured − RNEA_known(q, q̇, q̈) = Y_7(q, q̇, q̈) θ
+
+with Y_7 the last 10 columns of Pinocchio's joint-torque regressor
+(``pin.computeJointTorqueRegressor``). Each of the 7 rows is one scalar RLS update
+(:class:`mobman.ident.rls.RecursiveLeastSquares`, eqs. 253–256).
+
+The sample of two successive joint states k−1, k (one control tick, the simulator's one physics
+step): q = q_{k−1}, q̇ = q̇_{k−1}, q̈ = (q̇_k − q̇_{k−1}) / Δt and τ = the effort state k reports
+(the effort applied from k−1 to k). That is PyBullet's semi-implicit Euler step exactly, so the
+equation holds to round-off in simulation. The base must not move (world ``wam``, or the Twil at
+rest): the fixed-base model sees no base acceleration.
+
+Reported: the payload as a point mass, mass m and centre of mass m·c / m in the tool frame
+(:func:`mobman.models.payload.payload_from_parameters`); the rotational parameters are estimated
+too (they are in the equation) but not reported.
+
+Guards, as :class:`mobman.ident.estimator.TwilIdentifier`'s: ``malformed``, ``nan``,
+``duplicate``, ``stale``, ``gap`` and ``outlier`` (|q̈| > ``max_abs_qdd_rad_s2``).
+Convergence: every ``window`` samples the mass and COM are compared with those of ``window``
+samples before; converged when the mass moved less than ``max_relative_change`` · m, the COM
+less than ``max_com_change_m``, and sqrt(σ² P) of m below ``max_relative_std`` · m.
+
+Pure numpy / Pinocchio.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from mobman.ident.rls import RecursiveLeastSquares
+from mobman.models.payload import Payload, payload_from_parameters
+
+FloatArray = NDArray[np.float64]
+
+__all__ = ["PayloadConvergence", "PayloadIdentifier", "PAYLOAD_NAMES", "PAYLOAD_FLAGS", "WAM_JOINTS"]
+
+WAM_JOINTS: tuple[str, ...] = tuple(f"wam_joint_{i}" for i in range(1, 8))
+#: Names of the published estimate (``ParameterEstimate.names``).
+PAYLOAD_NAMES: tuple[str, ...] = (
+    "payload_mass_kg", "payload_com_x_in_tool_m", "payload_com_y_in_tool_m", "payload_com_z_in_tool_m",
+)
+PAYLOAD_FLAGS: tuple[str, ...] = ("nan", "malformed", "duplicate", "stale", "gap", "outlier")
+N_PARAMS = 10
+
+
+@dataclass(frozen=True)
+class PayloadConvergence:
+    """Convergence test of the payload identifier (module docstring).
+
+    Attributes:
+        window: Samples between compared estimates.
+        max_relative_change: Largest change of the mass over one window, relative to it.
+        max_com_change_m: Largest change of the COM over one window [m].
+        max_relative_std: Largest sqrt(σ² P_mm) / m.
+        min_mass_kg: Below this mass [kg] the relative tests use it as the scale.
+    """
+
+    window: int = 500
+    max_relative_change: float = 0.005
+    max_com_change_m: float = 0.001
+    max_relative_std: float = 0.01
+    min_mass_kg: float = 0.1
+
+
+class PayloadIdentifier:
+    """RLS identification of a payload at the WAM's tool from joint states (module docstring).
+
+    Args:
+        model: Pinocchio model of the known arm (no payload), world = mount, gravity set
+            (:class:`mobman.models.wam_pinocchio.WamPinocchioModel`'s ``model``); default that one.
+        joints: Joint names in the model's order.
+        p0: Initial P = p0 I.
+        forgetting: RLS forgetting factor λ (1 = none).
+        max_abs_qdd_rad_s2: Outlier bound on |q̈| [rad/s²].
+        convergence: Convergence test.
+        robot: Robot name (the estimate's).
+    """
+
+    def __init__(
+        self,
+        model: pin.Model | None = None,
+        *,
+        joints: Sequence[str] = WAM_JOINTS,
+        p0: float = 1e3,
+        forgetting: float = 1.0,
+        max_abs_qdd_rad_s2: float = 500.0,
+        convergence: PayloadConvergence | None = None,
+    ) -> None:
+        if model is None:
+            from mobman.models.wam_pinocchio import WamPinocchioModel
+
+            model = WamPinocchioModel().model
+        self.model = model
+        self.data = model.createData()
+        self.joints = tuple(joints)
+        self.rls = RecursiveLeastSquares(N_PARAMS, None, p0, forgetting)
+        self.max_abs_qdd_rad_s2 = float(max_abs_qdd_rad_s2)
+        self.convergence = convergence or PayloadConvergence()
+        self._index: tuple[tuple[str, ...], list[int]] | None = None
+        self.reset()
+
+    # ------------------------------------------------------------------ state
+    def reset(self) -> None:
+        """Forget all data: θ = 0, P = P0, zero counters."""
+        self.rls.reset()
+        self._prev: tuple[int, int, FloatArray, FloatArray] | None = None
+        self.counts: Counter[str] = Counter()
+        self._flags: set[str] = set()
+        self.states = 0
+        self.samples = 0
+        self.rejected = 0
+        self.last_tick = -1
+        self.last_stamp_ns = 0
+        self.converged = False
+        self._snapshot: Payload | None = None
+        self._next_check = self.convergence.window
+
+    def _flag(self, name: str) -> tuple[str, ...]:
+        self.counts[name] += 1
+        self._flags.add(name)
+        self.rejected += 1
+        return (name,)
+
+    def _order(self, names: Sequence[str]) -> list[int] | None:
+        key = tuple(names)
+        if self._index is not None and self._index[0] == key:
+            return self._index[1]
+        try:
+            order = [key.index(j) for j in self.joints]
+        except ValueError:
+            return None
+        self._index = (key, order)
+        return order
+
+    # ------------------------------------------------------------------ data
+    def sample(self, q: FloatArray, qd: FloatArray, qdd: FloatArray, tau: FloatArray) -> None:
+        """One sample: 7 scalar RLS updates of τ − RNEA_known = Y_7 θ (q [rad], q̇ [rad/s],
+        q̈ [rad/s²], τ [N·m])."""
+        y = tau - pin.rnea(self.model, self.data, q, qd, qdd)
+        regressor = pin.computeJointTorqueRegressor(self.model, self.data, q, qd, qdd)[:, -N_PARAMS:]
+        for row, value in zip(regressor, y):
+            self.rls.update(row, float(value))
+        self.samples += 1
+        self._check_convergence()
+
+    def update(self, state: Any) -> tuple[str, ...]:
+        """Feed one joint state (``mobman.msgs.JointState``-like). Never raises on bad data.
+
+        Returns:
+            The flags this state raised (empty: it was used or started a chain).
+        """
+        self.states += 1
+        try:
+            return self._update(state)
+        except (TypeError, ValueError, IndexError, AttributeError, OverflowError):
+            self._prev = None
+            return self._flag("malformed")
+
+    def _update(self, state: Any) -> tuple[str, ...]:
+        order = self._order(state.names)
+        if order is None or len(state.velocity) != len(state.names) or len(state.effort) != len(state.names):
+            return self._flag("malformed")
+        tick, stamp = int(state.tick), int(state.stamp_ns)
+        q = np.array([state.position[i] for i in order], dtype=np.float64)
+        qd = np.array([state.velocity[i] for i in order], dtype=np.float64)
+        tau = np.array([state.effort[i] for i in order], dtype=np.float64)
+        if not (np.isfinite(q).all() and np.isfinite(qd).all() and np.isfinite(tau).all()):
+            self._prev = None
+            return self._flag("nan")
+        prev = self._prev
+        if prev is not None:
+            if tick == prev[0] and stamp == prev[1]:
+                return self._flag("duplicate")
+            if tick <= prev[0] or stamp <= prev[1]:
+                return self._flag("stale")
+        self._prev = (tick, stamp, q, qd)
+        self.last_tick, self.last_stamp_ns = tick, stamp
+        if prev is None:
+            return ()
+        if tick != prev[0] + 1:
+            return self._flag("gap")
+        qdd = (qd - prev[3]) / ((stamp - prev[1]) * 1e-9)
+        if float(np.abs(qdd).max()) > self.max_abs_qdd_rad_s2:
+            return self._flag("outlier")
+        self.sample(prev[2], prev[3], qdd, tau)
+        return ()
+
+    def _check_convergence(self) -> None:
+        if self.samples < self._next_check:
+            return
+        self._next_check = self.samples + self.convergence.window
+        now, before = self.payload, self._snapshot
+        self._snapshot = now
+        if before is None:
+            return
+        c = self.convergence
+        scale = max(now.mass_kg, c.min_mass_kg)
+        com_change = float(np.linalg.norm(np.subtract(now.com_in_tool_m, before.com_in_tool_m)))
+        std_mass = float(math.sqrt(max(self.rls.covariance()[0, 0], 0.0))) if self.rls.updates > N_PARAMS else math.inf
+        self.converged = (
+            abs(now.mass_kg - before.mass_kg) < c.max_relative_change * scale
+            and com_change < c.max_com_change_m
+            and std_mass < c.max_relative_std * scale
+        )
+
+    # ------------------------------------------------------------------ results
+    @property
+    def parameters(self) -> FloatArray:
+        """The 10 inertial parameters in joint 7's frame (Pinocchio's order)."""
+        return self.rls.theta.copy()
+
+    @property
+    def payload(self) -> Payload:
+        """The estimate as a point mass (mass, COM in the tool frame)."""
+        return payload_from_parameters(self.rls.theta)
+
+    @property
+    def values(self) -> FloatArray:
+        """(m [kg], c_x, c_y, c_z [m] in the tool frame)."""
+        p = self.payload
+        return np.array([p.mass_kg, *p.com_in_tool_m])
+
+    @property
+    def covariance(self) -> FloatArray:
+        """diag of the covariance of :attr:`values` (σ² P of (m, m·c) through the Jacobian of
+        c = m·c / m; 0 until there are more scalar updates than parameters)."""
+        if self.rls.updates <= N_PARAMS:
+            return np.zeros(4)
+        cov = self.rls.covariance()[:4, :4]
+        theta = self.rls.theta
+        m = max(float(theta[0]), 1e-6)
+        jac = np.zeros((4, 4))
+        jac[0, 0] = 1.0
+        first = theta[1:4]
+        for i in range(3):
+            jac[1 + i, 0] = -first[i] / m**2
+            jac[1 + i, 1 + i] = 1.0 / m
+        out = np.diag(jac @ cov @ jac.T)
+        return np.where(np.isfinite(out), np.clip(out, 0.0, None), 0.0)
+
+    def estimate(self, clear_flags: bool = True) -> dict[str, Any]:
+        """The fields of a ``mobman.msgs.ParameterEstimate`` (without ``robot``)."""
+        flags = tuple(f for f in PAYLOAD_FLAGS if f in self._flags)
+        if clear_flags:
+            self._flags.clear()
+        return {
+            "tick": max(self.last_tick, -1),
+            "stamp_ns": self.last_stamp_ns,
+            "names": PAYLOAD_NAMES,
+            "values": tuple(float(v) for v in self.values),
+            "covariance": tuple(float(v) for v in self.covariance),
+            "samples": self.samples,
+            "rejected": self.rejected,
+            "converged": self.converged,
+            "flags": flags,
+        }
+
+    def stats(self) -> dict[str, int]:
+        """Counters: states seen, samples used, rejections, scalar updates and every flag."""
+        out = {"states": self.states, "samples": self.samples, "rejected": self.rejected, "updates": self.rls.updates}
+        out.update({f: int(self.counts.get(f, 0)) for f in PAYLOAD_FLAGS})
+        return out

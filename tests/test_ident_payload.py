@@ -1,0 +1,96 @@
+"""The payload identifier: RLS on joint 7's columns of Pinocchio's torque regressor."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from mobman.ident.payload import PAYLOAD_NAMES, PayloadIdentifier
+from mobman.models.payload import Payload, add_payload
+from mobman.models.wam_pinocchio import WamPinocchioModel
+
+PAYLOAD = Payload(2.0, (0.05, 0.0, 0.0))
+
+
+@dataclass
+class _State:
+    tick: int
+    stamp_ns: int
+    names: tuple[str, ...]
+    position: list[float]
+    velocity: list[float]
+    effort: list[float]
+
+
+def _synthetic(identifier: PayloadIdentifier, payload: Payload, n: int, noise_nm: float, seed: int) -> None:
+    model = WamPinocchioModel().model
+    loaded = add_payload(model, payload)
+    data = loaded.createData()
+    rng = np.random.default_rng(seed)
+    for _ in range(n):
+        q, qd, qdd = rng.uniform(-1.5, 1.5, 7), rng.uniform(-1.0, 1.0, 7), rng.uniform(-3.0, 3.0, 7)
+        tau = pin.rnea(loaded, data, q, qd, qdd) + rng.normal(0.0, noise_nm, 7)
+        identifier.sample(q, qd, qdd, tau)
+
+
+@pytest.mark.parametrize("payload", [PAYLOAD, Payload(1.0, (0.0, 0.03, 0.04)), Payload(4.0, (-0.02, 0.05, 0.08))])
+def test_recovers_mass_and_com_from_noisy_synthetic_data(payload: Payload) -> None:
+    """From 400 seeded noisy samples of Pinocchio with the payload, m within 1 % and the COM within 2 mm."""
+    ident = PayloadIdentifier()
+    _synthetic(ident, payload, 400, noise_nm=0.05, seed=7)
+    est = ident.payload
+    assert est.mass_kg == pytest.approx(payload.mass_kg, rel=0.01)
+    assert np.linalg.norm(np.subtract(est.com_in_tool_m, payload.com_in_tool_m)) < 0.002
+
+
+def test_estimate_has_the_payload_names_and_converges() -> None:
+    """After enough exact samples the estimate carries the payload names and is converged."""
+    ident = PayloadIdentifier()
+    _synthetic(ident, PAYLOAD, 1600, noise_nm=0.0, seed=1)
+    est = ident.estimate()
+    assert est["names"] == PAYLOAD_NAMES and est["converged"]
+    assert est["values"][0] == pytest.approx(2.0, rel=1e-6)
+
+
+def test_guards_refuse_gaps_duplicates_and_nans() -> None:
+    """A repeated tick is a duplicate, a skipped tick a gap, a NaN effort nan; none updates the RLS."""
+    ident = PayloadIdentifier()
+    names = tuple(f"wam_joint_{i}" for i in range(1, 8))
+    z = [0.0] * 7
+    assert ident.update(_State(0, 0, names, z, z, z)) == ()
+    assert ident.update(_State(0, 0, names, z, z, z)) == ("duplicate",)
+    assert ident.update(_State(2, 2_000_000, names, z, z, z)) == ("gap",)
+    assert ident.update(_State(3, 3_000_000, names, z, z, [float("nan")] * 7)) == ("nan",)
+    assert ident.rls.updates == 0
+
+
+def test_recovers_the_payload_from_a_pybullet_run() -> None:
+    """A 1.5 s computed-torque swing (model without payload) of the simulated WAM with a hidden 2 kg payload: m within 1 %, COM within 2 mm."""
+    from services.sim.world import World
+
+    world = World("wam", payload=PAYLOAD)
+    model = WamPinocchioModel()
+    ident = PayloadIdentifier()
+    q0 = np.array([0.0, 0.6, 0.0, 1.5, 0.0, 0.6, 0.0])
+    world.set_initial_state(dict(zip(world.joint_names, q0.tolist())))
+    amplitude = np.array([0.4, 0.3, 0.4, 0.3, 0.6, 0.5, 0.8])
+    freq_hz = np.array([0.5, 0.7, 0.6, 0.8, 0.9, 1.1, 1.3])
+    try:
+        for k in range(1500):
+            q, qd, effort = (np.array(v) for v in world.read_joints())
+            ident.update(_State(k, k * 1_000_000, world.joint_names, q.tolist(), qd.tolist(), effort.tolist()))
+            t = k * 1e-3
+            q_r = q0 + amplitude * np.sin(2 * np.pi * freq_hz * t)
+            w = 2 * np.pi * freq_hz
+            qd_r = amplitude * w * np.cos(w * t)
+            qdd_r = -amplitude * w**2 * np.sin(w * t)
+            tau = model.rnea(q, qd, qdd_r + 20.0 * (qd_r - qd) + 100.0 * (q_r - q))
+            world.step(np.clip(tau, -np.array(world.effort_limits), np.array(world.effort_limits)).tolist())
+    finally:
+        world.close()
+    est = ident.payload
+    assert est.mass_kg == pytest.approx(PAYLOAD.mass_kg, rel=0.01)
+    assert np.linalg.norm(np.subtract(est.com_in_tool_m, PAYLOAD.com_in_tool_m)) < 0.002
