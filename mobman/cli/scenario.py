@@ -163,9 +163,11 @@ def adaptive(
 
 def register(app: typer.Typer) -> None:
     """Add the ``scenario`` command group (identification comes from mobman.cli.ident_cmd)."""
+    from mobman.cli.backstepping_set_cmd import register_scenario as register_backstepping_set
     from mobman.cli.ident_cmd import register_scenario
 
     register_scenario(scenario_app)
+    register_backstepping_set(scenario_app)
     app.add_typer(scenario_app, name="scenario")
 
 

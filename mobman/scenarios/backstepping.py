@@ -3,7 +3,8 @@
 ``twil_backstepping`` (linearization ∘ coordinate transform ∘ non-smooth law ∘ backstepping,
 thesis §3.3) runs in the Twil host from the start pose (0, 0, 0); the goal (odom frame, which
 starts at the world origin) is sent at tick 1. The run ends ``settle_s`` after the ground truth is
-within the tolerances (default 2 cm, 2°), or at ``duration_s``. Measured: the final ground-truth
+within the tolerances (default 2 cm, 2°), or at ``duration_s`` (``until="settled"``: ``settle_s`` after
+the controller's own ``goal_reached`` flag, for :mod:`mobman.scenarios.backstepping_set`). Measured: the final ground-truth
 and odometry poses and their errors, the time the tolerances were first reached (and held to the
 end), the largest wheel torque, and u − η (the backstepping errors e1, e2, which must vanish).
 
@@ -66,18 +67,28 @@ def run(
     log_dir: Path | None = None,
     placement: str | None = None,
     sim_args: tuple[str, ...] = (),
+    until: str = "ground_truth",
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     """Drive from (0, 0, 0) to ``goal`` = (x [m], y [m], θ [rad]); returns (summary, data).
 
     ``parameters`` are set on the controller (``set_parameters``) before the goal is sent;
-    ``placement`` says where the controller host runs (:class:`Stack`).
+    ``placement`` says where the controller host runs (:class:`Stack`). ``until`` says when the
+    run ends: ``ground_truth`` — ``settle_s`` after the ground truth is within the tolerances;
+    ``settled`` — ``settle_s`` after the controller's own ``goal_reached`` flag (judged on its
+    odometry, :mod:`mobman.control.goal`) rose and held, so the final ground-truth error is where
+    the base *ends* on its own, not where an outside observer stopped it. Either way at most
+    ``duration_s`` of simulation time.
     """
+    if until not in ("ground_truth", "settled"):
+        raise ValueError(f"until {until!r}: use ground_truth or settled")
     gx, gy, gth = (float(v) for v in goal)
     stack = Stack(
         "twil", [twil_host(CONTROLLER, args=("--status-every", "1"))], claims_for(CONTROLLER, TWIL_WHEELS), log_dir=log_dir,
         sim_args=sim_args, **({"placement": placement} if placement else {}),
     )
     reached_at: float | None = None
+    settled_at: float | None = None  # since when the controller's goal_reached has held
+    examined = 0  # status messages looked at
     with stack as s:
         truth = s.collect(s.keys.ground_truth("twil"), BasePose)
         odometry = s.collect(s.keys.odometry("twil"), BasePose)
@@ -98,8 +109,18 @@ def run(
             # (BLOCK congestion control) after ~14 s of sim time at 1 kHz
             odometry.messages()
             commands.messages()
-            status.messages()
+            statuses = status.messages()
             rows = truth.messages()
+            if until == "settled":
+                for m in statuses[examined:]:
+                    if not (m.goal_reached and m.accepted_references >= 1):  # about our goal only
+                        settled_at = None
+                    elif settled_at is None:
+                        settled_at = m.stamp_ns * 1e-9
+                examined = len(statuses)
+                if settled_at is not None and statuses and statuses[-1].stamp_ns * 1e-9 >= settled_at + settle_s:
+                    break
+                continue
             if not rows:
                 continue
             if reached_at is None:
@@ -119,12 +140,19 @@ def run(
         cmd = command_rows(commands.messages(), TWIL_WHEELS)
         st = status_table(status.messages())
     # holding to the end: the tolerance must hold from reached_at on
-    inside = np.array([_within_row(r, gx, gy, gth, tolerance_m, tolerance_rad) for r in gt])
+    inside = np.array([_within_row(r, gx, gy, gth, tolerance_m, tolerance_rad) for r in gt], dtype=bool)
+    if until == "settled" and len(inside) and inside[-1]:
+        outside = np.nonzero(~inside)[0]
+        reached_at = float(gt[outside[-1] + 1, 0]) if len(outside) else float(gt[0, 0])
     if reached_at is not None and not inside[gt[:, 0] >= reached_at].all():
         later = np.nonzero(~inside)[0]
         reached_at = float(gt[later[-1] + 1, 0]) if later[-1] + 1 < len(gt) else None
     data = {"ground_truth": gt, "odometry": od, "commands": cmd, "status": st, "parameters": dict(parameters or {})}
-    return summarize((gx, gy, gth), data, reached_at), data
+    summary = summarize((gx, gy, gth), data, reached_at)
+    summary["until"] = until
+    if until == "settled":
+        summary["settled_time_s"] = settled_at
+    return summary, data
 
 
 def run_realtime(
@@ -299,12 +327,13 @@ def summarize(goal: tuple[float, float, float], data: dict[str, Any], reached_at
 
 
 def plot(data: dict[str, Any], directory: Path) -> list[Path]:
-    """Torques, x, y, x–y, heading, η1, η2, u1, u2 (thesis Figs. 65–73)."""
+    """Thesis Figs. 65–70: wheel torques τ_right, τ_left over time (Fig. 65, ``backstepping_torques.png``,
+    the commanded efforts), x, y, x–y, heading, η1, η2, u1, u2."""
     gt, cmd, st = data["ground_truth"], data["commands"], data["status"]
     t = gt[:, 0]
     d = directory
     out = [
-        line_plot(d / "backstepping_torques.png", cmd[:, 0], {"τ right": cmd[:, 1], "τ left": cmd[:, 2]}, xlabel="t [s]", ylabel="τ [N·m]", title="wheel torques"),
+        line_plot(d / "backstepping_torques.png", cmd[:, 0], {"τ right": cmd[:, 1], "τ left": cmd[:, 2]}, xlabel="t [s]", ylabel="τ [N·m]", title="Fig. 65: wheel torques (backstepping)"),
         line_plot(d / "backstepping_x.png", t, {"x": gt[:, 1]}, xlabel="t [s]", ylabel="x [m]", title="x(t)"),
         line_plot(d / "backstepping_y.png", t, {"y": gt[:, 2]}, xlabel="t [s]", ylabel="y [m]", title="y(t)"),
         line_plot(d / "backstepping_xy.png", gt[:, 1], {"ground truth": gt[:, 2], "odometry": data["odometry"][:, 2]}, xs={"odometry": data["odometry"][:, 1]}, xlabel="x [m]", ylabel="y [m]", title="x–y", equal_axes=True),
