@@ -136,6 +136,21 @@ def _backstepping_check(s: dict[str, Any]) -> list[Row]:
     ]
 
 
+def _backstepping_set_check(s: dict[str, Any]) -> list[Row]:
+    tol_m, tol_rad = s["position_tolerance_m"], s["heading_tolerance_rad"]
+    rows = [
+        Row("goals within 2 cm and 2° (ground truth)", f"{s['passed']}/{s['goals_run']}", f"{s['goals_run']}/{s['goals_run']}",
+            bool(s["all_ok"]), "acceptance goals only (§5.5)", "" if s["all_ok"] else f"goals {s['failed_indices']} missed"),
+        _lt("max position error [m]", s["max_position_error_m"], tol_m, "m"),
+        _lt("max heading error [rad]", s["max_heading_error_rad"], tol_rad, "rad"),
+    ]
+    for g in s["goals"]:
+        pose = _fmt([g["x_m"], g["y_m"], g["theta_rad"]])
+        rows.append(Row(f"goal {g['index']} ({g['kind']}) {pose}", f"{100 * g['position_error_m']:.2f} cm, "
+                        f"{math.degrees(g['heading_error_rad']):.2f}°, settled {_fmt(g['settled_time_s'])} s", "< 2 cm, < 2°", bool(g["ok"])))
+    return rows
+
+
 def _wam_check(s: dict[str, Any]) -> list[Row]:
     rows = []
     if "final_joint_error_rad" in s:
@@ -222,6 +237,9 @@ def jobs(quick: bool = False) -> list[Job]:
         out.append(Job(f"backstepping_{tag}", f"Backstepping to {tuple(round(g, 3) for g in goal)} (§5.5)",
                        _module_job("backstepping", goal=goal, duration_s=8.0 if quick else 30.0), _backstepping_check,
                        "reaches the pose, u → η"))
+    if not quick:
+        out.append(Job("backstepping_set", "Backstepping to 20 seeded random goals (issue 18)", _module_job("backstepping_set"),
+                       _backstepping_set_check, "the thesis shows one goal; here behind, beside and 2–5 cm away with a 90–180° turn"))
     out.append(Job("wam_step", "WAM computed torque, 0.05 rad step (§5.6)", _module_job("wam_step", duration_s=0.5 if quick else 2.0),
                    _wam_check, "tracks the step"))
     if not quick:
