@@ -16,10 +16,18 @@ of the goal position and moves slower than ``reached_velocity_rad_s`` (0.05 rad/
 reached once that has held for ``settle_time_s`` (0.25 s of simulation time). The goal position
 is the reference qr here (a reference with a non-zero q̇r is tracked, not reached), the end of
 the trajectory in ``joint_trajectory`` and ``cartesian_goal``.
+
+Payload (every arm controller: ``payload_mass_kg``, ``payload_com_in_tool_m``): a point mass at
+the tool, its centre of mass in the tool frame ``wam_tool`` (DH frame 7) [m], added to the body
+of joint 7 of the Pinocchio model (:func:`mobman.models.payload.add_payload`), so D, h and c
+include it. It may change while active (``set_parameters``: the identified payload of
+:mod:`mobman.ident.payload`, pushed through the adaptation path); the ``lagrange_euler`` model
+takes none.
 """
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
@@ -41,6 +49,7 @@ __all__ = [
     "ComputedTorqueParams",
     "ComputedTorqueController",
     "computed_torque",
+    "model_with_payload",
 ]
 
 WAM_JOINTS: tuple[str, ...] = tuple(f"wam_joint_{i}" for i in range(1, 8))
@@ -127,11 +136,47 @@ class ArmControllerParams:
         effort_limits: |τ| limit [N·m], one number or one per joint; ``None``: the WAM's
             peak torques (:data:`mobman.models.wam.EFFORT_LIMITS_NM`) for the WAM joints.
         model: ``pinocchio`` or ``lagrange_euler`` (ignored when a model is passed to the constructor).
+        payload_mass_kg: Mass of a point payload at the tool [kg] (0: none; module docstring).
+        payload_com_in_tool_m: Its centre of mass in the tool frame ``wam_tool`` [m].
     """
 
     joints: tuple[str, ...] = WAM_JOINTS
     effort_limits: float | tuple[float, ...] | None = None
     model: str = "pinocchio"
+    payload_mass_kg: float = 0.0
+    payload_com_in_tool_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+def model_with_payload(base: Any, mass_kg: float, com_in_tool_m: tuple[float, float, float]) -> Any:
+    """``base`` (a :class:`~mobman.models.wam_pinocchio.WamPinocchioModel`) with a point payload
+    added to joint 7's body; ``base`` itself when the mass is 0.
+
+    Raises:
+        ControllerError: A bad payload, or a model that is not Pinocchio's.
+    """
+    from mobman.models.payload import Payload
+
+    try:
+        payload = Payload(float(mass_kg), tuple(float(v) for v in com_in_tool_m))  # type: ignore[arg-type]
+    except (MobmanError, TypeError, ValueError) as exc:
+        raise ControllerError(
+            f"bad payload ({exc})", hint="payload_mass_kg >= 0 and three finite payload_com_in_tool_m [m]",
+            key="payload_mass_kg",
+        ) from None
+    if payload.mass_kg == 0.0:
+        return base
+    pin_model = getattr(base, "model", None)
+    if pin_model is None or not hasattr(pin_model, "inertias"):
+        raise ControllerError(
+            "a payload needs the pinocchio arm model", hint="set model: pinocchio (or payload_mass_kg: 0)",
+            key="payload_mass_kg",
+        )
+    from mobman.models.payload import add_payload
+
+    out = copy.copy(base)
+    out.model = add_payload(pin_model, payload)
+    out.data = out.model.createData()
+    return out
 
 
 @dataclass(frozen=True)
@@ -183,6 +228,7 @@ class ComputedTorqueController(Controller):
         super().__init__(name)
         self._given_model = model
         self.model: Any = model
+        self._base_model: Any = model
         n = 0
         self._kp = self._kd = self._limits = np.zeros(n)
         self._q_r = self._qd_r = self._qdd_r = np.zeros(n)
@@ -212,19 +258,26 @@ class ComputedTorqueController(Controller):
         if np.any(self._kp < 0.0) or np.any(self._kd < 0.0):
             raise ControllerError("kp and kd must be >= 0", hint="give non-negative gains", key="kp")
 
+    def _payload(self, p: Any) -> tuple[float, tuple[float, ...]]:
+        return float(p.payload_mass_kg), tuple(float(v) for v in p.payload_com_in_tool_m)
+
     def on_configure(self, params: Any) -> None:
-        self.model = self._given_model if self._given_model is not None else make_arm_model(params.model)
+        self._base_model = self._given_model if self._given_model is not None else make_arm_model(params.model)
+        self.model = model_with_payload(self._base_model, *self._payload(params))
         self._limits = self._limits_for(params)
         self._gains(params)
         n = len(self.joints)
         self._q_r, self._qd_r, self._qdd_r = np.zeros(n), np.zeros(n), np.zeros(n)
 
     def on_parameters(self, old: Any, new: Any) -> None:
+        if self._payload(new) != self._payload(old):
+            self.model = model_with_payload(self._base_model, *self._payload(new))
         self._limits = self._limits_for(new)
         self._gains(new)
 
     def on_cleanup(self) -> None:
         self.model = self._given_model
+        self._base_model = self._given_model
 
     def on_activate(self, state: JointStateView) -> None:
         q, _, _ = self.select(state)
