@@ -20,7 +20,11 @@ x-client: &client
 services:
   zenoh:
     image: mobman:latest
-    build: .
+    build:
+      context: .
+      args:
+        BASE_IMAGE: ${MOBMAN_BASE_IMAGE:-python:3.11-slim}
+        WHEELHOUSE: ${MOBMAN_WHEELHOUSE:-}
     working_dir: /mobman
     command: ["python", "-m", "services.router", "--listen", "tcp/0.0.0.0:7447", "--prefix", "${MOBMAN_PREFIX:-mobman}",
               "--acl", "config/acl.yaml", "--users", "/run/secrets/users.txt"]

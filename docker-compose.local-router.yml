@@ -8,7 +8,11 @@
 services:
   zenoh:
     image: mobman:latest
-    build: .
+    build:
+      context: .
+      args:
+        BASE_IMAGE: ${MOBMAN_BASE_IMAGE:-python:3.11-slim}
+        WHEELHOUSE: ${MOBMAN_WHEELHOUSE:-}
     working_dir: /mobman
     command: ["python", "-m", "services.router", "--listen", "tcp/0.0.0.0:7447", "--prefix", "${MOBMAN_PREFIX:-mobman}"]
     environment:

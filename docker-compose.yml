@@ -7,10 +7,13 @@
 #   docker compose --profile record up                # … and the recorder (out/stack.mcap)
 #   MOBMAN_WORLD=twil MOBMAN_SIM_MODE=realtime docker compose up
 #   docker compose run --rm cli mobman control list    # any mobman command against the stack
+#   MOBMAN_BASE_IMAGE=mobman-base:bookworm MOBMAN_WHEELHOUSE=wheelhouse docker compose up --build
+#                                                     # no registry, no index (scripts/base-image.sh, wheelhouse.sh)
 #
 # Variables (also set by `mobman up` options): MOBMAN_PREFIX (key prefix, default mobman),
 # MOBMAN_WORLD (twil | wam | twil_wam), MOBMAN_SIM_MODE (lockstep | realtime),
-# MOBMAN_RECORD (recording path inside the container), MOBMAN_CONTROLLERS (controllers.yaml).
+# MOBMAN_RECORD (recording path inside the container), MOBMAN_CONTROLLERS (controllers.yaml),
+# MOBMAN_BASE_IMAGE and MOBMAN_WHEELHOUSE (the image's build arguments).
 #
 # x-mobman (ignored by docker compose) tells `mobman up` the liveliness token each service
 # declares (<prefix>/alive/<alive>) and, for the router, what runs locally instead of zenohd.
@@ -51,9 +54,17 @@ x-health: &health
   retries: 3
   start_period: 120s
 
+# The image: FROM $MOBMAN_BASE_IMAGE (python:3.11-slim), pip from PyPI, or from the wheels in
+# $MOBMAN_WHEELHOUSE (a folder here) where containers reach no index (scripts/wheelhouse.sh).
+x-build: &build
+  context: .
+  args:
+    BASE_IMAGE: ${MOBMAN_BASE_IMAGE:-python:3.11-slim}
+    WHEELHOUSE: ${MOBMAN_WHEELHOUSE:-}
+
 x-service: &service
   image: mobman:latest
-  build: .
+  build: *build
   restart: "no"
   depends_on: [zenoh]
   working_dir: /mobman

@@ -43,11 +43,12 @@ def test_compose_has_router_and_every_service() -> None:
 
 
 def test_services_share_one_image_built_from_the_repo() -> None:
-    """Every non-router service runs the image built from the repository's Dockerfile."""
+    """Every non-router service runs the image built from the repository's Dockerfile, with its base image and wheelhouse as build arguments."""
     services = _raw()["services"]
     images = {s["image"] for n, s in services.items() if not str(s["image"]).startswith("eclipse/zenoh")}
     assert images == {"mobman:latest"}
-    assert all(s.get("build") == "." for n, s in services.items() if s["image"] == "mobman:latest")
+    builds = [s.get("build") for s in services.values() if s["image"] == "mobman:latest"]
+    assert all(b["context"] == "." and set(b["args"]) == {"BASE_IMAGE", "WHEELHOUSE"} for b in builds), builds
     assert (ROOT / "Dockerfile").is_file()
 
 
