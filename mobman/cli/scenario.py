@@ -161,6 +161,23 @@ def adaptive(
     _finish(summary, data, m.plot, json_file, plot_dir)
 
 
+@scenario_app.command("payload")
+def payload(
+    mass: float = typer.Option(2.0, "--mass", help="The simulator's payload mass in kg (the controllers do not know it)."),
+    com: Tuple[float, float, float] = typer.Option(
+        (0.05, 0.0, 0.0), "--com", help="Its centre of mass X Y Z in metres in the tool frame wam_tool (DH frame 7)."),
+    time_scale: float = typer.Option(0.5, "--time-scale", help="The WAM's speed limits x s for the moves."),
+    json_file: Optional[Path] = JsonOpt, plot_dir: Optional[Path] = PlotOpt, log_dir: Optional[Path] = LogOpt,
+    placement: Optional[str] = PlacementOpt,
+) -> None:
+    """#18: an unknown tool payload identified on line (RLS, Pinocchio's regressor) and pushed into computed torque."""
+    _place(placement)
+    from mobman.scenarios import payload as m
+
+    summary, data = m.run(mass, com, time_scale=time_scale, log_dir=log_dir)
+    _finish(summary, data, m.plot, json_file, plot_dir)
+
+
 def register(app: typer.Typer) -> None:
     """Add the ``scenario`` command group (identification comes from mobman.cli.ident_cmd)."""
     from mobman.cli.backstepping_set_cmd import register_scenario as register_backstepping_set
