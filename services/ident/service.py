@@ -3,6 +3,11 @@
 ``python -m services.ident [--robot twil] [--urdf robots/twil.urdf]
 [--decimation N] [--config config/adapt.yaml] [bus options]``
 
+``python -m services.ident --estimator payload --robot wam [--decimation N] [bus options]``
+identifies a payload at the WAM's tool instead (:class:`mobman.ident.payload.PayloadIdentifier`:
+estimate names ``payload_mass_kg``, ``payload_com_{x,y,z}_in_tool_m``; the arm's base must be
+still).
+
 (``--config``: the ``ident.convergence`` table sets the convergence test, see
 :class:`mobman.ident.estimator.ConvergenceConfig`; used by the adaptive loop, ``services/adapt``.)
 
@@ -55,6 +60,17 @@ VERBS = ("estimate", "stats", "reset")
 IDLE_POLL_S = 0.02
 
 
+ESTIMATORS = ("twil", "payload")
+
+
+def make_payload_identifier(**kwargs: object) -> Any:
+    """The payload identifier the service runs with ``--estimator payload`` (the known arm:
+    Pinocchio's model of ``robots/wam.urdf``)."""
+    from mobman.ident.payload import PayloadIdentifier
+
+    return PayloadIdentifier(**kwargs)  # type: ignore[arg-type]
+
+
 def make_identifier(urdf: str | Path = DEFAULT_URDF, arm_q: list[float] | None = None, **kwargs: object) -> TwilIdentifier:
     """The identifier the service runs (r, b from ``urdf``); offline tools use the same one."""
     from mobman.models.twil import twil_parameters_from_urdf
@@ -83,14 +99,16 @@ class IdentService(ComponentBase):
 
     Args:
         bus: An open bus (not closed by the service).
-        identifier: The estimator.
+        identifier: The estimator (:class:`TwilIdentifier` or
+            :class:`mobman.ident.payload.PayloadIdentifier`: ``update``, ``estimate``, ``stats``,
+            ``reset``, ``last_tick``, ``last_stamp_ns``).
         robot: Robot whose joint states to read.
         decimation: Publish an estimate every this many new ticks.
     """
 
     name = "ident"
 
-    def __init__(self, bus: Bus, identifier: TwilIdentifier, robot: str = "twil", decimation: int = 100) -> None:
+    def __init__(self, bus: Bus, identifier: Any, robot: str = "twil", decimation: int = 100) -> None:
         if decimation < 1:
             raise MobmanError(f"decimation {decimation} < 1", hint="publish every N >= 1 ticks")
         self.bus = bus
@@ -167,7 +185,8 @@ class IdentService(ComponentBase):
 
 @with_bus_options
 def run(
-    robot: str = typer.Option("twil", "--robot", help="Robot whose joint_states to identify."),
+    robot: Optional[str] = typer.Option(None, "--robot", help="Robot whose joint_states to identify (default twil, wam for payload)."),
+    estimator: str = typer.Option("twil", "--estimator", help="twil (K5...K8 of the base) or payload (a payload at the WAM's tool)."),
     urdf: Path = typer.Option(DEFAULT_URDF, "--urdf", help="URDF giving the wheel radius and track."),
     decimation: int = typer.Option(100, "--decimation", help="Publish an estimate every N ticks."),
     forgetting: float = typer.Option(1.0, "--forgetting", help="RLS forgetting factor lambda (1 = thesis)."),
@@ -181,11 +200,17 @@ def run(
     """Identify the Twil's K5...K8 on line by recursive least squares (thesis 3.2.5)."""
 
     def prepare() -> tuple[Any, Callable[[Bus], IdentService]]:
-        identifier = make_identifier(
-            urdf, None, p0=p0, forgetting=forgetting, guards=GuardConfig(min_phi_norm=min_phi_norm),
-            convergence=convergence_config(config),
-        )
-        return bus_options.config(), lambda bus: IdentService(bus, identifier, robot, decimation)
+        if estimator not in ESTIMATORS:
+            raise MobmanError(f"unknown estimator {estimator!r}", hint="use --estimator " + " or ".join(ESTIMATORS))
+        if estimator == "payload":
+            identifier: Any = make_payload_identifier(forgetting=forgetting)
+        else:
+            identifier = make_identifier(
+                urdf, None, p0=p0, forgetting=forgetting, guards=GuardConfig(min_phi_norm=min_phi_norm),
+                convergence=convergence_config(config),
+            )
+        name = robot or ("wam" if estimator == "payload" else "twil")
+        return bus_options.config(), lambda bus: IdentService(bus, identifier, name, decimation)
 
     run_component("ident", prepare, log_level=log_level)
 
@@ -193,4 +218,4 @@ def run(
 cli_app = typer.Typer(add_completion=False, help="The identification service.")
 cli_app.command()(run)
 
-__all__ = ["IdentService", "make_identifier", "convergence_config", "run", "cli_app", "VERBS"]
+__all__ = ["IdentService", "make_identifier", "make_payload_identifier", "ESTIMATORS", "convergence_config", "run", "cli_app", "VERBS"]
