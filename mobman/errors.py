@@ -88,7 +88,9 @@ class StackNotFound(BusError):
         super().__init__(
             f"no mobman stack at {', '.join(endpoints)} (waited {waited_s:g} s)",
             hint="start one with `mobman up --detach` (or `mobman bag play FILE`), or point to it with "
-            "--connect ENDPOINT or MOBMAN_CONNECT=ENDPOINT",
+            "--connect ENDPOINT or MOBMAN_CONNECT=ENDPOINT; an authenticated stack refuses a session without "
+            "credentials: log in with MOBMAN_BUS_USER, MOBMAN_BUS_PASSWORD and MOBMAN_BUS_MODE=client "
+            "(set -a; . secrets/operator.env; set +a)",
             endpoints=endpoints,
             waited_s=waited_s,
         )
