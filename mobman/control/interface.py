@@ -340,6 +340,13 @@ class Controller:
         """Names of the status values (override; may depend on the joints)."""
         return ()
 
+    @property
+    def auxiliary_robots(self) -> tuple[str, ...]:
+        """Other robots whose joint states the controller reads but does not command (override;
+        may depend on the parameters, read after configure): the host subscribes to them and
+        hands each one to :meth:`accept_auxiliary_state` before an update. Default: none."""
+        return ()
+
     def status(self) -> dict[str, float]:
         """Status values of the last update by name (for ``ControllerStatus``)."""
         return dict(zip(self.status_names, self._last.status))
@@ -376,6 +383,12 @@ class Controller:
 
     def accept_reference(self, reference: Any, t_s: float, state: JointStateView) -> None:
         """Take a new reference (already of :attr:`reference_type`); raise ControllerError to reject."""
+
+    def accept_auxiliary_state(self, robot: str, state: JointStateView) -> None:
+        """Take the joint state of an :attr:`auxiliary_robots` robot (the host calls it before an
+        update, at most once per state, with the newest state of a tick before the update's).
+        May raise; the host counts the failure and the update goes on with what the controller
+        had."""
 
     def compute(self, tick: int, t_s: float, dt_s: float, state: JointStateView) -> tuple[FloatArray, tuple[float, ...]]:
         """The control law: efforts ordered as :attr:`joints` and the status values. May raise."""

@@ -9,13 +9,27 @@ so τ = G⁻¹ (a + f(u)) (195) gives u̇ = a: the base becomes a double integra
 acceleration reference a = (v̇, ω̇). u comes from the wheel speeds (113)–(114):
 v = r (φ̇r + φ̇l) / 2, ω = r (φ̇r − φ̇l) / (2 b).
 
+Gain scheduling (**extension**, thesis chapter 6: the base and the arm as one robot). The thesis
+lumps the arm into K5…K8 at one frozen pose. With ``gain_schedule`` the base controllers take
+K(q_arm) from :class:`mobman.models.whole_body_dynamics.WholeBodyModel` (``base_constants``, the
+K form of (121)–(123) at the arm's configuration): the controller declares the arm's robot
+(``wam``) as an auxiliary robot, its host hands it the arm's joint states, and the K's are
+recomputed from them every ``schedule_period_s`` of simulation time. ``schedule_coupling`` also
+applies the inertial coupling H_vω = −m y_c of the base's inertia matrix, which the K form has no
+place for: H_bb a + f_b = G_b τ with H_bb = [[H_vv, H_vω], [H_vω, H_ωω]] is the diagonal K form
+with the reference mixed, a1' = a1 + (H_vω/H_vv) a2, a2' = a2 + (H_vω/H_ωω) a1
+(:class:`TwilDynamicsParams` ``coupling_v_m``, ``coupling_omega_1_m``).
+
 Everything here is scalar ``math`` (two inputs): cheaper than numpy on this size.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -32,32 +46,43 @@ __all__ = [
     "model_acceleration",
     "TwilBaseParams",
     "resolve_base_model",
+    "ARM_ROBOT",
+    "ArmGainSchedule",
     "LinearizingParams",
     "LinearizingController",
 ]
 
 RIGHT_WHEEL_JOINT = "twil_wheel_right_joint"
 LEFT_WHEEL_JOINT = "twil_wheel_left_joint"
+#: The robot whose joint states schedule the base's K's (``gain_schedule``).
+ARM_ROBOT = "wam"
 
 
 @dataclass(frozen=True, slots=True)
 class TwilDynamicsParams:
     """Constants of the Twil (v, ω) model (240): K5 [1/rad·m], K6 [1/m], K7 [1/(kg·m)], K8 [1/(kg·m²)].
 
-    K7 and K8 must be non-zero (G is invertible, (196)).
+    K7 and K8 must be non-zero (G is invertible, (196)). ``coupling_v_m`` = H_vω/H_vv [m] and
+    ``coupling_omega_1_m`` = H_vω/H_ωω [1/m] are the inertial coupling of the base's inertia
+    matrix (**extension**, module docstring; 0, the thesis's model, by default); their product
+    is below 1 (H_bb is positive definite).
     """
 
     k5: float
     k6: float
     k7: float
     k8: float
+    coupling_v_m: float = 0.0
+    coupling_omega_1_m: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("k5", "k6", "k7", "k8"):
+        for name in ("k5", "k6", "k7", "k8", "coupling_v_m", "coupling_omega_1_m"):
             if not math.isfinite(getattr(self, name)):
                 raise ValueError(f"{name} must be finite")
         if self.k7 == 0.0 or self.k8 == 0.0:
             raise ValueError("k7 and k8 must be non-zero (G must be invertible, eq. 196)")
+        if not self.coupling_v_m * self.coupling_omega_1_m < 1.0:
+            raise ValueError("coupling_v_m * coupling_omega_1_m must be < 1 (H_bb positive definite)")
 
 
 def wheel_speeds_to_u(phi_dot_right: float, phi_dot_left: float, radius_m: float, half_track_m: float) -> tuple[float, float]:
@@ -69,7 +94,13 @@ def wheel_speeds_to_u(phi_dot_right: float, phi_dot_left: float, radius_m: float
 
 
 def linearizing_torque(v: float, omega: float, a1: float, a2: float, k: TwilDynamicsParams) -> tuple[float, float]:
-    """τ = G⁻¹ (a + f(u)) (195)–(196): (τ_right, τ_left) [N·m] giving (v̇, ω̇) = (a1, a2)."""
+    """τ = G⁻¹ (a + f(u)) (195)–(196): (τ_right, τ_left) [N·m] giving (v̇, ω̇) = (a1, a2).
+
+    With the inertial coupling of ``k`` (extension, module docstring) a is mixed first:
+    τ = G_b⁻¹ (H_bb a + f_b) of the base's rows of (121).
+    """
+    if k.coupling_v_m != 0.0 or k.coupling_omega_1_m != 0.0:
+        a1, a2 = a1 + k.coupling_v_m * a2, a2 + k.coupling_omega_1_m * a1
     b1 = a1 - k.k5 * omega * omega  # a + f(u), f = −(K5 ω², K6 v ω)
     b2 = a2 - k.k6 * v * omega
     s, d = 0.5 * b1 / k.k7, 0.5 * b2 / k.k8
@@ -77,11 +108,15 @@ def linearizing_torque(v: float, omega: float, a1: float, a2: float, k: TwilDyna
 
 
 def model_acceleration(v: float, omega: float, tau_right: float, tau_left: float, k: TwilDynamicsParams) -> tuple[float, float]:
-    """u̇ = −f(u) + G τ (240): (v̇ [m/s²], ω̇ [rad/s²])."""
-    return (
-        k.k5 * omega * omega + k.k7 * (tau_right + tau_left),
-        k.k6 * v * omega + k.k8 * (tau_right - tau_left),
-    )
+    """u̇ = −f(u) + G τ (240): (v̇ [m/s²], ω̇ [rad/s²]); with the coupling of ``k`` (extension),
+    u̇ = H_bb⁻¹ (G_b τ − f_b)."""
+    b1 = k.k5 * omega * omega + k.k7 * (tau_right + tau_left)
+    b2 = k.k6 * v * omega + k.k8 * (tau_right - tau_left)
+    cv, cw = k.coupling_v_m, k.coupling_omega_1_m
+    if cv == 0.0 and cw == 0.0:
+        return b1, b2
+    det = 1.0 - cv * cw
+    return (b1 - cv * b2) / det, (b2 - cw * b1) / det
 
 
 @dataclass(frozen=True)
@@ -95,6 +130,17 @@ class TwilBaseParams:
         k5, k6, k7, k8: Model constants (240); ``None``: computed from the URDF.
         urdf: URDF the defaults are computed from (file name in ``robots/`` or a path).
         effort_limits: |τ| limit per wheel [N·m] (one number or two).
+        gain_schedule: Schedule K5…K8 on the arm's joint positions (extension, module
+            docstring): from the whole-body model of ``urdf``, refreshed from the arm's joint
+            states (robot ``wam``). Only the K's left unset (``None``) are scheduled; those given
+            stay as given (all four given: nothing is scheduled), and until the first arm state
+            the model's K's at the URDF's own pose are used. A ``urdf`` without the arm's joints
+            (``twil.urdf``) has nothing to schedule: the K's stay constant.
+        schedule_period_s: Simulation time [s] between two refreshes of the scheduled K's (0:
+            every arm state). The default keeps the held K's within 1 % of K(q_arm(t)) on the
+            mobile_manipulator scenario's arm motion (measured there).
+        schedule_coupling: With ``gain_schedule``, also apply the inertial coupling H_vω of the
+            base's inertia matrix (extension; :class:`TwilDynamicsParams`).
     """
 
     joints: tuple[str, ...] = (RIGHT_WHEEL_JOINT, LEFT_WHEEL_JOINT)
@@ -106,14 +152,26 @@ class TwilBaseParams:
     k8: float | None = None
     urdf: str = "twil.urdf"
     effort_limits: float | tuple[float, ...] = 20.0
+    gain_schedule: bool = False
+    schedule_period_s: float = 0.01
+    schedule_coupling: bool = True
 
     def __post_init__(self) -> None:
         if len(self.joints) != 2:
             raise ValueError(f"joints must be (right wheel, left wheel), got {self.joints}")
+        if not (math.isfinite(self.schedule_period_s) and self.schedule_period_s >= 0.0):
+            raise ValueError(f"schedule_period_s must be a finite number >= 0 s, got {self.schedule_period_s}")
         for key in ("wheel_radius_m", "half_track_m"):
             value = getattr(self, key)
             if value is not None and not value > 0.0:
                 raise ValueError(f"{key} must be > 0, got {value}")
+
+
+def urdf_path(urdf: str) -> Path:
+    """A ``robots/`` file name or an absolute path, as a path."""
+    from mobman import ROBOTS_DIR
+
+    return Path(urdf) if Path(urdf).is_absolute() else ROBOTS_DIR / urdf
 
 
 def resolve_base_model(p: TwilBaseParams) -> tuple[float, float, TwilDynamicsParams]:
@@ -125,13 +183,10 @@ def resolve_base_model(p: TwilBaseParams) -> tuple[float, float, TwilDynamicsPar
     missing = [p.wheel_radius_m, p.half_track_m, p.k5, p.k6, p.k7, p.k8]
     model_values: dict[str, float] = {}
     if any(v is None for v in missing):
-        from pathlib import Path
-
-        from mobman import ROBOTS_DIR
         from mobman.errors import ModelError
         from mobman.models.twil import twil_parameters_from_urdf
 
-        path = Path(p.urdf) if Path(p.urdf).is_absolute() else ROBOTS_DIR / p.urdf
+        path = urdf_path(p.urdf)
         try:
             m = twil_parameters_from_urdf(path)
         except (ModelError, OSError) as exc:
@@ -154,6 +209,107 @@ def resolve_base_model(p: TwilBaseParams) -> tuple[float, float, TwilDynamicsPar
     except ValueError as exc:
         raise ControllerError(str(exc), hint="set k7, k8 to the (non-zero) model values", key="k7") from None
     return get("wheel_radius_m"), get("half_track_m"), k
+
+
+class ArmGainSchedule:
+    """The base's K(q_arm) from the whole-body model, held between refreshes (extension, module
+    docstring): K5…K8 of (121)–(123) at the arm's configuration, and the coupling H_vω.
+
+    Args:
+        whole_body: The model (:class:`mobman.models.whole_body_dynamics.WholeBodyModel`).
+        period_s: Simulation time [s] between refreshes (0: every state offered).
+        coupling: Whether the K's carry the inertial coupling H_vω (``coupling_v_m``, ``coupling_omega_1_m``).
+
+    Attributes:
+        model: The K's of the last refresh (``None`` before the first).
+        q_arm_rad: The arm configuration (7,) [rad] of the last refresh.
+        stamp_ns: Simulation time [ns] of the arm state of the last refresh.
+        tick: Tick of that state.
+        refreshes: How many times the K's were recomputed.
+    """
+
+    def __init__(self, whole_body: Any, period_s: float, coupling: bool) -> None:
+        from mobman.models.twil import ARM_JOINTS
+
+        self.whole_body = whole_body
+        self.arm_joints: tuple[str, ...] = ARM_JOINTS
+        self.period_ns = int(round(period_s * 1e9))
+        self.coupling = coupling
+        self.model: TwilDynamicsParams | None = None
+        self.q_arm_rad: np.ndarray | None = None
+        self.stamp_ns: int | None = None
+        self.tick = -1
+        self.refreshes = 0
+        self._names: tuple[str, ...] | None = None
+        self._index: np.ndarray = np.zeros(0, dtype=np.intp)
+
+    @classmethod
+    def from_urdf(cls, urdf: str, period_s: float, coupling: bool) -> ArmGainSchedule | None:
+        """The schedule of the whole-body model of ``urdf``; ``None`` when the URDF has no arm.
+
+        Raises:
+            ControllerError: The URDF cannot be read as a Twil (with or without the arm).
+        """
+        from mobman.errors import ModelError
+        from mobman.models.twil import ARM_JOINTS
+        from mobman.models.whole_body_dynamics import WholeBodyModel
+
+        path = urdf_path(urdf)
+        try:
+            return cls(WholeBodyModel(path), period_s, coupling)
+        except ModelError as exc:
+            missing = set(exc.data.get("joints", ()))
+            if missing and missing <= set(ARM_JOINTS):
+                return None  # a base without the arm: nothing to schedule
+            raise ControllerError(
+                f"cannot build the whole-body model from {path}: {exc.message}",
+                hint="set 'urdf' to the Twil carrying the WAM (twil_wam.urdf) or gain_schedule: false",
+                key="urdf",
+            ) from None
+
+    def constants(self, q_arm_rad: Any) -> TwilDynamicsParams:
+        """K5…K8 (and the coupling, if on) at the arm configuration ``q_arm_rad`` (7,) [rad]."""
+        bc = self.whole_body.base_constants(q_arm_rad)
+        cv = cw = 0.0
+        if self.coupling:
+            cv = bc.inertia_coupling_kgm / bc.effective_mass_kg
+            cw = bc.inertia_coupling_kgm / bc.effective_inertia_kgm2
+        return TwilDynamicsParams(bc.K5, bc.K6, bc.K7, bc.K8, cv, cw)
+
+    def due(self, stamp_ns: int) -> bool:
+        """Whether an arm state of time ``stamp_ns`` [ns] refreshes the K's (the first one, one a
+        period after the last refresh, or one from before it: a simulator reset)."""
+        last = self.stamp_ns
+        return last is None or stamp_ns < last or stamp_ns - last >= self.period_ns
+
+    def offer(self, state: JointStateView) -> bool:
+        """Refresh the K's from the arm's joint state if due; returns whether it did.
+
+        Raises:
+            ControllerError: The state lacks an arm joint.
+        """
+        if not self.due(state.stamp_ns):
+            return False
+        if state.names is not self._names and state.names != self._names:
+            where = {n: i for i, n in enumerate(state.names)}
+            missing = [j for j in self.arm_joints if j not in where]
+            if missing:
+                raise ControllerError(
+                    f"the arm's joint state lacks {missing}", hint="the arm's robot must be the WAM (wam_joint_1..7)"
+                )
+            self._index = np.array([where[j] for j in self.arm_joints], dtype=np.intp)
+            self._names = state.names
+        q = state.position[self._index]
+        self.set_arm(q)
+        self.stamp_ns, self.tick = state.stamp_ns, state.tick
+        return True
+
+    def set_arm(self, q_arm_rad: Any) -> None:
+        """Recompute the K's at ``q_arm_rad`` (7,) [rad] now (counts as a refresh)."""
+        q = np.array(q_arm_rad, dtype=np.float64)
+        self.model = self.constants(q)
+        self.q_arm_rad = q
+        self.refreshes += 1
 
 
 @dataclass(frozen=True)
@@ -191,6 +347,12 @@ class LinearizingController(Controller):
         self.radius_m = 0.0
         self.half_track_m = 0.0
         self.model = TwilDynamicsParams(0.0, 0.0, 1.0, 1.0)
+        #: The K's of the parameters (the model before the first arm state, or without schedule).
+        self.constant_model = self.model
+        #: K(q_arm) with ``gain_schedule`` on a URDF with the arm, else ``None``.
+        self.schedule: ArmGainSchedule | None = None
+        self._schedules: dict[str, ArmGainSchedule | None] = {}
+        self._fixed_k: dict[str, float] = {}
         self._limits = (math.inf, math.inf)
         self._accel = (0.0, 0.0)
         self._stamp_s: float | None = None
@@ -199,12 +361,45 @@ class LinearizingController(Controller):
     def status_names(self) -> tuple[str, ...]:
         return ("u1", "u2", "a1", "a2", "saturated")
 
+    @property
+    def auxiliary_robots(self) -> tuple[str, ...]:
+        """The arm (``wam``) while the K's are scheduled, else none."""
+        return (ARM_ROBOT,) if self.schedule is not None else ()
+
+    def accept_auxiliary_state(self, robot: str, state: JointStateView) -> None:
+        """Refresh the scheduled K's from the arm's joint state when a period has passed."""
+        schedule = self.schedule
+        if schedule is not None and robot == ARM_ROBOT and schedule.offer(state):
+            self.model = self._with_fixed_k(schedule.model)  # type: ignore[arg-type]
+
+    def _with_fixed_k(self, k: TwilDynamicsParams) -> TwilDynamicsParams:
+        """The scheduled K's with those the parameters give explicitly in their place."""
+        return dataclasses.replace(k, **self._fixed_k) if self._fixed_k else k
+
     def _apply(self, p: TwilBaseParams) -> None:
-        self.radius_m, self.half_track_m, self.model = resolve_base_model(p)
+        self.radius_m, self.half_track_m, self.constant_model = resolve_base_model(p)
+        self.model = self.constant_model
+        self._apply_schedule(p)
         limits = per_joint(p.effort_limits, 2, "effort_limits", allow_inf=True)
         if np.any(limits <= 0.0):
             raise ControllerError("effort_limits must be > 0", hint="give positive limits [N·m]", key="effort_limits")
         self._limits = (float(limits[0]), float(limits[1]))
+
+    def _apply_schedule(self, p: TwilBaseParams) -> None:
+        self._fixed_k = {key: float(getattr(p, key)) for key in ("k5", "k6", "k7", "k8") if getattr(p, key) is not None}
+        if not p.gain_schedule or len(self._fixed_k) == 4:
+            self.schedule = None  # nothing to schedule: every K is given
+            return
+        if p.urdf not in self._schedules:  # one Pinocchio model per URDF, kept across parameter changes
+            self._schedules[p.urdf] = ArmGainSchedule.from_urdf(p.urdf, p.schedule_period_s, p.schedule_coupling)
+        schedule = self._schedules[p.urdf]
+        self.schedule = schedule
+        if schedule is None:
+            return
+        schedule.period_ns, schedule.coupling = int(round(p.schedule_period_s * 1e9)), p.schedule_coupling
+        if schedule.q_arm_rad is not None:  # new parameters keep the arm's K's, recomputed at once
+            schedule.set_arm(schedule.q_arm_rad)
+            self.model = self._with_fixed_k(schedule.model)  # type: ignore[arg-type]
 
     def on_configure(self, params: LinearizingParams) -> None:
         self._apply(params)
