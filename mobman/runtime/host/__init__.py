@@ -20,6 +20,10 @@ types registered in :mod:`mobman.control` (plus ``--plugin`` modules), for one r
   ``reference_type``, kept in a queue and drained at each tick boundary; the latest one is handed
   to the controller's next update. References that arrive while the controller is not active are
   discarded (a reference is for the active controller, never a stale goal for a later activation).
+* **auxiliary states** — a controller whose ``auxiliary_robots`` names other robots (the base's
+  gain-scheduled controllers: ``wam``) gets, before each update, the newest joint state of each
+  of them of a tick before the update's (:mod:`.auxiliary`: deterministic in lockstep, in either
+  placement), through ``accept_auxiliary_state``; a state it refuses is counted and logged.
 * **status** — ControllerStatus on ``<prefix>/<robot>/<name>/status`` every
   ``status_every_ticks`` updates, and at once whenever the update goes from ok to failed or back,
   the goal is reached or lost (``goal_reached``) or a reference is taken or refused (the counts
@@ -57,7 +61,7 @@ Until the supervisor exists, the controllers named with ``--activate`` (or, with
 ``active: true`` in the configuration) are activated on the first joint state.
 
 Modules: :mod:`.config` (what a host runs, plugins), :mod:`.slot` (one controller with its
-endpoints and timing), :mod:`.lifecycle` (the transitions and the reports), :mod:`.tick` (one
+endpoints and timing), :mod:`.auxiliary` (other robots' states), :mod:`.lifecycle` (the transitions and the reports), :mod:`.tick` (one
 tick: references, updates, commands, statuses, odometry), :mod:`.service` (the component: queries
 and loop), :mod:`.cli` (the service command and its parser for colocation).
 """

@@ -88,6 +88,7 @@ class Lifecycle:
                 slot.controller.set_parameters(params)
             except ControllerError as exc:
                 raise Refused("invalid_parameters", exc.message, exc.hint) from None
+            self.auxiliary.want(slot.controller.auxiliary_robots)
             self._changed(slot, "set_parameters", parameters=",".join(sorted(params)))
             return self._lifecycle_reply(slot, f"set {', '.join(sorted(params))} of '{name}' at tick {self.tick + 1}")
         assert isinstance(request, NameRequest)
@@ -221,6 +222,7 @@ class Lifecycle:
         except ControllerError as exc:
             raise Refused("invalid_parameters", exc.message, exc.hint) from None
         slot.last_efforts = (0.0,) * len(slot.controller.joints)
+        self.auxiliary.want(slot.controller.auxiliary_robots)
         self._changed(slot, "configure")
         return slot
 

@@ -15,6 +15,7 @@ from mobman.control.config import ControllersConfig, load_controllers_config
 from mobman.errors import ConfigError, ControllerError, MobmanError
 from mobman.msgs import ActivateRequest, ActivityEvent, BasePose, JointEffortCommand, JointState, LoadRequest, Message
 from mobman.runtime.component import ComponentBase, Deferred, ErrorCode, Query, Refused, code_of
+from mobman.runtime.host.auxiliary import AuxiliaryStates
 from mobman.runtime.host.config import HostConfig, import_plugin
 from mobman.runtime.host.lifecycle import VERBS, Lifecycle
 from mobman.runtime.host.slot import ControllerSlot
@@ -80,6 +81,8 @@ class ControllerHost(Lifecycle, Tick, ComponentBase):
             else bus.subscriber(self.keys.joint_states(self.robot), JointState, mode="latest")
         )
         self._activity = bus.publisher(self.keys.activity(self.name), ActivityEvent, express=False)
+        #: Other robots' joint states the controllers read (``Controller.auxiliary_robots``).
+        self.auxiliary = AuxiliaryStates(bus, self.keys, self.robot)
         want_odometry = config.odometry if config.odometry is not None else self.robot == "twil"
         self.odometry: Odometry | None = None
         self._odom_pub: Publisher[BasePose] | None = None
@@ -220,6 +223,7 @@ class ControllerHost(Lifecycle, Tick, ComponentBase):
         super().close()
         for slot in self.slots.values():
             slot.close()
+        self.auxiliary.close()
 
 
 __all__ = ["ControllerHost", "IDLE_S", "VERBS", "Refused"]

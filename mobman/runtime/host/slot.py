@@ -46,6 +46,10 @@ class ControllerSlot:
         self.last_error = ""
         #: (goal_reached, accepted, rejected references) of the last status published
         self.last_goal: tuple[bool, int, int] = (False, 0, 0)
+        #: The auxiliary robots' states last handed to the controller (by robot), and how many
+        #: of them it failed to take (``Controller.accept_auxiliary_state`` raised).
+        self.auxiliary_seen: dict[str, Any] = {}
+        self.auxiliary_failures = 0
         self.durations_ns: collections.deque[int] = collections.deque(maxlen=timing_window)
         self.max_ns = 0
         self.overruns = 0

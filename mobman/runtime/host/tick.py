@@ -17,6 +17,7 @@ import numpy as np
 from mobman.bus import Publisher
 from mobman.control import JointStateView, Odometry
 from mobman.msgs import BasePose, ControllerStatus, JointEffortCommand, JointState
+from mobman.runtime.host.auxiliary import AuxiliaryStates
 from mobman.runtime.host.slot import ControllerSlot
 
 log = logging.getLogger("mobman.host")
@@ -33,6 +34,7 @@ class Tick:
     slots: dict[str, ControllerSlot]
     odometry: Odometry | None
     command_sink: Callable[[JointEffortCommand], None] | None
+    auxiliary: AuxiliaryStates
     _answered_tick = -1
     _odom_restart = False
     _odom_pub: Publisher[BasePose] | None = None
@@ -79,6 +81,8 @@ class Tick:
             reference, slot.pending_reference = slot.pending_reference, None
             n = len(c.joints)
             t0 = time.perf_counter_ns()
+            if self.auxiliary.latest:
+                self._hand_auxiliary(slot)
             try:
                 result = c.update(tick, t_s, dt_s, view, reference)
                 efforts = result.efforts
@@ -126,6 +130,22 @@ class Tick:
         slot.ticks += 1
         slot.last_tick = tick
 
+    def _hand_auxiliary(self, slot: ControllerSlot) -> None:
+        """Give the controller each auxiliary robot's newest state it has not had yet."""
+        c = slot.controller
+        latest = self.auxiliary.latest
+        for robot in c.auxiliary_robots:
+            view = latest.get(robot)
+            if view is None or slot.auxiliary_seen.get(robot) is view:
+                continue
+            slot.auxiliary_seen[robot] = view
+            try:
+                c.accept_auxiliary_state(robot, view)
+            except Exception as exc:  # noqa: BLE001 - the update goes on with what the controller had
+                slot.auxiliary_failures += 1
+                if slot.auxiliary_failures <= 3:
+                    log.warning("controller %s refused the state of %s at tick %d: %s", slot.name, robot, view.tick, exc)
+
     def _publish_status(
         self, slot: ControllerSlot, view: JointStateView, ok: bool, error: str, status: Sequence[float], goal_reached: bool
     ) -> None:
@@ -155,9 +175,12 @@ class Tick:
                     slot.active_since_tick = msg.tick
                     slot.last_update_t_s = None
             self._answered_tick = msg.tick - 1
+            self.auxiliary.reset()
         self.tick, self.stamp_ns = msg.tick, msg.stamp_ns
         self._state = view
         self._boundary()
+        if self.auxiliary.robots:
+            self.auxiliary.advance(msg.tick)
         sweep = msg.tick % DISCARD_EVERY_TICKS == 0
         for slot in self.slots.values():
             if slot.active_since_tick >= 0 and slot.controller.state.value == "active":
