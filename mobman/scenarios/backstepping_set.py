@@ -197,6 +197,8 @@ def run(*, seed: int = DEFAULT_SEED, count: int = DEFAULT_COUNT, indices: Sequen
             "position_error_m": s["position_error_m"],
             "heading_error_rad": s["heading_error_rad"],
             "odometry_drift_m": s["odometry_drift_m"],
+            # how far the law wanders: a near goal with a large turn is approached from afar
+            "max_distance_from_goal_m": float(np.hypot(gt[:, 1] - g.x_m, gt[:, 2] - g.y_m).max()),
             "final_pose_ground_truth": s["final_pose_ground_truth"],
             "settled_time_s": s.get("settled_time_s"),
             "time_s": s["time_s"],
@@ -245,23 +247,27 @@ def plot(data: dict[str, Any], directory: Path) -> list[Path]:
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     colors = {"near": "tab:red", "behind": "tab:purple", "beside": "tab:green", "random": "tab:blue"}
-    fig, ax = plt.subplots(figsize=(7.5, 7.0), dpi=100)
-    for i, g in enumerate(data["goals"]):
-        gt, (gx, gy, gth) = g["ground_truth"], g["goal"]
-        c = colors.get(g["kind"], "tab:gray")
-        ax.plot(gt[:, 1], gt[:, 2], color=c, linewidth=1.0, alpha=0.85)
-        ax.annotate("", xy=(gx + 0.18 * math.cos(gth), gy + 0.18 * math.sin(gth)), xytext=(gx, gy),
-                    arrowprops={"arrowstyle": "->", "color": "black" if g["ok"] else "red", "lw": 1.2})
-        ax.text(gx, gy, f" {data['results'][i]['index']}", fontsize=7, color="black" if g["ok"] else "red")
+    fig, (ax, zoom) = plt.subplots(1, 2, figsize=(13.0, 6.5), dpi=100, gridspec_kw={"width_ratios": [3, 2]})
+    near = [i for i, g in enumerate(data["goals"]) if g["kind"] == "near"]
+    for panel, which, arrow_m in ((ax, range(len(data["goals"])), 0.18), (zoom, near, 0.05)):
+        for i in which:
+            g = data["goals"][i]
+            gt, (gx, gy, gth) = g["ground_truth"], g["goal"]
+            c = colors.get(g["kind"], "tab:gray")
+            panel.plot(gt[:, 1], gt[:, 2], color=c, linewidth=1.0, alpha=0.85)
+            panel.annotate("", xy=(gx + arrow_m * math.cos(gth), gy + arrow_m * math.sin(gth)), xytext=(gx, gy),
+                           arrowprops={"arrowstyle": "->", "color": "black" if g["ok"] else "red", "lw": 1.2})
+            panel.text(gx, gy, f" {data['results'][i]['index']}", fontsize=7, color="black" if g["ok"] else "red")
+        panel.annotate("", xy=(2 * arrow_m, 0.0), xytext=(0.0, 0.0), arrowprops={"arrowstyle": "->", "color": "gray", "lw": 2.0})
+        panel.set_aspect("equal", adjustable="datalim")
+        panel.grid(True, alpha=0.3)
+        panel.set_xlabel("x [m]")
+        panel.set_ylabel("y [m]")
     for kind, c in colors.items():
         ax.plot([], [], color=c, label=kind)
-    ax.annotate("", xy=(0.25, 0.0), xytext=(0.0, 0.0), arrowprops={"arrowstyle": "->", "color": "black", "lw": 2.0})
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.grid(True, alpha=0.3)
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_title("backstepping set: ground-truth paths from (0, 0, 0); arrows = goal poses")
+    ax.set_title("backstepping set: ground-truth paths from (0, 0, 0) (gray arrow);\nblack arrows: goal poses (red: missed)", fontsize=10)
     ax.legend(loc="best", fontsize=8)
+    zoom.set_title("the near goals (2–5 cm, 90–180° turn)", fontsize=10)
     fig.tight_layout()
     paths_png = directory / "backstepping_set_paths.png"
     fig.savefig(paths_png)
