@@ -30,6 +30,14 @@ twil_linearizing:
     # description (--robot-description: the world's URDF under mobman up and compose, so on twil_wam
     # the base with the arm), else from robots/twil.urdf; `urdf: FILE` here would fix it
     effort_limits: 20.0
+    # gain scheduling (issue 18, an extension): with the arm in the URDF (twil_wam), K5..K8 and the
+    # coupling H_vw follow the arm's joint states (wam/joint_states), recomputed every 10 ms of sim
+    # time: K's held that long stay within 0.7 % of K(q_arm(t)) on the mobile_manipulator scenario's
+    # arm motion (1.4 % at 20 ms, 3.6 % at 50 ms; measured, k_hold_error_max_relative). Not on a
+    # base-only URDF (twil), nor for K's given explicitly (k5..k8 set, as the adaptive scenario does)
+    gain_schedule: true
+    schedule_period_s: 0.01
+    schedule_coupling: true
   fallback_controllers: [twil_effort]
 
 twil_backstepping:
@@ -38,8 +46,12 @@ twil_backstepping:
   host: twil_ctrl
   joints: [twil_wheel_right_joint, twil_wheel_left_joint]
   params:
-    # model: as twil_linearizing (the host's robot description, else robots/twil.urdf)
+    # model: as twil_linearizing (the host's robot description, else robots/twil.urdf), and scheduled
+    # on the arm as there
     effort_limits: 20.0
+    gain_schedule: true
+    schedule_period_s: 0.01
+    schedule_coupling: true
     # time-scaled gains (mobman/control/backstepping.py docstring): accelerations the wheels can transmit
     gamma1: 0.15
     gamma2: 0.75

@@ -21,12 +21,18 @@ def register_scenarios(scenario_app: typer.Typer) -> None:
         seed: int = typer.Option(1234, "--seed", help="Seed of the reachable Cartesian tool goal."),
         json_file: Optional[Path] = JsonOpt, plot_dir: Optional[Path] = PlotOpt, log_dir: Optional[Path] = LogOpt,
         placement: Optional[str] = PlacementOpt,
+        gain_schedule: bool = typer.Option(True, "--gain-schedule/--constant-k", help="The base's K's scheduled on the arm (default) or the constant K's of the arm's initial pose."),
+        compare_k: bool = typer.Option(False, "--compare-k", help="Run with constant and with scheduled K's; the summary adds constant_k and the *_scheduled_over_constant ratios."),
     ) -> None:
         """Base to a goal pose (backstepping) while the arm goes home → initial, then to a Cartesian goal."""
         _place(placement)
         from mobman.scenarios import mobile_manipulator as m
 
-        summary, data = m.run((goal[0], goal[1], goal[2]), duration_s=duration, seed=seed, log_dir=log_dir)
+        kwargs = {"duration_s": duration, "seed": seed, "log_dir": log_dir}
+        if compare_k:
+            summary, data = m.compare(base_goal=(goal[0], goal[1], goal[2]), **kwargs)
+        else:
+            summary, data = m.run((goal[0], goal[1], goal[2]), gain_schedule=gain_schedule, **kwargs)
         _finish(summary, data, m.plot, json_file, plot_dir)
 
     @scenario_app.command("fault")
