@@ -56,6 +56,12 @@ beyond what the single-castor Twil can brake without pitching forward (≈ 1 m/s
 λ3 = 0.5625, λ4 = λ5 = 1 — goals in ≤ 18.5 s, at most 1.0 m/s², 0.45 m/s² braking, 3.1 rad/s²
 (pure model), wheel torques ≤ 0.9 N·m in PyBullet.
 
+Goals a few centimetres away with a large turn (``mobman scenario backstepping_set``, goals 0 and 1:
+3–5 cm away, 97° and 142° to turn) are not turned in place: outside the ball the law trades the
+λ2 α² of V1 (228) for λ1 e² and λ3 ψ², so the base drives out and comes back in a loop (measured
+in PyBullet: 0.45 m from a goal 3.2 cm away, settled in 18.5 s, ended 1.2 cm and 0.3° from it).
+V1 decreases along the loop; the thesis's law, not a defect of this implementation.
+
 The singular ball defaults to ε = 5 mm (left above 1 cm, inside the 2 cm acceptance tolerance):
 with a smaller one, the few millimetres an in-place turn drifts in PyBullet take the base out of
 the ball, where the 1/e terms of v̄1 ask for hundreds of m/s² (measured: ε = 0.1 mm, goal
