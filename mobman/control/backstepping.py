@@ -60,7 +60,8 @@ Goals a few centimetres away with a large turn (``mobman scenario backstepping_s
 3–5 cm away, 97° and 142° to turn) are not turned in place: outside the ball the law trades the
 λ2 α² of V1 (228) for λ1 e² and λ3 ψ², so the base drives out and comes back in a loop (measured
 in PyBullet: 0.45 m from a goal 3.2 cm away, settled in 18.5 s, ended 1.2 cm and 0.3° from it).
-V1 decreases along the loop; the thesis's law, not a defect of this implementation.
+On the pure model V1 rises 15 % in the first 27 ms of that goal (where v̄1's 1/e terms ask for the
+largest accelerations) and decreases from then on: the loop is the thesis's law at these gains.
 
 The singular ball defaults to ε = 5 mm (left above 1 cm, inside the 2 cm acceptance tolerance):
 with a smaller one, the few millimetres an in-place turn drifts in PyBullet take the base out of
