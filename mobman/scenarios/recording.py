@@ -16,7 +16,7 @@ from __future__ import annotations
 import contextlib
 import time
 from pathlib import Path
-from typing import Iterator, Sequence
+from typing import Any, Iterator, Sequence
 
 from mobman.runtime.launch import ProcessGroup, ServiceProcess, free_port
 
@@ -43,8 +43,9 @@ def record_stacks(stem: Path, wait_s: float = 30.0) -> Iterator[list[Path]]:
     files: list[Path] = []
     original = ProcessGroup.start
 
-    def start(self: ProcessGroup, name: str, argv: Sequence[str], env: dict[str, str] | None = None) -> ServiceProcess:
-        proc = original(self, name, argv, env)
+    def start(self: ProcessGroup, name: str, argv: Sequence[str], env: dict[str, str] | None = None,
+              machine: Any = None) -> ServiceProcess:
+        proc = original(self, name, argv, env, machine)
         prefix, listen = _option(argv, "--prefix"), _option(argv, "--listen")
         if name != "sim" or prefix is None or listen is None:
             return proc
