@@ -20,6 +20,8 @@ from mobman.runtime.stack_state import read_state
 ROOT = Path(__file__).resolve().parents[1]
 STOP_S = 6.0
 BASELINE_S = 4.0
+#: Longest the resumed recorder takes to be linked again [s] (a retry period and the handshake).
+RECONNECT_S = 2.0
 
 pytestmark = pytest.mark.slow
 
@@ -91,8 +93,9 @@ def test_a_stopped_recorder_loses_what_it_missed_and_stalls_nothing(tmp_path: Pa
     for key in ("mobman/twil/joint_states", "mobman/twil/ground_truth", "mobman/twil/effort_command/twil_effort"):
         channel = channels[key]
         assert channel["count"] >= 4000, (key, channel)  # about 6 s before the stop and 3 s after it
-        # what the kernel's socket buffers held while it was stopped still arrives: the loss is
-        # most of the stopped ticks, never more than them
-        assert 0.3 * STOP_S * 1000 <= channel["lost"] <= 1.2 * STOP_S * 1000, (key, channel)
+        # what the kernel's socket buffers held while it was stopped still arrives, and the
+        # recorder, whose links the lease closed, reconnects (retrying every <= 1 s): the loss is
+        # most of the stopped ticks plus the reconnection (5,900-7,100 measured), never much more
+        assert 0.3 * STOP_S * 1000 <= channel["lost"] <= (STOP_S + RECONNECT_S) * 1000, (key, channel)
         assert channel["gaps"] == 0, (key, channel)
         print(key, "lost", channel["lost"], "gaps", channel["gaps"])

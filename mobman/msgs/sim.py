@@ -145,6 +145,8 @@ class SimStats(Message, frozen=True):
             the watchdog tripped).
         host_faults: Exceptions raised by colocated controller hosts while stepping (the
             owner then misses the tick; the simulator goes on).
+        overruns: Realtime ticks that ended after their period (the loop's own work, not an
+            owner's lateness: the simulator stops waiting for commands in time to step).
     """
 
     world: Name
@@ -168,6 +170,7 @@ class SimStats(Message, frozen=True):
     stale_by_controller: dict[Name, Count] = {}
     safe_by_controller: dict[Name, Count] = {}
     host_faults: Count = 0
+    overruns: Count = 0
 
 
 __all__ = [

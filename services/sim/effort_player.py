@@ -12,6 +12,7 @@ joint gets 0). The output depends only on the states' stamps, so a lockstep run 
 from __future__ import annotations
 
 import bisect
+import time
 from dataclasses import dataclass
 from typing import Optional, Sequence
 
@@ -78,8 +79,9 @@ class TorqueProfile:
         return tuple(out)
 
 
-def play(bus: Bus, robot: str, controller: str, profile: TorqueProfile, stop) -> int:  # type: ignore[no-untyped-def]
-    """Answer every new JointState tick of ``robot`` until ``stop`` is set; returns ticks answered."""
+def play(bus: Bus, robot: str, controller: str, profile: TorqueProfile, stop, delay_s: float = 0.0) -> int:  # type: ignore[no-untyped-def]
+    """Answer every new JointState tick of ``robot`` until ``stop`` is set, each ``delay_s`` [s]
+    after it arrived (a slow or distant controller); returns ticks answered."""
     keys = Keys(bus.prefix)
     states = bus.subscriber(keys.joint_states(robot), JointState, mode="latest")
     pub = bus.publisher(keys.effort_command(robot, controller), JointEffortCommand)
@@ -95,6 +97,8 @@ def play(bus: Bus, robot: str, controller: str, profile: TorqueProfile, stop) ->
         if state.tick == last_tick:  # the simulator re-sent it while waiting: answered already
             continue
         last_tick = state.tick
+        if delay_s > 0:
+            time.sleep(delay_s)
         pub.put(
             JointEffortCommand(
                 controller=controller, tick=state.tick, names=names,
@@ -111,6 +115,7 @@ def main(
     controller: str = typer.Option("player", "--controller", help="Controller name (claim-table owner)."),
     joints: str = typer.Option(..., "--joints", help="Comma-separated joints to command."),
     step: Optional[list[str]] = typer.Option(None, "--step", help="JOINT@T=EFFORT (repeatable)."),
+    delay_ms: float = typer.Option(0.0, "--delay-ms", help="Answer each state this long after it arrived [ms]."),
     *, bus_options: BusOptions,
 ) -> None:
     """Play a scripted torque profile into the simulator (a minimal remote controller)."""
@@ -118,7 +123,7 @@ def main(
     profile = TorqueProfile.parse([j.strip() for j in joints.split(",") if j.strip()], step or [])
     stop = stop_event_on_signals()
     with Bus(bus_options.config()) as bus:
-        n = play(bus, robot, controller, profile, stop)
+        n = play(bus, robot, controller, profile, stop, delay_ms * 1e-3)
     log.info("answered %d ticks", n)
 
 

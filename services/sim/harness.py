@@ -25,12 +25,15 @@ class Player:
     controller: str
     joints: tuple[str, ...]
     steps: tuple[str, ...] = ()
+    delay_ms: float = 0.0
 
     def args(self) -> list[str]:
         """Its command-line arguments (without the bus options)."""
         out = ["--robot", self.robot, "--controller", self.controller, "--joints", ",".join(self.joints)]
         for s in self.steps:
             out += ["--step", s]
+        if self.delay_ms:
+            out += ["--delay-ms", f"{self.delay_ms:g}"]
         return out
 
 

@@ -157,6 +157,7 @@ class SimQueries:
             stale_by_controller=dict(self.mixer.stale_by_controller),
             safe_by_controller=dict(self.mixer.safe_by_controller),
             host_faults=self.host_faults,
+            overruns=self.pacer.overruns,
         )
 
     # the rest is the service's (typed here for the mixin)
@@ -172,6 +173,7 @@ class SimQueries:
     physics_steps: int
     republished: int
     host_faults: int
+    pacer: Any
     _publish_clock: Callable[[], None]
     _boundary: Callable[[], None]
 

@@ -59,7 +59,7 @@ from services.sim.claims import ClaimTable, CommandMixer, PendingClaims, effort_
 from services.sim.colocated import Colocation
 from services.sim.config import SimConfig, load_sim_config
 from services.sim.queries import VERBS, SimQueries
-from services.sim.tick import STATISTICS_EVERY_TICKS, TickProtocol
+from services.sim.tick import STATISTICS_EVERY_TICKS, WORK_RESERVE_MIN_S, TickProtocol
 from services.sim.watchdog import Watchdog
 from services.sim.world import World
 
@@ -121,6 +121,10 @@ class SimService(TickProtocol, SimQueries, Colocation, ComponentBase):
         self.pacer = Pacer(config.period_s)
         self._event_seq = 0
         self._hold_age = config.max_command_age_ticks if config.mode == "realtime" else 0
+        # realtime: how long the rest of a tick takes after the commands are in (mixing, events,
+        # the physics step), a running estimate; the collection stops that long before the
+        # period ends, so waiting for a late owner never makes the tick itself late
+        self._work_reserve_s = WORK_RESERVE_MIN_S
 
         #: The tick's messages nobody waits for within it (observers' topics), sent together at the
         #: end of the tick (:class:`mobman.bus.Outbox`); colocated hosts put theirs here too.

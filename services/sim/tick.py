@@ -17,6 +17,18 @@ log = logging.getLogger("mobman.sim")
 
 #: SimStats on ``<prefix>/sim/statistics`` every this many ticks (and once at the end).
 STATISTICS_EVERY_TICKS = 1000
+#: Realtime: the collection of commands ends this long before the period does [s], at least,
+#: and at most this share of the period. The reserve is adjusted on every tick whose collection
+#: timed out, so that such a tick ends WORK_RESERVE_SLACK_S before its period: it covers the
+#: work after the collection (mixing, events, the physics step) and how late a timed-out
+#: receive wakes (the bus's alarm thread: 0.1-0.2 ms).
+WORK_RESERVE_MIN_S = 50e-6
+WORK_RESERVE_MAX_SHARE = 0.5
+WORK_RESERVE_SLACK_S = 30e-6
+#: Gains of the adjustment: up when a timed-out tick ended too late, down when it had slack.
+WORK_RESERVE_GAIN_UP = 0.3
+WORK_RESERVE_GAIN_DOWN = 0.02
+WORK_RESERVE_STEP_MAX_S = 100e-6
 
 
 class TickProtocol:
@@ -113,8 +125,12 @@ class TickProtocol:
                 names = tuple(table.get(n, "") for n in names)
         self.mixer.offer(msg.controller, msg.tick, names, msg.effort)
 
-    def _collect(self, owners: frozenset[str]) -> None:
-        """Take commands until every awaited owner answered tick k or the deadline passed."""
+    def _collect(self, owners: frozenset[str]) -> bool:
+        """Take commands until every awaited owner answered tick k or the deadline passed.
+
+        Returns:
+            True if the deadline passed with an awaited owner silent.
+        """
         lockstep = self.config.mode == "lockstep"
         answered = self.mixer.answered
         tripped = self.watchdog.tripped
@@ -129,17 +145,21 @@ class TickProtocol:
             republish_s = self.config.republish_s
             next_republish = now + republish_s if republish_s > 0 else float("inf")
         else:
-            deadline = self.pacer.next_deadline_ns / 1e9
+            # the rest of the tick must fit before the period ends: an owner whose command has not
+            # come by then is late whatever the simulator waits (it is held, then safe), and a
+            # wait to the period's very end made every such tick an overrun (the loop then left
+            # SCHED_FIFO after FIFO_GIVE_UP_TICKS of them, for a remote host over a 2 ms round trip)
+            deadline = self.pacer.next_deadline_ns / 1e9 - self._work_reserve_s
             next_republish = float("inf")
         # take what has already arrived (late ones are counted, early ones applied)
         while (r := commands.poll()) is not None:
             self._accept(r)
         while True:
             if all(o in answered for o in waiting):
-                return
+                return False
             now = time.monotonic()
             if now >= deadline:
-                return
+                return True
             if now >= next_republish:
                 for pub, msg in self._last_states:
                     pub.put(msg)
@@ -165,7 +185,7 @@ class TickProtocol:
         if tick % self.config.publish_every_ticks == 0:
             self._publish_truth(tick, stamp_ns)
         self.outbox.flush()  # states, clock, ground truth (colocated: the hosts' messages too) in one burst
-        self._collect(owners)
+        timed_out = self._collect(owners)
         self.mixer.hold(owners, self._hold_age, self.watchdog.tripped)
         if tick % STATISTICS_EVERY_TICKS == 0 and tick > 0:
             self._stats_pub.put(self.stats())
@@ -183,10 +203,17 @@ class TickProtocol:
             self._event("watchdog", f"controller {name} answers again", controller=name, state="recovered")
         self.outbox.flush()  # statistics, if due
         self.world.step(self.mixer.effort, self.config.control_period_ticks)
+        if timed_out and self.config.mode == "realtime":
+            # a tick preempted for milliseconds says nothing of the work: one late tick moves the
+            # reserve by at most WORK_RESERVE_GAIN_UP * WORK_RESERVE_STEP_MAX_S
+            error_s = min(time.monotonic() - self.pacer.next_deadline_ns / 1e9 + WORK_RESERVE_SLACK_S, WORK_RESERVE_STEP_MAX_S)
+            gain = WORK_RESERVE_GAIN_UP if error_s > 0 else WORK_RESERVE_GAIN_DOWN
+            limit_s = WORK_RESERVE_MAX_SHARE * self.pacer.period_ns / 1e9
+            self._work_reserve_s = min(max(self._work_reserve_s + gain * error_s, WORK_RESERVE_MIN_S), limit_s)
         self.physics_steps += self.config.control_period_ticks
         self.rtf.advance(self.period_ns)
         self.ticks += 1
         self.tick = tick + 1
 
 
-__all__ = ["TickProtocol", "STATISTICS_EVERY_TICKS"]
+__all__ = ["TickProtocol", "STATISTICS_EVERY_TICKS", "WORK_RESERVE_MIN_S"]
