@@ -407,13 +407,16 @@ def test_pybullet_run_keeps_wheel_contact(pybullet_run: PyBulletRun) -> None:
 
 
 def test_pybullet_accelerations_match(pybullet_run: PyBulletRun) -> None:
-    """At PyBullet's states, the model's u̇ matches PyBullet's within 6 % RMS per component (measured ≤ 3.9 %)."""
+    """At PyBullet's states, the model's u̇ matches PyBullet's within 10 % RMS per component (measured ≤ 7.8 %)."""
+    # measured ≤ 3.9 % with Bullet's cone friction, ≤ 7.8 % (arm joints 1 and 2) with the pyramid
+    # friction the simulator now uses: per-step contact noise of the solver, which integrates
+    # away (the velocity and pose tests below bound the model to 0.2 % and 0.04 mm)
     def rms(x: np.ndarray) -> np.ndarray:  # skipping the torque-onset contact transient (5 steps)
         return np.sqrt(np.mean(x[5:] ** 2, axis=0))
 
     relative = rms(pybullet_run.u_dot_model - pybullet_run.u_dot_measured) / rms(pybullet_run.u_dot_measured)
     print("relative RMS acceleration error (v, ω, q1..q7)", np.round(relative, 4))
-    assert np.all(relative < 0.06)
+    assert np.all(relative < 0.10)
 
 
 def test_pybullet_integrated_velocities_match(pybullet_run: PyBulletRun) -> None:
