@@ -28,6 +28,7 @@ import numpy as np
 import pytest
 
 from mobman.runtime.launch import Machine, ServiceProcess
+from mobman.runtime.stack_state import pid_running
 
 pytestmark = pytest.mark.slow
 
@@ -49,16 +50,6 @@ def _ip(*args: str, check: bool = True) -> subprocess.CompletedProcess[str]:
     return subprocess.run(["ip", *args], capture_output=True, text=True, check=check)
 
 
-def _pid_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
 def _remove_stale() -> None:
     """Delete the namespaces and links of this test whose pytest process is gone."""
     names = [line.split()[0] for line in _ip("netns", "list").stdout.splitlines() if line.strip()]
@@ -67,7 +58,7 @@ def _remove_stale() -> None:
         if not name.startswith(PREFIX):
             continue
         digits = name[len(PREFIX):].rstrip("hn")
-        if not digits.isdigit() or _pid_alive(int(digits)):
+        if not digits.isdigit() or pid_running(int(digits)):
             continue
         if name in names:
             _ip("netns", "del", name, check=False)

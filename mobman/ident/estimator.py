@@ -106,6 +106,32 @@ class ConvergenceConfig:
     scale_floor: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
 
 
+def estimate_fields(identifier: Any, names: Sequence[str], flag_order: Sequence[str], clear_flags: bool) -> dict[str, Any]:
+    """The fields of a ``mobman.msgs.ParameterEstimate`` (without ``robot``) of an identifier.
+
+    Args:
+        identifier: Has ``last_tick``, ``last_stamp_ns``, ``values``, ``covariance``, ``samples``,
+            ``rejected``, ``converged`` and the set ``_flags`` raised since the last call.
+        names: The parameters' names, in the order of ``values``.
+        flag_order: Every flag it may raise, in the order they are reported.
+        clear_flags: Clear the flags raised since the previous call.
+    """
+    flags = tuple(f for f in flag_order if f in identifier._flags)
+    if clear_flags:
+        identifier._flags.clear()
+    return {
+        "tick": max(identifier.last_tick, -1),
+        "stamp_ns": identifier.last_stamp_ns,
+        "names": tuple(names),
+        "values": tuple(float(v) for v in identifier.values),
+        "covariance": tuple(float(v) for v in identifier.covariance),
+        "samples": identifier.samples,
+        "rejected": identifier.rejected,
+        "converged": identifier.converged,
+        "flags": flags,
+    }
+
+
 class TwilIdentifier:
     """RLS identification of K5...K8 from joint states.
 
@@ -322,20 +348,7 @@ class TwilIdentifier:
         Args:
             clear_flags: Clear the flags raised since the previous call.
         """
-        flags = tuple(f for f in FLAGS if f in self._flags)
-        if clear_flags:
-            self._flags.clear()
-        return {
-            "tick": max(self.last_tick, -1),
-            "stamp_ns": self.last_stamp_ns,
-            "names": PARAM_NAMES,
-            "values": tuple(float(v) for v in self.values),
-            "covariance": tuple(float(v) for v in self.covariance),
-            "samples": self.samples,
-            "rejected": self.rejected,
-            "converged": self.converged,
-            "flags": flags,
-        }
+        return estimate_fields(self, PARAM_NAMES, FLAGS, clear_flags)
 
     def stats(self) -> dict[str, int]:
         """Counters: states seen, samples used, rejections, updates and every flag."""

@@ -40,6 +40,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from mobman.ident.estimator import estimate_fields
 from mobman.ident.rls import RecursiveLeastSquares
 from mobman.models.payload import Payload, payload_from_parameters
 
@@ -253,20 +254,7 @@ class PayloadIdentifier:
 
     def estimate(self, clear_flags: bool = True) -> dict[str, Any]:
         """The fields of a ``mobman.msgs.ParameterEstimate`` (without ``robot``)."""
-        flags = tuple(f for f in PAYLOAD_FLAGS if f in self._flags)
-        if clear_flags:
-            self._flags.clear()
-        return {
-            "tick": max(self.last_tick, -1),
-            "stamp_ns": self.last_stamp_ns,
-            "names": PAYLOAD_NAMES,
-            "values": tuple(float(v) for v in self.values),
-            "covariance": tuple(float(v) for v in self.covariance),
-            "samples": self.samples,
-            "rejected": self.rejected,
-            "converged": self.converged,
-            "flags": flags,
-        }
+        return estimate_fields(self, PAYLOAD_NAMES, PAYLOAD_FLAGS, clear_flags)
 
     def stats(self) -> dict[str, int]:
         """Counters: states seen, samples used, rejections, scalar updates and every flag."""
