@@ -69,11 +69,13 @@ elif [ "$FLAVOUR" = v2 ]; then
 else
   command -v docker-compose >/dev/null || { say "installing docker-compose"; apt_install docker-compose; }
   COMPOSE=(docker-compose)
-  if [ "$FLAVOUR" = v1 ] && ! docker-compose version 2>/dev/null | grep -q "version 1\."; then
+  v1_version=$(docker-compose version 2>/dev/null || true)  # into a variable: grep -q ending a pipe early is a SIGPIPE under pipefail
+  if [ "$FLAVOUR" = v1 ] && [[ "$v1_version" != *"version 1."* ]]; then
     say "FAILED: MOBMAN_COMPOSE=v1 but $(command -v docker-compose) is not Compose 1.x"; exit 1
   fi
 fi
-compose_version=$("${COMPOSE[@]}" version 2>/dev/null | grep -o -m1 -E '[0-9]+\.[0-9]+\.[0-9]+' | head -1 || true)
+compose_version=$("${COMPOSE[@]}" version 2>/dev/null || true)
+compose_version=$(grep -o -E '[0-9]+\.[0-9]+\.[0-9]+' <<<"$compose_version" | head -1 || true)
 say "compose: ${COMPOSE[*]} $compose_version${AUTH:+, authenticated}"
 
 # 2. the engine
@@ -137,7 +139,7 @@ if [ -n "$AUTH" ]; then
   set -a; source secrets/operator.env; set +a  # the operator's CLI
   export MOBMAN_BUS_MODE=client
 fi
-"${MOBMAN[@]}" control list --wait 30 | grep -q twil_backstepping
+"${MOBMAN[@]}" control list --wait 30 | grep twil_backstepping >/dev/null
 "${MOBMAN[@]}" control switch --activate twil_backstepping --deactivate twil_effort >/dev/null
 "${MOBMAN[@]}" control goal twil_backstepping 1 1 1.5708 --wait --timeout 180 --json > /tmp/mobman-compose-goal.json
 goal_line=$("$PY" -c "import json; r=json.load(open('/tmp/mobman-compose-goal.json')); print(f\"goal {r['outcome']} {r['errors']['distance_m']*100:.1f} cm in {r['elapsed_s']:.0f} s\")")
@@ -145,11 +147,12 @@ t_goal=$(stamp)
 say "$goal_line"
 
 # 6. from the cli container
-dc --profile cli run --rm cli mobman control list | grep -q wam_gravity_hold
+dc --profile cli run --rm cli mobman control list | grep wam_gravity_hold >/dev/null
 say "cli container lists the controllers"
 if [ -n "$AUTH" ]; then
   # a container on the stack's network without credentials
-  network=$(docker network ls -q --filter "label=com.docker.compose.project=$PROJECT" | head -1)
+  network=$(docker network ls -q --filter "label=com.docker.compose.project=$PROJECT")
+  network=${network%%$'\n'*}
   if docker run --rm --network "$network" -e MOBMAN_BUS_MODE=client -e MOBMAN_BUS_CONNECT=tcp/zenoh:7447 \
       mobman:latest mobman control list --wait 5 >/tmp/mobman-compose-anon.log 2>&1; then
     cat /tmp/mobman-compose-anon.log; say "FAILED: a container without credentials listed the controllers"; exit 1
@@ -165,12 +168,12 @@ sleep 0.3
 docker kill "$(dc ps -q wam_ctrl)" >/dev/null
 detected=""
 for _ in $(seq 30); do
-  if dc logs supervisor 2>&1 | grep -q "host_lost.*wam_ctrl\|wam_ctrl.*lost"; then detected=yes; break; fi
+  if dc logs supervisor 2>&1 | grep "host_lost.*wam_ctrl\|wam_ctrl.*lost" >/dev/null; then detected=yes; break; fi
   sleep 0.5
 done
 [ -n "$detected" ] || { dc logs supervisor | tail -20; say "FAILED: the supervisor did not report the killed wam_ctrl"; exit 1; }
 wait "$goal_pid" || true  # only the goal: a bare `wait` would also wait for the dockerd this script started
-say "killed wam_ctrl: $(dc logs supervisor 2>&1 | grep -m1 -o 'host_lost.*' | cut -c1-100)"
+say "killed wam_ctrl: $(dc logs supervisor 2>&1 | grep -o 'host_lost.*' | head -1 | cut -c1-100 || true)"
 
 # 8. down
 dc --profile record --profile cli down -v --remove-orphans >/dev/null 2>&1
