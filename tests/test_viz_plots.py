@@ -28,3 +28,15 @@ def test_every_plot_function_writes_pngs(tmp_path: Path) -> None:
     assert len(files) == len(set(files)) >= 10
     for f in files:
         assert f.read_bytes()[:8] == PNG
+
+
+def test_backstepping_plot_has_the_wheel_torques_of_fig_65(tmp_path: Path) -> None:
+    """Given the wheel torques, plot_backstepping writes backstepping_torques.png (thesis Fig. 65); without them, none."""
+    rng = np.random.default_rng(65)
+    t = np.linspace(0, 2, 200)
+    args = (t, np.cos(t), np.sin(t), t, t, rng.normal(size=(200, 2)), ["e", "psi"])
+    without = plots.plot_backstepping(tmp_path / "a", *args)
+    with_torques = plots.plot_backstepping(tmp_path / "b", *args, torques=(t, rng.normal(size=(200, 2)), ["r", "l"]))
+    assert not any(f.name == "backstepping_torques.png" for f in without)
+    torques = [f for f in with_torques if f.name == "backstepping_torques.png"]
+    assert len(torques) == 1 and torques[0].read_bytes()[:8] == PNG and torques[0].stat().st_size > 10_000

@@ -163,9 +163,10 @@ def plot_linearization(out_dir: Path, t: np.ndarray, v: np.ndarray, omega: np.nd
 def plot_backstepping(out_dir: Path, t_pose: np.ndarray, x: np.ndarray, y: np.ndarray, theta: np.ndarray,
                       t_status: np.ndarray, status: np.ndarray, status_names: Sequence[str],
                       goal: tuple[float, float, float] | None = None, odometry: tuple[np.ndarray, np.ndarray] | None = None,
-                      prefix: str = "backstepping") -> list[Path]:
-    """Thesis 5.5 (non-smooth backstepping): x × y path, x, y, θ over time, and the controller
-    internals (e, ψ, α, η, u …) from ControllerStatus."""
+                      prefix: str = "backstepping", torques: tuple[np.ndarray, np.ndarray, Sequence[str]] | None = None) -> list[Path]:
+    """Thesis 5.5 (non-smooth backstepping): x × y path, x, y, θ over time, the wheel torques
+    (Fig. 65: ``torques`` = (t [s], (n, k) τ [N·m], names) → ``<prefix>_torques.png``) and the
+    controller internals (e, ψ, α, η, u …) from ControllerStatus."""
     paths = {"ground truth": (x, y)}
     if odometry is not None:
         paths["odometry"] = odometry
@@ -174,6 +175,11 @@ def plot_backstepping(out_dir: Path, t_pose: np.ndarray, x: np.ndarray, y: np.nd
     _lines(ax, t_pose, np.column_stack([x, y, theta]), ["x [m]", "y [m]", "θ [rad]"])
     ax.set_xlabel("t [s]"); ax.set_title("pose")
     files.append(_save(fig, out_dir, f"{prefix}_pose"))
+    if torques is not None and len(torques[0]):
+        fig, ax = plt.subplots(figsize=(6, 3.5))
+        _lines(ax, torques[0], torques[1], list(torques[2]))
+        ax.set_xlabel("t [s]"); ax.set_ylabel("τ [N·m]"); ax.set_title("wheel torques (thesis Fig. 65)")
+        files.append(_save(fig, out_dir, f"{prefix}_torques"))
     if len(status_names):
         groups = [("e", "psi", "alpha", "ψ", "α"), ("eta",), ("u", "v", "tau")]
         fig, axes = plt.subplots(3, 1, figsize=(6.5, 7), sharex=True)
@@ -386,6 +392,7 @@ def figures_from_recording(path: str | Path, figure: str, out_dir: str | Path, u
             status.values if status is not None else np.zeros((0, 0)),
             status.names if status is not None else (),
             odometry=(odom.column("x"), odom.column("y")) if odom is not None else None,
+            torques=(t_tau, tau, tau_names),
         )
     if figure == "identification":
         need(bool(s.estimates), "ParameterEstimate messages")
