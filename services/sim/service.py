@@ -8,7 +8,8 @@ One tick k (DESIGN.md, "The data path: one tick"):
    ground-truth BasePose.
 3. Collect the JointEffortCommands of tick k (``<prefix>/<robot>/effort_command/<controller>``):
    lockstep waits until every owner whose watchdog has not tripped answered, or until the
-   wall-clock deadline; realtime until the next period starts. Entries from non-owners are
+   wall-clock deadline; realtime until a reserve before the next period starts (the rest of
+   the tick must fit: :data:`services.sim.tick.WORK_RESERVE_MIN_S`). Entries from non-owners are
    rejected, commands of another tick are late (both counted); the bus counts malformed ones.
 4. Unowned interfaces and owners that missed get the safe command (zero effort); the watchdog
    counts the misses, trips an owner after ``watchdog_ticks`` in a row (ActivityEvent on
