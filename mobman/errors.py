@@ -97,6 +97,32 @@ class StackNotFound(BusError):
         self.endpoints = endpoints
 
 
+#: How to fix each kind of refused switch (SwitchRejected.code).
+SWITCH_HINTS = {
+    "conflict": "deactivate the interfaces' holder in the same switch (--deactivate NAME), or pick a "
+    "controller that claims other interfaces (mobman control list -v shows who holds what)",
+    "unknown_controller": "load it first (mobman control load NAME), or check the name with mobman control list",
+    "invalid_state": "activate only configured (inactive) controllers and deactivate only active ones "
+    "(mobman control list shows their states)",
+    "invalid": "check the request: each controller named once, activate and deactivate disjoint",
+}
+
+
+class SwitchRejected(MobmanError):
+    """A switch refused by the supervisor before anything was done.
+
+    Args:
+        code: ``conflict``, ``unknown_controller``, ``invalid_state`` or ``invalid``.
+        message: Why (names interfaces and holders for conflicts).
+        dropped: The entries at fault (``mobman.msgs.DroppedController``).
+    """
+
+    def __init__(self, code: str, message: str, dropped: tuple[Any, ...] = ()) -> None:
+        super().__init__(message, hint=SWITCH_HINTS.get(code, ""), code=code, dropped=dropped)
+        self.code = code
+        self.dropped = dropped
+
+
 class EndpointTaken(BusError):
     """The endpoint a stack would listen on is already held by another process."""
 

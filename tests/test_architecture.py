@@ -1,8 +1,9 @@
-"""Import rules of ARCHITECTURE.md: the library's maths never touches I/O, and only mobman.bus imports zenoh."""
+"""Import rules of ARCHITECTURE.md: the library's maths never touches I/O, only mobman.bus imports zenoh, and every exception has one root."""
 
 from __future__ import annotations
 
 import ast
+import builtins
 from pathlib import Path
 
 import pytest
@@ -55,3 +56,21 @@ def test_only_the_bus_imports_zenoh():
         if "zenoh" in imported_modules(p) and "mobman/bus" not in str(p.relative_to(ROOT))
     ]
     assert offenders == []
+
+
+#: Built-in exception classes a project exception must not derive from directly.
+_BUILTIN_EXCEPTIONS = {name for name in dir(builtins) if isinstance(getattr(builtins, name), type)
+                       and issubclass(getattr(builtins, name), BaseException)}
+
+
+def test_every_project_exception_derives_from_the_root():
+    """Every exception class defined in mobman/ or services/ derives from MobmanError (only the root derives from Exception)."""
+    stray = []
+    for path in sorted([*(ROOT / "mobman").rglob("*.py"), *(ROOT / "services").rglob("*.py")]):
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if not isinstance(node, ast.ClassDef):
+                continue
+            bases = {b.id for b in node.bases if isinstance(b, ast.Name)}
+            if bases & _BUILTIN_EXCEPTIONS and not (node.name == "MobmanError" and path.name == "errors.py"):
+                stray.append(f"{path.relative_to(ROOT)}:{node.lineno} {node.name}({', '.join(sorted(bases))})")
+    assert not stray, "derive these from mobman.errors.MobmanError: " + "; ".join(stray)

@@ -19,23 +19,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Callable, Iterable, Mapping
 
+from mobman.errors import SwitchRejected
 from mobman.msgs import ControllerState, DroppedController, HardwareInterface, SwitchRequest
-
-
-class SwitchRejected(Exception):
-    """A switch refused before anything was done.
-
-    Attributes:
-        code: ``conflict``, ``unknown_controller``, ``invalid_state`` or ``invalid``.
-        message: Why (names interfaces and holders for conflicts).
-        dropped: The entries at fault.
-    """
-
-    def __init__(self, code: str, message: str, dropped: tuple[DroppedController, ...] = ()) -> None:
-        super().__init__(message)
-        self.code = code
-        self.message = message
-        self.dropped = dropped
 
 
 @dataclass
