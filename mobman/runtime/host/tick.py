@@ -95,6 +95,8 @@ class Tick:
             except Exception as exc:  # noqa: BLE001 - the contract says never; the host survives anyway
                 efforts, ok, error, status = np.zeros(n), False, f"{type(exc).__name__}: {exc}", ()
                 reached = False
+                if slot.ok:  # the first failure of a streak, with its traceback (not one per tick)
+                    log.exception("controller %s raised in update at tick %d (safe command until it recovers)", slot.name, tick)
             dt_ns = time.perf_counter_ns() - t0
             slot.durations_ns.append(dt_ns)
             slot.max_ns = max(slot.max_ns, dt_ns)
