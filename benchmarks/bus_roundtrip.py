@@ -23,12 +23,12 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-import zenoh  # noqa: E402  (the baseline is raw zenoh by definition)
+import zenoh
 
-from mobman import msgs  # noqa: E402
-from mobman.bus import Bus, BusConfig  # noqa: E402
-from mobman.bus.tools import ping_message  # noqa: E402
-from mobman.runtime.launch import free_port  # noqa: E402
+from mobman import msgs
+from mobman.bus import Bus, BusConfig
+from mobman.bus.tools import ping_message
+from mobman.runtime.launch import free_port
 
 
 def raw_config(listen: str | None, connect: str | None) -> zenoh.Config:
@@ -45,7 +45,9 @@ def raw_config(listen: str | None, connect: str | None) -> zenoh.Config:
 def pong_raw(connect: str, n: int) -> None:
     with zenoh.open(raw_config(None, connect)) as session:
         sub = session.declare_subscriber("bench/raw/ping")
-        pub = session.declare_publisher("bench/raw/pong", express=True, congestion_control=zenoh.CongestionControl.BLOCK)
+        pub = session.declare_publisher(
+            "bench/raw/pong", express=True, congestion_control=zenoh.CongestionControl.BLOCK
+        )
         session.liveliness().declare_token("bench/alive/raw")
         for _ in range(n):
             sample = sub.recv()
@@ -79,19 +81,46 @@ def measure(count: int = 5000, warmup: int = 500) -> dict[str, float]:
     typed_endpoint = f"tcp/127.0.0.1:{free_port()}"
     # Both pongs run at once and the round trips alternate raw, typed, raw, typed …, so that
     # whatever else the machine does at a given moment weighs on both paths alike.
-    with zenoh.open(raw_config(raw_endpoint, None)) as session, Bus(BusConfig(listen=(typed_endpoint,), prefix="bench")) as bus:
+    with (
+        zenoh.open(raw_config(raw_endpoint, None)) as session,
+        Bus(BusConfig(listen=(typed_endpoint,), prefix="bench")) as bus,
+    ):
         raw_alive = session.liveliness().declare_subscriber("bench/alive/raw", history=True)
         typed_alive = bus.liveliness_watcher("bench/alive/typed")
         children = [
-            subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--role", "pong-raw", "--connect", raw_endpoint, "--n", str(n)]),
-            subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--role", "pong-typed", "--connect", typed_endpoint, "--n", str(n)]),
+            subprocess.Popen(
+                [
+                    sys.executable,
+                    str(Path(__file__).resolve()),
+                    "--role",
+                    "pong-raw",
+                    "--connect",
+                    raw_endpoint,
+                    "--n",
+                    str(n),
+                ]
+            ),
+            subprocess.Popen(
+                [
+                    sys.executable,
+                    str(Path(__file__).resolve()),
+                    "--role",
+                    "pong-typed",
+                    "--connect",
+                    typed_endpoint,
+                    "--n",
+                    str(n),
+                ]
+            ),
         ]
         raw_alive.recv()
         if not typed_alive.wait_for("bench/alive/typed", True, 20.0):
             raise RuntimeError("typed pong did not start")
         time.sleep(0.3)
         raw_sub = session.declare_subscriber("bench/raw/pong")
-        raw_pub = session.declare_publisher("bench/raw/ping", express=True, congestion_control=zenoh.CongestionControl.BLOCK)
+        raw_pub = session.declare_publisher(
+            "bench/raw/ping", express=True, congestion_control=zenoh.CongestionControl.BLOCK
+        )
         typed_sub = bus.subscriber("bench/typed/pong", msgs.JointState, mode="queue")
         typed_pub = bus.publisher("bench/typed/ping", msgs.JointState)
         time.sleep(0.3)
@@ -115,9 +144,12 @@ def measure(count: int = 5000, warmup: int = 500) -> dict[str, float]:
     raw_times.sort()
     typed_times.sort()
     out = {
-        "payload_bytes": float(len(payload)), "n": float(len(raw_times)),
-        "raw_p50_us": statistics.median(raw_times), "raw_p99_us": percentile(raw_times, 0.99),
-        "typed_p50_us": statistics.median(typed_times), "typed_p99_us": percentile(typed_times, 0.99),
+        "payload_bytes": float(len(payload)),
+        "n": float(len(raw_times)),
+        "raw_p50_us": statistics.median(raw_times),
+        "raw_p99_us": percentile(raw_times, 0.99),
+        "typed_p50_us": statistics.median(typed_times),
+        "typed_p99_us": percentile(typed_times, 0.99),
     }
     out["ratio_p50"] = out["typed_p50_us"] / out["raw_p50_us"]
     out["ratio_p99"] = out["typed_p99_us"] / out["raw_p99_us"]
@@ -125,7 +157,9 @@ def measure(count: int = 5000, warmup: int = 500) -> dict[str, float]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--count", type=int, default=5000)
     parser.add_argument("--warmup", type=int, default=500)
     parser.add_argument("--role", choices=["main", "pong-raw", "pong-typed"], default="main")
@@ -140,11 +174,17 @@ def main() -> None:
         return
 
     r = measure(args.count, args.warmup)
-    print(f"bus round trip, {r['payload_bytes']:.0f}-byte JointState payload, two processes, peer mode on loopback")
+    print(
+        f"bus round trip, {r['payload_bytes']:.0f}-byte JointState payload, two processes, peer mode on loopback"
+    )
     print(f"{'path':<22}{'n':>7}{'p50 [us]':>12}{'p99 [us]':>12}")
     print(f"{'raw zenoh-python':<22}{r['n']:>7.0f}{r['raw_p50_us']:>12.1f}{r['raw_p99_us']:>12.1f}")
-    print(f"{'mobman.bus typed':<22}{r['n']:>7.0f}{r['typed_p50_us']:>12.1f}{r['typed_p99_us']:>12.1f}")
-    print(f"ratio typed/raw: p50 {r['ratio_p50']:.2f}x, p99 {r['ratio_p99']:.2f}x (target p50 <= 1.3x)")
+    print(
+        f"{'mobman.bus typed':<22}{r['n']:>7.0f}{r['typed_p50_us']:>12.1f}{r['typed_p99_us']:>12.1f}"
+    )
+    print(
+        f"ratio typed/raw: p50 {r['ratio_p50']:.2f}x, p99 {r['ratio_p99']:.2f}x (target p50 <= 1.3x)"
+    )
 
 
 if __name__ == "__main__":

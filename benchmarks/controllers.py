@@ -13,7 +13,13 @@ import time
 import numpy as np
 
 from mobman.control import JointStateView, create_controller
-from mobman.msgs.types import BaseAcceleration, BaseGoal, CartesianTarget, EffortReference, JointTarget
+from mobman.msgs.types import (
+    BaseAcceleration,
+    BaseGoal,
+    CartesianTarget,
+    EffortReference,
+    JointTarget,
+)
 
 TWIL = ("twil_wheel_right_joint", "twil_wheel_left_joint")
 
@@ -35,21 +41,61 @@ def _time(controller, states, references, n: int) -> tuple[float, float]:
 def measure(n: int = 5000, verbose: bool = False) -> dict[str, tuple[float, float]]:
     """Update cost p50/p99 [µs] per controller case, keyed ``type`` or ``type[model]``."""
     rng = np.random.default_rng(1234)
-    twil_states = [JointStateView(TWIL, rng.uniform(-1, 1, 2), rng.uniform(-5, 5, 2), np.zeros(2)) for _ in range(64)]
+    twil_states = [
+        JointStateView(TWIL, rng.uniform(-1, 1, 2), rng.uniform(-5, 5, 2), np.zeros(2))
+        for _ in range(64)
+    ]
     from mobman.models.wam import INITIAL
 
     wam_states = []
     for _ in range(64):
         q = INITIAL + rng.uniform(-0.05, 0.05, 7)
-        wam_states.append(JointStateView(tuple(f"wam_joint_{i}" for i in range(1, 8)), q, rng.uniform(-0.2, 0.2, 7), np.zeros(7)))
+        wam_states.append(
+            JointStateView(
+                tuple(f"wam_joint_{i}" for i in range(1, 8)),
+                q,
+                rng.uniform(-0.2, 0.2, 7),
+                np.zeros(7),
+            )
+        )
     cases = [
-        ("effort_forward", {"joints": TWIL}, twil_states, [EffortReference(names=TWIL, effort=(1.0, 1.0))]),
-        ("linearizing", {}, twil_states, [BaseAcceleration(v_dot_m_s2=0.075, omega_dot_rad_s2=0.0)]),
-        ("nonsmooth_backstepping", {}, twil_states, [BaseGoal(x_m=1.0, y_m=1.0, theta_rad=math.pi / 2)]),
+        (
+            "effort_forward",
+            {"joints": TWIL},
+            twil_states,
+            [EffortReference(names=TWIL, effort=(1.0, 1.0))],
+        ),
+        (
+            "linearizing",
+            {},
+            twil_states,
+            [BaseAcceleration(v_dot_m_s2=0.075, omega_dot_rad_s2=0.0)],
+        ),
+        (
+            "nonsmooth_backstepping",
+            {},
+            twil_states,
+            [BaseGoal(x_m=1.0, y_m=1.0, theta_rad=math.pi / 2)],
+        ),
         ("gravity_hold", {"model": "pinocchio"}, wam_states, []),
-        ("computed_torque", {"model": "pinocchio"}, wam_states, [JointTarget(position=tuple(INITIAL))]),
-        ("computed_torque", {"model": "lagrange_euler"}, wam_states, [JointTarget(position=tuple(INITIAL))]),
-        ("joint_trajectory", {"model": "pinocchio"}, wam_states, [JointTarget(position=tuple(INITIAL + 0.3))]),
+        (
+            "computed_torque",
+            {"model": "pinocchio"},
+            wam_states,
+            [JointTarget(position=tuple(INITIAL))],
+        ),
+        (
+            "computed_torque",
+            {"model": "lagrange_euler"},
+            wam_states,
+            [JointTarget(position=tuple(INITIAL))],
+        ),
+        (
+            "joint_trajectory",
+            {"model": "pinocchio"},
+            wam_states,
+            [JointTarget(position=tuple(INITIAL + 0.3))],
+        ),
     ]
     from mobman.models.wam import forward_kinematics
 
@@ -57,7 +103,14 @@ def measure(n: int = 5000, verbose: bool = False) -> dict[str, tuple[float, floa
     from scipy.spatial.transform import Rotation
 
     quat = tuple(Rotation.from_matrix(pose[:3, :3]).as_quat())
-    cases.append(("cartesian_goal", {"model": "pinocchio"}, wam_states, [CartesianTarget(position_m=tuple(pose[:3, 3]), quaternion_xyzw=quat)]))
+    cases.append(
+        (
+            "cartesian_goal",
+            {"model": "pinocchio"},
+            wam_states,
+            [CartesianTarget(position_m=tuple(pose[:3, 3]), quaternion_xyzw=quat)],
+        )
+    )
 
     if verbose:
         print(f"controller update cost over {n} updates (µs)")
@@ -85,15 +138,29 @@ def main() -> None:
     pin50 = results["computed_torque[pinocchio]"][0]
     le50 = results["computed_torque[lagrange_euler]"][0]
     print(f"computed_torque p50: Lagrange–Euler / Pinocchio = {le50 / pin50:.1f}x")
-    from mobman.models.wam import INITIAL, forward_kinematics
     from scipy.spatial.transform import Rotation
 
-    wam_states = [JointStateView(tuple(f"wam_joint_{i}" for i in range(1, 8)), INITIAL + rng.uniform(-0.05, 0.05, 7), rng.uniform(-0.2, 0.2, 7), np.zeros(7))]
+    from mobman.models.wam import INITIAL, forward_kinematics
+
+    wam_states = [
+        JointStateView(
+            tuple(f"wam_joint_{i}" for i in range(1, 8)),
+            INITIAL + rng.uniform(-0.05, 0.05, 7),
+            rng.uniform(-0.2, 0.2, 7),
+            np.zeros(7),
+        )
+    ]
     pose = forward_kinematics(INITIAL + 0.1)
-    cartesian = CartesianTarget(position_m=tuple(pose[:3, 3]), quaternion_xyzw=tuple(Rotation.from_matrix(pose[:3, :3]).as_quat()))
+    cartesian = CartesianTarget(
+        position_m=tuple(pose[:3, 3]),
+        quaternion_xyzw=tuple(Rotation.from_matrix(pose[:3, :3]).as_quat()),
+    )
 
     # first reference (trajectory planning / IK) cost, measured separately
-    for type_name, ref in (("joint_trajectory", JointTarget(position=tuple(INITIAL + 0.3))), ("cartesian_goal", cartesian)):
+    for type_name, ref in (
+        ("joint_trajectory", JointTarget(position=tuple(INITIAL + 0.3))),
+        ("cartesian_goal", cartesian),
+    ):
         c = create_controller(type_name, type_name)
         c.configure({})
         c.activate(wam_states[0])
@@ -102,7 +169,9 @@ def main() -> None:
             t0 = time.perf_counter_ns()
             c.update(k, k * 1e-3, 1e-3, wam_states[0], ref)
             costs.append(time.perf_counter_ns() - t0)
-        print(f"{type_name} update with a new reference (plan{' + IK' if type_name == 'cartesian_goal' else ''}): p50 {np.percentile(costs, 50) / 1e3:.1f} µs")
+        print(
+            f"{type_name} update with a new reference (plan{' + IK' if type_name == 'cartesian_goal' else ''}): p50 {np.percentile(costs, 50) / 1e3:.1f} µs"
+        )
 
     # trajectory torque check: home -> initial with the default limits
     from mobman.control.joint_trajectory import (
@@ -117,12 +186,24 @@ def main() -> None:
     model = WamPinocchioModel()
     z = np.zeros(7)
     for a, b, label in ((HOME, INITIAL, "home->initial"), (INITIAL, HOME, "initial->home")):
-        traj = plan_trajectory(a, z, z, b, z, z, np.array(WAM_VELOCITY_LIMITS_RAD_S), np.array(WAM_ACCELERATION_LIMITS_RAD_S2), np.array(WAM_JERK_LIMITS_RAD_S3))
+        traj = plan_trajectory(
+            a,
+            z,
+            z,
+            b,
+            z,
+            z,
+            np.array(WAM_VELOCITY_LIMITS_RAD_S),
+            np.array(WAM_ACCELERATION_LIMITS_RAD_S2),
+            np.array(WAM_JERK_LIMITS_RAD_S3),
+        )
         worst = np.zeros(7)
         for t in np.linspace(0.0, traj.duration, 1000):
             p, v, acc = traj.at_time(t)
             worst = np.maximum(worst, np.abs(model.rnea(np.array(p), np.array(v), np.array(acc))))
-        print(f"{label}: {traj.duration:.2f} s, peak |tau| / limit per joint = {np.round(worst / EFFORT_LIMITS_NM, 3).tolist()}")
+        print(
+            f"{label}: {traj.duration:.2f} s, peak |tau| / limit per joint = {np.round(worst / EFFORT_LIMITS_NM, 3).tolist()}"
+        )
 
 
 if __name__ == "__main__":

@@ -24,8 +24,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from mobman.models import wam  # noqa: E402
-from mobman.models.wam_pinocchio import WamPinocchioModel  # noqa: E402
+from mobman.models import wam
+from mobman.models.wam_pinocchio import WamPinocchioModel
 
 
 def per_call_us(function: Callable[[], object], calls: int, repeats: int) -> float:
@@ -69,7 +69,11 @@ def main(argv: list[str] | None = None) -> int:
 
     rows = [
         ("M(q)", lambda: model.mass_matrix(q), lambda: wam.lagrange_euler_mass_matrix(q)),
-        ("h(q, qd)", lambda: model.coriolis_centrifugal(q, qd), lambda: wam.lagrange_euler_velocity_terms(q, qd)),
+        (
+            "h(q, qd)",
+            lambda: model.coriolis_centrifugal(q, qd),
+            lambda: wam.lagrange_euler_velocity_terms(q, qd),
+        ),
         ("h + g (nle)", lambda: model.nonlinear_effects(q, qd), None),
         ("g(q)", lambda: model.gravity(q), lambda: wam.lagrange_euler_gravity(q)),
         ("D, h, c together", None, lambda: wam.lagrange_euler_dynamics(q, qd)),

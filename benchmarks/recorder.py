@@ -24,10 +24,10 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from mobman.msgs import Empty, SimControlReply, SimStats  # noqa: E402
-from mobman.record.reader import bag_info  # noqa: E402
-from mobman.runtime.launch import bus_args  # noqa: E402
-from services.sim.harness import Player, SimHarness  # noqa: E402
+from mobman.msgs import Empty, SimControlReply, SimStats
+from mobman.record.reader import bag_info
+from mobman.runtime.launch import bus_args
+from services.sim.harness import Player, SimHarness
 
 WHEELS = ("twil_wheel_left_joint", "twil_wheel_right_joint")
 ARM = tuple(f"wam_joint_{i}" for i in range(1, 8))
@@ -39,7 +39,9 @@ def two_player_harness(tmp: Path, mode: str) -> SimHarness:
         a for j in ARM for a in ("--claim", f"{j}/effort=arm")
     ]
     players = [Player("twil", "base", WHEELS, (f"{WHEELS[0]}@0=0.2",)), Player("wam", "arm", ARM)]
-    return SimHarness(tmp / "logs", "twil_wam", ["--mode", mode, "--start-paused", *claims], players)
+    return SimHarness(
+        tmp / "logs", "twil_wam", ["--mode", mode, "--start-paused", *claims], players
+    )
 
 
 def measure(seconds: float = 10.0, verbose: bool = False) -> dict[str, float]:
@@ -49,9 +51,13 @@ def measure(seconds: float = 10.0, verbose: bool = False) -> dict[str, float]:
         with two_player_harness(tmp, "realtime") as h:
             assert h.bus is not None
             seen: Counter[str] = Counter()
-            h.bus.session.declare_subscriber(h.keys.all(), lambda s: seen.update((str(s.key_expr),)))
+            h.bus.session.declare_subscriber(
+                h.keys.all(), lambda s: seen.update((str(s.key_expr),))
+            )
             out = tmp / "bench.mcap"
-            rec = h.group.start_module("recorder", "services.recorder", ["-a", "-o", str(out), *bus_args(h.peer_config())])
+            rec = h.group.start_module(
+                "recorder", "services.recorder", ["-a", "-o", str(out), *bus_args(h.peer_config())]
+            )
             watcher = h.bus.liveliness_watcher(h.keys.alive("**"))
             assert watcher.wait_for(h.keys.alive("recorder"), True, 30.0), rec.log_tail()
             time.sleep(0.5)
@@ -69,18 +75,31 @@ def measure(seconds: float = 10.0, verbose: bool = False) -> dict[str, float]:
         recorded = sum(c.count for c in info.channels.values() if not c.derived)
         baseline = sum(seen.values())
     result = {
-        "seconds": wall, "ticks": float(stats.ticks), "real_time_factor": stats.real_time_factor, "misses": float(stats.misses),
-        "recorded": float(recorded), "recorded_per_s": recorded / wall, "lost": float(info.lost_total),
-        "baseline": float(baseline), "baseline_per_s": baseline / wall, "ratio": recorded / max(baseline, 1),
+        "seconds": wall,
+        "ticks": float(stats.ticks),
+        "real_time_factor": stats.real_time_factor,
+        "misses": float(stats.misses),
+        "recorded": float(recorded),
+        "recorded_per_s": recorded / wall,
+        "lost": float(info.lost_total),
+        "baseline": float(baseline),
+        "baseline_per_s": baseline / wall,
+        "ratio": recorded / max(baseline, 1),
     }
     if verbose:
-        print(f"sim: {stats.ticks} ticks in {wall:.1f} s (real-time factor {stats.real_time_factor:.3f}, misses {stats.misses})")
-        print(f"recorder: {recorded} msgs, {recorded / wall:.0f} msgs/s, lost (tick gaps) {info.lost_total}")
+        print(
+            f"sim: {stats.ticks} ticks in {wall:.1f} s (real-time factor {stats.real_time_factor:.3f}, misses {stats.misses})"
+        )
+        print(
+            f"recorder: {recorded} msgs, {recorded / wall:.0f} msgs/s, lost (tick gaps) {info.lost_total}"
+        )
         print(f"baseline subscriber in this process: {baseline} msgs, {baseline / wall:.0f} msgs/s")
         print(f"recorded / baseline = {recorded / max(baseline, 1):.4f}")
         for key, c in sorted(info.channels.items()):
             if not c.derived:
-                print(f"  {key:<45} {c.count:>7} {c.rate_hz:>8.1f} Hz lost {c.lost}  (baseline {seen.get(key, 0)})")
+                print(
+                    f"  {key:<45} {c.count:>7} {c.rate_hz:>8.1f} Hz lost {c.lost}  (baseline {seen.get(key, 0)})"
+                )
     return result
 
 
@@ -101,7 +120,8 @@ def thread_cpu_s(pid: int) -> dict[str, float]:
 
 def floor_main(argv: list[str]) -> None:
     """The floor process: join the bus like the recorder service (one rx worker, timestamping
-    on), subscribe to everything, take every sample and drop it; sleep like the recorder."""
+    on), subscribe to everything, take every sample and drop it; sleep like the recorder.
+    """
     os.environ.setdefault("ZENOH_RUNTIME", "(rx: (worker_threads: 1))")
     from mobman.bus import Bus, BusConfig
     from mobman.record.recorder import IDLE_POLL_S, RECEIVE_TIMESTAMPING, idle_period_s
@@ -109,7 +129,10 @@ def floor_main(argv: list[str]) -> None:
     prefix, connect, listen = argv
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
-    with Bus(BusConfig(prefix=prefix, connect=(connect,), listen=(listen,)), zenoh_overrides=RECEIVE_TIMESTAMPING) as bus:
+    with Bus(
+        BusConfig(prefix=prefix, connect=(connect,), listen=(listen,)),
+        zenoh_overrides=RECEIVE_TIMESTAMPING,
+    ) as bus:
         sub = bus.session.declare_subscriber(bus.key("**"))
         bus.liveliness_token(bus.key("alive", "floor"))
         taken = window = 0
@@ -133,9 +156,22 @@ def measure_cpu(seconds: float = 10.0, verbose: bool = False) -> dict[str, float
         tmp = Path(tmp_dir)
         with two_player_harness(tmp, "lockstep") as h:
             assert h.bus is not None
-            rec = h.group.start_module("recorder", "services.recorder", ["-a", "-o", str(tmp / "bench.mcap"), *bus_args(h.peer_config())])
-            floor = h.group.start("floor", [sys.executable, str(Path(__file__).resolve()), "--floor", h.prefix,
-                                            f"tcp/127.0.0.1:{h.sim_port}", f"tcp/127.0.0.1:{free_port()}"])
+            rec = h.group.start_module(
+                "recorder",
+                "services.recorder",
+                ["-a", "-o", str(tmp / "bench.mcap"), *bus_args(h.peer_config())],
+            )
+            floor = h.group.start(
+                "floor",
+                [
+                    sys.executable,
+                    str(Path(__file__).resolve()),
+                    "--floor",
+                    h.prefix,
+                    f"tcp/127.0.0.1:{h.sim_port}",
+                    f"tcp/127.0.0.1:{free_port()}",
+                ],
+            )
             watcher = h.bus.liveliness_watcher(h.keys.alive("**"))
             for name, proc in (("recorder", rec), ("floor", floor)):
                 assert watcher.wait_for(h.keys.alive(name), True, 30.0), proc.log_tail()
@@ -149,9 +185,14 @@ def measure_cpu(seconds: float = 10.0, verbose: bool = False) -> dict[str, float
             c1 = {name: thread_cpu_s(pid) for name, pid in pids.items()}
             h.call("pause", Empty(), SimControlReply)
             ticks = max(s1.ticks - s0.ticks, 1)
-            result: dict[str, float] = {"ticks": float(ticks), "real_time_factor": ticks / max(s1.wall_s - s0.wall_s, 1e-9) * 1e-3}
+            result: dict[str, float] = {
+                "ticks": float(ticks),
+                "real_time_factor": ticks / max(s1.wall_s - s0.wall_s, 1e-9) * 1e-3,
+            }
             for name in pids:
-                per_thread = {t: (c1[name][t] - c0[name].get(t, 0.0)) / ticks * 1e6 for t in c1[name]}
+                per_thread = {
+                    t: (c1[name][t] - c0[name].get(t, 0.0)) / ticks * 1e6 for t in c1[name]
+                }
                 result[f"cpu_us.{name}"] = sum(per_thread.values())
                 by_name: Counter[str] = Counter()
                 for t, v in per_thread.items():
@@ -159,10 +200,23 @@ def measure_cpu(seconds: float = 10.0, verbose: bool = False) -> dict[str, float
                 for thread, v in by_name.items():
                     result[f"cpu_us.{name}.{thread}"] = v
     if verbose:
-        print(f"{result['ticks']:.0f} lockstep twil_wam ticks, real-time factor {result['real_time_factor']:.2f}")
+        print(
+            f"{result['ticks']:.0f} lockstep twil_wam ticks, real-time factor {result['real_time_factor']:.2f}"
+        )
         for name in ("recorder", "floor"):
-            threads = sorted(((k.rsplit(".", 1)[1], v) for k, v in result.items() if k.startswith(f"cpu_us.{name}.")), key=lambda kv: -kv[1])
-            print(f"  {name:<9} {result[f'cpu_us.{name}']:6.0f} µs CPU per tick  (" + ", ".join(f"{t} {v:.0f}" for t, v in threads if v >= 1) + ")")
+            threads = sorted(
+                (
+                    (k.rsplit(".", 1)[1], v)
+                    for k, v in result.items()
+                    if k.startswith(f"cpu_us.{name}.")
+                ),
+                key=lambda kv: -kv[1],
+            )
+            print(
+                f"  {name:<9} {result[f'cpu_us.{name}']:6.0f} µs CPU per tick  ("
+                + ", ".join(f"{t} {v:.0f}" for t, v in threads if v >= 1)
+                + ")"
+            )
     return result
 
 

@@ -25,24 +25,30 @@ from __future__ import annotations
 
 import argparse
 import os
-import statistics
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-import bus_roundtrip  # noqa: E402
-import controllers as controllers_bench  # noqa: E402
-import recorder as recorder_bench  # noqa: E402
-import sim_step  # noqa: E402
-import switch as switch_bench  # noqa: E402
+import bus_roundtrip
+import controllers as controllers_bench
+import recorder as recorder_bench
+import sim_step
+import switch as switch_bench
 
-from mobman.msgs import ClaimsReply, Empty, JointEffortCommand, JointState, SimStats, SwitchReply, SwitchRequest  # noqa: E402
+from mobman.msgs import (
+    ClaimsReply,
+    Empty,
+    JointState,
+    SimStats,
+    SwitchReply,
+    SwitchRequest,
+)
 
 Row = tuple[str, str, str, str]  # what, figure, baseline, ratio / note
 
@@ -57,18 +63,32 @@ def pct(values: list[float], q: float) -> float:
 
 # ---------------------------------------------------------------------- full stack (mobman up)
 def full_stack(
-    world: str, *, realtime: bool, log_dir: Path, body: Callable[[object, object], dict[str, float]], placement: str = "isolated"
+    world: str,
+    *,
+    realtime: bool,
+    log_dir: Path,
+    body: Callable[[object, object], dict[str, float]],
+    placement: str = "isolated",
 ) -> dict[str, float]:
     """Run ``body(stack, bus)`` against the compose topology as local processes (recorder on), with
-    ``placement`` applied (``isolated``: a process per service; ``colocated``: hosts in the sim)."""
+    ``placement`` applied (``isolated``: a process per service; ``colocated``: hosts in the sim).
+    """
     from mobman.runtime.launch import free_port
     from mobman.runtime.stack import COMPOSE_FILE, LocalStack, load_topology, stack_variables
 
     port = free_port()
     prefix = f"bench{port}"
-    variables = stack_variables(prefix=prefix, world=world, realtime=realtime, record=log_dir / "stack.mcap", router_port=port)
+    variables = stack_variables(
+        prefix=prefix,
+        world=world,
+        realtime=realtime,
+        record=log_dir / "stack.mcap",
+        router_port=port,
+    )
     topology = load_topology(COMPOSE_FILE, variables).placed(placement)
-    with LocalStack(topology, prefix, log_dir, profiles=("record",), router_port=port, wait_s=90.0) as stack:
+    with LocalStack(
+        topology, prefix, log_dir, profiles=("record",), router_port=port, wait_s=90.0
+    ) as stack:
         bus = stack._bus
         # the supervisor's spawn list (twil_effort + wam_gravity_hold) is STRICT and needs both
         # robots; a single-robot world gets its robot's controller by a switch of this run
@@ -80,7 +100,12 @@ def full_stack(
             if claims.claims:
                 break
             if own and time.monotonic() > asked:
-                bus.query(f"{prefix}/supervisor/switch", SwitchRequest(activate=own, strictness="BEST_EFFORT", timeout_s=10.0), SwitchReply, timeout_s=20.0)
+                bus.query(
+                    f"{prefix}/supervisor/switch",
+                    SwitchRequest(activate=own, strictness="BEST_EFFORT", timeout_s=10.0),
+                    SwitchReply,
+                    timeout_s=20.0,
+                )
                 asked = float("inf")
             time.sleep(0.2)
         time.sleep(1.0)
@@ -106,9 +131,12 @@ def cpu_s(pid: int) -> float:
     return total / os.sysconf("SC_CLK_TCK")
 
 
-def lockstep_rtf(world: str, seconds: float, log_dir: Path, placement: str = "isolated") -> dict[str, float]:
+def lockstep_rtf(
+    world: str, seconds: float, log_dir: Path, placement: str = "isolated"
+) -> dict[str, float]:
     """Lockstep real-time factor of ``world`` with every service running, and the CPU time each
-    service uses per simulated tick (``cpu_us.<service>``)."""
+    service uses per simulated tick (``cpu_us.<service>``).
+    """
 
     def body(stack: object, bus: object) -> dict[str, float]:
         prefix = stack.prefix  # type: ignore[attr-defined]
@@ -120,7 +148,11 @@ def lockstep_rtf(world: str, seconds: float, log_dir: Path, placement: str = "is
         c1 = {name: cpu_s(pid) for name, pid in pids.items()}
         ticks = max(s1.ticks - s0.ticks, 1)
         rate = (s1.ticks - s0.ticks) / max(s1.wall_s - s0.wall_s, 1e-9)
-        out = {"rtf": rate * 1e-3, "misses": float(s1.misses - s0.misses), "ticks": float(s1.ticks - s0.ticks)}
+        out = {
+            "rtf": rate * 1e-3,
+            "misses": float(s1.misses - s0.misses),
+            "ticks": float(s1.ticks - s0.ticks),
+        }
         out.update({f"cpu_us.{name}": (c1[name] - c0[name]) / ticks * 1e6 for name in pids})
         return out
 
@@ -144,16 +176,24 @@ def realtime_1khz(seconds: float, log_dir: Path, placement: str = "isolated") ->
             if got is not None:
                 arrivals.append((got.message.tick, time.perf_counter_ns()))
         s1 = bus.call(f"{prefix}/sim/stats", Empty(), SimStats, timeout_s=10.0)  # type: ignore[attr-defined]
-        errors = [abs((b[1] - a[1]) / 1e3 - 1000.0) for a, b in zip(arrivals, arrivals[1:]) if b[0] == a[0] + 1]
+        errors = [
+            abs((b[1] - a[1]) / 1e3 - 1000.0)
+            for a, b in zip(arrivals, arrivals[1:])
+            if b[0] == a[0] + 1
+        ]
         ticks = s1.ticks - s0.ticks
 
         def delta(a: dict[str, int], b: dict[str, int]) -> float:
             return float(sum(b.values()) - sum(a.values()))
 
         return {
-            "ticks": float(ticks), "wall_s": s1.wall_s - s0.wall_s, "rtf": ticks / max(s1.wall_s - s0.wall_s, 1e-9) * 1e-3,
-            "period_error_p50_us": pct(errors, 0.5), "period_error_p99_us": pct(errors, 0.99),
-            "misses": float(s1.misses - s0.misses), "late": float(s1.late_commands - s0.late_commands),
+            "ticks": float(ticks),
+            "wall_s": s1.wall_s - s0.wall_s,
+            "rtf": ticks / max(s1.wall_s - s0.wall_s, 1e-9) * 1e-3,
+            "period_error_p50_us": pct(errors, 0.5),
+            "period_error_p99_us": pct(errors, 0.99),
+            "misses": float(s1.misses - s0.misses),
+            "late": float(s1.late_commands - s0.late_commands),
             "fresh": delta(s0.fresh_by_controller, s1.fresh_by_controller),
             "stale": delta(s0.stale_by_controller, s1.stale_by_controller),
             "safe": delta(s0.safe_by_controller, s1.safe_by_controller),
@@ -172,17 +212,25 @@ def realtime_1khz(seconds: float, log_dir: Path, placement: str = "isolated") ->
 def scaling(n_robots: int, seconds: float, log_dir: Path) -> dict[str, float]:
     """N Twil bases in one simulator service (``--copies N``), one effort player process per base
     over Zenoh, lockstep: wall-clock cost per tick [µs], against the same world's bare PyBullet
-    tick (step + joint reads + N base poses, in process) measured in this run."""
+    tick (step + joint reads + N base poses, in process) measured in this run.
+    """
     rate, stats, _ = sim_step.remote_cycle("twil", seconds, log_dir, copies=n_robots, probe=False)
     bare = sim_step.bare_ticks_per_s("twil", 2000, copies=n_robots)
-    return {"tick_us": 1e6 / rate, "bare_us": 1e6 / bare, "misses": float(stats.misses), "rtf": rate * 1e-3}
+    return {
+        "tick_us": 1e6 / rate,
+        "bare_us": 1e6 / bare,
+        "misses": float(stats.misses),
+        "rtf": rate * 1e-3,
+    }
 
 
 # ---------------------------------------------------------------------- the table
 PLACEMENTS = ("isolated", "colocated")
 
 
-def build(quick: bool, only: set[str], tmp: Path, keys: dict[str, float] | None = None) -> list[Row]:
+def build(
+    quick: bool, only: set[str], tmp: Path, keys: dict[str, float] | None = None
+) -> list[Row]:
     """Run the benchmarks of ``only``; the table rows, and the acceptance figures in ``keys``."""
     rows: list[Row] = []
     keys = {} if keys is None else keys
@@ -195,40 +243,67 @@ def build(quick: bool, only: set[str], tmp: Path, keys: dict[str, float] | None 
         rt = bus_roundtrip.measure(1000 if quick else 5000, 200 if quick else 500)
         cyc = sim_step.measure("twil", 3.0 if quick else 10.0, tmp / "cycle")
         keys["bus_ratio_p50"] = rt["ratio_p50"]
-        add("bus round trip typed (mobman.bus) p50 / p99", f"{rt['typed_p50_us']:.0f} / {rt['typed_p99_us']:.0f} µs",
-            f"raw zenoh ping-pong {rt['raw_p50_us']:.0f} / {rt['raw_p99_us']:.0f} µs", f"{rt['ratio_p50']:.2f}× p50 (target ≤ 1.3×)")
+        add(
+            "bus round trip typed (mobman.bus) p50 / p99",
+            f"{rt['typed_p50_us']:.0f} / {rt['typed_p99_us']:.0f} µs",
+            f"raw zenoh ping-pong {rt['raw_p50_us']:.0f} / {rt['raw_p99_us']:.0f} µs",
+            f"{rt['ratio_p50']:.2f}× p50 (target ≤ 1.3×)",
+        )
         ceiling_us = 1e6 / cyc["raw_ceiling_ticks_per_s"]
-        add("control cycle sim→controller→sim (lockstep twil) p50 / p99", f"{cyc['cycle_p50_us']:.0f} / {cyc['cycle_p99_us']:.0f} µs",
+        add(
+            "control cycle sim→controller→sim (lockstep twil) p50 / p99",
+            f"{cyc['cycle_p50_us']:.0f} / {cyc['cycle_p99_us']:.0f} µs",
             f"raw zenoh ping-pong {rt['raw_p50_us']:.0f} µs (bare PyBullet tick {cyc['bare_step_us']:.0f} µs; "
             f"the same tick over raw zenoh-python {ceiling_us:.0f} µs = {ceiling_us / rt['raw_p50_us']:.2f}× ping-pong)",
-            f"{cyc['cycle_p50_us'] / rt['raw_p50_us']:.2f}× p50 (target ≤ 1.3×)")
-        add("lockstep real-time factor `twil`, sim + one effort player, no observer", f"{cyc['real_time_factor']:.2f}×",
+            f"{cyc['cycle_p50_us'] / rt['raw_p50_us']:.2f}× p50 (target ≤ 1.3×)",
+        )
+        add(
+            "lockstep real-time factor `twil`, sim + one effort player, no observer",
+            f"{cyc['real_time_factor']:.2f}×",
             f"the same tick over raw zenoh-python {cyc['raw_ceiling_real_time_factor']:.2f}×",
-            f"{cyc['real_time_factor'] / cyc['raw_ceiling_real_time_factor']:.2f} of the raw ceiling")
+            f"{cyc['real_time_factor'] / cyc['raw_ceiling_real_time_factor']:.2f} of the raw ceiling",
+        )
     if "lockstep" in only:
         for world in ("twil", "wam"):
             r = lockstep_rtf(world, 3.0 if quick else 10.0, tmp / f"lockstep_{world}")
-            add(f"lockstep real-time factor `{world}`, all services, isolated ({r['services']:.0f} processes, {r['owners']:.0f} owners)",
-                f"{r['rtf']:.2f}×", f"bare PyBullet {r['bare_rtf']:.1f}×", f"{r['rtf'] / r['bare_rtf']:.3f} of bare; misses {r['misses']:.0f}")
-        both = {p: lockstep_rtf("twil_wam", 3.0 if quick else 10.0, tmp / f"lockstep_twil_wam_{p}", p) for p in PLACEMENTS}
+            add(
+                f"lockstep real-time factor `{world}`, all services, isolated ({r['services']:.0f} processes, {r['owners']:.0f} owners)",
+                f"{r['rtf']:.2f}×",
+                f"bare PyBullet {r['bare_rtf']:.1f}×",
+                f"{r['rtf'] / r['bare_rtf']:.3f} of bare; misses {r['misses']:.0f}",
+            )
+        both = {
+            p: lockstep_rtf("twil_wam", 3.0 if quick else 10.0, tmp / f"lockstep_twil_wam_{p}", p)
+            for p in PLACEMENTS
+        }
         iso, colo = both["isolated"], both["colocated"]
         keys["lockstep_rtf_twil_wam_all_isolated"] = iso["rtf"]
         keys["lockstep_rtf_twil_wam_all_colocated"] = colo["rtf"]
-        add("lockstep real-time factor `twil_wam`, all services: isolated | colocated",
+        add(
+            "lockstep real-time factor `twil_wam`, all services: isolated | colocated",
             f"{iso['rtf']:.2f}× ({iso['services']:.0f} processes) | {colo['rtf']:.2f}× ({colo['services']:.0f} processes)",
             f"bare PyBullet {iso['bare_rtf']:.1f}×",
-            f"colocated {colo['rtf'] / max(iso['rtf'], 1e-9):.2f}× isolated; misses {iso['misses']:.0f} | {colo['misses']:.0f} (targets ≥ 1.0 | ≥ 3.0)")
+            f"colocated {colo['rtf'] / max(iso['rtf'], 1e-9):.2f}× isolated; misses {iso['misses']:.0f} | {colo['misses']:.0f} (targets ≥ 1.0 | ≥ 3.0)",
+        )
         totals = {}
         for p, r in both.items():
-            cpu = {k.split(".", 1)[1]: v for k, v in r.items() if k.startswith("cpu_us.") and v > 0.5}
+            cpu = {
+                k.split(".", 1)[1]: v for k, v in r.items() if k.startswith("cpu_us.") and v > 0.5
+            }
             totals[p] = sum(cpu.values())
             keys[f"cpu_us_per_tick_twil_wam_all_{p}"] = totals[p]
             if "recorder" in cpu:  # the acceptance key is the isolated run's (the issue's baseline)
-                keys["cpu_us_per_tick_recorder" + ("" if p == "isolated" else "_colocated")] = cpu["recorder"]
-            add(f"CPU per simulated 1 ms tick, `twil_wam` lockstep, all services, {p}",
-                f"{totals[p]:.0f} µs: " + ", ".join(f"{k} {v:.0f}" for k, v in sorted(cpu.items(), key=lambda kv: -kv[1])),
+                keys["cpu_us_per_tick_recorder" + ("" if p == "isolated" else "_colocated")] = cpu[
+                    "recorder"
+                ]
+            add(
+                f"CPU per simulated 1 ms tick, `twil_wam` lockstep, all services, {p}",
+                f"{totals[p]:.0f} µs: "
+                + ", ".join(f"{k} {v:.0f}" for k, v in sorted(cpu.items(), key=lambda kv: -kv[1])),
                 f"{os.cpu_count()} cores = {1000 * (os.cpu_count() or 1)} µs of CPU per wall-clock ms",
-                f"real time needs {totals[p] / 1000:.2f} cores" + (" (target ≤ 1500 µs, recorder ≤ 250 µs)" if p == "isolated" else ""))
+                f"real time needs {totals[p] / 1000:.2f} cores"
+                + (" (target ≤ 1500 µs, recorder ≤ 250 µs)" if p == "isolated" else ""),
+            )
     if "realtime" in only:
         seconds = 10.0 if quick else 60.0
         both = {p: realtime_1khz(seconds, tmp / f"realtime_{p}", p) for p in PLACEMENTS}
@@ -237,56 +312,99 @@ def build(quick: bool, only: set[str], tmp: Path, keys: dict[str, float] | None 
             keys[f"realtime_safe_pct_twil_wam_all_{p}"] = 100.0 * r["safe_rate"]
             keys[f"realtime_stale_pct_twil_wam_all_{p}"] = 100.0 * r["stale_rate"]
         iso, colo = both["isolated"], both["colocated"]
-        add(f"realtime 1 kHz `twil_wam`, all services, {seconds:.0f} s: period error p50 / p99, isolated | colocated",
+        add(
+            f"realtime 1 kHz `twil_wam`, all services, {seconds:.0f} s: period error p50 / p99, isolated | colocated",
             f"{iso['period_error_p50_us']:.0f} / {iso['period_error_p99_us']:.0f} µs | {colo['period_error_p50_us']:.0f} / {colo['period_error_p99_us']:.0f} µs",
-            "period 1000 µs", f"RTF {iso['rtf']:.3f} | {colo['rtf']:.3f}")
-        add("realtime 1 kHz owner-ticks without a fresh command (misses): isolated | colocated",
+            "period 1000 µs",
+            f"RTF {iso['rtf']:.3f} | {colo['rtf']:.3f}",
+        )
+        add(
+            "realtime 1 kHz owner-ticks without a fresh command (misses): isolated | colocated",
             f"{100 * iso['miss_rate']:.2f}% | {100 * colo['miss_rate']:.2f}%",
-            f"{iso['ticks']:.0f} | {colo['ticks']:.0f} ticks × {iso['owners']:.0f} owners", "targets ≤ 5% | ≤ 0.5%")
-        add("realtime 1 kHz owner-ticks given the held (stale) / the safe command: isolated | colocated",
+            f"{iso['ticks']:.0f} | {colo['ticks']:.0f} ticks × {iso['owners']:.0f} owners",
+            "targets ≤ 5% | ≤ 0.5%",
+        )
+        add(
+            "realtime 1 kHz owner-ticks given the held (stale) / the safe command: isolated | colocated",
             f"{100 * iso['stale_rate']:.2f}% / {100 * iso['safe_rate']:.2f}% | {100 * colo['stale_rate']:.2f}% / {100 * colo['safe_rate']:.2f}%",
-            f"watchdog trips {iso['trips']:.0f} | {colo['trips']:.0f}", "target safe ≤ 0.5% isolated")
+            f"watchdog trips {iso['trips']:.0f} | {colo['trips']:.0f}",
+            "target safe ≤ 0.5% isolated",
+        )
         for world in ("twil", "twil_wam"):
             c = sim_step.realtime_misses(world, seconds / 2, tmp / f"realtime_{world}_players")
-            add(f"realtime 1 kHz deadline misses, `{world}`, sim + {c['owners']:.0f} effort player(s) only, {seconds / 2:.0f} s",
+            add(
+                f"realtime 1 kHz deadline misses, `{world}`, sim + {c['owners']:.0f} effort player(s) only, {seconds / 2:.0f} s",
                 f"{c['miss_rate'] * 100:.2f}% ({c['misses']:.0f} of {c['ticks'] * c['owners']:.0f})",
-                f"{c['ticks']:.0f} ticks, RTF {c['rtf']:.3f}", "the control path alone (target ≤ 0.5%)")
+                f"{c['ticks']:.0f} ticks, RTF {c['rtf']:.3f}",
+                "the control path alone (target ≤ 0.5%)",
+            )
     if "controllers" in only:
         costs = controllers_bench.measure(1000 if quick else 5000)
         base = costs["effort_forward"][0]
         for name, (p50, p99) in costs.items():
-            add(f"controller update `{name}` p50 / p99", f"{p50:.1f} / {p99:.1f} µs", f"effort_forward {base:.1f} µs", f"{p50 / base:.1f}×")
+            add(
+                f"controller update `{name}` p50 / p99",
+                f"{p50:.1f} / {p99:.1f} µs",
+                f"effort_forward {base:.1f} µs",
+                f"{p50 / base:.1f}×",
+            )
     if "switch" in only:
         for mode, r in switch_bench.measure(30 if quick else 200).items():
-            add(f"switch latency ({mode}) p50 / p99", f"{r['switch_p50_ms']:.1f} / {r['switch_p99_ms']:.1f} ms",
+            add(
+                f"switch latency ({mode}) p50 / p99",
+                f"{r['switch_p50_ms']:.1f} / {r['switch_p99_ms']:.1f} ms",
                 f"sim query {r['sim_query_p50_ms']:.2f} ms, host query {r['host_query_p50_ms']:.2f} ms",
-                f"{r['switch_p50_ms'] / r['sim_query_p50_ms']:.1f}× sim query; {r['ticks_to_effect_p50']:.0f} ticks to effect")
+                f"{r['switch_p50_ms'] / r['sim_query_p50_ms']:.1f}× sim query; {r['ticks_to_effect_p50']:.0f} ticks to effect",
+            )
     if "recorder" in only:
         r = recorder_bench.measure(5.0 if quick else 20.0)
-        add("recorder throughput (twil_wam realtime, 2 players)", f"{r['recorded_per_s']:.0f} msgs/s, lost {r['lost']:.0f}",
-            f"in-process subscriber {r['baseline_per_s']:.0f} msgs/s", f"{r['ratio']:.4f}")
+        add(
+            "recorder throughput (twil_wam realtime, 2 players)",
+            f"{r['recorded_per_s']:.0f} msgs/s, lost {r['lost']:.0f}",
+            f"in-process subscriber {r['baseline_per_s']:.0f} msgs/s",
+            f"{r['ratio']:.4f}",
+        )
     if "scaling" in only:
         first = None
         for n in (1, 2, 4, 8):
             r = scaling(n, 2.0 if quick else 5.0, tmp / f"scaling_{n}")
             first = first or r["tick_us"]
-            add(f"scaling: {n} Twil base(s) in one sim (`--copies {n}`) + {n} effort player(s), lockstep tick",
-                f"{r['tick_us']:.0f} µs (RTF {r['rtf']:.2f}×, misses {r['misses']:.0f})", f"bare PyBullet {r['bare_us']:.0f} µs",
-                f"{r['tick_us'] / first:.2f}× N=1; {r['tick_us'] / n:.0f} µs per robot")
+            add(
+                f"scaling: {n} Twil base(s) in one sim (`--copies {n}`) + {n} effort player(s), lockstep tick",
+                f"{r['tick_us']:.0f} µs (RTF {r['rtf']:.2f}×, misses {r['misses']:.0f})",
+                f"bare PyBullet {r['bare_us']:.0f} µs",
+                f"{r['tick_us'] / first:.2f}× N=1; {r['tick_us'] / n:.0f} µs per robot",
+            )
     return rows
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--quick", action="store_true", help="Shorter runs (realtime 10 s instead of 60 s).")
-    parser.add_argument("--out", type=Path, default=ROOT / "out" / "benchmarks.md", help="Markdown table file.")
-    parser.add_argument("--only", default="cycle,lockstep,realtime,controllers,switch,recorder,scaling")
-    parser.add_argument("--json", type=Path, default=None, help="Also write the acceptance figures (numbers, no units) here.")
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument(
+        "--quick", action="store_true", help="Shorter runs (realtime 10 s instead of 60 s)."
+    )
+    parser.add_argument(
+        "--out", type=Path, default=ROOT / "out" / "benchmarks.md", help="Markdown table file."
+    )
+    parser.add_argument(
+        "--only", default="cycle,lockstep,realtime,controllers,switch,recorder,scaling"
+    )
+    parser.add_argument(
+        "--json",
+        type=Path,
+        default=None,
+        help="Also write the acceptance figures (numbers, no units) here.",
+    )
     args = parser.parse_args()
     only = set(args.only.split(","))
     load_before = os.getloadavg()
     started = time.monotonic()
-    print("| benchmark | figure | baseline (same run) | ratio / target |\n|---|---|---|---|", flush=True)
+    print(
+        "| benchmark | figure | baseline (same run) | ratio / target |\n|---|---|---|---|",
+        flush=True,
+    )
     with tempfile.TemporaryDirectory(prefix="mobman_bench_") as tmp:
         keys: dict[str, float] = {}
         rows = build(args.quick, only, Path(tmp), keys)
@@ -296,7 +414,12 @@ def main() -> None:
         f"{os.cpu_count()} cores, load average before {load_before[0]:.2f} / after {load_after[0]:.2f} (1 min), "
         f"{time.monotonic() - started:.0f} s"
     )
-    lines = [header, "", "| benchmark | figure | baseline (same run) | ratio / target |", "|---|---|---|---|"]
+    lines = [
+        header,
+        "",
+        "| benchmark | figure | baseline (same run) | ratio / target |",
+        "|---|---|---|---|",
+    ]
     lines += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in rows]
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text("\n".join(lines) + "\n")

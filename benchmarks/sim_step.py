@@ -26,7 +26,11 @@ from services.sim.world import World, copy_joint_name, copy_robot_name
 
 TWIL = ("twil_wheel_right_joint", "twil_wheel_left_joint")
 WAM = tuple(f"wam_joint_{i}" for i in range(1, 8))
-PARTS = {"twil": [("twil", "base", TWIL)], "wam": [("wam", "arm", WAM)], "twil_wam": [("twil", "base", TWIL), ("wam", "arm", WAM)]}
+PARTS = {
+    "twil": [("twil", "base", TWIL)],
+    "wam": [("wam", "arm", WAM)],
+    "twil_wam": [("twil", "base", TWIL), ("wam", "arm", WAM)],
+}
 
 
 def physics_tick(w: World, efforts: list[float]) -> None:
@@ -68,24 +72,32 @@ def raw_ceiling_ticks_per_s(world: str, seconds: float) -> float:
     """The same tick with no mobman code on the bus: this process publishes one raw payload per
     robot part (the size of that part's encoded JointState), waits for the echo of each from one
     raw zenoh-python process per part, then steps, reads and poses the same PyBullet world.
-    What zenoh-python and PyBullet allow for this topology on this machine, ticks per second."""
+    What zenoh-python and PyBullet allow for this topology on this machine, ticks per second.
+    """
     from mobman.bus.tools import ping_message
     from mobman.msgs import codec
     from mobman.runtime.launch import free_port
 
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     parts = [part for _, part, _ in PARTS[world]]
-    sizes = {part: len(codec.encode(ping_message(0, len(joints)))) for _, part, joints in PARTS[world]}
+    sizes = {
+        part: len(codec.encode(ping_message(0, len(joints)))) for _, part, joints in PARTS[world]
+    }
     w = World(world)
     zeros = [0.0] * len(w.actuated_names)
     procs: list[subprocess.Popen[bytes]] = []
     try:
         with zenoh.open(raw_config(endpoint, None)) as session:
             alive = session.liveliness().declare_subscriber("bench/ceiling/alive/*", history=True)
-            pubs = [session.declare_publisher(f"bench/ceiling/state/{part}", express=True) for part in parts]
+            pubs = [
+                session.declare_publisher(f"bench/ceiling/state/{part}", express=True)
+                for part in parts
+            ]
             commands = session.declare_subscriber("bench/ceiling/cmd/*")
             procs = [
-                subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--raw-echo", endpoint, part])
+                subprocess.Popen(
+                    [sys.executable, str(Path(__file__).resolve()), "--raw-echo", endpoint, part]
+                )
                 for part in parts
             ]
             for _ in parts:
@@ -127,14 +139,21 @@ def parts_of(world: str, copies: int = 1) -> tuple[list[str], list[Player]]:
     for copy in range(1, copies + 1):
         for robot, name, joints in PARTS[world]:
             owner = name if copy == 1 else f"{name}_{copy}"
-            claims += [a for j in joints for a in ("--claim", f"{copy_joint_name(j, copy)}/effort={owner}")]
-            players.append(Player(copy_robot_name(robot, copy), owner, joints, tuple(f"{j}@0=0.0" for j in joints)))
+            claims += [
+                a for j in joints for a in ("--claim", f"{copy_joint_name(j, copy)}/effort={owner}")
+            ]
+            players.append(
+                Player(
+                    copy_robot_name(robot, copy), owner, joints, tuple(f"{j}@0=0.0" for j in joints)
+                )
+            )
     return claims, players
 
 
 def realtime_misses(world: str, seconds: float, log_dir: Path) -> dict[str, float]:
     """Realtime mode at 1 kHz with only the simulator and one effort player per robot part (no
-    observer): ticks, real-time factor, deadline misses and their rate over owner-ticks."""
+    observer): ticks, real-time factor, deadline misses and their rate over owner-ticks.
+    """
     claims, players = parts_of(world)
     sim_args = [*claims, "--mode", "realtime", "--start-paused", "--log-level", "WARNING"]
     with SimHarness(log_dir, world, sim_args, players) as h:
@@ -147,8 +166,11 @@ def realtime_misses(world: str, seconds: float, log_dir: Path) -> dict[str, floa
     ticks = s1.ticks - s0.ticks
     misses = s1.misses - s0.misses
     return {
-        "ticks": float(ticks), "rtf": ticks / max(s1.wall_s - s0.wall_s, 1e-9) * 1e-3, "misses": float(misses),
-        "miss_rate": misses / max(ticks * len(players), 1), "owners": float(len(players)),
+        "ticks": float(ticks),
+        "rtf": ticks / max(s1.wall_s - s0.wall_s, 1e-9) * 1e-3,
+        "misses": float(misses),
+        "miss_rate": misses / max(ticks * len(players), 1),
+        "owners": float(len(players)),
     }
 
 
@@ -158,12 +180,17 @@ def remote_cycle(
     """Lockstep ticks per second with one remote effort player per robot part (of each of
     ``copies`` copies of the world), the final stats and, with ``probe``, the tick-to-tick
     intervals [µs] of the first robot's JointState as this process receives them (one full
-    control cycle each: publish → controller → command → step)."""
+    control cycle each: publish → controller → command → step).
+    """
     claims, players = parts_of(world, copies)
     sim_args = [*claims, "--copies", str(copies), "--start-paused", "--log-level", "WARNING"]
     with SimHarness(log_dir, world, sim_args, players) as h:
         assert h.bus is not None
-        states = h.bus.subscriber(h.keys.joint_states(PARTS[world][0][0]), JointState, mode="queue") if probe else None
+        states = (
+            h.bus.subscriber(h.keys.joint_states(PARTS[world][0][0]), JointState, mode="queue")
+            if probe
+            else None
+        )
         h.call("resume", None, SimControlReply)
         time.sleep(0.5)  # warm-up
         if states is not None:
@@ -194,17 +221,28 @@ def measure(world: str, seconds: float = 3.0, log_dir: Path | None = None) -> di
     with tempfile.TemporaryDirectory() as tmp:
         bare = bare_ticks_per_s(world)
         rate, stats, _ = remote_cycle(world, seconds, Path(log_dir or tmp) / world, probe=False)
-        observed_rate, _, intervals = remote_cycle(world, seconds, Path(log_dir or tmp) / f"{world}_observed")
+        observed_rate, _, intervals = remote_cycle(
+            world, seconds, Path(log_dir or tmp) / f"{world}_observed"
+        )
         ceiling = raw_ceiling_ticks_per_s(world, seconds)
     intervals.sort()
-    p = lambda q: intervals[min(len(intervals) - 1, int(q * len(intervals)))] if intervals else float("nan")  # noqa: E731
+    p = lambda q: (
+        intervals[min(len(intervals) - 1, int(q * len(intervals)))] if intervals else float("nan")
+    )
     return {
-        "ticks_per_s": rate, "real_time_factor": rate * 0.001, "bare_ticks_per_s": bare,
-        "bare_step_us": 1e6 / bare, "bus_overhead_per_tick_us": (1 / rate - 1 / bare) * 1e6,
-        "cycle_p50_us": p(0.5), "cycle_p99_us": p(0.99), "controllers": float(len(PARTS[world])),
-        "misses": float(stats.misses), "late": float(stats.late_commands),
+        "ticks_per_s": rate,
+        "real_time_factor": rate * 0.001,
+        "bare_ticks_per_s": bare,
+        "bare_step_us": 1e6 / bare,
+        "bus_overhead_per_tick_us": (1 / rate - 1 / bare) * 1e6,
+        "cycle_p50_us": p(0.5),
+        "cycle_p99_us": p(0.99),
+        "controllers": float(len(PARTS[world])),
+        "misses": float(stats.misses),
+        "late": float(stats.late_commands),
         "observed_real_time_factor": observed_rate * 0.001,
-        "raw_ceiling_ticks_per_s": ceiling, "raw_ceiling_real_time_factor": ceiling * 0.001,
+        "raw_ceiling_ticks_per_s": ceiling,
+        "raw_ceiling_real_time_factor": ceiling * 0.001,
     }
 
 

@@ -22,9 +22,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from mobman.msgs import ClaimsReply, Clock, Empty, ListControllersReply, SwitchReply  # noqa: E402
-from mobman.scenarios.harness import twil_host  # noqa: E402
-from tests.supervisor_stack import SupervisedStack, owning  # noqa: E402
+from mobman.msgs import ClaimsReply, Clock, Empty, ListControllersReply, SwitchReply
+from mobman.scenarios.harness import twil_host
+from tests.supervisor_stack import SupervisedStack, owning
 
 
 def pct(values: list[float], q: float) -> float:
@@ -34,8 +34,13 @@ def pct(values: list[float], q: float) -> float:
 
 def run(mode: str, n: int) -> dict[str, float]:
     sim_args = ("--mode", "realtime") if mode == "realtime" else ()
-    with SupervisedStack("twil", [twil_host()], Path(tempfile.mkdtemp(prefix=f"bench_switch_{mode}_")), sim_args=sim_args,
-                         supervisor_args=("--spawn", "twil_effort")) as s:
+    with SupervisedStack(
+        "twil",
+        [twil_host()],
+        Path(tempfile.mkdtemp(prefix=f"bench_switch_{mode}_")),
+        sim_args=sim_args,
+        supervisor_args=("--spawn", "twil_effort"),
+    ) as s:
         s.wait_controllers(lambda st: owning(st, "twil_effort"))
         clock = s.bus.subscriber(s.keys.clock(), Clock, mode="latest")
         s.resume()
@@ -63,13 +68,18 @@ def run(mode: str, n: int) -> dict[str, float]:
                 ticks.append(reply.effective_tick - tick0)
         s.pause()
     return {
-        "switch_p50_ms": statistics.median(latency), "switch_p99_ms": pct(latency, 0.99),
-        "ticks_to_effect_p50": statistics.median(ticks), "ticks_to_effect_p99": pct(ticks, 0.99),
-        "sim_query_p50_ms": statistics.median(base_sim), "host_query_p50_ms": statistics.median(base_host),
+        "switch_p50_ms": statistics.median(latency),
+        "switch_p99_ms": pct(latency, 0.99),
+        "ticks_to_effect_p50": statistics.median(ticks),
+        "ticks_to_effect_p99": pct(ticks, 0.99),
+        "sim_query_p50_ms": statistics.median(base_sim),
+        "host_query_p50_ms": statistics.median(base_host),
     }
 
 
-def measure(n: int = 200, modes: tuple[str, ...] = ("lockstep", "realtime")) -> dict[str, dict[str, float]]:
+def measure(
+    n: int = 200, modes: tuple[str, ...] = ("lockstep", "realtime")
+) -> dict[str, dict[str, float]]:
     """:func:`run` for each pacing mode."""
     return {mode: run(mode, n) for mode in modes}
 

@@ -34,7 +34,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description="K5..K8(q_arm): time per call and range")
     parser.add_argument("--calls", type=int, default=2000, help="calls per repeat")
     parser.add_argument("--repeats", type=int, default=7, help="repeats (the median is reported)")
-    parser.add_argument("--samples", type=int, default=20000, help="arm configurations for the range")
+    parser.add_argument(
+        "--samples", type=int, default=20000, help="arm configurations for the range"
+    )
     args = parser.parse_args(argv)
 
     model = WholeBodyModel()
@@ -48,7 +50,9 @@ def main(argv: list[str] | None = None) -> int:
         ("dynamics(q, u): H, f, G", lambda: model.dynamics(q, u)),
         ("acceleration(q, u, tau)", lambda: model.acceleration(q, u, tau)),
     ]
-    print(f"per call [µs] over {args.repeats} x {args.calls} calls: median and best repeat (a loaded machine)")
+    print(
+        f"per call [µs] over {args.repeats} x {args.calls} calls: median and best repeat (a loaded machine)"
+    )
     for name, function in rows:
         function()
         times = timeit.repeat(function, number=args.calls, repeat=args.repeats)
@@ -62,8 +66,14 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  {'':<22}{'min':>11}{'max':>11}{'zero pose':>11}{'initial':>11}{'|max/min|':>10}")
     for k, name in enumerate(FIELDS):
         lo, hi = values[:, k].min(), values[:, k].max()
-        ratio = f"{max(abs(lo), abs(hi)) / min(abs(lo), abs(hi)):9.2f}" if lo * hi > 0 else f"{'sign±':>9}"
-        print(f"  {name:<22}{lo:11.4f}{hi:11.4f}{getattr(at['zero'], name):11.4f}{getattr(at['initial'], name):11.4f}{ratio}")
+        ratio = (
+            f"{max(abs(lo), abs(hi)) / min(abs(lo), abs(hi)):9.2f}"
+            if lo * hi > 0
+            else f"{'sign±':>9}"
+        )
+        print(
+            f"  {name:<22}{lo:11.4f}{hi:11.4f}{getattr(at['zero'], name):11.4f}{getattr(at['initial'], name):11.4f}{ratio}"
+        )
     return 0
 
 

@@ -51,10 +51,13 @@ class ConfigError(MobmanError):
 class MessageError(MobmanError):
     """A payload could not be decoded or did not validate against its schema."""
 
-    def __init__(self, message: str, *, key_expr: str = "", type_name: str = "", **data: Any) -> None:
+    def __init__(
+        self, message: str, *, key_expr: str = "", type_name: str = "", **data: Any
+    ) -> None:
         super().__init__(
             message,
-            hint="send a payload that validates against schemas/" + (f"mobman.{type_name}.json" if type_name else ""),
+            hint="send a payload that validates against schemas/"
+            + (f"mobman.{type_name}.json" if type_name else ""),
             key_expr=key_expr,
             type_name=type_name,
             **data,

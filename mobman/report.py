@@ -1,13 +1,15 @@
 """``out/report.md``: the scenarios of ``mobman main``, their metrics next to the targets and the
-thesis's results, the figures (PNG, relative links) and the recordings."""
+thesis's results, the figures (PNG, relative links) and the recordings.
+"""
 
 from __future__ import annotations
 
 import os
 import platform
 import time
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 
 def _rel(path: Path | str, base: Path) -> str:
@@ -18,7 +20,9 @@ def _mark(ok: bool | None) -> str:
     return "—" if ok is None else ("✅" if ok else "❌")
 
 
-def write_report(out_dir: Path, results: Sequence[dict[str, Any]], *, quick: bool, wall_s: float) -> Path:
+def write_report(
+    out_dir: Path, results: Sequence[dict[str, Any]], *, quick: bool, wall_s: float
+) -> Path:
     """Write ``out_dir/report.md``.
 
     Args:
@@ -46,7 +50,9 @@ def write_report(out_dir: Path, results: Sequence[dict[str, Any]], *, quick: boo
         passed = sum(1 for row in checks if row.ok)
         verdict = "error" if r["error"] else ("pass" if passed == len(checks) else "FAIL")
         recs = ", ".join(f"[{Path(p).name}]({_rel(p, out_dir)})" for p in r["recordings"]) or "—"
-        lines.append(f"| {r['title']} | {verdict} | {passed}/{len(checks)} | {r['wall_s']:.0f} | {recs} |")
+        lines.append(
+            f"| {r['title']} | {verdict} | {passed}/{len(checks)} | {r['wall_s']:.0f} | {recs} |"
+        )
     lines += ["", "✅ meets the target, ❌ misses it, — reported only (qualitative).", ""]
     missed = [(r, row) for r in results for row in r["rows"] if row.ok is False]
     failed = [r for r in results if r["error"]]
@@ -55,9 +61,14 @@ def write_report(out_dir: Path, results: Sequence[dict[str, Any]], *, quick: boo
         if failed:
             lines += ["Failed (no result): " + ", ".join(r["title"] for r in failed) + ".", ""]
         if missed:
-            lines += ["| scenario | metric | measured | target | missed by |", "|---|---|---|---|---|"]
+            lines += [
+                "| scenario | metric | measured | target | missed by |",
+                "|---|---|---|---|---|",
+            ]
             for r, row in missed:
-                lines.append(f"| {r['title']} | {row.metric} | {row.measured} | {row.target} | {getattr(row, 'missed_by', '') or '—'} |")
+                lines.append(
+                    f"| {r['title']} | {row.metric} | {row.measured} | {row.target} | {getattr(row, 'missed_by', '') or '—'} |"
+                )
             lines.append("")
     for r in results:
         lines += [f"## {r['title']}", ""]
@@ -68,10 +79,15 @@ def write_report(out_dir: Path, results: Sequence[dict[str, Any]], *, quick: boo
         if r["rows"]:
             lines += ["| metric | measured | target | | thesis |", "|---|---|---|---|---|"]
             for row in r["rows"]:
-                lines.append(f"| {row.metric} | {row.measured} | {row.target} | {_mark(row.ok)} | {row.thesis} |")
+                lines.append(
+                    f"| {row.metric} | {row.measured} | {row.target} | {_mark(row.ok)} | {row.thesis} |"
+                )
             lines.append("")
         if r.get("summary_file"):
-            lines += [f"Summary: [{Path(r['summary_file']).name}]({_rel(r['summary_file'], out_dir)})", ""]
+            lines += [
+                f"Summary: [{Path(r['summary_file']).name}]({_rel(r['summary_file'], out_dir)})",
+                "",
+            ]
         for p in r["plots"]:
             lines.append(f"![{Path(p).stem}]({_rel(p, out_dir)})")
         lines.append("")

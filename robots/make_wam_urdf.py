@@ -40,15 +40,19 @@ REPO_ROOT = ROBOTS_DIR.parent
 if str(REPO_ROOT) not in sys.path:
     sys.path.insert(0, str(REPO_ROOT))
 
-from mobman.models import wam  # noqa: E402
+from mobman.models import wam
 
 URDF_PATH = ROBOTS_DIR / "wam.urdf"
 
 # Shapes per URDF link, in that link's frame Fᵢ: (kind, size, xyz, rpy, material).
 # kind "cylinder": size = (radius, length) along the shape's z; "box": size = (x, y, z).
 _HALF_PI = np.pi / 2
-_GEOMETRY: dict[str, list[tuple[str, tuple[float, ...], tuple[float, ...], tuple[float, ...], str]]] = {
-    "wam_link_base": [("box", (0.30, 0.28, 0.25), (-0.04, 0.0, -0.22), (0.0, 0.0, 0.0), "wam_white")],
+_GEOMETRY: dict[
+    str, list[tuple[str, tuple[float, ...], tuple[float, ...], tuple[float, ...], str]]
+] = {
+    "wam_link_base": [
+        ("box", (0.30, 0.28, 0.25), (-0.04, 0.0, -0.22), (0.0, 0.0, 0.0), "wam_white")
+    ],
     "wam_link_1": [("cylinder", (0.09, 0.20), (0.0, 0.0, -0.10), (0.0, 0.0, 0.0), "wam_grey")],
     "wam_link_2": [("cylinder", (0.08, 0.18), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), "wam_white")],
     "wam_link_3": [("cylinder", (0.045, 0.45), (0.0, 0.0, 0.275), (0.0, 0.0, 0.0), "wam_grey")],
@@ -61,7 +65,11 @@ _GEOMETRY: dict[str, list[tuple[str, tuple[float, ...], tuple[float, ...], tuple
     "wam_link_7": [("cylinder", (0.04, 0.03), (0.0, 0.0, 0.045), (0.0, 0.0, 0.0), "wam_black")],
 }
 _MOUNT_PLATE = ("box", (0.44, 0.28, 0.02), (0.22, 0.14, 0.01), (0.0, 0.0, 0.0), "wam_black")
-_MATERIALS = {"wam_white": "0.9 0.9 0.9 1", "wam_grey": "0.55 0.55 0.6 1", "wam_black": "0.15 0.15 0.15 1"}
+_MATERIALS = {
+    "wam_white": "0.9 0.9 0.9 1",
+    "wam_grey": "0.55 0.55 0.6 1",
+    "wam_black": "0.15 0.15 0.15 1",
+}
 
 
 _ZERO_INERTIAL = [
@@ -136,10 +144,20 @@ def _shapes_xml(shapes: list[_Shape], *, collision: bool) -> list[str]:
     for kind, size, xyz, rpy, material in shapes:
         origin = f'<origin xyz="{_vec(xyz)}" rpy="{_vec(rpy)}"/>'
         geometry = _geometry_xml(kind, size)
-        lines += ["    <visual>", f"      {origin}", f"      <geometry>{geometry}</geometry>",
-                  f'      <material name="{material}"/>', "    </visual>"]
+        lines += [
+            "    <visual>",
+            f"      {origin}",
+            f"      <geometry>{geometry}</geometry>",
+            f'      <material name="{material}"/>',
+            "    </visual>",
+        ]
         if collision:
-            lines += ["    <collision>", f"      {origin}", f"      <geometry>{geometry}</geometry>", "    </collision>"]
+            lines += [
+                "    <collision>",
+                f"      {origin}",
+                f"      <geometry>{geometry}</geometry>",
+                "    </collision>",
+            ]
     return lines
 
 
@@ -161,9 +179,17 @@ def build_wam_urdf(d7: float = wam.D7_THESIS_M) -> str:
         "     Joint damping/friction 0 on purpose (the controllers' model has none). -->",
         '<robot name="wam">',
     ]
-    lines += [f'  <material name="{name}"><color rgba="{rgba}"/></material>' for name, rgba in _MATERIALS.items()]
+    lines += [
+        f'  <material name="{name}"><color rgba="{rgba}"/></material>'
+        for name, rgba in _MATERIALS.items()
+    ]
     # Explicit zero inertials: without one PyBullet gives a link 1 kg and 1 kg·m² (a phantom tool plate).
-    lines += ['  <link name="wam_mount">', *_ZERO_INERTIAL, *_shapes_xml([_MOUNT_PLATE], collision=False), "  </link>"]
+    lines += [
+        '  <link name="wam_mount">',
+        *_ZERO_INERTIAL,
+        *_shapes_xml([_MOUNT_PLATE], collision=False),
+        "  </link>",
+    ]
     shoulder = wam.T_SHOULDER_IN_MOUNT[:3, 3]
     lines += [
         '  <joint name="wam_mount_to_base" type="fixed">',
@@ -172,7 +198,9 @@ def build_wam_urdf(d7: float = wam.D7_THESIS_M) -> str:
         f'    <origin xyz="{_vec(shoulder)}" rpy="0 0 0"/>',
         "  </joint>",
         '  <link name="wam_link_base">',
-        *_inertial_xml(wam.BASE_MASS_KG, wam.BASE_COM_IN_SHOULDER_M, wam.BASE_INERTIA_ABOUT_COM_KG_M2),
+        *_inertial_xml(
+            wam.BASE_MASS_KG, wam.BASE_COM_IN_SHOULDER_M, wam.BASE_INERTIA_ABOUT_COM_KG_M2
+        ),
         *_shapes_xml(_GEOMETRY["wam_link_base"], collision=True),
         "  </link>",
     ]
@@ -221,13 +249,17 @@ def build_wam_urdf(d7: float = wam.D7_THESIS_M) -> str:
 def main(argv: list[str] | None = None) -> int:
     """Write robots/wam.urdf, or with --check compare it with what would be written."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--check", action="store_true", help="exit 1 if robots/wam.urdf is out of date")
+    parser.add_argument(
+        "--check", action="store_true", help="exit 1 if robots/wam.urdf is out of date"
+    )
     args = parser.parse_args(argv)
     text = build_wam_urdf()
     if args.check:
         current = URDF_PATH.read_text() if URDF_PATH.exists() else ""
         if current != text:
-            print(f"{URDF_PATH} is out of date: run python robots/make_wam_urdf.py", file=sys.stderr)
+            print(
+                f"{URDF_PATH} is out of date: run python robots/make_wam_urdf.py", file=sys.stderr
+            )
             return 1
         print(f"{URDF_PATH} is up to date")
         return 0

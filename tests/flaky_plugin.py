@@ -1,5 +1,6 @@
 """Test plugin (``--plugin tests/flaky_plugin.py``): a controller type ``test_flaky`` that commands
-1 N·m on its joints, then raises in update from sim time ``fail_after_s`` on."""
+1 N·m on its joints, then raises in update from sim time ``fail_after_s`` on.
+"""
 
 from dataclasses import dataclass
 

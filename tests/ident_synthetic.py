@@ -34,15 +34,23 @@ def twil_model() -> TwilParameters:
 
 def exciting_torques(n: int, rng: np.random.Generator, hold: int = 50) -> np.ndarray:
     """(n, 2) torques (tau_r, tau_l): PRBS-like random levels held ``hold`` ticks, plus feedback-free
-    mean zero; amplitudes about 1 N·m."""
+    mean zero; amplitudes about 1 N·m.
+    """
     levels = rng.uniform(-1.0, 1.0, size=(n // hold + 1, 2))
     return np.repeat(levels, hold, axis=0)[:n]
 
 
-def simulate(p: TwilParameters, torques: np.ndarray, rng: np.random.Generator, noise_rad_s: float = 0.0,
-             u0: tuple[float, float] = (0.2, 1.0), substeps: int = 2) -> list[State]:
+def simulate(
+    p: TwilParameters,
+    torques: np.ndarray,
+    rng: np.random.Generator,
+    noise_rad_s: float = 0.0,
+    u0: tuple[float, float] = (0.2, 1.0),
+    substeps: int = 2,
+) -> list[State]:
     """States of the K-model driven by ``torques`` (tau of row k applied over tick k-1 -> k),
-    integrated with RK4; wheel velocities with Gaussian noise [rad/s]."""
+    integrated with RK4; wheel velocities with Gaussian noise [rad/s].
+    """
     dt = PERIOD_NS * 1e-9 / substeps
     u = np.array(u0, dtype=float)
     phi = np.zeros(2)
@@ -59,8 +67,17 @@ def simulate(p: TwilParameters, torques: np.ndarray, rng: np.random.Generator, n
                 u = u + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
                 phi = phi + dt * u_to_wheel_speeds(u, p.radius_m, p.half_track_m)
             tau_prev = tau
-        wheels = u_to_wheel_speeds(u, p.radius_m, p.half_track_m) + noise_rad_s * rng.standard_normal(2)
-        states.append(State(k, k * PERIOD_NS, NAMES, (0.0, float(phi[0]), float(phi[1])),
-                            (0.0, float(wheels[0]), float(wheels[1])),
-                            (0.0, float(tau_prev[0]), float(tau_prev[1]))))
+        wheels = u_to_wheel_speeds(
+            u, p.radius_m, p.half_track_m
+        ) + noise_rad_s * rng.standard_normal(2)
+        states.append(
+            State(
+                k,
+                k * PERIOD_NS,
+                NAMES,
+                (0.0, float(phi[0]), float(phi[1])),
+                (0.0, float(wheels[0]), float(wheels[1])),
+                (0.0, float(tau_prev[0]), float(tau_prev[1])),
+            )
+        )
     return states

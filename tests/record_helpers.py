@@ -51,18 +51,30 @@ def validate_mcap(path: Path) -> Counter[str]:
     return Counter({topics[cid]: n for cid, n in counts.items()})
 
 
-def record_open_loop(tmp: Path, ticks: int, out: Path, recorder_args: tuple[str, ...] = ("-a",)) -> dict[str, object]:
+def record_open_loop(
+    tmp: Path, ticks: int, out: Path, recorder_args: tuple[str, ...] = ("-a",)
+) -> dict[str, object]:
     """Lockstep Twil open-loop scenario (effort player) recorded by the recorder service.
 
     Returns the test's own view: messages per key seen by an independent subscriber, the
     simulator's stats and the recorder's exit code.
     """
-    sim_args = ["--claim", f"{LEFT}/effort=player", "--claim", f"{RIGHT}/effort=player", "--start-paused"]
+    sim_args = [
+        "--claim",
+        f"{LEFT}/effort=player",
+        "--claim",
+        f"{RIGHT}/effort=player",
+        "--start-paused",
+    ]
     player = Player("twil", "player", (LEFT, RIGHT), (f"{LEFT}@0=0.2", f"{RIGHT}@0.3=0.2"))
     with SimHarness(tmp / "logs", "twil", sim_args, [player]) as h:
         assert h.bus is not None
         seen = h.bus.subscriber(h.keys.all(), None, mode="queue", depth=1_000_000)
-        rec = h.group.start_module("recorder", "services.recorder", [*recorder_args, "-o", str(out), *bus_args(h.peer_config())])
+        rec = h.group.start_module(
+            "recorder",
+            "services.recorder",
+            [*recorder_args, "-o", str(out), *bus_args(h.peer_config())],
+        )
         watcher = h.bus.liveliness_watcher(h.keys.alive("**"))
         assert watcher.wait_for(h.keys.alive("recorder"), True, 20.0), rec.log_tail()
         time.sleep(0.3)
@@ -71,7 +83,13 @@ def record_open_loop(tmp: Path, ticks: int, out: Path, recorder_args: tuple[str,
         time.sleep(0.5)  # let the last samples arrive
         code = rec.stop()
         counts: Counter[str] = Counter(r.key_expr for r in seen.drain())
-        return {"seen": counts, "stats": stats, "recorder_exit": code, "prefix": h.prefix, "log": rec.log_tail()}
+        return {
+            "seen": counts,
+            "stats": stats,
+            "recorder_exit": code,
+            "prefix": h.prefix,
+            "log": rec.log_tail(),
+        }
 
 
 __all__ = ["validate_mcap", "record_open_loop", "LEFT", "RIGHT", "JointState"]

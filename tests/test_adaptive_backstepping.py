@@ -37,11 +37,31 @@ RECOVERED = 0.75
 def result(tmp_path_factory: pytest.TempPathFactory) -> dict:
     d = tmp_path_factory.mktemp("adaptive")
     summary, _ = adaptive.run(world="twil", log_dir=d)
-    brief = {m: {k: r[k] for k in ("iae_m_s", "final_position_error_m", "final_heading_error_rad", "pushes",
-                                   "switch_pose_ground_truth", "lost_step_replies", "wall_s")}
-             for m, r in summary["runs"].items()}
-    print(json.dumps({"runs": brief, "off_over_true": summary["off_over_true"],
-                      "adaptive_over_true": summary["adaptive_over_true"]}, indent=1))
+    brief = {
+        m: {
+            k: r[k]
+            for k in (
+                "iae_m_s",
+                "final_position_error_m",
+                "final_heading_error_rad",
+                "pushes",
+                "switch_pose_ground_truth",
+                "lost_step_replies",
+                "wall_s",
+            )
+        }
+        for m, r in summary["runs"].items()
+    }
+    print(
+        json.dumps(
+            {
+                "runs": brief,
+                "off_over_true": summary["off_over_true"],
+                "adaptive_over_true": summary["adaptive_over_true"],
+            },
+            indent=1,
+        )
+    )
     return summary
 
 

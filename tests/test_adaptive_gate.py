@@ -95,7 +95,9 @@ def test_config_rejects_unknown_names_and_negative_thresholds() -> None:
 
 def test_controller_parameter_names_are_lower_case_k() -> None:
     """Estimate names K5..K8 map to the controllers' k5..k8."""
-    assert controller_parameters(dict(zip(NAMES, TRUE))) == dict(zip(("k5", "k6", "k7", "k8"), TRUE.tolist()))
+    assert controller_parameters(dict(zip(NAMES, TRUE))) == dict(
+        zip(("k5", "k6", "k7", "k8"), TRUE.tolist())
+    )
 
 
 def test_config_file_loads_and_overrides() -> None:
@@ -116,9 +118,18 @@ def bus_pair():  # type: ignore[no-untyped-def]
 
     port = free_port()
     prefix = f"adaptgate{port}"
-    a = Bus(BusConfig(mode="peer", listen=(f"tcp/127.0.0.1:{port}",), multicast=False, prefix=prefix))
-    b = Bus(BusConfig(mode="peer", listen=(f"tcp/127.0.0.1:{free_port()}",), connect=(f"tcp/127.0.0.1:{port}",),
-                      multicast=False, prefix=prefix))
+    a = Bus(
+        BusConfig(mode="peer", listen=(f"tcp/127.0.0.1:{port}",), multicast=False, prefix=prefix)
+    )
+    b = Bus(
+        BusConfig(
+            mode="peer",
+            listen=(f"tcp/127.0.0.1:{free_port()}",),
+            connect=(f"tcp/127.0.0.1:{port}",),
+            multicast=False,
+            prefix=prefix,
+        )
+    )
     yield a, b
     b.close()
     a.close()
@@ -134,9 +145,11 @@ def _fake_target(bus, key: str, calls: list, stop: threading.Event) -> threading
         while not stop.is_set():
             incoming = q.recv(0.05)
             if incoming is not None:
+
                 def reply(req: SetParametersRequest) -> LifecycleReply:
                     calls.append(req)
                     return LifecycleReply(ok=True, message="set at tick 7")
+
                 answer(incoming, reply)
 
     t = threading.Thread(target=loop, daemon=True)
@@ -147,14 +160,24 @@ def _fake_target(bus, key: str, calls: list, stop: threading.Event) -> threading
 def _estimate(converged: bool = True):  # type: ignore[no-untyped-def]
     from mobman.msgs import ParameterEstimate
 
-    return ParameterEstimate(robot="twil", tick=1000, stamp_ns=10**9, names=NAMES, values=tuple(TRUE.tolist()),
-                             covariance=tuple(_cov(0.001, TRUE)), converged=converged)
+    return ParameterEstimate(
+        robot="twil",
+        tick=1000,
+        stamp_ns=10**9,
+        names=NAMES,
+        values=tuple(TRUE.tolist()),
+        covariance=tuple(_cov(0.001, TRUE)),
+        converged=converged,
+    )
 
 
 @pytest.mark.parametrize("supervisor", [False, True], ids=["host", "supervisor"])
-def test_push_goes_to_the_supervisor_when_alive_else_to_the_host(bus_pair, supervisor: bool) -> None:  # type: ignore[no-untyped-def]
+def test_push_goes_to_the_supervisor_when_alive_else_to_the_host(
+    bus_pair, supervisor: bool
+) -> None:  # type: ignore[no-untyped-def]
     """A passing estimate is sent once as SetParametersRequest{k5..k8}: via the supervisor if its token is alive,
-    else via the host; an ActivityEvent kind 'adapt' on <prefix>/activity/adapt says which."""
+    else via the host; an ActivityEvent kind 'adapt' on <prefix>/activity/adapt says which.
+    """
     from mobman.bus import Keys
     from mobman.msgs import ActivityEvent
     from services.adapt.service import AdaptService
@@ -164,12 +187,16 @@ def test_push_goes_to_the_supervisor_when_alive_else_to_the_host(bus_pair, super
     host_calls: list = []
     sup_calls: list = []
     stop = threading.Event()
-    threads = [_fake_target(other, keys.host("twil_ctrl", "set_parameters"), host_calls, stop),
-               _fake_target(other, keys.supervisor("set_parameters"), sup_calls, stop)]
+    threads = [
+        _fake_target(other, keys.host("twil_ctrl", "set_parameters"), host_calls, stop),
+        _fake_target(other, keys.supervisor("set_parameters"), sup_calls, stop),
+    ]
     if supervisor:
         other.liveliness_token(keys.alive("supervisor"))
     events = other.subscriber(keys.activity("adapt"), ActivityEvent, mode="queue", depth=100)
-    svc = AdaptService(service_bus, AdaptationGate(AdaptConfig(stable_estimates=1)), "twil_backstepping")
+    svc = AdaptService(
+        service_bus, AdaptationGate(AdaptConfig(stable_estimates=1)), "twil_backstepping"
+    )
     time.sleep(0.5)
     try:
         svc.handle(_estimate(converged=False))
@@ -187,6 +214,12 @@ def test_push_goes_to_the_supervisor_when_alive_else_to_the_host(bus_pair, super
     calls = sup_calls if supervisor else host_calls
     assert len(calls) == 1 and len(sup_calls if not supervisor else host_calls) == 0
     assert calls[0].name == "twil_backstepping"
-    assert dict(calls[0].parameters) == pytest.approx(dict(zip(("k5", "k6", "k7", "k8"), TRUE.tolist())))
-    assert len(got) == 1 and got[0].kind == "adapt" and got[0].details["via"] == ("supervisor" if supervisor else "host")
+    assert dict(calls[0].parameters) == pytest.approx(
+        dict(zip(("k5", "k6", "k7", "k8"), TRUE.tolist()))
+    )
+    assert (
+        len(got) == 1
+        and got[0].kind == "adapt"
+        and got[0].details["via"] == ("supervisor" if supervisor else "host")
+    )
     assert svc.counts["pushed"] == 1 and svc.counts["offered"] == 3

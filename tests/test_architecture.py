@@ -59,8 +59,12 @@ def test_only_the_bus_imports_zenoh():
 
 
 #: Built-in exception classes a project exception must not derive from directly.
-_BUILTIN_EXCEPTIONS = {name for name in dir(builtins) if isinstance(getattr(builtins, name), type)
-                       and issubclass(getattr(builtins, name), BaseException)}
+_BUILTIN_EXCEPTIONS = {
+    name
+    for name in dir(builtins)
+    if isinstance(getattr(builtins, name), type)
+    and issubclass(getattr(builtins, name), BaseException)
+}
 
 
 def test_every_project_exception_derives_from_the_root():
@@ -71,6 +75,10 @@ def test_every_project_exception_derives_from_the_root():
             if not isinstance(node, ast.ClassDef):
                 continue
             bases = {b.id for b in node.bases if isinstance(b, ast.Name)}
-            if bases & _BUILTIN_EXCEPTIONS and not (node.name == "MobmanError" and path.name == "errors.py"):
-                stray.append(f"{path.relative_to(ROOT)}:{node.lineno} {node.name}({', '.join(sorted(bases))})")
+            if bases & _BUILTIN_EXCEPTIONS and not (
+                node.name == "MobmanError" and path.name == "errors.py"
+            ):
+                stray.append(
+                    f"{path.relative_to(ROOT)}:{node.lineno} {node.name}({', '.join(sorted(bases))})"
+                )
     assert not stray, "derive these from mobman.errors.MobmanError: " + "; ".join(stray)

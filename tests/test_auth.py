@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import sys
 import time
-from pathlib import Path
 
 import pytest
 
@@ -26,27 +25,52 @@ def router(tmp_path_factory):
     group = ProcessGroup(tmp / "logs")
     proc = group.start(
         "router",
-        [sys.executable, "-m", "services.router", "--listen", endpoint, "--acl", str(ACL),
-         "--users", str(tmp / "secrets" / "users.txt")],
+        [
+            sys.executable,
+            "-m",
+            "services.router",
+            "--listen",
+            endpoint,
+            "--acl",
+            str(ACL),
+            "--users",
+            str(tmp / "secrets" / "users.txt"),
+        ],
     )
+
     def connectable() -> bool:
         try:
-            with Bus(BusConfig(mode="client", connect=(endpoint,), user="viewer", password=passwords["viewer"])):
+            with Bus(
+                BusConfig(
+                    mode="client", connect=(endpoint,), user="viewer", password=passwords["viewer"]
+                )
+            ):
                 return True
         except BusError:
             return False
+
     assert wait_until(connectable, 20.0), proc.log_tail()
     yield endpoint, passwords
     group.stop()
 
 
-def session(endpoint: str, passwords: dict[str, str], user: str, password: str | None = None) -> Bus:
-    return Bus(BusConfig(mode="client", connect=(endpoint,), user=user,
-                         password=passwords[user] if password is None else password))
+def session(
+    endpoint: str, passwords: dict[str, str], user: str, password: str | None = None
+) -> Bus:
+    return Bus(
+        BusConfig(
+            mode="client",
+            connect=(endpoint,),
+            user=user,
+            password=passwords[user] if password is None else password,
+        )
+    )
 
 
 def command(controller: str, tick: int) -> msgs.JointEffortCommand:
-    return msgs.JointEffortCommand(controller=controller, tick=tick, names=("wam_joint_1",), effort=(1.0,))
+    return msgs.JointEffortCommand(
+        controller=controller, tick=tick, names=("wam_joint_1",), effort=(1.0,)
+    )
 
 
 def collect(sub, seconds: float) -> list:
@@ -64,7 +88,10 @@ def test_policy_file_loads_and_denies_by_default():
     acl = access_control(roles, "mobman")
     assert acl["default_permission"] == "deny" and acl["enabled"]
     assert {s["id"] for s in acl["subjects"]} == {f"subject:{r.name}" for r in roles}
-    assert any("mobman/*/joint_states" in r["key_exprs"] and r["id"].startswith("sim:publish") for r in acl["rules"])
+    assert any(
+        "mobman/*/joint_states" in r["key_exprs"] and r["id"].startswith("sim:publish")
+        for r in acl["rules"]
+    )
 
 
 def test_bad_policy_file_names_the_key(tmp_path):
@@ -88,11 +115,17 @@ def test_unauthenticated_and_wrong_password_sessions_are_refused(router):
 def test_only_controller_hosts_command_efforts(router):
     """The sim receives effort commands from a controller host but not from a viewer or the operator."""
     endpoint, passwords = router
-    with session(endpoint, passwords, "sim") as sim, session(endpoint, passwords, "wam_ctrl") as host, \
-            session(endpoint, passwords, "viewer") as viewer, session(endpoint, passwords, "operator") as operator:
+    with (
+        session(endpoint, passwords, "sim") as sim,
+        session(endpoint, passwords, "wam_ctrl") as host,
+        session(endpoint, passwords, "viewer") as viewer,
+        session(endpoint, passwords, "operator") as operator,
+    ):
         sub = sim.subscriber("mobman/wam/effort_command/*", msgs.JointEffortCommand, mode="queue")
-        pubs = {name: bus.publisher(f"mobman/wam/effort_command/{name}", msgs.JointEffortCommand)
-                for name, bus in (("host", host), ("viewer", viewer), ("operator", operator))}
+        pubs = {
+            name: bus.publisher(f"mobman/wam/effort_command/{name}", msgs.JointEffortCommand)
+            for name, bus in (("host", host), ("viewer", viewer), ("operator", operator))
+        }
         time.sleep(0.5)
         for tick in range(20):
             for name, pub in pubs.items():
@@ -106,14 +139,24 @@ def test_only_controller_hosts_command_efforts(router):
 def test_only_the_simulator_publishes_joint_states(router):
     """A controller host receives joint states from the sim and none forged by another controller host."""
     endpoint, passwords = router
-    with session(endpoint, passwords, "sim") as sim, session(endpoint, passwords, "twil_ctrl") as forger, \
-            session(endpoint, passwords, "wam_ctrl") as host:
+    with (
+        session(endpoint, passwords, "sim") as sim,
+        session(endpoint, passwords, "twil_ctrl") as forger,
+        session(endpoint, passwords, "wam_ctrl") as host,
+    ):
         sub = host.subscriber("mobman/wam/joint_states", msgs.JointState, mode="queue")
         real = sim.publisher("mobman/wam/joint_states", msgs.JointState)
         fake = forger.publisher("mobman/wam/joint_states", msgs.JointState)
         time.sleep(0.5)
         for tick in range(10):
-            state = dict(tick=tick, stamp_ns=tick, names=("wam_joint_1",), position=(0.0,), velocity=(0.0,), effort=(0.0,))
+            state = dict(
+                tick=tick,
+                stamp_ns=tick,
+                names=("wam_joint_1",),
+                position=(0.0,),
+                velocity=(0.0,),
+                effort=(0.0,),
+            )
             real.put(msgs.JointState(robot="wam", **state))
             fake.put(msgs.JointState(robot="forged", **state))
         got = collect(sub, 1.5)
@@ -129,7 +172,9 @@ def test_only_the_operator_may_call_switch(router):
         time.sleep(0.5)
         request = msgs.SwitchRequest(activate=("wam_gravity_hold",))
         with session(endpoint, passwords, "operator") as operator:
-            reply = operator.call("mobman/supervisor/switch", request, msgs.SwitchReply, timeout_s=5)
+            reply = operator.call(
+                "mobman/supervisor/switch", request, msgs.SwitchReply, timeout_s=5
+            )
             assert reply.ok and reply.effective_tick == 42
         for intruder in ("wam_ctrl", "viewer"):
             with session(endpoint, passwords, intruder) as bus:
@@ -147,7 +192,12 @@ def test_only_the_supervisor_installs_claim_tables(router):
         time.sleep(0.5)
         request = msgs.SetClaimsRequest(claims={"wam_joint_1/effort": "wam_computed_torque"})
         with session(endpoint, passwords, "supervisor") as supervisor:
-            assert supervisor.call("mobman/sim/set_claims", request, msgs.ClaimsReply, timeout_s=5).effective_tick == 7
+            assert (
+                supervisor.call(
+                    "mobman/sim/set_claims", request, msgs.ClaimsReply, timeout_s=5
+                ).effective_tick
+                == 7
+            )
         for intruder in ("operator", "wam_ctrl"):
             with session(endpoint, passwords, intruder) as bus:
                 with pytest.raises(QueryTimeout):
@@ -158,12 +208,17 @@ def test_only_the_supervisor_installs_claim_tables(router):
 def test_publisher_tokens_follow_the_publish_rights(router):
     """The operator sees the sim's joint-state publisher token through the router, never the token of a publisher the role may not publish on."""
     endpoint, passwords = router
-    with session(endpoint, passwords, "sim") as sim, session(endpoint, passwords, "twil_ctrl") as forger, \
-            session(endpoint, passwords, "operator") as operator:
+    with (
+        session(endpoint, passwords, "sim") as sim,
+        session(endpoint, passwords, "twil_ctrl") as forger,
+        session(endpoint, passwords, "operator") as operator,
+    ):
         sim.publisher("mobman/wam/joint_states", msgs.JointState)
         forger.publisher("mobman/wam/joint_states", msgs.JointState)
         expected = f"mobman/_pub/{sim.session_id}/mobman.JointState/wam/joint_states"
-        assert wait_until(lambda: expected in operator.liveliness_keys("mobman/_pub/**", timeout_s=1.0), 5.0)
+        assert wait_until(
+            lambda: expected in operator.liveliness_keys("mobman/_pub/**", timeout_s=1.0), 5.0
+        )
         time.sleep(0.3)
         keys = operator.liveliness_keys("mobman/_pub/**", timeout_s=1.0)
     assert [k for k in keys if "/wam/joint_states" in k] == [expected]

@@ -28,7 +28,10 @@ def test_default_set_covers_the_hard_cases() -> None:
     near = [g for g, c in zip(goals, classes) if "near_large_heading" in c]
     assert all(0.02 <= g.distance_m <= 0.05 and abs(g.theta_rad) >= math.pi / 2 for g in near)
     # headings both ways, goals on both sides, and some beyond 2 m
-    assert min(g.theta_rad for g in goals) < -math.pi / 2 and max(g.theta_rad for g in goals) > math.pi / 2
+    assert (
+        min(g.theta_rad for g in goals) < -math.pi / 2
+        and max(g.theta_rad for g in goals) > math.pi / 2
+    )
     assert any(g.y_m < -0.5 for g in goals) and any(g.y_m > 0.5 for g in goals)
 
 

@@ -21,8 +21,13 @@ FUZZ_EXAMPLES = 2200
 
 def valid_joint_state() -> dict:
     return {
-        "robot": "wam", "tick": 3, "stamp_ns": 3_000_000, "names": ["a", "b"],
-        "position": [0.0, 1.0], "velocity": [0.0, 0.5], "effort": [1.0, -1.0],
+        "robot": "wam",
+        "tick": 3,
+        "stamp_ns": 3_000_000,
+        "names": ["a", "b"],
+        "position": [0.0, 1.0],
+        "velocity": [0.0, 0.5],
+        "effort": [1.0, -1.0],
     }
 
 
@@ -33,10 +38,25 @@ def _dump(d: dict) -> bytes:
 @st.composite
 def malformed(draw) -> tuple[bytes, str | None]:
     """A (payload, encoding) pair that is invalid for a JointState subscriber by construction."""
-    kind = draw(st.sampled_from([
-        "binary", "truncated", "missing", "wrong_type", "mismatch", "absurd", "overflow",
-        "nan_token", "unknown_field", "wrong_schema", "no_schema", "not_object", "bad_tick",
-    ]))
+    kind = draw(
+        st.sampled_from(
+            [
+                "binary",
+                "truncated",
+                "missing",
+                "wrong_type",
+                "mismatch",
+                "absurd",
+                "overflow",
+                "nan_token",
+                "unknown_field",
+                "wrong_schema",
+                "no_schema",
+                "not_object",
+                "bad_tick",
+            ]
+        )
+    )
     d = valid_joint_state()
     enc: str | None = JS
     if kind == "binary":
@@ -49,7 +69,11 @@ def malformed(draw) -> tuple[bytes, str | None]:
         payload = _dump(d)
     elif kind == "wrong_type":
         field = draw(st.sampled_from(["robot", "tick", "names", "position", "velocity", "effort"]))
-        d[field] = draw(st.sampled_from([{"x": 1}, "text", [None], [[1.0]], True])) if field != "robot" else 5
+        d[field] = (
+            draw(st.sampled_from([{"x": 1}, "text", [None], [[1.0]], True]))
+            if field != "robot"
+            else 5
+        )
         if field == "tick":
             d[field] = draw(st.sampled_from(["7", 1.5, None, [1]]))
         payload = _dump(d)
@@ -72,7 +96,11 @@ def malformed(draw) -> tuple[bytes, str | None]:
         payload = _dump(d)
     elif kind == "wrong_schema":
         payload = _dump(d)
-        enc = draw(st.sampled_from(["application/json;mobman.Clock", "application/json;mobman.Nope", "text/plain"]))
+        enc = draw(
+            st.sampled_from(
+                ["application/json;mobman.Clock", "application/json;mobman.Nope", "text/plain"]
+            )
+        )
     elif kind == "no_schema":
         payload = _dump(d)
         enc = None
@@ -110,8 +138,12 @@ def test_fuzz_subscriber_and_queryable_reject_everything_and_survive(fuzz_peer):
     sent: list[int] = [0]
     error_replies: list[int] = [0]
 
-    @settings(max_examples=FUZZ_EXAMPLES, deadline=None, derandomize=True,
-              suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+    @settings(
+        max_examples=FUZZ_EXAMPLES,
+        deadline=None,
+        derandomize=True,
+        suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+    )
     @given(malformed())
     def send(case: tuple[bytes, str | None]) -> None:
         payload, enc = case
@@ -139,5 +171,7 @@ def test_fuzz_subscriber_and_queryable_reject_everything_and_survive(fuzz_peer):
     assert after["sub_valid"] == before["sub_valid"]
     assert after["q_rejected"] - before["q_rejected"] == sent[0] == error_replies[0]
     # and the peer still serves valid traffic afterwards
-    reply = bus.call(bus.key("fuzz", "q"), msgs.NameRequest(name="still-alive"), msgs.LifecycleReply, timeout_s=5)
+    reply = bus.call(
+        bus.key("fuzz", "q"), msgs.NameRequest(name="still-alive"), msgs.LifecycleReply, timeout_s=5
+    )
     assert reply.message == "still-alive"

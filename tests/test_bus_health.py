@@ -15,8 +15,14 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def _check(endpoint: str, prefix: str, key: str) -> subprocess.CompletedProcess[str]:
     env = {**os.environ, "MOBMAN_BUS_CONNECT": endpoint, "MOBMAN_BUS_PREFIX": prefix}
-    return subprocess.run([sys.executable, "-m", "mobman.bus.health", key, "--timeout", "2"], cwd=ROOT, env=env,
-                          capture_output=True, text=True, timeout=30)
+    return subprocess.run(
+        [sys.executable, "-m", "mobman.bus.health", key, "--timeout", "2"],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
 
 
 def test_health_is_0_with_the_token_and_1_without() -> None:

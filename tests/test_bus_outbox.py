@@ -15,10 +15,17 @@ def clock(tick: int) -> msgs.Clock:
 
 def test_outbox_holds_messages_until_flush_then_sends_them_in_order() -> None:
     """Nothing reaches a peer before flush(); after it, every message of both publishers arrives,
-    each key in the order it was put, and the outbox is empty."""
+    each key in the order it was put, and the outbox is empty.
+    """
     port = free_port()
     a = BusConfig(mode="peer", listen=(f"tcp/127.0.0.1:{port}",), multicast=False, prefix="outbox")
-    b = BusConfig(mode="peer", connect=(f"tcp/127.0.0.1:{port}",), listen=(f"tcp/127.0.0.1:{free_port()}",), multicast=False, prefix="outbox")
+    b = BusConfig(
+        mode="peer",
+        connect=(f"tcp/127.0.0.1:{port}",),
+        listen=(f"tcp/127.0.0.1:{free_port()}",),
+        multicast=False,
+        prefix="outbox",
+    )
     with Bus(a) as sender, Bus(b) as receiver:
         outbox = Outbox()
         first = sender.publisher(sender.key("first"), msgs.Clock, express=False, outbox=outbox)

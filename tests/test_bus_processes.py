@@ -26,7 +26,9 @@ def peer(tmp_path):
         bus = Bus(BusConfig(listen=(endpoint,), prefix=prefix))
         group = ProcessGroup(tmp_path)
         watcher = bus.liveliness_watcher(bus.key("alive", "peer"))
-        proc = group.start(role, [sys.executable, "-m", "tests.procs.bus_peer", role, endpoint, prefix])
+        proc = group.start(
+            role, [sys.executable, "-m", "tests.procs.bus_peer", role, endpoint, prefix]
+        )
         opened.append((group, bus))
         assert watcher.wait_for(bus.key("alive", "peer"), True, 20.0), proc.log_tail()
         return bus, proc, watcher
@@ -39,8 +41,13 @@ def peer(tmp_path):
 
 def joint_state(tick: int) -> msgs.JointState:
     return msgs.JointState(
-        robot="wam", tick=tick, stamp_ns=tick * 1_000_000, names=("j1", "j2"),
-        position=(0.1 * tick, -0.5), velocity=(1.0, 2.0), effort=(3.0, -4.0),
+        robot="wam",
+        tick=tick,
+        stamp_ns=tick * 1_000_000,
+        names=("j1", "j2"),
+        position=(0.1 * tick, -0.5),
+        velocity=(1.0, 2.0),
+        effort=(3.0, -4.0),
     )
 
 
@@ -65,7 +72,12 @@ def test_typed_pubsub_round_trip(peer):
 def test_query_reply(peer):
     """A typed query to the other process gets its typed reply."""
     bus, _, _ = peer("serve")
-    reply = bus.call(bus.key("svc"), msgs.NameRequest(name="wam_computed_torque"), msgs.LifecycleReply, timeout_s=5)
+    reply = bus.call(
+        bus.key("svc"),
+        msgs.NameRequest(name="wam_computed_torque"),
+        msgs.LifecycleReply,
+        timeout_s=5,
+    )
     assert reply == msgs.LifecycleReply(ok=True, message="hello wam_computed_torque")
 
 

@@ -1,5 +1,6 @@
 """Every typed publisher holds a liveliness token naming its session, type and key (what
-``mobman topic list`` reads)."""
+``mobman topic list`` reads).
+"""
 
 from __future__ import annotations
 
@@ -14,7 +15,10 @@ from mobman.runtime.launch import free_port, wait_until
 def pair():
     """Two peer sessions on loopback (the second connects to the first), prefix ``tok``."""
     endpoint = f"tcp/127.0.0.1:{free_port()}"
-    with Bus(BusConfig(listen=(endpoint,), prefix="tok")) as a, Bus(BusConfig(connect=(endpoint,), prefix="tok")) as b:
+    with (
+        Bus(BusConfig(listen=(endpoint,), prefix="tok")) as a,
+        Bus(BusConfig(connect=(endpoint,), prefix="tok")) as b,
+    ):
         assert b.wait_connected(5.0)
         yield a, b
 
@@ -30,7 +34,11 @@ def test_token_appears_with_the_publisher_and_goes_with_it(pair):
     expected = f"tok/_pub/{a.session_id}/mobman.JointState/twil/joint_states"
     assert wait_until(lambda: tokens(b) == [expected], 5.0), tokens(b)
     token = Keys("tok").parse_publisher_token(expected)
-    assert token is not None and (token.session, token.schema, token.key) == (a.session_id, "mobman.JointState", "twil/joint_states")
+    assert token is not None and (token.session, token.schema, token.key) == (
+        a.session_id,
+        "mobman.JointState",
+        "twil/joint_states",
+    )
     pub.close()
     assert wait_until(lambda: tokens(b) == [], 5.0), tokens(b)
 

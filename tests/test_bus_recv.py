@@ -15,8 +15,13 @@ JS = "application/json;mobman.JointState"
 
 def joint_state(tick: int) -> msgs.JointState:
     return msgs.JointState(
-        robot="wam", tick=tick, stamp_ns=tick, names=("j1", "j2"),
-        position=(0.1, 0.2), velocity=(0.0, 0.0), effort=(1.0, -1.0),
+        robot="wam",
+        tick=tick,
+        stamp_ns=tick,
+        names=("j1", "j2"),
+        position=(0.1, 0.2),
+        velocity=(0.0, 0.0),
+        effort=(1.0, -1.0),
     )
 
 

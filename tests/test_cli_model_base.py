@@ -33,7 +33,9 @@ def test_twil_json_prints_the_library_constants() -> None:
 
 def test_wmr_json_reports_class() -> None:
     """`wmr --wheels car.yaml --json` reports class (1,1) and a 3 x 1 Sigma."""
-    result = CliRunner().invoke(_app(), ["wmr", "--wheels", str(ROBOTS / "wheels" / "car.yaml"), "--json"])
+    result = CliRunner().invoke(
+        _app(), ["wmr", "--wheels", str(ROBOTS / "wheels" / "car.yaml"), "--json"]
+    )
     assert result.exit_code == 0, result.output
     data = json.loads(result.output)
     assert data["class"] == "(1,1)" and len(data["sigma"]) == 3 and len(data["sigma"][0]) == 1

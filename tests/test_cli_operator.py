@@ -30,17 +30,29 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _environment(endpoint: str | None) -> dict[str, str]:
-    env = {k: v for k, v in os.environ.items() if k not in ("MOBMAN_CONNECT",) and not k.startswith("MOBMAN_BUS_")}
+    env = {
+        k: v
+        for k, v in os.environ.items()
+        if k not in ("MOBMAN_CONNECT",) and not k.startswith("MOBMAN_BUS_")
+    }
     env["COLUMNS"] = "200"
     if endpoint is not None:
         env["MOBMAN_CONNECT"] = endpoint
     return env
 
 
-def mobman(env: dict[str, str], *args: str, timeout_s: float = 120.0) -> subprocess.CompletedProcess[str]:
+def mobman(
+    env: dict[str, str], *args: str, timeout_s: float = 120.0
+) -> subprocess.CompletedProcess[str]:
     """Run one ``mobman`` command as its own process (a terminal of its own)."""
-    return subprocess.run([sys.executable, "-m", "mobman.cli", *args], cwd=ROOT, env=env, capture_output=True,
-                          text=True, timeout=timeout_s)
+    return subprocess.run(
+        [sys.executable, "-m", "mobman.cli", *args],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout_s,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -49,8 +61,13 @@ def stack(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-
     endpoint = None if endpoint_free(DEFAULT_ENDPOINT) else f"tcp/127.0.0.1:{free_port()}"
     env = _environment(endpoint)
     env["MOBMAN_STATE_DIR"] = str(tmp_path_factory.mktemp("state"))
-    up = mobman(env, "up", "--detach", "--log-dir", str(tmp_path_factory.mktemp("logs")), timeout_s=180)
-    state = read_state(endpoint or DEFAULT_ENDPOINT, Path(env["MOBMAN_STATE_DIR"]) / _state_name(endpoint or DEFAULT_ENDPOINT))
+    up = mobman(
+        env, "up", "--detach", "--log-dir", str(tmp_path_factory.mktemp("logs")), timeout_s=180
+    )
+    state = read_state(
+        endpoint or DEFAULT_ENDPOINT,
+        Path(env["MOBMAN_STATE_DIR"]) / _state_name(endpoint or DEFAULT_ENDPOINT),
+    )
     info = {"env": env, "up": up, "state": state, "endpoint": endpoint or DEFAULT_ENDPOINT}
     yield info
     if state is not None:
@@ -81,9 +98,23 @@ def test_operator_flow_reaches_the_goal_in_ground_truth(stack) -> None:  # type:
     listed = mobman(env, "control", "list")
     assert listed.returncode == 0, listed.stdout + listed.stderr
     assert "twil_backstepping" in listed.stdout and "wam_gravity_hold" in listed.stdout
-    switched = mobman(env, "control", "switch", "--activate", "twil_backstepping", "--deactivate", "twil_effort")
+    switched = mobman(
+        env, "control", "switch", "--activate", "twil_backstepping", "--deactivate", "twil_effort"
+    )
     assert switched.returncode == 0, switched.stdout + switched.stderr
-    goal = mobman(env, "control", "goal", "twil_backstepping", "1", "1", "1.5708", "--wait", "--timeout", "60", timeout_s=120)
+    goal = mobman(
+        env,
+        "control",
+        "goal",
+        "twil_backstepping",
+        "1",
+        "1",
+        "1.5708",
+        "--wait",
+        "--timeout",
+        "60",
+        timeout_s=120,
+    )
     assert goal.returncode == 0, goal.stdout + goal.stderr
     echoed = mobman(env, "topic", "echo", "twil/ground_truth", "-n", "1", "--json")
     assert echoed.returncode == 0, echoed.stdout + echoed.stderr
@@ -122,11 +153,25 @@ def test_logs_prints_a_services_log(stack) -> None:  # type: ignore[no-untyped-d
 def test_logs_follow_prints_new_lines(stack) -> None:  # type: ignore[no-untyped-def]
     """`mobman logs supervisor -f` keeps printing: a switch made while it follows shows up in its output."""
     env = stack["env"]
-    follower = subprocess.Popen([sys.executable, "-m", "mobman.cli", "logs", "supervisor", "-f", "-n", "1"], cwd=ROOT,
-                                env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    follower = subprocess.Popen(
+        [sys.executable, "-m", "mobman.cli", "logs", "supervisor", "-f", "-n", "1"],
+        cwd=ROOT,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         time.sleep(1.5)
-        switched = mobman(env, "control", "switch", "--activate", "wam_trajectory", "--deactivate", "wam_gravity_hold")
+        switched = mobman(
+            env,
+            "control",
+            "switch",
+            "--activate",
+            "wam_trajectory",
+            "--deactivate",
+            "wam_gravity_hold",
+        )
         assert switched.returncode == 0, switched.stdout + switched.stderr
         time.sleep(1.0)
     finally:
@@ -155,7 +200,10 @@ def test_down_stops_everything(stack) -> None:  # type: ignore[no-untyped-def]
     while marked_processes(state.up_id) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert marked_processes(state.up_id) == []
-    assert not os.path.exists(f"/proc/{state.up_pid}") or "Z" in open(f"/proc/{state.up_pid}/stat").read().rsplit(")", 1)[1][:3]
+    assert (
+        not os.path.exists(f"/proc/{state.up_pid}")
+        or "Z" in open(f"/proc/{state.up_pid}/stat").read().rsplit(")", 1)[1][:3]
+    )
     status = mobman(stack["env"], "status")
     assert status.returncode == 1 and "no stack" in (status.stdout + status.stderr)
 
@@ -164,7 +212,9 @@ def test_down_stops_everything(stack) -> None:  # type: ignore[no-untyped-def]
 def test_up_again_right_after_down(stack, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     """Right after `mobman down`, `mobman up --detach` on the same endpoint comes up (the old stack's connections do not hold the port)."""
     env = stack["env"]
-    up = mobman(env, "up", "--detach", "--world", "twil", "--log-dir", str(tmp_path / "logs"), timeout_s=180)
+    up = mobman(
+        env, "up", "--detach", "--world", "twil", "--log-dir", str(tmp_path / "logs"), timeout_s=180
+    )
     try:
         assert up.returncode == 0, up.stdout + up.stderr
         assert mobman(env, "status").returncode == 0

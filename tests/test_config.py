@@ -26,8 +26,14 @@ def test_layers_apply_in_order(tmp_path):
     path = tmp_path / "c.toml"
     path.write_text('[svc]\nrate_hz = 500\nmode = "realtime"\n[svc.bus]\nprefix = "file"\n')
     env = {"MOBMAN_SVC_BUS__PREFIX": "env", "MOBMAN_SVC_RATE_HZ": "250"}
-    c = load_config(Example, path, section="svc", env_prefix="MOBMAN_SVC_", environ=env,
-                    overrides={"bus.prefix": "cli"})
+    c = load_config(
+        Example,
+        path,
+        section="svc",
+        env_prefix="MOBMAN_SVC_",
+        environ=env,
+        overrides={"bus.prefix": "cli"},
+    )
     assert (c.rate_hz, c.mode, c.bus.prefix) == (250.0, "realtime", "cli")
 
 
@@ -41,8 +47,14 @@ def test_yaml_file_loads(tmp_path):
 
 @pytest.mark.parametrize(
     "overrides, key",
-    [({"rate_hz": "fast"}, "rate_hz"), ({"mode": "sometimes"}, "mode"), ({"bus.mode": "mesh"}, "bus.mode"),
-     ({"rat_hz": 1}, "rat_hz"), ({"bus.lease_ms": 5}, "bus.lease_ms"), ({"bus.listen": ["7447"]}, "bus.listen")],
+    [
+        ({"rate_hz": "fast"}, "rate_hz"),
+        ({"mode": "sometimes"}, "mode"),
+        ({"bus.mode": "mesh"}, "bus.mode"),
+        ({"rat_hz": 1}, "rat_hz"),
+        ({"bus.lease_ms": 5}, "bus.lease_ms"),
+        ({"bus.listen": ["7447"]}, "bus.listen"),
+    ],
 )
 def test_bad_values_name_the_key_and_what_was_expected(overrides, key):
     """Each bad value raises ConfigError whose key is the offending dotted key and whose text says what is expected."""
@@ -54,10 +66,15 @@ def test_bad_values_name_the_key_and_what_was_expected(overrides, key):
 
 def test_bus_environment_variables(monkeypatch):
     """MOBMAN_BUS_* variables set the bus config and the CLI still wins."""
-    env = {"MOBMAN_BUS_CONNECT": "tcp/127.0.0.1:1,tcp/127.0.0.1:2", "MOBMAN_BUS_MULTICAST": "true",
-           "MOBMAN_BUS_PREFIX": "robot2"}
+    env = {
+        "MOBMAN_BUS_CONNECT": "tcp/127.0.0.1:1,tcp/127.0.0.1:2",
+        "MOBMAN_BUS_MULTICAST": "true",
+        "MOBMAN_BUS_PREFIX": "robot2",
+    }
     c = bus_config_from_env(environ=env)
-    assert c.connect == ("tcp/127.0.0.1:1", "tcp/127.0.0.1:2") and c.multicast and c.prefix == "robot2"
+    assert (
+        c.connect == ("tcp/127.0.0.1:1", "tcp/127.0.0.1:2") and c.multicast and c.prefix == "robot2"
+    )
     for k, v in env.items():
         monkeypatch.setenv(k, v)
     assert bus_config(prefix="cli").prefix == "cli"

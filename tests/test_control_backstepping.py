@@ -35,12 +35,22 @@ class TwilPlant:
     def state(self, t_s: float) -> JointStateView:
         x = self.s
         speeds = np.array([(x[3] + self.b * x[4]) / self.r, (x[3] - self.b * x[4]) / self.r])
-        return JointStateView(self.names, np.array([x[5], x[6]]), speeds, np.zeros(2), stamp_ns=int(t_s * 1e9))
+        return JointStateView(
+            self.names, np.array([x[5], x[6]]), speeds, np.zeros(2), stamp_ns=int(t_s * 1e9)
+        )
 
     def _f(self, y: list[float], tau: np.ndarray) -> list[float]:
         _, _, th, v, w, _, _ = y
         a1, a2 = model_acceleration(v, w, float(tau[0]), float(tau[1]), self.k)
-        return [v * math.cos(th), v * math.sin(th), w, a1, a2, (v + self.b * w) / self.r, (v - self.b * w) / self.r]
+        return [
+            v * math.cos(th),
+            v * math.sin(th),
+            w,
+            a1,
+            a2,
+            (v + self.b * w) / self.r,
+            (v - self.b * w) / self.r,
+        ]
 
     def step(self, tau: np.ndarray, dt: float) -> None:
         s = self.s
@@ -48,10 +58,14 @@ class TwilPlant:
         k2 = self._f([a + 0.5 * dt * d for a, d in zip(s, k1)], tau)
         k3 = self._f([a + 0.5 * dt * d for a, d in zip(s, k2)], tau)
         k4 = self._f([a + dt * d for a, d in zip(s, k3)], tau)
-        self.s = [a + dt / 6.0 * (p + 2 * q + 2 * r + w) for a, p, q, r, w in zip(s, k1, k2, k3, k4)]
+        self.s = [
+            a + dt / 6.0 * (p + 2 * q + 2 * r + w) for a, p, q, r, w in zip(s, k1, k2, k3, k4)
+        ]
 
 
-def closed_loop(goal: tuple[float, float, float], t_end_s: float, params: dict | None = None) -> tuple[TwilPlant, dict[str, np.ndarray]]:
+def closed_loop(
+    goal: tuple[float, float, float], t_end_s: float, params: dict | None = None
+) -> tuple[TwilPlant, dict[str, np.ndarray]]:
     controller = NonSmoothBacksteppingController("bs")
     controller.configure(params or {})
     plant = TwilPlant(controller)
@@ -94,7 +108,8 @@ def test_backstepping_u_converges_to_eta() -> None:
 @pytest.mark.parametrize("goal", GOALS)
 def test_backstepping_lyapunov_never_increases(goal: tuple[float, float, float]) -> None:
     """V1 (228) is non-increasing at every 1 ms sample (tolerance 1e-12 of V1(0): rounding, the
-    zero-order hold and the tiny step when the singular ball is entered)."""
+    zero-order hold and the tiny step when the singular ball is entered).
+    """
     _, log = closed_loop(goal, 15.0, {"goal_tolerance_m": 0.0, "goal_tolerance_rad": 0.0})
     v1 = log["V1"]
     assert v1[0] > 0.0
@@ -124,8 +139,13 @@ def test_eta_dot_chain_rule_matches_finite_differences() -> None:
             # exact flow of the unicycle with constant u over dt (arc)
             x, y, th = pose
             if abs(u[1]) > 1e-12:
-                p = np.array([x + u[0] / u[1] * (math.sin(th + u[1] * dt) - math.sin(th)),
-                              y - u[0] / u[1] * (math.cos(th + u[1] * dt) - math.cos(th)), th + u[1] * dt])
+                p = np.array(
+                    [
+                        x + u[0] / u[1] * (math.sin(th + u[1] * dt) - math.sin(th)),
+                        y - u[0] / u[1] * (math.cos(th + u[1] * dt) - math.cos(th)),
+                        th + u[1] * dt,
+                    ]
+                )
             else:
                 p = _unicycle(pose, u, dt)
             ee, pp, aa = polar_coordinates(*goal_frame_coordinates(*p, *goal), psi, alpha)
@@ -138,7 +158,8 @@ def test_eta_dot_chain_rule_matches_finite_differences() -> None:
 
 def test_law_is_finite_and_continuous_at_small_alpha_and_e() -> None:
     """The law is finite at alpha = 0 and e = 0, and continuous as alpha -> 0 and (inside the
-    singular ball) as e -> 0."""
+    singular ball) as e -> 0.
+    """
     rng = np.random.default_rng(1234)
     gains = BacksteppingGains()
     for _ in range(50):
@@ -152,10 +173,15 @@ def test_law_is_finite_and_continuous_at_small_alpha_and_e() -> None:
             assert abs(near.v1 - at_zero.v1) < 1e3 * delta / e
             assert abs(near.v2 - at_zero.v2) < 1e3 * delta
         # inside the ball (Cartesian form): continuous in the position error, smooth through 0
-        heading, direction = float(rng.uniform(-math.pi, math.pi)), float(rng.uniform(-math.pi, math.pi))
+        heading, direction = (
+            float(rng.uniform(-math.pi, math.pi)),
+            float(rng.uniform(-math.pi, math.pi)),
+        )
         at_goal = singular_ball_law(0.0, 0.0, heading, u1, u2, gains)
         for r in (1e-4, 1e-6, 1e-8):
-            near = singular_ball_law(r * math.cos(direction), r * math.sin(direction), heading, u1, u2, gains)
+            near = singular_ball_law(
+                r * math.cos(direction), r * math.sin(direction), heading, u1, u2, gains
+            )
             assert abs(near.v1 - at_goal.v1) < 10.0 * r
             assert abs(near.v2 - at_goal.v2) < 10.0 * r
     # the exact law with e = 0 (1/e taken as 0) is still finite

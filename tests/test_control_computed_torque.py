@@ -28,12 +28,19 @@ class TwoLink:
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         c2 = math.cos(q[1])
-        return np.array([[self.a + 2 * self.b * c2, self.d + self.b * c2], [self.d + self.b * c2, self.d]])
+        return np.array(
+            [[self.a + 2 * self.b * c2, self.d + self.b * c2], [self.d + self.b * c2, self.d]]
+        )
 
     def nonlinear_effects(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         s2 = math.sin(q[1])
         h = np.array([-self.b * s2 * (2 * qd[0] * qd[1] + qd[1] ** 2), self.b * s2 * qd[0] ** 2])
-        c = np.array([self.g1 * math.cos(q[0]) + self.g2 * math.cos(q[0] + q[1]), self.g2 * math.cos(q[0] + q[1])])
+        c = np.array(
+            [
+                self.g1 * math.cos(q[0]) + self.g2 * math.cos(q[0] + q[1]),
+                self.g2 * math.cos(q[0] + q[1]),
+            ]
+        )
         return h + c
 
     def forward(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
@@ -86,7 +93,8 @@ def test_computed_torque_error_follows_the_critically_damped_law() -> None:
 
 def test_computed_torque_on_wam_converges_with_pinocchio_plant() -> None:
     """The WAM under computed torque with the thesis's Lagrange-Euler model, simulated by
-    Pinocchio's ABA, converges to a 0.05 rad step on every joint (thesis 5.6)."""
+    Pinocchio's ABA, converges to a 0.05 rad step on every joint (thesis 5.6).
+    """
     pin = pytest.importorskip("pinocchio")
     from mobman.models.wam_pinocchio import WamPinocchioModel
 
@@ -99,7 +107,9 @@ def test_computed_torque_on_wam_converges_with_pinocchio_plant() -> None:
     c = ComputedTorqueController("ct", model=LagrangeEulerWamModel())
     c.configure({})
     target = np.full(7, 0.05)
-    q, qd, errors = _simulate(c, Plant(), np.zeros(7), np.zeros(7), 1500, reference=JointTarget(position=tuple(target)))
+    q, qd, errors = _simulate(
+        c, Plant(), np.zeros(7), np.zeros(7), 1500, reference=JointTarget(position=tuple(target))
+    )
     assert errors[0] > 0.1
     assert np.abs(q - target).max() < 2e-3 and np.abs(qd).max() < 1e-2
 
@@ -142,7 +152,9 @@ def test_computed_torque_rejects_a_reference_for_other_joints() -> None:
     c.activate(state)
     res = c.update(0, 0.0, 1e-3, state, JointTarget(position=(1.0, 1.0), names=("a", "b")))
     assert res.ok and c.rejected_references == 1 and "not the joints" in c.last_reference_error
-    np.testing.assert_allclose(res.efforts, TwoLink().nonlinear_effects(state.position, state.velocity))
+    np.testing.assert_allclose(
+        res.efforts, TwoLink().nonlinear_effects(state.position, state.velocity)
+    )
 
 
 def test_gravity_hold_keeps_the_activation_pose() -> None:

@@ -15,7 +15,11 @@ from mobman.models.wam_pinocchio import WamPinocchioModel
 
 Q = np.array([0.2, 0.7, -0.3, 1.4, 0.4, 0.8, -0.5])
 PAYLOAD = Payload(2.0, (0.05, 0.0, 0.02))
-PARAMS = {"payload_mass_kg": PAYLOAD.mass_kg, "payload_com_in_tool_m": list(PAYLOAD.com_in_tool_m), "effort_limits": 1e6}
+PARAMS = {
+    "payload_mass_kg": PAYLOAD.mass_kg,
+    "payload_com_in_tool_m": list(PAYLOAD.com_in_tool_m),
+    "effort_limits": 1e6,
+}
 
 
 def _gravity_with_payload(q: np.ndarray) -> np.ndarray:

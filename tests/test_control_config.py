@@ -17,7 +17,13 @@ def test_shipped_controllers_yaml_loads_and_configures() -> None:
 
     config = load_controllers_config()
     assert config.controller_manager.update_rate == 1000.0
-    assert set(config.for_host("wam_ctrl")) == {"wam_effort", "wam_computed_torque", "wam_trajectory", "wam_cartesian", "wam_gravity_hold"}
+    assert set(config.for_host("wam_ctrl")) == {
+        "wam_effort",
+        "wam_computed_torque",
+        "wam_trajectory",
+        "wam_cartesian",
+        "wam_gravity_hold",
+    }
     for name, entry in config.controllers.items():
         c = create_controller(entry.type, name)
         c.configure(entry.configure_params())
@@ -29,7 +35,11 @@ def test_shipped_controllers_yaml_loads_and_configures() -> None:
     [
         (("wam_computed_torque", "params", "kp"), "high", "wam_computed_torque.params.kp"),
         (("twil_backstepping", "type"), "nope", "twil_backstepping.type"),
-        (("wam_trajectory", "fallback_controllers"), ["ghost"], "wam_trajectory.fallback_controllers[0]"),
+        (
+            ("wam_trajectory", "fallback_controllers"),
+            ["ghost"],
+            "wam_trajectory.fallback_controllers[0]",
+        ),
         (("wam_cartesian", "colour"), "red", "wam_cartesian.colour"),
         (("wam_computed_torque", "active"), True, "wam_gravity_hold.active"),
         (("controller_manager", "update_rate"), -1, "controller_manager.update_rate"),

@@ -19,7 +19,10 @@ def test_effort_forward_times_out_to_zero() -> None:
     c.activate(state)
     ref = EffortReference(names=(JOINTS[1], JOINTS[0]), effort=(-1.0, 2.0))
     dt = 1e-3
-    commands = [c.update(k, k * dt, dt, state, ref if k == 100 else None).efforts.copy() for k in range(1000)]
+    commands = [
+        c.update(k, k * dt, dt, state, ref if k == 100 else None).efforts.copy()
+        for k in range(1000)
+    ]
     commands = np.array(commands)
     np.testing.assert_array_equal(commands[:100], 0.0)  # nothing before the first reference
     np.testing.assert_array_equal(commands[100:601], np.tile([2.0, -1.0], (501, 1)))  # held 0.5 s

@@ -1,5 +1,6 @@
 """Gain scheduling of the base controllers (issue 18, an extension): K5…K8 and the coupling H_vω
-from the whole-body model at the arm's configuration, refreshed every ``schedule_period_s``."""
+from the whole-body model at the arm's configuration, refreshed every ``schedule_period_s``.
+"""
 
 from __future__ import annotations
 
@@ -41,9 +42,13 @@ def linearizing(**params: object) -> LinearizingController:
     return c
 
 
-def torque_at(c: LinearizingController, qd: tuple[float, float], a: tuple[float, float]) -> np.ndarray:
+def torque_at(
+    c: LinearizingController, qd: tuple[float, float], a: tuple[float, float]
+) -> np.ndarray:
     state = JointStateView.from_arrays(WHEELS, (0.0, 0.0), qd, tick=1, stamp_ns=1_000_000)
-    result = c.update(1, 1e-3, 1e-3, state, BaseAcceleration(v_dot_m_s2=a[0], omega_dot_rad_s2=a[1]))
+    result = c.update(
+        1, 1e-3, 1e-3, state, BaseAcceleration(v_dot_m_s2=a[0], omega_dot_rad_s2=a[1])
+    )
     assert result.ok, result.error
     return result.efforts
 
@@ -59,7 +64,9 @@ def test_scheduled_torque_is_the_k_form_of_the_model_at_q_arm(whole_body: WholeB
     assert torque_at(c, qd, a) == pytest.approx(expected, rel=1e-12)
 
 
-def test_coupled_torque_is_the_whole_body_inverse_dynamics_with_the_arm_still(whole_body: WholeBodyModel) -> None:
+def test_coupled_torque_is_the_whole_body_inverse_dynamics_with_the_arm_still(
+    whole_body: WholeBodyModel,
+) -> None:
     """With the coupling, the wheel torques are those of H u̇ + f = G τ at q_arm with the arm still."""
     c = linearizing()
     c.accept_auxiliary_state("wam", arm_state(Q_ARM))
@@ -82,7 +89,9 @@ def test_refresh_period_is_honoured() -> None:
     c = linearizing(schedule_period_s=0.02)
     models = []
     for k in range(50):
-        c.accept_auxiliary_state("wam", arm_state(Q_ARM * (1.0 + 0.01 * k), stamp_ns=k * 1_000_000, tick=k))
+        c.accept_auxiliary_state(
+            "wam", arm_state(Q_ARM * (1.0 + 0.01 * k), stamp_ns=k * 1_000_000, tick=k)
+        )
         models.append(c.model)
     assert c.schedule is not None and c.schedule.refreshes == 3
     changes = [k for k in range(1, 50) if models[k] != models[k - 1]]
@@ -106,8 +115,22 @@ def test_the_controller_asks_for_the_arm_only_when_it_schedules() -> None:
     bare = LinearizingController("c")
     bare.configure({"urdf": "twil.urdf", "gain_schedule": True})
     given = LinearizingController("d")
-    given.configure({"urdf": "twil_wam.urdf", "gain_schedule": True, "k5": -0.1, "k6": 2.0, "k7": 0.2, "k8": 1.0})
-    assert (on.auxiliary_robots, off.auxiliary_robots, bare.auxiliary_robots, given.auxiliary_robots) == (("wam",), (), (), ())
+    given.configure(
+        {
+            "urdf": "twil_wam.urdf",
+            "gain_schedule": True,
+            "k5": -0.1,
+            "k6": 2.0,
+            "k7": 0.2,
+            "k8": 1.0,
+        }
+    )
+    assert (
+        on.auxiliary_robots,
+        off.auxiliary_robots,
+        bare.auxiliary_robots,
+        given.auxiliary_robots,
+    ) == (("wam",), (), (), ())
 
 
 def test_k_given_explicitly_stay_as_given(whole_body: WholeBodyModel) -> None:

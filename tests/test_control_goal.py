@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -36,7 +35,11 @@ def test_monitor_drops_the_flag_at_once_and_restarts_the_settle_time() -> None:
     assert m.update(0.32, True, 0.1) is True
 
 
-def _backstepping_run(goal: tuple[float, float, float], t_end_s: float) -> tuple[NonSmoothBacksteppingController, TwilPlant, list[tuple[float, float, float, float, bool]]]:
+def _backstepping_run(
+    goal: tuple[float, float, float], t_end_s: float
+) -> tuple[
+    NonSmoothBacksteppingController, TwilPlant, list[tuple[float, float, float, float, bool]]
+]:
     """Closed loop on the pure model; per update (t, e, |x̄3|, |v|, goal_reached)."""
     c = NonSmoothBacksteppingController("bs")
     c.configure({})
@@ -57,26 +60,33 @@ def _backstepping_run(goal: tuple[float, float, float], t_end_s: float) -> tuple
 
 def test_backstepping_flag_goes_true_within_tolerance_and_only_then() -> None:
     """To (1, 1, π/2): the flag rises within 30 s, never while e > 1.5 cm or the heading error > 1.5°,
-    and only after 0.25 s without a break inside that region at under 2 cm/s (the defaults)."""
+    and only after 0.25 s without a break inside that region at under 2 cm/s (the defaults).
+    """
     c, plant, log = _backstepping_run((1.0, 1.0, math.pi / 2), 30.0)
     p = c.params
-    assert p.reached_tolerance_m == 0.015 and p.reached_tolerance_rad == pytest.approx(math.radians(1.5))
+    assert p.reached_tolerance_m == 0.015 and p.reached_tolerance_rad == pytest.approx(
+        math.radians(1.5)
+    )
     first = next(i for i, row in enumerate(log) if row[4])
     tol_m, tol_rad = p.reached_tolerance_m, p.reached_tolerance_rad
     for _, e, heading, speed, reached in log:
         if reached:
             assert e <= tol_m and heading <= tol_rad and speed <= p.reached_speed_m_s
-    inside = [row[1] <= tol_m and row[2] <= tol_rad and row[3] <= p.reached_speed_m_s for row in log]
+    inside = [
+        row[1] <= tol_m and row[2] <= tol_rad and row[3] <= p.reached_speed_m_s for row in log
+    ]
     run_start = first
     while run_start > 0 and inside[run_start - 1]:
         run_start -= 1
     assert log[first][0] - log[run_start][0] >= p.settle_time_s - 1e-9
     assert all(row[4] for row in log[first:])  # and stays reached while the law converges
-    xb1, xb2, xb3 = goal_frame_coordinates(plant.s[0], plant.s[1], plant.s[2], 1.0, 1.0, math.pi / 2)
+    xb1, xb2, xb3 = goal_frame_coordinates(
+        plant.s[0], plant.s[1], plant.s[2], 1.0, 1.0, math.pi / 2
+    )
     assert math.hypot(xb1, xb2) < 0.02 and abs(xb3) < math.radians(2.0)
 
 
-def _at_the_held_goal() -> tuple[NonSmoothBacksteppingController, "TwilPlant", Any]:
+def _at_the_held_goal() -> tuple[NonSmoothBacksteppingController, TwilPlant, Any]:
     """A backstepping controller 0.4 s after activation at rest (its held goal), and its last result."""
     c = NonSmoothBacksteppingController("bs")
     c.configure({})
@@ -106,7 +116,8 @@ def test_failed_update_clears_the_flag() -> None:
 
 def test_computed_torque_flag_needs_the_joint_error_within_tolerance() -> None:
     """A 0.3 rad step on a two-link arm: the flag rises, and never while a joint is over 0.01 rad off
-    or moving faster than 0.05 rad/s."""
+    or moving faster than 0.05 rad/s.
+    """
     model = TwoLink()
     c = ComputedTorqueController("ct", model=model)
     c.configure({"joints": list(JOINTS)})
@@ -115,8 +126,13 @@ def test_computed_torque_flag_needs_the_joint_error_within_tolerance() -> None:
     goal = q + 0.3
     reached_at = None
     for tick in range(3000):
-        res = c.update(tick, tick * dt, dt, JointStateView(JOINTS, q, qd, np.zeros(2)),
-                       JointTarget(position=tuple(goal)) if tick == 0 else None)
+        res = c.update(
+            tick,
+            tick * dt,
+            dt,
+            JointStateView(JOINTS, q, qd, np.zeros(2)),
+            JointTarget(position=tuple(goal)) if tick == 0 else None,
+        )
         assert res.ok, res.error
         if res.goal_reached:
             assert np.abs(goal - q).max() <= 0.01 and np.abs(qd).max() <= 0.05
@@ -129,8 +145,9 @@ def test_computed_torque_flag_needs_the_joint_error_within_tolerance() -> None:
 
 
 def test_joint_trajectory_flag_is_about_the_trajectory_end() -> None:
-    """home → initial: the flag stays down along the trajectory (tracking error small, target far)
-    and rises after its end with the arm within 0.01 rad of the target."""
+    """Home → initial: the flag stays down along the trajectory (tracking error small, target far)
+    and rises after its end with the arm within 0.01 rad of the target.
+    """
     pin = pytest.importorskip("pinocchio")
     from mobman.control.joint_trajectory import JointTrajectoryController
     from mobman.models.wam import HOME, INITIAL
@@ -143,8 +160,13 @@ def test_joint_trajectory_flag_is_about_the_trajectory_end() -> None:
     c.activate(JointStateView(c.joints, q, qd, np.zeros(7)))
     reached_at = None
     for k in range(4500):
-        res = c.update(k, k * dt, dt, JointStateView(c.joints, q, qd, np.zeros(7)),
-                       JointTarget(position=tuple(INITIAL)) if k == 0 else None)
+        res = c.update(
+            k,
+            k * dt,
+            dt,
+            JointStateView(c.joints, q, qd, np.zeros(7)),
+            JointTarget(position=tuple(INITIAL)) if k == 0 else None,
+        )
         assert res.ok, res.error
         if res.goal_reached and reached_at is None:
             reached_at = k * dt
@@ -155,7 +177,10 @@ def test_joint_trajectory_flag_is_about_the_trajectory_end() -> None:
     assert reached_at >= c.trajectory.duration
 
 
-@pytest.mark.parametrize(("key", "value"), [("reached_tolerance_m", 0.0), ("reached_tolerance_rad", -0.1), ("settle_time_s", -1.0)])
+@pytest.mark.parametrize(
+    ("key", "value"),
+    [("reached_tolerance_m", 0.0), ("reached_tolerance_rad", -0.1), ("settle_time_s", -1.0)],
+)
 def test_bad_goal_tolerances_are_refused_by_name(key: str, value: float) -> None:
     """A tolerance <= 0 or a negative settle time is a configuration error naming the parameter."""
     with pytest.raises(ControllerError, match=key):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-from typing import Iterator
+from collections.abc import Iterator
 
 import numpy as np
 import pytest
@@ -22,19 +22,36 @@ pytestmark = pytest.mark.slow
 
 @pytest.fixture(scope="module")
 def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[SupervisedStack]:
-    with running("wam", [wam_host()], tmp_path_factory.mktemp("goal_cli_wam"), "wam_gravity_hold") as s:
+    with running(
+        "wam", [wam_host()], tmp_path_factory.mktemp("goal_cli_wam"), "wam_gravity_hold"
+    ) as s:
         yield s
 
 
 def test_named_pose_goal_to_the_trajectory_controller_is_reached(stack: SupervisedStack) -> None:
-    """goal wam_trajectory initial --wait exits 0, and the arm's joint state is then within the
-    controller's 0.01 rad of INITIAL on every joint."""
+    """Goal wam_trajectory initial --wait exits 0, and the arm's joint state is then within the
+    controller's 0.01 rad of INITIAL on every joint.
+    """
     assert stack.switch(["wam_trajectory"], ["wam_gravity_hold"]).ok
     states = stack.bus.subscriber(stack.keys.joint_states("wam"), JointState, mode="latest")
     out = subprocess.run(
-        [sys.executable, "-m", "mobman.cli", "control", "goal", "wam_trajectory", "initial", "--wait", "--timeout", "60",
-         "--json", *bus_args(stack.peer_config())],
-        capture_output=True, text=True, timeout=150,
+        [
+            sys.executable,
+            "-m",
+            "mobman.cli",
+            "control",
+            "goal",
+            "wam_trajectory",
+            "initial",
+            "--wait",
+            "--timeout",
+            "60",
+            "--json",
+            *bus_args(stack.peer_config()),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=150,
     )
     assert out.returncode == 0, out.stderr
     result = json.loads(out.stdout)
@@ -48,16 +65,49 @@ def test_named_pose_goal_to_the_trajectory_controller_is_reached(stack: Supervis
 
 
 def test_tool_pose_goal_is_reached_and_an_unreachable_one_rejected(stack: SupervisedStack) -> None:
-    """goal wam_cartesian X Y Z ROLL PITCH YAW --wait exits 0; a pose 3 m away exits 5 with the
-    controller's reason."""
+    """Goal wam_cartesian X Y Z ROLL PITCH YAW --wait exits 0; a pose 3 m away exits 5 with the
+    controller's reason.
+    """
     if not owning(stack.controllers(), "wam_cartesian"):
         active = [n for n, c in stack.controllers().items() if c.state == "active"]
         assert stack.switch(["wam_cartesian"], active).ok
     base = [sys.executable, "-m", "mobman.cli", "control", "goal", "wam_cartesian"]
-    reached = subprocess.run([*base, "0.405", "0", "0.595", "0", "90deg", "0", "--wait", "--timeout", "60",
-                              *bus_args(stack.peer_config())], capture_output=True, text=True, timeout=150)
+    reached = subprocess.run(
+        [
+            *base,
+            "0.405",
+            "0",
+            "0.595",
+            "0",
+            "90deg",
+            "0",
+            "--wait",
+            "--timeout",
+            "60",
+            *bus_args(stack.peer_config()),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=150,
+    )
     assert reached.returncode == 0, reached.stderr
     assert "reached the goal" in reached.stdout
-    far = subprocess.run([*base, "3", "0", "0", "0", "0", "0", "--wait", "--timeout", "30", *bus_args(stack.peer_config())],
-                         capture_output=True, text=True, timeout=150)
+    far = subprocess.run(
+        [
+            *base,
+            "3",
+            "0",
+            "0",
+            "0",
+            "0",
+            "0",
+            "--wait",
+            "--timeout",
+            "30",
+            *bus_args(stack.peer_config()),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=150,
+    )
     assert far.returncode == 5 and "rejected the goal" in far.stderr, far.stderr

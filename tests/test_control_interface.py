@@ -38,7 +38,12 @@ def test_lifecycle_follows_ros2_control_transitions() -> None:
 def test_bad_parameters_name_the_key() -> None:
     """Unknown keys, wrong types, bad lengths and structural changes raise ControllerError naming the key."""
     c = create_controller("computed_torque", "ct")
-    for params, key in (({"kpp": 1.0}, "kpp"), ({"kp": "x"}, "kp"), ({"kp": [1.0, 2.0]}, "kp"), ({"model": "nope"}, "model")):
+    for params, key in (
+        ({"kpp": 1.0}, "kpp"),
+        ({"kp": "x"}, "kp"),
+        ({"kp": [1.0, 2.0]}, "kp"),
+        ({"model": "nope"}, "model"),
+    ):
         with pytest.raises(ControllerError) as info:
             c.configure(params)
         assert info.value.data.get("key") == key and info.value.hint
@@ -65,7 +70,15 @@ def test_wrong_reference_type_is_rejected_not_fatal() -> None:
 def test_registry_lists_the_thesis_controllers() -> None:
     """controller_types() holds every built-in type, each declaring its reference type."""
     types_ = controller_types()
-    expected = {"effort_forward", "linearizing", "nonsmooth_backstepping", "computed_torque", "joint_trajectory", "cartesian_goal", "gravity_hold"}
+    expected = {
+        "effort_forward",
+        "linearizing",
+        "nonsmooth_backstepping",
+        "computed_torque",
+        "joint_trajectory",
+        "cartesian_goal",
+        "gravity_hold",
+    }
     assert expected <= set(types_)
     assert types_["nonsmooth_backstepping"].reference_type is BaseGoal
     with pytest.raises(ControllerError):
@@ -74,9 +87,19 @@ def test_registry_lists_the_thesis_controllers() -> None:
 
 def test_joint_state_view_from_message_selects_by_name() -> None:
     """A view built from a JointState message gives each controller its joints in its order."""
-    msg = JointState(robot="r", tick=7, stamp_ns=42, names=("b", "x", "a"), position=(2.0, 9.0, 1.0), velocity=(0.2, 0.9, 0.1), effort=(0.0, 0.0, 0.0))
+    msg = JointState(
+        robot="r",
+        tick=7,
+        stamp_ns=42,
+        names=("b", "x", "a"),
+        position=(2.0, 9.0, 1.0),
+        velocity=(0.2, 0.9, 0.1),
+        effort=(0.0, 0.0, 0.0),
+    )
     view = JointStateView.from_msg(msg)
     c = create_controller("effort_forward", "fwd")
     c.configure({"joints": JOINTS})
     q, qd, _ = c.select(view)
-    assert list(q) == [1.0, 2.0] and list(qd) == [0.1, 0.2] and view.tick == 7 and view.stamp_ns == 42
+    assert (
+        list(q) == [1.0, 2.0] and list(qd) == [0.1, 0.2] and view.tick == 7 and view.stamp_ns == 42
+    )

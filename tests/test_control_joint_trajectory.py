@@ -18,7 +18,8 @@ pin = pytest.importorskip("pinocchio")
 
 def test_joint_trajectory_respects_limits_and_ends_at_target() -> None:
     """The reference from home to initial stays within the velocity/acceleration limits, and the
-    arm (Pinocchio ABA plant, 1 ms) ends at the target."""
+    arm (Pinocchio ABA plant, 1 ms) ends at the target.
+    """
     from mobman.models.wam import HOME, INITIAL
     from mobman.models.wam_pinocchio import WamPinocchioModel
 
@@ -33,7 +34,9 @@ def test_joint_trajectory_respects_limits_and_ends_at_target() -> None:
     peak_a = np.zeros(7)
     steps = 4000
     for k in range(steps):
-        res = c.update(k, k * dt, dt, JointStateView(c.joints, q, qd, np.zeros(7)), ref if k == 0 else None)
+        res = c.update(
+            k, k * dt, dt, JointStateView(c.joints, q, qd, np.zeros(7)), ref if k == 0 else None
+        )
         assert res.ok, res.error
         q_r, qd_r, qdd_r = c.reference_at(k * dt, q, qd)
         peak_v = np.maximum(peak_v, np.abs(qd_r))
@@ -59,14 +62,25 @@ def test_cartesian_goal_reaches_the_tool_pose() -> None:
     pose = forward_kinematics(q_goal)
     r = pose[:3, :3]
     w = np.sqrt(max(0.0, 1 + np.trace(r))) / 2
-    quat = np.array([(r[2, 1] - r[1, 2]) / (4 * w), (r[0, 2] - r[2, 0]) / (4 * w), (r[1, 0] - r[0, 1]) / (4 * w), w])
-    ref = CartesianTarget(position_m=tuple(pose[:3, 3]), quaternion_xyzw=tuple(quat / np.linalg.norm(quat)))
+    quat = np.array(
+        [
+            (r[2, 1] - r[1, 2]) / (4 * w),
+            (r[0, 2] - r[2, 0]) / (4 * w),
+            (r[1, 0] - r[0, 1]) / (4 * w),
+            w,
+        ]
+    )
+    ref = CartesianTarget(
+        position_m=tuple(pose[:3, 3]), quaternion_xyzw=tuple(quat / np.linalg.norm(quat))
+    )
     c = CartesianGoalController("cart", model=plant)
     c.configure({})
     q, qd, dt = INITIAL.copy(), np.zeros(7), 1e-3
     c.activate(JointStateView(c.joints, q, qd, np.zeros(7)))
     for k in range(3000):
-        res = c.update(k, k * dt, dt, JointStateView(c.joints, q, qd, np.zeros(7)), ref if k == 0 else None)
+        res = c.update(
+            k, k * dt, dt, JointStateView(c.joints, q, qd, np.zeros(7)), ref if k == 0 else None
+        )
         assert res.ok, res.error
         qd = qd + dt * pin.aba(plant.model, plant.data, q, qd, res.efforts)
         q = q + dt * qd

@@ -15,9 +15,13 @@ def _controller(**params: object) -> LinearizingController:
     return c
 
 
-def _state(c: LinearizingController, v: float, w: float, phi: tuple[float, float] = (0.0, 0.0)) -> JointStateView:
+def _state(
+    c: LinearizingController, v: float, w: float, phi: tuple[float, float] = (0.0, 0.0)
+) -> JointStateView:
     r, b = c.radius_m, c.half_track_m
-    return JointStateView(c.joints, np.array(phi), np.array([(v + b * w) / r, (v - b * w) / r]), np.zeros(2))
+    return JointStateView(
+        c.joints, np.array(phi), np.array([(v + b * w) / r, (v - b * w) / r]), np.zeros(2)
+    )
 
 
 def test_linearizing_torque_gives_the_reference_acceleration() -> None:
@@ -28,7 +32,13 @@ def test_linearizing_torque_gives_the_reference_acceleration() -> None:
     for tick in range(100):
         v, w = rng.uniform(-1.5, 1.5), rng.uniform(-3.0, 3.0)
         a = rng.uniform(-2.0, 2.0, 2)
-        result = c.update(tick, tick * 1e-3, 1e-3, _state(c, v, w), BaseAcceleration(v_dot_m_s2=a[0], omega_dot_rad_s2=a[1]))
+        result = c.update(
+            tick,
+            tick * 1e-3,
+            1e-3,
+            _state(c, v, w),
+            BaseAcceleration(v_dot_m_s2=a[0], omega_dot_rad_s2=a[1]),
+        )
         assert result.ok, result.error
         u_dot = model_acceleration(v, w, result.efforts[0], result.efforts[1], c.model)
         np.testing.assert_allclose(u_dot, a, rtol=1e-12, atol=1e-12)
@@ -62,6 +72,8 @@ def test_linearizing_clamps_to_effort_limits() -> None:
     c = LinearizingController("lin")
     c.configure({"effort_limits": 0.01})
     c.activate(_state(c, 0.0, 0.0))
-    result = c.update(0, 0.0, 1e-3, _state(c, 0.0, 0.0), BaseAcceleration(v_dot_m_s2=50.0, omega_dot_rad_s2=0.0))
+    result = c.update(
+        0, 0.0, 1e-3, _state(c, 0.0, 0.0), BaseAcceleration(v_dot_m_s2=50.0, omega_dot_rad_s2=0.0)
+    )
     assert np.all(np.abs(result.efforts) <= 0.01)
     assert c.status()["saturated"] == 2.0

@@ -20,9 +20,10 @@ import socket
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 import numpy as np
 import pytest
@@ -53,11 +54,14 @@ def _ip(*args: str, check: bool = True) -> subprocess.CompletedProcess[str]:
 def _remove_stale() -> None:
     """Delete the namespaces and links of this test whose pytest process is gone."""
     names = [line.split()[0] for line in _ip("netns", "list").stdout.splitlines() if line.strip()]
-    links = [line.split(":")[1].strip().split("@")[0] for line in _ip("-o", "link", "show").stdout.splitlines()]
+    links = [
+        line.split(":")[1].strip().split("@")[0]
+        for line in _ip("-o", "link", "show").stdout.splitlines()
+    ]
     for name in names + links:
         if not name.startswith(PREFIX):
             continue
-        digits = name[len(PREFIX):].rstrip("hn")
+        digits = name[len(PREFIX) :].rstrip("hn")
         if not digits.isdigit() or pid_running(int(digits)):
             continue
         if name in names:
@@ -109,7 +113,11 @@ def _measure_rtt_us(namespace: str, address: str, peer: str, count: int = 200) -
         f"s=socket.socket(socket.AF_INET,socket.SOCK_DGRAM); s.bind(({peer!r},{port})); print('ready',flush=True)\n"
         f"for _ in range({count}):\n    d,a=s.recvfrom(64); s.sendto(d,a)\n"
     )
-    server = subprocess.Popen(["ip", "netns", "exec", namespace, sys.executable, "-c", echo], stdout=subprocess.PIPE, text=True)
+    server = subprocess.Popen(
+        ["ip", "netns", "exec", namespace, sys.executable, "-c", echo],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
     try:
         assert server.stdout is not None and server.stdout.readline().strip() == "ready"
         out = []
@@ -157,8 +165,17 @@ def link(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Link]:
             log = tmp_path_factory.mktemp("delay_line") / "delay_line.log"
             delay_line = ServiceProcess(
                 "delay_line",
-                [sys.executable, str(ROOT / "tests" / "procs" / "delay_line.py"), "--outer", outer, "--inner", inner,
-                 "--delay-ms", f"{DELAY_MS:g}"], log,
+                [
+                    sys.executable,
+                    str(ROOT / "tests" / "procs" / "delay_line.py"),
+                    "--outer",
+                    outer,
+                    "--inner",
+                    inner,
+                    "--delay-ms",
+                    f"{DELAY_MS:g}",
+                ],
+                log,
             ).start()
             deadline = time.monotonic() + 10.0
             while not all(Path(f"/sys/class/net/{d}").exists() for d in (outer, inner)):
@@ -183,8 +200,10 @@ def link(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Link]:
             done = _netem(inner, ns)
             assert done.returncode == 0, done.stderr
         rtt_us = _measure_rtt_us(ns, address, peer)
-        print(f"\nlink {kind}: {address} <-> {peer} (namespace {ns}), {DELAY_MS:g} ms each way; UDP round trip "
-              f"p50 {np.percentile(rtt_us, 50):.0f} µs, p99 {np.percentile(rtt_us, 99):.0f} µs")
+        print(
+            f"\nlink {kind}: {address} <-> {peer} (namespace {ns}), {DELAY_MS:g} ms each way; UDP round trip "
+            f"p50 {np.percentile(rtt_us, 50):.0f} µs, p99 {np.percentile(rtt_us, 99):.0f} µs"
+        )
         yield Link(Machine(peer, ("ip", "netns", "exec", ns)), address, kind, rtt_us, delay_line)
     finally:
         if delay_line is not None:
@@ -221,49 +240,81 @@ def _lockstep(tmp_path: Path, name: str, **where: Any) -> tuple[dict[str, Any], 
 
     log = tmp_path / f"apply_{name}.jsonl"
     _, data = mobile_manipulator.run(
-        duration_s=LOCKSTEP_S, arm_time_scale=ARM_TIME_SCALE, placement="isolated", on_stack=timed,
-        sim_args=("--apply-log", str(log)), log_dir=tmp_path / name, **where,
+        duration_s=LOCKSTEP_S,
+        arm_time_scale=ARM_TIME_SCALE,
+        placement="isolated",
+        on_stack=timed,
+        sim_args=("--apply-log", str(log)),
+        log_dir=tmp_path / name,
+        **where,
     )
     return data, log.read_text(), stepped["ticks"] * 1e-3 / stepped["wall_s"]
 
 
-def test_lockstep_is_bit_identical_with_the_hosts_on_another_host(link: Link, tmp_path: Path) -> None:
+def test_lockstep_is_bit_identical_with_the_hosts_on_another_host(
+    link: Link, tmp_path: Path
+) -> None:
     """Lockstep mobile manipulator: ground truth, arm states, every command and the claim history
-    are bit-identical with both controller hosts here or behind the delayed link."""
+    are bit-identical with both controller hosts here or behind the delayed link.
+    """
     local, local_log, local_rtf = _lockstep(tmp_path, "local")
-    remote, remote_log, remote_rtf = _lockstep(tmp_path, "remote", hosts_on=link.machine, address=link.address)
-    print(f"\nlockstep mobile_manipulator {LOCKSTEP_S:g} s: real-time factor local {local_rtf:.2f}, hosts over the "
-          f"{link.kind} link {remote_rtf:.2f} (ticks {len(local['ground_truth'])})")
+    remote, remote_log, remote_rtf = _lockstep(
+        tmp_path, "remote", hosts_on=link.machine, address=link.address
+    )
+    print(
+        f"\nlockstep mobile_manipulator {LOCKSTEP_S:g} s: real-time factor local {local_rtf:.2f}, hosts over the "
+        f"{link.kind} link {remote_rtf:.2f} (ticks {len(local['ground_truth'])})"
+    )
     for key in ("ground_truth", "t", "q", "qd", "base_commands", "arm_commands"):
         assert local[key].shape == remote[key].shape, key
         assert np.array_equal(local[key], remote[key]), key
     assert local["switch_tick"] == remote["switch_tick"] > 0
     assert local_log == remote_log and "wam_cartesian" in local_log
-    assert len(local["ground_truth"]) >= LOCKSTEP_S * 1000 - 1 and np.ptp(local["ground_truth"][:, 1]) > 0.05  # it moved
+    assert (
+        len(local["ground_truth"]) >= LOCKSTEP_S * 1000 - 1
+        and np.ptp(local["ground_truth"][:, 1]) > 0.05
+    )  # it moved
     # the hosts really were behind the link: every tick waited one round trip of it
     assert remote_rtf < 1.0 / (2 * DELAY_MS)
 
 
-
-
-def test_realtime_backstepping_at_250_hz_over_the_link(link: Link, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_realtime_backstepping_at_250_hz_over_the_link(
+    link: Link, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """Realtime backstepping to (1, 1, π/2) with both controller hosts behind the link, at a 4 ms
     control period (the round trip, > 2 ms, is longer than 1 kHz's period: README): the goal is
-    reached within 2 cm and 2° in ground truth."""
+    reached within 2 cm and 2° in ground truth.
+    """
     from mobman.scenarios import backstepping
 
     monkeypatch.setenv("MOBMAN_SIM_CONTROL_PERIOD_TICKS", str(RT_CONTROL_PERIOD_TICKS))
     summary, _ = backstepping.run_realtime(
-        GOAL, placement="isolated", duration_s=40.0, log_dir=tmp_path / "rt", hosts_on=link.machine, address=link.address,
+        GOAL,
+        placement="isolated",
+        duration_s=40.0,
+        log_dir=tmp_path / "rt",
+        hosts_on=link.machine,
+        address=link.address,
     )
-    print(f"\nrealtime backstepping {GOAL} at {1000 // RT_CONTROL_PERIOD_TICKS} Hz over the {link.kind} link: "
-          f"reached {summary['time_s']} s, error {summary['position_error_m'] * 100:.2f} cm / "
-          f"{math.degrees(summary['heading_error_rad']):.2f}°; owner-ticks fresh {summary['fresh_pct']:.2f} %, "
-          f"held {summary['stale_pct']:.2f} %, safe {summary['safe_pct']:.2f} %, watchdog trips {summary['watchdog_trips']}, "
-          f"sim ticks {summary['sim_ticks']}, real-time factor {summary['sim_real_time_factor']:.3f}")
-    assert set(summary["services"]) >= {"twil_ctrl", "wam_ctrl", "sim", "supervisor", "recorder", "ident"}
+    print(
+        f"\nrealtime backstepping {GOAL} at {1000 // RT_CONTROL_PERIOD_TICKS} Hz over the {link.kind} link: "
+        f"reached {summary['time_s']} s, error {summary['position_error_m'] * 100:.2f} cm / "
+        f"{math.degrees(summary['heading_error_rad']):.2f}°; owner-ticks fresh {summary['fresh_pct']:.2f} %, "
+        f"held {summary['stale_pct']:.2f} %, safe {summary['safe_pct']:.2f} %, watchdog trips {summary['watchdog_trips']}, "
+        f"sim ticks {summary['sim_ticks']}, real-time factor {summary['sim_real_time_factor']:.3f}"
+    )
+    assert set(summary["services"]) >= {
+        "twil_ctrl",
+        "wam_ctrl",
+        "sim",
+        "supervisor",
+        "recorder",
+        "ident",
+    }
     assert summary["time_s"] is not None, summary
-    assert summary["position_error_m"] < 0.02 and summary["heading_error_rad"] < math.radians(2.0), summary
+    assert summary["position_error_m"] < 0.02 and summary["heading_error_rad"] < math.radians(
+        2.0
+    ), summary
     # the counts are printed, not bounded: on a machine shared with other SCHED_FIFO work they
     # ranged from 99 % fresh to 46 % fresh / 45 % held / 9 % safe, the goal reached in both
     assert abs(summary["fresh_pct"] + summary["stale_pct"] + summary["safe_pct"] - 100.0) < 1e-6

@@ -2,12 +2,13 @@
 (``Controller.auxiliary_robots``): the arm's state reaches the base's gain-scheduled controller.
 
 In-process: one bus, a host stepped directly (as the simulator steps a colocated one), the arm's
-states published on the bus."""
+states published on the bus.
+"""
 
 from __future__ import annotations
 
-from pathlib import Path
 from collections.abc import Iterator
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -39,9 +40,21 @@ base:
 @pytest.fixture
 def host(tmp_path: Path) -> Iterator[tuple[ControllerHost, Bus]]:
     (tmp_path / "controllers.yaml").write_text(CONFIG)
-    bus = Bus(BusConfig(mode="peer", listen=(f"tcp/127.0.0.1:{free_port()}",), multicast=False, prefix=f"aux{free_port()}"))
-    config = HostConfig(host_name="twil_ctrl", robot="twil", controllers_file=tmp_path / "controllers.yaml",
-                        odometry=False, robot_description="twil_wam.urdf")
+    bus = Bus(
+        BusConfig(
+            mode="peer",
+            listen=(f"tcp/127.0.0.1:{free_port()}",),
+            multicast=False,
+            prefix=f"aux{free_port()}",
+        )
+    )
+    config = HostConfig(
+        host_name="twil_ctrl",
+        robot="twil",
+        controllers_file=tmp_path / "controllers.yaml",
+        odometry=False,
+        robot_description="twil_wam.urdf",
+    )
     h = ControllerHost(config, bus, command_sink=lambda command: None)
     try:
         yield h, bus
@@ -52,8 +65,15 @@ def host(tmp_path: Path) -> Iterator[tuple[ControllerHost, Bus]]:
 
 def state(robot: str, names: tuple[str, ...], q: np.ndarray, tick: int) -> JointState:
     z = tuple(0.0 for _ in names)
-    return JointState(robot=robot, tick=tick, stamp_ns=tick * 1_000_000, names=names, position=tuple(float(v) for v in q),
-                      velocity=z, effort=z)
+    return JointState(
+        robot=robot,
+        tick=tick,
+        stamp_ns=tick * 1_000_000,
+        names=names,
+        position=tuple(float(v) for v in q),
+        velocity=z,
+        effort=z,
+    )
 
 
 def test_the_arm_state_reaches_the_scheduled_controller(host: tuple[ControllerHost, Bus]) -> None:
@@ -68,7 +88,9 @@ def test_the_arm_state_reaches_the_scheduled_controller(host: tuple[ControllerHo
     assert (c.model.k5, c.model.k6, c.model.k8) == pytest.approx((bc.K5, bc.K6, bc.K8), rel=1e-12)
 
 
-def test_the_controller_gets_the_newest_state_of_a_tick_before_its_own(host: tuple[ControllerHost, Bus]) -> None:
+def test_the_controller_gets_the_newest_state_of_a_tick_before_its_own(
+    host: tuple[ControllerHost, Bus],
+) -> None:
     """With the arm's states of ticks 1 and 2 both in, the update of tick 2 gets tick 1's (either placement's order)."""
     h, bus = host
     arm = bus.publisher(Keys(bus.prefix).joint_states("wam"), JointState, express=False)

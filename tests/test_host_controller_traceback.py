@@ -1,5 +1,6 @@
 """A controller that raises in update: the host logs the traceback once per failure streak and
-sends the safe command (in-process: one bus, the host stepped directly)."""
+sends the safe command (in-process: one bus, the host stepped directly).
+"""
 
 from __future__ import annotations
 
@@ -7,7 +8,6 @@ import logging
 from collections.abc import Iterator
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from mobman.bus import Bus, BusConfig
@@ -31,9 +31,21 @@ base:
 @pytest.fixture
 def host(tmp_path: Path) -> Iterator[tuple[ControllerHost, list[JointEffortCommand]]]:
     (tmp_path / "controllers.yaml").write_text(CONFIG)
-    bus = Bus(BusConfig(mode="peer", listen=(f"tcp/127.0.0.1:{free_port()}",), multicast=False, prefix=f"tb{free_port()}"))
+    bus = Bus(
+        BusConfig(
+            mode="peer",
+            listen=(f"tcp/127.0.0.1:{free_port()}",),
+            multicast=False,
+            prefix=f"tb{free_port()}",
+        )
+    )
     sent: list[JointEffortCommand] = []
-    config = HostConfig(host_name="twil_ctrl", robot="twil", controllers_file=tmp_path / "controllers.yaml", odometry=False)
+    config = HostConfig(
+        host_name="twil_ctrl",
+        robot="twil",
+        controllers_file=tmp_path / "controllers.yaml",
+        odometry=False,
+    )
     h = ControllerHost(config, bus, command_sink=sent.append)
     try:
         yield h, sent
@@ -44,10 +56,20 @@ def host(tmp_path: Path) -> Iterator[tuple[ControllerHost, list[JointEffortComma
 
 def state(tick: int) -> JointState:
     z = (0.0, 0.0)
-    return JointState(robot="twil", tick=tick, stamp_ns=tick * 1_000_000, names=WHEELS, position=z, velocity=z, effort=z)
+    return JointState(
+        robot="twil",
+        tick=tick,
+        stamp_ns=tick * 1_000_000,
+        names=WHEELS,
+        position=z,
+        velocity=z,
+        effort=z,
+    )
 
 
-def test_a_raising_update_logs_its_traceback_once_and_sends_zero(host, caplog: pytest.LogCaptureFixture) -> None:  # type: ignore[no-untyped-def]
+def test_a_raising_update_logs_its_traceback_once_and_sends_zero(
+    host, caplog: pytest.LogCaptureFixture
+) -> None:  # type: ignore[no-untyped-def]
     """The first of three raising updates logs an ERROR with the exception's traceback; all three send zero effort."""
     h, sent = host
     h.step(state(1))

@@ -8,7 +8,15 @@ from pathlib import Path
 
 import pytest
 
-from mobman.msgs import ActivityEvent, ControllerReport, ControllerStatus, HostListReply, JointEffortCommand, NameRequest, SimStats
+from mobman.msgs import (
+    ActivityEvent,
+    ControllerReport,
+    ControllerStatus,
+    HostListReply,
+    JointEffortCommand,
+    NameRequest,
+    SimStats,
+)
 from mobman.scenarios.harness import TWIL_WHEELS, Stack, claims_for, twil_host
 
 pytestmark = pytest.mark.slow
@@ -30,15 +38,24 @@ CONFIG = textwrap.dedent(
 
 
 @pytest.mark.parametrize("placement", ["isolated", "colocated"])
-def test_raising_controller_gets_safe_command_and_error_status(tmp_path: Path, placement: str) -> None:
+def test_raising_controller_gets_safe_command_and_error_status(
+    tmp_path: Path, placement: str
+) -> None:
     """Before the fault it commands 1 N·m; after, zero efforts every tick, ok=False with the error,
     last_error set, a controller_error event, and the host (and, colocated, the simulator it
-    runs in) still answers queries and ticks."""
+    runs in) still answers queries and ticks.
+    """
     plugin = PLUGIN
     config = tmp_path / "controllers.yaml"
     config.write_text(CONFIG)
     host = twil_host(args=("--plugin", str(plugin), "--status-every", "1"), config=config)
-    with Stack("twil", [host], claims_for("flaky", TWIL_WHEELS), log_dir=tmp_path / "logs", placement=placement) as s:
+    with Stack(
+        "twil",
+        [host],
+        claims_for("flaky", TWIL_WHEELS),
+        log_dir=tmp_path / "logs",
+        placement=placement,
+    ) as s:
         states = s.joint_states("twil")
         commands = s.collect(s.keys.effort_command("twil", "flaky"), JointEffortCommand)
         status = s.collect(s.keys.status("twil", "flaky"), ControllerStatus)
@@ -54,7 +71,10 @@ def test_raising_controller_gets_safe_command_and_error_status(tmp_path: Path, p
         failed = [m for m in status.messages() if not m.ok]
         assert failed and all("boom" in m.error for m in failed)
         report = s.call_host("twil_ctrl", "get_state", NameRequest(name="flaky"), ControllerReport)
-        assert report.controller.state == "active" and "RuntimeError: boom" in report.controller.last_error
+        assert (
+            report.controller.state == "active"
+            and "RuntimeError: boom" in report.controller.last_error
+        )
         assert report.timing.failed_updates == 40
         assert any(e.kind == "controller_error" for e in events.messages())
         s.step(10)  # the host lives on
@@ -62,6 +82,8 @@ def test_raising_controller_gets_safe_command_and_error_status(tmp_path: Path, p
         s.check_alive()
         # what the simulator applied: the controller's 1 N·m, then the safe command
         time.sleep(0.2)
-        applied = {m.tick: m.effort[m.names.index("twil_wheel_right_joint")] for m in states.messages()}
+        applied = {
+            m.tick: m.effort[m.names.index("twil_wheel_right_joint")] for m in states.messages()
+        }
         assert applied[5] == 1.0 and all(applied[k] == 0.0 for k in range(12, 60))
         assert s.call_sim("stats", None, SimStats).tick == 60

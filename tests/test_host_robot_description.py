@@ -1,5 +1,6 @@
 """A controller host's robot description (``--robot-description``, ros2_control's
-``robot_description``) gives the base controllers their model when their configuration names none."""
+``robot_description``) gives the base controllers their model when their configuration names none.
+"""
 
 from __future__ import annotations
 
@@ -14,8 +15,13 @@ def test_base_controllers_take_the_whole_robots_urdf() -> None:
     """On twil_wam, backstepping and linearizing configured without a urdf get twil_wam.urdf."""
     types = controller_types()
     for type_name in ("nonsmooth_backstepping", "linearizing"):
-        assert robot_description_for(types[type_name], {"joints": WHEELS}, "twil_wam.urdf") == "twil_wam.urdf"
-        assert robot_description_for(types[type_name], {}, "twil_wam.urdf") == "twil_wam.urdf"  # default joints
+        assert (
+            robot_description_for(types[type_name], {"joints": WHEELS}, "twil_wam.urdf")
+            == "twil_wam.urdf"
+        )
+        assert (
+            robot_description_for(types[type_name], {}, "twil_wam.urdf") == "twil_wam.urdf"
+        )  # default joints
 
 
 def test_a_description_without_the_joints_or_an_explicit_urdf_changes_nothing() -> None:
@@ -23,7 +29,12 @@ def test_a_description_without_the_joints_or_an_explicit_urdf_changes_nothing() 
     types = controller_types()
     backstepping = types["nonsmooth_backstepping"]
     assert robot_description_for(backstepping, {"joints": WHEELS}, "wam.urdf") == ""
-    assert robot_description_for(backstepping, {"joints": WHEELS, "urdf": "twil.urdf"}, "twil_wam.urdf") == ""
+    assert (
+        robot_description_for(
+            backstepping, {"joints": WHEELS, "urdf": "twil.urdf"}, "twil_wam.urdf"
+        )
+        == ""
+    )
     assert robot_description_for(backstepping, {"joints": WHEELS}, "") == ""
     assert robot_description_for(types["computed_torque"], {}, "twil_wam.urdf") == ""
 

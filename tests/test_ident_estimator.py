@@ -87,7 +87,11 @@ def test_nan_sample_leaves_the_estimate_unchanged_and_is_flagged() -> None:
         flags = ident.update(dataclasses.replace(rest[0], **{field: tuple(bad_values)}))
         assert flags == ("nan",)
     after = _frozen(ident)
-    assert np.array_equal(before[0], after[0]) and np.array_equal(before[1], after[1]) and before[2] == after[2]
+    assert (
+        np.array_equal(before[0], after[0])
+        and np.array_equal(before[1], after[1])
+        and before[2] == after[2]
+    )
     est = ident.estimate()
     assert "nan" in est["flags"] and ident.counts["nan"] == 2 and est["rejected"] == 2
 
@@ -123,8 +127,14 @@ def test_zero_excitation_does_not_update() -> None:
     names = rest[0].names
     before = _frozen(ident)
     for k in range(3):
-        s = dataclasses.replace(rest[0], tick=10_000 + k, stamp_ns=(10_000 + k) * 1_000_000, velocity=(0.0, 0.0, 0.0),
-                                effort=(0.0, 0.0, 0.0), names=names)
+        s = dataclasses.replace(
+            rest[0],
+            tick=10_000 + k,
+            stamp_ns=(10_000 + k) * 1_000_000,
+            velocity=(0.0, 0.0, 0.0),
+            effort=(0.0, 0.0, 0.0),
+            names=names,
+        )
         ident.update(s)
     assert np.array_equal(before[0], ident.values) and np.array_equal(before[1], ident.p_diagonal)
     assert {"unexciting_linear", "unexciting_angular"} <= set(ident.estimate()["flags"])
@@ -156,4 +166,8 @@ def test_estimate_has_the_parameter_estimate_fields() -> None:
 
     ident, _ = _trained()
     msg = ParameterEstimate(robot="twil", **ident.estimate())
-    assert msg.names == ("K5", "K6", "K7", "K8") and msg.samples == ident.samples and all(c > 0 for c in msg.covariance)
+    assert (
+        msg.names == ("K5", "K6", "K7", "K8")
+        and msg.samples == ident.samples
+        and all(c > 0 for c in msg.covariance)
+    )

@@ -25,7 +25,9 @@ class _State:
     effort: list[float]
 
 
-def _synthetic(identifier: PayloadIdentifier, payload: Payload, n: int, noise_nm: float, seed: int) -> None:
+def _synthetic(
+    identifier: PayloadIdentifier, payload: Payload, n: int, noise_nm: float, seed: int
+) -> None:
     model = WamPinocchioModel().model
     loaded = add_payload(model, payload)
     data = loaded.createData()
@@ -36,7 +38,9 @@ def _synthetic(identifier: PayloadIdentifier, payload: Payload, n: int, noise_nm
         identifier.sample(q, qd, qdd, tau)
 
 
-@pytest.mark.parametrize("payload", [PAYLOAD, Payload(1.0, (0.0, 0.03, 0.04)), Payload(4.0, (-0.02, 0.05, 0.08))])
+@pytest.mark.parametrize(
+    "payload", [PAYLOAD, Payload(1.0, (0.0, 0.03, 0.04)), Payload(4.0, (-0.02, 0.05, 0.08))]
+)
 def test_recovers_mass_and_com_from_noisy_synthetic_data(payload: Payload) -> None:
     """From 400 seeded noisy samples of Pinocchio with the payload, m within 1 % and the COM within 2 mm."""
     ident = PayloadIdentifier()
@@ -81,14 +85,20 @@ def test_recovers_the_payload_from_a_pybullet_run() -> None:
     try:
         for k in range(1500):
             q, qd, effort = (np.array(v) for v in world.read_joints())
-            ident.update(_State(k, k * 1_000_000, world.joint_names, q.tolist(), qd.tolist(), effort.tolist()))
+            ident.update(
+                _State(
+                    k, k * 1_000_000, world.joint_names, q.tolist(), qd.tolist(), effort.tolist()
+                )
+            )
             t = k * 1e-3
             q_r = q0 + amplitude * np.sin(2 * np.pi * freq_hz * t)
             w = 2 * np.pi * freq_hz
             qd_r = amplitude * w * np.cos(w * t)
             qdd_r = -amplitude * w**2 * np.sin(w * t)
             tau = model.rnea(q, qd, qdd_r + 20.0 * (qd_r - qd) + 100.0 * (q_r - q))
-            world.step(np.clip(tau, -np.array(world.effort_limits), np.array(world.effort_limits)).tolist())
+            world.step(
+                np.clip(tau, -np.array(world.effort_limits), np.array(world.effort_limits)).tolist()
+            )
     finally:
         world.close()
     est = ident.payload

@@ -56,12 +56,29 @@ def online(tmp_path_factory: pytest.TempPathFactory) -> dict:
     with SimHarness(d / "logs", "twil", sim_args) as h:
         assert h.bus is not None
         keys = h.keys
-        seen = h.bus.subscriber(keys.joint_states("twil"), JointState, mode="queue", depth=10 * TICKS)
+        seen = h.bus.subscriber(
+            keys.joint_states("twil"), JointState, mode="queue", depth=10 * TICKS
+        )
         watcher = h.bus.liveliness_watcher(keys.alive("**"))
-        ident = h.group.start_module("ident", "services.ident", ["--decimation", "100", *bus_args(h.peer_config())])
-        rec = h.group.start_module("recorder", "services.recorder", [
-            "twil/joint_states", "ident/twil/estimate", "-o", str(out), *bus_args(h.peer_config())])
-        source = h.group.start_module("excitation", "services.ident.excitation", ["--world", "twil", *bus_args(h.peer_config())])
+        ident = h.group.start_module(
+            "ident", "services.ident", ["--decimation", "100", *bus_args(h.peer_config())]
+        )
+        rec = h.group.start_module(
+            "recorder",
+            "services.recorder",
+            [
+                "twil/joint_states",
+                "ident/twil/estimate",
+                "-o",
+                str(out),
+                *bus_args(h.peer_config()),
+            ],
+        )
+        source = h.group.start_module(
+            "excitation",
+            "services.ident.excitation",
+            ["--world", "twil", *bus_args(h.peer_config())],
+        )
         for name, proc in (("ident", ident), ("recorder", rec), ("effort_player/excite", source)):
             assert watcher.wait_for(keys.alive(name), True, 30.0), proc.log_tail()
         time.sleep(0.5)
@@ -79,21 +96,40 @@ def online(tmp_path_factory: pytest.TempPathFactory) -> dict:
 def replayed(online: dict) -> dict:
     port = free_port()
     prefix = f"replay{port}"
-    player_cfg = BusConfig(mode="peer", listen=(f"tcp/127.0.0.1:{port}",), multicast=False, prefix=prefix)
-    ident_cfg = BusConfig(mode="peer", listen=(f"tcp/127.0.0.1:{free_port()}",), connect=(f"tcp/127.0.0.1:{port}",),
-                          multicast=False, prefix=prefix)
+    player_cfg = BusConfig(
+        mode="peer", listen=(f"tcp/127.0.0.1:{port}",), multicast=False, prefix=prefix
+    )
+    ident_cfg = BusConfig(
+        mode="peer",
+        listen=(f"tcp/127.0.0.1:{free_port()}",),
+        connect=(f"tcp/127.0.0.1:{port}",),
+        multicast=False,
+        prefix=prefix,
+    )
     with ProcessGroup(online["dir"] / "replay_logs") as group, Bus(player_cfg) as bus:
         watcher = bus.liveliness_watcher(f"{prefix}/alive/**")
-        ident = group.start_module("ident", "services.ident", ["--decimation", "100", *bus_args(ident_cfg)])
+        ident = group.start_module(
+            "ident", "services.ident", ["--decimation", "100", *bus_args(ident_cfg)]
+        )
         assert watcher.wait_for(f"{prefix}/alive/ident", True, 30.0), ident.log_tail()
-        player = Player(bus, online["path"], PlayerOptions(rate=RATE, topics=("twil/joint_states",), delay_s=0.5))
+        player = Player(
+            bus,
+            online["path"],
+            PlayerOptions(rate=RATE, topics=("twil/joint_states",), delay_s=0.5),
+        )
         t0 = time.monotonic()
         played = player.run()
         play_s = time.monotonic() - t0
         estimate = _final_estimate(bus, online["estimate"].tick)
         stats = _stats(bus)
         player.close()
-    return {"estimate": estimate, "stats": stats, "played": played, "to_play": len(player.messages), "play_s": play_s}
+    return {
+        "estimate": estimate,
+        "stats": stats,
+        "played": played,
+        "to_play": len(player.messages),
+        "play_s": play_s,
+    }
 
 
 def test_recording_holds_every_state_the_service_saw(online: dict) -> None:
@@ -112,10 +148,14 @@ def test_player_drops_nothing_and_keeps_order(online: dict, replayed: dict) -> N
     print(f"played {replayed['played']} states in {replayed['play_s']:.2f} s (rate {RATE})")
 
 
-def test_replay_into_live_service_reproduces_the_online_estimate(online: dict, replayed: dict) -> None:
+def test_replay_into_live_service_reproduces_the_online_estimate(
+    online: dict, replayed: dict
+) -> None:
     """The final ParameterEstimate of the replayed service equals the on-line one to 1e-9."""
     a, b = online["estimate"], replayed["estimate"]
-    print(f"online vs replayed: max |dvalues| {np.max(np.abs(np.subtract(a.values, b.values))):.3g}")
+    print(
+        f"online vs replayed: max |dvalues| {np.max(np.abs(np.subtract(a.values, b.values))):.3g}"
+    )
     assert b.tick == a.tick and b.samples == a.samples and b.rejected == a.rejected
     assert np.max(np.abs(np.subtract(a.values, b.values))) <= 1e-9, (a.values, b.values)
     assert np.allclose(a.covariance, b.covariance, rtol=1e-9, atol=0.0)

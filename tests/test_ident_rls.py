@@ -9,7 +9,9 @@ from mobman.errors import ModelError
 from mobman.ident.rls import RecursiveLeastSquares
 
 
-def _data(n: int, p: int, sigma: float, seed: int = 1234) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _data(
+    n: int, p: int, sigma: float, seed: int = 1234
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     rng = np.random.default_rng(seed)
     theta = rng.normal(size=p)
     phi = rng.normal(size=(n, p))
@@ -85,10 +87,16 @@ def test_reset_returns_to_the_initial_estimate() -> None:
     rls = RecursiveLeastSquares(2, theta0=(1.0, 2.0), p0=(3.0, 4.0))
     rls.update((1.0, 1.0), 5.0)
     rls.reset()
-    assert rls.theta.tolist() == [1.0, 2.0] and np.array_equal(rls.P, np.diag([3.0, 4.0])) and rls.updates == 0
+    assert (
+        rls.theta.tolist() == [1.0, 2.0]
+        and np.array_equal(rls.P, np.diag([3.0, 4.0]))
+        and rls.updates == 0
+    )
 
 
-@pytest.mark.parametrize("kwargs", [{"forgetting": 0.0}, {"forgetting": 1.5}, {"p0": -1.0}, {"theta0": (1.0,)}])
+@pytest.mark.parametrize(
+    "kwargs", [{"forgetting": 0.0}, {"forgetting": 1.5}, {"p0": -1.0}, {"theta0": (1.0,)}]
+)
 def test_bad_settings_raise_model_error(kwargs: dict) -> None:
     """Invalid lambda, P0 or theta0 raise ModelError with a hint."""
     with pytest.raises(ModelError) as info:

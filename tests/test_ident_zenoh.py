@@ -58,7 +58,14 @@ def test_twil_k5_k6_within_5_percent_of_the_model(twil: dict) -> None:
     # sigma (0.05 %) is smaller than the bias of the K-model's castor, lumped rigidly into the
     # chassis (its swivel is not modelled). The sigma distances are printed, not asserted.
     rel = _rel(twil)
-    print("K5, K6 relative error", rel["K5"], rel["K6"], "sigma distance", twil["sigma_error"]["K5"], twil["sigma_error"]["K6"])
+    print(
+        "K5, K6 relative error",
+        rel["K5"],
+        rel["K6"],
+        "sigma distance",
+        twil["sigma_error"]["K5"],
+        twil["sigma_error"]["K6"],
+    )
     assert rel["K5"] < 0.05 and rel["K6"] < 0.05, (twil["relative_error"], twil["sigma_error"])
 
 
@@ -92,4 +99,6 @@ def test_offline_cli_over_the_jsonl_log_equals_online(twil: dict, tmp_path: Path
     offline = json.loads(out.read_text())
     diff = max(abs(offline["estimates"][k] - twil["estimates"][k]) for k in K)
     assert diff <= 1e-9
-    assert np.allclose([offline["covariance"][k] for k in K], [twil["covariance"][k] for k in K], rtol=1e-9)
+    assert np.allclose(
+        [offline["covariance"][k] for k in K], [twil["covariance"][k] for k in K], rtol=1e-9
+    )

@@ -24,7 +24,14 @@ import yaml
 
 from mobman.errors import ConfigError
 from mobman.runtime.launch import free_port
-from mobman.runtime.stack import COMPOSE_FILE, interpolate, load_topology, marked_processes, rewrite_endpoints, stack_variables
+from mobman.runtime.stack import (
+    COMPOSE_FILE,
+    interpolate,
+    load_topology,
+    marked_processes,
+    rewrite_endpoints,
+    stack_variables,
+)
 
 ROOT = COMPOSE_FILE.parent
 REQUIRED = {"sim", "twil_ctrl", "wam_ctrl", "ident", "supervisor", "recorder"}
@@ -37,18 +44,24 @@ def _raw() -> dict:
 def test_compose_has_router_and_every_service() -> None:
     """The compose file holds one eclipse/zenoh router and every service of the stack."""
     services = _raw()["services"]
-    routers = [n for n, s in services.items() if str(s.get("image", "")).startswith("eclipse/zenoh")]
+    routers = [
+        n for n, s in services.items() if str(s.get("image", "")).startswith("eclipse/zenoh")
+    ]
     assert len(routers) == 1
-    assert REQUIRED <= set(services)
+    assert set(services) >= REQUIRED
 
 
 def test_services_share_one_image_built_from_the_repo() -> None:
     """Every non-router service runs the image built from the repository's Dockerfile, with its base image and wheelhouse as build arguments."""
     services = _raw()["services"]
-    images = {s["image"] for n, s in services.items() if not str(s["image"]).startswith("eclipse/zenoh")}
+    images = {
+        s["image"] for n, s in services.items() if not str(s["image"]).startswith("eclipse/zenoh")
+    }
     assert images == {"mobman:latest"}
     builds = [s.get("build") for s in services.values() if s["image"] == "mobman:latest"]
-    assert all(b["context"] == "." and set(b["args"]) == {"BASE_IMAGE", "WHEELHOUSE"} for b in builds), builds
+    assert all(
+        b["context"] == "." and set(b["args"]) == {"BASE_IMAGE", "WHEELHOUSE"} for b in builds
+    ), builds
     assert (ROOT / "Dockerfile").is_file()
 
 
@@ -56,7 +69,10 @@ def test_bus_configuration_comes_from_the_environment() -> None:
     """Each service gets its bus endpoints, mode and prefix through MOBMAN_BUS_* variables naming the router."""
     topo = load_topology(COMPOSE_FILE, {})
     router = topo.router
-    port = re.search(r":(\d+)$", [a for a in _raw()["services"][router.name]["command"] if a.startswith("tcp/")][0]).group(1)
+    port = re.search(
+        r":(\d+)$",
+        [a for a in _raw()["services"][router.name]["command"] if a.startswith("tcp/")][0],
+    ).group(1)
     for spec in topo.services:
         if spec.role == "router":
             continue
@@ -93,7 +109,9 @@ def test_every_command_exists() -> None:
                 assert _runnable(command[2]), f"{spec.name}: python -m {command[2]}"
             else:
                 assert command[0] == "mobman", spec.name
-                assert command[1] in cli_names or command[1] == "--help", f"{spec.name}: mobman {command[1]}"
+                assert command[1] in cli_names or command[1] == "--help", (
+                    f"{spec.name}: mobman {command[1]}"
+                )
 
 
 def test_interpolation_follows_compose_rules() -> None:
@@ -105,13 +123,18 @@ def test_interpolation_follows_compose_rules() -> None:
 
 def test_endpoints_naming_services_become_local() -> None:
     """Endpoints naming a compose service are rewritten, others are kept."""
-    assert rewrite_endpoints("tcp/zenoh:7447,tcp/10.0.0.2:7447", {"zenoh": "tcp/127.0.0.1:9"}) == "tcp/127.0.0.1:9,tcp/10.0.0.2:7447"
+    assert (
+        rewrite_endpoints("tcp/zenoh:7447,tcp/10.0.0.2:7447", {"zenoh": "tcp/127.0.0.1:9"})
+        == "tcp/127.0.0.1:9,tcp/10.0.0.2:7447"
+    )
 
 
 def test_up_options_reach_the_commands(tmp_path: Path) -> None:
     """--world, --realtime and --record change the sim's and recorder's compose commands."""
     record = tmp_path / "r.mcap"
-    topo = load_topology(COMPOSE_FILE, stack_variables(world="twil", realtime=True, record=record, prefix="p1"))
+    topo = load_topology(
+        COMPOSE_FILE, stack_variables(world="twil", realtime=True, record=record, prefix="p1")
+    )
     sim = topo.get("sim").command
     assert sim[sim.index("--world") + 1] == "twil" and sim[sim.index("--mode") + 1] == "realtime"
     assert str(record.resolve()) in topo.get("recorder").command
@@ -120,7 +143,8 @@ def test_up_options_reach_the_commands(tmp_path: Path) -> None:
 
 def test_colocated_placement_hands_the_hosts_to_the_sim() -> None:
     """Placement colocated: the hosts leave the service list, the sim runs their compose commands
-    (--colocate) and waits for their liveliness tokens; isolated leaves the file as it is."""
+    (--colocate) and waits for their liveliness tokens; isolated leaves the file as it is.
+    """
     topo = load_topology(COMPOSE_FILE, stack_variables(prefix="p1"))
     assert topo.placed("isolated").services == topo.services
     placed = topo.placed("colocated")
@@ -130,11 +154,16 @@ def test_colocated_placement_hands_the_hosts_to_the_sim() -> None:
     specs = [sim.command[i + 1] for i, a in enumerate(sim.command) if a == "--colocate"]
     assert [shlex.split(s)[0] for s in specs] == ["services.twil_ctrl", "services.wam_ctrl"]
     assert shlex.split(specs[0])[1:] == list(topo.get("twil_ctrl").command[3:])
-    assert sim.also_alive == ("host/twil_ctrl", "host/wam_ctrl") and sim.guests == ("twil_ctrl", "wam_ctrl")
+    assert sim.also_alive == ("host/twil_ctrl", "host/wam_ctrl") and sim.guests == (
+        "twil_ctrl",
+        "wam_ctrl",
+    )
     only_twil = topo.placed("colocated", without=("wam_ctrl",)).get("sim")
     assert only_twil.command.count("--colocate") == 1
     no_sim = [s.name for s in topo.placed("colocated", without=("sim",)).services]
-    assert "twil_ctrl" in no_sim and "wam_ctrl" in no_sim  # without their host, guests run on their own
+    assert (
+        "twil_ctrl" in no_sim and "wam_ctrl" in no_sim
+    )  # without their host, guests run on their own
     with pytest.raises(ConfigError):
         topo.placed("scattered")
 
@@ -145,20 +174,45 @@ def test_colocated_placement_hands_the_hosts_to_the_sim() -> None:
 @pytest.fixture(scope="module")
 def up(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
     """``mobman up --placement isolated --record`` as a subprocess (every compose service of the
-    default and record profiles, each its own process)."""
+    default and record profiles, each its own process).
+    """
     d = tmp_path_factory.mktemp("up")
     state = d / "state.json"
     out = open(d / "up.out", "wb")
     proc = subprocess.Popen(
-        [sys.executable, "-m", "mobman.cli", "up", "--world", "twil_wam", "--placement", "isolated", "--prefix", f"uptest{os.getpid()}",
-         "--record", str(d / "stack.mcap"), "--log-dir", str(d / "logs"), "--state-file", str(state),
-         "--endpoint", f"tcp/127.0.0.1:{free_port()}"],
-        cwd=ROOT, stdout=out, stderr=subprocess.STDOUT, env={**os.environ, "COLUMNS": "200"},
+        [
+            sys.executable,
+            "-m",
+            "mobman.cli",
+            "up",
+            "--world",
+            "twil_wam",
+            "--placement",
+            "isolated",
+            "--prefix",
+            f"uptest{os.getpid()}",
+            "--record",
+            str(d / "stack.mcap"),
+            "--log-dir",
+            str(d / "logs"),
+            "--state-file",
+            str(state),
+            "--endpoint",
+            f"tcp/127.0.0.1:{free_port()}",
+        ],
+        cwd=ROOT,
+        stdout=out,
+        stderr=subprocess.STDOUT,
+        env={**os.environ, "COLUMNS": "200"},
     )
     deadline = time.monotonic() + 150
     while not state.exists() and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.2)
-    info = {"proc": proc, "dir": d, "state": json.loads(state.read_text()) if state.exists() else None}
+    info = {
+        "proc": proc,
+        "dir": d,
+        "state": json.loads(state.read_text()) if state.exists() else None,
+    }
     yield info
     if proc.poll() is None:
         proc.kill()
@@ -173,7 +227,7 @@ def _output(d: Path) -> str:
 
 @pytest.mark.slow
 def test_up_starts_every_compose_service_live(up) -> None:  # type: ignore[no-untyped-def]
-    """mobman up runs each compose service's command and sees its liveliness token."""
+    """Mobman up runs each compose service's command and sees its liveliness token."""
     assert up["state"] is not None, _output(up["dir"])
     assert set(up["state"]["pids"]) >= REQUIRED | {"zenoh"}
     from mobman.bus import Bus, BusConfig
@@ -205,9 +259,16 @@ def test_up_sigterm_leaves_no_process(up) -> None:  # type: ignore[no-untyped-de
     left = marked_processes(up["state"]["up_id"])
     assert left == []
     for pid in up["state"]["pids"].values():
-        assert not Path(f"/proc/{pid}").exists() or Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] == "Z"
+        assert (
+            not Path(f"/proc/{pid}").exists()
+            or Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] == "Z"
+        )
     from mcap.reader import make_reader
 
     with open(up["dir"] / "stack.mcap", "rb") as f:
         summary = make_reader(f).get_summary()
-    assert summary is not None and summary.statistics is not None and summary.statistics.message_count > 0
+    assert (
+        summary is not None
+        and summary.statistics is not None
+        and summary.statistics.message_count > 0
+    )

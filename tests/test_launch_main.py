@@ -48,7 +48,13 @@ def test_report_shows_the_expected_metrics(quick) -> None:  # type: ignore[no-un
     """The report carries each scenario's key metrics (measured values, not placeholders)."""
     out, results = quick
     text = (out / "report.md").read_text()
-    for metric in ("position error [m]", "final joint error [rad]", "K7 identified", "acceleration rel. error", "tool position error [m]"):
+    for metric in (
+        "position error [m]",
+        "final joint error [rad]",
+        "K7 identified",
+        "acceleration rel. error",
+        "tool position error [m]",
+    ):
         assert metric in text
     for r in results:
         assert r["rows"], r["name"]

@@ -6,7 +6,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 
 from mobman.runtime.launch import wait_until
 
@@ -32,7 +31,9 @@ def alive(pid: int) -> bool:
 
 def test_child_dies_when_its_parent_is_sigkilled(tmp_path):
     """SIGKILL of the parent (no atexit, no cleanup) still ends the child within 2 s."""
-    parent = subprocess.Popen([sys.executable, "-c", PARENT, str(tmp_path)], stdout=subprocess.PIPE, text=True)
+    parent = subprocess.Popen(
+        [sys.executable, "-c", PARENT, str(tmp_path)], stdout=subprocess.PIPE, text=True
+    )
     try:
         child_pid = int(parent.stdout.readline())
         assert alive(child_pid)

@@ -34,8 +34,11 @@ def test_pose_is_product_of_190_191_and_arm_fk() -> None:
     """0T_garra = 0T_chassi . chassi_T_base . base_T_garra."""
     mm = MobileManipulator.from_urdf(ROBOTS / "twil_wam.urdf")
     pose, q = np.array([0.5, -0.3, 1.1]), np.array(wam.INITIAL)
-    expected = chassis_in_world(0.5, -0.3, 1.1, mm.chassis_height_m) @ mm.mount_in_chassis @ (
-        wam.T_SHOULDER_IN_MOUNT @ wam.forward_kinematics(q, mm.d7_m))
+    expected = (
+        chassis_in_world(0.5, -0.3, 1.1, mm.chassis_height_m)
+        @ mm.mount_in_chassis
+        @ (wam.T_SHOULDER_IN_MOUNT @ wam.forward_kinematics(q, mm.d7_m))
+    )
     assert np.allclose(mm.tool_in_world(pose, q), expected)
 
 

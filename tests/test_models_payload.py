@@ -7,7 +7,13 @@ import pinocchio as pin
 import pytest
 
 from mobman.errors import ModelError
-from mobman.models.payload import Payload, add_payload, payload_from_parameters, payload_parameters_in_link7, urdf_with_payload
+from mobman.models.payload import (
+    Payload,
+    add_payload,
+    payload_from_parameters,
+    payload_parameters_in_link7,
+    urdf_with_payload,
+)
 from mobman.models.wam_pinocchio import WAM_URDF_PATH, WamPinocchioModel
 
 PAYLOAD = Payload(3.0, (0.04, 0.01, -0.02))
@@ -17,7 +23,11 @@ def test_add_payload_equals_the_model_of_the_payload_urdf() -> None:
     """Pinocchio's model of urdf_with_payload has the same joint-7 inertia as add_payload's."""
     from_urdf = pin.buildModelFromXML(urdf_with_payload(WAM_URDF_PATH.read_text(), PAYLOAD))
     added = add_payload(WamPinocchioModel().model, PAYLOAD)
-    np.testing.assert_allclose(from_urdf.inertias[7].toDynamicParameters(), added.inertias[7].toDynamicParameters(), atol=1e-12)
+    np.testing.assert_allclose(
+        from_urdf.inertias[7].toDynamicParameters(),
+        added.inertias[7].toDynamicParameters(),
+        atol=1e-12,
+    )
 
 
 def test_add_payload_leaves_the_original_model_alone() -> None:
@@ -43,7 +53,9 @@ def test_regressor_columns_of_joint_7_give_the_payload_torques() -> None:
     q, qd, qdd = rng.uniform(-1, 1, 7), rng.uniform(-1, 1, 7), rng.uniform(-2, 2, 7)
     y = pin.computeJointTorqueRegressor(model.model, model.data, q, qd, qdd)[:, -10:]
     np.testing.assert_allclose(
-        y @ payload_parameters_in_link7(PAYLOAD), pin.rnea(loaded, loaded.createData(), q, qd, qdd) - model.rnea(q, qd, qdd), atol=1e-10
+        y @ payload_parameters_in_link7(PAYLOAD),
+        pin.rnea(loaded, loaded.createData(), q, qd, qdd) - model.rnea(q, qd, qdd),
+        atol=1e-10,
     )
 
 

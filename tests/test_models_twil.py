@@ -19,24 +19,36 @@ from mobman.models.twil import (
 )
 
 ROBOTS = Path(__file__).resolve().parents[1] / "robots"
-CASES = [("twil.urdf", None), ("twil_wam.urdf", ARM_INITIAL_Q), ("twil_wam.urdf", (0.0, -2.0, 0.0, 3.1, 0.0, 0.0, 0.0))]
+CASES = [
+    ("twil.urdf", None),
+    ("twil_wam.urdf", ARM_INITIAL_Q),
+    ("twil_wam.urdf", (0.0, -2.0, 0.0, 3.1, 0.0, 0.0, 0.0)),
+]
 
 
 def _k_from_generic(urdf: str, arm_q: tuple[float, ...] | None) -> dict[str, float]:
     # The K-form assumes no lateral COM offset (twil_wam has 2.6 mm): the generic model gets the same.
     p0 = twil_parameters_from_urdf(ROBOTS / urdf, arm_q)
-    p = dataclasses.replace(p0, com_y_m=0.0, body_inertia_z_kgm2=p0.body_inertia_z_kgm2 + p0.body_mass_kg * p0.com_y_m**2)
+    p = dataclasses.replace(
+        p0,
+        com_y_m=0.0,
+        body_inertia_z_kgm2=p0.body_inertia_z_kgm2 + p0.body_mass_kg * p0.com_y_m**2,
+    )
     base = generic_base(p)
     q = np.zeros(base.n_q)
     q[3] = np.pi / 2
-    accel = lambda u, tau: base.configuration_dynamics(q, np.asarray(u, float)).acceleration(np.r_[tau, 0.0])  # noqa: E731
+    accel = lambda u, tau: base.configuration_dynamics(q, np.asarray(u, float)).acceleration(
+        np.r_[tau, 0.0]
+    )
     k7, k8 = accel([0, 0], [1.0, 0.0])
     k5 = accel([0, 1], [0.0, 0.0])[0]
     k6 = accel([1, 1], [0.0, 0.0])[1]
     r, b = p.radius_m, p.half_track_m
     t = np.array([[r / 2, r / 2], [r / (2 * b), -r / (2 * b)]])  # u = T nu, nu = wheel speeds
-    nu_dot = lambda nu: np.linalg.solve(t, accel(t @ nu, [0.0, 0.0]))  # noqa: E731
-    k3, k4 = nu_dot(np.array([1.0, 0.0]))  # nu = (1, 0): [phi_r^2 - phi_r phi_l, phi_l^2 - ...] = (1, 0)
+    nu_dot = lambda nu: np.linalg.solve(t, accel(t @ nu, [0.0, 0.0]))
+    k3, k4 = nu_dot(
+        np.array([1.0, 0.0])
+    )  # nu = (1, 0): [phi_r^2 - phi_r phi_l, phi_l^2 - ...] = (1, 0)
     k1, k2 = np.linalg.solve(t, accel([0, 0], [1.0, 0.0]))
     return {"K1": k1, "K2": k2, "K3": k3, "K4": k4, "K5": k5, "K6": k6, "K7": k7, "K8": k8}
 
@@ -107,12 +119,16 @@ def _load_script(name: str):
 
 def test_twil_urdf_is_regenerated_identically() -> None:
     """robots/twil.urdf is what robots/make_twil_urdf.py writes."""
-    assert _load_script("make_twil_urdf").build_urdf() == (ROBOTS / "twil.urdf").read_text(encoding="utf-8")
+    assert _load_script("make_twil_urdf").build_urdf() == (ROBOTS / "twil.urdf").read_text(
+        encoding="utf-8"
+    )
 
 
 def test_twil_wam_urdf_is_regenerated_identically() -> None:
     """robots/twil_wam.urdf is what robots/make_twil_wam_urdf.py composes from the two inputs."""
-    assert _load_script("make_twil_wam_urdf").build_urdf() == (ROBOTS / "twil_wam.urdf").read_text(encoding="utf-8")
+    assert _load_script("make_twil_wam_urdf").build_urdf() == (ROBOTS / "twil_wam.urdf").read_text(
+        encoding="utf-8"
+    )
 
 
 def test_urdf_lumping_matches_assumed_totals() -> None:
@@ -120,6 +136,15 @@ def test_urdf_lumping_matches_assumed_totals() -> None:
     gen = _load_script("make_twil_urdf")
     v = gen.value
     p = twil_parameters_from_urdf(ROBOTS / "twil.urdf")
-    expected = sum(v(k) for k in ("chassis_mass", "battery_mass", "cpu_mass", "castor_wheel_mass", "castor_fork_mass"))
+    expected = sum(
+        v(k)
+        for k in (
+            "chassis_mass",
+            "battery_mass",
+            "cpu_mass",
+            "castor_wheel_mass",
+            "castor_fork_mass",
+        )
+    )
     assert p.body_mass_kg == pytest.approx(expected)
     assert p.radius_m == v("wheel_radius_r") and p.half_track_m == pytest.approx(v("half_track_b"))

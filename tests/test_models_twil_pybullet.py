@@ -20,21 +20,27 @@ import pytest
 from mobman.models.twil import ARM_INITIAL_Q, ARM_JOINTS, generic_base, twil_parameters_from_urdf
 
 pb = pytest.importorskip("pybullet")
-from services.sim.config import ContactParams  # noqa: E402
-from services.sim.world import configure_contacts  # noqa: E402
+from services.sim.config import ContactParams
+from services.sim.world import configure_contacts
 
 ROBOTS = Path(__file__).resolve().parents[1] / "robots"
 DT = 1e-3
 
 
-def _simulate(urdf: Path, tau: tuple[float, float], arm_q: tuple[float, ...] | None, steps: int) -> np.ndarray:
+def _simulate(
+    urdf: Path, tau: tuple[float, float], arm_q: tuple[float, ...] | None, steps: int
+) -> np.ndarray:
     """(v, omega) of the axle centre after each step of a torque step on a settled base."""
     cid = pb.connect(pb.DIRECT)
     try:
         pb.setGravity(0, 0, -9.81, physicsClientId=cid)
         pb.setTimeStep(DT, physicsClientId=cid)
-        plane = pb.createMultiBody(0, pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=cid), physicsClientId=cid)
-        body = pb.loadURDF(str(urdf), [0, 0, 0.1005], flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=cid)
+        plane = pb.createMultiBody(
+            0, pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=cid), physicsClientId=cid
+        )
+        body = pb.loadURDF(
+            str(urdf), [0, 0, 0.1005], flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=cid
+        )
         n = pb.getNumJoints(body, physicsClientId=cid)
         names = {pb.getJointInfo(body, i, physicsClientId=cid)[1].decode(): i for i in range(n)}
         for i in range(-1, n):
@@ -45,15 +51,23 @@ def _simulate(urdf: Path, tau: tuple[float, float], arm_q: tuple[float, ...] | N
         if arm_q is not None:  # freeze the arm: velocity motors holding zero speed (a rigid lock)
             for name, angle in zip(ARM_JOINTS, arm_q):
                 pb.resetJointState(body, names[name], angle, physicsClientId=cid)
-                pb.setJointMotorControl2(body, names[name], pb.VELOCITY_CONTROL, targetVelocity=0.0,
-                                         force=1e4, physicsClientId=cid)
+                pb.setJointMotorControl2(
+                    body,
+                    names[name],
+                    pb.VELOCITY_CONTROL,
+                    targetVelocity=0.0,
+                    force=1e4,
+                    physicsClientId=cid,
+                )
         wheels = [names["twil_wheel_right_joint"], names["twil_wheel_left_joint"]]
         info = pb.getDynamicsInfo(body, -1, physicsClientId=cid)
         inv_pos, inv_orn = pb.invertTransform(info[3], info[4])
         out = []
         for k in range(300 + steps):
             torque = tau if k >= 300 else (0.0, 0.0)
-            pb.setJointMotorControlArray(body, wheels, pb.TORQUE_CONTROL, forces=torque, physicsClientId=cid)
+            pb.setJointMotorControlArray(
+                body, wheels, pb.TORQUE_CONTROL, forces=torque, physicsClientId=cid
+            )
             pb.stepSimulation(physicsClientId=cid)
             if k >= 299:
                 com_pos, com_orn = pb.getBasePositionAndOrientation(body, physicsClientId=cid)
@@ -79,13 +93,15 @@ def _predict(accel, u0: np.ndarray, n: int) -> np.ndarray:
     return u
 
 
-def _errors(urdf: str, tau: tuple[float, float], arm_q=None, start: int = 20, stop: int = 300) -> dict[str, np.ndarray]:
+def _errors(
+    urdf: str, tau: tuple[float, float], arm_q=None, start: int = 20, stop: int = 300
+) -> dict[str, np.ndarray]:
     """Relative error of each model's predicted change of (v, omega) over the window."""
     p = twil_parameters_from_urdf(ROBOTS / urdf, arm_q)
     u = _simulate(ROBOTS / urdf, tau, arm_q, stop + 1)
     du_meas = u[stop] - u[start]
     tau_a = np.asarray(tau, dtype=float)
-    k_model = lambda uu: p.acceleration(uu, tau_a)  # noqa: E731
+    k_model = lambda uu: p.acceleration(uu, tau_a)
     du_k = _predict(k_model, u[start], stop - start) - u[start]
     scale = np.maximum(np.abs(du_meas), 1e-3 * np.max(np.abs(du_meas)))
     return {"measured": du_meas, "K": du_k, "err_K": np.abs(du_k - du_meas) / scale}
@@ -97,12 +113,16 @@ def _errors(urdf: str, tau: tuple[float, float], arm_q=None, start: int = 20, st
 def test_k_model_predicts_pybullet_twil(case: str, tau: tuple[float, float]) -> None:
     """On twil.urdf, the K-model's change of (v, omega) after a torque step is within 5 % of PyBullet's."""
     res = _errors("twil.urdf", tau)
-    driven = np.abs(res["measured"]) > 0.05 * np.max(np.abs(res["measured"]))  # components the step drives
+    driven = np.abs(res["measured"]) > 0.05 * np.max(
+        np.abs(res["measured"])
+    )  # components the step drives
     print(case, res)
     assert np.all(res["err_K"][driven] < 0.05)
 
 
-def _castor_model_change(urdf: str, tau: tuple[float, float], arm_q, u0: np.ndarray, n: int) -> np.ndarray:
+def _castor_model_change(
+    urdf: str, tau: tuple[float, float], arm_q, u0: np.ndarray, n: int
+) -> np.ndarray:
     """Change of u over n steps by the generic model with castor dynamics (castor trailing at start)."""
     base = generic_base(twil_parameters_from_urdf(ROBOTS / urdf, arm_q), castor_dynamics=True)
     q = np.zeros(base.n_q)
@@ -118,7 +138,8 @@ def _castor_model_change(urdf: str, tau: tuple[float, float], arm_q, u0: np.ndar
 def test_models_predict_pybullet_twil_wam_arm_forward() -> None:
     """On twil_wam.urdf (arm frozen at the initial pose), turning from rest: the K-model's omega
     is within 5 %, and the COM-offset effect K5 omega^2 on v is within 5 % both with the castor's
-    swivel dynamics (generic model) and with the (now light) castor lumped (K-model)."""
+    swivel dynamics (generic model) and with the (now light) castor lumped (K-model).
+    """
     urdf, tau, n = "twil_wam.urdf", (3.0, -3.0), 400
     p = twil_parameters_from_urdf(ROBOTS / urdf, ARM_INITIAL_Q)
     u = _simulate(ROBOTS / urdf, tau, ARM_INITIAL_Q, n + 1)
@@ -134,7 +155,8 @@ def test_models_predict_pybullet_twil_wam_arm_forward() -> None:
 
 def test_castor_dynamics_measured_effect() -> None:
     """Turning from rest, the generic model with castor dynamics is at least as close to PyBullet
-    as the K-model (which lumps the castor rigidly) over the first 50 ms."""
+    as the K-model (which lumps the castor rigidly) over the first 50 ms.
+    """
     p = twil_parameters_from_urdf(ROBOTS / "twil.urdf")
     base = generic_base(p, castor_dynamics=True)
     tau = np.array([1.0, -1.0])

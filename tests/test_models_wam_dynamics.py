@@ -28,7 +28,9 @@ def test_le_mass_matrix_equals_pinocchio_crba(pinocchio_model: WamPinocchioModel
         np.testing.assert_allclose(d_matrix, pinocchio_model.mass_matrix(q), rtol=0, atol=1e-8)
 
 
-def test_le_velocity_terms_equal_pinocchio_nle_minus_gravity(pinocchio_model: WamPinocchioModel) -> None:
+def test_le_velocity_terms_equal_pinocchio_nle_minus_gravity(
+    pinocchio_model: WamPinocchioModel,
+) -> None:
     """Lagrange–Euler h(q, q̇) (eq. 188) equals nonLinearEffects − gravity at 100 random states (1e-8)."""
     for q, qd in zip(*_random_states(100)):
         _, h, _ = wam.lagrange_euler_dynamics(q, qd)
@@ -55,7 +57,9 @@ def test_separate_le_functions_match_combined() -> None:
 def test_vectorised_le_equals_term_by_term_sums() -> None:
     """The factored (vectorised) D, h, c equal the literal U_ij/U_ijk sums of (181)–(189)."""
     for q, qd in zip(*_random_states(3)):
-        for fast, literal in zip(wam.lagrange_euler_dynamics(q, qd), wam.lagrange_euler_dynamics_literal(q, qd)):
+        for fast, literal in zip(
+            wam.lagrange_euler_dynamics(q, qd), wam.lagrange_euler_dynamics_literal(q, qd)
+        ):
             np.testing.assert_allclose(fast, literal, rtol=0, atol=1e-12)
 
 
@@ -63,7 +67,9 @@ def test_le_velocity_terms_are_quadratic_in_qd() -> None:
     """h(q, s·q̇) = s²·h(q, q̇) (eq. 188 is a quadratic form in q̇)."""
     q, qd = (x[0] for x in _random_states(1))
     np.testing.assert_allclose(
-        wam.lagrange_euler_velocity_terms(q, 3.0 * qd), 9.0 * wam.lagrange_euler_velocity_terms(q, qd), atol=1e-12
+        wam.lagrange_euler_velocity_terms(q, 3.0 * qd),
+        9.0 * wam.lagrange_euler_velocity_terms(q, qd),
+        atol=1e-12,
     )
 
 
@@ -79,9 +85,10 @@ def test_d_dot_minus_two_c_is_skew_symmetric(pinocchio_model: WamPinocchioModel)
     """Ḋ − 2C is skew (Ḋ: central difference of LE D along q̇; C: Pinocchio computeCoriolisMatrix)."""
     step = 1e-6
     for q, qd in zip(*_random_states(20)):
-        d_dot = (wam.lagrange_euler_mass_matrix(q + step * qd) - wam.lagrange_euler_mass_matrix(q - step * qd)) / (
-            2 * step
-        )
+        d_dot = (
+            wam.lagrange_euler_mass_matrix(q + step * qd)
+            - wam.lagrange_euler_mass_matrix(q - step * qd)
+        ) / (2 * step)
         coriolis = pinocchio_model.coriolis_matrix(q, qd)
         n_matrix = d_dot - 2.0 * coriolis
         np.testing.assert_allclose(n_matrix + n_matrix.T, 0.0, atol=1e-7)
@@ -91,7 +98,9 @@ def test_coriolis_matrix_times_qd_is_le_velocity_terms(pinocchio_model: WamPinoc
     """Pinocchio's C(q, q̇)·q̇ equals the Lagrange–Euler h(q, q̇) (1e-8)."""
     for q, qd in zip(*_random_states(20)):
         np.testing.assert_allclose(
-            pinocchio_model.coriolis_matrix(q, qd) @ qd, wam.lagrange_euler_velocity_terms(q, qd), atol=1e-8
+            pinocchio_model.coriolis_matrix(q, qd) @ qd,
+            wam.lagrange_euler_velocity_terms(q, qd),
+            atol=1e-8,
         )
 
 
@@ -101,7 +110,9 @@ def test_rnea_is_mass_matrix_times_qdd_plus_nle(pinocchio_model: WamPinocchioMod
     for q, qd in zip(*_random_states(20)):
         qdd = rng.uniform(-5.0, 5.0, size=7)
         d_matrix, h, c = wam.lagrange_euler_dynamics(q, qd)
-        np.testing.assert_allclose(pinocchio_model.rnea(q, qd, qdd), d_matrix @ qdd + h + c, atol=1e-8)
+        np.testing.assert_allclose(
+            pinocchio_model.rnea(q, qd, qdd), d_matrix @ qdd + h + c, atol=1e-8
+        )
 
 
 def test_gravity_torque_is_gradient_of_potential_energy() -> None:
@@ -129,7 +140,9 @@ def test_joint2_holding_torque_at_initial_pose(pinocchio_model: WamPinocchioMode
     q = wam.INITIAL
     c = wam.lagrange_euler_gravity(q)
     frames = wam.joint_frames(q)
-    np.testing.assert_allclose(frames[1][:3, 2], [0.0, 1.0, 0.0], atol=1e-15)  # joint-2 axis z1 = +y0
+    np.testing.assert_allclose(
+        frames[1][:3, 2], [0.0, 1.0, 0.0], atol=1e-15
+    )  # joint-2 axis z1 = +y0
     coms = np.einsum("jab,jb->ja", frames[1:, :3, :3], wam.LINK_COMS_IN_DH_M) + frames[1:, :3, 3]
     statics = -9.81 * float(np.sum(wam.LINK_MASSES_KG[1:] * coms[1:, 0]))
     assert c[1] == pytest.approx(statics, abs=1e-9)

@@ -69,7 +69,9 @@ def test_invert_transform_is_matrix_inverse() -> None:
 
 
 @pytest.mark.parametrize(("q", "tool", "wrist"), FK_TABLE)
-def test_dh_fk_reproduces_robots_md_table(q: np.ndarray, tool: tuple[float, ...], wrist: tuple[float, ...] | None) -> None:
+def test_dh_fk_reproduces_robots_md_table(
+    q: np.ndarray, tool: tuple[float, ...], wrist: tuple[float, ...] | None
+) -> None:
     """The DH tool position (and wrist centre) match robots.md's FK-check row to its 5 decimals."""
     np.testing.assert_allclose(wam.forward_kinematics(q)[:3, 3], tool, atol=5e-6)
     if wrist is not None:
@@ -90,7 +92,9 @@ def test_d7_moves_the_tool_along_z7_only() -> None:
     thesis = wam.forward_kinematics(q, d7=wam.D7_THESIS_M)
     libbarrett = wam.forward_kinematics(q, d7=wam.D7_LIBBARRETT_M)
     np.testing.assert_allclose(libbarrett[:3, :3], thesis[:3, :3], atol=1e-15)
-    np.testing.assert_allclose(libbarrett[:3, 3] - thesis[:3, 3], 0.0009 * thesis[:3, 2], atol=1e-15)
+    np.testing.assert_allclose(
+        libbarrett[:3, 3] - thesis[:3, 3], 0.0009 * thesis[:3, 2], atol=1e-15
+    )
 
 
 def test_joint_frames_end_in_the_tool_frame() -> None:
@@ -110,7 +114,9 @@ def test_fk_in_mount_applies_eq_131() -> None:
     np.testing.assert_array_equal(wam.T_SHOULDER_IN_MOUNT[:3, :3], np.eye(3))
     np.testing.assert_array_equal(wam.T_SHOULDER_IN_MOUNT[3], [0.0, 0.0, 0.0, 1.0])
     np.testing.assert_allclose(
-        wam.forward_kinematics_in_mount(q)[:3, 3], wam.forward_kinematics(q)[:3, 3] + (0.22, 0.14, 0.346), atol=1e-15
+        wam.forward_kinematics_in_mount(q)[:3, 3],
+        wam.forward_kinematics(q)[:3, 3] + (0.22, 0.14, 0.346),
+        atol=1e-15,
     )
 
 
@@ -126,7 +132,9 @@ def test_pinocchio_shoulder_frame_is_dh_frame_0(pinocchio_model: WamPinocchioMod
     rng = np.random.default_rng(1234)
     for q in _random_q(rng, 5):
         np.testing.assert_allclose(
-            pinocchio_model.frame_pose_in_mount("wam_link_base", q), wam.T_SHOULDER_IN_MOUNT, atol=1e-15
+            pinocchio_model.frame_pose_in_mount("wam_link_base", q),
+            wam.T_SHOULDER_IN_MOUNT,
+            atol=1e-15,
         )
 
 
@@ -134,8 +142,12 @@ def test_pinocchio_fk_equals_dh_fk(pinocchio_model: WamPinocchioModel) -> None:
     """Pinocchio's wam_tool pose on wam.urdf equals T_SHOULDER_IN_MOUNT·DH FK at 200 random q (1e-9)."""
     rng = np.random.default_rng(1234)
     for q in _random_q(rng, 200):
-        np.testing.assert_allclose(pinocchio_model.tool_pose_in_mount(q), wam.forward_kinematics_in_mount(q), atol=1e-9)
-        np.testing.assert_allclose(pinocchio_model.tool_pose_in_shoulder(q), wam.forward_kinematics(q), atol=1e-9)
+        np.testing.assert_allclose(
+            pinocchio_model.tool_pose_in_mount(q), wam.forward_kinematics_in_mount(q), atol=1e-9
+        )
+        np.testing.assert_allclose(
+            pinocchio_model.tool_pose_in_shoulder(q), wam.forward_kinematics(q), atol=1e-9
+        )
 
 
 def test_pinocchio_link_frames_follow_dh(pinocchio_model: WamPinocchioModel) -> None:
@@ -145,10 +157,14 @@ def test_pinocchio_link_frames_follow_dh(pinocchio_model: WamPinocchioModel) -> 
     frames = wam.joint_frames(q)
     for i in range(1, 8):
         expected = wam.T_SHOULDER_IN_MOUNT @ frames[i - 1] @ _rot("z", q[i - 1])
-        np.testing.assert_allclose(pinocchio_model.frame_pose_in_mount(f"wam_link_{i}", q), expected, atol=1e-12)
+        np.testing.assert_allclose(
+            pinocchio_model.frame_pose_in_mount(f"wam_link_{i}", q), expected, atol=1e-12
+        )
 
 
-def test_pinocchio_tool_jacobian_matches_finite_difference(pinocchio_model: WamPinocchioModel) -> None:
+def test_pinocchio_tool_jacobian_matches_finite_difference(
+    pinocchio_model: WamPinocchioModel,
+) -> None:
     """The tool Jacobian's linear rows equal central differences of the DH tool position."""
     rng = np.random.default_rng(1234)
     q = _random_q(rng, 1)[0]
@@ -157,5 +173,7 @@ def test_pinocchio_tool_jacobian_matches_finite_difference(pinocchio_model: WamP
     for k in range(7):
         dq = np.zeros(7)
         dq[k] = step
-        numeric[:, k] = (wam.forward_kinematics(q + dq)[:3, 3] - wam.forward_kinematics(q - dq)[:3, 3]) / (2 * step)
+        numeric[:, k] = (
+            wam.forward_kinematics(q + dq)[:3, 3] - wam.forward_kinematics(q - dq)[:3, 3]
+        ) / (2 * step)
     np.testing.assert_allclose(pinocchio_model.tool_jacobian(q)[:3], numeric, atol=1e-8)

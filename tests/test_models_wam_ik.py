@@ -50,7 +50,9 @@ def own_dh_frames(q: np.ndarray, d7: float = 0.06) -> list[np.ndarray]:
 def pose_error(q: np.ndarray, target: np.ndarray, d7: float = 0.06) -> tuple[float, float]:
     """(position error [m], max rotation-matrix entry error) of FK(q) against a target pose."""
     pose = wam.forward_kinematics(q, d7)
-    return float(np.linalg.norm(pose[:3, 3] - target[:3, 3])), float(np.abs(pose[:3, :3] - target[:3, :3]).max())
+    return float(np.linalg.norm(pose[:3, 3] - target[:3, 3])), float(
+        np.abs(pose[:3, :3] - target[:3, :3]).max()
+    )
 
 
 def wrapped_distance(a: np.ndarray, b: np.ndarray) -> float:
@@ -88,7 +90,9 @@ def random_q_within_limits(rng: np.random.Generator, n: int) -> np.ndarray:
         ((0, -2, 0, 3.13, 0, 0, 0), (-0.21245, 0, 0.00633)),
     ],
 )
-def test_own_dh_helper_matches_robots_md_checks(q: tuple[float, ...], position: tuple[float, ...]) -> None:
+def test_own_dh_helper_matches_robots_md_checks(
+    q: tuple[float, ...], position: tuple[float, ...]
+) -> None:
     """The test's own DH product reproduces the FK check positions of robots.md (to 1e-5 m)."""
     np.testing.assert_allclose(own_dh_frames(np.array(q, float))[7][:3, 3], position, atol=1e-5)
 
@@ -98,7 +102,9 @@ def test_wam_fk_agrees_with_own_dh() -> None:
     rng = np.random.default_rng(1234)
     for q in random_q_within_limits(rng, 50):
         for d7 in (0.06, 0.0609):
-            np.testing.assert_allclose(wam.forward_kinematics(q, d7), own_dh_frames(q, d7)[7], atol=1e-14)
+            np.testing.assert_allclose(
+                wam.forward_kinematics(q, d7), own_dh_frames(q, d7)[7], atol=1e-14
+            )
 
 
 @pytest.fixture(scope="module")
@@ -127,7 +133,9 @@ def test_every_solution_reproduces_the_pose(roundtrip: list) -> None:
 
 def test_input_configuration_is_among_the_solutions(roundtrip: list) -> None:
     """For every sampled q, one solution of IK(FK(q), arm_angle(q)) equals q to 1e-9 (mod 2π)."""
-    misses = [q for q, _, solutions in roundtrip if min(wrapped_distance(s, q) for s in solutions) > TOL]
+    misses = [
+        q for q, _, solutions in roundtrip if min(wrapped_distance(s, q) for s in solutions) > TOL
+    ]
     assert misses == []
 
 
@@ -135,7 +143,9 @@ def test_input_configuration_is_among_the_solutions_libbarrett_d7() -> None:
     """The round trip also holds with libbarrett's tool offset d7 = 0.0609 m."""
     rng = np.random.default_rng(1234)
     for q in random_q_within_limits(rng, 100):
-        solutions = ik.inverse_kinematics(wam.forward_kinematics(q, 0.0609), phi=ik.arm_angle(q, 0.0609), d7=0.0609)
+        solutions = ik.inverse_kinematics(
+            wam.forward_kinematics(q, 0.0609), phi=ik.arm_angle(q, 0.0609), d7=0.0609
+        )
         assert min(wrapped_distance(s, q) for s in solutions) < TOL
 
 
@@ -150,7 +160,11 @@ def test_elbow_point_lies_at_the_arm_angle_on_the_elbow_circle() -> None:
         # Law of cosines in the triangle shoulder-elbow point-wrist centre.
         cos_gamma1 = (d * d + _L_U**2 - _L_F**2) / (2 * d * _L_U)
         elbow_normalised = _L_U * np.array(
-            [math.sqrt(1 - cos_gamma1**2) * math.cos(phi), math.sqrt(1 - cos_gamma1**2) * math.sin(phi), cos_gamma1]
+            [
+                math.sqrt(1 - cos_gamma1**2) * math.cos(phi),
+                math.sqrt(1 - cos_gamma1**2) * math.sin(phi),
+                cos_gamma1,
+            ]
         )
         expected = appendix_f_rotation(wrist, np.array([0.0, 0.0, 1.0])).T @ elbow_normalised
         for solution in ik.inverse_kinematics(target, phi=phi, within_limits=False):
@@ -208,7 +222,9 @@ def test_solutions_respect_the_joint_limits() -> None:
     for _ in range(300):
         q = rng.uniform(-math.pi, math.pi, size=7)
         try:
-            solutions = ik.inverse_kinematics(wam.forward_kinematics(q), phi=rng.uniform(-math.pi, math.pi))
+            solutions = ik.inverse_kinematics(
+                wam.forward_kinematics(q), phi=rng.uniform(-math.pi, math.pi)
+            )
         except UnreachableError:
             continue
         for solution in solutions:
@@ -222,9 +238,14 @@ def test_without_limits_eight_distinct_solutions_reproduce_the_pose() -> None:
     rng = np.random.default_rng(1234)
     for q in random_q_within_limits(rng, 50):
         target = wam.forward_kinematics(q)
-        solutions = ik.inverse_kinematics(target, phi=rng.uniform(-math.pi, math.pi), within_limits=False)
+        solutions = ik.inverse_kinematics(
+            target, phi=rng.uniform(-math.pi, math.pi), within_limits=False
+        )
         assert len(solutions) == 8
-        assert min(wrapped_distance(a, b) for i, a in enumerate(solutions) for b in solutions[i + 1 :]) > 1e-3
+        assert (
+            min(wrapped_distance(a, b) for i, a in enumerate(solutions) for b in solutions[i + 1 :])
+            > 1e-3
+        )
         for solution in solutions:
             assert max(pose_error(solution, target)) < TOL
 
@@ -282,7 +303,9 @@ def test_singular_configurations_still_reproduce_the_pose(q: np.ndarray) -> None
 )
 def test_configuration_recovered_where_only_the_arm_angle_origin_is_special(q: np.ndarray) -> None:
     """With the arm stretched or the wrist centre on the z0 axis, q is still among IK(FK(q), arm_angle(q))."""
-    solutions = ik.inverse_kinematics(wam.forward_kinematics(q), phi=ik.arm_angle(q), within_limits=False)
+    solutions = ik.inverse_kinematics(
+        wam.forward_kinematics(q), phi=ik.arm_angle(q), within_limits=False
+    )
     assert min(wrapped_distance(s, q) for s in solutions) < 1e-7
 
 

@@ -35,19 +35,25 @@ def bullet() -> Iterator[tuple[int, int]]:
     client = p.connect(p.DIRECT)
     p.setGravity(0.0, 0.0, -9.81, physicsClientId=client)
     body = p.loadURDF(
-        str(WAM_URDF_PATH), useFixedBase=True, flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=client
+        str(WAM_URDF_PATH),
+        useFixedBase=True,
+        flags=p.URDF_USE_INERTIA_FROM_FILE,
+        physicsClientId=client,
     )
     yield client, body
     p.disconnect(client)
 
 
 def _bullet_joint_indices(client: int, body: int) -> list[int]:
-    names = [p.getJointInfo(body, j, physicsClientId=client)[1].decode() for j in range(p.getNumJoints(body, physicsClientId=client))]
+    names = [
+        p.getJointInfo(body, j, physicsClientId=client)[1].decode()
+        for j in range(p.getNumJoints(body, physicsClientId=client))
+    ]
     return [names.index(name) for name in wam.JOINT_NAMES]
 
 
 def test_regenerating_gives_the_checked_in_urdf() -> None:
-    """python robots/make_wam_urdf.py would write exactly the checked-in robots/wam.urdf."""
+    """Python robots/make_wam_urdf.py would write exactly the checked-in robots/wam.urdf."""
     assert _generator().build_wam_urdf() == WAM_URDF_PATH.read_text()
 
 
@@ -74,15 +80,23 @@ def test_urdf_inertials_are_barrett_data_moved_into_link_frames() -> None:
         # DH frame i in URDF link i is Tz(d)Tx(a)Rx(α); check by mapping the COM back.
         c, s = np.cos(row.alpha), np.sin(row.alpha)
         rotation = np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
-        np.testing.assert_allclose(rotation.T @ (com - (row.a, 0.0, row.d)), wam.LINK_COMS_IN_DH_M[i - 1], atol=1e-15)
-        np.testing.assert_allclose(rotation.T @ inertia @ rotation, wam.LINK_INERTIAS_ABOUT_COM_IN_DH_KG_M2[i - 1], atol=1e-15)
+        np.testing.assert_allclose(
+            rotation.T @ (com - (row.a, 0.0, row.d)), wam.LINK_COMS_IN_DH_M[i - 1], atol=1e-15
+        )
+        np.testing.assert_allclose(
+            rotation.T @ inertia @ rotation,
+            wam.LINK_INERTIAS_ABOUT_COM_IN_DH_KG_M2[i - 1],
+            atol=1e-15,
+        )
 
 
 def test_pybullet_sees_barrett_masses_and_no_phantom_links(bullet: tuple[int, int]) -> None:
     """PyBullet reads each arm link's AC-02 mass, and zero mass for wam_tool (no 1 kg default)."""
     client, body = bullet
     masses = {
-        p.getJointInfo(body, j, physicsClientId=client)[12].decode(): p.getDynamicsInfo(body, j, physicsClientId=client)[0]
+        p.getJointInfo(body, j, physicsClientId=client)[12].decode(): p.getDynamicsInfo(
+            body, j, physicsClientId=client
+        )[0]
         for j in range(p.getNumJoints(body, physicsClientId=client))
     }
     for i, mass in enumerate(wam.LINK_MASSES_KG):
@@ -105,7 +119,9 @@ def test_pybullet_inverse_dynamics_equals_pinocchio_gravity(bullet: tuple[int, i
     rng = np.random.default_rng(1234)
     zeros = [0.0] * 7
     for q in rng.uniform(wam.POSITION_LOWER_RAD, wam.POSITION_UPPER_RAD, size=(10, 7)):
-        torque = np.array(p.calculateInverseDynamics(body, q.tolist(), zeros, zeros, physicsClientId=client))
+        torque = np.array(
+            p.calculateInverseDynamics(body, q.tolist(), zeros, zeros, physicsClientId=client)
+        )
         expected = model.gravity(q)
         np.testing.assert_allclose(torque, expected, rtol=1e-6, atol=1e-6 * np.abs(expected).max())
 

@@ -45,11 +45,17 @@ def _random_state(model: WholeBodyModel, rng: np.random.Generator) -> tuple[np.n
     """A random configuration within the arm's limits and a random u (base ±1 m/s, ±2 rad/s)."""
     q_arm = rng.uniform(wam.POSITION_LOWER_RAD, wam.POSITION_UPPER_RAD)
     q = model.configuration(rng.uniform(-2, 2, 3), q_arm, rng.uniform(-np.pi, np.pi, 2))
-    u = np.r_[rng.uniform(-1, 1), rng.uniform(-2, 2), rng.uniform(-wam.VELOCITY_LIMITS_RAD_S, wam.VELOCITY_LIMITS_RAD_S)]
+    u = np.r_[
+        rng.uniform(-1, 1),
+        rng.uniform(-2, 2),
+        rng.uniform(-wam.VELOCITY_LIMITS_RAD_S, wam.VELOCITY_LIMITS_RAD_S),
+    ]
     return q, u
 
 
-def _rk4_step(model: WholeBodyModel, q: np.ndarray, u: np.ndarray, tau: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+def _rk4_step(
+    model: WholeBodyModel, q: np.ndarray, u: np.ndarray, tau: np.ndarray, dt: float
+) -> tuple[np.ndarray, np.ndarray]:
     """One RK4 step of (q, u) with constant τ (configuration stages on Pinocchio's group)."""
     k1 = model.acceleration(q, u, tau)
     u2 = u + 0.5 * dt * k1
@@ -83,7 +89,9 @@ def test_no_lateral_velocity_along_motion(model: WholeBodyModel) -> None:
         q, u = _rk4_step(model, q, u, tau, DT_S)
         pin.forwardKinematics(model.model, model.data, q, model.velocity(u))
         pin.updateFramePlacements(model.model, model.data)
-        v_world = pin.getFrameVelocity(model.model, model.data, frame, pin.LOCAL_WORLD_ALIGNED).linear
+        v_world = pin.getFrameVelocity(
+            model.model, model.data, frame, pin.LOCAL_WORLD_ALIGNED
+        ).linear
         theta = model.base_pose(q)[2]
         assert abs(-np.sin(theta) * v_world[0] + np.cos(theta) * v_world[1]) < 1e-12
 
@@ -97,7 +105,9 @@ def test_wheels_roll_without_slipping(model: WholeBodyModel) -> None:
         pin.forwardKinematics(model.model, model.data, q, model.velocity(u))
         pin.updateFramePlacements(model.model, model.data)
         for link in ("twil_wheel_right_link", "twil_wheel_left_link"):
-            twist = pin.getFrameVelocity(model.model, model.data, model.model.getFrameId(link), pin.LOCAL_WORLD_ALIGNED)
+            twist = pin.getFrameVelocity(
+                model.model, model.data, model.model.getFrameId(link), pin.LOCAL_WORLD_ALIGNED
+            )
             contact = twist.linear + np.cross(twist.angular, [0.0, 0.0, -r])
             np.testing.assert_allclose(contact, 0.0, atol=1e-12)
 
@@ -114,7 +124,9 @@ def test_configuration_model_matches_pinocchio_motion(model: WholeBodyModel) -> 
 
         dq = coords(model.integrate(q, u, h)) - coords(model.integrate(q, u, -h))
         dq[2:5] = (dq[2:5] + np.pi) % (2 * np.pi) - np.pi
-        np.testing.assert_allclose(dq / (2 * h), model.configuration_model(model.base_pose(q)[2]) @ u, atol=1e-6)
+        np.testing.assert_allclose(
+            dq / (2 * h), model.configuration_model(model.base_pose(q)[2]) @ u, atol=1e-6
+        )
 
 
 def test_torque_inverts_acceleration(model: WholeBodyModel) -> None:
@@ -123,7 +135,9 @@ def test_torque_inverts_acceleration(model: WholeBodyModel) -> None:
     for _ in range(10):
         q, u = _random_state(model, rng)
         tau = rng.uniform(-5, 5, N_INPUTS)
-        np.testing.assert_allclose(model.torque(q, u, model.acceleration(q, u, tau)), tau, atol=1e-9)
+        np.testing.assert_allclose(
+            model.torque(q, u, model.acceleration(q, u, tau)), tau, atol=1e-9
+        )
 
 
 # ----------------------------------------------------------------------------- the thesis's base model
@@ -132,7 +146,9 @@ def test_arm_still_base_block_equals_generic_wmr_model(model: WholeBodyModel) ->
     rng = np.random.default_rng(5)
     for _ in range(10):
         q_arm = rng.uniform(wam.POSITION_LOWER_RAD, wam.POSITION_UPPER_RAD)
-        base = generic_base(twil_parameters_from_urdf(URDF, q_arm))  # castor massless, lumped in the body
+        base = generic_base(
+            twil_parameters_from_urdf(URDF, q_arm)
+        )  # castor massless, lumped in the body
         q_base = np.zeros(base.n_q)
         q_base[3] = np.pi / 2  # castor trailing (swivel 0), as locked in the whole-body model
         u_base = rng.uniform(-1, 1, 2)
@@ -147,12 +163,31 @@ def test_arm_still_base_block_equals_generic_wmr_model(model: WholeBodyModel) ->
 @pytest.mark.parametrize("pose", ["zero", "initial", "random"])
 def test_base_constants_equal_frozen_pose_constants(model: WholeBodyModel, pose: str) -> None:
     """K5…K8(q_a) equal twil_parameters_from_urdf's constants at the pose the arm is frozen at today (1e-10 relative)."""
-    q_arm = {"zero": np.zeros(7), "initial": np.array(ARM_INITIAL_Q),
-             "random": np.random.default_rng(6).uniform(wam.POSITION_LOWER_RAD, wam.POSITION_UPPER_RAD)}[pose]
+    q_arm = {
+        "zero": np.zeros(7),
+        "initial": np.array(ARM_INITIAL_Q),
+        "random": np.random.default_rng(6).uniform(wam.POSITION_LOWER_RAD, wam.POSITION_UPPER_RAD),
+    }[pose]
     k = model.base_constants(q_arm)
     p = twil_parameters_from_urdf(URDF, q_arm)
-    got = [k.K5, k.K6, k.K7, k.K8, k.effective_mass_kg, k.effective_inertia_kgm2, k.inertia_coupling_kgm]
-    want = [p.K5, p.K6, p.K7, p.K8, p.effective_mass_kg, p.effective_inertia_kgm2, -p.body_mass_kg * p.com_y_m]
+    got = [
+        k.K5,
+        k.K6,
+        k.K7,
+        k.K8,
+        k.effective_mass_kg,
+        k.effective_inertia_kgm2,
+        k.inertia_coupling_kgm,
+    ]
+    want = [
+        p.K5,
+        p.K6,
+        p.K7,
+        p.K8,
+        p.effective_mass_kg,
+        p.effective_inertia_kgm2,
+        -p.body_mass_kg * p.com_y_m,
+    ]
     np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-12)
 
 
@@ -165,9 +200,14 @@ def test_base_constants_are_the_k_form_of_h_and_f(model: WholeBodyModel) -> None
         v, w = rng.uniform(-1, 1, 2)
         tau = rng.uniform(-3, 3, 2)
         h_bb = model.mass_matrix(q)[:2, :2]
-        rhs = model.input_matrix[:2, :2] @ tau - model.velocity_terms(q, np.r_[v, w, np.zeros(7)])[:2]
+        rhs = (
+            model.input_matrix[:2, :2] @ tau - model.velocity_terms(q, np.r_[v, w, np.zeros(7)])[:2]
+        )
         k = model.base_constants(q_arm)
-        expected = [k.K5 * w * w + k.K7 * (tau[0] + tau[1]), k.K6 * v * w + k.K8 * (tau[0] - tau[1])]
+        expected = [
+            k.K5 * w * w + k.K7 * (tau[0] + tau[1]),
+            k.K6 * v * w + k.K8 * (tau[0] - tau[1]),
+        ]
         np.testing.assert_allclose(rhs / np.diag(h_bb), expected, rtol=1e-9, atol=1e-12)
 
 
@@ -179,13 +219,18 @@ def test_base_constants_inertias_equal_reduced_mass_matrix(model: WholeBodyModel
         k = model.base_constants(q_arm)
         h_bb = model.mass_matrix(model.configuration(q_arm=q_arm))[:2, :2]
         got = [k.effective_mass_kg, k.effective_inertia_kgm2, k.inertia_coupling_kgm]
-        np.testing.assert_allclose(got, [h_bb[0, 0], h_bb[1, 1], h_bb[0, 1]], rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(
+            got, [h_bb[0, 0], h_bb[1, 1], h_bb[0, 1]], rtol=1e-12, atol=1e-12
+        )
 
 
 def test_k7_does_not_depend_on_the_arm(model: WholeBodyModel) -> None:
     """K7 = 1/(r m_e) is the same at every arm pose (the mass does not move with the arm)."""
     rng = np.random.default_rng(8)
-    k7 = [model.base_constants(rng.uniform(wam.POSITION_LOWER_RAD, wam.POSITION_UPPER_RAD)).K7 for _ in range(20)]
+    k7 = [
+        model.base_constants(rng.uniform(wam.POSITION_LOWER_RAD, wam.POSITION_UPPER_RAD)).K7
+        for _ in range(20)
+    ]
     np.testing.assert_allclose(k7, k7[0], rtol=1e-12)
 
 
@@ -210,7 +255,9 @@ def test_base_acceleration_given_arm_motion_matches_full_model(model: WholeBodyM
         q, u = _random_state(model, rng)
         tau = rng.uniform(-5, 5, N_INPUTS)
         u_dot = model.acceleration(q, u, tau)
-        np.testing.assert_allclose(model.base_acceleration(q, u, tau[:2], u_dot[2:]), u_dot[:2], rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(
+            model.base_acceleration(q, u, tau[:2], u_dot[2:]), u_dot[:2], rtol=1e-9, atol=1e-9
+        )
 
 
 def test_arm_reaction_vanishes_with_arm_still(model: WholeBodyModel) -> None:
@@ -234,7 +281,9 @@ def test_power_balance_instantaneous(model: WholeBodyModel) -> None:
         def energy_at(qq: np.ndarray, u: np.ndarray = u) -> float:
             return model.kinetic_energy(qq, u) + model.potential_energy(qq)
 
-        d_energy = (energy_at(model.integrate(q, u, h)) - energy_at(model.integrate(q, u, -h))) / (2 * h)
+        d_energy = (energy_at(model.integrate(q, u, h)) - energy_at(model.integrate(q, u, -h))) / (
+            2 * h
+        )
         d_energy += u @ model.mass_matrix(q) @ u_dot
         power = u @ model.input_matrix @ tau
         assert abs(d_energy - power) < 1e-6 * max(1.0, abs(power))
@@ -263,7 +312,9 @@ def test_kinetic_energy_is_quadratic_form_of_h(model: WholeBodyModel) -> None:
     """T = ½ uᵀ H u: Pinocchio's kinetic energy of ν = S_ν u equals the reduced quadratic form."""
     rng = np.random.default_rng(14)
     q, u = _random_state(model, rng)
-    assert model.kinetic_energy(q, u) == pytest.approx(0.5 * u @ model.mass_matrix(q) @ u, rel=1e-12)
+    assert model.kinetic_energy(q, u) == pytest.approx(
+        0.5 * u @ model.mass_matrix(q) @ u, rel=1e-12
+    )
 
 
 # ----------------------------------------------------------------------------- errors
@@ -316,14 +367,18 @@ def pybullet_run(model: WholeBodyModel) -> PyBulletRun:
         actuated = list(world.actuated_names)
         j_right, j_left = names.index(RIGHT_WHEEL_JOINT), names.index(LEFT_WHEEL_JOINT)
         j_arm = [names.index(n) for n in ARM_JOINTS]
-        slots = [actuated.index(RIGHT_WHEEL_JOINT), actuated.index(LEFT_WHEEL_JOINT)] + [actuated.index(n) for n in ARM_JOINTS]
+        slots = [actuated.index(RIGHT_WHEEL_JOINT), actuated.index(LEFT_WHEEL_JOINT)] + [
+            actuated.index(n) for n in ARM_JOINTS
+        ]
         arm_indices = [world.joint_indices[j] for j in j_arm]
         wheel_links = [world.joint_indices[j_right], world.joint_indices[j_left]]
 
         def state() -> tuple[np.ndarray, np.ndarray]:
             pos, vel, _ = world.read_joints()
             x, y, theta, v, w = world.base_pose()
-            q = model.configuration((x, y, theta), np.array(pos)[j_arm], (pos[j_right], pos[j_left]))
+            q = model.configuration(
+                (x, y, theta), np.array(pos)[j_arm], (pos[j_right], pos[j_left])
+            )
             return q, np.r_[v, w, np.array(vel)[j_arm]]
 
         def step(tau: np.ndarray) -> None:
@@ -333,8 +388,14 @@ def pybullet_run(model: WholeBodyModel) -> PyBulletRun:
             world.step(efforts)
 
         def hold_arm(force_n_m: float) -> None:
-            pb.setJointMotorControlArray(world.body, arm_indices, pb.VELOCITY_CONTROL, targetVelocities=[0.0] * 7,
-                                         forces=[force_n_m] * 7, physicsClientId=world.cid)
+            pb.setJointMotorControlArray(
+                world.body,
+                arm_indices,
+                pb.VELOCITY_CONTROL,
+                targetVelocities=[0.0] * 7,
+                forces=[force_n_m] * 7,
+                physicsClientId=world.cid,
+            )
 
         hold_arm(1e4)
         for _ in range(300):
@@ -369,11 +430,18 @@ def pybullet_run(model: WholeBodyModel) -> PyBulletRun:
         world.close()
 
     u_meas = np.array([s[1] for s in states])
-    u_dot_model = np.array([model.acceleration(q, u, torque_law(k, q, u)) for k, (q, u) in enumerate(states[:-1])])
+    u_dot_model = np.array(
+        [model.acceleration(q, u, torque_law(k, q, u)) for k, (q, u) in enumerate(states[:-1])]
+    )
     q, u = states[0][0].copy(), states[0][1].copy()
     frozen = twil_parameters_from_urdf(URDF, q0_arm)
     u_k, pose_k = u[:2].copy(), model.base_pose(q)
-    u_model, pose_model, u_frozen, pose_frozen = [u.copy()], [pose_k.copy()], [u_k.copy()], [pose_k.copy()]
+    u_model, pose_model, u_frozen, pose_frozen = (
+        [u.copy()],
+        [pose_k.copy()],
+        [u_k.copy()],
+        [pose_k.copy()],
+    )
     for k in range(STEPS):  # semi-implicit Euler, as Bullet steps
         u = u + DT_S * model.acceleration(q, u, torque_law(k, q, u))
         q = model.integrate(q, u, DT_S)
@@ -384,37 +452,49 @@ def pybullet_run(model: WholeBodyModel) -> PyBulletRun:
         u_frozen.append(u_k.copy())
         pose_frozen.append(pose_k.copy())
     return PyBulletRun(
-        u_measured=u_meas, pose_measured=np.array([model.base_pose(s[0]) for s in states]),
-        u_dot_measured=np.diff(u_meas, axis=0) / DT_S, u_dot_model=u_dot_model,
-        u_model=np.array(u_model), pose_model=np.array(pose_model),
-        u_frozen_k=np.array(u_frozen), pose_frozen_k=np.array(pose_frozen),
-        wheel_slip_m_s=np.array(slip), wheel_normal_force_n=np.array(normal),
+        u_measured=u_meas,
+        pose_measured=np.array([model.base_pose(s[0]) for s in states]),
+        u_dot_measured=np.diff(u_meas, axis=0) / DT_S,
+        u_dot_model=u_dot_model,
+        u_model=np.array(u_model),
+        pose_model=np.array(pose_model),
+        u_frozen_k=np.array(u_frozen),
+        pose_frozen_k=np.array(pose_frozen),
+        wheel_slip_m_s=np.array(slip),
+        wheel_normal_force_n=np.array(normal),
     )
 
 
 def _error_over_range(predicted: np.ndarray, measured: np.ndarray) -> np.ndarray:
-    """max |predicted - measured| over the run, per component, over the range of the measured change."""
+    """Max |predicted - measured| over the run, per component, over the range of the measured change."""
     change = np.max(np.abs(measured - measured[0]), axis=0)
     return np.max(np.abs(predicted - measured), axis=0) / change
 
 
 def test_pybullet_run_keeps_wheel_contact(pybullet_run: PyBulletRun) -> None:
     """The comparison stays where the model holds: both wheels loaded (> 20 N) and rolling (slip < 1 mm/s)."""
-    print("min wheel normal force [N]", pybullet_run.wheel_normal_force_n.min(axis=0),
-          "max slip [m/s]", pybullet_run.wheel_slip_m_s.max(axis=0))
+    print(
+        "min wheel normal force [N]",
+        pybullet_run.wheel_normal_force_n.min(axis=0),
+        "max slip [m/s]",
+        pybullet_run.wheel_slip_m_s.max(axis=0),
+    )
     assert pybullet_run.wheel_normal_force_n.min() > 20.0
     assert pybullet_run.wheel_slip_m_s.max() < 1e-3
 
 
 def test_pybullet_accelerations_match(pybullet_run: PyBulletRun) -> None:
     """At PyBullet's states, the model's u̇ matches PyBullet's within 10 % RMS per component (measured ≤ 7.8 %)."""
+
     # measured ≤ 3.9 % with Bullet's cone friction, ≤ 7.8 % (arm joints 1 and 2) with the pyramid
     # friction the simulator now uses: per-step contact noise of the solver, which integrates
     # away (the velocity and pose tests below bound the model to 0.2 % and 0.04 mm)
     def rms(x: np.ndarray) -> np.ndarray:  # skipping the torque-onset contact transient (5 steps)
         return np.sqrt(np.mean(x[5:] ** 2, axis=0))
 
-    relative = rms(pybullet_run.u_dot_model - pybullet_run.u_dot_measured) / rms(pybullet_run.u_dot_measured)
+    relative = rms(pybullet_run.u_dot_model - pybullet_run.u_dot_measured) / rms(
+        pybullet_run.u_dot_measured
+    )
     print("relative RMS acceleration error (v, ω, q1..q7)", np.round(relative, 4))
     assert np.all(relative < 0.10)
 
@@ -429,7 +509,12 @@ def test_pybullet_integrated_velocities_match(pybullet_run: PyBulletRun) -> None
 def test_pybullet_integrated_pose_matches(pybullet_run: PyBulletRun) -> None:
     """After 0.5 s the model's base pose is within 1 mm and 1 mrad of PyBullet's (measured 0.04 mm, 0.09 mrad)."""
     err = pybullet_run.pose_model[-1] - pybullet_run.pose_measured[-1]
-    print("pose error after 0.5 s (x, y, θ)", err, "pose change", pybullet_run.pose_measured[-1] - pybullet_run.pose_measured[0])
+    print(
+        "pose error after 0.5 s (x, y, θ)",
+        err,
+        "pose change",
+        pybullet_run.pose_measured[-1] - pybullet_run.pose_measured[0],
+    )
     assert np.all(np.abs(err[:2]) < 1e-3) and abs(err[2]) < 1e-3
 
 
@@ -437,6 +522,12 @@ def test_frozen_k_misses_the_arm_reaction(pybullet_run: PyBulletRun) -> None:
     """The constant-K base model (arm frozen at q0) misses ω by over 30 % of its range, 100× the coupled model's error."""
     coupled = _error_over_range(pybullet_run.u_model[:, :2], pybullet_run.u_measured[:, :2])
     frozen = _error_over_range(pybullet_run.u_frozen_k, pybullet_run.u_measured[:, :2])
-    print("ω error / range: coupled", coupled[1], "frozen K", frozen[1],
-          "heading error after 0.5 s [rad]: frozen K", pybullet_run.pose_frozen_k[-1, 2] - pybullet_run.pose_measured[-1, 2])
+    print(
+        "ω error / range: coupled",
+        coupled[1],
+        "frozen K",
+        frozen[1],
+        "heading error after 0.5 s [rad]: frozen K",
+        pybullet_run.pose_frozen_k[-1, 2] - pybullet_run.pose_measured[-1, 2],
+    )
     assert frozen[1] > 0.3 and frozen[1] > 100 * coupled[1]

@@ -8,10 +8,23 @@ import numpy as np
 import pytest
 
 from mobman.errors import ModelError
-from mobman.models.wmr import Wheel, WheeledBase, WheelType, load_base, wheel_plane_directions, wheel_positions
+from mobman.models.wmr import (
+    Wheel,
+    WheeledBase,
+    WheelType,
+    load_base,
+    wheel_plane_directions,
+    wheel_positions,
+)
 
 WHEELS = Path(__file__).resolve().parents[1] / "robots" / "wheels"
-TABLE_1 = {"twil": (2, 0), "omni3": (3, 0), "steer_castors": (2, 1), "car": (1, 1), "two_steer": (1, 2)}
+TABLE_1 = {
+    "twil": (2, 0),
+    "omni3": (3, 0),
+    "steer_castors": (2, 1),
+    "car": (1, 1),
+    "two_steer": (1, 2),
+}
 #: Bases whose steering rates zeta may be chosen freely (the car's coordination law is not modelled).
 FREE = ("twil", "omni3", "steer_castors", "two_steer")
 
@@ -50,7 +63,7 @@ def test_non_coaxial_fixed_wheels_rejected() -> None:
 
 
 def _rk4(base: WheeledBase, q: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:
-    f = lambda x: base.configuration_model(x) @ u  # noqa: E731
+    f = lambda x: base.configuration_model(x) @ u
     k1 = f(q)
     k2 = f(q + 0.5 * dt * k1)
     k3 = f(q + 0.5 * dt * k2)
@@ -61,7 +74,8 @@ def _rk4(base: WheeledBase, q: np.ndarray, u: np.ndarray, dt: float) -> np.ndarr
 @pytest.mark.parametrize("name", FREE)
 def test_integrated_motion_satisfies_rolling_and_sliding_geometrically(name: str) -> None:
     """Along q_dot = S(q) u with random inputs, every wheel centre's velocity (finite
-    differences of its geometric position) rolls without slipping and does not slide."""
+    differences of its geometric position) rolls without slipping and does not slide.
+    """
     rng = np.random.default_rng(1234)
     base = load_base(WHEELS / f"{name}.yaml")
     q = np.zeros(base.n_q)
@@ -76,7 +90,9 @@ def test_integrated_motion_satisfies_rolling_and_sliding_geometrically(name: str
         traj.append(_rk4(base, traj[-1], u, dt))
     worst = 0.0
     radii = {i: base.wheels[i] for i in base.rolling}
-    for k in [k for k in range(1, len(traj) - 1) if k % 400 in (100, 200, 300)]:  # not across input switches
+    for k in [
+        k for k in range(1, len(traj) - 1) if k % 400 in (100, 200, 300)
+    ]:  # not across input switches
         qk = traj[k]
         vel = (wheel_positions(base, traj[k + 1]) - wheel_positions(base, traj[k - 1])) / (2 * dt)
         dphi = (base.split_q(traj[k + 1])[3] - base.split_q(traj[k - 1])[3]) / (2 * dt)
@@ -85,7 +101,9 @@ def test_integrated_motion_satisfies_rolling_and_sliding_geometrically(name: str
             w = radii[i]
             if w.kind is WheelType.SWEDISH:
                 psi = np.arctan2(xw[i, 1], xw[i, 0]) + w.gamma_rad
-                rolling = vel[i] @ [np.cos(psi), np.sin(psi)] - w.radius_m * np.cos(w.gamma_rad) * dphi[j]
+                rolling = (
+                    vel[i] @ [np.cos(psi), np.sin(psi)] - w.radius_m * np.cos(w.gamma_rad) * dphi[j]
+                )
                 worst = max(worst, abs(rolling))
             else:
                 rolling = vel[i] @ xw[i] - w.radius_m * dphi[j]
@@ -111,7 +129,8 @@ def test_thesis_constraint_residuals_vanish_on_s_q_u(name: str) -> None:
 
 def test_dynamics_conserve_power() -> None:
     """With castor dynamics, d/dt of the kinetic energy along H u_dot + f = G tau equals the
-    wheel power tau . phi_dot (checks f against the mass matrix)."""
+    wheel power tau . phi_dot (checks f against the mass matrix).
+    """
     from mobman.models.twil import generic_base, twil_parameters_from_urdf
 
     urdf = Path(__file__).resolve().parents[1] / "robots" / "twil.urdf"
@@ -124,8 +143,12 @@ def test_dynamics_conserve_power() -> None:
         tau = np.array([*rng.uniform(-2, 2, 2), 0.0])
         dyn = base.configuration_dynamics(q, u)
         u_dot = dyn.acceleration(tau)
-        energy = lambda qq, uu: 0.5 * (base.configuration_model(qq) @ uu) @ base.mass_matrix(qq) @ (  # noqa: E731
-            base.configuration_model(qq) @ uu)
+        energy = lambda qq, uu: (
+            0.5
+            * (base.configuration_model(qq) @ uu)
+            @ base.mass_matrix(qq)
+            @ (base.configuration_model(qq) @ uu)
+        )
         h = 1e-6
         q_dot = base.configuration_model(q) @ u
         de = (energy(q + h * q_dot, u + h * u_dot) - energy(q - h * q_dot, u - h * u_dot)) / (2 * h)

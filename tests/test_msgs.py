@@ -14,8 +14,15 @@ from mobman.msgs.schema import drift, json_schema
 
 
 def sample_joint_state(**changes):
-    fields = dict(robot="wam", tick=1, stamp_ns=1000, names=("a", "b"), position=(0.0, 1.0),
-                  velocity=(0.0, 0.0), effort=(0.5, -0.5))
+    fields = dict(
+        robot="wam",
+        tick=1,
+        stamp_ns=1000,
+        names=("a", "b"),
+        position=(0.0, 1.0),
+        velocity=(0.0, 0.0),
+        effort=(0.5, -0.5),
+    )
     fields.update(changes)
     return fields
 
@@ -37,18 +44,31 @@ EXAMPLES = [
     msgs.JointState(**sample_joint_state()),
     msgs.JointEffortCommand(controller="c", tick=4, names=("a",), effort=(1.5,)),
     msgs.Clock(tick=3, stamp_ns=3_000_000),
-    msgs.BasePose(robot="twil", frame="world", tick=1, stamp_ns=1, x_m=1.0, y_m=-2.0, theta_rad=0.3),
+    msgs.BasePose(
+        robot="twil", frame="world", tick=1, stamp_ns=1, x_m=1.0, y_m=-2.0, theta_rad=0.3
+    ),
     msgs.BaseGoal(x_m=-0.5, y_m=-1.2, theta_rad=-2.0),
     msgs.BaseAcceleration(v_dot_m_s2=0.075, omega_dot_rad_s2=0.0),
     msgs.JointTarget(position=(0.05,) * 7),
     msgs.ControllerStatus(controller="c", tick=1, stamp_ns=1, names=("e",), values=(0.1,)),
-    msgs.ControllerState(name="c", type="computed_torque", host="wam_ctrl", state="active",
-                         claimed_interfaces=("wam_joint_1/effort",)),
+    msgs.ControllerState(
+        name="c",
+        type="computed_torque",
+        host="wam_ctrl",
+        state="active",
+        claimed_interfaces=("wam_joint_1/effort",),
+    ),
     msgs.SwitchRequest(activate=("a",), deactivate=("b",), strictness="BEST_EFFORT", timeout_s=1.0),
-    msgs.SwitchReply(ok=False, message="m", dropped=(msgs.DroppedController(name="x", reason="r"),)),
+    msgs.SwitchReply(
+        ok=False, message="m", dropped=(msgs.DroppedController(name="x", reason="r"),)
+    ),
     msgs.SetParametersRequest(name="c", parameters={"k5": 0.1, "joints": ("a", "b"), "on": True}),
-    msgs.ParameterEstimate(robot="twil", tick=1, stamp_ns=1, names=("K5",), values=(0.1,), covariance=(0.01,)),
-    msgs.ActivityEvent(seq=1, source="sim", kind="watchdog", message="tripped", details={"owner": "c"}),
+    msgs.ParameterEstimate(
+        robot="twil", tick=1, stamp_ns=1, names=("K5",), values=(0.1,), covariance=(0.01,)
+    ),
+    msgs.ActivityEvent(
+        seq=1, source="sim", kind="watchdog", message="tripped", details={"owner": "c"}
+    ),
     msgs.Error(code="conflict", message="wam_joint_1/effort is held by x"),
 ]
 
@@ -119,8 +139,17 @@ def test_decoding_malformed_payloads_raises_message_error(payload):
 def test_absurd_array_length_is_rejected():
     """An array longer than MAX_ARRAY_LEN is rejected even when consistent."""
     n = msgs.base.MAX_ARRAY_LEN + 1
-    payload = json.dumps({"robot": "w", "tick": 1, "stamp_ns": 1, "names": [f"j{i}" for i in range(n)],
-                          "position": [0] * n, "velocity": [0] * n, "effort": [0] * n}).encode()
+    payload = json.dumps(
+        {
+            "robot": "w",
+            "tick": 1,
+            "stamp_ns": 1,
+            "names": [f"j{i}" for i in range(n)],
+            "position": [0] * n,
+            "velocity": [0] * n,
+            "effort": [0] * n,
+        }
+    ).encode()
     with pytest.raises(MessageError):
         msgs.decode(payload, msgs.JointState)
 

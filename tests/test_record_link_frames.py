@@ -1,12 +1,12 @@
 """A recording of the twil_wam simulator (real processes) carries per-link foxglove.FrameTransform
-channels at the configured rate whose chains give the WAM's forward kinematics, and the URDF."""
+channels at the configured rate whose chains give the WAM's forward kinematics, and the URDF.
+"""
 
 from __future__ import annotations
 
 import json
 import time
 from collections import defaultdict
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -49,8 +49,18 @@ def recording(tmp_path_factory: pytest.TempPathFactory) -> dict:
     with SimHarness(tmp / "logs", "twil_wam", ["--start-paused"]) as h:
         assert h.bus is not None
         rec = h.group.start_module(
-            "recorder", "services.recorder",
-            ["-a", "-o", str(out), "--world", "twil_wam", "--tf-rate", str(TF_RATE_HZ), *bus_args(h.peer_config())],
+            "recorder",
+            "services.recorder",
+            [
+                "-a",
+                "-o",
+                str(out),
+                "--world",
+                "twil_wam",
+                "--tf-rate",
+                str(TF_RATE_HZ),
+                *bus_args(h.peer_config()),
+            ],
         )
         watcher = h.bus.liveliness_watcher(h.keys.alive("**"))
         assert watcher.wait_for(h.keys.alive("recorder"), True, 20.0), rec.log_tail()
@@ -88,7 +98,8 @@ def test_link_transforms_come_at_the_configured_rate(recording: dict) -> None:
 
 def test_tool_chain_equals_wam_forward_kinematics(recording: dict) -> None:
     """At every transform stamp, wam_mount → … → wam_tool composed from the recorded transforms equals the
-    DH forward kinematics of the recorded wam joint state of that stamp to 1e-6 m; the arm really moved."""
+    DH forward kinematics of the recorded wam joint state of that stamp to 1e-6 m; the arm really moved.
+    """
     prefix = recording["prefix"]
     states = {m["stamp_ns"]: m for _, m in recording["by_topic"][f"{prefix}/wam/joint_states"]}
     frames: dict[int, dict[str, dict]] = defaultdict(dict)
@@ -112,8 +123,9 @@ def test_tool_chain_equals_wam_forward_kinematics(recording: dict) -> None:
 
 
 def test_world_to_base_follows_ground_truth(recording: dict) -> None:
-    """world → twil_base_link is the ground-truth pose of its stamp at the axle height (0.1 m), and the
-    base's chain reaches wam_mount, so world → wam_tool is connected."""
+    """World → twil_base_link is the ground-truth pose of its stamp at the axle height (0.1 m), and the
+    base's chain reaches wam_mount, so world → wam_tool is connected.
+    """
     prefix = recording["prefix"]
     truth = {m["stamp_ns"]: m for _, m in recording["by_topic"][f"{prefix}/twil/ground_truth"]}
     base = recording["by_topic"][link_topic(f"{prefix}/twil/ground_truth")]
@@ -123,10 +135,17 @@ def test_world_to_base_follows_ground_truth(recording: dict) -> None:
         assert m["parent_frame_id"] == "world" and m["child_frame_id"] == "twil_base_link"
         assert m["translation"]["x"] == pose["x_m"] and m["translation"]["y"] == pose["y_m"]
         assert m["translation"]["z"] == pytest.approx(0.1)
-        assert 2 * np.arctan2(m["rotation"]["z"], m["rotation"]["w"]) == pytest.approx(pose["theta_rad"], abs=1e-12)
-    twil_children = {m["child_frame_id"]: m["parent_frame_id"] for _, m in recording["by_topic"][link_topic(f"{prefix}/twil/joint_states")]}
+        assert 2 * np.arctan2(m["rotation"]["z"], m["rotation"]["w"]) == pytest.approx(
+            pose["theta_rad"], abs=1e-12
+        )
+    twil_children = {
+        m["child_frame_id"]: m["parent_frame_id"]
+        for _, m in recording["by_topic"][link_topic(f"{prefix}/twil/joint_states")]
+    }
     assert twil_children["wam_mount"] == "twil_base_link"
-    assert {"twil_wheel_left_link", "twil_wheel_right_link", "twil_castor_wheel_link"} <= set(twil_children)
+    assert {"twil_wheel_left_link", "twil_wheel_right_link", "twil_castor_wheel_link"} <= set(
+        twil_children
+    )
 
 
 def test_robot_description_carries_the_urdf(recording: dict) -> None:

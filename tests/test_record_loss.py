@@ -1,5 +1,6 @@
 """Loss and gap accounting (mobman.record.lost): pure counting rules, then recordings made by real
-processes — a fake host skipping ticks on purpose, and a supervised stack with a switch."""
+processes — a fake host skipping ticks on purpose, and a supervised stack with a switch.
+"""
 
 from __future__ import annotations
 
@@ -39,9 +40,13 @@ def feed(counter: LossCounter, key: str, ticks: list[int], t0_ns: int = 0) -> No
         counter.add(key, t, t0_ns + t * MS)
 
 
-def state_event(seq: int, tick: int, state: str, receive_ns: int, counter: LossCounter, source: str = "host") -> None:
+def state_event(
+    seq: int, tick: int, state: str, receive_ns: int, counter: LossCounter, source: str = "host"
+) -> None:
     c = ControllerState(name="ctl", type="effort_forward", host=source, state=state, robot="twil")  # type: ignore[arg-type]
-    event = ActivityEvent(seq=seq, source=source, kind="controller_state", message="", tick=tick, controllers=(c,))
+    event = ActivityEvent(
+        seq=seq, source=source, kind="controller_state", message="", tick=tick, controllers=(c,)
+    )
     counter.add_event(f"{P}/activity/{source}", event, receive_ns)
 
 
@@ -64,7 +69,8 @@ def test_decimated_stream_is_judged_against_its_own_period() -> None:
 
 def test_off_grid_messages_and_phase_changes_are_no_loss() -> None:
     """Statuses published at once off the grid (an error, a goal) or a grid whose phase moved do not
-    collapse the period to 1 (the gcd rule counted 9 of 10 ticks lost here)."""
+    collapse the period to 1 (the gcd rule counted 9 of 10 ticks lost here).
+    """
     ticks = sorted({*range(0, 3000, 10), 1234, 2001, *range(3003, 6000, 10)})
     c = LossCounter()
     feed(c, STATUS, ticks)
@@ -88,7 +94,8 @@ def test_final_short_step_is_no_loss() -> None:
 
 def test_switched_out_controller_is_inactive_not_lost() -> None:
     """A controller deactivated at tick 500 and activated again at 2003 (its status grid moved)
-    loses nothing and has no gap; without the events the same ticks would be 1503 lost."""
+    loses nothing and has no gap; without the events the same ticks would be 1503 lost.
+    """
     cmd = [*range(500), *range(2003, 3000)]
     status = [*range(0, 500, 10), *range(2003, 3000, 10)]
     c = LossCounter()
@@ -116,7 +123,8 @@ def test_events_of_another_time_explain_nothing() -> None:
 
 def test_restarted_host_is_a_gap() -> None:
     """A host killed at tick 800 and restarted (its events' seq starts over) leaves a gap of the
-    silent ticks on its controller's streams, not loss."""
+    silent ticks on its controller's streams, not loss.
+    """
     c = LossCounter()
     state_event(0, 0, "active", 0, c)
     state_event(1, 0, "active", 0, c)
@@ -136,7 +144,9 @@ def test_host_lost_is_a_gap_for_its_odometry() -> None:
     state_event(0, 0, "active", 0, c, source="twil_ctrl")
     key = f"{P}/twil/odometry"
     feed(c, key, [*range(400), *range(900, 1000)])
-    lost = ActivityEvent(seq=0, source="supervisor", kind="host_lost", message="", details={"host": "twil_ctrl"})
+    lost = ActivityEvent(
+        seq=0, source="supervisor", kind="host_lost", message="", details={"host": "twil_ctrl"}
+    )
     c.add_event(f"{P}/activity/supervisor", lost, 450 * MS)
     verdict = c.judge(key)
     assert verdict.lost == 0 and [g.cause for g in verdict.gaps] == ["gone"]
@@ -148,7 +158,9 @@ def test_simulator_reset_is_a_gap() -> None:
     feed(c, f"{P}/sim/clock", list(range(700)))
     feed(c, f"{P}/sim/clock", list(range(300)), t0_ns=10**9)
     verdict = c.judge(f"{P}/sim/clock")
-    assert verdict.lost == 0 and [(g.before, g.after, g.cause) for g in verdict.gaps] == [(699, 0, "reset")]
+    assert verdict.lost == 0 and [(g.before, g.after, g.cause) for g in verdict.gaps] == [
+        (699, 0, "reset")
+    ]
 
 
 def test_late_message_fills_its_hole() -> None:
@@ -189,7 +201,8 @@ def test_missed_rounds_to_the_nearest_multiple() -> None:
 # ---------------------------------------------------------------- log-time order
 def test_reader_and_player_give_log_time_order_of_an_unordered_file(tmp_path: Path) -> None:
     """A file whose channels were written out of log-time order (two drained one after the other)
-    is read and played in log-time order, ties in file order."""
+    is read and played in log-time order, ties in file order.
+    """
     path = tmp_path / "unordered.mcap"
     prefix = f"order{free_port()}"
 
@@ -198,7 +211,13 @@ def test_reader_and_player_give_log_time_order_of_an_unordered_file(tmp_path: Pa
             for key in ("a", "b"):
                 for k in range(50):
                     t = batch * 100 + k * 2 + (key == "b")
-                    writer.write(f"{prefix}/{key}/clock", "mobman.Clock", encode(Clock(tick=t, stamp_ns=t)), 10**18 + t * MS, t)
+                    writer.write(
+                        f"{prefix}/{key}/clock",
+                        "mobman.Clock",
+                        encode(Clock(tick=t, stamp_ns=t)),
+                        10**18 + t * MS,
+                        t,
+                    )
     with open(path, "rb") as f:
         file_order = [m.log_time for _, _, m in make_reader(f).iter_messages(log_time_order=False)]
     assert file_order != sorted(file_order)
@@ -220,15 +239,20 @@ def _record(tmp_path: Path, plans: list[dict], key_exprs: list[str]) -> tuple[Pa
     out = tmp_path / "run.mcap"
     config = BusConfig(listen=(f"tcp/127.0.0.1:{port}",), prefix=prefix)
     with ProcessGroup(tmp_path / "logs") as group:
-        rec = group.start_module("recorder", "services.recorder", [*key_exprs, "-o", str(out), *bus_args(config)])
+        rec = group.start_module(
+            "recorder", "services.recorder", [*key_exprs, "-o", str(out), *bus_args(config)]
+        )
         with Bus(BusConfig(connect=(f"tcp/127.0.0.1:{port}",), prefix=prefix)) as bus:
             watcher = bus.liveliness_watcher(bus.key("alive", "**"))
             assert watcher.wait_for(bus.key("alive", "recorder"), True, 20.0), rec.log_tail()
             for n, plan in enumerate(plans):
                 plan_path = tmp_path / f"plan{n}.json"
                 plan_path.write_text(json.dumps(plan))
-                pub = group.start_module(f"publisher{n}", "tests.procs.tick_publisher",
-                                         [f"tcp/127.0.0.1:{port}", prefix, str(plan_path)])
+                pub = group.start_module(
+                    f"publisher{n}",
+                    "tests.procs.tick_publisher",
+                    [f"tcp/127.0.0.1:{port}", prefix, str(plan_path)],
+                )
                 assert pub.popen.wait(timeout=60) == 0, pub.log_tail()
             watcher.close()
         time.sleep(0.5)
@@ -240,34 +264,56 @@ def _record(tmp_path: Path, plans: list[dict], key_exprs: list[str]) -> tuple[Pa
 @pytest.fixture(scope="module")
 def skipping(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
     tmp = tmp_path_factory.mktemp("skipping")
-    first = {"segments": [[0, 400], [703, 1200]], "skip": [100, 101, 102, 250, 900], "deactivate_last": False}
+    first = {
+        "segments": [[0, 400], [703, 1200]],
+        "skip": [100, 101, 102, 250, 900],
+        "deactivate_last": False,
+    }
     restarted = {"segments": [[1500, 1800]], "skip": []}
-    out, _, prefix = _record(tmp, [first, restarted], ["twil/effort_command/skipper", "twil/skipper/status", "activity/**"])
+    out, _, prefix = _record(
+        tmp,
+        [first, restarted],
+        ["twil/effort_command/skipper", "twil/skipper/status", "activity/**"],
+    )
     return out, prefix
 
 
 def test_publisher_skipping_ticks_shows_its_true_loss(skipping: tuple[Path, str]) -> None:
     """A host that skips ticks 100-102, 250 and 900 while active, is switched out from 400 to 703
     (its status grid moves) and is restarted: lost 5 commands and 2 statuses, one gap each, and
-    the recorder's own counts agree."""
+    the recorder's own counts agree.
+    """
     path, prefix = skipping
     info = bag_info(path)
-    cmd, status = info.channels[f"{prefix}/twil/effort_command/skipper"], info.channels[f"{prefix}/twil/skipper/status"]
+    cmd, status = (
+        info.channels[f"{prefix}/twil/effort_command/skipper"],
+        info.channels[f"{prefix}/twil/skipper/status"],
+    )
     assert cmd.count == 1200 - 303 - 5 + 300 and status.count == 40 + 50 + 30 - 2
     assert (cmd.lost, status.lost) == (5, 2)
-    assert (cmd.gaps, status.gaps) == (1, 1) and cmd.loss is not None and cmd.loss.gaps[0].cause == "gone"
+    assert (
+        (cmd.gaps, status.gaps) == (1, 1)
+        and cmd.loss is not None
+        and cmd.loss.gaps[0].cause == "gone"
+    )
     assert cmd.gap_ticks == 1500 - 1199 and cmd.loss.inactive == 1
-    assert info.metadata["mobman.lost"][cmd.key_expr] == "5" and info.metadata["mobman.lost"][status.key_expr] == "2"
+    assert (
+        info.metadata["mobman.lost"][cmd.key_expr] == "5"
+        and info.metadata["mobman.lost"][status.key_expr] == "2"
+    )
     assert info.metadata["mobman.gaps"][cmd.key_expr] == "1 gaps, 301 ticks"
 
 
 def test_file_of_several_key_expressions_is_in_log_time_order(skipping: tuple[Path, str]) -> None:
     """Recorded with three key expressions, the file itself is in log-time order across channels,
-    and so are the reader and the player."""
+    and so are the reader and the player.
+    """
     path, prefix = skipping
     with open(path, "rb") as f:
         reader = make_reader(f)
-        file_order = [(c.topic, m.log_time) for _, c, m in reader.iter_messages(log_time_order=False)]
+        file_order = [
+            (c.topic, m.log_time) for _, c, m in reader.iter_messages(log_time_order=False)
+        ]
     assert len({t for t, _ in file_order}) >= 3
     times = [t for _, t in file_order]
     assert times == sorted(times)
@@ -275,7 +321,9 @@ def test_file_of_several_key_expressions_is_in_log_time_order(skipping: tuple[Pa
     with Bus(BusConfig(listen=(f"tcp/127.0.0.1:{free_port()}",), prefix=prefix)) as bus:
         player = Player(bus, path, PlayerOptions(delay_s=0.0))
         try:
-            assert player.log_times == sorted(player.log_times) and len(player.log_times) == len(times)
+            assert player.log_times == sorted(player.log_times) and len(player.log_times) == len(
+                times
+            )
         finally:
             player.close()
 
@@ -284,20 +332,31 @@ def test_file_of_several_key_expressions_is_in_log_time_order(skipping: tuple[Pa
 def test_recording_with_a_switch_and_decimated_statuses_loses_nothing(tmp_path: Path) -> None:
     """A lockstep colocated twil stack recorded through a switch twil_effort → twil_linearizing →
     twil_effort (statuses every 10 ticks, grid moved by the switches) shows lost 0 and no gap on
-    every channel; by the period alone the switched-out streams would count hundreds lost."""
+    every channel; by the period alone the switched-out streams would count hundreds lost.
+    """
     from mobman.scenarios.harness import twil_host
     from tests.supervisor_stack import SupervisedStack, owning
 
     out = tmp_path / "switch.mcap"
-    with SupervisedStack("twil", [twil_host()], tmp_path / "logs", placement="colocated",
-                         supervisor_args=("--spawn", "twil_effort")) as s:
+    with SupervisedStack(
+        "twil",
+        [twil_host()],
+        tmp_path / "logs",
+        placement="colocated",
+        supervisor_args=("--spawn", "twil_effort"),
+    ) as s:
         s.wait_controllers(lambda st: owning(st, "twil_effort"))
-        rec = s.group.start_module("recorder", "services.recorder", ["-a", "-o", str(out), *bus_args(s.peer_config())])
+        rec = s.group.start_module(
+            "recorder", "services.recorder", ["-a", "-o", str(out), *bus_args(s.peer_config())]
+        )
         watcher = s.bus.liveliness_watcher(s.keys.alive("**"))
         assert watcher.wait_for(s.keys.alive("recorder"), True, 20.0), rec.log_tail()
         time.sleep(0.3)
         s.step(1003)
-        for inc, outgoing, ticks in (("twil_linearizing", "twil_effort", 1507), ("twil_effort", "twil_linearizing", 1000)):
+        for inc, outgoing, ticks in (
+            ("twil_linearizing", "twil_effort", 1507),
+            ("twil_effort", "twil_linearizing", 1000),
+        ):
             reply = s.switch([inc], [outgoing])
             assert isinstance(reply, SwitchReply) and reply.ok, reply
             s.step(ticks)

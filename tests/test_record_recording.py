@@ -40,8 +40,9 @@ def test_file_passes_independent_validator(scenario: dict) -> None:
 
 
 def test_counts_equal_what_was_published(scenario: dict) -> None:
-    """bag info counts per key equal the messages an independent subscriber saw, and the
-    simulator's own tick count; nothing is lost."""
+    """Bag info counts per key equal the messages an independent subscriber saw, and the
+    simulator's own tick count; nothing is lost.
+    """
     info = bag_info(scenario["path"])
     recorded = {k: c.count for k, c in info.channels.items() if not c.derived}
     assert recorded == dict(scenario["seen"])
@@ -52,18 +53,27 @@ def test_counts_equal_what_was_published(scenario: dict) -> None:
         ticks.setdefault(m.key_expr, []).append(json.loads(m.payload)["tick"])
     # every tick the simulator stepped was published (states, clock) and answered (commands)
     assert stats.ticks == TICKS
-    for key in ("sim/clock", "twil/joint_states", "twil/ground_truth", "twil/effort_command/player"):
+    for key in (
+        "sim/clock",
+        "twil/joint_states",
+        "twil/ground_truth",
+        "twil/effort_command/player",
+    ):
         assert sorted(set(ticks[f"{prefix}/{key}"]))[:TICKS] == list(range(TICKS)), key
         assert len(set(ticks[f"{prefix}/{key}"])) <= stats.tick + 1
     assert info.lost_total == 0
-    assert json.loads(json.dumps(info.metadata["mobman.lost"])) == {k: "0" for k in info.metadata["mobman.lost"]}
+    assert json.loads(json.dumps(info.metadata["mobman.lost"])) == {
+        k: "0" for k in info.metadata["mobman.lost"]
+    }
 
 
 def test_rerun_mcap_check_accepts_it(scenario: dict) -> None:
     """`rerun mcap check` (shipped in the rerun-sdk wheel) finds no issue."""
     rerun = str(RERUN) if RERUN.exists() else shutil.which("rerun")
     assert rerun, "rerun CLI not found"
-    done = subprocess.run([rerun, "mcap", "check", str(scenario["path"])], capture_output=True, text=True, timeout=120)
+    done = subprocess.run(
+        [rerun, "mcap", "check", str(scenario["path"])], capture_output=True, text=True, timeout=120
+    )
     assert done.returncode == 0, done.stdout + done.stderr
 
 
@@ -77,13 +87,18 @@ def test_channels_carry_key_and_type(scenario: dict) -> None:
         assert channel.metadata["message_type"] == schema.name
         if "derived_from" not in channel.metadata and not channel.topic.startswith("foxglove/"):
             assert channel.metadata["key_expr"] == channel.topic
-            assert schema.data == (Path(__file__).parents[1] / "schemas" / f"{schema.name}.json").read_bytes()
+            assert (
+                schema.data
+                == (Path(__file__).parents[1] / "schemas" / f"{schema.name}.json").read_bytes()
+            )
 
 
 def test_publish_time_is_the_stamp(scenario: dict) -> None:
     """publish_time is the message's stamp_ns and log_time the (later, wall-clock) receive time."""
     with open(scenario["path"], "rb") as f:
-        for _, channel, message in make_reader(f).iter_messages(topics=[f"{scenario['prefix']}/twil/joint_states"]):
+        for _, channel, message in make_reader(f).iter_messages(
+            topics=[f"{scenario['prefix']}/twil/joint_states"]
+        ):
             assert message.publish_time == json.loads(message.data)["stamp_ns"]
             assert message.log_time > 1_600_000_000 * 10**9
 
@@ -95,29 +110,45 @@ def test_urdfs_and_config_are_attached(scenario: dict) -> None:
     root = Path(__file__).parents[1]
     for name in ("twil.urdf", "wam.urdf", "twil_wam.urdf"):
         assert attachments[f"robots/{name}"] == (root / "robots" / name).read_bytes()
-    assert attachments["config/controllers.yaml"] == (root / "config" / "controllers.yaml").read_bytes()
+    assert (
+        attachments["config/controllers.yaml"]
+        == (root / "config" / "controllers.yaml").read_bytes()
+    )
 
 
 def test_foxglove_pose_channels(scenario: dict) -> None:
     """The ground-truth pose is also on foxglove.PoseInFrame and foxglove.FrameTransform channels whose
-    messages validate against Foxglove's field lists and match the BasePose."""
+    messages validate against Foxglove's field lists and match the BasePose.
+    """
     with open(scenario["path"], "rb") as f:
         reader = make_reader(f)
         by_topic: dict[str, list[dict]] = {}
         for schema, channel, message in reader.iter_messages(log_time_order=False):
             if schema.name.startswith("foxglove.") or channel.topic.endswith("/ground_truth"):
-                by_topic.setdefault(channel.topic, []).append((schema.name, json.loads(message.data)))
+                by_topic.setdefault(channel.topic, []).append(
+                    (schema.name, json.loads(message.data))
+                )
     truth_key = f"{scenario['prefix']}/twil/ground_truth"
     truth = by_topic[truth_key]
     poses = by_topic[f"foxglove/pose/{truth_key}"]
     tfs = by_topic[f"foxglove/tf/{truth_key}"]
-    assert {p[0] for p in poses} == {"foxglove.PoseInFrame"} and {t[0] for t in tfs} == {"foxglove.FrameTransform"}
+    assert {p[0] for p in poses} == {"foxglove.PoseInFrame"} and {t[0] for t in tfs} == {
+        "foxglove.FrameTransform"
+    }
     assert len(poses) == len(tfs) == len(truth)
     for (_, base), (_, pose), (_, tf) in zip(truth, poses, tfs):
         assert set(pose) == {"timestamp", "frame_id", "pose"}
-        assert set(tf) == {"timestamp", "parent_frame_id", "child_frame_id", "translation", "rotation"}
+        assert set(tf) == {
+            "timestamp",
+            "parent_frame_id",
+            "child_frame_id",
+            "translation",
+            "rotation",
+        }
         assert pose["timestamp"]["sec"] * 10**9 + pose["timestamp"]["nsec"] == base["stamp_ns"]
-        assert pose["pose"]["position"]["x"] == base["x_m"] and tf["translation"]["y"] == base["y_m"]
+        assert (
+            pose["pose"]["position"]["x"] == base["x_m"] and tf["translation"]["y"] == base["y_m"]
+        )
         q = tf["rotation"]
         import math
 
@@ -129,12 +160,18 @@ def test_bag_info_cli_json(scenario: dict) -> None:
     """`mobman bag info --json` reports duration, counts, rates, schemas and lost counts."""
     done = subprocess.run(
         [sys.executable, "-m", "mobman.cli", "bag", "info", "--json", str(scenario["path"])],
-        capture_output=True, text=True, timeout=60, cwd=Path(__file__).parents[1],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        cwd=Path(__file__).parents[1],
     )
     assert done.returncode == 0, done.stderr
     info = json.loads(done.stdout)
     key = f"{scenario['prefix']}/sim/clock"
-    assert info["channels"][key]["count"] == scenario["seen"][key] and info["channels"][key]["lost"] == 0
+    assert (
+        info["channels"][key]["count"] == scenario["seen"][key]
+        and info["channels"][key]["lost"] == 0
+    )
     assert info["duration_s"] > 0 and info["channels"][key]["rate_hz"] > 0
     assert "mobman.JointState" in info["schemas"] and info["lost"] == 0
 

@@ -10,17 +10,32 @@ import numpy as np
 import pytest
 
 from mobman.bus import Bus, BusConfig
-from mobman.msgs import BurstRequest, Clock, Empty, PlayerStatus, SeekRequest, SetRateRequest, encode
+from mobman.msgs import (
+    BurstRequest,
+    Clock,
+    Empty,
+    PlayerStatus,
+    SeekRequest,
+    SetRateRequest,
+    encode,
+)
 from mobman.record.writer import McapRecordWriter
 from mobman.runtime.launch import ProcessGroup, bus_args, free_port
 
 N = 2000  # 2 s at 1 kHz
 
 
-def make_recording(path: Path, prefix: str, n: int = N, period_ns: int = 1_000_000, pause_every: int = 0,
-                   pause_ns: int = 0) -> list[bytes]:
+def make_recording(
+    path: Path,
+    prefix: str,
+    n: int = N,
+    period_ns: int = 1_000_000,
+    pause_every: int = 0,
+    pause_ns: int = 0,
+) -> list[bytes]:
     """A 1 kHz Clock recording with slightly irregular log times (seeded jitter), and optionally a
-    pause of ``pause_ns`` after every ``pause_every`` messages; its payloads."""
+    pause of ``pause_ns`` after every ``pause_every`` messages; its payloads.
+    """
     rng = np.random.default_rng(1234)
     payloads = []
     t0 = time.time_ns()
@@ -37,10 +52,24 @@ def make_recording(path: Path, prefix: str, n: int = N, period_ns: int = 1_000_0
 
 
 def start_player(group: ProcessGroup, path: Path, port: int, prefix: str, *extra: str):  # type: ignore[no-untyped-def]
-    config = BusConfig(listen=(f"tcp/127.0.0.1:{free_port()}",), connect=(f"tcp/127.0.0.1:{port}",), prefix=prefix)
+    config = BusConfig(
+        listen=(f"tcp/127.0.0.1:{free_port()}",), connect=(f"tcp/127.0.0.1:{port}",), prefix=prefix
+    )
     return group.start(
-        "player", [sys.executable, "-m", "mobman.cli", "bag", "play", str(path), "--no-progress", "--delay", "0.5",
-                   *extra, *bus_args(config)],
+        "player",
+        [
+            sys.executable,
+            "-m",
+            "mobman.cli",
+            "bag",
+            "play",
+            str(path),
+            "--no-progress",
+            "--delay",
+            "0.5",
+            *extra,
+            *bus_args(config),
+        ],
     )
 
 
@@ -48,7 +77,10 @@ def start_player(group: ProcessGroup, path: Path, port: int, prefix: str, *extra
 def net(tmp_path: Path):  # type: ignore[no-untyped-def]
     port = free_port()
     prefix = f"replay{port}"
-    with Bus(BusConfig(listen=(f"tcp/127.0.0.1:{port}",), prefix=prefix)) as bus, ProcessGroup(tmp_path / "logs") as group:
+    with (
+        Bus(BusConfig(listen=(f"tcp/127.0.0.1:{port}",), prefix=prefix)) as bus,
+        ProcessGroup(tmp_path / "logs") as group,
+    ):
         yield bus, group, port, prefix, tmp_path
 
 
@@ -73,7 +105,9 @@ def test_rate_1_keeps_order_bytes_and_timing(net) -> None:  # type: ignore[no-un
 
     log_ns = np.array([m.log_time_ns for m in read_messages(path)])
     raw: list[tuple[bytes, int]] = []
-    sub = bus.session.declare_subscriber(f"{prefix}/sim/clock", lambda s: raw.append((s.payload.to_bytes(), time.monotonic_ns())))
+    sub = bus.session.declare_subscriber(
+        f"{prefix}/sim/clock", lambda s: raw.append((s.payload.to_bytes(), time.monotonic_ns()))
+    )
     proc = start_player(group, path, port, prefix)
     deadline = time.monotonic() + 20
     while len(raw) < N and time.monotonic() < deadline:
@@ -84,8 +118,10 @@ def test_rate_1_keeps_order_bytes_and_timing(net) -> None:  # type: ignore[no-un
     err = (recv - recv[0]) - (log_ns - log_ns[0])
     err = err - np.median(err)
     window_ms = [float(np.median(chunk)) / 1e6 for chunk in np.array_split(err, 10)]
-    print(f"replay timing error p50 {np.median(np.abs(err)) / 1e6:.3f} ms p99 {np.percentile(np.abs(err), 99) / 1e6:.3f} ms;"
-          f" median per tenth {', '.join(f'{w:+.2f}' for w in window_ms)} ms")
+    print(
+        f"replay timing error p50 {np.median(np.abs(err)) / 1e6:.3f} ms p99 {np.percentile(np.abs(err), 99) / 1e6:.3f} ms;"
+        f" median per tenth {', '.join(f'{w:+.2f}' for w in window_ms)} ms"
+    )
     # The bound is on the median of each window, not on single messages: how late one message
     # arrives is this machine's scheduling (p99 0.1-0.3 ms on an idle 2-core VM, 1.5-5 ms on a busy
     # one, 64 ms once on a CI machine, when p50 was 2.5 ms), and a stall of a few tens of
@@ -115,7 +151,8 @@ def test_rate_10_is_ten_times_faster(net) -> None:  # type: ignore[no-untyped-de
 def test_pause_step_burst_seek_set_rate_over_zenoh(net) -> None:  # type: ignore[no-untyped-def]
     """Start paused: nothing flows; step sends one message, burst(5) five; seek moves the position;
     set_rate/get_rate round-trip; resume plays the rest from the seek point; stop ends the player
-    while it plays."""
+    while it plays.
+    """
     bus, group, port, prefix, tmp = net
     path = tmp / "clock.mcap"
     make_recording(path, prefix)
@@ -126,7 +163,9 @@ def test_pause_step_burst_seek_set_rate_over_zenoh(net) -> None:  # type: ignore
         deadline = time.monotonic() + 20
         while True:
             try:
-                return bus.call(f"{prefix}/player/{verb}", request or Empty(), PlayerStatus, timeout_s=2.0)
+                return bus.call(
+                    f"{prefix}/player/{verb}", request or Empty(), PlayerStatus, timeout_s=2.0
+                )
             except Exception:
                 if time.monotonic() > deadline:
                     raise
@@ -147,7 +186,9 @@ def test_pause_step_burst_seek_set_rate_over_zenoh(net) -> None:  # type: ignore
     assert not call("resume").paused
     rest = collect(sub, 200, 5)
     first = rest[0].message.tick
-    assert abs(first - 1500) < 10 and [r.message.tick for r in rest] == list(range(first, first + len(rest)))
+    assert abs(first - 1500) < 10 and [r.message.tick for r in rest] == list(
+        range(first, first + len(rest))
+    )
     call("stop")
     proc.popen.wait(timeout=10)
     assert proc.popen.returncode == 0, proc.log_tail()

@@ -21,21 +21,46 @@ def test_command_line_bus_options_reach_the_bus_config() -> None:
         seen.append(bus_options.config())
         assert name == "y"
 
-    result = CliRunner().invoke(app, [
-        "--name", "y", "--prefix", "p1", "--listen", "tcp/127.0.0.1:7001", "--listen", "tcp/127.0.0.1:7002",
-        "--connect", "tcp/127.0.0.1:7003", "--no-multicast", "--lease-ms", "500", "--zenoh-mode", "client",
-    ], env={})
+    result = CliRunner().invoke(
+        app,
+        [
+            "--name",
+            "y",
+            "--prefix",
+            "p1",
+            "--listen",
+            "tcp/127.0.0.1:7001",
+            "--listen",
+            "tcp/127.0.0.1:7002",
+            "--connect",
+            "tcp/127.0.0.1:7003",
+            "--no-multicast",
+            "--lease-ms",
+            "500",
+            "--zenoh-mode",
+            "client",
+        ],
+        env={},
+    )
     assert result.exit_code == 0, result.output
     (config,) = seen
-    assert config.prefix == "p1" and config.mode == "client" and config.lease_ms == 500 and not config.multicast
-    assert config.listen == ("tcp/127.0.0.1:7001", "tcp/127.0.0.1:7002") and config.connect == ("tcp/127.0.0.1:7003",)
+    assert (
+        config.prefix == "p1"
+        and config.mode == "client"
+        and config.lease_ms == 500
+        and not config.multicast
+    )
+    assert config.listen == ("tcp/127.0.0.1:7001", "tcp/127.0.0.1:7002") and config.connect == (
+        "tcp/127.0.0.1:7003",
+    )
 
 
 def test_a_command_without_bus_options_parameter_is_refused() -> None:
     """Decorating a command that does not take ``bus_options`` fails at import time, naming it."""
     with pytest.raises(TypeError, match="bus_options"):
+
         @with_bus_options
-        def command(name: str = "x") -> None:  # noqa: ARG001
+        def command(name: str = "x") -> None:
             pass
 
 
@@ -64,7 +89,11 @@ def test_client_mode_with_no_endpoint_connects_to_the_stack(monkeypatch) -> None
     monkeypatch.setenv("MOBMAN_CONNECT", "tcp/127.0.0.1:7999")
     for find in ("stack", "hub"):
         config = BusOptions().config(find=find)  # type: ignore[arg-type]
-        assert (config.mode, config.connect, config.listen) == ("client", ("tcp/127.0.0.1:7999",), ())
+        assert (config.mode, config.connect, config.listen) == (
+            "client",
+            ("tcp/127.0.0.1:7999",),
+            (),
+        )
     assert BusOptions(connect=["tcp/127.0.0.1:7001"]).config().connect == ("tcp/127.0.0.1:7001",)
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import threading
 import time
-from typing import Iterator
+from collections.abc import Iterator
 
 import pytest
 
@@ -30,7 +30,15 @@ def peers() -> Iterator[tuple[Bus, Bus]]:
     prefix = f"comp{free_port()}"
     server = Bus(BusConfig(mode="peer", listen=(endpoint,), multicast=False, prefix=prefix))
     try:
-        client = Bus(BusConfig(mode="peer", listen=(f"tcp/127.0.0.1:{free_port()}",), connect=(endpoint,), multicast=False, prefix=prefix))
+        client = Bus(
+            BusConfig(
+                mode="peer",
+                listen=(f"tcp/127.0.0.1:{free_port()}",),
+                connect=(endpoint,),
+                multicast=False,
+                prefix=prefix,
+            )
+        )
     except BaseException:
         server.close()
         raise
@@ -45,7 +53,13 @@ def key(bus: Bus):  # type: ignore[no-untyped-def]
     return lambda verb: bus.key("comp", verb)
 
 
-def call(client: Bus, verb: str, request: msgs.Message, reply_type=msgs.LifecycleReply, timeout_s: float = 5.0):  # type: ignore[no-untyped-def]
+def call(
+    client: Bus,
+    verb: str,
+    request: msgs.Message,
+    reply_type=msgs.LifecycleReply,
+    timeout_s: float = 5.0,
+):  # type: ignore[no-untyped-def]
     """Query ``verb`` until the queryable is reachable (declarations propagate)."""
     deadline = time.monotonic() + 10.0
     while True:
@@ -71,9 +85,13 @@ def query_in_thread(client: Bus, verb: str, request: msgs.Message) -> tuple[thre
 def test_worker_query_gets_the_handlers_typed_reply(peers):
     """A worker query's reply is the handler's message, decoded as the reply type."""
     server, client = peers
-    dispatch = QueryDispatch(server, key(server), [Query("hello", msgs.NameRequest, hello)], name="t")
+    dispatch = QueryDispatch(
+        server, key(server), [Query("hello", msgs.NameRequest, hello)], name="t"
+    )
     try:
-        assert call(client, "hello", msgs.NameRequest(name="x")) == msgs.LifecycleReply(ok=True, message="hello x")
+        assert call(client, "hello", msgs.NameRequest(name="x")) == msgs.LifecycleReply(
+            ok=True, message="hello x"
+        )
     finally:
         dispatch.close()
 
@@ -87,7 +105,9 @@ def test_loop_query_is_answered_only_when_the_loop_polls(peers):
         ran_in.append(threading.current_thread().name)
         return hello(request)
 
-    dispatch = QueryDispatch(server, key(server), [Query("hello", msgs.NameRequest, handler, runs_in="loop")], name="t")
+    dispatch = QueryDispatch(
+        server, key(server), [Query("hello", msgs.NameRequest, handler, runs_in="loop")], name="t"
+    )
     try:
         thread, out = query_in_thread(client, "hello", msgs.NameRequest(name="x"))
         assert dispatch.wait(10.0)
@@ -110,7 +130,9 @@ def test_deferred_reply_goes_out_when_settled(peers):
         pending.append(Deferred())
         return pending[-1]
 
-    dispatch = QueryDispatch(server, key(server), [Query("later", msgs.NameRequest, handler, runs_in="loop")], name="t")
+    dispatch = QueryDispatch(
+        server, key(server), [Query("later", msgs.NameRequest, handler, runs_in="loop")], name="t"
+    )
     try:
         thread, out = query_in_thread(client, "later", msgs.NameRequest(name="x"))
         assert dispatch.poll(10.0) == 1
@@ -131,10 +153,14 @@ def test_refused_gives_an_error_with_its_code_and_hint(peers):
     def handler(_: msgs.NameRequest) -> msgs.LifecycleReply:
         raise Refused(ErrorCode.INVALID_STATE, "cannot do that now", "deactivate it first")
 
-    dispatch = QueryDispatch(server, key(server), [Query("refuse", msgs.NameRequest, handler)], name="t")
+    dispatch = QueryDispatch(
+        server, key(server), [Query("refuse", msgs.NameRequest, handler)], name="t"
+    )
     try:
         reply = call(client, "refuse", msgs.NameRequest(name="x"))
-        assert reply == msgs.Error(code="invalid_state", message="cannot do that now", hint="deactivate it first")
+        assert reply == msgs.Error(
+            code="invalid_state", message="cannot do that now", hint="deactivate it first"
+        )
     finally:
         dispatch.close()
 
@@ -146,10 +172,16 @@ def test_mobman_error_gives_its_class_name_as_code(peers):
     def handler(_: msgs.NameRequest) -> msgs.LifecycleReply:
         raise ControllerError("bad owner", hint="name one")
 
-    dispatch = QueryDispatch(server, key(server), [Query("raise", msgs.NameRequest, handler)], name="t")
+    dispatch = QueryDispatch(
+        server, key(server), [Query("raise", msgs.NameRequest, handler)], name="t"
+    )
     try:
         reply = call(client, "raise", msgs.NameRequest(name="x"))
-        assert isinstance(reply, msgs.Error) and (reply.code, reply.message, reply.hint) == ("ControllerError", "bad owner", "name one")
+        assert isinstance(reply, msgs.Error) and (reply.code, reply.message, reply.hint) == (
+            "ControllerError",
+            "bad owner",
+            "name one",
+        )
     finally:
         dispatch.close()
 
@@ -165,11 +197,19 @@ def test_other_exception_gives_internal_and_the_component_lives_on(peers):
             raise ZeroDivisionError("boom")
         return hello(request)
 
-    dispatch = QueryDispatch(server, key(server), [Query("flaky", msgs.NameRequest, handler)], name="t")
+    dispatch = QueryDispatch(
+        server, key(server), [Query("flaky", msgs.NameRequest, handler)], name="t"
+    )
     try:
         first = call(client, "flaky", msgs.NameRequest(name="a"))
-        assert isinstance(first, msgs.Error) and first.code == ErrorCode.INTERNAL and "ZeroDivisionError" in first.message
-        assert call(client, "flaky", msgs.NameRequest(name="b")) == msgs.LifecycleReply(ok=True, message="hello b")
+        assert (
+            isinstance(first, msgs.Error)
+            and first.code == ErrorCode.INTERNAL
+            and "ZeroDivisionError" in first.message
+        )
+        assert call(client, "flaky", msgs.NameRequest(name="b")) == msgs.LifecycleReply(
+            ok=True, message="hello b"
+        )
     finally:
         dispatch.close()
 
@@ -178,7 +218,12 @@ def test_malformed_request_gives_malformed(peers):
     """A request of the wrong type gets a `malformed` Error and never reaches the handler."""
     server, client = peers
     calls = []
-    dispatch = QueryDispatch(server, key(server), [Query("hello", msgs.NameRequest, lambda r: calls.append(r) or hello(r))], name="t")
+    dispatch = QueryDispatch(
+        server,
+        key(server),
+        [Query("hello", msgs.NameRequest, lambda r: calls.append(r) or hello(r))],
+        name="t",
+    )
     try:
         reply = call(client, "hello", msgs.Empty())
         assert isinstance(reply, msgs.Error) and reply.code == "malformed" and calls == []
@@ -199,7 +244,9 @@ def test_one_worker_thread_serves_every_verb(peers):
         return handler
 
     verbs = [f"v{i}" for i in range(6)]
-    dispatch = QueryDispatch(server, key(server), [Query(v, msgs.NameRequest, handler_for(v)) for v in verbs], name="t")
+    dispatch = QueryDispatch(
+        server, key(server), [Query(v, msgs.NameRequest, handler_for(v)) for v in verbs], name="t"
+    )
     try:
         for verb in verbs:
             assert isinstance(call(client, verb, msgs.NameRequest(name=verb)), msgs.LifecycleReply)
@@ -219,11 +266,19 @@ def test_blocking_handler_does_not_hold_up_the_other_verbs(peers):
         return hello(request)
 
     dispatch = QueryDispatch(
-        server, key(server), [Query("slow", msgs.NameRequest, slow, blocks=True), Query("fast", msgs.NameRequest, hello)], name="t"
+        server,
+        key(server),
+        [
+            Query("slow", msgs.NameRequest, slow, blocks=True),
+            Query("fast", msgs.NameRequest, hello),
+        ],
+        name="t",
     )
     try:
         thread, out = query_in_thread(client, "slow", msgs.NameRequest(name="s"))
-        assert call(client, "fast", msgs.NameRequest(name="f")) == msgs.LifecycleReply(ok=True, message="hello f")
+        assert call(client, "fast", msgs.NameRequest(name="f")) == msgs.LifecycleReply(
+            ok=True, message="hello f"
+        )
         assert out == []
         release.set()
         thread.join(5.0)
@@ -237,7 +292,13 @@ def test_close_leaves_no_thread(peers):
     """After close() none of the dispatch's threads (worker, pool) is alive."""
     server, client = peers
     dispatch = QueryDispatch(
-        server, key(server), [Query("slow", msgs.NameRequest, hello, blocks=True), Query("fast", msgs.NameRequest, hello)], name="closing"
+        server,
+        key(server),
+        [
+            Query("slow", msgs.NameRequest, hello, blocks=True),
+            Query("fast", msgs.NameRequest, hello),
+        ],
+        name="closing",
     )
     assert isinstance(call(client, "slow", msgs.NameRequest(name="s")), msgs.LifecycleReply)
     assert len(dispatch.threads) == 2
@@ -262,7 +323,9 @@ def test_component_base_opens_its_declared_queries(peers):
     loop = threading.Thread(target=component.run, args=(stop,), daemon=True)
     loop.start()
     try:
-        assert call(client, "hello", msgs.NameRequest(name="c")) == msgs.LifecycleReply(ok=True, message="hello c")
+        assert call(client, "hello", msgs.NameRequest(name="c")) == msgs.LifecycleReply(
+            ok=True, message="hello c"
+        )
     finally:
         stop.set()
         loop.join(5.0)
@@ -271,7 +334,11 @@ def test_component_base_opens_its_declared_queries(peers):
 
 def test_error_codes_are_todays_wire_strings():
     """ErrorCode values are the strings on the wire; class-named codes follow the nearest listed class."""
-    assert ErrorCode("busy") is ErrorCode.BUSY and ErrorCode.BUSY == "busy" and str(ErrorCode.NO_STATE) == "no_state"
+    assert (
+        ErrorCode("busy") is ErrorCode.BUSY
+        and ErrorCode.BUSY == "busy"
+        and str(ErrorCode.NO_STATE) == "no_state"
+    )
 
     class PluginError(ControllerError):
         pass

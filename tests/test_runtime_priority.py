@@ -20,10 +20,15 @@ SNIPPET = (
 
 def test_priority_applies_sched_fifo_to_the_process_and_later_threads() -> None:
     """With MOBMAN_RT_PRIORITY=5 the process runs under SCHED_FIFO and a thread it starts afterwards
-    inherits it; where the right is missing it stays an ordinary process and reports 0."""
+    inherits it; where the right is missing it stays an ordinary process and reports 0.
+    """
     out = subprocess.run(
-        [sys.executable, "-c", SNIPPET], env={**os.environ, RT_PRIORITY_ENV: "5"},
-        capture_output=True, text=True, timeout=60, check=True,
+        [sys.executable, "-c", SNIPPET],
+        env={**os.environ, RT_PRIORITY_ENV: "5"},
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=True,
     )
     priority, main_fifo, thread_fifo = out.stdout.split()
     if priority == "0":

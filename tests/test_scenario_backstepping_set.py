@@ -24,13 +24,28 @@ HARD = (0, 1, 2, 4, 8, 9)
 def test_hard_goals_end_within_2_cm_and_2_deg(tmp_path: Path) -> None:
     """`mobman scenario backstepping_set --only …` (lockstep): every goal within 2 cm and 2° in ground truth, settled by the time bound, with both figures written."""
     goals = generate_goals(DEFAULT_SEED)
-    assert {"near_large_heading", "behind", "beside"} <= set().union(*(classify(goals[i]) for i in HARD))
+    assert {"near_large_heading", "behind", "beside"} <= set().union(
+        *(classify(goals[i]) for i in HARD)
+    )
     out = tmp_path / "set.json"
-    argv = [sys.executable, "-m", "mobman.cli", "scenario", "backstepping_set", "--json", str(out),
-            "--plot", str(tmp_path / "fig"), "--log-dir", str(tmp_path / "logs")]
+    argv = [
+        sys.executable,
+        "-m",
+        "mobman.cli",
+        "scenario",
+        "backstepping_set",
+        "--json",
+        str(out),
+        "--plot",
+        str(tmp_path / "fig"),
+        "--log-dir",
+        str(tmp_path / "logs"),
+    ]
     for i in HARD:
         argv += ["--only", str(i)]
-    done = subprocess.run(argv, capture_output=True, text=True, timeout=900, cwd=Path(__file__).resolve().parents[1])
+    done = subprocess.run(
+        argv, capture_output=True, text=True, timeout=900, cwd=Path(__file__).resolve().parents[1]
+    )
     assert done.returncode == 0, done.stderr[-3000:]
     summary = json.loads(out.read_text())
     assert summary["seed"] == DEFAULT_SEED and [g["index"] for g in summary["goals"]] == list(HARD)

@@ -14,7 +14,9 @@ pytestmark = pytest.mark.slow
 _RUNS: dict[str, tuple[dict[str, Any], dict[str, np.ndarray]]] = {}
 
 
-def result(case: str, tmp_path_factory: pytest.TempPathFactory) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+def result(
+    case: str, tmp_path_factory: pytest.TempPathFactory
+) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     if case not in _RUNS:
         _RUNS[case] = linearization.run(case, log_dir=tmp_path_factory.mktemp(f"lin_{case}"))
     return _RUNS[case]
@@ -37,7 +39,9 @@ def test_angular_case_turns_in_place(tmp_path_factory: pytest.TempPathFactory) -
     assert abs(theta - expected) < 0.05 * expected
 
 
-def test_both_case_moves_away_on_a_left_curving_path(tmp_path_factory: pytest.TempPathFactory) -> None:
+def test_both_case_moves_away_on_a_left_curving_path(
+    tmp_path_factory: pytest.TempPathFactory,
+) -> None:
     """Both accelerations: the distance from the start keeps growing while the path curves left (the thesis's spiral)."""
     summary, data = result("both", tmp_path_factory)
     assert summary["distance_from_start_monotonic"]
@@ -47,7 +51,9 @@ def test_both_case_moves_away_on_a_left_curving_path(tmp_path_factory: pytest.Te
 
 
 @pytest.mark.parametrize("case", ["linear", "angular", "both"])
-def test_measured_acceleration_follows_the_command(case: str, tmp_path_factory: pytest.TempPathFactory) -> None:
+def test_measured_acceleration_follows_the_command(
+    case: str, tmp_path_factory: pytest.TempPathFactory
+) -> None:
     """The measured u̇ (ground-truth slope) is within 5 % of the commanded acceleration (non-zero components)."""
     summary, _ = result(case, tmp_path_factory)
     for commanded, error in zip(summary["commanded_acceleration"], summary["relative_error"]):
@@ -59,13 +65,18 @@ def test_plots_are_written(tmp_path: Path, tmp_path_factory: pytest.TempPathFact
     """The scenario writes one non-empty PNG per plot."""
     _, data = result("linear", tmp_path_factory)
     files = linearization.plot(data, tmp_path, case="linear")
-    assert files and all(f.stat().st_size > 1000 and f.read_bytes()[:4] == b"\x89PNG" for f in files)
+    assert files and all(
+        f.stat().st_size > 1000 and f.read_bytes()[:4] == b"\x89PNG" for f in files
+    )
 
 
 @pytest.mark.parametrize("case", ["linear", "angular", "both"])
-def test_ground_truth_follows_the_analytic_path(case: str, tmp_path_factory: pytest.TempPathFactory) -> None:
+def test_ground_truth_follows_the_analytic_path(
+    case: str, tmp_path_factory: pytest.TempPathFactory
+) -> None:
     """Within 1 cm of the path of the commanded accelerations over 5 s (measured 0.7 / 0.4 / 1.8 mm);
-    ``both``: the path radius v/ω within 5 % of a1/a2 = 1 m (measured 0.7 %)."""
+    ``both``: the path radius v/ω within 5 % of a1/a2 = 1 m (measured 0.7 %).
+    """
     summary, _ = result(case, tmp_path_factory)
     assert summary["path_error_max_m"] < 0.01
     if case == "both":

@@ -26,8 +26,12 @@ def test_exact_motion_has_no_path_error_and_the_analytic_radius() -> None:
     gt, cmd = _rows(0.075, 0.075)
     s = linearization.summarize("both", 0.075, 0.075, gt, cmd)
     assert s["path_error_max_m"] < 1e-9 and s["heading_error_max_rad"] < 1e-9
-    assert s["radius_analytic_m"] == pytest.approx(1.0) and s["radius_measured_m"] == pytest.approx(1.0, rel=1e-9)
-    assert s["curvature_analytic_1_m"] == pytest.approx(1.0) and s["curvature_measured_1_m"] == pytest.approx(1.0, rel=1e-9)
+    assert s["radius_analytic_m"] == pytest.approx(1.0) and s["radius_measured_m"] == pytest.approx(
+        1.0, rel=1e-9
+    )
+    assert s["curvature_analytic_1_m"] == pytest.approx(1.0) and s[
+        "curvature_measured_1_m"
+    ] == pytest.approx(1.0, rel=1e-9)
     np.testing.assert_allclose(s["final_pose_analytic"], s["final_pose_ground_truth"], atol=1e-9)
 
 
@@ -45,14 +49,24 @@ def test_a_slower_turn_shows_as_path_error_and_radius() -> None:
 def test_undefined_radius_and_curvature_are_null() -> None:
     """Straight line: no radius (curvature 0); turn in place: radius 0, no curvature."""
     line = linearization.summarize("linear", 0.075, 0.0, *_rows(0.075, 0.0))
-    assert line["radius_analytic_m"] is None and line["radius_measured_m"] is None and line["curvature_analytic_1_m"] == 0.0
+    assert (
+        line["radius_analytic_m"] is None
+        and line["radius_measured_m"] is None
+        and line["curvature_analytic_1_m"] == 0.0
+    )
     assert abs(line["curvature_measured_1_m"]) < 1e-9
     turn = linearization.summarize("angular", 0.0, 0.075, *_rows(0.0, 0.075))
-    assert turn["radius_analytic_m"] == 0.0 and abs(turn["radius_measured_m"]) < 1e-9 and turn["curvature_measured_1_m"] is None
+    assert (
+        turn["radius_analytic_m"] == 0.0
+        and abs(turn["radius_measured_m"]) < 1e-9
+        and turn["curvature_measured_1_m"] is None
+    )
 
 
 @pytest.mark.parametrize("case", ["linear", "angular", "both"])
-def test_plot_overlays_the_analytic_path(case: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_plot_overlays_the_analytic_path(
+    case: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """plot() writes the x–y (Figs. 60/62/64) and x(t), y(t) (59/61/63) PNGs with the analytic curves."""
     a1, a2 = (0.075 * c for c in linearization.CASES[case])
     gt, cmd = _rows(a1 * 1.02, a2 * 0.98)
@@ -61,7 +75,11 @@ def test_plot_overlays_the_analytic_path(case: str, tmp_path: Path, monkeypatch:
     real = linearization.line_plot
 
     def spy(path: Path, x: Any, series: Any, **kw: Any) -> Path:
-        drawn[path.name] = {"series": dict(series), "xs": dict(kw.get("xs") or {}), "title": kw["title"]}
+        drawn[path.name] = {
+            "series": dict(series),
+            "xs": dict(kw.get("xs") or {}),
+            "title": kw["title"],
+        }
         return real(path, x, series, **kw)
 
     monkeypatch.setattr(linearization, "line_plot", spy)

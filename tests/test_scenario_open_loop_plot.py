@@ -14,7 +14,12 @@ def _case(delay_s: float) -> dict[str, np.ndarray]:
     tau = np.column_stack([np.where(t > 0.001, 0.2, 0.0), np.where(t > delay_s, 0.2, 0.0)])
     theta = 0.5 * t**2
     gt = np.column_stack([t, 0.1 * np.sin(theta), 0.1 * (1 - np.cos(theta)), theta, t, t])
-    return {"ground_truth": gt, "t": t, "wheel_speeds": np.column_stack([t, 2 * t]), "wheel_efforts": tau}
+    return {
+        "ground_truth": gt,
+        "t": t,
+        "wheel_speeds": np.column_stack([t, 2 * t]),
+        "wheel_efforts": tau,
+    }
 
 
 def test_plot_writes_the_torque_steps_with_their_figure_numbers(tmp_path: Path) -> None:
@@ -26,8 +31,13 @@ def test_plot_writes_the_torque_steps_with_their_figure_numbers(tmp_path: Path) 
     for case in data:
         for kind in ("torques", "xy", "x_y", "wheel_speeds"):
             f = tmp_path / f"open_loop_{case}_{kind}.png"
-            assert f.name in names and f.stat().st_size > 10_000 and f.read_bytes()[:4] == b"\x89PNG"
+            assert (
+                f.name in names and f.stat().st_size > 10_000 and f.read_bytes()[:4] == b"\x89PNG"
+            )
     assert [open_loop.FIGURES[c][0] for c in data] == [37, 41, 45]
     bare = {k: v for k, v in _case(0.5).items() if k != "wheel_efforts"}
     assert [f.name for f in open_loop.plot({"both": bare}, tmp_path / "bare")] == [
-        "open_loop_both_xy.png", "open_loop_both_x_y.png", "open_loop_both_wheel_speeds.png"]
+        "open_loop_both_xy.png",
+        "open_loop_both_x_y.png",
+        "open_loop_both_wheel_speeds.png",
+    ]

@@ -9,8 +9,14 @@ from mobman.scenarios import payload
 
 pytestmark = pytest.mark.slow
 
-KEYS = ("payload_mass_true_kg", "payload_mass_estimate_kg", "payload_com_error_m", "arm_tracking_error_rad",
-        "position_error_m", "heading_error_rad")
+KEYS = (
+    "payload_mass_true_kg",
+    "payload_mass_estimate_kg",
+    "payload_com_error_m",
+    "arm_tracking_error_rad",
+    "position_error_m",
+    "heading_error_rad",
+)
 
 
 @pytest.fixture(scope="module")
@@ -35,7 +41,9 @@ def test_identified_com_within_1_cm(summary: dict) -> None:
     assert summary["payload_com_error_m"] < 0.01
 
 
-def test_tracking_with_identified_payload_within_1_5x_known_and_under_0_01_rad(summary: dict) -> None:
+def test_tracking_with_identified_payload_within_1_5x_known_and_under_0_01_rad(
+    summary: dict,
+) -> None:
     """With the identified payload the tracking error is <= 1.5x the known run's and < 0.01 rad."""
     err, known = summary["arm_tracking_error_rad"], summary["arm_tracking_error_known_rad"]
     assert np.isfinite(err) and err <= 1.5 * known and err < 0.01

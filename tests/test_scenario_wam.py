@@ -20,7 +20,7 @@ def test_step_reaches_every_joint_within_limits(tmp_path) -> None:  # type: igno
 
 
 def test_trajectory_home_to_initial_tracks_within_limits(tmp_path) -> None:  # type: ignore[no-untyped-def]
-    """home → initial along the trajectory: tracking error < 0.01 rad throughout, no effort over the limits, arrives."""
+    """Home → initial along the trajectory: tracking error < 0.01 rad throughout, no effort over the limits, arrives."""
     summary, _ = wam_trajectory.run("home", "initial", log_dir=tmp_path)
     assert summary["max_tracking_error_rad"] < 0.01
     assert np.all(np.array(summary["max_abs_effort_nm"]) <= np.array(summary["effort_limit_nm"]))

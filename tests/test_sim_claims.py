@@ -130,22 +130,30 @@ def test_watchdog_recovers_on_any_command() -> None:
 
 def test_late_owner_gets_its_newest_command_while_young_enough() -> None:
     """Stale-command policy: an owner that misses tick k gets its newest command again while it is
-    at most max_age ticks old, then the safe command; each owner-tick is counted once."""
+    at most max_age ticks old, then the safe command; each owner-tick is counted once.
+    """
     _, mixer = make({IFACES[0]: "a"})
     mixer.begin(0)
     mixer.offer("a", 0, (JOINTS[0],), (3.0,))
     assert mixer.hold({"a"}, 2) == []
     for tick in (1, 2):
         mixer.begin(tick)
-        assert mixer.hold({"a"}, 2) == ["a"] and mixer.effort[0] == 3.0 and mixer.applied_by[0] == "a"
+        assert (
+            mixer.hold({"a"}, 2) == ["a"] and mixer.effort[0] == 3.0 and mixer.applied_by[0] == "a"
+        )
     mixer.begin(3)
     assert mixer.hold({"a"}, 2) == [] and mixer.effort[0] == 0.0
-    assert (mixer.fresh_by_controller, mixer.stale_by_controller, mixer.safe_by_controller) == ({"a": 1}, {"a": 2}, {"a": 1})
+    assert (mixer.fresh_by_controller, mixer.stale_by_controller, mixer.safe_by_controller) == (
+        {"a": 1},
+        {"a": 2},
+        {"a": 1},
+    )
 
 
 def test_a_late_command_is_held_for_the_next_tick() -> None:
     """A command of tick k-1 arriving during tick k is not applied to k as fresh, but becomes the
-    owner's newest command: held (stale, age 1) if k ends without a fresh one."""
+    owner's newest command: held (stale, age 1) if k ends without a fresh one.
+    """
     _, mixer = make({IFACES[0]: "a"})
     mixer.begin(5)
     assert not mixer.offer("a", 4, (JOINTS[0],), (2.0,))
@@ -179,7 +187,8 @@ def test_held_command_keeps_only_owned_entries() -> None:
 
 def test_late_command_from_a_non_owner_is_rejected_too() -> None:
     """A command for another tick is late whoever sends it, and its entries for joints the sender
-    does not own are rejected as well: the count does not depend on when it arrives."""
+    does not own are rejected as well: the count does not depend on when it arrives.
+    """
     _, mixer = make({IFACES[0]: "a"})
     mixer.begin(3)
     assert not mixer.offer("a", 2, (JOINTS[1],), (1.0,))
@@ -189,7 +198,8 @@ def test_late_command_from_a_non_owner_is_rejected_too() -> None:
 
 def test_a_new_owner_is_never_given_a_command_from_before_its_claim() -> None:
     """Forgetting the new owners' commands at a claim change: a command computed while not owning
-    (tick N-1 of a switch's prepare phase) is not held for tick N."""
+    (tick N-1 of a switch's prepare phase) is not held for tick N.
+    """
     table, mixer = make({IFACES[0]: "a"})
     mixer.begin(4)
     mixer.offer("b", 4, (JOINTS[0],), (7.0,))  # b prepares: computes, does not own

@@ -15,10 +15,17 @@ from services.sim.config import SimConfig, load_sim_config
 def test_layers_apply_in_order(tmp_path: Path) -> None:
     """Defaults, then the [sim] file section, then MOBMAN_SIM_* variables, then overrides."""
     path = tmp_path / "stack.toml"
-    path.write_text('[sim]\nworld = "wam"\nwatchdog_ticks = 20\nmode = "realtime"\n[sim.claims]\n"wam_joint_1/effort" = "ct"\n')
+    path.write_text(
+        '[sim]\nworld = "wam"\nwatchdog_ticks = 20\nmode = "realtime"\n[sim.claims]\n"wam_joint_1/effort" = "ct"\n'
+    )
     env = {"MOBMAN_SIM_WATCHDOG_TICKS": "30", "MOBMAN_SIM_BUS__PREFIX": "other"}
     cfg = load_sim_config(path, {"mode": "lockstep"}, environ=env)
-    assert (cfg.world, cfg.watchdog_ticks, cfg.mode, cfg.bus.prefix) == ("wam", 30, "lockstep", "other")
+    assert (cfg.world, cfg.watchdog_ticks, cfg.mode, cfg.bus.prefix) == (
+        "wam",
+        30,
+        "lockstep",
+        "other",
+    )
     assert cfg.claims == {"wam_joint_1/effort": "ct"}
     assert SimConfig().physics_dt_s == 0.001
 
@@ -37,7 +44,12 @@ def test_command_age_must_stay_below_the_watchdog_window() -> None:
         load_sim_config(None, {"max_command_age_ticks": 10, "watchdog_ticks": 10}, environ={})
     with pytest.raises(ConfigError, match="max_command_age_ticks"):
         load_sim_config(None, {"max_command_age_ticks": -1}, environ={})
-    assert load_sim_config(None, {"max_command_age_ticks": 9, "watchdog_ticks": 10}, environ={}).max_command_age_ticks == 9
+    assert (
+        load_sim_config(
+            None, {"max_command_age_ticks": 9, "watchdog_ticks": 10}, environ={}
+        ).max_command_age_ticks
+        == 9
+    )
 
 
 def test_pacer_keeps_an_absolute_schedule() -> None:

@@ -8,7 +8,14 @@ from pathlib import Path
 import pytest
 
 from mobman.errors import ConfigError
-from mobman.msgs import BasePose, Empty, JointState, ListHardwareInterfacesReply, SimControlReply, SimStats
+from mobman.msgs import (
+    BasePose,
+    Empty,
+    JointState,
+    ListHardwareInterfacesReply,
+    SimControlReply,
+    SimStats,
+)
 from services.sim.config import load_sim_config
 from services.sim.harness import Player, SimHarness
 from services.sim.world import World
@@ -24,7 +31,11 @@ def test_world_copies_have_their_own_robots_and_bases() -> None:
     try:
         assert {r: len(s) for r, s in world.robots.items()} == {"twil": 4, "twil_2": 4, "twil_3": 4}
         assert f"twil_3/{LEFT}" in world.actuated_names and LEFT in world.actuated_names
-        assert len(world.actuated_names) == 6 and world.bases == {"twil": 0, "twil_2": 1, "twil_3": 2}
+        assert len(world.actuated_names) == 6 and world.bases == {
+            "twil": 0,
+            "twil_2": 1,
+            "twil_3": 2,
+        }
         ys = [world.base_pose(k)[1] for k in range(3)]
         assert ys == pytest.approx([0.0, 2.0, 4.0], abs=1e-6)
     finally:
@@ -45,7 +56,7 @@ def test_torque_on_one_copy_moves_only_that_copy() -> None:
 
 
 def test_copies_below_one_are_refused() -> None:
-    """copies = 0 is a configuration error that names the key."""
+    """Copies = 0 is a configuration error that names the key."""
     with pytest.raises(ConfigError, match="copies"):
         load_sim_config(None, {"copies": 0})
 
@@ -53,10 +64,17 @@ def test_copies_below_one_are_refused() -> None:
 @pytest.mark.slow
 def test_each_copy_is_commanded_by_its_own_player_over_zenoh(tmp_path: Path) -> None:
     """Over Zenoh, twil_2's player drives twil_2 on its own keys while twil's player holds twil
-    still; a command for twil_2 from a controller that owns only twil's wheels is rejected."""
+    still; a command for twil_2 from a controller that owns only twil's wheels is rejected.
+    """
     claims = [
-        "--claim", f"{LEFT}/effort=one", "--claim", f"{RIGHT}/effort=one",
-        "--claim", f"twil_2/{LEFT}/effort=two", "--claim", f"twil_2/{RIGHT}/effort=two",
+        "--claim",
+        f"{LEFT}/effort=one",
+        "--claim",
+        f"{RIGHT}/effort=one",
+        "--claim",
+        f"twil_2/{LEFT}/effort=two",
+        "--claim",
+        f"twil_2/{RIGHT}/effort=two",
     ]
     players = [
         Player("twil", "one", (RIGHT, LEFT), (f"{RIGHT}@0=0.0", f"{LEFT}@0=0.0")),
@@ -67,8 +85,13 @@ def test_each_copy_is_commanded_by_its_own_player_over_zenoh(tmp_path: Path) -> 
         assert h.bus is not None
         interfaces = h.call("list_interfaces", Empty(), ListHardwareInterfacesReply)
         owners = {i.name: (i.robot, i.owner) for i in interfaces.command_interfaces}
-        assert owners[f"twil_2/{LEFT}/effort"] == ("twil_2", "two") and owners[f"{LEFT}/effort"] == ("twil", "one")
-        truth = {r: h.bus.subscriber(h.keys.ground_truth(r), BasePose, mode="latest") for r in ("twil", "twil_2")}
+        assert owners[f"twil_2/{LEFT}/effort"] == ("twil_2", "two") and owners[
+            f"{LEFT}/effort"
+        ] == ("twil", "one")
+        truth = {
+            r: h.bus.subscriber(h.keys.ground_truth(r), BasePose, mode="latest")
+            for r in ("twil", "twil_2")
+        }
         states = h.bus.subscriber(h.keys.joint_states("twil_2"), JointState, mode="latest")
         # "one" owns twil's wheels, not twil_2's: its command on twil_2's key must be rejected
         h.start_player(Player("twil_2", "one", (RIGHT, LEFT), (f"{RIGHT}@0=5.0", f"{LEFT}@0=-5.0")))
@@ -84,6 +107,8 @@ def test_each_copy_is_commanded_by_its_own_player_over_zenoh(tmp_path: Path) -> 
     assert stats.rejected_commands > 0 and stats.misses == 0
     assert last["twil_2"] is not None and last["twil"] is not None
     two, one = last["twil_2"].message, last["twil"].message
-    assert two.robot == "twil_2" and two.x_m > 0.01 and abs(two.theta_rad) < 0.01  # straight ahead, not spun
+    assert (
+        two.robot == "twil_2" and two.x_m > 0.01 and abs(two.theta_rad) < 0.01
+    )  # straight ahead, not spun
     assert abs(one.x_m) < 1e-3 and abs(one.y_m) < 1e-3
     assert state is not None and set(state.message.names) >= {LEFT, RIGHT}  # plain URDF names

@@ -22,13 +22,20 @@ def record(log_dir: Path) -> dict[str, list[bytes]]:
     claims = [a for j in TWIL for a in ("--claim", f"{j}/effort=base")]
     claims += [a for j in WAM for a in ("--claim", f"{j}/effort=arm")]
     players = [
-        Player("twil", "base", TWIL, ("twil_wheel_right_joint@0=0.3", "twil_wheel_left_joint@0.1=0.1")),
-        Player("wam", "arm", WAM, ("wam_joint_2@0=5.0", "wam_joint_4@0.05=-2.0", "wam_joint_7@0.2=0.1")),
+        Player(
+            "twil", "base", TWIL, ("twil_wheel_right_joint@0=0.3", "twil_wheel_left_joint@0.1=0.1")
+        ),
+        Player(
+            "wam", "arm", WAM, ("wam_joint_2@0=5.0", "wam_joint_4@0.05=-2.0", "wam_joint_7@0.2=0.1")
+        ),
     ]
     sim_args = [*claims, "--max-ticks", str(TICKS), "--start-paused"]
     with SimHarness(log_dir, "twil_wam", sim_args, players) as h:
         assert h.bus is not None
-        subs = {r: h.bus.subscriber(h.keys.joint_states(r), JointState, mode="queue") for r in ("twil", "wam")}
+        subs = {
+            r: h.bus.subscriber(h.keys.joint_states(r), JointState, mode="queue")
+            for r in ("twil", "wam")
+        }
         time.sleep(0.2)
         assert h.call("resume", Empty(), SimControlReply).ok
         assert h.wait_sim_exit(30.0) == 0
@@ -36,7 +43,9 @@ def record(log_dir: Path) -> dict[str, list[bytes]]:
         for robot, sub in subs.items():
             by_tick: dict[int, bytes] = {}
             for r in sub.drain():
-                by_tick.setdefault(r.message.tick, encode(r.message))  # re-sent states are identical
+                by_tick.setdefault(
+                    r.message.tick, encode(r.message)
+                )  # re-sent states are identical
             streams[robot] = [by_tick[k] for k in sorted(by_tick)]
     return streams
 

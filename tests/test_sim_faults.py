@@ -27,8 +27,15 @@ def wheel_efforts(state: JointState) -> tuple[float, float]:
 
 def test_killed_controller_gets_the_safe_command_and_the_sim_goes_on(tmp_path: Path) -> None:
     """SIGKILL of the owner: its wheels get zero effort within the watchdog window, a watchdog
-    event is published, the sim keeps stepping, and a restarted owner recovers (another event)."""
-    args = [*CLAIMS, "--set", "lockstep_deadline_s=0.02", "--set", f"watchdog_ticks={WATCHDOG_TICKS}"]
+    event is published, the sim keeps stepping, and a restarted owner recovers (another event).
+    """
+    args = [
+        *CLAIMS,
+        "--set",
+        "lockstep_deadline_s=0.02",
+        "--set",
+        f"watchdog_ticks={WATCHDOG_TICKS}",
+    ]
     with SimHarness(tmp_path, "twil", args, [PLAYER]) as h:
         assert h.bus is not None
         events = h.bus.subscriber(h.keys.activity("sim"), ActivityEvent, mode="queue")
@@ -37,8 +44,15 @@ def test_killed_controller_gets_the_safe_command_and_the_sim_goes_on(tmp_path: P
         assert wait_until(lambda: h.call("stats", None, SimStats).ticks > 200, 10.0)
         h.player_procs["player"].kill()
         assert wait_until(lambda: "player" in h.call("stats", None, SimStats).tripped, 10.0)
-        trip = next(e.message for e in iter(lambda: events.recv(2.0), None) if e.message.details.get("state") == "tripped")
-        assert trip.details["controller"] == "player" and f"{LEFT}/effort" in trip.details["interfaces"]
+        trip = next(
+            e.message
+            for e in iter(lambda: events.recv(2.0), None)
+            if e.message.details.get("state") == "tripped"
+        )
+        assert (
+            trip.details["controller"] == "player"
+            and f"{LEFT}/effort" in trip.details["interfaces"]
+        )
         # the sim keeps running without waiting for the dead owner
         tick_at_trip = h.call("stats", None, SimStats).tick
         time.sleep(0.3)
@@ -53,14 +67,17 @@ def test_killed_controller_gets_the_safe_command_and_the_sim_goes_on(tmp_path: P
         # a new player with the same name takes the interfaces back
         h.start_player(PLAYER)
         assert wait_until(lambda: not h.call("stats", None, SimStats).tripped, 10.0)
-        recovered = [r.message for r in events.drain() if r.message.details.get("state") == "recovered"]
+        recovered = [
+            r.message for r in events.drain() if r.message.details.get("state") == "recovered"
+        ]
         assert recovered and recovered[0].details["controller"] == "player"
         assert h.sim is not None and h.sim.alive()
 
 
 def test_non_owner_and_malformed_commands_are_counted_and_harmless(tmp_path: Path) -> None:
     """Commands from a non-owner are rejected and counted, malformed payloads are counted by the
-    bus, the owner's efforts stay applied and the sim never stops."""
+    bus, the owner's efforts stay applied and the sim never stops.
+    """
     with SimHarness(tmp_path, "twil", CLAIMS, [PLAYER]) as h:
         assert h.bus is not None
         key = h.keys.effort_command("twil", "intruder")
@@ -71,9 +88,13 @@ def test_non_owner_and_malformed_commands_are_counted_and_harmless(tmp_path: Pat
         n = 20
         for _ in range(n):
             tick = states.recv(2.0).message.tick
-            intruder.put(JointEffortCommand(controller="intruder", tick=tick, names=(LEFT,), effort=(9.0,)))
+            intruder.put(
+                JointEffortCommand(controller="intruder", tick=tick, names=(LEFT,), effort=(9.0,))
+            )
             # a sender lying about its name on another controller's key
-            raw.put(JointEffortCommand(controller="intruder", tick=tick, names=(LEFT,), effort=(9.0,)))
+            raw.put(
+                JointEffortCommand(controller="intruder", tick=tick, names=(LEFT,), effort=(9.0,))
+            )
         garbage = [
             b"\x00\xff garbage",
             b"{not json",
@@ -84,11 +105,16 @@ def test_non_owner_and_malformed_commands_are_counted_and_harmless(tmp_path: Pat
         ]
         for payload in garbage:
             raw.put_raw(payload, "application/json;mobman.JointEffortCommand")
-        raw.put_raw(b'{"robot": "twil"}', "application/json;mobman.JointState")  # wrong type on the key
+        raw.put_raw(
+            b'{"robot": "twil"}', "application/json;mobman.JointState"
+        )  # wrong type on the key
         raw.put_raw(b"no encoding at all")
         expected_malformed = len(garbage) + 2
         assert wait_until(
-            lambda: h.call("stats", None, SimStats).malformed - before.malformed >= expected_malformed, 10.0
+            lambda: (
+                h.call("stats", None, SimStats).malformed - before.malformed >= expected_malformed
+            ),
+            10.0,
         )
         after = h.call("stats", None, SimStats)
         assert after.rejected_commands - before.rejected_commands >= n

@@ -31,8 +31,14 @@ def run_profile(log_dir: Path, steps: tuple[str, ...]) -> np.ndarray:
         assert h.call("resume", Empty(), SimControlReply).ok
         assert h.wait_sim_exit(30.0) == 0
         rows = [
-            (r.message.stamp_ns * 1e-9, r.message.x_m, r.message.y_m, r.message.theta_rad, r.message.v_m_s,
-             r.message.omega_rad_s)
+            (
+                r.message.stamp_ns * 1e-9,
+                r.message.x_m,
+                r.message.y_m,
+                r.message.theta_rad,
+                r.message.v_m_s,
+                r.message.omega_rad_s,
+            )
             for r in truth.drain()
         ]
     data = np.array(rows)
@@ -62,7 +68,8 @@ def test_right_wheel_step_turns_counterclockwise(tmp_path: Path) -> None:
 
 def test_delayed_second_step_stops_the_turning(tmp_path: Path) -> None:
     """Right step, then the same left step 0.2 s later: the base turns left, then its heading rate
-    stops changing (equal torques produce no yaw acceleration) and the path straightens."""
+    stops changing (equal torques produce no yaw acceleration) and the path straightens.
+    """
     data = run_profile(tmp_path, (f"{RIGHT}@0=0.2", f"{LEFT}@0.2=0.2"))
     t, omega = data[:, 0], data[:, 5]
     one = (t > 0.02) & (t < 0.19)

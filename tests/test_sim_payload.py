@@ -26,7 +26,11 @@ def worlds() -> tuple[World, World]:
 
 
 def _pb_gravity(world: World, q: np.ndarray) -> np.ndarray:
-    return np.array(pb.calculateInverseDynamics(world.body, list(q), [0.0] * 7, [0.0] * 7, physicsClientId=world.cid))
+    return np.array(
+        pb.calculateInverseDynamics(
+            world.body, list(q), [0.0] * 7, [0.0] * 7, physicsClientId=world.cid
+        )
+    )
 
 
 def test_gravity_torques_change_by_the_payloads(worlds: tuple[World, World]) -> None:
@@ -34,9 +38,13 @@ def test_gravity_torques_change_by_the_payloads(worlds: tuple[World, World]) -> 
     bare, loaded = worlds
     model = WamPinocchioModel()
     with_payload = add_payload(model.model, PAYLOAD)
-    expected = pin.computeGeneralizedGravity(with_payload, with_payload.createData(), POSE) - model.gravity(POSE)
+    expected = pin.computeGeneralizedGravity(
+        with_payload, with_payload.createData(), POSE
+    ) - model.gravity(POSE)
     assert np.abs(expected).max() > 1.0
-    np.testing.assert_allclose(_pb_gravity(loaded, POSE) - _pb_gravity(bare, POSE), expected, atol=1e-9)
+    np.testing.assert_allclose(
+        _pb_gravity(loaded, POSE) - _pb_gravity(bare, POSE), expected, atol=1e-9
+    )
 
 
 def test_inverse_dynamics_with_payload_match_pinocchio(worlds: tuple[World, World]) -> None:
@@ -46,11 +54,17 @@ def test_inverse_dynamics_with_payload_match_pinocchio(worlds: tuple[World, Worl
     qd, qdd = rng.uniform(-1.0, 1.0, 7), rng.uniform(-3.0, 3.0, 7)
     model = add_payload(WamPinocchioModel().model, PAYLOAD)
     model.gravity = WamPinocchioModel().model.gravity
-    tau_pb = pb.calculateInverseDynamics(loaded.body, list(POSE), list(qd), list(qdd), physicsClientId=loaded.cid)
-    np.testing.assert_allclose(tau_pb, pin.rnea(model, model.createData(), POSE, qd, qdd), atol=1e-9)
+    tau_pb = pb.calculateInverseDynamics(
+        loaded.body, list(POSE), list(qd), list(qdd), physicsClientId=loaded.cid
+    )
+    np.testing.assert_allclose(
+        tau_pb, pin.rnea(model, model.createData(), POSE, qd, qdd), atol=1e-9
+    )
 
 
-def test_pinocchio_gravity_with_payload_holds_the_simulated_arm(worlds: tuple[World, World]) -> None:
+def test_pinocchio_gravity_with_payload_holds_the_simulated_arm(
+    worlds: tuple[World, World],
+) -> None:
     """Stepping the loaded world with Pinocchio's gravity torques (payload added) keeps the arm still."""
     _, loaded = worlds
     model = add_payload(WamPinocchioModel().model, PAYLOAD)
@@ -65,7 +79,11 @@ def test_pinocchio_gravity_with_payload_holds_the_simulated_arm(worlds: tuple[Wo
 
 def test_payload_config_keys_and_twil_refusal() -> None:
     """``payload.mass_kg``/``payload.com_in_tool_m`` load as overrides; a payload on twil is refused."""
-    cfg = load_sim_config(None, {"world": "wam", "payload.mass_kg": 2.0, "payload.com_in_tool_m": [0.05, 0.0, 0.01]}, environ={})
+    cfg = load_sim_config(
+        None,
+        {"world": "wam", "payload.mass_kg": 2.0, "payload.com_in_tool_m": [0.05, 0.0, 0.01]},
+        environ={},
+    )
     assert (cfg.payload.mass_kg, cfg.payload.com_in_tool_m) == (2.0, (0.05, 0.0, 0.01))
     with pytest.raises(ConfigError):
         load_sim_config(None, {"world": "twil", "payload.mass_kg": 1.0}, environ={})

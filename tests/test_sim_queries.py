@@ -1,11 +1,11 @@
 """The simulator's control queries over Zenoh: pause/resume/step/reset, initial state, interfaces,
-claim tables installed at a tick boundary, statistics."""
+claim tables installed at a tick boundary, statistics.
+"""
 
 from __future__ import annotations
 
 import time
 from concurrent.futures import ThreadPoolExecutor
-from pathlib import Path
 
 import pytest
 
@@ -51,7 +51,7 @@ def test_paused_sim_stands_still_and_steps_exactly(sim: SimHarness) -> None:
 
 
 def test_step_while_running_is_refused(sim: SimHarness) -> None:
-    """step is refused (ok=False) while the simulator runs; pause stops it again."""
+    """Step is refused (ok=False) while the simulator runs; pause stops it again."""
     assert sim.call("resume", None, SimControlReply).ok
     assert not sim.call("step", StepRequest(ticks=1), SimControlReply).ok
     paused = sim.call("pause", None, SimControlReply)
@@ -71,7 +71,8 @@ def test_list_interfaces_reports_owners_and_limits(sim: SimHarness) -> None:
 
 def test_set_claims_applies_from_the_effective_tick(sim: SimHarness) -> None:
     """After set_claims replies, the new owner's commands are applied from effective_tick on and
-    the old owner's up to the tick before (no tick mixes owners)."""
+    the old owner's up to the tick before (no tick mixes owners).
+    """
     assert sim.bus is not None
     states = sim.bus.subscriber(sim.keys.joint_states("twil"), JointState, mode="queue")
     time.sleep(0.1)
@@ -80,7 +81,9 @@ def test_set_claims_applies_from_the_effective_tick(sim: SimHarness) -> None:
     table = {f"{LEFT}/effort": "b", f"{RIGHT}/effort": "b"}
     at = start + 20
     with ThreadPoolExecutor(1) as pool:  # requested while paused, answered once installed
-        pending = pool.submit(sim.call, "set_claims", SetClaimsRequest(claims=table, at_tick=at), ClaimsReply)
+        pending = pool.submit(
+            sim.call, "set_claims", SetClaimsRequest(claims=table, at_tick=at), ClaimsReply
+        )
         time.sleep(0.1)
         assert not pending.done()
         sim.call("resume", None, SimControlReply)
@@ -96,7 +99,9 @@ def test_set_claims_applies_from_the_effective_tick(sim: SimHarness) -> None:
     assert all(applied[k] == 0.01 for k in range(start, at))
     assert all(applied[k] == -0.02 for k in range(at, at + 20))
     back = sim.call("set_claims", SetClaimsRequest(claims={k: "a" for k in table}), ClaimsReply)
-    assert back.effective_tick == sim.call("stats", None, SimStats).tick  # paused: installed at once
+    assert (
+        back.effective_tick == sim.call("stats", None, SimStats).tick
+    )  # paused: installed at once
 
 
 def test_unknown_interface_claim_is_an_error_reply(sim: SimHarness) -> None:
@@ -112,7 +117,9 @@ def test_initial_state_and_reset(sim: SimHarness) -> None:
     assert sim.bus is not None
     truth = sim.bus.subscriber(sim.keys.ground_truth("twil"), BasePose, mode="latest")
     time.sleep(0.1)
-    request = SetInitialStateRequest(joint_positions={LEFT: 1.0}, base_pose=PlanarPose(x_m=1.0, y_m=-0.5, theta_rad=0.3))
+    request = SetInitialStateRequest(
+        joint_positions={LEFT: 1.0}, base_pose=PlanarPose(x_m=1.0, y_m=-0.5, theta_rad=0.3)
+    )
     assert sim.call("set_initial_state", request, SimControlReply).ok
     sim.call("step", StepRequest(ticks=200), SimControlReply)
     reset = sim.call("reset", None, SimControlReply)

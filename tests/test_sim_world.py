@@ -21,7 +21,10 @@ def twil() -> World:
 def test_twil_interfaces_are_the_wheels_and_states_include_the_castor(twil: World) -> None:
     """Twil has effort interfaces on its two wheels and states on all four movable joints."""
     assert set(twil.actuated_names) == {"twil_wheel_right_joint", "twil_wheel_left_joint"}
-    assert set(twil.joint_names) == set(twil.actuated_names) | {"twil_castor_swivel_joint", "twil_castor_wheel_joint"}
+    assert set(twil.joint_names) == set(twil.actuated_names) | {
+        "twil_castor_swivel_joint",
+        "twil_castor_wheel_joint",
+    }
 
 
 def test_default_damping_is_zero(twil: World) -> None:
@@ -29,10 +32,14 @@ def test_default_damping_is_zero(twil: World) -> None:
     # PyBullet does not report link damping: check its effect, a wheel spinning freely keeps its speed
     twil.reset()
     mass = pb.getDynamicsInfo(twil.body, -1, physicsClientId=twil.cid)[0]
-    pb.resetBasePositionAndOrientation(twil.body, [0, 0, 2.0], [0, 0, 0, 1], physicsClientId=twil.cid)
+    pb.resetBasePositionAndOrientation(
+        twil.body, [0, 0, 2.0], [0, 0, 0, 1], physicsClientId=twil.cid
+    )
     idx = twil.actuated_indices[0]
     pb.resetJointState(twil.body, idx, 0.0, 5.0, physicsClientId=twil.cid)
-    pb.changeDynamics(twil.body, -1, mass=0.0, physicsClientId=twil.cid)  # pin the chassis in the air
+    pb.changeDynamics(
+        twil.body, -1, mass=0.0, physicsClientId=twil.cid
+    )  # pin the chassis in the air
     for _ in range(500):
         twil.step([0.0, 0.0])
     speed = pb.getJointState(twil.body, idx, physicsClientId=twil.cid)[1]
@@ -47,7 +54,10 @@ def test_ground_truth_is_the_axle_centre(twil: World) -> None:
     for _ in range(300):
         twil.step([0.5, -0.2])
     x, y, theta, v, omega = twil.base_pose()
-    wheels = [pb.getLinkState(twil.body, i, computeForwardKinematics=True, physicsClientId=twil.cid)[4] for i in twil.actuated_indices]
+    wheels = [
+        pb.getLinkState(twil.body, i, computeForwardKinematics=True, physicsClientId=twil.cid)[4]
+        for i in twil.actuated_indices
+    ]
     mid = np.mean(np.array(wheels), axis=0)
     assert (x, y) == pytest.approx((mid[0], mid[1]), abs=1e-6)
     right, left = np.array(wheels[0]), np.array(wheels[1])
@@ -57,7 +67,7 @@ def test_ground_truth_is_the_axle_centre(twil: World) -> None:
 
 
 def test_forward_speed_and_yaw_rate_match_finite_differences(twil: World) -> None:
-    """v and ω of the ground truth agree with finite differences of the pose."""
+    """V and ω of the ground truth agree with finite differences of the pose."""
     twil.reset()
     for _ in range(400):
         twil.step([0.3, 0.1])
@@ -65,7 +75,11 @@ def test_forward_speed_and_yaw_rate_match_finite_differences(twil: World) -> Non
     twil.step([0.3, 0.1])
     x1, y1, th1, v1, w1 = twil.base_pose()
     dt = twil.physics_dt_s
-    v_fd = math.hypot(x1 - x0, y1 - y0) / dt * np.sign(math.cos(th0) * (x1 - x0) + math.sin(th0) * (y1 - y0))
+    v_fd = (
+        math.hypot(x1 - x0, y1 - y0)
+        / dt
+        * np.sign(math.cos(th0) * (x1 - x0) + math.sin(th0) * (y1 - y0))
+    )
     assert (v0 + v1) / 2 == pytest.approx(v_fd, rel=2e-2, abs=1e-4)
     assert (w0 + w1) / 2 == pytest.approx((th1 - th0) / dt, rel=2e-2, abs=1e-4)
     twil.reset()

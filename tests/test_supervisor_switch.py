@@ -1,5 +1,6 @@
 """Supervisor switches over Zenoh (sim twil_wam + twil_ctrl + wam_ctrl + supervisor processes),
-audited tick by tick from the simulator's apply log."""
+audited tick by tick from the simulator's apply log.
+"""
 
 from __future__ import annotations
 
@@ -7,8 +8,7 @@ import os
 import signal
 import textwrap
 import time
-from pathlib import Path
-from typing import Iterator
+from collections.abc import Iterator
 
 import numpy as np
 import pytest
@@ -64,13 +64,19 @@ def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[SupervisedStack]
     plugin = root / "refusing_plugin.py"
     plugin.write_text(PLUGIN)
     config = yaml.safe_load(DEFAULT_PATH.read_text())
-    config["twil_refusing"] = {"type": "test_refusing", "robot": "twil", "host": "twil_ctrl",
-                               "joints": ["twil_wheel_right_joint", "twil_wheel_left_joint"]}
+    config["twil_refusing"] = {
+        "type": "test_refusing",
+        "robot": "twil",
+        "host": "twil_ctrl",
+        "joints": ["twil_wheel_right_joint", "twil_wheel_left_joint"],
+    }
     config_path = root / "controllers.yaml"
     config_path.write_text(yaml.safe_dump(config))
     args = ("--plugin", str(plugin))
     hosts = [twil_host(args=args, config=config_path), wam_host(args=args, config=config_path)]
-    with SupervisedStack("twil_wam", hosts, root / "logs", supervisor_args=("--config", str(config_path), *args)) as s:
+    with SupervisedStack(
+        "twil_wam", hosts, root / "logs", supervisor_args=("--config", str(config_path), *args)
+    ) as s:
         s.wait_controllers(lambda st: owning(st, *BASELINE))
         s.resume()
         yield s
@@ -86,15 +92,20 @@ def to_baseline(s: SupervisedStack) -> None:
         assert isinstance(reply, SwitchReply) and reply.ok, reply
 
 
-def table_of(active: dict[str, str], interfaces: list[str], required: dict[str, tuple[str, ...]]) -> list[str | None]:
+def table_of(
+    active: dict[str, str], interfaces: list[str], required: dict[str, tuple[str, ...]]
+) -> list[str | None]:
     """Expected owner per interface when ``active`` (robot → controller) own their interfaces."""
     owner = {i: c for c in active.values() for i in required[c]}
     return [owner.get(i) for i in interfaces]
 
 
-def test_random_switch_sequences_keep_one_owner_and_its_command_every_tick(stack: SupervisedStack) -> None:
+def test_random_switch_sequences_keep_one_owner_and_its_command_every_tick(
+    stack: SupervisedStack,
+) -> None:
     """1,000 random switch requests: every reply matches a model, and on every tick each claimed
-    interface has exactly the expected owner, whose command was applied, and nothing else was."""
+    interface has exactly the expected owner, whose command was applied, and nothing else was.
+    """
     s = stack
     to_baseline(s)
     rng = np.random.default_rng(1234)
@@ -108,7 +119,10 @@ def test_random_switch_sequences_keep_one_owner_and_its_command_every_tick(stack
     for i in range(1000):
         r = rng.random()
         robots = ["twil", "wam"] if r < 0.15 else [("twil", "wam")[int(rng.integers(2))]]
-        new = {robot: str(rng.choice([c for c in pool[robot] if c != active[robot]])) for robot in robots}
+        new = {
+            robot: str(rng.choice([c for c in pool[robot] if c != active[robot]]))
+            for robot in robots
+        }
         strict = bool(rng.random() < 0.5)
         if r < 0.70:
             kind = "swap"
@@ -123,7 +137,11 @@ def test_random_switch_sequences_keep_one_owner_and_its_command_every_tick(stack
             assert f"held by '{active[robot]}'" in reply.message and "/effort" in reply.message
         elif r < 0.91:
             kind = "best_effort_unknown"
-            reply = s.switch([*new.values(), "no_such_controller"], [active[robot] for robot in robots], strict=False)
+            reply = s.switch(
+                [*new.values(), "no_such_controller"],
+                [active[robot] for robot in robots],
+                strict=False,
+            )
             assert isinstance(reply, SwitchReply) and reply.ok, (i, reply)
             assert [d.name for d in reply.dropped] == ["no_such_controller"]
             active.update(new)
@@ -162,17 +180,25 @@ def test_random_switch_sequences_keep_one_owner_and_its_command_every_tick(stack
 
 def test_strict_switch_with_failing_activation_changes_nothing(stack: SupervisedStack) -> None:
     """A STRICT switch whose incoming controller fails to activate leaves the previous controllers
-    active and commanding, and rolls back the other incoming one."""
+    active and commanding, and rolls back the other incoming one.
+    """
     s = stack
     to_baseline(s)
-    reply = s.switch(["twil_refusing", "wam_computed_torque"], ["twil_effort", "wam_gravity_hold"], strict=True)
+    reply = s.switch(
+        ["twil_refusing", "wam_computed_torque"], ["twil_effort", "wam_gravity_hold"], strict=True
+    )
     assert isinstance(reply, SwitchReply) and not reply.ok
     assert "twil_refusing" in reply.message and "never activates" in reply.message
     states = s.controllers()
     assert owning(states, *BASELINE)
-    assert states["wam_computed_torque"].state == "inactive" and states["twil_refusing"].state == "inactive"
+    assert (
+        states["wam_computed_torque"].state == "inactive"
+        and states["twil_refusing"].state == "inactive"
+    )
     host = s.call_host("wam_ctrl", "list", None, HostListReply)
-    assert {r.controller.name: r.controller.state for r in host.controllers}["wam_computed_torque"] == "inactive"
+    assert {r.controller.name: r.controller.state for r in host.controllers}[
+        "wam_computed_torque"
+    ] == "inactive"
     tick = s.pause()
     s.resume()
     time.sleep(0.3)  # ticks run after the failed switch
@@ -185,23 +211,34 @@ def test_strict_switch_with_failing_activation_changes_nothing(stack: Supervised
     s.resume()
 
 
-def test_best_effort_drops_the_failing_activation_and_switches_the_rest(stack: SupervisedStack) -> None:
+def test_best_effort_drops_the_failing_activation_and_switches_the_rest(
+    stack: SupervisedStack,
+) -> None:
     """BEST_EFFORT with one failing activation switches the valid subset and says what it dropped and why."""
     s = stack
     to_baseline(s)
-    reply = s.switch(["twil_refusing", "wam_computed_torque"], ["twil_effort", "wam_gravity_hold"], strict=False)
+    reply = s.switch(
+        ["twil_refusing", "wam_computed_torque"], ["twil_effort", "wam_gravity_hold"], strict=False
+    )
     assert isinstance(reply, SwitchReply) and reply.ok and reply.effective_tick >= 0
-    assert [d.name for d in reply.dropped] == ["twil_refusing"] and "never activates" in reply.dropped[0].reason
+    assert [d.name for d in reply.dropped] == [
+        "twil_refusing"
+    ] and "never activates" in reply.dropped[0].reason
     states = s.controllers()
     assert owning(states, "wam_computed_torque") and states["twil_refusing"].state == "inactive"
-    assert states["twil_effort"].state == "inactive" and not states["twil_effort"].claimed_interfaces
+    assert (
+        states["twil_effort"].state == "inactive" and not states["twil_effort"].claimed_interfaces
+    )
     to_baseline(s)
 
 
 @pytest.mark.parametrize("strict", [True, False])
-def test_conflicting_activation_is_rejected_naming_interface_and_holder(stack: SupervisedStack, strict: bool) -> None:
+def test_conflicting_activation_is_rejected_naming_interface_and_holder(
+    stack: SupervisedStack, strict: bool
+) -> None:
     """Activating a controller whose interfaces are held (holder not deactivated) is refused under
-    both strictness modes, naming the interface and its holder; nothing changes."""
+    both strictness modes, naming the interface and its holder; nothing changes.
+    """
     s = stack
     to_baseline(s)
     reply = s.switch(["wam_computed_torque", "twil_linearizing"], ["twil_effort"], strict=strict)
@@ -215,7 +252,8 @@ def test_conflicting_activation_is_rejected_naming_interface_and_holder(stack: S
 
 def test_switch_while_paused_completes_at_the_paused_tick(stack: SupervisedStack) -> None:
     """A switch requested while the simulator is paused completes (its table applies from the tick
-    the simulator stands at) and the new owner commands that tick once resumed."""
+    the simulator stands at) and the new owner commands that tick once resumed.
+    """
     s = stack
     to_baseline(s)
     tick = s.pause()
@@ -233,7 +271,8 @@ def test_switch_while_paused_completes_at_the_paused_tick(stack: SupervisedStack
 
 def test_switch_to_a_frozen_host_while_paused_times_out_cleanly(stack: SupervisedStack) -> None:
     """Paused simulator, frozen host: the switch fails with a timeout message within its limit
-    (never hangs), nothing changes, and the late activation is rolled back once the host wakes."""
+    (never hangs), nothing changes, and the late activation is rolled back once the host wakes.
+    """
     s = stack
     to_baseline(s)
     s.pause()
@@ -253,11 +292,20 @@ def test_switch_to_a_frozen_host_while_paused_times_out_cleanly(stack: Supervise
     s.resume()
     deadline = time.monotonic() + 20.0
     rolled_back = False
-    while not rolled_back and time.monotonic() < deadline:  # the host activates it late: rolled back
-        rolled_back = any(e.kind == "rollback" and e.details.get("controller") == "wam_computed_torque" for e in events.messages())
+    while (
+        not rolled_back and time.monotonic() < deadline
+    ):  # the host activates it late: rolled back
+        rolled_back = any(
+            e.kind == "rollback" and e.details.get("controller") == "wam_computed_torque"
+            for e in events.messages()
+        )
         time.sleep(0.05)
     assert rolled_back
-    states = s.wait_controllers(lambda st: st["wam_computed_torque"].state == "inactive", timeout_s=10.0)
+    states = s.wait_controllers(
+        lambda st: st["wam_computed_torque"].state == "inactive", timeout_s=10.0
+    )
     assert owning(states, *BASELINE)
     host = s.call_host("wam_ctrl", "list", None, HostListReply)
-    assert {r.controller.name: r.controller.state for r in host.controllers}["wam_computed_torque"] == "inactive"
+    assert {r.controller.name: r.controller.state for r in host.controllers}[
+        "wam_computed_torque"
+    ] == "inactive"

@@ -1,5 +1,6 @@
 """`mobman view --foxglove` as a process against a running simulator: a Foxglove WebSocket client
-gets joint states, per-link transforms that give the WAM's forward kinematics, and the URDF."""
+gets joint states, per-link transforms that give the WAM's forward kinematics, and the URDF.
+"""
 
 from __future__ import annotations
 
@@ -16,15 +17,15 @@ import pytest
 pytest.importorskip("foxglove", reason="the foxglove extra (foxglove-sdk) is not installed")
 websockets_client = pytest.importorskip("websockets.asyncio.client")
 
-import msgspec  # noqa: E402
+import msgspec
 
-from mobman import ROBOTS_DIR  # noqa: E402
-from mobman.models.wam import JOINT_NAMES, forward_kinematics_in_mount  # noqa: E402
-from mobman.msgs import JointState  # noqa: E402
-from mobman.runtime.launch import bus_args, free_port  # noqa: E402
-from mobman.viz.link_frames import link_topic  # noqa: E402
-from services.sim.harness import SimHarness  # noqa: E402
-from tests.test_record_link_frames import _matrix, _stamp_ns  # noqa: E402
+from mobman import ROBOTS_DIR
+from mobman.models.wam import JOINT_NAMES, forward_kinematics_in_mount
+from mobman.msgs import JointState
+from mobman.runtime.launch import bus_args, free_port
+from mobman.viz.link_frames import link_topic
+from services.sim.harness import SimHarness
+from tests.test_record_link_frames import _matrix, _stamp_ns
 
 #: foxglove-sdk's server accepts only ``foxglove.sdk.v1`` (the ``foxglove.websocket.v1`` protocol under a new
 #: name); a client offering both, as Foxglove does, gets it.
@@ -46,9 +47,13 @@ def _wait_for_port(port: int, proc, timeout_s: float = 30.0) -> None:  # type: i
     raise TimeoutError("the Foxglove server did not listen:\n" + proc.log_tail())
 
 
-async def _session(port: int, topics: list[str], *, states_wanted: int, link_sets_wanted: int) -> dict:
+async def _session(
+    port: int, topics: list[str], *, states_wanted: int, link_sets_wanted: int
+) -> dict:
     """Connect, subscribe to ``topics`` once advertised, collect messages; also ask the parameter and the asset."""
-    async with websockets_client.connect(f"ws://127.0.0.1:{port}", subprotocols=OFFERED, max_size=None) as ws:
+    async with websockets_client.connect(
+        f"ws://127.0.0.1:{port}", subprotocols=OFFERED, max_size=None
+    ) as ws:
         assert ws.subprotocol == SUBPROTOCOL
         channels: dict[str, dict] = {}
         got: dict[str, list[tuple[int, bytes]]] = defaultdict(list)
@@ -69,16 +74,35 @@ async def _session(port: int, topics: list[str], *, states_wanted: int, link_set
                 got[by_subscription[sub_id]].append((log_ns, raw[13:]))
             elif raw[0] == FETCH_ASSET_RESPONSE:
                 _, status, error_len = struct.unpack_from("<IBI", raw, 1)
-                replies["asset"] = (status, raw[10 + error_len:])
+                replies["asset"] = (status, raw[10 + error_len :])
             if not subscribed and all(t in channels for t in topics):
-                subscriptions = [{"id": i + 1, "channelId": channels[t]["id"]} for i, t in enumerate(topics)]
+                subscriptions = [
+                    {"id": i + 1, "channelId": channels[t]["id"]} for i, t in enumerate(topics)
+                ]
                 by_subscription = {i + 1: t for i, t in enumerate(topics)}
                 await ws.send(json.dumps({"op": "subscribe", "subscriptions": subscriptions}))
-                await ws.send(json.dumps({"op": "getParameters", "parameterNames": ["/robot_description"], "id": "p"}))
-                await ws.send(json.dumps({"op": "fetchAsset", "uri": "package://mobman/robots/twil_wam.urdf", "requestId": 7}))
+                await ws.send(
+                    json.dumps(
+                        {"op": "getParameters", "parameterNames": ["/robot_description"], "id": "p"}
+                    )
+                )
+                await ws.send(
+                    json.dumps(
+                        {
+                            "op": "fetchAsset",
+                            "uri": "package://mobman/robots/twil_wam.urdf",
+                            "requestId": 7,
+                        }
+                    )
+                )
                 subscribed = True
-            if (subscribed and len(got[topics[0]]) >= states_wanted and len(got[topics[1]]) >= 10 * link_sets_wanted
-                    and got[topics[2]] and len(replies) == 2):
+            if (
+                subscribed
+                and len(got[topics[0]]) >= states_wanted
+                and len(got[topics[1]]) >= 10 * link_sets_wanted
+                and got[topics[2]]
+                and len(replies) == 2
+            ):
                 break
         return {"channels": channels, "got": got, "replies": replies}
 
@@ -90,14 +114,28 @@ def live(tmp_path_factory: pytest.TempPathFactory) -> dict:
     with SimHarness(tmp / "logs", "twil_wam", ["--mode", "realtime"]) as h:
         port = free_port()
         proc = h.group.start_module(
-            "view", "mobman.cli",
-            ["view", "--foxglove", "--port", str(port), "--world", "twil_wam", "--tf-rate", str(TF_RATE_HZ),
-             *bus_args(h.peer_config())],
+            "view",
+            "mobman.cli",
+            [
+                "view",
+                "--foxglove",
+                "--port",
+                str(port),
+                "--world",
+                "twil_wam",
+                "--tf-rate",
+                str(TF_RATE_HZ),
+                *bus_args(h.peer_config()),
+            ],
         )
         _wait_for_port(port, proc)
         prefix = h.prefix
-        topics = [f"{prefix}/wam/joint_states", link_topic(f"{prefix}/wam/joint_states"), "/robot_description",
-                  f"{prefix}/twil/ground_truth"]
+        topics = [
+            f"{prefix}/wam/joint_states",
+            link_topic(f"{prefix}/wam/joint_states"),
+            "/robot_description",
+            f"{prefix}/twil/ground_truth",
+        ]
         result = asyncio.run(_session(port, topics, states_wanted=1500, link_sets_wanted=20))
         assert proc.alive(), proc.log_tail()
         code = proc.stop()
@@ -128,8 +166,14 @@ def test_joint_states_arrive_as_valid_messages(live: dict) -> None:
 
 def test_link_transforms_give_the_forward_kinematics_at_the_rate(live: dict) -> None:
     """Transforms come every 1/rate s of sim time, and wam_mount → wam_tool composed from them equals the DH
-    forward kinematics of the joint state of the same stamp (1e-6)."""
-    states = {s.stamp_ns: s for s in (msgspec.json.decode(p, type=JointState) for _, p in live["got"][live["topics"][0]])}
+    forward kinematics of the joint state of the same stamp (1e-6).
+    """
+    states = {
+        s.stamp_ns: s
+        for s in (
+            msgspec.json.decode(p, type=JointState) for _, p in live["got"][live["topics"][0]]
+        )
+    }
     frames: dict[int, dict[str, dict]] = defaultdict(dict)
     for _, payload in live["got"][live["topics"][1]]:
         m = json.loads(payload)
@@ -146,7 +190,9 @@ def test_link_transforms_give_the_forward_kinematics_at_the_rate(live: dict) -> 
         for child in chain:
             pose = pose @ _matrix(by_child[child])
         state = states[stamp]
-        np.testing.assert_allclose(pose, forward_kinematics_in_mount(list(state.position)), atol=1e-6)
+        np.testing.assert_allclose(
+            pose, forward_kinematics_in_mount(list(state.position)), atol=1e-6
+        )
         checked += 1
     assert checked >= 10
 

@@ -33,14 +33,26 @@ def _rerun() -> str:
 
 def test_rrd_verifies(rrd: Path) -> None:
     """`rerun rrd verify` reports the file verified."""
-    done = subprocess.run([_rerun(), "rrd", "verify", str(rrd)], capture_output=True, text=True, timeout=120)
-    assert done.returncode == 0 and "1 file verified" in done.stdout + done.stderr, done.stdout + done.stderr
+    done = subprocess.run(
+        [_rerun(), "rrd", "verify", str(rrd)], capture_output=True, text=True, timeout=120
+    )
+    assert done.returncode == 0 and "1 file verified" in done.stdout + done.stderr, (
+        done.stdout + done.stderr
+    )
 
 
 def test_rrd_has_robot_path_and_efforts(rrd: Path) -> None:
     """The robot's URDF geometry, its joint/base transforms, the x–y path and the effort series are logged."""
-    done = subprocess.run([_rerun(), "rrd", "print", str(rrd)], capture_output=True, text=True, timeout=120)
+    done = subprocess.run(
+        [_rerun(), "rrd", "print", str(rrd)], capture_output=True, text=True, timeout=120
+    )
     text = done.stdout
-    for entity in ("/twil/visual_geometries/twil_base_link", "/transforms/base", "/transforms/twil_wheel_left_joint",
-                   "/path/ground_truth", "/efforts/twil/twil_wheel_left_joint", "/commands/player/twil_wheel_left_joint"):
+    for entity in (
+        "/twil/visual_geometries/twil_base_link",
+        "/transforms/base",
+        "/transforms/twil_wheel_left_joint",
+        "/path/ground_truth",
+        "/efforts/twil/twil_wheel_left_joint",
+        "/commands/player/twil_wheel_left_joint",
+    ):
         assert f" - {entity}" in text, entity

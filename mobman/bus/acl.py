@@ -72,17 +72,28 @@ def load_roles(path: str | Path) -> list[Role]:
             raise ConfigError(f"roles.{name}", "a table", spec, source=str(path))
         users = tuple(spec.get("users") or ())
         if not users:
-            raise ConfigError(f"roles.{name}.users", "at least one user name", users, source=str(path))
+            raise ConfigError(
+                f"roles.{name}.users", "at least one user name", users, source=str(path)
+            )
         for user in users:
             if user in seen_users:
-                raise ConfigError(f"roles.{name}.users", f"a user in one role only ({user} is in {seen_users[user]})", user)
+                raise ConfigError(
+                    f"roles.{name}.users",
+                    f"a user in one role only ({user} is in {seen_users[user]})",
+                    user,
+                )
             seen_users[user] = name
         grants = {}
         for verb, keys in spec.items():
             if verb == "users":
                 continue
             if verb not in VERBS:
-                raise ConfigError(f"roles.{name}.{verb}", "one of users, " + ", ".join(VERBS), verb, source=str(path))
+                raise ConfigError(
+                    f"roles.{name}.{verb}",
+                    "one of users, " + ", ".join(VERBS),
+                    verb,
+                    source=str(path),
+                )
             grants[verb] = tuple(keys)
         roles.append(Role(name, users, grants))
     return roles
@@ -100,31 +111,54 @@ def access_control(roles: list[Role], prefix: str) -> dict[str, Any]:
             for flow, messages in VERBS[verb]:
                 rule_id = f"{role.name}:{verb}:{flow}"
                 rules.append(
-                    {"id": rule_id, "permission": "allow", "flows": [flow], "messages": messages, "key_exprs": key_exprs}
+                    {
+                        "id": rule_id,
+                        "permission": "allow",
+                        "flows": [flow],
+                        "messages": messages,
+                        "key_exprs": key_exprs,
+                    }
                 )
                 rule_ids.append(rule_id)
         subjects.append({"id": f"subject:{role.name}", "usernames": list(role.users)})
         if rule_ids:
-            policies.append({"id": f"policy:{role.name}", "rules": rule_ids, "subjects": [f"subject:{role.name}"]})
-    return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects, "policies": policies}
+            policies.append(
+                {
+                    "id": f"policy:{role.name}",
+                    "rules": rule_ids,
+                    "subjects": [f"subject:{role.name}"],
+                }
+            )
+    return {
+        "enabled": True,
+        "default_permission": "deny",
+        "rules": rules,
+        "subjects": subjects,
+        "policies": policies,
+    }
 
 
 def with_publisher_tokens(grants: dict[str, tuple[str, ...]]) -> dict[str, tuple[str, ...]]:
     """``grants`` plus the ``alive`` grants of the publisher tokens of what they may publish
-    (``{p}/K`` → ``{p}/_pub/*/*/K``, see the module docstring)."""
+    (``{p}/K`` → ``{p}/_pub/*/*/K``, see the module docstring).
+    """
     published = grants.get("publish", ())
     if not published:
         return grants
     head = "{p}/"
     tokens = tuple(
-        f"{{p}}/{PUBLISHER_TOKENS}/*/*/{key[len(head):]}" for key in published if key.startswith(head)
+        f"{{p}}/{PUBLISHER_TOKENS}/*/*/{key[len(head) :]}"
+        for key in published
+        if key.startswith(head)
     )
     out = dict(grants)
     out["alive"] = (*grants.get("alive", ()), *tokens)
     return out
 
 
-def write_credentials(roles: list[Role], directory: str | Path, router_user: str = "router") -> dict[str, str]:
+def write_credentials(
+    roles: list[Role], directory: str | Path, router_user: str = "router"
+) -> dict[str, str]:
     """Create random passwords for every user (and the router) in ``directory``.
 
     Writes ``users.txt`` (the router's ``user:password`` dictionary) and one ``<user>.env`` per
@@ -137,13 +171,17 @@ def write_credentials(roles: list[Role], directory: str | Path, router_user: str
     passwords[router_user] = secrets.token_urlsafe(18)
     (out / "users.txt").write_text("".join(f"{u}:{p}\n" for u, p in passwords.items()))
     for user, password in passwords.items():
-        (out / f"{user}.env").write_text(f"MOBMAN_BUS_USER={user}\nMOBMAN_BUS_PASSWORD={password}\n")
+        (out / f"{user}.env").write_text(
+            f"MOBMAN_BUS_USER={user}\nMOBMAN_BUS_PASSWORD={password}\n"
+        )
     for path in out.iterdir():
         path.chmod(0o600)
     return passwords
 
 
-def router_overrides(roles: list[Role], prefix: str, users_file: str | Path | None) -> dict[str, Any]:
+def router_overrides(
+    roles: list[Role], prefix: str, users_file: str | Path | None
+) -> dict[str, Any]:
     """Native Zenoh config entries of an authenticating, access-controlling router."""
     entries: dict[str, Any] = {"access_control": access_control(roles, prefix)}
     if users_file:

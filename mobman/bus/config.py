@@ -34,7 +34,9 @@ def stack_endpoints(environ: dict[str, str] | None = None) -> tuple[str, ...]:
     endpoints = _split(raw)
     for endpoint in endpoints:
         if "/" not in endpoint:
-            raise ConfigError(CONNECT_ENV, "endpoints like tcp/127.0.0.1:7447", raw, source="environment")
+            raise ConfigError(
+                CONNECT_ENV, "endpoints like tcp/127.0.0.1:7447", raw, source="environment"
+            )
     return endpoints
 
 
@@ -94,16 +96,23 @@ class BusConfig:
             for endpoint in getattr(self, name):
                 if "/" not in endpoint:
                     raise ConfigError(f"bus.{name}", "endpoints like tcp/127.0.0.1:7447", endpoint)
-        if not self.prefix or self.prefix.startswith("/") or self.prefix.endswith("/") or any(
-            c in self.prefix for c in "*$?#"
+        if (
+            not self.prefix
+            or self.prefix.startswith("/")
+            or self.prefix.endswith("/")
+            or any(c in self.prefix for c in "*$?#")
         ):
-            raise ConfigError("bus.prefix", "a non-empty key without wildcards or leading/trailing '/'", self.prefix)
+            raise ConfigError(
+                "bus.prefix",
+                "a non-empty key without wildcards or leading/trailing '/'",
+                self.prefix,
+            )
         if not 100 <= self.lease_ms <= 600_000:
             raise ConfigError("bus.lease_ms", "an integer in [100, 600000]", self.lease_ms)
         if self.mode == "client" and not self.connect:
             raise ConfigError("bus.connect", "at least one endpoint in client mode", self.connect)
 
-    def with_overrides(self, **overrides: object) -> "BusConfig":
+    def with_overrides(self, **overrides: object) -> BusConfig:
         """A copy with the non-None overrides applied (and validated)."""
         clean = {k: v for k, v in overrides.items() if v is not None}
         for key in ("listen", "connect"):
@@ -128,7 +137,11 @@ class BusConfig:
             # A peer whose endpoint is not up yet keeps trying (Zenoh's default); retry every
             # 0.2 … 1 s rather than up to every 4 s, so a command started before the stack (or a
             # bag player) finds it within a second of its coming up.
-            entries["connect/retry"] = {"period_init_ms": 200, "period_max_ms": 1000, "period_increase_factor": 2}
+            entries["connect/retry"] = {
+                "period_init_ms": 200,
+                "period_max_ms": 1000,
+                "period_increase_factor": 2,
+            }
         if self.user:
             entries["transport/auth/usrpwd/user"] = self.user
             entries["transport/auth/usrpwd/password"] = self.password
@@ -139,7 +152,9 @@ def _split(text: str) -> tuple[str, ...]:
     return tuple(part.strip() for part in text.split(",") if part.strip())
 
 
-def bus_config_from_env(base: BusConfig | None = None, environ: dict[str, str] | None = None) -> BusConfig:
+def bus_config_from_env(
+    base: BusConfig | None = None, environ: dict[str, str] | None = None
+) -> BusConfig:
     """Apply ``MOBMAN_BUS_*`` variables (MODE, LISTEN, CONNECT, MULTICAST, PREFIX, LEASE_MS,
     USER, PASSWORD, CONFIG_FILE, CONGESTION_CONTROL) on top of ``base``.
 
@@ -176,6 +191,12 @@ def zenoh_config_text(config: BusConfig) -> str:
 
 
 __all__ = [
-    "BusConfig", "CONNECT_ENV", "DEFAULT_ENDPOINT", "bus_config_from_env", "endpoint_host_port", "stack_endpoints",
-    "zenoh_config_text", "field",
+    "BusConfig",
+    "CONNECT_ENV",
+    "DEFAULT_ENDPOINT",
+    "bus_config_from_env",
+    "endpoint_host_port",
+    "stack_endpoints",
+    "zenoh_config_text",
+    "field",
 ]

@@ -20,8 +20,12 @@ def main(argv: list[str] | None = None) -> int:
     from mobman.bus.session import Bus
     from mobman.errors import ConfigError
 
-    parser = argparse.ArgumentParser(prog="python -m mobman.bus.health", description=__doc__.splitlines()[0])
-    parser.add_argument("key", help="the service's liveliness key under <prefix>/alive/, e.g. sim or host/twil_ctrl")
+    parser = argparse.ArgumentParser(
+        prog="python -m mobman.bus.health", description=__doc__.splitlines()[0]
+    )
+    parser.add_argument(
+        "key", help="the service's liveliness key under <prefix>/alive/, e.g. sim or host/twil_ctrl"
+    )
     parser.add_argument("--timeout", type=float, default=3.0, help="seconds to wait for the token")
     args = parser.parse_args(argv)
     try:
@@ -35,7 +39,9 @@ def main(argv: list[str] | None = None) -> int:
     deadline = time.monotonic() + args.timeout
     with Bus(config) as bus:
         while time.monotonic() < deadline:
-            if token in bus.liveliness_keys(token, timeout_s=min(1.0, max(0.1, deadline - time.monotonic()))):
+            if token in bus.liveliness_keys(
+                token, timeout_s=min(1.0, max(0.1, deadline - time.monotonic()))
+            ):
                 print(f"{token}: live")
                 return 0
             time.sleep(0.1)

@@ -100,7 +100,8 @@ class Keys:
 
     def publisher_token(self, session: str, schema: str, key: str) -> str:
         """Liveliness token of a typed publisher: ``<prefix>/_pub/<session>/<schema>/<key>``
-        (``key`` under the prefix, ``session`` the Zenoh id of the publishing session)."""
+        (``key`` under the prefix, ``session`` the Zenoh id of the publishing session).
+        """
         return self._k(PUBLISHER_TOKENS, session, schema, key)
 
     def publisher_tokens(self) -> str:
@@ -112,7 +113,7 @@ class Keys:
         head = self._k(PUBLISHER_TOKENS, "")
         if not token_key.startswith(head):
             return None
-        parts = token_key[len(head):].split("/", 2)
+        parts = token_key[len(head) :].split("/", 2)
         if len(parts) != 3 or not all(parts):
             return None
         return PublisherToken(session=parts[0], schema=parts[1], key=parts[2])

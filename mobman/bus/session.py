@@ -15,7 +15,8 @@ import queue
 import threading
 import time
 from collections import Counter
-from typing import Any, Callable, Generic, Iterator, Literal, TypeVar
+from collections.abc import Callable, Iterator
+from typing import Any, Generic, Literal, TypeVar
 
 import msgspec
 import zenoh
@@ -137,10 +138,16 @@ class Outbox:
 
 class Publisher(Generic[M]):
     """Publishes messages of one type on one key expression (at once, or at the flush of its
-    :class:`Outbox`)."""
+    :class:`Outbox`).
+    """
 
     def __init__(
-        self, bus: "Bus", key_expr: str, message_type: type[M], express: bool, remote_only: bool = False,
+        self,
+        bus: Bus,
+        key_expr: str,
+        message_type: type[M],
+        express: bool,
+        remote_only: bool = False,
         outbox: Outbox | None = None,
     ) -> None:
         self.key_expr = key_expr
@@ -156,7 +163,9 @@ class Publisher(Generic[M]):
             # must not stall the control loop; its link alone drops (Zenoh marks it congested
             # after one 1 ms wait and drops at once until it drains), the others still get it.
             congestion_control=(
-                zenoh.CongestionControl.DROP if bus.config.congestion_control == "drop" else zenoh.CongestionControl.BLOCK
+                zenoh.CongestionControl.DROP
+                if bus.config.congestion_control == "drop"
+                else zenoh.CongestionControl.BLOCK
             ),
             # remote_only: a component whose in-process peers get the message directly (colocated
             # controller hosts hand their commands to the simulator's loop) publishes for the
@@ -188,13 +197,16 @@ class Publisher(Generic[M]):
 
         ``encoding=None`` sends the bytes with no schema at all (``zenoh/bytes``).
         """
-        self._publisher.put(payload, encoding=zenoh.Encoding(encoding) if encoding else zenoh.Encoding.ZENOH_BYTES)
+        self._publisher.put(
+            payload, encoding=zenoh.Encoding(encoding) if encoding else zenoh.Encoding.ZENOH_BYTES
+        )
         self.sent += 1
 
     def wait_matched(self, timeout_s: float) -> bool:
         """Wait until a subscriber matching this publisher is known (in this session or one
         reachable), at most ``timeout_s``; returns whether one is (a put before that reaches
-        nobody: ``mobman topic pub --once``)."""
+        nobody: ``mobman topic pub --once``).
+        """
         deadline = time.monotonic() + timeout_s
         while not self._publisher.matching_status.matching:
             if time.monotonic() >= deadline:
@@ -266,14 +278,14 @@ class Alarms:
         self.registrations = 0
         self.wakeups = 0
 
-    def _push(self, sub: "Subscriber[Any]", deadline_ns: int) -> None:
+    def _push(self, sub: Subscriber[Any], deadline_ns: int) -> None:
         """Make ``deadline_ns`` the subscriber's alarm (caller holds the lock)."""
         seq = next(self._seq)
         sub._alarm_at = deadline_ns
         sub._alarm_seq = seq
         heapq.heappush(self._heap, (deadline_ns, seq, sub))
 
-    def watch(self, sub: "Subscriber[Any]", deadline_ns: int) -> None:
+    def watch(self, sub: Subscriber[Any], deadline_ns: int) -> None:
         """Make sure ``sub`` has an alarm due at or before ``deadline_ns`` (monotonic)."""
         with self._cond:
             if self._closed:
@@ -285,7 +297,9 @@ class Alarms:
             self._push(sub, deadline_ns)
             self.registrations += 1
             if self._thread is None:
-                self._thread = threading.Thread(target=self._run, name="mobman-bus-alarms", daemon=True)
+                self._thread = threading.Thread(
+                    target=self._run, name="mobman-bus-alarms", daemon=True
+                )
                 self._thread.start()
             elif earliest is None or deadline_ns < earliest:
                 self._cond.notify()
@@ -316,14 +330,18 @@ class Alarms:
                 key = sub._wake_key
             self.wakeups += 1
             try:
-                self._session.put(key, b"", encoding=_WAKE, allowed_destination=zenoh.Locality.SESSION_LOCAL)
+                self._session.put(
+                    key, b"", encoding=_WAKE, allowed_destination=zenoh.Locality.SESSION_LOCAL
+                )
             except Exception:  # session closing
                 return
 
     def wake_now(self, key: str) -> None:
         """Put a wake-up on ``key`` at once (unblocks a consumer that is closing)."""
         try:
-            self._session.put(key, b"0", encoding=_WAKE, allowed_destination=zenoh.Locality.SESSION_LOCAL)
+            self._session.put(
+                key, b"0", encoding=_WAKE, allowed_destination=zenoh.Locality.SESSION_LOCAL
+            )
         except Exception:
             pass
 
@@ -347,7 +365,7 @@ class Subscriber(Generic[M]):
 
     def __init__(
         self,
-        bus: "Bus",
+        bus: Bus,
         key_expr: str,
         message_type: type[M] | None,
         mode: Literal["latest", "queue"],
@@ -376,7 +394,9 @@ class Subscriber(Generic[M]):
         self._own_encoding = encoding_of(message_type) if message_type is not None else None
         self._decoder = codec.decoder_for(message_type) if message_type is not None else None
         # A ring of 2, not 1: a wake-up racing a fresh sample must not evict it.
-        handler = zenoh.handlers.RingChannel(2) if mode == "latest" else zenoh.handlers.FifoChannel(depth)
+        handler = (
+            zenoh.handlers.RingChannel(2) if mode == "latest" else zenoh.handlers.FifoChannel(depth)
+        )
         self._subscriber = bus.session.declare_subscriber(key_expr, handler)
         declared = str(self._subscriber.key_expr)
         self._fixed_key = declared if ("*" not in declared and "$" not in declared) else None
@@ -402,12 +422,16 @@ class Subscriber(Generic[M]):
             key_expr = self._fixed_key or str(sample.key_expr)
             payload = sample.payload.to_bytes()
             if len(payload) > MAX_PAYLOAD_BYTES:
-                self._rejects.reject(key_expr, f"payload of {len(payload)} bytes exceeds {MAX_PAYLOAD_BYTES}")
+                self._rejects.reject(
+                    key_expr, f"payload of {len(payload)} bytes exceeds {MAX_PAYLOAD_BYTES}"
+                )
                 return None
             try:
                 message = self._decoder.decode(payload)  # type: ignore[union-attr]
             except codec.DECODE_ERRORS as exc:
-                self._rejects.reject(key_expr, codec.decode_failure(exc, self.message_type, key_expr).message)  # type: ignore[arg-type]
+                self._rejects.reject(
+                    key_expr, codec.decode_failure(exc, self.message_type, key_expr).message
+                )  # type: ignore[arg-type]
                 return None
             self.accepted += 1
             return Received(key_expr, message, receive_ns, receive_wall_ns)
@@ -418,7 +442,9 @@ class Subscriber(Generic[M]):
         key_expr = str(sample.key_expr)
         payload = sample.payload.to_bytes()
         if len(payload) > MAX_PAYLOAD_BYTES:
-            self._rejects.reject(key_expr, f"payload of {len(payload)} bytes exceeds {MAX_PAYLOAD_BYTES}")
+            self._rejects.reject(
+                key_expr, f"payload of {len(payload)} bytes exceeds {MAX_PAYLOAD_BYTES}"
+            )
             return None
         schema = codec.schema_of_encoding(encoding)
         try:
@@ -485,7 +511,9 @@ class Subscriber(Generic[M]):
             decoded = self._decode(sample)
             if decoded is not None:
                 return decoded
-            block = False  # skipped a wake-up or a rejected sample: look again, then mind the deadline
+            block = (
+                False  # skipped a wake-up or a rejected sample: look again, then mind the deadline
+            )
         return None
 
     def poll(self) -> Received[M] | None:
@@ -533,7 +561,12 @@ class IncomingQuery(Generic[M]):
 
     def error(self, code: str, message: str, hint: str = "", **details: str) -> None:
         """Send an Error reply and finish the query."""
-        err = Error(code=code, message=message[:4000], hint=hint, details={k: str(v)[:4000] for k, v in details.items()})
+        err = Error(
+            code=code,
+            message=message[:4000],
+            hint=hint,
+            details={k: str(v)[:4000] for k, v in details.items()},
+        )
         self._query.reply_err(codec.encode(err), encoding=zenoh_encoding(_ERROR_ENCODING))
         self.finish()
 
@@ -549,7 +582,8 @@ class IncomingQuery(Generic[M]):
 class Arrivals:
     """Counts the queries arriving at a group of queryables and wakes who waits for one (a
     component's dispatch: one thread can then block on every verb at once). The Zenoh callback
-    only bumps the count under a lock and sets the event."""
+    only bumps the count under a lock and sets the event.
+    """
 
     def __init__(self) -> None:
         self.count = 0
@@ -570,7 +604,9 @@ class Queryable(Generic[M]):
     never returned by :meth:`recv`. ``arrivals`` (optional) is told of every query.
     """
 
-    def __init__(self, bus: "Bus", key_expr: str, request_type: type[M], arrivals: Arrivals | None = None) -> None:
+    def __init__(
+        self, bus: Bus, key_expr: str, request_type: type[M], arrivals: Arrivals | None = None
+    ) -> None:
         self.key_expr = key_expr
         self._arrivals = arrivals
         self.request_type = request_type
@@ -594,7 +630,11 @@ class Queryable(Generic[M]):
         while True:
             remaining = None if deadline is None else max(0.0, deadline - time.monotonic())
             try:
-                query = self._queue.get(timeout=remaining) if remaining != 0.0 else self._queue.get_nowait()
+                query = (
+                    self._queue.get(timeout=remaining)
+                    if remaining != 0.0
+                    else self._queue.get_nowait()
+                )
             except queue.Empty:
                 return None
             incoming = self._decode(query)
@@ -605,11 +645,16 @@ class Queryable(Generic[M]):
         key_expr = str(query.key_expr)
         payload_z = query.payload
         payload = payload_z.to_bytes() if payload_z is not None else b"{}"
-        encoding = str(query.encoding) if query.encoding is not None and payload_z is not None else ""
+        encoding = (
+            str(query.encoding) if query.encoding is not None and payload_z is not None else ""
+        )
         schema = codec.schema_of_encoding(encoding) if encoding else None
         try:
             if len(payload) > MAX_PAYLOAD_BYTES:
-                raise MessageError(f"payload of {len(payload)} bytes exceeds {MAX_PAYLOAD_BYTES}", key_expr=key_expr)
+                raise MessageError(
+                    f"payload of {len(payload)} bytes exceeds {MAX_PAYLOAD_BYTES}",
+                    key_expr=key_expr,
+                )
             request = codec.decode(payload, self.request_type, schema=schema, key_expr=key_expr)
         except MessageError as exc:
             self.rejected += 1
@@ -637,7 +682,9 @@ class Queryable(Generic[M]):
                     continue
                 answer(incoming, handler)
 
-        self._worker = threading.Thread(target=run, name=name or f"serve:{self.key_expr}", daemon=True)
+        self._worker = threading.Thread(
+            target=run, name=name or f"serve:{self.key_expr}", daemon=True
+        )
         self._worker.start()
 
     def close(self) -> None:
@@ -674,12 +721,14 @@ def answer(incoming: IncomingQuery[M], handler: Callable[[M], Message]) -> None:
 class LivelinessWatcher:
     """Tracks which liveliness tokens under a key expression are alive, with an event queue."""
 
-    def __init__(self, bus: "Bus", key_expr: str) -> None:
+    def __init__(self, bus: Bus, key_expr: str) -> None:
         self.key_expr = key_expr
         self._events: queue.SimpleQueue[tuple[str, bool, int]] = queue.SimpleQueue()
         self._lock = threading.Lock()
         self._alive: set[str] = set()
-        self._subscriber = bus.session.liveliness().declare_subscriber(key_expr, self._on_sample, history=True)
+        self._subscriber = bus.session.liveliness().declare_subscriber(
+            key_expr, self._on_sample, history=True
+        )
 
     def _on_sample(self, sample: zenoh.Sample) -> None:  # Zenoh callback: hand off only
         key = str(sample.key_expr)
@@ -700,7 +749,9 @@ class LivelinessWatcher:
     def next_event(self, timeout_s: float | None = None) -> tuple[str, bool, int] | None:
         """Next (key, alive, monotonic_ns) change, or None on timeout."""
         try:
-            return self._events.get(timeout=timeout_s) if timeout_s != 0 else self._events.get_nowait()
+            return (
+                self._events.get(timeout=timeout_s) if timeout_s != 0 else self._events.get_nowait()
+            )
         except queue.Empty:
             return None
 
@@ -732,9 +783,15 @@ class Bus:
             a router's ``access_control`` and ``transport/auth/usrpwd/dictionary_file``.
     """
 
-    def __init__(self, config: BusConfig | None = None, *, zenoh_overrides: dict[str, Any] | None = None) -> None:
+    def __init__(
+        self, config: BusConfig | None = None, *, zenoh_overrides: dict[str, Any] | None = None
+    ) -> None:
         self.config = config or BusConfig()
-        zconf = zenoh.Config.from_file(self.config.config_file) if self.config.config_file else zenoh.Config()
+        zconf = (
+            zenoh.Config.from_file(self.config.config_file)
+            if self.config.config_file
+            else zenoh.Config()
+        )
         try:
             import json
 
@@ -748,7 +805,9 @@ class Bus:
                 # a router that requires authentication closes a link without credentials at once,
                 # which Zenoh reports like an absent router
                 hint += "; an authenticated router refuses a session without credentials: set MOBMAN_BUS_USER and MOBMAN_BUS_PASSWORD (mobman auth init)"
-            raise BusError(f"cannot open a Zenoh session: {exc}", hint=hint, config=self.config) from None
+            raise BusError(
+                f"cannot open a Zenoh session: {exc}", hint=hint, config=self.config
+            ) from None
         self.rejects = RejectCounter()
         self.alarms = Alarms(self.session)
         self._closables: list[Any] = []
@@ -767,12 +826,18 @@ class Bus:
 
     # -- pub/sub
     def publisher(
-        self, key_expr: str, message_type: type[M], *, express: bool = True, remote_only: bool = False,
+        self,
+        key_expr: str,
+        message_type: type[M],
+        *,
+        express: bool = True,
+        remote_only: bool = False,
         outbox: Outbox | None = None,
     ) -> Publisher[M]:
         """Declare a typed publisher (``express`` = no batching, for per-tick topics;
         ``remote_only`` = not delivered to subscribers of this session; ``outbox`` = sent at the
-        outbox's flush, see :class:`Outbox`)."""
+        outbox's flush, see :class:`Outbox`).
+        """
         pub = Publisher(self, key_expr, message_type, express, remote_only, outbox)
         self._closables.append(pub)
         return pub
@@ -791,13 +856,17 @@ class Bus:
         return sub
 
     # -- queries
-    def queryable(self, key_expr: str, request_type: type[M], *, arrivals: Arrivals | None = None) -> Queryable[M]:
+    def queryable(
+        self, key_expr: str, request_type: type[M], *, arrivals: Arrivals | None = None
+    ) -> Queryable[M]:
         """Declare a typed queryable (``arrivals``: told of every query, see :class:`Arrivals`)."""
         q = Queryable(self, key_expr, request_type, arrivals)
         self._closables.append(q)
         return q
 
-    def query(self, key_expr: str, request: Message, reply_type: type[R], *, timeout_s: float = 2.0) -> R | Error:
+    def query(
+        self, key_expr: str, request: Message, reply_type: type[R], *, timeout_s: float = 2.0
+    ) -> R | Error:
         """Send ``request`` and return the first valid reply, or the Error reply.
 
         Raises:
@@ -815,7 +884,9 @@ class Bus:
                 sample = reply.ok
                 schema = codec.schema_of_encoding(str(sample.encoding))
                 try:
-                    return codec.decode(sample.payload.to_bytes(), reply_type, schema=schema, key_expr=key_expr)
+                    return codec.decode(
+                        sample.payload.to_bytes(), reply_type, schema=schema, key_expr=key_expr
+                    )
                 except MessageError as exc:
                     self.rejects.reject(key_expr, exc.message)
                     error = Error(code="malformed_reply", message=exc.message)
@@ -849,12 +920,17 @@ class Bus:
                 out.append((True, reply.ok.payload.to_bytes(), str(reply.ok.encoding)))
             else:
                 raw = reply.err.payload.to_bytes()
-                if raw == b"Timeout" and codec.schema_of_encoding(str(reply.err.encoding)) != Error.schema_name:
+                if (
+                    raw == b"Timeout"
+                    and codec.schema_of_encoding(str(reply.err.encoding)) != Error.schema_name
+                ):
                     continue
                 out.append((False, raw, str(reply.err.encoding)))
         return out
 
-    def call(self, key_expr: str, request: Message, reply_type: type[R], *, timeout_s: float = 2.0) -> R:
+    def call(
+        self, key_expr: str, request: Message, reply_type: type[R], *, timeout_s: float = 2.0
+    ) -> R:
         """Like :meth:`query` but raises :class:`RemoteError` on an Error reply."""
         result = self.query(key_expr, request, reply_type, timeout_s=timeout_s)
         if isinstance(result, Error) and reply_type is not Error:
@@ -870,7 +946,8 @@ class Bus:
     def wait_connected(self, timeout_s: float, *, settle_s: float = 0.2) -> bool:
         """Block until the session has a link to a peer or router (at most ``timeout_s``), then
         ``settle_s`` more so the other side's declarations (queryables, subscribers) have arrived
-        and the first query or put is routed; returns whether a link came up."""
+        and the first query or put is routed; returns whether a link came up.
+        """
         deadline = time.monotonic() + timeout_s
         while not self.connected():
             if time.monotonic() >= deadline:
@@ -887,14 +964,19 @@ class Bus:
             self._zid = str(self.session.info.zid())
         return self._zid
 
-    def _declare_publisher_token(self, key_expr: str, message_type: type[Message]) -> zenoh.LivelinessToken | None:
+    def _declare_publisher_token(
+        self, key_expr: str, message_type: type[Message]
+    ) -> zenoh.LivelinessToken | None:
         """The liveliness token announcing a typed publisher (see :meth:`Keys.publisher_token`),
         or None for a key outside the prefix (not part of the stack) or a concrete key Zenoh
-        refuses as a token."""
+        refuses as a token.
+        """
         head = self.config.prefix + "/"
         if not key_expr.startswith(head) or "*" in key_expr or "$" in key_expr:
             return None
-        token_key = Keys(self.config.prefix).publisher_token(self.session_id, message_type.schema_name, key_expr[len(head):])
+        token_key = Keys(self.config.prefix).publisher_token(
+            self.session_id, message_type.schema_name, key_expr[len(head) :]
+        )
         try:
             return self.session.liveliness().declare_token(token_key)
         except zenoh.ZError as exc:  # e.g. a publisher key with an '@' chunk
@@ -903,7 +985,8 @@ class Bus:
 
     def liveliness_keys(self, key_expr: str, *, timeout_s: float = 1.0) -> list[str]:
         """Keys of the liveliness tokens alive now matching ``key_expr`` (a liveliness query:
-        every reachable session answers; waits at most ``timeout_s``)."""
+        every reachable session answers; waits at most ``timeout_s``).
+        """
         keys = []
         for reply in self.session.liveliness().get(key_expr, timeout=timeout_s):
             if reply.ok is not None:
@@ -942,7 +1025,7 @@ class Bus:
         except Exception:
             pass
 
-    def __enter__(self) -> "Bus":
+    def __enter__(self) -> Bus:
         return self
 
     def __exit__(self, *exc: object) -> None:

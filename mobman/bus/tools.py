@@ -16,10 +16,20 @@ def ping_message(tick: int, joints: int = 9) -> JointState:
     """A JointState of ``joints`` joints used as the ping payload (a real per-tick message)."""
     names = tuple(f"joint_{i}" for i in range(joints))
     zeros = tuple(0.1 * i for i in range(joints))
-    return JointState(robot="ping", tick=tick, stamp_ns=tick * 1_000_000, names=names, position=zeros, velocity=zeros, effort=zeros)
+    return JointState(
+        robot="ping",
+        tick=tick,
+        stamp_ns=tick * 1_000_000,
+        names=names,
+        position=zeros,
+        velocity=zeros,
+        effort=zeros,
+    )
 
 
-def run_pong(config: BusConfig, stop: threading.Event, ping_key: str = "", pong_key: str = "") -> int:
+def run_pong(
+    config: BusConfig, stop: threading.Event, ping_key: str = "", pong_key: str = ""
+) -> int:
     """Echo every JointState from ``<prefix>/ping`` to ``<prefix>/pong`` until ``stop``; returns count."""
     with Bus(config) as bus:
         sub = bus.subscriber(ping_key or bus.key("ping"), JointState, mode="queue")

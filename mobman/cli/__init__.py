@@ -17,7 +17,7 @@ app = typer.Typer(
     add_completion=False,
 )
 # Command groups: each module exposes register(app).
-from mobman.cli import (  # noqa: E402
+from mobman.cli import (
     auth_cmd,  # mobman auth
     bag,  # mobman bag, view, plot
     bus_cmds,  # mobman ping, pong
@@ -32,7 +32,20 @@ from mobman.cli import (  # noqa: E402
     up,  # mobman up
 )
 
-for _module in (bus_cmds, topic_cmds, schemas_cmd, model, bag, ident_cmd, scenario, control, services_cmd, auth_cmd, up, main_cmd):
+for _module in (
+    bus_cmds,
+    topic_cmds,
+    schemas_cmd,
+    model,
+    bag,
+    ident_cmd,
+    scenario,
+    control,
+    services_cmd,
+    auth_cmd,
+    up,
+    main_cmd,
+):
     _module.register(app)
 
 

@@ -9,19 +9,25 @@ import typer
 
 from mobman import CONFIG_DIR
 
-auth_app = typer.Typer(help="Credentials and access control of an authenticated bus.", no_args_is_help=True)
+auth_app = typer.Typer(
+    help="Credentials and access control of an authenticated bus.", no_args_is_help=True
+)
 
 
 @auth_app.command("init")
 def init(
-    directory: Path = typer.Argument(..., help="Where to write users.txt and one <user>.env per service."),
+    directory: Path = typer.Argument(
+        ..., help="Where to write users.txt and one <user>.env per service."
+    ),
     acl: Path = typer.Option(CONFIG_DIR / "acl.yaml", "--acl", help="Roles file."),
 ) -> None:
     """Create random passwords for every user of the roles file (keep the directory secret)."""
     from mobman.bus.acl import load_roles, write_credentials
 
     passwords = write_credentials(load_roles(acl), directory)
-    typer.echo(f"wrote {directory}/users.txt and {len(passwords)} .env files ({', '.join(sorted(passwords))})")
+    typer.echo(
+        f"wrote {directory}/users.txt and {len(passwords)} .env files ({', '.join(sorted(passwords))})"
+    )
 
 
 @auth_app.command("acl")

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Optional
 
 import typer
 
@@ -15,14 +14,25 @@ def register_scenario(scenario_app: typer.Typer) -> None:
 
     @scenario_app.command("backstepping_set")
     def backstepping_set(
-        seed: int = typer.Option(DEFAULT_SEED, "--seed", help="Seed of the goal set (numpy default_rng)."),
-        count: int = typer.Option(DEFAULT_COUNT, "--count", help="Goals in the set (>= 9: 3 near, 3 behind, 3 beside, the rest uniform)."),
-        only: Optional[list[int]] = typer.Option(None, "--only", help="Run only this goal of the set (repeatable, by index)."),
-        json_file: Optional[Path] = JsonOpt, plot_dir: Optional[Path] = PlotOpt, log_dir: Optional[Path] = LogOpt,
-        placement: Optional[str] = PlacementOpt,
+        seed: int = typer.Option(
+            DEFAULT_SEED, "--seed", help="Seed of the goal set (numpy default_rng)."
+        ),
+        count: int = typer.Option(
+            DEFAULT_COUNT,
+            "--count",
+            help="Goals in the set (>= 9: 3 near, 3 behind, 3 beside, the rest uniform).",
+        ),
+        only: list[int] | None = typer.Option(
+            None, "--only", help="Run only this goal of the set (repeatable, by index)."
+        ),
+        json_file: Path | None = JsonOpt,
+        plot_dir: Path | None = PlotOpt,
+        log_dir: Path | None = LogOpt,
+        placement: str | None = PlacementOpt,
     ) -> None:
         """Backstepping from (0, 0, 0) to each of a seeded set of random goals (within 3 m, any heading,
-        behind, beside, a few cm away with a large turn), lockstep; final errors in ground truth."""
+        behind, beside, a few cm away with a large turn), lockstep; final errors in ground truth.
+        """
         _place(placement)
         from mobman.scenarios import backstepping_set as m
 

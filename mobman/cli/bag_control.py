@@ -16,7 +16,7 @@ player answers or it refused (``step`` on a playing player, a seek past the end)
 from __future__ import annotations
 
 import json
-from typing import Any, NoReturn, Optional
+from typing import Any, NoReturn
 
 import typer
 
@@ -49,7 +49,10 @@ def status_table(status: Any) -> str:
     """The status as aligned ``field  value`` lines."""
     rows = [
         ("file", status.file or "?"),
-        ("position", f"{status.position_s:.3f} s of {status.duration_s:.3f} s ({percent(status.position_s, status.duration_s):.1f} %)"),
+        (
+            "position",
+            f"{status.position_s:.3f} s of {status.duration_s:.3f} s ({percent(status.position_s, status.duration_s):.1f} %)",
+        ),
         ("rate", f"{status.rate:g}"),
         ("paused", "yes" if status.paused else "no"),
         ("loop", "yes" if status.loop else "no"),
@@ -59,9 +62,15 @@ def status_table(status: Any) -> str:
     return "\n".join(f"{name:<{width}}  {value}" for name, value in rows)
 
 
-def _control(bus_options: service.BusOptions, wait_s: float, steps: list[tuple[str, Any]], timeout_s: float = 3.0) -> Any:
+def _control(
+    bus_options: service.BusOptions,
+    wait_s: float,
+    steps: list[tuple[str, Any]],
+    timeout_s: float = 3.0,
+) -> Any:
     """Send the queries ``steps`` (verb, request) in order; return the last status. Exits 1 with
-    one line when no player answers, it answers with an error or a control did not take effect."""
+    one line when no player answers, it answers with an error or a control did not take effect.
+    """
     from mobman.errors import MobmanError, StackNotFound
     from mobman.record.player import control_player
 
@@ -97,19 +106,25 @@ def register_controls(bag: typer.Typer) -> None:
 
     @bag.command("status")
     @service.with_bus_options
-    def status(as_json: bool = JsonOpt, wait: float = WaitOpt, *, bus_options: service.BusOptions) -> None:
+    def status(
+        as_json: bool = JsonOpt, wait: float = WaitOpt, *, bus_options: service.BusOptions
+    ) -> None:
         """Show a running player's file, position (time and %), rate, paused and loop."""
         _print(_control(bus_options, wait, [("status", None)]), as_json, table=True)
 
     @bag.command("pause")
     @service.with_bus_options
-    def pause(as_json: bool = JsonOpt, wait: float = WaitOpt, *, bus_options: service.BusOptions) -> None:
+    def pause(
+        as_json: bool = JsonOpt, wait: float = WaitOpt, *, bus_options: service.BusOptions
+    ) -> None:
         """Pause a running player (resume, step or seek next)."""
         _print(_control(bus_options, wait, [("pause", None)]), as_json)
 
     @bag.command("resume")
     @service.with_bus_options
-    def resume(as_json: bool = JsonOpt, wait: float = WaitOpt, *, bus_options: service.BusOptions) -> None:
+    def resume(
+        as_json: bool = JsonOpt, wait: float = WaitOpt, *, bus_options: service.BusOptions
+    ) -> None:
         """Resume a paused player, with the recorded spacing from now on."""
         _print(_control(bus_options, wait, [("resume", None)]), as_json)
 
@@ -119,7 +134,8 @@ def register_controls(bag: typer.Typer) -> None:
         count: int = typer.Option(1, "--count", "-n", min=1, help="Messages to publish."),
         as_json: bool = JsonOpt,
         wait: float = WaitOpt,
-        *, bus_options: service.BusOptions,
+        *,
+        bus_options: service.BusOptions,
     ) -> None:
         """Publish the next message (or N) of a paused player now; it stays paused."""
         from mobman.msgs import BurstRequest
@@ -130,10 +146,13 @@ def register_controls(bag: typer.Typer) -> None:
     @bag.command("seek")
     @service.with_bus_options
     def seek(
-        time_s: float = typer.Argument(..., metavar="T", help="Seconds after the recording's first message."),
+        time_s: float = typer.Argument(
+            ..., metavar="T", help="Seconds after the recording's first message."
+        ),
         as_json: bool = JsonOpt,
         wait: float = WaitOpt,
-        *, bus_options: service.BusOptions,
+        *,
+        bus_options: service.BusOptions,
     ) -> None:
         """Continue from the first message at or after T seconds into the recording."""
         from mobman.msgs import SeekRequest
@@ -143,7 +162,9 @@ def register_controls(bag: typer.Typer) -> None:
 
         def within(status: Any) -> SeekRequest:
             if time_s > status.duration_s:
-                _fail(f"seek {time_s:g} s is past the end of {status.file} ({status.duration_s:.3f} s): give T ≤ {status.duration_s:.3f}")
+                _fail(
+                    f"seek {time_s:g} s is past the end of {status.file} ({status.duration_s:.3f} s): give T ≤ {status.duration_s:.3f}"
+                )
             return SeekRequest(time_s=time_s)
 
         _print(_control(bus_options, wait, [("status", None), ("seek", within)]), as_json)
@@ -151,10 +172,13 @@ def register_controls(bag: typer.Typer) -> None:
     @bag.command("rate")
     @service.with_bus_options
     def rate(
-        value: Optional[float] = typer.Argument(None, metavar="[R]", help="Playback speed (1 = recorded timing); none: print it."),
+        value: float | None = typer.Argument(
+            None, metavar="[R]", help="Playback speed (1 = recorded timing); none: print it."
+        ),
         as_json: bool = JsonOpt,
         wait: float = WaitOpt,
-        *, bus_options: service.BusOptions,
+        *,
+        bus_options: service.BusOptions,
     ) -> None:
         """Set a running player's speed without a jump (without R: print it)."""
         from mobman.msgs import SetRateRequest

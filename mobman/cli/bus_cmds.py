@@ -1,5 +1,6 @@
 """``mobman ping`` and ``mobman pong``: measure the bus (``mobman topic …`` and ``mobman echo``
-are in :mod:`mobman.cli.topic_cmds`)."""
+are in :mod:`mobman.cli.topic_cmds`).
+"""
 
 from __future__ import annotations
 
@@ -14,7 +15,8 @@ def register(app: typer.Typer) -> None:
     @app.command("pong")
     @service.with_bus_options
     def pong(
-        *, bus_options: service.BusOptions,
+        *,
+        bus_options: service.BusOptions,
     ) -> None:
         """Run an echo service: every JointState on <prefix>/ping is sent back on <prefix>/pong."""
         from mobman.bus.tools import run_pong
@@ -28,8 +30,11 @@ def register(app: typer.Typer) -> None:
     @service.with_bus_options
     def ping(
         count: int = typer.Option(1000, "--count", "-n", help="Round trips to time."),
-        spawn: bool = typer.Option(True, "--spawn/--no-spawn", help="Start a local pong process first."),
-        *, bus_options: service.BusOptions,
+        spawn: bool = typer.Option(
+            True, "--spawn/--no-spawn", help="Start a local pong process first."
+        ),
+        *,
+        bus_options: service.BusOptions,
     ) -> None:
         """Time typed round trips to a pong service (two real processes over Zenoh)."""
         # With --spawn and no endpoint, ping and its pong meet on a port of their own (not the stack's).
@@ -63,12 +68,20 @@ def run_ping_command(count: int, spawn: bool, config) -> None:  # type: ignore[n
             if not watcher.wait_for(bus.key("alive", "pong"), True, 15.0):
                 console.print(f"[red]pong did not come up[/red]\n{proc.log_tail()}")
                 raise typer.Exit(1)
-            console.print(f"pong process {proc.pid} is alive on {pong_config.connect or pong_config.listen}")
+            console.print(
+                f"pong process {proc.pid} is alive on {pong_config.connect or pong_config.listen}"
+            )
         stats = run_ping(bus, count)
     table = Table(title=f"mobman ping: {stats.count} typed JointState round trips")
     for col in ("count", "lost", "p50 [µs]", "p99 [µs]", "max [µs]"):
         table.add_column(col, justify="right")
-    table.add_row(str(stats.count), str(stats.lost), f"{stats.p50_us:.0f}", f"{stats.p99_us:.0f}", f"{stats.max_us:.0f}")
+    table.add_row(
+        str(stats.count),
+        str(stats.lost),
+        f"{stats.p50_us:.0f}",
+        f"{stats.p99_us:.0f}",
+        f"{stats.max_us:.0f}",
+    )
     console.print(table)
     if stats.count == 0:
         raise typer.Exit(1)

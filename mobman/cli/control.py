@@ -20,16 +20,22 @@ from __future__ import annotations
 import contextlib
 import json
 import sys
-from typing import Any, Iterator, NoReturn, Optional
+from collections.abc import Iterator
+from typing import Any, NoReturn
 
 import typer
 
 from mobman.runtime.service import BusOptions, with_bus_options
 
-control_app = typer.Typer(help="Controller manager: list, load, switch … controllers through the supervisor.", no_args_is_help=True)
+control_app = typer.Typer(
+    help="Controller manager: list, load, switch … controllers through the supervisor.",
+    no_args_is_help=True,
+)
 
 JsonOpt = typer.Option(False, "--json", help="Print the reply as JSON.")
-WaitOpt = typer.Option(3.0, "--wait", help="How long to wait for the stack's link and the supervisor [s].")
+WaitOpt = typer.Option(
+    3.0, "--wait", help="How long to wait for the stack's link and the supervisor [s]."
+)
 
 
 def _fail(message: str, code: int = 1) -> NoReturn:
@@ -56,22 +62,29 @@ class _Supervisor:
         if not self._seen:
             watcher = self.bus.liveliness_watcher(self.keys.alive("supervisor"))
             if not watcher.wait_for(self.keys.alive("supervisor"), True, self.wait_s):
-                _fail(f"no supervisor on prefix '{self.bus.prefix}' (start it: python -m services.supervisor; check --prefix/--connect)")
+                _fail(
+                    f"no supervisor on prefix '{self.bus.prefix}' (start it: python -m services.supervisor; check --prefix/--connect)"
+                )
             watcher.close()
             self._seen = True
         try:
-            reply = self.bus.query(self.keys.supervisor(verb), request, reply_type, timeout_s=timeout_s)
+            reply = self.bus.query(
+                self.keys.supervisor(verb), request, reply_type, timeout_s=timeout_s
+            )
         except MobmanError as exc:
             _fail(str(exc))
         if isinstance(reply, Error):
-            _fail(f"{reply.code}: {reply.message}" + (f" (hint: {reply.hint})" if reply.hint else ""))
+            _fail(
+                f"{reply.code}: {reply.message}" + (f" (hint: {reply.hint})" if reply.hint else "")
+            )
         return reply
 
 
 @contextlib.contextmanager
 def _supervisor(options: BusOptions, wait_s: float) -> Iterator[_Supervisor]:
     """The command's bus (:func:`mobman.runtime.service.cli_bus`: the local stack unless told
-    otherwise, linked before the first query); exits 1 with the reason when there is none."""
+    otherwise, linked before the first query); exits 1 with the reason when there is none.
+    """
     from mobman.errors import MobmanError
     from mobman.runtime.service import cli_bus
 
@@ -82,7 +95,9 @@ def _supervisor(options: BusOptions, wait_s: float) -> Iterator[_Supervisor]:
         _fail(str(exc))
 
 
-def _query(opts: _Supervisor, verb: str, request: Any, reply_type: type, timeout_s: float = 10.0) -> Any:
+def _query(
+    opts: _Supervisor, verb: str, request: Any, reply_type: type, timeout_s: float = 10.0
+) -> Any:
     """One supervisor query (see :meth:`_Supervisor.query`)."""
     return opts.query(verb, request, reply_type, timeout_s)
 
@@ -118,12 +133,23 @@ def _lifecycle(opts: _Supervisor, verb: str, request: Any, as_json: bool) -> Any
     return reply
 
 
-def _switch(opts: _Supervisor, activate: list[str], deactivate: list[str], strict: bool, timeout_s: float, timeout_ticks: int, as_json: bool) -> None:
+def _switch(
+    opts: _Supervisor,
+    activate: list[str],
+    deactivate: list[str],
+    strict: bool,
+    timeout_s: float,
+    timeout_ticks: int,
+    as_json: bool,
+) -> None:
     from mobman.msgs import SwitchReply, SwitchRequest
 
     request = SwitchRequest(
-        activate=tuple(activate), deactivate=tuple(deactivate), strictness="STRICT" if strict else "BEST_EFFORT",
-        timeout_s=timeout_s, timeout_ticks=timeout_ticks,
+        activate=tuple(activate),
+        deactivate=tuple(deactivate),
+        strictness="STRICT" if strict else "BEST_EFFORT",
+        timeout_s=timeout_s,
+        timeout_ticks=timeout_ticks,
     )
     reply = _query(opts, "switch", request, SwitchReply, timeout_s=(timeout_s or 60.0) + 5.0)
     if as_json:
@@ -141,7 +167,9 @@ def _state_of(opts: _Supervisor, name: str) -> Any:
     for c in reply.controllers:
         if c.name == name:
             return c
-    _fail(f"unknown controller '{name}' (loaded: {', '.join(c.name for c in reply.controllers) or 'none'})")
+    _fail(
+        f"unknown controller '{name}' (loaded: {', '.join(c.name for c in reply.controllers) or 'none'})"
+    )
 
 
 def _parse_value(text: str) -> Any:
@@ -162,8 +190,13 @@ def _parse_value(text: str) -> Any:
 @control_app.command("list")
 @with_bus_options
 def list_cmd(
-    verbose: bool = typer.Option(False, "-v", "--verbose", help="Interfaces, rates, fallbacks and errors too."),
-    as_json: bool = JsonOpt, wait: float = WaitOpt, *, bus_options: BusOptions,
+    verbose: bool = typer.Option(
+        False, "-v", "--verbose", help="Interfaces, rates, fallbacks and errors too."
+    ),
+    as_json: bool = JsonOpt,
+    wait: float = WaitOpt,
+    *,
+    bus_options: BusOptions,
 ) -> None:
     """List the controllers: name, type, host, state (like ros2 control list_controllers)."""
     from mobman.msgs import Empty, ListControllersReply
@@ -180,8 +213,13 @@ def list_cmd(
     for c in reply.controllers:
         row = [c.name, c.type, c.host, c.state]
         if verbose:
-            row += [", ".join(c.claimed_interfaces), ", ".join(c.required_command_interfaces), f"{c.update_rate_hz:g}",
-                    ", ".join(c.fallback_controllers), c.last_error]
+            row += [
+                ", ".join(c.claimed_interfaces),
+                ", ".join(c.required_command_interfaces),
+                f"{c.update_rate_hz:g}",
+                ", ".join(c.fallback_controllers),
+                c.last_error,
+            ]
         rows.append(row)
     _table("controllers", columns, rows)
 
@@ -189,7 +227,10 @@ def list_cmd(
 @control_app.command("types")
 @with_bus_options
 def types_cmd(
-    as_json: bool = JsonOpt, wait: float = WaitOpt, *, bus_options: BusOptions,
+    as_json: bool = JsonOpt,
+    wait: float = WaitOpt,
+    *,
+    bus_options: BusOptions,
 ) -> None:
     """List the controller types the hosts can instantiate."""
     from mobman.msgs import Empty, ListControllerTypesReply
@@ -205,7 +246,10 @@ def types_cmd(
 @control_app.command("interfaces")
 @with_bus_options
 def interfaces_cmd(
-    as_json: bool = JsonOpt, wait: float = WaitOpt, *, bus_options: BusOptions,
+    as_json: bool = JsonOpt,
+    wait: float = WaitOpt,
+    *,
+    bus_options: BusOptions,
 ) -> None:
     """List the hardware's command interfaces (with owners) and state interfaces."""
     from mobman.msgs import Empty, ListHardwareInterfacesReply
@@ -215,20 +259,38 @@ def interfaces_cmd(
     if as_json:
         _print_json(reply)
         return
-    _table("command interfaces", ["interface", "robot", "owner", "limit"],
-           [[i.name, i.robot, i.owner or "-", f"{i.limit:g}"] for i in reply.command_interfaces])
-    _table("state interfaces", ["interface", "robot"], [[i.name, i.robot] for i in reply.state_interfaces])
+    _table(
+        "command interfaces",
+        ["interface", "robot", "owner", "limit"],
+        [[i.name, i.robot, i.owner or "-", f"{i.limit:g}"] for i in reply.command_interfaces],
+    )
+    _table(
+        "state interfaces",
+        ["interface", "robot"],
+        [[i.name, i.robot] for i in reply.state_interfaces],
+    )
 
 
 @control_app.command("load")
 @with_bus_options
 def load_cmd(
-    name: str = typer.Argument(..., help="Controller name (configured in controllers.yaml, or give --type)."),
+    name: str = typer.Argument(
+        ..., help="Controller name (configured in controllers.yaml, or give --type)."
+    ),
     configure: bool = typer.Option(False, "--configure", help="Configure it too (inactive)."),
-    activate: bool = typer.Option(False, "--activate", help="Configure and activate it (STRICT switch)."),
-    type_: str = typer.Option("", "--type", help="Controller type (default: from the configuration)."),
-    host: str = typer.Option("", "--host", help="Host to load it on (default: from the configuration)."),
-    as_json: bool = JsonOpt, wait: float = WaitOpt, *, bus_options: BusOptions,
+    activate: bool = typer.Option(
+        False, "--activate", help="Configure and activate it (STRICT switch)."
+    ),
+    type_: str = typer.Option(
+        "", "--type", help="Controller type (default: from the configuration)."
+    ),
+    host: str = typer.Option(
+        "", "--host", help="Host to load it on (default: from the configuration)."
+    ),
+    as_json: bool = JsonOpt,
+    wait: float = WaitOpt,
+    *,
+    bus_options: BusOptions,
 ) -> None:
     """Load a controller (unconfigured); --configure / --activate go further, like the spawner."""
     from mobman.msgs import ConfigureRequest, LoadRequest
@@ -245,7 +307,10 @@ def load_cmd(
 @with_bus_options
 def configure_cmd(
     name: str = typer.Argument(..., help="Controller name."),
-    as_json: bool = JsonOpt, wait: float = WaitOpt, *, bus_options: BusOptions,
+    as_json: bool = JsonOpt,
+    wait: float = WaitOpt,
+    *,
+    bus_options: BusOptions,
 ) -> None:
     """Configure a loaded controller (unconfigured → inactive)."""
     from mobman.msgs import ConfigureRequest
@@ -258,7 +323,10 @@ def configure_cmd(
 @with_bus_options
 def cleanup_cmd(
     name: str = typer.Argument(..., help="Controller name."),
-    as_json: bool = JsonOpt, wait: float = WaitOpt, *, bus_options: BusOptions,
+    as_json: bool = JsonOpt,
+    wait: float = WaitOpt,
+    *,
+    bus_options: BusOptions,
 ) -> None:
     """Clean up an inactive controller (inactive → unconfigured)."""
     from mobman.msgs import CleanupRequest
@@ -271,7 +339,10 @@ def cleanup_cmd(
 @with_bus_options
 def unload_cmd(
     name: str = typer.Argument(..., help="Controller name."),
-    as_json: bool = JsonOpt, wait: float = WaitOpt, *, bus_options: BusOptions,
+    as_json: bool = JsonOpt,
+    wait: float = WaitOpt,
+    *,
+    bus_options: BusOptions,
 ) -> None:
     """Unload a controller (refused while it is active)."""
     from mobman.msgs import UnloadRequest
@@ -283,19 +354,37 @@ def unload_cmd(
 @control_app.command("switch")
 @with_bus_options
 def switch_cmd(
-    activate: Optional[list[str]] = typer.Option(None, "--activate", help="Controller to activate (repeatable)."),
-    deactivate: Optional[list[str]] = typer.Option(None, "--deactivate", help="Controller to deactivate (repeatable)."),
-    strict: bool = typer.Option(True, "--strict/--best-effort", help="All or nothing (default), or the valid subset."),
+    activate: list[str] | None = typer.Option(
+        None, "--activate", help="Controller to activate (repeatable)."
+    ),
+    deactivate: list[str] | None = typer.Option(
+        None, "--deactivate", help="Controller to deactivate (repeatable)."
+    ),
+    strict: bool = typer.Option(
+        True, "--strict/--best-effort", help="All or nothing (default), or the valid subset."
+    ),
     timeout: float = typer.Option(5.0, "--timeout", help="Wall-clock limit [s] (0 = 60 s)."),
-    timeout_ticks: int = typer.Option(0, "--timeout-ticks", help="Simulation-time limit [ticks] (0 = none)."),
-    as_json: bool = JsonOpt, wait: float = WaitOpt, *, bus_options: BusOptions,
+    timeout_ticks: int = typer.Option(
+        0, "--timeout-ticks", help="Simulation-time limit [ticks] (0 = none)."
+    ),
+    as_json: bool = JsonOpt,
+    wait: float = WaitOpt,
+    *,
+    bus_options: BusOptions,
 ) -> None:
     """Switch controllers as one transaction at a tick boundary; prints the effective tick."""
     if not activate and not deactivate:
         _fail("nothing to switch: give --activate and/or --deactivate")
     with _supervisor(bus_options, wait) as opts:
-        _switch(opts, list(activate or []), list(deactivate or []),
-                strict, timeout, timeout_ticks, as_json)
+        _switch(
+            opts,
+            list(activate or []),
+            list(deactivate or []),
+            strict,
+            timeout,
+            timeout_ticks,
+            as_json,
+        )
 
 
 @control_app.command("set-state")
@@ -303,7 +392,10 @@ def switch_cmd(
 def set_state_cmd(
     name: str = typer.Argument(..., help="Controller name."),
     state: str = typer.Argument(..., help="active or inactive."),
-    as_json: bool = JsonOpt, wait: float = WaitOpt, *, bus_options: BusOptions,
+    as_json: bool = JsonOpt,
+    wait: float = WaitOpt,
+    *,
+    bus_options: BusOptions,
 ) -> None:
     """Bring a controller to the active or inactive state (configuring it if needed)."""
     from mobman.msgs import ConfigureRequest
@@ -331,8 +423,13 @@ def set_state_cmd(
 @with_bus_options
 def set_param_cmd(
     name: str = typer.Argument(..., help="Controller name."),
-    assignments: list[str] = typer.Argument(..., help="KEY=VALUE (YAML values: 1.5, true, [1, 2])."),
-    as_json: bool = JsonOpt, wait: float = WaitOpt, *, bus_options: BusOptions,
+    assignments: list[str] = typer.Argument(
+        ..., help="KEY=VALUE (YAML values: 1.5, true, [1, 2])."
+    ),
+    as_json: bool = JsonOpt,
+    wait: float = WaitOpt,
+    *,
+    bus_options: BusOptions,
 ) -> None:
     """Set parameters of a controller (applied at a tick boundary)."""
     from mobman.msgs import SetParametersRequest
@@ -345,31 +442,48 @@ def set_param_cmd(
         params[key.strip()] = _parse_value(value)
     try:
         request = SetParametersRequest(name=name, parameters=params)
-    except Exception as exc:  # noqa: BLE001 - msgspec validation of the values
+    except Exception as exc:
         _fail(f"bad parameter values: {exc}")
     with _supervisor(bus_options, wait) as opts:
         _lifecycle(opts, "set_parameters", request, as_json)
 
 
 @control_app.command(
-    "goal", context_settings={"ignore_unknown_options": True, "allow_interspersed_args": True},
+    "goal",
+    context_settings={"ignore_unknown_options": True, "allow_interspersed_args": True},
 )
 @with_bus_options
 def goal_cmd(
     name: str = typer.Argument(..., help="Controller name (its type says what the goal is)."),
-    values: Optional[list[str]] = typer.Argument(
-        None, metavar="ARGS...",
+    values: list[str] | None = typer.Argument(
+        None,
+        metavar="ARGS...",
         help="nonsmooth_backstepping: X Y THETA [m, m, rad] (odom frame); linearizing: V_DOT OMEGA_DOT "
         "[m/s², rad/s²]; computed_torque, joint_trajectory: one position per joint [rad] or a pose "
         "(home, home_libbarrett, initial, zero); cartesian_goal: X Y Z QX QY QZ QW or X Y Z ROLL PITCH YAW "
         "(shoulder frame). Angles may end in 'deg'.",
     ),
-    wait: bool = typer.Option(False, "--wait", help="Follow the controller's status until the goal is reached (feedback on the way)."),
-    timeout: float = typer.Option(60.0, "--timeout", help="Wall-clock limit of --wait [s] (0 = none)."),
-    arm_angle: Optional[float] = typer.Option(None, "--arm-angle", help="cartesian_goal: arm angle φ of the IK [rad] (default: keep)."),
-    duration: float = typer.Option(0.0, "--duration", help="cartesian_goal: minimum duration of the motion [s]."),
-    as_json: bool = typer.Option(False, "--json", help="Print a final JSON result (goal, outcome, reached, errors, elapsed_s)."),
-    *, bus_options: BusOptions,
+    wait: bool = typer.Option(
+        False,
+        "--wait",
+        help="Follow the controller's status until the goal is reached (feedback on the way).",
+    ),
+    timeout: float = typer.Option(
+        60.0, "--timeout", help="Wall-clock limit of --wait [s] (0 = none)."
+    ),
+    arm_angle: float | None = typer.Option(
+        None, "--arm-angle", help="cartesian_goal: arm angle φ of the IK [rad] (default: keep)."
+    ),
+    duration: float = typer.Option(
+        0.0, "--duration", help="cartesian_goal: minimum duration of the motion [s]."
+    ),
+    as_json: bool = typer.Option(
+        False,
+        "--json",
+        help="Print a final JSON result (goal, outcome, reached, errors, elapsed_s).",
+    ),
+    *,
+    bus_options: BusOptions,
 ) -> None:
     """Send a controller its goal (like ros2 action send_goal): a base pose, accelerations, joint
     positions or a named pose, or a tool pose, checked against the controller's type. With --wait,
@@ -390,18 +504,27 @@ def goal_cmd(
         reply = _query(opts, "list_controllers", Empty(), ListControllersReply)
         state = next((c for c in reply.controllers if c.name == name), None)
         if state is None:
-            _fail(f"unknown controller '{name}' (loaded: {', '.join(c.name for c in reply.controllers) or 'none'})")
+            _fail(
+                f"unknown controller '{name}' (loaded: {', '.join(c.name for c in reply.controllers) or 'none'})"
+            )
         joints = tuple(i.rsplit("/", 1)[0] for i in state.required_command_interfaces)
         try:
-            reference = g.build_reference(name, state.type, args, joints, arm_angle_rad=arm_angle, duration_s=duration)
+            reference = g.build_reference(
+                name, state.type, args, joints, arm_angle_rad=arm_angle, duration_s=duration
+            )
         except g.GoalArgumentError as exc:
             _fail(str(exc), g.EXIT_USAGE)
         kind = g.GOAL_KINDS[state.type]
         if wait and not kind.has_goal:
-            _fail(f"'{name}' ({state.type}) takes {kind.meaning}, which are applied, not reached: drop --wait", g.EXIT_USAGE)
+            _fail(
+                f"'{name}' ({state.type}) takes {kind.meaning}, which are applied, not reached: drop --wait",
+                g.EXIT_USAGE,
+            )
         if state.state != "active":
-            _fail(f"'{name}' is {state.state}: a goal goes to an active controller "
-                  f"(activate it: mobman control switch --activate {name} --deactivate <the current owner>)")
+            _fail(
+                f"'{name}' is {state.state}: a goal goes to an active controller "
+                f"(activate it: mobman control switch --activate {name} --deactivate <the current owner>)"
+            )
         robot = state.robot or (joints[0].split("_", 1)[0] if joints else "")
 
         def controller_state() -> Any:
@@ -409,7 +532,12 @@ def goal_cmd(
             from mobman.msgs import Error
 
             try:
-                now = opts.bus.query(opts.keys.supervisor("list_controllers"), Empty(), ListControllersReply, timeout_s=2.0)
+                now = opts.bus.query(
+                    opts.keys.supervisor("list_controllers"),
+                    Empty(),
+                    ListControllersReply,
+                    timeout_s=2.0,
+                )
             except MobmanError:
                 return None
             if isinstance(now, Error):
@@ -429,21 +557,43 @@ def goal_cmd(
             stream.flush()
 
         outcome = g.send_goal(
-            opts.bus, robot, name, state.type, reference, wait=wait, timeout_s=timeout,
-            controller_state=controller_state, feedback=feedback, feedback_every_s=0.2 if live else 1.0,
+            opts.bus,
+            robot,
+            name,
+            state.type,
+            reference,
+            wait=wait,
+            timeout_s=timeout,
+            controller_state=controller_state,
+            feedback=feedback,
+            feedback_every_s=0.2 if live else 1.0,
         )
         if live and printed[0]:
             stream.write("\n")
     if as_json:
         import msgspec
 
-        typer.echo(json.dumps({
-            "controller": name, "type": state.type, "robot": robot,
-            "goal": {"message": type(reference).schema_name, **msgspec.to_builtins(reference)},
-            "outcome": outcome.outcome, "reached": outcome.reached, "errors": g.goal_errors(state.type, outcome.status),
-            "elapsed_s": round(outcome.elapsed_s, 3), "sim_elapsed_s": round(outcome.sim_elapsed_s, 3),
-            "exit_code": outcome.code, "message": outcome.message,
-        }, indent=2))
+        typer.echo(
+            json.dumps(
+                {
+                    "controller": name,
+                    "type": state.type,
+                    "robot": robot,
+                    "goal": {
+                        "message": type(reference).schema_name,
+                        **msgspec.to_builtins(reference),
+                    },
+                    "outcome": outcome.outcome,
+                    "reached": outcome.reached,
+                    "errors": g.goal_errors(state.type, outcome.status),
+                    "elapsed_s": round(outcome.elapsed_s, 3),
+                    "sim_elapsed_s": round(outcome.sim_elapsed_s, 3),
+                    "exit_code": outcome.code,
+                    "message": outcome.message,
+                },
+                indent=2,
+            )
+        )
     if outcome.code != g.EXIT_REACHED:
         if as_json:
             raise typer.Exit(outcome.code)

@@ -25,8 +25,9 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Callable, Sequence
+from typing import Any
 
 from mobman.errors import MobmanError
 
@@ -108,7 +109,8 @@ GOAL_KINDS: dict[str, GoalKind] = {
     "computed_torque": GoalKind("Q1 … Qn | POSE", "one position per joint [rad] or a named pose"),
     "joint_trajectory": GoalKind("Q1 … Qn | POSE", "one position per joint [rad] or a named pose"),
     "cartesian_goal": GoalKind(
-        "X Y Z QX QY QZ QW | X Y Z ROLL PITCH YAW", "a tool pose in the shoulder frame [m, unit quaternion or rad]"
+        "X Y Z QX QY QZ QW | X Y Z ROLL PITCH YAW",
+        "a tool pose in the shoulder frame [m, unit quaternion or rad]",
     ),
 }
 
@@ -127,13 +129,17 @@ def _number(text: str, what: str, *, angle: bool = False) -> float:
         value = float(raw) * scale
     except ValueError:
         unit = " (an angle may end in 'deg')" if angle else ""
-        raise GoalArgumentError(f"{what}: '{text}' is not a number{unit}", hint="give plain numbers, e.g. 1.5 or -0.25") from None
+        raise GoalArgumentError(
+            f"{what}: '{text}' is not a number{unit}", hint="give plain numbers, e.g. 1.5 or -0.25"
+        ) from None
     if not math.isfinite(value):
         raise GoalArgumentError(f"{what}: '{text}' is not finite", hint="give finite numbers")
     return value
 
 
-def _expect(controller: str, type_name: str, args: Sequence[str], expected: str) -> GoalArgumentError:
+def _expect(
+    controller: str, type_name: str, args: Sequence[str], expected: str
+) -> GoalArgumentError:
     got = " ".join(args) if args else "nothing"
     return GoalArgumentError(
         f"'{controller}' ({type_name}) takes {expected}; got {len(args)} value(s): {got}",
@@ -176,18 +182,29 @@ def build_reference(
         )
     if type_name == "nonsmooth_backstepping":
         if len(args) != 3:
-            raise _expect(controller, type_name, args, "a base pose X Y THETA [m, m, rad] in the odom frame")
+            raise _expect(
+                controller, type_name, args, "a base pose X Y THETA [m, m, rad] in the odom frame"
+            )
         x, y = _number(args[0], "X [m]"), _number(args[1], "Y [m]")
-        return BaseGoal(x_m=x, y_m=y, theta_rad=_number(args[2], "THETA [rad]", angle=True), frame="odom")
+        return BaseGoal(
+            x_m=x, y_m=y, theta_rad=_number(args[2], "THETA [rad]", angle=True), frame="odom"
+        )
     if type_name == "linearizing":
         if len(args) != 2:
-            raise _expect(controller, type_name, args, "accelerations V_DOT OMEGA_DOT [m/s², rad/s²]")
+            raise _expect(
+                controller, type_name, args, "accelerations V_DOT OMEGA_DOT [m/s², rad/s²]"
+            )
         return BaseAcceleration(
-            v_dot_m_s2=_number(args[0], "V_DOT [m/s²]"), omega_dot_rad_s2=_number(args[1], "OMEGA_DOT [rad/s²]")
+            v_dot_m_s2=_number(args[0], "V_DOT [m/s²]"),
+            omega_dot_rad_s2=_number(args[1], "OMEGA_DOT [rad/s²]"),
         )
     if type_name in ("computed_torque", "joint_trajectory"):
         n = len(joints)
-        expected = f"{n} joint positions [rad] ({', '.join(joints)})" if n else "one position per joint [rad]"
+        expected = (
+            f"{n} joint positions [rad] ({', '.join(joints)})"
+            if n
+            else "one position per joint [rad]"
+        )
         if len(args) == 1 and not _looks_numeric(args[0]):
             name = args[0].lower()
             if name not in NAMED_POSES:
@@ -204,27 +221,56 @@ def build_reference(
                 )
             return JointTarget(position=NAMED_POSES[name], names=tuple(joints) or WAM_JOINTS)
         if n and len(args) != n:
-            raise _expect(controller, type_name, args, f"{expected} or a named pose ({', '.join(NAMED_POSES)})")
+            raise _expect(
+                controller,
+                type_name,
+                args,
+                f"{expected} or a named pose ({', '.join(NAMED_POSES)})",
+            )
         if not args:
-            raise _expect(controller, type_name, args, f"{expected} or a named pose ({', '.join(NAMED_POSES)})")
+            raise _expect(
+                controller,
+                type_name,
+                args,
+                f"{expected} or a named pose ({', '.join(NAMED_POSES)})",
+            )
         position = tuple(_number(a, f"joint {i + 1} [rad]", angle=True) for i, a in enumerate(args))
         return JointTarget(position=position, names=tuple(joints))
     # cartesian_goal
     if len(args) not in (6, 7):
-        raise _expect(controller, type_name, args, "a tool pose X Y Z QX QY QZ QW or X Y Z ROLL PITCH YAW [m, rad] in the shoulder frame")
+        raise _expect(
+            controller,
+            type_name,
+            args,
+            "a tool pose X Y Z QX QY QZ QW or X Y Z ROLL PITCH YAW [m, rad] in the shoulder frame",
+        )
     position = tuple(_number(a, w) for a, w in zip(args[:3], ("X [m]", "Y [m]", "Z [m]")))
     if len(args) == 7:
         q = [_number(a, w) for a, w in zip(args[3:], ("QX", "QY", "QZ", "QW"))]
         norm = math.sqrt(sum(v * v for v in q))
         if norm < 1e-9:
-            raise GoalArgumentError(f"'{controller}': the quaternion {' '.join(args[3:])} is zero", hint="give a unit quaternion QX QY QZ QW")
+            raise GoalArgumentError(
+                f"'{controller}': the quaternion {' '.join(args[3:])} is zero",
+                hint="give a unit quaternion QX QY QZ QW",
+            )
         quaternion = tuple(v / norm for v in q)
     else:
-        roll, pitch, yaw = (_number(a, w, angle=True) for a, w in zip(args[3:], ("ROLL [rad]", "PITCH [rad]", "YAW [rad]")))
+        roll, pitch, yaw = (
+            _number(a, w, angle=True)
+            for a, w in zip(args[3:], ("ROLL [rad]", "PITCH [rad]", "YAW [rad]"))
+        )
         quaternion = _quaternion_from_rpy(roll, pitch, yaw)
     if not (math.isfinite(duration_s) and duration_s >= 0.0):
-        raise GoalArgumentError(f"--duration {duration_s} must be >= 0", hint="give a duration in seconds (0: as fast as the limits allow)")
-    return CartesianTarget(position_m=position, quaternion_xyzw=quaternion, arm_angle_rad=arm_angle_rad, duration_s=duration_s)
+        raise GoalArgumentError(
+            f"--duration {duration_s} must be >= 0",
+            hint="give a duration in seconds (0: as fast as the limits allow)",
+        )
+    return CartesianTarget(
+        position_m=position,
+        quaternion_xyzw=quaternion,
+        arm_angle_rad=arm_angle_rad,
+        duration_s=duration_s,
+    )
 
 
 def _looks_numeric(text: str) -> bool:
@@ -237,7 +283,9 @@ def _looks_numeric(text: str) -> bool:
     return True
 
 
-def _quaternion_from_rpy(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
+def _quaternion_from_rpy(
+    roll: float, pitch: float, yaw: float
+) -> tuple[float, float, float, float]:
     """(x, y, z, w) of R = Rz(yaw) Ry(pitch) Rx(roll)."""
     cr, sr = math.cos(roll / 2), math.sin(roll / 2)
     cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
@@ -284,7 +332,9 @@ def feedback_line(type_name: str, status: Any, elapsed_s: float) -> str:
         if type_name == "nonsmooth_backstepping" and "u1" in values:
             parts.append(f"v {values['u1']:+.3f} m/s")
         if "trajectory_duration_s" in values and values.get("trajectory_time_s", -1.0) >= 0.0:
-            parts.append(f"trajectory {values['trajectory_time_s']:.2f}/{values['trajectory_duration_s']:.2f} s")
+            parts.append(
+                f"trajectory {values['trajectory_time_s']:.2f}/{values['trajectory_duration_s']:.2f} s"
+            )
     if not parts:
         parts.append("waiting for the controller's status")
     return "  ".join(parts) + f"  [{elapsed_s:.1f} s]"
@@ -374,7 +424,11 @@ def send_goal(
     deadline = start + timeout_s if timeout_s > 0.0 else math.inf
 
     def outcome(code: int, kind: str, message: str, status: Any, first: Any) -> GoalOutcome:
-        sim = (status.stamp_ns - first.stamp_ns) * 1e-9 if status is not None and first is not None else 0.0
+        sim = (
+            (status.stamp_ns - first.stamp_ns) * 1e-9
+            if status is not None and first is not None
+            else 0.0
+        )
         return GoalOutcome(code, kind, message, status, time.monotonic() - start, sim)
 
     first = statuses.recv(timeout_s=min(FIRST_STATUS_WAIT_S, max(deadline - start, 0.0)))
@@ -382,11 +436,20 @@ def send_goal(
     if baseline is None:
         publisher.put(reference)
         if not wait:
-            return outcome(EXIT_REACHED, "sent", f"goal sent to '{controller}' (not confirmed: no status from it on {status_key})", None, None)
+            return outcome(
+                EXIT_REACHED,
+                "sent",
+                f"goal sent to '{controller}' (not confirmed: no status from it on {status_key})",
+                None,
+                None,
+            )
         return outcome(
-            EXIT_FAILED, "no_status",
+            EXIT_FAILED,
+            "no_status",
             f"no status from '{controller}' on {status_key} within {FIRST_STATUS_WAIT_S:g} s: is the simulator running "
-            "(paused: `mobman sim resume`)?", None, None,
+            "(paused: `mobman sim resume`)?",
+            None,
+            None,
         )
     accepted0, rejected0 = baseline.accepted_references, baseline.rejected_references
     publisher.put(reference)
@@ -400,9 +463,21 @@ def send_goal(
         now = time.monotonic()
         if now >= (deadline if wait or taken else confirm_deadline):
             if not taken and not wait:
-                return outcome(EXIT_REACHED, "sent", f"goal sent to '{controller}' (not confirmed within {CONFIRM_WAIT_S:g} s)", last, baseline)
+                return outcome(
+                    EXIT_REACHED,
+                    "sent",
+                    f"goal sent to '{controller}' (not confirmed within {CONFIRM_WAIT_S:g} s)",
+                    last,
+                    baseline,
+                )
             where = f"; {feedback_line(type_name, last, now - start)}" if last is not None else ""
-            return outcome(EXIT_TIMEOUT, "timeout", f"'{controller}' did not reach the goal within --timeout {timeout_s:g} s{where}", last, baseline)
+            return outcome(
+                EXIT_TIMEOUT,
+                "timeout",
+                f"'{controller}' did not reach the goal within --timeout {timeout_s:g} s{where}",
+                last,
+                baseline,
+            )
         received = statuses.recv(timeout_s=min(0.1, max(deadline - now, 0.0)))
         batch = [received.message] if received is not None else []
         batch += [r.message for r in statuses.drain()]
@@ -410,20 +485,31 @@ def send_goal(
             last = msg
             if not msg.ok:
                 return outcome(
-                    EXIT_CONTROLLER_ERROR, "error",
+                    EXIT_CONTROLLER_ERROR,
+                    "error",
                     f"'{controller}' failed: {msg.error or 'update failed'} (it sends the safe command; see `mobman control list -v`)",
-                    msg, baseline,
+                    msg,
+                    baseline,
                 )
             if not taken:
                 if msg.accepted_references > accepted0:
                     taken = True
                 elif msg.rejected_references > rejected0:
                     return outcome(
-                        EXIT_CONTROLLER_ERROR, "rejected",
-                        f"'{controller}' rejected the goal: {msg.reference_error or 'no reason given'}", msg, baseline,
+                        EXIT_CONTROLLER_ERROR,
+                        "rejected",
+                        f"'{controller}' rejected the goal: {msg.reference_error or 'no reason given'}",
+                        msg,
+                        baseline,
                     )
             if taken and wait and msg.goal_reached:
-                return outcome(EXIT_REACHED, "reached", f"'{controller}' reached the goal: {feedback_line(type_name, msg, time.monotonic() - start)}", msg, baseline)
+                return outcome(
+                    EXIT_REACHED,
+                    "reached",
+                    f"'{controller}' reached the goal: {feedback_line(type_name, msg, time.monotonic() - start)}",
+                    msg,
+                    baseline,
+                )
         if taken and not wait:
             return outcome(EXIT_REACHED, "taken", f"goal taken by '{controller}'", last, baseline)
         now = time.monotonic()
@@ -435,8 +521,11 @@ def send_goal(
             state = controller_state()
             if state is not None and state.state != "active":
                 return outcome(
-                    EXIT_DEACTIVATED, "deactivated",
-                    f"'{controller}' was switched away while waiting (now {state.state})", last, baseline,
+                    EXIT_DEACTIVATED,
+                    "deactivated",
+                    f"'{controller}' was switched away while waiting (now {state.state})",
+                    last,
+                    baseline,
                 )
         if wait and feedback is not None and now >= next_feedback:
             next_feedback = now + feedback_every_s

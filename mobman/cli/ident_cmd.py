@@ -14,8 +14,8 @@ estimator takes any iterator of them, so an MCAP reader only needs to yield the 
 from __future__ import annotations
 
 import json
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Iterator, Optional
 
 import typer
 
@@ -24,7 +24,9 @@ from mobman.errors import MessageError, MobmanError
 _ROBOTS = Path(__file__).resolve().parents[2] / "robots"
 
 
-def joint_states_from_jsonl(path: str | Path, robot: str = "twil", skipped: list[int] | None = None) -> Iterator["JointState"]:  # type: ignore[name-defined]  # noqa: F821
+def joint_states_from_jsonl(
+    path: str | Path, robot: str = "twil", skipped: list[int] | None = None
+) -> Iterator[JointState]:  # type: ignore[name-defined]
     """Validated JointStates of ``robot`` from a JSON-lines log, in file order.
 
     Args:
@@ -42,7 +44,9 @@ def joint_states_from_jsonl(path: str | Path, robot: str = "twil", skipped: list
     try:
         handle = open(path, encoding="utf-8")
     except OSError as exc:
-        raise MobmanError(f"cannot read {path}: {exc}", hint="pass a JSON-lines file written by mobman echo") from None
+        raise MobmanError(
+            f"cannot read {path}: {exc}", hint="pass a JSON-lines file written by mobman echo"
+        ) from None
     with handle:
         for number, line in enumerate(handle, 1):
             line = line.strip()
@@ -53,8 +57,15 @@ def joint_states_from_jsonl(path: str | Path, robot: str = "twil", skipped: list
                 if record.get("type") != JointState.schema_name:
                     continue
                 state = msgspec.convert(record["message"], JointState)
-            except (json.JSONDecodeError, KeyError, TypeError, AttributeError, msgspec.ValidationError, ValueError,
-                    MessageError):
+            except (
+                json.JSONDecodeError,
+                KeyError,
+                TypeError,
+                AttributeError,
+                msgspec.ValidationError,
+                ValueError,
+                MessageError,
+            ):
                 if skipped is not None:
                     skipped.append(number)
                 continue
@@ -62,7 +73,9 @@ def joint_states_from_jsonl(path: str | Path, robot: str = "twil", skipped: list
                 yield state
 
 
-def joint_states_from_mcap(path: str | Path, robot: str = "twil", skipped: list[int] | None = None) -> Iterator["JointState"]:  # type: ignore[name-defined]  # noqa: F821
+def joint_states_from_mcap(
+    path: str | Path, robot: str = "twil", skipped: list[int] | None = None
+) -> Iterator[JointState]:  # type: ignore[name-defined]
     """Validated JointStates of ``robot`` from an MCAP recording, in file (= receive) order.
 
     Args:
@@ -92,7 +105,9 @@ def joint_states_from_mcap(path: str | Path, robot: str = "twil", skipped: list[
             yield state
 
 
-def joint_states_from_file(path: str | Path, robot: str = "twil", skipped: list[int] | None = None) -> Iterator["JointState"]:  # type: ignore[name-defined]  # noqa: F821
+def joint_states_from_file(
+    path: str | Path, robot: str = "twil", skipped: list[int] | None = None
+) -> Iterator[JointState]:  # type: ignore[name-defined]
     """:func:`joint_states_from_mcap` for ``.mcap`` files, :func:`joint_states_from_jsonl` otherwise."""
     if Path(path).suffix == ".mcap":
         return joint_states_from_mcap(path, robot, skipped)
@@ -105,11 +120,19 @@ def write_jsonl(states, path: str | Path, key: str = "mobman/twil/joint_states")
 
     with open(path, "w", encoding="utf-8") as f:
         for s in states:
-            f.write(json.dumps({"key": key, "type": s.schema_name, "message": msgspec.to_builtins(s)}) + "\n")
+            f.write(
+                json.dumps({"key": key, "type": s.schema_name, "message": msgspec.to_builtins(s)})
+                + "\n"
+            )
 
 
-def run_offline_file(path: str | Path, urdf: Path, arm_q: list[float] | None, robot: str = "twil",
-                     history_every: int = 0) -> dict:
+def run_offline_file(
+    path: str | Path,
+    urdf: Path,
+    arm_q: list[float] | None,
+    robot: str = "twil",
+    history_every: int = 0,
+) -> dict:
     """Identify over a log; the summary with the keys of the scenario's (no on-line parts)."""
     import numpy as np
 
@@ -136,7 +159,9 @@ def run_offline_file(path: str | Path, urdf: Path, arm_q: list[float] | None, ro
         "p_diagonal": dict(zip(names, ident.p_diagonal.tolist())),
         "std": dict(zip(names, std.tolist())),
         "relative_error": dict(zip(names, ((values - model) / np.abs(model)).tolist())),
-        "sigma_error": dict(zip(names, (np.abs(values - model) / np.maximum(std, 1e-300)).tolist())),
+        "sigma_error": dict(
+            zip(names, (np.abs(values - model) / np.maximum(std, 1e-300)).tolist())
+        ),
         "noise_variance": list(ident.noise_variance),
         "samples": ident.samples,
         "rejected": ident.rejected,
@@ -149,17 +174,25 @@ def run_offline_file(path: str | Path, urdf: Path, arm_q: list[float] | None, ro
 
 def register(app: typer.Typer) -> None:
     """Add the ``mobman ident`` group (``run``)."""
-    ident_app = typer.Typer(help="Parameter identification of the Twil base (thesis 3.2.5).", no_args_is_help=True)
+    ident_app = typer.Typer(
+        help="Parameter identification of the Twil base (thesis 3.2.5).", no_args_is_help=True
+    )
     app.add_typer(ident_app, name="ident")
 
     @ident_app.command("run")
     def run(
-        file: Path = typer.Argument(..., help="MCAP recording (.mcap, mobman bag record) or JSON-lines log (mobman echo output)."),
-        json_out: Optional[Path] = typer.Option(None, "--json", help="Write the summary JSON here."),
+        file: Path = typer.Argument(
+            ...,
+            help="MCAP recording (.mcap, mobman bag record) or JSON-lines log (mobman echo output).",
+        ),
+        json_out: Path | None = typer.Option(None, "--json", help="Write the summary JSON here."),
         robot: str = typer.Option("twil", "--robot", help="Robot whose states to use."),
-        urdf: Path = typer.Option(_ROBOTS / "twil.urdf", "--urdf", help="URDF for r, b and the model values."),
-        arm: Optional[tuple[float, float, float, float, float, float, float]] = typer.Option(
-            None, "--arm", help="Arm pose Q1..Q7 for the model values (twil_wam.urdf)."),
+        urdf: Path = typer.Option(
+            _ROBOTS / "twil.urdf", "--urdf", help="URDF for r, b and the model values."
+        ),
+        arm: tuple[float, float, float, float, float, float, float] | None = typer.Option(
+            None, "--arm", help="Arm pose Q1..Q7 for the model values (twil_wam.urdf)."
+        ),
     ) -> None:
         """Run the RLS identifier over a saved log and print a table like thesis Table 4."""
         from mobman.scenarios.identification import print_table, write_summary
@@ -171,8 +204,10 @@ def register(app: typer.Typer) -> None:
             raise typer.Exit(1) from None
         summary["world"] = urdf.stem
         print_table(summary, title=f"Identified parameters from {file.name} — cf. thesis Table 4")
-        typer.echo(f"samples {summary['samples']}, rejected {summary['rejected']}, "
-                   f"skipped lines {summary['skipped_lines']}, converged {summary['converged']}")
+        typer.echo(
+            f"samples {summary['samples']}, rejected {summary['rejected']}, "
+            f"skipped lines {summary['skipped_lines']}, converged {summary['converged']}"
+        )
         if json_out is not None:
             write_summary(summary, json_out)
 
@@ -184,9 +219,13 @@ def register_scenario(scenario_app: typer.Typer) -> None:
     def identification(
         world: str = typer.Option("twil", "--world", help="twil or twil_wam (arm held forward)."),
         duration: float = typer.Option(30.0, "--duration", help="Simulated time [s]."),
-        json_out: Optional[Path] = typer.Option(None, "--json", help="Write the summary JSON here."),
-        plot: Optional[Path] = typer.Option(None, "--plot", help="Directory for the PNG plots (Figs. 50-57)."),
-        decimation: int = typer.Option(100, "--decimation", help="Estimate published every N ticks."),
+        json_out: Path | None = typer.Option(None, "--json", help="Write the summary JSON here."),
+        plot: Path | None = typer.Option(
+            None, "--plot", help="Directory for the PNG plots (Figs. 50-57)."
+        ),
+        decimation: int = typer.Option(
+            100, "--decimation", help="Estimate published every N ticks."
+        ),
     ) -> None:
         """Thesis 5.3: identify K5...K8 on line over Zenoh (sim + excitation + ident service)."""
         from mobman.scenarios.identification import print_table, run_identification, write_summary
@@ -196,7 +235,9 @@ def register_scenario(scenario_app: typer.Typer) -> None:
             raise typer.Exit(2)
         summary = run_identification(world, duration, decimation=decimation, plot_dir=plot)
         print_table(summary)
-        typer.echo(f"samples {summary['samples']}, rejected {summary['rejected']}, "
-                   f"online-offline max |diff| {summary['online_offline_max_abs_diff']:.3g}, wall {summary['wall_s']:.1f} s")
+        typer.echo(
+            f"samples {summary['samples']}, rejected {summary['rejected']}, "
+            f"online-offline max |diff| {summary['online_offline_max_abs_diff']:.3g}, wall {summary['wall_s']:.1f} s"
+        )
         if json_out is not None:
             write_summary(summary, json_out)

@@ -15,7 +15,7 @@ import json
 import time
 import traceback
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any
 
 import typer
 
@@ -50,14 +50,16 @@ def exit_code(results: list[dict[str, Any]], *, allow_misses: bool = False) -> i
 
 def outcome_line(results: list[dict[str, Any]]) -> str:
     """One line for the terminal: the failed scenarios and every missed target with by how much,
-    or that all met their targets."""
+    or that all met their targets.
+    """
     failed = [r["name"] for r in results if r["error"]]
     missed = misses(results)
     parts = [f"failed: {', '.join(failed)}"] if failed else []
     if missed:
         scenarios = sorted({name for name, _ in missed})
         items = "; ".join(
-            f"{name}: {row.metric} {row.measured} vs target {row.target}" + (f": {row.missed_by}" if row.missed_by else "")
+            f"{name}: {row.metric} {row.measured} vs target {row.target}"
+            + (f": {row.missed_by}" if row.missed_by else "")
             for name, row in missed
         )
         parts.append(f"{len(missed)} target(s) missed in {len(scenarios)} scenario(s): {items}")
@@ -66,7 +68,9 @@ def outcome_line(results: list[dict[str, Any]]) -> str:
     return " | ".join(parts)
 
 
-def run_main(out_dir: Path, *, quick: bool = False, only: list[str] | None = None, echo: Any = None) -> tuple[Path, list[dict[str, Any]]]:
+def run_main(
+    out_dir: Path, *, quick: bool = False, only: list[str] | None = None, echo: Any = None
+) -> tuple[Path, list[dict[str, Any]]]:
     """Run the suite into ``out_dir``; returns (report path, per-scenario results)."""
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -87,14 +91,27 @@ def run_main(out_dir: Path, *, quick: bool = False, only: list[str] | None = Non
     selected = [j for j in available if not only or j.name in only]
     results: list[dict[str, Any]] = []
     start = time.monotonic()
-    with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"), TimeElapsedColumn()) as progress:
+    with Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TextColumn("{task.completed}/{task.total}"),
+        TimeElapsedColumn(),
+    ) as progress:
         task = progress.add_task("mobman main", total=len(selected))
         for job in selected:
             progress.update(task, description=f"{job.name:<26}")
             t0 = time.monotonic()
             plot_dir = out_dir / "figures" / job.name
-            result: dict[str, Any] = {"name": job.name, "title": job.title, "thesis": job.thesis, "rows": [], "plots": [],
-                                      "recordings": [], "error": None, "summary_file": None}
+            result: dict[str, Any] = {
+                "name": job.name,
+                "title": job.title,
+                "thesis": job.thesis,
+                "rows": [],
+                "plots": [],
+                "recordings": [],
+                "error": None,
+                "summary_file": None,
+            }
             with record_stacks(out_dir / job.name) as recordings:
                 try:
                     summary, plots = job.run(out_dir / "logs" / job.name, plot_dir)
@@ -108,8 +125,16 @@ def run_main(out_dir: Path, *, quick: bool = False, only: list[str] | None = Non
             result["recordings"] = [p for p in recordings if p.exists()]
             result["wall_s"] = time.monotonic() - t0
             results.append(result)
-            bad = [f"{r.metric} ({r.missed_by})" if r.missed_by else r.metric for r in result["rows"] if r.ok is False]
-            state = "[red]error[/]" if result["error"] else ("[yellow]missed: " + ", ".join(bad) + "[/]" if bad else "[green]ok[/]")
+            bad = [
+                f"{r.metric} ({r.missed_by})" if r.missed_by else r.metric
+                for r in result["rows"]
+                if r.ok is False
+            ]
+            state = (
+                "[red]error[/]"
+                if result["error"]
+                else ("[yellow]missed: " + ", ".join(bad) + "[/]" if bad else "[green]ok[/]")
+            )
             progress.console.print(f"{job.name:<26} {state} ({result['wall_s']:.0f} s)")
             progress.advance(task)
     report = write_report(out_dir, results, quick=quick, wall_s=time.monotonic() - start)
@@ -121,18 +146,28 @@ def register(app: typer.Typer) -> None:
 
     @app.command("main")
     def main(
-        quick: bool = typer.Option(False, "--quick", help="A short version for CI (fewer, shorter scenarios)."),
-        out: Path = typer.Option(Path("out"), "--out", help="Output directory (recordings, figures, report.md)."),
-        only: Optional[list[str]] = typer.Option(None, "--only", help="Run only this scenario (repeatable), e.g. backstepping_thesis."),
+        quick: bool = typer.Option(
+            False, "--quick", help="A short version for CI (fewer, shorter scenarios)."
+        ),
+        out: Path = typer.Option(
+            Path("out"), "--out", help="Output directory (recordings, figures, report.md)."
+        ),
+        only: list[str] | None = typer.Option(
+            None, "--only", help="Run only this scenario (repeatable), e.g. backstepping_thesis."
+        ),
         allow_misses: bool = typer.Option(
-            False, "--allow-misses", help="Exit 0 when scenarios only miss targets (1 still when one fails)."
+            False,
+            "--allow-misses",
+            help="Exit 0 when scenarios only miss targets (1 still when one fails).",
         ),
     ) -> None:
         """Run every thesis experiment against the stack, record each, write out/report.md; exit 1 if one missed a target."""
         report, results = run_main(out, quick=quick, only=only)
         typer.echo(f"report: {report}")
         code = exit_code(results, allow_misses=allow_misses)
-        typer.secho(outcome_line(results), fg="red" if code else ("yellow" if misses(results) else "green"))
+        typer.secho(
+            outcome_line(results), fg="red" if code else ("yellow" if misses(results) else "green")
+        )
         raise typer.Exit(code)
 
     from mobman.cli.scenario import scenario_app

@@ -1,11 +1,11 @@
 """``mobman model twil|wmr``: the Twil's physical parameters and K1...K8, and the mobility
-analysis of any wheeled base from a wheel file (robots/wheels/*.yaml)."""
+analysis of any wheeled base from a wheel file (robots/wheels/*.yaml).
+"""
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Optional
 
 import typer
 
@@ -28,7 +28,7 @@ def register(model_app: typer.Typer) -> None:
     @model_app.command("twil")
     def twil(
         urdf: Path = typer.Option(_DEFAULT_URDF, "--urdf", help="twil.urdf or twil_wam.urdf."),
-        arm: Optional[tuple[float, float, float, float, float, float, float]] = typer.Option(
+        arm: tuple[float, float, float, float, float, float, float] | None = typer.Option(
             None, "--arm", help="Arm joint angles Q1..Q7 [rad] (twil_wam.urdf; default zeros)."
         ),
         as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
@@ -41,8 +41,13 @@ def register(model_app: typer.Typer) -> None:
         except MobmanError as exc:
             _fail(exc, as_json)
             return
-        data = {"urdf": str(urdf), "arm_q": list(arm) if arm else None, **p.as_dict(),
-                "effective_mass_kg": p.effective_mass_kg, "effective_inertia_kgm2": p.effective_inertia_kgm2}
+        data = {
+            "urdf": str(urdf),
+            "arm_q": list(arm) if arm else None,
+            **p.as_dict(),
+            "effective_mass_kg": p.effective_mass_kg,
+            "effective_inertia_kgm2": p.effective_inertia_kgm2,
+        }
         if as_json:
             typer.echo(json.dumps(data))
             return
@@ -59,7 +64,9 @@ def register(model_app: typer.Typer) -> None:
 
     @model_app.command("wmr")
     def wmr(
-        wheels: Path = typer.Option(..., "--wheels", help="Wheel file (YAML/JSON), e.g. robots/wheels/twil.yaml."),
+        wheels: Path = typer.Option(
+            ..., "--wheels", help="Wheel file (YAML/JSON), e.g. robots/wheels/twil.yaml."
+        ),
         as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
     ) -> None:
         """Degree of mobility and steerability, class (Table 1) and Sigma of a wheeled base."""
@@ -72,15 +79,23 @@ def register(model_app: typer.Typer) -> None:
         except MobmanError as exc:
             _fail(exc, as_json)
             return
-        data = {"wheels": str(wheels), "delta_m": cls.delta_m, "delta_s": cls.delta_s, "class": cls.label,
-                "rank_c1_star": cls.rank_c1_star, "sigma": [[float(v) for v in row] for row in sigma]}
+        data = {
+            "wheels": str(wheels),
+            "delta_m": cls.delta_m,
+            "delta_s": cls.delta_s,
+            "class": cls.label,
+            "rank_c1_star": cls.rank_c1_star,
+            "sigma": [[float(v) for v in row] for row in sigma],
+        }
         if as_json:
             typer.echo(json.dumps(data))
             return
         from rich.console import Console
 
         con = Console()
-        con.print(f"[bold]{wheels.name}[/]: class {cls.label}  (delta_m = {cls.delta_m}, delta_s = {cls.delta_s})")
+        con.print(
+            f"[bold]{wheels.name}[/]: class {cls.label}  (delta_m = {cls.delta_m}, delta_s = {cls.delta_s})"
+        )
         con.print("Sigma =")
         for row in sigma:
             con.print("  [" + "  ".join(f"{v: .6g}" for v in row) + "]")

@@ -56,15 +56,23 @@ def register(model_app: typer.Typer) -> None:
     @wam_app.command("fk", context_settings=_NUMBERS_OK)
     def fk(
         q: list[str] = typer.Argument(..., metavar="Q1 .. Q7", help="Joint angles [rad]."),
-        d7: float = typer.Option(0.06, "--d7", help="Tool offset d7 [m] (0.06 thesis, 0.0609 libbarrett)."),
-        mount: bool = typer.Option(False, "--mount", help="Pose in the mount frame instead of the shoulder frame 0."),
+        d7: float = typer.Option(
+            0.06, "--d7", help="Tool offset d7 [m] (0.06 thesis, 0.0609 libbarrett)."
+        ),
+        mount: bool = typer.Option(
+            False, "--mount", help="Pose in the mount frame instead of the shoulder frame 0."
+        ),
         as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
     ) -> None:
         """Tool pose for joint angles Q1..Q7: position, quaternion (x y z w) and rotation matrix."""
         from mobman.models import wam
 
         joints = _floats(q, 7, "joint angles Q1..Q7")
-        pose = wam.forward_kinematics_in_mount(joints, d7) if mount else wam.forward_kinematics(joints, d7)
+        pose = (
+            wam.forward_kinematics_in_mount(joints, d7)
+            if mount
+            else wam.forward_kinematics(joints, d7)
+        )
         frame = "mount" if mount else "shoulder"
         result = {"frame": frame, "d7_m": d7, "q_rad": joints.tolist(), **_pose_dict(pose)}
         beyond = (joints < wam.POSITION_LOWER_RAD) | (joints > wam.POSITION_UPPER_RAD)
@@ -76,7 +84,9 @@ def register(model_app: typer.Typer) -> None:
         from rich.console import Console
         from rich.table import Table
 
-        table = Table(title=f"WAM tool pose in the {frame} frame (d7 = {d7:g} m)", show_header=False)
+        table = Table(
+            title=f"WAM tool pose in the {frame} frame (d7 = {d7:g} m)", show_header=False
+        )
         table.add_row("position [m]", "  ".join(f"{v:+.6f}" for v in result["position_m"]))
         table.add_row("quaternion xyzw", "  ".join(f"{v:+.6f}" for v in result["quaternion_xyzw"]))
         for i, row in enumerate(result["rotation"]):
@@ -88,10 +98,16 @@ def register(model_app: typer.Typer) -> None:
 
     @wam_app.command("ik", context_settings=_NUMBERS_OK)
     def ik(
-        pose: list[str] = typer.Argument(..., metavar="X Y Z QX QY QZ QW", help="Tool pose in the shoulder frame 0 [m]."),
-        phi: float | None = typer.Option(None, "--phi", help="Arm angle [rad] (default: the IK's reference)."),
+        pose: list[str] = typer.Argument(
+            ..., metavar="X Y Z QX QY QZ QW", help="Tool pose in the shoulder frame 0 [m]."
+        ),
+        phi: float | None = typer.Option(
+            None, "--phi", help="Arm angle [rad] (default: the IK's reference)."
+        ),
         d7: float = typer.Option(0.06, "--d7", help="Tool offset d7 [m]."),
-        all_solutions: bool = typer.Option(False, "--all", help="Also list solutions outside the joint limits."),
+        all_solutions: bool = typer.Option(
+            False, "--all", help="Also list solutions outside the joint limits."
+        ),
         as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
     ) -> None:
         """Joint solutions placing the tool at X Y Z with orientation QX QY QZ QW (thesis §2.3.3)."""
@@ -105,7 +121,10 @@ def register(model_app: typer.Typer) -> None:
         quaternion = values[3:]
         norm = float(np.linalg.norm(quaternion))
         if not np.isfinite(norm) or norm < 1e-9:
-            _fail(ModelError("quaternion has zero length", hint="give a unit quaternion QX QY QZ QW"), as_json)
+            _fail(
+                ModelError("quaternion has zero length", hint="give a unit quaternion QX QY QZ QW"),
+                as_json,
+            )
         target = np.eye(4)
         target[:3, :3] = Rotation.from_quat(quaternion / norm).as_matrix()
         target[:3, 3] = values[:3]
@@ -127,7 +146,10 @@ def register(model_app: typer.Typer) -> None:
         from rich.console import Console
         from rich.table import Table
 
-        table = Table(title=f"WAM IK: {len(solutions)} solution(s)" + (f", phi = {phi:g} rad" if phi is not None else ""))
+        table = Table(
+            title=f"WAM IK: {len(solutions)} solution(s)"
+            + (f", phi = {phi:g} rad" if phi is not None else "")
+        )
         table.add_column("#")
         for name in wam.JOINT_NAMES:
             table.add_column(name.removeprefix("wam_"), justify="right")

@@ -1,26 +1,34 @@
 """``mobman scenario NAME [--json FILE] [--plot DIR]``: the thesis's chapter-5 experiments, with the
-simulator and the controller hosts as separate processes in lockstep over Zenoh."""
+simulator and the controller hosts as separate processes in lockstep over Zenoh.
+"""
 
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable, Optional, Tuple
+from typing import Any
 
 import typer
 
-scenario_app = typer.Typer(help="Run a thesis experiment (sim + controller hosts over Zenoh): JSON summary, PNG plots.", no_args_is_help=True)
+scenario_app = typer.Typer(
+    help="Run a thesis experiment (sim + controller hosts over Zenoh): JSON summary, PNG plots.",
+    no_args_is_help=True,
+)
 
 JsonOpt = typer.Option(None, "--json", help="Write the summary to this JSON file.")
 PlotOpt = typer.Option(None, "--plot", help="Write PNG plots to this directory.")
-LogOpt = typer.Option(None, "--log-dir", help="Where the processes' logs go (default: a temporary directory).")
+LogOpt = typer.Option(
+    None, "--log-dir", help="Where the processes' logs go (default: a temporary directory)."
+)
 PlacementOpt = typer.Option(
-    None, "--placement",
+    None,
+    "--placement",
     help="isolated (each controller host its own process) or colocated (hosts inside the simulator's process; the default).",
 )
 
 
-def _place(placement: Optional[str]) -> None:
+def _place(placement: str | None) -> None:
     """Apply ``--placement`` to the stacks this command starts (a clear error if unknown)."""
     from mobman.scenarios.harness import set_default_placement
 
@@ -31,7 +39,14 @@ def _place(placement: Optional[str]) -> None:
         raise typer.Exit(2) from None
 
 
-def _finish(summary: dict[str, Any], data: Any, plot: Callable[..., list[Path]], json_file: Optional[Path], plot_dir: Optional[Path], **plot_kwargs: Any) -> None:
+def _finish(
+    summary: dict[str, Any],
+    data: Any,
+    plot: Callable[..., list[Path]],
+    json_file: Path | None,
+    plot_dir: Path | None,
+    **plot_kwargs: Any,
+) -> None:
     from mobman.scenarios.harness import write_json
 
     if json_file is not None:
@@ -45,10 +60,14 @@ def _finish(summary: dict[str, Any], data: Any, plot: Callable[..., list[Path]],
 @scenario_app.command("open_loop")
 def open_loop(
     torque: float = typer.Option(0.2, "--torque", help="Torque step [N·m]."),
-    delay: float = typer.Option(0.5, "--delay", help="Delay of the left step in the 'both' case [s]."),
+    delay: float = typer.Option(
+        0.5, "--delay", help="Delay of the left step in the 'both' case [s]."
+    ),
     duration: float = typer.Option(3.0, "--duration", help="Simulated time per case [s]."),
-    json_file: Optional[Path] = JsonOpt, plot_dir: Optional[Path] = PlotOpt, log_dir: Optional[Path] = LogOpt,
-    placement: Optional[str] = PlacementOpt,
+    json_file: Path | None = JsonOpt,
+    plot_dir: Path | None = PlotOpt,
+    log_dir: Path | None = LogOpt,
+    placement: str | None = PlacementOpt,
 ) -> None:
     """Thesis 5.2: torque steps left, right, both with a delay."""
     _place(placement)
@@ -61,10 +80,14 @@ def open_loop(
 @scenario_app.command("linearization")
 def linearization(
     case: str = typer.Option("linear", "--case", help="linear, angular or both."),
-    acceleration: float = typer.Option(0.075, "--acceleration", help="Commanded acceleration [m/s², rad/s²]."),
+    acceleration: float = typer.Option(
+        0.075, "--acceleration", help="Commanded acceleration [m/s², rad/s²]."
+    ),
     duration: float = typer.Option(5.0, "--duration", help="Simulated time [s]."),
-    json_file: Optional[Path] = JsonOpt, plot_dir: Optional[Path] = PlotOpt, log_dir: Optional[Path] = LogOpt,
-    placement: Optional[str] = PlacementOpt,
+    json_file: Path | None = JsonOpt,
+    plot_dir: Path | None = PlotOpt,
+    log_dir: Path | None = LogOpt,
+    placement: str | None = PlacementOpt,
 ) -> None:
     """Thesis 5.4: constant accelerations into the linearized base."""
     _place(placement)
@@ -76,15 +99,20 @@ def linearization(
 
 @scenario_app.command("backstepping")
 def backstepping(
-    goal: Tuple[float, float, float] = typer.Option(..., "--goal", help="Goal X Y THETA [m, m, rad] (negative values work)."),
+    goal: tuple[float, float, float] = typer.Option(
+        ..., "--goal", help="Goal X Y THETA [m, m, rad] (negative values work)."
+    ),
     duration: float = typer.Option(30.0, "--duration", help="Longest simulated time [s]."),
     mode: str = typer.Option(
-        "lockstep", "--mode",
+        "lockstep",
+        "--mode",
         help="lockstep (sim + host, deterministic) or realtime (the whole compose stack at 1 kHz wall clock: "
         "recorder, ident and supervisor too; the switch goes through the supervisor).",
     ),
-    json_file: Optional[Path] = JsonOpt, plot_dir: Optional[Path] = PlotOpt, log_dir: Optional[Path] = LogOpt,
-    placement: Optional[str] = PlacementOpt,
+    json_file: Path | None = JsonOpt,
+    plot_dir: Path | None = PlotOpt,
+    log_dir: Path | None = LogOpt,
+    placement: str | None = PlacementOpt,
 ) -> None:
     """Thesis 5.5: drive the base to a goal pose with the non-smooth backstepping controller."""
     _place(placement)
@@ -102,8 +130,10 @@ def backstepping(
 def wam_step(
     step: float = typer.Option(0.05, "--step", help="Step on every joint [rad]."),
     duration: float = typer.Option(2.0, "--duration", help="Simulated time [s]."),
-    json_file: Optional[Path] = JsonOpt, plot_dir: Optional[Path] = PlotOpt, log_dir: Optional[Path] = LogOpt,
-    placement: Optional[str] = PlacementOpt,
+    json_file: Path | None = JsonOpt,
+    plot_dir: Path | None = PlotOpt,
+    log_dir: Path | None = LogOpt,
+    placement: str | None = PlacementOpt,
 ) -> None:
     """Thesis 5.6: computed torque, a step on every joint from zero."""
     _place(placement)
@@ -117,8 +147,10 @@ def wam_step(
 def wam_trajectory(
     start: str = typer.Option("home", "--from", help="Start pose: zero, home or initial."),
     goal: str = typer.Option("initial", "--to", help="Goal pose: zero, home or initial."),
-    json_file: Optional[Path] = JsonOpt, plot_dir: Optional[Path] = PlotOpt, log_dir: Optional[Path] = LogOpt,
-    placement: Optional[str] = PlacementOpt,
+    json_file: Path | None = JsonOpt,
+    plot_dir: Path | None = PlotOpt,
+    log_dir: Path | None = LogOpt,
+    placement: str | None = PlacementOpt,
 ) -> None:
     """A large WAM move along a jerk-limited trajectory with computed torque."""
     _place(placement)
@@ -132,8 +164,10 @@ def wam_trajectory(
 def wam_cartesian(
     count: int = typer.Option(5, "--count", help="Number of reachable tool goals."),
     seed: int = typer.Option(1234, "--seed", help="Seed of the goals."),
-    json_file: Optional[Path] = JsonOpt, plot_dir: Optional[Path] = PlotOpt, log_dir: Optional[Path] = LogOpt,
-    placement: Optional[str] = PlacementOpt,
+    json_file: Path | None = JsonOpt,
+    plot_dir: Path | None = PlotOpt,
+    log_dir: Path | None = LogOpt,
+    placement: str | None = PlacementOpt,
 ) -> None:
     """Tool pose goals through the analytic IK, one after the other."""
     _place(placement)
@@ -145,30 +179,53 @@ def wam_cartesian(
 
 @scenario_app.command("adaptive")
 def adaptive(
-    world: str = typer.Option("twil", "--world", help="twil or twil_wam (arm moving between poses during the approach)."),
-    goal: Tuple[float, float, float] = typer.Option((1.0, 0.5, 1.5707963267948966), "--goal", help="Goal DX DY DTHETA relative to the start of the approach."),
+    world: str = typer.Option(
+        "twil", "--world", help="twil or twil_wam (arm moving between poses during the approach)."
+    ),
+    goal: tuple[float, float, float] = typer.Option(
+        (1.0, 0.5, 1.5707963267948966),
+        "--goal",
+        help="Goal DX DY DTHETA relative to the start of the approach.",
+    ),
     excite: float = typer.Option(4.0, "--excite", help="Identification phase [s]."),
-    horizon: float = typer.Option(10.0, "--horizon", help="Goal approach, the horizon of the integrated error [s]."),
-    k_scale: float = typer.Option(0.7, "--k-scale", help="Factor on K5..K8 of the 'off' and 'adaptive' starts."),
-    json_file: Optional[Path] = JsonOpt, plot_dir: Optional[Path] = PlotOpt, log_dir: Optional[Path] = LogOpt,
-    placement: Optional[str] = PlacementOpt,
+    horizon: float = typer.Option(
+        10.0, "--horizon", help="Goal approach, the horizon of the integrated error [s]."
+    ),
+    k_scale: float = typer.Option(
+        0.7, "--k-scale", help="Factor on K5..K8 of the 'off' and 'adaptive' starts."
+    ),
+    json_file: Path | None = JsonOpt,
+    plot_dir: Path | None = PlotOpt,
+    log_dir: Path | None = LogOpt,
+    placement: str | None = PlacementOpt,
 ) -> None:
     """Thesis Fig. 75: backstepping with true, 30 %-off and adapted K's (ident + services.adapt)."""
     _place(placement)
     from mobman.scenarios import adaptive as m
 
-    summary, data = m.run(world=world, goal=goal, excite_s=excite, horizon_s=horizon, k_scale=k_scale, log_dir=log_dir)
+    summary, data = m.run(
+        world=world, goal=goal, excite_s=excite, horizon_s=horizon, k_scale=k_scale, log_dir=log_dir
+    )
     _finish(summary, data, m.plot, json_file, plot_dir)
 
 
 @scenario_app.command("payload")
 def payload(
-    mass: float = typer.Option(2.0, "--mass", help="The simulator's payload mass in kg (the controllers do not know it)."),
-    com: Tuple[float, float, float] = typer.Option(
-        (0.05, 0.0, 0.0), "--com", help="Its centre of mass X Y Z in metres in the tool frame wam_tool (DH frame 7)."),
-    time_scale: float = typer.Option(0.5, "--time-scale", help="The WAM's speed limits x s for the moves."),
-    json_file: Optional[Path] = JsonOpt, plot_dir: Optional[Path] = PlotOpt, log_dir: Optional[Path] = LogOpt,
-    placement: Optional[str] = PlacementOpt,
+    mass: float = typer.Option(
+        2.0, "--mass", help="The simulator's payload mass in kg (the controllers do not know it)."
+    ),
+    com: tuple[float, float, float] = typer.Option(
+        (0.05, 0.0, 0.0),
+        "--com",
+        help="Its centre of mass X Y Z in metres in the tool frame wam_tool (DH frame 7).",
+    ),
+    time_scale: float = typer.Option(
+        0.5, "--time-scale", help="The WAM's speed limits x s for the moves."
+    ),
+    json_file: Path | None = JsonOpt,
+    plot_dir: Path | None = PlotOpt,
+    log_dir: Path | None = LogOpt,
+    placement: str | None = PlacementOpt,
 ) -> None:
     """#18: an unknown tool payload identified on line (RLS, Pinocchio's regressor) and pushed into computed torque."""
     _place(placement)

@@ -26,6 +26,10 @@ def register(app: typer.Typer) -> None:
             return
         problems = drift(directory)
         if problems:
-            typer.secho("stale or missing: " + ", ".join(problems) + " (run: mobman schemas --write)", fg="red", err=True)
+            typer.secho(
+                "stale or missing: " + ", ".join(problems) + " (run: mobman schemas --write)",
+                fg="red",
+                err=True,
+            )
             raise typer.Exit(1)
         typer.echo(f"schemas in {directory} match mobman.msgs")

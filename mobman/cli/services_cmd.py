@@ -14,11 +14,17 @@ _PASS_THROUGH = {"allow_extra_args": True, "ignore_unknown_options": True, "help
 
 #: command name → (module holding ``cli_app``, one-line help)
 SERVICES = {
-    "sim": ("services.sim.service", "Run the PyBullet simulator service (e.g. --world twil_wam --mode lockstep)."),
+    "sim": (
+        "services.sim.service",
+        "Run the PyBullet simulator service (e.g. --world twil_wam --mode lockstep).",
+    ),
     "twil-host": ("services.twil_ctrl.service", "Run the Twil controller host (twil_ctrl)."),
     "wam-host": ("services.wam_ctrl.service", "Run the WAM controller host (wam_ctrl)."),
     "ident-service": ("services.ident.service", "Run the identification service."),
-    "router": ("services.router.service", "Run a Zenoh router (optionally authenticating, with access control)."),
+    "router": (
+        "services.router.service",
+        "Run a Zenoh router (optionally authenticating, with access control).",
+    ),
 }
 
 
@@ -33,4 +39,6 @@ def _runner(module: str, name: str):  # type: ignore[no-untyped-def]
 def register(app: typer.Typer) -> None:
     """Add one pass-through command per service (``--help`` shows the service's own options)."""
     for name, (module, help_text) in SERVICES.items():
-        app.command(name, help=help_text, context_settings=_PASS_THROUGH, add_help_option=False)(_runner(module, name))
+        app.command(name, help=help_text, context_settings=_PASS_THROUGH, add_help_option=False)(
+            _runner(module, name)
+        )

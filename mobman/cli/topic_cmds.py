@@ -35,11 +35,19 @@ from mobman.msgs import Message, message_types
 from mobman.msgs.base import SCHEMA_PREFIX
 from mobman.runtime import service
 
-topic_app = typer.Typer(help="Topics of the bus: list, echo, hz, pub (like ros2 topic).", no_args_is_help=True)
+topic_app = typer.Typer(
+    help="Topics of the bus: list, echo, hz, pub (like ros2 topic).", no_args_is_help=True
+)
 
-KeyArg = typer.Argument(..., help="Key expression under the prefix, e.g. 'twil/joint_states' or '**'.")
-TypeArg = typer.Argument(..., help="Message type, e.g. JointState or BaseGoal (mobman schemas lists them).")
-JsonArg = typer.Argument("{}", help="The message as a JSON object, e.g. '{\"x_m\": 1.0, \"y_m\": 0.5, \"theta_rad\": 0}'.")
+KeyArg = typer.Argument(
+    ..., help="Key expression under the prefix, e.g. 'twil/joint_states' or '**'."
+)
+TypeArg = typer.Argument(
+    ..., help="Message type, e.g. JointState or BaseGoal (mobman schemas lists them)."
+)
+JsonArg = typer.Argument(
+    "{}", help='The message as a JSON object, e.g. \'{"x_m": 1.0, "y_m": 0.5, "theta_rad": 0}\'.'
+)
 
 
 # -- message types and JSON ---------------------------------------------------------------------
@@ -64,7 +72,9 @@ def message_type_named(name: str) -> type[Message]:
         names = sorted(short_name(s) for s in types)
         close = difflib.get_close_matches(name, names, n=1)
         guess = f"did you mean {close[0]}? " if close else ""
-        raise MobmanError(f"unknown message type {name!r}", hint=f"{guess}use one of: {', '.join(names)}")
+        raise MobmanError(
+            f"unknown message type {name!r}", hint=f"{guess}use one of: {', '.join(names)}"
+        )
     return found
 
 
@@ -72,8 +82,12 @@ def describe_type(info: Any) -> str:
     """A short human name of a msgspec type description (``int``, ``[float]``, ``BasePose`` …)."""
     mi = msgspec.inspect
     simple = {
-        mi.StrType: "str", mi.IntType: "int", mi.FloatType: "float", mi.BoolType: "bool",
-        mi.NoneType: "null", mi.AnyType: "any",
+        mi.StrType: "str",
+        mi.IntType: "int",
+        mi.FloatType: "float",
+        mi.BoolType: "bool",
+        mi.NoneType: "null",
+        mi.AnyType: "any",
     }
     for kind, text in simple.items():
         if isinstance(info, kind):
@@ -98,7 +112,9 @@ def describe_fields(message_type: type[Message]) -> str:
     info = msgspec.inspect.type_info(message_type)
     parts = []
     for f in info.fields:  # type: ignore[attr-defined]
-        parts.append(f"{f.encode_name}: {describe_type(f.type)}" + ("" if f.required else " (optional)"))
+        parts.append(
+            f"{f.encode_name}: {describe_type(f.type)}" + ("" if f.required else " (optional)")
+        )
     return ", ".join(parts) or "no fields"
 
 
@@ -147,7 +163,8 @@ def build_message(message_type: type[Message], json_text: str) -> Message:
         msgspec.json.decode(json_text)
     except msgspec.DecodeError as exc:
         raise InvalidMessage(
-            f"not JSON: {exc}", type_name=name,
+            f"not JSON: {exc}",
+            type_name=name,
             hint=f"pass one JSON object in single quotes, e.g. '{{\"x\": 1}}'; {fields}",
         ) from None
     try:
@@ -155,12 +172,16 @@ def build_message(message_type: type[Message], json_text: str) -> Message:
     except (msgspec.ValidationError, ValueError, TypeError) as exc:
         path, what = _field_failure(message_type, str(exc))
         where = f"{name}.{path}: " if path else ""
-        raise InvalidMessage(f"not a valid {name}: {where}{what}", type_name=name, hint=fields) from None
+        raise InvalidMessage(
+            f"not a valid {name}: {where}{what}", type_name=name, hint=fields
+        ) from None
 
 
 def to_json_line(key_expr: str, message: Message) -> str:
     """The ``--json`` line of a message: ``{"key", "type", "message"}`` (as ``mobman echo`` prints)."""
-    return json.dumps({"key": key_expr, "type": message.schema_name, "message": msgspec.to_builtins(message)})
+    return json.dumps(
+        {"key": key_expr, "type": message.schema_name, "message": msgspec.to_builtins(message)}
+    )
 
 
 def to_text(message: Message) -> str:
@@ -179,7 +200,14 @@ def to_text(message: Message) -> str:
     data = msgspec.to_builtins(message)
     if not data:
         return "{}\n"
-    return yaml.dump(data, Dumper=Dumper, sort_keys=False, default_flow_style=False, allow_unicode=True, width=120)
+    return yaml.dump(
+        data,
+        Dumper=Dumper,
+        sort_keys=False,
+        default_flow_style=False,
+        allow_unicode=True,
+        width=120,
+    )
 
 
 def _write(text: str) -> None:
@@ -239,7 +267,9 @@ class RateStats:
         periods = [(b - a) / 1e9 for a, b in itertools.pairwise(values)]
         mean = sum(periods) / len(periods)
         std = math.sqrt(sum((p - mean) ** 2 for p in periods) / len(periods))
-        return RateSummary(len(values), 1.0 / mean if mean > 0 else math.inf, min(periods), max(periods), std)
+        return RateSummary(
+            len(values), 1.0 / mean if mean > 0 else math.inf, min(periods), max(periods), std
+        )
 
 
 def _relative(prefix: str, key_expr: str) -> str:
@@ -268,14 +298,20 @@ class TopicInfo:
     def as_json(self) -> dict[str, Any]:
         """The ``--json`` object of this topic."""
         return {
-            "key": self.key, "types": sorted(self.types), "publishers": len(self.sessions),
-            "sessions": sorted(self.sessions), "rate_hz": self.rate_hz,
+            "key": self.key,
+            "types": sorted(self.types),
+            "publishers": len(self.sessions),
+            "sessions": sorted(self.sessions),
+            "rate_hz": self.rate_hz,
         }
 
 
-def collect_topics(bus: Any, *, verbose: bool, window_s: float, timeout_s: float = 1.0) -> list[TopicInfo]:
+def collect_topics(
+    bus: Any, *, verbose: bool, window_s: float, timeout_s: float = 1.0
+) -> list[TopicInfo]:
     """The stack's topics from the publisher tokens (and, ``verbose``, from ``window_s`` of
-    traffic on ``<prefix>/**``: rates, and keys published without a token)."""
+    traffic on ``<prefix>/**``: rates, and keys published without a token).
+    """
     from mobman.bus import Keys
 
     keys = Keys(bus.prefix)
@@ -311,7 +347,10 @@ def format_topics(topics: list[TopicInfo], *, verbose: bool) -> str:
     for t in topics:
         row = [t.key, "|".join(sorted(t.types)) or "?", str(len(t.sessions))]
         if verbose:
-            row += [f"{t.rate_hz:.1f}" if t.rate_hz is not None else "-", ",".join(s[:8] for s in sorted(t.sessions)) or "-"]
+            row += [
+                f"{t.rate_hz:.1f}" if t.rate_hz is not None else "-",
+                ",".join(s[:8] for s in sorted(t.sessions)) or "-",
+            ]
         rows.append(row)
     widths = [max(len(r[i]) for r in rows) for i in range(len(header))]
     lines = ["  ".join(cell.ljust(w) for cell, w in zip(r, widths)).rstrip() for r in rows]
@@ -343,14 +382,20 @@ def run_echo(bus_options: service.BusOptions, key: str, count: int, as_json: boo
 @topic_app.command("list")
 @service.with_bus_options
 def topic_list(
-    verbose: bool = typer.Option(False, "--verbose", "-v", help="Also measure the rates and list the publishing sessions."),
+    verbose: bool = typer.Option(
+        False, "--verbose", "-v", help="Also measure the rates and list the publishing sessions."
+    ),
     window_s: float = typer.Option(1.0, "--window", help="-v: how long to measure the rates [s]."),
     as_json: bool = typer.Option(False, "--json", help="One JSON object per topic and line."),
-    *, bus_options: service.BusOptions,
+    *,
+    bus_options: service.BusOptions,
 ) -> None:
     """List the stack's topics: key, message type, number of publishing sessions (even idle ones)."""
     if window_s <= 0:
-        raise MobmanError(f"--window must be positive, got {window_s:g}", hint="pass a window in seconds, e.g. --window 1")
+        raise MobmanError(
+            f"--window must be positive, got {window_s:g}",
+            hint="pass a window in seconds, e.g. --window 1",
+        )
     with service.cli_bus(bus_options, require=True) as bus:
         topics = collect_topics(bus, verbose=verbose, window_s=window_s)
     if as_json:
@@ -366,8 +411,11 @@ def topic_list(
 def topic_echo(
     key: str = KeyArg,
     count: int = typer.Option(0, "--count", "-n", help="Stop after N messages (0 = until Ctrl-C)."),
-    as_json: bool = typer.Option(False, "--json", help="One JSON object per line: {key, type, message}."),
-    *, bus_options: service.BusOptions,
+    as_json: bool = typer.Option(
+        False, "--json", help="One JSON object per line: {key, type, message}."
+    ),
+    *,
+    bus_options: service.BusOptions,
 ) -> None:
     """Print every valid message on a key expression (like ``ros2 topic echo``)."""
     run_echo(bus_options, key, count, as_json)
@@ -377,13 +425,21 @@ def topic_echo(
 @service.with_bus_options
 def topic_hz(
     key: str = KeyArg,
-    window_s: float = typer.Option(10.0, "--window", help="Statistics over the arrivals of the last S seconds."),
-    reports: int = typer.Option(0, "--count", "-n", help="Stop after N reports (0 = until Ctrl-C)."),
-    *, bus_options: service.BusOptions,
+    window_s: float = typer.Option(
+        10.0, "--window", help="Statistics over the arrivals of the last S seconds."
+    ),
+    reports: int = typer.Option(
+        0, "--count", "-n", help="Stop after N reports (0 = until Ctrl-C)."
+    ),
+    *,
+    bus_options: service.BusOptions,
 ) -> None:
     """Print the rate of a key and the min / max / std of its period every second (like ``ros2 topic hz``)."""
     if window_s <= 0:
-        raise MobmanError(f"--window must be positive, got {window_s:g}", hint="pass a window in seconds, e.g. --window 10")
+        raise MobmanError(
+            f"--window must be positive, got {window_s:g}",
+            hint="pass a window in seconds, e.g. --window 10",
+        )
     stats: dict[str, RateStats] = {}
     done = 0
     with service.cli_bus(bus_options, require=False) as bus:
@@ -426,20 +482,35 @@ def format_rates(prefix: str, stats: dict[str, RateStats], now_ns: int) -> str:
 @topic_app.command("pub")
 @service.with_bus_options
 def topic_pub(
-    key: str = typer.Argument(..., help="Key under the prefix, e.g. 'twil/twil_backstepping/reference'."),
+    key: str = typer.Argument(
+        ..., help="Key under the prefix, e.g. 'twil/twil_backstepping/reference'."
+    ),
     type_name: str = TypeArg,
     json_text: str = JsonArg,
-    rate_hz: float = typer.Option(1.0, "--rate", "-r", help="Publish at this rate [Hz] until Ctrl-C."),
+    rate_hz: float = typer.Option(
+        1.0, "--rate", "-r", help="Publish at this rate [Hz] until Ctrl-C."
+    ),
     once: bool = typer.Option(False, "--once", "-1", help="Publish once and exit."),
-    times: int = typer.Option(0, "--times", "-t", help="Publish N times and exit (0 = until Ctrl-C)."),
-    wait_s: float = typer.Option(1.0, "--wait", help="Wait this long for a subscriber before the first message [s]."),
-    *, bus_options: service.BusOptions,
+    times: int = typer.Option(
+        0, "--times", "-t", help="Publish N times and exit (0 = until Ctrl-C)."
+    ),
+    wait_s: float = typer.Option(
+        1.0, "--wait", help="Wait this long for a subscriber before the first message [s]."
+    ),
+    *,
+    bus_options: service.BusOptions,
 ) -> None:
     """Publish a typed message built from JSON (validated against TYPE), like ``ros2 topic pub``."""
     if not (rate_hz > 0 and math.isfinite(rate_hz)):
-        raise MobmanError(f"--rate must be a positive number of Hz, got {rate_hz:g}", hint="e.g. --rate 10, or --once")
+        raise MobmanError(
+            f"--rate must be a positive number of Hz, got {rate_hz:g}",
+            hint="e.g. --rate 10, or --once",
+        )
     if "*" in key or "$" in key:
-        raise MobmanError(f"cannot publish on the key expression {key!r}", hint="give a concrete key (no wildcards)")
+        raise MobmanError(
+            f"cannot publish on the key expression {key!r}",
+            hint="give a concrete key (no wildcards)",
+        )
     message_type = message_type_named(type_name)
     message = build_message(message_type, json_text)
     limit = 1 if once else times
@@ -450,7 +521,8 @@ def topic_pub(
             typer.echo(f"no subscriber on {key} yet; publishing anyway", err=True)
         typer.echo(
             f"publishing {message_type.__name__} on {key}"
-            + (" once" if limit == 1 else f" {limit} times" if limit else "") + (f" at {rate_hz:g} Hz" if limit != 1 else "")
+            + (" once" if limit == 1 else f" {limit} times" if limit else "")
+            + (f" at {rate_hz:g} Hz" if limit != 1 else "")
             + ("" if limit else " (Ctrl-C stops)"),
             err=True,
         )
@@ -473,12 +545,20 @@ def register(app: typer.Typer) -> None:
     @app.command("call")
     @service.with_bus_options
     def call(
-        key: str = typer.Argument(..., help="Query key under the prefix, e.g. 'sim/stats' or 'supervisor/list_controllers'."),
+        key: str = typer.Argument(
+            ...,
+            help="Query key under the prefix, e.g. 'sim/stats' or 'supervisor/list_controllers'.",
+        ),
         type_name: str = typer.Argument(..., help="Request type, e.g. Empty or StepRequest."),
         json_text: str = JsonArg,
-        as_json: bool = typer.Option(False, "--json", help="One JSON object per reply: {key, type, message}."),
-        timeout_s: float = typer.Option(5.0, "--timeout", help="Wait at most this long for the replies [s]."),
-        *, bus_options: service.BusOptions,
+        as_json: bool = typer.Option(
+            False, "--json", help="One JSON object per reply: {key, type, message}."
+        ),
+        timeout_s: float = typer.Option(
+            5.0, "--timeout", help="Wait at most this long for the replies [s]."
+        ),
+        *,
+        bus_options: service.BusOptions,
     ) -> None:
         """Send a typed query built from JSON and print the replies (like ``ros2 service call``).
 
@@ -491,13 +571,22 @@ def register(app: typer.Typer) -> None:
     def echo(
         key: str = KeyArg,
         count: int = typer.Option(0, "--count", "-n", help="Stop after N messages (0 = forever)."),
-        *, bus_options: service.BusOptions,
+        *,
+        bus_options: service.BusOptions,
     ) -> None:
         """Alias of ``mobman topic echo --json``: every valid message as a JSON line."""
         run_echo(bus_options, key, count, True)
 
 
-def run_call(bus_options: service.BusOptions, key: str, type_name: str, json_text: str, *, as_json: bool, timeout_s: float) -> None:
+def run_call(
+    bus_options: service.BusOptions,
+    key: str,
+    type_name: str,
+    json_text: str,
+    *,
+    as_json: bool,
+    timeout_s: float,
+) -> None:
     """Send the query and print every reply; raises RemoteError on an Error reply.
 
     Raises:
@@ -511,7 +600,9 @@ def run_call(bus_options: service.BusOptions, key: str, type_name: str, json_tex
     request = build_message(message_type, json_text)
     with service.cli_bus(bus_options, require=True) as bus:
         full_key = bus.key(key)
-        replies = bus.query_raw(full_key, codec.encode(request), codec.encoding_for(message_type), timeout_s=timeout_s)
+        replies = bus.query_raw(
+            full_key, codec.encode(request), codec.encoding_for(message_type), timeout_s=timeout_s
+        )
     if not replies:
         raise QueryTimeout(full_key, timeout_s)
     failure: RemoteError | None = None
@@ -524,13 +615,19 @@ def run_call(bus_options: service.BusOptions, key: str, type_name: str, json_tex
             if not ok:
                 failure = failure or RemoteError(full_key, "remote", text)
                 continue
-            raise MessageError(f"undecodable reply from {full_key} ({encoding}): {exc.message}: {text[:200]}") from None
+            raise MessageError(
+                f"undecodable reply from {full_key} ({encoding}): {exc.message}: {text[:200]}"
+            ) from None
         if as_json:
             _write(to_json_line(full_key, message) + "\n")
         elif not isinstance(message, Error):
             _write(f"# {short_name(message.schema_name)}\n" + to_text(message))
         if isinstance(message, Error) or not ok:
-            err = message if isinstance(message, Error) else Error(code="remote", message=str(message))
+            err = (
+                message
+                if isinstance(message, Error)
+                else Error(code="remote", message=str(message))
+            )
             failure = failure or RemoteError(full_key, err.code, err.message, err.hint)
     if failure is not None:
         raise failure

@@ -19,7 +19,7 @@ import signal
 import threading
 import time
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any
 
 import typer
 
@@ -33,8 +33,20 @@ def _table(rows: list[Any], prefix: str, endpoint: str) -> Any:
     for col in ("service", "pid", "state", "liveliness", "up in [s]"):
         table.add_column(col)
     for r in rows:
-        state = "[green]live[/]" if r.live else ("[yellow]running, not live[/]" if r.running else f"[red]exited ({r.exit_code})[/]")
-        table.add_row(r.name, str(r.pid), state, r.alive_key or "-", "-" if r.since_s is None else f"{r.since_s:.1f}")
+        state = (
+            "[green]live[/]"
+            if r.live
+            else (
+                "[yellow]running, not live[/]" if r.running else f"[red]exited ({r.exit_code})[/]"
+            )
+        )
+        table.add_row(
+            r.name,
+            str(r.pid),
+            state,
+            r.alive_key or "-",
+            "-" if r.since_s is None else f"{r.since_s:.1f}",
+        )
     return table
 
 
@@ -48,10 +60,25 @@ def read_stack_config(path: Path) -> dict[str, Any]:
 
     data = read_file(path)
     data = data.get("stack", data)
-    allowed = {"compose", "prefix", "world", "realtime", "record", "view", "without", "log_dir", "controllers", "wait_s", "env", "placement"}
+    allowed = {
+        "compose",
+        "prefix",
+        "world",
+        "realtime",
+        "record",
+        "view",
+        "without",
+        "log_dir",
+        "controllers",
+        "wait_s",
+        "env",
+        "placement",
+    }
     for key in data:
         if key not in allowed:
-            raise ConfigError(f"stack.{key}", f"one of {', '.join(sorted(allowed))}", key, source=str(path))
+            raise ConfigError(
+                f"stack.{key}", f"one of {', '.join(sorted(allowed))}", key, source=str(path)
+            )
     return dict(data)
 
 
@@ -87,7 +114,13 @@ def run_up(
     from mobman.errors import EndpointTaken
     from mobman.runtime import stack_state
     from mobman.runtime.service import endpoint_free
-    from mobman.runtime.stack import COMPOSE_FILE, DEFAULT_PLACEMENT, LocalStack, load_topology, stack_variables
+    from mobman.runtime.stack import (
+        COMPOSE_FILE,
+        DEFAULT_PLACEMENT,
+        LocalStack,
+        load_topology,
+        stack_variables,
+    )
 
     console = Console(stderr=False)
     say = echo or console.print
@@ -95,13 +128,33 @@ def run_up(
     host, port = endpoint_host_port(endpoint)
     if not endpoint_free(endpoint):
         raise EndpointTaken(endpoint, stack_state.endpoint_holder(endpoint))
-    variables = stack_variables(prefix=prefix, world=world, realtime=realtime, record=record, controllers=controllers,
-                                router_port=port, router_host=host, extra=env)
-    topology = load_topology(compose or COMPOSE_FILE, variables).placed(placement or DEFAULT_PLACEMENT, without or ())
+    variables = stack_variables(
+        prefix=prefix,
+        world=world,
+        realtime=realtime,
+        record=record,
+        controllers=controllers,
+        router_port=port,
+        router_host=host,
+        extra=env,
+    )
+    topology = load_topology(compose or COMPOSE_FILE, variables).placed(
+        placement or DEFAULT_PLACEMENT, without or ()
+    )
     profiles = [p for p, on in (("record", record is not None), ("view", view)) if on]
-    log_dir = Path(log_dir or Path("out") / "logs" / f"up_{time.strftime('%Y%m%d_%H%M%S')}").resolve()
-    stack = LocalStack(topology, prefix, log_dir, profiles=profiles, without=without or (), router_port=port,
-                       router_host=host, wait_s=wait_s)
+    log_dir = Path(
+        log_dir or Path("out") / "logs" / f"up_{time.strftime('%Y%m%d_%H%M%S')}"
+    ).resolve()
+    stack = LocalStack(
+        topology,
+        prefix,
+        log_dir,
+        profiles=profiles,
+        without=without or (),
+        router_port=port,
+        router_host=host,
+        wait_s=wait_s,
+    )
     stop = stop or threading.Event()
     previous = {}
     for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP):
@@ -112,29 +165,55 @@ def run_up(
     failed = False
     state: Any = None
     try:
-        say(f"starting {', '.join(s.name for s in stack.services())} on {stack.router_endpoint} "
-            f"(placement {topology.placement}; logs in {log_dir})")
+        say(
+            f"starting {', '.join(s.name for s in stack.services())} on {stack.router_endpoint} "
+            f"(placement {topology.placement}; logs in {log_dir})"
+        )
         stack.start(on_live=lambda name: say(f"  {name} live"))
         say(_table(stack.status(), prefix, stack.router_endpoint))
         state = stack_state.StackState(
-            endpoint=stack.router_endpoint, prefix=prefix, up_pid=os.getpid(), up_id=stack.up_id, log_dir=str(log_dir),
+            endpoint=stack.router_endpoint,
+            prefix=prefix,
+            up_pid=os.getpid(),
+            up_id=stack.up_id,
+            log_dir=str(log_dir),
             placement=topology.placement,
-            services=tuple(stack_state.ServiceRow(r.name, int(r.pid or 0), r.alive_key, r.process) for r in stack.status()),
+            services=tuple(
+                stack_state.ServiceRow(r.name, int(r.pid or 0), r.alive_key, r.process)
+                for r in stack.status()
+            ),
         )
         stack_state.write_state(state)
         if state_file is not None:
-            state_file.write_text(json.dumps({"prefix": prefix, "router": stack.router_endpoint, "pids": stack.pids(),
-                                              "up_id": stack.up_id, "log_dir": str(log_dir)}))
-        say(f"stack up on {stack.router_endpoint}: `mobman status`, `mobman logs SERVICE`, "
-            "`mobman down` (or Ctrl-C / SIGTERM) stops it")
+            state_file.write_text(
+                json.dumps(
+                    {
+                        "prefix": prefix,
+                        "router": stack.router_endpoint,
+                        "pids": stack.pids(),
+                        "up_id": stack.up_id,
+                        "log_dir": str(log_dir),
+                    }
+                )
+            )
+        say(
+            f"stack up on {stack.router_endpoint}: `mobman status`, `mobman logs SERVICE`, "
+            "`mobman down` (or Ctrl-C / SIGTERM) stops it"
+        )
         while not stop.wait(0.2):
             for row in stack.poll():
                 if row.live:
                     say(f"[green]service {row.name} live again[/]")
                     continue
                 failed = failed or not row.running
-                what = f"exited with code {row.exit_code}" if not row.running else f"lost its liveliness token {row.alive_key}"
-                say(f"[red]service {row.name} {what}[/] (log {log_dir / (row.process_name + '.log')})")
+                what = (
+                    f"exited with code {row.exit_code}"
+                    if not row.running
+                    else f"lost its liveliness token {row.alive_key}"
+                )
+                say(
+                    f"[red]service {row.name} {what}[/] (log {log_dir / (row.process_name + '.log')})"
+                )
                 say(stack.processes[row.process_name].log_tail(10))
     except (RuntimeError, TimeoutError) as exc:
         say(f"[red]{exc}[/]")
@@ -171,9 +250,26 @@ def detach_up(argv: list[str], endpoint: str, log_dir: Path, wait_s: float, echo
     log_path = log_dir / "up.log"
     with open(log_path, "ab") as log:
         child = subprocess.Popen(
-            [sys.executable, "-m", "mobman.cli", "up", *argv, "--endpoint", endpoint, "--log-dir", str(log_dir)],
-            stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
-            env={**os.environ, "PYTHONUNBUFFERED": "1", "COLUMNS": os.environ.get("COLUMNS", "120")},
+            [
+                sys.executable,
+                "-m",
+                "mobman.cli",
+                "up",
+                *argv,
+                "--endpoint",
+                endpoint,
+                "--log-dir",
+                str(log_dir),
+            ],
+            stdin=subprocess.DEVNULL,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+            env={
+                **os.environ,
+                "PYTHONUNBUFFERED": "1",
+                "COLUMNS": os.environ.get("COLUMNS", "120"),
+            },
         )
     deadline = time.monotonic() + wait_s + 30.0
     while True:
@@ -196,7 +292,8 @@ def detach_up(argv: list[str], endpoint: str, log_dir: Path, wait_s: float, echo
 def status_rows(state: Any, alive: set[str] | None = None) -> list[Any]:
     """The rows of ``mobman up``'s table for a stack known from its state file: running from the
     process table, live from the liveliness tokens in ``alive`` (None: not asked, taken as live
-    while running)."""
+    while running).
+    """
     from mobman.runtime import stack_state
     from mobman.runtime.stack import ServiceStatus
 
@@ -204,7 +301,11 @@ def status_rows(state: Any, alive: set[str] | None = None) -> list[Any]:
     for row in state.services:
         running = stack_state.pid_running(row.pid)
         live = running and (row.alive_key is None or alive is None or row.alive_key in alive)
-        rows.append(ServiceStatus(row.name, row.pid, running, live, None, row.alive_key, None, process=row.process))
+        rows.append(
+            ServiceStatus(
+                row.name, row.pid, running, live, None, row.alive_key, None, process=row.process
+            )
+        )
     return rows
 
 
@@ -215,40 +316,74 @@ def _stack_or_exit(endpoint: str | None, echo: Any) -> Any:
     endpoint = endpoint or stack_endpoints()[0]
     state = stack_state.read_state(endpoint)
     if state is None:
-        echo(f"[red]error:[/] no stack started by `mobman up` runs on {endpoint} (no state in {stack_state.state_dir()})")
-        echo("  start one with `mobman up --detach`, or name its endpoint with --endpoint / MOBMAN_CONNECT; "
-             "a docker compose stack is stopped with `docker compose down`")
+        echo(
+            f"[red]error:[/] no stack started by `mobman up` runs on {endpoint} (no state in {stack_state.state_dir()})"
+        )
+        echo(
+            "  start one with `mobman up --detach`, or name its endpoint with --endpoint / MOBMAN_CONNECT; "
+            "a docker compose stack is stopped with `docker compose down`"
+        )
         raise typer.Exit(1)
     return state
 
 
 def register(app: typer.Typer) -> None:
     """Add ``mobman up``, ``status``, ``logs`` and ``down``."""
-
     EndpointOpt = typer.Option(
-        None, "--endpoint",
+        None,
+        "--endpoint",
         help="The stack's endpoint: where its router listens (default $MOBMAN_CONNECT or tcp/127.0.0.1:7447).",
     )
 
     @app.command("up")
     def up(
-        config: Optional[Path] = typer.Option(None, "--config", help="stack.toml ([stack] compose, prefix, world, realtime, record, view, without, env)."),
-        world: Optional[str] = typer.Option(None, "--world", help="twil, wam or twil_wam (default twil_wam)."),
-        realtime: Optional[bool] = typer.Option(None, "--realtime/--lockstep", help="Simulator pacing (default lockstep)."),
-        record: Optional[Path] = typer.Option(None, "--record", help="Also run the recorder into this FILE.mcap."),
-        view: Optional[bool] = typer.Option(None, "--view/--no-view", help="Also run the live Rerun viewer."),
-        prefix: Optional[str] = typer.Option(None, "--prefix", help="Key prefix of this stack (default mobman)."),
-        compose: Optional[Path] = typer.Option(None, "--compose", help="Topology file (default the repository's docker-compose.yml)."),
-        without: Optional[list[str]] = typer.Option(None, "--without", help="A service not to start (repeatable)."),
-        placement: Optional[str] = typer.Option(
-            None, "--placement",
+        config: Path | None = typer.Option(
+            None,
+            "--config",
+            help="stack.toml ([stack] compose, prefix, world, realtime, record, view, without, env).",
+        ),
+        world: str | None = typer.Option(
+            None, "--world", help="twil, wam or twil_wam (default twil_wam)."
+        ),
+        realtime: bool | None = typer.Option(
+            None, "--realtime/--lockstep", help="Simulator pacing (default lockstep)."
+        ),
+        record: Path | None = typer.Option(
+            None, "--record", help="Also run the recorder into this FILE.mcap."
+        ),
+        view: bool | None = typer.Option(
+            None, "--view/--no-view", help="Also run the live Rerun viewer."
+        ),
+        prefix: str | None = typer.Option(
+            None, "--prefix", help="Key prefix of this stack (default mobman)."
+        ),
+        compose: Path | None = typer.Option(
+            None, "--compose", help="Topology file (default the repository's docker-compose.yml)."
+        ),
+        without: list[str] | None = typer.Option(
+            None, "--without", help="A service not to start (repeatable)."
+        ),
+        placement: str | None = typer.Option(
+            None,
+            "--placement",
             help="Which services share a process (x-mobman.placements of the compose file): isolated, or colocated "
             "(controller hosts inside the simulator; the default).",
         ),
-        log_dir: Optional[Path] = typer.Option(None, "--log-dir", help="Service logs (default out/logs/up_<time>)."),
-        state_file: Optional[Path] = typer.Option(None, "--state-file", help="Write prefix, router endpoint and pids as JSON here once up."),
-        endpoint: Optional[str] = EndpointOpt,
-        detach: bool = typer.Option(False, "--detach", "-d", help="Run in the background: return once every service is live."),
+        log_dir: Path | None = typer.Option(
+            None, "--log-dir", help="Service logs (default out/logs/up_<time>)."
+        ),
+        state_file: Path | None = typer.Option(
+            None,
+            "--state-file",
+            help="Write prefix, router endpoint and pids as JSON here once up.",
+        ),
+        endpoint: str | None = EndpointOpt,
+        detach: bool = typer.Option(
+            False,
+            "--detach",
+            "-d",
+            help="Run in the background: return once every service is live.",
+        ),
     ) -> None:
         """Start the stack (router, sim, twil_ctrl, wam_ctrl, ident, supervisor) as local processes."""
         import sys
@@ -268,9 +403,24 @@ def register(app: typer.Typer) -> None:
         endpoint = endpoint or stack_endpoints()[0]
         endpoint_host_port(endpoint)  # a ConfigError before anything starts
         if detach:
-            argv = [a for a in sys.argv[2:] if a not in ("--detach", "-d")] if sys.argv[1:2] == ["up"] else []
-            chosen = path(pick(log_dir, "log_dir", None)) or Path("out") / "logs" / f"up_{time.strftime('%Y%m%d_%H%M%S')}"
-            raise typer.Exit(detach_up(argv, endpoint, chosen.resolve(), float(file_cfg.get("wait_s", 60.0)), Console().print))
+            argv = (
+                [a for a in sys.argv[2:] if a not in ("--detach", "-d")]
+                if sys.argv[1:2] == ["up"]
+                else []
+            )
+            chosen = (
+                path(pick(log_dir, "log_dir", None))
+                or Path("out") / "logs" / f"up_{time.strftime('%Y%m%d_%H%M%S')}"
+            )
+            raise typer.Exit(
+                detach_up(
+                    argv,
+                    endpoint,
+                    chosen.resolve(),
+                    float(file_cfg.get("wait_s", 60.0)),
+                    Console().print,
+                )
+            )
         code = run_up(
             compose=path(pick(compose, "compose", None)),
             prefix=str(pick(prefix, "prefix", "mobman")),
@@ -291,7 +441,7 @@ def register(app: typer.Typer) -> None:
 
     @app.command("status")
     def status(
-        endpoint: Optional[str] = EndpointOpt,
+        endpoint: str | None = EndpointOpt,
         as_json: bool = typer.Option(False, "--json", help="One JSON object instead of the table."),
     ) -> None:
         """Show the stack started by ``mobman up``: services, pids, liveliness (exit 1 if one is down)."""
@@ -312,12 +462,27 @@ def register(app: typer.Typer) -> None:
             console.print(f"[yellow]could not ask the stack's liveliness: {exc}[/]")
         rows = status_rows(state, alive if alive is not None else set())
         if as_json:
-            typer.echo(json.dumps({
-                "endpoint": state.endpoint, "prefix": state.prefix, "up_pid": state.up_pid, "log_dir": state.log_dir,
-                "placement": state.placement,
-                "services": [{"name": r.name, "pid": r.pid, "running": r.running, "live": r.live, "alive_key": r.alive_key}
-                             for r in rows],
-            }))
+            typer.echo(
+                json.dumps(
+                    {
+                        "endpoint": state.endpoint,
+                        "prefix": state.prefix,
+                        "up_pid": state.up_pid,
+                        "log_dir": state.log_dir,
+                        "placement": state.placement,
+                        "services": [
+                            {
+                                "name": r.name,
+                                "pid": r.pid,
+                                "running": r.running,
+                                "live": r.live,
+                                "alive_key": r.alive_key,
+                            }
+                            for r in rows
+                        ],
+                    }
+                )
+            )
         else:
             console.print(_table(rows, state.prefix, state.endpoint))
             if alive is None:
@@ -326,10 +491,17 @@ def register(app: typer.Typer) -> None:
 
     @app.command("logs")
     def logs(
-        service: str = typer.Argument(..., help="A service of the stack (sim, twil_ctrl, supervisor …; `up` for mobman up's own)."),
-        follow: bool = typer.Option(False, "--follow", "-f", help="Keep printing what it writes (Ctrl-C stops)."),
-        lines: int = typer.Option(50, "--tail", "-n", help="Print the last N lines first (0 = all)."),
-        endpoint: Optional[str] = EndpointOpt,
+        service: str = typer.Argument(
+            ...,
+            help="A service of the stack (sim, twil_ctrl, supervisor …; `up` for mobman up's own).",
+        ),
+        follow: bool = typer.Option(
+            False, "--follow", "-f", help="Keep printing what it writes (Ctrl-C stops)."
+        ),
+        lines: int = typer.Option(
+            50, "--tail", "-n", help="Print the last N lines first (0 = all)."
+        ),
+        endpoint: str | None = EndpointOpt,
     ) -> None:
         """Print a service's log (like ``docker compose logs SERVICE``)."""
         import sys
@@ -342,12 +514,17 @@ def register(app: typer.Typer) -> None:
         state = _stack_or_exit(endpoint, console.print)
         names = ["up", *(r.name.split(" ")[0] for r in state.services)]
         if service not in names:
-            console.print(f"[red]error:[/] no service {service!r} in the stack on {state.endpoint}; one of: {', '.join(names)}")
+            console.print(
+                f"[red]error:[/] no service {service!r} in the stack on {state.endpoint}; one of: {', '.join(names)}"
+            )
             raise typer.Exit(2)
         log_path = Path(state.log_dir) / "up.log" if service == "up" else state.log_path(service)
         if not log_path.exists():
-            console.print(f"[red]error:[/] {log_path} does not exist (the stack was started in the foreground: its output is in that terminal)"
-                          if service == "up" else f"[red]error:[/] {log_path} does not exist")
+            console.print(
+                f"[red]error:[/] {log_path} does not exist (the stack was started in the foreground: its output is in that terminal)"
+                if service == "up"
+                else f"[red]error:[/] {log_path} does not exist"
+            )
             raise typer.Exit(1)
         with open(log_path, "rb") as f:
             text = f.read()
@@ -371,8 +548,10 @@ def register(app: typer.Typer) -> None:
 
     @app.command("down")
     def down(
-        endpoint: Optional[str] = EndpointOpt,
-        timeout_s: float = typer.Option(30.0, "--timeout", help="Seconds to wait for a clean stop before killing what is left."),
+        endpoint: str | None = EndpointOpt,
+        timeout_s: float = typer.Option(
+            30.0, "--timeout", help="Seconds to wait for a clean stop before killing what is left."
+        ),
     ) -> None:
         """Stop the stack started by ``mobman up`` (``--detach`` or not): every service, cleanly."""
         from rich.console import Console
@@ -400,7 +579,9 @@ def register(app: typer.Typer) -> None:
                 pass
         stack_state.remove_state(state)
         if left:
-            console.print(f"[yellow]killed {len(left)} process(es) that did not stop within {timeout_s:g} s: {left}[/]")
+            console.print(
+                f"[yellow]killed {len(left)} process(es) that did not stop within {timeout_s:g} s: {left}[/]"
+            )
         console.print(f"stack on {state.endpoint} stopped")
 
 

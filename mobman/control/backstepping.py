@@ -176,7 +176,12 @@ class BacksteppingTerms:
 
 
 def goal_frame_coordinates(
-    x_m: float, y_m: float, theta_rad: float, goal_x_m: float, goal_y_m: float, goal_theta_rad: float
+    x_m: float,
+    y_m: float,
+    theta_rad: float,
+    goal_x_m: float,
+    goal_y_m: float,
+    goal_theta_rad: float,
 ) -> tuple[float, float, float]:
     """x̄ = diag(R(x_r3), 1)(x − x_r) (197)–(198): pose in the goal frame; x̄3 wrapped to (−π, π]."""
     dx, dy = x_m - goal_x_m, y_m - goal_y_m
@@ -185,10 +190,15 @@ def goal_frame_coordinates(
 
 
 def polar_coordinates(
-    xb1: float, xb2: float, xb3: float, psi_previous: float | None = None, alpha_previous: float | None = None
+    xb1: float,
+    xb2: float,
+    xb3: float,
+    psi_previous: float | None = None,
+    alpha_previous: float | None = None,
 ) -> tuple[float, float, float]:
     """(e, ψ, α) of (199)–(201). ψ, α are unwrapped next to the previous values when given;
-    at e = 0, where ψ is undefined, ψ is the previous value (or 0)."""
+    at e = 0, where ψ is undefined, ψ is the previous value (or 0).
+    """
     e = math.hypot(xb1, xb2)
     if e > 1e-12:
         psi = _unwrap(math.atan2(xb2, xb1), psi_previous)
@@ -201,7 +211,7 @@ def polar_coordinates(
 
 
 def sinc(a: float) -> float:
-    """sin a / a (1 at a = 0)."""
+    """Sin a / a (1 at a = 0)."""
     if abs(a) < 1e-4:
         return 1.0 - a * a / 6.0
     return math.sin(a) / a
@@ -215,12 +225,16 @@ def sinc_derivative(a: float) -> float:
     return (a * math.cos(a) - math.sin(a)) / (a * a)
 
 
-def nonsmooth_velocity(e: float, psi: float, alpha: float, g: BacksteppingGains) -> tuple[float, float]:
+def nonsmooth_velocity(
+    e: float, psi: float, alpha: float, g: BacksteppingGains
+) -> tuple[float, float]:
     """η (209)–(210): η1 = −γ1 e cos α, η2 = −γ2 α − γ1 sin α cos α + γ1 (λ3/λ2) ψ (sin α/α) cos α."""
     ca, sa = math.cos(alpha), math.sin(alpha)
     return (
         -g.gamma1 * e * ca,
-        -g.gamma2 * alpha - g.gamma1 * sa * ca + g.gamma1 * (g.lambda3 / g.lambda2) * psi * sinc(alpha) * ca,
+        -g.gamma2 * alpha
+        - g.gamma1 * sa * ca
+        + g.gamma1 * (g.lambda3 / g.lambda2) * psi * sinc(alpha) * ca,
     )
 
 
@@ -244,7 +258,11 @@ def nonsmooth_velocity_rate(
     eta1_dot = -g.gamma1 * (ca * e_dot - e * sa * alpha_dot)
     s = sinc(alpha)
     d_eta2_d_psi = g.gamma1 * h * s * ca
-    d_eta2_d_alpha = -g.gamma2 - g.gamma1 * math.cos(2.0 * alpha) + g.gamma1 * h * psi * (sinc_derivative(alpha) * ca - s * sa)
+    d_eta2_d_alpha = (
+        -g.gamma2
+        - g.gamma1 * math.cos(2.0 * alpha)
+        + g.gamma1 * h * psi * (sinc_derivative(alpha) * ca - s * sa)
+    )
     return eta1_dot, d_eta2_d_psi * psi_dot + d_eta2_d_alpha * alpha_dot
 
 
@@ -264,8 +282,16 @@ def backstepping_law(
         - (g.lambda3 / g.lambda4) * psi * sa * ie
     )
     vb2 = -g.gamma5 * e2 - (g.lambda2 / g.lambda5) * alpha
-    V1 = 0.5 * (g.lambda1 * e * e + g.lambda2 * alpha * alpha + g.lambda3 * psi * psi + g.lambda4 * e1 * e1 + g.lambda5 * e2 * e2)
-    return BacksteppingTerms(e, psi, alpha, eta1, eta2, e1, e2, eta1_dot, eta2_dot, vb1 + eta1_dot, vb2 + eta2_dot, V1)
+    V1 = 0.5 * (
+        g.lambda1 * e * e
+        + g.lambda2 * alpha * alpha
+        + g.lambda3 * psi * psi
+        + g.lambda4 * e1 * e1
+        + g.lambda5 * e2 * e2
+    )
+    return BacksteppingTerms(
+        e, psi, alpha, eta1, eta2, e1, e2, eta1_dot, eta2_dot, vb1 + eta1_dot, vb2 + eta2_dot, V1
+    )
 
 
 def singular_ball_law(
@@ -290,7 +316,9 @@ def singular_ball_law(
     eta2_dot = (-g.gamma2 - g.gamma1 * math.cos(2.0 * alpha)) * u2
     v1 = -g.gamma4 * e1 - (g.lambda1 / g.lambda4) * along + eta1_dot
     v2 = -g.gamma5 * e2 - (g.lambda2 / g.lambda5) * alpha + eta2_dot
-    V1 = 0.5 * (g.lambda1 * e * e + g.lambda2 * alpha * alpha + g.lambda4 * e1 * e1 + g.lambda5 * e2 * e2)
+    V1 = 0.5 * (
+        g.lambda1 * e * e + g.lambda2 * alpha * alpha + g.lambda4 * e1 * e1 + g.lambda5 * e2 * e2
+    )
     return BacksteppingTerms(e, 0.0, alpha, eta1, eta2, e1, e2, eta1_dot, eta2_dot, v1, v2, V1)
 
 
@@ -345,7 +373,9 @@ class BacksteppingParams(TwilBaseParams):
         self.gains()  # validates
         bound = self.min_linear_acceleration_m_s2
         if bound is not None and not (math.isfinite(bound) and bound < 0.0):
-            raise ValueError(f"min_linear_acceleration_m_s2 must be a finite number < 0 (or unset), got {bound}")
+            raise ValueError(
+                f"min_linear_acceleration_m_s2 must be a finite number < 0 (or unset), got {bound}"
+            )
         if not self.singular_radius_m > 0.0:
             raise ValueError("singular_radius_m must be > 0")
         for key in ("goal_tolerance_m", "goal_tolerance_rad"):
@@ -354,16 +384,25 @@ class BacksteppingParams(TwilBaseParams):
         if not self.brake_gain > 0.0:
             raise ValueError("brake_gain must be > 0")
         check_goal_tolerances(
-            reached_tolerance_m=self.reached_tolerance_m, reached_tolerance_rad=self.reached_tolerance_rad,
-            reached_speed_m_s=self.reached_speed_m_s, reached_rate_rad_s=self.reached_rate_rad_s,
+            reached_tolerance_m=self.reached_tolerance_m,
+            reached_tolerance_rad=self.reached_tolerance_rad,
+            reached_speed_m_s=self.reached_speed_m_s,
+            reached_rate_rad_s=self.reached_rate_rad_s,
             settle_time_s=self.settle_time_s,
         )
 
     def gains(self) -> BacksteppingGains:
         """The gains as :class:`BacksteppingGains`."""
         return BacksteppingGains(
-            self.gamma1, self.gamma2, self.gamma4, self.gamma5,
-            self.lambda1, self.lambda2, self.lambda3, self.lambda4, self.lambda5,
+            self.gamma1,
+            self.gamma2,
+            self.gamma4,
+            self.gamma5,
+            self.lambda1,
+            self.lambda2,
+            self.lambda3,
+            self.lambda4,
+            self.lambda5,
         )
 
 
@@ -398,8 +437,21 @@ class NonSmoothBacksteppingController(LinearizingController):
     @property
     def status_names(self) -> tuple[str, ...]:
         return (
-            "e", "psi", "alpha", "eta1", "eta2", "u1", "u2", "V1", "at_goal", "x_m", "y_m", "theta_rad", "saturated",
-            "v1_bounded", "heading_error_rad",
+            "e",
+            "psi",
+            "alpha",
+            "eta1",
+            "eta2",
+            "u1",
+            "u2",
+            "V1",
+            "at_goal",
+            "x_m",
+            "y_m",
+            "theta_rad",
+            "saturated",
+            "v1_bounded",
+            "heading_error_rad",
         )
 
     def _apply(self, p: BacksteppingParams) -> None:  # type: ignore[override]
@@ -427,11 +479,14 @@ class NonSmoothBacksteppingController(LinearizingController):
     def accept_reference(self, reference: BaseGoal, t_s: float, state: JointStateView) -> None:  # type: ignore[override]
         if reference.frame != "odom":
             raise ControllerError(
-                f"goal frame '{reference.frame}' is not supported", hint="send the goal in the 'odom' frame"
+                f"goal frame '{reference.frame}' is not supported",
+                hint="send the goal in the 'odom' frame",
             )
         self.set_goal(reference.x_m, reference.y_m, reference.theta_rad)
 
-    def compute(self, tick: int, t_s: float, dt_s: float, state: JointStateView) -> tuple[FloatArray, tuple[float, ...]]:
+    def compute(
+        self, tick: int, t_s: float, dt_s: float, state: JointStateView
+    ) -> tuple[FloatArray, tuple[float, ...]]:
         q, qd, _ = self.select(state)
         p: BacksteppingParams = self.params
         qdr, qdl = float(qd[0]), float(qd[1])
@@ -459,8 +514,10 @@ class NonSmoothBacksteppingController(LinearizingController):
             self.at_goal = False
         self.goal_monitor.update(
             t_s,
-            e <= p.reached_tolerance_m and abs(xb3) <= p.reached_tolerance_rad
-            and abs(u1) <= p.reached_speed_m_s and abs(u2) <= p.reached_rate_rad_s,
+            e <= p.reached_tolerance_m
+            and abs(xb3) <= p.reached_tolerance_rad
+            and abs(u1) <= p.reached_speed_m_s
+            and abs(u2) <= p.reached_rate_rad_s,
             p.settle_time_s,
         )
         if self.at_goal:
@@ -476,8 +533,21 @@ class NonSmoothBacksteppingController(LinearizingController):
         cr, cl = min(max(tr, -lr), lr), min(max(tl, -ll), ll)
         saturated = float((cr != tr) + (cl != tl))
         status = (
-            e, terms.psi, terms.alpha, terms.eta1, terms.eta2, u1, u2, terms.V1,
-            float(self.at_goal), x, y, th, saturated, float(v1_bounded), xb3,
+            e,
+            terms.psi,
+            terms.alpha,
+            terms.eta1,
+            terms.eta2,
+            u1,
+            u2,
+            terms.V1,
+            float(self.at_goal),
+            x,
+            y,
+            th,
+            saturated,
+            float(v1_bounded),
+            xb3,
         )
         return np.array((cr, cl)), status
 

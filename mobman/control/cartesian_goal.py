@@ -20,10 +20,17 @@ from mobman.control.joint_trajectory import JointTrajectoryController, JointTraj
 from mobman.errors import ControllerError
 from mobman.msgs.types import CartesianTarget
 
-__all__ = ["CartesianGoalParams", "CartesianGoalController", "pose_from_position_quaternion", "nearest_solution"]
+__all__ = [
+    "CartesianGoalParams",
+    "CartesianGoalController",
+    "pose_from_position_quaternion",
+    "nearest_solution",
+]
 
 
-def pose_from_position_quaternion(position_m: tuple[float, ...], quaternion_xyzw: tuple[float, ...]) -> FloatArray:
+def pose_from_position_quaternion(
+    position_m: tuple[float, ...], quaternion_xyzw: tuple[float, ...]
+) -> FloatArray:
     """4x4 homogeneous transform from a position [m] and a unit quaternion (x, y, z, w)."""
     x, y, z, w = np.asarray(quaternion_xyzw, dtype=np.float64) / np.linalg.norm(quaternion_xyzw)
     t = np.eye(4)
@@ -59,7 +66,9 @@ class CartesianGoalController(JointTrajectoryController):
     """
 
     type_name = "cartesian_goal"
-    description = "WAM tool pose goal (shoulder frame): analytic IK + joint trajectory + computed torque"
+    description = (
+        "WAM tool pose goal (shoulder frame): analytic IK + joint trajectory + computed torque"
+    )
     reference_type: Any = CartesianTarget
     params_type: Any = CartesianGoalParams
 
@@ -69,10 +78,16 @@ class CartesianGoalController(JointTrajectoryController):
 
     def on_configure(self, params: CartesianGoalParams) -> None:
         if len(self.joints) != 7:
-            raise ControllerError("cartesian_goal needs the seven WAM joints", hint="leave 'joints' at its default", key="joints")
+            raise ControllerError(
+                "cartesian_goal needs the seven WAM joints",
+                hint="leave 'joints' at its default",
+                key="joints",
+            )
         super().on_configure(params)
 
-    def accept_reference(self, reference: CartesianTarget, t_s: float, state: JointStateView) -> None:  # type: ignore[override]
+    def accept_reference(
+        self, reference: CartesianTarget, t_s: float, state: JointStateView
+    ) -> None:  # type: ignore[override]
         from mobman.models import wam_ik
 
         q, _, _ = self.select(state)

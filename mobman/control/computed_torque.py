@@ -36,7 +36,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from mobman.control.goal import check_goal_tolerances
-from mobman.control.interface import Controller, FloatArray, JointStateView, per_joint, register_controller_type
+from mobman.control.interface import (
+    Controller,
+    FloatArray,
+    JointStateView,
+    per_joint,
+    register_controller_type,
+)
 from mobman.errors import ControllerError, MobmanError
 from mobman.msgs.types import JointTarget
 
@@ -70,7 +76,8 @@ class ArmDynamics(Protocol):
 
 class LagrangeEulerWamModel:
     """The thesis's Lagrange–Euler WAM dynamics (:mod:`mobman.models.wam`, eqs. 186–189) as an
-    :class:`ArmDynamics` (with ``rnea`` from one evaluation of D, h, c)."""
+    :class:`ArmDynamics` (with ``rnea`` from one evaluation of D, h, c).
+    """
 
     def __init__(self, d7: float | None = None) -> None:
         from mobman.models import wam
@@ -109,15 +116,27 @@ def make_arm_model(kind: str) -> ArmDynamics:
             return LagrangeEulerWamModel()
     except (MobmanError, ImportError, OSError) as exc:
         raise ControllerError(
-            f"cannot build the '{kind}' arm model: {exc}", hint="check robots/wam.urdf and the model modules", key="model"
+            f"cannot build the '{kind}' arm model: {exc}",
+            hint="check robots/wam.urdf and the model modules",
+            key="model",
         ) from None
     raise ControllerError(
-        f"unknown arm model '{kind}'", hint="set 'model' to 'pinocchio' or 'lagrange_euler'", key="model", got=kind
+        f"unknown arm model '{kind}'",
+        hint="set 'model' to 'pinocchio' or 'lagrange_euler'",
+        key="model",
+        got=kind,
     )
 
 
 def computed_torque(
-    model: Any, q: FloatArray, qd: FloatArray, q_r: FloatArray, qd_r: FloatArray, qdd_r: FloatArray, kp: FloatArray, kd: FloatArray
+    model: Any,
+    q: FloatArray,
+    qd: FloatArray,
+    q_r: FloatArray,
+    qd_r: FloatArray,
+    qdd_r: FloatArray,
+    kp: FloatArray,
+    kd: FloatArray,
 ) -> FloatArray:
     """τ of (257) [N·m], unclamped."""
     a = qdd_r + kd * (qd_r - qd) + kp * (q_r - q)
@@ -160,7 +179,8 @@ def model_with_payload(base: Any, mass_kg: float, com_in_tool_m: tuple[float, fl
         payload = Payload(float(mass_kg), tuple(float(v) for v in com_in_tool_m))  # type: ignore[arg-type]
     except (MobmanError, TypeError, ValueError) as exc:
         raise ControllerError(
-            f"bad payload ({exc})", hint="payload_mass_kg >= 0 and three finite payload_com_in_tool_m [m]",
+            f"bad payload ({exc})",
+            hint="payload_mass_kg >= 0 and three finite payload_com_in_tool_m [m]",
             key="payload_mass_kg",
         ) from None
     if payload.mass_kg == 0.0:
@@ -168,7 +188,8 @@ def model_with_payload(base: Any, mass_kg: float, com_in_tool_m: tuple[float, fl
     pin_model = getattr(base, "model", None)
     if pin_model is None or not hasattr(pin_model, "inertias"):
         raise ControllerError(
-            "a payload needs the pinocchio arm model", hint="set model: pinocchio (or payload_mass_kg: 0)",
+            "a payload needs the pinocchio arm model",
+            hint="set model: pinocchio (or payload_mass_kg: 0)",
             key="payload_mass_kg",
         )
     from mobman.models.payload import add_payload
@@ -201,7 +222,8 @@ class ComputedTorqueParams(ArmControllerParams):
 
     def __post_init__(self) -> None:
         check_goal_tolerances(
-            reached_tolerance_rad=self.reached_tolerance_rad, reached_velocity_rad_s=self.reached_velocity_rad_s,
+            reached_tolerance_rad=self.reached_tolerance_rad,
+            reached_velocity_rad_s=self.reached_velocity_rad_s,
             settle_time_s=self.settle_time_s,
         )
 
@@ -235,7 +257,11 @@ class ComputedTorqueController(Controller):
 
     @property
     def status_names(self) -> tuple[str, ...]:
-        return tuple(f"error_{j}" for j in self.joints) + ("error_norm", "saturated", "goal_error_rad")
+        return tuple(f"error_{j}" for j in self.joints) + (
+            "error_norm",
+            "saturated",
+            "goal_error_rad",
+        )
 
     # ---- configuration -------------------------------------------------------------------
     def _limits_for(self, p: ArmControllerParams) -> FloatArray:
@@ -248,7 +274,9 @@ class ComputedTorqueController(Controller):
             return np.full(n, math.inf)
         limits = per_joint(p.effort_limits, n, "effort_limits", allow_inf=True)
         if np.any(limits <= 0.0):
-            raise ControllerError("effort_limits must be > 0", hint="give positive limits [N·m]", key="effort_limits")
+            raise ControllerError(
+                "effort_limits must be > 0", hint="give positive limits [N·m]", key="effort_limits"
+            )
         return limits
 
     def _gains(self, p: Any) -> None:
@@ -256,13 +284,17 @@ class ComputedTorqueController(Controller):
         self._kp = per_joint(p.kp, n, "kp")
         self._kd = per_joint(p.kd, n, "kd")
         if np.any(self._kp < 0.0) or np.any(self._kd < 0.0):
-            raise ControllerError("kp and kd must be >= 0", hint="give non-negative gains", key="kp")
+            raise ControllerError(
+                "kp and kd must be >= 0", hint="give non-negative gains", key="kp"
+            )
 
     def _payload(self, p: Any) -> tuple[float, tuple[float, ...]]:
         return float(p.payload_mass_kg), tuple(float(v) for v in p.payload_com_in_tool_m)
 
     def on_configure(self, params: Any) -> None:
-        self._base_model = self._given_model if self._given_model is not None else make_arm_model(params.model)
+        self._base_model = (
+            self._given_model if self._given_model is not None else make_arm_model(params.model)
+        )
         self.model = model_with_payload(self._base_model, *self._payload(params))
         self._limits = self._limits_for(params)
         self._gains(params)
@@ -295,7 +327,9 @@ class ComputedTorqueController(Controller):
             return np.zeros(n)
         arr = np.asarray(values, dtype=np.float64)
         if arr.shape != (n,):
-            raise ControllerError(f"reference {what} has {arr.size} values for {n} joints", hint=f"give {n} values")
+            raise ControllerError(
+                f"reference {what} has {arr.size} values for {n} joints", hint=f"give {n} values"
+            )
         return arr if order is None else arr[order]
 
     def accept_reference(self, reference: JointTarget, t_s: float, state: JointStateView) -> None:
@@ -309,11 +343,15 @@ class ComputedTorqueController(Controller):
         """Where the arm is going [rad] (the reference position here; override for trajectories)."""
         return self._q_r
 
-    def reference_at(self, t_s: float, q: FloatArray, qd: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def reference_at(
+        self, t_s: float, q: FloatArray, qd: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """(qr, q̇r, q̈r) at ``t_s`` (override for trajectories)."""
         return self._q_r, self._qd_r, self._qdd_r
 
-    def compute(self, tick: int, t_s: float, dt_s: float, state: JointStateView) -> tuple[FloatArray, tuple[float, ...]]:
+    def compute(
+        self, tick: int, t_s: float, dt_s: float, state: JointStateView
+    ) -> tuple[FloatArray, tuple[float, ...]]:
         q, qd, _ = self.select(state)
         if not (np.isfinite(q).all() and np.isfinite(qd).all()):
             raise ControllerError("joint state is not finite", hint="check the state source")
@@ -325,10 +363,15 @@ class ComputedTorqueController(Controller):
         p = self.params
         self.goal_monitor.update(
             t_s,
-            goal_error <= p.reached_tolerance_rad and float(np.max(np.abs(qd), initial=0.0)) <= p.reached_velocity_rad_s,
+            goal_error <= p.reached_tolerance_rad
+            and float(np.max(np.abs(qd), initial=0.0)) <= p.reached_velocity_rad_s,
             p.settle_time_s,
         )
-        status = tuple(err.tolist()) + (float(np.linalg.norm(err)), float(np.count_nonzero(out != tau)), goal_error)
+        status = tuple(err.tolist()) + (
+            float(np.linalg.norm(err)),
+            float(np.count_nonzero(out != tau)),
+            goal_error,
+        )
         return out, status
 
 

@@ -21,16 +21,23 @@ that start active claim the same joint.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import yaml
 
 from mobman.control.interface import controller_types, parse_params
 from mobman.errors import ConfigError, ControllerError
 
-__all__ = ["ControllerManagerConfig", "ControllerConfig", "ControllersConfig", "load_controllers_config", "parse_controllers_config"]
+__all__ = [
+    "ControllerManagerConfig",
+    "ControllerConfig",
+    "ControllersConfig",
+    "load_controllers_config",
+    "parse_controllers_config",
+]
 
 DEFAULT_PATH = Path(__file__).resolve().parents[2] / "config" / "controllers.yaml"
 
@@ -80,7 +87,16 @@ class ControllersConfig:
         return tuple(n for n, c in self.controllers.items() if c.active)
 
 
-_ENTRY_KEYS = ("type", "robot", "host", "joints", "params", "update_rate", "fallback_controllers", "active")
+_ENTRY_KEYS = (
+    "type",
+    "robot",
+    "host",
+    "joints",
+    "params",
+    "update_rate",
+    "fallback_controllers",
+    "active",
+)
 
 
 def _str(value: Any, key: str, source: str) -> str:
@@ -116,7 +132,12 @@ def parse_controllers_config(data: Mapping[str, Any], source: str = "") -> Contr
         raise ConfigError("controller_manager", "a table", manager_data, source=source)
     unknown = sorted(set(manager_data) - {"update_rate"})
     if unknown:
-        raise ConfigError(f"controller_manager.{unknown[0]}", "update_rate only", manager_data[unknown[0]], source=source)
+        raise ConfigError(
+            f"controller_manager.{unknown[0]}",
+            "update_rate only",
+            manager_data[unknown[0]],
+            source=source,
+        )
     rate = _rate(manager_data.get("update_rate", 1000.0), "controller_manager.update_rate", source)
     if rate <= 0:
         raise ConfigError("controller_manager.update_rate", "a rate > 0 [Hz]", rate, source=source)
@@ -130,18 +151,30 @@ def parse_controllers_config(data: Mapping[str, Any], source: str = "") -> Contr
             raise ConfigError(str(name), "a table of controller settings", entry, source=source)
         unknown = sorted(set(entry) - set(_ENTRY_KEYS))
         if unknown:
-            raise ConfigError(f"{name}.{unknown[0]}", "one of " + ", ".join(_ENTRY_KEYS), entry[unknown[0]], source=source)
+            raise ConfigError(
+                f"{name}.{unknown[0]}",
+                "one of " + ", ".join(_ENTRY_KEYS),
+                entry[unknown[0]],
+                source=source,
+            )
         for required in ("type", "robot", "host"):
             if required not in entry:
                 raise ConfigError(f"{name}.{required}", "a non-empty string", None, source=source)
         type_name = _str(entry["type"], f"{name}.type", source)
         if type_name not in types_:
-            raise ConfigError(f"{name}.type", "one of " + ", ".join(sorted(types_)), type_name, source=source)
+            raise ConfigError(
+                f"{name}.type", "one of " + ", ".join(sorted(types_)), type_name, source=source
+            )
         params = entry.get("params", {}) or {}
         if not isinstance(params, Mapping):
             raise ConfigError(f"{name}.params", "a table", params, source=source)
         if "joints" in params:
-            raise ConfigError(f"{name}.params.joints", "joints at the controller level (name.joints)", params["joints"], source=source)
+            raise ConfigError(
+                f"{name}.params.joints",
+                "joints at the controller level (name.joints)",
+                params["joints"],
+                source=source,
+            )
         cfg = ControllerConfig(
             name=str(name),
             type=type_name,
@@ -150,36 +183,66 @@ def parse_controllers_config(data: Mapping[str, Any], source: str = "") -> Contr
             joints=_str_list(entry.get("joints"), f"{name}.joints", source),
             params=dict(params),
             update_rate=_rate(entry.get("update_rate", 0.0), f"{name}.update_rate", source),
-            fallback_controllers=_str_list(entry.get("fallback_controllers"), f"{name}.fallback_controllers", source),
+            fallback_controllers=_str_list(
+                entry.get("fallback_controllers"), f"{name}.fallback_controllers", source
+            ),
             active=entry.get("active", False),
         )
         if not isinstance(cfg.active, bool):
             raise ConfigError(f"{name}.active", "a boolean", cfg.active, source=source)
-        if cfg.update_rate > 0 and abs(rate / cfg.update_rate - round(rate / cfg.update_rate)) > 1e-9:
-            raise ConfigError(f"{name}.update_rate", f"a divisor of {rate:g} Hz", cfg.update_rate, source=source)
+        if (
+            cfg.update_rate > 0
+            and abs(rate / cfg.update_rate - round(rate / cfg.update_rate)) > 1e-9
+        ):
+            raise ConfigError(
+                f"{name}.update_rate", f"a divisor of {rate:g} Hz", cfg.update_rate, source=source
+            )
         try:
             parse_params(types_[type_name].params_type, cfg.configure_params())
         except ControllerError as exc:
             bad = exc.data.get("key")
-            key = f"{name}.params.{bad}" if bad and bad != "joints" else (f"{name}.joints" if bad == "joints" else f"{name}.params")
-            raise ConfigError(key, exc.hint or "a valid value", exc.message, source=source) from None
+            key = (
+                f"{name}.params.{bad}"
+                if bad and bad != "joints"
+                else (f"{name}.joints" if bad == "joints" else f"{name}.params")
+            )
+            raise ConfigError(
+                key, exc.hint or "a valid value", exc.message, source=source
+            ) from None
         controllers[cfg.name] = cfg
     for name, cfg in controllers.items():
         for i, fb in enumerate(cfg.fallback_controllers):
             if fb not in controllers or fb == name:
-                raise ConfigError(f"{name}.fallback_controllers[{i}]", "the name of another configured controller", fb, source=source)
+                raise ConfigError(
+                    f"{name}.fallback_controllers[{i}]",
+                    "the name of another configured controller",
+                    fb,
+                    source=source,
+                )
             if controllers[fb].robot != cfg.robot:
-                raise ConfigError(f"{name}.fallback_controllers[{i}]", f"a controller of robot '{cfg.robot}'", fb, source=source)
+                raise ConfigError(
+                    f"{name}.fallback_controllers[{i}]",
+                    f"a controller of robot '{cfg.robot}'",
+                    fb,
+                    source=source,
+                )
     owners: dict[tuple[str, str], str] = {}
     for name, cfg in controllers.items():
         if not cfg.active:
             continue
-        joints = cfg.joints or types_[cfg.type](name).default_joints() or tuple(
-            getattr(types_[cfg.type].params_type(), "joints", ())
+        joints = (
+            cfg.joints
+            or types_[cfg.type](name).default_joints()
+            or tuple(getattr(types_[cfg.type].params_type(), "joints", ()))
         )
         for j in joints:
             if (cfg.robot, j) in owners:
-                raise ConfigError(f"{name}.active", f"false: joint '{j}' is already claimed by active '{owners[(cfg.robot, j)]}'", True, source=source)
+                raise ConfigError(
+                    f"{name}.active",
+                    f"false: joint '{j}' is already claimed by active '{owners[(cfg.robot, j)]}'",
+                    True,
+                    source=source,
+                )
             owners[(cfg.robot, j)] = name
     return ControllersConfig(manager, controllers)
 

@@ -13,7 +13,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mobman.control.interface import Controller, FloatArray, JointStateView, per_joint, register_controller_type
+from mobman.control.interface import (
+    Controller,
+    FloatArray,
+    JointStateView,
+    per_joint,
+    register_controller_type,
+)
 from mobman.errors import ControllerError
 from mobman.msgs.types import EffortReference
 
@@ -70,7 +76,9 @@ class EffortForwardController(Controller):
     def _check_limits(self, params: EffortForwardParams) -> FloatArray:
         limits = per_joint(params.effort_limits, len(self.joints), "effort_limits", allow_inf=True)
         if np.any(limits <= 0.0):
-            raise ControllerError("effort_limits must be > 0", hint="give positive limits [N·m]", key="effort_limits")
+            raise ControllerError(
+                "effort_limits must be > 0", hint="give positive limits [N·m]", key="effort_limits"
+            )
         return limits
 
     def on_parameters(self, old: EffortForwardParams, new: EffortForwardParams) -> None:
@@ -80,13 +88,17 @@ class EffortForwardController(Controller):
         self._effort[:] = 0.0
         self._stamp_s = None
 
-    def accept_reference(self, reference: EffortReference, t_s: float, state: JointStateView) -> None:
+    def accept_reference(
+        self, reference: EffortReference, t_s: float, state: JointStateView
+    ) -> None:
         order = self.joint_order(reference.names)
         effort = np.asarray(reference.effort, dtype=np.float64)
         self._effort = effort if order is None else effort[order]
         self._stamp_s = t_s
 
-    def compute(self, tick: int, t_s: float, dt_s: float, state: JointStateView) -> tuple[FloatArray, tuple[float, ...]]:
+    def compute(
+        self, tick: int, t_s: float, dt_s: float, state: JointStateView
+    ) -> tuple[FloatArray, tuple[float, ...]]:
         self.select(state)  # checks the joints are present
         if self._stamp_s is None:
             return np.zeros(len(self.joints)), (-1.0, 0.0, 0.0)

@@ -15,7 +15,11 @@ from typing import Any
 
 import numpy as np
 
-from mobman.control.computed_torque import ArmControllerParams, ArmDynamics, ComputedTorqueController
+from mobman.control.computed_torque import (
+    ArmControllerParams,
+    ArmDynamics,
+    ComputedTorqueController,
+)
 from mobman.control.interface import FloatArray, JointStateView, per_joint, register_controller_type
 from mobman.errors import ControllerError
 
@@ -70,7 +74,9 @@ class GravityHoldController(ComputedTorqueController):
         self._explicit_kd = None if p.kd is None else per_joint(p.kd, n, "kd")
         for g in (self._explicit_kp, self._explicit_kd):
             if g is not None and np.any(g < 0.0):
-                raise ControllerError("kp and kd must be >= 0", hint="give non-negative gains", key="kp")
+                raise ControllerError(
+                    "kp and kd must be >= 0", hint="give non-negative gains", key="kp"
+                )
         self._zero = np.zeros(n)
 
     def _gravity(self, q: FloatArray) -> FloatArray:
@@ -91,14 +97,19 @@ class GravityHoldController(ComputedTorqueController):
         self._kp = self._explicit_kp if self._explicit_kp is not None else wn * wn * inertia
         self._kd = self._explicit_kd if self._explicit_kd is not None else 2.0 * zeta * wn * inertia
 
-    def compute(self, tick: int, t_s: float, dt_s: float, state: JointStateView) -> tuple[FloatArray, tuple[float, ...]]:
+    def compute(
+        self, tick: int, t_s: float, dt_s: float, state: JointStateView
+    ) -> tuple[FloatArray, tuple[float, ...]]:
         q, qd, _ = self.select(state)
         if not (np.isfinite(q).all() and np.isfinite(qd).all()):
             raise ControllerError("joint state is not finite", hint="check the state source")
         err = self._q_r - q
         tau = self._gravity(q) + self._kp * err - self._kd * qd
         out = np.clip(tau, -self._limits, self._limits)
-        status = tuple(err.tolist()) + (float(np.linalg.norm(err)), float(np.count_nonzero(out != tau)))
+        status = tuple(err.tolist()) + (
+            float(np.linalg.norm(err)),
+            float(np.count_nonzero(out != tau)),
+        )
         return out, status
 
 

@@ -40,8 +40,9 @@ import enum
 import math
 import types
 import typing
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, ClassVar, Mapping, Sequence, Union, get_args, get_origin, get_type_hints
+from typing import Any, ClassVar, Union, get_args, get_origin, get_type_hints
 
 import numpy as np
 from numpy.typing import NDArray
@@ -155,7 +156,9 @@ class UpdateResult:
 # --------------------------------------------------------------------------- parameters
 
 
-def per_joint(value: float | Sequence[float], n: int, key: str, *, allow_inf: bool = False) -> FloatArray:
+def per_joint(
+    value: float | Sequence[float], n: int, key: str, *, allow_inf: bool = False
+) -> FloatArray:
     """Broadcast a scalar or check a per-joint sequence of length ``n``.
 
     Raises:
@@ -172,7 +175,9 @@ def per_joint(value: float | Sequence[float], n: int, key: str, *, allow_inf: bo
             got=value,
         )
     if np.any(np.isnan(arr)) or (not allow_inf and not np.isfinite(arr).all()):
-        raise ControllerError(f"parameter '{key}' is not finite", hint=f"set '{key}' to finite numbers", key=key)
+        raise ControllerError(
+            f"parameter '{key}' is not finite", hint=f"set '{key}' to finite numbers", key=key
+        )
     return arr
 
 
@@ -245,7 +250,9 @@ def parse_params(params_type: type[Any], params: Mapping[str, Any], base: Any = 
             ``__post_init__`` (a ``ValueError`` there names the key in its message).
     """
     if not isinstance(params, Mapping):
-        raise ControllerError("parameters must be a mapping", hint="pass a dict of name: value", got=params)
+        raise ControllerError(
+            "parameters must be a mapping", hint="pass a dict of name: value", got=params
+        )
     hints = get_type_hints(params_type)
     names = [f.name for f in dataclasses.fields(params_type)]
     unknown = sorted(set(params) - set(names))
@@ -261,9 +268,13 @@ def parse_params(params_type: type[Any], params: Mapping[str, Any], base: Any = 
             return dataclasses.replace(base, **values)
         return params_type(**values)
     except TypeError as exc:
-        raise ControllerError(f"{params_type.__name__}: {exc}", hint="give every required parameter") from None
+        raise ControllerError(
+            f"{params_type.__name__}: {exc}", hint="give every required parameter"
+        ) from None
     except ValueError as exc:
-        raise ControllerError(f"{params_type.__name__}: {exc}", hint="fix the value named in the message") from None
+        raise ControllerError(
+            f"{params_type.__name__}: {exc}", hint="fix the value named in the message"
+        ) from None
 
 
 @dataclass(frozen=True)
@@ -344,7 +355,8 @@ class Controller:
     def auxiliary_robots(self) -> tuple[str, ...]:
         """Other robots whose joint states the controller reads but does not command (override;
         may depend on the parameters, read after configure): the host subscribes to them and
-        hands each one to :meth:`accept_auxiliary_state` before an update. Default: none."""
+        hands each one to :meth:`accept_auxiliary_state` before an update. Default: none.
+        """
         return ()
 
     def status(self) -> dict[str, float]:
@@ -388,9 +400,12 @@ class Controller:
         """Take the joint state of an :attr:`auxiliary_robots` robot (the host calls it before an
         update, at most once per state, with the newest state of a tick before the update's).
         May raise; the host counts the failure and the update goes on with what the controller
-        had."""
+        had.
+        """
 
-    def compute(self, tick: int, t_s: float, dt_s: float, state: JointStateView) -> tuple[FloatArray, tuple[float, ...]]:
+    def compute(
+        self, tick: int, t_s: float, dt_s: float, state: JointStateView
+    ) -> tuple[FloatArray, tuple[float, ...]]:
         """The control law: efforts ordered as :attr:`joints` and the status values. May raise."""
         raise NotImplementedError
 
@@ -405,7 +420,7 @@ class Controller:
             )
 
     def configure(self, params: Mapping[str, Any] | None = None) -> None:
-        """unconfigured → inactive.
+        """Unconfigured → inactive.
 
         Raises:
             ControllerError: Wrong state or bad parameters (the message names the key).
@@ -415,10 +430,14 @@ class Controller:
         joints = tuple(getattr(parsed, "joints", ()) or ()) or self.default_joints()
         if not joints:
             raise ControllerError(
-                f"controller '{self.name}' has no joints", hint="set the 'joints' parameter", key="joints"
+                f"controller '{self.name}' has no joints",
+                hint="set the 'joints' parameter",
+                key="joints",
             )
         if len(set(joints)) != len(joints):
-            raise ControllerError("parameter 'joints' names a joint twice", hint="list each joint once", key="joints")
+            raise ControllerError(
+                "parameter 'joints' names a joint twice", hint="list each joint once", key="joints"
+            )
         self._joints = joints
         self._safe = np.zeros(len(joints))
         self._index_names = None
@@ -446,7 +465,7 @@ class Controller:
         self._params = new
 
     def activate(self, state: JointStateView) -> None:
-        """inactive → active, latching ``state``.
+        """Inactive → active, latching ``state``.
 
         Raises:
             ControllerError: Wrong state, or ``state`` lacks one of the joints or is not finite.
@@ -463,13 +482,13 @@ class Controller:
         self._state = LifecycleState.ACTIVE
 
     def deactivate(self) -> None:
-        """active → inactive."""
+        """Active → inactive."""
         self._require("deactivate", LifecycleState.ACTIVE)
         self.on_deactivate()
         self._state = LifecycleState.INACTIVE
 
     def cleanup(self) -> None:
-        """inactive → unconfigured."""
+        """Inactive → unconfigured."""
         self._require("cleanup", LifecycleState.INACTIVE)
         self.on_cleanup()
         self._params = None
@@ -511,7 +530,12 @@ class Controller:
         return UpdateResult(self._safe.copy(), ok=False, error=error, status=prev)
 
     def update(
-        self, tick: int, t_s: float, dt_s: float, state: JointStateView, reference: object | None = None
+        self,
+        tick: int,
+        t_s: float,
+        dt_s: float,
+        state: JointStateView,
+        reference: object | None = None,
     ) -> UpdateResult:
         """One control step. Never raises (see the module docstring).
 
@@ -535,7 +559,7 @@ class Controller:
             else:
                 clean = tuple(v if math.isfinite(v) else 0.0 for v in status)
                 result = UpdateResult(efforts, True, "", clean, self.goal_monitor.reached)
-        except Exception as exc:  # noqa: BLE001 - the contract: update never raises
+        except Exception as exc:
             result = self._fail(f"{type(exc).__name__}: {exc}")
         self._last = result
         return result
@@ -552,7 +576,7 @@ class Controller:
             self.accepted_references += 1
             self.goal_monitor.reset()
             self.last_reference_error = ""
-        except Exception as exc:  # noqa: BLE001 - a bad reference is rejected, never fatal
+        except Exception as exc:
             self.rejected_references += 1
             self.last_reference_error = f"{type(exc).__name__}: {exc}"
 
@@ -586,7 +610,9 @@ def register_controller_type(name: str, cls: type[Controller]) -> None:
         ControllerError: ``name`` already names another class, or ``cls`` is no Controller.
     """
     if not (isinstance(cls, type) and issubclass(cls, Controller)):
-        raise ControllerError(f"{cls!r} is not a Controller subclass", hint="derive it from mobman.control.Controller")
+        raise ControllerError(
+            f"{cls!r} is not a Controller subclass", hint="derive it from mobman.control.Controller"
+        )
     if name in _REGISTRY and _REGISTRY[name] is not cls:
         raise ControllerError(
             f"controller type '{name}' is already registered to {_REGISTRY[name].__qualname__}",

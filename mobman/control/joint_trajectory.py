@@ -26,7 +26,12 @@ from typing import Any
 import numpy as np
 from ruckig import InputParameter, Result, Ruckig, Trajectory
 
-from mobman.control.computed_torque import WAM_JOINTS, ArmDynamics, ComputedTorqueController, ComputedTorqueParams
+from mobman.control.computed_torque import (
+    WAM_JOINTS,
+    ArmDynamics,
+    ComputedTorqueController,
+    ComputedTorqueParams,
+)
 from mobman.control.interface import FloatArray, JointStateView, per_joint, register_controller_type
 from mobman.errors import ControllerError
 from mobman.msgs.types import JointTarget
@@ -64,9 +69,21 @@ def plan_trajectory(
     """
     n = len(q0)
     inp = InputParameter(n)
-    inp.current_position, inp.current_velocity, inp.current_acceleration = q0.tolist(), qd0.tolist(), qdd0.tolist()
-    inp.target_position, inp.target_velocity, inp.target_acceleration = q1.tolist(), qd1.tolist(), qdd1.tolist()
-    inp.max_velocity, inp.max_acceleration, inp.max_jerk = max_velocity.tolist(), max_acceleration.tolist(), max_jerk.tolist()
+    inp.current_position, inp.current_velocity, inp.current_acceleration = (
+        q0.tolist(),
+        qd0.tolist(),
+        qdd0.tolist(),
+    )
+    inp.target_position, inp.target_velocity, inp.target_acceleration = (
+        q1.tolist(),
+        qd1.tolist(),
+        qdd1.tolist(),
+    )
+    inp.max_velocity, inp.max_acceleration, inp.max_jerk = (
+        max_velocity.tolist(),
+        max_acceleration.tolist(),
+        max_jerk.tolist(),
+    )
     if minimum_duration_s > 0.0:
         inp.minimum_duration = minimum_duration_s
     trajectory = Trajectory(n)
@@ -123,7 +140,9 @@ class JointTrajectoryController(ComputedTorqueController):
         n = len(self.joints)
         if value is None:
             if self.joints != WAM_JOINTS:
-                raise ControllerError(f"'{key}' is required for non-WAM joints", hint=f"set '{key}'", key=key)
+                raise ControllerError(
+                    f"'{key}' is required for non-WAM joints", hint=f"set '{key}'", key=key
+                )
             value = wam_default
         arr = per_joint(value, n, key)
         if np.any(arr <= 0.0):
@@ -132,7 +151,9 @@ class JointTrajectoryController(ComputedTorqueController):
 
     def _limits_from(self, p: JointTrajectoryParams) -> None:
         self._vmax = self._limit(p.max_velocity, WAM_VELOCITY_LIMITS_RAD_S, "max_velocity")
-        self._amax = self._limit(p.max_acceleration, WAM_ACCELERATION_LIMITS_RAD_S2, "max_acceleration")
+        self._amax = self._limit(
+            p.max_acceleration, WAM_ACCELERATION_LIMITS_RAD_S2, "max_acceleration"
+        )
         self._jmax = self._limit(p.max_jerk, WAM_JERK_LIMITS_RAD_S3, "max_jerk")
 
     def on_configure(self, params: JointTrajectoryParams) -> None:
@@ -170,7 +191,9 @@ class JointTrajectoryController(ComputedTorqueController):
             q0, qd0, qdd0 = q.copy(), qd.copy(), np.zeros(n)
         qd1 = np.zeros(n) if qd1 is None else qd1
         qdd1 = np.zeros(n) if qdd1 is None else qdd1
-        self.trajectory = plan_trajectory(q0, qd0, qdd0, q1, qd1, qdd1, self._vmax, self._amax, self._jmax, minimum_duration_s)
+        self.trajectory = plan_trajectory(
+            q0, qd0, qdd0, q1, qd1, qdd1, self._vmax, self._amax, self._jmax, minimum_duration_s
+        )
         self.trajectory_start_s = t_s
         self.target_position = np.array(q1, dtype=np.float64)
 
@@ -193,17 +216,23 @@ class JointTrajectoryController(ComputedTorqueController):
             return self._q_r
         return self.target_position
 
-    def reference_at(self, t_s: float, q: FloatArray, qd: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def reference_at(
+        self, t_s: float, q: FloatArray, qd: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
         if self.trajectory is None:
             return self._q_r, self._qd_r, self._qdd_r
         return self._sample(t_s)
 
-    def compute(self, tick: int, t_s: float, dt_s: float, state: JointStateView) -> tuple[FloatArray, tuple[float, ...]]:
+    def compute(
+        self, tick: int, t_s: float, dt_s: float, state: JointStateView
+    ) -> tuple[FloatArray, tuple[float, ...]]:
         out, status = super().compute(tick, t_s, dt_s, state)
         if self.trajectory is None:
             return out, status + (-1.0, 0.0)
-        return out, status + (min(t_s - self.trajectory_start_s, self.trajectory.duration), self.trajectory.duration)
+        return out, status + (
+            min(t_s - self.trajectory_start_s, self.trajectory.duration),
+            self.trajectory.duration,
+        )
 
 
 register_controller_type(JointTrajectoryController.type_name, JointTrajectoryController)
-

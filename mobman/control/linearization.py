@@ -33,7 +33,13 @@ from typing import Any
 
 import numpy as np
 
-from mobman.control.interface import Controller, FloatArray, JointStateView, per_joint, register_controller_type
+from mobman.control.interface import (
+    Controller,
+    FloatArray,
+    JointStateView,
+    per_joint,
+    register_controller_type,
+)
 from mobman.errors import ControllerError
 from mobman.msgs.types import BaseAcceleration
 
@@ -82,10 +88,14 @@ class TwilDynamicsParams:
         if self.k7 == 0.0 or self.k8 == 0.0:
             raise ValueError("k7 and k8 must be non-zero (G must be invertible, eq. 196)")
         if not self.coupling_v_m * self.coupling_omega_1_m < 1.0:
-            raise ValueError("coupling_v_m * coupling_omega_1_m must be < 1 (H_bb positive definite)")
+            raise ValueError(
+                "coupling_v_m * coupling_omega_1_m must be < 1 (H_bb positive definite)"
+            )
 
 
-def wheel_speeds_to_u(phi_dot_right: float, phi_dot_left: float, radius_m: float, half_track_m: float) -> tuple[float, float]:
+def wheel_speeds_to_u(
+    phi_dot_right: float, phi_dot_left: float, radius_m: float, half_track_m: float
+) -> tuple[float, float]:
     """(v [m/s], ω [rad/s]) from the wheel speeds [rad/s], eqs. (113)–(114)."""
     return (
         0.5 * radius_m * (phi_dot_right + phi_dot_left),
@@ -93,7 +103,9 @@ def wheel_speeds_to_u(phi_dot_right: float, phi_dot_left: float, radius_m: float
     )
 
 
-def linearizing_torque(v: float, omega: float, a1: float, a2: float, k: TwilDynamicsParams) -> tuple[float, float]:
+def linearizing_torque(
+    v: float, omega: float, a1: float, a2: float, k: TwilDynamicsParams
+) -> tuple[float, float]:
     """τ = G⁻¹ (a + f(u)) (195)–(196): (τ_right, τ_left) [N·m] giving (v̇, ω̇) = (a1, a2).
 
     With the inertial coupling of ``k`` (extension, module docstring) a is mixed first:
@@ -107,9 +119,12 @@ def linearizing_torque(v: float, omega: float, a1: float, a2: float, k: TwilDyna
     return s + d, s - d
 
 
-def model_acceleration(v: float, omega: float, tau_right: float, tau_left: float, k: TwilDynamicsParams) -> tuple[float, float]:
+def model_acceleration(
+    v: float, omega: float, tau_right: float, tau_left: float, k: TwilDynamicsParams
+) -> tuple[float, float]:
     """u̇ = −f(u) + G τ (240): (v̇ [m/s²], ω̇ [rad/s²]); with the coupling of ``k`` (extension),
-    u̇ = H_bb⁻¹ (G_b τ − f_b)."""
+    u̇ = H_bb⁻¹ (G_b τ − f_b).
+    """
     b1 = k.k5 * omega * omega + k.k7 * (tau_right + tau_left)
     b2 = k.k6 * v * omega + k.k8 * (tau_right - tau_left)
     cv, cw = k.coupling_v_m, k.coupling_omega_1_m
@@ -160,7 +175,9 @@ class TwilBaseParams:
         if len(self.joints) != 2:
             raise ValueError(f"joints must be (right wheel, left wheel), got {self.joints}")
         if not (math.isfinite(self.schedule_period_s) and self.schedule_period_s >= 0.0):
-            raise ValueError(f"schedule_period_s must be a finite number >= 0 s, got {self.schedule_period_s}")
+            raise ValueError(
+                f"schedule_period_s must be a finite number >= 0 s, got {self.schedule_period_s}"
+            )
         for key in ("wheel_radius_m", "half_track_m"):
             value = getattr(self, key)
             if value is not None and not value > 0.0:
@@ -196,8 +213,12 @@ def resolve_base_model(p: TwilBaseParams) -> tuple[float, float, TwilDynamicsPar
                 key="urdf",
             ) from None
         model_values = {
-            "wheel_radius_m": m.radius_m, "half_track_m": m.half_track_m,
-            "k5": m.K5, "k6": m.K6, "k7": m.K7, "k8": m.K8,
+            "wheel_radius_m": m.radius_m,
+            "half_track_m": m.half_track_m,
+            "k5": m.K5,
+            "k6": m.K6,
+            "k7": m.K7,
+            "k8": m.K8,
         }
 
     def get(key: str) -> float:
@@ -207,7 +228,9 @@ def resolve_base_model(p: TwilBaseParams) -> tuple[float, float, TwilDynamicsPar
     try:
         k = TwilDynamicsParams(get("k5"), get("k6"), get("k7"), get("k8"))
     except ValueError as exc:
-        raise ControllerError(str(exc), hint="set k7, k8 to the (non-zero) model values", key="k7") from None
+        raise ControllerError(
+            str(exc), hint="set k7, k8 to the (non-zero) model values", key="k7"
+        ) from None
     return get("wheel_radius_m"), get("half_track_m"), k
 
 
@@ -278,7 +301,8 @@ class ArmGainSchedule:
 
     def due(self, stamp_ns: int) -> bool:
         """Whether an arm state of time ``stamp_ns`` [ns] refreshes the K's (the first one, one a
-        period after the last refresh, or one from before it: a simulator reset)."""
+        period after the last refresh, or one from before it: a simulator reset).
+        """
         last = self.stamp_ns
         return last is None or stamp_ns < last or stamp_ns - last >= self.period_ns
 
@@ -295,7 +319,8 @@ class ArmGainSchedule:
             missing = [j for j in self.arm_joints if j not in where]
             if missing:
                 raise ControllerError(
-                    f"the arm's joint state lacks {missing}", hint="the arm's robot must be the WAM (wam_joint_1..7)"
+                    f"the arm's joint state lacks {missing}",
+                    hint="the arm's robot must be the WAM (wam_joint_1..7)",
                 )
             self._index = np.array([where[j] for j in self.arm_joints], dtype=np.intp)
             self._names = state.names
@@ -382,21 +407,34 @@ class LinearizingController(Controller):
         self._apply_schedule(p)
         limits = per_joint(p.effort_limits, 2, "effort_limits", allow_inf=True)
         if np.any(limits <= 0.0):
-            raise ControllerError("effort_limits must be > 0", hint="give positive limits [N·m]", key="effort_limits")
+            raise ControllerError(
+                "effort_limits must be > 0", hint="give positive limits [N·m]", key="effort_limits"
+            )
         self._limits = (float(limits[0]), float(limits[1]))
 
     def _apply_schedule(self, p: TwilBaseParams) -> None:
-        self._fixed_k = {key: float(getattr(p, key)) for key in ("k5", "k6", "k7", "k8") if getattr(p, key) is not None}
+        self._fixed_k = {
+            key: float(getattr(p, key))
+            for key in ("k5", "k6", "k7", "k8")
+            if getattr(p, key) is not None
+        }
         if not p.gain_schedule or len(self._fixed_k) == 4:
             self.schedule = None  # nothing to schedule: every K is given
             return
-        if p.urdf not in self._schedules:  # one Pinocchio model per URDF, kept across parameter changes
-            self._schedules[p.urdf] = ArmGainSchedule.from_urdf(p.urdf, p.schedule_period_s, p.schedule_coupling)
+        if (
+            p.urdf not in self._schedules
+        ):  # one Pinocchio model per URDF, kept across parameter changes
+            self._schedules[p.urdf] = ArmGainSchedule.from_urdf(
+                p.urdf, p.schedule_period_s, p.schedule_coupling
+            )
         schedule = self._schedules[p.urdf]
         self.schedule = schedule
         if schedule is None:
             return
-        schedule.period_ns, schedule.coupling = int(round(p.schedule_period_s * 1e9)), p.schedule_coupling
+        schedule.period_ns, schedule.coupling = (
+            int(round(p.schedule_period_s * 1e9)),
+            p.schedule_coupling,
+        )
         if schedule.q_arm_rad is not None:  # new parameters keep the arm's K's, recomputed at once
             schedule.set_arm(schedule.q_arm_rad)
             self.model = self._with_fixed_k(schedule.model)  # type: ignore[arg-type]
@@ -411,11 +449,15 @@ class LinearizingController(Controller):
         self._accel = (0.0, 0.0)
         self._stamp_s = None
 
-    def accept_reference(self, reference: BaseAcceleration, t_s: float, state: JointStateView) -> None:
+    def accept_reference(
+        self, reference: BaseAcceleration, t_s: float, state: JointStateView
+    ) -> None:
         self._accel = (reference.v_dot_m_s2, reference.omega_dot_rad_s2)
         self._stamp_s = t_s
 
-    def compute(self, tick: int, t_s: float, dt_s: float, state: JointStateView) -> tuple[FloatArray, tuple[float, ...]]:
+    def compute(
+        self, tick: int, t_s: float, dt_s: float, state: JointStateView
+    ) -> tuple[FloatArray, tuple[float, ...]]:
         _, qd, _ = self.select(state)
         v, w = wheel_speeds_to_u(float(qd[0]), float(qd[1]), self.radius_m, self.half_track_m)
         a1, a2 = self._accel

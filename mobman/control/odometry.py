@@ -24,7 +24,13 @@ def _sinc(z: float) -> float:
 
 
 def arc_step(
-    x_m: float, y_m: float, theta_rad: float, dphi_right_rad: float, dphi_left_rad: float, radius_m: float, half_track_m: float
+    x_m: float,
+    y_m: float,
+    theta_rad: float,
+    dphi_right_rad: float,
+    dphi_left_rad: float,
+    radius_m: float,
+    half_track_m: float,
 ) -> tuple[float, float, float]:
     """New pose (x [m], y [m], θ [rad]) after wheel increments, constant-curvature arc."""
     ds = 0.5 * radius_m * (dphi_right_rad + dphi_left_rad)
@@ -44,7 +50,17 @@ class Odometry:
     θ is not wrapped (it counts turns); :attr:`pose` gives it as integrated.
     """
 
-    __slots__ = ("radius_m", "half_track_m", "x_m", "y_m", "theta_rad", "v_m_s", "omega_rad_s", "_last", "stamp_s")
+    __slots__ = (
+        "radius_m",
+        "half_track_m",
+        "x_m",
+        "y_m",
+        "theta_rad",
+        "v_m_s",
+        "omega_rad_s",
+        "_last",
+        "stamp_s",
+    )
 
     def __init__(self, radius_m: float, half_track_m: float) -> None:
         self.radius_m = radius_m
@@ -68,7 +84,11 @@ class Odometry:
         return self.x_m, self.y_m, self.theta_rad
 
     def reset(
-        self, phi_right_rad: float, phi_left_rad: float, pose: tuple[float, float, float] = (0.0, 0.0, 0.0), stamp_s: float = 0.0
+        self,
+        phi_right_rad: float,
+        phi_left_rad: float,
+        pose: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        stamp_s: float = 0.0,
     ) -> None:
         """Latch the wheel angles [rad] and set the pose (default: the odom origin)."""
         self._last = (phi_right_rad, phi_left_rad)
@@ -97,7 +117,13 @@ class Odometry:
         else:
             lr, ll = self._last
             self.x_m, self.y_m, self.theta_rad = arc_step(
-                self.x_m, self.y_m, self.theta_rad, phi_right_rad - lr, phi_left_rad - ll, self.radius_m, self.half_track_m
+                self.x_m,
+                self.y_m,
+                self.theta_rad,
+                phi_right_rad - lr,
+                phi_left_rad - ll,
+                self.radius_m,
+                self.half_track_m,
             )
             self._last = (phi_right_rad, phi_left_rad)
             self.stamp_s = stamp_s

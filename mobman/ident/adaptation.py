@@ -28,8 +28,8 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Sequence
 
 from mobman.errors import ConfigError
 
@@ -64,7 +64,9 @@ class AdaptConfig:
     def __post_init__(self) -> None:
         for name in self.parameters:
             if name not in PARAMETER_OF:
-                raise ConfigError("adapt.parameters", "names among " + ", ".join(PARAMETER_OF), name)
+                raise ConfigError(
+                    "adapt.parameters", "names among " + ", ".join(PARAMETER_OF), name
+                )
         if self.stable_estimates < 1:
             raise ConfigError("adapt.stable_estimates", "an integer >= 1", self.stable_estimates)
         for key in ("max_relative_std", "max_relative_change", "min_relative_update"):
@@ -114,19 +116,32 @@ class AdaptationGate:
     def _scale(self, name: str, value: float) -> float:
         return max(abs(value), self.config.scale_floor.get(name, 0.0), 1e-300)
 
-    def offer(self, names: Sequence[str], values: Sequence[float], covariance: Sequence[float], converged: bool) -> GateDecision:
+    def offer(
+        self,
+        names: Sequence[str],
+        values: Sequence[float],
+        covariance: Sequence[float],
+        converged: bool,
+    ) -> GateDecision:
         """Judge one estimate (the fields of a ``ParameterEstimate``)."""
         c = self.config
         self.offered += 1
         where = {n: i for i, n in enumerate(names)}
-        if any(n not in where for n in c.parameters) or len(values) != len(names) or len(covariance) != len(names):
+        if (
+            any(n not in where for n in c.parameters)
+            or len(values) != len(names)
+            or len(covariance) != len(names)
+        ):
             self._window.clear()
             return GateDecision(False, "missing")
         theta = {n: float(values[where[n]]) for n in c.parameters}
         if not all(math.isfinite(v) for v in theta.values()):
             self._window.clear()
             return GateDecision(False, "missing")
-        rel_std = {n: math.sqrt(max(float(covariance[where[n]]), 0.0)) / self._scale(n, theta[n]) for n in c.parameters}
+        rel_std = {
+            n: math.sqrt(max(float(covariance[where[n]]), 0.0)) / self._scale(n, theta[n])
+            for n in c.parameters
+        }
         if c.require_converged and not converged:
             self._window.clear()
             return GateDecision(False, "not_converged", relative_std=rel_std)
@@ -137,14 +152,16 @@ class AdaptationGate:
         if len(self._window) < c.stable_estimates:
             return GateDecision(False, "unstable", relative_std=rel_std)
         spread = {
-            n: (max(w[n] for w in self._window) - min(w[n] for w in self._window)) / self._scale(n, theta[n])
+            n: (max(w[n] for w in self._window) - min(w[n] for w in self._window))
+            / self._scale(n, theta[n])
             for n in c.parameters
         }
         if any(s > c.max_relative_change for s in spread.values()):
             return GateDecision(False, "unstable", relative_std=rel_std, relative_spread=spread)
         self.passed += 1
         if self.last_pushed is not None and all(
-            abs(theta[n] - self.last_pushed[n]) <= c.min_relative_update * self._scale(n, theta[n]) for n in c.parameters
+            abs(theta[n] - self.last_pushed[n]) <= c.min_relative_update * self._scale(n, theta[n])
+            for n in c.parameters
         ):
             return GateDecision(False, "no_change", theta, rel_std, spread)
         return GateDecision(True, "ok", theta, rel_std, spread)

@@ -32,8 +32,9 @@ from __future__ import annotations
 
 import math
 from collections import Counter
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import Any, Iterable, Literal, Protocol, Sequence
+from typing import Any, Literal, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -57,7 +58,16 @@ RIGHT_WHEEL_JOINT = "twil_wheel_right_joint"
 LEFT_WHEEL_JOINT = "twil_wheel_left_joint"
 
 #: Every guard flag, in reporting order.
-FLAGS = ("nan", "malformed", "duplicate", "stale", "gap", "outlier", "unexciting_linear", "unexciting_angular")
+FLAGS = (
+    "nan",
+    "malformed",
+    "duplicate",
+    "stale",
+    "gap",
+    "outlier",
+    "unexciting_linear",
+    "unexciting_angular",
+)
 
 
 class JointStateLike(Protocol):
@@ -106,7 +116,9 @@ class ConvergenceConfig:
     scale_floor: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
 
 
-def estimate_fields(identifier: Any, names: Sequence[str], flag_order: Sequence[str], clear_flags: bool) -> dict[str, Any]:
+def estimate_fields(
+    identifier: Any, names: Sequence[str], flag_order: Sequence[str], clear_flags: bool
+) -> dict[str, Any]:
     """The fields of a ``mobman.msgs.ParameterEstimate`` (without ``robot``) of an identifier.
 
     Args:
@@ -165,8 +177,10 @@ class TwilIdentifier:
         left_joint: str = LEFT_WHEEL_JOINT,
     ) -> None:
         if not (radius_m > 0 and half_track_m > 0):
-            raise ModelError(f"wheel radius {radius_m} and half track {half_track_m} must be > 0",
-                             hint="read them from the URDF with twil_parameters_from_urdf")
+            raise ModelError(
+                f"wheel radius {radius_m} and half track {half_track_m} must be > 0",
+                hint="read them from the URDF with twil_parameters_from_urdf",
+            )
         t0 = np.zeros(4) if theta0 is None else np.asarray(theta0, dtype=np.float64)
         if t0.shape != (4,):
             raise ModelError("theta0 must be (K5, K6, K7, K8)", hint="give four initial values")
@@ -183,7 +197,7 @@ class TwilIdentifier:
         self.reset()
 
     @classmethod
-    def from_parameters(cls, params: Any, **kwargs: Any) -> "TwilIdentifier":
+    def from_parameters(cls, params: Any, **kwargs: Any) -> TwilIdentifier:
         """From a :class:`mobman.models.twil.TwilParameters` (r and b)."""
         return cls(params.radius_m, params.half_track_m, **kwargs)
 
@@ -237,7 +251,11 @@ class TwilIdentifier:
 
     def _update(self, state: JointStateLike) -> tuple[str, ...]:
         idx = self._wheels(state.names)
-        if idx is None or len(state.velocity) != len(state.names) or len(state.effort) != len(state.names):
+        if (
+            idx is None
+            or len(state.velocity) != len(state.names)
+            or len(state.effort) != len(state.names)
+        ):
             self._flag("malformed")
             self.rejected += 1
             return ("malformed",)
@@ -245,7 +263,9 @@ class TwilIdentifier:
         tick, stamp = int(state.tick), int(state.stamp_ns)
         wr, wl = float(state.velocity[i_r]), float(state.velocity[i_l])
         tr, tl = float(state.effort[i_r]), float(state.effort[i_l])
-        if not (math.isfinite(wr) and math.isfinite(wl) and math.isfinite(tr) and math.isfinite(tl)):
+        if not (
+            math.isfinite(wr) and math.isfinite(wl) and math.isfinite(tr) and math.isfinite(tl)
+        ):
             self._flag("nan")
             self.rejected += 1
             self._prev = None  # the chain of successive states is broken
@@ -308,7 +328,9 @@ class TwilIdentifier:
         if prev is None:
             return
         c = self.convergence
-        scale = np.maximum(np.maximum(np.abs(theta), np.asarray(c.scale_floor, dtype=np.float64)), 1e-12)
+        scale = np.maximum(
+            np.maximum(np.abs(theta), np.asarray(c.scale_floor, dtype=np.float64)), 1e-12
+        )
         change_ok = bool(np.all(np.abs(theta - prev) / scale < c.max_relative_change))
         std_ok = bool(np.all(self.std / scale < c.max_relative_std))
         self.converged = change_ok and std_ok
@@ -317,7 +339,14 @@ class TwilIdentifier:
     @property
     def values(self) -> FloatArray:
         """(K5, K6, K7, K8)."""
-        return np.array([self.linear.theta[0], self.angular.theta[0], self.linear.theta[1], self.angular.theta[1]])
+        return np.array(
+            [
+                self.linear.theta[0],
+                self.angular.theta[0],
+                self.linear.theta[1],
+                self.angular.theta[1],
+            ]
+        )
 
     @property
     def p_diagonal(self) -> FloatArray:
@@ -367,7 +396,8 @@ def run_offline(
     identifier: TwilIdentifier, states: Iterable[JointStateLike], history_every: int = 0
 ) -> list[dict[str, Any]]:
     """Feed ``states`` in order; return a history of (tick, values, p_diagonal, covariance) every
-    ``history_every`` states (0 = none). The same calls the on-line service makes."""
+    ``history_every`` states (0 = none). The same calls the on-line service makes.
+    """
     history: list[dict[str, Any]] = []
     for i, state in enumerate(states):
         identifier.update(state)

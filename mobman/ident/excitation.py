@@ -65,12 +65,18 @@ class ExcitationProfile:
 
 def profile_for_world(world: str) -> ExcitationProfile:
     """The documented default profile: ``twil`` as above; ``twil_wam`` gentler (arm forward, COM
-    0.7 m high: |v_dot| <~ 0.5 m/s^2 and v omega <~ 0.7 m/s^2 keep it far from tipping)."""
+    0.7 m high: |v_dot| <~ 0.5 m/s^2 and v omega <~ 0.7 m/s^2 keep it far from tipping).
+    """
     if world == "twil_wam":
         return ExcitationProfile(
-            v_mean_m_s=0.25, v_sines=((0.1, 0.13, 0.0), (0.05, 0.41, 1.0)),
-            w_mean_rad_s=1.0, w_sines=((0.4, 0.09, 0.5), (0.2, 0.37, 2.0)),
-            prbs_v_dot_m_s2=0.2, prbs_w_dot_rad_s2=0.8, bandwidth_rad_s=3.0, prbs_hold_s=0.2,
+            v_mean_m_s=0.25,
+            v_sines=((0.1, 0.13, 0.0), (0.05, 0.41, 1.0)),
+            w_mean_rad_s=1.0,
+            w_sines=((0.4, 0.09, 0.5), (0.2, 0.37, 2.0)),
+            prbs_v_dot_m_s2=0.2,
+            prbs_w_dot_rad_s2=0.8,
+            bandwidth_rad_s=3.0,
+            prbs_hold_s=0.2,
         )
     return ExcitationProfile()
 

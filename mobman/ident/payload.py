@@ -33,8 +33,9 @@ from __future__ import annotations
 
 import math
 from collections import Counter
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -46,12 +47,21 @@ from mobman.models.payload import Payload, payload_from_parameters
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["PayloadConvergence", "PayloadIdentifier", "PAYLOAD_NAMES", "PAYLOAD_FLAGS", "WAM_JOINTS"]
+__all__ = [
+    "PayloadConvergence",
+    "PayloadIdentifier",
+    "PAYLOAD_NAMES",
+    "PAYLOAD_FLAGS",
+    "WAM_JOINTS",
+]
 
 WAM_JOINTS: tuple[str, ...] = tuple(f"wam_joint_{i}" for i in range(1, 8))
 #: Names of the published estimate (``ParameterEstimate.names``).
 PAYLOAD_NAMES: tuple[str, ...] = (
-    "payload_mass_kg", "payload_com_x_in_tool_m", "payload_com_y_in_tool_m", "payload_com_z_in_tool_m",
+    "payload_mass_kg",
+    "payload_com_x_in_tool_m",
+    "payload_com_y_in_tool_m",
+    "payload_com_z_in_tool_m",
 )
 PAYLOAD_FLAGS: tuple[str, ...] = ("nan", "malformed", "duplicate", "stale", "gap", "outlier")
 N_PARAMS = 10
@@ -149,9 +159,12 @@ class PayloadIdentifier:
     # ------------------------------------------------------------------ data
     def sample(self, q: FloatArray, qd: FloatArray, qdd: FloatArray, tau: FloatArray) -> None:
         """One sample: 7 scalar RLS updates of τ − RNEA_known = Y_7 θ (q [rad], q̇ [rad/s],
-        q̈ [rad/s²], τ [N·m])."""
+        q̈ [rad/s²], τ [N·m]).
+        """
         y = tau - pin.rnea(self.model, self.data, q, qd, qdd)
-        regressor = pin.computeJointTorqueRegressor(self.model, self.data, q, qd, qdd)[:, -N_PARAMS:]
+        regressor = pin.computeJointTorqueRegressor(self.model, self.data, q, qd, qdd)[
+            :, -N_PARAMS:
+        ]
         for row, value in zip(regressor, y):
             self.rls.update(row, float(value))
         self.samples += 1
@@ -172,7 +185,11 @@ class PayloadIdentifier:
 
     def _update(self, state: Any) -> tuple[str, ...]:
         order = self._order(state.names)
-        if order is None or len(state.velocity) != len(state.names) or len(state.effort) != len(state.names):
+        if (
+            order is None
+            or len(state.velocity) != len(state.names)
+            or len(state.effort) != len(state.names)
+        ):
             return self._flag("malformed")
         tick, stamp = int(state.tick), int(state.stamp_ns)
         q = np.array([state.position[i] for i in order], dtype=np.float64)
@@ -210,7 +227,11 @@ class PayloadIdentifier:
         c = self.convergence
         scale = max(now.mass_kg, c.min_mass_kg)
         com_change = float(np.linalg.norm(np.subtract(now.com_in_tool_m, before.com_in_tool_m)))
-        std_mass = float(math.sqrt(max(self.rls.covariance()[0, 0], 0.0))) if self.rls.updates > N_PARAMS else math.inf
+        std_mass = (
+            float(math.sqrt(max(self.rls.covariance()[0, 0], 0.0)))
+            if self.rls.updates > N_PARAMS
+            else math.inf
+        )
         self.converged = (
             abs(now.mass_kg - before.mass_kg) < c.max_relative_change * scale
             and com_change < c.max_com_change_m
@@ -236,8 +257,9 @@ class PayloadIdentifier:
 
     @property
     def covariance(self) -> FloatArray:
-        """diag of the covariance of :attr:`values` (σ² P of (m, m·c) through the Jacobian of
-        c = m·c / m; 0 until there are more scalar updates than parameters)."""
+        """Diag of the covariance of :attr:`values` (σ² P of (m, m·c) through the Jacobian of
+        c = m·c / m; 0 until there are more scalar updates than parameters).
+        """
         if self.rls.updates <= N_PARAMS:
             return np.zeros(4)
         cov = self.rls.covariance()[:4, :4]
@@ -258,6 +280,11 @@ class PayloadIdentifier:
 
     def stats(self) -> dict[str, int]:
         """Counters: states seen, samples used, rejections, scalar updates and every flag."""
-        out = {"states": self.states, "samples": self.samples, "rejected": self.rejected, "updates": self.rls.updates}
+        out = {
+            "states": self.states,
+            "samples": self.samples,
+            "rejected": self.rejected,
+            "updates": self.rls.updates,
+        }
         out.update({f: int(self.counts.get(f, 0)) for f in PAYLOAD_FLAGS})
         return out

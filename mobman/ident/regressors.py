@@ -61,8 +61,9 @@ def angular_regressor(v: float, omega: float, tau_right: float, tau_left: float)
     return np.array([v * omega, tau_right - tau_left])
 
 
-def wheel_velocities_to_u(phi_dot_right: float, phi_dot_left: float, radius_m: float,
-                          half_track_m: float) -> tuple[float, float]:
+def wheel_velocities_to_u(
+    phi_dot_right: float, phi_dot_left: float, radius_m: float, half_track_m: float
+) -> tuple[float, float]:
     """(v [m/s], omega [rad/s]) from wheel joint velocities [rad/s] (113)-(114)."""
     v = 0.5 * radius_m * (phi_dot_right + phi_dot_left)
     omega = 0.5 * radius_m * (phi_dot_right - phi_dot_left) / half_track_m
@@ -113,5 +114,10 @@ def sample_from_states(
         w = 0.5 * (u_prev[1] + u_now[1])
     else:
         v, w = u_prev
-    return Sample(y1, y2, linear_regressor(v, w, tau_right, tau_left), angular_regressor(v, w, tau_right, tau_left),
-                  u_now)
+    return Sample(
+        y1,
+        y2,
+        linear_regressor(v, w, tau_right, tau_left),
+        angular_regressor(v, w, tau_right, tau_left),
+        u_now,
+    )

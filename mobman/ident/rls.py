@@ -76,23 +76,35 @@ class RecursiveLeastSquares:
         if n_params < 1:
             raise ModelError(f"n_params = {n_params}", hint="estimate at least one parameter")
         if not 0.0 < forgetting <= 1.0:
-            raise ModelError(f"forgetting factor {forgetting} outside (0, 1]", hint="use 1.0 (no forgetting) or e.g. 0.999")
+            raise ModelError(
+                f"forgetting factor {forgetting} outside (0, 1]",
+                hint="use 1.0 (no forgetting) or e.g. 0.999",
+            )
         self.n_params = n_params
         self.forgetting = float(forgetting)
-        theta = np.zeros(n_params) if theta0 is None else np.array(theta0, dtype=np.float64).reshape(-1)
+        theta = (
+            np.zeros(n_params) if theta0 is None else np.array(theta0, dtype=np.float64).reshape(-1)
+        )
         if theta.shape != (n_params,) or not np.all(np.isfinite(theta)):
-            raise ModelError(f"theta0 must be {n_params} finite numbers", hint="pass one initial value per parameter")
+            raise ModelError(
+                f"theta0 must be {n_params} finite numbers",
+                hint="pass one initial value per parameter",
+            )
         p = np.asarray(p0, dtype=np.float64)
         if p.ndim == 0:
             p = float(p) * np.eye(n_params)
         elif p.ndim == 1:
             p = np.diag(p)
         if p.shape != (n_params, n_params) or not np.all(np.isfinite(p)):
-            raise ModelError(f"P0 must be a scalar, {n_params} values or a {n_params}x{n_params} matrix",
-                             hint="e.g. p0=1e6")
+            raise ModelError(
+                f"P0 must be a scalar, {n_params} values or a {n_params}x{n_params} matrix",
+                hint="e.g. p0=1e6",
+            )
         p = 0.5 * (p + p.T)
         if np.linalg.eigvalsh(p).min() <= 0.0:
-            raise ModelError("P0 is not positive definite", hint="use a positive scalar such as 1e6")
+            raise ModelError(
+                "P0 is not positive definite", hint="use a positive scalar such as 1e6"
+            )
         self._theta0 = theta.copy()
         self._p0 = p.copy()
         self.theta: FloatArray = theta

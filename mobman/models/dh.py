@@ -56,7 +56,11 @@ def dh_transform(theta: float, a: float, alpha: float, d: float) -> NDArray[np.f
 
 
 def dh_transforms(
-    theta: ArrayLike, a: ArrayLike, alpha: ArrayLike, d: ArrayLike, out: NDArray[np.float64] | None = None
+    theta: ArrayLike,
+    a: ArrayLike,
+    alpha: ArrayLike,
+    d: ArrayLike,
+    out: NDArray[np.float64] | None = None,
 ) -> NDArray[np.float64]:
     """All n link transforms ⁱ⁻¹Tᵢ of a chain at once (eq. 128, vectorised).
 

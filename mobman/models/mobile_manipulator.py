@@ -12,9 +12,9 @@ Pure numpy.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
@@ -28,10 +28,14 @@ MOUNT_LINK = "wam_mount"
 def chassis_in_world(x_m: float, y_m: float, theta_rad: float, z_m: float = 0.0) -> np.ndarray:
     """0T_chassi of eq. (191) (z = ``z_m`` instead of 0)."""
     c, s = math.cos(theta_rad), math.sin(theta_rad)
-    return np.array([[c, -s, 0.0, x_m], [s, c, 0.0, y_m], [0.0, 0.0, 1.0, z_m], [0.0, 0.0, 0.0, 1.0]])
+    return np.array(
+        [[c, -s, 0.0, x_m], [s, c, 0.0, y_m], [0.0, 0.0, 1.0, z_m], [0.0, 0.0, 0.0, 1.0]]
+    )
 
 
-def base_in_chassis(x_base_m: float, y_base_m: float, z_base_m: float, theta_base_rad: float = 0.0) -> np.ndarray:
+def base_in_chassis(
+    x_base_m: float, y_base_m: float, z_base_m: float, theta_base_rad: float = 0.0
+) -> np.ndarray:
     """chassi_T_base of eq. (190)."""
     return chassis_in_world(x_base_m, y_base_m, theta_base_rad, z_base_m)
 
@@ -41,7 +45,9 @@ def mount_in_chassis_from_urdf(path: str | Path) -> np.ndarray:
     _, _, joints = _read_urdf(path)
     poses, _ = _link_poses(joints, ROOT_LINK, {})
     if MOUNT_LINK not in poses:
-        raise ModelError(f"URDF {path} has no link {MOUNT_LINK}", hint="use robots/twil.urdf or twil_wam.urdf")
+        raise ModelError(
+            f"URDF {path} has no link {MOUNT_LINK}", hint="use robots/twil.urdf or twil_wam.urdf"
+        )
     return poses[MOUNT_LINK]
 
 
@@ -70,7 +76,7 @@ class MobileManipulator:
     d7_m: float = wam.D7_THESIS_M
 
     @classmethod
-    def from_urdf(cls, path: str | Path, d7_m: float = wam.D7_THESIS_M) -> "MobileManipulator":
+    def from_urdf(cls, path: str | Path, d7_m: float = wam.D7_THESIS_M) -> MobileManipulator:
         """Mount transform from the URDF, chassis height = drive-wheel radius."""
         from mobman.models.twil import twil_parameters_from_urdf
 
@@ -84,13 +90,16 @@ class MobileManipulator:
             pose: Base pose (x [m], y [m], theta [rad]) of the chassis frame in the world.
             q: WAM joint angles (7,) [rad].
         """
-        t_c = chassis_in_world(float(pose[0]), float(pose[1]), float(pose[2]), self.chassis_height_m)
+        t_c = chassis_in_world(
+            float(pose[0]), float(pose[1]), float(pose[2]), self.chassis_height_m
+        )
         return t_c @ self.mount_in_chassis @ wam.forward_kinematics_in_mount(q, self.d7_m)
 
     def jacobian(self, pose: Sequence[float], q: Sequence[float]) -> np.ndarray:
         """Whole-body geometric Jacobian (6 x 9) of the tool: [linear velocity; angular velocity]
         in the world frame as a function of (v, omega, q_dot_1..7), with the base moving by the
-        pose kinematic model (90)."""
+        pose kinematic model (90).
+        """
         theta = float(pose[2])
         t_c = chassis_in_world(float(pose[0]), float(pose[1]), theta, self.chassis_height_m)
         t_sh = t_c @ self.mount_in_chassis @ wam.T_SHOULDER_IN_MOUNT
@@ -108,10 +117,17 @@ class MobileManipulator:
             jac[3:, 2 + i] = zi
         return jac
 
-    def tool_velocity_fd(self, pose: Sequence[float], q: Sequence[float], u: Sequence[float],
-                         q_dot: Sequence[float], dt: float = 1e-6) -> np.ndarray:
+    def tool_velocity_fd(
+        self,
+        pose: Sequence[float],
+        q: Sequence[float],
+        u: Sequence[float],
+        q_dot: Sequence[float],
+        dt: float = 1e-6,
+    ) -> np.ndarray:
         """Tool twist by central finite differences of :meth:`tool_in_world` along the exact
-        base motion (for tests)."""
+        base motion (for tests).
+        """
         from mobman.models.twil import integrate_pose
 
         pose = np.asarray(pose, dtype=float)

@@ -65,7 +65,9 @@ class Payload:
         if not (math.isfinite(self.mass_kg) and self.mass_kg >= 0.0):
             raise ModelError(f"payload mass {self.mass_kg} kg", hint="give a finite mass >= 0 kg")
         if len(self.com_in_tool_m) != 3 or not all(math.isfinite(v) for v in self.com_in_tool_m):
-            raise ModelError(f"payload centre of mass {self.com_in_tool_m}", hint="give three finite numbers [m]")
+            raise ModelError(
+                f"payload centre of mass {self.com_in_tool_m}", hint="give three finite numbers [m]"
+            )
 
     @property
     def com_in_link7_m(self) -> NDArray[np.float64]:
@@ -84,22 +86,38 @@ def urdf_with_payload(urdf_xml: str, payload: Payload) -> str:
     pattern = re.compile(r'(<link\s+name="' + TOOL_LINK + r'"\s*>)(.*?)(</link>)', re.S)
     found = pattern.search(urdf_xml)
     if found is None:
-        raise ModelError(f"the URDF has no link {TOOL_LINK!r}", hint="use robots/wam.urdf or robots/twil_wam.urdf")
+        raise ModelError(
+            f"the URDF has no link {TOOL_LINK!r}",
+            hint="use robots/wam.urdf or robots/twil_wam.urdf",
+        )
     mass = re.search(r'<mass\s+value="([^"]+)"', found.group(2))
     if mass is not None and float(mass.group(1)) != 0.0:
-        raise ModelError(f"{TOOL_LINK} already has a mass ({mass.group(1)} kg)", hint="start from the shipped URDF")
+        raise ModelError(
+            f"{TOOL_LINK} already has a mass ({mass.group(1)} kg)",
+            hint="start from the shipped URDF",
+        )
     x, y, z = (repr(float(v)) for v in payload.com_in_tool_m)
     inertial = (
         f'<inertial><origin xyz="{x} {y} {z}" rpy="0 0 0"/><mass value="{float(payload.mass_kg)!r}"/>'
         '<inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial>'
     )
     body = re.sub(r"<inertial>.*?</inertial>", "", found.group(2), flags=re.S)
-    return urdf_xml[: found.start()] + found.group(1) + inertial + body + found.group(3) + urdf_xml[found.end():]
+    return (
+        urdf_xml[: found.start()]
+        + found.group(1)
+        + inertial
+        + body
+        + found.group(3)
+        + urdf_xml[found.end() :]
+    )
 
 
 def _joint_id(model: pin.Model, joint: str) -> int:
     if not model.existJointName(joint):
-        raise ModelError(f"the model has no joint {joint!r}", hint="build it from robots/wam.urdf or twil_wam.urdf")
+        raise ModelError(
+            f"the model has no joint {joint!r}",
+            hint="build it from robots/wam.urdf or twil_wam.urdf",
+        )
     return int(model.getJointId(joint))
 
 
@@ -119,15 +137,20 @@ def add_payload(model: pin.Model, payload: Payload, joint: str = LINK7_JOINT) ->
 
 def payload_parameters_in_link7(payload: Payload) -> NDArray[np.float64]:
     """The 10 inertial parameters of the point mass in joint 7's frame, Pinocchio's order
-    (m [kg], m·c [kg·m] ×3, Ixx, Ixy, Iyy, Ixz, Iyz, Izz [kg·m²] about joint 7's origin)."""
+    (m [kg], m·c [kg·m] ×3, Ixx, Ixy, Iyy, Ixz, Iyz, Izz [kg·m²] about joint 7's origin).
+    """
     c = payload.com_in_link7_m
-    return np.asarray(pin.Inertia(float(payload.mass_kg), c, np.zeros((3, 3))).toDynamicParameters(), dtype=np.float64)
+    return np.asarray(
+        pin.Inertia(float(payload.mass_kg), c, np.zeros((3, 3))).toDynamicParameters(),
+        dtype=np.float64,
+    )
 
 
 def payload_from_parameters(theta: ArrayLike, min_mass_kg: float = 1e-6) -> Payload:
     """The point mass of inertial parameters ``theta`` (the first four of Pinocchio's order, in
     joint 7's frame: m, m·c): mass m and COM m·c / m in the tool frame (mass floored at
-    ``min_mass_kg`` for the division)."""
+    ``min_mass_kg`` for the division).
+    """
     th = np.asarray(theta, dtype=np.float64).reshape(-1)
     mass = float(th[0])
     com = th[1:4] / max(mass, min_mass_kg) - np.asarray(TOOL_IN_LINK7_M)

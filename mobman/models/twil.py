@@ -38,9 +38,9 @@ from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
@@ -61,7 +61,14 @@ ARM_INITIAL_Q = (0.0, 0.75, 0.0, 1.5, 0.0, 0.9, 0.0)
 # ----- minimal URDF reader -------------------------------------------------------------------
 def _rpy_to_matrix(rpy: Sequence[float]) -> np.ndarray:
     r, p, y = rpy
-    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+    cr, sr, cp, sp, cy, sy = (
+        math.cos(r),
+        math.sin(r),
+        math.cos(p),
+        math.sin(p),
+        math.cos(y),
+        math.sin(y),
+    )
     return np.array(
         [
             [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
@@ -105,11 +112,15 @@ class _Joint:
     axis: np.ndarray
 
 
-def _read_urdf(path: str | Path) -> tuple[dict[str, _Inertial], dict[str, ET.Element], list[_Joint]]:
+def _read_urdf(
+    path: str | Path,
+) -> tuple[dict[str, _Inertial], dict[str, ET.Element], list[_Joint]]:
     try:
         root = ET.parse(str(path)).getroot()
     except (OSError, ET.ParseError) as exc:
-        raise ModelError(f"cannot read URDF {path}: {exc}", hint="pass an existing, valid URDF file") from exc
+        raise ModelError(
+            f"cannot read URDF {path}: {exc}", hint="pass an existing, valid URDF file"
+        ) from exc
     inertials: dict[str, _Inertial] = {}
     links: dict[str, ET.Element] = {}
     for link in root.findall("link"):
@@ -122,15 +133,23 @@ def _read_urdf(path: str | Path) -> tuple[dict[str, _Inertial], dict[str, ET.Ele
         o = _origin(el.find("origin"))
         mass = float(el.find("mass").get("value"))  # type: ignore[union-attr]
         i = el.find("inertia")
-        g = (lambda k: float(i.get(k, "0")))  # type: ignore[union-attr]  # noqa: E731
+        g = lambda k: float(i.get(k, "0"))  # type: ignore[union-attr]
         tensor = np.array(
-            [[g("ixx"), g("ixy"), g("ixz")], [g("ixy"), g("iyy"), g("iyz")], [g("ixz"), g("iyz"), g("izz")]]
+            [
+                [g("ixx"), g("ixy"), g("ixz")],
+                [g("ixy"), g("iyy"), g("iyz")],
+                [g("ixz"), g("iyz"), g("izz")],
+            ]
         )
         inertials[name] = _Inertial(mass, o[:3, 3].copy(), o[:3, :3] @ tensor @ o[:3, :3].T)
     joints = []
     for j in root.findall("joint"):
         ax = j.find("axis")
-        axis = np.array([float(v) for v in ax.get("xyz").split()]) if ax is not None else np.array([1.0, 0, 0])
+        axis = (
+            np.array([float(v) for v in ax.get("xyz").split()])
+            if ax is not None
+            else np.array([1.0, 0, 0])
+        )
         joints.append(
             _Joint(
                 j.get("name", ""),
@@ -144,7 +163,9 @@ def _read_urdf(path: str | Path) -> tuple[dict[str, _Inertial], dict[str, ET.Ele
     return inertials, links, joints
 
 
-def _link_poses(joints: list[_Joint], root: str, q: dict[str, float]) -> tuple[dict[str, np.ndarray], dict[str, _Joint]]:
+def _link_poses(
+    joints: list[_Joint], root: str, q: dict[str, float]
+) -> tuple[dict[str, np.ndarray], dict[str, _Joint]]:
     """Pose of every link in the root frame; also the joint whose child each link is."""
     poses = {root: np.eye(4)}
     by_child = {j.child: j for j in joints}
@@ -164,7 +185,9 @@ def _link_poses(joints: list[_Joint], root: str, q: dict[str, float]) -> tuple[d
                 pending.remove(j)
                 progressed = True
         if not progressed:
-            raise ModelError("URDF tree not connected to " + root, hint="check the joints' parent links")
+            raise ModelError(
+                "URDF tree not connected to " + root, hint="check the joints' parent links"
+            )
     return poses, by_child
 
 
@@ -190,8 +213,10 @@ def _wheel_radius(link: ET.Element) -> float:
                 s = g.find(shape)
                 if s is not None:
                     return float(s.get("radius"))
-    raise ModelError(f"no sphere/cylinder geometry on wheel link {link.get('name')}",
-                     hint="give the wheel a sphere or cylinder collision shape of the wheel radius")
+    raise ModelError(
+        f"no sphere/cylinder geometry on wheel link {link.get('name')}",
+        hint="give the wheel a sphere or cylinder collision shape of the wheel radius",
+    )
 
 
 # ----- parameters ------------------------------------------------------------------------------
@@ -252,9 +277,14 @@ class TwilParameters:
         mc, d = self.body_mass_kg, self.com_x_m
         k5, k6, k7, k8 = _k5_to_k8(self)
         values = {
-            "K5": k5, "K6": k6, "K7": k7, "K8": k8,
-            "K1": (k7 + b * k8) / r, "K2": (k7 - b * k8) / r,
-            "K3": r * (k5 / b**2 + k6) / 4.0, "K4": r * (k5 / b**2 - k6) / 4.0,
+            "K5": k5,
+            "K6": k6,
+            "K7": k7,
+            "K8": k8,
+            "K1": (k7 + b * k8) / r,
+            "K2": (k7 - b * k8) / r,
+            "K3": r * (k5 / b**2 + k6) / 4.0,
+            "K4": r * (k5 / b**2 - k6) / 4.0,
         }
         del mc, d
         for k, v in values.items():
@@ -263,7 +293,11 @@ class TwilParameters:
     @property
     def effective_mass_kg(self) -> float:
         """m_e = m_c + 2 m_w + 2 I_s / r^2."""
-        return self.body_mass_kg + 2 * self.wheel_mass_kg + 2 * self.wheel_spin_inertia_kgm2 / self.radius_m**2
+        return (
+            self.body_mass_kg
+            + 2 * self.wheel_mass_kg
+            + 2 * self.wheel_spin_inertia_kgm2 / self.radius_m**2
+        )
 
     @property
     def effective_inertia_kgm2(self) -> float:
@@ -300,7 +334,7 @@ class TwilParameters:
         return -self.f(u) + self.G @ np.asarray(tau, dtype=float)
 
     def linearizing_torque(self, u: np.ndarray, accel: np.ndarray) -> np.ndarray:
-        """tau = G^-1 (a + f(u)) (195): the torques giving u_dot = a."""
+        """Tau = G^-1 (a + f(u)) (195): the torques giving u_dot = a."""
         return self.G_inv @ (np.asarray(accel, dtype=float) + self.f(u))
 
     def as_dict(self) -> dict[str, float]:
@@ -315,7 +349,9 @@ def _k5_to_k8(p: TwilParameters) -> tuple[float, float, float, float]:
     return md / me, -md / ie, 1.0 / (p.radius_m * me), p.half_track_m / (p.radius_m * ie)
 
 
-def twil_parameters_from_urdf(path: str | Path, arm_q: Sequence[float] | None = None) -> TwilParameters:
+def twil_parameters_from_urdf(
+    path: str | Path, arm_q: Sequence[float] | None = None
+) -> TwilParameters:
     """Physical parameters and K1...K8 of a Twil described by a URDF.
 
     All links but the two drive wheels (chassis, battery, CPU, castor at swivel angle 0 and,
@@ -338,7 +374,9 @@ def twil_parameters_from_urdf(path: str | Path, arm_q: Sequence[float] | None = 
     jmap = {j.name: j for j in joints}
     for name in (RIGHT_WHEEL_JOINT, LEFT_WHEEL_JOINT):
         if name not in jmap:
-            raise ModelError(f"URDF {path} has no joint {name}", hint="use robots/twil.urdf or twil_wam.urdf")
+            raise ModelError(
+                f"URDF {path} has no joint {name}", hint="use robots/twil.urdf or twil_wam.urdf"
+            )
     wheel_links = {jmap[RIGHT_WHEEL_JOINT].child, jmap[LEFT_WHEEL_JOINT].child}
 
     # Drive wheels.
@@ -415,15 +453,38 @@ def generic_base(p: TwilParameters, castor_dynamics: bool = False) -> WheeledBas
             (the model of the K's); if True the castor's wheel and fork are taken out of the
             lumped body (at swivel angle 0) and given their own swivelling dynamics.
     """
-    body_m, body_com, body_i = p.body_mass_kg, np.array([p.com_x_m, p.com_y_m]), p.body_inertia_z_kgm2
-    castor = Wheel(WheelType.CASTOR, math.pi, p.castor_l_m, math.pi / 2, p.castor_radius_m, p.castor_d_m,
-                   name="castor")
+    body_m, body_com, body_i = (
+        p.body_mass_kg,
+        np.array([p.com_x_m, p.com_y_m]),
+        p.body_inertia_z_kgm2,
+    )
+    castor = Wheel(
+        WheelType.CASTOR,
+        math.pi,
+        p.castor_l_m,
+        math.pi / 2,
+        p.castor_radius_m,
+        p.castor_d_m,
+        name="castor",
+    )
     if castor_dynamics:
         parts = [  # (mass, xy at swivel 0, inertia about own COM)
-            (p.castor_wheel_mass_kg, np.array([-p.castor_l_m - p.castor_d_m, 0.0]), p.castor_wheel_diameter_inertia_kgm2),
-            (p.castor_fork_mass_kg, np.array([-p.castor_l_m - p.castor_fork_com_m, 0.0]), p.castor_fork_inertia_kgm2),
+            (
+                p.castor_wheel_mass_kg,
+                np.array([-p.castor_l_m - p.castor_d_m, 0.0]),
+                p.castor_wheel_diameter_inertia_kgm2,
+            ),
+            (
+                p.castor_fork_mass_kg,
+                np.array([-p.castor_l_m - p.castor_fork_com_m, 0.0]),
+                p.castor_fork_inertia_kgm2,
+            ),
         ]
-        m_all, first, i_all = body_m, body_m * body_com, body_i + body_m * float(body_com @ body_com)
+        m_all, first, i_all = (
+            body_m,
+            body_m * body_com,
+            body_i + body_m * float(body_com @ body_com),
+        )
         for m, c, i in parts:
             m_all -= m
             first = first - m * c
@@ -432,16 +493,31 @@ def generic_base(p: TwilParameters, castor_dynamics: bool = False) -> WheeledBas
         body_i = i_all - m_all * float(body_com @ body_com)
         body_m = m_all
         castor = Wheel(
-            WheelType.CASTOR, math.pi, p.castor_l_m, math.pi / 2, p.castor_radius_m, p.castor_d_m, name="castor",
-            mass_kg=p.castor_wheel_mass_kg, spin_inertia_kgm2=p.castor_wheel_spin_inertia_kgm2,
-            diameter_inertia_kgm2=p.castor_wheel_diameter_inertia_kgm2, fork_mass_kg=p.castor_fork_mass_kg,
-            fork_com_m=p.castor_fork_com_m, fork_inertia_kgm2=p.castor_fork_inertia_kgm2,
+            WheelType.CASTOR,
+            math.pi,
+            p.castor_l_m,
+            math.pi / 2,
+            p.castor_radius_m,
+            p.castor_d_m,
+            name="castor",
+            mass_kg=p.castor_wheel_mass_kg,
+            spin_inertia_kgm2=p.castor_wheel_spin_inertia_kgm2,
+            diameter_inertia_kgm2=p.castor_wheel_diameter_inertia_kgm2,
+            fork_mass_kg=p.castor_fork_mass_kg,
+            fork_com_m=p.castor_fork_com_m,
+            fork_inertia_kgm2=p.castor_fork_inertia_kgm2,
         )
-    kw = dict(radius_m=p.radius_m, mass_kg=p.wheel_mass_kg, spin_inertia_kgm2=p.wheel_spin_inertia_kgm2,
-              diameter_inertia_kgm2=p.wheel_diameter_inertia_kgm2)
+    kw = dict(
+        radius_m=p.radius_m,
+        mass_kg=p.wheel_mass_kg,
+        spin_inertia_kgm2=p.wheel_spin_inertia_kgm2,
+        diameter_inertia_kgm2=p.wheel_diameter_inertia_kgm2,
+    )
     right = Wheel(WheelType.FIXED, -math.pi / 2, p.half_track_m, math.pi, name="right", **kw)
     left = Wheel(WheelType.FIXED, math.pi / 2, p.half_track_m, 0.0, name="left", **kw)
-    return WheeledBase((right, left, castor), PlanarBody(body_m, (float(body_com[0]), float(body_com[1])), body_i))
+    return WheeledBase(
+        (right, left, castor), PlanarBody(body_m, (float(body_com[0]), float(body_com[1])), body_i)
+    )
 
 
 def castor_angles_from_joints(swivel_rad: float, wheel_rad: float) -> tuple[float, float]:
@@ -460,11 +536,14 @@ def pose_model(theta: float) -> np.ndarray:
 
 def configuration_model(q: np.ndarray, p: TwilParameters) -> np.ndarray:
     """S(q) of (94) for q = (x, y, theta, beta_3, phi_r, phi_l, phi_3), derived (not copied):
-    rows from (55)-(56) with the Table 2 parameters."""
+    rows from (55)-(56) with the Table 2 parameters.
+    """
     return generic_base(p).configuration_model(np.asarray(q, dtype=float))
 
 
-def wheel_speeds_to_u(phi_dot_right: float, phi_dot_left: float, radius_m: float, half_track_m: float) -> np.ndarray:
+def wheel_speeds_to_u(
+    phi_dot_right: float, phi_dot_left: float, radius_m: float, half_track_m: float
+) -> np.ndarray:
     """(v, omega) from the wheel speeds [rad/s] (113)-(114)."""
     v = radius_m * (phi_dot_right + phi_dot_left) / 2.0
     w = radius_m * (phi_dot_right - phi_dot_left) / (2.0 * half_track_m)
@@ -491,8 +570,9 @@ def integrate_pose(pose: np.ndarray, v: float, omega: float, dt: float) -> np.nd
     return np.array([x + ct * c - st * s, y + st * c + ct * s, th + dth])
 
 
-def odometry_step(pose: np.ndarray, dphi_right: float, dphi_left: float, radius_m: float,
-                  half_track_m: float) -> np.ndarray:
+def odometry_step(
+    pose: np.ndarray, dphi_right: float, dphi_left: float, radius_m: float, half_track_m: float
+) -> np.ndarray:
     """Dead reckoning: new pose after wheel rotation increments [rad] over one step."""
     u = wheel_speeds_to_u(dphi_right, dphi_left, radius_m, half_track_m)
     return integrate_pose(pose, float(u[0]), float(u[1]), 1.0)

@@ -22,7 +22,12 @@ from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["UnicyclePath", "commanded_path", "constant_acceleration_curvature_1_m", "constant_acceleration_radius_m"]
+__all__ = [
+    "UnicyclePath",
+    "commanded_path",
+    "constant_acceleration_curvature_1_m",
+    "constant_acceleration_radius_m",
+]
 
 
 @dataclass(frozen=True)
@@ -109,15 +114,19 @@ def commanded_path(
 
 def constant_acceleration_radius_m(a_linear_m_s2: float, a_angular_rad_s2: float) -> float | None:
     """Signed radius v/ω = a_v/a_ω [m] of the path from rest under constant accelerations (> 0 when
-    it curves left moving forward; 0 for a turn in place; None for a straight line, a_ω = 0)."""
+    it curves left moving forward; 0 for a turn in place; None for a straight line, a_ω = 0).
+    """
     if a_angular_rad_s2 == 0.0:
         return None
     return a_linear_m_s2 / a_angular_rad_s2
 
 
-def constant_acceleration_curvature_1_m(a_linear_m_s2: float, a_angular_rad_s2: float) -> float | None:
+def constant_acceleration_curvature_1_m(
+    a_linear_m_s2: float, a_angular_rad_s2: float
+) -> float | None:
     """Signed curvature ω/v = a_ω/a_v [1/m] of the path from rest under constant accelerations
-    (0 for a straight line; None for a turn in place, a_v = 0)."""
+    (0 for a straight line; None for a turn in place, a_v = 0).
+    """
     if a_linear_m_s2 == 0.0:
         return None
     return a_angular_rad_s2 / a_linear_m_s2

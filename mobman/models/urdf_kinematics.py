@@ -17,9 +17,9 @@ from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Mapping, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -73,16 +73,24 @@ def quaternion_xyzw(rotation: ArrayLike) -> NDArray[np.float64]:
     trace = r[0, 0] + r[1, 1] + r[2, 2]
     if trace > 0.0:
         s = 2.0 * math.sqrt(1.0 + trace)
-        q = np.array([(r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s, 0.25 * s])
+        q = np.array(
+            [(r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s, 0.25 * s]
+        )
     elif r[0, 0] >= r[1, 1] and r[0, 0] >= r[2, 2]:
         s = 2.0 * math.sqrt(1.0 + r[0, 0] - r[1, 1] - r[2, 2])
-        q = np.array([0.25 * s, (r[0, 1] + r[1, 0]) / s, (r[0, 2] + r[2, 0]) / s, (r[2, 1] - r[1, 2]) / s])
+        q = np.array(
+            [0.25 * s, (r[0, 1] + r[1, 0]) / s, (r[0, 2] + r[2, 0]) / s, (r[2, 1] - r[1, 2]) / s]
+        )
     elif r[1, 1] >= r[2, 2]:
         s = 2.0 * math.sqrt(1.0 + r[1, 1] - r[0, 0] - r[2, 2])
-        q = np.array([(r[0, 1] + r[1, 0]) / s, 0.25 * s, (r[1, 2] + r[2, 1]) / s, (r[0, 2] - r[2, 0]) / s])
+        q = np.array(
+            [(r[0, 1] + r[1, 0]) / s, 0.25 * s, (r[1, 2] + r[2, 1]) / s, (r[0, 2] - r[2, 0]) / s]
+        )
     else:
         s = 2.0 * math.sqrt(1.0 + r[2, 2] - r[0, 0] - r[1, 1])
-        q = np.array([(r[0, 2] + r[2, 0]) / s, (r[1, 2] + r[2, 1]) / s, 0.25 * s, (r[1, 0] - r[0, 1]) / s])
+        q = np.array(
+            [(r[0, 2] + r[2, 0]) / s, (r[1, 2] + r[2, 1]) / s, 0.25 * s, (r[1, 0] - r[0, 1]) / s]
+        )
     q /= np.linalg.norm(q)
     return -q if q[3] < 0.0 else q
 
@@ -93,7 +101,9 @@ def _floats(text: str | None, default: str, what: str) -> list[float]:
     except ValueError:
         values = []
     if len(values) != 3:
-        raise ModelError(f"bad URDF {what} {text!r}", hint="write three numbers separated by spaces")
+        raise ModelError(
+            f"bad URDF {what} {text!r}", hint="write three numbers separated by spaces"
+        )
     return values
 
 
@@ -150,7 +160,9 @@ class UrdfKinematics:
         try:
             root = ET.fromstring(urdf_xml)
         except ET.ParseError as exc:
-            raise ModelError(f"cannot parse URDF {source}: {exc}", hint="pass a valid URDF file") from exc
+            raise ModelError(
+                f"cannot parse URDF {source}: {exc}", hint="pass a valid URDF file"
+            ) from exc
         self.source = source
         self.urdf_xml = urdf_xml
         self.robot_name = root.get("name", "")
@@ -166,25 +178,47 @@ class UrdfKinematics:
                 )
             parent, child = element.find("parent"), element.find("child")
             if parent is None or child is None:
-                raise ModelError(f"URDF {source}: joint {name!r} lacks <parent> or <child>", hint="fix the URDF")
+                raise ModelError(
+                    f"URDF {source}: joint {name!r} lacks <parent> or <child>", hint="fix the URDF"
+                )
             origin = element.find("origin")
             transform = np.eye(4)
             if origin is not None:
                 transform[:3, :3] = rotation_of_rpy(*_floats(origin.get("rpy"), "0 0 0", "rpy"))
                 transform[:3, 3] = _floats(origin.get("xyz"), "0 0 0", "xyz")
             axis_element = element.find("axis")
-            axis = np.array(_floats(axis_element.get("xyz") if axis_element is not None else None, "1 0 0", "axis"))
+            axis = np.array(
+                _floats(
+                    axis_element.get("xyz") if axis_element is not None else None, "1 0 0", "axis"
+                )
+            )
             norm = float(np.linalg.norm(axis))
             if kind in MOVABLE_TYPES and norm == 0.0:
-                raise ModelError(f"URDF {source}: joint {name!r} has a zero axis", hint="give <axis xyz> a direction")
-            joints.append(UrdfJoint(name, kind, parent.get("link", ""), child.get("link", ""), transform,
-                                    axis / norm if norm else axis))
+                raise ModelError(
+                    f"URDF {source}: joint {name!r} has a zero axis",
+                    hint="give <axis xyz> a direction",
+                )
+            joints.append(
+                UrdfJoint(
+                    name,
+                    kind,
+                    parent.get("link", ""),
+                    child.get("link", ""),
+                    transform,
+                    axis / norm if norm else axis,
+                )
+            )
         children = [j.child_link for j in joints]
         if len(set(children)) != len(children):
-            raise ModelError(f"URDF {source}: a link has two parent joints", hint="a URDF must be a tree")
+            raise ModelError(
+                f"URDF {source}: a link has two parent joints", hint="a URDF must be a tree"
+            )
         roots = [link for link in self.links if link not in set(children)]
         if len(roots) != 1:
-            raise ModelError(f"URDF {source}: {len(roots)} root links {roots}", hint="a URDF must have one root link")
+            raise ModelError(
+                f"URDF {source}: {len(roots)} root links {roots}",
+                hint="a URDF must have one root link",
+            )
         self.root_link: str = roots[0]
         self.joints: tuple[UrdfJoint, ...] = tuple(joints)
         self.joint_by_name: dict[str, UrdfJoint] = {j.name: j for j in joints}
@@ -193,7 +227,7 @@ class UrdfKinematics:
         self._root_element = root
 
     @classmethod
-    def from_file(cls, path: str | Path) -> "UrdfKinematics":
+    def from_file(cls, path: str | Path) -> UrdfKinematics:
         """Read a URDF file.
 
         Raises:
@@ -202,7 +236,10 @@ class UrdfKinematics:
         try:
             text = Path(path).read_text()
         except OSError as exc:
-            raise ModelError(f"cannot read URDF {path}: {exc}", hint="pass an existing .urdf file (robots/*.urdf)") from exc
+            raise ModelError(
+                f"cannot read URDF {path}: {exc}",
+                hint="pass an existing .urdf file (robots/*.urdf)",
+            ) from exc
         return cls(text, source=str(path))
 
     def transforms_child_in_parent(
@@ -217,7 +254,9 @@ class UrdfKinematics:
         Returns:
             (joint, 4×4 ``T_child_in_parent``) per joint.
         """
-        joints = self.joints if joint_names is None else [self.joint_by_name[n] for n in joint_names]
+        joints = (
+            self.joints if joint_names is None else [self.joint_by_name[n] for n in joint_names]
+        )
         return [(j, j.transform_child_in_parent(float(positions.get(j.name, 0.0)))) for j in joints]
 
     def link_poses_in_root(self, positions: Mapping[str, float]) -> dict[str, NDArray[np.float64]]:
@@ -226,7 +265,9 @@ class UrdfKinematics:
         Args:
             positions: Joint positions by name [rad or m]; missing movable joints are at 0.
         """
-        local = {j.child_link: (j.parent_link, t) for j, t in self.transforms_child_in_parent(positions)}
+        local = {
+            j.child_link: (j.parent_link, t) for j, t in self.transforms_child_in_parent(positions)
+        }
         poses: dict[str, NDArray[np.float64]] = {self.root_link: np.eye(4)}
 
         def pose_of(link: str) -> NDArray[np.float64]:
@@ -252,7 +293,10 @@ class UrdfKinematics:
         while link != base:
             joint = self.joint_by_child.get(link)
             if joint is None:
-                raise ModelError(f"link {tip_link!r} is not below {base!r} in {self.source}", hint="name links of this URDF")
+                raise ModelError(
+                    f"link {tip_link!r} is not below {base!r} in {self.source}",
+                    hint="name links of this URDF",
+                )
             out.append(joint)
             link = joint.parent_link
         return out[::-1]
@@ -261,7 +305,8 @@ class UrdfKinematics:
         """Height of the root link above a flat floor [m] when the drive wheels touch it: a
         non-castor ``continuous`` wheel joint's child cylinder radius minus the joint's z in its
         parent (0 for a URDF without wheels, e.g. the fixed-base arm). Ground-truth base poses
-        are planar (x, y, θ); this is their z."""
+        are planar (x, y, θ); this is their z.
+        """
         cylinders = {}
         for link in self._root_element.findall("link"):
             cylinder = link.find("collision/geometry/cylinder")

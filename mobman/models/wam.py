@@ -82,7 +82,9 @@ D7_LIBBARRETT_M = 0.0609
 
 _HALF_PI = np.pi / 2
 DH_A_M: NDArray[np.float64] = np.array([0.0, 0.0, 0.045, -0.045, 0.0, 0.0, 0.0])
-DH_ALPHA_RAD: NDArray[np.float64] = np.array([-_HALF_PI, _HALF_PI, -_HALF_PI, _HALF_PI, -_HALF_PI, _HALF_PI, 0.0])
+DH_ALPHA_RAD: NDArray[np.float64] = np.array(
+    [-_HALF_PI, _HALF_PI, -_HALF_PI, _HALF_PI, -_HALF_PI, _HALF_PI, 0.0]
+)
 #: d_i with the thesis's d₇; use :func:`wam_dh` for another d₇.
 DH_D_M: NDArray[np.float64] = np.array([0.0, 0.0, 0.55, 0.0, 0.3, 0.0, D7_THESIS_M])
 for _array in (DH_A_M, DH_ALPHA_RAD, DH_D_M):
@@ -100,7 +102,9 @@ def wam_dh(d7: float = D7_THESIS_M) -> tuple[DHRow, ...]:
     """
     d = DH_D_M.copy()
     d[6] = d7
-    return tuple(DHRow(float(a), float(al), float(di)) for a, al, di in zip(DH_A_M, DH_ALPHA_RAD, d))
+    return tuple(
+        DHRow(float(a), float(al), float(di)) for a, al, di in zip(DH_A_M, DH_ALPHA_RAD, d)
+    )
 
 
 WAM_DH: tuple[DHRow, ...] = wam_dh(D7_THESIS_M)
@@ -112,12 +116,18 @@ WAM_DH: tuple[DHRow, ...] = wam_dh(D7_THESIS_M)
 POSITION_LOWER_RAD: NDArray[np.float64] = np.array([-2.6, -2.0, -2.8, -0.9, -4.8, -1.6, -2.2])
 POSITION_UPPER_RAD: NDArray[np.float64] = np.array([2.6, 2.0, 2.8, 3.1, 1.3, 1.6, 2.2])
 #: Shape (7, 2): [lower, upper] per joint [rad].
-POSITION_LIMITS_RAD: NDArray[np.float64] = np.stack([POSITION_LOWER_RAD, POSITION_UPPER_RAD], axis=1)
+POSITION_LIMITS_RAD: NDArray[np.float64] = np.stack(
+    [POSITION_LOWER_RAD, POSITION_UPPER_RAD], axis=1
+)
 VELOCITY_LIMITS_RAD_S: NDArray[np.float64] = np.array([1.57, 1.05, 2.09, 2.09, 4.19, 4.19, 1.05])
 EFFORT_LIMITS_NM: NDArray[np.float64] = np.array([77.3, 160.6, 95.6, 29.4, 11.6, 11.6, 2.7])
-TORQUE_SATURATION_LIBBARRETT_NM: NDArray[np.float64] = np.array([25.0, 20.0, 15.0, 15.0, 5.0, 5.0, 5.0])
+TORQUE_SATURATION_LIBBARRETT_NM: NDArray[np.float64] = np.array(
+    [25.0, 20.0, 15.0, 15.0, 5.0, 5.0, 5.0]
+)
 #: Rotor inertias reflected at the joints (OpenRAVE); NOT in the URDF nor in the dynamics below.
-ROTOR_INERTIAS_KG_M2: NDArray[np.float64] = np.array([0.201, 0.182, 0.067, 0.034, 0.0033, 0.0033, 0.00047])
+ROTOR_INERTIAS_KG_M2: NDArray[np.float64] = np.array(
+    [0.201, 0.182, 0.067, 0.034, 0.0033, 0.0033, 0.00047]
+)
 
 # ---------------------------------------------------------------------------------------------
 # Inertial data: Barrett "WAM Inertial Specifications AC-02", 7-DOF (via OpenRAVE wam7.kinbody.xml;
@@ -139,7 +149,9 @@ LINK_COMS_IN_DH_M: NDArray[np.float64] = np.array(
 )
 
 
-def _symmetric(ixx: float, ixy: float, ixz: float, iyy: float, iyz: float, izz: float) -> NDArray[np.float64]:
+def _symmetric(
+    ixx: float, ixy: float, ixz: float, iyy: float, iyz: float, izz: float
+) -> NDArray[np.float64]:
     return np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
 
 
@@ -325,13 +337,17 @@ def pseudo_inertia(
 PSEUDO_INERTIAS: NDArray[np.float64] = np.array(
     [
         pseudo_inertia(m, c, inertia)
-        for m, c, inertia in zip(LINK_MASSES_KG, LINK_COMS_IN_DH_M, LINK_INERTIAS_ABOUT_COM_IN_DH_KG_M2)
+        for m, c, inertia in zip(
+            LINK_MASSES_KG, LINK_COMS_IN_DH_M, LINK_INERTIAS_ABOUT_COM_IN_DH_KG_M2
+        )
     ]
 )
 PSEUDO_INERTIAS.flags.writeable = False
 
 #: Q of a revolute joint (§2.4.1): ∂A/∂θ = Q·A for a DH transform.
-_Q_REVOLUTE = np.array([[0.0, -1.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0]])
+_Q_REVOLUTE = np.array(
+    [[0.0, -1.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0]]
+)
 _GRAVITY_ROW = np.append(GRAVITY_IN_SHOULDER_M_S2, 0.0)
 _LOWER = np.tril(np.ones((N_JOINTS, N_JOINTS)))
 _MASS_MOMENTS = PSEUDO_INERTIAS[:, :, 3:4].copy()
@@ -365,7 +381,9 @@ def _frames_and_twists(q: ArrayLike, d7: float) -> tuple[NDArray[np.float64], ND
     w = np.empty((N_JOINTS, 6))
     z = frames[:-1, :3, 2]
     w[:, :3] = z
-    w[:, 3:] = np.einsum("ijk,nj,nk->ni", _LEVI_CIVITA, frames[:-1, :3, 3], z, optimize=False)  # p × z
+    w[:, 3:] = np.einsum(
+        "ijk,nj,nk->ni", _LEVI_CIVITA, frames[:-1, :3, 3], z, optimize=False
+    )  # p × z
     return frames[1:], (w @ _TWIST_BASIS).reshape(N_JOINTS, 4, 4)
 
 
@@ -444,7 +462,9 @@ def lagrange_euler_mass_matrix(q: ArrayLike, d7: float = D7_THESIS_M) -> NDArray
     return _mass_matrix(_world_pseudo_inertias(frames), twists)
 
 
-def lagrange_euler_velocity_terms(q: ArrayLike, qd: ArrayLike, d7: float = D7_THESIS_M) -> NDArray[np.float64]:
+def lagrange_euler_velocity_terms(
+    q: ArrayLike, qd: ArrayLike, d7: float = D7_THESIS_M
+) -> NDArray[np.float64]:
     """Coriolis and centrifugal torques h(q, q̇) (eq. 188) [N·m], shape (7,)."""
     qd = _joint_vector(qd, "qd")
     frames, twists = _frames_and_twists(q, d7)
@@ -482,7 +502,11 @@ def lagrange_euler_dynamics_literal(
             chain[s][e] = chain[s][e - 1] @ a[e - 1]
     q_op = _Q_REVOLUTE
     # 1-based link/joint indices as in the thesis; U[i][j] for 1 ≤ j ≤ i.
-    u = {(i, j): chain[0][j - 1] @ q_op @ chain[j - 1][i] for i in range(1, n + 1) for j in range(1, i + 1)}
+    u = {
+        (i, j): chain[0][j - 1] @ q_op @ chain[j - 1][i]
+        for i in range(1, n + 1)
+        for j in range(1, i + 1)
+    }
 
     def u_ijk(i: int, j: int, k: int) -> NDArray[np.float64]:
         if i < j or i < k:
@@ -504,14 +528,18 @@ def lagrange_euler_dynamics_literal(
         for k in range(1, n + 1):
             for m in range(1, n + 1):
                 h_ikm = sum(
-                    np.trace(u_ijk(j, k, m) @ j_links[j - 1] @ u[j, i].T) for j in range(max(i, k, m), n + 1)
+                    np.trace(u_ijk(j, k, m) @ j_links[j - 1] @ u[j, i].T)
+                    for j in range(max(i, k, m), n + 1)
                 )
                 total += h_ikm * qd[k - 1] * qd[m - 1]
         h[i - 1] = total
     c = np.zeros(n)
     for i in range(1, n + 1):
         c[i - 1] = sum(
-            -LINK_MASSES_KG[j - 1] * _GRAVITY_ROW @ u[j, i] @ np.append(LINK_COMS_IN_DH_M[j - 1], 1.0)
+            -LINK_MASSES_KG[j - 1]
+            * _GRAVITY_ROW
+            @ u[j, i]
+            @ np.append(LINK_COMS_IN_DH_M[j - 1], 1.0)
             for j in range(i, n + 1)
         )
     return d_matrix, h, c

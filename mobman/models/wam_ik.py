@@ -76,7 +76,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from mobman.errors import ModelError, UnreachableError
-from mobman.models.wam import DH_A_M, DH_D_M, D7_THESIS_M, POSITION_LOWER_RAD, POSITION_UPPER_RAD
+from mobman.models.wam import D7_THESIS_M, DH_A_M, DH_D_M, POSITION_LOWER_RAD, POSITION_UPPER_RAD
 
 FloatArray = NDArray[np.float64]
 
@@ -162,8 +162,10 @@ def _arm_plane_in_frame3(theta4: float, elbow_out: bool) -> tuple[FloatArray, Fl
 
 
 def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
-    """a × b for 3-vectors (np.cross costs ~20 µs per call on these sizes)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+    """A × b for 3-vectors (np.cross costs ~20 µs per call on these sizes)."""
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
 
 
 def _rz(angle: float) -> FloatArray:

@@ -88,7 +88,9 @@ class WamPinocchioModel:
 
     def nonlinear_effects(self, q: ArrayLike, qd: ArrayLike) -> NDArray[np.float64]:
         """h(q, q̇) + g(q) [N·m]: Coriolis, centrifugal and gravity torques, shape (7,)."""
-        return pin.nonLinearEffects(self.model, self.data, np.asarray(q, dtype=float), np.asarray(qd, dtype=float))
+        return pin.nonLinearEffects(
+            self.model, self.data, np.asarray(q, dtype=float), np.asarray(qd, dtype=float)
+        )
 
     def coriolis_centrifugal(self, q: ArrayLike, qd: ArrayLike) -> NDArray[np.float64]:
         """h(q, q̇) = C(q, q̇) q̇ [N·m] without gravity (eq. 188's h), shape (7,)."""
@@ -131,7 +133,9 @@ class WamPinocchioModel:
     def frame_pose_in_mount(self, frame: str, q: ArrayLike) -> NDArray[np.float64]:
         """Pose of any URDF frame (link or joint name) in the mount frame, 4×4."""
         if not self.model.existFrame(frame):
-            raise ModelError(f"no frame '{frame}' in the WAM model", hint="use a link name of robots/wam.urdf")
+            raise ModelError(
+                f"no frame '{frame}' in the WAM model", hint="use a link name of robots/wam.urdf"
+            )
         pin.framesForwardKinematics(self.model, self.data, np.asarray(q, dtype=float))
         return self.data.oMf[self.model.getFrameId(frame)].homogeneous
 

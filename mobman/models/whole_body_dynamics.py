@@ -73,7 +73,13 @@ from mobman.models.twil import (
     twil_parameters_from_urdf,
 )
 
-__all__ = ["N_INPUTS", "WHOLE_BODY_URDF_PATH", "BaseConstants", "WholeBodyDynamics", "WholeBodyModel"]
+__all__ = [
+    "N_INPUTS",
+    "WHOLE_BODY_URDF_PATH",
+    "BaseConstants",
+    "WholeBodyDynamics",
+    "WholeBodyModel",
+]
 
 WHOLE_BODY_URDF_PATH: Path = ROBOTS_DIR / "twil_wam.urdf"
 #: Size of u = (v, ω, q̇_1..7) and of τ = (τ_right, τ_left, τ_1..7).
@@ -151,16 +157,29 @@ class WholeBodyModel:
         try:
             full = pin.buildModelFromUrdf(str(urdf_path), pin.JointModelPlanar())
         except (RuntimeError, ValueError) as exc:
-            raise ModelError(f"cannot build the whole-body Pinocchio model: {exc}",
-                             hint="regenerate it with python robots/make_twil_wam_urdf.py",
-                             urdf_path=str(urdf_path)) from exc
-        needed = (RIGHT_WHEEL_JOINT, LEFT_WHEEL_JOINT, CASTOR_SWIVEL_JOINT, CASTOR_WHEEL_JOINT, *ARM_JOINTS)
+            raise ModelError(
+                f"cannot build the whole-body Pinocchio model: {exc}",
+                hint="regenerate it with python robots/make_twil_wam_urdf.py",
+                urdf_path=str(urdf_path),
+            ) from exc
+        needed = (
+            RIGHT_WHEEL_JOINT,
+            LEFT_WHEEL_JOINT,
+            CASTOR_SWIVEL_JOINT,
+            CASTOR_WHEEL_JOINT,
+            *ARM_JOINTS,
+        )
         missing = [name for name in needed if not full.existJointName(name)]
         if missing:
-            raise ModelError(f"URDF {urdf_path} lacks joints {missing}",
-                             hint="use robots/twil_wam.urdf (the Twil base carrying the WAM)", joints=missing)
+            raise ModelError(
+                f"URDF {urdf_path} lacks joints {missing}",
+                hint="use robots/twil_wam.urdf (the Twil base carrying the WAM)",
+                joints=missing,
+            )
         locked = [full.getJointId(CASTOR_SWIVEL_JOINT), full.getJointId(CASTOR_WHEEL_JOINT)]
-        model = pin.buildReducedModel(full, locked, pin.neutral(full))  # castor at swivel 0 (trailing)
+        model = pin.buildReducedModel(
+            full, locked, pin.neutral(full)
+        )  # castor at swivel 0 (trailing)
         self.model: pin.Model = model
         self.data: pin.Data = model.createData()
         geometry = twil_parameters_from_urdf(urdf_path)
@@ -199,16 +218,21 @@ class WholeBodyModel:
         """Size of a configuration vector."""
         return int(self.model.nq)
 
-    def configuration(self, pose: Sequence[float] = (0.0, 0.0, 0.0), q_arm: ArrayLike | None = None,
-                      wheel_angles_rad: Sequence[float] = (0.0, 0.0)) -> NDArray[np.float64]:
+    def configuration(
+        self,
+        pose: Sequence[float] = (0.0, 0.0, 0.0),
+        q_arm: ArrayLike | None = None,
+        wheel_angles_rad: Sequence[float] = (0.0, 0.0),
+    ) -> NDArray[np.float64]:
         """Pinocchio configuration from the base pose (x [m], y [m], θ [rad]) of ``twil_base_link``,
-        the arm angles q_1..7 [rad] (zeros if None) and the wheel angles (φ_r, φ_l) [rad]."""
+        the arm angles q_1..7 [rad] (zeros if None) and the wheel angles (φ_r, φ_l) [rad].
+        """
         q = self._q_template.copy()
         x, y, theta = (float(p) for p in pose)
         q[:4] = (x, y, math.cos(theta), math.sin(theta))
         phi_r, phi_l = (float(a) for a in wheel_angles_rad)
-        q[self._q_right:self._q_right + 2] = (math.cos(phi_r), math.sin(phi_r))
-        q[self._q_left:self._q_left + 2] = (math.cos(phi_l), math.sin(phi_l))
+        q[self._q_right : self._q_right + 2] = (math.cos(phi_r), math.sin(phi_r))
+        q[self._q_left : self._q_left + 2] = (math.cos(phi_l), math.sin(phi_l))
         if q_arm is not None:
             q[self._q_arm] = self._arm(q_arm)
         return q
@@ -225,13 +249,20 @@ class WholeBodyModel:
     def wheel_angles(self, q: ArrayLike) -> NDArray[np.float64]:
         """(φ_r, φ_l) [rad] in (-π, π]."""
         q = np.asarray(q, dtype=float)
-        return np.array([math.atan2(q[self._q_right + 1], q[self._q_right]),
-                         math.atan2(q[self._q_left + 1], q[self._q_left])])
+        return np.array(
+            [
+                math.atan2(q[self._q_right + 1], q[self._q_right]),
+                math.atan2(q[self._q_left + 1], q[self._q_left]),
+            ]
+        )
 
     def integrate(self, q: ArrayLike, u: ArrayLike, dt_s: float) -> NDArray[np.float64]:
         """Configuration after moving with constant u for ``dt_s`` [s] (exact on the planar group:
-        the base follows an arc, as :func:`mobman.models.twil.integrate_pose`)."""
-        return pin.integrate(self.model, np.asarray(q, dtype=float), self._s_nu @ np.asarray(u, dtype=float) * dt_s)
+        the base follows an arc, as :func:`mobman.models.twil.integrate_pose`).
+        """
+        return pin.integrate(
+            self.model, np.asarray(q, dtype=float), self._s_nu @ np.asarray(u, dtype=float) * dt_s
+        )
 
     # ------------------------------------------------------------------ kinematics
     @property
@@ -265,14 +296,18 @@ class WholeBodyModel:
 
     def velocity_terms(self, q: ArrayLike, u: ArrayLike) -> NDArray[np.float64]:
         """f(q, u) = S_νᵀ (C(q, ν) ν + g(q)), ν = S_ν u (9,) [N, N·m] (76) extended: centrifugal and
-        Coriolis terms of base and arm together plus the arm's gravity torques."""
+        Coriolis terms of base and arm together plus the arm's gravity torques.
+        """
         nu = self._s_nu @ np.asarray(u, dtype=float)
-        return self._s_nu.T @ pin.nonLinearEffects(self.model, self.data, np.asarray(q, dtype=float), nu)
+        return self._s_nu.T @ pin.nonLinearEffects(
+            self.model, self.data, np.asarray(q, dtype=float), nu
+        )
 
     @property
     def input_matrix(self) -> NDArray[np.float64]:
         """G (9, 9): rows (v, ω, q̇_1..7), columns (τ_right, τ_left, τ_1..7); G[:2, :2] = [[1/r, 1/r],
-        [b/r, -b/r]] [1/m], the arm block I_7 (a copy)."""
+        [b/r, -b/r]] [1/m], the arm block I_7 (a copy).
+        """
         return self._g.copy()
 
     def dynamics(self, q: ArrayLike, u: ArrayLike) -> WholeBodyDynamics:
@@ -295,7 +330,9 @@ class WholeBodyModel:
     def kinetic_energy(self, q: ArrayLike, u: ArrayLike) -> float:
         """T = ½ uᵀ H(q) u [J]."""
         nu = self._s_nu @ np.asarray(u, dtype=float)
-        return float(pin.computeKineticEnergy(self.model, self.data, np.asarray(q, dtype=float), nu))
+        return float(
+            pin.computeKineticEnergy(self.model, self.data, np.asarray(q, dtype=float), nu)
+        )
 
     def potential_energy(self, q: ArrayLike) -> float:
         """Gravitational potential energy [J] (zero at the height of the world origin)."""
@@ -318,17 +355,32 @@ class WholeBodyModel:
         spin_sum = m(ja, ja) + m(jb, jb)
         # H_bb = S_bᵀ M S_b with the (v, ω) columns of S_ν: e_vx + (e_r + e_l)/r, e_ωz + b (e_r - e_l)/r
         h_vv = m(0, 0) + 2.0 / r * (m(0, ja) + m(0, jb)) + (spin_sum + 2.0 * m(ja, jb)) / r**2
-        h_ww = m(2, 2) + 2.0 * b / r * sign * (m(2, ja) - m(2, jb)) + (b / r) ** 2 * (spin_sum - 2.0 * m(ja, jb))
-        h_vw = (m(0, 2) + b / r * sign * (m(0, ja) - m(0, jb)) + (m(2, ja) + m(2, jb)) / r
-                + b / r**2 * sign * (m(ja, ja) - m(jb, jb)))
+        h_ww = (
+            m(2, 2)
+            + 2.0 * b / r * sign * (m(2, ja) - m(2, jb))
+            + (b / r) ** 2 * (spin_sum - 2.0 * m(ja, jb))
+        )
+        h_vw = (
+            m(0, 2)
+            + b / r * sign * (m(0, ja) - m(0, jb))
+            + (m(2, ja) + m(2, jb)) / r
+            + b / r**2 * sign * (m(ja, ja) - m(jb, jb))
+        )
         mass_com_x = m(1, 2)
         return BaseConstants(
-            K5=mass_com_x / h_vv, K6=-mass_com_x / h_ww, K7=1.0 / (r * h_vv), K8=b / (r * h_ww),
-            effective_mass_kg=h_vv, effective_inertia_kgm2=h_ww, inertia_coupling_kgm=h_vw,
+            K5=mass_com_x / h_vv,
+            K6=-mass_com_x / h_ww,
+            K7=1.0 / (r * h_vv),
+            K8=b / (r * h_ww),
+            effective_mass_kg=h_vv,
+            effective_inertia_kgm2=h_ww,
+            inertia_coupling_kgm=h_vw,
             mass_com_x_kgm=mass_com_x,
         )
 
-    def arm_reaction_on_base(self, q: ArrayLike, u: ArrayLike, q_ddot_arm: ArrayLike) -> NDArray[np.float64]:
+    def arm_reaction_on_base(
+        self, q: ArrayLike, u: ArrayLike, q_ddot_arm: ArrayLike
+    ) -> NDArray[np.float64]:
         """w_arm = -(H_ba q̈_a + f_b(q, u) - f_b(q, (u_b, 0))) (2,) [N, N·m]: the generalised force
         the moving arm exerts on the base along (v, ω) (module docstring; zero with the arm still).
 
@@ -344,10 +396,12 @@ class WholeBodyModel:
         f_coupling = self.velocity_terms(q, u)[:2] - self.velocity_terms(q, u_base_only)[:2]
         return -(h[:2, 2:] @ np.asarray(q_ddot_arm, dtype=float) + f_coupling)
 
-    def base_acceleration(self, q: ArrayLike, u: ArrayLike, tau_wheels: ArrayLike,
-                          q_ddot_arm: ArrayLike) -> NDArray[np.float64]:
+    def base_acceleration(
+        self, q: ArrayLike, u: ArrayLike, tau_wheels: ArrayLike, q_ddot_arm: ArrayLike
+    ) -> NDArray[np.float64]:
         """(v̇, ω̇) [m/s², rad/s²] for wheel torques (τ_r, τ_l) [N·m] while the arm moves with the
-        given q̈_a [rad/s²] (whatever arm torques realise it): H_bb u̇_b = G_b τ_w - f_b - H_ba q̈_a."""
+        given q̈_a [rad/s²] (whatever arm torques realise it): H_bb u̇_b = G_b τ_w - f_b - H_ba q̈_a.
+        """
         u = np.asarray(u, dtype=float)
         h = self.mass_matrix(q)
         rhs = self._g[:2, :2] @ np.asarray(tau_wheels, dtype=float) - self.velocity_terms(q, u)[:2]
@@ -364,5 +418,7 @@ class WholeBodyModel:
     def _arm(q_arm: ArrayLike) -> NDArray[np.float64]:
         a = np.asarray(q_arm, dtype=float).reshape(-1)
         if a.shape != (_N_ARM,):
-            raise ModelError(f"q_arm has {a.size} values", hint="give the 7 arm joint angles wam_joint_1..7")
+            raise ModelError(
+                f"q_arm has {a.size} values", hint="give the 7 arm joint angles wam_joint_1..7"
+            )
         return a

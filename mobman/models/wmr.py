@@ -26,10 +26,11 @@ Pure numpy.
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from enum import Enum
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -98,7 +99,8 @@ class Wheel:
 @dataclass(frozen=True)
 class PlanarBody:
     """A rigid body attached to the chassis: mass, COM (x, y) in {Xc, Yc}, inertia about the
-    vertical axis through its COM."""
+    vertical axis through its COM.
+    """
 
     mass_kg: float = 0.0
     com_xy_m: tuple[float, float] = (0.0, 0.0)
@@ -187,7 +189,9 @@ class ConfigurationDynamics:
     G: np.ndarray
     G_castor: np.ndarray
 
-    def acceleration(self, tau_wheels: np.ndarray, tau_castor: np.ndarray | None = None) -> np.ndarray:
+    def acceleration(
+        self, tau_wheels: np.ndarray, tau_castor: np.ndarray | None = None
+    ) -> np.ndarray:
         """u_dot = H^-1 (G tau - f)."""
         rhs = self.G @ np.asarray(tau_wheels, dtype=float) - self.f
         if tau_castor is not None:
@@ -340,8 +344,10 @@ class WheeledBase:
             )
         block = n[list(self.pivots)]
         if abs(np.linalg.det(block)) < 1e-9:
-            raise ModelError("Sigma pivot block singular at these steering angles",
-                             hint="construct the WheeledBase with pivots chosen at these angles")
+            raise ModelError(
+                "Sigma pivot block singular at these steering angles",
+                hint="construct the WheeledBase with pivots chosen at these angles",
+            )
         return n @ np.linalg.inv(block)
 
     # ----- kinematic models (50), (58)-(59) ----------------------------------------------
@@ -355,7 +361,7 @@ class WheeledBase:
         return b
 
     def split_q(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """q = (xi, beta_c, beta_o, phi) (57) -> its four parts."""
+        """Q = (xi, beta_c, beta_o, phi) (57) -> its four parts."""
         nc, no = self.n_c, self.n_o
         return q[:3], q[3 : 3 + nc], q[3 + nc : 3 + nc + no], q[3 + nc + no :]
 
@@ -368,7 +374,9 @@ class WheeledBase:
         d = np.array([self.wheels[i].d_m for i in self.castors])
         return -self.c1o(beta_o) / d[:, None] if self.n_o else np.zeros((0, 3))
 
-    def e_matrix(self, beta_c: np.ndarray | None = None, beta_o: np.ndarray | None = None) -> np.ndarray:
+    def e_matrix(
+        self, beta_c: np.ndarray | None = None, beta_o: np.ndarray | None = None
+    ) -> np.ndarray:
         """E(beta_c, beta_o) = -J2^-1 J1(beta_c, beta_o) (54)."""
         r = np.diag(self.j2())
         return -self.j1(beta_c, beta_o) / r[:, None]
@@ -405,7 +413,8 @@ class WheeledBase:
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """Generalised inertia M(q) of the kinetic energy T = 1/2 q_dot^T M(q) q_dot (69, 260),
         summed over the chassis body, the wheels (translation, rotation about the vertical,
-        spin) and the castor forks; q = (xi, beta_o, phi)."""
+        spin) and the castor forks; q = (xi, beta_o, phi).
+        """
         self._check_dynamics()
         q = np.asarray(q, dtype=float)
         n = self.n_q
@@ -414,8 +423,13 @@ class WheeledBase:
         dr = np.array([[-np.sin(theta), -np.cos(theta)], [np.cos(theta), -np.sin(theta)]])
         m = np.zeros((n, n))
 
-        def add_point(mass: float, p_body: np.ndarray, dp_dbeta: np.ndarray | None, k_beta: int | None,
-                      inertia_z: float) -> None:
+        def add_point(
+            mass: float,
+            p_body: np.ndarray,
+            dp_dbeta: np.ndarray | None,
+            k_beta: int | None,
+            inertia_z: float,
+        ) -> None:
             jac = np.zeros((2, n))
             jac[:, :2] = np.eye(2)
             jac[:, 2] = dr @ p_body
@@ -427,7 +441,9 @@ class WheeledBase:
             m[:] += mass * jac.T @ jac + inertia_z * np.outer(yaw, yaw)
 
         body = self.body
-        add_point(body.mass_kg, np.asarray(body.com_xy_m, dtype=float), None, None, body.inertia_z_kgm2)
+        add_point(
+            body.mass_kg, np.asarray(body.com_xy_m, dtype=float), None, None, body.inertia_z_kgm2
+        )
         castor_col = {i: 3 + k for k, i in enumerate(self.castors)}
         phi_col = {i: 3 + self.n_o + k for k, i in enumerate(self.rolling)}
         for i, w in enumerate(self.wheels):
@@ -438,14 +454,22 @@ class WheeledBase:
                 u = np.array([np.sin(w.alpha_rad + beta), -np.cos(w.alpha_rad + beta)])
                 du = np.array([np.cos(w.alpha_rad + beta), np.sin(w.alpha_rad + beta)])
                 add_point(w.mass_kg, base + w.d_m * u, w.d_m * du, k, w.diameter_inertia_kgm2)
-                add_point(w.fork_mass_kg, base + w.fork_com_m * u, w.fork_com_m * du, k, w.fork_inertia_kgm2)
+                add_point(
+                    w.fork_mass_kg,
+                    base + w.fork_com_m * u,
+                    w.fork_com_m * du,
+                    k,
+                    w.fork_inertia_kgm2,
+                )
             else:
                 add_point(w.mass_kg, base, None, None, w.diameter_inertia_kgm2)
             if i in phi_col:
                 m[phi_col[i], phi_col[i]] += w.spin_inertia_kgm2
         return m
 
-    def configuration_dynamics(self, q: np.ndarray, u: np.ndarray, h: float = 1e-6) -> ConfigurationDynamics:
+    def configuration_dynamics(
+        self, q: np.ndarray, u: np.ndarray, h: float = 1e-6
+    ) -> ConfigurationDynamics:
         """H(beta) u_dot + f(beta, u) = G(beta) tau (76)/(86), computed numerically.
 
         Lagrange-d'Alembert: with q_dot = S(q) u, S^T [M q_ddot + c(q, q_dot)] = S^T Q, where
@@ -473,8 +497,12 @@ class WheeledBase:
         e = np.zeros(n)
         e[2] = h
         dm[2] = (self.mass_matrix(q + e) - self.mass_matrix(q - e)) / (2 * h)
-        c = np.einsum("i,ikj,j->k", q_dot, dm, q_dot) - 0.5 * np.einsum("i,kij,j->k", q_dot, dm, q_dot)
-        s_dot = (self.configuration_model(q + h * q_dot) - self.configuration_model(q - h * q_dot)) / (2 * h)
+        c = np.einsum("i,ikj,j->k", q_dot, dm, q_dot) - 0.5 * np.einsum(
+            "i,kij,j->k", q_dot, dm, q_dot
+        )
+        s_dot = (
+            self.configuration_model(q + h * q_dot) - self.configuration_model(q - h * q_dot)
+        ) / (2 * h)
         hh = s.T @ m @ s
         f = s.T @ (m @ s_dot @ u + c)
         g = s[3 + self.n_o :].T.copy()
@@ -541,7 +569,9 @@ def wheel_positions(base: WheeledBase, q: np.ndarray) -> np.ndarray:
     for i, w in enumerate(base.wheels):
         p = np.array([w.l_m * np.cos(w.alpha_rad), w.l_m * np.sin(w.alpha_rad)])
         if w.kind is WheelType.CASTOR:
-            p = p + w.d_m * np.array([np.sin(w.alpha_rad + betas[i]), -np.cos(w.alpha_rad + betas[i])])
+            p = p + w.d_m * np.array(
+                [np.sin(w.alpha_rad + betas[i]), -np.cos(w.alpha_rad + betas[i])]
+            )
         out.append(xi[:2] + r @ p)
     return np.array(out)
 

@@ -2,10 +2,10 @@
 
 from mobman.msgs.base import Message, message_types, type_for_schema
 from mobman.msgs.codec import decode, decode_any, encode, encoding_for, schema_of_encoding
-from mobman.msgs.types import *  # noqa: F401,F403
-from mobman.msgs.sim import *  # noqa
-from mobman.msgs.host import *  # noqa
-from mobman.msgs.player import *  # noqa
+from mobman.msgs.host import *
+from mobman.msgs.player import *
+from mobman.msgs.sim import *
+from mobman.msgs.types import *
 
 __all__ = [
     "Message",

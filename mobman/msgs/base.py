@@ -8,7 +8,8 @@ calls when decoding, so a decoded message is always a valid one.
 from __future__ import annotations
 
 import math
-from typing import Any, ClassVar, Iterable
+from collections.abc import Iterable
+from typing import Any, ClassVar
 
 import msgspec
 
@@ -19,7 +20,7 @@ MAX_STRING_LEN = 4096
 #: Schema names are ``mobman.<TypeName>``.
 SCHEMA_PREFIX = "mobman."
 
-_REGISTRY: dict[str, type["Message"]] = {}
+_REGISTRY: dict[str, type[Message]] = {}
 
 
 class Message(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):

@@ -43,7 +43,8 @@ encode_fast = _encoder.encode
 
 def decoder_for(message_type: type[M]) -> msgspec.json.Decoder:
     """The cached msgspec decoder of ``message_type`` (decodes and validates; raises
-    :data:`DECODE_ERRORS`, which :func:`decode_failure` turns into a MessageError)."""
+    :data:`DECODE_ERRORS`, which :func:`decode_failure` turns into a MessageError).
+    """
     decoder = _decoders.get(message_type)
     if decoder is None:
         decoder = _decoders[message_type] = msgspec.json.Decoder(message_type)
@@ -51,16 +52,26 @@ def decoder_for(message_type: type[M]) -> msgspec.json.Decoder:
 
 
 #: What a decoder from :func:`decoder_for` may raise on a bad payload.
-DECODE_ERRORS = (msgspec.DecodeError, msgspec.ValidationError, ValueError, TypeError, RecursionError)
+DECODE_ERRORS = (
+    msgspec.DecodeError,
+    msgspec.ValidationError,
+    ValueError,
+    TypeError,
+    RecursionError,
+)
 
 
-def decode_failure(exc: BaseException, message_type: type[Message], key_expr: str = "") -> MessageError:
+def decode_failure(
+    exc: BaseException, message_type: type[Message], key_expr: str = ""
+) -> MessageError:
     """The MessageError for one of :data:`DECODE_ERRORS` raised decoding ``message_type``."""
     text = str(exc) if isinstance(exc, msgspec.DecodeError) else repr(exc)
     return MessageError(text, key_expr=key_expr, type_name=message_type.__name__)
 
 
-def decode(payload: bytes, message_type: type[M], *, schema: str | None = None, key_expr: str = "") -> M:
+def decode(
+    payload: bytes, message_type: type[M], *, schema: str | None = None, key_expr: str = ""
+) -> M:
     """Decode and validate ``payload`` as ``message_type``.
 
     Args:

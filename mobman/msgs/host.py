@@ -32,10 +32,10 @@ from mobman.msgs.base import Message
 from mobman.msgs.types import (
     ControllerState,
     ControllerTypeInfo,
-    NameRequest,
-    Name,
-    Names,
     Floats,
+    Name,
+    NameRequest,
+    Names,
     StampNs,
     Text,
     Tick,
@@ -130,4 +130,10 @@ class HostListReply(Message, frozen=True):
     controllers: tuple[ControllerReport, ...]
 
 
-__all__ = ["ActivateRequest", "DeactivateRequest", "ControllerTiming", "ControllerReport", "HostListReply"]
+__all__ = [
+    "ActivateRequest",
+    "DeactivateRequest",
+    "ControllerTiming",
+    "ControllerReport",
+    "HostListReply",
+]

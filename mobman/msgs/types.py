@@ -28,7 +28,13 @@ Floats = Annotated[tuple[float, ...], msgspec.Meta(max_length=MAX_ARRAY_LEN)]
 Tick = Annotated[int, msgspec.Meta(ge=-1, le=2**62)]
 StampNs = Annotated[int, msgspec.Meta(ge=0, le=2**63 - 1)]
 #: A parameter value: a scalar, or a list of numbers and/or strings (gains per joint, joint names).
-ParamValue = float | int | bool | str | Annotated[tuple[float | str, ...], msgspec.Meta(max_length=MAX_ARRAY_LEN)]
+ParamValue = (
+    float
+    | int
+    | bool
+    | str
+    | Annotated[tuple[float | str, ...], msgspec.Meta(max_length=MAX_ARRAY_LEN)]
+)
 
 LifecycleState = Literal["unconfigured", "inactive", "active", "finalized", "dead"]
 Strictness = Literal["STRICT", "BEST_EFFORT"]
@@ -207,7 +213,9 @@ class JointTarget(Message, frozen=True):
 
     def __post_init__(self) -> None:
         n = len(self.position)
-        check_parallel("position", n, velocity=self.velocity, acceleration=self.acceleration, names=self.names)
+        check_parallel(
+            "position", n, velocity=self.velocity, acceleration=self.acceleration, names=self.names
+        )
         check_unique("names", self.names)
         check_finite("position", self.position)
         check_finite("velocity", self.velocity)

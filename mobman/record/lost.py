@@ -59,7 +59,8 @@ SIM_SUFFIXES = frozenset({"joint_states", "ground_truth"})
 
 def missed(step: int, period: int) -> int:
     """Messages missing in a forward ``step`` of a channel whose period is ``period`` (rounded to
-    the nearest multiple: an off-grid step is no loss)."""
+    the nearest multiple: an off-grid step is no loss).
+    """
     if period <= 0 or step <= period:
         return 0
     return max(0, (2 * step + period) // (2 * period) - 1)
@@ -133,8 +134,18 @@ class ChannelCounter:
     """The counter values of one channel, as they arrive (cheap enough for every message)."""
 
     __slots__ = (
-        "first", "last", "last_ns", "distinct", "duplicates", "steps", "period", "period_count",
-        "n_steps", "long_steps", "resets", "late",
+        "first",
+        "last",
+        "last_ns",
+        "distinct",
+        "duplicates",
+        "steps",
+        "period",
+        "period_count",
+        "n_steps",
+        "long_steps",
+        "resets",
+        "late",
     )
 
     def __init__(self) -> None:
@@ -155,7 +166,8 @@ class ChannelCounter:
 
     def add(self, value: int, receive_ns: int = 0) -> None:
         """Account one message whose counter (tick or seq) is ``value`` (>= 0), received at
-        ``receive_ns`` [ns since the Unix epoch]."""
+        ``receive_ns`` [ns since the Unix epoch].
+        """
         if self.distinct == 0:
             self.first = self.last = value
             self.last_ns = receive_ns
@@ -191,7 +203,9 @@ class ChannelCounter:
         if not self.steps:
             return 0
         least = max(1, PERIOD_MIN_SHARE * self.n_steps)
-        candidates = [(s * n, s) for s, n in self.steps.items() if n >= least] or [(n, s) for s, n in self.steps.items()]
+        candidates = [(s * n, s) for s, n in self.steps.items() if n >= least] or [
+            (n, s) for s, n in self.steps.items()
+        ]
         return max(candidates)[1]
 
     def lost_by_period(self, period: int) -> int:
@@ -233,7 +247,8 @@ class LossCounter:
 
     def add_event(self, key_expr: str, event: Any, receive_ns: int = 0) -> None:
         """Account one ActivityEvent received on ``key_expr``: its seq, and what it says about who
-        was active or gone."""
+        was active or gone.
+        """
         self.add(key_expr, event.seq, receive_ns)
         source = event.source
         previous = self._event_seq.get(key_expr)
@@ -247,7 +262,12 @@ class LossCounter:
                 self._controller_hosts[c.name] = host
                 if c.robot:
                     self._robot_hosts[c.robot] = host
-                self._mark(("controller", c.name), receive_ns, event.tick, "activated" if c.state == "active" else "inactive")
+                self._mark(
+                    ("controller", c.name),
+                    receive_ns,
+                    event.tick,
+                    "activated" if c.state == "active" else "inactive",
+                )
         elif kind in HOST_GONE_KINDS and event.details.get("host"):
             self._mark(("host", event.details["host"]), receive_ns, -1, "gone")
         elif kind in SIM_GONE_KINDS:
@@ -259,14 +279,19 @@ class LossCounter:
     # -- judging
     def scopes(self, key_expr: str) -> list[tuple[str, ...]]:
         """Whose absence or inactivity explains a stop of ``key_expr``: its controller, the host
-        that runs it (or publishes it: odometry), the simulator."""
+        that runs it (or publishes it: odometry), the simulator.
+        """
         parts = key_expr.split("/")
         if len(parts) < 2:
             return []
         controller = None
         if len(parts) >= 3 and parts[-2] == "effort_command":
             controller = parts[-1]
-        elif len(parts) >= 3 and parts[-1] in ("status", "reference") and parts[-2] not in ("sim", "player", "ident"):
+        elif (
+            len(parts) >= 3
+            and parts[-1] in ("status", "reference")
+            and parts[-2] not in ("sim", "player", "ident")
+        ):
             controller = parts[-2]
         if controller is not None:
             scopes: list[tuple[str, ...]] = [("controller", controller)]
@@ -322,15 +347,30 @@ class LossCounter:
             if why == "inactive":
                 result.inactive += 1
             elif why:
-                result.gaps.append(Gap(step.before, step.after, step.after - step.before,
-                                       max(0, step.after_ns - step.before_ns) * 1e-9, why))
+                result.gaps.append(
+                    Gap(
+                        step.before,
+                        step.after,
+                        step.after - step.before,
+                        max(0, step.after_ns - step.before_ns) * 1e-9,
+                        why,
+                    )
+                )
             else:  # lost, less the late messages that fill it
                 i, j = bisect.bisect_right(late, step.before), bisect.bisect_left(late, step.after)
                 inside = sorted(set(late[i:j]))
                 points = [step.before, *inside, step.after]
                 lost += sum(missed(b - a, period) for a, b in itertools.pairwise(points))
         for reset in counter.resets:
-            result.gaps.append(Gap(reset.before, reset.after, reset.after, max(0, reset.after_ns - reset.before_ns) * 1e-9, "reset"))
+            result.gaps.append(
+                Gap(
+                    reset.before,
+                    reset.after,
+                    reset.after,
+                    max(0, reset.after_ns - reset.before_ns) * 1e-9,
+                    "reset",
+                )
+            )
         result.lost = max(0, lost)
         return result
 
@@ -361,4 +401,13 @@ def counter_of(message: object) -> int | None:
     return None if tick is None else int(tick)
 
 
-__all__ = ["LossCounter", "LostCounter", "ChannelCounter", "ChannelLoss", "Gap", "Step", "missed", "counter_of"]
+__all__ = [
+    "LossCounter",
+    "LostCounter",
+    "ChannelCounter",
+    "ChannelLoss",
+    "Gap",
+    "Step",
+    "missed",
+    "counter_of",
+]

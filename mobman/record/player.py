@@ -21,16 +21,27 @@ import logging
 import re
 import threading
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any
 
 from mobman.bus import Bus, Keys, Publisher
 from mobman.errors import BusError, MobmanError, QueryTimeout, RemoteError
-from mobman.msgs import BurstRequest, Clock, Empty, Message, PlayerStatus, SeekRequest, SetRateRequest, codec, type_for_schema
-from mobman.runtime.component import ComponentBase, Query
+from mobman.msgs import (
+    BurstRequest,
+    Clock,
+    Empty,
+    Message,
+    PlayerStatus,
+    SeekRequest,
+    SetRateRequest,
+    codec,
+    type_for_schema,
+)
 from mobman.record.reader import RecordedMessage, read_attachment, read_messages, recording_parts
 from mobman.record.writer import RecordingError
+from mobman.runtime.component import ComponentBase, Query
 
 log = logging.getLogger("mobman.player")
 
@@ -53,7 +64,8 @@ SPIN_S = 0.0005
 
 def keyexpr_regex(key_expr: str) -> re.Pattern[str]:
     """A regular expression matching the keys a Zenoh key expression denotes (``*`` = one
-    chunk, ``**`` = any number of chunks, including none)."""
+    chunk, ``**`` = any number of chunks, including none).
+    """
     chunks = key_expr.split("/")
     pattern = ""
     for i, chunk in enumerate(chunks):
@@ -130,7 +142,10 @@ class Player(ComponentBase):
         self.path = Path(path)
         recorded_prefix = self._recorded_prefix()
         filters = _compile_filters(
-            [t if t.startswith(recorded_prefix + "/") else f"{recorded_prefix}/{t}" for t in options.topics]
+            [
+                t if t.startswith(recorded_prefix + "/") else f"{recorded_prefix}/{t}"
+                for t in options.topics
+            ]
         )
         exclude = re.compile(options.exclude) if options.exclude else None
         messages: list[RecordedMessage] = []
@@ -147,10 +162,14 @@ class Player(ComponentBase):
         self.start_log_ns = self.log_times[0] if messages else 0
         self.end_log_ns = self.log_times[-1] if messages else 0
         if options.until_s:
-            self._end_index = bisect.bisect_right(self.log_times, self.start_log_ns + int(options.until_s * 1e9))
+            self._end_index = bisect.bisect_right(
+                self.log_times, self.start_log_ns + int(options.until_s * 1e9)
+            )
         else:
             self._end_index = len(messages)
-        self._first_index = bisect.bisect_left(self.log_times, self.start_log_ns + int(options.start_offset_s * 1e9))
+        self._first_index = bisect.bisect_left(
+            self.log_times, self.start_log_ns + int(options.start_offset_s * 1e9)
+        )
         # publishers (remap the recorded prefix to the bus's)
         self._publishers: dict[str, Publisher] = {}  # type: ignore[type-arg]
         self._targets: list[Publisher] = []  # type: ignore[type-arg]
@@ -159,7 +178,11 @@ class Player(ComponentBase):
             pub = self._publishers.get(m.key_expr)
             if pub is None:
                 key = m.key_expr
-                if recorded_prefix and key.startswith(recorded_prefix + "/") and recorded_prefix != bus.prefix:
+                if (
+                    recorded_prefix
+                    and key.startswith(recorded_prefix + "/")
+                    and recorded_prefix != bus.prefix
+                ):
                     key = bus.prefix + key[len(recorded_prefix) :]
                 message_type = type_for_schema(m.schema_name)
                 assert message_type is not None
@@ -168,7 +191,11 @@ class Player(ComponentBase):
             self._targets.append(pub)
             self._encodings.append(codec.encoding_for(pub.message_type))
         self.keys = Keys(bus.prefix)
-        self._clock_pub = bus.publisher(self.keys.player("clock"), Clock, express=True) if options.clock_hz else None
+        self._clock_pub = (
+            bus.publisher(self.keys.player("clock"), Clock, express=True)
+            if options.clock_hz
+            else None
+        )
         # state (guarded by _cond)
         self._cond = threading.Condition()
         self.index = self._first_index
@@ -221,7 +248,9 @@ class Player(ComponentBase):
 
     def _rebase_locked(self) -> None:
         self._anchor_wall = time.monotonic()
-        self._anchor_log = self.log_times[self.index] if self.index < len(self.log_times) else self.end_log_ns
+        self._anchor_log = (
+            self.log_times[self.index] if self.index < len(self.log_times) else self.end_log_ns
+        )
 
     def pause(self) -> None:
         """Stop publishing until :meth:`resume`."""
@@ -264,7 +293,9 @@ class Player(ComponentBase):
         with self._cond:
             if not self.paused:
                 now = time.monotonic()
-                self._anchor_log = self._anchor_log + int((now - self._anchor_wall) * self.rate * 1e9)
+                self._anchor_log = self._anchor_log + int(
+                    (now - self._anchor_wall) * self.rate * 1e9
+                )
                 self._anchor_wall = now
             self.rate = rate
             self._cond.notify_all()
@@ -312,7 +343,10 @@ class Player(ComponentBase):
             "status": control("status", lambda _: None),
             "stop": control("stop", lambda _: self.stop()),
         }
-        return [Query(verb, request_type, handlers[verb], blocks=verb in ("step", "burst")) for verb, request_type in VERBS.items()]
+        return [
+            Query(verb, request_type, handlers[verb], blocks=verb in ("step", "burst"))
+            for verb, request_type in VERBS.items()
+        ]
 
     # -- the loop
     def run(self, stop: threading.Event | None = None) -> int:
@@ -327,7 +361,7 @@ class Player(ComponentBase):
         ended = self._stop.is_set
         if stop is not None:
             own = self._stop.is_set
-            ended = lambda: own() or stop.is_set()  # noqa: E731
+            ended = lambda: own() or stop.is_set()
         try:
             while not ended():
                 with self._cond:
@@ -345,7 +379,8 @@ class Player(ComponentBase):
                     due = (
                         0.0
                         if stepping
-                        else self._anchor_wall + (self.log_times[i] - self._anchor_log) * 1e-9 / self.rate
+                        else self._anchor_wall
+                        + (self.log_times[i] - self._anchor_log) * 1e-9 / self.rate
                     )
                 now = time.monotonic()
                 if not stepping and due - now > SPIN_S:
@@ -355,7 +390,9 @@ class Player(ComponentBase):
                 while not stepping and time.monotonic() < due:
                     pass
                 with self._cond:
-                    if self.index != i or (self.paused and not stepping):  # a control moved us meanwhile
+                    if self.index != i or (
+                        self.paused and not stepping
+                    ):  # a control moved us meanwhile
                         continue
                     self._targets[i].put_raw(self.messages[i].payload, self._encodings[i])
                     self.index = i + 1
@@ -378,7 +415,11 @@ class Player(ComponentBase):
                     )
                 if self.on_progress is not None and now - last_progress > 0.1:
                     last_progress = now
-                    self.on_progress(self.played, len(self.messages), (self.log_times[i] - self.start_log_ns) * 1e-9)
+                    self.on_progress(
+                        self.played,
+                        len(self.messages),
+                        (self.log_times[i] - self.start_log_ns) * 1e-9,
+                    )
         finally:
             self.finished.set()
             if self.on_progress is not None:
@@ -405,7 +446,9 @@ class PlayerNotFound(BusError):
         self.key_expr = key_expr
 
 
-def control_player(bus: Bus, verb: str, request: Message | None = None, *, timeout_s: float = 3.0) -> PlayerStatus:
+def control_player(
+    bus: Bus, verb: str, request: Message | None = None, *, timeout_s: float = 3.0
+) -> PlayerStatus:
     """Send one control query to a running player (``<prefix>/player/<verb>``) and return its status.
 
     Args:
@@ -426,7 +469,9 @@ def control_player(bus: Bus, verb: str, request: Message | None = None, *, timeo
         raise MobmanError(f"unknown player verb '{verb}'", hint=f"use one of {', '.join(VERBS)}")
     key = Keys(bus.prefix).player(verb)
     try:
-        return bus.call(key, request if request is not None else Empty(), PlayerStatus, timeout_s=timeout_s)
+        return bus.call(
+            key, request if request is not None else Empty(), PlayerStatus, timeout_s=timeout_s
+        )
     except QueryTimeout:
         raise PlayerNotFound(key, bus.prefix) from None
 
@@ -437,6 +482,13 @@ def urdf_of_recording(path: str | Path, name: str) -> bytes | None:
 
 
 __all__ = [
-    "Player", "PlayerOptions", "PlayerNotFound", "VERBS", "control_player", "keyexpr_regex", "urdf_of_recording",
-    "MobmanError", "RemoteError",
+    "Player",
+    "PlayerOptions",
+    "PlayerNotFound",
+    "VERBS",
+    "control_player",
+    "keyexpr_regex",
+    "urdf_of_recording",
+    "MobmanError",
+    "RemoteError",
 ]

@@ -7,9 +7,9 @@ from __future__ import annotations
 import heapq
 import json
 from collections import Counter
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterable, Iterator
 
 import msgspec
 from mcap.reader import NonSeekingReader, make_reader
@@ -73,17 +73,23 @@ def is_finished(path: str | Path) -> bool:
 
 
 def _iter_file(
-    path: Path, topics: Iterable[str] | None, stats: dict[str, int] | None, log_time_order: bool = False
+    path: Path,
+    topics: Iterable[str] | None,
+    stats: dict[str, int] | None,
+    log_time_order: bool = False,
 ) -> Iterator[RecordedMessage]:
     """The messages of one file, in file order or (``log_time_order``) in log-time order, ties in
-    file order (a finished file through its chunk index; an unfinished one sorted in memory)."""
+    file order (a finished file through its chunk index; an unfinished one sorted in memory).
+    """
     finished = is_finished(path)
     if log_time_order and not finished:
         yield from sorted(_iter_file(path, topics, stats), key=lambda m: m.log_time_ns)
         return
     with open(path, "rb") as f:
         reader = make_reader(f) if finished else NonSeekingReader(f)
-        iterator = reader.iter_messages(topics=list(topics) if topics is not None else None, log_time_order=log_time_order)
+        iterator = reader.iter_messages(
+            topics=list(topics) if topics is not None else None, log_time_order=log_time_order
+        )
         derived_cache: dict[int, bool] = {}
         while True:
             try:
@@ -216,8 +222,14 @@ class BagInfo:
             "lost": self.lost_total,
             "gaps": self.gaps_total,
             "channels": {
-                k: {"type": c.schema_name, "count": c.count, "rate_hz": c.rate_hz, "lost": c.lost, "derived": c.derived,
-                    **(_loss_dict(c.loss) if c.loss is not None else {})}
+                k: {
+                    "type": c.schema_name,
+                    "count": c.count,
+                    "rate_hz": c.rate_hz,
+                    "lost": c.lost,
+                    "derived": c.derived,
+                    **(_loss_dict(c.loss) if c.loss is not None else {}),
+                }
                 for k, c in sorted(self.channels.items())
             },
             "schemas": self.schemas,
@@ -228,9 +240,18 @@ class BagInfo:
 
 def _loss_dict(loss: ChannelLoss) -> dict[str, object]:
     return {
-        "period": loss.period, "gaps": len(loss.gaps), "gap_ticks": loss.gap_ticks, "inactive": loss.inactive,
+        "period": loss.period,
+        "gaps": len(loss.gaps),
+        "gap_ticks": loss.gap_ticks,
+        "inactive": loss.inactive,
         "gap_list": [
-            {"before": g.before, "after": g.after, "ticks": g.ticks, "duration_s": g.duration_s, "cause": g.cause}
+            {
+                "before": g.before,
+                "after": g.after,
+                "ticks": g.ticks,
+                "duration_s": g.duration_s,
+                "cause": g.cause,
+            }
             for g in loss.gaps
         ],
     }
@@ -271,7 +292,9 @@ def bag_info(path: str | Path) -> BagInfo:
         for msg in _iter_file(part, None, None, log_time_order=True):
             channel = info.channels.get(msg.key_expr)
             if channel is None:
-                channel = info.channels[msg.key_expr] = ChannelInfo(msg.key_expr, msg.schema_name, derived=msg.derived)
+                channel = info.channels[msg.key_expr] = ChannelInfo(
+                    msg.key_expr, msg.schema_name, derived=msg.derived
+                )
                 channel.first_ns = msg.log_time_ns
                 info.schemas[msg.schema_name] = "jsonschema"
             channel.count += 1
@@ -285,7 +308,9 @@ def bag_info(path: str | Path) -> BagInfo:
             if not msg.derived:
                 if msg.schema_name == ActivityEvent.schema_name:
                     try:
-                        lost.add_event(msg.key_expr, _event_decoder.decode(msg.payload), msg.log_time_ns)
+                        lost.add_event(
+                            msg.key_expr, _event_decoder.decode(msg.payload), msg.log_time_ns
+                        )
                     except msgspec.DecodeError:
                         pass
                     continue
@@ -309,7 +334,7 @@ def _iter_records(reader: object) -> Iterator[tuple[str, object]]:
     if isinstance(reader, NonSeekingReader):
         from mcap.records import Attachment, Metadata
 
-        for record in reader._stream_reader.records:  # noqa: SLF001 - the public API reads them only via summary
+        for record in reader._stream_reader.records:
             if isinstance(record, Attachment):
                 yield "attachment", record
             elif isinstance(record, Metadata):
@@ -338,7 +363,8 @@ def read_attachment(path: str | Path, name: str) -> bytes | None:
 def format_info(info: BagInfo) -> str:
     """Human-readable ``bag info`` text."""
     lines = [
-        f"files:       {', '.join(str(p) for p in info.paths)}" + ("" if info.finished else "  (unfinished: recovered)"),
+        f"files:       {', '.join(str(p) for p in info.paths)}"
+        + ("" if info.finished else "  (unfinished: recovered)"),
         f"duration:    {info.duration_s:.3f} s",
         f"messages:    {info.messages}",
         f"lost:        {info.lost_total}",
@@ -350,8 +376,12 @@ def format_info(info: BagInfo) -> str:
     width = max((len(k) for k in info.channels), default=10)
     for key, c in sorted(info.channels.items()):
         lost = "-" if c.lost < 0 else str(c.lost)
-        gaps = "-" if c.loss is None else f"{c.gaps}" + (f" ({c.gap_ticks} ticks)" if c.gaps else "")
-        lines.append(f"  {key:<{width}}  {c.schema_name:<28} {c.count:>9}  {c.rate_hz:>9.1f} Hz  lost {lost:<6} gaps {gaps}")
+        gaps = (
+            "-" if c.loss is None else f"{c.gaps}" + (f" ({c.gap_ticks} ticks)" if c.gaps else "")
+        )
+        lines.append(
+            f"  {key:<{width}}  {c.schema_name:<28} {c.count:>9}  {c.rate_hz:>9.1f} Hz  lost {lost:<6} gaps {gaps}"
+        )
     if "mobman.lost" in info.metadata:
         lines.append("recorder's lost counts: " + json.dumps(info.metadata["mobman.lost"]))
     return "\n".join(lines)

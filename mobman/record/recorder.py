@@ -10,9 +10,10 @@ import logging
 import re
 import threading
 import time
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterable, Iterator, Sequence
+from typing import Any
 
 from mobman import CONFIG_DIR, ROBOTS_DIR
 from mobman.bus import MAX_PAYLOAD_BYTES, Bus
@@ -49,7 +50,8 @@ def _receive_ns(item: tuple[int, int, Any]) -> int:
 
 def idle_period_s(samples_per_s: float) -> float:
     """How long the recording loop sleeps when caught up, at a stream of ``samples_per_s``:
-    :data:`IDLE_BACKLOG_SAMPLES` worth, within [:data:`IDLE_POLL_S`, :data:`MAX_IDLE_POLL_S`]."""
+    :data:`IDLE_BACKLOG_SAMPLES` worth, within [:data:`IDLE_POLL_S`, :data:`MAX_IDLE_POLL_S`].
+    """
     if samples_per_s <= 0.0:
         return MAX_IDLE_POLL_S
     return min(MAX_IDLE_POLL_S, max(IDLE_POLL_S, IDLE_BACKLOG_SAMPLES / samples_per_s))
@@ -79,6 +81,7 @@ class RawReceived:
 #: Python), which gives the receive time without running Python per message.
 RECEIVE_TIMESTAMPING: dict[str, object] = {"timestamping/enabled": True}
 
+
 class RawSubscriber:
     """A queue subscriber that keeps the raw payload of every sample and validates it as any
     registered type.
@@ -98,7 +101,9 @@ class RawSubscriber:
 
     def __init__(self, bus: Bus, key_expr: str, depth: int = 2_000_000) -> None:
         self.key_expr = key_expr
-        self.depth = depth  # kept for callers; Zenoh's channel bounds the backlog (backpressure, not drops)
+        self.depth = (
+            depth  # kept for callers; Zenoh's channel bounds the backlog (backpressure, not drops)
+        )
         self._rejects = bus.rejects
         self.received = 0
         self.accepted = 0
@@ -125,8 +130,11 @@ class RawSubscriber:
             receive_ns = ts.get_time_as_ntp64().as_nanos()
         else:
             if not self.untimestamped:
-                log.warning("samples on %s carry no Zenoh timestamp: receive times are the times they were "
-                            "taken (open the bus with RECEIVE_TIMESTAMPING)", self.key_expr)
+                log.warning(
+                    "samples on %s carry no Zenoh timestamp: receive times are the times they were "
+                    "taken (open the bus with RECEIVE_TIMESTAMPING)",
+                    self.key_expr,
+                )
             self.untimestamped += 1
             receive_ns = time.time_ns()
         return str(sample.key_expr), sample.payload.to_bytes(), str(sample.encoding), receive_ns
@@ -149,7 +157,9 @@ class RawSubscriber:
         """Validate a taken sample; None (rejected and counted) when invalid."""
         key_expr, payload, encoding, receive_wall_ns = item
         if len(payload) > MAX_PAYLOAD_BYTES:
-            self._rejects.reject(key_expr, f"payload of {len(payload)} bytes exceeds {MAX_PAYLOAD_BYTES}")
+            self._rejects.reject(
+                key_expr, f"payload of {len(payload)} bytes exceeds {MAX_PAYLOAD_BYTES}"
+            )
             return None
         schema = codec.schema_of_encoding(encoding)
         try:
@@ -172,8 +182,17 @@ class RawSubscriber:
 class _Route:
     """The recorder's per-(key, encoding) decisions; see :meth:`Recorder._route`."""
 
-    __slots__ = ("key", "schema_name", "message_type", "excluded", "has_stamp", "counter_field", "pose_topics", "links_topic",
-                 "is_event")
+    __slots__ = (
+        "key",
+        "schema_name",
+        "message_type",
+        "excluded",
+        "has_stamp",
+        "counter_field",
+        "pose_topics",
+        "links_topic",
+        "is_event",
+    )
 
     def __init__(self, key: str, schema_name: str) -> None:
         self.key = key
@@ -189,7 +208,9 @@ class _Route:
 
 def default_attachments(extra: Sequence[Path] = ()) -> list[Attachment]:
     """The robots' URDFs, ``config/`` files and any extra files (stack configuration) in use."""
-    files = sorted(ROBOTS_DIR.glob("*.urdf")) + sorted(p for p in CONFIG_DIR.glob("*") if p.is_file())
+    files = sorted(ROBOTS_DIR.glob("*.urdf")) + sorted(
+        p for p in CONFIG_DIR.glob("*") if p.is_file()
+    )
     out = [attachment_from_file(p, f"robots/{p.name}") for p in files if p.parent == ROBOTS_DIR]
     out += [attachment_from_file(p, f"config/{p.name}") for p in files if p.parent == CONFIG_DIR]
     out += [attachment_from_file(Path(p), f"config/{Path(p).name}") for p in extra]
@@ -254,7 +275,9 @@ class Recorder:
         self.bus = bus
         self.writer = writer
         prefix = bus.prefix + "/"
-        keys = [k if k.startswith(prefix) or k == bus.prefix else bus.key(k) for k in key_exprs] or [bus.key("**")]
+        keys = [
+            k if k.startswith(prefix) or k == bus.prefix else bus.key(k) for k in key_exprs
+        ] or [bus.key("**")]
         self.key_exprs = keys
         self.exclude = re.compile(exclude) if exclude else None
         self.foxglove_copies = foxglove_copies
@@ -307,14 +330,20 @@ class Recorder:
         else:
             self.lost.add(key, counter_of(message), item.receive_wall_ns)
         if self.foxglove_copies and type(message) is BasePose:
-            self._write_pose_copies(key, foxglove.derived_topics(key), message, item.receive_wall_ns, publish_ns)
+            self._write_pose_copies(
+                key, foxglove.derived_topics(key), message, item.receive_wall_ns, publish_ns
+            )
         if self.links is not None and type(message) in (JointState, BasePose):
             self._write_links(key, link_topic(key), message, item.receive_wall_ns)
 
-    def _write_pose_copies(self, key: str, topics: tuple[str, str], pose: BasePose, log_ns: int, publish_ns: int) -> None:
+    def _write_pose_copies(
+        self, key: str, topics: tuple[str, str], pose: BasePose, log_ns: int, publish_ns: int
+    ) -> None:
         pose_in_frame, frame_transform = foxglove.pose_copies(pose, self._base_height_m)
         self.writer.write(topics[0], foxglove.POSE_IN_FRAME, pose_in_frame, log_ns, publish_ns, key)
-        self.writer.write(topics[1], foxglove.FRAME_TRANSFORM, frame_transform, log_ns, publish_ns, key)
+        self.writer.write(
+            topics[1], foxglove.FRAME_TRANSFORM, frame_transform, log_ns, publish_ns, key
+        )
 
     def _write_links(self, key: str, topic: str, message: Any, log_ns: int) -> None:
         """The per-link transforms ``message`` gives (when due), after the URDF once per file part."""
@@ -325,9 +354,14 @@ class Recorder:
             return
         if self._description_part != len(self.writer.paths):
             self._description_part = len(self.writer.paths)
-            self.writer.write(foxglove.ROBOT_DESCRIPTION_TOPIC, foxglove.ROBOT_DESCRIPTION,
-                              foxglove.robot_description(links.kinematics.urdf_xml), log_ns, log_ns,
-                              f"robots/{Path(links.kinematics.source).name}")
+            self.writer.write(
+                foxglove.ROBOT_DESCRIPTION_TOPIC,
+                foxglove.ROBOT_DESCRIPTION,
+                foxglove.robot_description(links.kinematics.urdf_xml),
+                log_ns,
+                log_ns,
+                f"robots/{Path(links.kinematics.source).name}",
+            )
         write = self.writer.write
         for t in transforms:
             write(topic, foxglove.FRAME_TRANSFORM, t.payload, log_ns, t.stamp_ns, key)
@@ -374,7 +408,9 @@ class Recorder:
         for i, sub in enumerate(subscribers):
             taken.extend((raw[3], i, raw) for raw in iter(sub.take, None))
         taken.sort(key=_receive_ns)
-        split = len(taken) if self._final else bisect.bisect_right(taken, cutoff_ns, key=_receive_ns)
+        split = (
+            len(taken) if self._final else bisect.bisect_right(taken, cutoff_ns, key=_receive_ns)
+        )
         self._held_back = taken[split:]
         run: list[tuple[str, bytes, str, int]] = []
         run_i = -1
@@ -414,7 +450,9 @@ class Recorder:
                     stats.excluded += 1
                     continue
                 if len(payload) > MAX_PAYLOAD_BYTES:
-                    rejects.reject(key, f"payload of {len(payload)} bytes exceeds {MAX_PAYLOAD_BYTES}")
+                    rejects.reject(
+                        key, f"payload of {len(payload)} bytes exceeds {MAX_PAYLOAD_BYTES}"
+                    )
                     continue
                 if route.message_type is None:
                     rejects.reject(key, f"unknown schema {route.schema_name!r}")
@@ -444,7 +482,9 @@ class Recorder:
                     self._write_links(key, route.links_topic, message, receive_ns)
         return n
 
-    def run(self, stop: threading.Event, *, duration_s: float = 0.0, max_messages: int = 0) -> RecorderStats:
+    def run(
+        self, stop: threading.Event, *, duration_s: float = 0.0, max_messages: int = 0
+    ) -> RecorderStats:
         """Record until ``stop`` is set (or ``duration_s`` passed, or ``max_messages`` written)."""
         start = time.monotonic()
         while not stop.is_set():
@@ -472,7 +512,9 @@ class Recorder:
         s = self.update_stats()
         return {
             "mobman.lost": {k: str(v) for k, v in s.lost.items()},
-            "mobman.gaps": {k: f"{count} gaps, {ticks} ticks" for k, (count, ticks) in s.gaps.items()},
+            "mobman.gaps": {
+                k: f"{count} gaps, {ticks} ticks" for k, (count, ticks) in s.gaps.items()
+            },
             "mobman.counts": {
                 **{k: str(v) for k, v in sorted(s.by_key.items())},
                 "_total": str(s.messages),
@@ -507,8 +549,14 @@ def recording_metadata(bus: Bus, key_exprs: Sequence[str]) -> dict[str, str]:
 
 
 __all__ = [
-    "Recorder", "RecorderStats", "RawSubscriber", "RawReceived", "default_attachments", "recording_metadata",
-    "RECEIVE_TIMESTAMPING", "idle_period_s",
+    "Recorder",
+    "RecorderStats",
+    "RawSubscriber",
+    "RawReceived",
+    "default_attachments",
+    "recording_metadata",
+    "RECEIVE_TIMESTAMPING",
+    "idle_period_s",
 ]
 
 

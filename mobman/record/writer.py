@@ -110,7 +110,8 @@ _MESSAGE_FIXED_BYTES = 2 + 4 + 8 + 8
 
 class _FastMessageIndex(MessageIndex):
     """A MessageIndex record whose (log time, offset) entries are kept in one flat ``array('Q')``
-    and written with one copy (same bytes as the base class's per-entry writes)."""
+    and written with one copy (same bytes as the base class's per-entry writes).
+    """
 
     def __init__(self, channel_id: int) -> None:
         super().__init__(channel_id=channel_id, records=[])
@@ -146,8 +147,18 @@ class _FastWriter(Writer):
             and hasattr(self, "_Writer__statistics")
             and isinstance(getattr(self, "_Writer__chunk_size", None), int)
             and callable(getattr(self, "_Writer__finalize_chunk", None))
-            and isinstance(getattr(getattr(builder, "record_writer", None), "_buffer", None), io.BytesIO)
-            and all(hasattr(builder, a) for a in ("message_indices", "message_start_time", "message_end_time", "num_messages"))
+            and isinstance(
+                getattr(getattr(builder, "record_writer", None), "_buffer", None), io.BytesIO
+            )
+            and all(
+                hasattr(builder, a)
+                for a in (
+                    "message_indices",
+                    "message_start_time",
+                    "message_end_time",
+                    "num_messages",
+                )
+            )
         )
         if self._fast:
             self._stats = self._Writer__statistics  # type: ignore[attr-defined]
@@ -155,9 +166,17 @@ class _FastWriter(Writer):
             self._chunk_limit = self._Writer__chunk_size  # type: ignore[attr-defined]
             self._finalize = self._Writer__finalize_chunk  # type: ignore[attr-defined]
 
-    def add_message(self, channel_id: int, log_time: int, data: bytes, publish_time: int, sequence: int = 0) -> None:
+    def add_message(
+        self, channel_id: int, log_time: int, data: bytes, publish_time: int, sequence: int = 0
+    ) -> None:
         if not self._fast:
-            super().add_message(channel_id=channel_id, log_time=log_time, data=data, publish_time=publish_time, sequence=sequence)
+            super().add_message(
+                channel_id=channel_id,
+                log_time=log_time,
+                data=data,
+                publish_time=publish_time,
+                sequence=sequence,
+            )
             return
         stats = self._stats
         if stats.message_count == 0 or log_time < stats.message_start_time:
@@ -178,7 +197,16 @@ class _FastWriter(Writer):
         offset = buffer.tell()
         index.flat.extend((log_time, offset))
         chunk.num_messages += 1
-        buffer.write(_MESSAGE_HEADER.pack(_MESSAGE_OPCODE, _MESSAGE_FIXED_BYTES + len(data), channel_id, sequence, log_time, publish_time))
+        buffer.write(
+            _MESSAGE_HEADER.pack(
+                _MESSAGE_OPCODE,
+                _MESSAGE_FIXED_BYTES + len(data),
+                channel_id,
+                sequence,
+                log_time,
+                publish_time,
+            )
+        )
         buffer.write(data)
         if offset + 31 + len(data) > self._chunk_limit:
             self._finalize()
@@ -232,11 +260,15 @@ class McapRecordWriter:
         self.flush_period_ns = int(flush_period_s * 1e9)
         self.chunk_size = chunk_size
         try:
-            self.compression = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}[
-                compression
-            ]
+            self.compression = {
+                "zstd": CompressionType.ZSTD,
+                "lz4": CompressionType.LZ4,
+                "none": CompressionType.NONE,
+            }[compression]
         except KeyError:
-            raise RecordingError(f"unknown compression {compression!r}", hint="use zstd, lz4 or none") from None
+            raise RecordingError(
+                f"unknown compression {compression!r}", hint="use zstd, lz4 or none"
+            ) from None
         self.attachments = list(attachments or [])
         self.metadata = dict(metadata or {})
         self.schemas_dir = schemas_dir
@@ -263,7 +295,13 @@ class McapRecordWriter:
         part = _Part(path, stream, writer)
         now = time.time_ns()
         for att in self.attachments:
-            writer.add_attachment(create_time=now, log_time=now, name=att.name, media_type=att.media_type, data=att.data)
+            writer.add_attachment(
+                create_time=now,
+                log_time=now,
+                name=att.name,
+                media_type=att.media_type,
+                data=att.data,
+            )
         if self.metadata:
             writer.add_metadata("mobman.recording", {**self.metadata, "part": str(len(self.paths))})
         stream.flush()
@@ -307,7 +345,13 @@ class McapRecordWriter:
 
     # -- data
     def write(
-        self, key_expr: str, schema_name: str, payload: bytes, log_time_ns: int, publish_time_ns: int, derived_from: str = ""
+        self,
+        key_expr: str,
+        schema_name: str,
+        payload: bytes,
+        log_time_ns: int,
+        publish_time_ns: int,
+        derived_from: str = "",
     ) -> None:
         """Append one message (payload bytes exactly as received).
 
@@ -323,9 +367,9 @@ class McapRecordWriter:
         assert part is not None, "writer is closed"
         if part.first_log_time < 0:
             part.first_log_time = log_time_ns
-        elif (self.split_duration_ns and log_time_ns - part.first_log_time >= self.split_duration_ns) or (
-            self.split_size_bytes and part.bytes_written >= self.split_size_bytes
-        ):
+        elif (
+            self.split_duration_ns and log_time_ns - part.first_log_time >= self.split_duration_ns
+        ) or (self.split_size_bytes and part.bytes_written >= self.split_size_bytes):
             self._close_part()
             self._open_part()
             part = self._part
@@ -364,7 +408,7 @@ class McapRecordWriter:
         self._close_part(final_metadata)
         return list(self.paths)
 
-    def __enter__(self) -> "McapRecordWriter":
+    def __enter__(self) -> McapRecordWriter:
         return self
 
     def __exit__(self, *exc: Any) -> None:

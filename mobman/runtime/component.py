@@ -39,8 +39,9 @@ import logging
 import queue
 import threading
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, Callable, Generic, Literal, Protocol, Sequence, TypeVar
+from typing import Any, Generic, Literal, Protocol, TypeVar
 
 from mobman.bus import Arrivals, Bus, BusConfig, IncomingQuery, Queryable
 from mobman.errors import MobmanError
@@ -62,7 +63,9 @@ class ErrorCode(enum.StrEnum):
     """
 
     # the bus (mobman.bus.session) and the runtime
-    TIMEOUT = "timeout"  #: a service did not answer in time (the supervisor's host calls, a host's loop)
+    TIMEOUT = (
+        "timeout"  #: a service did not answer in time (the supervisor's host calls, a host's loop)
+    )
     MALFORMED = "malformed"  #: a request that does not decode or validate
     MALFORMED_REPLY = "malformed_reply"  #: a reply that does not decode (caller side)
     REMOTE = "remote"  #: an error reply that is not a mobman Error (caller side)
@@ -112,7 +115,8 @@ class Refused(MobmanError):
 
 def code_of(exc: MobmanError) -> ErrorCode:
     """The wire code of a MobmanError: a :class:`Refused`'s own code, else the name of the
-    nearest class of the exception that is an :class:`ErrorCode` (``ControllerError`` …)."""
+    nearest class of the exception that is an :class:`ErrorCode` (``ControllerError`` …).
+    """
     if isinstance(exc, Refused):
         return exc.code
     for cls in type(exc).__mro__:
@@ -141,14 +145,15 @@ def _send(incoming: IncomingQuery[Any], result: Message) -> None:
             incoming.error(result.code, result.message, result.hint, **result.details)
         else:
             incoming.reply(result)
-    except Exception:  # noqa: BLE001 - the session is closing, or the reply is not a message
+    except Exception:
         log.exception("reply on %s failed", incoming.key_expr)
         incoming.finish()
 
 
 class Deferred:
     """A reply a handler gives later: return it from the handler, keep it, and call
-    :meth:`reply` or :meth:`fail` once (from any thread)."""
+    :meth:`reply` or :meth:`fail` once (from any thread).
+    """
 
     def __init__(self) -> None:
         self._lock = threading.Lock()
@@ -216,9 +221,13 @@ class Query(Generic[M]):
 
     def __post_init__(self) -> None:
         if self.runs_in not in ("worker", "loop"):
-            raise ValueError(f"query {self.verb}: runs_in must be 'worker' or 'loop', got {self.runs_in!r}")
+            raise ValueError(
+                f"query {self.verb}: runs_in must be 'worker' or 'loop', got {self.runs_in!r}"
+            )
         if self.blocks and self.runs_in != "worker":
-            raise ValueError(f"query {self.verb}: only worker queries may block (the loop must not)")
+            raise ValueError(
+                f"query {self.verb}: only worker queries may block (the loop must not)"
+            )
 
 
 class _Declared:
@@ -288,7 +297,9 @@ class QueryDispatch:
         self._stop = threading.Event()
         self._lock = threading.Lock()
         self._deferred: list[Deferred] = []
-        self._jobs: queue.SimpleQueue[tuple[_Declared, IncomingQuery[Any]] | None] = queue.SimpleQueue()
+        self._jobs: queue.SimpleQueue[tuple[_Declared, IncomingQuery[Any]] | None] = (
+            queue.SimpleQueue()
+        )
         self._pool: list[threading.Thread] = []
         self._busy = 0
         self._closed = False
@@ -296,13 +307,20 @@ class QueryDispatch:
         #: The loop verbs' arrivals (shareable, see ``arrivals``) and the worker verbs'.
         self.loop_arrivals = arrivals if arrivals is not None else Arrivals()
         self._worker_arrivals = Arrivals()
-        self._quiet_at = -1  # loop_arrivals.count when the loop verbs were last seen with nothing waiting
+        self._quiet_at = (
+            -1
+        )  # loop_arrivals.count when the loop verbs were last seen with nothing waiting
         for query in queries:
             key = key_of(query.verb)
             self.key_exprs[query.verb] = key
             loop = query.runs_in == "loop"
             declared = _Declared(
-                query, bus.queryable(key, query.request_type, arrivals=self.loop_arrivals if loop else self._worker_arrivals)
+                query,
+                bus.queryable(
+                    key,
+                    query.request_type,
+                    arrivals=self.loop_arrivals if loop else self._worker_arrivals,
+                ),
             )
             (self._loop if loop else self._worker).append(declared)
         self._thread: threading.Thread | None = None
@@ -318,7 +336,7 @@ class QueryDispatch:
         except MobmanError as exc:
             _send(incoming, error(code_of(exc), exc.message, exc.hint))
             return
-        except Exception as exc:  # noqa: BLE001 - a handler bug must not end the component
+        except Exception as exc:
             log.exception("%s: query %s failed", self.name, query.verb)
             _send(incoming, error(ErrorCode.INTERNAL, f"{type(exc).__name__}: {exc}"))
             return
@@ -358,7 +376,11 @@ class QueryDispatch:
         with self._lock:
             self._busy += 1
             if self._busy > len(self._pool) and len(self._pool) < self.max_blocking:
-                thread = threading.Thread(target=self._pool_run, name=f"{self.name}:blocking-{len(self._pool)}", daemon=True)
+                thread = threading.Thread(
+                    target=self._pool_run,
+                    name=f"{self.name}:blocking-{len(self._pool)}",
+                    daemon=True,
+                )
                 self._pool.append(thread)
                 thread.start()
         self._jobs.put((declared, incoming))
@@ -382,10 +404,11 @@ class QueryDispatch:
         self._quiet_at = count  # every arrival counted so far is handled (or another dispatch's)
         return False
 
-    def wait(self, timeout_s: float, others: Sequence["QueryDispatch"] = ()) -> bool:
+    def wait(self, timeout_s: float, others: Sequence[QueryDispatch] = ()) -> bool:
         """Block until a loop query of this dispatch (or of ``others``) waits, at most
         ``timeout_s``; True if one does. ``others`` sharing this dispatch's arrivals wake it at
-        once; others are looked at every ``idle_s``."""
+        once; others are looked at every ``idle_s``.
+        """
         deadline = time.monotonic() + timeout_s
         event = self.loop_arrivals.event
         shared = all(o.loop_arrivals is self.loop_arrivals for o in others)
@@ -400,7 +423,8 @@ class QueryDispatch:
 
     def poll(self, timeout_s: float = 0.0) -> int:
         """Answer every loop query waiting, in the caller's thread (the loop, at a tick boundary);
-        with ``timeout_s`` > 0, first wait that long for one. Returns the queries handled."""
+        with ``timeout_s`` > 0, first wait that long for one. Returns the queries handled.
+        """
         if not self.waiting() and (timeout_s <= 0 or not self.wait(timeout_s)):
             return 0
         handled = 0
@@ -419,7 +443,8 @@ class QueryDispatch:
 
     def close(self, timeout_s: float = 2.0) -> None:
         """Stop the worker and the pool (a blocked handler is waited for up to ``timeout_s``),
-        release unsettled deferred queries and undeclare the queryables (idempotent)."""
+        release unsettled deferred queries and undeclare the queryables (idempotent).
+        """
         if self._closed:
             return
         self._closed = True
@@ -465,7 +490,8 @@ class Component(Protocol):
 
 class ComponentBase:
     """A :class:`Component` with its :class:`QueryDispatch` (``self.dispatch``, opened by
-    :meth:`open_queries` once the handlers can run, closed by :meth:`close`)."""
+    :meth:`open_queries` once the handlers can run, closed by :meth:`close`).
+    """
 
     name: str = "component"
     dispatch: QueryDispatch | None = None
@@ -533,6 +559,15 @@ def run_component(
 
 
 __all__ = [
-    "ErrorCode", "Refused", "code_of", "error", "Deferred", "Query", "QueryDispatch", "Component",
-    "ComponentBase", "run_component", "MIN_IDLE_S",
+    "ErrorCode",
+    "Refused",
+    "code_of",
+    "error",
+    "Deferred",
+    "Query",
+    "QueryDispatch",
+    "Component",
+    "ComponentBase",
+    "run_component",
+    "MIN_IDLE_S",
 ]

@@ -45,13 +45,16 @@ def read_file(path: str | Path) -> dict[str, Any]:
     except (tomllib.TOMLDecodeError, yaml.YAMLError, json.JSONDecodeError) as exc:
         raise ConfigError("<file>", "valid TOML/YAML/JSON", f"{p}: {exc}") from None
     if not isinstance(data, dict):
-        raise ConfigError("<root>", "a mapping at the top level", type(data).__name__, source=str(p))
+        raise ConfigError(
+            "<root>", "a mapping at the top level", type(data).__name__, source=str(p)
+        )
     return data
 
 
 def _coerce(value: Any, annotation: Any, key: str, source: str) -> Any:
     """Check/convert ``value`` to ``annotation`` (scalars, tuples, lists, dicts, Literals,
-    Optionals, nested dataclasses)."""
+    Optionals, nested dataclasses).
+    """
     origin = get_origin(annotation)
     args = get_args(annotation)
     if annotation is Any:
@@ -89,7 +92,9 @@ def _coerce(value: Any, annotation: Any, key: str, source: str) -> Any:
         elif origin is tuple and args:
             if len(value) != len(args):
                 raise ConfigError(key, f"a list of {len(args)} items", value, source=source)
-            items = [_coerce(v, a, f"{key}[{i}]", source) for i, (v, a) in enumerate(zip(value, args))]
+            items = [
+                _coerce(v, a, f"{key}[{i}]", source) for i, (v, a) in enumerate(zip(value, args))
+            ]
         else:
             item_type = args[0] if args else Any
             items = [_coerce(v, item_type, f"{key}[{i}]", source) for i, v in enumerate(value)]
@@ -99,12 +104,22 @@ def _coerce(value: Any, annotation: Any, key: str, source: str) -> Any:
             raise ConfigError(key, "a table", value, source=source)
         kt, vt = args if args else (Any, Any)
         return {
-            _coerce(k, kt, f"{key}.{k}", source): _coerce(v, vt, f"{key}.{k}", source) for k, v in value.items()
+            _coerce(k, kt, f"{key}.{k}", source): _coerce(v, vt, f"{key}.{k}", source)
+            for k, v in value.items()
         }
     if annotation is bool:
         if isinstance(value, bool):
             return value
-        if isinstance(value, str) and value.lower() in ("1", "0", "true", "false", "yes", "no", "on", "off"):
+        if isinstance(value, str) and value.lower() in (
+            "1",
+            "0",
+            "true",
+            "false",
+            "yes",
+            "no",
+            "on",
+            "off",
+        ):
             return value.lower() in ("1", "true", "yes", "on")
         raise ConfigError(key, "a boolean", value, source=source)
     if annotation is int:
@@ -151,14 +166,20 @@ def build(cls: type[T], data: dict[str, Any], *, prefix: str = "", source: str =
     unknown = set(data) - set(fields)
     if unknown:
         name = sorted(unknown)[0]
-        raise ConfigError(prefix + name, "one of " + ", ".join(sorted(fields)), data[name], source=source)
-    kwargs = {name: _coerce(value, hints[name], prefix + name, source) for name, value in data.items()}
+        raise ConfigError(
+            prefix + name, "one of " + ", ".join(sorted(fields)), data[name], source=source
+        )
+    kwargs = {
+        name: _coerce(value, hints[name], prefix + name, source) for name, value in data.items()
+    }
     try:
         return cls(**kwargs)
     except ConfigError:
         raise
     except (TypeError, ValueError) as exc:
-        raise ConfigError(prefix.rstrip(".") or cls.__name__, "valid values", str(exc), source=source) from None
+        raise ConfigError(
+            prefix.rstrip(".") or cls.__name__, "valid values", str(exc), source=source
+        ) from None
 
 
 def _set_dotted(data: dict[str, Any], dotted: str, value: Any) -> None:

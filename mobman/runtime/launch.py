@@ -14,13 +14,13 @@ import subprocess
 import sys
 import time
 import weakref
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence
 
 from mobman.bus.config import BusConfig
 
-_LIVE: "weakref.WeakSet[ServiceProcess]" = weakref.WeakSet()
+_LIVE: weakref.WeakSet[ServiceProcess] = weakref.WeakSet()
 
 
 def free_port(host: str = "127.0.0.1") -> int:
@@ -32,7 +32,14 @@ def free_port(host: str = "127.0.0.1") -> int:
 
 def bus_args(config: BusConfig) -> list[str]:
     """CLI arguments that give a child process the same bus configuration."""
-    args = ["--prefix", config.prefix, "--zenoh-mode", config.mode, "--lease-ms", str(config.lease_ms)]
+    args = [
+        "--prefix",
+        config.prefix,
+        "--zenoh-mode",
+        config.mode,
+        "--lease-ms",
+        str(config.lease_ms),
+    ]
     for endpoint in config.listen:
         args += ["--listen", endpoint]
     for endpoint in config.connect:
@@ -86,7 +93,7 @@ class ServiceProcess:
     launcher: tuple[str, ...] = ()
     popen: subprocess.Popen[bytes] | None = field(default=None, repr=False)
 
-    def start(self) -> "ServiceProcess":
+    def start(self) -> ServiceProcess:
         """Start the process in its own process group."""
         self.log_path.parent.mkdir(parents=True, exist_ok=True)
         log = open(self.log_path, "ab")
@@ -98,7 +105,12 @@ class ServiceProcess:
         # Through the orphan guard: the child gets SIGTERM if this process dies, however it dies.
         argv = [sys.executable, "-m", "mobman.runtime.orphan_guard", *self.launcher, *self.argv]
         self.popen = subprocess.Popen(
-            argv, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env, start_new_session=True
+            argv,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            env=env,
+            start_new_session=True,
         )
         log.close()
         _LIVE.add(self)
@@ -162,7 +174,11 @@ class ProcessGroup:
         self.processes: list[ServiceProcess] = []
 
     def start(
-        self, name: str, argv: Sequence[str], env: dict[str, str] | None = None, machine: Machine | None = None
+        self,
+        name: str,
+        argv: Sequence[str],
+        env: dict[str, str] | None = None,
+        machine: Machine | None = None,
     ) -> ServiceProcess:
         """Start ``argv`` as service ``name`` (on ``machine``, None: here)."""
         launcher = machine.launcher if machine is not None else ()
@@ -171,7 +187,12 @@ class ProcessGroup:
         return proc
 
     def start_module(
-        self, name: str, module: str, args: Sequence[str], env: dict[str, str] | None = None, machine: Machine | None = None
+        self,
+        name: str,
+        module: str,
+        args: Sequence[str],
+        env: dict[str, str] | None = None,
+        machine: Machine | None = None,
     ) -> ServiceProcess:
         """Start ``python -m module args…`` with this interpreter (on ``machine``, None: here)."""
         return self.start(name, [sys.executable, "-m", module, *args], env, machine)
@@ -185,7 +206,7 @@ class ProcessGroup:
         for proc in reversed(self.processes):
             proc.stop()
 
-    def __enter__(self) -> "ProcessGroup":
+    def __enter__(self) -> ProcessGroup:
         return self
 
     def __exit__(self, *exc: object) -> None:

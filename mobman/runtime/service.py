@@ -5,12 +5,13 @@ from __future__ import annotations
 import contextlib
 import functools
 import inspect
-import os
 import logging
+import os
 import signal
 import threading
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
-from typing import Any, Callable, Iterator, Literal, Optional, TypeVar
+from typing import Any, Literal, Optional, TypeVar
 
 import typer
 
@@ -20,19 +21,23 @@ from mobman.errors import ConfigError
 # Typer option declarations reused by every service command (``mobman sim``, ``python -m services.sim``).
 PrefixOpt = typer.Option(None, "--prefix", help="Key-expression namespace (default mobman).")
 ZenohModeOpt = typer.Option(None, "--zenoh-mode", help="Zenoh mode: peer, client or router.")
-ListenOpt = typer.Option(None, "--listen", help="Endpoint to listen on (repeatable), e.g. tcp/127.0.0.1:7447.")
+ListenOpt = typer.Option(
+    None, "--listen", help="Endpoint to listen on (repeatable), e.g. tcp/127.0.0.1:7447."
+)
 ConnectOpt = typer.Option(None, "--connect", help="Endpoint to connect to (repeatable).")
-MulticastOpt = typer.Option(None, "--multicast/--no-multicast", help="Multicast scouting (default off).")
+MulticastOpt = typer.Option(
+    None, "--multicast/--no-multicast", help="Multicast scouting (default off)."
+)
 LeaseOpt = typer.Option(None, "--lease-ms", help="Zenoh lease [ms] (liveliness of frozen peers).")
 
 
 def bus_config(
-    prefix: Optional[str] = None,
-    zenoh_mode: Optional[str] = None,
-    listen: Optional[list[str]] = None,
-    connect: Optional[list[str]] = None,
-    multicast: Optional[bool] = None,
-    lease_ms: Optional[int] = None,
+    prefix: str | None = None,
+    zenoh_mode: str | None = None,
+    listen: list[str] | None = None,
+    connect: list[str] | None = None,
+    multicast: bool | None = None,
+    lease_ms: int | None = None,
     base: BusConfig | None = None,
 ) -> BusConfig:
     """Defaults (or ``base`` from a file), then ``MOBMAN_BUS_*`` environment, then CLI values."""
@@ -60,14 +65,16 @@ class BusOptions:
         lease_ms: ``--lease-ms``.
     """
 
-    prefix: Optional[str] = None
-    zenoh_mode: Optional[str] = None
-    listen: Optional[list[str]] = None
-    connect: Optional[list[str]] = None
-    multicast: Optional[bool] = None
-    lease_ms: Optional[int] = None
+    prefix: str | None = None
+    zenoh_mode: str | None = None
+    listen: list[str] | None = None
+    connect: list[str] | None = None
+    multicast: bool | None = None
+    lease_ms: int | None = None
 
-    def config(self, base: BusConfig | None = None, *, find: Literal["stack", "hub", "none"] = "stack") -> BusConfig:
+    def config(
+        self, base: BusConfig | None = None, *, find: Literal["stack", "hub", "none"] = "stack"
+    ) -> BusConfig:
         """Defaults (or ``base``), then ``MOBMAN_BUS_*``, then these options (:func:`bus_config`);
         then, if nothing says where to listen or connect, where the local stack is.
 
@@ -83,18 +90,43 @@ class BusOptions:
             ConfigError: A value of the wrong form.
         """
         try:
-            config = bus_config(self.prefix, self.zenoh_mode, self.listen, self.connect, self.multicast, self.lease_ms, base=base)
+            config = bus_config(
+                self.prefix,
+                self.zenoh_mode,
+                self.listen,
+                self.connect,
+                self.multicast,
+                self.lease_ms,
+                base=base,
+            )
         except ConfigError as exc:
             # client mode from the environment (MOBMAN_BUS_MODE=client, as an authenticated
             # operator runs) is checked before the command line's endpoints are applied: a client
             # connects to the --connect given, else to the stack's
-            connect = tuple(self.connect) if self.connect else (stack_endpoints() if find != "none" else ())
+            connect = (
+                tuple(self.connect)
+                if self.connect
+                else (stack_endpoints() if find != "none" else ())
+            )
             if exc.key != "bus.connect" or not connect:
                 raise
             with_connect = (base or BusConfig()).with_overrides(connect=connect)
-            return bus_config(self.prefix, self.zenoh_mode, self.listen, self.connect, self.multicast, self.lease_ms,
-                              base=with_connect)
-        if find == "none" or config.listen or config.connect or config.mode == "router" or config.config_file:
+            return bus_config(
+                self.prefix,
+                self.zenoh_mode,
+                self.listen,
+                self.connect,
+                self.multicast,
+                self.lease_ms,
+                base=with_connect,
+            )
+        if (
+            find == "none"
+            or config.listen
+            or config.connect
+            or config.mode == "router"
+            or config.config_file
+        ):
             return config
         endpoints = stack_endpoints()
         if find == "hub" and endpoint_free(endpoints[0]):
@@ -118,13 +150,18 @@ F = TypeVar("F", bound=Callable[..., Any])
 def with_bus_options(command: F) -> F:
     """Give a typer command the bus options (``--prefix``, ``--zenoh-mode``, ``--listen``,
     ``--connect``, ``--multicast/--no-multicast``, ``--lease-ms``); the command receives them as
-    one keyword-only argument ``bus_options: BusOptions`` (declared without a default)."""
+    one keyword-only argument ``bus_options: BusOptions`` (declared without a default).
+    """
     signature = inspect.signature(command)
     if "bus_options" not in signature.parameters:
-        raise TypeError(f"{command.__name__} must take a keyword-only 'bus_options: BusOptions' parameter")
+        raise TypeError(
+            f"{command.__name__} must take a keyword-only 'bus_options: BusOptions' parameter"
+        )
     kept = [p for name, p in signature.parameters.items() if name != "bus_options"]
     added = [
-        inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY, default=option, annotation=annotation)
+        inspect.Parameter(
+            name, inspect.Parameter.KEYWORD_ONLY, default=option, annotation=annotation
+        )
         for name, option, annotation in _BUS_PARAMETERS
     ]
 
@@ -134,7 +171,9 @@ def with_bus_options(command: F) -> F:
         return command(*args, bus_options=options, **kwargs)
 
     wrapper.__signature__ = signature.replace(parameters=[*kept, *added])  # type: ignore[attr-defined]
-    annotations = {k: v for k, v in getattr(command, "__annotations__", {}).items() if k != "bus_options"}
+    annotations = {
+        k: v for k, v in getattr(command, "__annotations__", {}).items() if k != "bus_options"
+    }
     annotations.update({name: annotation for name, _, annotation in _BUS_PARAMETERS})
     wrapper.__annotations__ = annotations
     return wrapper  # type: ignore[return-value]
@@ -148,7 +187,9 @@ def endpoint_free(endpoint: str) -> bool:
         host, port = endpoint_host_port(endpoint)
     except Exception:
         return False
-    with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET, socket.SOCK_STREAM) as probe:
+    with socket.socket(
+        socket.AF_INET6 if ":" in host else socket.AF_INET, socket.SOCK_STREAM
+    ) as probe:
         # As a listener binds (Zenoh's does): connections of a stack just stopped, lingering in
         # TIME_WAIT, do not make the port taken; a listening socket does.
         probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
@@ -160,7 +201,13 @@ def endpoint_free(endpoint: str) -> bool:
 
 
 @contextlib.contextmanager
-def cli_bus(options: BusOptions, *, require: bool = True, wait_s: float = 5.0, find: Literal["stack", "hub", "none"] = "stack") -> Iterator[Any]:
+def cli_bus(
+    options: BusOptions,
+    *,
+    require: bool = True,
+    wait_s: float = 5.0,
+    find: Literal["stack", "hub", "none"] = "stack",
+) -> Iterator[Any]:
     """Open the bus of a command that talks to a stack (``mobman control …``, ``topic …``,
     ``call``): connect where :meth:`BusOptions.config` says, and wait until a peer is linked,
     so the first query is routed rather than timing out.
@@ -238,7 +285,8 @@ def apply_realtime_priority(who: str, environ: dict[str, str] | None = None) -> 
     except (OSError, AttributeError) as exc:
         log.warning(
             "cannot run under SCHED_FIFO priority %d (%s): needs root or CAP_SYS_NICE; running as an ordinary process",
-            priority, exc,
+            priority,
+            exc,
         )
         return 0
     log.info("control path: SCHED_FIFO priority %d", priority)

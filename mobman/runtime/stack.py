@@ -27,14 +27,15 @@ from __future__ import annotations
 
 import os
 import re
+import shlex
 import signal
 import sys
 import time
 import uuid
-import shlex
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import yaml
 
@@ -51,7 +52,9 @@ DEFAULT_PLACEMENT = "colocated"
 #: Environment variable set in every process ``mobman up`` starts (finds them all again).
 MARKER_ENV = "MOBMAN_UP_ID"
 
-_VAR = re.compile(r"\$(?:\$|\{(?P<braced>[A-Za-z_][A-Za-z0-9_]*)(?::?-(?P<default>[^}]*))?\}|(?P<plain>[A-Za-z_][A-Za-z0-9_]*))")
+_VAR = re.compile(
+    r"\$(?:\$|\{(?P<braced>[A-Za-z_][A-Za-z0-9_]*)(?::?-(?P<default>[^}]*))?\}|(?P<plain>[A-Za-z_][A-Za-z0-9_]*))"
+)
 
 
 def interpolate(text: str, variables: Mapping[str, str]) -> str:
@@ -127,10 +130,12 @@ class Topology:
 
     services: tuple[ServiceSpec, ...]
     path: Path
-    placements: Mapping[str, Mapping[str, tuple[str, ...]]] = field(default_factory=lambda: {"isolated": {}})
+    placements: Mapping[str, Mapping[str, tuple[str, ...]]] = field(
+        default_factory=lambda: {"isolated": {}}
+    )
     placement: str = "isolated"
 
-    def placed(self, placement: str, without: Sequence[str] = ()) -> "Topology":
+    def placed(self, placement: str, without: Sequence[str] = ()) -> Topology:
         """The topology with ``placement`` applied: each guest service leaves the list and its
         command is handed to its host service as ``--colocate "<command>"`` (its liveliness
         token is then declared by the host's process).
@@ -139,7 +144,12 @@ class Topology:
             ConfigError: An unknown placement, or one naming unknown services.
         """
         if placement not in self.placements:
-            raise ConfigError("--placement", "one of " + ", ".join(self.placements), placement, source=str(self.path))
+            raise ConfigError(
+                "--placement",
+                "one of " + ", ".join(self.placements),
+                placement,
+                source=str(self.path),
+            )
         # a host service left out (--without sim) leaves its guests as services of their own
         groups = {h: m for h, m in self.placements[placement].items() if h not in without}
         by_name = {s.name: s for s in self.services}
@@ -165,7 +175,9 @@ class Topology:
                         alive.append(guest.alive)
                         names.append(g)
                 spec = replace(
-                    spec, command=spec.command + tuple(extra), also_alive=spec.also_alive + tuple(alive),
+                    spec,
+                    command=spec.command + tuple(extra),
+                    also_alive=spec.also_alive + tuple(alive),
                     guests=spec.guests + tuple(names),
                 )
             out.append(spec)
@@ -177,25 +189,39 @@ class Topology:
         for s in self.services:
             if s.role == "router":
                 return s
-        raise ConfigError(f"{self.path}: services", "one service with x-mobman: {role: router}", "none")
+        raise ConfigError(
+            f"{self.path}: services", "one service with x-mobman: {role: router}", "none"
+        )
 
     def get(self, name: str) -> ServiceSpec:
         """The service called ``name``."""
         for s in self.services:
             if s.name == name:
                 return s
-        raise ConfigError(f"{self.path}: services", f"a service named {name!r}", ", ".join(s.name for s in self.services))
+        raise ConfigError(
+            f"{self.path}: services",
+            f"a service named {name!r}",
+            ", ".join(s.name for s in self.services),
+        )
 
-    def selected(self, profiles: Sequence[str] = (), without: Sequence[str] = ()) -> list[ServiceSpec]:
+    def selected(
+        self, profiles: Sequence[str] = (), without: Sequence[str] = ()
+    ) -> list[ServiceSpec]:
         """The non-router services that run with ``profiles``, minus ``without``."""
         names = {s.name for s in self.services}
         for n in without:
             if n not in names:
                 raise ConfigError("--without", f"one of {', '.join(sorted(names))}", n)
-        return [s for s in self.services if s.role != "router" and s.enabled(profiles) and s.name not in without]
+        return [
+            s
+            for s in self.services
+            if s.role != "router" and s.enabled(profiles) and s.name not in without
+        ]
 
 
-def load_topology(path: Path = COMPOSE_FILE, variables: Mapping[str, str] | None = None) -> Topology:
+def load_topology(
+    path: Path = COMPOSE_FILE, variables: Mapping[str, str] | None = None
+) -> Topology:
     """Read the compose file's services (interpolated with ``variables``, default the environment).
 
     Raises:
@@ -203,7 +229,9 @@ def load_topology(path: Path = COMPOSE_FILE, variables: Mapping[str, str] | None
     """
     path = Path(path)
     if not path.is_file():
-        raise ConfigError("compose", "an existing docker-compose.yml", str(path), hint="pass --compose FILE")
+        raise ConfigError(
+            "compose", "an existing docker-compose.yml", str(path), hint="pass --compose FILE"
+        )
     raw = yaml.safe_load(path.read_text()) or {}
     variables = dict(os.environ if variables is None else variables)
     services = []
@@ -211,14 +239,29 @@ def load_topology(path: Path = COMPOSE_FILE, variables: Mapping[str, str] | None
         entry = _deep(entry, variables)
         ext = entry.get("x-mobman")
         if not isinstance(ext, dict):
-            raise ConfigError(f"services.{name}.x-mobman", "a mapping with 'alive' (and 'role'/'local' for the router)", ext, source=str(path))
+            raise ConfigError(
+                f"services.{name}.x-mobman",
+                "a mapping with 'alive' (and 'role'/'local' for the router)",
+                ext,
+                source=str(path),
+            )
         role = str(ext.get("role", "service"))
         command = entry.get("command")
         if role != "router" and (not isinstance(command, list) or not command):
-            raise ConfigError(f"services.{name}.command", "a non-empty list (exec form)", command, source=str(path))
+            raise ConfigError(
+                f"services.{name}.command",
+                "a non-empty list (exec form)",
+                command,
+                source=str(path),
+            )
         local = ext.get("local")
         if role == "router" and not isinstance(local, list):
-            raise ConfigError(f"services.{name}.x-mobman.local", "the local router command (a list)", local, source=str(path))
+            raise ConfigError(
+                f"services.{name}.x-mobman.local",
+                "the local router command (a list)",
+                local,
+                source=str(path),
+            )
         env = entry.get("environment") or {}
         if isinstance(env, list):
             env = dict(item.split("=", 1) for item in env)
@@ -239,13 +282,20 @@ def load_topology(path: Path = COMPOSE_FILE, variables: Mapping[str, str] | None
     ext = raw.get("x-mobman") or {}
     for pname, groups in ((ext.get("placements") or {}) if isinstance(ext, dict) else {}).items():
         if not isinstance(groups, dict):
-            raise ConfigError(f"x-mobman.placements.{pname}", "a mapping host service -> [guest services]", groups, source=str(path))
+            raise ConfigError(
+                f"x-mobman.placements.{pname}",
+                "a mapping host service -> [guest services]",
+                groups,
+                source=str(path),
+            )
         parsed: dict[str, tuple[str, ...]] = {}
         for host, members in groups.items():
             members = tuple(str(m) for m in (members or ()))
             for n in (host, *members):
                 if n not in names:
-                    raise ConfigError(f"x-mobman.placements.{pname}", "services of this file", n, source=str(path))
+                    raise ConfigError(
+                        f"x-mobman.placements.{pname}", "services of this file", n, source=str(path)
+                    )
             parsed[str(host)] = members
         placements[str(pname)] = parsed
     return Topology(tuple(services), path, placements)
@@ -267,7 +317,13 @@ def stack_variables(
         raise ConfigError("--world", "twil, wam or twil_wam", world)
     out = dict(os.environ)
     out.update(extra or {})
-    out.update({"MOBMAN_PREFIX": prefix, "MOBMAN_WORLD": world, "MOBMAN_SIM_MODE": "realtime" if realtime else "lockstep"})
+    out.update(
+        {
+            "MOBMAN_PREFIX": prefix,
+            "MOBMAN_WORLD": world,
+            "MOBMAN_SIM_MODE": "realtime" if realtime else "lockstep",
+        }
+    )
     # realtime: publishers drop for a subscriber whose link is full rather than wait for it
     # (BusConfig.congestion_control); lockstep: they wait, so recordings are complete
     out.setdefault("MOBMAN_CONGESTION_CONTROL", "drop" if realtime else "block")
@@ -360,9 +416,13 @@ class LocalStack:
         self.group = ProcessGroup(Path(self.log_dir))
         if not self.router_port:
             self.router_port = free_port(self.router_host)
-        unknown = sorted(set(self.machines) - {s.name for s in self.topology.services if s.role != "router"})
+        unknown = sorted(
+            set(self.machines) - {s.name for s in self.topology.services if s.role != "router"}
+        )
         if unknown:
-            raise ConfigError("machines", "services of the topology (not the router)", ", ".join(unknown))
+            raise ConfigError(
+                "machines", "services of the topology (not the router)", ", ".join(unknown)
+            )
         self.reported: set[str] = set()
 
     @property
@@ -382,10 +442,17 @@ class LocalStack:
     def environment(self, spec: ServiceSpec) -> dict[str, str]:
         """``spec``'s compose environment made local (endpoints, a listen port, the marker)."""
         hosts = {self.topology.router.name: self.router_endpoint}
-        env = {k: rewrite_endpoints(v, hosts) if k in ("MOBMAN_BUS_CONNECT", "MOBMAN_BUS_LISTEN") else v for k, v in spec.environment.items()}
+        env = {
+            k: rewrite_endpoints(v, hosts)
+            if k in ("MOBMAN_BUS_CONNECT", "MOBMAN_BUS_LISTEN")
+            else v
+            for k, v in spec.environment.items()
+        }
         if spec.role != "router" and "MOBMAN_BUS_LISTEN" not in spec.environment:
             machine = self.machines.get(spec.name)
-            env["MOBMAN_BUS_LISTEN"] = machine.listen_endpoint if machine is not None else self._local_endpoint()
+            env["MOBMAN_BUS_LISTEN"] = (
+                machine.listen_endpoint if machine is not None else self._local_endpoint()
+            )
         env[MARKER_ENV] = self.up_id
         return env
 
@@ -399,7 +466,7 @@ class LocalStack:
         return local_argv(spec.local_command if spec.local_command is not None else spec.command)
 
     # ------------------------------------------------------------------ lifecycle
-    def start(self, on_live: Any = None) -> "LocalStack":
+    def start(self, on_live: Any = None) -> LocalStack:
         """Start the router, then every service; wait for each liveliness token.
 
         Raises:
@@ -412,7 +479,14 @@ class LocalStack:
             router = self.topology.router
             self._start(router)
             self._wait(router)
-            self._bus = Bus(BusConfig(mode="peer", connect=(self.router_endpoint,), listen=(self._local_endpoint(),), prefix=self.prefix))
+            self._bus = Bus(
+                BusConfig(
+                    mode="peer",
+                    connect=(self.router_endpoint,),
+                    listen=(self._local_endpoint(),),
+                    prefix=self.prefix,
+                )
+            )
             self._watcher = self._bus.liveliness_watcher(f"{self.prefix}/alive/**")
             specs = self.topology.selected(self.profiles, self.without)
             for spec in specs:
@@ -427,7 +501,9 @@ class LocalStack:
         return self
 
     def _start(self, spec: ServiceSpec) -> None:
-        self.processes[spec.name] = self.group.start(spec.name, self.argv(spec), self.environment(spec), self.machines.get(spec.name))
+        self.processes[spec.name] = self.group.start(
+            spec.name, self.argv(spec), self.environment(spec), self.machines.get(spec.name)
+        )
         self.started_at[spec.name] = time.monotonic()
 
     def _wait(self, spec: ServiceSpec) -> None:
@@ -441,7 +517,9 @@ class LocalStack:
 
             while True:
                 try:
-                    with socket.create_connection((self.router_host, self.router_port), timeout=0.2):
+                    with socket.create_connection(
+                        (self.router_host, self.router_port), timeout=0.2
+                    ):
                         break
                 except OSError:
                     pass
@@ -455,9 +533,13 @@ class LocalStack:
 
     def _check_start(self, spec: ServiceSpec, proc: ServiceProcess, deadline: float) -> None:
         if not proc.alive():
-            raise RuntimeError(f"{spec.name} exited during start (code {proc.popen.returncode if proc.popen else '?'}); log {proc.log_path}:\n{proc.log_tail()}")
+            raise RuntimeError(
+                f"{spec.name} exited during start (code {proc.popen.returncode if proc.popen else '?'}); log {proc.log_path}:\n{proc.log_tail()}"
+            )
         if time.monotonic() > deadline:
-            raise TimeoutError(f"{spec.name} did not declare {self.alive_key(spec)} within {self.wait_s:g} s; log {proc.log_path}:\n{proc.log_tail()}")
+            raise TimeoutError(
+                f"{spec.name} did not declare {self.alive_key(spec)} within {self.wait_s:g} s; log {proc.log_path}:\n{proc.log_tail()}"
+            )
 
     def status(self) -> list[ServiceStatus]:
         """One row per started service."""
@@ -469,22 +551,43 @@ class LocalStack:
                 continue
             key = self.alive_key(spec)
             running = proc.alive()
-            live = running and (key is None or key in alive or (spec.role == "router" and spec.name in self.live_at))
+            live = running and (
+                key is None or key in alive or (spec.role == "router" and spec.name in self.live_at)
+            )
             since = self.live_at.get(spec.name)
-            rows.append(ServiceStatus(spec.name, proc.pid, running, live, None if running else proc.popen.returncode, key,
-                                      None if since is None else since - self.started_at[spec.name]))
-            for guest, guest_alive in zip(spec.guests, spec.also_alive):  # colocated in this process
+            rows.append(
+                ServiceStatus(
+                    spec.name,
+                    proc.pid,
+                    running,
+                    live,
+                    None if running else proc.popen.returncode,
+                    key,
+                    None if since is None else since - self.started_at[spec.name],
+                )
+            )
+            for guest, guest_alive in zip(
+                spec.guests, spec.also_alive
+            ):  # colocated in this process
                 guest_key = f"{self.prefix}/alive/{guest_alive}"
-                rows.append(ServiceStatus(
-                    f"{guest} (in {spec.name})", proc.pid, running, running and guest_key in alive,
-                    None if running else proc.popen.returncode, guest_key,
-                    None if since is None else since - self.started_at[spec.name], process=spec.name,
-                ))
+                rows.append(
+                    ServiceStatus(
+                        f"{guest} (in {spec.name})",
+                        proc.pid,
+                        running,
+                        running and guest_key in alive,
+                        None if running else proc.popen.returncode,
+                        guest_key,
+                        None if since is None else since - self.started_at[spec.name],
+                        process=spec.name,
+                    )
+                )
         return rows
 
     def poll(self) -> list[ServiceStatus]:
         """Services whose state changed since the last poll: exited, lost their liveliness token, or
-        live again after losing it (each transition reported once)."""
+        live again after losing it (each transition reported once).
+        """
         if self._watcher is not None:
             while self._watcher.next_event(0.0) is not None:
                 pass
@@ -504,7 +607,8 @@ class LocalStack:
 
     def stop(self, timeout_s: float = 10.0) -> None:
         """Close the session, SIGTERM every service at once, SIGKILL what is left after ``timeout_s``;
-        the router last (so the services can say goodbye through it)."""
+        the router last (so the services can say goodbye through it).
+        """
         if self._bus is not None:
             try:
                 self._bus.close()
@@ -523,7 +627,7 @@ class LocalStack:
             for proc in batch:
                 proc.stop(timeout_s=0.0)  # SIGKILL if still running, reap, clear the group
 
-    def __enter__(self) -> "LocalStack":
+    def __enter__(self) -> LocalStack:
         return self.start()
 
     def __exit__(self, *exc: object) -> None:
@@ -548,6 +652,17 @@ def marked_processes(up_id: str) -> list[int]:
 
 
 __all__ = [
-    "COMPOSE_FILE", "MARKER_ENV", "DEFAULT_PLACEMENT", "ServiceSpec", "Topology", "LocalStack", "ServiceStatus", "load_topology",
-    "stack_variables", "interpolate", "local_argv", "rewrite_endpoints", "marked_processes",
+    "COMPOSE_FILE",
+    "MARKER_ENV",
+    "DEFAULT_PLACEMENT",
+    "ServiceSpec",
+    "Topology",
+    "LocalStack",
+    "ServiceStatus",
+    "load_topology",
+    "stack_variables",
+    "interpolate",
+    "local_argv",
+    "rewrite_endpoints",
+    "marked_processes",
 ]

@@ -90,7 +90,7 @@ class StackState:
         return json.dumps(asdict(self), indent=2)
 
     @classmethod
-    def from_json(cls, text: str) -> "StackState":
+    def from_json(cls, text: str) -> StackState:
         """Parse a state file (ValueError/KeyError/TypeError if it is not one)."""
         data = json.loads(text)
         services = tuple(ServiceRow(**row) for row in data.pop("services", ()))
@@ -136,7 +136,8 @@ def write_state(state: StackState, path: Path | None = None) -> Path:
 
 def read_state(endpoint: str, path: Path | None = None) -> StackState | None:
     """The state of the stack on ``endpoint``, or None if none runs (a file left by a ``mobman up``
-    that died is removed)."""
+    that died is removed).
+    """
     path = path or state_path(endpoint)
     try:
         state = StackState.from_json(path.read_text())
@@ -160,7 +161,8 @@ def remove_state(state: StackState, path: Path | None = None) -> None:
 
 def listening_pids(port: int) -> list[int]:
     """Processes holding a TCP socket listening on ``port`` (Linux ``/proc``; [] elsewhere or when
-    they cannot be seen)."""
+    they cannot be seen).
+    """
     inodes: set[str] = set()
     for table in ("/proc/net/tcp", "/proc/net/tcp6"):
         try:
@@ -169,7 +171,9 @@ def listening_pids(port: int) -> list[int]:
             continue
         for line in lines:
             cols = line.split()
-            if len(cols) > 9 and cols[3] == "0A" and int(cols[1].rsplit(":", 1)[1], 16) == port:  # 0A = LISTEN
+            if (
+                len(cols) > 9 and cols[3] == "0A" and int(cols[1].rsplit(":", 1)[1], 16) == port
+            ):  # 0A = LISTEN
                 inodes.add(cols[9])
     if not inodes:
         return []
@@ -191,14 +195,19 @@ def listening_pids(port: int) -> list[int]:
 def command_line(pid: int) -> str:
     """The command line of ``pid`` ('' if unknown)."""
     try:
-        return " ".join(a.decode(errors="replace") for a in Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0") if a)
+        return " ".join(
+            a.decode(errors="replace")
+            for a in Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+            if a
+        )
     except OSError:
         return ""
 
 
 def endpoint_holder(endpoint: str) -> str:
     """Who holds ``endpoint``: a ``mobman up`` stack (from its state file), else the process that
-    listens on it, else "another process"."""
+    listens on it, else "another process".
+    """
     state = read_state(endpoint)
     if state is not None:
         return state.describe()
@@ -208,13 +217,25 @@ def endpoint_holder(endpoint: str) -> str:
         return "another process"
     for pid in listening_pids(port):
         cmd = command_line(pid)
-        if "orphan_guard" in cmd or "services.router" in cmd:  # a router of a `mobman up` without a state file
+        if (
+            "orphan_guard" in cmd or "services.router" in cmd
+        ):  # a router of a `mobman up` without a state file
             return f"a mobman router (pid {pid}: {cmd})"
         return f"pid {pid} ({cmd})" if cmd else f"pid {pid}"
     return "another process (not visible from here: another user, or a container's published port)"
 
 
 __all__ = [
-    "STATE_DIR_ENV", "ServiceRow", "StackState", "command_line", "endpoint_holder", "listening_pids", "pid_running",
-    "read_state", "remove_state", "state_dir", "state_path", "write_state",
+    "STATE_DIR_ENV",
+    "ServiceRow",
+    "StackState",
+    "command_line",
+    "endpoint_holder",
+    "listening_pids",
+    "pid_running",
+    "read_state",
+    "remove_state",
+    "state_dir",
+    "state_path",
+    "write_state",
 ]

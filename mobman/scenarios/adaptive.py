@@ -47,13 +47,22 @@ from __future__ import annotations
 import math
 import tempfile
 import time
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
 from mobman.models.twil import ARM_INITIAL_Q, ARM_JOINTS, twil_parameters_from_urdf
-from mobman.scenarios.harness import TWIL_WHEELS, Stack, arm_parameters, claims_for, pose_rows, twil_host, wam_host
+from mobman.scenarios.harness import (
+    TWIL_WHEELS,
+    Stack,
+    arm_parameters,
+    claims_for,
+    pose_rows,
+    twil_host,
+    wam_host,
+)
 
 CONTROLLER = "twil_backstepping"
 ARM_CONTROLLER = "wam_trajectory"
@@ -66,7 +75,17 @@ ARM_POSES: dict[str, tuple[float, ...]] = {
     "home": (0.0, -2.0, 0.0, 3.1, 0.0, 0.0, 0.0),
 }
 
-__all__ = ["run", "run_one", "plot", "true_parameters", "compose", "iae", "MODES", "CONTROLLER", "DEFAULT_GOAL"]
+__all__ = [
+    "run",
+    "run_one",
+    "plot",
+    "true_parameters",
+    "compose",
+    "iae",
+    "MODES",
+    "CONTROLLER",
+    "DEFAULT_GOAL",
+]
 
 
 def _urdf(world: str) -> Path:
@@ -75,12 +94,14 @@ def _urdf(world: str) -> Path:
 
 def true_parameters(world: str) -> dict[str, float]:
     """Model K5...K8 (controller names k5...k8) of ``world`` (``twil_wam``: arm at the initial pose)."""
-    p = twil_parameters_from_urdf(_urdf(world), list(ARM_INITIAL_Q) if world == "twil_wam" else None)
+    p = twil_parameters_from_urdf(
+        _urdf(world), list(ARM_INITIAL_Q) if world == "twil_wam" else None
+    )
     return {"k5": p.K5, "k6": p.K6, "k7": p.K7, "k8": p.K8}
 
 
 def compose(pose: Sequence[float], delta: Sequence[float]) -> tuple[float, float, float]:
-    """pose ⊕ delta: ``delta`` = (dx, dy, dθ) in the frame of ``pose`` = (x, y, θ)."""
+    """Pose ⊕ delta: ``delta`` = (dx, dy, dθ) in the frame of ``pose`` = (x, y, θ)."""
     x, y, th = (float(v) for v in pose)
     c, s = math.cos(th), math.sin(th)
     return x + c * delta[0] - s * delta[1], y + s * delta[0] + c * delta[1], th + float(delta[2])
@@ -152,7 +173,9 @@ def run(
         exc_args = ["--world", world, "--arm-controller", "arm_hold_unclaimed"]
         if world == "twil_wam":
             exc_args += ["--arm", *map(str, ARM_INITIAL_Q)]
-        s.processes["excitation"] = s.group.start_module("excitation", "services.ident.excitation", [*exc_args, *bus_args(s.peer_config())])
+        s.processes["excitation"] = s.group.start_module(
+            "excitation", "services.ident.excitation", [*exc_args, *bus_args(s.peer_config())]
+        )
         s._wait_alive(watcher, "excitation", keys.alive("effort_player/excite"))
         if world == "twil_wam":
             # the arm as in the mobile_manipulator scenario: at the fixed-base WAM's speed its
@@ -162,20 +185,57 @@ def run(
             if i > 0:
                 _back_to_start(s, world)
             if mode == "adaptive":
-                s.processes["ident"] = s.group.start_module("ident", "services.ident", [
-                    "--robot", "twil", "--urdf", str(_urdf(world)), "--decimation", "100", "--config", str(config),
-                    "--forgetting", str(ident_forgetting), *bus_args(s.peer_config())])
-                s.processes["adapt"] = s.group.start_module("adapt", "services.adapt", [
-                    "--controller", f"{CONTROLLER}@twil_ctrl", "--config", str(config), *bus_args(s.peer_config())])
+                s.processes["ident"] = s.group.start_module(
+                    "ident",
+                    "services.ident",
+                    [
+                        "--robot",
+                        "twil",
+                        "--urdf",
+                        str(_urdf(world)),
+                        "--decimation",
+                        "100",
+                        "--config",
+                        str(config),
+                        "--forgetting",
+                        str(ident_forgetting),
+                        *bus_args(s.peer_config()),
+                    ],
+                )
+                s.processes["adapt"] = s.group.start_module(
+                    "adapt",
+                    "services.adapt",
+                    [
+                        "--controller",
+                        f"{CONTROLLER}@twil_ctrl",
+                        "--config",
+                        str(config),
+                        *bus_args(s.peer_config()),
+                    ],
+                )
                 s._wait_alive(watcher, "ident", keys.alive("ident"))
                 s._wait_alive(watcher, "adapt", keys.alive("adapt"))
             time.sleep(0.5)  # subscriptions propagate to every peer
             for c in collectors.values():
                 c.clear()
-            runs[mode], data[mode] = _run_mode(s, collectors, mode, world=world, goal=goal, excite_s=excite_s,
-                                               horizon_s=horizon_s, k_scale=k_scale, arm_period_s=arm_period_s,
-                                               chunk_ticks=chunk_ticks)
-    summary: dict[str, Any] = {"scenario": "adaptive", "world": world, "runs": runs, "wall_s": time.monotonic() - t0}
+            runs[mode], data[mode] = _run_mode(
+                s,
+                collectors,
+                mode,
+                world=world,
+                goal=goal,
+                excite_s=excite_s,
+                horizon_s=horizon_s,
+                k_scale=k_scale,
+                arm_period_s=arm_period_s,
+                chunk_ticks=chunk_ticks,
+            )
+    summary: dict[str, Any] = {
+        "scenario": "adaptive",
+        "world": world,
+        "runs": runs,
+        "wall_s": time.monotonic() - t0,
+    }
     iaes = {m: r["iae_m_s"] for m, r in runs.items()}
     summary["iae_m_s"] = iaes
     if "true" in iaes:
@@ -196,7 +256,8 @@ def _step(s: Stack, ticks: int, chunk: int, counters: dict[str, int], start_tick
 
     A ``step`` reply that does not come (seen about once in 50 steps on a loaded 2-core
     machine) is not fatal: the simulator's ``stats`` tell whether the ticks ran
-    (``counters["lost_step_replies"]`` counts those)."""
+    (``counters["lost_step_replies"]`` counts those).
+    """
     from mobman.errors import QueryTimeout
     from mobman.msgs import Empty, SimControlReply, SimStats, StepRequest
 
@@ -206,7 +267,9 @@ def _step(s: Stack, ticks: int, chunk: int, counters: dict[str, int], start_tick
         n = min(chunk, left)
         target = tick + n
         try:
-            reply = s.call_sim("step", StepRequest(ticks=n), SimControlReply, timeout_s=max(10.0, 0.02 * n))
+            reply = s.call_sim(
+                "step", StepRequest(ticks=n), SimControlReply, timeout_s=max(10.0, 0.02 * n)
+            )
             if not reply.ok:
                 raise RuntimeError(f"step refused: {reply.message}")
         except QueryTimeout:
@@ -237,15 +300,28 @@ def _back_to_start(s: Stack, world: str) -> None:
         claims.update(claims_for(ARM_CONTROLLER, ARM_JOINTS))
         from mobman.msgs import JointTarget
 
-        s.publish(s.keys.reference("wam", ARM_CONTROLLER), JointTarget(position=ARM_POSES["initial"]))
+        s.publish(
+            s.keys.reference("wam", ARM_CONTROLLER), JointTarget(position=ARM_POSES["initial"])
+        )
     s.call_sim("set_claims", SetClaimsRequest(claims=claims), ClaimsReply)
     reply = s.call_sim("reset", Empty(), SimControlReply)
     if not reply.ok:
         raise RuntimeError(f"simulator reset refused: {reply.message}")
 
 
-def _run_mode(s: Stack, collectors: dict[str, Any], mode: str, *, world: str, goal: Sequence[float], excite_s: float,
-              horizon_s: float, k_scale: float, arm_period_s: float, chunk_ticks: int) -> tuple[dict[str, Any], dict[str, Any]]:
+def _run_mode(
+    s: Stack,
+    collectors: dict[str, Any],
+    mode: str,
+    *,
+    world: str,
+    goal: Sequence[float],
+    excite_s: float,
+    horizon_s: float,
+    k_scale: float,
+    arm_period_s: float,
+    chunk_ticks: int,
+) -> tuple[dict[str, Any], dict[str, Any]]:
     from mobman.msgs import (
         BaseGoal,
         ClaimsReply,
@@ -274,7 +350,10 @@ def _run_mode(s: Stack, collectors: dict[str, Any], mode: str, *, world: str, go
     goal_world = compose((gt_switch.x_m, gt_switch.y_m, gt_switch.theta_rad), goal)
     goal_odom = compose((od_switch.x_m, od_switch.y_m, od_switch.theta_rad), goal)
     # 2. goal approach: the goal first, then the wheels
-    s.publish(keys.reference("twil", CONTROLLER), BaseGoal(x_m=goal_odom[0], y_m=goal_odom[1], theta_rad=goal_odom[2], frame="odom"))
+    s.publish(
+        keys.reference("twil", CONTROLLER),
+        BaseGoal(x_m=goal_odom[0], y_m=goal_odom[1], theta_rad=goal_odom[2], frame="odom"),
+    )
     time.sleep(0.1)
     new_claims = claims_for(CONTROLLER, TWIL_WHEELS)
     if wam:
@@ -287,7 +366,10 @@ def _run_mode(s: Stack, collectors: dict[str, Any], mode: str, *, world: str, go
     while done < horizon_ticks:
         if wam and done * 1e-3 >= next_arm_s:
             arm_index = (arm_index + 1) % len(arm_names)
-            s.publish(keys.reference("wam", ARM_CONTROLLER), JointTarget(position=ARM_POSES[arm_names[arm_index]]))
+            s.publish(
+                keys.reference("wam", ARM_CONTROLLER),
+                JointTarget(position=ARM_POSES[arm_names[arm_index]]),
+            )
             time.sleep(0.05)
             next_arm_s += arm_period_s
         n = min(chunk_ticks, horizon_ticks - done)
@@ -302,7 +384,9 @@ def _run_mode(s: Stack, collectors: dict[str, Any], mode: str, *, world: str, go
         from mobman.errors import QueryTimeout
 
         try:  # reports only: the pushes are counted from the ActivityEvents
-            final_estimate = s.bus.call(s.bus.key("ident", "estimate"), Empty(), ParameterEstimate, timeout_s=30.0)
+            final_estimate = s.bus.call(
+                s.bus.key("ident", "estimate"), Empty(), ParameterEstimate, timeout_s=30.0
+            )
             st = s.bus.call(s.bus.key("adapt", "stats"), Empty(), ControllerStatus, timeout_s=30.0)
             adapt_stats = dict(zip(st.names, st.values))
         except QueryTimeout as exc:
@@ -316,7 +400,10 @@ def _run_mode(s: Stack, collectors: dict[str, Any], mode: str, *, world: str, go
     published = collectors["estimates"].messages()
     effective = int(switch.effective_tick)
     period_s = 1e-3
-    approach = gt_all[(gt_all[:, 0] >= effective * period_s - 1e-9) & (gt_all[:, 0] < (effective + horizon_ticks) * period_s - 1e-9)]
+    approach = gt_all[
+        (gt_all[:, 0] >= effective * period_s - 1e-9)
+        & (gt_all[:, 0] < (effective + horizon_ticks) * period_s - 1e-9)
+    ]
     fx, fy, fth = approach[-1, 1:4]
     pushes = [e for e in events if e.kind == "adapt"]
     summary: dict[str, Any] = {
@@ -334,18 +421,32 @@ def _run_mode(s: Stack, collectors: dict[str, Any], mode: str, *, world: str, go
         "approach_ticks": int(len(approach)),
         "final_position_error_m": float(math.hypot(fx - goal_world[0], fy - goal_world[1])),
         "final_heading_error_rad": float(abs(_wrap(fth - goal_world[2]))),
-        "pushes": [{"tick": e.tick, "via": e.details.get("via", ""), "reply": e.details.get("reply", ""),
-                    **{k: float(e.details[k]) for k in ("k5", "k6", "k7", "k8") if k in e.details}} for e in pushes],
+        "pushes": [
+            {
+                "tick": e.tick,
+                "via": e.details.get("via", ""),
+                "reply": e.details.get("reply", ""),
+                **{k: float(e.details[k]) for k in ("k5", "k6", "k7", "k8") if k in e.details},
+            }
+            for e in pushes
+        ],
         "failed_pushes": len([e for e in events if e.kind == "adapt_failed"]),
-        "final_estimate": dict(zip(final_estimate.names, final_estimate.values)) if final_estimate else None,
+        "final_estimate": dict(zip(final_estimate.names, final_estimate.values))
+        if final_estimate
+        else None,
         "final_estimate_converged": final_estimate.converged if final_estimate else None,
         "estimates_published": len(published),
         "adapt_stats": adapt_stats,
         "wall_s": wall_s,
         "lost_step_replies": counters.get("lost_step_replies", 0),
     }
-    data = {"ground_truth": gt_all, "approach": approach, "goal_world": goal_world, "mode": mode,
-            "estimates": [(m.stamp_ns * 1e-9, m.values, m.converged) for m in published]}
+    data = {
+        "ground_truth": gt_all,
+        "approach": approach,
+        "goal_world": goal_world,
+        "mode": mode,
+        "estimates": [(m.stamp_ns * 1e-9, m.values, m.converged) for m in published],
+    }
     return summary, data
 
 
@@ -367,9 +468,27 @@ def plot(data: dict[str, Any], directory: Path) -> list[Path]:
     if t is None:
         return out
     n = min(len(v) for v in err.values())
-    out.append(line_plot(directory / "adaptive_error.png", t[:n], {m: v[:n] for m, v in err.items()}, xlabel="t [s]",
-                         ylabel="|e| [m]", title="distance to the goal (ground truth)"))
+    out.append(
+        line_plot(
+            directory / "adaptive_error.png",
+            t[:n],
+            {m: v[:n] for m, v in err.items()},
+            xlabel="t [s]",
+            ylabel="|e| [m]",
+            title="distance to the goal (ground truth)",
+        )
+    )
     first = next(iter(xs))
-    out.append(line_plot(directory / "adaptive_xy.png", xs[first], ys, xs=xs, xlabel="x [m]", ylabel="y [m]",
-                         title="x–y during the approach", equal_axes=True))
+    out.append(
+        line_plot(
+            directory / "adaptive_xy.png",
+            xs[first],
+            ys,
+            xs=xs,
+            xlabel="x [m]",
+            ylabel="y [m]",
+            title="x–y during the approach",
+            equal_axes=True,
+        )
+    )
     return out

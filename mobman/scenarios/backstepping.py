@@ -83,8 +83,12 @@ def run(
         raise ValueError(f"until {until!r}: use ground_truth or settled")
     gx, gy, gth = (float(v) for v in goal)
     stack = Stack(
-        "twil", [twil_host(CONTROLLER, args=("--status-every", "1"))], claims_for(CONTROLLER, TWIL_WHEELS), log_dir=log_dir,
-        sim_args=sim_args, **({"placement": placement} if placement else {}),
+        "twil",
+        [twil_host(CONTROLLER, args=("--status-every", "1"))],
+        claims_for(CONTROLLER, TWIL_WHEELS),
+        log_dir=log_dir,
+        sim_args=sim_args,
+        **({"placement": placement} if placement else {}),
     )
     reached_at: float | None = None
     settled_at: float | None = None  # since when the controller's goal_reached has held
@@ -97,7 +101,10 @@ def run(
         if parameters:
             s.set_parameters("twil_ctrl", CONTROLLER, parameters)  # raises if the host refuses them
         s.step(1)
-        s.publish(s.keys.reference("twil", CONTROLLER), BaseGoal(x_m=gx, y_m=gy, theta_rad=gth, frame="odom"))
+        s.publish(
+            s.keys.reference("twil", CONTROLLER),
+            BaseGoal(x_m=gx, y_m=gy, theta_rad=gth, frame="odom"),
+        )
         time.sleep(0.05)
         total = int(round(duration_s * 1000))
         done = 0
@@ -118,7 +125,11 @@ def run(
                     elif settled_at is None:
                         settled_at = m.stamp_ns * 1e-9
                 examined = len(statuses)
-                if settled_at is not None and statuses and statuses[-1].stamp_ns * 1e-9 >= settled_at + settle_s:
+                if (
+                    settled_at is not None
+                    and statuses
+                    and statuses[-1].stamp_ns * 1e-9 >= settled_at + settle_s
+                ):
                     break
                 continue
             if not rows:
@@ -140,14 +151,22 @@ def run(
         cmd = command_rows(commands.messages(), TWIL_WHEELS)
         st = status_table(status.messages())
     # holding to the end: the tolerance must hold from reached_at on
-    inside = np.array([_within_row(r, gx, gy, gth, tolerance_m, tolerance_rad) for r in gt], dtype=bool)
+    inside = np.array(
+        [_within_row(r, gx, gy, gth, tolerance_m, tolerance_rad) for r in gt], dtype=bool
+    )
     if until == "settled" and len(inside) and inside[-1]:
         outside = np.nonzero(~inside)[0]
         reached_at = float(gt[outside[-1] + 1, 0]) if len(outside) else float(gt[0, 0])
     if reached_at is not None and not inside[gt[:, 0] >= reached_at].all():
         later = np.nonzero(~inside)[0]
         reached_at = float(gt[later[-1] + 1, 0]) if later[-1] + 1 < len(gt) else None
-    data = {"ground_truth": gt, "odometry": od, "commands": cmd, "status": st, "parameters": dict(parameters or {})}
+    data = {
+        "ground_truth": gt,
+        "odometry": od,
+        "commands": cmd,
+        "status": st,
+        "parameters": dict(parameters or {}),
+    }
     summary = summarize((gx, gy, gth), data, reached_at)
     summary["until"] = until
     if until == "settled":
@@ -190,33 +209,71 @@ def run_realtime(
     log_dir = Path(log_dir or tempfile.mkdtemp(prefix="mobman_rt_"))
     port = free_port(address)
     prefix = f"rt{port}"
-    variables = stack_variables(prefix=prefix, world="twil", realtime=True, record=log_dir / "stack.mcap", router_port=port,
-                                router_host=address)
+    variables = stack_variables(
+        prefix=prefix,
+        world="twil",
+        realtime=True,
+        record=log_dir / "stack.mcap",
+        router_port=port,
+        router_host=address,
+    )
     topology = load_topology(COMPOSE_FILE, variables).placed(placement)
     machines = {} if hosts_on is None else {"twil_ctrl": hosts_on, "wam_ctrl": hosts_on}
     reached_at: float | None = None
-    with LocalStack(topology, prefix, log_dir, profiles=("record",), router_port=port, router_host=address, wait_s=90.0,
-                    machines=machines) as stack:
+    with LocalStack(
+        topology,
+        prefix,
+        log_dir,
+        profiles=("record",),
+        router_port=port,
+        router_host=address,
+        wait_s=90.0,
+        machines=machines,
+    ) as stack:
         bus = stack._bus
         keys = f"{prefix}/twil"
         truth = bus.subscriber(f"{keys}/ground_truth", BasePose, mode="queue", depth=10**7)
         odometry = bus.subscriber(f"{keys}/odometry", BasePose, mode="queue", depth=10**7)
-        commands = bus.subscriber(f"{keys}/effort_command/{CONTROLLER}", JointEffortCommand, mode="queue", depth=10**7)
-        status = bus.subscriber(f"{keys}/{CONTROLLER}/status", ControllerStatus, mode="queue", depth=10**6)
+        commands = bus.subscriber(
+            f"{keys}/effort_command/{CONTROLLER}", JointEffortCommand, mode="queue", depth=10**7
+        )
+        status = bus.subscriber(
+            f"{keys}/{CONTROLLER}/status", ControllerStatus, mode="queue", depth=10**6
+        )
         # every token is up, but the supervisor builds its registry from the hosts asynchronously
         known_by = time.monotonic() + 30.0
         while CONTROLLER not in {
-            c.name for c in bus.call(f"{prefix}/supervisor/list_controllers", Empty(), ListControllersReply, timeout_s=5.0).controllers
+            c.name
+            for c in bus.call(
+                f"{prefix}/supervisor/list_controllers",
+                Empty(),
+                ListControllersReply,
+                timeout_s=5.0,
+            ).controllers
         }:
             if time.monotonic() > known_by:
-                raise RuntimeError(f"the supervisor does not know {CONTROLLER} after 30 s (logs in {log_dir})")
+                raise RuntimeError(
+                    f"the supervisor does not know {CONTROLLER} after 30 s (logs in {log_dir})"
+                )
             time.sleep(0.1)
         reply = bus.call(
             f"{prefix}/supervisor/switch",
-            SwitchRequest(activate=(CONTROLLER,), deactivate=("twil_effort",), strictness="BEST_EFFORT", timeout_s=10.0),
-            SwitchReply, timeout_s=20.0,
+            SwitchRequest(
+                activate=(CONTROLLER,),
+                deactivate=("twil_effort",),
+                strictness="BEST_EFFORT",
+                timeout_s=10.0,
+            ),
+            SwitchReply,
+            timeout_s=20.0,
         )
-        if not reply.ok or CONTROLLER not in bus.call(f"{prefix}/sim/get_claims", Empty(), ClaimsReply, timeout_s=5.0).claims.values():
+        if (
+            not reply.ok
+            or CONTROLLER
+            not in bus.call(
+                f"{prefix}/sim/get_claims", Empty(), ClaimsReply, timeout_s=5.0
+            ).claims.values()
+        ):
             raise RuntimeError(f"switch to {CONTROLLER} failed: {reply.message}")
         goal_pub = bus.publisher(f"{keys}/{CONTROLLER}/reference", BaseGoal)
         time.sleep(0.2)  # let the new publisher meet the host's subscriber
@@ -236,7 +293,11 @@ def run_realtime(
             others["odometry"] += [r.message for r in odometry.drain()]
             others["commands"] += [r.message for r in commands.drain()]
             others["status"] += [r.message for r in status.drain()]
-            if fresh and settled_by == float("inf") and _within(fresh[-1], gx, gy, gth, tolerance_m, tolerance_rad):
+            if (
+                fresh
+                and settled_by == float("inf")
+                and _within(fresh[-1], gx, gy, gth, tolerance_m, tolerance_rad)
+            ):
                 settled_by = time.monotonic() + settle_s
         s1 = bus.call(f"{prefix}/sim/stats", Empty(), SimStats, timeout_s=5.0)
         stack.poll()
@@ -256,7 +317,9 @@ def run_realtime(
     st = status_table(others["status"])
     if "t" in st:
         st["t"] = st["t"] - t_goal
-    inside = np.array([_within_row(r, gx, gy, gth, tolerance_m, tolerance_rad) for r in gt], dtype=bool)
+    inside = np.array(
+        [_within_row(r, gx, gy, gth, tolerance_m, tolerance_rad) for r in gt], dtype=bool
+    )
     if inside.any() and inside[-1]:
         later = np.nonzero(~inside)[0]
         reached_at = float(gt[later[-1] + 1, 0]) if len(later) else float(gt[0, 0])
@@ -266,29 +329,51 @@ def run_realtime(
     def delta(a: dict[str, int], b: dict[str, int]) -> int:
         return sum(b.values()) - sum(a.values())
 
-    owner_ticks = max(delta(s0.fresh_by_controller, s1.fresh_by_controller) + delta(s0.stale_by_controller, s1.stale_by_controller)
-                      + delta(s0.safe_by_controller, s1.safe_by_controller), 1)
-    summary.update({
-        "mode": "realtime", "placement": placement, "services": sorted(stack.processes),
-        "sim_ticks": s1.ticks - s0.ticks, "sim_real_time_factor": (s1.stamp_ns - s0.stamp_ns) * 1e-9 / max(s1.wall_s - s0.wall_s, 1e-9),
-        "fresh_pct": 100.0 * delta(s0.fresh_by_controller, s1.fresh_by_controller) / owner_ticks,
-        "stale_pct": 100.0 * delta(s0.stale_by_controller, s1.stale_by_controller) / owner_ticks,
-        "safe_pct": 100.0 * delta(s0.safe_by_controller, s1.safe_by_controller) / owner_ticks,
-        "watchdog_trips": s1.watchdog_trips - s0.watchdog_trips,
-        "recording": str(log_dir / "stack.mcap"),
-    })
+    owner_ticks = max(
+        delta(s0.fresh_by_controller, s1.fresh_by_controller)
+        + delta(s0.stale_by_controller, s1.stale_by_controller)
+        + delta(s0.safe_by_controller, s1.safe_by_controller),
+        1,
+    )
+    summary.update(
+        {
+            "mode": "realtime",
+            "placement": placement,
+            "services": sorted(stack.processes),
+            "sim_ticks": s1.ticks - s0.ticks,
+            "sim_real_time_factor": (s1.stamp_ns - s0.stamp_ns)
+            * 1e-9
+            / max(s1.wall_s - s0.wall_s, 1e-9),
+            "fresh_pct": 100.0
+            * delta(s0.fresh_by_controller, s1.fresh_by_controller)
+            / owner_ticks,
+            "stale_pct": 100.0
+            * delta(s0.stale_by_controller, s1.stale_by_controller)
+            / owner_ticks,
+            "safe_pct": 100.0 * delta(s0.safe_by_controller, s1.safe_by_controller) / owner_ticks,
+            "watchdog_trips": s1.watchdog_trips - s0.watchdog_trips,
+            "recording": str(log_dir / "stack.mcap"),
+        }
+    )
     return summary, data
 
 
 def _within(m: BasePose, gx: float, gy: float, gth: float, tol_m: float, tol_rad: float) -> bool:
-    return math.hypot(m.x_m - gx, m.y_m - gy) < tol_m and abs(float(_wrap(m.theta_rad - gth))) < tol_rad
+    return (
+        math.hypot(m.x_m - gx, m.y_m - gy) < tol_m
+        and abs(float(_wrap(m.theta_rad - gth))) < tol_rad
+    )
 
 
-def _within_row(r: np.ndarray, gx: float, gy: float, gth: float, tol_m: float, tol_rad: float) -> bool:
+def _within_row(
+    r: np.ndarray, gx: float, gy: float, gth: float, tol_m: float, tol_rad: float
+) -> bool:
     return math.hypot(r[1] - gx, r[2] - gy) < tol_m and abs(float(_wrap(r[3] - gth))) < tol_rad
 
 
-def summarize(goal: tuple[float, float, float], data: dict[str, Any], reached_at: float | None) -> dict[str, Any]:
+def summarize(
+    goal: tuple[float, float, float], data: dict[str, Any], reached_at: float | None
+) -> dict[str, Any]:
     """The summary of one run."""
     gx, gy, gth = goal
     gt, od, cmd, st = data["ground_truth"], data["odometry"], data["commands"], data["status"]
@@ -328,26 +413,106 @@ def summarize(goal: tuple[float, float, float], data: dict[str, Any], reached_at
 
 def plot(data: dict[str, Any], directory: Path) -> list[Path]:
     """Thesis Figs. 65–70: wheel torques τ_right, τ_left over time (Fig. 65, ``backstepping_torques.png``,
-    the commanded efforts), x, y, x–y, heading, η1, η2, u1, u2."""
+    the commanded efforts), x, y, x–y, heading, η1, η2, u1, u2.
+    """
     gt, cmd, st = data["ground_truth"], data["commands"], data["status"]
     t = gt[:, 0]
     d = directory
     out = [
-        line_plot(d / "backstepping_torques.png", cmd[:, 0], {"τ right": cmd[:, 1], "τ left": cmd[:, 2]}, xlabel="t [s]", ylabel="τ [N·m]", title="Fig. 65: wheel torques (backstepping)"),
-        line_plot(d / "backstepping_x.png", t, {"x": gt[:, 1]}, xlabel="t [s]", ylabel="x [m]", title="x(t)"),
-        line_plot(d / "backstepping_y.png", t, {"y": gt[:, 2]}, xlabel="t [s]", ylabel="y [m]", title="y(t)"),
-        line_plot(d / "backstepping_xy.png", gt[:, 1], {"ground truth": gt[:, 2], "odometry": data["odometry"][:, 2]}, xs={"odometry": data["odometry"][:, 1]}, xlabel="x [m]", ylabel="y [m]", title="x–y", equal_axes=True),
-        line_plot(d / "backstepping_heading.png", t, {"θ": gt[:, 3]}, xlabel="t [s]", ylabel="θ [rad]", title="heading"),
+        line_plot(
+            d / "backstepping_torques.png",
+            cmd[:, 0],
+            {"τ right": cmd[:, 1], "τ left": cmd[:, 2]},
+            xlabel="t [s]",
+            ylabel="τ [N·m]",
+            title="Fig. 65: wheel torques (backstepping)",
+        ),
+        line_plot(
+            d / "backstepping_x.png",
+            t,
+            {"x": gt[:, 1]},
+            xlabel="t [s]",
+            ylabel="x [m]",
+            title="x(t)",
+        ),
+        line_plot(
+            d / "backstepping_y.png",
+            t,
+            {"y": gt[:, 2]},
+            xlabel="t [s]",
+            ylabel="y [m]",
+            title="y(t)",
+        ),
+        line_plot(
+            d / "backstepping_xy.png",
+            gt[:, 1],
+            {"ground truth": gt[:, 2], "odometry": data["odometry"][:, 2]},
+            xs={"odometry": data["odometry"][:, 1]},
+            xlabel="x [m]",
+            ylabel="y [m]",
+            title="x–y",
+            equal_axes=True,
+        ),
+        line_plot(
+            d / "backstepping_heading.png",
+            t,
+            {"θ": gt[:, 3]},
+            xlabel="t [s]",
+            ylabel="θ [rad]",
+            title="heading",
+        ),
     ]
     if "eta1" in st:
         ts = st["t"]
         out += [
-            line_plot(d / "backstepping_eta1_u1.png", ts, {"η1": st["eta1"], "u1": st["u1"]}, xlabel="t [s]", ylabel="[m/s]", title="η1 and u1"),
-            line_plot(d / "backstepping_eta2_u2.png", ts, {"η2": st["eta2"], "u2": st["u2"]}, xlabel="t [s]", ylabel="[rad/s]", title="η2 and u2"),
-            line_plot(d / "backstepping_eta1.png", ts, {"η1": st["eta1"]}, xlabel="t [s]", ylabel="η1 [m/s]", title="η1"),
-            line_plot(d / "backstepping_eta2.png", ts, {"η2": st["eta2"]}, xlabel="t [s]", ylabel="η2 [rad/s]", title="η2"),
-            line_plot(d / "backstepping_u1.png", ts, {"u1": st["u1"]}, xlabel="t [s]", ylabel="u1 [m/s]", title="u1"),
-            line_plot(d / "backstepping_u2.png", ts, {"u2": st["u2"]}, xlabel="t [s]", ylabel="u2 [rad/s]", title="u2"),
+            line_plot(
+                d / "backstepping_eta1_u1.png",
+                ts,
+                {"η1": st["eta1"], "u1": st["u1"]},
+                xlabel="t [s]",
+                ylabel="[m/s]",
+                title="η1 and u1",
+            ),
+            line_plot(
+                d / "backstepping_eta2_u2.png",
+                ts,
+                {"η2": st["eta2"], "u2": st["u2"]},
+                xlabel="t [s]",
+                ylabel="[rad/s]",
+                title="η2 and u2",
+            ),
+            line_plot(
+                d / "backstepping_eta1.png",
+                ts,
+                {"η1": st["eta1"]},
+                xlabel="t [s]",
+                ylabel="η1 [m/s]",
+                title="η1",
+            ),
+            line_plot(
+                d / "backstepping_eta2.png",
+                ts,
+                {"η2": st["eta2"]},
+                xlabel="t [s]",
+                ylabel="η2 [rad/s]",
+                title="η2",
+            ),
+            line_plot(
+                d / "backstepping_u1.png",
+                ts,
+                {"u1": st["u1"]},
+                xlabel="t [s]",
+                ylabel="u1 [m/s]",
+                title="u1",
+            ),
+            line_plot(
+                d / "backstepping_u2.png",
+                ts,
+                {"u2": st["u2"]},
+                xlabel="t [s]",
+                ylabel="u2 [rad/s]",
+                title="u2",
+            ),
         ]
     return out
 

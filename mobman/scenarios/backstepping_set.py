@@ -25,9 +25,10 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -81,8 +82,15 @@ def _wrap(a: float) -> float:
     return math.atan2(math.sin(a), math.cos(a))
 
 
-def generate_goals(seed: int = DEFAULT_SEED, count: int = DEFAULT_COUNT, *, near: int = 3, behind: int = 3,
-                   beside: int = 3, radius_m: float = RADIUS_M) -> list[SetGoal]:
+def generate_goals(
+    seed: int = DEFAULT_SEED,
+    count: int = DEFAULT_COUNT,
+    *,
+    near: int = 3,
+    behind: int = 3,
+    beside: int = 3,
+    radius_m: float = RADIUS_M,
+) -> list[SetGoal]:
     """The seeded goal set (module docstring): ``near``, ``behind``, ``beside`` goals, then uniform ones.
 
     Args:
@@ -100,7 +108,9 @@ def generate_goals(seed: int = DEFAULT_SEED, count: int = DEFAULT_COUNT, *, near
         ValueError: ``count`` smaller than the structured goals, or ``radius_m`` ≤ 0.5.
     """
     if count < near + behind + beside or min(near, behind, beside) < 0:
-        raise ValueError(f"count {count} must be >= near + behind + beside = {near + behind + beside}")
+        raise ValueError(
+            f"count {count} must be >= near + behind + beside = {near + behind + beside}"
+        )
     if not radius_m > 0.5:
         raise ValueError(f"radius_m must be > 0.5, got {radius_m}")
     rng = np.random.default_rng(seed)
@@ -122,7 +132,8 @@ def generate_goals(seed: int = DEFAULT_SEED, count: int = DEFAULT_COUNT, *, near
         d, b = radius_m * math.sqrt(rng.uniform()), rng.uniform(-math.pi, math.pi)
         raw.append(("random", d, b, rng.uniform(-math.pi, math.pi)))
     return [
-        SetGoal(i, kind, d * math.cos(b), d * math.sin(b), _wrap(th)) for i, (kind, d, b, th) in enumerate(raw)
+        SetGoal(i, kind, d * math.cos(b), d * math.sin(b), _wrap(th))
+        for i, (kind, d, b, th) in enumerate(raw)
     ]
 
 
@@ -164,9 +175,15 @@ def _subset(goals: Sequence[SetGoal], indices: Sequence[int] | None) -> list[Set
     return [by_index[i] for i in indices]
 
 
-def run(*, seed: int = DEFAULT_SEED, count: int = DEFAULT_COUNT, indices: Sequence[int] | None = None,
-        settle_s: float = 1.0, log_dir: Path | None = None,
-        parameters: dict[str, Any] | None = None) -> tuple[dict[str, Any], dict[str, Any]]:
+def run(
+    *,
+    seed: int = DEFAULT_SEED,
+    count: int = DEFAULT_COUNT,
+    indices: Sequence[int] | None = None,
+    settle_s: float = 1.0,
+    log_dir: Path | None = None,
+    parameters: dict[str, Any] | None = None,
+) -> tuple[dict[str, Any], dict[str, Any]]:
     """Drive to every goal of the set (or the ``indices`` among them), each in its own stack.
 
     Args:
@@ -187,31 +204,51 @@ def run(*, seed: int = DEFAULT_SEED, count: int = DEFAULT_COUNT, indices: Sequen
     for g in goals:
         wall = time.monotonic()
         sub = None if log_dir is None else Path(log_dir) / f"goal_{g.index:02d}"
-        s, data = backstepping.run(g.pose, duration_s=time_bound_s(g), settle_s=settle_s, until="settled",
-                                   log_dir=sub, parameters=parameters)
+        s, data = backstepping.run(
+            g.pose,
+            duration_s=time_bound_s(g),
+            settle_s=settle_s,
+            until="settled",
+            log_dir=sub,
+            parameters=parameters,
+        )
         gt = data["ground_truth"]
-        results.append({
-            **asdict(g),
-            "classes": sorted(classify(g)),
-            "distance_m": g.distance_m,
-            "position_error_m": s["position_error_m"],
-            "heading_error_rad": s["heading_error_rad"],
-            "odometry_drift_m": s["odometry_drift_m"],
-            # how far the law wanders: a near goal with a large turn is approached from afar
-            "max_distance_from_goal_m": float(np.hypot(gt[:, 1] - g.x_m, gt[:, 2] - g.y_m).max()),
-            "final_pose_ground_truth": s["final_pose_ground_truth"],
-            "settled_time_s": s.get("settled_time_s"),
-            "time_s": s["time_s"],
-            "run_time_s": s["run_time_s"],
-            "time_bound_s": time_bound_s(g),
-            "max_abs_effort_nm": s["max_abs_effort_nm"],
-            "status_ok": s["status_ok"],
-            "wall_s": time.monotonic() - wall,
-        })
-        results[-1]["ok"] = bool(results[-1]["position_error_m"] < POSITION_TOLERANCE_M
-                                 and results[-1]["heading_error_rad"] < HEADING_TOLERANCE_RAD and s["status_ok"])
-        paths.append({"goal": g.pose, "kind": g.kind, "ground_truth": gt[:, :4], "commands": data["commands"],
-                      "ok": results[-1]["ok"]})
+        results.append(
+            {
+                **asdict(g),
+                "classes": sorted(classify(g)),
+                "distance_m": g.distance_m,
+                "position_error_m": s["position_error_m"],
+                "heading_error_rad": s["heading_error_rad"],
+                "odometry_drift_m": s["odometry_drift_m"],
+                # how far the law wanders: a near goal with a large turn is approached from afar
+                "max_distance_from_goal_m": float(
+                    np.hypot(gt[:, 1] - g.x_m, gt[:, 2] - g.y_m).max()
+                ),
+                "final_pose_ground_truth": s["final_pose_ground_truth"],
+                "settled_time_s": s.get("settled_time_s"),
+                "time_s": s["time_s"],
+                "run_time_s": s["run_time_s"],
+                "time_bound_s": time_bound_s(g),
+                "max_abs_effort_nm": s["max_abs_effort_nm"],
+                "status_ok": s["status_ok"],
+                "wall_s": time.monotonic() - wall,
+            }
+        )
+        results[-1]["ok"] = bool(
+            results[-1]["position_error_m"] < POSITION_TOLERANCE_M
+            and results[-1]["heading_error_rad"] < HEADING_TOLERANCE_RAD
+            and s["status_ok"]
+        )
+        paths.append(
+            {
+                "goal": g.pose,
+                "kind": g.kind,
+                "ground_truth": gt[:, :4],
+                "commands": data["commands"],
+                "ok": results[-1]["ok"],
+            }
+        )
     return summarize(seed, count, results), {"goals": paths, "results": results}
 
 
@@ -231,7 +268,9 @@ def summarize(seed: int, count: int, results: list[dict[str, Any]]) -> dict[str,
         "passed": sum(1 for r in results if r["ok"]),
         "failed_indices": [r["index"] for r in results if not r["ok"]],
         "all_ok": all(r["ok"] for r in results),
-        "max_settled_time_s": max((r["settled_time_s"] for r in results if r["settled_time_s"] is not None), default=None),
+        "max_settled_time_s": max(
+            (r["settled_time_s"] for r in results if r["settled_time_s"] is not None), default=None
+        ),
         "unsettled_indices": [r["index"] for r in results if r["settled_time_s"] is None],
         "goals": results,
     }
@@ -246,8 +285,15 @@ def plot(data: dict[str, Any], directory: Path) -> list[Path]:
 
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
-    colors = {"near": "tab:red", "behind": "tab:purple", "beside": "tab:green", "random": "tab:blue"}
-    fig, (ax, zoom) = plt.subplots(1, 2, figsize=(13.0, 6.5), dpi=100, gridspec_kw={"width_ratios": [3, 2]})
+    colors = {
+        "near": "tab:red",
+        "behind": "tab:purple",
+        "beside": "tab:green",
+        "random": "tab:blue",
+    }
+    fig, (ax, zoom) = plt.subplots(
+        1, 2, figsize=(13.0, 6.5), dpi=100, gridspec_kw={"width_ratios": [3, 2]}
+    )
     near = [i for i, g in enumerate(data["goals"]) if g["kind"] == "near"]
     for panel, which, arrow_m in ((ax, range(len(data["goals"])), 0.18), (zoom, near, 0.05)):
         for i in which:
@@ -255,17 +301,35 @@ def plot(data: dict[str, Any], directory: Path) -> list[Path]:
             gt, (gx, gy, gth) = g["ground_truth"], g["goal"]
             c = colors.get(g["kind"], "tab:gray")
             panel.plot(gt[:, 1], gt[:, 2], color=c, linewidth=1.0, alpha=0.85)
-            panel.annotate("", xy=(gx + arrow_m * math.cos(gth), gy + arrow_m * math.sin(gth)), xytext=(gx, gy),
-                           arrowprops={"arrowstyle": "->", "color": "black" if g["ok"] else "red", "lw": 1.2})
-            panel.text(gx, gy, f" {data['results'][i]['index']}", fontsize=7, color="black" if g["ok"] else "red")
-        panel.annotate("", xy=(2 * arrow_m, 0.0), xytext=(0.0, 0.0), arrowprops={"arrowstyle": "->", "color": "gray", "lw": 2.0})
+            panel.annotate(
+                "",
+                xy=(gx + arrow_m * math.cos(gth), gy + arrow_m * math.sin(gth)),
+                xytext=(gx, gy),
+                arrowprops={"arrowstyle": "->", "color": "black" if g["ok"] else "red", "lw": 1.2},
+            )
+            panel.text(
+                gx,
+                gy,
+                f" {data['results'][i]['index']}",
+                fontsize=7,
+                color="black" if g["ok"] else "red",
+            )
+        panel.annotate(
+            "",
+            xy=(2 * arrow_m, 0.0),
+            xytext=(0.0, 0.0),
+            arrowprops={"arrowstyle": "->", "color": "gray", "lw": 2.0},
+        )
         panel.set_aspect("equal", adjustable="datalim")
         panel.grid(True, alpha=0.3)
         panel.set_xlabel("x [m]")
         panel.set_ylabel("y [m]")
     for kind, c in colors.items():
         ax.plot([], [], color=c, label=kind)
-    ax.set_title("backstepping set: ground-truth paths from (0, 0, 0) (gray arrow);\nblack arrows: goal poses (red: missed)", fontsize=10)
+    ax.set_title(
+        "backstepping set: ground-truth paths from (0, 0, 0) (gray arrow);\nblack arrows: goal poses (red: missed)",
+        fontsize=10,
+    )
     ax.legend(loc="best", fontsize=8)
     zoom.set_title("the near goals (2–5 cm, 90–180° turn)", fontsize=10)
     fig.tight_layout()
@@ -300,6 +364,15 @@ def plot(data: dict[str, Any], directory: Path) -> list[Path]:
 
 
 __all__ = [
-    "DEFAULT_SEED", "DEFAULT_COUNT", "RADIUS_M", "KINDS", "SetGoal", "generate_goals", "classify", "time_bound_s",
-    "run", "summarize", "plot",
+    "DEFAULT_SEED",
+    "DEFAULT_COUNT",
+    "RADIUS_M",
+    "KINDS",
+    "SetGoal",
+    "generate_goals",
+    "classify",
+    "time_bound_s",
+    "run",
+    "summarize",
+    "plot",
 ]

@@ -33,18 +33,32 @@ CONFIG = Path(__file__).resolve().parents[2] / "config" / "fault.yaml"
 CONTROLLER, FALLBACK = "wam_trajectory", "wam_backup_hold"
 
 
-def run(*, kill_at_s: float = 1.0, duration_s: float = 4.0, chunk_ticks: int = 50, log_dir: Path | None = None) -> tuple[dict[str, Any], dict[str, Any]]:
+def run(
+    *,
+    kill_at_s: float = 1.0,
+    duration_s: float = 4.0,
+    chunk_ticks: int = 50,
+    log_dir: Path | None = None,
+) -> tuple[dict[str, Any], dict[str, Any]]:
     """Kill wam_ctrl at ``kill_at_s``; returns (summary, data)."""
     from mobman.scenarios.wam_step import POSES
 
-    hosts = [wam_host(CONTROLLER, config=CONFIG, args=("--status-every", "10")),
-             HostSpec("services.wam_ctrl", "wam_backup", (), CONFIG)]
-    stack = Stack("wam", hosts, claims_for(CONTROLLER, WAM_JOINTS), log_dir=log_dir, placement="isolated")
+    hosts = [
+        wam_host(CONTROLLER, config=CONFIG, args=("--status-every", "10")),
+        HostSpec("services.wam_ctrl", "wam_backup", (), CONFIG),
+    ]
+    stack = Stack(
+        "wam", hosts, claims_for(CONTROLLER, WAM_JOINTS), log_dir=log_dir, placement="isolated"
+    )
     events: list[tuple[float, ActivityEvent]] = []
     with stack as s:
         s.set_initial_state(dict(zip(WAM_JOINTS, POSES["home"])))
         s.step(1)
-        sup = s.group.start_module("supervisor", "services.supervisor", ["--config", str(CONFIG), "--no-spawn", *bus_args(s.peer_config())])
+        sup = s.group.start_module(
+            "supervisor",
+            "services.supervisor",
+            ["--config", str(CONFIG), "--no-spawn", *bus_args(s.peer_config())],
+        )
         s.processes["supervisor"] = sup
         watcher = s.bus.liveliness_watcher(s.keys.alive("supervisor"))
         deadline = time.monotonic() + s.wait_s
@@ -54,7 +68,9 @@ def run(*, kill_at_s: float = 1.0, duration_s: float = 4.0, chunk_ticks: int = 5
         activity = s.collect(s.keys.activity("*"), ActivityEvent)
         states = s.joint_states("wam")
         time.sleep(0.5)
-        s.publish(s.keys.reference("wam", CONTROLLER), JointTarget(position=tuple(POSES["initial"])))
+        s.publish(
+            s.keys.reference("wam", CONTROLLER), JointTarget(position=tuple(POSES["initial"]))
+        )
         time.sleep(0.05)
         kill_tick = int(round(kill_at_s * 1000))
         s.step(kill_tick - 1)
@@ -72,12 +88,21 @@ def run(*, kill_at_s: float = 1.0, duration_s: float = 4.0, chunk_ticks: int = 5
             events.append((m.receive_ns * 1e-9, m.message))
         claims = s.call_sim("get_claims", Empty(), ClaimsReply)
         t, q, qd, _ = joint_rows(states.messages(), WAM_JOINTS)
-    data = {"t": t, "q": q, "qd": qd, "events": events, "killed_wall": killed_wall, "kill_tick": kill_tick,
-            "claims": dict(claims.claims)}
+    data = {
+        "t": t,
+        "q": q,
+        "qd": qd,
+        "events": events,
+        "killed_wall": killed_wall,
+        "kill_tick": kill_tick,
+        "claims": dict(claims.claims),
+    }
     return summarize(data), data
 
 
-def _first(events: list[tuple[float, ActivityEvent]], kind: str, source: str | None = None) -> tuple[float, ActivityEvent] | None:
+def _first(
+    events: list[tuple[float, ActivityEvent]], kind: str, source: str | None = None
+) -> tuple[float, ActivityEvent] | None:
     for when, ev in events:
         if ev.kind == kind and (source is None or ev.source == source):
             return when, ev
@@ -90,13 +115,22 @@ def summarize(data: dict[str, Any]) -> dict[str, Any]:
     killed = data["killed_wall"]
     lost = _first(events, "host_lost")
     fallback = _first(events, "fallback")
-    trip = next(((w, ev) for w, ev in events if ev.source == "sim" and "watchdog" in (ev.kind + ev.message) and ev.tick >= k0), None)
+    trip = next(
+        (
+            (w, ev)
+            for w, ev in events
+            if ev.source == "sim" and "watchdog" in (ev.kind + ev.message) and ev.tick >= k0
+        ),
+        None,
+    )
     owners = {data["claims"].get(f"{j}/effort") for j in WAM_JOINTS}
     owner = owners.pop() if len(owners) == 1 else None
     i0 = int(np.searchsorted(t, k0 * 1e-3))
     import re
 
-    found = re.search(r"switched at tick (\d+)", fallback[1].message) if fallback is not None else None
+    found = (
+        re.search(r"switched at tick (\d+)", fallback[1].message) if fallback is not None else None
+    )
     takeover = int(found.group(1)) if found else None
     # the lockstep simulator gives the dead owner's interfaces the safe command on every tick it
     # misses (from the kill) until the watchdog trips or the fallback owns them, whichever is first
@@ -113,7 +147,9 @@ def summarize(data: dict[str, Any]) -> dict[str, Any]:
         "fallback_controller": owner,
         "fallback_active": owner == FALLBACK,
         "final_joint_speed_rad_s": float(np.abs(qd[-1]).max()) if len(qd) else None,
-        "final_joint_drift_rad": float(np.abs(q[-1] - q[min(i0, len(q) - 1)]).max()) if len(q) else None,
+        "final_joint_drift_rad": float(np.abs(q[-1] - q[min(i0, len(q) - 1)]).max())
+        if len(q)
+        else None,
         "events": [f"{ev.source}:{ev.kind}@{ev.tick}" for _, ev in events],
     }
 
@@ -121,8 +157,16 @@ def summarize(data: dict[str, Any]) -> dict[str, Any]:
 def plot(data: dict[str, Any], directory: Path) -> list[Path]:
     """Arm joint positions around the kill."""
     t, q = data["t"], data["q"]
-    return [line_plot(directory / "fault_positions.png", t, {j: q[:, i] for i, j in enumerate(WAM_JOINTS)}, xlabel="t [s]",
-                      ylabel="q [rad]", title=f"WAM host killed at t = {data['kill_tick'] * 1e-3:.2f} s")]
+    return [
+        line_plot(
+            directory / "fault_positions.png",
+            t,
+            {j: q[:, i] for i, j in enumerate(WAM_JOINTS)},
+            xlabel="t [s]",
+            ylabel="q [rad]",
+            title=f"WAM host killed at t = {data['kill_tick'] * 1e-3:.2f} s",
+        )
+    ]
 
 
 __all__ = ["run", "summarize", "plot"]

@@ -16,9 +16,10 @@ import logging
 import shlex
 import tempfile
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Generic, Sequence, TypeVar
+from typing import Any, Generic, TypeVar
 
 from mobman.bus import Bus, BusConfig, Keys, Subscriber
 from mobman.msgs import (
@@ -41,7 +42,8 @@ _placement: list[str] = []
 
 def default_placement() -> str:
     """The placement of stacks that name none: :func:`set_default_placement`'s, else
-    :data:`mobman.runtime.stack.DEFAULT_PLACEMENT` (``mobman up``'s and the main job's)."""
+    :data:`mobman.runtime.stack.DEFAULT_PLACEMENT` (``mobman up``'s and the main job's).
+    """
     if _placement:
         return _placement[-1]
     from mobman.runtime.stack import DEFAULT_PLACEMENT
@@ -60,6 +62,7 @@ def set_default_placement(placement: str | None) -> None:
     if placement not in PLACEMENTS:
         raise ValueError(f"placement {placement!r}: use one of {', '.join(PLACEMENTS)}")
     _placement.append(placement)
+
 
 M = TypeVar("M", bound=Message)
 R = TypeVar("R", bound=Message)
@@ -159,7 +162,9 @@ class Stack:
         if self.placement not in PLACEMENTS:
             raise ValueError(f"placement {self.placement!r}: use one of {', '.join(PLACEMENTS)}")
         if self.hosts_on is not None and self.placement != "isolated":
-            raise ValueError(f"hosts_on another machine needs placement isolated, not {self.placement!r}")
+            raise ValueError(
+                f"hosts_on another machine needs placement isolated, not {self.placement!r}"
+            )
         if self.log_dir is None:
             self.log_dir = Path(tempfile.mkdtemp(prefix="mobman_stack_"))
         self.group = ProcessGroup(self.log_dir)
@@ -175,15 +180,23 @@ class Stack:
 
     def peer_config(self, machine: Machine | None = None) -> BusConfig:
         """A peer listening on a fresh port of :attr:`address` (of ``machine``'s address, if
-        given), connected to the simulator."""
-        listen = f"tcp/{self.address}:{free_port(self.address)}" if machine is None else machine.listen_endpoint
+        given), connected to the simulator.
+        """
+        listen = (
+            f"tcp/{self.address}:{free_port(self.address)}"
+            if machine is None
+            else machine.listen_endpoint
+        )
         return BusConfig(
-            mode="peer", listen=(listen,), connect=(f"tcp/{self.address}:{self.sim_port}",),
-            multicast=False, prefix=self.prefix,
+            mode="peer",
+            listen=(listen,),
+            connect=(f"tcp/{self.address}:{self.sim_port}",),
+            multicast=False,
+            prefix=self.prefix,
         )
 
     # ------------------------------------------------------------------ start / stop
-    def start(self) -> "Stack":
+    def start(self) -> Stack:
         """Start the simulator (paused) and the hosts; wait for their liveliness tokens."""
         try:
             self._start()
@@ -193,7 +206,9 @@ class Stack:
         return self
 
     def _start(self) -> None:
-        sim_bus = BusConfig(mode="peer", listen=(f"tcp/{self.address}:{self.sim_port}",), prefix=self.prefix)
+        sim_bus = BusConfig(
+            mode="peer", listen=(f"tcp/{self.address}:{self.sim_port}",), prefix=self.prefix
+        )
         claim_args: list[str] = []
         for interface, owner in self.claims.items():
             claim_args += ["--claim", f"{interface}={owner}"]
@@ -202,8 +217,18 @@ class Stack:
             for spec in self.hosts:
                 claim_args += ["--colocate", shlex.join([spec.module, *spec.argv()])]
         self.processes["sim"] = self.group.start_module(
-            "sim", "services.sim",
-            ["--world", self.world, "--mode", "lockstep", "--start-paused", *claim_args, *self.sim_args, *bus_args(sim_bus)],
+            "sim",
+            "services.sim",
+            [
+                "--world",
+                self.world,
+                "--mode",
+                "lockstep",
+                "--start-paused",
+                *claim_args,
+                *self.sim_args,
+                *bus_args(sim_bus),
+            ],
         )
         self._bus = Bus(self.peer_config())
         watcher = self._bus.liveliness_watcher(self.keys.alive("**"))
@@ -211,12 +236,16 @@ class Stack:
         if not colocated:
             for spec in self.hosts:
                 self.processes[spec.host_name] = self.group.start_module(
-                    spec.host_name, spec.module, [*spec.argv(), *bus_args(self.peer_config(self.hosts_on))],
+                    spec.host_name,
+                    spec.module,
+                    [*spec.argv(), *bus_args(self.peer_config(self.hosts_on))],
                     machine=self.hosts_on,
                 )
         for spec in self.hosts:
             self._wait_alive(
-                watcher, spec.host_name if not colocated else "sim", self.keys.alive(f"host/{spec.host_name}")
+                watcher,
+                spec.host_name if not colocated else "sim",
+                self.keys.alive(f"host/{spec.host_name}"),
             )
         time.sleep(0.3)  # let every subscription propagate to every peer
 
@@ -227,7 +256,9 @@ class Stack:
             if not proc.alive():
                 raise RuntimeError(f"{name} exited during start:\n{proc.log_tail()}")
             if time.monotonic() > deadline:
-                raise TimeoutError(f"{name} did not come up within {self.wait_s:g} s:\n{proc.log_tail()}")
+                raise TimeoutError(
+                    f"{name} did not come up within {self.wait_s:g} s:\n{proc.log_tail()}"
+                )
 
     @property
     def bus(self) -> Bus:
@@ -248,20 +279,33 @@ class Stack:
             self._bus = None
         self.group.stop()
 
-    def __enter__(self) -> "Stack":
+    def __enter__(self) -> Stack:
         return self.start()
 
     def __exit__(self, *exc: object) -> None:
         self.close()
 
     # ------------------------------------------------------------------ control
-    def call_sim(self, verb: str, request: Message | None, reply_type: type[R], timeout_s: float = 10.0) -> R:
+    def call_sim(
+        self, verb: str, request: Message | None, reply_type: type[R], timeout_s: float = 10.0
+    ) -> R:
         """A simulator control query; its typed reply (raises on an Error reply)."""
-        return self.bus.call(self.keys.sim(verb), request or Empty(), reply_type, timeout_s=timeout_s)
+        return self.bus.call(
+            self.keys.sim(verb), request or Empty(), reply_type, timeout_s=timeout_s
+        )
 
-    def call_host(self, host: str, verb: str, request: Message | None, reply_type: type[R], timeout_s: float = 10.0) -> R:
+    def call_host(
+        self,
+        host: str,
+        verb: str,
+        request: Message | None,
+        reply_type: type[R],
+        timeout_s: float = 10.0,
+    ) -> R:
         """A host lifecycle query; its typed reply (raises on an Error reply)."""
-        return self.bus.call(self.keys.host(host, verb), request or Empty(), reply_type, timeout_s=timeout_s)
+        return self.bus.call(
+            self.keys.host(host, verb), request or Empty(), reply_type, timeout_s=timeout_s
+        )
 
     def set_parameters(self, host: str, controller: str, parameters: dict[str, Any]) -> None:
         """Set parameters of ``controller`` on ``host`` (applied at a tick boundary).
@@ -269,17 +313,30 @@ class Stack:
         Raises:
             RuntimeError: The host refused them (its message says why).
         """
-        reply = self.call_host(host, "set_parameters", SetParametersRequest(name=controller, parameters=parameters), LifecycleReply)
+        reply = self.call_host(
+            host,
+            "set_parameters",
+            SetParametersRequest(name=controller, parameters=parameters),
+            LifecycleReply,
+        )
         if not reply.ok:
             raise RuntimeError(f"set_parameters on {controller} refused: {reply.message}")
 
     def set_initial_state(
-        self, joint_positions: dict[str, float] | None = None, base_pose: tuple[float, float, float] | None = None
+        self,
+        joint_positions: dict[str, float] | None = None,
+        base_pose: tuple[float, float, float] | None = None,
     ) -> None:
         """Set (and apply) the simulator's initial state."""
-        pose = None if base_pose is None else PlanarPose(x_m=base_pose[0], y_m=base_pose[1], theta_rad=base_pose[2])
+        pose = (
+            None
+            if base_pose is None
+            else PlanarPose(x_m=base_pose[0], y_m=base_pose[1], theta_rad=base_pose[2])
+        )
         reply = self.call_sim(
-            "set_initial_state", SetInitialStateRequest(joint_positions=joint_positions or {}, base_pose=pose), SimControlReply
+            "set_initial_state",
+            SetInitialStateRequest(joint_positions=joint_positions or {}, base_pose=pose),
+            SimControlReply,
         )
         if not reply.ok:
             raise RuntimeError(f"set_initial_state refused: {reply.message}")
@@ -290,7 +347,9 @@ class Stack:
         left = ticks
         while left > 0:
             n = min(chunk, left)
-            reply = self.call_sim("step", StepRequest(ticks=n), SimControlReply, timeout_s=max(30.0, 0.05 * n))
+            reply = self.call_sim(
+                "step", StepRequest(ticks=n), SimControlReply, timeout_s=max(30.0, 0.05 * n)
+            )
             if not reply.ok:
                 raise RuntimeError(f"step refused: {reply.message}")
             tick = reply.tick
@@ -314,9 +373,6 @@ class Stack:
         return self.collect(self.keys.joint_states(robot), JointState)
 
 
-
-
-
 # ---------------------------------------------------------------------- helpers shared by scenarios
 
 TWIL_WHEELS: tuple[str, str] = ("twil_wheel_right_joint", "twil_wheel_left_joint")
@@ -336,7 +392,8 @@ ARM_KP, ARM_KD = 400.0, 40.0
 def arm_parameters(time_scale: float = ARM_TIME_SCALE) -> dict[str, Any]:
     """Parameters of the arm's ``joint_trajectory``/``cartesian_goal`` controllers while the base
     drives: :data:`ARM_KP`, :data:`ARM_KD` and the WAM's limits time-scaled by ``time_scale``
-    (velocity × s, acceleration × s², jerk × s³: the same trajectory shapes, 1/s as long)."""
+    (velocity × s, acceleration × s², jerk × s³: the same trajectory shapes, 1/s as long).
+    """
     from mobman.control.joint_trajectory import (
         WAM_ACCELERATION_LIMITS_RAD_S2,
         WAM_JERK_LIMITS_RAD_S3,
@@ -345,7 +402,8 @@ def arm_parameters(time_scale: float = ARM_TIME_SCALE) -> dict[str, Any]:
 
     sc = float(time_scale)
     return {
-        "kp": ARM_KP, "kd": ARM_KD,
+        "kp": ARM_KP,
+        "kd": ARM_KD,
         "max_velocity": tuple(float(v) * sc for v in WAM_VELOCITY_LIMITS_RAD_S),
         "max_acceleration": tuple(float(v) * sc**2 for v in WAM_ACCELERATION_LIMITS_RAD_S2),
         "max_jerk": tuple(float(v) * sc**3 for v in WAM_JERK_LIMITS_RAD_S3),
@@ -357,16 +415,17 @@ def claims_for(controller: str, joints: Sequence[str]) -> dict[str, str]:
     return {f"{j}/effort": controller for j in joints}
 
 
-def pose_rows(messages: Sequence[Any]) -> "np.ndarray":
+def pose_rows(messages: Sequence[Any]) -> np.ndarray:
     """BasePose messages as rows (t [s], x, y, θ, v, ω)."""
     import numpy as np
 
     return np.array(
-        [(m.stamp_ns * 1e-9, m.x_m, m.y_m, m.theta_rad, m.v_m_s, m.omega_rad_s) for m in messages], dtype=float
+        [(m.stamp_ns * 1e-9, m.x_m, m.y_m, m.theta_rad, m.v_m_s, m.omega_rad_s) for m in messages],
+        dtype=float,
     ).reshape(-1, 6)
 
 
-def command_rows(messages: Sequence[Any], names: Sequence[str]) -> "np.ndarray":
+def command_rows(messages: Sequence[Any], names: Sequence[str]) -> np.ndarray:
     """JointEffortCommand messages as rows (t [s], effort per name in ``names`` order)."""
     import numpy as np
 
@@ -377,7 +436,7 @@ def command_rows(messages: Sequence[Any], names: Sequence[str]) -> "np.ndarray":
     return np.array(rows, dtype=float).reshape(-1, 1 + len(names))
 
 
-def status_table(messages: Sequence[Any]) -> dict[str, "np.ndarray"]:
+def status_table(messages: Sequence[Any]) -> dict[str, np.ndarray]:
     """ControllerStatus messages as columns: ``t`` [s], ``ok`` and one array per status name."""
     import numpy as np
 
@@ -390,7 +449,9 @@ def status_table(messages: Sequence[Any]) -> dict[str, "np.ndarray"]:
     return out
 
 
-def joint_rows(messages: Sequence[Any], names: Sequence[str]) -> tuple["np.ndarray", "np.ndarray", "np.ndarray", "np.ndarray"]:
+def joint_rows(
+    messages: Sequence[Any], names: Sequence[str]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """JointState messages (one per tick, re-sent ones dropped) as (t, q, q̇, τ) arrays in ``names`` order."""
     import numpy as np
 
@@ -405,7 +466,12 @@ def joint_rows(messages: Sequence[Any], names: Sequence[str]) -> tuple["np.ndarr
         q.append([m.position[i] for i in idx])
         qd.append([m.velocity[i] for i in idx])
         tau.append([m.effort[i] for i in idx])
-    return np.array(t), np.array(q).reshape(-1, len(names)), np.array(qd).reshape(-1, len(names)), np.array(tau).reshape(-1, len(names))
+    return (
+        np.array(t),
+        np.array(q).reshape(-1, len(names)),
+        np.array(qd).reshape(-1, len(names)),
+        np.array(tau).reshape(-1, len(names)),
+    )
 
 
 def write_json(path: Path, summary: dict[str, Any]) -> Path:
@@ -418,7 +484,24 @@ def write_json(path: Path, summary: dict[str, Any]) -> Path:
 
 
 __all__ = [
-    "Stack", "HostSpec", "Collector", "twil_host", "wam_host", "claims_for", "pose_rows", "command_rows",
-    "status_table", "joint_rows", "write_json", "TWIL_WHEELS", "WAM_JOINTS", "arm_parameters",
-    "ARM_TIME_SCALE", "ARM_KP", "ARM_KD", "PLACEMENTS", "default_placement", "set_default_placement",
+    "Stack",
+    "HostSpec",
+    "Collector",
+    "twil_host",
+    "wam_host",
+    "claims_for",
+    "pose_rows",
+    "command_rows",
+    "status_table",
+    "joint_rows",
+    "write_json",
+    "TWIL_WHEELS",
+    "WAM_JOINTS",
+    "arm_parameters",
+    "ARM_TIME_SCALE",
+    "ARM_KP",
+    "ARM_KD",
+    "PLACEMENTS",
+    "default_placement",
+    "set_default_placement",
 ]

@@ -27,8 +27,9 @@ from __future__ import annotations
 import json
 import tempfile
 import time
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -39,7 +40,15 @@ from mobman.models.twil import ARM_INITIAL_Q, ARM_JOINTS, twil_parameters_from_u
 ROBOTS = Path(__file__).resolve().parents[2] / "robots"
 WHEELS = ("twil_wheel_right_joint", "twil_wheel_left_joint")
 
-__all__ = ["run_identification", "run", "plot", "table_rows", "print_table", "plot_history", "write_summary"]
+__all__ = [
+    "run_identification",
+    "run",
+    "plot",
+    "table_rows",
+    "print_table",
+    "plot_history",
+    "write_summary",
+]
 
 
 def _urdf(world: str) -> Path:
@@ -62,7 +71,14 @@ def run_identification(
         RuntimeError: A process did not come up or the run did not complete.
     """
     from mobman.bus import Bus
-    from mobman.msgs import BasePose, ControllerStatus, Empty, JointState, ParameterEstimate, SimControlReply
+    from mobman.msgs import (
+        BasePose,
+        ControllerStatus,
+        Empty,
+        JointState,
+        ParameterEstimate,
+        SimControlReply,
+    )
     from mobman.runtime.launch import bus_args
     from services.sim.harness import SimHarness
 
@@ -76,27 +92,56 @@ def run_identification(
     arm = list(arm_q) if world == "twil_wam" else None
     if arm is not None:
         for j, q in zip(ARM_JOINTS, arm):
-            sim_args += ["--claim", f"{j}/effort=arm_hold", "--set", f"initial_joint_positions.{j}={q}"]
+            sim_args += [
+                "--claim",
+                f"{j}/effort=arm_hold",
+                "--set",
+                f"initial_joint_positions.{j}={q}",
+            ]
     h = SimHarness(log_dir, world, sim_args)
     try:
         h.start()
         assert h.bus is not None
         bus: Bus = h.bus
         keys = h.keys
-        states = bus.subscriber(keys.joint_states("twil"), JointState, mode="queue", depth=10 * ticks + 1000)
-        estimates = bus.subscriber(keys.estimate("twil"), ParameterEstimate, mode="queue", depth=ticks + 100)
-        truth = bus.subscriber(keys.ground_truth("twil"), BasePose, mode="queue", depth=2 * ticks + 100)
-        arm_states = (bus.subscriber(keys.joint_states("wam"), JointState, mode="queue", depth=10 * ticks + 1000)
-                      if world == "twil_wam" else None)
+        states = bus.subscriber(
+            keys.joint_states("twil"), JointState, mode="queue", depth=10 * ticks + 1000
+        )
+        estimates = bus.subscriber(
+            keys.estimate("twil"), ParameterEstimate, mode="queue", depth=ticks + 100
+        )
+        truth = bus.subscriber(
+            keys.ground_truth("twil"), BasePose, mode="queue", depth=2 * ticks + 100
+        )
+        arm_states = (
+            bus.subscriber(
+                keys.joint_states("wam"), JointState, mode="queue", depth=10 * ticks + 1000
+            )
+            if world == "twil_wam"
+            else None
+        )
         watcher = bus.liveliness_watcher(keys.alive("**"))
-        ident = h.group.start_module("ident", "services.ident", [
-            "--robot", "twil", "--urdf", str(_urdf(world)), "--decimation", str(decimation), *bus_args(h.peer_config())])
+        ident = h.group.start_module(
+            "ident",
+            "services.ident",
+            [
+                "--robot",
+                "twil",
+                "--urdf",
+                str(_urdf(world)),
+                "--decimation",
+                str(decimation),
+                *bus_args(h.peer_config()),
+            ],
+        )
         if not watcher.wait_for(keys.alive("ident"), True, 30.0):
             raise RuntimeError("ident service did not come up:\n" + ident.log_tail())
         exc_args = ["--world", world]
         if arm is not None:
             exc_args += ["--arm", *map(str, arm)]
-        source = h.group.start_module("excitation", "services.ident.excitation", [*exc_args, *bus_args(h.peer_config())])
+        source = h.group.start_module(
+            "excitation", "services.ident.excitation", [*exc_args, *bus_args(h.peer_config())]
+        )
         if not watcher.wait_for(keys.alive("effort_player/excite"), True, 30.0):
             raise RuntimeError("excitation source did not come up:\n" + source.log_tail())
         time.sleep(0.5)  # subscriptions propagate to every peer
@@ -106,7 +151,9 @@ def run_identification(
         code = h.wait_sim_exit(timeout_s=max(120.0, 20.0 * duration_s))
         wall_s = time.monotonic() - t0
         if code != 0:
-            raise RuntimeError(f"simulator exited with {code}:\n" + (h.sim.log_tail() if h.sim else ""))
+            raise RuntimeError(
+                f"simulator exited with {code}:\n" + (h.sim.log_tail() if h.sim else "")
+            )
         # wait until the service has taken every tick
         final: ParameterEstimate | None = None
         deadline = time.monotonic() + 30.0
@@ -117,7 +164,9 @@ def run_identification(
                 break
             time.sleep(0.1)
         if final is None:
-            raise RuntimeError("the ident service did not reach the last tick:\n" + ident.log_tail())
+            raise RuntimeError(
+                "the ident service did not reach the last tick:\n" + ident.log_tail()
+            )
         stats_msg = bus.call(bus.key("ident", "stats"), Empty(), ControllerStatus, timeout_s=5.0)
         time.sleep(0.2)
         recorded = [r.message for r in states.drain()]
@@ -128,8 +177,12 @@ def run_identification(
                 m = r.message
                 q = dict(zip(m.names, m.position))
                 arm_dev = max(arm_dev, max(abs(q[j] - a) for j, a in zip(ARM_JOINTS, arm)))
-        path = np.array([(r.message.stamp_ns * 1e-9, r.message.x_m, r.message.y_m, r.message.theta_rad)
-                         for r in truth.drain()])
+        path = np.array(
+            [
+                (r.message.stamp_ns * 1e-9, r.message.x_m, r.message.y_m, r.message.theta_rad)
+                for r in truth.drain()
+            ]
+        )
     finally:
         h.close()
 
@@ -150,8 +203,11 @@ def run_identification(
         "arm_q": arm,
         "duration_s": duration_s,
         "wall_s": wall_s,
-        "model_command": "mobman model twil --json" if arm is None else
-        "mobman model twil --urdf robots/twil_wam.urdf --arm " + " ".join(f"{q:g}" for q in arm) + " --json",
+        "model_command": "mobman model twil --json"
+        if arm is None
+        else "mobman model twil --urdf robots/twil_wam.urdf --arm "
+        + " ".join(f"{q:g}" for q in arm)
+        + " --json",
         "names": list(PARAM_NAMES),
         "estimates": dict(zip(PARAM_NAMES, values.tolist())),
         "model": dict(zip(PARAM_NAMES, model.tolist())),
@@ -159,7 +215,9 @@ def run_identification(
         "p_diagonal": dict(zip(PARAM_NAMES, offline.p_diagonal.tolist())),
         "std": dict(zip(PARAM_NAMES, std.tolist())),
         "relative_error": dict(zip(PARAM_NAMES, ((values - model) / np.abs(model)).tolist())),
-        "sigma_error": dict(zip(PARAM_NAMES, (np.abs(values - model) / np.maximum(std, 1e-300)).tolist())),
+        "sigma_error": dict(
+            zip(PARAM_NAMES, (np.abs(values - model) / np.maximum(std, 1e-300)).tolist())
+        ),
         "noise_variance": list(offline.noise_variance),
         "online_offline_max_abs_diff": float(np.max(np.abs(offline.values - values))),
         "offline_states": len(recorded),
@@ -181,11 +239,20 @@ def run_identification(
     return summary
 
 
-def table_rows(summary: dict[str, Any]) -> list[tuple[str, float, float, float, float, float, float]]:
+def table_rows(
+    summary: dict[str, Any],
+) -> list[tuple[str, float, float, float, float, float, float]]:
     """(parameter, estimate, diag P, sigma^2 P, model, relative error, |error|/sigma) per K (Table 4 + model)."""
     return [
-        (k, summary["estimates"][k], summary["p_diagonal"][k], summary["covariance"][k], summary["model"][k],
-         summary["relative_error"][k], summary["sigma_error"][k])
+        (
+            k,
+            summary["estimates"][k],
+            summary["p_diagonal"][k],
+            summary["covariance"][k],
+            summary["model"][k],
+            summary["relative_error"][k],
+            summary["sigma_error"][k],
+        )
         for k in summary["names"]
     ]
 
@@ -195,15 +262,27 @@ def print_table(summary: dict[str, Any], title: str = "") -> None:
     from rich.console import Console
     from rich.table import Table
 
-    table = Table(title=title or f"Identified parameters ({summary.get('world', '')}) — cf. thesis Table 4")
+    table = Table(
+        title=title or f"Identified parameters ({summary.get('world', '')}) — cf. thesis Table 4"
+    )
     for col in ("parameter", "estimate", "diag P", "cov (σ²P)", "model", "rel. error", "|err|/σ"):
         table.add_column(col, justify="right")
     for k, est, p, cov, mod, rel, sig in table_rows(summary):
-        table.add_row(k, f"{est:.10g}", f"{p:.6e}", f"{cov:.6e}", f"{mod:.10g}", f"{100 * rel:+.2f} %", f"{sig:.1f}")
+        table.add_row(
+            k,
+            f"{est:.10g}",
+            f"{p:.6e}",
+            f"{cov:.6e}",
+            f"{mod:.10g}",
+            f"{100 * rel:+.2f} %",
+            f"{sig:.1f}",
+        )
     Console(width=max(Console().width, 120)).print(table)
 
 
-def plot_history(summary: dict[str, Any], plot_dir: Path, path: np.ndarray | None = None) -> list[str]:
+def plot_history(
+    summary: dict[str, Any], plot_dir: Path, path: np.ndarray | None = None
+) -> list[str]:
     """PNG plots like the thesis's Figs. 50-57 and the x-y path; returns the file paths.
 
     Per K (in the thesis's order K5, K6, K7, K8): ``<world>_estimate_<K>.png`` (the estimate and
@@ -246,11 +325,18 @@ def plot_history(summary: dict[str, Any], plot_dir: Path, path: np.ndarray | Non
         fig, ax = plt.subplots(figsize=(6, 3.5))
         ax.semilogy(t, pd[:, i], label=f"diag P [{k}]")
         if "covariance" in hist[0]:
-            ax.semilogy(t, np.maximum(np.array([h["covariance"][i] for h in hist]), 1e-300), "--",
-                        label=f"σ̂²P [{k}] (variance of the estimate)")
+            ax.semilogy(
+                t,
+                np.maximum(np.array([h["covariance"][i] for h in hist]), 1e-300),
+                "--",
+                label=f"σ̂²P [{k}] (variance of the estimate)",
+            )
         ax.set_xlabel("t [s]")
         ax.set_ylabel(f"P[{k}, {k}]")
-        ax.set_title(f"{world}: diagonal of the RLS matrix P (eq. 256) for {k}\n(thesis Fig. {54 + i}: diag P, not σ̂²P)", fontsize=10)
+        ax.set_title(
+            f"{world}: diagonal of the RLS matrix P (eq. 256) for {k}\n(thesis Fig. {54 + i}: diag P, not σ̂²P)",
+            fontsize=10,
+        )
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize="small")
         fig.tight_layout()

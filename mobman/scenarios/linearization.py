@@ -39,7 +39,7 @@ from mobman.models.unicycle import (
     constant_acceleration_curvature_1_m,
     constant_acceleration_radius_m,
 )
-from mobman.msgs import BaseAcceleration, BasePose, ControllerStatus, JointEffortCommand
+from mobman.msgs import BaseAcceleration, BasePose, JointEffortCommand
 from mobman.scenarios.harness import (
     TWIL_WHEELS,
     Stack,
@@ -51,7 +51,11 @@ from mobman.scenarios.harness import (
 from mobman.scenarios.plotting import line_plot
 
 CONTROLLER = "twil_linearizing"
-CASES: dict[str, tuple[float, float]] = {"linear": (1.0, 0.0), "angular": (0.0, 1.0), "both": (1.0, 1.0)}
+CASES: dict[str, tuple[float, float]] = {
+    "linear": (1.0, 0.0),
+    "angular": (0.0, 1.0),
+    "both": (1.0, 1.0),
+}
 #: Thesis figure numbers per case: (x(t) and y(t), x–y).
 FIGURES: dict[str, tuple[int, int]] = {"linear": (59, 60), "angular": (61, 62), "both": (63, 64)}
 #: When the reference takes effect [s]: it is published after tick 0 and the command of tick 1
@@ -59,7 +63,13 @@ FIGURES: dict[str, tuple[int, int]] = {"linear": (59, 60), "angular": (61, 62), 
 COMMAND_START_S = 0.001
 
 
-def run(case: str = "linear", *, acceleration: float = 0.075, duration_s: float = 5.0, log_dir: Path | None = None) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+def run(
+    case: str = "linear",
+    *,
+    acceleration: float = 0.075,
+    duration_s: float = 5.0,
+    log_dir: Path | None = None,
+) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     """Run one case; returns (summary, data).
 
     Args:
@@ -71,23 +81,34 @@ def run(case: str = "linear", *, acceleration: float = 0.075, duration_s: float 
     if case not in CASES:
         raise ValueError(f"case must be one of {', '.join(CASES)}, got {case!r}")
     a1, a2 = (acceleration * c for c in CASES[case])
-    stack = Stack("twil", [twil_host(CONTROLLER)], claims_for(CONTROLLER, TWIL_WHEELS), log_dir=log_dir)
+    stack = Stack(
+        "twil", [twil_host(CONTROLLER)], claims_for(CONTROLLER, TWIL_WHEELS), log_dir=log_dir
+    )
     with stack as s:
         truth = s.collect(s.keys.ground_truth("twil"), BasePose)
         commands = s.collect(s.keys.effort_command("twil", CONTROLLER), JointEffortCommand)
         s.step(1)
-        s.publish(s.keys.reference("twil", CONTROLLER), BaseAcceleration(v_dot_m_s2=a1, omega_dot_rad_s2=a2))
+        s.publish(
+            s.keys.reference("twil", CONTROLLER),
+            BaseAcceleration(v_dot_m_s2=a1, omega_dot_rad_s2=a2),
+        )
         time.sleep(0.05)
         s.step(int(round(duration_s * 1000)))
         time.sleep(0.1)
         gt = pose_rows(truth.messages())
         cmd = command_rows(commands.messages(), TWIL_WHEELS)
-    data = {"ground_truth": gt, "commands": cmd, "commanded_acceleration": np.array([a1, a2]),
-            "command_start_s": np.array(COMMAND_START_S)}
+    data = {
+        "ground_truth": gt,
+        "commands": cmd,
+        "commanded_acceleration": np.array([a1, a2]),
+        "command_start_s": np.array(COMMAND_START_S),
+    }
     return summarize(case, a1, a2, gt, cmd), data
 
 
-def analytic_path(gt: np.ndarray, a1: float, a2: float, t0_s: float = COMMAND_START_S) -> UnicyclePath:
+def analytic_path(
+    gt: np.ndarray, a1: float, a2: float, t0_s: float = COMMAND_START_S
+) -> UnicyclePath:
     """The path of the commanded accelerations (eq. 195 exact: u̇ = a) at the ground truth's times.
 
     Args:
@@ -98,10 +119,14 @@ def analytic_path(gt: np.ndarray, a1: float, a2: float, t0_s: float = COMMAND_ST
     t = gt[:, 0]
     i = int(np.clip(np.searchsorted(t, t0_s), 0, len(t) - 1))
     _, x0, y0, th0, v0, w0 = gt[i]
-    return commanded_path(t, a1, a2, t0_s=float(t[i]), x0_m=x0, y0_m=y0, theta0_rad=th0, v0_m_s=v0, omega0_rad_s=w0)
+    return commanded_path(
+        t, a1, a2, t0_s=float(t[i]), x0_m=x0, y0_m=y0, theta0_rad=th0, v0_m_s=v0, omega0_rad_s=w0
+    )
 
 
-def summarize(case: str, a1: float, a2: float, gt: np.ndarray, cmd: np.ndarray, t0_s: float = COMMAND_START_S) -> dict[str, Any]:
+def summarize(
+    case: str, a1: float, a2: float, gt: np.ndarray, cmd: np.ndarray, t0_s: float = COMMAND_START_S
+) -> dict[str, Any]:
     """The summary of one case from the ground truth rows and the command rows (keys: module docstring)."""
     t, x, y, th, v, w = gt.T
     fit = t >= 0.5
@@ -117,8 +142,12 @@ def summarize(case: str, a1: float, a2: float, gt: np.ndarray, cmd: np.ndarray, 
     path_error = np.hypot(x - ref.x_m, y - ref.y_m)
     heading_error = np.abs(np.angle(np.exp(1j * (th - ref.theta_rad))))
     vf, wf = v[fit], w[fit]
-    radius_fit_m = float(np.dot(vf, wf) / np.dot(wf, wf)) if a2 != 0 and np.dot(wf, wf) > 0 else None
-    curvature_fit_1_m = float(np.dot(vf, wf) / np.dot(vf, vf)) if a1 != 0 and np.dot(vf, vf) > 0 else None
+    radius_fit_m = (
+        float(np.dot(vf, wf) / np.dot(wf, wf)) if a2 != 0 and np.dot(wf, wf) > 0 else None
+    )
+    curvature_fit_1_m = (
+        float(np.dot(vf, wf) / np.dot(vf, vf)) if a1 != 0 and np.dot(vf, vf) > 0 else None
+    )
 
     def rel(measured: float, commanded: float) -> float | None:
         return None if commanded == 0 else abs(measured - commanded) / abs(commanded)
@@ -168,13 +197,23 @@ def plot(data: dict[str, np.ndarray], directory: Path, case: str = "") -> list[P
     t, x, y, th, v, w = gt.T
     tag = f"linearization_{case}" if case else "linearization"
     fig_t, fig_xy = (f" (thesis Fig. {n})" for n in FIGURES[case]) if case in FIGURES else ("", "")
-    what = {"linear": "a = (0.075 m/s², 0)", "angular": "a = (0, 0.075 rad/s²)", "both": "a = (0.075 m/s², 0.075 rad/s²)"}.get(case, "")
+    what = {
+        "linear": "a = (0.075 m/s², 0)",
+        "angular": "a = (0, 0.075 rad/s²)",
+        "both": "a = (0.075 m/s², 0.075 rad/s²)",
+    }.get(case, "")
     ref = None
     if "commanded_acceleration" in data:
         a1, a2 = (float(a) for a in np.asarray(data["commanded_acceleration"]))
         what = f"a = ({a1:g} m/s², {a2:g} rad/s²)"
         ref = analytic_path(gt, a1, a2, float(data.get("command_start_s", COMMAND_START_S)))
-    dashed = {"x analytic": "k--", "y analytic": "k:", "analytic path": "k--", "v analytic [m/s]": "k--", "ω analytic [rad/s]": "k:"}
+    dashed = {
+        "x analytic": "k--",
+        "y analytic": "k:",
+        "analytic path": "k--",
+        "v analytic [m/s]": "k--",
+        "ω analytic [rad/s]": "k:",
+    }
     xy: dict[str, np.ndarray] = {"measured (ground truth)": y}
     xt: dict[str, np.ndarray] = {"x measured": x, "y measured": y}
     ut: dict[str, np.ndarray] = {"v measured [m/s]": v, "ω measured [rad/s]": w}
@@ -184,12 +223,17 @@ def plot(data: dict[str, np.ndarray], directory: Path, case: str = "") -> list[P
         xy["analytic path"], xs["analytic path"] = ref.y_m, ref.x_m
         xt["x analytic"], xt["y analytic"] = ref.x_m, ref.y_m
         ut["v analytic [m/s]"], ut["ω analytic [rad/s]"] = ref.v_m_s, ref.omega_rad_s
-        error = f"; largest distance {1000 * float(np.hypot(x - ref.x_m, y - ref.y_m).max()):.2g} mm"
+        error = (
+            f"; largest distance {1000 * float(np.hypot(x - ref.x_m, y - ref.y_m).max()):.2g} mm"
+        )
     # x–y: equal axes unless one extent is tiny beside the other (the straight line, whose
     # lateral drift would vanish); an axis spanning under a centimetre is drawn in millimetres
     extent_x_m = max(float(np.ptp(x)), float(np.ptp(ref.x_m)) if ref is not None else 0.0)
     extent_y_m = max(float(np.ptp(y)), float(np.ptp(ref.y_m)) if ref is not None else 0.0)
-    equal = min(extent_x_m, extent_y_m) > 0.1 * max(extent_x_m, extent_y_m) or max(extent_x_m, extent_y_m) < 0.01
+    equal = (
+        min(extent_x_m, extent_y_m) > 0.1 * max(extent_x_m, extent_y_m)
+        or max(extent_x_m, extent_y_m) < 0.01
+    )
     if equal:
         scale_x = scale_y = 1000.0 if max(extent_x_m, extent_y_m) < 0.01 else 1.0
     else:
@@ -199,19 +243,55 @@ def plot(data: dict[str, np.ndarray], directory: Path, case: str = "") -> list[P
     xs = {k: scale_x * val for k, val in xs.items()}
     not_to_scale = "" if equal else " (axes not to scale)"
     return [
-        line_plot(directory / f"{tag}_xy.png", scale_x * x, xy, xlabel=f"x [{unit_x}]", ylabel=f"y [{unit_y}]{not_to_scale}",
-                  equal_axes=equal, xs=xs, styles=dashed, min_span=1.0 if "mm" in (unit_x, unit_y) else 0.05,
-                  markers={"start": (scale_x * float(x[0]), scale_y * float(y[0]))},
-                  title=f"linearized base: x–y{fig_xy}\n{what}; dashed: analytic (u̇ = a){error}"),
-        line_plot(directory / f"{tag}_x_y.png", t, xt, xlabel="t [s]", ylabel="position [m]", styles=dashed,
-                  title=f"linearized base: x(t), y(t){fig_t}\n{what}; dashed: analytic (u̇ = a)"),
-        line_plot(directory / f"{tag}_u.png", t, ut, xlabel="t [s]", ylabel="v [m/s], ω [rad/s]", styles=dashed,
-                  title=f"linearized base: u(t) = (v, ω)\n{what}; dashed: analytic (u̇ = a)"),
         line_plot(
-            directory / f"{tag}_torques.png", cmd[:, 0], {"τ right": cmd[:, 1], "τ left": cmd[:, 2]},
-            xlabel="t [s]", ylabel="τ [N·m]", title=f"linearized base: wheel torques τ = G⁻¹(a + f(u)) (eq. 195)\n{what}",
+            directory / f"{tag}_xy.png",
+            scale_x * x,
+            xy,
+            xlabel=f"x [{unit_x}]",
+            ylabel=f"y [{unit_y}]{not_to_scale}",
+            equal_axes=equal,
+            xs=xs,
+            styles=dashed,
+            min_span=1.0 if "mm" in (unit_x, unit_y) else 0.05,
+            markers={"start": (scale_x * float(x[0]), scale_y * float(y[0]))},
+            title=f"linearized base: x–y{fig_xy}\n{what}; dashed: analytic (u̇ = a){error}",
+        ),
+        line_plot(
+            directory / f"{tag}_x_y.png",
+            t,
+            xt,
+            xlabel="t [s]",
+            ylabel="position [m]",
+            styles=dashed,
+            title=f"linearized base: x(t), y(t){fig_t}\n{what}; dashed: analytic (u̇ = a)",
+        ),
+        line_plot(
+            directory / f"{tag}_u.png",
+            t,
+            ut,
+            xlabel="t [s]",
+            ylabel="v [m/s], ω [rad/s]",
+            styles=dashed,
+            title=f"linearized base: u(t) = (v, ω)\n{what}; dashed: analytic (u̇ = a)",
+        ),
+        line_plot(
+            directory / f"{tag}_torques.png",
+            cmd[:, 0],
+            {"τ right": cmd[:, 1], "τ left": cmd[:, 2]},
+            xlabel="t [s]",
+            ylabel="τ [N·m]",
+            title=f"linearized base: wheel torques τ = G⁻¹(a + f(u)) (eq. 195)\n{what}",
         ),
     ]
 
 
-__all__ = ["CASES", "COMMAND_START_S", "CONTROLLER", "FIGURES", "analytic_path", "plot", "run", "summarize"]
+__all__ = [
+    "CASES",
+    "COMMAND_START_S",
+    "CONTROLLER",
+    "FIGURES",
+    "analytic_path",
+    "plot",
+    "run",
+    "summarize",
+]

@@ -63,8 +63,8 @@ from mobman.scenarios.harness import (
     ARM_TIME_SCALE,
     TWIL_WHEELS,
     WAM_JOINTS,
-    arm_parameters,
     Stack,
+    arm_parameters,
     claims_for,
     command_rows,
     joint_rows,
@@ -132,25 +132,45 @@ def run(
     q_home, q_initial = np.array(POSES["home"]), np.array(POSES["initial"])
     z = np.zeros(7)
     arm_params = arm_parameters(arm_time_scale)
-    planned_s = float(plan_trajectory(q_home, z, z, q_initial, z, z, *(np.array(arm_params[k]) for k in ("max_velocity", "max_acceleration", "max_jerk"))).duration)
+    planned_s = float(
+        plan_trajectory(
+            q_home,
+            z,
+            z,
+            q_initial,
+            z,
+            z,
+            *(np.array(arm_params[k]) for k in ("max_velocity", "max_acceleration", "max_jerk")),
+        ).duration
+    )
     _, goal_pose = cartesian_goal(seed)
     base_k = true_parameters("twil_wam")  # the arm at ``initial``
     quat = Rotation.from_matrix(goal_pose[:3, :3]).as_quat()
     gx, gy, gth = (float(v) for v in base_goal)
     stack = Stack(
         "twil_wam",
-        [twil_host(BASE, args=("--status-every", "50", "--robot-description", "twil_wam.urdf")), wam_host(ARM_TRAJECTORY, args=("--status-every", "5"))],
+        [
+            twil_host(BASE, args=("--status-every", "50", "--robot-description", "twil_wam.urdf")),
+            wam_host(ARM_TRAJECTORY, args=("--status-every", "5")),
+        ],
         {**claims_for(BASE, TWIL_WHEELS), **claims_for(ARM_TRAJECTORY, WAM_JOINTS)},
-        log_dir=log_dir, sim_args=sim_args, hosts_on=hosts_on, address=address,
+        log_dir=log_dir,
+        sim_args=sim_args,
+        hosts_on=hosts_on,
+        address=address,
         **({"placement": placement} if placement else {}),
     )
     with stack as s:
         if on_stack is not None:
             on_stack(s)
-        s.set_initial_state(dict(zip(WAM_JOINTS, (float(v) for v in q_home))), base_pose=(0.0, 0.0, 0.0))
+        s.set_initial_state(
+            dict(zip(WAM_JOINTS, (float(v) for v in q_home))), base_pose=(0.0, 0.0, 0.0)
+        )
         # constant: the K's of the initial pose, given; scheduled: none given (the schedule takes
         # them all from the model; the host's configuration leaves k5..k8 unset)
-        base_params: dict[str, Any] = {"gain_schedule": True} if gain_schedule else {**base_k, "gain_schedule": False}
+        base_params: dict[str, Any] = (
+            {"gain_schedule": True} if gain_schedule else {**base_k, "gain_schedule": False}
+        )
         if schedule_period_s is not None:
             base_params["schedule_period_s"] = float(schedule_period_s)
         s.set_parameters("twil_ctrl", BASE, base_params)
@@ -165,7 +185,9 @@ def run(
         base_status = s.collect(s.keys.status("twil", BASE), ControllerStatus)
         collectors = (truth, arm, base_cmd, arm_cmd, traj_status, cart_status, base_status)
 
-        def step(ticks: int) -> None:  # in chunks, draining the collectors (keeps the session's queues short)
+        def step(
+            ticks: int,
+        ) -> None:  # in chunks, draining the collectors (keeps the session's queues short)
             while ticks > 0:
                 n = min(chunk_ticks, ticks)
                 s.step(n)
@@ -174,38 +196,66 @@ def run(
                     c.messages()
 
         s.step(1)
-        s.publish(s.keys.reference("twil", BASE), BaseGoal(x_m=gx, y_m=gy, theta_rad=gth, frame="odom"))
-        s.publish(s.keys.reference("wam", ARM_TRAJECTORY), JointTarget(position=tuple(float(v) for v in q_initial)))
+        s.publish(
+            s.keys.reference("twil", BASE), BaseGoal(x_m=gx, y_m=gy, theta_rad=gth, frame="odom")
+        )
+        s.publish(
+            s.keys.reference("wam", ARM_TRAJECTORY),
+            JointTarget(position=tuple(float(v) for v in q_initial)),
+        )
         time.sleep(0.05)
         phase1 = int(round((planned_s + settle_s) * 1000))
         step(phase1)
         # switch the arm's claims: activate the incoming controller, commit the claim table, deactivate the outgoing one
         s.call_host("wam_ctrl", "activate", ActivateRequest(name=ARM_CARTESIAN), LifecycleReply)
-        claims = s.call_sim("set_claims", SetClaimsRequest(claims={**claims_for(BASE, TWIL_WHEELS), **claims_for(ARM_CARTESIAN, WAM_JOINTS)}), ClaimsReply)
-        s.call_host("wam_ctrl", "deactivate", DeactivateRequest(name=ARM_TRAJECTORY), LifecycleReply)
+        claims = s.call_sim(
+            "set_claims",
+            SetClaimsRequest(
+                claims={**claims_for(BASE, TWIL_WHEELS), **claims_for(ARM_CARTESIAN, WAM_JOINTS)}
+            ),
+            ClaimsReply,
+        )
+        s.call_host(
+            "wam_ctrl", "deactivate", DeactivateRequest(name=ARM_TRAJECTORY), LifecycleReply
+        )
         switch_tick = int(claims.effective_tick)
-        s.publish(s.keys.reference("wam", ARM_CARTESIAN),
-                  CartesianTarget(position_m=tuple(float(v) for v in goal_pose[:3, 3]), quaternion_xyzw=tuple(float(v) for v in quat)))
+        s.publish(
+            s.keys.reference("wam", ARM_CARTESIAN),
+            CartesianTarget(
+                position_m=tuple(float(v) for v in goal_pose[:3, 3]),
+                quaternion_xyzw=tuple(float(v) for v in quat),
+            ),
+        )
         time.sleep(0.05)
         step(int(round(duration_s * 1000)) - phase1 - 1)
         time.sleep(0.1)
         gt = pose_rows(truth.messages())
         t, q, qd, _ = joint_rows(arm.messages(), WAM_JOINTS)
         data = {
-            "ground_truth": gt, "t": t, "q": q, "qd": qd,
+            "ground_truth": gt,
+            "t": t,
+            "q": q,
+            "qd": qd,
             "base_commands": command_rows(base_cmd.messages(), TWIL_WHEELS),
             "arm_commands": command_rows(arm_cmd.messages(), WAM_JOINTS),
             "trajectory_status": status_table(traj_status.messages()),
             "cartesian_status": status_table(cart_status.messages()),
             "base_status": status_table(base_status.messages()),
-            "switch_tick": switch_tick, "planned_s": planned_s, "goal_pose": goal_pose,
-            "base_goal": (gx, gy, gth), "q_initial": q_initial, "base_k": base_k,
-            "gain_schedule": gain_schedule, "schedule_period_s": schedule_period_s,
+            "switch_tick": switch_tick,
+            "planned_s": planned_s,
+            "goal_pose": goal_pose,
+            "base_goal": (gx, gy, gth),
+            "q_initial": q_initial,
+            "base_k": base_k,
+            "gain_schedule": gain_schedule,
+            "schedule_period_s": schedule_period_s,
         }
     return summarize(data, tolerance_m, tolerance_rad), data
 
 
-def summarize(data: dict[str, Any], tolerance_m: float = 0.02, tolerance_rad: float = math.radians(2.0)) -> dict[str, Any]:
+def summarize(
+    data: dict[str, Any], tolerance_m: float = 0.02, tolerance_rad: float = math.radians(2.0)
+) -> dict[str, Any]:
     """The summary of one run (see the module docstring)."""
     from mobman.models import wam
     from mobman.scenarios.wam_step import effort_limits
@@ -222,15 +272,27 @@ def summarize(data: dict[str, Any], tolerance_m: float = 0.02, tolerance_rad: fl
     switch_s = data["switch_tick"] * 1e-3
     k_switch = max(int(np.searchsorted(t, switch_s)) - 1, 0)
     ts = data["trajectory_status"]
-    errors = np.column_stack([ts[f"error_{j}"] for j in WAM_JOINTS]) if f"error_{WAM_JOINTS[0]}" in ts else np.zeros((0, 7))
+    errors = (
+        np.column_stack([ts[f"error_{j}"] for j in WAM_JOINTS])
+        if f"error_{WAM_JOINTS[0]}" in ts
+        else np.zeros((0, 7))
+    )
     tool = wam.forward_kinematics(q[-1], D7_M)
     goal = data["goal_pose"]
     rot = tool[:3, :3].T @ goal[:3, :3]
     base_moving = np.interp(t, gt[:, 0], np.abs(gt[:, 4])) > 0.01
     arm_moving = np.abs(qd).max(axis=1) > 0.01
-    arm_max = np.abs(data["arm_commands"][:, 1:]).max(axis=0) if len(data["arm_commands"]) else np.zeros(7)
+    arm_max = (
+        np.abs(data["arm_commands"][:, 1:]).max(axis=0)
+        if len(data["arm_commands"])
+        else np.zeros(7)
+    )
     limits = np.asarray(effort_limits())
-    statuses = [data[k]["ok"] for k in ("trajectory_status", "cartesian_status", "base_status") if len(data[k].get("ok", ()))]
+    statuses = [
+        data[k]["ok"]
+        for k in ("trajectory_status", "cartesian_status", "base_status")
+        if len(data[k].get("ok", ()))
+    ]
     dt_gt = float(np.median(np.diff(gt[:, 0]))) if len(gt) > 1 else 1e-3
     ideal = ideal_base_path((gx, gy, gth), gt[:, 0], data.get("base_k", {}))
     deviation_m = np.hypot(gt[:, 1] - ideal[:, 0], gt[:, 2] - ideal[:, 1])
@@ -262,10 +324,16 @@ def summarize(data: dict[str, Any], tolerance_m: float = 0.02, tolerance_rad: fl
         "arm_switch_s": switch_s,
         "tool_goal_m": [float(v) for v in goal[:3, 3]],
         "tool_position_error_m": float(np.linalg.norm(tool[:3, 3] - goal[:3, 3])),
-        "tool_orientation_error_rad": float(np.arccos(np.clip((np.trace(rot) - 1.0) / 2.0, -1.0, 1.0))),
-        "max_abs_wheel_effort_nm": float(np.abs(data["base_commands"][:, 1:]).max()) if len(data["base_commands"]) else 0.0,
+        "tool_orientation_error_rad": float(
+            np.arccos(np.clip((np.trace(rot) - 1.0) / 2.0, -1.0, 1.0))
+        ),
+        "max_abs_wheel_effort_nm": float(np.abs(data["base_commands"][:, 1:]).max())
+        if len(data["base_commands"])
+        else 0.0,
         "arm_effort_within_limits": bool(np.all(arm_max <= limits + 1e-9)),
-        "simultaneous_motion_s": float(np.count_nonzero(base_moving & arm_moving) * (t[1] - t[0])) if len(t) > 1 else 0.0,
+        "simultaneous_motion_s": float(np.count_nonzero(base_moving & arm_moving) * (t[1] - t[0]))
+        if len(t) > 1
+        else 0.0,
         "status_ok": bool(all(np.all(s) for s in statuses)),
         "duration_s": float(t[-1]) if len(t) else 0.0,
     }
@@ -280,8 +348,12 @@ def _default_schedule_period_s() -> float:
     return float(params.get("schedule_period_s", TwilBaseParams().schedule_period_s))
 
 
-def k_hold_errors(q_arm_rad: np.ndarray, periods_s: Any = HOLD_PERIODS_S, q_constant_rad: Any = None,
-                  tick_s: float = 1e-3) -> dict[str, Any]:
+def k_hold_errors(
+    q_arm_rad: np.ndarray,
+    periods_s: Any = HOLD_PERIODS_S,
+    q_constant_rad: Any = None,
+    tick_s: float = 1e-3,
+) -> dict[str, Any]:
     """How fast K(q_arm) changes along an arm motion: the error of K's held for a refresh period.
 
     Args:
@@ -301,7 +373,9 @@ def k_hold_errors(q_arm_rad: np.ndarray, periods_s: Any = HOLD_PERIODS_S, q_cons
 
     model = WholeBodyModel()
     names = ("K5", "K6", "K7", "K8", "inertia_coupling_kgm")
-    values = np.array([[getattr(c, n) for n in names] for c in map(model.base_constants, np.asarray(q_arm_rad))]).reshape(-1, 5)
+    values = np.array(
+        [[getattr(c, n) for n in names] for c in map(model.base_constants, np.asarray(q_arm_rad))]
+    ).reshape(-1, 5)
     out: dict[str, Any] = {"hold": {}, "coupling_hold": {}, "constant": {}, "range": {}}
     if not len(values):
         return out
@@ -310,19 +384,29 @@ def k_hold_errors(q_arm_rad: np.ndarray, periods_s: Any = HOLD_PERIODS_S, q_cons
     for period in periods_s:
         n = max(int(round(float(period) / tick_s)), 1)
         held = values[(index // n) * n]
-        out["hold"][str(float(period))] = float((np.abs(held[:, :4] - values[:, :4]) / np.abs(values[:, :4])).max())
-        out["coupling_hold"][str(float(period))] = float(np.abs(held[:, 4] - values[:, 4]).max() / coupling_scale)
+        out["hold"][str(float(period))] = float(
+            (np.abs(held[:, :4] - values[:, :4]) / np.abs(values[:, :4])).max()
+        )
+        out["coupling_hold"][str(float(period))] = float(
+            np.abs(held[:, 4] - values[:, 4]).max() / coupling_scale
+        )
     if q_constant_rad is not None:
         c = model.base_constants(q_constant_rad)
         for i, name in enumerate(names[:4]):
-            out["constant"][name] = float((np.abs(values[:, i] - getattr(c, name)) / np.abs(values[:, i])).max())
+            out["constant"][name] = float(
+                (np.abs(values[:, i] - getattr(c, name)) / np.abs(values[:, i])).max()
+            )
     for i, name in enumerate(names):
         out["range"][name] = [float(values[:, i].min()), float(values[:, i].max())]
     return out
 
 
-def ideal_base_path(base_goal: tuple[float, float, float], t_s: np.ndarray, base_k: dict[str, float] | None = None,
-                    tick_s: float = 1e-3) -> np.ndarray:
+def ideal_base_path(
+    base_goal: tuple[float, float, float],
+    t_s: np.ndarray,
+    base_k: dict[str, float] | None = None,
+    tick_s: float = 1e-3,
+) -> np.ndarray:
     """The base's designed path: the scenario's backstepping controller (its configured
     parameters) on the ideal base its linearization promises, u̇ = a (195), from rest at the
     origin with the goal from t = 0, integrated per tick (unicycle kinematics (91), Euler).
@@ -337,8 +421,13 @@ def ideal_base_path(base_goal: tuple[float, float, float], t_s: np.ndarray, base
     from mobman.msgs import BaseGoal
 
     entry = load_controllers_config().controllers[BASE]
-    params = {**dict(entry.params), **dict(base_k or {}), "urdf": "twil_wam.urdf", "gain_schedule": False,
-              "effort_limits": math.inf}
+    params = {
+        **dict(entry.params),
+        **dict(base_k or {}),
+        "urdf": "twil_wam.urdf",
+        "gain_schedule": False,
+        "effort_limits": math.inf,
+    }
     c = NonSmoothBacksteppingController(BASE)
     c.configure(params)
     r, b = c.radius_m, c.half_track_m
@@ -352,9 +441,13 @@ def ideal_base_path(base_goal: tuple[float, float, float], t_s: np.ndarray, base
     for k in range(n):
         path[k] = (x, y, th)
         qd = ((v + b * w) / r, (v - b * w) / r)
-        state = JointStateView.from_arrays(names, (phi_r, phi_l), qd, tick=k, stamp_ns=k * int(tick_s * 1e9))
+        state = JointStateView.from_arrays(
+            names, (phi_r, phi_l), qd, tick=k, stamp_ns=k * int(tick_s * 1e9)
+        )
         result = c.update(k, k * tick_s, tick_s, state, goal if k == 0 else None)
-        a1, a2 = model_acceleration(v, w, float(result.efforts[0]), float(result.efforts[1]), c.model)
+        a1, a2 = model_acceleration(
+            v, w, float(result.efforts[0]), float(result.efforts[1]), c.model
+        )
         x += v * math.cos(th) * tick_s
         y += v * math.sin(th) * tick_s
         th += w * tick_s
@@ -379,12 +472,22 @@ RATIO_KEYS = {
 def compare(**kwargs: Any) -> tuple[dict[str, Any], dict[str, Any]]:
     """Run the scenario with constant K's, then with scheduled K's (the same arguments otherwise,
     lockstep); returns the scheduled run's (summary, data) with the constant run's summary under
-    ``constant_k`` and the ratios of :data:`RATIO_KEYS` (< 1: scheduling helps)."""
+    ``constant_k`` and the ratios of :data:`RATIO_KEYS` (< 1: scheduling helps).
+    """
     log_dir = kwargs.pop("log_dir", None)
-    constant, _ = run(**kwargs, gain_schedule=False, log_dir=None if log_dir is None else Path(log_dir) / "constant_k")
-    scheduled, data = run(**kwargs, gain_schedule=True, log_dir=None if log_dir is None else Path(log_dir) / "scheduled_k")
+    constant, _ = run(
+        **kwargs,
+        gain_schedule=False,
+        log_dir=None if log_dir is None else Path(log_dir) / "constant_k",
+    )
+    scheduled, data = run(
+        **kwargs,
+        gain_schedule=True,
+        log_dir=None if log_dir is None else Path(log_dir) / "scheduled_k",
+    )
     ratios = {
-        key: (scheduled[base] / constant[base] if constant[base] > 0 else math.inf) for key, base in RATIO_KEYS.items()
+        key: (scheduled[base] / constant[base] if constant[base] > 0 else math.inf)
+        for key, base in RATIO_KEYS.items()
     }
     return {**scheduled, **ratios, "constant_k": constant}, data
 
@@ -395,10 +498,47 @@ def plot(data: dict[str, Any], directory: Path) -> list[Path]:
     d = directory
     switch = data["switch_tick"] * 1e-3
     return [
-        line_plot(d / "mobile_manipulator_xy.png", gt[:, 1], {"base": gt[:, 2]}, xlabel="x [m]", ylabel="y [m]", title="base x–y (backstepping)", equal_axes=True),
-        line_plot(d / "mobile_manipulator_arm.png", t, {j: q[:, i] for i, j in enumerate(WAM_JOINTS)}, xlabel="t [s]", ylabel="q [rad]", title=f"arm: trajectory, then Cartesian goal from t = {switch:.2f} s"),
-        line_plot(d / "mobile_manipulator_torques.png", data["base_commands"][:, 0], {"τ right": data["base_commands"][:, 1], "τ left": data["base_commands"][:, 2]}, xlabel="t [s]", ylabel="τ [N·m]", title="wheel torques"),
+        line_plot(
+            d / "mobile_manipulator_xy.png",
+            gt[:, 1],
+            {"base": gt[:, 2]},
+            xlabel="x [m]",
+            ylabel="y [m]",
+            title="base x–y (backstepping)",
+            equal_axes=True,
+        ),
+        line_plot(
+            d / "mobile_manipulator_arm.png",
+            t,
+            {j: q[:, i] for i, j in enumerate(WAM_JOINTS)},
+            xlabel="t [s]",
+            ylabel="q [rad]",
+            title=f"arm: trajectory, then Cartesian goal from t = {switch:.2f} s",
+        ),
+        line_plot(
+            d / "mobile_manipulator_torques.png",
+            data["base_commands"][:, 0],
+            {"τ right": data["base_commands"][:, 1], "τ left": data["base_commands"][:, 2]},
+            xlabel="t [s]",
+            ylabel="τ [N·m]",
+            title="wheel torques",
+        ),
     ]
 
 
-__all__ = ["run", "compare", "summarize", "k_hold_errors", "ideal_base_path", "RATIO_KEYS", "HOLD_PERIODS_S", "plot", "cartesian_goal", "arm_parameters", "BASE_GOAL", "ARM_TIME_SCALE", "ARM_KP", "ARM_KD"]
+__all__ = [
+    "run",
+    "compare",
+    "summarize",
+    "k_hold_errors",
+    "ideal_base_path",
+    "RATIO_KEYS",
+    "HOLD_PERIODS_S",
+    "plot",
+    "cartesian_goal",
+    "arm_parameters",
+    "BASE_GOAL",
+    "ARM_TIME_SCALE",
+    "ARM_KP",
+    "ARM_KD",
+]

@@ -28,14 +28,22 @@ Not done here: the base part of the issue's acceptance (a base goal during the r
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
-from mobman.msgs import ControllerStatus, JointState, JointTarget, ParameterEstimate
+from mobman.msgs import ControllerStatus, JointTarget, ParameterEstimate
 from mobman.runtime.launch import bus_args
-from mobman.scenarios.harness import WAM_JOINTS, Stack, claims_for, joint_rows, status_table, wam_host
+from mobman.scenarios.harness import (
+    WAM_JOINTS,
+    Stack,
+    claims_for,
+    joint_rows,
+    status_table,
+    wam_host,
+)
 from mobman.scenarios.plotting import line_plot
 
 CONTROLLER = "wam_trajectory"
@@ -72,23 +80,38 @@ def _limits(time_scale: float) -> dict[str, Any]:
     }
 
 
-def _durations(goals: Sequence[Sequence[float]], start: Sequence[float], limits: dict[str, Any]) -> list[float]:
+def _durations(
+    goals: Sequence[Sequence[float]], start: Sequence[float], limits: dict[str, Any]
+) -> list[float]:
     from mobman.control.joint_trajectory import plan_trajectory
 
     z = np.zeros(7)
     out, here = [], np.asarray(start, dtype=float)
     for goal in goals:
         g = np.asarray(goal, dtype=float)
-        out.append(float(plan_trajectory(
-            here, z, z, g, z, z, np.array(limits["max_velocity"]), np.array(limits["max_acceleration"]), np.array(limits["max_jerk"]),
-        ).duration))
+        out.append(
+            float(
+                plan_trajectory(
+                    here,
+                    z,
+                    z,
+                    g,
+                    z,
+                    z,
+                    np.array(limits["max_velocity"]),
+                    np.array(limits["max_acceleration"]),
+                    np.array(limits["max_jerk"]),
+                ).duration
+            )
+        )
         here = g
     return out
 
 
 def _one_pass(s: Stack, durations: Sequence[float], t0_s: float) -> tuple[float, float]:
     """Send the excitation goals in turn from simulation time ``t0_s``, each after the previous
-    one's planned end (+ :data:`SETTLE_S`); returns the pass's (start, end) times [s]."""
+    one's planned end (+ :data:`SETTLE_S`); returns the pass's (start, end) times [s].
+    """
     key = s.keys.reference("wam", CONTROLLER)
     now = t0_s
     for goal, duration in zip(EXCITATION, durations):
@@ -109,7 +132,8 @@ def _wait_alive(s: Stack, service: str, timeout_s: float = 30.0) -> None:
 
 def gate(estimates: Sequence[ParameterEstimate]) -> dict[str, Any] | None:
     """The payload to push, or None: the last :data:`GATE_ESTIMATES` estimates converged, masses
-    within :data:`GATE_MASS_SPREAD` (relative) and COMs within :data:`GATE_COM_SPREAD_M` [m]."""
+    within :data:`GATE_MASS_SPREAD` (relative) and COMs within :data:`GATE_COM_SPREAD_M` [m].
+    """
     last = list(estimates)[-GATE_ESTIMATES:]
     if len(last) < GATE_ESTIMATES or not all(e.converged for e in last):
         return None
@@ -132,20 +156,42 @@ def _phase_error(status: dict[str, np.ndarray], t0: float, t1: float) -> float:
 
 
 def _run_once(
-    mass_kg: float, com_in_tool_m: Sequence[float], *, known: bool, time_scale: float, log_dir: Path | None,
+    mass_kg: float,
+    com_in_tool_m: Sequence[float],
+    *,
+    known: bool,
+    time_scale: float,
+    log_dir: Path | None,
     ident_timeout_s: float,
 ) -> dict[str, Any]:
-    sim_args = ["--payload-kg", repr(float(mass_kg)), "--payload-com", *(repr(float(v)) for v in com_in_tool_m)]
+    sim_args = [
+        "--payload-kg",
+        repr(float(mass_kg)),
+        "--payload-com",
+        *(repr(float(v)) for v in com_in_tool_m),
+    ]
     stack = Stack(
-        "wam", [wam_host(CONTROLLER, args=("--status-every", "1", "--no-preload"))], claims_for(CONTROLLER, WAM_JOINTS),
-        log_dir=log_dir, sim_args=sim_args,
+        "wam",
+        [wam_host(CONTROLLER, args=("--status-every", "1", "--no-preload"))],
+        claims_for(CONTROLLER, WAM_JOINTS),
+        log_dir=log_dir,
+        sim_args=sim_args,
     )
     limits = _limits(time_scale)
     durations = _durations(EXCITATION, START, limits)
     with stack as s:
         s.processes["ident"] = s.group.start_module(
-            "ident", "services.ident",
-            ["--estimator", "payload", "--robot", "wam", "--decimation", "100", *bus_args(s.peer_config())],
+            "ident",
+            "services.ident",
+            [
+                "--estimator",
+                "payload",
+                "--robot",
+                "wam",
+                "--decimation",
+                "100",
+                *bus_args(s.peer_config()),
+            ],
         )
         _wait_alive(s, "ident")
         estimates = s.collect(s.keys.estimate("wam"), ParameterEstimate)
@@ -155,7 +201,10 @@ def _run_once(
         s.set_initial_state(dict(zip(WAM_JOINTS, START)))
         params: dict[str, Any] = dict(limits)
         if known:
-            params.update(payload_mass_kg=float(mass_kg), payload_com_in_tool_m=[float(v) for v in com_in_tool_m])
+            params.update(
+                payload_mass_kg=float(mass_kg),
+                payload_com_in_tool_m=[float(v) for v in com_in_tool_m],
+            )
         s.set_parameters(HOST, CONTROLLER, params)
         s.step(1)
         excite = _one_pass(s, durations, 0.001)
@@ -185,17 +234,28 @@ def _run_once(
         got = estimates.messages()
     final = got[-1] if got else None
     return {
-        "t": t, "q": q, "tau": tau, "status": st, "pushed": pushed,
+        "t": t,
+        "q": q,
+        "tau": tau,
+        "status": st,
+        "pushed": pushed,
         "estimates": [(e.stamp_ns * 1e-9, *e.values[:4], e.converged) for e in got],
-        "estimate_at_push": candidate, "final_estimate": None if final is None else list(final.values[:4]),
-        "excite_s": excite, "measure_s": measure,
-        "error_excite_rad": _phase_error(st, *excite), "error_measure_rad": _phase_error(st, *measure),
+        "estimate_at_push": candidate,
+        "final_estimate": None if final is None else list(final.values[:4]),
+        "excite_s": excite,
+        "measure_s": measure,
+        "error_excite_rad": _phase_error(st, *excite),
+        "error_measure_rad": _phase_error(st, *measure),
     }
 
 
 def run(
-    mass_kg: float = 2.0, com_in_tool_m: Sequence[float] = (0.05, 0.0, 0.0), *, time_scale: float = 0.5,
-    log_dir: Path | None = None, ident_timeout_s: float = 60.0,
+    mass_kg: float = 2.0,
+    com_in_tool_m: Sequence[float] = (0.05, 0.0, 0.0),
+    *,
+    time_scale: float = 0.5,
+    log_dir: Path | None = None,
+    ident_timeout_s: float = 60.0,
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     """The payload scenario (module docstring); returns (summary, data).
 
@@ -207,8 +267,22 @@ def run(
         ident_timeout_s: How long to wait for the identifier to catch up with the pass [s].
     """
     com = [float(v) for v in com_in_tool_m]
-    unknown = _run_once(mass_kg, com, known=False, time_scale=time_scale, log_dir=log_dir, ident_timeout_s=ident_timeout_s)
-    known = _run_once(mass_kg, com, known=True, time_scale=time_scale, log_dir=log_dir, ident_timeout_s=ident_timeout_s)
+    unknown = _run_once(
+        mass_kg,
+        com,
+        known=False,
+        time_scale=time_scale,
+        log_dir=log_dir,
+        ident_timeout_s=ident_timeout_s,
+    )
+    known = _run_once(
+        mass_kg,
+        com,
+        known=True,
+        time_scale=time_scale,
+        log_dir=log_dir,
+        ident_timeout_s=ident_timeout_s,
+    )
     pushed = unknown["pushed"]
     est = unknown["estimate_at_push"] or {}
     m_hat = est.get("payload_mass_kg", float("nan"))
@@ -221,13 +295,17 @@ def run(
         "payload_com_true_in_tool_m": com,
         "payload_mass_estimate_kg": float(m_hat),
         "payload_com_estimate_in_tool_m": [float(v) for v in c_hat],
-        "payload_mass_error_relative": float(abs(m_hat - mass_kg) / mass_kg) if mass_kg > 0 else float("nan"),
+        "payload_mass_error_relative": float(abs(m_hat - mass_kg) / mass_kg)
+        if mass_kg > 0
+        else float("nan"),
         "payload_com_error_m": float(np.linalg.norm(np.subtract(c_hat, com))),
         "pushed": pushed is not None,
         "estimates_published": len(unknown["estimates"]),
         "arm_tracking_error_rad": err,
         "arm_tracking_error_known_rad": err_known,
-        "arm_tracking_error_ratio_identified_over_known": float(err / err_known) if err_known > 0 else float("nan"),
+        "arm_tracking_error_ratio_identified_over_known": float(err / err_known)
+        if err_known > 0
+        else float("nan"),
         "arm_tracking_error_unknown_rad": unknown["error_excite_rad"],
         "position_error_m": None,
         "heading_error_rad": None,
@@ -243,14 +321,26 @@ def plot(data: dict[str, Any], directory: Path) -> list[Path]:
     files: list[Path] = []
     est = np.array([row[:5] for row in data["unknown"]["estimates"]], dtype=float).reshape(-1, 5)
     if len(est):
-        files.append(line_plot(
-            directory / "payload_estimate.png", est[:, 0], {"mass [kg]": est[:, 1]}, xlabel="t [s]", ylabel="m [kg]",
-            title="payload: identified mass",
-        ))
-        files.append(line_plot(
-            directory / "payload_com_estimate.png", est[:, 0], {f"c_{a} [m]": est[:, 2 + i] for i, a in enumerate("xyz")},
-            xlabel="t [s]", ylabel="COM in tool frame [m]", title="payload: identified centre of mass",
-        ))
+        files.append(
+            line_plot(
+                directory / "payload_estimate.png",
+                est[:, 0],
+                {"mass [kg]": est[:, 1]},
+                xlabel="t [s]",
+                ylabel="m [kg]",
+                title="payload: identified mass",
+            )
+        )
+        files.append(
+            line_plot(
+                directory / "payload_com_estimate.png",
+                est[:, 0],
+                {f"c_{a} [m]": est[:, 2 + i] for i, a in enumerate("xyz")},
+                xlabel="t [s]",
+                ylabel="COM in tool frame [m]",
+                title="payload: identified centre of mass",
+            )
+        )
     series = {}
     for name in ("unknown", "known"):
         st = data[name]["status"]
@@ -258,11 +348,16 @@ def plot(data: dict[str, Any], directory: Path) -> list[Path]:
             series[f"{name} run"] = (st["t"], st["error_norm"])
     if series:
         t_ref = next(iter(series.values()))[0]
-        files.append(line_plot(
-            directory / "payload_tracking_error.png", t_ref,
-            {k: np.interp(t_ref, t, v) for k, (t, v) in series.items()}, xlabel="t [s]", ylabel="|q_r − q| [rad]",
-            title="payload: tracking error (identified payload pushed after the first pass)",
-        ))
+        files.append(
+            line_plot(
+                directory / "payload_tracking_error.png",
+                t_ref,
+                {k: np.interp(t_ref, t, v) for k, (t, v) in series.items()},
+                xlabel="t [s]",
+                ylabel="|q_r − q| [rad]",
+                title="payload: tracking error (identified payload pushed after the first pass)",
+            )
+        )
     return files
 
 

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Mapping, Sequence
 
 import numpy as np
 
@@ -43,7 +43,13 @@ def line_plot(
 
     fig, ax = plt.subplots(figsize=(6.4, 4.4), dpi=100)
     for label, y in series.items():
-        ax.plot(xs[label] if xs and label in xs else x, y, (styles or {}).get(label, "-"), label=label, linewidth=1.2)
+        ax.plot(
+            xs[label] if xs and label in xs else x,
+            y,
+            (styles or {}).get(label, "-"),
+            label=label,
+            linewidth=1.2,
+        )
     for label, (mx, my) in (markers or {}).items():
         ax.plot([mx], [my], "o", color="k", markersize=4, label=label)
     if min_span > 0.0:

@@ -15,8 +15,9 @@ from __future__ import annotations
 
 import contextlib
 import time
+from collections.abc import Iterator, Sequence
 from pathlib import Path
-from typing import Any, Iterator, Sequence
+from typing import Any
 
 from mobman.runtime.launch import ProcessGroup, ServiceProcess, free_port
 
@@ -43,13 +44,22 @@ def record_stacks(stem: Path, wait_s: float = 30.0) -> Iterator[list[Path]]:
     files: list[Path] = []
     original = ProcessGroup.start
 
-    def start(self: ProcessGroup, name: str, argv: Sequence[str], env: dict[str, str] | None = None,
-              machine: Any = None) -> ServiceProcess:
+    def start(
+        self: ProcessGroup,
+        name: str,
+        argv: Sequence[str],
+        env: dict[str, str] | None = None,
+        machine: Any = None,
+    ) -> ServiceProcess:
         proc = original(self, name, argv, env, machine)
         prefix, listen = _option(argv, "--prefix"), _option(argv, "--listen")
         if name != "sim" or prefix is None or listen is None:
             return proc
-        path = stem.with_suffix(".mcap") if not files else stem.with_name(f"{stem.name}_{len(files) + 1}.mcap")
+        path = (
+            stem.with_suffix(".mcap")
+            if not files
+            else stem.with_name(f"{stem.name}_{len(files) + 1}.mcap")
+        )
         path.parent.mkdir(parents=True, exist_ok=True)
         path.unlink(missing_ok=True)
         files.append(path)
@@ -57,12 +67,33 @@ def record_stacks(stem: Path, wait_s: float = 30.0) -> Iterator[list[Path]]:
 
         log = self.log_dir / "recorder.log"
         offset = log.stat().st_size if log.exists() else 0
-        rec = original(self, "recorder", [
-            sys.executable, "-m", "services.recorder", "-a", "-o", str(path), "--prefix", prefix, "--zenoh-mode", "peer",
-            "--connect", listen, "--listen", f"tcp/127.0.0.1:{free_port()}",
-        ], None)
+        rec = original(
+            self,
+            "recorder",
+            [
+                sys.executable,
+                "-m",
+                "services.recorder",
+                "-a",
+                "-o",
+                str(path),
+                "--prefix",
+                prefix,
+                "--zenoh-mode",
+                "peer",
+                "--connect",
+                listen,
+                "--listen",
+                f"tcp/127.0.0.1:{free_port()}",
+            ],
+            None,
+        )
         deadline = time.monotonic() + wait_s
-        while time.monotonic() < deadline and rec.alive() and b"recording " not in _read_from(log, offset):
+        while (
+            time.monotonic() < deadline
+            and rec.alive()
+            and b"recording " not in _read_from(log, offset)
+        ):
             time.sleep(0.05)
         time.sleep(0.2)  # let its subscription reach the simulator
         return proc

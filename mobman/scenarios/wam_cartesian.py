@@ -15,7 +15,8 @@ from typing import Any
 import numpy as np
 
 from mobman.msgs import CartesianTarget
-from mobman.scenarios.wam_step import POSES, arm_summary, plot as _plot, run_arm
+from mobman.scenarios.wam_step import POSES, arm_summary, run_arm
+from mobman.scenarios.wam_step import plot as _plot
 
 CONTROLLER = "wam_cartesian"
 D7_M = 0.06
@@ -38,7 +39,9 @@ def reachable_goals(count: int = 5, seed: int = 1234) -> list[tuple[np.ndarray, 
     return out
 
 
-def run(*, count: int = 5, seed: int = 1234, move_s: float = 5.0, log_dir: Path | None = None) -> tuple[dict[str, Any], dict[str, Any]]:
+def run(
+    *, count: int = 5, seed: int = 1234, move_s: float = 5.0, log_dir: Path | None = None
+) -> tuple[dict[str, Any], dict[str, Any]]:
     """Send ``count`` reachable goals, ``move_s`` apart; returns (summary, data)."""
     from scipy.spatial.transform import Rotation
 
@@ -48,7 +51,15 @@ def run(*, count: int = 5, seed: int = 1234, move_s: float = 5.0, log_dir: Path 
     refs = []
     for i, (_, pose) in enumerate(goals):
         quat = Rotation.from_matrix(pose[:3, :3]).as_quat()  # x, y, z, w
-        refs.append((0.001 + i * move_s, CartesianTarget(position_m=tuple(float(v) for v in pose[:3, 3]), quaternion_xyzw=tuple(float(v) for v in quat))))
+        refs.append(
+            (
+                0.001 + i * move_s,
+                CartesianTarget(
+                    position_m=tuple(float(v) for v in pose[:3, 3]),
+                    quaternion_xyzw=tuple(float(v) for v in quat),
+                ),
+            )
+        )
     data = run_arm(CONTROLLER, POSES["initial"], refs, 0.001 + count * move_s, log_dir=log_dir)
     t, q = data["t"], data["q"]
     errors, orientation = [], []
@@ -62,12 +73,14 @@ def run(*, count: int = 5, seed: int = 1234, move_s: float = 5.0, log_dir: Path 
     summary = arm_summary("wam_cartesian", q[-1], data)
     for key in ("target_rad", "final_joint_error_rad"):  # no joint target: the IK picks it
         summary.pop(key)
-    summary.update({
-        "goal_positions_m": [[float(v) for v in p[:3, 3]] for _, p in goals],
-        "position_error_m": errors,
-        "orientation_error_rad": orientation,
-        "max_position_error_m": max(errors),
-    })
+    summary.update(
+        {
+            "goal_positions_m": [[float(v) for v in p[:3, 3]] for _, p in goals],
+            "position_error_m": errors,
+            "orientation_error_rad": orientation,
+            "max_position_error_m": max(errors),
+        }
+    )
     return summary, data
 
 

@@ -13,8 +13,9 @@ were clamped (``saturated``: the law asked for more than the limit).
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -59,8 +60,10 @@ def run_arm(
     Returns the data: ``t``, ``q``, ``qd`` (joint states), ``commands`` rows, ``status`` columns.
     """
     stack = Stack(
-        "wam", [wam_host(controller, args=("--status-every", "1", "--no-preload"))],
-        claims_for(controller, WAM_JOINTS), log_dir=log_dir,
+        "wam",
+        [wam_host(controller, args=("--status-every", "1", "--no-preload"))],
+        claims_for(controller, WAM_JOINTS),
+        log_dir=log_dir,
     )
     with stack as s:
         s.set_initial_state(dict(zip(WAM_JOINTS, (float(v) for v in start))))
@@ -89,10 +92,16 @@ def run_arm(
     return {"t": t, "q": q, "qd": qd, "commands": cmd, "status": st}
 
 
-def arm_summary(name: str, target: Sequence[float], data: dict[str, Any], settle_from_s: float = 0.0) -> dict[str, Any]:
+def arm_summary(
+    name: str, target: Sequence[float], data: dict[str, Any], settle_from_s: float = 0.0
+) -> dict[str, Any]:
     """Common summary keys of the arm scenarios."""
     q, st, cmd = data["q"], data["status"], data["commands"]
-    errors = np.column_stack([st[f"error_{j}"] for j in WAM_JOINTS]) if f"error_{WAM_JOINTS[0]}" in st else np.zeros((0, 7))
+    errors = (
+        np.column_stack([st[f"error_{j}"] for j in WAM_JOINTS])
+        if f"error_{WAM_JOINTS[0]}" in st
+        else np.zeros((0, 7))
+    )
     late = st["t"] >= settle_from_s if len(st["t"]) else np.zeros(0, dtype=bool)
     limits = effort_limits()
     max_effort = np.abs(cmd[:, 1:]).max(axis=0) if len(cmd) else np.zeros(7)
@@ -111,12 +120,20 @@ def arm_summary(name: str, target: Sequence[float], data: dict[str, Any], settle
     }
 
 
-def run(*, step_rad: float = 0.05, duration_s: float = 2.0, log_dir: Path | None = None) -> tuple[dict[str, Any], dict[str, Any]]:
+def run(
+    *, step_rad: float = 0.05, duration_s: float = 2.0, log_dir: Path | None = None
+) -> tuple[dict[str, Any], dict[str, Any]]:
     """The §5.6 step: all joints from 0 to ``step_rad``; returns (summary, data)."""
     from mobman.msgs import JointTarget
 
     target = (step_rad,) * 7
-    data = run_arm(CONTROLLER, POSES["zero"], [(0.001, JointTarget(position=target))], duration_s + 0.001, log_dir=log_dir)
+    data = run_arm(
+        CONTROLLER,
+        POSES["zero"],
+        [(0.001, JointTarget(position=target))],
+        duration_s + 0.001,
+        log_dir=log_dir,
+    )
     summary = arm_summary("wam_step", target, data, settle_from_s=duration_s)
     summary["step_rad"] = step_rad
     return summary, data
@@ -126,8 +143,22 @@ def plot(data: dict[str, Any], directory: Path, tag: str = "wam_step") -> list[P
     """Joint positions and torques (thesis Figs. 74–75)."""
     t, q, cmd = data["t"], data["q"], data["commands"]
     return [
-        line_plot(directory / f"{tag}_positions.png", t, {j: q[:, i] for i, j in enumerate(WAM_JOINTS)}, xlabel="t [s]", ylabel="q [rad]", title=f"{tag}: joint positions"),
-        line_plot(directory / f"{tag}_torques.png", cmd[:, 0], {j: cmd[:, 1 + i] for i, j in enumerate(WAM_JOINTS)}, xlabel="t [s]", ylabel="τ [N·m]", title=f"{tag}: joint torques"),
+        line_plot(
+            directory / f"{tag}_positions.png",
+            t,
+            {j: q[:, i] for i, j in enumerate(WAM_JOINTS)},
+            xlabel="t [s]",
+            ylabel="q [rad]",
+            title=f"{tag}: joint positions",
+        ),
+        line_plot(
+            directory / f"{tag}_torques.png",
+            cmd[:, 0],
+            {j: cmd[:, 1 + i] for i, j in enumerate(WAM_JOINTS)},
+            xlabel="t [s]",
+            ylabel="τ [N·m]",
+            title=f"{tag}: joint torques",
+        ),
     ]
 
 

@@ -11,12 +11,19 @@ from pathlib import Path
 from typing import Any
 
 from mobman.msgs import JointTarget
-from mobman.scenarios.wam_step import POSES, arm_summary, plot as _plot, run_arm
+from mobman.scenarios.wam_step import POSES, arm_summary, run_arm
+from mobman.scenarios.wam_step import plot as _plot
 
 CONTROLLER = "wam_trajectory"
 
 
-def run(start: str = "home", goal: str = "initial", *, settle_s: float = 1.5, log_dir: Path | None = None) -> tuple[dict[str, Any], dict[str, Any]]:
+def run(
+    start: str = "home",
+    goal: str = "initial",
+    *,
+    settle_s: float = 1.5,
+    log_dir: Path | None = None,
+) -> tuple[dict[str, Any], dict[str, Any]]:
     """Move from pose ``start`` to pose ``goal`` (names in :data:`POSES`); returns (summary, data)."""
     import numpy as np
 
@@ -33,10 +40,23 @@ def run(start: str = "home", goal: str = "initial", *, settle_s: float = 1.5, lo
     q0, q1 = np.array(POSES[start]), np.array(POSES[goal])
     z = np.zeros(7)
     duration = plan_trajectory(
-        q0, z, z, q1, z, z, np.array(WAM_VELOCITY_LIMITS_RAD_S), np.array(WAM_ACCELERATION_LIMITS_RAD_S2),
+        q0,
+        z,
+        z,
+        q1,
+        z,
+        z,
+        np.array(WAM_VELOCITY_LIMITS_RAD_S),
+        np.array(WAM_ACCELERATION_LIMITS_RAD_S2),
         np.array(WAM_JERK_LIMITS_RAD_S3),
     ).duration
-    data = run_arm(CONTROLLER, q0, [(0.001, JointTarget(position=tuple(float(v) for v in q1)))], 0.001 + duration + settle_s, log_dir=log_dir)
+    data = run_arm(
+        CONTROLLER,
+        q0,
+        [(0.001, JointTarget(position=tuple(float(v) for v in q1)))],
+        0.001 + duration + settle_s,
+        log_dir=log_dir,
+    )
     summary = arm_summary("wam_trajectory", q1, data)
     summary.update({"from": start, "to": goal, "planned_duration_s": float(duration)})
     return summary, data

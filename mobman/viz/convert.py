@@ -34,7 +34,9 @@ def _robots_in(path: Path) -> set[str]:
     return robots
 
 
-def mcap_to_rrd(mcap_path: str | Path, rrd_path: str | Path, *, urdf: str | Path | None = None) -> dict[str, int]:
+def mcap_to_rrd(
+    mcap_path: str | Path, rrd_path: str | Path, *, urdf: str | Path | None = None
+) -> dict[str, int]:
     """Convert a recording to ``.rrd`` (with the default blueprint).
 
     The URDF comes from ``urdf``, else from the recording's attachment ``robots/<name>.urdf``

@@ -13,7 +13,8 @@ default) and the orientation is a rotation about z by θ.
 from __future__ import annotations
 
 import math
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import msgspec
 
@@ -86,7 +87,10 @@ FOXGLOVE_SCHEMAS: dict[str, dict[str, Any]] = {
         "A timestamped pose for an object or reference frame in 3D space",
         {
             "timestamp": _time("Timestamp of pose"),
-            "frame_id": {"type": "string", "description": "Frame of reference for pose position and orientation"},
+            "frame_id": {
+                "type": "string",
+                "description": "Frame of reference for pose position and orientation",
+            },
             "pose": {
                 "title": "foxglove.Pose",
                 "description": "Pose in 3D space",
@@ -134,8 +138,13 @@ def yaw_quaternion(theta_rad: float) -> dict[str, float]:
 
 def child_frame(pose: BasePose) -> str:
     """Frame the base pose places: ``<robot>_base_link`` in ``world`` (ground truth, matching
-    the URDF's root link), ``<robot>_base_link_<frame>`` in any other frame (odometry)."""
-    return f"{pose.robot}_base_link" if pose.frame == "world" else f"{pose.robot}_base_link_{pose.frame}"
+    the URDF's root link), ``<robot>_base_link_<frame>`` in any other frame (odometry).
+    """
+    return (
+        f"{pose.robot}_base_link"
+        if pose.frame == "world"
+        else f"{pose.robot}_base_link_{pose.frame}"
+    )
 
 
 def pose_in_frame(pose: BasePose) -> bytes:
@@ -144,7 +153,10 @@ def pose_in_frame(pose: BasePose) -> bytes:
         {
             "timestamp": timestamp(pose.stamp_ns),
             "frame_id": pose.frame,
-            "pose": {"position": {"x": pose.x_m, "y": pose.y_m, "z": 0.0}, "orientation": yaw_quaternion(pose.theta_rad)},
+            "pose": {
+                "position": {"x": pose.x_m, "y": pose.y_m, "z": 0.0},
+                "orientation": yaw_quaternion(pose.theta_rad),
+            },
         }
     )
 
@@ -165,7 +177,8 @@ def frame_transform(pose: BasePose) -> bytes:
 def pose_copies(pose: BasePose, base_height_m: float = 0.0) -> tuple[bytes, bytes]:
     """``(pose_in_frame(pose), frame_transform(pose))`` — the same bytes, with z =
     ``base_height_m`` [m] — with the timestamp, position and quaternion computed once (the
-    recorder writes both for every base pose)."""
+    recorder writes both for every base pose).
+    """
     sec, nsec = divmod(int(pose.stamp_ns), 1_000_000_000)
     stamp = {"sec": sec, "nsec": nsec}
     half = 0.5 * pose.theta_rad
@@ -173,14 +186,31 @@ def pose_copies(pose: BasePose, base_height_m: float = 0.0) -> tuple[bytes, byte
     position = {"x": pose.x_m, "y": pose.y_m, "z": base_height_m}
     encode = _encoder.encode
     return (
-        encode({"timestamp": stamp, "frame_id": pose.frame, "pose": {"position": position, "orientation": rotation}}),
-        encode({"timestamp": stamp, "parent_frame_id": pose.frame, "child_frame_id": child_frame(pose),
-                "translation": position, "rotation": rotation}),
+        encode(
+            {
+                "timestamp": stamp,
+                "frame_id": pose.frame,
+                "pose": {"position": position, "orientation": rotation},
+            }
+        ),
+        encode(
+            {
+                "timestamp": stamp,
+                "parent_frame_id": pose.frame,
+                "child_frame_id": child_frame(pose),
+                "translation": position,
+                "rotation": rotation,
+            }
+        ),
     )
 
 
 def link_transform(
-    stamp_ns: int, parent_frame: str, child_frame: str, translation_m: Sequence[float], rotation_xyzw: Sequence[float]
+    stamp_ns: int,
+    parent_frame: str,
+    child_frame: str,
+    translation_m: Sequence[float],
+    rotation_xyzw: Sequence[float],
 ) -> bytes:
     """``foxglove.FrameTransform`` JSON placing ``child_frame`` in ``parent_frame``.
 

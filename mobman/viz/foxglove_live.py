@@ -19,8 +19,9 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from mobman import ROBOTS_DIR
 from mobman.bus import Bus
@@ -58,7 +59,7 @@ def robot_asset(uri: str) -> bytes | None:
     """The bytes of ``package://mobman/robots/<file>`` (a file of ``robots/``), else None."""
     if not uri.startswith(ASSET_PREFIX):
         return None
-    name = uri[len(ASSET_PREFIX):]
+    name = uri[len(ASSET_PREFIX) :]
     path = ROBOTS_DIR / name
     if "/" in name or ".." in name or not path.is_file():
         return None
@@ -89,7 +90,9 @@ class FoxgloveBridge:
         """The JSON channel of ``topic`` with the JSON Schema of ``schema_name`` (made on first use)."""
         found = self.channels.get((topic, schema_name))
         if found is None:
-            schema = self.foxglove.Schema(name=schema_name, encoding="jsonschema", data=schema_text(schema_name))
+            schema = self.foxglove.Schema(
+                name=schema_name, encoding="jsonschema", data=schema_text(schema_name)
+            )
             found = self.channels[(topic, schema_name)] = self.foxglove.Channel(
                 topic, schema=schema, message_encoding="json", context=self.context
             )
@@ -108,7 +111,10 @@ class FoxgloveBridge:
 
     def maybe_send_description(self, now_s: float) -> None:
         """Send the URDF if a client subscribed to it since, or every :data:`DESCRIPTION_PERIOD_S`."""
-        if self.description_wanted.is_set() or now_s - self._description_sent_s >= DESCRIPTION_PERIOD_S:
+        if (
+            self.description_wanted.is_set()
+            or now_s - self._description_sent_s >= DESCRIPTION_PERIOD_S
+        ):
             self.description_wanted.clear()
             self._description_channel.log(self._description)
             self._description_sent_s = now_s
@@ -124,7 +130,9 @@ def _listener(bridge: FoxgloveBridge, urdf_xml: str) -> Any:
             if channel.topic == fox.ROBOT_DESCRIPTION_TOPIC:
                 bridge.description_wanted.set()
 
-        def on_get_parameters(self, client: Any, param_names: list[str], request_id: str | None = None) -> list[Any]:
+        def on_get_parameters(
+            self, client: Any, param_names: list[str], request_id: str | None = None
+        ) -> list[Any]:
             if not param_names or fox.ROBOT_DESCRIPTION_TOPIC in param_names:
                 return [foxglove.Parameter(fox.ROBOT_DESCRIPTION_TOPIC, value=urdf_xml)]
             return []
@@ -182,8 +190,10 @@ def serve_foxglove(
             context=context,
         )
     except Exception as exc:  # the SDK raises its own error types (port in use …)
-        raise MobmanError(f"cannot start the Foxglove server on {host}:{port}: {exc}",
-                          hint="pick a free port with --port") from exc
+        raise MobmanError(
+            f"cannot start the Foxglove server on {host}:{port}: {exc}",
+            hint="pick a free port with --port",
+        ) from exc
     bound = server.port
     log.info("Foxglove WebSocket server on ws://%s:%d (prefix %s)", host, bound, bus.prefix)
     if ready is not None:

@@ -55,7 +55,8 @@ WORLD_URDFS: dict[str, tuple[str, bool]] = {
 
 def link_topic(key_expr: str) -> str:
     """MCAP / WebSocket topic of the link transforms derived from ``key_expr``
-    (``foxglove/links/<key>/tf``: it does not end like the key, so a match on a key's end finds only the key)."""
+    (``foxglove/links/<key>/tf``: it does not end like the key, so a match on a key's end finds only the key).
+    """
     return f"foxglove/links/{key_expr}/tf"
 
 
@@ -101,7 +102,13 @@ class LinkFrameStream:
         ConfigError: ``rate_hz`` is not positive.
     """
 
-    def __init__(self, kinematics: UrdfKinematics, *, rate_hz: float = DEFAULT_RATE_HZ, fixed_base: bool = False) -> None:
+    def __init__(
+        self,
+        kinematics: UrdfKinematics,
+        *,
+        rate_hz: float = DEFAULT_RATE_HZ,
+        fixed_base: bool = False,
+    ) -> None:
         if not rate_hz > 0.0:
             raise ConfigError("rate_hz", "a rate > 0 [Hz]", rate_hz)
         self.kinematics = kinematics
@@ -119,7 +126,13 @@ class LinkFrameStream:
                 self._fixed[joint.name] = (t[:3, 3].tolist(), quaternion_xyzw(t[:3, :3]).tolist())
 
     @classmethod
-    def for_world(cls, world: str = "twil_wam", *, urdf: str | Path | None = None, rate_hz: float = DEFAULT_RATE_HZ) -> "LinkFrameStream":
+    def for_world(
+        cls,
+        world: str = "twil_wam",
+        *,
+        urdf: str | Path | None = None,
+        rate_hz: float = DEFAULT_RATE_HZ,
+    ) -> LinkFrameStream:
         """The stream of a simulator world (its URDF and base), or of another ``urdf``."""
         path, fixed = world_urdf(world)
         return cls(UrdfKinematics.from_file(urdf or path), rate_hz=rate_hz, fixed_base=fixed)
@@ -129,7 +142,9 @@ class LinkFrameStream:
         joints = self._joints_of.get(robot)
         if joints is None:
             prefix = robot + "_"
-            joints = self._joints_of[robot] = tuple(j for j in self.kinematics.joints if j.name.startswith(prefix))
+            joints = self._joints_of[robot] = tuple(
+                j for j in self.kinematics.joints if j.name.startswith(prefix)
+            )
         return joints
 
     def _due(self, source: tuple[str, str], stamp_ns: int) -> bool:
@@ -147,7 +162,9 @@ class LinkFrameStream:
                 return []
             return self._joint_transforms(message, joints)
         if isinstance(message, BasePose) and message.frame == WORLD_FRAME:
-            if not self.joints_of(message.robot) or not self._due(("ground_truth", message.robot), message.stamp_ns):
+            if not self.joints_of(message.robot) or not self._due(
+                ("ground_truth", message.robot), message.stamp_ns
+            ):
                 return []
             return [self.base_transform(message)]
         return []
@@ -157,17 +174,29 @@ class LinkFrameStream:
         half = 0.5 * pose.theta_rad
         rotation = (0.0, 0.0, float(np.sin(half)), float(np.cos(half)))
         root = self.kinematics.root_link
-        payload = foxglove.link_transform(pose.stamp_ns, WORLD_FRAME, root, (pose.x_m, pose.y_m, self.base_height_m), rotation)
+        payload = foxglove.link_transform(
+            pose.stamp_ns, WORLD_FRAME, root, (pose.x_m, pose.y_m, self.base_height_m), rotation
+        )
         return LinkTransform(pose.stamp_ns, WORLD_FRAME, root, payload)
 
-    def _joint_transforms(self, state: JointState, joints: tuple[UrdfJoint, ...]) -> list[LinkTransform]:
+    def _joint_transforms(
+        self, state: JointState, joints: tuple[UrdfJoint, ...]
+    ) -> list[LinkTransform]:
         stamp = state.stamp_ns
         positions = dict(zip(state.names, state.position))
         out: list[LinkTransform] = []
         if self.fixed_base and self.kinematics.root_link.startswith(state.robot + "_"):
             root = self.kinematics.root_link
-            out.append(LinkTransform(stamp, WORLD_FRAME, root,
-                                     foxglove.link_transform(stamp, WORLD_FRAME, root, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0))))
+            out.append(
+                LinkTransform(
+                    stamp,
+                    WORLD_FRAME,
+                    root,
+                    foxglove.link_transform(
+                        stamp, WORLD_FRAME, root, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0)
+                    ),
+                )
+            )
         encode = foxglove.link_transform
         for joint in joints:
             fixed = self._fixed.get(joint.name)
@@ -176,9 +205,23 @@ class LinkFrameStream:
             else:
                 t = joint.transform_child_in_parent(float(positions.get(joint.name, 0.0)))
                 translation, rotation = t[:3, 3], quaternion_xyzw(t[:3, :3])
-            out.append(LinkTransform(stamp, joint.parent_link, joint.child_link,
-                                     encode(stamp, joint.parent_link, joint.child_link, translation, rotation)))
+            out.append(
+                LinkTransform(
+                    stamp,
+                    joint.parent_link,
+                    joint.child_link,
+                    encode(stamp, joint.parent_link, joint.child_link, translation, rotation),
+                )
+            )
         return out
 
 
-__all__ = ["LinkFrameStream", "LinkTransform", "link_topic", "world_urdf", "WORLD_URDFS", "DEFAULT_RATE_HZ", "WORLD_FRAME"]
+__all__ = [
+    "LinkFrameStream",
+    "LinkTransform",
+    "link_topic",
+    "world_urdf",
+    "WORLD_URDFS",
+    "DEFAULT_RATE_HZ",
+    "WORLD_FRAME",
+]

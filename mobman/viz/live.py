@@ -44,7 +44,10 @@ def view_live(
     elif spawn:
         rec.spawn(default_blueprint=default_blueprint())
     else:
-        rec.connect_grpc(connect_url or "rerun+http://127.0.0.1:9876/proxy", default_blueprint=default_blueprint())
+        rec.connect_grpc(
+            connect_url or "rerun+http://127.0.0.1:9876/proxy",
+            default_blueprint=default_blueprint(),
+        )
     urdf_path = Path(urdf) if urdf else ROBOTS_DIR / f"{world}.urdf"
     sink = RerunSink(rec, urdf_path if urdf_path.exists() else None)
     sub = bus.subscriber(bus.key("**"), None, mode="queue", depth=1_000_000)

@@ -7,17 +7,17 @@ them from an MCAP recording (``mobman plot``).
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Mapping, Sequence
 
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from mobman.errors import MobmanError  # noqa: E402
+from mobman.errors import MobmanError
 
 ROBOTS = Path(__file__).resolve().parents[2] / "robots"
 FIGURES = ("open_loop", "linearization", "backstepping", "identification", "wam_step")
@@ -41,8 +41,14 @@ def _lines(ax: plt.Axes, t: np.ndarray, values: np.ndarray, labels: Sequence[str
     ax.grid(True, alpha=0.3)
 
 
-def plot_xy(out_dir: Path, name: str, paths: Mapping[str, tuple[np.ndarray, np.ndarray]], title: str = "x(t) × y(t)",
-            goal: tuple[float, float] | None = None, styles: Mapping[str, str] | None = None) -> Path:
+def plot_xy(
+    out_dir: Path,
+    name: str,
+    paths: Mapping[str, tuple[np.ndarray, np.ndarray]],
+    title: str = "x(t) × y(t)",
+    goal: tuple[float, float] | None = None,
+    styles: Mapping[str, str] | None = None,
+) -> Path:
     """x–y paths [m] (label → (x, y)), equal axes, optional goal marker and line styles (label → fmt)."""
     fig, ax = plt.subplots(figsize=(5.5, 5))
     for label, (x, y) in paths.items():
@@ -60,9 +66,19 @@ def plot_xy(out_dir: Path, name: str, paths: Mapping[str, tuple[np.ndarray, np.n
     return _save(fig, out_dir, name)
 
 
-def plot_open_loop(out_dir: Path, t: np.ndarray, torques: np.ndarray, torque_names: Sequence[str], x: np.ndarray,
-                   y: np.ndarray, wheel_speeds: np.ndarray, wheel_names: Sequence[str], t_pose: np.ndarray | None = None,
-                   t_speeds: np.ndarray | None = None, prefix: str = "open_loop") -> list[Path]:
+def plot_open_loop(
+    out_dir: Path,
+    t: np.ndarray,
+    torques: np.ndarray,
+    torque_names: Sequence[str],
+    x: np.ndarray,
+    y: np.ndarray,
+    wheel_speeds: np.ndarray,
+    wheel_names: Sequence[str],
+    t_pose: np.ndarray | None = None,
+    t_speeds: np.ndarray | None = None,
+    prefix: str = "open_loop",
+) -> list[Path]:
     """Thesis 5.2 (Figs. 37–48): torque steps [N·m], x × y [m], x(t) and y(t), wheel speeds [rad/s].
 
     Args:
@@ -76,24 +92,45 @@ def plot_open_loop(out_dir: Path, t: np.ndarray, torques: np.ndarray, torque_nam
     files = []
     fig, ax = plt.subplots(figsize=(6, 3.5))
     _lines(ax, t, torques, list(torque_names))
-    ax.set_xlabel("t [s]"); ax.set_ylabel("τ [N·m]"); ax.set_title("wheel torque steps (thesis Figs. 37, 41, 45)")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("τ [N·m]")
+    ax.set_title("wheel torque steps (thesis Figs. 37, 41, 45)")
     files.append(_save(fig, out_dir, f"{prefix}_torque"))
-    files.append(plot_xy(out_dir, f"{prefix}_xy", {"base": (x, y)}, title="x(t) × y(t) (thesis Figs. 38, 42, 46)"))
+    files.append(
+        plot_xy(
+            out_dir, f"{prefix}_xy", {"base": (x, y)}, title="x(t) × y(t) (thesis Figs. 38, 42, 46)"
+        )
+    )
     fig, ax = plt.subplots(figsize=(6, 3.5))
     _lines(ax, t_pose, np.column_stack([x, y]), ["x(t)", "y(t)"])
-    ax.set_xlabel("t [s]"); ax.set_ylabel("position [m]"); ax.set_title("x(t) and y(t) (thesis Figs. 39, 43, 47)")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("position [m]")
+    ax.set_title("x(t) and y(t) (thesis Figs. 39, 43, 47)")
     files.append(_save(fig, out_dir, f"{prefix}_x_y_t"))
     fig, ax = plt.subplots(figsize=(6, 3.5))
     _lines(ax, t_speeds, wheel_speeds, list(wheel_names))
-    ax.set_xlabel("t [s]"); ax.set_ylabel("φ̇ [rad/s]"); ax.set_title("wheel speeds (thesis Figs. 40, 44, 48)")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("φ̇ [rad/s]")
+    ax.set_title("wheel speeds (thesis Figs. 40, 44, 48)")
     files.append(_save(fig, out_dir, f"{prefix}_wheel_speeds"))
     return files
 
 
-def plot_linearization(out_dir: Path, t: np.ndarray, v: np.ndarray, omega: np.ndarray, torques: np.ndarray,
-                       torque_names: Sequence[str], v_ref: np.ndarray | None = None, omega_ref: np.ndarray | None = None,
-                       prefix: str = "linearization", x: np.ndarray | None = None, y: np.ndarray | None = None,
-                       theta: np.ndarray | None = None, accelerations: np.ndarray | None = None) -> list[Path]:
+def plot_linearization(
+    out_dir: Path,
+    t: np.ndarray,
+    v: np.ndarray,
+    omega: np.ndarray,
+    torques: np.ndarray,
+    torque_names: Sequence[str],
+    v_ref: np.ndarray | None = None,
+    omega_ref: np.ndarray | None = None,
+    prefix: str = "linearization",
+    x: np.ndarray | None = None,
+    y: np.ndarray | None = None,
+    theta: np.ndarray | None = None,
+    accelerations: np.ndarray | None = None,
+) -> list[Path]:
     """Thesis 5.4 (linearized base, u̇ = a, eq. 195).
 
     Writes ``<prefix>_velocities.png`` (v(t) [m/s], ω(t) [rad/s] with references, torques [N·m])
@@ -119,8 +156,17 @@ def plot_linearization(out_dir: Path, t: np.ndarray, v: np.ndarray, omega: np.nd
         on = np.flatnonzero(np.any(acc != 0.0, axis=1))
         if on.size:
             i = int(on[0])
-            ref = commanded_path(t, acc[:, 0], acc[:, 1], t0_s=float(t[i]), x0_m=float(x[i]), y0_m=float(y[i]),
-                                 theta0_rad=float(theta[i]), v0_m_s=float(v[i]), omega0_rad_s=float(omega[i]))
+            ref = commanded_path(
+                t,
+                acc[:, 0],
+                acc[:, 1],
+                t0_s=float(t[i]),
+                x0_m=float(x[i]),
+                y0_m=float(y[i]),
+                theta0_rad=float(theta[i]),
+                v0_m_s=float(v[i]),
+                omega0_rad_s=float(omega[i]),
+            )
             v_ref = ref.v_m_s if v_ref is None else v_ref
             omega_ref = ref.omega_rad_s if omega_ref is None else omega_ref
     fig, axes = plt.subplots(3, 1, figsize=(6.5, 7), sharex=True)
@@ -148,44 +194,67 @@ def plot_linearization(out_dir: Path, t: np.ndarray, v: np.ndarray, omega: np.nd
     if ref is not None:
         ax.plot(t, ref.x_m, "k--", lw=1, label="x analytic (u̇ = a)")
         ax.plot(t, ref.y_m, "k:", lw=1, label="y analytic (u̇ = a)")
-    ax.set_xlabel("t [s]"); ax.set_ylabel("position [m]"); ax.set_title("x(t) and y(t) (thesis Figs. 59, 61, 63)")
-    ax.grid(True, alpha=0.3); ax.legend(loc="best", fontsize="small")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("position [m]")
+    ax.set_title("x(t) and y(t) (thesis Figs. 59, 61, 63)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize="small")
     files.append(_save(fig, out_dir, f"{prefix}_x_y"))
     paths = {"measured": (np.asarray(x), np.asarray(y))}
     title = "x × y (thesis Figs. 60, 62, 64)"
     if ref is not None:
         paths["analytic (u̇ = a)"] = (ref.x_m, ref.y_m)
         title += f"\nlargest distance from the analytic path {1000 * float(np.hypot(x - ref.x_m, y - ref.y_m).max()):.2g} mm"
-    files.append(plot_xy(out_dir, f"{prefix}_xy", paths, title=title, styles={"analytic (u̇ = a)": "k--"}))
+    files.append(
+        plot_xy(out_dir, f"{prefix}_xy", paths, title=title, styles={"analytic (u̇ = a)": "k--"})
+    )
     return files
 
 
-def plot_backstepping(out_dir: Path, t_pose: np.ndarray, x: np.ndarray, y: np.ndarray, theta: np.ndarray,
-                      t_status: np.ndarray, status: np.ndarray, status_names: Sequence[str],
-                      goal: tuple[float, float, float] | None = None, odometry: tuple[np.ndarray, np.ndarray] | None = None,
-                      prefix: str = "backstepping", torques: tuple[np.ndarray, np.ndarray, Sequence[str]] | None = None) -> list[Path]:
+def plot_backstepping(
+    out_dir: Path,
+    t_pose: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    theta: np.ndarray,
+    t_status: np.ndarray,
+    status: np.ndarray,
+    status_names: Sequence[str],
+    goal: tuple[float, float, float] | None = None,
+    odometry: tuple[np.ndarray, np.ndarray] | None = None,
+    prefix: str = "backstepping",
+    torques: tuple[np.ndarray, np.ndarray, Sequence[str]] | None = None,
+) -> list[Path]:
     """Thesis 5.5 (non-smooth backstepping): x × y path, x, y, θ over time, the wheel torques
     (Fig. 65: ``torques`` = (t [s], (n, k) τ [N·m], names) → ``<prefix>_torques.png``) and the
-    controller internals (e, ψ, α, η, u …) from ControllerStatus."""
+    controller internals (e, ψ, α, η, u …) from ControllerStatus.
+    """
     paths = {"ground truth": (x, y)}
     if odometry is not None:
         paths["odometry"] = odometry
     files = [plot_xy(out_dir, f"{prefix}_xy", paths, goal=None if goal is None else goal[:2])]
     fig, ax = plt.subplots(figsize=(6, 3.5))
     _lines(ax, t_pose, np.column_stack([x, y, theta]), ["x [m]", "y [m]", "θ [rad]"])
-    ax.set_xlabel("t [s]"); ax.set_title("pose")
+    ax.set_xlabel("t [s]")
+    ax.set_title("pose")
     files.append(_save(fig, out_dir, f"{prefix}_pose"))
     if torques is not None and len(torques[0]):
         fig, ax = plt.subplots(figsize=(6, 3.5))
         _lines(ax, torques[0], torques[1], list(torques[2]))
-        ax.set_xlabel("t [s]"); ax.set_ylabel("τ [N·m]"); ax.set_title("wheel torques (thesis Fig. 65)")
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("τ [N·m]")
+        ax.set_title("wheel torques (thesis Fig. 65)")
         files.append(_save(fig, out_dir, f"{prefix}_torques"))
     if len(status_names):
         groups = [("e", "psi", "alpha", "ψ", "α"), ("eta",), ("u", "v", "tau")]
         fig, axes = plt.subplots(3, 1, figsize=(6.5, 7), sharex=True)
         placed = set()
         for ax, keys in zip(axes, groups):
-            idx = [i for i, n in enumerate(status_names) if any(n == k or n.startswith(k + "_") or n.startswith(k) for k in keys)]
+            idx = [
+                i
+                for i, n in enumerate(status_names)
+                if any(n == k or n.startswith(k + "_") or n.startswith(k) for k in keys)
+            ]
             idx = [i for i in idx if i not in placed]
             placed.update(idx)
             if idx:
@@ -203,10 +272,17 @@ def plot_backstepping(out_dir: Path, t_pose: np.ndarray, x: np.ndarray, y: np.nd
 K_UNITS = {"K5": "m", "K6": "1/m", "K7": "1/(kg·m)", "K8": "1/(kg·m²)"}
 
 
-def plot_identification(out_dir: Path, t: np.ndarray, values: np.ndarray, names: Sequence[str],
-                        covariance: np.ndarray | None = None, reference: Mapping[str, float] | None = None,
-                        prefix: str = "identification", p_diagonal: np.ndarray | None = None,
-                        t_p: np.ndarray | None = None) -> list[Path]:
+def plot_identification(
+    out_dir: Path,
+    t: np.ndarray,
+    values: np.ndarray,
+    names: Sequence[str],
+    covariance: np.ndarray | None = None,
+    reference: Mapping[str, float] | None = None,
+    prefix: str = "identification",
+    p_diagonal: np.ndarray | None = None,
+    t_p: np.ndarray | None = None,
+) -> list[Path]:
     """Thesis 5.3: RLS estimates of K5…K8 over time (Figs. 50–53), diag P (Figs. 54–57) and the
     variance of the estimates σ̂²·diag P.
 
@@ -252,9 +328,11 @@ def plot_identification(out_dir: Path, t: np.ndarray, values: np.ndarray, names:
         for i, name in enumerate(names):
             unit = f" [{K_UNITS[name]}²]" if name in K_UNITS else ""
             ax.semilogy(t, np.maximum(covariance[:, i], 1e-300), label=f"σ̂²P[{name}]{unit}")
-        ax.set_xlabel("t [s]"); ax.set_ylabel("variance of the estimate")
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("variance of the estimate")
         ax.set_title("σ̂²·diag P: variance of the estimates (not the thesis's P)", fontsize=10)
-        ax.grid(True, alpha=0.3); ax.legend(loc="best", fontsize="small")
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize="small")
         files.append(_save(fig, out_dir, f"{prefix}_covariance"))
     return files
 
@@ -271,9 +349,16 @@ class _State:
     effort: tuple[float, ...]
 
 
-def p_diagonal_history(t: np.ndarray, names: Sequence[str], velocity: np.ndarray, effort: np.ndarray,
-                       radius_m: float, half_track_m: float, points: int = 2000) -> tuple[np.ndarray, np.ndarray]:
-    """diag P over time (K5, K6, K7, K8), from the Twil's joint states, as the ident service computes it.
+def p_diagonal_history(
+    t: np.ndarray,
+    names: Sequence[str],
+    velocity: np.ndarray,
+    effort: np.ndarray,
+    radius_m: float,
+    half_track_m: float,
+    points: int = 2000,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Diag P over time (K5, K6, K7, K8), from the Twil's joint states, as the ident service computes it.
 
     Runs :class:`mobman.ident.estimator.TwilIdentifier` (its default P0 and guards, those of
     ``services.ident``) over the states: P depends on the regressors only, so the recorded
@@ -301,16 +386,31 @@ def p_diagonal_history(t: np.ndarray, names: Sequence[str], velocity: np.ndarray
     names_t = tuple(names)
     zeros = (0.0,) * len(names_t)
     for i, ti in enumerate(t):
-        ident.update(_State(round(ti / period_s), round(ti * 1e9), names_t, zeros,
-                            tuple(float(x) for x in velocity[i]), tuple(float(x) for x in effort[i])))
+        ident.update(
+            _State(
+                round(ti / period_s),
+                round(ti * 1e9),
+                names_t,
+                zeros,
+                tuple(float(x) for x in velocity[i]),
+                tuple(float(x) for x in effort[i]),
+            )
+        )
         if (i + 1) % every == 0 or i == len(t) - 1:
             t_out.append(ti)
             p_out.append(ident.p_diagonal)
     return np.array(t_out), np.array(p_out)
 
 
-def plot_wam_step(out_dir: Path, t: np.ndarray, q: np.ndarray, names: Sequence[str], q_ref: np.ndarray | None = None,
-                  efforts: np.ndarray | None = None, prefix: str = "wam_step") -> list[Path]:
+def plot_wam_step(
+    out_dir: Path,
+    t: np.ndarray,
+    q: np.ndarray,
+    names: Sequence[str],
+    q_ref: np.ndarray | None = None,
+    efforts: np.ndarray | None = None,
+    prefix: str = "wam_step",
+) -> list[Path]:
     """Thesis 5.6 (computed torque): joint positions with references, tracking errors, efforts."""
     files = []
     fig, ax = plt.subplots(figsize=(6.5, 4))
@@ -319,22 +419,30 @@ def plot_wam_step(out_dir: Path, t: np.ndarray, q: np.ndarray, names: Sequence[s
         ax.set_prop_cycle(None)
         for i in range(q_ref.shape[1]):
             ax.plot(t, q_ref[:, i], "--", lw=1)
-    ax.set_xlabel("t [s]"); ax.set_ylabel("q [rad]"); ax.set_title("joint positions (dashed: reference)")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("q [rad]")
+    ax.set_title("joint positions (dashed: reference)")
     files.append(_save(fig, out_dir, f"{prefix}_positions"))
     if q_ref is not None:
         fig, ax = plt.subplots(figsize=(6.5, 4))
         _lines(ax, t, q_ref - q, [f"e {n}" for n in names])
-        ax.set_xlabel("t [s]"); ax.set_ylabel("e [rad]"); ax.set_title("tracking errors")
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("e [rad]")
+        ax.set_title("tracking errors")
         files.append(_save(fig, out_dir, f"{prefix}_errors"))
     if efforts is not None:
         fig, ax = plt.subplots(figsize=(6.5, 4))
         _lines(ax, t, efforts, list(names))
-        ax.set_xlabel("t [s]"); ax.set_ylabel("τ [N·m]"); ax.set_title("joint efforts")
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("τ [N·m]")
+        ax.set_title("joint efforts")
         files.append(_save(fig, out_dir, f"{prefix}_efforts"))
     return files
 
 
-def figures_from_recording(path: str | Path, figure: str, out_dir: str | Path, urdf: str | Path | None = None) -> list[Path]:
+def figures_from_recording(
+    path: str | Path, figure: str, out_dir: str | Path, urdf: str | Path | None = None
+) -> list[Path]:
     """Make ``figure`` (one of :data:`FIGURES`) from a recording; returns the PNGs written.
 
     ``linearization`` draws the analytic path when the recording has the linearizing
@@ -354,7 +462,10 @@ def figures_from_recording(path: str | Path, figure: str, out_dir: str | Path, u
 
     def need(ok: bool, what: str) -> None:
         if not ok:
-            raise MobmanError(f"figure {figure}: the recording has no {what}", hint="record the keys it needs (-a)")
+            raise MobmanError(
+                f"figure {figure}: the recording has no {what}",
+                hint="record the keys it needs (-a)",
+            )
 
     if figure in ("open_loop", "linearization", "backstepping"):
         need("twil" in s.velocities, "twil joint_states")
@@ -367,11 +478,25 @@ def figures_from_recording(path: str | Path, figure: str, out_dir: str | Path, u
             t_tau, tau, tau_names = ctrl.t, ctrl.values, ctrl.names
         else:
             eff = s.efforts["twil"]
-            t_tau, tau, tau_names = eff.t, np.column_stack([eff.column(w) for w in wheels]), tuple(wheels)
+            t_tau, tau, tau_names = (
+                eff.t,
+                np.column_stack([eff.column(w) for w in wheels]),
+                tuple(wheels),
+            )
         if figure == "open_loop":
             speeds = np.column_stack([js.column(w) for w in wheels])
-            return plot_open_loop(out, t_tau, tau, tau_names, pose.column("x"), pose.column("y"), speeds, wheels,
-                                  t_pose=pose.t, t_speeds=js.t)
+            return plot_open_loop(
+                out,
+                t_tau,
+                tau,
+                tau_names,
+                pose.column("x"),
+                pose.column("y"),
+                speeds,
+                wheels,
+                t_pose=pose.t,
+                t_speeds=js.t,
+            )
         if figure == "linearization":
             accel = None
             status = next((st for st in s.status.values() if {"a1", "a2"} <= set(st.names)), None)
@@ -380,14 +505,26 @@ def figures_from_recording(path: str | Path, figure: str, out_dir: str | Path, u
                 j = np.searchsorted(status.t, pose.t, side="right") - 1
                 a = np.column_stack([status.column("a1"), status.column("a2")])
                 accel = np.where((j >= 0)[:, None], a[np.clip(j, 0, None)], 0.0)
-            return plot_linearization(out, pose.t, pose.column("v"), pose.column("omega"),
-                                      np.column_stack([np.interp(pose.t, t_tau, tau[:, i]) for i in range(tau.shape[1])]),
-                                      tau_names, x=pose.column("x"), y=pose.column("y"), theta=pose.column("theta"),
-                                      accelerations=accel)
+            return plot_linearization(
+                out,
+                pose.t,
+                pose.column("v"),
+                pose.column("omega"),
+                np.column_stack([np.interp(pose.t, t_tau, tau[:, i]) for i in range(tau.shape[1])]),
+                tau_names,
+                x=pose.column("x"),
+                y=pose.column("y"),
+                theta=pose.column("theta"),
+                accelerations=accel,
+            )
         status = next(iter(s.status.values()), None)
         odom = s.poses.get("odom")
         return plot_backstepping(
-            out, pose.t, pose.column("x"), pose.column("y"), pose.column("theta"),
+            out,
+            pose.t,
+            pose.column("x"),
+            pose.column("y"),
+            pose.column("theta"),
             status.t if status is not None else np.zeros(0),
             status.values if status is not None else np.zeros((0, 0)),
             status.names if status is not None else (),
@@ -403,9 +540,26 @@ def figures_from_recording(path: str | Path, figure: str, out_dir: str | Path, u
         if js is not None and robot in s.efforts:
             from mobman.models.twil import twil_parameters_from_urdf
 
-            params = twil_parameters_from_urdf(Path(urdf) if urdf is not None else ROBOTS / "twil.urdf")
-            t_p, p_diag = p_diagonal_history(js.t, js.names, js.values, s.efforts[robot].values, params.radius_m, params.half_track_m)
-        return plot_identification(out, est.t, est.values, est.names, s.covariances[robot].values, p_diagonal=p_diag, t_p=t_p)
+            params = twil_parameters_from_urdf(
+                Path(urdf) if urdf is not None else ROBOTS / "twil.urdf"
+            )
+            t_p, p_diag = p_diagonal_history(
+                js.t,
+                js.names,
+                js.values,
+                s.efforts[robot].values,
+                params.radius_m,
+                params.half_track_m,
+            )
+        return plot_identification(
+            out,
+            est.t,
+            est.values,
+            est.names,
+            s.covariances[robot].values,
+            p_diagonal=p_diag,
+            t_p=t_p,
+        )
     need("wam" in s.positions, "wam joint_states")
     q = s.positions["wam"]
     eff = s.efforts["wam"]

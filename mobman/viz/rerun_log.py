@@ -31,7 +31,14 @@ from typing import Any
 import numpy as np
 import rerun as rr
 
-from mobman.msgs import BasePose, ControllerStatus, JointEffortCommand, JointState, Message, ParameterEstimate
+from mobman.msgs import (
+    BasePose,
+    ControllerStatus,
+    JointEffortCommand,
+    JointState,
+    Message,
+    ParameterEstimate,
+)
 
 TIMELINE = "sim_time"
 #: Root frame of the 3D view (the implicit frame of the root entity).
@@ -40,7 +47,8 @@ ROOT_FRAME = "tf#/"
 
 def base_height_m(urdf_path: Path) -> float:
     """Height of the root link above the ground [m]: wheel radius minus the wheel joint's z
-    (0 when the URDF has no wheels, e.g. the fixed-base arm)."""
+    (0 when the URDF has no wheels, e.g. the fixed-base arm).
+    """
     try:
         root = ET.parse(urdf_path).getroot()
     except (ET.ParseError, OSError):
@@ -79,7 +87,9 @@ class RerunSink:
         path_every: Re-send the x–y path strips every this many poses (they grow with time).
     """
 
-    def __init__(self, rec: rr.RecordingStream, urdf_path: Path | None = None, *, path_every: int = 50) -> None:
+    def __init__(
+        self, rec: rr.RecordingStream, urdf_path: Path | None = None, *, path_every: int = 50
+    ) -> None:
         self.rec = rec
         self.tree: Any = None
         self.root_link = ""
@@ -181,8 +191,12 @@ class RerunSink:
         if self.base["t"] and self.root_link:
             theta = np.asarray(self.base["theta"])
             n = len(theta)
-            quats = np.column_stack([np.zeros(n), np.zeros(n), np.sin(0.5 * theta), np.cos(0.5 * theta)])
-            translations = np.column_stack([self.base["x"], self.base["y"], np.full(n, self.base_z)])
+            quats = np.column_stack(
+                [np.zeros(n), np.zeros(n), np.sin(0.5 * theta), np.cos(0.5 * theta)]
+            )
+            translations = np.column_stack(
+                [self.base["x"], self.base["y"], np.full(n, self.base_z)]
+            )
             self.rec.send_columns(
                 "transforms/base",
                 indexes=[rr.TimeColumn(TIMELINE, duration=np.asarray(self.base["t"]))],

@@ -9,7 +9,14 @@ from pathlib import Path
 import numpy as np
 
 from mobman.errors import MessageError
-from mobman.msgs import BasePose, ControllerStatus, JointEffortCommand, JointState, ParameterEstimate, codec
+from mobman.msgs import (
+    BasePose,
+    ControllerStatus,
+    JointEffortCommand,
+    JointState,
+    ParameterEstimate,
+    codec,
+)
 from mobman.record.reader import read_messages
 
 
@@ -54,7 +61,9 @@ def _series(rows: list[tuple[float, tuple[float, ...]]], names: tuple[str, ...])
     for t, values in rows:
         by_t[t] = values
     ts = np.array(sorted(by_t))
-    return NamedSeries(ts, names, np.array([by_t[t] for t in ts], dtype=float).reshape(len(ts), len(names)))
+    return NamedSeries(
+        ts, names, np.array([by_t[t] for t in ts], dtype=float).reshape(len(ts), len(names))
+    )
 
 
 def recording_series(path: str | Path) -> RecordingSeries:
@@ -81,8 +90,13 @@ def recording_series(path: str | Path) -> RecordingSeries:
         elif isinstance(msg, JointEffortCommand):
             put("commands", msg.controller, t, msg.names, msg.effort)
         elif isinstance(msg, BasePose):
-            put("poses", msg.frame, t, ("x", "y", "theta", "v", "omega"),
-                (msg.x_m, msg.y_m, msg.theta_rad, msg.v_m_s, msg.omega_rad_s))
+            put(
+                "poses",
+                msg.frame,
+                t,
+                ("x", "y", "theta", "v", "omega"),
+                (msg.x_m, msg.y_m, msg.theta_rad, msg.v_m_s, msg.omega_rad_s),
+            )
         elif isinstance(msg, ControllerStatus):
             put("status", msg.controller, t, msg.names, msg.values)
         elif isinstance(msg, ParameterEstimate):

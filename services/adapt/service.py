@@ -31,14 +31,20 @@ import logging
 import threading
 from collections import Counter
 from pathlib import Path
-from typing import Optional
 
 import typer
 
 from mobman.bus import Bus, Keys, answer
 from mobman.errors import BusError, MobmanError
 from mobman.ident.adaptation import AdaptationGate, AdaptConfig, controller_parameters
-from mobman.msgs import ActivityEvent, ControllerStatus, Empty, LifecycleReply, ParameterEstimate, SetParametersRequest
+from mobman.msgs import (
+    ActivityEvent,
+    ControllerStatus,
+    Empty,
+    LifecycleReply,
+    ParameterEstimate,
+    SetParametersRequest,
+)
 from mobman.runtime.service import (
     BusOptions,
     setup_logging,
@@ -53,7 +59,9 @@ DEFAULT_HOST = "twil_ctrl"
 VIAS = ("auto", "supervisor", "host")
 
 
-def load_adapt_config(path: str | Path | None = None, overrides: dict[str, object] | None = None) -> AdaptConfig:
+def load_adapt_config(
+    path: str | Path | None = None, overrides: dict[str, object] | None = None
+) -> AdaptConfig:
     """The ``adapt`` table of ``path`` (default config/adapt.yaml), then dotted ``overrides``.
 
     Raises:
@@ -61,14 +69,22 @@ def load_adapt_config(path: str | Path | None = None, overrides: dict[str, objec
     """
     from mobman.runtime.config import load_config
 
-    return load_config(AdaptConfig, path if path is not None else DEFAULT_CONFIG, section="adapt", overrides=overrides)
+    return load_config(
+        AdaptConfig,
+        path if path is not None else DEFAULT_CONFIG,
+        section="adapt",
+        overrides=overrides,
+    )
 
 
 def parse_target(spec: str) -> tuple[str, str]:
     """``CONTROLLER[@HOST]`` → (controller, host); the host defaults to ``twil_ctrl``."""
     controller, _, host = spec.partition("@")
     if not controller:
-        raise MobmanError(f"bad controller {spec!r}", hint="give CONTROLLER or CONTROLLER@HOST, e.g. twil_backstepping@twil_ctrl")
+        raise MobmanError(
+            f"bad controller {spec!r}",
+            hint="give CONTROLLER or CONTROLLER@HOST, e.g. twil_backstepping@twil_ctrl",
+        )
     return controller, host or DEFAULT_HOST
 
 
@@ -85,14 +101,30 @@ class AdaptService:
         timeout_s: Query timeout [s].
     """
 
-    def __init__(self, bus: Bus, gate: AdaptationGate, controller: str, host: str = DEFAULT_HOST, robot: str = "twil",
-                 via: str = "auto", timeout_s: float = 5.0) -> None:
+    def __init__(
+        self,
+        bus: Bus,
+        gate: AdaptationGate,
+        controller: str,
+        host: str = DEFAULT_HOST,
+        robot: str = "twil",
+        via: str = "auto",
+        timeout_s: float = 5.0,
+    ) -> None:
         if via not in VIAS:
             raise MobmanError(f"via {via!r}", hint="use auto, supervisor or host")
-        self.bus, self.gate, self.controller, self.host, self.robot = bus, gate, controller, host, robot
+        self.bus, self.gate, self.controller, self.host, self.robot = (
+            bus,
+            gate,
+            controller,
+            host,
+            robot,
+        )
         self.via, self.timeout_s = via, timeout_s
         self.keys = keys = Keys(bus.prefix)
-        self._estimates = bus.subscriber(keys.estimate(robot), ParameterEstimate, mode="queue", depth=100_000)
+        self._estimates = bus.subscriber(
+            keys.estimate(robot), ParameterEstimate, mode="queue", depth=100_000
+        )
         self._activity = bus.publisher(keys.activity("adapt"), ActivityEvent, express=False)
         self._stats_q = bus.queryable(bus.key("adapt", "stats"), Empty)
         self._supervisor = bus.liveliness_watcher(keys.alive("supervisor"))
@@ -110,10 +142,16 @@ class AdaptService:
             return [supervisor]
         if self.via == "host":
             return [host]
-        return [supervisor, host] if self.keys.alive("supervisor") in self._supervisor.alive else [host]
+        return (
+            [supervisor, host]
+            if self.keys.alive("supervisor") in self._supervisor.alive
+            else [host]
+        )
 
     def _send(self, parameters: dict[str, float]) -> tuple[str, LifecycleReply | None, str]:
-        request = SetParametersRequest(name=self.controller, parameters=controller_parameters(parameters))
+        request = SetParametersRequest(
+            name=self.controller, parameters=controller_parameters(parameters)
+        )
         error = ""
         via = ""
         for via, key in self._routes():
@@ -128,15 +166,28 @@ class AdaptService:
             error = reply.message
         return via, None, error
 
-    def _event(self, kind: str, message: str, estimate: ParameterEstimate, details: dict[str, str]) -> None:
+    def _event(
+        self, kind: str, message: str, estimate: ParameterEstimate, details: dict[str, str]
+    ) -> None:
         self._seq += 1
-        self._activity.put(ActivityEvent(seq=self._seq, source="adapt", kind=kind, message=message, tick=estimate.tick,
-                                         stamp_ns=estimate.stamp_ns, details=details))
+        self._activity.put(
+            ActivityEvent(
+                seq=self._seq,
+                source="adapt",
+                kind=kind,
+                message=message,
+                tick=estimate.tick,
+                stamp_ns=estimate.stamp_ns,
+                details=details,
+            )
+        )
 
     def handle(self, estimate: ParameterEstimate) -> None:
         """Judge one estimate; push when the gate opens."""
         self.counts["offered"] += 1
-        decision = self.gate.offer(estimate.names, estimate.values, estimate.covariance, estimate.converged)
+        decision = self.gate.offer(
+            estimate.names, estimate.values, estimate.covariance, estimate.converged
+        )
         self.reasons[decision.reason] += 1
         if decision.reason in ("ok", "no_change"):
             self.counts["passed"] += 1
@@ -146,35 +197,62 @@ class AdaptService:
         values = {k.lower(): f"{v:.12g}" for k, v in decision.parameters.items()}
         if reply is None:
             self.counts["failed"] += 1
-            self._event("adapt_failed", f"set_parameters of '{self.controller}' failed: {error}", estimate,
-                        {"via": via, "error": error[:1000], **values})
+            self._event(
+                "adapt_failed",
+                f"set_parameters of '{self.controller}' failed: {error}",
+                estimate,
+                {"via": via, "error": error[:1000], **values},
+            )
             return
         self.gate.pushed(decision.parameters)
         self.counts["pushed"] += 1
         self.last_push_tick = estimate.tick
         log.info("pushed %s to %s via %s: %s", values, self.controller, via, reply.message)
-        self._event("adapt", f"{self.controller}: {', '.join(f'{k}={v}' for k, v in values.items())} ({reply.message})",
-                    estimate, {"via": via, "controller": self.controller, "estimate_tick": str(estimate.tick),
-                               "reply": reply.message[:1000], **values})
+        self._event(
+            "adapt",
+            f"{self.controller}: {', '.join(f'{k}={v}' for k, v in values.items())} ({reply.message})",
+            estimate,
+            {
+                "via": via,
+                "controller": self.controller,
+                "estimate_tick": str(estimate.tick),
+                "reply": reply.message[:1000],
+                **values,
+            },
+        )
 
     def stats(self) -> ControllerStatus:
         """Counters as a ControllerStatus."""
-        counts: dict[str, float] = {k: float(self.counts.get(k, 0)) for k in ("offered", "passed", "pushed", "failed")}
+        counts: dict[str, float] = {
+            k: float(self.counts.get(k, 0)) for k in ("offered", "passed", "pushed", "failed")
+        }
         counts["last_push_tick"] = float(self.last_push_tick)
         counts.update({f"reason_{k}": float(v) for k, v in sorted(self.reasons.items())})
-        return ControllerStatus(controller="adapt", tick=max(self.last_push_tick, -1), stamp_ns=0,
-                                ok=self.counts.get("failed", 0) == 0, names=tuple(counts), values=tuple(counts.values()))
+        return ControllerStatus(
+            controller="adapt",
+            tick=max(self.last_push_tick, -1),
+            stamp_ns=0,
+            ok=self.counts.get("failed", 0) == 0,
+            names=tuple(counts),
+            values=tuple(counts.values()),
+        )
 
     def run(self, stop: threading.Event) -> None:
         """Judge estimates and answer stats until ``stop`` is set."""
-        log.info("adapting %s@%s from %s estimates (via %s): %s", self.controller, self.host, self.robot, self.via,
-                 self.gate.config)
+        log.info(
+            "adapting %s@%s from %s estimates (via %s): %s",
+            self.controller,
+            self.host,
+            self.robot,
+            self.via,
+            self.gate.config,
+        )
         while not stop.is_set():
             received = self._estimates.recv(0.05)
             if received is not None:
                 try:
                     self.handle(received.message)
-                except Exception:  # noqa: BLE001 - one bad estimate never ends the service
+                except Exception:
                     self.counts["errors"] += 1
                     log.exception("estimate at tick %s failed", received.message.tick)
             while (incoming := self._stats_q.recv(0.0)) is not None:
@@ -183,14 +261,27 @@ class AdaptService:
 
 @with_bus_options
 def run(
-    controller: str = typer.Option("twil_backstepping", "--controller", "--adapt",
-                                   help="CONTROLLER[@HOST] to adapt (host default twil_ctrl)."),
+    controller: str = typer.Option(
+        "twil_backstepping",
+        "--controller",
+        "--adapt",
+        help="CONTROLLER[@HOST] to adapt (host default twil_ctrl).",
+    ),
     robot: str = typer.Option("twil", "--robot", help="Robot whose estimates to use."),
-    config: Path = typer.Option(DEFAULT_CONFIG, "--config", help="YAML/TOML with an 'adapt' table (AdaptConfig)."),
-    override: Optional[list[str]] = typer.Option(None, "--set", help="Override a gate threshold, KEY=VALUE (repeatable)."),
-    via: str = typer.Option("auto", "--via", help="auto (supervisor if alive, else host), supervisor or host."),
-    timeout: float = typer.Option(5.0, "--timeout", help="set_parameters query timeout in seconds."),
-    *, bus_options: BusOptions,
+    config: Path = typer.Option(
+        DEFAULT_CONFIG, "--config", help="YAML/TOML with an 'adapt' table (AdaptConfig)."
+    ),
+    override: list[str] | None = typer.Option(
+        None, "--set", help="Override a gate threshold, KEY=VALUE (repeatable)."
+    ),
+    via: str = typer.Option(
+        "auto", "--via", help="auto (supervisor if alive, else host), supervisor or host."
+    ),
+    timeout: float = typer.Option(
+        5.0, "--timeout", help="set_parameters query timeout in seconds."
+    ),
+    *,
+    bus_options: BusOptions,
     log_level: str = typer.Option("INFO", "--log-level", help="Logging level."),
 ) -> None:
     """Push identified K5...K8 into the base controller when the estimates are trustworthy (thesis Fig. 75)."""
@@ -199,7 +290,9 @@ def run(
     setup_logging("adapt", log_level)
     try:
         name, host = parse_target(controller)
-        gate = AdaptationGate(load_adapt_config(config, dict(parse_override(o) for o in (override or ()))))
+        gate = AdaptationGate(
+            load_adapt_config(config, dict(parse_override(o) for o in (override or ())))
+        )
         cfg = bus_options.config()
         if via not in VIAS:
             raise MobmanError(f"--via {via!r}", hint="use auto, supervisor or host")
@@ -211,7 +304,9 @@ def run(
         AdaptService(bus, gate, name, host, robot, via, timeout).run(stop)
 
 
-cli_app = typer.Typer(add_completion=False, help="The adaptive loop: identified K's into the base controller.")
+cli_app = typer.Typer(
+    add_completion=False, help="The adaptive loop: identified K's into the base controller."
+)
 cli_app.command()(run)
 
 __all__ = ["AdaptService", "load_adapt_config", "parse_target", "run", "cli_app", "VIAS"]

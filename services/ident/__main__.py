@@ -8,7 +8,7 @@ import os
 # starts its runtime; an explicit ZENOH_RUNTIME wins.
 os.environ.setdefault("ZENOH_RUNTIME", "(rx: (worker_threads: 1))")
 
-from services.ident.service import cli_app  # noqa: E402
+from services.ident.service import cli_app
 
 if __name__ == "__main__":
     cli_app(prog_name="python -m services.ident")

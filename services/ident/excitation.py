@@ -24,7 +24,6 @@ from __future__ import annotations
 import logging
 import threading
 from pathlib import Path
-from typing import Optional
 
 import typer
 
@@ -48,8 +47,15 @@ WHEELS = ("twil_wheel_right_joint", "twil_wheel_left_joint")
 ARM_WN_RAD_S = 100.0
 
 
-def run_source(bus: Bus, world: str, controller: str, arm_controller: str, stop: threading.Event,
-               arm_q: list[float] | None = None, arm_wn_rad_s: float = ARM_WN_RAD_S) -> int:
+def run_source(
+    bus: Bus,
+    world: str,
+    controller: str,
+    arm_controller: str,
+    stop: threading.Event,
+    arm_q: list[float] | None = None,
+    arm_wn_rad_s: float = ARM_WN_RAD_S,
+) -> int:
     """Answer ticks until ``stop``; returns the wheel ticks answered."""
     import numpy as np
 
@@ -80,11 +86,19 @@ def run_source(bus: Bus, world: str, controller: str, arm_controller: str, stop:
             last_base = s.tick
             if index is None:
                 index = (s.names.index(WHEELS[0]), s.names.index(WHEELS[1]))
-            v, w = wheel_velocities_to_u(s.velocity[index[0]], s.velocity[index[1]], params.radius_m,
-                                         params.half_track_m)
+            v, w = wheel_velocities_to_u(
+                s.velocity[index[0]], s.velocity[index[1]], params.radius_m, params.half_track_m
+            )
             tr, tl = law.torques(s.stamp_ns * 1e-9, v, w)
-            base_pub.put(JointEffortCommand(controller=controller, tick=s.tick, names=WHEELS, effort=(tr, tl),
-                                            stamp_ns=s.stamp_ns))
+            base_pub.put(
+                JointEffortCommand(
+                    controller=controller,
+                    tick=s.tick,
+                    names=WHEELS,
+                    effort=(tr, tl),
+                    stamp_ns=s.stamp_ns,
+                )
+            )
             answered += 1
         if arm is not None:
             behind = last_arm < last_base
@@ -96,26 +110,43 @@ def run_source(bus: Bus, world: str, controller: str, arm_controller: str, stop:
                 if arm.state.value != "active":
                     arm.activate(view)
                 result = arm.update(m.tick, m.stamp_ns * 1e-9, 1e-3, view)
-                arm_pub.put(JointEffortCommand(controller=arm_controller, tick=m.tick, names=arm.joints,
-                                               effort=tuple(np.asarray(result.efforts).tolist()), stamp_ns=m.stamp_ns))
+                arm_pub.put(
+                    JointEffortCommand(
+                        controller=arm_controller,
+                        tick=m.tick,
+                        names=arm.joints,
+                        effort=tuple(np.asarray(result.efforts).tolist()),
+                        stamp_ns=m.stamp_ns,
+                    )
+                )
     return answered
 
 
 @with_bus_options
 def main(
     world: str = typer.Option("twil", "--world", help="twil or twil_wam."),
-    controller: str = typer.Option("excite", "--controller", help="Controller name of the wheel torques."),
-    arm_controller: str = typer.Option("arm_hold", "--arm-controller", help="Controller name of the arm hold."),
-    arm: Optional[tuple[float, float, float, float, float, float, float]] = typer.Option(
-        None, "--arm", help="Arm pose Q1..Q7 for the nominal K7, K8 (gain scaling only)."),
-    arm_wn: float = typer.Option(ARM_WN_RAD_S, "--arm-wn", help="Arm hold natural frequency [rad/s]."),
-    *, bus_options: BusOptions,
+    controller: str = typer.Option(
+        "excite", "--controller", help="Controller name of the wheel torques."
+    ),
+    arm_controller: str = typer.Option(
+        "arm_hold", "--arm-controller", help="Controller name of the arm hold."
+    ),
+    arm: tuple[float, float, float, float, float, float, float] | None = typer.Option(
+        None, "--arm", help="Arm pose Q1..Q7 for the nominal K7, K8 (gain scaling only)."
+    ),
+    arm_wn: float = typer.Option(
+        ARM_WN_RAD_S, "--arm-wn", help="Arm hold natural frequency [rad/s]."
+    ),
+    *,
+    bus_options: BusOptions,
 ) -> None:
     """Exciting wheel torques for identification (and an arm hold on twil_wam)."""
     setup_logging(f"excitation/{controller}")
     stop = stop_event_on_signals()
     with Bus(bus_options.config()) as bus:
-        n = run_source(bus, world, controller, arm_controller, stop, list(arm) if arm else None, arm_wn)
+        n = run_source(
+            bus, world, controller, arm_controller, stop, list(arm) if arm else None, arm_wn
+        )
     log.info("answered %d ticks", n)
 
 

@@ -37,8 +37,9 @@ from __future__ import annotations
 
 import logging
 import threading
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, Callable, Optional, Sequence
+from typing import Any
 
 import typer
 
@@ -65,13 +66,16 @@ ESTIMATORS = ("twil", "payload")
 
 def make_payload_identifier(**kwargs: object) -> Any:
     """The payload identifier the service runs with ``--estimator payload`` (the known arm:
-    Pinocchio's model of ``robots/wam.urdf``)."""
+    Pinocchio's model of ``robots/wam.urdf``).
+    """
     from mobman.ident.payload import PayloadIdentifier
 
     return PayloadIdentifier(**kwargs)  # type: ignore[arg-type]
 
 
-def make_identifier(urdf: str | Path = DEFAULT_URDF, arm_q: list[float] | None = None, **kwargs: object) -> TwilIdentifier:
+def make_identifier(
+    urdf: str | Path = DEFAULT_URDF, arm_q: list[float] | None = None, **kwargs: object
+) -> TwilIdentifier:
     """The identifier the service runs (r, b from ``urdf``); offline tools use the same one."""
     from mobman.models.twil import twil_parameters_from_urdf
 
@@ -108,7 +112,9 @@ class IdentService(ComponentBase):
 
     name = "ident"
 
-    def __init__(self, bus: Bus, identifier: Any, robot: str = "twil", decimation: int = 100) -> None:
+    def __init__(
+        self, bus: Bus, identifier: Any, robot: str = "twil", decimation: int = 100
+    ) -> None:
         if decimation < 1:
             raise MobmanError(f"decimation {decimation} < 1", hint="publish every N >= 1 ticks")
         self.bus = bus
@@ -116,7 +122,9 @@ class IdentService(ComponentBase):
         self.robot = robot
         self.decimation = decimation
         keys = Keys(bus.prefix)
-        self._states = bus.subscriber(keys.joint_states(robot), JointState, mode="queue", depth=100_000)
+        self._states = bus.subscriber(
+            keys.joint_states(robot), JointState, mode="queue", depth=100_000
+        )
         self._pub = bus.publisher(keys.estimate(robot), ParameterEstimate, express=False)
         self.open_queries(bus, lambda verb: bus.key("ident", verb))
         self._token = bus.liveliness_token(keys.alive("ident"))
@@ -132,8 +140,12 @@ class IdentService(ComponentBase):
         counts = self.identifier.stats()
         counts.update(published=self.published, dropped=self._states.dropped, errors=self.errors)
         return ControllerStatus(
-            controller="ident", tick=max(self.identifier.last_tick, -1), stamp_ns=self.identifier.last_stamp_ns,
-            ok=self.errors == 0, names=tuple(counts), values=tuple(float(v) for v in counts.values()),
+            controller="ident",
+            tick=max(self.identifier.last_tick, -1),
+            stamp_ns=self.identifier.last_stamp_ns,
+            ok=self.errors == 0,
+            names=tuple(counts),
+            values=tuple(float(v) for v in counts.values()),
         )
 
     def _reset(self) -> ControllerStatus:
@@ -147,7 +159,7 @@ class IdentService(ComponentBase):
         before = self.identifier.last_tick
         try:
             self.identifier.update(state)
-        except Exception:  # noqa: BLE001 - one bad sample never ends the service
+        except Exception:
             self.errors += 1
             log.exception("sample at tick %s failed", getattr(state, "tick", "?"))
             return
@@ -161,14 +173,20 @@ class IdentService(ComponentBase):
     def queries(self) -> Sequence[Query[Any]]:
         """``estimate``, ``stats`` and ``reset``: loop queries, answered between two batches of states."""
         handlers: dict[str, Callable[[Empty], Any]] = {
-            "estimate": lambda _: self._estimate(clear_flags=False), "stats": lambda _: self.stats(),
+            "estimate": lambda _: self._estimate(clear_flags=False),
+            "stats": lambda _: self.stats(),
             "reset": lambda _: self._reset(),
         }
         return tuple(Query(verb, Empty, handlers[verb], runs_in="loop") for verb in VERBS)
 
     def run(self, stop: threading.Event) -> None:
         """Process states and queries until ``stop`` is set."""
-        log.info("identifying %s on prefix %s (publish every %d ticks)", self.robot, self.bus.prefix, self.decimation)
+        log.info(
+            "identifying %s on prefix %s (publish every %d ticks)",
+            self.robot,
+            self.bus.prefix,
+            self.decimation,
+        )
         while not stop.is_set():
             # drain in batches and sleep when caught up: the estimate is not needed within the
             # tick, and a consumer that never blocks on the channel is never woken per message
@@ -185,28 +203,53 @@ class IdentService(ComponentBase):
 
 @with_bus_options
 def run(
-    robot: Optional[str] = typer.Option(None, "--robot", help="Robot whose joint_states to identify (default twil, wam for payload)."),
-    estimator: str = typer.Option("twil", "--estimator", help="twil (K5...K8 of the base) or payload (a payload at the WAM's tool)."),
-    urdf: Path = typer.Option(DEFAULT_URDF, "--urdf", help="URDF giving the wheel radius and track."),
+    robot: str | None = typer.Option(
+        None,
+        "--robot",
+        help="Robot whose joint_states to identify (default twil, wam for payload).",
+    ),
+    estimator: str = typer.Option(
+        "twil",
+        "--estimator",
+        help="twil (K5...K8 of the base) or payload (a payload at the WAM's tool).",
+    ),
+    urdf: Path = typer.Option(
+        DEFAULT_URDF, "--urdf", help="URDF giving the wheel radius and track."
+    ),
     decimation: int = typer.Option(100, "--decimation", help="Publish an estimate every N ticks."),
-    forgetting: float = typer.Option(1.0, "--forgetting", help="RLS forgetting factor lambda (1 = thesis)."),
+    forgetting: float = typer.Option(
+        1.0, "--forgetting", help="RLS forgetting factor lambda (1 = thesis)."
+    ),
     p0: float = typer.Option(1e6, "--p0", help="Initial P = p0 I."),
-    min_phi_norm: float = typer.Option(GuardConfig.min_phi_norm, "--min-phi-norm", help="Excitation threshold on |phi|."),
-    config: Optional[Path] = typer.Option(
-        None, "--config", help="YAML/TOML with an 'ident.convergence' table (ConvergenceConfig), e.g. config/adapt.yaml."),
-    *, bus_options: BusOptions,
+    min_phi_norm: float = typer.Option(
+        GuardConfig.min_phi_norm, "--min-phi-norm", help="Excitation threshold on |phi|."
+    ),
+    config: Path | None = typer.Option(
+        None,
+        "--config",
+        help="YAML/TOML with an 'ident.convergence' table (ConvergenceConfig), e.g. config/adapt.yaml.",
+    ),
+    *,
+    bus_options: BusOptions,
     log_level: str = typer.Option("INFO", "--log-level", help="Logging level."),
 ) -> None:
     """Identify the Twil's K5...K8 on line by recursive least squares (thesis 3.2.5)."""
 
     def prepare() -> tuple[Any, Callable[[Bus], IdentService]]:
         if estimator not in ESTIMATORS:
-            raise MobmanError(f"unknown estimator {estimator!r}", hint="use --estimator " + " or ".join(ESTIMATORS))
+            raise MobmanError(
+                f"unknown estimator {estimator!r}",
+                hint="use --estimator " + " or ".join(ESTIMATORS),
+            )
         if estimator == "payload":
             identifier: Any = make_payload_identifier(forgetting=forgetting)
         else:
             identifier = make_identifier(
-                urdf, None, p0=p0, forgetting=forgetting, guards=GuardConfig(min_phi_norm=min_phi_norm),
+                urdf,
+                None,
+                p0=p0,
+                forgetting=forgetting,
+                guards=GuardConfig(min_phi_norm=min_phi_norm),
                 convergence=convergence_config(config),
             )
         name = robot or ("wam" if estimator == "payload" else "twil")
@@ -218,4 +261,13 @@ def run(
 cli_app = typer.Typer(add_completion=False, help="The identification service.")
 cli_app.command()(run)
 
-__all__ = ["IdentService", "make_identifier", "make_payload_identifier", "ESTIMATORS", "convergence_config", "run", "cli_app", "VERBS"]
+__all__ = [
+    "IdentService",
+    "make_identifier",
+    "make_payload_identifier",
+    "ESTIMATORS",
+    "convergence_config",
+    "run",
+    "cli_app",
+    "VERBS",
+]

@@ -7,7 +7,6 @@ indexes, final lost counts). A SIGKILL leaves a file readable up to the last flu
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Optional
 
 import typer
 
@@ -23,20 +22,46 @@ from mobman.runtime.service import (
 
 @with_bus_options
 def record_command(
-    key_exprs: Optional[list[str]] = typer.Argument(None, help="Key expressions under the prefix (default: all)."),
+    key_exprs: list[str] | None = typer.Argument(
+        None, help="Key expressions under the prefix (default: all)."
+    ),
     all_keys: bool = typer.Option(False, "-a", "--all", help="Record every key under the prefix."),
-    exclude: Optional[str] = typer.Option(None, "-x", "--exclude", help="Regex of key expressions not to record."),
-    output: Path = typer.Option(..., "-o", "--output", help="Output FILE.mcap (split parts FILE_1.mcap …)."),
-    split_size: int = typer.Option(0, "--split-size", help="Start a new file after this many bytes (0 = never)."),
-    split_duration: float = typer.Option(0.0, "--split-duration", help="Start a new file after this many seconds (0 = never)."),
-    flush_period: float = typer.Option(0.5, "--flush-period", help="Flush to disk at least this often [s]."),
+    exclude: str | None = typer.Option(
+        None, "-x", "--exclude", help="Regex of key expressions not to record."
+    ),
+    output: Path = typer.Option(
+        ..., "-o", "--output", help="Output FILE.mcap (split parts FILE_1.mcap …)."
+    ),
+    split_size: int = typer.Option(
+        0, "--split-size", help="Start a new file after this many bytes (0 = never)."
+    ),
+    split_duration: float = typer.Option(
+        0.0, "--split-duration", help="Start a new file after this many seconds (0 = never)."
+    ),
+    flush_period: float = typer.Option(
+        0.5, "--flush-period", help="Flush to disk at least this often [s]."
+    ),
     compression: str = typer.Option("zstd", "--compression", help="zstd, lz4 or none."),
-    attach: Optional[list[Path]] = typer.Option(None, "--attach", help="Extra file to attach (stack config; repeatable)."),
-    duration: float = typer.Option(0.0, "--duration", help="Stop after this many seconds (0 = until SIGINT/SIGTERM)."),
-    world: str = typer.Option("twil_wam", "--world", envvar="MOBMAN_WORLD", help="twil, wam or twil_wam: the URDF of the Foxglove link transforms."),
-    urdf: Optional[Path] = typer.Option(None, "--urdf", help="URDF of the link transforms instead of the world's."),
-    tf_rate: float = typer.Option(30.0, "--tf-rate", help="Per-link Foxglove transforms per second of sim time [Hz]."),
-    *, bus_options: BusOptions,
+    attach: list[Path] | None = typer.Option(
+        None, "--attach", help="Extra file to attach (stack config; repeatable)."
+    ),
+    duration: float = typer.Option(
+        0.0, "--duration", help="Stop after this many seconds (0 = until SIGINT/SIGTERM)."
+    ),
+    world: str = typer.Option(
+        "twil_wam",
+        "--world",
+        envvar="MOBMAN_WORLD",
+        help="twil, wam or twil_wam: the URDF of the Foxglove link transforms.",
+    ),
+    urdf: Path | None = typer.Option(
+        None, "--urdf", help="URDF of the link transforms instead of the world's."
+    ),
+    tf_rate: float = typer.Option(
+        30.0, "--tf-rate", help="Per-link Foxglove transforms per second of sim time [Hz]."
+    ),
+    *,
+    bus_options: BusOptions,
 ) -> None:
     """Record key expressions to MCAP (json messages, jsonschema schemas, URDFs attached)."""
     log = setup_logging("recorder")
@@ -63,8 +88,13 @@ def record_command(
         )
     log.info(
         "wrote %d messages to %s in %.1f s (%.0f msgs/s), lost %d, rejected %d, dropped %d",
-        stats.messages, ", ".join(map(str, paths)), stats.wall_s, stats.messages / max(stats.wall_s, 1e-9),
-        stats.lost_total, stats.rejected, stats.dropped,
+        stats.messages,
+        ", ".join(map(str, paths)),
+        stats.wall_s,
+        stats.messages / max(stats.wall_s, 1e-9),
+        stats.lost_total,
+        stats.rejected,
+        stats.dropped,
     )
 
 

@@ -11,7 +11,6 @@ of ``config/acl.yaml`` (default deny). It holds the liveliness token ``<prefix>/
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Optional
 
 import typer
 
@@ -21,19 +20,29 @@ from mobman.runtime import service
 
 
 def run(
-    acl: Optional[Path] = typer.Option(None, "--acl", help="Roles file (config/acl.yaml): enforce access control."),
-    users: Optional[Path] = typer.Option(None, "--users", help="user:password dictionary: require authentication."),
-    prefix: Optional[str] = service.PrefixOpt,
-    listen: Optional[list[str]] = service.ListenOpt,
-    connect: Optional[list[str]] = service.ConnectOpt,
-    multicast: Optional[bool] = service.MulticastOpt,
-    lease_ms: Optional[int] = service.LeaseOpt,
+    acl: Path | None = typer.Option(
+        None, "--acl", help="Roles file (config/acl.yaml): enforce access control."
+    ),
+    users: Path | None = typer.Option(
+        None, "--users", help="user:password dictionary: require authentication."
+    ),
+    prefix: str | None = service.PrefixOpt,
+    listen: list[str] | None = service.ListenOpt,
+    connect: list[str] | None = service.ConnectOpt,
+    multicast: bool | None = service.MulticastOpt,
+    lease_ms: int | None = service.LeaseOpt,
 ) -> None:
     """Run a Zenoh router for the stack."""
     log = service.setup_logging("router")
-    config = service.bus_config(prefix, "router", listen or ["tcp/127.0.0.1:7447"], connect, multicast, lease_ms)
+    config = service.bus_config(
+        prefix, "router", listen or ["tcp/127.0.0.1:7447"], connect, multicast, lease_ms
+    )
     if users is not None and not users.is_file():
-        typer.secho(f"error: users file {users} not found (create it with: mobman auth init DIR)", fg="red", err=True)
+        typer.secho(
+            f"error: users file {users} not found (create it with: mobman auth init DIR)",
+            fg="red",
+            err=True,
+        )
         raise typer.Exit(2)
     overrides = router_overrides(load_roles(acl), config.prefix, users) if acl is not None else {}
     if acl is None and users is not None:
@@ -43,7 +52,10 @@ def run(
         bus.liveliness_token(bus.key("alive", "router"))
         log.info(
             "router on %s (prefix %s, authentication %s, access control %s)",
-            ", ".join(config.listen), config.prefix, "on" if users else "off", "on" if acl else "off",
+            ", ".join(config.listen),
+            config.prefix,
+            "on" if users else "off",
+            "on" if acl else "off",
         )
         while not stop.wait(0.5):  # wake regularly so signals are handled promptly
             pass

@@ -16,8 +16,9 @@ lets an independent reader check it. Lines are flushed every ``flush_every`` tic
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence, TextIO
+from typing import TextIO
 
 
 class ApplyLog:
@@ -43,7 +44,9 @@ class ApplyLog:
         f = self._file
         if f is None:
             return
-        f.write(self._dumps({"tick": tick, "owners": list(owners), "applied": list(applied)}) + "\n")
+        f.write(
+            self._dumps({"tick": tick, "owners": list(owners), "applied": list(applied)}) + "\n"
+        )
         self._pending += 1
         if self._pending >= self._flush_every:
             f.flush()

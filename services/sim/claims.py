@@ -15,8 +15,8 @@ Rules (ros2_control's exclusivity per command interface, plus the tick boundary)
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Iterable, Mapping, Sequence
 
 from mobman.errors import ControllerError
 
@@ -89,7 +89,9 @@ class ClaimTable:
                     interface=interface,
                 )
             if not owner:
-                raise ControllerError(f"empty owner for {interface!r}", hint="name the owning controller")
+                raise ControllerError(
+                    f"empty owner for {interface!r}", hint="name the owning controller"
+                )
             out[interface] = owner
         return out
 
@@ -185,7 +187,9 @@ class CommandMixer:
             applied_by[i] = None
         self.answered.clear()
 
-    def offer(self, controller: str, tick: int, names: Iterable[str], efforts: Iterable[float]) -> bool:
+    def offer(
+        self, controller: str, tick: int, names: Iterable[str], efforts: Iterable[float]
+    ) -> bool:
         """Offer one command; apply the entries its sender owns.
 
         Returns:
@@ -210,7 +214,9 @@ class CommandMixer:
         self.answered.add(controller)
         return True
 
-    def _apply(self, controller: str, names: Iterable[str], efforts: Iterable[float], count: bool = True) -> None:
+    def _apply(
+        self, controller: str, names: Iterable[str], efforts: Iterable[float], count: bool = True
+    ) -> None:
         slot_of = self.slot_of
         slot_owner = self._slot_owner
         limits = self.limits
@@ -226,7 +232,9 @@ class CommandMixer:
             effort[slot] = value
             self.applied_by[slot] = controller
 
-    def hold(self, owners: Iterable[str], max_age_ticks: int, exclude: Iterable[str] = ()) -> list[str]:
+    def hold(
+        self, owners: Iterable[str], max_age_ticks: int, exclude: Iterable[str] = ()
+    ) -> list[str]:
         """End of the collection of the current tick: the stale-command policy.
 
         An owner that answered the tick is counted fresh. One that did not gets its newest
@@ -246,7 +254,9 @@ class CommandMixer:
                 continue
             newest = self.newest.get(owner)
             if (
-                max_age_ticks > 0 and owner not in excluded and newest is not None
+                max_age_ticks > 0
+                and owner not in excluded
+                and newest is not None
                 and 0 < self.tick - newest[0] <= max_age_ticks
             ):
                 self._apply(owner, newest[1], newest[2], count=False)
@@ -259,7 +269,8 @@ class CommandMixer:
     def forget_commands(self, controllers: Iterable[str] | None = None) -> None:
         """Drop the newest command of ``controllers`` (None: of every controller; a reset, the tick
         goes back). At a claim change, the new owners' (their commands of before it, computed while
-        not owning, are never held)."""
+        not owning, are never held).
+        """
         if controllers is None:
             self.newest.clear()
             return

@@ -13,7 +13,7 @@ tick: the safe command and the watchdog, as when a host process dies.
 from __future__ import annotations
 
 import logging
-from typing import Sequence
+from collections.abc import Sequence
 
 from mobman.bus import Bus
 from mobman.control.config import ControllersConfig
@@ -43,10 +43,17 @@ class Colocation:
                 if host_config.robot not in robot_index:
                     log.warning(
                         "colocated host %s serves robot %r, which world %r does not have (robots: %s): it gets no state",
-                        host_config.host_name, host_config.robot, self.config.world, ", ".join(robot_index),
+                        host_config.host_name,
+                        host_config.robot,
+                        self.config.world,
+                        ", ".join(robot_index),
                     )
                 host = ControllerHost(
-                    host_config, bus, controllers, command_sink=self._offer_local, outbox=self.outbox,
+                    host_config,
+                    bus,
+                    controllers,
+                    command_sink=self._offer_local,
+                    outbox=self.outbox,
                     arrivals=self.dispatch.loop_arrivals,  # a query to a host wakes the paused loop
                 )
                 self.hosts.append((host, robot_index.get(host_config.robot, -1)))
@@ -60,11 +67,16 @@ class Colocation:
         self.hosts = []
 
     def _host_dispatches(self, robotless_only: bool = False) -> list:  # type: ignore[type-arg]
-        return [h.dispatch for h, i in self.hosts if h.dispatch is not None and (i < 0 or not robotless_only)]
+        return [
+            h.dispatch
+            for h, i in self.hosts
+            if h.dispatch is not None and (i < 0 or not robotless_only)
+        ]
 
     def _all_local(self, owners: frozenset[str]) -> bool:
         """Whether every owner is a controller of a colocated host (recomputed when the claim
-        table changes, and every second for controllers loaded or unloaded meanwhile)."""
+        table changes, and every second for controllers loaded or unloaded meanwhile).
+        """
         key = (self.table.version, self.tick // 1000)
         if key != self._local_key:
             hosts = self.hosts
@@ -72,29 +84,36 @@ class Colocation:
             self._local = bool(hosts) and all(any(o in h.slots for h, _ in hosts) for o in owners)
         return self._local
 
-
     def _offer_local(self, msg: JointEffortCommand) -> None:
         """A command from a colocated host (the loop's thread, inside :meth:`_step_hosts`)."""
         if self._recovers(msg.tick) and self.watchdog.heard(msg.controller):
             self._event(
-                "watchdog", f"controller {msg.controller} answers again: its commands are applied",
-                controller=msg.controller, state="recovered",
+                "watchdog",
+                f"controller {msg.controller} answers again: its commands are applied",
+                controller=msg.controller,
+                state="recovered",
             )
         self.mixer.offer(msg.controller, msg.tick, msg.names, msg.effort)
 
     def _step_hosts(self) -> None:
         """Hand each colocated host its robot's JointState of this tick (it answers through
-        :meth:`_offer_local`). A host that raises misses the tick; the loop goes on."""
+        :meth:`_offer_local`). A host that raises misses the tick; the loop goes on.
+        """
         states = self._last_states
         for host, index in self.hosts:
             if index < 0:
                 continue
             try:
                 host.step(states[index][1])
-            except Exception:  # noqa: BLE001 - a colocated component must not take the simulator down
+            except Exception:
                 self.host_faults += 1
                 if self.host_faults <= 10 or self.host_faults % 1000 == 0:
-                    log.exception("colocated host %s failed at tick %d (fault %d)", host.name, self.tick, self.host_faults)
+                    log.exception(
+                        "colocated host %s failed at tick %d (fault %d)",
+                        host.name,
+                        self.tick,
+                        self.host_faults,
+                    )
 
     def _idle_hosts(self, robotless_only: bool = False) -> None:
         for host, index in self.hosts:
@@ -102,7 +121,7 @@ class Colocation:
                 continue
             try:
                 host.idle()
-            except Exception:  # noqa: BLE001
+            except Exception:
                 self.host_faults += 1
                 log.exception("colocated host %s failed while idle", host.name)
 

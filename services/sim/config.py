@@ -66,9 +66,15 @@ class ContactParams:
 
     def __post_init__(self) -> None:
         for name in (
-            "floor_lateral_friction", "wheel_lateral_friction", "castor_lateral_friction",
-            "body_lateral_friction", "rolling_friction", "spinning_friction", "restitution",
-            "contact_stiffness_n_m", "contact_damping_n_s_m",
+            "floor_lateral_friction",
+            "wheel_lateral_friction",
+            "castor_lateral_friction",
+            "body_lateral_friction",
+            "rolling_friction",
+            "spinning_friction",
+            "restitution",
+            "contact_stiffness_n_m",
+            "contact_damping_n_s_m",
         ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
@@ -104,7 +110,9 @@ class PayloadParams:
         if not (math.isfinite(self.mass_kg) and self.mass_kg >= 0.0):
             raise ConfigError("payload.mass_kg", "a finite mass >= 0 kg", self.mass_kg)
         if len(self.com_in_tool_m) != 3 or not all(math.isfinite(v) for v in self.com_in_tool_m):
-            raise ConfigError("payload.com_in_tool_m", "three finite numbers [m]", self.com_in_tool_m)
+            raise ConfigError(
+                "payload.com_in_tool_m", "three finite numbers [m]", self.com_in_tool_m
+            )
 
 
 @dataclass(frozen=True)
@@ -171,14 +179,17 @@ class SimConfig:
         if self.control_period_ticks < 1:
             raise ConfigError("control_period_ticks", "an integer >= 1", self.control_period_ticks)
         if self.lockstep_deadline_s <= 0:
-            raise ConfigError("lockstep_deadline_s", "a positive number of seconds", self.lockstep_deadline_s)
+            raise ConfigError(
+                "lockstep_deadline_s", "a positive number of seconds", self.lockstep_deadline_s
+            )
         if self.republish_s < 0:
             raise ConfigError("republish_s", "a number of seconds >= 0", self.republish_s)
         if self.watchdog_ticks < 1:
             raise ConfigError("watchdog_ticks", "an integer >= 1", self.watchdog_ticks)
         if not 0 <= self.max_command_age_ticks < self.watchdog_ticks:
             raise ConfigError(
-                "max_command_age_ticks", f"an integer in [0, watchdog_ticks = {self.watchdog_ticks})",
+                "max_command_age_ticks",
+                f"an integer in [0, watchdog_ticks = {self.watchdog_ticks})",
                 self.max_command_age_ticks,
             )
         if self.max_ticks < 0:
@@ -188,9 +199,15 @@ class SimConfig:
         if not 1 <= self.copies <= MAX_COPIES:
             raise ConfigError("copies", f"an integer in [1, {MAX_COPIES}]", self.copies)
         if not (math.isfinite(self.copy_spacing_m) and self.copy_spacing_m >= 1.0):
-            raise ConfigError("copy_spacing_m", "a distance >= 1 m (the robots must not touch)", self.copy_spacing_m)
+            raise ConfigError(
+                "copy_spacing_m",
+                "a distance >= 1 m (the robots must not touch)",
+                self.copy_spacing_m,
+            )
         if self.payload.mass_kg > 0.0 and self.world == "twil":
-            raise ConfigError("payload.mass_kg", "0 on the world twil (it has no arm)", self.payload.mass_kg)
+            raise ConfigError(
+                "payload.mass_kg", "0 on the world twil (it has no arm)", self.payload.mass_kg
+            )
 
     @property
     def period_s(self) -> float:
@@ -204,14 +221,30 @@ class SimConfig:
 
 
 def load_sim_config(
-    path: str | Path | None = None, overrides: dict[str, Any] | None = None, environ: dict[str, str] | None = None
+    path: str | Path | None = None,
+    overrides: dict[str, Any] | None = None,
+    environ: dict[str, str] | None = None,
 ) -> SimConfig:
     """Defaults → ``[sim]`` section of ``path`` → ``MOBMAN_SIM_*`` → ``overrides`` (dotted keys).
 
     Raises:
         ConfigError: A bad key or value, naming it.
     """
-    return load_config(SimConfig, path, section=SECTION, env_prefix=ENV_PREFIX, overrides=overrides, environ=environ)
+    return load_config(
+        SimConfig,
+        path,
+        section=SECTION,
+        env_prefix=ENV_PREFIX,
+        overrides=overrides,
+        environ=environ,
+    )
 
 
-__all__ = ["SimConfig", "ContactParams", "PayloadParams", "load_sim_config", "ENV_PREFIX", "SECTION"]
+__all__ = [
+    "SimConfig",
+    "ContactParams",
+    "PayloadParams",
+    "load_sim_config",
+    "ENV_PREFIX",
+    "SECTION",
+]

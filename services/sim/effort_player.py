@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import bisect
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Optional, Sequence
 
 import typer
 
@@ -54,7 +54,7 @@ class TorqueProfile:
         object.__setattr__(self, "_values", tuple(tuple(values[j]) for j in self.joints))
 
     @classmethod
-    def parse(cls, joints: Sequence[str], steps: Sequence[str]) -> "TorqueProfile":
+    def parse(cls, joints: Sequence[str], steps: Sequence[str]) -> TorqueProfile:
         """From ``JOINT@T=EFFORT`` strings.
 
         Raises:
@@ -67,7 +67,9 @@ class TorqueProfile:
                 t, e = rest.split("=", 1)
                 parsed.append((joint.strip(), float(t), float(e)))
             except ValueError:
-                raise ConfigError("step", "JOINT@T=EFFORT, e.g. twil_wheel_left_joint@0.5=0.2", text) from None
+                raise ConfigError(
+                    "step", "JOINT@T=EFFORT, e.g. twil_wheel_left_joint@0.5=0.2", text
+                ) from None
         return cls(tuple(joints), tuple(parsed))
 
     def efforts(self, stamp_ns: int) -> tuple[float, ...]:
@@ -79,9 +81,12 @@ class TorqueProfile:
         return tuple(out)
 
 
-def play(bus: Bus, robot: str, controller: str, profile: TorqueProfile, stop, delay_s: float = 0.0) -> int:  # type: ignore[no-untyped-def]
+def play(
+    bus: Bus, robot: str, controller: str, profile: TorqueProfile, stop, delay_s: float = 0.0
+) -> int:  # type: ignore[no-untyped-def]
     """Answer every new JointState tick of ``robot`` until ``stop`` is set, each ``delay_s`` [s]
-    after it arrived (a slow or distant controller); returns ticks answered."""
+    after it arrived (a slow or distant controller); returns ticks answered.
+    """
     keys = Keys(bus.prefix)
     states = bus.subscriber(keys.joint_states(robot), JointState, mode="latest")
     pub = bus.publisher(keys.effort_command(robot, controller), JointEffortCommand)
@@ -101,8 +106,11 @@ def play(bus: Bus, robot: str, controller: str, profile: TorqueProfile, stop, de
             time.sleep(delay_s)
         pub.put(
             JointEffortCommand(
-                controller=controller, tick=state.tick, names=names,
-                effort=profile.efforts(state.stamp_ns), stamp_ns=state.stamp_ns,
+                controller=controller,
+                tick=state.tick,
+                names=names,
+                effort=profile.efforts(state.stamp_ns),
+                stamp_ns=state.stamp_ns,
             )
         )
         answered += 1
@@ -111,12 +119,19 @@ def play(bus: Bus, robot: str, controller: str, profile: TorqueProfile, stop, de
 
 @with_bus_options
 def main(
-    robot: str = typer.Option(..., "--robot", help="Robot whose joint_states to answer (twil, wam)."),
-    controller: str = typer.Option("player", "--controller", help="Controller name (claim-table owner)."),
+    robot: str = typer.Option(
+        ..., "--robot", help="Robot whose joint_states to answer (twil, wam)."
+    ),
+    controller: str = typer.Option(
+        "player", "--controller", help="Controller name (claim-table owner)."
+    ),
     joints: str = typer.Option(..., "--joints", help="Comma-separated joints to command."),
-    step: Optional[list[str]] = typer.Option(None, "--step", help="JOINT@T=EFFORT (repeatable)."),
-    delay_ms: float = typer.Option(0.0, "--delay-ms", help="Answer each state this long after it arrived [ms]."),
-    *, bus_options: BusOptions,
+    step: list[str] | None = typer.Option(None, "--step", help="JOINT@T=EFFORT (repeatable)."),
+    delay_ms: float = typer.Option(
+        0.0, "--delay-ms", help="Answer each state this long after it arrived [ms]."
+    ),
+    *,
+    bus_options: BusOptions,
 ) -> None:
     """Play a scripted torque profile into the simulator (a minimal remote controller)."""
     log = setup_logging(f"effort_player/{controller}")

@@ -6,9 +6,10 @@ prefix of its own, everything stopped on exit.
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence, TypeVar
+from typing import TypeVar
 
 from mobman.bus import Bus, BusConfig, Keys
 from mobman.msgs import Empty, Message
@@ -29,7 +30,14 @@ class Player:
 
     def args(self) -> list[str]:
         """Its command-line arguments (without the bus options)."""
-        out = ["--robot", self.robot, "--controller", self.controller, "--joints", ",".join(self.joints)]
+        out = [
+            "--robot",
+            self.robot,
+            "--controller",
+            self.controller,
+            "--joints",
+            ",".join(self.joints),
+        ]
         for s in self.steps:
             out += ["--step", s]
         if self.delay_ms:
@@ -79,9 +87,11 @@ class SimHarness:
             prefix=self.prefix,
         )
 
-    def start(self, *, wait_s: float = 20.0) -> "SimHarness":
+    def start(self, *, wait_s: float = 20.0) -> SimHarness:
         """Start the simulator and the players, open the test's session, wait for them all."""
-        sim_bus = BusConfig(mode="peer", listen=(f"tcp/127.0.0.1:{self.sim_port}",), prefix=self.prefix)
+        sim_bus = BusConfig(
+            mode="peer", listen=(f"tcp/127.0.0.1:{self.sim_port}",), prefix=self.prefix
+        )
         self.sim = self.group.start_module(
             "sim", "services.sim", ["--world", self.world, *self.sim_args, *bus_args(sim_bus)]
         )
@@ -107,7 +117,9 @@ class SimHarness:
         )
         self.player_procs[player.controller] = proc
         watcher = watcher or self.bus.liveliness_watcher(self.keys.alive("**"))
-        if not watcher.wait_for(self.keys.alive(f"effort_player/{player.controller}"), True, wait_s):
+        if not watcher.wait_for(
+            self.keys.alive(f"effort_player/{player.controller}"), True, wait_s
+        ):
             raise TimeoutError(f"player {player.controller} did not come up:\n" + proc.log_tail())
         return proc
 
@@ -116,10 +128,14 @@ class SimHarness:
         if not self.sim.alive():
             raise RuntimeError("simulator exited:\n" + self.sim.log_tail())
 
-    def call(self, verb: str, request: Message | None, reply_type: type[R], timeout_s: float = 10.0) -> R:
+    def call(
+        self, verb: str, request: Message | None, reply_type: type[R], timeout_s: float = 10.0
+    ) -> R:
         """Send a control query to the simulator and return its typed reply."""
         assert self.bus is not None
-        return self.bus.call(self.keys.sim(verb), request or Empty(), reply_type, timeout_s=timeout_s)
+        return self.bus.call(
+            self.keys.sim(verb), request or Empty(), reply_type, timeout_s=timeout_s
+        )
 
     def wait_sim_exit(self, timeout_s: float = 30.0) -> int | None:
         """Wait for the simulator process to end (``max_ticks``); its exit code."""
@@ -134,7 +150,7 @@ class SimHarness:
             self.bus = None
         self.group.stop()
 
-    def __enter__(self) -> "SimHarness":
+    def __enter__(self) -> SimHarness:
         return self.start()
 
     def __exit__(self, *exc: object) -> None:

@@ -8,7 +8,8 @@ have run, once the claim table is installed. The message types are in :mod:`mobm
 
 from __future__ import annotations
 
-from typing import Any, Callable, Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
 from mobman.msgs import (
     ClaimsReply,
@@ -53,15 +54,25 @@ class SimQueries:
     def queries(self) -> Sequence[Query[Any]]:
         """Every control verb, answered by the tick loop."""
         handlers: dict[str, Callable[[Any], Message | Deferred]] = {
-            "pause": self._q_pause, "resume": self._q_resume, "step": self._q_step, "reset": self._q_reset,
-            "set_initial_state": self._q_set_initial_state, "list_interfaces": lambda _: self.list_interfaces(),
-            "set_claims": self._q_set_claims, "get_claims": self._q_get_claims, "stats": lambda _: self.stats(),
+            "pause": self._q_pause,
+            "resume": self._q_resume,
+            "step": self._q_step,
+            "reset": self._q_reset,
+            "set_initial_state": self._q_set_initial_state,
+            "list_interfaces": lambda _: self.list_interfaces(),
+            "set_claims": self._q_set_claims,
+            "get_claims": self._q_get_claims,
+            "stats": lambda _: self.stats(),
         }
         return tuple(Query(verb, VERBS[verb], handlers[verb], runs_in="loop") for verb in VERBS)
 
     def _reply(self, ok: bool, message: str) -> SimControlReply:
         return SimControlReply(
-            ok=ok, message=message, tick=self.tick, stamp_ns=self.tick * self.period_ns, paused=self.paused
+            ok=ok,
+            message=message,
+            tick=self.tick,
+            stamp_ns=self.tick * self.period_ns,
+            paused=self.paused,
         )
 
     def _q_pause(self, _: Empty) -> Message:
@@ -104,7 +115,9 @@ class SimQueries:
         return self._reply(True, "initial state set and applied")
 
     def _q_set_claims(self, request: SetClaimsRequest) -> Message | Deferred:
-        pending = self.table.request(request.claims, request.at_tick)  # raises ControllerError: an Error reply
+        pending = self.table.request(
+            request.claims, request.at_tick
+        )  # raises ControllerError: an Error reply
         deferred = Deferred()
         self._claim_waiters.append((pending, deferred))
         if self.paused and pending.at_tick <= self.tick:
@@ -120,8 +133,11 @@ class SimQueries:
         robot_of = {j.name: j.robot for j in w.joints}
         commands = tuple(
             HardwareInterface(
-                name=effort_interface(j.name), robot=j.robot, kind="command",
-                owner=self.table.owner(effort_interface(j.name)) or "", limit=j.effort_limit,
+                name=effort_interface(j.name),
+                robot=j.robot,
+                kind="command",
+                owner=self.table.owner(effort_interface(j.name)) or "",
+                limit=j.effort_limit,
             )
             for j in w.actuated
         )
@@ -134,7 +150,9 @@ class SimQueries:
 
     def stats(self) -> SimStats:
         """A snapshot of the counters."""
-        malformed = sum(n for key, n in self.bus.rejects.snapshot().items() if "/effort_command/" in key)
+        malformed = sum(
+            n for key, n in self.bus.rejects.snapshot().items() if "/effort_command/" in key
+        )
         return SimStats(
             world=self.config.world,
             mode=self.config.mode,

@@ -40,20 +40,28 @@ import logging
 import os
 import shlex
 import threading
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, Callable, Optional, Sequence, Tuple
+from typing import Any
 
 import typer
 
 from mobman.bus import Bus, Keys, Outbox
 from mobman.control.config import ControllersConfig
 from mobman.models.payload import Payload
-from mobman.msgs import ActivityEvent, BasePose, ClaimsReply, Clock, JointEffortCommand, JointState, SimStats
-from mobman.runtime.component import ComponentBase, Deferred, ErrorCode
+from mobman.msgs import (
+    ActivityEvent,
+    BasePose,
+    ClaimsReply,
+    Clock,
+    JointEffortCommand,
+    JointState,
+    SimStats,
+)
+from mobman.runtime.component import ComponentBase, Deferred, ErrorCode, run_component
 from mobman.runtime.config import parse_override
 from mobman.runtime.host import HostConfig, parse_host_command
 from mobman.runtime.pacing import Pacer, RealTimeFactor
-from mobman.runtime.component import run_component
 from mobman.runtime.service import BusOptions, apply_realtime_priority, with_bus_options
 from services.sim.apply_log import ApplyLog
 from services.sim.claims import ClaimTable, CommandMixer, PendingClaims, effort_interface
@@ -97,8 +105,12 @@ class SimService(TickProtocol, SimQueries, Colocation, ComponentBase):
         self.bus = bus
         self.keys = Keys(bus.prefix)
         self.world = World(
-            config.world, physics_dt_s=config.physics_dt_s, gui=config.gui, contacts=config.contacts,
-            copies=config.copies, copy_spacing_m=config.copy_spacing_m,
+            config.world,
+            physics_dt_s=config.physics_dt_s,
+            gui=config.gui,
+            contacts=config.contacts,
+            copies=config.copies,
+            copy_spacing_m=config.copy_spacing_m,
             payload=Payload(config.payload.mass_kg, config.payload.com_in_tool_m),
         )
         w = self.world
@@ -138,8 +150,12 @@ class SimService(TickProtocol, SimQueries, Colocation, ComponentBase):
         # transmit task is free, as fast as an express one (measured: ping-pong p50 153-169 µs
         # either way), and the burst shares the writes to the observers.
         for robot, slots in w.robots.items():
-            pub = bus.publisher(self.keys.joint_states(robot), JointState, express=False, outbox=self.outbox)
-            names = tuple(w.joints[i].urdf_name for i in slots)  # copies k >= 2: plain URDF names too
+            pub = bus.publisher(
+                self.keys.joint_states(robot), JointState, express=False, outbox=self.outbox
+            )
+            names = tuple(
+                w.joints[i].urdf_name for i in slots
+            )  # copies k >= 2: plain URDF names too
             self._robots.append((robot, pub, None if slots == all_slots else slots, names))
         #: robots of copies k >= 2: their commands name plain URDF joints → the simulator's names
         self._qualified: dict[str, dict[str, str]] = {}
@@ -149,15 +165,27 @@ class SimService(TickProtocol, SimQueries, Colocation, ComponentBase):
         # Clock and ground truth: nothing waits on these within the tick.
         self._clock_pub = bus.publisher(self.keys.clock(), Clock, express=False, outbox=self.outbox)
         self._truth_pubs = [
-            (robot, copy, bus.publisher(self.keys.ground_truth(robot), BasePose, express=False, outbox=self.outbox))
+            (
+                robot,
+                copy,
+                bus.publisher(
+                    self.keys.ground_truth(robot), BasePose, express=False, outbox=self.outbox
+                ),
+            )
             for robot, copy in w.bases.items()
         ]
         self._activity_pub = bus.publisher(self.keys.activity("sim"), ActivityEvent, express=False)
-        self._stats_pub = bus.publisher(self.keys.sim("statistics"), SimStats, express=False, outbox=self.outbox)
-        self._commands = bus.subscriber(self.keys.effort_command("*", "*"), JointEffortCommand, mode="queue")
+        self._stats_pub = bus.publisher(
+            self.keys.sim("statistics"), SimStats, express=False, outbox=self.outbox
+        )
+        self._commands = bus.subscriber(
+            self.keys.effort_command("*", "*"), JointEffortCommand, mode="queue"
+        )
         self._last_states: list[tuple[Any, JointState]] = []
         self._apply_log = ApplyLog(apply_log, self.interfaces) if apply_log else None
-        self.open_queries(bus, self.keys.sim, idle_s=PAUSED_WAIT_S)  # the paused loop blocks on its arrivals
+        self.open_queries(
+            bus, self.keys.sim, idle_s=PAUSED_WAIT_S
+        )  # the paused loop blocks on its arrivals
         self._start_hosts(bus, hosts)
         self._token = bus.liveliness_token(self.keys.alive("sim"))
 
@@ -192,8 +220,12 @@ class SimService(TickProtocol, SimQueries, Colocation, ComponentBase):
         realtime = self.config.mode == "realtime"
         max_ticks = self.config.max_ticks
         log.info(
-            "sim %s (%s, period %.3g ms) on prefix %s%s%s", self.config.world, self.config.mode,
-            self.period_ns / 1e6, self.bus.prefix, " [paused]" if self.paused else "",
+            "sim %s (%s, period %.3g ms) on prefix %s%s%s",
+            self.config.world,
+            self.config.mode,
+            self.period_ns / 1e6,
+            self.bus.prefix,
+            " [paused]" if self.paused else "",
             "; colocated hosts " + ", ".join(h.name for h, _ in self.hosts) if self.hosts else "",
         )
         self._publish_clock()
@@ -228,7 +260,9 @@ class SimService(TickProtocol, SimQueries, Colocation, ComponentBase):
                     self._step_waiters.clear()
                     self.rtf.stop()
                     self._publish_clock()
-                elif realtime:  # stepped ticks keep the period too: remote owners get theirs to answer
+                elif (
+                    realtime
+                ):  # stepped ticks keep the period too: remote owners get theirs to answer
                     self.pacer.wait()
             elif realtime:
                 late_in_row = late_in_row + 1 if self.pacer.wait() else 0
@@ -268,35 +302,67 @@ class SimService(TickProtocol, SimQueries, Colocation, ComponentBase):
 
 @with_bus_options
 def run(
-    world: Optional[str] = typer.Option(None, "--world", help="twil, wam or twil_wam (default twil_wam)."),
-    mode: Optional[str] = typer.Option(None, "--mode", help="lockstep or realtime (default lockstep)."),
-    gui: Optional[bool] = typer.Option(None, "--gui/--no-gui", help="Open the PyBullet GUI."),
-    config: Optional[Path] = typer.Option(None, "--config", help="Stack config file (its sim section)."),
-    claim: Optional[list[str]] = typer.Option(None, "--claim", help="Initial claim INTERFACE=CONTROLLER (repeatable)."),
-    copies: Optional[int] = typer.Option(None, "--copies", help="Copies of the world's robots (twil, twil_2, …; default 1)."),
-    payload_kg: Optional[float] = typer.Option(
-        None, "--payload-kg", help="A point-mass payload at the WAM's tool in kg, unknown to the controllers (payload.mass_kg)."),
-    payload_com: Optional[Tuple[float, float, float]] = typer.Option(
-        None, "--payload-com",
+    world: str | None = typer.Option(
+        None, "--world", help="twil, wam or twil_wam (default twil_wam)."
+    ),
+    mode: str | None = typer.Option(
+        None, "--mode", help="lockstep or realtime (default lockstep)."
+    ),
+    gui: bool | None = typer.Option(None, "--gui/--no-gui", help="Open the PyBullet GUI."),
+    config: Path | None = typer.Option(
+        None, "--config", help="Stack config file (its sim section)."
+    ),
+    claim: list[str] | None = typer.Option(
+        None, "--claim", help="Initial claim INTERFACE=CONTROLLER (repeatable)."
+    ),
+    copies: int | None = typer.Option(
+        None, "--copies", help="Copies of the world's robots (twil, twil_2, …; default 1)."
+    ),
+    payload_kg: float | None = typer.Option(
+        None,
+        "--payload-kg",
+        help="A point-mass payload at the WAM's tool in kg, unknown to the controllers (payload.mass_kg).",
+    ),
+    payload_com: tuple[float, float, float] | None = typer.Option(
+        None,
+        "--payload-com",
         help="The payload's centre of mass X Y Z in metres in the tool frame wam_tool (DH frame 7: joint 7's axes, "
         "0.06 m beyond joint 7's origin along its z) (payload.com_in_tool_m).",
     ),
-    max_ticks: Optional[int] = typer.Option(None, "--max-ticks", help="Stop after this many ticks."),
-    start_paused: Optional[bool] = typer.Option(None, "--start-paused/--no-start-paused", help="Start paused."),
-    set_: Optional[list[str]] = typer.Option(None, "--set", help="Override any config key: KEY=VALUE (repeatable)."),
-    apply_log: Optional[Path] = typer.Option(None, "--apply-log", help="Write a per-tick JSON-lines log of the applied owners."),
-    colocate: Optional[list[str]] = typer.Option(
-        None, "--colocate",
+    max_ticks: int | None = typer.Option(None, "--max-ticks", help="Stop after this many ticks."),
+    start_paused: bool | None = typer.Option(
+        None, "--start-paused/--no-start-paused", help="Start paused."
+    ),
+    set_: list[str] | None = typer.Option(
+        None, "--set", help="Override any config key: KEY=VALUE (repeatable)."
+    ),
+    apply_log: Path | None = typer.Option(
+        None, "--apply-log", help="Write a per-tick JSON-lines log of the applied owners."
+    ),
+    colocate: list[str] | None = typer.Option(
+        None,
+        "--colocate",
         help="Run a controller host in this process (placement colocated): its service command, e.g. "
         "'services.twil_ctrl --config config/controllers.yaml' (repeatable).",
     ),
-    *, bus_options: BusOptions,
+    *,
+    bus_options: BusOptions,
     log_level: str = typer.Option("INFO", "--log-level", help="Logging level."),
 ) -> None:
     """Run the PyBullet simulator: the hardware of the stack (joint states out, efforts in)."""
+
     def prepare() -> tuple[Any, Callable[[Bus], SimService]]:
         overrides: dict[str, Any] = dict(parse_override(s) for s in (set_ or []))
-        overrides.update({"world": world, "mode": mode, "gui": gui, "max_ticks": max_ticks, "start_paused": start_paused, "copies": copies})
+        overrides.update(
+            {
+                "world": world,
+                "mode": mode,
+                "gui": gui,
+                "max_ticks": max_ticks,
+                "start_paused": start_paused,
+                "copies": copies,
+            }
+        )
         if claim:
             overrides["claims"] = dict(c.split("=", 1) for c in claim)
         if payload_kg is not None:
@@ -305,12 +371,16 @@ def run(
             overrides["payload.com_in_tool_m"] = list(payload_com)
         cfg = load_sim_config(config, overrides)
         hosts = [parse_host_command(shlex.split(spec)) for spec in (colocate or [])]
-        if cfg.mode == "realtime":  # lockstep never sleeps: it must not hold a core at real-time priority
+        if (
+            cfg.mode == "realtime"
+        ):  # lockstep never sleeps: it must not hold a core at real-time priority
             apply_realtime_priority("sim")
         # A lone simulator is a hub: with no endpoint it listens on the stack's (when free), so
         # `mobman topic echo …` in another terminal finds it with no flags.
         bus_config = bus_options.config(base=cfg.bus, find="hub")
-        if cfg.mode == "realtime":  # the clock is the wall's: never wait for a subscriber's full link
+        if (
+            cfg.mode == "realtime"
+        ):  # the clock is the wall's: never wait for a subscriber's full link
             bus_config = bus_config.with_overrides(congestion_control="drop")
         return bus_config, lambda bus: SimService(cfg, bus, apply_log=apply_log, hosts=hosts)
 

@@ -39,15 +39,21 @@ class TickProtocol:
         stopped waiting for it, so its commands arrive late until it is waited for again); in
         realtime only one for the current tick: an owner that is always late stays tripped and
         gets the safe command, instead of tripping and recovering every few ticks on held
-        commands (the stale-command policy)."""
+        commands (the stale-command policy).
+        """
         return self._hold_age == 0 or tick == self.mixer.tick
 
     # ------------------------------------------------------------------ events and outputs
     def _event(self, kind: str, message: str, **details: str) -> None:
         self._activity_pub.put(
             ActivityEvent(
-                seq=self._event_seq, source="sim", kind=kind, message=message, tick=self.tick,
-                stamp_ns=self.tick * self.period_ns, details=details,
+                seq=self._event_seq,
+                source="sim",
+                kind=kind,
+                message=message,
+                tick=self.tick,
+                stamp_ns=self.tick * self.period_ns,
+                details=details,
             )
         )
         self._event_seq += 1
@@ -55,7 +61,12 @@ class TickProtocol:
 
     def _publish_clock(self) -> None:
         self._clock_pub.put(
-            Clock(tick=self.tick, stamp_ns=self.tick * self.period_ns, period_ns=self.period_ns, paused=self.paused)
+            Clock(
+                tick=self.tick,
+                stamp_ns=self.tick * self.period_ns,
+                period_ns=self.period_ns,
+                paused=self.paused,
+            )
         )
 
     def _boundary(self) -> None:
@@ -71,7 +82,8 @@ class TickProtocol:
             deferred.reply(reply)
         self.watchdog.forget(self.table.owners())
         self._event(
-            "claims", f"claim table installed at tick {self.tick}",
+            "claims",
+            f"claim table installed at tick {self.tick}",
             **{k: v for k, v in sorted(self.table.claims.items())},
         )
 
@@ -82,12 +94,20 @@ class TickProtocol:
         for robot, pub, slots, names in self._robots:
             if slots is None:
                 msg = JointState(
-                    robot=robot, tick=tick, stamp_ns=stamp_ns, names=names,
-                    position=tuple(position), velocity=tuple(velocity), effort=tuple(effort),
+                    robot=robot,
+                    tick=tick,
+                    stamp_ns=stamp_ns,
+                    names=names,
+                    position=tuple(position),
+                    velocity=tuple(velocity),
+                    effort=tuple(effort),
                 )
             else:
                 msg = JointState(
-                    robot=robot, tick=tick, stamp_ns=stamp_ns, names=names,
+                    robot=robot,
+                    tick=tick,
+                    stamp_ns=stamp_ns,
+                    names=names,
                     position=tuple([position[i] for i in slots]),
                     velocity=tuple([velocity[i] for i in slots]),
                     effort=tuple([effort[i] for i in slots]),
@@ -101,8 +121,15 @@ class TickProtocol:
             x, y, theta, v, omega = self.world.base_pose(copy)
             pub.put(
                 BasePose(
-                    robot=robot, frame="world", tick=tick, stamp_ns=stamp_ns,
-                    x_m=x, y_m=y, theta_rad=theta, v_m_s=v, omega_rad_s=omega,
+                    robot=robot,
+                    frame="world",
+                    tick=tick,
+                    stamp_ns=stamp_ns,
+                    x_m=x,
+                    y_m=y,
+                    theta_rad=theta,
+                    v_m_s=v,
+                    omega_rad_s=omega,
                 )
             )
 
@@ -115,13 +142,17 @@ class TickProtocol:
             return
         if self._recovers(msg.tick) and self.watchdog.heard(msg.controller):
             self._event(
-                "watchdog", f"controller {msg.controller} answers again: its commands are applied",
-                controller=msg.controller, state="recovered",
+                "watchdog",
+                f"controller {msg.controller} answers again: its commands are applied",
+                controller=msg.controller,
+                state="recovered",
             )
         names = msg.names
         if self._qualified:  # <prefix>/<robot>/effort_command/<controller>
             table = self._qualified.get(received.key_expr.rsplit("/", 3)[-3])
-            if table is not None:  # a name the robot does not have maps to "" (rejected by the mixer)
+            if (
+                table is not None
+            ):  # a name the robot does not have maps to "" (rejected by the mixer)
                 names = tuple(table.get(n, "") for n in names)
         self.mixer.offer(msg.controller, msg.tick, names, msg.effort)
 
@@ -197,19 +228,28 @@ class TickProtocol:
                 "watchdog",
                 f"controller {name} missed {self.config.watchdog_ticks} ticks: safe command on "
                 + ", ".join(self.table.interfaces_of(name)),
-                controller=name, state="tripped", interfaces=",".join(self.table.interfaces_of(name)),
+                controller=name,
+                state="tripped",
+                interfaces=",".join(self.table.interfaces_of(name)),
             )
         for name in recovered:
-            self._event("watchdog", f"controller {name} answers again", controller=name, state="recovered")
+            self._event(
+                "watchdog", f"controller {name} answers again", controller=name, state="recovered"
+            )
         self.outbox.flush()  # statistics, if due
         self.world.step(self.mixer.effort, self.config.control_period_ticks)
         if timed_out and self.config.mode == "realtime":
             # a tick preempted for milliseconds says nothing of the work: one late tick moves the
             # reserve by at most WORK_RESERVE_GAIN_UP * WORK_RESERVE_STEP_MAX_S
-            error_s = min(time.monotonic() - self.pacer.next_deadline_ns / 1e9 + WORK_RESERVE_SLACK_S, WORK_RESERVE_STEP_MAX_S)
+            error_s = min(
+                time.monotonic() - self.pacer.next_deadline_ns / 1e9 + WORK_RESERVE_SLACK_S,
+                WORK_RESERVE_STEP_MAX_S,
+            )
             gain = WORK_RESERVE_GAIN_UP if error_s > 0 else WORK_RESERVE_GAIN_DOWN
             limit_s = WORK_RESERVE_MAX_SHARE * self.pacer.period_ns / 1e9
-            self._work_reserve_s = min(max(self._work_reserve_s + gain * error_s, WORK_RESERVE_MIN_S), limit_s)
+            self._work_reserve_s = min(
+                max(self._work_reserve_s + gain * error_s, WORK_RESERVE_MIN_S), limit_s
+            )
         self.physics_steps += self.config.control_period_ticks
         self.rtf.advance(self.period_ns)
         self.ticks += 1

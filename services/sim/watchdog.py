@@ -9,8 +9,8 @@ late: it is alive); lockstep then waits for it again from the next tick.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field
-from typing import Iterable
 
 
 @dataclass
@@ -63,7 +63,8 @@ class Watchdog:
 
     def heard(self, controller: str) -> bool:
         """A command of ``controller`` arrived (any tick). Returns True if it was tripped and has
-        now recovered."""
+        now recovered.
+        """
         if controller in self.tripped:
             self.tripped.discard(controller)
             self.missed_in_row[controller] = 0

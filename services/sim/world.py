@@ -50,9 +50,9 @@ from __future__ import annotations
 import math
 import os
 import tempfile
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Mapping, Sequence
 
 import pybullet as pb
 
@@ -115,7 +115,9 @@ def robot_of_joint(name: str) -> str:
     for prefix, robot in ROBOT_PREFIXES:
         if name.startswith(prefix):
             return robot
-    raise ModelError(f"joint {name!r} belongs to no known robot", hint="prefix joint names with twil_ or wam_")
+    raise ModelError(
+        f"joint {name!r} belongs to no known robot", hint="prefix joint names with twil_ or wam_"
+    )
 
 
 def _yaw_of(q: Sequence[float]) -> float:
@@ -123,7 +125,9 @@ def _yaw_of(q: Sequence[float]) -> float:
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
-def configure_contacts(body: int, floor: int | None, contacts: ContactParams, *, physics_client_id: int = 0) -> dict[int, float]:
+def configure_contacts(
+    body: int, floor: int | None, contacts: ContactParams, *, physics_client_id: int = 0
+) -> dict[int, float]:
     """Set the contact parameters of ``body``'s links and of the ``floor`` (``changeDynamics``).
 
     Drive wheels (children of :data:`DRIVE_WHEEL_JOINTS`) get ``wheel_lateral_friction``, the
@@ -143,7 +147,9 @@ def configure_contacts(body: int, floor: int | None, contacts: ContactParams, *,
     """
     cid = physics_client_id
     # an engine-wide setting, set with the contacts it shapes (ContactParams.cone_friction)
-    pb.setPhysicsEngineParameter(enableConeFriction=int(contacts.cone_friction), physicsClientId=cid)
+    pb.setPhysicsEngineParameter(
+        enableConeFriction=int(contacts.cone_friction), physicsClientId=cid
+    )
     common: dict[str, float] = {
         "rollingFriction": contacts.rolling_friction,
         "spinningFriction": contacts.spinning_friction,
@@ -153,7 +159,13 @@ def configure_contacts(body: int, floor: int | None, contacts: ContactParams, *,
         common["contactStiffness"] = contacts.contact_stiffness_n_m
         common["contactDamping"] = contacts.contact_damping_n_s_m
     if floor is not None:
-        pb.changeDynamics(floor, -1, lateralFriction=contacts.floor_lateral_friction, physicsClientId=cid, **common)
+        pb.changeDynamics(
+            floor,
+            -1,
+            lateralFriction=contacts.floor_lateral_friction,
+            physicsClientId=cid,
+            **common,
+        )
     set_on: dict[int, float] = {}
     for link in range(-1, pb.getNumJoints(body, physicsClientId=cid)):
         name = pb.getJointInfo(body, link, physicsClientId=cid)[1].decode() if link >= 0 else ""
@@ -226,7 +238,11 @@ class World:
             try:
                 payload_xml = urdf_with_payload(path.read_text(), self.payload)
             except ModelError as exc:
-                raise ConfigError("payload.mass_kg", f"0 on a world without the WAM's tool ({exc})", self.payload.mass_kg) from None
+                raise ConfigError(
+                    "payload.mass_kg",
+                    f"0 on a world without the WAM's tool ({exc})",
+                    self.payload.mass_kg,
+                ) from None
         self.name = world
         self.fixed_base = fixed
         self.physics_dt_s = physics_dt_s
@@ -246,8 +262,11 @@ class World:
         try:
             self.bodies: tuple[int, ...] = tuple(
                 pb.loadURDF(
-                    load_path, [0.0, self.copy_spacing_m * k, 0.0], useFixedBase=fixed,
-                    flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=cid,
+                    load_path,
+                    [0.0, self.copy_spacing_m * k, 0.0],
+                    useFixedBase=fixed,
+                    flags=pb.URDF_USE_INERTIA_FROM_FILE,
+                    physicsClientId=cid,
                 )
                 for k in range(copies)
             )
@@ -265,9 +284,18 @@ class World:
                     continue
                 urdf_name = info[1].decode()
                 robot = copy_robot_name(robot_of_joint(urdf_name), k)
-                joints.append(JointSpec(
-                    copy_joint_name(urdf_name, k), j, robot, float(info[10]), float(info[6]), float(info[7]), body, urdf_name,
-                ))
+                joints.append(
+                    JointSpec(
+                        copy_joint_name(urdf_name, k),
+                        j,
+                        robot,
+                        float(info[10]),
+                        float(info[6]),
+                        float(info[7]),
+                        body,
+                        urdf_name,
+                    )
+                )
         self.joints: tuple[JointSpec, ...] = tuple(joints)
         self.joint_names = tuple(j.name for j in joints)
         self.actuated: tuple[JointSpec, ...] = tuple(j for j in joints if j.actuated)
@@ -280,7 +308,14 @@ class World:
         start = 0
         for body in self.bodies:
             act = [j.index for j in self.actuated if j.body == body]
-            self._groups.append((body, [j.index for j in joints if j.body == body], act, slice(start, start + len(act))))
+            self._groups.append(
+                (
+                    body,
+                    [j.index for j in joints if j.body == body],
+                    act,
+                    slice(start, start + len(act)),
+                )
+            )
             start += len(act)
         #: PyBullet indices of copy 1's joints / actuated joints (every copy has the same ones)
         self.joint_indices = self._groups[0][1]
@@ -290,17 +325,23 @@ class World:
             self.robots.setdefault(j.robot, ())
             self.robots[j.robot] += (i,)
         #: free-base copies: the base robot's name (``twil``, ``twil_2`` …) → copy index (0-based)
-        self.bases: dict[str, int] = {} if fixed else {copy_robot_name("twil", k + 1): k for k in range(copies)}
+        self.bases: dict[str, int] = (
+            {} if fixed else {copy_robot_name("twil", k + 1): k for k in range(copies)}
+        )
 
         self.contacts = contacts if contacts is not None else ContactParams()
         for k, body in enumerate(self.bodies):
             for link in range(-1, pb.getNumJoints(body, physicsClientId=cid)):
-                pb.changeDynamics(body, link, linearDamping=0.0, angularDamping=0.0, physicsClientId=cid)
+                pb.changeDynamics(
+                    body, link, linearDamping=0.0, angularDamping=0.0, physicsClientId=cid
+                )
             for j in joints:
                 if j.body == body:
                     pb.changeDynamics(body, j.index, jointDamping=j.damping, physicsClientId=cid)
             # the floor once; every copy's links get the same values (one URDF), kept from copy 1
-            friction = configure_contacts(body, self.floor if k == 0 else None, self.contacts, physics_client_id=cid)
+            friction = configure_contacts(
+                body, self.floor if k == 0 else None, self.contacts, physics_client_id=cid
+            )
             if k == 0:
                 self.lateral_friction = friction
             mine = [j for j in joints if j.body == body]
@@ -337,13 +378,17 @@ class World:
     def _set_base_frame(self, body: int, x: float, y: float, z: float, theta: float) -> None:
         """Place ``body``'s root link frame (not its centre of mass) at (x, y, z) with yaw theta."""
         orn = (0.0, 0.0, math.sin(theta / 2.0), math.cos(theta / 2.0))
-        pos, quat = pb.multiplyTransforms((x, y, z), orn, *self._inertial_in_link, physicsClientId=self.cid)
+        pos, quat = pb.multiplyTransforms(
+            (x, y, z), orn, *self._inertial_in_link, physicsClientId=self.cid
+        )
         pb.resetBasePositionAndOrientation(body, pos, quat, physicsClientId=self.cid)
         pb.resetBaseVelocity(body, [0, 0, 0], [0, 0, 0], physicsClientId=self.cid)
 
     # ------------------------------------------------------------------ state
     def set_initial_state(
-        self, joint_positions: Mapping[str, float] | None = None, base_pose: tuple[float, float, float] | None = None
+        self,
+        joint_positions: Mapping[str, float] | None = None,
+        base_pose: tuple[float, float, float] | None = None,
     ) -> None:
         """Store the state :meth:`reset` returns to (and apply it now). ``base_pose`` is copy 1's;
         copy k stands ``copy_spacing_m`` · (k − 1) from it along +y, same heading.
@@ -353,7 +398,11 @@ class World:
         """
         for name, value in (joint_positions or {}).items():
             if name not in self.initial_positions:
-                raise ConfigError(f"initial_joint_positions.{name}", "a joint of " + ", ".join(self.joint_names), value)
+                raise ConfigError(
+                    f"initial_joint_positions.{name}",
+                    "a joint of " + ", ".join(self.joint_names),
+                    value,
+                )
             self.initial_positions[name] = float(value)
         if base_pose is not None:
             self.initial_base = (float(base_pose[0]), float(base_pose[1]), float(base_pose[2]))
@@ -363,19 +412,26 @@ class World:
         """Back to the initial state, at rest, with zero applied efforts."""
         cid = self.cid
         for spec in self.joints:
-            pb.resetJointState(spec.body, spec.index, self.initial_positions[spec.name], 0.0, physicsClientId=cid)
+            pb.resetJointState(
+                spec.body, spec.index, self.initial_positions[spec.name], 0.0, physicsClientId=cid
+            )
         x, y, theta = self.initial_base
         for k, body in enumerate(self.bodies):
             if self.fixed_base:
-                pb.resetBasePositionAndOrientation(body, [0.0, self.copy_spacing_m * k, 0.0], [0, 0, 0, 1], physicsClientId=cid)
+                pb.resetBasePositionAndOrientation(
+                    body, [0.0, self.copy_spacing_m * k, 0.0], [0, 0, 0, 1], physicsClientId=cid
+                )
             else:
-                self._set_base_frame(body, x, y + self.copy_spacing_m * k, self.spawn_height_m, theta)
+                self._set_base_frame(
+                    body, x, y + self.copy_spacing_m * k, self.spawn_height_m, theta
+                )
         for i in range(len(self.applied)):
             self.applied[i] = 0.0
 
     def step(self, efforts: Sequence[float], substeps: int = 1) -> None:
         """Apply ``efforts`` (already clamped, one per actuated joint) for ``substeps`` physics
-        steps, re-applying them before each."""
+        steps, re-applying them before each.
+        """
         cid = self.cid
         forces = list(efforts)
         self.applied[:] = forces
@@ -383,23 +439,32 @@ class World:
         if len(groups) == 1:
             body, indices = self.body, self.actuated_indices
             for _ in range(substeps):
-                pb.setJointMotorControlArray(body, indices, pb.TORQUE_CONTROL, forces=forces, physicsClientId=cid)
+                pb.setJointMotorControlArray(
+                    body, indices, pb.TORQUE_CONTROL, forces=forces, physicsClientId=cid
+                )
                 pb.stepSimulation(physicsClientId=cid)
             return
         per_body = [(body, act, forces[part]) for body, _, act, part in groups]
         for _ in range(substeps):
             for body, act, f in per_body:
-                pb.setJointMotorControlArray(body, act, pb.TORQUE_CONTROL, forces=f, physicsClientId=cid)
+                pb.setJointMotorControlArray(
+                    body, act, pb.TORQUE_CONTROL, forces=f, physicsClientId=cid
+                )
             pb.stepSimulation(physicsClientId=cid)
 
     def read_joints(self) -> tuple[list[float], list[float], list[float]]:
         """Positions [rad], velocities [rad/s] and measured efforts [N·m] of every movable joint
-        (order of :attr:`joint_names`)."""
+        (order of :attr:`joint_names`).
+        """
         cid = self.cid
         if len(self._groups) == 1:
             states = pb.getJointStates(self.body, self.joint_indices, physicsClientId=cid)
         else:
-            states = [s for body, indices, _, _ in self._groups for s in pb.getJointStates(body, indices, physicsClientId=cid)]
+            states = [
+                s
+                for body, indices, _, _ in self._groups
+                for s in pb.getJointStates(body, indices, physicsClientId=cid)
+            ]
         position = [s[0] for s in states]
         velocity = [s[1] for s in states]
         effort = [0.0] * len(states)
@@ -420,7 +485,9 @@ class World:
         body = self.bodies[copy]
         com_pos, com_orn = pb.getBasePositionAndOrientation(body, physicsClientId=cid)
         lin, ang = pb.getBaseVelocity(body, physicsClientId=cid)
-        pos, orn = pb.multiplyTransforms(com_pos, com_orn, *self._link_in_inertial, physicsClientId=cid)
+        pos, orn = pb.multiplyTransforms(
+            com_pos, com_orn, *self._link_in_inertial, physicsClientId=cid
+        )
         theta = _yaw_of(orn)
         # velocity of the frame origin: v_com + ω × (p_origin - p_com)
         rx, ry, rz = pos[0] - com_pos[0], pos[1] - com_pos[1], pos[2] - com_pos[2]
@@ -437,4 +504,16 @@ class World:
             pass
 
 
-__all__ = ["World", "JointSpec", "copy_robot_name", "copy_joint_name", "configure_contacts", "DRIVE_WHEEL_JOINTS", "CASTOR_WHEEL_JOINTS", "WORLDS", "robot_of_joint", "ROBOTS_DIR", "GRAVITY_M_S2"]
+__all__ = [
+    "World",
+    "JointSpec",
+    "copy_robot_name",
+    "copy_joint_name",
+    "configure_contacts",
+    "DRIVE_WHEEL_JOINTS",
+    "CASTOR_WHEEL_JOINTS",
+    "WORLDS",
+    "robot_of_joint",
+    "ROBOTS_DIR",
+    "GRAVITY_M_S2",
+]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any
 
 from mobman.errors import ConfigError
 
@@ -28,7 +28,7 @@ class SupervisorConfig:
         deactivate_timeout_s: Limit of the post-commit deactivations [s].
     """
 
-    spawn: Optional[tuple[str, ...]] = None
+    spawn: tuple[str, ...] | None = None
     spawn_wait_s: float = 30.0
     spawn_timeout_s: float = 10.0
     host_timeout_s: float = 5.0
@@ -36,16 +36,32 @@ class SupervisorConfig:
     deactivate_timeout_s: float = 5.0
 
     def __post_init__(self) -> None:
-        for name in ("spawn_wait_s", "spawn_timeout_s", "host_timeout_s", "fallback_timeout_s", "deactivate_timeout_s"):
+        for name in (
+            "spawn_wait_s",
+            "spawn_timeout_s",
+            "host_timeout_s",
+            "fallback_timeout_s",
+            "deactivate_timeout_s",
+        ):
             if not getattr(self, name) > 0:
-                raise ConfigError(f"supervisor.{name}", "a number of seconds > 0", getattr(self, name))
+                raise ConfigError(
+                    f"supervisor.{name}", "a number of seconds > 0", getattr(self, name)
+                )
 
 
-def load_supervisor_config(path: str | Path | None, overrides: dict[str, Any] | None = None) -> SupervisorConfig:
+def load_supervisor_config(
+    path: str | Path | None, overrides: dict[str, Any] | None = None
+) -> SupervisorConfig:
     """Defaults → ``supervisor`` section of ``path`` → ``MOBMAN_SUPERVISOR_*`` → overrides."""
     from mobman.runtime.config import load_config
 
-    return load_config(SupervisorConfig, path, section="supervisor", env_prefix="MOBMAN_SUPERVISOR_", overrides=overrides)
+    return load_config(
+        SupervisorConfig,
+        path,
+        section="supervisor",
+        env_prefix="MOBMAN_SUPERVISOR_",
+        overrides=overrides,
+    )
 
 
 __all__ = ["SupervisorConfig", "load_supervisor_config", "MAX_SWITCH_S", "SOURCE"]

@@ -18,7 +18,15 @@ from typing import Any
 from mobman.bus import Bus, Keys
 from mobman.control.config import ControllersConfig
 from mobman.errors import MobmanError, QueryTimeout
-from mobman.msgs import ActivityEvent, ControllerState, Empty, Error, LifecycleReply, Message, SimStats
+from mobman.msgs import (
+    ActivityEvent,
+    ControllerState,
+    Empty,
+    Error,
+    LifecycleReply,
+    Message,
+    SimStats,
+)
 from mobman.runtime.component import ErrorCode, error
 from services.supervisor.config import SOURCE, SupervisorConfig
 from services.supervisor.registry import HostInfo, Registry
@@ -26,7 +34,15 @@ from services.supervisor.registry import HostInfo, Registry
 log = logging.getLogger("mobman.supervisor")
 
 #: Host verbs that change a controller (each is answered by a ``controller_state`` event).
-CHANGING_VERBS = ("load", "configure", "activate", "deactivate", "cleanup", "unload", "set_parameters")
+CHANGING_VERBS = (
+    "load",
+    "configure",
+    "activate",
+    "deactivate",
+    "cleanup",
+    "unload",
+    "set_parameters",
+)
 
 
 class SupervisorContext:
@@ -93,11 +109,17 @@ class SupervisorContext:
     def event(self, kind: str, message: str, **details: str) -> ActivityEvent:
         """Publish an ActivityEvent carrying every controller's state (and keep it as the latest),
         stamped with the newest tick known (never a query: an event must not wait for a
-        simulator that is itself waiting, e.g. in lockstep for a dead owner)."""
+        simulator that is itself waiting, e.g. in lockstep for a dead owner).
+        """
         with self.lock:
             event = ActivityEvent(
-                seq=self.seq, source=SOURCE, kind=kind, message=message[:4000], tick=max(self.tick, -1),
-                controllers=self.reg.views(), details={k: str(v)[:4000] for k, v in details.items()},
+                seq=self.seq,
+                source=SOURCE,
+                kind=kind,
+                message=message[:4000],
+                tick=max(self.tick, -1),
+                controllers=self.reg.views(),
+                details={k: str(v)[:4000] for k, v in details.items()},
             )
             self.seq += 1
             self.last_event = event
@@ -105,23 +127,31 @@ class SupervisorContext:
         log.info("%s: %s", kind, message)
         return event
 
-    def host_call(self, host: str, verb: str, request: Message, reply_type: type, timeout_s: float) -> Message:
+    def host_call(
+        self, host: str, verb: str, request: Message, reply_type: type, timeout_s: float
+    ) -> Message:
         """Query ``<prefix>/host/<host>/<verb>``; a timeout is an Error ``timeout``. A lifecycle
-        reply updates the registry; a change asked for here is expected (its event needs no rebuild)."""
+        reply updates the registry; a change asked for here is expected (its event needs no rebuild).
+        """
         name = getattr(request, "name", "")
         if verb in CHANGING_VERBS:
             with self.lock:
                 self.expected[(name, verb)] += 1
         try:
-            reply = self.bus.query(self.keys.host(host, verb), request, reply_type, timeout_s=max(timeout_s, 0.01))
+            reply = self.bus.query(
+                self.keys.host(host, verb), request, reply_type, timeout_s=max(timeout_s, 0.01)
+            )
         except QueryTimeout:
             with self.lock:  # it may still happen: its event must then trigger a refresh
                 if self.expected[(name, verb)] > 0:
                     self.expected[(name, verb)] -= 1
                 if verb == "activate":
                     self.abandoned.add(name)
-            return error(ErrorCode.TIMEOUT, f"host {host} did not answer {verb} '{name}' within {timeout_s:.3g} s",
-                         "is the host alive and its loop running? (the switch changed nothing)")
+            return error(
+                ErrorCode.TIMEOUT,
+                f"host {host} did not answer {verb} '{name}' within {timeout_s:.3g} s",
+                "is the host alive and its loop running? (the switch changed nothing)",
+            )
         if isinstance(reply, Error):
             with self.lock:
                 if self.expected[(name, verb)] > 0:
@@ -135,7 +165,14 @@ class SupervisorContext:
         """The Error for a controller name the registry does not know."""
         with self.lock:
             loaded = self.reg.known_names()
-        configured = ", ".join(sorted(n for n in self.controllers_config.controllers if n not in self.reg.controllers)) or "none"
+        configured = (
+            ", ".join(
+                sorted(
+                    n for n in self.controllers_config.controllers if n not in self.reg.controllers
+                )
+            )
+            or "none"
+        )
         return error(
             ErrorCode.UNKNOWN_CONTROLLER,
             f"unknown controller '{name}' (loaded: {loaded}; configured, not loaded: {configured})",
@@ -150,7 +187,11 @@ class SupervisorContext:
         if state is None:
             return None, self.unknown(name)
         if state.state == "dead" or not alive:
-            return None, error(ErrorCode.DEAD, f"controller '{name}' is dead: host {state.host} is gone", f"restart host {state.host}")
+            return None, error(
+                ErrorCode.DEAD,
+                f"controller '{name}' is dead: host {state.host} is gone",
+                f"restart host {state.host}",
+            )
         return state, None
 
     def queue_refresh(self, host: str) -> None:

@@ -12,7 +12,8 @@ take the transaction lock and call the hosts and the simulator, so they are decl
 from __future__ import annotations
 
 import functools
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import msgspec
 
@@ -50,7 +51,12 @@ def list_controllers(ctx: SupervisorContext, _: Empty) -> Message:
 def list_controller_types(ctx: SupervisorContext, _: Empty) -> Message:
     """The controller types of the live hosts."""
     with ctx.lock:
-        infos = [ControllerTypeInfo(type=t, host=h.name) for h in ctx.reg.hosts.values() if h.alive for t in h.types]
+        infos = [
+            ControllerTypeInfo(type=t, host=h.name)
+            for h in ctx.reg.hosts.values()
+            if h.alive
+            for t in h.types
+        ]
     return ListControllerTypesReply(types=tuple(sorted(infos, key=lambda i: (i.type, i.host))))
 
 
@@ -58,8 +64,11 @@ def list_hardware_interfaces(ctx: SupervisorContext, _: Empty) -> Message:
     """The simulator's interfaces with their owners."""
     with ctx.lock:
         if not ctx.sim_known:
-            return error(ErrorCode.NO_SIMULATOR, "the simulator's interfaces are not known yet",
-                         "start the simulator on the same prefix")
+            return error(
+                ErrorCode.NO_SIMULATOR,
+                "the simulator's interfaces are not known yet",
+                "start the simulator on the same prefix",
+            )
         commands, states = ctx.reg.hardware_interfaces()
     return ListHardwareInterfacesReply(command_interfaces=commands, state_interfaces=states)
 
@@ -81,29 +90,48 @@ def load(ctx: SupervisorContext, request: LoadRequest) -> Message:
             existing = ctx.reg.controllers.get(request.name)
             alive_hosts = sorted(h.name for h in ctx.reg.hosts.values() if h.alive)
         if existing is not None and existing.state != "dead":
-            return error(ErrorCode.EXISTS, f"controller '{request.name}' is already loaded on host {existing.host} ({existing.state})",
-                         "unload it first or pick another name")
+            return error(
+                ErrorCode.EXISTS,
+                f"controller '{request.name}' is already loaded on host {existing.host} ({existing.state})",
+                "unload it first or pick another name",
+            )
         entry = ctx.controllers_config.controllers.get(request.name)
         host = request.host or (entry.host if entry is not None else "")
         if not host:
             if len(alive_hosts) == 1:
                 host = alive_hosts[0]
             else:
-                return error(ErrorCode.NO_HOST, f"'{request.name}' is not configured: say which host loads it (hosts: {', '.join(alive_hosts) or 'none'})",
-                             "give a host (mobman control load NAME --host HOST --type TYPE)")
+                return error(
+                    ErrorCode.NO_HOST,
+                    f"'{request.name}' is not configured: say which host loads it (hosts: {', '.join(alive_hosts) or 'none'})",
+                    "give a host (mobman control load NAME --host HOST --type TYPE)",
+                )
         if host not in alive_hosts:
-            return error(ErrorCode.DEAD, f"host {host} is not alive (alive: {', '.join(alive_hosts) or 'none'})",
-                         f"start host {host} on the same prefix")
+            return error(
+                ErrorCode.DEAD,
+                f"host {host} is not alive (alive: {', '.join(alive_hosts) or 'none'})",
+                f"start host {host} on the same prefix",
+            )
         forwarded = msgspec.structs.replace(request, host=host)
         reply = ctx.host_call(host, "load", forwarded, LifecycleReply, ctx.config.host_timeout_s)
         if isinstance(reply, LifecycleReply):
-            ctx.event("controller_state", f"loaded '{request.name}' on {host}", controller=request.name, transition="load")
+            ctx.event(
+                "controller_state",
+                f"loaded '{request.name}' on {host}",
+                controller=request.name,
+                transition="load",
+            )
         return reply
     finally:
         ctx.txn.release()
 
 
-def _forward(ctx: SupervisorContext, verb: str, request: NameRequest | SetParametersRequest, check: Callable[[ControllerState], Error | None] | None = None) -> Message:
+def _forward(
+    ctx: SupervisorContext,
+    verb: str,
+    request: NameRequest | SetParametersRequest,
+    check: Callable[[ControllerState], Error | None] | None = None,
+) -> Message:
     if not ctx.acquire():
         return error(ErrorCode.BUSY, "the supervisor is busy with another change")
     try:
@@ -115,7 +143,12 @@ def _forward(ctx: SupervisorContext, verb: str, request: NameRequest | SetParame
             return refused
         reply = ctx.host_call(state.host, verb, request, LifecycleReply, ctx.config.host_timeout_s)
         if isinstance(reply, LifecycleReply):
-            ctx.event("controller_state", f"{verb} '{request.name}': {reply.message}", controller=request.name, transition=verb)
+            ctx.event(
+                "controller_state",
+                f"{verb} '{request.name}': {reply.message}",
+                controller=request.name,
+                transition=verb,
+            )
         return reply
     finally:
         ctx.txn.release()
@@ -141,17 +174,31 @@ def unload(ctx: SupervisorContext, request: UnloadRequest) -> Message:
     if state is not None and state.state == "dead":
         with ctx.lock:
             if owns:
-                return error(ErrorCode.INVALID_STATE, f"'{request.name}' is dead but still owns interfaces",
-                             f"switch them away first: mobman control switch --deactivate {request.name}")
+                return error(
+                    ErrorCode.INVALID_STATE,
+                    f"'{request.name}' is dead but still owns interfaces",
+                    f"switch them away first: mobman control switch --deactivate {request.name}",
+                )
             ctx.reg.controllers.pop(request.name, None)
-        ctx.event("controller_state", f"forgot dead '{request.name}'", controller=request.name, transition="unload")
-        return LifecycleReply(ok=True, message=f"forgot dead controller '{request.name}'",
-                              controller=msgspec.structs.replace(state, state="finalized"))
+        ctx.event(
+            "controller_state",
+            f"forgot dead '{request.name}'",
+            controller=request.name,
+            transition="unload",
+        )
+        return LifecycleReply(
+            ok=True,
+            message=f"forgot dead controller '{request.name}'",
+            controller=msgspec.structs.replace(state, state="finalized"),
+        )
 
     def not_active(s: ControllerState) -> Error | None:
         if s.state == "active" or owns:
-            return error(ErrorCode.INVALID_STATE, f"cannot unload '{s.name}' while it is active",
-                         f"deactivate it first: mobman control switch --deactivate {s.name}")
+            return error(
+                ErrorCode.INVALID_STATE,
+                f"cannot unload '{s.name}' while it is active",
+                f"deactivate it first: mobman control switch --deactivate {s.name}",
+            )
         return None
 
     return _forward(ctx, "unload", request, not_active)
@@ -160,7 +207,10 @@ def unload(ctx: SupervisorContext, request: UnloadRequest) -> Message:
 def switch(ctx: SupervisorContext, request: SwitchRequest) -> Message:
     """One switch transaction (:func:`services.supervisor.switch.switch`)."""
     if not ctx.acquire(request.timeout_s or MAX_SWITCH_S):
-        return SwitchReply(ok=False, message="timeout: the supervisor was busy with another change for the whole switch timeout")
+        return SwitchReply(
+            ok=False,
+            message="timeout: the supervisor was busy with another change for the whole switch timeout",
+        )
     try:
         return transaction.switch(ctx, request)
     finally:
@@ -187,7 +237,10 @@ VERBS: dict[str, type[Message]] = {verb: request_type for verb, request_type, _,
 
 def queries(ctx: SupervisorContext) -> list[Query[Any]]:
     """The supervisor's queries, bound to ``ctx`` (all on the dispatch's worker; changes block)."""
-    return [Query(verb, request_type, functools.partial(handler, ctx), blocks=blocks) for verb, request_type, handler, blocks in _TABLE]
+    return [
+        Query(verb, request_type, functools.partial(handler, ctx), blocks=blocks)
+        for verb, request_type, handler, blocks in _TABLE
+    ]
 
 
 __all__ = ["queries", "VERBS"]

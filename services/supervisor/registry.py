@@ -16,8 +16,8 @@ is gone), the simulator's claim table (command interface → owner) and its inte
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
-from typing import Callable, Iterable, Mapping
 
 from mobman.errors import SwitchRejected
 from mobman.msgs import ControllerState, DroppedController, HardwareInterface, SwitchRequest
@@ -74,10 +74,18 @@ class Registry:
         """Names of the hardware's command interfaces (empty if unknown yet)."""
         return frozenset(i.name for i in self.command_interfaces)
 
-    def hardware_interfaces(self) -> tuple[tuple[HardwareInterface, ...], tuple[HardwareInterface, ...]]:
+    def hardware_interfaces(
+        self,
+    ) -> tuple[tuple[HardwareInterface, ...], tuple[HardwareInterface, ...]]:
         """Command interfaces with their current owners, and state interfaces."""
         commands = tuple(
-            HardwareInterface(name=i.name, robot=i.robot, kind=i.kind, owner=self.claims.get(i.name, ""), limit=i.limit)
+            HardwareInterface(
+                name=i.name,
+                robot=i.robot,
+                kind=i.kind,
+                owner=self.claims.get(i.name, ""),
+                limit=i.limit,
+            )
             for i in self.command_interfaces
         )
         return commands, self.state_interfaces
@@ -105,7 +113,9 @@ class Registry:
         dead = []
         for name, c in self.controllers.items():
             if c.host == host and c.state != "dead":
-                self.controllers[name] = _replace(c, state="dead", last_error=f"host {host} is gone (liveliness lost)")
+                self.controllers[name] = _replace(
+                    c, state="dead", last_error=f"host {host} is gone (liveliness lost)"
+                )
                 dead.append(name)
         return sorted(dead)
 
@@ -209,7 +219,11 @@ def plan_switch(reg: Registry, request: SwitchRequest) -> SwitchPlan:
         for name in dict.fromkeys(names):
             if name in both:
                 if not any(d.name == name for d in dropped):
-                    dropped.append(DroppedController(name=name, reason=f"'{name}' is both to activate and to deactivate"))
+                    dropped.append(
+                        DroppedController(
+                            name=name, reason=f"'{name}' is both to activate and to deactivate"
+                        )
+                    )
                 continue
             kind, reason = check(reg, name)
             if not kind:
@@ -220,7 +234,11 @@ def plan_switch(reg: Registry, request: SwitchRequest) -> SwitchPlan:
     sort(request.deactivate, _check_outgoing)
     sort(request.activate, _check_incoming)
     if strict and dropped:
-        code = "unknown_controller" if all(d.reason.startswith("unknown controller") for d in dropped) else "invalid_state"
+        code = (
+            "unknown_controller"
+            if all(d.reason.startswith("unknown controller") for d in dropped)
+            else "invalid_state"
+        )
         raise SwitchRejected(code, "; ".join(d.reason for d in dropped), tuple(dropped))
     # conflicts, whatever the strictness
     outgoing = set(plan.outgoing)
@@ -236,7 +254,8 @@ def plan_switch(reg: Registry, request: SwitchRequest) -> SwitchPlan:
                 twice.setdefault((wanted[interface], name), []).append(interface)
             wanted[interface] = name
     conflicts = [
-        f"{_plural(ifaces)} held by '{holder}' (requested by '{name}')" for (holder, name), ifaces in held.items()
+        f"{_plural(ifaces)} held by '{holder}' (requested by '{name}')"
+        for (holder, name), ifaces in held.items()
     ] + [f"{_plural(ifaces)} requested by both '{a}' and '{b}'" for (a, b), ifaces in twice.items()]
     if conflicts:
         raise SwitchRejected(

@@ -30,8 +30,9 @@ import logging
 import queue
 import threading
 import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, Callable, Optional, Sequence
+from typing import Any
 
 from mobman.bus import Bus
 from mobman.control.config import DEFAULT_PATH, ControllersConfig, load_controllers_config
@@ -40,7 +41,12 @@ from mobman.msgs import ActivityEvent, SwitchReply, SwitchRequest
 from mobman.runtime.component import ComponentBase, Query, run_component
 from mobman.runtime.service import BusOptions, with_bus_options
 from services.supervisor import fallbacks, queries
-from services.supervisor.config import MAX_SWITCH_S, SOURCE, SupervisorConfig, load_supervisor_config
+from services.supervisor.config import (
+    MAX_SWITCH_S,
+    SOURCE,
+    SupervisorConfig,
+    load_supervisor_config,
+)
 from services.supervisor.context import SupervisorContext
 from services.supervisor.queries import VERBS
 from services.supervisor.registry import HostInfo
@@ -79,7 +85,9 @@ class SupervisorService(ComponentBase):
         self._activity = bus.subscriber(ctx.keys.activity("*"), ActivityEvent, mode="queue")
         self._watch = bus.liveliness_watcher(ctx.keys.alive("**"))
         self.open_queries(bus, ctx.keys.supervisor)
-        self._jobs_thread = threading.Thread(target=self._jobs_loop, name="supervisor-jobs", daemon=True)
+        self._jobs_thread = threading.Thread(
+            target=self._jobs_loop, name="supervisor-jobs", daemon=True
+        )
         self._jobs_thread.start()
         self._token = bus.liveliness_token(ctx.keys.alive(SOURCE))
 
@@ -101,7 +109,11 @@ class SupervisorService(ComponentBase):
     def run(self, stop: threading.Event) -> None:
         """Handle the liveliness and host events and the start-up list until ``stop`` is set."""
         ctx = self.ctx
-        log.info("supervisor on prefix %s (spawn: %s)", self.bus.prefix, ", ".join(self._spawn_names) or "none")
+        log.info(
+            "supervisor on prefix %s (spawn: %s)",
+            self.bus.prefix,
+            ", ".join(self._spawn_names) or "none",
+        )
         while not stop.is_set() and not ctx.stop.is_set():
             ev = self._watch.next_event(LOOP_S)  # wakes at once on a liveliness change
             while ev is not None:
@@ -109,7 +121,9 @@ class SupervisorService(ComponentBase):
                 ev = self._watch.next_event(0)
             while (got := self._activity.poll()) is not None:
                 if got.message.tick >= 0:
-                    ctx.tick = got.message.tick  # the newest tick known between two sim_tick() questions
+                    ctx.tick = (
+                        got.message.tick
+                    )  # the newest tick known between two sim_tick() questions
                 self._guarded(fallbacks.on_activity, got.message)
             if not self._spawn_queued and self._spawn_names:
                 self._check_spawn()
@@ -117,17 +131,22 @@ class SupervisorService(ComponentBase):
     def _guarded(self, handler: Callable[..., None], *args: Any) -> None:
         try:
             handler(self.ctx, *args)
-        except Exception:  # noqa: BLE001 - the loop must live on
+        except Exception:
             log.exception("%s failed", handler.__name__)
 
     def _check_spawn(self) -> None:
         """Queue the start-up switch once the simulator and the listed controllers' hosts are known
-        (or ``spawn_wait_s`` has passed)."""
+        (or ``spawn_wait_s`` has passed).
+        """
         ctx = self.ctx
         configured = ctx.controllers_config.controllers
         hosts = {configured[n].host for n in self._spawn_names if n in configured}
         with ctx.lock:
-            ready = ctx.sim_known and all(ctx.reg.hosts.get(h, HostInfo(h)).alive for h in hosts) and not ctx.pending_refresh
+            ready = (
+                ctx.sim_known
+                and all(ctx.reg.hosts.get(h, HostInfo(h)).alive for h in hosts)
+                and not ctx.pending_refresh
+            )
         if ready or time.monotonic() > self._spawn_deadline:
             self._spawn_queued = True
             ctx.jobs.put(("spawn", 0))
@@ -145,7 +164,7 @@ class SupervisorService(ComponentBase):
                 continue
             try:
                 self._job(kind, arg)
-            except Exception:  # noqa: BLE001 - the job thread must live on
+            except Exception:
                 log.exception("job %s failed", kind)
             finally:
                 ctx.txn.release()
@@ -167,18 +186,34 @@ class SupervisorService(ComponentBase):
         elif kind == "orphan":
             with ctx.lock:
                 state = ctx.reg.controllers.get(arg)
-                orphan = arg in ctx.abandoned and state is not None and state.state == "active" and not ctx.reg.claimed_by(arg)
+                orphan = (
+                    arg in ctx.abandoned
+                    and state is not None
+                    and state.state == "active"
+                    and not ctx.reg.claimed_by(arg)
+                )
                 ctx.abandoned.discard(arg)
             if orphan:
                 ok, why = deactivate_on_host(ctx, arg, ctx.config.host_timeout_s)
-                ctx.event("rollback", f"deactivated '{arg}', activated after its switch had failed" if ok else f"could not deactivate '{arg}': {why}", controller=arg)
+                ctx.event(
+                    "rollback",
+                    f"deactivated '{arg}', activated after its switch had failed"
+                    if ok
+                    else f"could not deactivate '{arg}': {why}",
+                    controller=arg,
+                )
         elif kind == "spawn":
             try:
                 reply = self._spawn(self._spawn_names)
             except BaseException:
                 self.spawned.set()
                 raise
-            if reply is not None and not reply.ok and arg + 1 < SPAWN_ATTEMPTS and not ctx.stop.is_set():
+            if (
+                reply is not None
+                and not reply.ok
+                and arg + 1 < SPAWN_ATTEMPTS
+                and not ctx.stop.is_set()
+            ):
                 timer = threading.Timer(1.0, lambda: ctx.jobs.put(("spawn", arg + 1)))
                 timer.daemon = True
                 timer.start()
@@ -197,15 +232,29 @@ class SupervisorService(ComponentBase):
                 c = ctx.reg.controllers.get(name)
                 if c is None or ctx.reg.owns_all(name):
                     continue
-                holders = {ctx.reg.claims[i] for i in c.required_command_interfaces if i in ctx.reg.claims} - {name}
+                holders = {
+                    ctx.reg.claims[i] for i in c.required_command_interfaces if i in ctx.reg.claims
+                } - {name}
                 if holders:
-                    log.info("spawn: leaving %s: its interfaces are held by %s", name, ", ".join(sorted(holders)))
+                    log.info(
+                        "spawn: leaving %s: its interfaces are held by %s",
+                        name,
+                        ", ".join(sorted(holders)),
+                    )
                     continue
                 todo.append(name)
         if not todo:
-            ctx.event("spawn", "start-up list: nothing to activate (already active, or interfaces held)")
+            ctx.event(
+                "spawn", "start-up list: nothing to activate (already active, or interfaces held)"
+            )
             return None
-        reply = switch(ctx, SwitchRequest(activate=tuple(todo), strictness="STRICT", timeout_s=ctx.config.spawn_timeout_s), reason="spawn")
+        reply = switch(
+            ctx,
+            SwitchRequest(
+                activate=tuple(todo), strictness="STRICT", timeout_s=ctx.config.spawn_timeout_s
+            ),
+            reason="spawn",
+        )
         ctx.event("spawn", f"start-up list {', '.join(todo)}: {reply.message}", ok=str(reply.ok))
         return reply
 
@@ -229,12 +278,29 @@ def _make_cli() -> Any:
 
     @with_bus_options
     def main(
-        config: Path = typer.Option(DEFAULT_PATH, "--config", help="controllers.yaml (fallbacks, hosts, active: true = start-up list)."),
-        stack: Optional[Path] = typer.Option(None, "--stack", help="Stack file whose 'supervisor' section sets the start-up list and timeouts."),
-        spawn: Optional[list[str]] = typer.Option(None, "--spawn", help="Controller to activate at start (repeatable; overrides the config)."),
-        no_spawn: bool = typer.Option(False, "--no-spawn", help="Activate nothing at start (pure registry rebuild)."),
-        plugin: Optional[list[str]] = typer.Option(None, "--plugin", help="Module or .py file registering controller types (repeatable)."),
-        *, bus_options: BusOptions,
+        config: Path = typer.Option(
+            DEFAULT_PATH,
+            "--config",
+            help="controllers.yaml (fallbacks, hosts, active: true = start-up list).",
+        ),
+        stack: Path | None = typer.Option(
+            None,
+            "--stack",
+            help="Stack file whose 'supervisor' section sets the start-up list and timeouts.",
+        ),
+        spawn: list[str] | None = typer.Option(
+            None,
+            "--spawn",
+            help="Controller to activate at start (repeatable; overrides the config).",
+        ),
+        no_spawn: bool = typer.Option(
+            False, "--no-spawn", help="Activate nothing at start (pure registry rebuild)."
+        ),
+        plugin: list[str] | None = typer.Option(
+            None, "--plugin", help="Module or .py file registering controller types (repeatable)."
+        ),
+        *,
+        bus_options: BusOptions,
         log_level: str = typer.Option("INFO", "--log-level", help="Logging level."),
     ) -> None:
         """Run the supervisor (controller manager): registry, switch transactions, fallbacks."""
@@ -253,7 +319,11 @@ def _make_cli() -> Any:
                 cfg = SupervisorConfig(**{**cfg.__dict__, "spawn": tuple(cfg.spawn)})
                 for name in cfg.spawn:
                     if name not in controllers.controllers:
-                        raise ConfigError("supervisor.spawn", "configured controllers: " + ", ".join(sorted(controllers.controllers)), name)
+                        raise ConfigError(
+                            "supervisor.spawn",
+                            "configured controllers: " + ", ".join(sorted(controllers.controllers)),
+                            name,
+                        )
             return bus_options.config(), lambda bus: SupervisorService(cfg, bus, controllers)
 
         run_component(SOURCE, prepare, log_level=log_level)
@@ -265,4 +335,11 @@ def _make_cli() -> Any:
 
 cli_app = _make_cli()
 
-__all__ = ["SupervisorService", "SupervisorConfig", "load_supervisor_config", "VERBS", "cli_app", "MAX_SWITCH_S"]
+__all__ = [
+    "SupervisorService",
+    "SupervisorConfig",
+    "load_supervisor_config",
+    "VERBS",
+    "cli_app",
+    "MAX_SWITCH_S",
+]

@@ -51,7 +51,9 @@ log = logging.getLogger("mobman.supervisor")
 TICK_ASK_S = 0.05
 
 
-def switch(ctx: SupervisorContext, request: SwitchRequest, *, reason: str = "request") -> SwitchReply:
+def switch(
+    ctx: SupervisorContext, request: SwitchRequest, *, reason: str = "request"
+) -> SwitchReply:
     """Run one switch transaction (the caller holds ``ctx.txn``)."""
     t0 = time.monotonic()
     # the tick is asked of the simulator only for a tick limit (a lockstep simulator waiting for a
@@ -69,7 +71,9 @@ def switch(ctx: SupervisorContext, request: SwitchRequest, *, reason: str = "req
         return SwitchReply(ok=False, message=message, dropped=dropped)
 
     if not ctx.sim_alive:
-        return fail("the simulator is not alive: no claim table can be committed (start it on the same prefix)")
+        return fail(
+            "the simulator is not alive: no claim table can be committed (start it on the same prefix)"
+        )
     with ctx.lock:
         try:
             plan = plan_switch(ctx.reg, request)
@@ -79,7 +83,9 @@ def switch(ctx: SupervisorContext, request: SwitchRequest, *, reason: str = "req
     dropped = list(plan.dropped)
     if plan.empty:
         if dropped:
-            return fail("nothing to switch: " + "; ".join(d.reason for d in dropped), tuple(dropped))
+            return fail(
+                "nothing to switch: " + "; ".join(d.reason for d in dropped), tuple(dropped)
+            )
         return SwitchReply(ok=True, message="nothing to switch", effective_tick=-1)
 
     # prepare: activate the incoming controllers on their hosts (computing, not owning)
@@ -116,7 +122,9 @@ def switch(ctx: SupervisorContext, request: SwitchRequest, *, reason: str = "req
         failures[name] = "activation did not finish in time"
         with ctx.lock:
             ctx.abandoned.add(name)
-        f.add_done_callback(lambda fut, n=name: ctx.jobs.put(("orphan", n)) if fut.result()[0] else None)
+        f.add_done_callback(
+            lambda fut, n=name: ctx.jobs.put(("orphan", n)) if fut.result()[0] else None
+        )
     if not timed_out:
         timed_out = expired(force=True)
     if timed_out or (failures and strict):
@@ -124,8 +132,11 @@ def switch(ctx: SupervisorContext, request: SwitchRequest, *, reason: str = "req
         why = timed_out or "; ".join(failures.values())
         detail = "; ".join(f"{n}: {w}" for n, w in failures.items())
         return fail(
-            f"{why}{' (' + detail + ')' if detail and timed_out else ''}; nothing changed (STRICT)" if strict or timed_out else why,
-            tuple(dropped) + tuple(DroppedController(name=n, reason=w) for n, w in failures.items()),
+            f"{why}{' (' + detail + ')' if detail and timed_out else ''}; nothing changed (STRICT)"
+            if strict or timed_out
+            else why,
+            tuple(dropped)
+            + tuple(DroppedController(name=n, reason=w) for n, w in failures.items()),
         )
     claims = plan.claims
     if failures:  # BEST_EFFORT: the valid subset
@@ -136,12 +147,19 @@ def switch(ctx: SupervisorContext, request: SwitchRequest, *, reason: str = "req
     # commit: one claim table at one tick boundary
     remaining = deadline - time.monotonic()
     try:
-        committed = ctx.bus.query(ctx.keys.sim("set_claims"), SetClaimsRequest(claims=claims), ClaimsReply, timeout_s=max(remaining, 0.01))
+        committed = ctx.bus.query(
+            ctx.keys.sim("set_claims"),
+            SetClaimsRequest(claims=claims),
+            ClaimsReply,
+            timeout_s=max(remaining, 0.01),
+        )
     except QueryTimeout:
         # re-queue the old table behind ours: the simulator installs both at the same boundary, the old one wins
         ctx.pool.submit(requeue, ctx, old_claims)
         rollback(ctx, activated)
-        return fail(f"timeout: the simulator did not reach a tick boundary within {wall_s:g} s; the previous claim table stays in force and nothing changed")
+        return fail(
+            f"timeout: the simulator did not reach a tick boundary within {wall_s:g} s; the previous claim table stays in force and nothing changed"
+        )
     if isinstance(committed, Error) or committed.effective_tick < 0:
         rollback(ctx, activated)
         message = committed.message if isinstance(committed, Error) else "the simulator stopped"
@@ -154,7 +172,10 @@ def switch(ctx: SupervisorContext, request: SwitchRequest, *, reason: str = "req
 
     # deactivate the outgoing controllers (they own nothing any more)
     notes = []
-    outs = [ctx.pool.submit(deactivate_on_host, ctx, n, ctx.config.deactivate_timeout_s) for n in plan.deactivate]
+    outs = [
+        ctx.pool.submit(deactivate_on_host, ctx, n, ctx.config.deactivate_timeout_s)
+        for n in plan.deactivate
+    ]
     for name, f in zip(plan.deactivate, outs):
         ok, why = f.result()
         if not ok:
@@ -168,23 +189,44 @@ def switch(ctx: SupervisorContext, request: SwitchRequest, *, reason: str = "req
     if notes:
         message += "; " + "; ".join(notes)
     ctx.event(
-        "switch", message, reason=reason, effective_tick=str(committed.effective_tick),
-        activated=",".join(incoming), deactivated=",".join(plan.outgoing),
+        "switch",
+        message,
+        reason=reason,
+        effective_tick=str(committed.effective_tick),
+        activated=",".join(incoming),
+        deactivated=",".join(plan.outgoing),
     )
     return SwitchReply(
-        ok=True, message=message, effective_tick=committed.effective_tick, activated=tuple(incoming),
-        deactivated=tuple(plan.outgoing), dropped=tuple(dropped),
+        ok=True,
+        message=message,
+        effective_tick=committed.effective_tick,
+        activated=tuple(incoming),
+        deactivated=tuple(plan.outgoing),
+        dropped=tuple(dropped),
     )
+
 
 def activate_on_host(ctx: SupervisorContext, name: str, deadline: float) -> tuple[bool, str]:
     with ctx.lock:
         state = ctx.reg.controllers[name]
-    reply = ctx.host_call(state.host, "activate", ActivateRequest(name=name), LifecycleReply, deadline - time.monotonic())
+    reply = ctx.host_call(
+        state.host,
+        "activate",
+        ActivateRequest(name=name),
+        LifecycleReply,
+        deadline - time.monotonic(),
+    )
     if isinstance(reply, LifecycleReply) and reply.ok:
         return True, ""
     if isinstance(reply, Error) and reply.code == ErrorCode.INVALID_STATE:
         # activated meanwhile by its host (start-up activation): check
-        check = ctx.host_call(state.host, "list_controllers", Empty(), ListControllersReply, max(0.5, deadline - time.monotonic()))
+        check = ctx.host_call(
+            state.host,
+            "list_controllers",
+            Empty(),
+            ListControllersReply,
+            max(0.5, deadline - time.monotonic()),
+        )
         if isinstance(check, ListControllersReply):
             for c in check.controllers:
                 if c.name == name and c.state == "active":
@@ -195,32 +237,44 @@ def activate_on_host(ctx: SupervisorContext, name: str, deadline: float) -> tupl
     code = f"{reply.code}: " if isinstance(reply, Error) else ""
     return False, f"host {state.host} did not activate '{name}': {code}{why}"
 
+
 def deactivate_on_host(ctx: SupervisorContext, name: str, timeout_s: float) -> tuple[bool, str]:
     with ctx.lock:
         state = ctx.reg.controllers.get(name)
     if state is None or state.state != "active":
         return True, ""
-    reply = ctx.host_call(state.host, "deactivate", DeactivateRequest(name=name), LifecycleReply, timeout_s)
+    reply = ctx.host_call(
+        state.host, "deactivate", DeactivateRequest(name=name), LifecycleReply, timeout_s
+    )
     if isinstance(reply, LifecycleReply) and reply.ok:
         return True, ""
     return False, reply.message if isinstance(reply, (Error, LifecycleReply)) else str(reply)
 
+
 def rollback(ctx: SupervisorContext, activated: list[str]) -> None:
-    futures = [ctx.pool.submit(deactivate_on_host, ctx, n, ctx.config.deactivate_timeout_s) for n in activated]
+    futures = [
+        ctx.pool.submit(deactivate_on_host, ctx, n, ctx.config.deactivate_timeout_s)
+        for n in activated
+    ]
     for name, f in zip(activated, futures):
         ok, why = f.result()
         if not ok:
             log.error("rollback: could not deactivate %s: %s", name, why)
 
+
 def requeue(ctx: SupervisorContext, claims: dict[str, str]) -> None:
     try:
-        reply = ctx.bus.query(ctx.keys.sim("set_claims"), SetClaimsRequest(claims=claims), ClaimsReply, timeout_s=MAX_SWITCH_S)
+        reply = ctx.bus.query(
+            ctx.keys.sim("set_claims"),
+            SetClaimsRequest(claims=claims),
+            ClaimsReply,
+            timeout_s=MAX_SWITCH_S,
+        )
         if isinstance(reply, ClaimsReply):
             with ctx.lock:
                 ctx.reg.claims, ctx.reg.claims_tick = dict(reply.claims), reply.effective_tick
     except QueryTimeout:
         log.error("the simulator never installed the re-queued claim table")
-
 
 
 __all__ = ["switch", "activate_on_host", "deactivate_on_host", "rollback", "requeue"]

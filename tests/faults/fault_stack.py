@@ -1,13 +1,14 @@
 """The stack the fault tests run: sim (twil_wam, lockstep, apply log), twil_ctrl, wam_ctrl,
 supervisor (spawn list: twil_effort + wam_gravity_hold), ident and recorder, as processes on
-loopback; plus the apply-log audit and the liveness probes every fault test reports with."""
+loopback; plus the apply-log audit and the liveness probes every fault test reports with.
+"""
 
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence
 
 from mobman.bus import BusConfig
 from mobman.msgs import ControllerStatus, Empty, HostListReply, ListControllersReply, SimStats
@@ -26,13 +27,25 @@ EXTRA_SERVICES = ("ident", "recorder")
 class FaultStack(SupervisedStack):
     """:class:`SupervisedStack` with both hosts, ident and the recorder; ``lease_ms`` for every process."""
 
-    def __init__(self, log_dir: Path, *, lease_ms: int = 10_000, sim_args: Sequence[str] = ()) -> None:
+    def __init__(
+        self, log_dir: Path, *, lease_ms: int = 10_000, sim_args: Sequence[str] = ()
+    ) -> None:
         self.lease_ms = lease_ms
         self.LEASE_MS = lease_ms  # SupervisedStack gives every process (sim included) this lease
-        super().__init__("twil_wam", [twil_host(), wam_host()], log_dir,
-                         sim_args=("--set", f"lockstep_deadline_s={LOCKSTEP_DEADLINE_S}", "--set", f"watchdog_ticks={WATCHDOG_TICKS}", *sim_args))
+        super().__init__(
+            "twil_wam",
+            [twil_host(), wam_host()],
+            log_dir,
+            sim_args=(
+                "--set",
+                f"lockstep_deadline_s={LOCKSTEP_DEADLINE_S}",
+                "--set",
+                f"watchdog_ticks={WATCHDOG_TICKS}",
+                *sim_args,
+            ),
+        )
 
-    def start(self) -> "FaultStack":  # type: ignore[override]
+    def start(self) -> FaultStack:  # type: ignore[override]
         super().start()
         try:
             for name in EXTRA_SERVICES:
@@ -44,14 +57,34 @@ class FaultStack(SupervisedStack):
 
     def _sim_argv(self) -> list[str]:
         """The simulator's command line (as SupervisedStack starts it, on the same port)."""
-        sim_bus = BusConfig(mode="peer", listen=(f"tcp/127.0.0.1:{self.sim_port}",), prefix=self.prefix, lease_ms=self.lease_ms)
-        return ["--world", self.world, "--mode", "lockstep", "--start-paused", *self.sim_args, *bus_args(sim_bus)]
+        sim_bus = BusConfig(
+            mode="peer",
+            listen=(f"tcp/127.0.0.1:{self.sim_port}",),
+            prefix=self.prefix,
+            lease_ms=self.lease_ms,
+        )
+        return [
+            "--world",
+            self.world,
+            "--mode",
+            "lockstep",
+            "--start-paused",
+            *self.sim_args,
+            *bus_args(sim_bus),
+        ]
 
     def start_extra(self, name: str) -> ServiceProcess:
         """Start (or restart) ident or the recorder and wait for its liveliness token."""
-        args = {"ident": ("services.ident", ["--robot", "twil"]),
-                "recorder": ("services.recorder", ["-a", "-o", str(Path(self.log_dir) / f"rec_{time.monotonic_ns()}.mcap")])}[name]
-        self.processes[name] = self.group.start_module(name, args[0], [*args[1], *bus_args(self.peer_config())])
+        args = {
+            "ident": ("services.ident", ["--robot", "twil"]),
+            "recorder": (
+                "services.recorder",
+                ["-a", "-o", str(Path(self.log_dir) / f"rec_{time.monotonic_ns()}.mcap")],
+            ),
+        }[name]
+        self.processes[name] = self.group.start_module(
+            name, args[0], [*args[1], *bus_args(self.peer_config())]
+        )
         watcher = self.bus.liveliness_watcher(self.keys.alive("**"))
         try:
             self._wait_alive(watcher, name, self.keys.alive(name))
@@ -64,10 +97,21 @@ class FaultStack(SupervisedStack):
         out: dict[str, bool] = {}
         calls = {
             "sim": lambda: self.bus.call(self.keys.sim("stats"), Empty(), SimStats, timeout_s=10.0),
-            "twil_ctrl": lambda: self.bus.call(self.keys.host("twil_ctrl", "list"), Empty(), HostListReply, timeout_s=10.0),
-            "wam_ctrl": lambda: self.bus.call(self.keys.host("wam_ctrl", "list"), Empty(), HostListReply, timeout_s=10.0),
-            "supervisor": lambda: self.bus.call(self.keys.supervisor("list_controllers"), Empty(), ListControllersReply, timeout_s=10.0),
-            "ident": lambda: self.bus.call(self.bus.key("ident", "stats"), Empty(), ControllerStatus, timeout_s=10.0),
+            "twil_ctrl": lambda: self.bus.call(
+                self.keys.host("twil_ctrl", "list"), Empty(), HostListReply, timeout_s=10.0
+            ),
+            "wam_ctrl": lambda: self.bus.call(
+                self.keys.host("wam_ctrl", "list"), Empty(), HostListReply, timeout_s=10.0
+            ),
+            "supervisor": lambda: self.bus.call(
+                self.keys.supervisor("list_controllers"),
+                Empty(),
+                ListControllersReply,
+                timeout_s=10.0,
+            ),
+            "ident": lambda: self.bus.call(
+                self.bus.key("ident", "stats"), Empty(), ControllerStatus, timeout_s=10.0
+            ),
         }
         alive_now = self.bus.liveliness_watcher(self.keys.alive("**"))
         try:
@@ -150,17 +194,30 @@ def audit(stack: SupervisedStack, since_tick: int = 0) -> Audit:
                     runs.append((interfaces[i], owner_of[i], start[i], run[i]))
                 run[i] = 1 if (o is not None and a is None) else 0
                 start[i], owner_of[i] = tick, o or ""
-    runs += [(interfaces[i], owner_of[i], start[i], run[i]) for i in range(len(interfaces)) if run[i]]
-    return Audit(len(records), contiguous, consistent, {i: n for i, n in zip(interfaces, longest) if n},
-                 ticks[0] if ticks else -1, ticks[-1] if ticks else -1, runs)
+    runs += [
+        (interfaces[i], owner_of[i], start[i], run[i]) for i in range(len(interfaces)) if run[i]
+    ]
+    return Audit(
+        len(records),
+        contiguous,
+        consistent,
+        {i: n for i, n in zip(interfaces, longest) if n},
+        ticks[0] if ticks else -1,
+        ticks[-1] if ticks else -1,
+        runs,
+    )
 
 
-def unguarded(a: Audit, trips: dict[str, list[int]], window: int = WATCHDOG_TICKS) -> list[tuple[str, str, int, int]]:
+def unguarded(
+    a: Audit, trips: dict[str, list[int]], window: int = WATCHDOG_TICKS
+) -> list[tuple[str, str, int, int]]:
     """Runs longer than ``window`` whose owner's watchdog did not trip within ``window`` + 1 ticks
     of the run's start (``trips``: controller → ticks of its watchdog trip events): an actuator left
-    uncommanded beyond the watchdog."""
+    uncommanded beyond the watchdog.
+    """
     return [
-        (i, o, t0, n) for i, o, t0, n in a.runs
+        (i, o, t0, n)
+        for i, o, t0, n in a.runs
         if n > window and not any(t0 <= t <= t0 + window + 1 for t in trips.get(o, ()))
     ]
 
@@ -176,4 +233,13 @@ def wait_ticks(stack: FaultStack, ticks: int, timeout_s: float = 30.0) -> SimSta
         time.sleep(0.05)
 
 
-__all__ = ["FaultStack", "Audit", "audit", "unguarded", "wait_ticks", "WATCHDOG_TICKS", "LOCKSTEP_DEADLINE_S", "EXTRA_SERVICES"]
+__all__ = [
+    "FaultStack",
+    "Audit",
+    "audit",
+    "unguarded",
+    "wait_ticks",
+    "WATCHDOG_TICKS",
+    "LOCKSTEP_DEADLINE_S",
+    "EXTRA_SERVICES",
+]

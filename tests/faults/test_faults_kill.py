@@ -1,12 +1,12 @@
 """SIGKILL of each service in turn while the stack moves (twil_effort driving the wheels,
 wam_gravity_hold holding the arm), on one stack: ident, recorder, supervisor, twil_ctrl, wam_ctrl,
-then the simulator itself (restarted on its port: hosts and supervisor resume without restart)."""
+then the simulator itself (restarted on its port: hosts and supervisor resume without restart).
+"""
 
 from __future__ import annotations
 
 import time
-from pathlib import Path
-from typing import Iterator
+from collections.abc import Iterator
 
 import pytest
 
@@ -30,7 +30,9 @@ def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[FaultStack]:
 
 def drive(s: FaultStack) -> None:
     """A wheel effort reference for twil_effort (the base moves)."""
-    s.bus.publisher(s.keys.reference("twil", "twil_effort"), EffortReference).put(EffortReference(names=WHEELS, effort=(0.3, 0.3)))
+    s.bus.publisher(s.keys.reference("twil", "twil_effort"), EffortReference).put(
+        EffortReference(names=WHEELS, effort=(0.3, 0.3))
+    )
 
 
 def trips(s: FaultStack) -> dict[str, list[int]]:
@@ -68,20 +70,27 @@ def test_killing_the_supervisor_disturbs_no_actuator(stack: FaultStack) -> None:
     stack.start_supervisor(["--no-spawn"])
     stack.wait_controllers(lambda st: owning(st, "twil_effort", "wam_gravity_hold"), timeout_s=30.0)
     a = audit(stack, t0)
-    print(f"SIGKILL supervisor: {a.ticks} ticks audited, longest uncommanded {a.longest_uncommanded}")
+    print(
+        f"SIGKILL supervisor: {a.ticks} ticks audited, longest uncommanded {a.longest_uncommanded}"
+    )
     assert a.contiguous and a.consistent and a.beyond_watchdog() == {}
 
 
 @pytest.mark.parametrize("host", ["twil_ctrl", "wam_ctrl"])
-def test_killing_a_host_leaves_no_actuator_uncommanded_beyond_the_watchdog(stack: FaultStack, host: str) -> None:
+def test_killing_a_host_leaves_no_actuator_uncommanded_beyond_the_watchdog(
+    stack: FaultStack, host: str
+) -> None:
     """SIGKILL of a controller host: its actuators get the safe command, its watchdog trips within
-    the window, the sim and the other host go on; a restarted host is re-spawned by a switch."""
+    the window, the sim and the other host go on; a restarted host is re-spawned by a switch.
+    """
     controller = {"twil_ctrl": "twil_effort", "wam_ctrl": "wam_gravity_hold"}[host]
     t0, t1 = kill_and_report(stack, host)
     a = audit(stack, t0)
     bad = unguarded(a, trips(stack))
-    print(f"SIGKILL {host}: {a.ticks} ticks audited; uncommanded runs {[(i, o, n) for i, o, _, n in a.runs]}; "
-          f"trips {trips(stack)}; unguarded beyond {WATCHDOG_TICKS} ticks: {bad}")
+    print(
+        f"SIGKILL {host}: {a.ticks} ticks audited; uncommanded runs {[(i, o, n) for i, o, _, n in a.runs]}; "
+        f"trips {trips(stack)}; unguarded beyond {WATCHDOG_TICKS} ticks: {bad}"
+    )
     assert t1 > t0 and a.contiguous and a.consistent
     assert bad == []
     # back: restart the host; the supervisor loads and activates its controller again
@@ -95,7 +104,8 @@ def test_killing_a_host_leaves_no_actuator_uncommanded_beyond_the_watchdog(stack
 
 def test_sim_restart_hosts_and_supervisor_resume(stack: FaultStack) -> None:
     """SIGKILL of the simulator and a restart on its port: hosts and supervisor, never restarted,
-    answer again, and the restarted sim gets every owner's commands (its own apply log)."""
+    answer again, and the restarted sim gets every owner's commands (its own apply log).
+    """
     pids = {n: p.pid for n, p in stack.processes.items() if n != "sim" and p.alive()}
     drive(stack)
     wait_ticks(stack, 200)
@@ -117,8 +127,12 @@ def test_sim_restart_hosts_and_supervisor_resume(stack: FaultStack) -> None:
     stack.resume()
     wait_ticks(stack, 500)
     a = audit(stack, 0)
-    print(f"sim restart: claims {sorted(set(claims.claims.values()))}; {a.ticks} ticks audited; longest uncommanded {a.longest_uncommanded}")
+    print(
+        f"sim restart: claims {sorted(set(claims.claims.values()))}; {a.ticks} ticks audited; longest uncommanded {a.longest_uncommanded}"
+    )
     assert claims.claims
-    assert {n: p.pid for n, p in stack.processes.items() if n in pids} == pids  # nobody else restarted
+    assert {
+        n: p.pid for n, p in stack.processes.items() if n in pids
+    } == pids  # nobody else restarted
     assert all(stack.probe().values()), stack.probe()
     assert a.contiguous and a.consistent and a.beyond_watchdog() == {}

@@ -57,7 +57,11 @@ def main() -> None:
                         "q_received": q.received,
                         "q_rejected": q.rejected,
                     }
-                    incoming.reply(msgs.Counters(source="fuzz", names=tuple(counts), values=tuple(counts.values())))
+                    incoming.reply(
+                        msgs.Counters(
+                            source="fuzz", names=tuple(counts), values=tuple(counts.values())
+                        )
+                    )
         elif role == "token":
             bus.liveliness_token(bus.key("alive", "peer"))
             stop.wait()

@@ -53,7 +53,10 @@ def run(outer: str, inner: str, delay_ns: int) -> None:
     """Forward packets between the TUN devices ``outer`` and ``inner``, each ``delay_ns`` late."""
     fd_outer, fd_inner = open_tun(outer), open_tun(inner)
     peer = {fd_outer: fd_inner, fd_inner: fd_outer}
-    pending: dict[int, deque[tuple[int, bytes]]] = {fd_outer: deque(), fd_inner: deque()}  # by output fd
+    pending: dict[int, deque[tuple[int, bytes]]] = {
+        fd_outer: deque(),
+        fd_inner: deque(),
+    }  # by output fd
     forwarded = {fd_outer: 0, fd_inner: 0}  # by output fd
     lateness_ns: list[int] = []
     print(f"delay_line: {outer} <-> {inner}, {delay_ns * 1e-6:g} ms each way", flush=True)
@@ -95,9 +98,13 @@ def _raise_exit(signum: int, frame: object) -> None:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m tests.procs.delay_line", description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m tests.procs.delay_line", description=__doc__.split("\n\n")[0]
+    )
     parser.add_argument("--outer", required=True, help="TUN device that stays in this namespace")
-    parser.add_argument("--inner", required=True, help="TUN device the caller moves to the other namespace")
+    parser.add_argument(
+        "--inner", required=True, help="TUN device the caller moves to the other namespace"
+    )
     parser.add_argument("--delay-ms", type=float, default=1.0, help="one-way delay [ms]")
     parser.add_argument("--rt-priority", type=int, default=20, help="SCHED_FIFO priority (0: none)")
     args = parser.parse_args(argv)
@@ -110,7 +117,11 @@ def main(argv: list[str] | None = None) -> None:
         try:
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(args.rt_priority))
         except (PermissionError, OSError) as exc:
-            print(f"delay_line: no SCHED_FIFO ({exc}): running as an ordinary process", file=sys.stderr, flush=True)
+            print(
+                f"delay_line: no SCHED_FIFO ({exc}): running as an ordinary process",
+                file=sys.stderr,
+                flush=True,
+            )
     run(args.outer, args.inner, int(round(args.delay_ms * 1e6)))
 
 

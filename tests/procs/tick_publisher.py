@@ -51,9 +51,19 @@ def main() -> None:
 
         def event(state: str, tick: int) -> None:
             nonlocal seq
-            controller = ControllerState(name=CONTROLLER, type="effort_forward", host=HOST, state=state, robot=ROBOT)  # type: ignore[arg-type]
-            activity.put(ActivityEvent(seq=seq, source=HOST, kind="controller_state", message=f"{CONTROLLER} {state}",
-                                       tick=tick, controllers=(controller,)))
+            controller = ControllerState(
+                name=CONTROLLER, type="effort_forward", host=HOST, state=state, robot=ROBOT
+            )  # type: ignore[arg-type]
+            activity.put(
+                ActivityEvent(
+                    seq=seq,
+                    source=HOST,
+                    kind="controller_state",
+                    message=f"{CONTROLLER} {state}",
+                    tick=tick,
+                    controllers=(controller,),
+                )
+            )
             seq += 1
 
         segments = plan["segments"]
@@ -62,9 +72,17 @@ def main() -> None:
             time.sleep(0.02)
             for tick in range(first, end):
                 if tick not in skip:
-                    commands.put(JointEffortCommand(controller=CONTROLLER, tick=tick, names=JOINTS, effort=(0.0, 0.0)))
+                    commands.put(
+                        JointEffortCommand(
+                            controller=CONTROLLER, tick=tick, names=JOINTS, effort=(0.0, 0.0)
+                        )
+                    )
                     if (tick - first) % status_every == 0:
-                        status.put(ControllerStatus(controller=CONTROLLER, tick=tick, stamp_ns=tick * 1_000_000))
+                        status.put(
+                            ControllerStatus(
+                                controller=CONTROLLER, tick=tick, stamp_ns=tick * 1_000_000
+                            )
+                        )
                 time.sleep(period_s)
             time.sleep(0.02)
             if n + 1 < len(segments) or plan.get("deactivate_last", True):

@@ -65,6 +65,7 @@ endpoints and timing), :mod:`.auxiliary` (other robots' states), :mod:`.lifecycl
 tick: references, updates, commands, statuses, odometry), :mod:`.service` (the component: queries
 and loop), :mod:`.cli` (the service command and its parser for colocation).
 """
+
 from mobman.runtime.component import Refused
 from mobman.runtime.host.cli import host_cli, parse_host_command
 from mobman.runtime.host.config import HostConfig, import_plugin
@@ -72,6 +73,13 @@ from mobman.runtime.host.service import IDLE_S, VERBS, ControllerHost
 from mobman.runtime.host.slot import ControllerSlot
 
 __all__ = [
-    "HostConfig", "ControllerHost", "ControllerSlot", "Refused", "VERBS", "IDLE_S", "host_cli", "import_plugin",
+    "HostConfig",
+    "ControllerHost",
+    "ControllerSlot",
+    "Refused",
+    "VERBS",
+    "IDLE_S",
+    "host_cli",
+    "import_plugin",
     "parse_host_command",
 ]

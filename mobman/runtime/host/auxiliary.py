@@ -27,7 +27,8 @@ QUEUE_DEPTH = 10000
 
 def copy_robot(robot: str, host_robot: str) -> str:
     """The robot ``robot`` of the same world copy as ``host_robot`` (``wam`` for ``twil``,
-    ``wam_2`` for ``twil_2``)."""
+    ``wam_2`` for ``twil_2``).
+    """
     m = re.fullmatch(r".+(_\d+)", host_robot)
     return robot + m.group(1) if m else robot
 
@@ -63,7 +64,9 @@ class AuxiliaryStates:
         for robot in robots:
             if robot not in self._subs:
                 key = self._keys.joint_states(copy_robot(robot, self._host_robot))
-                self._subs[robot] = self._bus.subscriber(key, JointState, mode="queue", depth=QUEUE_DEPTH)
+                self._subs[robot] = self._bus.subscriber(
+                    key, JointState, mode="queue", depth=QUEUE_DEPTH
+                )
                 self._ahead[robot] = []
                 self.received[robot] = 0
 

@@ -1,11 +1,13 @@
 """The controller host's command line: ``python -m services.twil_ctrl …`` (isolated), and the same
-command parsed for a host that runs inside another component's process (colocated)."""
+command parsed for a host that runs inside another component's process (colocated).
+"""
 
 from __future__ import annotations
 
 import importlib
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, Callable, Optional, Sequence
+from typing import Any
 
 from mobman.bus import Bus
 from mobman.control.config import DEFAULT_PATH, ControllersConfig, load_controllers_config
@@ -28,43 +30,81 @@ def host_cli(default_host: str, default_robot: str) -> Any:
 
     @with_bus_options
     def run(
-        config: Path = typer.Option(DEFAULT_PATH, "--config", help="controllers.yaml (its entries with host: HOST)."),
-        activate: Optional[list[str]] = typer.Option(
-            None, "--activate", help="Controller to activate on the first joint state (repeatable; default: active: true in the config)."
+        config: Path = typer.Option(
+            DEFAULT_PATH, "--config", help="controllers.yaml (its entries with host: HOST)."
         ),
-        host_name: str = typer.Option(default_host, "--host-name", help="Host name (queries under <prefix>/host/NAME/…)."),
-        robot: str = typer.Option(default_robot, "--robot", help="Robot whose joint states to answer."),
-        preload: bool = typer.Option(True, "--preload/--no-preload", help="Load and configure all this host's controllers at start."),
-        status_every: int = typer.Option(10, "--status-every", help="Publish each controller's status every N updates."),
-        odometry: Optional[bool] = typer.Option(None, "--odometry/--no-odometry", help="Publish wheel odometry (default: robot twil)."),
-        plugin: Optional[list[str]] = typer.Option(None, "--plugin", help="Module or .py file registering controller types (repeatable)."),
+        activate: list[str] | None = typer.Option(
+            None,
+            "--activate",
+            help="Controller to activate on the first joint state (repeatable; default: active: true in the config).",
+        ),
+        host_name: str = typer.Option(
+            default_host, "--host-name", help="Host name (queries under <prefix>/host/NAME/…)."
+        ),
+        robot: str = typer.Option(
+            default_robot, "--robot", help="Robot whose joint states to answer."
+        ),
+        preload: bool = typer.Option(
+            True,
+            "--preload/--no-preload",
+            help="Load and configure all this host's controllers at start.",
+        ),
+        status_every: int = typer.Option(
+            10, "--status-every", help="Publish each controller's status every N updates."
+        ),
+        odometry: bool | None = typer.Option(
+            None, "--odometry/--no-odometry", help="Publish wheel odometry (default: robot twil)."
+        ),
+        plugin: list[str] | None = typer.Option(
+            None, "--plugin", help="Module or .py file registering controller types (repeatable)."
+        ),
         robot_description: str = typer.Option(
-            "", "--robot-description",
+            "",
+            "--robot-description",
             help="URDF of the simulated robot (robots/ file name or path): the model of controllers whose config sets no 'urdf'.",
         ),
-        *, bus_options: BusOptions,
+        *,
+        bus_options: BusOptions,
         log_level: str = typer.Option("INFO", "--log-level", help="Logging level."),
     ) -> None:
         """Run a controller host: lifecycle queries, one command per active controller per tick."""
 
         def prepare() -> tuple[Any, Callable[[Bus], ControllerHost]]:
             cfg, controllers = _host_config(
-                config=config, activate=activate, host_name=host_name, robot=robot, preload=preload,
-                status_every=status_every, odometry=odometry, plugin=plugin, robot_description=robot_description,
+                config=config,
+                activate=activate,
+                host_name=host_name,
+                robot=robot,
+                preload=preload,
+                status_every=status_every,
+                odometry=odometry,
+                plugin=plugin,
+                robot_description=robot_description,
             )
             apply_realtime_priority(host_name)  # a host blocks between states
             return bus_options.config(), lambda bus: ControllerHost(cfg, bus, controllers)
 
         run_component(host_name, prepare, log_level=log_level)
 
-    app = typer.Typer(add_completion=False, help=f"Controller host ({default_host}, robot {default_robot}).")
+    app = typer.Typer(
+        add_completion=False, help=f"Controller host ({default_host}, robot {default_robot})."
+    )
     app.command()(run)
     return app
 
 
 def _host_config(
-    *, config: Path, activate: Sequence[str] | None, host_name: str, robot: str, preload: bool,
-    status_every: int, odometry: bool | None, plugin: Sequence[str] | None, robot_description: str = "", **_: Any,
+    *,
+    config: Path,
+    activate: Sequence[str] | None,
+    host_name: str,
+    robot: str,
+    preload: bool,
+    status_every: int,
+    odometry: bool | None,
+    plugin: Sequence[str] | None,
+    robot_description: str = "",
+    **_: Any,
 ) -> tuple[HostConfig, ControllersConfig]:
     """A host's configuration from its command-line values (plugins imported first: the
     controllers file may name their types).
@@ -73,9 +113,14 @@ def _host_config(
         MobmanError: A bad value, plugin or controllers file.
     """
     cfg = HostConfig(
-        host_name=host_name, robot=robot, controllers_file=Path(config),
-        activate=tuple(activate) if activate else None, preload=preload,
-        status_every_ticks=status_every, odometry=odometry, plugins=tuple(plugin or ()),
+        host_name=host_name,
+        robot=robot,
+        controllers_file=Path(config),
+        activate=tuple(activate) if activate else None,
+        preload=preload,
+        status_every_ticks=status_every,
+        odometry=odometry,
+        plugins=tuple(plugin or ()),
         robot_description=robot_description,
     )
     for spec in cfg.plugins:
@@ -96,18 +141,28 @@ def parse_host_command(argv: Sequence[str]) -> tuple[HostConfig, ControllersConf
     import typer
 
     if not argv:
-        raise ConfigError("colocate", "a host service command: services.twil_ctrl [OPTIONS]", "(empty)")
+        raise ConfigError(
+            "colocate", "a host service command: services.twil_ctrl [OPTIONS]", "(empty)"
+        )
     module_name = argv[0]
     try:
-        module = importlib.import_module(module_name if module_name.endswith(".service") else module_name + ".service")
+        module = importlib.import_module(
+            module_name if module_name.endswith(".service") else module_name + ".service"
+        )
         app = module.cli_app
     except (ImportError, AttributeError):
-        raise ConfigError("colocate", "a host service module (services.twil_ctrl, services.wam_ctrl)", module_name) from None
+        raise ConfigError(
+            "colocate", "a host service module (services.twil_ctrl, services.wam_ctrl)", module_name
+        ) from None
     command = typer.main.get_command(app)
     try:
         ctx = command.make_context(module_name, list(argv[1:]))
     except Exception as exc:  # typer's (vendored click) usage errors
-        raise ConfigError("colocate", f"options of {module_name}", f"{' '.join(argv[1:])}: {getattr(exc, 'format_message', exc.__str__)()}") from None
+        raise ConfigError(
+            "colocate",
+            f"options of {module_name}",
+            f"{' '.join(argv[1:])}: {getattr(exc, 'format_message', exc.__str__)()}",
+        ) from None
     return _host_config(**ctx.params)
 
 

@@ -80,8 +80,10 @@ def import_plugin(spec: str) -> None:
             module_spec.loader.exec_module(module)
         else:
             importlib.import_module(spec)
-    except Exception as exc:  # noqa: BLE001 - any import failure is a configuration error
-        raise ConfigError("plugin", "an importable module or .py file", f"{spec}: {type(exc).__name__}: {exc}") from None
+    except Exception as exc:
+        raise ConfigError(
+            "plugin", "an importable module or .py file", f"{spec}: {type(exc).__name__}: {exc}"
+        ) from None
     _IMPORTED.add(spec)
 
 

@@ -13,7 +13,8 @@ import functools
 import inspect
 import logging
 import math
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 from mobman.control import controller_types, create_controller
 from mobman.control.config import ControllerConfig
@@ -75,7 +76,9 @@ class Lifecycle:
         if verb == "list":
             return self.list_reply()
         if verb == "list_controllers":
-            return ListControllersReply(controllers=tuple(self.controller_state(s) for s in self.slots.values()))
+            return ListControllersReply(
+                controllers=tuple(self.controller_state(s) for s in self.slots.values())
+            )
         if verb == "list_controller_types":
             return ListControllerTypesReply(types=self.type_infos())
         if verb == "set_parameters":
@@ -83,14 +86,18 @@ class Lifecycle:
             name = request.name
             slot = self._slot(name)
             self._require(slot, "set parameters of", "inactive", "active")
-            params = {k: list(v) if isinstance(v, tuple) else v for k, v in request.parameters.items()}
+            params = {
+                k: list(v) if isinstance(v, tuple) else v for k, v in request.parameters.items()
+            }
             try:
                 slot.controller.set_parameters(params)
             except ControllerError as exc:
                 raise Refused("invalid_parameters", exc.message, exc.hint) from None
             self.auxiliary.want(slot.controller.auxiliary_robots)
             self._changed(slot, "set_parameters", parameters=",".join(sorted(params)))
-            return self._lifecycle_reply(slot, f"set {', '.join(sorted(params))} of '{name}' at tick {self.tick + 1}")
+            return self._lifecycle_reply(
+                slot, f"set {', '.join(sorted(params))} of '{name}' at tick {self.tick + 1}"
+            )
         assert isinstance(request, NameRequest)
         name = request.name
         if verb == "configure":
@@ -98,7 +105,9 @@ class Lifecycle:
             return self._lifecycle_reply(slot, f"configured '{name}' (inactive)")
         if verb == "activate":
             slot = self._activate(name)
-            return self._lifecycle_reply(slot, f"activated '{name}' from tick {slot.active_since_tick}")
+            return self._lifecycle_reply(
+                slot, f"activated '{name}' from tick {slot.active_since_tick}"
+            )
         if verb == "deactivate":
             slot = self._deactivate(name)
             return self._lifecycle_reply(slot, f"deactivated '{name}' after tick {slot.last_tick}")
@@ -118,7 +127,9 @@ class Lifecycle:
             return self._lifecycle_reply(slot, f"unloaded '{name}'")
         if verb == "get_state":
             return self.report(self._slot(name))
-        raise Refused(ErrorCode.UNKNOWN_VERB, f"unknown host verb {verb!r}", "use one of " + ", ".join(VERBS))
+        raise Refused(
+            ErrorCode.UNKNOWN_VERB, f"unknown host verb {verb!r}", "use one of " + ", ".join(VERBS)
+        )
 
     # ------------------------------------------------------------------ lifecycle
 
@@ -146,9 +157,17 @@ class Lifecycle:
     def _load(self, request: LoadRequest) -> ControllerSlot:
         name = request.name
         if name in self.slots:
-            raise Refused("exists", f"controller '{name}' is already loaded on host {self.name}", "unload it first or pick another name")
+            raise Refused(
+                "exists",
+                f"controller '{name}' is already loaded on host {self.name}",
+                "unload it first or pick another name",
+            )
         if request.host and request.host != self.name:
-            raise Refused("wrong_host", f"load of '{name}' is addressed to host '{request.host}', this is '{self.name}'", f"send it to host {request.host}")
+            raise Refused(
+                "wrong_host",
+                f"load of '{name}' is addressed to host '{request.host}', this is '{self.name}'",
+                f"send it to host {request.host}",
+            )
         entry: ControllerConfig | None = self.controllers_config.controllers.get(name)
         types_ = controller_types()
         type_name = request.type or (entry.type if entry is not None else "")
@@ -160,14 +179,26 @@ class Lifecycle:
                 "give a type (one of " + ", ".join(sorted(types_)) + ") or use a configured name",
             )
         if type_name not in types_:
-            raise Refused("unknown_type", f"unknown controller type '{type_name}'", "use one of: " + ", ".join(sorted(types_)))
+            raise Refused(
+                "unknown_type",
+                f"unknown controller type '{type_name}'",
+                "use one of: " + ", ".join(sorted(types_)),
+            )
         if entry is not None and entry.type != type_name:
-            entry = None  # a different type under a configured name: the configuration does not apply
+            entry = (
+                None  # a different type under a configured name: the configuration does not apply
+            )
         robot = entry.robot if entry is not None else self.robot
         if robot != self.robot:
-            raise Refused("wrong_robot", f"controller '{name}' commands robot '{robot}'; host {self.name} serves '{self.robot}'", "load it on a host of that robot")
+            raise Refused(
+                "wrong_robot",
+                f"controller '{name}' commands robot '{robot}'; host {self.name} serves '{self.robot}'",
+                "load it on a host of that robot",
+            )
         params: dict[str, Any] = dict(entry.params) if entry is not None else {}
-        params.update({k: list(v) if isinstance(v, tuple) else v for k, v in request.parameters.items()})
+        params.update(
+            {k: list(v) if isinstance(v, tuple) else v for k, v in request.parameters.items()}
+        )
         joints = request.joints or (entry.joints if entry is not None else ())
         if joints:
             params["joints"] = list(joints)
@@ -184,15 +215,23 @@ class Lifecycle:
             raise Refused("unknown_type", exc.message, exc.hint) from None
         rate = entry.update_rate if entry is not None else 0.0
         slot = ControllerSlot(
-            controller, type_name, robot, params, rate,
-            entry.fallback_controllers if entry is not None else (), self.config.timing_window,
+            controller,
+            type_name,
+            robot,
+            params,
+            rate,
+            entry.fallback_controllers if entry is not None else (),
+            self.config.timing_window,
         )
         slot.divisor = self._divisor(rate, name)
         colocated = self.command_sink is not None
         # in the outbox with the tick's status and odometry: isolated, the host flushes it at the
         # end of its step (one burst), colocated the simulator does
         slot.cmd_pub = self.bus.publisher(
-            self.keys.effort_command(self.robot, name), JointEffortCommand, express=False, remote_only=colocated,
+            self.keys.effort_command(self.robot, name),
+            JointEffortCommand,
+            express=False,
+            remote_only=colocated,
             outbox=self.outbox,
         )
         slot.status_pub = self.bus.publisher(
@@ -200,7 +239,9 @@ class Lifecycle:
         )
         ref_type = controller.reference_type
         if isinstance(ref_type, type) and issubclass(ref_type, Message):
-            slot.ref_sub = self.bus.subscriber(self.keys.reference(self.robot, name), ref_type, mode="queue", depth=1000)
+            slot.ref_sub = self.bus.subscriber(
+                self.keys.reference(self.robot, name), ref_type, mode="queue", depth=1000
+            )
         self.slots[name] = slot
         self._changed(slot, "load")
         return slot
@@ -211,7 +252,11 @@ class Lifecycle:
         ratio = self.sim_rate_hz / rate_hz
         n = int(round(ratio))
         if n < 1 or abs(ratio - n) > 1e-9:
-            raise Refused("invalid_parameters", f"update_rate {rate_hz:g} Hz of '{name}' does not divide {self.sim_rate_hz:g} Hz", f"use {self.sim_rate_hz:g}/N Hz")
+            raise Refused(
+                "invalid_parameters",
+                f"update_rate {rate_hz:g} Hz of '{name}' does not divide {self.sim_rate_hz:g} Hz",
+                f"use {self.sim_rate_hz:g}/N Hz",
+            )
         return n
 
     def _configure(self, name: str) -> ControllerSlot:
@@ -309,18 +354,29 @@ class Lifecycle:
     def list_reply(self) -> HostListReply:
         """Types and controllers (with timing)."""
         return HostListReply(
-            host=self.name, robot=self.robot, tick=self.tick, stamp_ns=self.stamp_ns,
-            types=self.type_infos(), controllers=tuple(self.report(s) for s in self.slots.values()),
+            host=self.name,
+            robot=self.robot,
+            tick=self.tick,
+            stamp_ns=self.stamp_ns,
+            types=self.type_infos(),
+            controllers=tuple(self.report(s) for s in self.slots.values()),
         )
 
     def _lifecycle_reply(self, slot: ControllerSlot, message: str) -> LifecycleReply:
         return LifecycleReply(ok=True, message=message, controller=self.controller_state(slot))
 
-    def _event(self, kind: str, message: str, controllers: tuple[ControllerState, ...] = (), **details: str) -> None:
+    def _event(
+        self, kind: str, message: str, controllers: tuple[ControllerState, ...] = (), **details: str
+    ) -> None:
         self._activity.put(
             ActivityEvent(
-                seq=self._event_seq, source=self.name, kind=kind, message=message[:4000],
-                tick=max(self.tick, -1), stamp_ns=self.stamp_ns, controllers=controllers,
+                seq=self._event_seq,
+                source=self.name,
+                kind=kind,
+                message=message[:4000],
+                tick=max(self.tick, -1),
+                stamp_ns=self.stamp_ns,
+                controllers=controllers,
                 details={k: str(v)[:4000] for k, v in details.items()},
             )
         )
@@ -331,16 +387,23 @@ class Lifecycle:
         state = self.controller_state(slot)
         if transition == "unload":
             state = ControllerState(
-                name=state.name, type=state.type, host=state.host, state="finalized", robot=state.robot,
+                name=state.name,
+                type=state.type,
+                host=state.host,
+                state="finalized",
+                robot=state.robot,
                 required_command_interfaces=state.required_command_interfaces,
                 required_state_interfaces=state.required_state_interfaces,
                 fallback_controllers=state.fallback_controllers,
             )
         self._event(
-            "controller_state", f"{transition} {slot.name}: now {state.state}", (state,),
-            controller=slot.name, transition=transition, **details,
+            "controller_state",
+            f"{transition} {slot.name}: now {state.state}",
+            (state,),
+            controller=slot.name,
+            transition=transition,
+            **details,
         )
-
 
 
 __all__ = ["Lifecycle", "VERBS"]
@@ -350,7 +413,8 @@ def robot_description_for(cls: type[Any], params: dict[str, Any], robot_descript
     """The ``urdf`` a controller of type ``cls`` configured with ``params`` gets from its host's
     robot description: the description, if the type's parameters take a ``urdf``, ``params`` set
     none and the description has the controller's joints; else '' (the controller's own
-    default, or what its configuration says)."""
+    default, or what its configuration says).
+    """
     if not robot_description or "urdf" in params or not _takes_urdf(cls):
         return ""
     joints = params.get("joints") or _default_joints(cls)
@@ -360,7 +424,9 @@ def robot_description_for(cls: type[Any], params: dict[str, Any], robot_descript
 def _takes_urdf(cls: type[Any]) -> bool:
     """Whether a controller type's parameters have a ``urdf`` (the model it computes from)."""
     params_type = getattr(cls, "params_type", None)
-    return dataclasses.is_dataclass(params_type) and any(f.name == "urdf" for f in dataclasses.fields(params_type))
+    return dataclasses.is_dataclass(params_type) and any(
+        f.name == "urdf" for f in dataclasses.fields(params_type)
+    )
 
 
 def _default_joints(cls: type[Any]) -> tuple[str, ...]:
@@ -388,6 +454,7 @@ def _urdf_joint_names(urdf: str) -> frozenset[str]:
 
 def urdf_has_joints(urdf: str, joints: Sequence[str]) -> bool:
     """Whether the URDF (a ``robots/`` file name or a path) declares every joint in ``joints``
-    (and, with none given, exists and has joints)."""
+    (and, with none given, exists and has joints).
+    """
     names = _urdf_joint_names(urdf)
     return bool(names) and all(j in names for j in joints)

@@ -1,5 +1,6 @@
 """The controller host component: its queries, its start-up, its loop (isolated) or its steps
-from the simulator's loop (colocated)."""
+from the simulator's loop (colocated).
+"""
 
 from __future__ import annotations
 
@@ -7,13 +8,22 @@ import logging
 import math
 import threading
 import time
-from typing import Any, Callable, Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
 from mobman.bus import Arrivals, Bus, Keys, Outbox, Publisher, Subscriber
 from mobman.control import JointStateView, Odometry
 from mobman.control.config import ControllersConfig, load_controllers_config
 from mobman.errors import ConfigError, ControllerError, MobmanError
-from mobman.msgs import ActivateRequest, ActivityEvent, BasePose, JointEffortCommand, JointState, LoadRequest, Message
+from mobman.msgs import (
+    ActivateRequest,
+    ActivityEvent,
+    BasePose,
+    JointEffortCommand,
+    JointState,
+    LoadRequest,
+    Message,
+)
 from mobman.runtime.component import ComponentBase, Deferred, ErrorCode, Query, Refused, code_of
 from mobman.runtime.host.auxiliary import AuxiliaryStates
 from mobman.runtime.host.config import HostConfig, import_plugin
@@ -62,7 +72,11 @@ class ControllerHost(Lifecycle, Tick, ComponentBase):
         self.keys = Keys(bus.prefix)
         self.name = config.host_name
         self.robot = config.robot
-        self.controllers_config = controllers if controllers is not None else load_controllers_config(config.controllers_file)
+        self.controllers_config = (
+            controllers
+            if controllers is not None
+            else load_controllers_config(config.controllers_file)
+        )
         self.sim_rate_hz = self.controllers_config.controller_manager.update_rate
         self.period_s = 1.0 / self.sim_rate_hz
         self.slots: dict[str, ControllerSlot] = {}
@@ -77,7 +91,8 @@ class ControllerHost(Lifecycle, Tick, ComponentBase):
         self._own_outbox = outbox is None
         self.outbox = outbox if outbox is not None else Outbox()
         self._states: Subscriber[JointState] | None = (
-            None if command_sink is not None
+            None
+            if command_sink is not None
             else bus.subscriber(self.keys.joint_states(self.robot), JointState, mode="latest")
         )
         self._activity = bus.publisher(self.keys.activity(self.name), ActivityEvent, express=False)
@@ -93,22 +108,31 @@ class ControllerHost(Lifecycle, Tick, ComponentBase):
             model = twil_parameters_from_urdf(ROBOTS_DIR / "twil.urdf")
             self.odometry = Odometry(model.radius_m, model.half_track_m)
             # batched: nothing waits on odometry within the tick (the command went out first)
-            self._odom_pub = bus.publisher(self.keys.odometry(self.robot), BasePose, express=False, outbox=self.outbox)
-        self.open_queries(bus, lambda verb: self.keys.host(self.name, verb), idle_s=IDLE_S, arrivals=arrivals)
+            self._odom_pub = bus.publisher(
+                self.keys.odometry(self.robot), BasePose, express=False, outbox=self.outbox
+            )
+        self.open_queries(
+            bus, lambda verb: self.keys.host(self.name, verb), idle_s=IDLE_S, arrivals=arrivals
+        )
         self._startup()
         self._token = bus.liveliness_token(self.keys.alive(f"host/{self.name}"))
 
     # ------------------------------------------------------------------ queries
     def queries(self) -> Sequence[Query[Any]]:
         """Every lifecycle verb, answered by the loop at a tick boundary."""
-        return tuple(Query(verb, request_type, self._handler(verb), runs_in="loop") for verb, request_type in VERBS.items())
+        return tuple(
+            Query(verb, request_type, self._handler(verb), runs_in="loop")
+            for verb, request_type in VERBS.items()
+        )
 
     def _handler(self, verb: str) -> Callable[[Message], Message | Deferred]:
         def handle(request: Message) -> Message | Deferred:
             if verb == "activate" and self._state is None:
                 assert isinstance(request, ActivateRequest)
                 deferred = Deferred()
-                self._waiting.append((request, deferred, time.monotonic() + 0.9 * self.config.query_wait_s))
+                self._waiting.append(
+                    (request, deferred, time.monotonic() + 0.9 * self.config.query_wait_s)
+                )
                 return deferred
             return self._do(verb, request)
 
@@ -124,7 +148,9 @@ class ControllerHost(Lifecycle, Tick, ComponentBase):
             for name in to_activate:
                 if name not in mine:
                     raise ConfigError(
-                        "activate", "controllers of host " + self.name + ": " + ", ".join(sorted(mine)), name
+                        "activate",
+                        "controllers of host " + self.name + ": " + ", ".join(sorted(mine)),
+                        name,
                     )
         names = list(mine) if self.config.preload else list(to_activate)
         for name in names:
@@ -136,7 +162,8 @@ class ControllerHost(Lifecycle, Tick, ComponentBase):
     # ------------------------------------------------------------------ the boundary
     def _boundary(self) -> None:
         """At a tick boundary (loop thread only): the activations that waited for a state, then
-        every query waiting."""
+        every query waiting.
+        """
         if self._waiting:
             self._retry_waiting()
         if self.dispatch is not None:
@@ -177,14 +204,16 @@ class ControllerHost(Lifecycle, Tick, ComponentBase):
 
     def idle(self) -> None:
         """Between ticks (no state for a while, or colocated with the simulator paused): apply
-        the requests waiting."""
+        the requests waiting.
+        """
         self._boundary()
         if self._own_outbox:
             self.outbox.flush()
 
     def step(self, msg: JointState) -> None:
         """Handle one new joint state (:meth:`Tick.step`), then send the tick's statuses and
-        odometry together (own outbox; colocated, the simulator flushes its outbox)."""
+        odometry together (own outbox; colocated, the simulator flushes its outbox).
+        """
         super().step(msg)
         if self._own_outbox:
             self.outbox.flush()
@@ -199,8 +228,12 @@ class ControllerHost(Lifecycle, Tick, ComponentBase):
             )
         stop = stop or threading.Event()
         log.info(
-            "host %s for robot %s on prefix %s: %s", self.name, self.robot, self.bus.prefix,
-            ", ".join(f"{n} ({s.controller.state.value})" for n, s in self.slots.items()) or "no controllers",
+            "host %s for robot %s on prefix %s: %s",
+            self.name,
+            self.robot,
+            self.bus.prefix,
+            ", ".join(f"{n} ({s.controller.state.value})" for n, s in self.slots.items())
+            or "no controllers",
         )
         states = self._states
         while not stop.is_set():
@@ -209,7 +242,9 @@ class ControllerHost(Lifecycle, Tick, ComponentBase):
                 self._boundary()
                 continue
             msg = received.message
-            if msg.tick == self._answered_tick:  # re-sent while the simulator waits: answered already
+            if (
+                msg.tick == self._answered_tick
+            ):  # re-sent while the simulator waits: answered already
                 self._boundary()
                 continue
             self.step(msg)
@@ -218,7 +253,9 @@ class ControllerHost(Lifecycle, Tick, ComponentBase):
         """Stop answering queries and undeclare the controllers' endpoints."""
         for _, deferred, _ in self._waiting:
             if deferred is not None:
-                deferred.fail(ErrorCode.NO_STATE, f"host {self.name} stopped before a joint state arrived")
+                deferred.fail(
+                    ErrorCode.NO_STATE, f"host {self.name} stopped before a joint state arrived"
+                )
         self._waiting = []
         super().close()
         for slot in self.slots.values():

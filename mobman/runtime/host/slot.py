@@ -1,5 +1,6 @@
 """One controller on a host: the controller, its bus endpoints, its pending reference, its last
-command and its update-time statistics."""
+command and its update-time statistics.
+"""
 
 from __future__ import annotations
 
@@ -79,9 +80,16 @@ class ControllerSlot:
         else:
             p50 = p99 = 0.0
         return ControllerTiming(
-            name=self.name, ticks=self.ticks, updates=self.updates, rate_divisor=self.divisor,
-            period_s=self.divisor * period_s, p50_us=float(p50), p99_us=float(p99),
-            max_us=self.max_ns / 1000.0, overruns=self.overruns, failed_updates=self.failed,
+            name=self.name,
+            ticks=self.ticks,
+            updates=self.updates,
+            rate_divisor=self.divisor,
+            period_s=self.divisor * period_s,
+            p50_us=float(p50),
+            p99_us=float(p99),
+            max_us=self.max_ns / 1000.0,
+            overruns=self.overruns,
+            failed_updates=self.failed,
             window=len(self.durations_ns),
         )
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 import logging
 import math
 import time
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -47,7 +47,10 @@ class Tick:
             return
         if self._wheel_names is not view.names:
             try:
-                self._wheel_index = (view.names.index(RIGHT_WHEEL_JOINT), view.names.index(LEFT_WHEEL_JOINT))
+                self._wheel_index = (
+                    view.names.index(RIGHT_WHEEL_JOINT),
+                    view.names.index(LEFT_WHEEL_JOINT),
+                )
             except ValueError:
                 self._wheel_index = None
             self._wheel_names = view.names
@@ -59,12 +62,23 @@ class Tick:
             odom.reset(float(view.position[ir]), float(view.position[il]), stamp_s=t_s)
             self._odom_restart = False
         x, y, th = odom.update(
-            float(view.position[ir]), float(view.position[il]), float(view.velocity[ir]), float(view.velocity[il]), t_s
+            float(view.position[ir]),
+            float(view.position[il]),
+            float(view.velocity[ir]),
+            float(view.velocity[il]),
+            t_s,
         )
         self._odom_pub.put(
             BasePose(
-                robot=self.robot, frame="odom", tick=view.tick, stamp_ns=view.stamp_ns,
-                x_m=x, y_m=y, theta_rad=th, v_m_s=odom.v_m_s, omega_rad_s=odom.omega_rad_s,
+                robot=self.robot,
+                frame="odom",
+                tick=view.tick,
+                stamp_ns=view.stamp_ns,
+                x_m=x,
+                y_m=y,
+                theta_rad=th,
+                v_m_s=odom.v_m_s,
+                omega_rad_s=odom.omega_rad_s,
             )
         )
 
@@ -77,7 +91,11 @@ class Tick:
         due = (tick - slot.active_since_tick) % slot.divisor == 0 or slot.last_update_t_s is None
         if due:
             t_s = view.stamp_ns * 1e-9
-            dt_s = slot.divisor * self.period_s if slot.last_update_t_s is None else t_s - slot.last_update_t_s
+            dt_s = (
+                slot.divisor * self.period_s
+                if slot.last_update_t_s is None
+                else t_s - slot.last_update_t_s
+            )
             reference, slot.pending_reference = slot.pending_reference, None
             n = len(c.joints)
             t0 = time.perf_counter_ns()
@@ -92,11 +110,15 @@ class Tick:
                 reached = bool(result.goal_reached)
                 if efforts.shape != (n,) or not np.isfinite(efforts).all():
                     efforts, ok, error = np.zeros(n), False, f"bad command {result.efforts!r}"
-            except Exception as exc:  # noqa: BLE001 - the contract says never; the host survives anyway
+            except Exception as exc:
                 efforts, ok, error, status = np.zeros(n), False, f"{type(exc).__name__}: {exc}", ()
                 reached = False
                 if slot.ok:  # the first failure of a streak, with its traceback (not one per tick)
-                    log.exception("controller %s raised in update at tick %d (safe command until it recovers)", slot.name, tick)
+                    log.exception(
+                        "controller %s raised in update at tick %d (safe command until it recovers)",
+                        slot.name,
+                        tick,
+                    )
             dt_ns = time.perf_counter_ns() - t0
             slot.durations_ns.append(dt_ns)
             slot.max_ns = max(slot.max_ns, dt_ns)
@@ -113,19 +135,40 @@ class Tick:
                 slot.ok = ok
                 if ok:
                     slot.last_error = ""
-                    self._event("controller_recovered", f"controller {slot.name} updates fine again at tick {tick}", (), controller=slot.name)
+                    self._event(
+                        "controller_recovered",
+                        f"controller {slot.name} updates fine again at tick {tick}",
+                        (),
+                        controller=slot.name,
+                    )
                 else:
-                    self._event("controller_error", f"controller {slot.name} failed at tick {tick}: {error}", (self.controller_state(slot),), controller=slot.name, error=error)
+                    self._event(
+                        "controller_error",
+                        f"controller {slot.name} failed at tick {tick}: {error}",
+                        (self.controller_state(slot),),
+                        controller=slot.name,
+                        error=error,
+                    )
             # a goal reached or lost, a reference taken or refused: published at once too, so a
             # client waiting for its goal (mobman control goal --wait) hears of it without the decimation
             goal = (ok and reached, c.accepted_references, c.rejected_references)
             if goal != slot.last_goal:
                 slot.last_goal = goal
                 changed = True
-            if changed or slot.updates % self.config.status_every_ticks == 1 or self.config.status_every_ticks == 1:
+            if (
+                changed
+                or slot.updates % self.config.status_every_ticks == 1
+                or self.config.status_every_ticks == 1
+            ):
                 self._publish_status(slot, view, ok, error, status, goal[0])
         assert slot.cmd_pub is not None
-        command = JointEffortCommand(controller=slot.name, tick=tick, names=c.joints, effort=slot.last_efforts, stamp_ns=view.stamp_ns)
+        command = JointEffortCommand(
+            controller=slot.name,
+            tick=tick,
+            names=c.joints,
+            effort=slot.last_efforts,
+            stamp_ns=view.stamp_ns,
+        )
         if self.command_sink is not None:
             self.command_sink(command)
         slot.cmd_pub.put(command)
@@ -143,13 +186,25 @@ class Tick:
             slot.auxiliary_seen[robot] = view
             try:
                 c.accept_auxiliary_state(robot, view)
-            except Exception as exc:  # noqa: BLE001 - the update goes on with what the controller had
+            except Exception as exc:
                 slot.auxiliary_failures += 1
                 if slot.auxiliary_failures <= 3:
-                    log.warning("controller %s refused the state of %s at tick %d: %s", slot.name, robot, view.tick, exc)
+                    log.warning(
+                        "controller %s refused the state of %s at tick %d: %s",
+                        slot.name,
+                        robot,
+                        view.tick,
+                        exc,
+                    )
 
     def _publish_status(
-        self, slot: ControllerSlot, view: JointStateView, ok: bool, error: str, status: Sequence[float], goal_reached: bool
+        self,
+        slot: ControllerSlot,
+        view: JointStateView,
+        ok: bool,
+        error: str,
+        status: Sequence[float],
+        goal_reached: bool,
     ) -> None:
         c = slot.controller
         names = c.status_names
@@ -159,9 +214,16 @@ class Tick:
         assert slot.status_pub is not None
         slot.status_pub.put(
             ControllerStatus(
-                controller=slot.name, tick=view.tick, stamp_ns=view.stamp_ns, ok=ok,
-                error=error[:4000], names=names, values=values, goal_reached=goal_reached,
-                accepted_references=c.accepted_references, rejected_references=c.rejected_references,
+                controller=slot.name,
+                tick=view.tick,
+                stamp_ns=view.stamp_ns,
+                ok=ok,
+                error=error[:4000],
+                names=names,
+                values=values,
+                goal_reached=goal_reached,
+                accepted_references=c.accepted_references,
+                rejected_references=c.rejected_references,
                 reference_error=c.last_reference_error[:4000],
             )
         )
@@ -170,7 +232,11 @@ class Tick:
         """Handle one new joint state: boundary (requests), odometry, every active controller."""
         view = JointStateView.from_msg(msg)
         if msg.tick < self.tick:
-            log.warning("tick went back from %d to %d (simulator reset): odometry restarts", self.tick, msg.tick)
+            log.warning(
+                "tick went back from %d to %d (simulator reset): odometry restarts",
+                self.tick,
+                msg.tick,
+            )
             self._odom_restart = True
             for slot in self.slots.values():
                 if slot.active_since_tick >= 0:
