@@ -6,6 +6,7 @@ command and count the fault; nothing derived from :class:`MobmanError` is allowe
 
 from __future__ import annotations
 
+import enum
 from typing import Any
 
 
@@ -162,3 +163,84 @@ class UnreachableError(ModelError):
 
 class ControllerError(MobmanError):
     """A controller was misconfigured or asked for something its lifecycle state forbids."""
+
+
+class ErrorCode(enum.StrEnum):
+    """Every ``Error.code`` a mobman service puts on the wire (snake_case; values are the strings).
+
+    ``schemas/README.md`` has the table: code, meaning, what to do. A StrEnum (``str(code)`` is the value), so a code compares equal to its string and can be
+    passed wherever a string is expected. :func:`error_code` gives the code of an exception.
+    """
+
+    # the bus (mobman.bus.session) and the runtime
+    TIMEOUT = "timeout"  #: a service did not answer in time (QueryTimeout; host and sim calls)
+    MALFORMED = "malformed"  #: a request that does not decode or validate
+    MALFORMED_REPLY = "malformed_reply"  #: a reply that does not decode (caller side)
+    REMOTE = "remote"  #: an error reply that is not a mobman Error (caller side)
+    INTERNAL = "internal"  #: a handler raised something other than a MobmanError
+    UNKNOWN_VERB = "unknown_verb"  #: a verb the component does not declare
+    # controller lifecycle (hosts, supervisor)
+    INVALID_STATE = "invalid_state"  #: the transition is not allowed in the controller's state
+    INVALID_PARAMETERS = "invalid_parameters"  #: parameters the controller refuses
+    UNKNOWN_CONTROLLER = "unknown_controller"  #: no controller of that name
+    UNKNOWN_TYPE = "unknown_type"  #: no controller type of that name
+    EXISTS = "exists"  #: a controller of that name is loaded already
+    WRONG_ROBOT = "wrong_robot"  #: the controller commands another robot than the host's
+    WRONG_HOST = "wrong_host"  #: the request names another host
+    ACTIVATION_FAILED = "activation_failed"  #: the controller's activation raised
+    NO_STATE = "no_state"  #: the host has received no joint state to activate from
+    # supervisor
+    DEAD = "dead"  #: the controller's host is gone
+    BUSY = "busy"  #: another change holds the supervisor's transaction lock
+    NO_SIMULATOR = "no_simulator"  #: the simulator is not known yet
+    NO_HOST = "no_host"  #: no host given and more than one is alive
+    NO_EVENT = "no_event"  #: no activity published yet
+    CONFLICT = "conflict"  #: a switch wants an interface another controller holds
+    INVALID = "invalid"  #: a malformed switch (a name twice, activate and deactivate overlap)
+    # a MobmanError raised by a handler: the code of the nearest class (error_code)
+    ERROR = "error"  #: a MobmanError of no more specific kind
+    CONFIG_ERROR = "config_error"  #: ConfigError: a configuration value is wrong
+    MESSAGE_ERROR = "message_error"  #: MessageError: a message the handler built or read is bad
+    BUS_ERROR = "bus_error"  #: BusError: a bus operation failed
+    MODEL_ERROR = "model_error"  #: ModelError: a model cannot be built or evaluated
+    UNREACHABLE = "unreachable"  #: UnreachableError: an IK target out of reach
+    CONTROLLER_ERROR = "controller_error"  #: ControllerError: a controller refused the request
+    RECORDING_ERROR = "recording_error"  #: RecordingError (mobman.record): a recording is bad
+
+
+#: The code of each MobmanError class, by class name (the nearest class in the MRO wins).
+CLASS_CODES: dict[str, ErrorCode] = {
+    "MobmanError": ErrorCode.ERROR,
+    "ConfigError": ErrorCode.CONFIG_ERROR,
+    "MessageError": ErrorCode.MESSAGE_ERROR,
+    "BusError": ErrorCode.BUS_ERROR,
+    "QueryTimeout": ErrorCode.TIMEOUT,
+    "RemoteError": ErrorCode.REMOTE,
+    "ModelError": ErrorCode.MODEL_ERROR,
+    "UnreachableError": ErrorCode.UNREACHABLE,
+    "ControllerError": ErrorCode.CONTROLLER_ERROR,
+    "RecordingError": ErrorCode.RECORDING_ERROR,
+}
+
+
+def error_code(exc: BaseException) -> ErrorCode:
+    """The wire code of an exception a handler raised.
+
+    An exception carrying a ``code`` that is an :class:`ErrorCode` (``Refused``, ``SwitchRejected``,
+    a re-raised ``RemoteError``) gives that code; else the code of the nearest class of
+    :data:`CLASS_CODES` in its MRO (a ``QueryTimeout`` is ``timeout``); anything that is not a
+    :class:`MobmanError` is ``internal``.
+    """
+    if not isinstance(exc, MobmanError):
+        return ErrorCode.INTERNAL
+    code = getattr(exc, "code", None)
+    if isinstance(code, str):
+        try:
+            return ErrorCode(code)
+        except ValueError:
+            pass
+    for cls in type(exc).__mro__:
+        found = CLASS_CODES.get(cls.__name__)
+        if found is not None:
+            return found
+    return ErrorCode.ERROR

@@ -178,7 +178,7 @@ def test_mobman_error_gives_its_class_name_as_code(peers):
     try:
         reply = call(client, "raise", msgs.NameRequest(name="x"))
         assert isinstance(reply, msgs.Error) and (reply.code, reply.message, reply.hint) == (
-            "ControllerError",
+            "controller_error",
             "bad owner",
             "name one",
         )
@@ -344,6 +344,29 @@ def test_error_codes_are_todays_wire_strings():
         pass
 
     assert code_of(PluginError("x")) is ErrorCode.CONTROLLER_ERROR
-    assert code_of(MobmanError("x")) is ErrorCode.MOBMAN_ERROR
+    assert code_of(MobmanError("x")) is ErrorCode.ERROR
     with pytest.raises(ValueError):
         Refused("not_a_code", "x")
+
+
+def test_every_error_code_is_snake_case():
+    """Every ErrorCode value on the wire is snake_case (no Python class names)."""
+    import re
+
+    assert all(re.fullmatch(r"[a-z]+(_[a-z]+)*", code.value) for code in ErrorCode)
+
+
+def test_a_query_timeout_in_a_handler_is_the_code_timeout():
+    """A handler whose own call times out (QueryTimeout) gives `timeout`, as the host's calls do."""
+    from mobman.errors import QueryTimeout
+
+    assert code_of(QueryTimeout("sim/stats", 0.5)) is ErrorCode.TIMEOUT
+
+
+def test_every_error_code_is_documented_in_the_schemas_readme():
+    """schemas/README.md's error-code table has a row for every ErrorCode."""
+    from mobman import SCHEMAS_DIR
+
+    text = (SCHEMAS_DIR / "README.md").read_text()
+    missing = [c.value for c in ErrorCode if f"| `{c.value}` |" not in text]
+    assert missing == []

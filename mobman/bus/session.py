@@ -23,7 +23,7 @@ import zenoh
 
 from mobman.bus.config import BusConfig
 from mobman.bus.keys import Keys
-from mobman.errors import BusError, MessageError, QueryTimeout, RemoteError
+from mobman.errors import BusError, ErrorCode, MessageError, QueryTimeout, RemoteError, error_code
 from mobman.msgs import Error, Message, codec
 from mobman.msgs.base import type_for_schema
 
@@ -562,7 +562,7 @@ class IncomingQuery(Generic[M]):
     def error(self, code: str, message: str, hint: str = "", **details: str) -> None:
         """Send an Error reply and finish the query."""
         err = Error(
-            code=code,
+            code=str(code),
             message=message[:4000],
             hint=hint,
             details={k: str(v)[:4000] for k, v in details.items()},
@@ -659,7 +659,7 @@ class Queryable(Generic[M]):
         except MessageError as exc:
             self.rejected += 1
             self._rejects.reject(key_expr, exc.message)
-            err = Error(code="malformed", message=exc.message[:4000], hint=exc.hint)
+            err = Error(code=ErrorCode.MALFORMED.value, message=exc.message[:4000], hint=exc.hint)
             try:
                 query.reply_err(codec.encode(err), encoding=zenoh_encoding(_ERROR_ENCODING))
                 query.drop()
@@ -705,11 +705,11 @@ def answer(incoming: IncomingQuery[M], handler: Callable[[M], Message]) -> None:
     try:
         reply = handler(incoming.request)
     except MobmanError as exc:
-        incoming.error(type(exc).__name__, exc.message, exc.hint)
+        incoming.error(error_code(exc), exc.message, exc.hint)
         return
     except Exception as exc:  # a handler bug must not kill the service
         log.exception("query handler for %s failed", incoming.key_expr)
-        incoming.error("internal", f"{type(exc).__name__}: {exc}")
+        incoming.error(ErrorCode.INTERNAL, f"{type(exc).__name__}: {exc}")
         return
     if isinstance(reply, Error):
         incoming._query.reply_err(codec.encode(reply), encoding=zenoh_encoding(_ERROR_ENCODING))
@@ -889,20 +889,22 @@ class Bus:
                     )
                 except MessageError as exc:
                     self.rejects.reject(key_expr, exc.message)
-                    error = Error(code="malformed_reply", message=exc.message)
+                    error = Error(code=ErrorCode.MALFORMED_REPLY.value, message=exc.message)
             else:
                 err = reply.err
                 raw = err.payload.to_bytes()
                 if codec.schema_of_encoding(str(err.encoding)) != Error.schema_name:
                     if raw == b"Timeout":  # zenoh's own end-of-query marker
                         continue
-                    error = Error(code="remote", message=raw.decode("utf-8", "replace")[:4000])
+                    error = Error(
+                        code=ErrorCode.REMOTE.value, message=raw.decode("utf-8", "replace")[:4000]
+                    )
                     continue
                 try:
                     error = codec.decode(raw, Error, key_expr=key_expr)
                 except MessageError as exc:
                     self.rejects.reject(key_expr, exc.message)
-                    error = Error(code="malformed_reply", message=exc.message)
+                    error = Error(code=ErrorCode.MALFORMED_REPLY.value, message=exc.message)
         if error is not None:
             return error
         raise QueryTimeout(key_expr, timeout_s)

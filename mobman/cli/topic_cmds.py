@@ -593,7 +593,7 @@ def run_call(
         QueryTimeout: Nobody replied within ``timeout_s``.
         RemoteError: A reply was an Error (printed first with ``--json``).
     """
-    from mobman.errors import QueryTimeout, RemoteError
+    from mobman.errors import ErrorCode, QueryTimeout, RemoteError
     from mobman.msgs import Error, codec
 
     message_type = message_type_named(type_name)
@@ -626,7 +626,7 @@ def run_call(
             err = (
                 message
                 if isinstance(message, Error)
-                else Error(code="remote", message=str(message))
+                else Error(code=ErrorCode.REMOTE.value, message=str(message))
             )
             failure = failure or RemoteError(full_key, err.code, err.message, err.hint)
     if failure is not None:

@@ -34,7 +34,6 @@ nothing arrived. Dispatches served by one loop (a simulator and its colocated ho
 
 from __future__ import annotations
 
-import enum
 import logging
 import queue
 import threading
@@ -44,7 +43,7 @@ from dataclasses import dataclass
 from typing import Any, Generic, Literal, Protocol, TypeVar
 
 from mobman.bus import Arrivals, Bus, BusConfig, IncomingQuery, Queryable
-from mobman.errors import MobmanError
+from mobman.errors import ErrorCode, MobmanError, error_code
 from mobman.msgs import Error, Message
 
 log = logging.getLogger("mobman.runtime.component")
@@ -53,51 +52,6 @@ M = TypeVar("M", bound=Message)
 
 #: Shortest sleep of the worker's (and :meth:`QueryDispatch.wait`'s) backoff [s].
 MIN_IDLE_S = 0.0005
-
-
-class ErrorCode(enum.StrEnum):
-    """Every ``Error.code`` a mobman service puts on the wire (the values are the wire strings).
-
-    A StrEnum (``str(code)`` is the value), so a code compares equal to its string and can be
-    passed wherever a string is expected.
-    """
-
-    # the bus (mobman.bus.session) and the runtime
-    TIMEOUT = (
-        "timeout"  #: a service did not answer in time (the supervisor's host calls, a host's loop)
-    )
-    MALFORMED = "malformed"  #: a request that does not decode or validate
-    MALFORMED_REPLY = "malformed_reply"  #: a reply that does not decode (caller side)
-    REMOTE = "remote"  #: an error reply that is not a mobman Error (caller side)
-    INTERNAL = "internal"  #: a handler raised something other than a MobmanError
-    UNKNOWN_VERB = "unknown_verb"
-    # controller lifecycle (hosts, supervisor)
-    INVALID_STATE = "invalid_state"
-    INVALID_PARAMETERS = "invalid_parameters"
-    UNKNOWN_CONTROLLER = "unknown_controller"
-    UNKNOWN_TYPE = "unknown_type"
-    EXISTS = "exists"
-    WRONG_ROBOT = "wrong_robot"
-    WRONG_HOST = "wrong_host"
-    ACTIVATION_FAILED = "activation_failed"
-    NO_STATE = "no_state"
-    # supervisor
-    DEAD = "dead"
-    BUSY = "busy"
-    NO_SIMULATOR = "no_simulator"
-    NO_HOST = "no_host"
-    NO_EVENT = "no_event"
-    # a MobmanError raised by a handler: the name of its class (the nearest listed one)
-    MOBMAN_ERROR = "MobmanError"
-    CONFIG_ERROR = "ConfigError"
-    MESSAGE_ERROR = "MessageError"
-    BUS_ERROR = "BusError"
-    QUERY_TIMEOUT = "QueryTimeout"
-    REMOTE_ERROR = "RemoteError"
-    MODEL_ERROR = "ModelError"
-    UNREACHABLE_ERROR = "UnreachableError"
-    CONTROLLER_ERROR = "ControllerError"
-    RECORDING_ERROR = "RecordingError"
 
 
 class Refused(MobmanError):
@@ -114,17 +68,12 @@ class Refused(MobmanError):
 
 
 def code_of(exc: MobmanError) -> ErrorCode:
-    """The wire code of a MobmanError: a :class:`Refused`'s own code, else the name of the
-    nearest class of the exception that is an :class:`ErrorCode` (``ControllerError`` …).
+    """The wire code of a MobmanError (:func:`mobman.errors.error_code`).
+
+    A :class:`Refused`'s own code, else the code of the nearest class (``ControllerError`` →
+    ``controller_error``, ``QueryTimeout`` → ``timeout``).
     """
-    if isinstance(exc, Refused):
-        return exc.code
-    for cls in type(exc).__mro__:
-        try:
-            return ErrorCode(cls.__name__)
-        except ValueError:
-            continue
-    return ErrorCode.MOBMAN_ERROR
+    return error_code(exc)
 
 
 def error(code: ErrorCode | str, message: str, hint: str = "") -> Error:

@@ -19,7 +19,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 
-from mobman.errors import SwitchRejected
+from mobman.errors import ErrorCode, SwitchRejected
 from mobman.msgs import ControllerState, DroppedController, HardwareInterface, SwitchRequest
 
 
@@ -235,9 +235,9 @@ def plan_switch(reg: Registry, request: SwitchRequest) -> SwitchPlan:
     sort(request.activate, _check_incoming)
     if strict and dropped:
         code = (
-            "unknown_controller"
+            ErrorCode.UNKNOWN_CONTROLLER
             if all(d.reason.startswith("unknown controller") for d in dropped)
-            else "invalid_state"
+            else ErrorCode.INVALID_STATE
         )
         raise SwitchRejected(code, "; ".join(d.reason for d in dropped), tuple(dropped))
     # conflicts, whatever the strictness
@@ -259,7 +259,7 @@ def plan_switch(reg: Registry, request: SwitchRequest) -> SwitchPlan:
     ] + [f"{_plural(ifaces)} requested by both '{a}' and '{b}'" for (a, b), ifaces in twice.items()]
     if conflicts:
         raise SwitchRejected(
-            "conflict",
+            ErrorCode.CONFLICT,
             "conflict: " + "; ".join(conflicts) + " — deactivate the holder in the same switch",
             tuple(dropped),
         )

@@ -92,7 +92,7 @@ class Lifecycle:
             try:
                 slot.controller.set_parameters(params)
             except ControllerError as exc:
-                raise Refused("invalid_parameters", exc.message, exc.hint) from None
+                raise Refused(ErrorCode.INVALID_PARAMETERS, exc.message, exc.hint) from None
             self.auxiliary.want(slot.controller.auxiliary_robots)
             self._changed(slot, "set_parameters", parameters=",".join(sorted(params)))
             return self._lifecycle_reply(
@@ -138,7 +138,7 @@ class Lifecycle:
         if slot is None:
             loaded = ", ".join(sorted(self.slots)) or "none"
             raise Refused(
-                "unknown_controller",
+                ErrorCode.UNKNOWN_CONTROLLER,
                 f"no controller '{name}' on host {self.name} (loaded: {loaded})",
                 "load it first, or use one of the loaded names",
             )
@@ -149,7 +149,7 @@ class Lifecycle:
         state = slot.controller.state.value
         if state not in states:
             raise Refused(
-                "invalid_state",
+                ErrorCode.INVALID_STATE,
                 f"cannot {action} '{slot.name}' in state {state}",
                 f"{action} needs state " + " or ".join(states),
             )
@@ -158,13 +158,13 @@ class Lifecycle:
         name = request.name
         if name in self.slots:
             raise Refused(
-                "exists",
+                ErrorCode.EXISTS,
                 f"controller '{name}' is already loaded on host {self.name}",
                 "unload it first or pick another name",
             )
         if request.host and request.host != self.name:
             raise Refused(
-                "wrong_host",
+                ErrorCode.WRONG_HOST,
                 f"load of '{name}' is addressed to host '{request.host}', this is '{self.name}'",
                 f"send it to host {request.host}",
             )
@@ -174,13 +174,13 @@ class Lifecycle:
         if not type_name:
             known = ", ".join(sorted(self.controllers_config.for_host(self.name))) or "none"
             raise Refused(
-                "unknown_controller",
+                ErrorCode.UNKNOWN_CONTROLLER,
                 f"controller '{name}' is not in the configuration of host {self.name} (configured: {known}) and no type was given",
                 "give a type (one of " + ", ".join(sorted(types_)) + ") or use a configured name",
             )
         if type_name not in types_:
             raise Refused(
-                "unknown_type",
+                ErrorCode.UNKNOWN_TYPE,
                 f"unknown controller type '{type_name}'",
                 "use one of: " + ", ".join(sorted(types_)),
             )
@@ -191,7 +191,7 @@ class Lifecycle:
         robot = entry.robot if entry is not None else self.robot
         if robot != self.robot:
             raise Refused(
-                "wrong_robot",
+                ErrorCode.WRONG_ROBOT,
                 f"controller '{name}' commands robot '{robot}'; host {self.name} serves '{self.robot}'",
                 "load it on a host of that robot",
             )
@@ -212,7 +212,7 @@ class Lifecycle:
         try:
             controller = create_controller(type_name, name, **kwargs)
         except ControllerError as exc:
-            raise Refused("unknown_type", exc.message, exc.hint) from None
+            raise Refused(ErrorCode.UNKNOWN_TYPE, exc.message, exc.hint) from None
         rate = entry.update_rate if entry is not None else 0.0
         slot = ControllerSlot(
             controller,
@@ -253,7 +253,7 @@ class Lifecycle:
         n = int(round(ratio))
         if n < 1 or abs(ratio - n) > 1e-9:
             raise Refused(
-                "invalid_parameters",
+                ErrorCode.INVALID_PARAMETERS,
                 f"update_rate {rate_hz:g} Hz of '{name}' does not divide {self.sim_rate_hz:g} Hz",
                 f"use {self.sim_rate_hz:g}/N Hz",
             )
@@ -265,7 +265,7 @@ class Lifecycle:
         try:
             slot.controller.configure(slot.configure_params)
         except ControllerError as exc:
-            raise Refused("invalid_parameters", exc.message, exc.hint) from None
+            raise Refused(ErrorCode.INVALID_PARAMETERS, exc.message, exc.hint) from None
         slot.last_efforts = (0.0,) * len(slot.controller.joints)
         self.auxiliary.want(slot.controller.auxiliary_robots)
         self._changed(slot, "configure")
@@ -279,7 +279,7 @@ class Lifecycle:
         try:
             slot.controller.activate(state)
         except ControllerError as exc:
-            raise Refused("activation_failed", exc.message, exc.hint) from None
+            raise Refused(ErrorCode.ACTIVATION_FAILED, exc.message, exc.hint) from None
         # At a tick boundary before the updates the controller answers this state's tick; when idle
         # (the newest state was answered already) it answers the next one.
         slot.active_since_tick = state.tick if state.tick > self._answered_tick else state.tick + 1
