@@ -121,6 +121,10 @@ class SimConfig:
 
     Attributes:
         world: ``twil``, ``wam`` (fixed base) or ``twil_wam``.
+        backend: The hardware under the tick protocol (:mod:`services.sim.backend`):
+            ``pybullet`` (the PyBullet world, default) or ``model`` (the project's own models
+            integrated at ``physics_dt_s``: :mod:`services.sim.model_backend`). ``--backend``,
+            ``[sim] backend``, ``MOBMAN_SIM_BACKEND`` (which the scenarios' simulators inherit).
         mode: ``lockstep`` (wait for every owner's command of tick k, up to a deadline, then
             step: deterministic, as fast as possible) or ``realtime`` (wall-clock period; late
             commands are misses).
@@ -153,6 +157,7 @@ class SimConfig:
     """
 
     world: Literal["twil", "wam", "twil_wam"] = "twil_wam"
+    backend: Literal["pybullet", "model"] = "pybullet"
     mode: Literal["lockstep", "realtime"] = "lockstep"
     physics_dt_s: float = 0.001
     control_period_ticks: int = 1

@@ -48,7 +48,6 @@ import typer
 
 from mobman.bus import Bus, Keys, Outbox
 from mobman.control.config import ControllersConfig
-from mobman.models.payload import Payload
 from mobman.msgs import (
     ActivityEvent,
     BasePose,
@@ -64,13 +63,13 @@ from mobman.runtime.host import HostConfig, parse_host_command
 from mobman.runtime.pacing import Pacer, RealTimeFactor
 from mobman.runtime.service import BusOptions, apply_realtime_priority, with_bus_options
 from services.sim.apply_log import ApplyLog
+from services.sim.backend import Backend, make_backend
 from services.sim.claims import ClaimTable, CommandMixer, PendingClaims, effort_interface
 from services.sim.colocated import Colocation
 from services.sim.config import SimConfig, load_sim_config
 from services.sim.queries import VERBS, SimQueries
 from services.sim.tick import STATISTICS_EVERY_TICKS, WORK_RESERVE_MIN_S, TickProtocol
 from services.sim.watchdog import Watchdog
-from services.sim.world import World
 
 log = logging.getLogger("mobman.sim")
 
@@ -104,19 +103,10 @@ class SimService(TickProtocol, SimQueries, Colocation, ComponentBase):
         self.config = config
         self.bus = bus
         self.keys = Keys(bus.prefix)
-        self.world = World(
-            config.world,
-            physics_dt_s=config.physics_dt_s,
-            gui=config.gui,
-            contacts=config.contacts,
-            copies=config.copies,
-            copy_spacing_m=config.copy_spacing_m,
-            payload=Payload(config.payload.mass_kg, config.payload.com_in_tool_m),
-        )
+        #: The hardware (:class:`services.sim.backend.Backend`), in its initial state: everything
+        #: below talks to it only through the protocol.
+        self.world: Backend = make_backend(config)
         w = self.world
-        self.world.set_initial_state(
-            config.initial_joint_positions, config.initial_base_pose if not w.fixed_base else None
-        )
         self.interfaces = tuple(effort_interface(n) for n in w.actuated_names)
         self.table = ClaimTable(self.interfaces, dict(config.claims))
         self.mixer = CommandMixer(w.actuated_names, w.effort_limits, self.table)
@@ -305,6 +295,12 @@ def run(
     world: str | None = typer.Option(
         None, "--world", help="twil, wam or twil_wam (default twil_wam)."
     ),
+    backend: str | None = typer.Option(
+        None,
+        "--backend",
+        help="The hardware: pybullet (the PyBullet world, default) or model (the project's own "
+        "models at a fixed step: fast, deterministic, no contacts); also MOBMAN_SIM_BACKEND.",
+    ),
     mode: str | None = typer.Option(
         None, "--mode", help="lockstep or realtime (default lockstep)."
     ),
@@ -349,13 +345,14 @@ def run(
     bus_options: BusOptions,
     log_level: str = typer.Option("INFO", "--log-level", help="Logging level."),
 ) -> None:
-    """Run the PyBullet simulator: the hardware of the stack (joint states out, efforts in)."""
+    """Run the simulator: the hardware of the stack (joint states out, efforts in)."""
 
     def prepare() -> tuple[Any, Callable[[Bus], SimService]]:
         overrides: dict[str, Any] = dict(parse_override(s) for s in (set_ or []))
         overrides.update(
             {
                 "world": world,
+                "backend": backend,
                 "mode": mode,
                 "gui": gui,
                 "max_ticks": max_ticks,
@@ -387,7 +384,9 @@ def run(
     run_component("sim", prepare, log_level=log_level)
 
 
-cli_app = typer.Typer(add_completion=False, help="The PyBullet simulator service.")
+cli_app = typer.Typer(
+    add_completion=False, help="The simulator service (PyBullet or model backend)."
+)
 cli_app.command()(run)
 
 

@@ -51,16 +51,23 @@ import math
 import os
 import tempfile
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 
 import pybullet as pb
 
 from mobman.errors import ConfigError, ModelError
 from mobman.models.payload import Payload, urdf_with_payload
+from mobman.resources import robots_dir
+from services.sim.backend import (
+    ROBOT_PREFIXES,
+    JointSpec,
+    copy_joint_name,
+    copy_robot_name,
+    robot_of_joint,
+)
 from services.sim.config import ContactParams
 
-ROBOTS_DIR = Path(__file__).resolve().parents[2] / "robots"
+ROBOTS_DIR = robots_dir()
 GRAVITY_M_S2 = 9.81
 
 #: world name → (URDF file, fixed base)
@@ -72,52 +79,6 @@ WORLDS: dict[str, tuple[str, bool]] = {
 #: joints whose child link is a drive wheel / the castor wheel (contact classes of configure_contacts)
 DRIVE_WHEEL_JOINTS: tuple[str, ...] = ("twil_wheel_right_joint", "twil_wheel_left_joint")
 CASTOR_WHEEL_JOINTS: tuple[str, ...] = ("twil_castor_wheel_joint",)
-#: joint-name prefix → robot name
-ROBOT_PREFIXES: tuple[tuple[str, str], ...] = (("twil_", "twil"), ("wam_", "wam"))
-
-
-@dataclass(frozen=True)
-class JointSpec:
-    """A movable joint of a body.
-
-    Attributes:
-        name: Joint name in the simulator: the URDF name (copy 1) or ``<robot>/<URDF name>``.
-        index: PyBullet joint index.
-        robot: Robot it belongs to (``twil``, ``wam``, ``twil_2`` …).
-        effort_limit: URDF effort limit [N·m] (0 = passive).
-        damping: URDF joint damping [N·m·s/rad].
-        friction: URDF joint friction [N·m].
-        body: PyBullet body id of the copy it is on.
-        urdf_name: URDF joint name (what the robot's JointState carries).
-    """
-
-    name: str
-    index: int
-    robot: str
-    effort_limit: float
-    damping: float
-    friction: float
-    body: int = 0
-    urdf_name: str = ""
-
-    @property
-    def actuated(self) -> bool:
-        """Whether the joint has an effort command interface."""
-        return self.effort_limit > 0.0
-
-
-def robot_of_joint(name: str) -> str:
-    """The robot a joint belongs to, from its name prefix.
-
-    Raises:
-        ModelError: The name has no known prefix.
-    """
-    for prefix, robot in ROBOT_PREFIXES:
-        if name.startswith(prefix):
-            return robot
-    raise ModelError(
-        f"joint {name!r} belongs to no known robot", hint="prefix joint names with twil_ or wam_"
-    )
 
 
 def _yaw_of(q: Sequence[float]) -> float:
@@ -180,23 +141,10 @@ def configure_contacts(
     return set_on
 
 
-def copy_robot_name(robot: str, copy: int) -> str:
-    """Name of ``robot`` on copy ``copy`` of the world (1-based): ``twil``, ``twil_2`` …"""
-    return robot if copy == 1 else f"{robot}_{copy}"
-
-
-def copy_joint_name(joint: str, copy: int) -> str:
-    """Simulator name of URDF joint ``joint`` on copy ``copy`` (1-based): the URDF name on copy 1,
-    ``<robot>_k/<joint>`` on copy k ≥ 2 (``twil_2/twil_wheel_left_joint``).
-
-    Raises:
-        ModelError: The joint belongs to no known robot.
-    """
-    return joint if copy == 1 else f"{copy_robot_name(robot_of_joint(joint), copy)}/{joint}"
-
-
-class World:
+class PyBulletBackend:
     """One PyBullet physics client with the world's robot body (or ``copies`` of it).
+
+    The simulator's default :class:`services.sim.backend.Backend` (``--backend pybullet``).
 
     Args:
         world: ``twil``, ``wam`` or ``twil_wam``.
@@ -212,6 +160,8 @@ class World:
         ConfigError: Unknown world, missing URDF, copies < 1, or a payload on a world without
             the WAM's tool.
     """
+
+    backend = "pybullet"
 
     def __init__(
         self,
@@ -504,9 +454,15 @@ class World:
             pass
 
 
+#: The name this class had before the backend seam (the tests and the model checks use it).
+World = PyBulletBackend
+
+
 __all__ = [
+    "PyBulletBackend",
     "World",
     "JointSpec",
+    "ROBOT_PREFIXES",
     "copy_robot_name",
     "copy_joint_name",
     "configure_contacts",

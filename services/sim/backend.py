@@ -1,0 +1,267 @@
+"""The hardware seam of the simulator: the :class:`Backend` protocol.
+
+The simulator service (:mod:`services.sim.service`, :mod:`services.sim.tick`,
+:mod:`services.sim.queries`) talks to the hardware only through this protocol, as upkie's
+spines talk to their backends and ros2_control's controller manager to its hardware
+components. Everything above it stays the service's, whatever the backend: the claim table and
+the command mixer (:mod:`services.sim.claims`), the watchdog (:mod:`services.sim.watchdog`), the
+tick protocol and its pacing, the control queries, the colocated hosts and the apply log.
+
+A backend
+
+* describes its interfaces once (:attr:`Backend.joints`: names, robots, effort limits; the
+  actuated joints get ``<joint>/effort`` command interfaces, every movable joint
+  ``position``/``velocity``/``effort`` state interfaces; :meth:`Backend.describe`);
+* reads the state: :meth:`Backend.read_joints` (positions [rad], velocities [rad/s], measured
+  efforts [N·m], in :attr:`Backend.joint_names` order) and :meth:`Backend.base_pose` (ground
+  truth of a free base's ``twil_base_link`` in the world);
+* takes efforts, already mixed by the claim table and clamped to the limits, one per actuated
+  joint, and advances time: :meth:`Backend.step` (``substeps`` steps of ``physics_dt_s``);
+* resets to an initial state: :meth:`Backend.reset`, :meth:`Backend.set_initial_state`.
+
+Backends: :class:`services.sim.world.PyBulletBackend` (``--backend pybullet``, the default: the
+PyBullet world), :class:`services.sim.model_backend.ModelBackend` (``--backend model``: the
+project's own models integrated at a fixed step, fast and deterministic). :func:`make_backend`
+builds the one a :class:`services.sim.config.SimConfig` names. A driver for a real robot is a
+third one (``services/sim/README.md``, "Plugging in a real robot").
+
+This module has no PyBullet and no Zenoh: the in-process tests build backends and the service's
+logic on it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
+
+from mobman.errors import ConfigError, ModelError
+
+if TYPE_CHECKING:
+    from services.sim.config import SimConfig
+
+#: Backend names of ``--backend`` / ``SimConfig.backend`` / ``MOBMAN_SIM_BACKEND``.
+BACKENDS: tuple[str, ...] = ("pybullet", "model")
+#: joint-name prefix → robot name
+ROBOT_PREFIXES: tuple[tuple[str, str], ...] = (("twil_", "twil"), ("wam_", "wam"))
+
+
+@dataclass(frozen=True)
+class JointSpec:
+    """A movable joint of a body.
+
+    Attributes:
+        name: Joint name in the simulator: the URDF name (copy 1) or ``<robot>/<URDF name>``.
+        index: The backend's own joint index (PyBullet's joint index; the model's slot).
+        robot: Robot it belongs to (``twil``, ``wam``, ``twil_2`` …).
+        effort_limit: URDF effort limit [N·m] (0 = passive).
+        damping: URDF joint damping [N·m·s/rad].
+        friction: URDF joint friction [N·m].
+        body: The backend's id of the copy it is on (PyBullet body id; the model's copy index).
+        urdf_name: URDF joint name (what the robot's JointState carries).
+    """
+
+    name: str
+    index: int
+    robot: str
+    effort_limit: float
+    damping: float
+    friction: float
+    body: int = 0
+    urdf_name: str = ""
+
+    @property
+    def actuated(self) -> bool:
+        """Whether the joint has an effort command interface."""
+        return self.effort_limit > 0.0
+
+
+@dataclass(frozen=True)
+class BackendDescription:
+    """What a backend offers, for ``list_interfaces`` and for a driver's self-check.
+
+    Attributes:
+        backend: ``pybullet``, ``model`` or a driver's name.
+        world: ``twil``, ``wam`` or ``twil_wam``.
+        physics_dt_s: One step of :meth:`Backend.step` [s].
+        command_interfaces: ``<joint>/effort`` of every actuated joint.
+        effort_limits_nm: Their limits [N·m] (the mixer clamps to them).
+        state_interfaces: ``<joint>/position``, ``/velocity``, ``/effort`` of every movable joint.
+        robots: Robot name → its joints' names.
+        bases: Free-base robots (ground truth published).
+    """
+
+    backend: str
+    world: str
+    physics_dt_s: float
+    command_interfaces: tuple[str, ...]
+    effort_limits_nm: tuple[float, ...]
+    state_interfaces: tuple[str, ...]
+    robots: dict[str, tuple[str, ...]]
+    bases: tuple[str, ...]
+
+
+@runtime_checkable
+class Backend(Protocol):
+    """The hardware under the simulator service (module docstring).
+
+    Attributes:
+        name: The world (``twil``, ``wam``, ``twil_wam``).
+        backend: The backend's name (``pybullet``, ``model``).
+        fixed_base: Whether the world has no free base (``wam``).
+        physics_dt_s: One physics step [s].
+        joints: Every movable joint, in state order.
+        joint_names: Their simulator names.
+        actuated: The actuated joints (command interfaces), in command order.
+        actuated_names: Their names.
+        effort_limits: Their effort limits [N·m].
+        robots: Robot name → indices into :attr:`joints` (one JointState each).
+        bases: Free-base robot (``twil``, ``twil_2`` …) → copy index (0-based).
+    """
+
+    name: str
+    backend: str
+    fixed_base: bool
+    physics_dt_s: float
+    joints: tuple[JointSpec, ...]
+    joint_names: tuple[str, ...]
+    actuated: tuple[JointSpec, ...]
+    actuated_names: tuple[str, ...]
+    effort_limits: tuple[float, ...]
+    robots: dict[str, tuple[int, ...]]
+    bases: dict[str, int]
+
+    def read_joints(self) -> tuple[list[float], list[float], list[float]]:
+        """Positions [rad], velocities [rad/s] and measured efforts [N·m] of :attr:`joints`."""
+        ...
+
+    def base_pose(self, copy: int = 0) -> tuple[float, float, float, float, float]:
+        """(x [m], y [m], θ [rad], v [m/s], ω [rad/s]) of a copy's ``twil_base_link`` in the world."""
+        ...
+
+    def step(self, efforts: Sequence[float], substeps: int = 1) -> None:
+        """Apply ``efforts`` [N·m] (clamped, one per actuated joint) for ``substeps`` steps."""
+        ...
+
+    def reset(self) -> None:
+        """Back to the initial state, at rest, with zero applied efforts."""
+        ...
+
+    def set_initial_state(
+        self,
+        joint_positions: Mapping[str, float] | None = None,
+        base_pose: tuple[float, float, float] | None = None,
+    ) -> None:
+        """Store the state :meth:`reset` returns to and apply it (ConfigError: unknown joint)."""
+        ...
+
+    def close(self) -> None:
+        """Release the hardware (idempotent)."""
+        ...
+
+
+def robot_of_joint(name: str) -> str:
+    """The robot a joint belongs to, from its name prefix.
+
+    Raises:
+        ModelError: The name has no known prefix.
+    """
+    for prefix, robot in ROBOT_PREFIXES:
+        if name.startswith(prefix):
+            return robot
+    raise ModelError(
+        f"joint {name!r} belongs to no known robot", hint="prefix joint names with twil_ or wam_"
+    )
+
+
+def copy_robot_name(robot: str, copy: int) -> str:
+    """Name of ``robot`` on copy ``copy`` of the world (1-based): ``twil``, ``twil_2``, …."""
+    return robot if copy == 1 else f"{robot}_{copy}"
+
+
+def copy_joint_name(joint: str, copy: int) -> str:
+    """Simulator name of URDF joint ``joint`` on copy ``copy`` (1-based).
+
+    The URDF name on copy 1, ``<robot>_k/<joint>`` on copy k ≥ 2 (``twil_2/twil_wheel_left_joint``).
+
+    Raises:
+        ModelError: The joint belongs to no known robot.
+    """
+    return joint if copy == 1 else f"{copy_robot_name(robot_of_joint(joint), copy)}/{joint}"
+
+
+def describe(backend: Backend) -> BackendDescription:
+    """The interfaces of ``backend`` (:class:`BackendDescription`)."""
+    return BackendDescription(
+        backend=backend.backend,
+        world=backend.name,
+        physics_dt_s=backend.physics_dt_s,
+        command_interfaces=tuple(f"{n}/effort" for n in backend.actuated_names),
+        effort_limits_nm=tuple(backend.effort_limits),
+        state_interfaces=tuple(
+            f"{n}/{kind}"
+            for n in backend.joint_names
+            for kind in ("position", "velocity", "effort")
+        ),
+        robots={
+            robot: tuple(backend.joints[i].name for i in slots)
+            for robot, slots in backend.robots.items()
+        },
+        bases=tuple(backend.bases),
+    )
+
+
+def make_backend(config: SimConfig) -> Backend:
+    """The backend ``config.backend`` names, built for ``config``'s world, in its initial state.
+
+    Raises:
+        ConfigError: An unknown backend, or what the backend refuses of the configuration.
+    """
+    from mobman.models.payload import Payload
+
+    payload = Payload(config.payload.mass_kg, config.payload.com_in_tool_m)
+    backend: Backend
+    if config.backend == "pybullet":
+        from services.sim.world import PyBulletBackend
+
+        backend = PyBulletBackend(
+            config.world,
+            physics_dt_s=config.physics_dt_s,
+            gui=config.gui,
+            contacts=config.contacts,
+            copies=config.copies,
+            copy_spacing_m=config.copy_spacing_m,
+            payload=payload,
+        )
+    elif config.backend == "model":
+        from services.sim.model_backend import ModelBackend
+
+        if config.gui:
+            raise ConfigError("gui", "false with the model backend (it has no viewer)", True)
+        backend = ModelBackend(
+            config.world,
+            physics_dt_s=config.physics_dt_s,
+            copies=config.copies,
+            copy_spacing_m=config.copy_spacing_m,
+            payload=payload,
+        )
+    else:
+        raise ConfigError("backend", "one of " + ", ".join(BACKENDS), config.backend)
+    backend.set_initial_state(
+        config.initial_joint_positions,
+        config.initial_base_pose if not backend.fixed_base else None,
+    )
+    return backend
+
+
+__all__ = [
+    "BACKENDS",
+    "Backend",
+    "BackendDescription",
+    "JointSpec",
+    "copy_joint_name",
+    "copy_robot_name",
+    "describe",
+    "make_backend",
+    "robot_of_joint",
+]
