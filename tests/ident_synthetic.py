@@ -7,7 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from mobman.models.twil import TwilParameters, twil_parameters_from_urdf, u_to_wheel_speeds
+from mobman.models.differential_drive import u_to_wheel_speeds
+from mobman.models.twil import TwilParameters, twil_parameters_from_urdf
 
 ROBOTS = Path(__file__).resolve().parents[1] / "robots"
 NAMES = ("twil_castor_swivel_joint", "twil_wheel_right_joint", "twil_wheel_left_joint")
@@ -65,10 +66,10 @@ def simulate(
                 k3 = p.acceleration(u + 0.5 * dt * k2, tau)
                 k4 = p.acceleration(u + dt * k3, tau)
                 u = u + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-                phi = phi + dt * u_to_wheel_speeds(u, p.radius_m, p.half_track_m)
+                phi = phi + dt * np.array(u_to_wheel_speeds(u[0], u[1], p.radius_m, p.half_track_m))
             tau_prev = tau
-        wheels = u_to_wheel_speeds(
-            u, p.radius_m, p.half_track_m
+        wheels = np.array(
+            u_to_wheel_speeds(u[0], u[1], p.radius_m, p.half_track_m)
         ) + noise_rad_s * rng.standard_normal(2)
         states.append(
             State(

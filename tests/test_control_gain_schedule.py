@@ -10,15 +10,13 @@ import pytest
 from mobman.control.backstepping import NonSmoothBacksteppingController
 from mobman.control.interface import JointStateView
 from mobman.control.linearization import (
-    LEFT_WHEEL_JOINT,
-    RIGHT_WHEEL_JOINT,
     LinearizingController,
     TwilDynamicsParams,
     linearizing_torque,
     model_acceleration,
-    wheel_speeds_to_u,
 )
-from mobman.models.twil import ARM_JOINTS
+from mobman.models.differential_drive import wheel_speeds_to_u
+from mobman.models.twil import ARM_JOINTS, LEFT_WHEEL_JOINT, RIGHT_WHEEL_JOINT
 from mobman.models.whole_body_dynamics import WholeBodyModel
 from mobman.msgs import BaseAcceleration
 

@@ -11,7 +11,7 @@ from collections.abc import Iterator
 
 import pytest
 
-from mobman.control.backstepping import wrap_angle
+from mobman.models.differential_drive import wrap_angle
 from mobman.msgs import BasePose
 from mobman.runtime.launch import bus_args
 from mobman.scenarios.harness import twil_host

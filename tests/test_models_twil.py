@@ -9,14 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mobman.models.twil import (
-    ARM_INITIAL_Q,
-    generic_base,
-    integrate_pose,
-    twil_parameters_from_urdf,
-    u_to_wheel_speeds,
-    wheel_speeds_to_u,
-)
+from mobman.models.twil import ARM_INITIAL_Q, generic_base, twil_parameters_from_urdf
 
 ROBOTS = Path(__file__).resolve().parents[1] / "robots"
 CASES = [
@@ -88,25 +81,6 @@ def test_positive_torques_drive_forward_and_right_turns_left() -> None:
     p = twil_parameters_from_urdf(ROBOTS / "twil.urdf")
     assert p.acceleration(np.zeros(2), np.array([1.0, 1.0]))[0] > 0
     assert p.acceleration(np.zeros(2), np.array([1.0, -1.0]))[1] > 0
-
-
-def test_wheel_speed_conversions_are_inverse() -> None:
-    """(113)-(114) and (115)-(116) are inverse maps."""
-    rng = np.random.default_rng(1234)
-    u = rng.normal(size=2)
-    nu = u_to_wheel_speeds(u, 0.1, 0.161)
-    assert np.allclose(wheel_speeds_to_u(nu[0], nu[1], 0.1, 0.161), u)
-
-
-def test_exact_pose_integration_matches_fine_euler() -> None:
-    """The arc integration of (91) agrees with many small Euler steps."""
-    pose = np.array([0.3, -0.2, 0.5])
-    v, w, dt = 0.7, 1.3, 0.5
-    fine = pose.copy()
-    n = 20000
-    for _ in range(n):
-        fine = fine + dt / n * np.array([v * np.cos(fine[2]), v * np.sin(fine[2]), w])
-    assert np.allclose(integrate_pose(pose, v, w, dt), fine, atol=1e-4)
 
 
 def _load_script(name: str):

@@ -21,13 +21,13 @@ import pytest
 from mobman import ROBOTS_DIR
 from mobman.errors import ModelError
 from mobman.models import wam
+from mobman.models.differential_drive import integrate_pose
 from mobman.models.twil import (
     ARM_INITIAL_Q,
     ARM_JOINTS,
     LEFT_WHEEL_JOINT,
     RIGHT_WHEEL_JOINT,
     generic_base,
-    integrate_pose,
     twil_parameters_from_urdf,
 )
 from mobman.models.whole_body_dynamics import N_INPUTS, WholeBodyModel

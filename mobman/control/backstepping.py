@@ -82,16 +82,15 @@ from mobman.control.linearization import (
     LinearizingController,
     TwilBaseParams,
     linearizing_torque,
-    wheel_speeds_to_u,
 )
 from mobman.control.odometry import Odometry
 from mobman.errors import ControllerError
+from mobman.models.differential_drive import wheel_speeds_to_u, wrap_angle
 from mobman.msgs.types import BaseGoal
 
 __all__ = [
     "BacksteppingGains",
     "BacksteppingTerms",
-    "wrap_angle",
     "goal_frame_coordinates",
     "polar_coordinates",
     "sinc",
@@ -103,16 +102,6 @@ __all__ = [
     "BacksteppingParams",
     "NonSmoothBacksteppingController",
 ]
-
-_TWO_PI = 2.0 * math.pi
-
-
-def wrap_angle(a: float) -> float:
-    """Angle in (−π, π] [rad]."""
-    w = math.fmod(a + math.pi, _TWO_PI)
-    if w <= 0.0:
-        w += _TWO_PI
-    return w - math.pi
 
 
 def _unwrap(raw: float, previous: float | None) -> float:

@@ -41,13 +41,12 @@ from mobman.control.interface import (
     register_controller_type,
 )
 from mobman.errors import ControllerError
+from mobman.models.differential_drive import wheel_speeds_to_u
+from mobman.models.twil import WHEEL_JOINTS
 from mobman.msgs.types import BaseAcceleration
 
 __all__ = [
     "TwilDynamicsParams",
-    "RIGHT_WHEEL_JOINT",
-    "LEFT_WHEEL_JOINT",
-    "wheel_speeds_to_u",
     "linearizing_torque",
     "model_acceleration",
     "TwilBaseParams",
@@ -58,8 +57,6 @@ __all__ = [
     "LinearizingController",
 ]
 
-RIGHT_WHEEL_JOINT = "twil_wheel_right_joint"
-LEFT_WHEEL_JOINT = "twil_wheel_left_joint"
 #: The robot whose joint states schedule the base's K's (``gain_schedule``).
 ARM_ROBOT = "wam"
 
@@ -91,16 +88,6 @@ class TwilDynamicsParams:
             raise ValueError(
                 "coupling_v_m * coupling_omega_1_m must be < 1 (H_bb positive definite)"
             )
-
-
-def wheel_speeds_to_u(
-    phi_dot_right: float, phi_dot_left: float, radius_m: float, half_track_m: float
-) -> tuple[float, float]:
-    """(v [m/s], ω [rad/s]) from the wheel speeds [rad/s], eqs. (113)–(114)."""
-    return (
-        0.5 * radius_m * (phi_dot_right + phi_dot_left),
-        0.5 * radius_m * (phi_dot_right - phi_dot_left) / half_track_m,
-    )
 
 
 def linearizing_torque(
@@ -156,9 +143,14 @@ class TwilBaseParams:
             mobile_manipulator scenario's arm motion (measured there).
         schedule_coupling: With ``gain_schedule``, also apply the inertial coupling H_vω of the
             base's inertia matrix (extension; :class:`TwilDynamicsParams`).
+        payload_mass_kg: With ``gain_schedule``, a point payload at the WAM's tool [kg] that the
+            scheduled K(q_arm) include (:meth:`~mobman.models.whole_body_dynamics.
+            WholeBodyModel.with_payload`; the identified payload of #18, pushed through the
+            gated adaptation path). Not used by unscheduled K's.
+        payload_com_in_tool_m: Its centre of mass in the tool frame ``wam_tool`` [m].
     """
 
-    joints: tuple[str, ...] = (RIGHT_WHEEL_JOINT, LEFT_WHEEL_JOINT)
+    joints: tuple[str, ...] = WHEEL_JOINTS
     wheel_radius_m: float | None = None
     half_track_m: float | None = None
     k5: float | None = None
@@ -170,8 +162,20 @@ class TwilBaseParams:
     gain_schedule: bool = False
     schedule_period_s: float = 0.01
     schedule_coupling: bool = True
+    payload_mass_kg: float = 0.0
+    payload_com_in_tool_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
+        if not (math.isfinite(self.payload_mass_kg) and self.payload_mass_kg >= 0.0):
+            raise ValueError(
+                f"payload_mass_kg must be a finite number >= 0 kg, got {self.payload_mass_kg}"
+            )
+        if len(self.payload_com_in_tool_m) != 3 or not all(
+            math.isfinite(float(v)) for v in self.payload_com_in_tool_m
+        ):
+            raise ValueError(
+                f"payload_com_in_tool_m must be three finite numbers [m], got {self.payload_com_in_tool_m}"
+            )
         if len(self.joints) != 2:
             raise ValueError(f"joints must be (right wheel, left wheel), got {self.joints}")
         if not (math.isfinite(self.schedule_period_s) and self.schedule_period_s >= 0.0):
@@ -255,6 +259,8 @@ class ArmGainSchedule:
         from mobman.models.twil import ARM_JOINTS
 
         self.whole_body = whole_body
+        #: The model without a payload (:meth:`set_payload` adds one to a copy of it).
+        self.unloaded = whole_body
         self.arm_joints: tuple[str, ...] = ARM_JOINTS
         self.period_ns = int(round(period_s * 1e9))
         self.coupling = coupling
@@ -289,6 +295,21 @@ class ArmGainSchedule:
                 hint="set 'urdf' to the Twil carrying the WAM (twil_wam.urdf) or gain_schedule: false",
                 key="urdf",
             ) from None
+
+    def set_payload(self, mass_kg: float, com_in_tool_m: Any) -> bool:
+        """Carry a point payload at the tool in the K's from now on; returns whether it changed.
+
+        Args:
+            mass_kg: Payload mass [kg] (0: none).
+            com_in_tool_m: Its centre of mass in the tool frame (3,) [m].
+        """
+        from mobman.models.payload import Payload
+
+        payload = Payload(float(mass_kg), tuple(float(v) for v in com_in_tool_m))  # type: ignore[arg-type]
+        if payload == getattr(self.whole_body, "payload", Payload()):
+            return False
+        self.whole_body = self.unloaded.with_payload(payload.mass_kg, payload.com_in_tool_m)
+        return True
 
     def constants(self, q_arm_rad: Any) -> TwilDynamicsParams:
         """K5…K8 (and the coupling, if on) at the arm configuration ``q_arm_rad`` (7,) [rad]."""
@@ -435,6 +456,7 @@ class LinearizingController(Controller):
             int(round(p.schedule_period_s * 1e9)),
             p.schedule_coupling,
         )
+        schedule.set_payload(p.payload_mass_kg, p.payload_com_in_tool_m)
         if schedule.q_arm_rad is not None:  # new parameters keep the arm's K's, recomputed at once
             schedule.set_arm(schedule.q_arm_rad)
             self.model = self._with_fixed_k(schedule.model)  # type: ignore[arg-type]

@@ -1,43 +1,16 @@
 """Wheel odometry of a differential-drive base (Twil), by exact arc integration.
 
 Between two samples the wheels turned by Δφr, Δφl; assuming constant wheel speeds over the
-interval the axle centre moves along a circular arc (eqs. (113)–(114) integrated exactly):
-
-    Δs = r (Δφr + Δφl) / 2,   Δθ = r (Δφr − Δφl) / (2 b)
-    x += Δs · cos(θ + Δθ/2) · sinc(Δθ/2),   y += Δs · sin(θ + Δθ/2) · sinc(Δθ/2),   θ += Δθ
-
-with sinc(z) = sin z / z (→ 1 at z = 0, so straight motion needs no special case). The pose is
-in the ``odom`` frame: where the base was when the odometry was started, unless given.
+interval the axle centre moves along a circular arc (eqs. (113)–(114) integrated exactly, the
+formula in :mod:`mobman.models.differential_drive`, :func:`~mobman.models.differential_drive.wheel_arc_step`).
+The pose is in the ``odom`` frame: where the base was when the odometry was started, unless given.
 """
 
 from __future__ import annotations
 
-import math
+from mobman.models.differential_drive import wheel_arc_step, wheel_speeds_to_u
 
-__all__ = ["Odometry", "arc_step"]
-
-
-def _sinc(z: float) -> float:
-    if abs(z) < 1e-4:
-        return 1.0 - z * z / 6.0
-    return math.sin(z) / z
-
-
-def arc_step(
-    x_m: float,
-    y_m: float,
-    theta_rad: float,
-    dphi_right_rad: float,
-    dphi_left_rad: float,
-    radius_m: float,
-    half_track_m: float,
-) -> tuple[float, float, float]:
-    """New pose (x [m], y [m], θ [rad]) after wheel increments, constant-curvature arc."""
-    ds = 0.5 * radius_m * (dphi_right_rad + dphi_left_rad)
-    dth = 0.5 * radius_m * (dphi_right_rad - dphi_left_rad) / half_track_m
-    k = ds * _sinc(0.5 * dth)
-    mid = theta_rad + 0.5 * dth
-    return x_m + k * math.cos(mid), y_m + k * math.sin(mid), theta_rad + dth
+__all__ = ["Odometry"]
 
 
 class Odometry:
@@ -116,7 +89,7 @@ class Odometry:
             self.reset(phi_right_rad, phi_left_rad, stamp_s=stamp_s)
         else:
             lr, ll = self._last
-            self.x_m, self.y_m, self.theta_rad = arc_step(
+            self.x_m, self.y_m, self.theta_rad = wheel_arc_step(
                 self.x_m,
                 self.y_m,
                 self.theta_rad,
@@ -127,7 +100,7 @@ class Odometry:
             )
             self._last = (phi_right_rad, phi_left_rad)
             self.stamp_s = stamp_s
-        r = self.radius_m
-        self.v_m_s = 0.5 * r * (phi_dot_right_rad_s + phi_dot_left_rad_s)
-        self.omega_rad_s = 0.5 * r * (phi_dot_right_rad_s - phi_dot_left_rad_s) / self.half_track_m
+        self.v_m_s, self.omega_rad_s = wheel_speeds_to_u(
+            phi_dot_right_rad_s, phi_dot_left_rad_s, self.radius_m, self.half_track_m
+        )
         return self.x_m, self.y_m, self.theta_rad

@@ -40,8 +40,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mobman.errors import ModelError
-from mobman.ident.regressors import PARAM_NAMES, sample_from_states, wheel_velocities_to_u
+from mobman.ident.regressors import PARAM_NAMES, sample_from_states
 from mobman.ident.rls import RecursiveLeastSquares
+from mobman.models.differential_drive import wheel_speeds_to_u
+from mobman.models.twil import LEFT_WHEEL_JOINT, RIGHT_WHEEL_JOINT
 
 FloatArray = NDArray[np.float64]
 
@@ -53,9 +55,6 @@ __all__ = [
     "FLAGS",
     "run_offline",
 ]
-
-RIGHT_WHEEL_JOINT = "twil_wheel_right_joint"
-LEFT_WHEEL_JOINT = "twil_wheel_left_joint"
 
 #: Every guard flag, in reporting order.
 FLAGS = (
@@ -280,7 +279,7 @@ class TwilIdentifier:
                 self._flag("stale")
                 self.rejected += 1
                 return ("stale",)
-        u = wheel_velocities_to_u(wr, wl, self.radius_m, self.half_track_m)
+        u = wheel_speeds_to_u(wr, wl, self.radius_m, self.half_track_m)
         self.last_tick, self.last_stamp_ns = tick, stamp
         if prev is None:
             self._prev = (tick, stamp, u)

@@ -41,7 +41,6 @@ __all__ = [
     "PARAM_NAMES",
     "linear_regressor",
     "angular_regressor",
-    "wheel_velocities_to_u",
     "Sample",
     "sample_from_states",
 ]
@@ -59,15 +58,6 @@ def linear_regressor(v: float, omega: float, tau_right: float, tau_left: float) 
 def angular_regressor(v: float, omega: float, tau_right: float, tau_left: float) -> FloatArray:
     """phi_2 of (250): (v omega, tau_r - tau_l), for theta_2 = (K6, K8)."""
     return np.array([v * omega, tau_right - tau_left])
-
-
-def wheel_velocities_to_u(
-    phi_dot_right: float, phi_dot_left: float, radius_m: float, half_track_m: float
-) -> tuple[float, float]:
-    """(v [m/s], omega [rad/s]) from wheel joint velocities [rad/s] (113)-(114)."""
-    v = 0.5 * radius_m * (phi_dot_right + phi_dot_left)
-    omega = 0.5 * radius_m * (phi_dot_right - phi_dot_left) / half_track_m
-    return v, omega
 
 
 @dataclass(frozen=True, slots=True)

@@ -128,7 +128,7 @@ class MobileManipulator:
         """Tool twist by central finite differences of :meth:`tool_in_world` along the exact
         base motion (for tests).
         """
-        from mobman.models.twil import integrate_pose
+        from mobman.models.differential_drive import integrate_pose
 
         pose = np.asarray(pose, dtype=float)
         q = np.asarray(q, dtype=float)

@@ -1,5 +1,6 @@
 """The Twil differential-drive base: kinematics (90), (94), the (v, omega) dynamic model
-(121)-(123) with K1...K8 from physical parameters read from a URDF, G^-1 (196) and odometry.
+(121)-(123) with K1...K8 from physical parameters read from a URDF and G^-1 (196). Wheel-speed
+conversions and odometry (dead reckoning) are in :mod:`mobman.models.differential_drive`.
 
 Sign conventions (consistent with ``robots/twil.urdf``):
 
@@ -49,6 +50,8 @@ from mobman.models.wmr import PlanarBody, Wheel, WheeledBase, WheelType
 
 RIGHT_WHEEL_JOINT = "twil_wheel_right_joint"
 LEFT_WHEEL_JOINT = "twil_wheel_left_joint"
+#: The drive wheels' joints, (right, left): the order of tau and of the wheel speeds.
+WHEEL_JOINTS: tuple[str, str] = (RIGHT_WHEEL_JOINT, LEFT_WHEEL_JOINT)
 CASTOR_SWIVEL_JOINT = "twil_castor_swivel_joint"
 CASTOR_WHEEL_JOINT = "twil_castor_wheel_joint"
 ARM_JOINTS = tuple(f"wam_joint_{i}" for i in range(1, 8))
@@ -525,7 +528,7 @@ def castor_angles_from_joints(swivel_rad: float, wheel_rad: float) -> tuple[floa
     return swivel_rad + math.pi / 2, -wheel_rad
 
 
-# ----- kinematics and odometry -------------------------------------------------------------------
+# ----- kinematics -----------------------------------------------------------------------------
 SIGMA = np.array([[1.0, 0.0], [0.0, 0.0], [0.0, 1.0]])  # (89)
 
 
@@ -541,43 +544,6 @@ def configuration_model(q: np.ndarray, p: TwilParameters) -> np.ndarray:
     return generic_base(p).configuration_model(np.asarray(q, dtype=float))
 
 
-def wheel_speeds_to_u(
-    phi_dot_right: float, phi_dot_left: float, radius_m: float, half_track_m: float
-) -> np.ndarray:
-    """(v, omega) from the wheel speeds [rad/s] (113)-(114)."""
-    v = radius_m * (phi_dot_right + phi_dot_left) / 2.0
-    w = radius_m * (phi_dot_right - phi_dot_left) / (2.0 * half_track_m)
-    return np.array([v, w])
-
-
-def u_to_wheel_speeds(u: np.ndarray, radius_m: float, half_track_m: float) -> np.ndarray:
-    """(phi_dot_right, phi_dot_left) [rad/s] from (v, omega) (115)-(116)."""
-    v, w = float(u[0]), float(u[1])
-    return np.array([(v + half_track_m * w) / radius_m, (v - half_track_m * w) / radius_m])
-
-
-def integrate_pose(pose: np.ndarray, v: float, omega: float, dt: float) -> np.ndarray:
-    """Exact integration of (91) over dt with constant (v, omega) (arc of a circle)."""
-    x, y, th = float(pose[0]), float(pose[1]), float(pose[2])
-    dth = omega * dt
-    if abs(dth) < 1e-9:
-        c = v * dt * (1.0 - dth * dth / 6.0)
-        s = v * dt * dth / 2.0
-    else:
-        c = v / omega * math.sin(dth)
-        s = v / omega * (1.0 - math.cos(dth))
-    ct, st = math.cos(th), math.sin(th)
-    return np.array([x + ct * c - st * s, y + st * c + ct * s, th + dth])
-
-
-def odometry_step(
-    pose: np.ndarray, dphi_right: float, dphi_left: float, radius_m: float, half_track_m: float
-) -> np.ndarray:
-    """Dead reckoning: new pose after wheel rotation increments [rad] over one step."""
-    u = wheel_speeds_to_u(dphi_right, dphi_left, radius_m, half_track_m)
-    return integrate_pose(pose, float(u[0]), float(u[1]), 1.0)
-
-
 __all__ = [
     "TwilParameters",
     "twil_parameters_from_urdf",
@@ -585,14 +551,11 @@ __all__ = [
     "castor_angles_from_joints",
     "pose_model",
     "configuration_model",
-    "wheel_speeds_to_u",
-    "u_to_wheel_speeds",
-    "integrate_pose",
-    "odometry_step",
     "SIGMA",
     "ARM_INITIAL_Q",
     "RIGHT_WHEEL_JOINT",
     "LEFT_WHEEL_JOINT",
+    "WHEEL_JOINTS",
     "CASTOR_SWIVEL_JOINT",
     "CASTOR_WHEEL_JOINT",
 ]

@@ -258,7 +258,7 @@ class WholeBodyModel:
 
     def integrate(self, q: ArrayLike, u: ArrayLike, dt_s: float) -> NDArray[np.float64]:
         """Configuration after moving with constant u for ``dt_s`` [s] (exact on the planar group:
-        the base follows an arc, as :func:`mobman.models.twil.integrate_pose`).
+        the base follows an arc, as :func:`mobman.models.differential_drive.integrate_pose`).
         """
         return pin.integrate(
             self.model, np.asarray(q, dtype=float), self._s_nu @ np.asarray(u, dtype=float) * dt_s

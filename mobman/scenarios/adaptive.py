@@ -53,6 +53,7 @@ from typing import Any
 
 import numpy as np
 
+from mobman.models.differential_drive import wrap_angle
 from mobman.models.twil import ARM_INITIAL_Q, ARM_JOINTS, twil_parameters_from_urdf
 from mobman.scenarios.harness import (
     TWIL_WHEELS,
@@ -110,10 +111,6 @@ def compose(pose: Sequence[float], delta: Sequence[float]) -> tuple[float, float
 def iae(rows: np.ndarray, goal_xy: Sequence[float], period_s: float) -> float:
     """∫|e| dt [m·s] of ground-truth rows (t, x, y, …): rectangle rule, one row per tick."""
     return float(np.hypot(rows[:, 1] - goal_xy[0], rows[:, 2] - goal_xy[1]).sum() * period_s)
-
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2 * math.pi) - math.pi
 
 
 def _stack(world: str, log_dir: Path) -> Stack:
@@ -420,7 +417,7 @@ def _run_mode(
         "iae_m_s": iae(approach, goal_world[:2], period_s),
         "approach_ticks": int(len(approach)),
         "final_position_error_m": float(math.hypot(fx - goal_world[0], fy - goal_world[1])),
-        "final_heading_error_rad": float(abs(_wrap(fth - goal_world[2]))),
+        "final_heading_error_rad": abs(wrap_angle(float(fth - goal_world[2]))),
         "pushes": [
             {
                 "tick": e.tick,

@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from mobman.models.differential_drive import wrap_angle
 from mobman.msgs import (
     BaseGoal,
     BasePose,
@@ -49,10 +50,6 @@ from mobman.scenarios.harness import (
 from mobman.scenarios.plotting import line_plot
 
 CONTROLLER = "twil_backstepping"
-
-
-def _wrap(a: np.ndarray | float) -> np.ndarray | float:
-    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
 
 
 def run(
@@ -360,15 +357,14 @@ def run_realtime(
 
 def _within(m: BasePose, gx: float, gy: float, gth: float, tol_m: float, tol_rad: float) -> bool:
     return (
-        math.hypot(m.x_m - gx, m.y_m - gy) < tol_m
-        and abs(float(_wrap(m.theta_rad - gth))) < tol_rad
+        math.hypot(m.x_m - gx, m.y_m - gy) < tol_m and abs(wrap_angle(m.theta_rad - gth)) < tol_rad
     )
 
 
 def _within_row(
     r: np.ndarray, gx: float, gy: float, gth: float, tol_m: float, tol_rad: float
 ) -> bool:
-    return math.hypot(r[1] - gx, r[2] - gy) < tol_m and abs(float(_wrap(r[3] - gth))) < tol_rad
+    return math.hypot(r[1] - gx, r[2] - gy) < tol_m and abs(wrap_angle(float(r[3] - gth))) < tol_rad
 
 
 def summarize(
@@ -391,7 +387,7 @@ def summarize(
         "final_pose_ground_truth": [float(fx), float(fy), float(fth)],
         "final_pose_odometry": [float(ox), float(oy), float(oth)],
         "position_error_m": float(math.hypot(fx - gx, fy - gy)),
-        "heading_error_rad": float(abs(_wrap(fth - gth))),
+        "heading_error_rad": abs(wrap_angle(float(fth - gth))),
         "odometry_position_error_m": float(math.hypot(ox - gx, oy - gy)),
         "odometry_drift_m": float(math.hypot(ox - fx, oy - fy)),
         "time_s": reached_at,

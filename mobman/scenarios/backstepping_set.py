@@ -32,6 +32,8 @@ from typing import Any
 
 import numpy as np
 
+from mobman.models.differential_drive import wrap_angle
+
 #: The documented seed of the set (``mobman scenario backstepping-set --seed``): issue 18.
 DEFAULT_SEED = 18
 #: Goals in the set.
@@ -76,10 +78,6 @@ class SetGoal:
     def bearing_rad(self) -> float:
         """Bearing of the goal position seen from the start pose, in (−π, π] [rad] (0: ahead)."""
         return math.atan2(self.y_m, self.x_m)
-
-
-def _wrap(a: float) -> float:
-    return math.atan2(math.sin(a), math.cos(a))
 
 
 def generate_goals(
@@ -132,7 +130,7 @@ def generate_goals(
         d, b = radius_m * math.sqrt(rng.uniform()), rng.uniform(-math.pi, math.pi)
         raw.append(("random", d, b, rng.uniform(-math.pi, math.pi)))
     return [
-        SetGoal(i, kind, d * math.cos(b), d * math.sin(b), _wrap(th))
+        SetGoal(i, kind, d * math.cos(b), d * math.sin(b), wrap_angle(th))
         for i, (kind, d, b, th) in enumerate(raw)
     ]
 

@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any, Generic, TypeVar
 
 from mobman.bus import Bus, BusConfig, Keys, Subscriber
+from mobman.models.twil import ARM_JOINTS, WHEEL_JOINTS
 from mobman.msgs import (
     Empty,
     JointState,
@@ -375,8 +376,8 @@ class Stack:
 
 # ---------------------------------------------------------------------- helpers shared by scenarios
 
-TWIL_WHEELS: tuple[str, str] = ("twil_wheel_right_joint", "twil_wheel_left_joint")
-WAM_JOINTS: tuple[str, ...] = tuple(f"wam_joint_{i}" for i in range(1, 8))
+TWIL_WHEELS: tuple[str, str] = WHEEL_JOINTS
+WAM_JOINTS: tuple[str, ...] = ARM_JOINTS
 
 #: Time scale s of the arm's limits while the base drives (velocity × s, acceleration × s², jerk ×
 #: s³). At s = 1 (the fixed-base WAM's limits) the arm's reaction on the base made the wheels slip:

@@ -35,10 +35,9 @@ import numpy as np
 
 from mobman.ident.estimator import TwilIdentifier, run_offline
 from mobman.ident.regressors import PARAM_NAMES
-from mobman.models.twil import ARM_INITIAL_Q, ARM_JOINTS, twil_parameters_from_urdf
+from mobman.models.twil import ARM_INITIAL_Q, ARM_JOINTS, WHEEL_JOINTS, twil_parameters_from_urdf
 
 ROBOTS = Path(__file__).resolve().parents[2] / "robots"
-WHEELS = ("twil_wheel_right_joint", "twil_wheel_left_joint")
 
 __all__ = [
     "run_identification",
@@ -87,7 +86,7 @@ def run_identification(
     ticks = int(round(duration_s * 1000))
     log_dir = Path(log_dir or tempfile.mkdtemp(prefix="mobman-ident-"))
     sim_args = ["--max-ticks", str(ticks), "--start-paused", "--set", "lockstep_deadline_s=2.0"]
-    for w in WHEELS:
+    for w in WHEEL_JOINTS:
         sim_args += ["--claim", f"{w}/effort=excite"]
     arm = list(arm_q) if world == "twil_wam" else None
     if arm is not None:

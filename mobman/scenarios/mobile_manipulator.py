@@ -42,6 +42,7 @@ from typing import Any
 
 import numpy as np
 
+from mobman.models.differential_drive import wrap_angles
 from mobman.msgs import (
     ActivateRequest,
     BaseGoal,
@@ -90,10 +91,6 @@ def cartesian_goal(seed: int = 1234) -> tuple[np.ndarray, np.ndarray]:
     from mobman.scenarios.wam_cartesian import reachable_goals
 
     return reachable_goals(1, seed)[0]
-
-
-def _wrap(a: float) -> float:
-    return float((a + math.pi) % (2 * math.pi) - math.pi)
 
 
 def run(
@@ -263,7 +260,7 @@ def summarize(
     gx, gy, gth = data["base_goal"]
     gt, t, q, qd = data["ground_truth"], data["t"], data["q"], data["qd"]
     err_m = np.hypot(gt[:, 1] - gx, gt[:, 2] - gy)
-    err_rad = np.abs((gt[:, 3] - gth + np.pi) % (2 * np.pi) - np.pi)
+    err_rad = np.abs(wrap_angles(gt[:, 3] - gth))
     inside = (err_m < tolerance_m) & (err_rad < tolerance_rad)
     reached = None
     if inside[-1]:
@@ -296,7 +293,7 @@ def summarize(
     dt_gt = float(np.median(np.diff(gt[:, 0]))) if len(gt) > 1 else 1e-3
     ideal = ideal_base_path((gx, gy, gth), gt[:, 0], data.get("base_k", {}))
     deviation_m = np.hypot(gt[:, 1] - ideal[:, 0], gt[:, 2] - ideal[:, 1])
-    deviation_rad = np.abs((gt[:, 3] - ideal[:, 2] + np.pi) % (2 * np.pi) - np.pi)
+    deviation_rad = np.abs(wrap_angles(gt[:, 3] - ideal[:, 2]))
     period = data.get("schedule_period_s")
     hold = k_hold_errors(q, HOLD_PERIODS_S, data.get("q_initial"))
     return {

@@ -29,7 +29,8 @@ import typer
 
 from mobman.bus import Bus, Keys
 from mobman.ident.excitation import WheelExcitation, profile_for_world
-from mobman.ident.regressors import wheel_velocities_to_u
+from mobman.models.differential_drive import wheel_speeds_to_u
+from mobman.models.twil import WHEEL_JOINTS
 from mobman.msgs import JointEffortCommand, JointState
 from mobman.runtime.service import (
     BusOptions,
@@ -40,7 +41,6 @@ from mobman.runtime.service import (
 
 log = logging.getLogger("mobman.ident.excitation")
 ROBOTS = Path(__file__).resolve().parents[2] / "robots"
-WHEELS = ("twil_wheel_right_joint", "twil_wheel_left_joint")
 #: Natural frequency of the arm hold [rad/s]. The K-model treats the arm as rigid: a soft hold
 #: (10 rad/s) let the arm lag the base's yaw (0.3 rad deviations) and K8 came out 35 % high; at
 #: 100 rad/s the arm stays within ~4 mrad of its pose (1 ms period: wn T = 0.1, stable).
@@ -85,8 +85,8 @@ def run_source(
             s = got.message
             last_base = s.tick
             if index is None:
-                index = (s.names.index(WHEELS[0]), s.names.index(WHEELS[1]))
-            v, w = wheel_velocities_to_u(
+                index = (s.names.index(WHEEL_JOINTS[0]), s.names.index(WHEEL_JOINTS[1]))
+            v, w = wheel_speeds_to_u(
                 s.velocity[index[0]], s.velocity[index[1]], params.radius_m, params.half_track_m
             )
             tr, tl = law.torques(s.stamp_ns * 1e-9, v, w)
@@ -94,7 +94,7 @@ def run_source(
                 JointEffortCommand(
                     controller=controller,
                     tick=s.tick,
-                    names=WHEELS,
+                    names=WHEEL_JOINTS,
                     effort=(tr, tl),
                     stamp_ns=s.stamp_ns,
                 )

@@ -16,14 +16,13 @@ import numpy as np
 
 from mobman.bus import Publisher
 from mobman.control import JointStateView, Odometry
+from mobman.models.twil import LEFT_WHEEL_JOINT, RIGHT_WHEEL_JOINT
 from mobman.msgs import BasePose, ControllerStatus, JointEffortCommand, JointState
 from mobman.runtime.host.auxiliary import AuxiliaryStates
 from mobman.runtime.host.slot import ControllerSlot
 
 log = logging.getLogger("mobman.host")
 
-RIGHT_WHEEL_JOINT = "twil_wheel_right_joint"
-LEFT_WHEEL_JOINT = "twil_wheel_left_joint"
 #: References that reach inactive controllers are discarded every this many ticks.
 DISCARD_EVERY_TICKS = 100
 
