@@ -1,1 +1,1 @@
-"""mobman.models"""
+"""mobman.models: the robots' kinematic and dynamic models (pure numpy and Pinocchio)."""

@@ -136,8 +136,9 @@ def add_payload(model: pin.Model, payload: Payload, joint: str = LINK7_JOINT) ->
 
 
 def payload_parameters_in_link7(payload: Payload) -> NDArray[np.float64]:
-    """The 10 inertial parameters of the point mass in joint 7's frame, Pinocchio's order
-    (m [kg], m·c [kg·m] ×3, Ixx, Ixy, Iyy, Ixz, Iyz, Izz [kg·m²] about joint 7's origin).
+    """The 10 inertial parameters of the point mass in joint 7's frame, Pinocchio's order.
+
+    M [kg], m·c [kg·m] ×3, Ixx, Ixy, Iyy, Ixz, Iyz, Izz [kg·m²] about joint 7's origin.
     """
     c = payload.com_in_link7_m
     return np.asarray(
@@ -147,10 +148,7 @@ def payload_parameters_in_link7(payload: Payload) -> NDArray[np.float64]:
 
 
 def payload_from_parameters(theta: ArrayLike, min_mass_kg: float = 1e-6) -> Payload:
-    """The point mass of inertial parameters ``theta`` (the first four of Pinocchio's order, in
-    joint 7's frame: m, m·c): mass m and COM m·c / m in the tool frame (mass floored at
-    ``min_mass_kg`` for the division).
-    """
+    """The point mass of inertial parameters ``theta`` (the first four of Pinocchio's order, in joint 7's frame: m, m·c): mass m and COM m·c / m in the tool frame (mass floored at ``min_mass_kg`` for the division)."""
     th = np.asarray(theta, dtype=np.float64).reshape(-1)
     mass = float(th[0])
     com = th[1:4] / max(mass, min_mass_kg) - np.asarray(TOOL_IN_LINK7_M)

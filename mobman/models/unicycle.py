@@ -75,7 +75,11 @@ def commanded_path(
         a_angular_rad_s2: Commanded ω̇ [rad/s²]: a constant or one value per time (n,).
         t0_s: When the commands start [s] (default ``t_s[0]``); before it the state is held at
             the initial one.
-        x0_m, y0_m, theta0_rad, v0_m_s, omega0_rad_s: State at ``t0_s`` [m, rad, m/s, rad/s].
+        x0_m: Initial x of ``twil_base_link`` in the world at ``t0_s`` [m].
+        y0_m: Initial y of ``twil_base_link`` in the world at ``t0_s`` [m].
+        theta0_rad: Initial heading at ``t0_s`` [rad].
+        v0_m_s: Initial linear velocity at ``t0_s`` [m/s].
+        omega0_rad_s: Initial angular velocity at ``t0_s`` [rad/s].
 
     Returns:
         The path at ``t_s``.
@@ -113,8 +117,10 @@ def commanded_path(
 
 
 def constant_acceleration_radius_m(a_linear_m_s2: float, a_angular_rad_s2: float) -> float | None:
-    """Signed radius v/ω = a_v/a_ω [m] of the path from rest under constant accelerations (> 0 when
-    it curves left moving forward; 0 for a turn in place; None for a straight line, a_ω = 0).
+    """Signed radius v/ω = a_v/a_ω [m] of the path from rest under constant accelerations.
+
+    > 0 when it curves left moving forward; 0 for a turn in place; None for a straight line, a_ω =
+    0.
     """
     if a_angular_rad_s2 == 0.0:
         return None
@@ -124,8 +130,9 @@ def constant_acceleration_radius_m(a_linear_m_s2: float, a_angular_rad_s2: float
 def constant_acceleration_curvature_1_m(
     a_linear_m_s2: float, a_angular_rad_s2: float
 ) -> float | None:
-    """Signed curvature ω/v = a_ω/a_v [1/m] of the path from rest under constant accelerations
-    (0 for a straight line; None for a turn in place, a_v = 0).
+    """Signed curvature ω/v = a_ω/a_v [1/m] of the path from rest under constant accelerations.
+
+    0 for a straight line; None for a turn in place, a_v = 0.
     """
     if a_linear_m_s2 == 0.0:
         return None

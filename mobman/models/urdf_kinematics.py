@@ -1,5 +1,7 @@
-"""Forward kinematics of a URDF's joint tree: each joint's parent→child transform at a joint
-position, and every link's pose in the root link, for any URDF of ``robots/``.
+"""Forward kinematics of a URDF's joint tree.
+
+Each joint's parent→child transform at a joint position, and every link's pose in the root link, for
+any URDF of ``robots/``.
 
 A URDF joint places its child link in its parent link as ``T_child_in_parent(q) =
 T_origin · M(q)``: ``T_origin`` is the ``<origin xyz rpy>`` (rpy = fixed-axis roll about x, then
@@ -302,10 +304,11 @@ class UrdfKinematics:
         return out[::-1]
 
     def base_height_m(self) -> float:
-        """Height of the root link above a flat floor [m] when the drive wheels touch it: a
-        non-castor ``continuous`` wheel joint's child cylinder radius minus the joint's z in its
-        parent (0 for a URDF without wheels, e.g. the fixed-base arm). Ground-truth base poses
-        are planar (x, y, θ); this is their z.
+        """Height of the root link above a flat floor [m] when the drive wheels touch it.
+
+        A non-castor ``continuous`` wheel joint's child cylinder radius minus the joint's z in its
+        parent (0 for a URDF without wheels, e.g. the fixed-base arm). Ground-truth base poses are
+        planar (x, y, θ); this is their z.
         """
         cylinders = {}
         for link in self._root_element.findall("link"):

@@ -98,8 +98,9 @@ class Wheel:
 
 @dataclass(frozen=True)
 class PlanarBody:
-    """A rigid body attached to the chassis: mass, COM (x, y) in {Xc, Yc}, inertia about the
-    vertical axis through its COM.
+    """A rigid body attached to the chassis.
+
+    Mass, COM (x, y) in {Xc, Yc}, inertia about the vertical axis through its COM.
     """
 
     mass_kg: float = 0.0
@@ -170,6 +171,7 @@ class MobilityClass:
 
     @property
     def label(self) -> str:
+        """The class as Campion's ``(delta_m,delta_s)`` pair, e.g. ``(2,0)`` (Table 1)."""
         return f"({self.delta_m},{self.delta_s})"
 
 
@@ -234,10 +236,12 @@ class WheeledBase:
 
     @property
     def centred(self) -> list[int]:
+        """Indices of the centred orientable wheels (steered about their centre)."""
         return self._idx(WheelType.CENTRED)
 
     @property
     def castors(self) -> list[int]:
+        """Indices of the off-centred orientable (castor) wheels."""
         return self._idx(WheelType.CASTOR)
 
     @property
@@ -247,22 +251,27 @@ class WheeledBase:
 
     @property
     def n_c(self) -> int:
+        """N_c: number of centred orientable wheels."""
         return len(self.centred)
 
     @property
     def n_o(self) -> int:
+        """N_o: number of castor wheels."""
         return len(self.castors)
 
     @property
     def n_phi(self) -> int:
+        """N_phi: number of wheels with a rolling constraint (all but spherical)."""
         return len(self.rolling)
 
     @property
     def beta_c0(self) -> np.ndarray:
+        """Initial steering angles beta_c of the centred orientable wheels [rad] (N_c,)."""
         return np.array([self.wheels[i].beta_rad for i in self.centred])
 
     @property
     def beta_o0(self) -> np.ndarray:
+        """Initial angles beta_o of the castor wheels [rad] (N_o,)."""
         return np.array([self.wheels[i].beta_rad for i in self.castors])
 
     def _betas(self, beta_c: np.ndarray | None, beta_o: np.ndarray | None) -> np.ndarray:
@@ -302,12 +311,15 @@ class WheeledBase:
         return out
 
     def c1f(self) -> np.ndarray:
+        """C1f: the sliding-constraint (no lateral slip) rows of the fixed wheels (eqs. 36-40)."""
         return self._c1_of(self._idx(WheelType.FIXED), self._betas(None, None))
 
     def c1c(self, beta_c: np.ndarray | None = None) -> np.ndarray:
+        """C1c(beta_c): the sliding-constraint rows of the centred orientable wheels (eqs. 36-40)."""
         return self._c1_of(self.centred, self._betas(beta_c, None))
 
     def c1o(self, beta_o: np.ndarray | None = None) -> np.ndarray:
+        """C1o(beta_o): the sliding-constraint rows of the castor wheels (eqs. 36-40)."""
         return self._c1_of(self.castors, self._betas(None, beta_o))
 
     def c1_star(self, beta_c: np.ndarray | None = None) -> np.ndarray:
@@ -367,6 +379,7 @@ class WheeledBase:
 
     @property
     def n_q(self) -> int:
+        """Size of the configuration q = (xi, beta_c, beta_o, phi): 3 + N_c + N_o + N_phi."""
         return 3 + self.n_c + self.n_o + self.n_phi
 
     def d_matrix(self, beta_o: np.ndarray | None = None) -> np.ndarray:
@@ -411,10 +424,7 @@ class WheeledBase:
             )
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
-        """Generalised inertia M(q) of the kinetic energy T = 1/2 q_dot^T M(q) q_dot (69, 260),
-        summed over the chassis body, the wheels (translation, rotation about the vertical,
-        spin) and the castor forks; q = (xi, beta_o, phi).
-        """
+        """Generalised inertia M(q) of the kinetic energy T = 1/2 q_dot^T M(q) q_dot (69, 260), summed over the chassis body, the wheels (translation, rotation about the vertical, spin) and the castor forks; q = (xi, beta_o, phi)."""
         self._check_dynamics()
         q = np.asarray(q, dtype=float)
         n = self.n_q
