@@ -42,8 +42,10 @@ encode_fast = _encoder.encode
 
 
 def decoder_for(message_type: type[M]) -> msgspec.json.Decoder:
-    """The cached msgspec decoder of ``message_type`` (decodes and validates; raises
-    :data:`DECODE_ERRORS`, which :func:`decode_failure` turns into a MessageError).
+    """The cached msgspec decoder of ``message_type``.
+
+    Decodes and validates; raises :data:`DECODE_ERRORS`, which :func:`decode_failure` turns into a
+    MessageError.
     """
     decoder = _decoders.get(message_type)
     if decoder is None:

@@ -82,8 +82,9 @@ class PlanarPose(Message, frozen=True):
 
 
 class SetInitialStateRequest(Message, frozen=True):
-    """Set the state the simulator starts from (and returns to on ``reset``); applied at once,
-    at the next tick boundary, with zero velocities.
+    """Set the state the simulator starts from (and returns to on ``reset``).
+
+    Applied at once, at the next tick boundary, with zero velocities.
 
     Attributes:
         joint_positions: Joint name → position [rad]; joints left out keep the configured
