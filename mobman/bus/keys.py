@@ -99,8 +99,9 @@ class Keys:
         return self._k("alive", service)
 
     def publisher_token(self, session: str, schema: str, key: str) -> str:
-        """Liveliness token of a typed publisher: ``<prefix>/_pub/<session>/<schema>/<key>``
-        (``key`` under the prefix, ``session`` the Zenoh id of the publishing session).
+        """Liveliness token of a typed publisher: ``<prefix>/_pub/<session>/<schema>/<key>``.
+
+        ``key`` under the prefix, ``session`` the Zenoh id of the publishing session.
         """
         return self._k(PUBLISHER_TOKENS, session, schema, key)
 
