@@ -1,1 +1,1 @@
-"""mobman.record"""
+"""mobman.record: recording the bus to MCAP files, reading and playing them back."""

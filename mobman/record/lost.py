@@ -58,8 +58,9 @@ SIM_SUFFIXES = frozenset({"joint_states", "ground_truth"})
 
 
 def missed(step: int, period: int) -> int:
-    """Messages missing in a forward ``step`` of a channel whose period is ``period`` (rounded to
-    the nearest multiple: an off-grid step is no loss).
+    """Messages missing in a forward ``step`` of a channel whose period is ``period``.
+
+    Rounded to the nearest multiple: an off-grid step is no loss.
     """
     if period <= 0 or step <= period:
         return 0
@@ -165,9 +166,7 @@ class ChannelCounter:
         self.late: list[int] = []
 
     def add(self, value: int, receive_ns: int = 0) -> None:
-        """Account one message whose counter (tick or seq) is ``value`` (>= 0), received at
-        ``receive_ns`` [ns since the Unix epoch].
-        """
+        """Account one message whose counter (tick or seq) is ``value`` (>= 0), received at ``receive_ns`` [ns since the Unix epoch]."""
         if self.distinct == 0:
             self.first = self.last = value
             self.last_ns = receive_ns
@@ -246,8 +245,9 @@ class LossCounter:
         counter.add(value, receive_ns)
 
     def add_event(self, key_expr: str, event: Any, receive_ns: int = 0) -> None:
-        """Account one ActivityEvent received on ``key_expr``: its seq, and what it says about who
-        was active or gone.
+        """Account one ActivityEvent received on ``key_expr``.
+
+        Its seq, and what it says about who was active or gone.
         """
         self.add(key_expr, event.seq, receive_ns)
         source = event.source
@@ -278,8 +278,9 @@ class LossCounter:
 
     # -- judging
     def scopes(self, key_expr: str) -> list[tuple[str, ...]]:
-        """Whose absence or inactivity explains a stop of ``key_expr``: its controller, the host
-        that runs it (or publishes it: odometry), the simulator.
+        """Whose absence or inactivity explains a stop of ``key_expr``.
+
+        Its controller, the host that runs it (or publishes it: odometry), the simulator.
         """
         parts = key_expr.split("/")
         if len(parts) < 2:

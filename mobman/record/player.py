@@ -1,8 +1,7 @@
-"""The replay loop: publish a recording back onto Zenoh with its recorded timing, with controls
-as queries under ``<prefix>/player/<verb>`` (pause, resume, toggle, step, burst, seek, set_rate,
-get_rate, status, stop). The player is a component (:mod:`mobman.runtime.component`): the controls
-are answered on its dispatch's worker (``step`` and ``burst``, which wait for the loop to publish,
-on its pool).
+"""The replay loop: publish a recording back onto Zenoh with its recorded timing, with controls as queries under ``<prefix>/player/<verb>`` (pause, resume, toggle, step, burst, seek, set_rate, get_rate, status, stop).
+
+The player is a component (:mod:`mobman.runtime.component`): the controls are answered on its
+dispatch's worker (``step`` and ``burst``, which wait for the loop to publish, on its pool).
 
 Timing: message i is due at ``anchor_wall + (log_time_i - anchor_log) / rate``; pausing,
 resuming, seeking and changing the rate move the anchor so playback never jumps. The loop
@@ -63,8 +62,9 @@ SPIN_S = 0.0005
 
 
 def keyexpr_regex(key_expr: str) -> re.Pattern[str]:
-    """A regular expression matching the keys a Zenoh key expression denotes (``*`` = one
-    chunk, ``**`` = any number of chunks, including none).
+    """A regular expression matching the keys a Zenoh key expression denotes.
+
+    ``*`` = one chunk, ``**`` = any number of chunks, including none.
     """
     chunks = key_expr.split("/")
     pattern = ""
@@ -358,10 +358,11 @@ class Player(ComponentBase):
         last_progress = 0.0
         clock_period = 1.0 / self.options.clock_hz if self.options.clock_hz else 0.0
         next_clock = 0.0
-        ended = self._stop.is_set
-        if stop is not None:
-            own = self._stop.is_set
-            ended = lambda: own() or stop.is_set()
+        own = self._stop.is_set
+
+        def ended() -> bool:
+            return own() or (stop is not None and stop.is_set())
+
         try:
             while not ended():
                 with self._cond:

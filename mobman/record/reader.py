@@ -1,9 +1,12 @@
-"""Reading mobman recordings: messages in log-time order, summaries for ``bag info``, and recovery
-of files a killed recorder never finished (NonSeekingReader up to the last complete chunk).
+"""Reading mobman recordings.
+
+Messages in log-time order, summaries for ``bag info``, and recovery of files a killed recorder
+never finished (NonSeekingReader up to the last complete chunk).
 """
 
 from __future__ import annotations
 
+import contextlib
 import heapq
 import json
 from collections import Counter
@@ -78,9 +81,7 @@ def _iter_file(
     stats: dict[str, int] | None,
     log_time_order: bool = False,
 ) -> Iterator[RecordedMessage]:
-    """The messages of one file, in file order or (``log_time_order``) in log-time order, ties in
-    file order (a finished file through its chunk index; an unfinished one sorted in memory).
-    """
+    """The messages of one file, in file order or (``log_time_order``) in log-time order, ties in file order (a finished file through its chunk index; an unfinished one sorted in memory)."""
     finished = is_finished(path)
     if log_time_order and not finished:
         yield from sorted(_iter_file(path, topics, stats), key=lambda m: m.log_time_ns)
@@ -307,12 +308,10 @@ def bag_info(path: str | Path) -> BagInfo:
             info.messages += 1
             if not msg.derived:
                 if msg.schema_name == ActivityEvent.schema_name:
-                    try:
+                    with contextlib.suppress(msgspec.DecodeError):
                         lost.add_event(
                             msg.key_expr, _event_decoder.decode(msg.payload), msg.log_time_ns
                         )
-                    except msgspec.DecodeError:
-                        pass
                     continue
                 try:
                     c = _counter_decoder.decode(msg.payload)

@@ -1,6 +1,8 @@
-"""The recording loop: subscribe to key expressions, validate every sample, write its payload
-bytes exactly as received to MCAP in receive-time order, count lost messages and gaps per channel
-(:mod:`mobman.record.lost`), flush periodically.
+"""The recording loop.
+
+Subscribe to key expressions, validate every sample, write its payload bytes exactly as received to
+MCAP in receive-time order, count lost messages and gaps per channel (:mod:`mobman.record.lost`),
+flush periodically.
 """
 
 from __future__ import annotations
@@ -49,7 +51,8 @@ def _receive_ns(item: tuple[int, int, Any]) -> int:
 
 
 def idle_period_s(samples_per_s: float) -> float:
-    """How long the recording loop sleeps when caught up, at a stream of ``samples_per_s``:
+    """How long the recording loop sleeps when caught up, at a stream of ``samples_per_s``.
+
     :data:`IDLE_BACKLOG_SAMPLES` worth, within [:data:`IDLE_POLL_S`, :data:`MAX_IDLE_POLL_S`].
     """
     if samples_per_s <= 0.0:
@@ -83,8 +86,7 @@ RECEIVE_TIMESTAMPING: dict[str, object] = {"timestamping/enabled": True}
 
 
 class RawSubscriber:
-    """A queue subscriber that keeps the raw payload of every sample and validates it as any
-    registered type.
+    """A queue subscriber that keeps the raw payload of every sample and validates it as any registered type.
 
     Samples wait in Zenoh's own FIFO channel (the session's default handler, 256 samples; when
     it is full Zenoh's receiving thread waits, so a sample is never dropped) and are taken in
@@ -367,9 +369,10 @@ class Recorder:
             write(topic, foxglove.FRAME_TRANSFORM, t.payload, log_ns, t.stamp_ns, key)
 
     def pump(self, timeout_s: float = 0.05) -> int:
-        """Write everything waiting; if nothing was, sleep up to ``timeout_s`` (at most
-        :func:`idle_period_s` of the recent sample rate) first and write what arrived
-        meanwhile. Flush if due.
+        """Write everything waiting.
+
+        If nothing was, sleep up to ``timeout_s`` (at most :func:`idle_period_s` of the recent
+        sample rate) first and write what arrived meanwhile. Flush if due.
 
         The recorder never blocks on its channels: Zenoh's receiving threads only append to
         them (no thread is waiting to be woken), so a 1 kHz stream costs one wake-up of this
@@ -579,8 +582,10 @@ def run_recording(
     urdf: str | Path | None = None,
     tf_rate_hz: float = DEFAULT_RATE_HZ,
 ) -> tuple[RecorderStats, list[Path]]:
-    """Record until ``stop`` (or the limits); the body of ``mobman bag record`` and of the
-    ``recorder`` service. Declares the liveliness token ``<prefix>/alive/recorder``.
+    """Record until ``stop`` (or the limits).
+
+    The body of ``mobman bag record`` and of the ``recorder`` service. Declares the liveliness token
+    ``<prefix>/alive/recorder``.
 
     ``world`` (its URDF, or ``urdf``) and ``tf_rate_hz`` [Hz of simulation time] make the
     per-link Foxglove transforms (:mod:`mobman.viz.link_frames`).

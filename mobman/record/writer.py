@@ -1,5 +1,7 @@
-"""MCAP writer of mobman recordings: ``json`` messages, ``jsonschema`` schemas, key-expression
-channels, attachments, periodic flushes and splitting by size or duration.
+"""MCAP writer of mobman recordings.
+
+``json`` messages, ``jsonschema`` schemas, key-expression channels, attachments, periodic flushes
+and splitting by size or duration.
 
 Conventions of a mobman MCAP file (see ``mobman/record/README.md``):
 
@@ -49,8 +51,10 @@ class RecordingError(MobmanError):
 
 
 def schema_text(schema_name: str, schemas_dir: Path = SCHEMAS_DIR) -> bytes:
-    """The JSON Schema text of ``schema_name``: ``schemas/<name>.json``, else generated from the
-    registered message type, else a Foxglove schema from :mod:`mobman.viz.foxglove`.
+    """The JSON Schema text of ``schema_name``.
+
+    ``schemas/<name>.json``, else generated from the registered message type, else a Foxglove schema
+    from :mod:`mobman.viz.foxglove`.
 
     Raises:
         RecordingError: No schema is known under that name.
@@ -109,9 +113,7 @@ _MESSAGE_FIXED_BYTES = 2 + 4 + 8 + 8
 
 
 class _FastMessageIndex(MessageIndex):
-    """A MessageIndex record whose (log time, offset) entries are kept in one flat ``array('Q')``
-    and written with one copy (same bytes as the base class's per-entry writes).
-    """
+    """A MessageIndex record whose (log time, offset) entries are kept in one flat ``array('Q')`` and written with one copy (same bytes as the base class's per-entry writes)."""
 
     def __init__(self, channel_id: int) -> None:
         super().__init__(channel_id=channel_id, records=[])
@@ -130,8 +132,7 @@ class _FastMessageIndex(MessageIndex):
 
 
 class _FastWriter(Writer):
-    """``mcap.writer.Writer`` whose :meth:`add_message` appends a Message record to the chunk in
-    progress with one ``struct.pack`` instead of building a record object and seven writes.
+    """``mcap.writer.Writer`` whose :meth:`add_message` appends a Message record to the chunk in progress with one ``struct.pack`` instead of building a record object and seven writes.
 
     Bytes, message indexes, chunk indexes and statistics are exactly those of the base class
     (it does the same bookkeeping on the base class's own state); everything else — schemas,
@@ -289,7 +290,7 @@ class McapRecordWriter:
     def _open_part(self) -> None:
         path = self._part_path(len(self.paths))
         path.parent.mkdir(parents=True, exist_ok=True)
-        stream = open(path, "wb")
+        stream = open(path, "wb")  # noqa: SIM115 (the part's stream, closed when the part ends)
         writer = _FastWriter(stream, chunk_size=self.chunk_size, compression=self.compression)
         writer.start(profile=PROFILE, library=LIBRARY)
         part = _Part(path, stream, writer)
