@@ -1,5 +1,7 @@
-"""The Rerun blueprint of mobman: robot in 3D, x–y paths, efforts, joints, controller status and
-parameter estimates side by side (entity layout in :mod:`mobman.viz.rerun_log`).
+"""The Rerun blueprint of mobman.
+
+Robot in 3D, x–y paths, efforts, joints, controller status and parameter estimates side by side
+(entity layout in :mod:`mobman.viz.rerun_log`).
 """
 
 from __future__ import annotations

@@ -1,7 +1,9 @@
-"""Foxglove well-known types for the base pose: ``foxglove.PoseInFrame`` and
-``foxglove.FrameTransform`` (JSON encoding), so a mobman MCAP opens usefully in Foxglove; the
-per-link ``foxglove.FrameTransform`` messages of :mod:`mobman.viz.link_frames` and the URDF as a
-``std_msgs/String`` (``/robot_description``, what Foxglove's URDF layer reads from a topic).
+"""Foxglove well-known types for the base pose.
+
+``foxglove.PoseInFrame`` and ``foxglove.FrameTransform`` (JSON encoding), so a mobman MCAP opens
+usefully in Foxglove; the per-link ``foxglove.FrameTransform`` messages of
+:mod:`mobman.viz.link_frames` and the URDF as a ``std_msgs/String`` (``/robot_description``, what
+Foxglove's URDF layer reads from a topic).
 
 Foxglove recognises a schema by its exact name; the JSON Schema texts below are written from
 Foxglove's published field lists (timestamp {sec, nsec}; frame_id; pose {position {x, y, z},
@@ -137,8 +139,10 @@ def yaw_quaternion(theta_rad: float) -> dict[str, float]:
 
 
 def child_frame(pose: BasePose) -> str:
-    """Frame the base pose places: ``<robot>_base_link`` in ``world`` (ground truth, matching
-    the URDF's root link), ``<robot>_base_link_<frame>`` in any other frame (odometry).
+    """Frame the base pose places.
+
+    ``<robot>_base_link`` in ``world`` (ground truth, matching the URDF's root link),
+    ``<robot>_base_link_<frame>`` in any other frame (odometry).
     """
     return (
         f"{pose.robot}_base_link"
@@ -175,9 +179,10 @@ def frame_transform(pose: BasePose) -> bytes:
 
 
 def pose_copies(pose: BasePose, base_height_m: float = 0.0) -> tuple[bytes, bytes]:
-    """``(pose_in_frame(pose), frame_transform(pose))`` — the same bytes, with z =
-    ``base_height_m`` [m] — with the timestamp, position and quaternion computed once (the
-    recorder writes both for every base pose).
+    """``(pose_in_frame(pose), frame_transform(pose))``.
+
+    The same bytes, with z = ``base_height_m`` [m] — with the timestamp, position and quaternion
+    computed once (the recorder writes both for every base pose).
     """
     sec, nsec = divmod(int(pose.stamp_ns), 1_000_000_000)
     stamp = {"sec": sec, "nsec": nsec}

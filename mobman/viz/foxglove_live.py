@@ -1,5 +1,7 @@
-"""``mobman view --foxglove``: the live stack on a Foxglove WebSocket server (``foxglove-sdk``,
-the ``foxglove`` extra), straight from Zenoh.
+"""``mobman view --foxglove``.
+
+The live stack on a Foxglove WebSocket server (``foxglove-sdk``, the ``foxglove`` extra), straight
+from Zenoh.
 
 What a client (Foxglove: Open connection → Foxglove WebSocket → ``ws://localhost:8765``) gets:
 

@@ -1,6 +1,4 @@
-"""Per-link ``foxglove.FrameTransform`` messages from the stack's joint states and ground truth,
-at a viewer's rate, so Foxglove's 3D panel moves the URDF's links (recordings and the live
-server).
+"""Per-link ``foxglove.FrameTransform`` messages from the stack's joint states and ground truth, at a viewer's rate, so Foxglove's 3D panel moves the URDF's links (recordings and the live server).
 
 For a URDF (default ``robots/twil_wam.urdf``) a :class:`LinkFrameStream` turns
 
@@ -54,8 +52,10 @@ WORLD_URDFS: dict[str, tuple[str, bool]] = {
 
 
 def link_topic(key_expr: str) -> str:
-    """MCAP / WebSocket topic of the link transforms derived from ``key_expr``
-    (``foxglove/links/<key>/tf``: it does not end like the key, so a match on a key's end finds only the key).
+    """MCAP / WebSocket topic of the link transforms derived from ``key_expr``.
+
+    ``foxglove/links/<key>/tf``: it does not end like the key, so a match on a key's end finds only
+    the key.
     """
     return f"foxglove/links/{key_expr}/tf"
 

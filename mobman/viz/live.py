@@ -29,10 +29,15 @@ def view_live(
     """Stream every message under the bus prefix into Rerun until ``stop`` (or ``duration_s``).
 
     Args:
+        bus: The bus whose prefix is streamed.
         urdf: Robot description (default ``robots/<world>.urdf``).
+        world: The simulator's world (its URDF is the default ``urdf``).
         save: Write an ``.rrd`` instead of (or as well as nothing else) streaming to a viewer.
         connect_url: gRPC URL of a running viewer (``rerun+http://127.0.0.1:9876/proxy``).
         spawn: Start a viewer process.
+        stop: Ends the stream when set (default: a new event, so only ``duration_s`` ends it).
+        duration_s: Stream for this long [s] (0: until ``stop``).
+        flush_period_s: Period of the sink's flush to the viewer [s].
 
     Returns:
         Messages logged.

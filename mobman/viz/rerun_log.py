@@ -1,6 +1,8 @@
-"""Logging the stack's messages to Rerun 0.41: the robot from its URDF animated by joint states
-and the base pose, the x–y paths, efforts, joint positions, controller status and parameter
-estimates, on the ``sim_time`` timeline (the messages' ``stamp_ns``).
+"""Logging the stack's messages to Rerun 0.41.
+
+The robot from its URDF animated by joint states and the base pose, the x–y paths, efforts, joint
+positions, controller status and parameter estimates, on the ``sim_time`` timeline (the messages'
+``stamp_ns``).
 
 Data is buffered per entity and sent as columns (``rr.send_columns``), which is what makes
 converting a 1 kHz recording fast; the live viewer calls :meth:`RerunSink.flush` a few times a
@@ -46,8 +48,9 @@ ROOT_FRAME = "tf#/"
 
 
 def base_height_m(urdf_path: Path) -> float:
-    """Height of the root link above the ground [m]: wheel radius minus the wheel joint's z
-    (0 when the URDF has no wheels, e.g. the fixed-base arm).
+    """Height of the root link above the ground [m]: wheel radius minus the wheel joint's z.
+
+    0 when the URDF has no wheels, e.g. the fixed-base arm.
     """
     try:
         root = ET.parse(urdf_path).getroot()
