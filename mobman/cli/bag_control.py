@@ -68,8 +68,10 @@ def _control(
     steps: list[tuple[str, Any]],
     timeout_s: float = 3.0,
 ) -> Any:
-    """Send the queries ``steps`` (verb, request) in order; return the last status. Exits 1 with
-    one line when no player answers, it answers with an error or a control did not take effect.
+    """Send the queries ``steps`` (verb, request) in order; return the last status.
+
+    Exits 1 with one line when no player answers, it answers with an error or a control did not take
+    effect.
     """
     from mobman.errors import MobmanError, StackNotFound
     from mobman.record.player import control_player

@@ -1,5 +1,6 @@
-"""``mobman ping`` and ``mobman pong``: measure the bus (``mobman topic …`` and ``mobman echo``
-are in :mod:`mobman.cli.topic_cmds`).
+"""``mobman ping`` and ``mobman pong``: measure the bus.
+
+``mobman topic …`` and ``mobman echo`` are in :mod:`mobman.cli.topic_cmds`.
 """
 
 from __future__ import annotations

@@ -82,9 +82,7 @@ class _Supervisor:
 
 @contextlib.contextmanager
 def _supervisor(options: BusOptions, wait_s: float) -> Iterator[_Supervisor]:
-    """The command's bus (:func:`mobman.runtime.service.cli_bus`: the local stack unless told
-    otherwise, linked before the first query); exits 1 with the reason when there is none.
-    """
+    """The command's bus (:func:`mobman.runtime.service.cli_bus`: the local stack unless told otherwise, linked before the first query); exits 1 with the reason when there is none."""
     from mobman.errors import MobmanError
     from mobman.runtime.service import cli_bus
 
@@ -485,10 +483,12 @@ def goal_cmd(
     *,
     bus_options: BusOptions,
 ) -> None:
-    """Send a controller its goal (like ros2 action send_goal): a base pose, accelerations, joint
-    positions or a named pose, or a tool pose, checked against the controller's type. With --wait,
-    print the distance/heading or joint error once a second (a live line on a terminal) until the
-    controller reports the goal reached within its tolerances (its parameters).
+    """Send a controller its goal (like ros2 action send_goal).
+
+    A base pose, accelerations, joint positions or a named pose, or a tool pose, checked against the
+    controller's type. With --wait, print the distance/heading or joint error once a second (a live
+    line on a terminal) until the controller reports the goal reached within its tolerances (its
+    parameters).
 
     Exit codes: 0 reached (with --wait) or taken; 1 no stack/supervisor, refused, not active or no
     status; 2 arguments do not fit the type; 3 --timeout; 4 switched away or deactivated while

@@ -1,5 +1,7 @@
-"""``mobman control goal``: send a controller its reference from the shell, and optionally wait
-until the goal is reached (like ``ros2 action send_goal --feedback``).
+"""``mobman control goal``.
+
+Send a controller its reference from the shell, and optionally wait until the goal is reached (like
+``ros2 action send_goal --feedback``).
 
 The goal's form follows the controller's type (from the supervisor's ``list_controllers``):
 
@@ -367,6 +369,7 @@ class GoalOutcome:
 
     @property
     def reached(self) -> bool:
+        """Whether the controller reported the goal reached."""
         return self.outcome == "reached"
 
 
@@ -393,8 +396,7 @@ def send_goal(
     feedback: Callable[[str], None] | None = None,
     feedback_every_s: float = 1.0,
 ) -> GoalOutcome:
-    """Send ``reference`` to ``controller`` and, with ``wait``, follow its status until the goal
-    is reached or the wait ends.
+    """Send ``reference`` to ``controller`` and, with ``wait``, follow its status until the goal is reached or the wait ends.
 
     The controller's first status gives the count of references it has taken; the goal is
     re-sent every 0.5 s until a status shows that count grown (or the rejected count: the goal

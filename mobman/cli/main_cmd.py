@@ -49,8 +49,9 @@ def exit_code(results: list[dict[str, Any]], *, allow_misses: bool = False) -> i
 
 
 def outcome_line(results: list[dict[str, Any]]) -> str:
-    """One line for the terminal: the failed scenarios and every missed target with by how much,
-    or that all met their targets.
+    """One line for the terminal.
+
+    The failed scenarios and every missed target with by how much, or that all met their targets.
     """
     failed = [r["name"] for r in results if r["error"]]
     missed = misses(results)

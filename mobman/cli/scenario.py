@@ -1,5 +1,7 @@
-"""``mobman scenario NAME [--json FILE] [--plot DIR]``: the thesis's chapter-5 experiments, with the
-simulator and the controller hosts as separate processes in lockstep over Zenoh.
+"""``mobman scenario NAME [--json FILE] [--plot DIR]``.
+
+The thesis's chapter-5 experiments, with the simulator and the controller hosts as separate
+processes in lockstep over Zenoh.
 """
 
 from __future__ import annotations

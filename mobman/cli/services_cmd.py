@@ -1,5 +1,7 @@
-"""``mobman sim``, ``mobman host twil_ctrl|wam_ctrl``, ``mobman ident-service``: run one service of the
-stack in the foreground (the same entry points as ``python -m services.<name>``).
+"""``mobman sim``, ``mobman host twil_ctrl|wam_ctrl``, ``mobman ident-service``.
+
+Run one service of the stack in the foreground (the same entry points as ``python -m
+services.<name>``).
 
 The service modules are imported only when their command runs, so the CLI stays quick to start.
 """

@@ -1,5 +1,6 @@
-"""``mobman scenario mobile_manipulator`` and ``mobman scenario fault``: the stack-level scenarios
-(both controllers at once; a controller host killed mid-motion).
+"""``mobman scenario mobile_manipulator`` and ``mobman scenario fault``: the stack-level scenarios.
+
+Both controllers at once; a controller host killed mid-motion.
 """
 
 from __future__ import annotations

@@ -1,5 +1,6 @@
-"""``mobman up``, ``status``, ``logs``, ``down``: the whole stack of ``docker-compose.yml`` as local
-processes, without containers.
+"""``mobman up``, ``status``, ``logs``, ``down``.
+
+The whole stack of ``docker-compose.yml`` as local processes, without containers.
 
 ``mobman up [--config stack.toml] [--world twil|wam|twil_wam] [--realtime] [--record FILE] [--view]
 [--endpoint E] [--detach]`` starts the router on the stack's endpoint (``tcp/127.0.0.1:7447``,
@@ -13,6 +14,7 @@ service is live and the stack runs on in the background.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -101,8 +103,9 @@ def run_up(
     stop: threading.Event | None = None,
     echo: Any = None,
 ) -> int:
-    """Start the stack, watch it until ``stop`` (or SIGTERM/SIGINT), stop it; returns the exit code
-    (0, or 1 if a service died on the way).
+    """Start the stack, watch it until ``stop`` (or SIGTERM/SIGINT), stop it.
+
+    Returns the exit code (0, or 1 if a service died on the way).
 
     Raises:
         EndpointTaken: Something already listens on ``endpoint`` (the message says what).
@@ -158,10 +161,8 @@ def run_up(
     stop = stop or threading.Event()
     previous = {}
     for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP):
-        try:
+        with contextlib.suppress(ValueError):  # not the main thread (tests)
             previous[sig] = signal.signal(sig, lambda signum, frame: stop.set())
-        except ValueError:  # not the main thread (tests)
-            pass
     failed = False
     state: Any = None
     try:
@@ -230,9 +231,7 @@ def run_up(
 
 
 def detach_up(argv: list[str], endpoint: str, log_dir: Path, wait_s: float, echo: Any) -> int:
-    """Run ``mobman up ARGV`` in the background (its own session, output to ``log_dir/up.log``) and
-    return once its state file says every service is live (0), or once it has exited (1, with the
-    tail of its log).
+    """Run ``mobman up ARGV`` in the background (its own session, output to ``log_dir/up.log``) and return once its state file says every service is live (0), or once it has exited (1, with the tail of its log).
 
     Raises:
         EndpointTaken: Something already listens on ``endpoint``.
@@ -290,9 +289,10 @@ def detach_up(argv: list[str], endpoint: str, log_dir: Path, wait_s: float, echo
 
 
 def status_rows(state: Any, alive: set[str] | None = None) -> list[Any]:
-    """The rows of ``mobman up``'s table for a stack known from its state file: running from the
-    process table, live from the liveliness tokens in ``alive`` (None: not asked, taken as live
-    while running).
+    """The rows of ``mobman up``'s table for a stack known from its state file.
+
+    Running from the process table, live from the liveliness tokens in ``alive`` (None: not asked,
+    taken as live while running).
     """
     from mobman.runtime import stack_state
     from mobman.runtime.stack import ServiceStatus
@@ -562,10 +562,8 @@ def register(app: typer.Typer) -> None:
         console = Console()
         state = _stack_or_exit(endpoint, console.print)
         console.print(f"stopping the stack on {state.endpoint} (mobman up pid {state.up_pid}) …")
-        try:
+        with contextlib.suppress(ProcessLookupError):
             os.kill(state.up_pid, signal.SIGTERM)
-        except ProcessLookupError:
-            pass
         deadline = time.monotonic() + timeout_s
         while stack_state.pid_running(state.up_pid) and time.monotonic() < deadline:
             time.sleep(0.1)
@@ -573,10 +571,8 @@ def register(app: typer.Typer) -> None:
         if stack_state.pid_running(state.up_pid):
             left.append(state.up_pid)
         for pid in left:
-            try:
+            with contextlib.suppress(ProcessLookupError):
                 os.kill(pid, signal.SIGKILL)
-            except ProcessLookupError:
-                pass
         stack_state.remove_state(state)
         if left:
             console.print(
