@@ -1,5 +1,4 @@
-"""Update cost of each controller type (p50 / p99 in µs), computed torque with Pinocchio vs the
-thesis's Lagrange–Euler model, and the torque check of the default trajectory limits.
+"""Update cost of each controller type (p50 / p99 in µs), computed torque with Pinocchio vs the thesis's Lagrange–Euler model, and the torque check of the default trajectory limits.
 
 Run: python benchmarks/controllers.py [--n 5000]
 """

@@ -1,6 +1,8 @@
-"""Recorder at full stack rate: twil_wam world in realtime mode (1 kHz), effort players for the
-base and the arm, the recorder service recording everything. Prints msgs/s and lost messages,
-and the baseline: an independent subscriber in this process counting the same traffic.
+"""Recorder at full stack rate.
+
+Twil_wam world in realtime mode (1 kHz), effort players for the base and the arm, the recorder
+service recording everything. Prints msgs/s and lost messages, and the baseline: an independent
+subscriber in this process counting the same traffic.
 
 ``python benchmarks/recorder.py [SECONDS]``
 
@@ -119,8 +121,10 @@ def thread_cpu_s(pid: int) -> dict[str, float]:
 
 
 def floor_main(argv: list[str]) -> None:
-    """The floor process: join the bus like the recorder service (one rx worker, timestamping
-    on), subscribe to everything, take every sample and drop it; sleep like the recorder.
+    """The floor process.
+
+    Join the bus like the recorder service (one rx worker, timestamping on), subscribe to
+    everything, take every sample and drop it; sleep like the recorder.
     """
     os.environ.setdefault("ZENOH_RUNTIME", "(rx: (worker_threads: 1))")
     from mobman.bus import Bus, BusConfig

@@ -70,9 +70,7 @@ def full_stack(
     body: Callable[[object, object], dict[str, float]],
     placement: str = "isolated",
 ) -> dict[str, float]:
-    """Run ``body(stack, bus)`` against the compose topology as local processes (recorder on), with
-    ``placement`` applied (``isolated``: a process per service; ``colocated``: hosts in the sim).
-    """
+    """Run ``body(stack, bus)`` against the compose topology as local processes (recorder on), with ``placement`` applied (``isolated``: a process per service; ``colocated``: hosts in the sim)."""
     from mobman.runtime.launch import free_port
     from mobman.runtime.stack import COMPOSE_FILE, LocalStack, load_topology, stack_variables
 
@@ -134,9 +132,7 @@ def cpu_s(pid: int) -> float:
 def lockstep_rtf(
     world: str, seconds: float, log_dir: Path, placement: str = "isolated"
 ) -> dict[str, float]:
-    """Lockstep real-time factor of ``world`` with every service running, and the CPU time each
-    service uses per simulated tick (``cpu_us.<service>``).
-    """
+    """Lockstep real-time factor of ``world`` with every service running, and the CPU time each service uses per simulated tick (``cpu_us.<service>``)."""
 
     def body(stack: object, bus: object) -> dict[str, float]:
         prefix = stack.prefix  # type: ignore[attr-defined]
@@ -210,10 +206,7 @@ def realtime_1khz(seconds: float, log_dir: Path, placement: str = "isolated") ->
 
 # ---------------------------------------------------------------------- scaling
 def scaling(n_robots: int, seconds: float, log_dir: Path) -> dict[str, float]:
-    """N Twil bases in one simulator service (``--copies N``), one effort player process per base
-    over Zenoh, lockstep: wall-clock cost per tick [µs], against the same world's bare PyBullet
-    tick (step + joint reads + N base poses, in process) measured in this run.
-    """
+    """N Twil bases in one simulator service (``--copies N``), one effort player process per base over Zenoh, lockstep: wall-clock cost per tick [µs], against the same world's bare PyBullet tick (step + joint reads + N base poses, in process) measured in this run."""
     rate, stats, _ = sim_step.remote_cycle("twil", seconds, log_dir, copies=n_robots, probe=False)
     bare = sim_step.bare_ticks_per_s("twil", 2000, copies=n_robots)
     return {

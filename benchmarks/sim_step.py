@@ -1,9 +1,9 @@
-"""Ticks per second of the simulator in lockstep with minimal remote controllers over Zenoh
-(one effort player per robot part), against the bare PyBullet step of the same world measured
-in this run. Prints one line per world with its real-time factor at the 1 ms control period
-(measured with no observer), the control-cycle p50/p99 seen by an observer in a second run, and
-the ceiling of the topology: the same tick (same payload sizes, same PyBullet world) with raw
-zenoh-python echo processes and no mobman code on the bus.
+"""Ticks per second of the simulator in lockstep with minimal remote controllers over Zenoh (one effort player per robot part), against the bare PyBullet step of the same world measured in this run.
+
+Prints one line per world with its real-time factor at the 1 ms control period (measured with no
+observer), the control-cycle p50/p99 seen by an observer in a second run, and the ceiling of the
+topology: the same tick (same payload sizes, same PyBullet world) with raw zenoh-python echo
+processes and no mobman code on the bus.
 
     python benchmarks/sim_step.py [--seconds 3] [--worlds twil,wam,twil_wam]
 """
@@ -69,10 +69,12 @@ def raw_echo(connect: str, part: str) -> None:
 
 
 def raw_ceiling_ticks_per_s(world: str, seconds: float) -> float:
-    """The same tick with no mobman code on the bus: this process publishes one raw payload per
-    robot part (the size of that part's encoded JointState), waits for the echo of each from one
-    raw zenoh-python process per part, then steps, reads and poses the same PyBullet world.
-    What zenoh-python and PyBullet allow for this topology on this machine, ticks per second.
+    """The same tick with no mobman code on the bus.
+
+    This process publishes one raw payload per robot part (the size of that part's encoded
+    JointState), waits for the echo of each from one raw zenoh-python process per part, then steps,
+    reads and poses the same PyBullet world. What zenoh-python and PyBullet allow for this topology
+    on this machine, ticks per second.
     """
     from mobman.bus.tools import ping_message
     from mobman.msgs import codec
@@ -151,9 +153,7 @@ def parts_of(world: str, copies: int = 1) -> tuple[list[str], list[Player]]:
 
 
 def realtime_misses(world: str, seconds: float, log_dir: Path) -> dict[str, float]:
-    """Realtime mode at 1 kHz with only the simulator and one effort player per robot part (no
-    observer): ticks, real-time factor, deadline misses and their rate over owner-ticks.
-    """
+    """Realtime mode at 1 kHz with only the simulator and one effort player per robot part (no observer): ticks, real-time factor, deadline misses and their rate over owner-ticks."""
     claims, players = parts_of(world)
     sim_args = [*claims, "--mode", "realtime", "--start-paused", "--log-level", "WARNING"]
     with SimHarness(log_dir, world, sim_args, players) as h:
@@ -177,11 +177,7 @@ def realtime_misses(world: str, seconds: float, log_dir: Path) -> dict[str, floa
 def remote_cycle(
     world: str, seconds: float, log_dir: Path, copies: int = 1, probe: bool = True
 ) -> tuple[float, SimStats, list[float]]:
-    """Lockstep ticks per second with one remote effort player per robot part (of each of
-    ``copies`` copies of the world), the final stats and, with ``probe``, the tick-to-tick
-    intervals [µs] of the first robot's JointState as this process receives them (one full
-    control cycle each: publish → controller → command → step).
-    """
+    """Lockstep ticks per second with one remote effort player per robot part (of each of ``copies`` copies of the world), the final stats and, with ``probe``, the tick-to-tick intervals [µs] of the first robot's JointState as this process receives them (one full control cycle each: publish → controller → command → step)."""
     claims, players = parts_of(world, copies)
     sim_args = [*claims, "--copies", str(copies), "--start-paused", "--log-level", "WARNING"]
     with SimHarness(log_dir, world, sim_args, players) as h:
@@ -226,9 +222,14 @@ def measure(world: str, seconds: float = 3.0, log_dir: Path | None = None) -> di
         )
         ceiling = raw_ceiling_ticks_per_s(world, seconds)
     intervals.sort()
-    p = lambda q: (
-        intervals[min(len(intervals) - 1, int(q * len(intervals)))] if intervals else float("nan")
-    )
+
+    def p(q: float) -> float:
+        return (
+            intervals[min(len(intervals) - 1, int(q * len(intervals)))]
+            if intervals
+            else float("nan")
+        )
+
     return {
         "ticks_per_s": rate,
         "real_time_factor": rate * 0.001,
