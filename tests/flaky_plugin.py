@@ -1,5 +1,7 @@
-"""Test plugin (``--plugin tests/flaky_plugin.py``): a controller type ``test_flaky`` that commands
-1 N·m on its joints, then raises in update from sim time ``fail_after_s`` on.
+"""Test plugin (``--plugin tests/flaky_plugin.py``).
+
+A controller type ``test_flaky`` that commands 1 N·m on its joints, then raises in update from sim
+time ``fail_after_s`` on.
 """
 
 from dataclasses import dataclass
@@ -22,7 +24,7 @@ class Flaky(Controller):
 
     def update(self, tick, t_s, dt_s, state, reference=None):  # type: ignore[no-untyped-def]  # bypasses the never-raise wrapper
         if t_s >= self.params.fail_after_s:
-            raise RuntimeError("boom at %.3f s" % t_s)
+            raise RuntimeError(f"boom at {t_s:.3f} s")
         return super().update(tick, t_s, dt_s, state, reference)
 
     def compute(self, tick, t_s, dt_s, state):  # type: ignore[no-untyped-def]

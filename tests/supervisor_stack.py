@@ -1,7 +1,4 @@
-"""Test helper: a simulator, controller hosts and the supervisor as processes on loopback
-(:class:`mobman.scenarios.harness.Stack` plus a supervisor process), with the simulator's
-per-tick apply log.
-"""
+"""Test helper: a simulator, controller hosts and the supervisor as processes on loopback (:class:`mobman.scenarios.harness.Stack` plus a supervisor process), with the simulator's per-tick apply log."""
 
 from __future__ import annotations
 
@@ -227,9 +224,7 @@ __all__ = ["SupervisedStack", "owning"]
 def running(
     world: str, hosts: Sequence[HostSpec], log_dir: Path, spawn: str
 ) -> Iterator[SupervisedStack]:
-    """A supervised stack whose supervisor spawned ``spawn``, running (resumed) once it owns its
-    interfaces: the module fixture of the CLI tests.
-    """
+    """A supervised stack whose supervisor spawned ``spawn``, running (resumed) once it owns its interfaces: the module fixture of the CLI tests."""
     with SupervisedStack(world, hosts, log_dir, supervisor_args=("--spawn", spawn)) as s:
         s.wait_controllers(lambda st: owning(st, spawn))
         s.resume()

@@ -177,9 +177,8 @@ def test_only_the_operator_may_call_switch(router):
             )
             assert reply.ok and reply.effective_tick == 42
         for intruder in ("wam_ctrl", "viewer"):
-            with session(endpoint, passwords, intruder) as bus:
-                with pytest.raises(QueryTimeout):
-                    bus.query("mobman/supervisor/switch", request, msgs.SwitchReply, timeout_s=1.0)
+            with session(endpoint, passwords, intruder) as bus, pytest.raises(QueryTimeout):
+                bus.query("mobman/supervisor/switch", request, msgs.SwitchReply, timeout_s=1.0)
         assert q.received == 1
 
 
@@ -199,9 +198,8 @@ def test_only_the_supervisor_installs_claim_tables(router):
                 == 7
             )
         for intruder in ("operator", "wam_ctrl"):
-            with session(endpoint, passwords, intruder) as bus:
-                with pytest.raises(QueryTimeout):
-                    bus.query("mobman/sim/set_claims", request, msgs.ClaimsReply, timeout_s=1.0)
+            with session(endpoint, passwords, intruder) as bus, pytest.raises(QueryTimeout):
+                bus.query("mobman/sim/set_claims", request, msgs.ClaimsReply, timeout_s=1.0)
         assert q.received == 1
 
 

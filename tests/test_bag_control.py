@@ -1,6 +1,4 @@
-"""``mobman bag pause|resume|step|seek|rate|status`` against a ``mobman bag play`` process, and
-``bag play`` found with no flags (the well-known endpoint, here ``$MOBMAN_CONNECT``).
-"""
+"""``mobman bag pause|resume|step|seek|rate|status`` against a ``mobman bag play`` process, and ``bag play`` found with no flags (the well-known endpoint, here ``$MOBMAN_CONNECT``)."""
 
 from __future__ import annotations
 

@@ -14,8 +14,10 @@ def clock(tick: int) -> msgs.Clock:
 
 
 def test_outbox_holds_messages_until_flush_then_sends_them_in_order() -> None:
-    """Nothing reaches a peer before flush(); after it, every message of both publishers arrives,
-    each key in the order it was put, and the outbox is empty.
+    """Nothing reaches a peer before flush().
+
+    After it, every message of both publishers arrives, each key in the order it was put, and the
+    outbox is empty.
     """
     port = free_port()
     a = BusConfig(mode="peer", listen=(f"tcp/127.0.0.1:{port}",), multicast=False, prefix="outbox")

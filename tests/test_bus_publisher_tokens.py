@@ -1,5 +1,6 @@
-"""Every typed publisher holds a liveliness token naming its session, type and key (what
-``mobman topic list`` reads).
+"""Every typed publisher holds a liveliness token naming its session, type and key.
+
+What ``mobman topic list`` reads.
 """
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""The README's operator flow, as separate processes, as a user types it in separate terminals:
+"""The README's operator flow, as separate processes, as a user types it in separate terminals.
+
 ``mobman up --detach``, ``control list`` (no flags), ``control switch``, ``control goal … --wait``,
 ``topic echo``, ``status``, ``logs``, ``down``; and ``up`` on a taken endpoint.
 
@@ -202,7 +203,7 @@ def test_down_stops_everything(stack) -> None:  # type: ignore[no-untyped-def]
     assert marked_processes(state.up_id) == []
     assert (
         not os.path.exists(f"/proc/{state.up_pid}")
-        or "Z" in open(f"/proc/{state.up_pid}/stat").read().rsplit(")", 1)[1][:3]
+        or "Z" in Path(f"/proc/{state.up_pid}/stat").read_text().rsplit(")", 1)[1][:3]
     )
     status = mobman(stack["env"], "status")
     assert status.returncode == 1 and "no stack" in (status.stdout + status.stderr)

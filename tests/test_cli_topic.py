@@ -1,6 +1,4 @@
-"""``mobman topic list/echo/hz/pub`` and ``mobman call`` as subprocesses against a real simulator
-(realtime, 100 Hz) and a session of the test, all on explicit loopback endpoints.
-"""
+"""``mobman topic list/echo/hz/pub`` and ``mobman call`` as subprocesses against a real simulator (realtime, 100 Hz) and a session of the test, all on explicit loopback endpoints."""
 
 from __future__ import annotations
 

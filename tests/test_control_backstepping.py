@@ -107,8 +107,10 @@ def test_backstepping_u_converges_to_eta() -> None:
 
 @pytest.mark.parametrize("goal", GOALS)
 def test_backstepping_lyapunov_never_increases(goal: tuple[float, float, float]) -> None:
-    """V1 (228) is non-increasing at every 1 ms sample (tolerance 1e-12 of V1(0): rounding, the
-    zero-order hold and the tiny step when the singular ball is entered).
+    """V1 (228) is non-increasing at every 1 ms sample.
+
+    Tolerance 1e-12 of V1(0): rounding, the zero-order hold and the tiny step when the singular ball
+    is entered.
     """
     _, log = closed_loop(goal, 15.0, {"goal_tolerance_m": 0.0, "goal_tolerance_rad": 0.0})
     v1 = log["V1"]
@@ -135,7 +137,7 @@ def test_eta_dot_chain_rule_matches_finite_differences() -> None:
             continue
         h = 1e-6
 
-        def eta_at(dt: float) -> np.ndarray:
+        def eta_at(dt: float, pose=pose, u=u, psi=psi, alpha=alpha) -> np.ndarray:
             # exact flow of the unicycle with constant u over dt (arc)
             x, y, th = pose
             if abs(u[1]) > 1e-12:
@@ -157,9 +159,7 @@ def test_eta_dot_chain_rule_matches_finite_differences() -> None:
 
 
 def test_law_is_finite_and_continuous_at_small_alpha_and_e() -> None:
-    """The law is finite at alpha = 0 and e = 0, and continuous as alpha -> 0 and (inside the
-    singular ball) as e -> 0.
-    """
+    """The law is finite at alpha = 0 and e = 0, and continuous as alpha -> 0 and (inside the singular ball) as e -> 0."""
     rng = np.random.default_rng(1234)
     gains = BacksteppingGains()
     for _ in range(50):

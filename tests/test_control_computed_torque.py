@@ -61,7 +61,7 @@ def _simulate(controller, model, q0, qd0, steps, dt=1e-3, reference=None):
         assert res.ok, res.error
         tau = res.efforts
 
-        def f(x):
+        def f(x, q=q, tau=tau):
             n = len(q)
             return np.concatenate([x[n:], model.forward(x[:n], x[n:], tau)])
 
@@ -92,9 +92,7 @@ def test_computed_torque_error_follows_the_critically_damped_law() -> None:
 
 
 def test_computed_torque_on_wam_converges_with_pinocchio_plant() -> None:
-    """The WAM under computed torque with the thesis's Lagrange-Euler model, simulated by
-    Pinocchio's ABA, converges to a 0.05 rad step on every joint (thesis 5.6).
-    """
+    """The WAM under computed torque with the thesis's Lagrange-Euler model, simulated by Pinocchio's ABA, converges to a 0.05 rad step on every joint (thesis 5.6)."""
     pin = pytest.importorskip("pinocchio")
     from mobman.models.wam_pinocchio import WamPinocchioModel
 

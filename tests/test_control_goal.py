@@ -59,9 +59,7 @@ def _backstepping_run(
 
 
 def test_backstepping_flag_goes_true_within_tolerance_and_only_then() -> None:
-    """To (1, 1, π/2): the flag rises within 30 s, never while e > 1.5 cm or the heading error > 1.5°,
-    and only after 0.25 s without a break inside that region at under 2 cm/s (the defaults).
-    """
+    """To (1, 1, π/2): the flag rises within 30 s, never while e > 1.5 cm or the heading error > 1.5°, and only after 0.25 s without a break inside that region at under 2 cm/s (the defaults)."""
     c, plant, log = _backstepping_run((1.0, 1.0, math.pi / 2), 30.0)
     p = c.params
     assert p.reached_tolerance_m == 0.015 and p.reached_tolerance_rad == pytest.approx(
@@ -115,8 +113,9 @@ def test_failed_update_clears_the_flag() -> None:
 
 
 def test_computed_torque_flag_needs_the_joint_error_within_tolerance() -> None:
-    """A 0.3 rad step on a two-link arm: the flag rises, and never while a joint is over 0.01 rad off
-    or moving faster than 0.05 rad/s.
+    """A 0.3 rad step on a two-link arm.
+
+    The flag rises, and never while a joint is over 0.01 rad off or moving faster than 0.05 rad/s.
     """
     model = TwoLink()
     c = ComputedTorqueController("ct", model=model)
@@ -145,9 +144,7 @@ def test_computed_torque_flag_needs_the_joint_error_within_tolerance() -> None:
 
 
 def test_joint_trajectory_flag_is_about_the_trajectory_end() -> None:
-    """Home → initial: the flag stays down along the trajectory (tracking error small, target far)
-    and rises after its end with the arm within 0.01 rad of the target.
-    """
+    """Home → initial: the flag stays down along the trajectory (tracking error small, target far) and rises after its end with the arm within 0.01 rad of the target."""
     pin = pytest.importorskip("pinocchio")
     from mobman.control.joint_trajectory import JointTrajectoryController
     from mobman.models.wam import HOME, INITIAL

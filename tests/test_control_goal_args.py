@@ -28,9 +28,7 @@ def test_backstepping_goal_is_a_base_pose_in_the_odom_frame() -> None:
 @pytest.mark.parametrize("args", [["1", "1"], ["1", "1", "0", "0"], []])
 def test_backstepping_goal_needs_three_numbers(args: list[str]) -> None:
     """Another count of values is refused, saying X Y THETA with units and the count received."""
-    with pytest.raises(
-        GoalArgumentError, match=r"X Y THETA \[m, m, rad\].*got %d value" % len(args)
-    ):
+    with pytest.raises(GoalArgumentError, match=rf"X Y THETA \[m, m, rad\].*got {len(args)} value"):
         build_reference("twil_backstepping", "nonsmooth_backstepping", args)
 
 

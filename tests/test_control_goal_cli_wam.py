@@ -29,9 +29,7 @@ def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[SupervisedStack]
 
 
 def test_named_pose_goal_to_the_trajectory_controller_is_reached(stack: SupervisedStack) -> None:
-    """Goal wam_trajectory initial --wait exits 0, and the arm's joint state is then within the
-    controller's 0.01 rad of INITIAL on every joint.
-    """
+    """Goal wam_trajectory initial --wait exits 0, and the arm's joint state is then within the controller's 0.01 rad of INITIAL on every joint."""
     assert stack.switch(["wam_trajectory"], ["wam_gravity_hold"]).ok
     states = stack.bus.subscriber(stack.keys.joint_states("wam"), JointState, mode="latest")
     out = subprocess.run(
@@ -65,8 +63,9 @@ def test_named_pose_goal_to_the_trajectory_controller_is_reached(stack: Supervis
 
 
 def test_tool_pose_goal_is_reached_and_an_unreachable_one_rejected(stack: SupervisedStack) -> None:
-    """Goal wam_cartesian X Y Z ROLL PITCH YAW --wait exits 0; a pose 3 m away exits 5 with the
-    controller's reason.
+    """Goal wam_cartesian X Y Z ROLL PITCH YAW --wait exits 0.
+
+    A pose 3 m away exits 5 with the controller's reason.
     """
     if not owning(stack.controllers(), "wam_cartesian"):
         active = [n for n, c in stack.controllers().items() if c.state == "active"]

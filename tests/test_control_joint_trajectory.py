@@ -17,9 +17,7 @@ pin = pytest.importorskip("pinocchio")
 
 
 def test_joint_trajectory_respects_limits_and_ends_at_target() -> None:
-    """The reference from home to initial stays within the velocity/acceleration limits, and the
-    arm (Pinocchio ABA plant, 1 ms) ends at the target.
-    """
+    """The reference from home to initial stays within the velocity/acceleration limits, and the arm (Pinocchio ABA plant, 1 ms) ends at the target."""
     from mobman.models.wam import HOME, INITIAL
     from mobman.models.wam_pinocchio import WamPinocchioModel
 

@@ -1,6 +1,8 @@
-"""A stack spread over two hosts: the controller hosts run on "another machine" (a network
-namespace of their own, reached over a link with 1 ms of delay each way), the simulator, router
-and the other services on this one, over TCP between real addresses.
+"""A stack spread over two hosts.
+
+The controller hosts run on "another machine" (a network namespace of their own, reached over a link
+with 1 ms of delay each way), the simulator, router and the other services on this one, over TCP
+between real addresses.
 
 The link is a veth pair with ``tc qdisc … netem delay 1ms`` on both ends when the kernel has
 netem; kernels built without it (``CONFIG_NET_SCH_NETEM`` unset, as on this project's CI
@@ -254,8 +256,10 @@ def _lockstep(tmp_path: Path, name: str, **where: Any) -> tuple[dict[str, Any], 
 def test_lockstep_is_bit_identical_with_the_hosts_on_another_host(
     link: Link, tmp_path: Path
 ) -> None:
-    """Lockstep mobile manipulator: ground truth, arm states, every command and the claim history
-    are bit-identical with both controller hosts here or behind the delayed link.
+    """Lockstep mobile manipulator.
+
+    Ground truth, arm states, every command and the claim history are bit-identical with both
+    controller hosts here or behind the delayed link.
     """
     local, local_log, local_rtf = _lockstep(tmp_path, "local")
     remote, remote_log, remote_rtf = _lockstep(
@@ -281,10 +285,7 @@ def test_lockstep_is_bit_identical_with_the_hosts_on_another_host(
 def test_realtime_backstepping_at_250_hz_over_the_link(
     link: Link, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """Realtime backstepping to (1, 1, π/2) with both controller hosts behind the link, at a 4 ms
-    control period (the round trip, > 2 ms, is longer than 1 kHz's period: README): the goal is
-    reached within 2 cm and 2° in ground truth.
-    """
+    """Realtime backstepping to (1, 1, π/2) with both controller hosts behind the link, at a 4 ms control period (the round trip, > 2 ms, is longer than 1 kHz's period: README): the goal is reached within 2 cm and 2° in ground truth."""
     from mobman.scenarios import backstepping
 
     monkeypatch.setenv("MOBMAN_SIM_CONTROL_PERIOD_TICKS", str(RT_CONTROL_PERIOD_TICKS))

@@ -1,5 +1,4 @@
-"""The host hands other robots' joint states to controllers that ask for them
-(``Controller.auxiliary_robots``): the arm's state reaches the base's gain-scheduled controller.
+"""The host hands other robots' joint states to controllers that ask for them (``Controller.auxiliary_robots``): the arm's state reaches the base's gain-scheduled controller.
 
 In-process: one bus, a host stepped directly (as the simulator steps a colocated one), the arm's
 states published on the bus.

@@ -1,5 +1,7 @@
-"""A controller that raises in update: the host logs the traceback once per failure streak and
-sends the safe command (in-process: one bus, the host stepped directly).
+"""A controller that raises in update.
+
+The host logs the traceback once per failure streak and sends the safe command (in-process: one bus,
+the host stepped directly).
 """
 
 from __future__ import annotations

@@ -41,9 +41,10 @@ CONFIG = textwrap.dedent(
 def test_raising_controller_gets_safe_command_and_error_status(
     tmp_path: Path, placement: str
 ) -> None:
-    """Before the fault it commands 1 N·m; after, zero efforts every tick, ok=False with the error,
-    last_error set, a controller_error event, and the host (and, colocated, the simulator it
-    runs in) still answers queries and ticks.
+    """Before the fault it commands 1 N·m.
+
+    After, zero efforts every tick, ok=False with the error, last_error set, a controller_error
+    event, and the host (and, colocated, the simulator it runs in) still answers queries and ticks.
     """
     plugin = PLUGIN
     config = tmp_path / "controllers.yaml"

@@ -1,6 +1,4 @@
-"""A controller host's robot description (``--robot-description``, ros2_control's
-``robot_description``) gives the base controllers their model when their configuration names none.
-"""
+"""A controller host's robot description (``--robot-description``, ros2_control's ``robot_description``) gives the base controllers their model when their configuration names none."""
 
 from __future__ import annotations
 

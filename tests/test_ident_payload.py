@@ -104,3 +104,51 @@ def test_recovers_the_payload_from_a_pybullet_run() -> None:
     est = ident.payload
     assert est.mass_kg == pytest.approx(PAYLOAD.mass_kg, rel=0.01)
     assert np.linalg.norm(np.subtract(est.com_in_tool_m, PAYLOAD.com_in_tool_m)) < 0.002
+
+
+def _swing_onto_the_limits(ident: PayloadIdentifier, payload: Payload) -> None:
+    """Computed torque without the payload (Kp 25, Kd 10) sweeping the WAM; the hidden payload
+    drags the wrist (D_77 ~ 1e-4 kg·m² in the model) onto its position limits.
+    """
+    from services.sim.world import World
+
+    world = World("wam", payload=payload)
+    model = WamPinocchioModel()
+    q0 = np.array([0.0, 0.75, 0.0, 1.5, 0.0, 0.9, 0.0])
+    world.set_initial_state(dict(zip(world.joint_names, q0.tolist())))
+    amplitude = np.array([0.5, 0.3, 0.5, 0.4, 0.8, 0.7, 1.2])
+    freq_hz = np.array([0.5, 0.7, 0.6, 0.8, 0.9, 1.1, 1.3])
+    limits = np.array(world.effort_limits)
+    try:
+        for k in range(3000):
+            q, qd, effort = (np.array(v) for v in world.read_joints())
+            ident.update(
+                _State(
+                    k, k * 1_000_000, world.joint_names, q.tolist(), qd.tolist(), effort.tolist()
+                )
+            )
+            w = 2 * np.pi * freq_hz
+            t = k * 1e-3
+            q_r = q0 + amplitude * np.sin(w * t)
+            qd_r = amplitude * w * np.cos(w * t)
+            qdd_r = -amplitude * w**2 * np.sin(w * t)
+            tau = model.rnea(q, qd, qdd_r + 10.0 * (qd_r - qd) + 25.0 * (q_r - q))
+            world.step(np.clip(tau, -limits, limits).tolist())
+    finally:
+        world.close()
+
+
+def test_samples_at_a_joint_limit_are_refused_and_leave_the_estimate_unbiased() -> None:
+    """A hidden 4 kg payload drags the wrist onto its limits: those samples are flagged 'limit' and the estimate stays within 1 % / 2 mm; used, they bias it."""
+    payload = Payload(4.0, (0.05, 0.0, 0.03))
+    guarded, unguarded = PayloadIdentifier(), PayloadIdentifier(limit_margin_rad=float("inf"))
+    _swing_onto_the_limits(guarded, payload)
+    _swing_onto_the_limits(unguarded, payload)
+    assert guarded.counts["limit"] > 100, guarded.stats()
+    est = guarded.payload
+    assert est.mass_kg == pytest.approx(payload.mass_kg, rel=0.01)
+    assert np.linalg.norm(np.subtract(est.com_in_tool_m, payload.com_in_tool_m)) < 0.002
+    biased = unguarded.payload
+    print("guarded", est, "unguarded", biased)
+    assert unguarded.counts["limit"] == 0
+    assert abs(biased.mass_kg - payload.mass_kg) > 2 * abs(est.mass_kg - payload.mass_kg)

@@ -30,9 +30,7 @@ def _msg(s, tick: int | None = None, names: tuple[str, ...] | None = None) -> Jo
 
 
 def test_service_estimates_and_survives_bad_input(tmp_path: Path) -> None:
-    """Fed K-model states plus malformed, duplicate, stale and wheel-less ones, the service stays
-    alive, counts each kind, publishes estimates every N ticks, and reset clears them.
-    """
+    """Fed K-model states plus malformed, duplicate, stale and wheel-less ones, the service stays alive, counts each kind, publishes estimates every N ticks, and reset clears them."""
     port = free_port()
     prefix = f"identtest{port}"
     svc_bus = BusConfig(listen=(f"tcp/127.0.0.1:{port}",), prefix=prefix)

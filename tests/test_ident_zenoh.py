@@ -1,5 +1,7 @@
-"""Identification over Zenoh with the real simulator (thesis 5.3): sim (lockstep) + excitation
-source + ident service as processes; estimates vs the model of ``mobman model twil``.
+"""Identification over Zenoh with the real simulator (thesis 5.3).
+
+Sim (lockstep) + excitation source + ident service as processes; estimates vs the model of ``mobman
+model twil``.
 
 K5 and K6 scale with m_c d, which the K-model computes with the castor lumped rigidly: the
 base-model tests measured the castor's swivel to change the omega^2 term by 11-24 % in

@@ -142,8 +142,10 @@ def test_up_options_reach_the_commands(tmp_path: Path) -> None:
 
 
 def test_colocated_placement_hands_the_hosts_to_the_sim() -> None:
-    """Placement colocated: the hosts leave the service list, the sim runs their compose commands
-    (--colocate) and waits for their liveliness tokens; isolated leaves the file as it is.
+    """Placement colocated.
+
+    The hosts leave the service list, the sim runs their compose commands (--colocate) and waits for
+    their liveliness tokens; isolated leaves the file as it is.
     """
     topo = load_topology(COMPOSE_FILE, stack_variables(prefix="p1"))
     assert topo.placed("isolated").services == topo.services
@@ -173,12 +175,13 @@ def test_colocated_placement_hands_the_hosts_to_the_sim() -> None:
 
 @pytest.fixture(scope="module")
 def up(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
-    """``mobman up --placement isolated --record`` as a subprocess (every compose service of the
-    default and record profiles, each its own process).
+    """``mobman up --placement isolated --record`` as a subprocess.
+
+    Every compose service of the default and record profiles, each its own process.
     """
     d = tmp_path_factory.mktemp("up")
     state = d / "state.json"
-    out = open(d / "up.out", "wb")
+    out = open(d / "up.out", "wb")  # noqa: SIM115 (the fixture's process writes it until teardown)
     proc = subprocess.Popen(
         [
             sys.executable,

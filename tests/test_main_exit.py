@@ -1,5 +1,6 @@
-"""``mobman main`` says when it failed: exit code, one-line summary and report of missed targets
-(from scenario results, without running the suite).
+"""``mobman main`` says when it failed: exit code, one-line summary and report of missed targets.
+
+From scenario results, without running the suite.
 """
 
 from __future__ import annotations

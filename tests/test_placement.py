@@ -1,6 +1,4 @@
-"""Placement (isolated or colocated controller hosts) changes nothing that is computed, and a
-colocated host that fails cannot take the simulator down.
-"""
+"""Placement (isolated or colocated controller hosts) changes nothing that is computed, and a colocated host that fails cannot take the simulator down."""
 
 from __future__ import annotations
 
@@ -44,8 +42,10 @@ def _same_arrays(a: dict[str, Any], b: dict[str, Any], keys: tuple[str, ...]) ->
 
 @pytest.mark.slow
 def test_backstepping_is_bit_identical_in_both_placements(tmp_path: Path) -> None:
-    """Lockstep backstepping: ground truth, odometry, commands and the per-tick applied owners
-    are bit-identical whether the host is its own process or runs in the simulator.
+    """Lockstep backstepping.
+
+    Ground truth, odometry, commands and the per-tick applied owners are bit-identical whether the
+    host is its own process or runs in the simulator.
     """
     from mobman.scenarios import backstepping
 
@@ -58,8 +58,10 @@ def test_backstepping_is_bit_identical_in_both_placements(tmp_path: Path) -> Non
 
 @pytest.mark.slow
 def test_mobile_manipulator_is_bit_identical_in_both_placements(tmp_path: Path) -> None:
-    """Lockstep mobile manipulator (base and arm, one claim switch of the arm): ground truth, arm
-    states, every command and the claim history are bit-identical in both placements.
+    """Lockstep mobile manipulator (base and arm, one claim switch of the arm).
+
+    Ground truth, arm states, every command and the claim history are bit-identical in both
+    placements.
     """
     from mobman.scenarios import mobile_manipulator
 
@@ -108,8 +110,9 @@ def test_colocated_host_answers_every_tick_without_the_bus(colocated_sim: SimSer
 def test_colocated_host_that_raises_is_counted_and_the_sim_goes_on(
     colocated_sim: SimService,
 ) -> None:
-    """A host whose step raises misses its ticks: counted as host faults, the safe command, the
-    watchdog trips, and the simulator keeps stepping.
+    """A host whose step raises misses its ticks.
+
+    Counted as host faults, the safe command, the watchdog trips, and the simulator keeps stepping.
     """
     host, _ = colocated_sim.hosts[0]
     for _ in range(3):
@@ -128,9 +131,7 @@ def test_colocated_host_that_raises_is_counted_and_the_sim_goes_on(
 
 
 def test_realtime_steps_keep_the_period() -> None:
-    """Stepping a paused realtime simulator runs the ticks at its period (remote owners get theirs
-    to answer; a real-time-priority loop never spins): 200 ticks take about 200 ms, none missed.
-    """
+    """Stepping a paused realtime simulator runs the ticks at its period (remote owners get theirs to answer; a real-time-priority loop never spins): 200 ticks take about 200 ms, none missed."""
     import threading
     import time
 
@@ -179,10 +180,7 @@ def test_realtime_steps_keep_the_period() -> None:
 
 @contextlib.contextmanager
 def realtime_sim_answering_late(prefix: str) -> Iterator[tuple[SimService, Callable[[bool], None]]]:
-    """An in-process realtime simulator (twil, watchdog 5 ticks) with the twil host colocated, and
-    ``late(on)``: with True, the host answers every tick with a command of the tick before (1 N·m);
-    with False, it answers on time again.
-    """
+    """An in-process realtime simulator (twil, watchdog 5 ticks) with the twil host colocated, and ``late(on)``: with True, the host answers every tick with a command of the tick before (1 N·m); with False, it answers on time again."""
     from mobman.msgs import JointEffortCommand
 
     cfg = load_sim_config(
@@ -229,9 +227,7 @@ def run_paced(service: SimService, ticks: int) -> None:
 
 
 def test_an_always_late_owner_stays_tripped_in_realtime() -> None:
-    """Realtime: an owner whose command always comes one tick late is held (stale) at first, then
-    trips once and keeps the safe command; it does not trip and recover every few ticks.
-    """
+    """Realtime: an owner whose command always comes one tick late is held (stale) at first, then trips once and keeps the safe command; it does not trip and recover every few ticks."""
     with realtime_sim_answering_late("late") as (service, late):
         late(True)
         run_paced(service, 40)

@@ -14,9 +14,7 @@ from services.sim.harness import SimHarness
 
 
 def test_sigkilled_recorder_loses_at_most_the_last_second(tmp_path: Path) -> None:
-    """After SIGKILL the unfinished file is readable and holds every clock tick published up to
-    1 s before the kill, contiguous from the first one.
-    """
+    """After SIGKILL the unfinished file is readable and holds every clock tick published up to 1 s before the kill, contiguous from the first one."""
     with SimHarness(tmp_path / "logs", "twil", ["--mode", "realtime", "--start-paused"]) as h:
         assert h.bus is not None
         out = tmp_path / "killed.mcap"

@@ -1,6 +1,4 @@
-"""A recording of the twil_wam simulator (real processes) carries per-link foxglove.FrameTransform
-channels at the configured rate whose chains give the WAM's forward kinematics, and the URDF.
-"""
+"""A recording of the twil_wam simulator (real processes) carries per-link foxglove.FrameTransform channels at the configured rate whose chains give the WAM's forward kinematics, and the URDF."""
 
 from __future__ import annotations
 
@@ -97,9 +95,7 @@ def test_link_transforms_come_at_the_configured_rate(recording: dict) -> None:
 
 
 def test_tool_chain_equals_wam_forward_kinematics(recording: dict) -> None:
-    """At every transform stamp, wam_mount → … → wam_tool composed from the recorded transforms equals the
-    DH forward kinematics of the recorded wam joint state of that stamp to 1e-6 m; the arm really moved.
-    """
+    """At every transform stamp, wam_mount → … → wam_tool composed from the recorded transforms equals the DH forward kinematics of the recorded wam joint state of that stamp to 1e-6 m; the arm really moved."""
     prefix = recording["prefix"]
     states = {m["stamp_ns"]: m for _, m in recording["by_topic"][f"{prefix}/wam/joint_states"]}
     frames: dict[int, dict[str, dict]] = defaultdict(dict)
@@ -123,9 +119,7 @@ def test_tool_chain_equals_wam_forward_kinematics(recording: dict) -> None:
 
 
 def test_world_to_base_follows_ground_truth(recording: dict) -> None:
-    """World → twil_base_link is the ground-truth pose of its stamp at the axle height (0.1 m), and the
-    base's chain reaches wam_mount, so world → wam_tool is connected.
-    """
+    """World → twil_base_link is the ground-truth pose of its stamp at the axle height (0.1 m), and the base's chain reaches wam_mount, so world → wam_tool is connected."""
     prefix = recording["prefix"]
     truth = {m["stamp_ns"]: m for _, m in recording["by_topic"][f"{prefix}/twil/ground_truth"]}
     base = recording["by_topic"][link_topic(f"{prefix}/twil/ground_truth")]

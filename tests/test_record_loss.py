@@ -1,5 +1,7 @@
-"""Loss and gap accounting (mobman.record.lost): pure counting rules, then recordings made by real
-processes — a fake host skipping ticks on purpose, and a supervised stack with a switch.
+"""Loss and gap accounting (mobman.record.lost).
+
+Pure counting rules, then recordings made by real processes — a fake host skipping ticks on purpose,
+and a supervised stack with a switch.
 """
 
 from __future__ import annotations
@@ -68,9 +70,7 @@ def test_decimated_stream_is_judged_against_its_own_period() -> None:
 
 
 def test_off_grid_messages_and_phase_changes_are_no_loss() -> None:
-    """Statuses published at once off the grid (an error, a goal) or a grid whose phase moved do not
-    collapse the period to 1 (the gcd rule counted 9 of 10 ticks lost here).
-    """
+    """Statuses published at once off the grid (an error, a goal) or a grid whose phase moved do not collapse the period to 1 (the gcd rule counted 9 of 10 ticks lost here)."""
     ticks = sorted({*range(0, 3000, 10), 1234, 2001, *range(3003, 6000, 10)})
     c = LossCounter()
     feed(c, STATUS, ticks)
@@ -93,9 +93,7 @@ def test_final_short_step_is_no_loss() -> None:
 
 
 def test_switched_out_controller_is_inactive_not_lost() -> None:
-    """A controller deactivated at tick 500 and activated again at 2003 (its status grid moved)
-    loses nothing and has no gap; without the events the same ticks would be 1503 lost.
-    """
+    """A controller deactivated at tick 500 and activated again at 2003 (its status grid moved) loses nothing and has no gap; without the events the same ticks would be 1503 lost."""
     cmd = [*range(500), *range(2003, 3000)]
     status = [*range(0, 500, 10), *range(2003, 3000, 10)]
     c = LossCounter()
@@ -122,9 +120,7 @@ def test_events_of_another_time_explain_nothing() -> None:
 
 
 def test_restarted_host_is_a_gap() -> None:
-    """A host killed at tick 800 and restarted (its events' seq starts over) leaves a gap of the
-    silent ticks on its controller's streams, not loss.
-    """
+    """A host killed at tick 800 and restarted (its events' seq starts over) leaves a gap of the silent ticks on its controller's streams, not loss."""
     c = LossCounter()
     state_event(0, 0, "active", 0, c)
     state_event(1, 0, "active", 0, c)
@@ -200,9 +196,7 @@ def test_missed_rounds_to_the_nearest_multiple() -> None:
 
 # ---------------------------------------------------------------- log-time order
 def test_reader_and_player_give_log_time_order_of_an_unordered_file(tmp_path: Path) -> None:
-    """A file whose channels were written out of log-time order (two drained one after the other)
-    is read and played in log-time order, ties in file order.
-    """
+    """A file whose channels were written out of log-time order (two drained one after the other) is read and played in log-time order, ties in file order."""
     path = tmp_path / "unordered.mcap"
     prefix = f"order{free_port()}"
 
@@ -279,10 +273,7 @@ def skipping(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
 
 
 def test_publisher_skipping_ticks_shows_its_true_loss(skipping: tuple[Path, str]) -> None:
-    """A host that skips ticks 100-102, 250 and 900 while active, is switched out from 400 to 703
-    (its status grid moves) and is restarted: lost 5 commands and 2 statuses, one gap each, and
-    the recorder's own counts agree.
-    """
+    """A host that skips ticks 100-102, 250 and 900 while active, is switched out from 400 to 703 (its status grid moves) and is restarted: lost 5 commands and 2 statuses, one gap each, and the recorder's own counts agree."""
     path, prefix = skipping
     info = bag_info(path)
     cmd, status = (
@@ -305,9 +296,7 @@ def test_publisher_skipping_ticks_shows_its_true_loss(skipping: tuple[Path, str]
 
 
 def test_file_of_several_key_expressions_is_in_log_time_order(skipping: tuple[Path, str]) -> None:
-    """Recorded with three key expressions, the file itself is in log-time order across channels,
-    and so are the reader and the player.
-    """
+    """Recorded with three key expressions, the file itself is in log-time order across channels, and so are the reader and the player."""
     path, prefix = skipping
     with open(path, "rb") as f:
         reader = make_reader(f)
@@ -330,10 +319,7 @@ def test_file_of_several_key_expressions_is_in_log_time_order(skipping: tuple[Pa
 
 @pytest.mark.slow
 def test_recording_with_a_switch_and_decimated_statuses_loses_nothing(tmp_path: Path) -> None:
-    """A lockstep colocated twil stack recorded through a switch twil_effort → twil_linearizing →
-    twil_effort (statuses every 10 ticks, grid moved by the switches) shows lost 0 and no gap on
-    every channel; by the period alone the switched-out streams would count hundreds lost.
-    """
+    """A lockstep colocated twil stack recorded through a switch twil_effort → twil_linearizing → twil_effort (statuses every 10 ticks, grid moved by the switches) shows lost 0 and no gap on every channel; by the period alone the switched-out streams would count hundreds lost."""
     from mobman.scenarios.harness import twil_host
     from tests.supervisor_stack import SupervisedStack, owning
 

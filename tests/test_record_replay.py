@@ -33,9 +33,7 @@ def make_recording(
     pause_every: int = 0,
     pause_ns: int = 0,
 ) -> list[bytes]:
-    """A 1 kHz Clock recording with slightly irregular log times (seeded jitter), and optionally a
-    pause of ``pause_ns`` after every ``pause_every`` messages; its payloads.
-    """
+    """A 1 kHz Clock recording with slightly irregular log times (seeded jitter), and optionally a pause of ``pause_ns`` after every ``pause_every`` messages; its payloads."""
     rng = np.random.default_rng(1234)
     payloads = []
     t0 = time.time_ns()
@@ -149,9 +147,10 @@ def test_rate_10_is_ten_times_faster(net) -> None:  # type: ignore[no-untyped-de
 
 
 def test_pause_step_burst_seek_set_rate_over_zenoh(net) -> None:  # type: ignore[no-untyped-def]
-    """Start paused: nothing flows; step sends one message, burst(5) five; seek moves the position;
-    set_rate/get_rate round-trip; resume plays the rest from the seek point; stop ends the player
-    while it plays.
+    """Start paused: nothing flows.
+
+    Step sends one message, burst(5) five; seek moves the position; set_rate/get_rate round-trip;
+    resume plays the rest from the seek point; stop ends the player while it plays.
     """
     bus, group, port, prefix, tmp = net
     path = tmp / "clock.mcap"

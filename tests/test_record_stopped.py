@@ -1,5 +1,7 @@
-"""A recorder really stopped (SIGSTOP) under a realtime stack: the control loop runs on at the
-wall clock, and the recording's ``lost`` is the ticks the recorder really missed, not a gap.
+"""A recorder really stopped (SIGSTOP) under a realtime stack.
+
+The control loop runs on at the wall clock, and the recording's ``lost`` is the ticks the recorder
+really missed, not a gap.
 """
 
 from __future__ import annotations

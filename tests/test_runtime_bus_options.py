@@ -122,9 +122,8 @@ def test_cli_bus_says_no_stack_when_nothing_answers(monkeypatch) -> None:  # typ
     from mobman.runtime.service import BusOptions, cli_bus
 
     endpoint = f"tcp/127.0.0.1:{free_port()}"
-    with pytest.raises(StackNotFound) as err:
-        with cli_bus(BusOptions(connect=[endpoint]), wait_s=0.5):
-            pass
+    with pytest.raises(StackNotFound) as err, cli_bus(BusOptions(connect=[endpoint]), wait_s=0.5):
+        pass
     assert endpoint in str(err.value) and "mobman up --detach" in str(err.value)
 
 

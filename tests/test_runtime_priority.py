@@ -19,9 +19,7 @@ SNIPPET = (
 
 
 def test_priority_applies_sched_fifo_to_the_process_and_later_threads() -> None:
-    """With MOBMAN_RT_PRIORITY=5 the process runs under SCHED_FIFO and a thread it starts afterwards
-    inherits it; where the right is missing it stays an ordinary process and reports 0.
-    """
+    """With MOBMAN_RT_PRIORITY=5 the process runs under SCHED_FIFO and a thread it starts afterwards inherits it; where the right is missing it stays an ordinary process and reports 0."""
     out = subprocess.run(
         [sys.executable, "-c", SNIPPET],
         env={**os.environ, RT_PRIORITY_ENV: "5"},

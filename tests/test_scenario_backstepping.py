@@ -46,11 +46,7 @@ def test_readme_goal_with_negative_values_in_ground_truth(tmp_path) -> None:  # 
 
 @pytest.mark.parametrize("placement", ["isolated", "colocated"])
 def test_realtime_whole_stack_reaches_the_goal(placement: str, tmp_path) -> None:  # type: ignore[no-untyped-def]
-    """`mobman scenario backstepping --goal 1 1 1.5708 --mode realtime --placement P --json F`, with
-    the recorder, ident and supervisor running (the compose stack, switched through the
-    supervisor): the goal is reached within 2 cm and 2° in ground truth, and the owner-ticks are
-    accounted for (fresh + held + safe = 100 %).
-    """
+    """`mobman scenario backstepping --goal 1 1 1.5708 --mode realtime --placement P --json F`, with the recorder, ident and supervisor running (the compose stack, switched through the supervisor): the goal is reached within 2 cm and 2° in ground truth, and the owner-ticks are accounted for (fresh + held + safe = 100 %)."""
     out = tmp_path / "rt.json"
     done = subprocess.run(
         [

@@ -74,9 +74,7 @@ def test_plots_are_written(tmp_path: Path, tmp_path_factory: pytest.TempPathFact
 def test_ground_truth_follows_the_analytic_path(
     case: str, tmp_path_factory: pytest.TempPathFactory
 ) -> None:
-    """Within 1 cm of the path of the commanded accelerations over 5 s (measured 0.7 / 0.4 / 1.8 mm);
-    ``both``: the path radius v/ω within 5 % of a1/a2 = 1 m (measured 0.7 %).
-    """
+    """Within 1 cm of the path of the commanded accelerations over 5 s (measured 0.7 / 0.4 / 1.8 mm); ``both``: the path radius v/ω within 5 % of a1/a2 = 1 m (measured 0.7 %)."""
     summary, _ = result(case, tmp_path_factory)
     assert summary["path_error_max_m"] < 0.01
     if case == "both":

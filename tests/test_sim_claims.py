@@ -129,8 +129,10 @@ def test_watchdog_recovers_on_any_command() -> None:
 
 
 def test_late_owner_gets_its_newest_command_while_young_enough() -> None:
-    """Stale-command policy: an owner that misses tick k gets its newest command again while it is
-    at most max_age ticks old, then the safe command; each owner-tick is counted once.
+    """Stale-command policy.
+
+    An owner that misses tick k gets its newest command again while it is at most max_age ticks old,
+    then the safe command; each owner-tick is counted once.
     """
     _, mixer = make({IFACES[0]: "a"})
     mixer.begin(0)
@@ -151,9 +153,7 @@ def test_late_owner_gets_its_newest_command_while_young_enough() -> None:
 
 
 def test_a_late_command_is_held_for_the_next_tick() -> None:
-    """A command of tick k-1 arriving during tick k is not applied to k as fresh, but becomes the
-    owner's newest command: held (stale, age 1) if k ends without a fresh one.
-    """
+    """A command of tick k-1 arriving during tick k is not applied to k as fresh, but becomes the owner's newest command: held (stale, age 1) if k ends without a fresh one."""
     _, mixer = make({IFACES[0]: "a"})
     mixer.begin(5)
     assert not mixer.offer("a", 4, (JOINTS[0],), (2.0,))
@@ -186,9 +186,7 @@ def test_held_command_keeps_only_owned_entries() -> None:
 
 
 def test_late_command_from_a_non_owner_is_rejected_too() -> None:
-    """A command for another tick is late whoever sends it, and its entries for joints the sender
-    does not own are rejected as well: the count does not depend on when it arrives.
-    """
+    """A command for another tick is late whoever sends it, and its entries for joints the sender does not own are rejected as well: the count does not depend on when it arrives."""
     _, mixer = make({IFACES[0]: "a"})
     mixer.begin(3)
     assert not mixer.offer("a", 2, (JOINTS[1],), (1.0,))
@@ -197,8 +195,10 @@ def test_late_command_from_a_non_owner_is_rejected_too() -> None:
 
 
 def test_a_new_owner_is_never_given_a_command_from_before_its_claim() -> None:
-    """Forgetting the new owners' commands at a claim change: a command computed while not owning
-    (tick N-1 of a switch's prepare phase) is not held for tick N.
+    """Forgetting the new owners' commands at a claim change.
+
+    A command computed while not owning (tick N-1 of a switch's prepare phase) is not held for tick
+    N.
     """
     table, mixer = make({IFACES[0]: "a"})
     mixer.begin(4)

@@ -63,9 +63,7 @@ def test_copies_below_one_are_refused() -> None:
 
 @pytest.mark.slow
 def test_each_copy_is_commanded_by_its_own_player_over_zenoh(tmp_path: Path) -> None:
-    """Over Zenoh, twil_2's player drives twil_2 on its own keys while twil's player holds twil
-    still; a command for twil_2 from a controller that owns only twil's wheels is rejected.
-    """
+    """Over Zenoh, twil_2's player drives twil_2 on its own keys while twil's player holds twil still; a command for twil_2 from a controller that owns only twil's wheels is rejected."""
     claims = [
         "--claim",
         f"{LEFT}/effort=one",

@@ -26,8 +26,10 @@ def wheel_efforts(state: JointState) -> tuple[float, float]:
 
 
 def test_killed_controller_gets_the_safe_command_and_the_sim_goes_on(tmp_path: Path) -> None:
-    """SIGKILL of the owner: its wheels get zero effort within the watchdog window, a watchdog
-    event is published, the sim keeps stepping, and a restarted owner recovers (another event).
+    """SIGKILL of the owner.
+
+    Its wheels get zero effort within the watchdog window, a watchdog event is published, the sim
+    keeps stepping, and a restarted owner recovers (another event).
     """
     args = [
         *CLAIMS,
@@ -75,9 +77,7 @@ def test_killed_controller_gets_the_safe_command_and_the_sim_goes_on(tmp_path: P
 
 
 def test_non_owner_and_malformed_commands_are_counted_and_harmless(tmp_path: Path) -> None:
-    """Commands from a non-owner are rejected and counted, malformed payloads are counted by the
-    bus, the owner's efforts stay applied and the sim never stops.
-    """
+    """Commands from a non-owner are rejected and counted, malformed payloads are counted by the bus, the owner's efforts stay applied and the sim never stops."""
     with SimHarness(tmp_path, "twil", CLAIMS, [PLAYER]) as h:
         assert h.bus is not None
         key = h.keys.effort_command("twil", "intruder")

@@ -67,8 +67,10 @@ def test_right_wheel_step_turns_counterclockwise(tmp_path: Path) -> None:
 
 
 def test_delayed_second_step_stops_the_turning(tmp_path: Path) -> None:
-    """Right step, then the same left step 0.2 s later: the base turns left, then its heading rate
-    stops changing (equal torques produce no yaw acceleration) and the path straightens.
+    """Right step, then the same left step 0.2 s later.
+
+    The base turns left, then its heading rate stops changing (equal torques produce no yaw
+    acceleration) and the path straightens.
     """
     data = run_profile(tmp_path, (f"{RIGHT}@0=0.2", f"{LEFT}@0.2=0.2"))
     t, omega = data[:, 0], data[:, 5]

@@ -1,5 +1,7 @@
-"""The simulator's control queries over Zenoh: pause/resume/step/reset, initial state, interfaces,
-claim tables installed at a tick boundary, statistics.
+"""The simulator's control queries over Zenoh.
+
+Pause/resume/step/reset, initial state, interfaces, claim tables installed at a tick boundary,
+statistics.
 """
 
 from __future__ import annotations
@@ -70,9 +72,7 @@ def test_list_interfaces_reports_owners_and_limits(sim: SimHarness) -> None:
 
 
 def test_set_claims_applies_from_the_effective_tick(sim: SimHarness) -> None:
-    """After set_claims replies, the new owner's commands are applied from effective_tick on and
-    the old owner's up to the tick before (no tick mixes owners).
-    """
+    """After set_claims replies, the new owner's commands are applied from effective_tick on and the old owner's up to the tick before (no tick mixes owners)."""
     assert sim.bus is not None
     states = sim.bus.subscriber(sim.keys.joint_states("twil"), JointState, mode="queue")
     time.sleep(0.1)

@@ -1,5 +1,6 @@
-"""Realtime pacing with an owner that is always late (a controller 2 ms away at 1 kHz): the
-simulator stops waiting for its command in time to step, so the tick itself is never late.
+"""Realtime pacing with an owner that is always late (a controller 2 ms away at 1 kHz).
+
+The simulator stops waiting for its command in time to step, so the tick itself is never late.
 """
 
 from __future__ import annotations
@@ -24,10 +25,10 @@ RUN_S = 3.0
 def test_an_always_late_owner_does_not_make_the_realtime_loop_overrun(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """An owner answering every state 2 ms late at 1 kHz gets the safe command, and the realtime
-    simulator keeps its period: overruns under half the ticks (every tick overran when it waited to
-    the period's end), real time kept, and it never gives up SCHED_FIFO. Measured on a loaded
-    2-core machine: 10-22 % of ticks overran (preemptions of a few ms), 100 % before.
+    """An owner answering every state 2 ms late at 1 kHz gets the safe command, and the realtime simulator keeps its period: overruns under half the ticks (every tick overran when it waited to the period's end), real time kept, and it never gives up SCHED_FIFO.
+
+    Measured on a loaded 2-core machine: 10-22 % of ticks overran (preemptions of a few ms), 100 %
+    before.
     """
     monkeypatch.setenv("MOBMAN_RT_PRIORITY", "10")  # what the compose file gives the control path
     player = Player(

@@ -57,8 +57,10 @@ def test_list_json_and_tables(stack: SupervisedStack) -> None:
 
 
 def test_switch_set_state_and_errors(stack: SupervisedStack) -> None:
-    """Switch prints the effective tick; set-state; conflicts, unload of an active controller and
-    unknown names exit non-zero with a one-line reason (unknown names list what exists).
+    """Switch prints the effective tick.
+
+    Set-state; conflicts, unload of an active controller and unknown names exit non-zero with a
+    one-line reason (unknown names list what exists).
     """
     ok = control(
         stack, "switch", "--activate", "twil_linearizing", "--deactivate", "twil_effort", "--json"

@@ -1,5 +1,7 @@
-"""Fallbacks and restarts over Zenoh: SIGKILL of the wam host while computed_torque owns the arm,
-the fallback on a second wam host, a supervisor restart, and recovery through ``mobman control``.
+"""Fallbacks and restarts over Zenoh.
+
+SIGKILL of the wam host while computed_torque owns the arm, the fallback on a second wam host, a
+supervisor restart, and recovery through ``mobman control``.
 """
 
 from __future__ import annotations
@@ -40,10 +42,7 @@ FLAKY_PLUGIN = Path(__file__).resolve().parent / "flaky_plugin.py"
 def test_raising_controller_falls_back_and_the_simulator_lives_on(
     tmp_path: Path, placement: str
 ) -> None:
-    """A controller that raises in update (in its own host process, or in a host inside the
-    simulator's process): the safe command on its ticks, the supervisor switches its wheels to its
-    fallback, whose commands are then applied, and the simulator keeps stepping.
-    """
+    """A controller that raises in update (in its own host process, or in a host inside the simulator's process): the safe command on its ticks, the supervisor switches its wheels to its fallback, whose commands are then applied, and the simulator keeps stepping."""
     plugin = FLAKY_PLUGIN
     full = yaml.safe_load(DEFAULT_PATH.read_text())
     config = {
@@ -94,10 +93,11 @@ def test_raising_controller_falls_back_and_the_simulator_lives_on(
 
 
 def test_killed_host_falls_back_to_a_second_host_and_recovers(tmp_path: Path) -> None:
-    """SIGKILL of wam_ctrl with computed_torque owning the arm: the very next tick gets the safe
-    effort, the supervisor marks its controllers dead at once (measured) and activates the
-    gravity_hold fallback on wam_ctrl_backup; a supervisor restart changes nothing; a restarted
-    host plus `mobman control load/switch` restore computed_torque.
+    """SIGKILL of wam_ctrl with computed_torque owning the arm.
+
+    The very next tick gets the safe effort, the supervisor marks its controllers dead at once
+    (measured) and activates the gravity_hold fallback on wam_ctrl_backup; a supervisor restart
+    changes nothing; a restarted host plus `mobman control load/switch` restore computed_torque.
     """
     full = yaml.safe_load(DEFAULT_PATH.read_text())
     config = {"controller_manager": full["controller_manager"]}

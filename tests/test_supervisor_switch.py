@@ -1,6 +1,4 @@
-"""Supervisor switches over Zenoh (sim twil_wam + twil_ctrl + wam_ctrl + supervisor processes),
-audited tick by tick from the simulator's apply log.
-"""
+"""Supervisor switches over Zenoh (sim twil_wam + twil_ctrl + wam_ctrl + supervisor processes), audited tick by tick from the simulator's apply log."""
 
 from __future__ import annotations
 
@@ -103,8 +101,10 @@ def table_of(
 def test_random_switch_sequences_keep_one_owner_and_its_command_every_tick(
     stack: SupervisedStack,
 ) -> None:
-    """1,000 random switch requests: every reply matches a model, and on every tick each claimed
-    interface has exactly the expected owner, whose command was applied, and nothing else was.
+    """1,000 random switch requests.
+
+    Every reply matches a model, and on every tick each claimed interface has exactly the expected
+    owner, whose command was applied, and nothing else was.
     """
     s = stack
     to_baseline(s)
@@ -179,9 +179,7 @@ def test_random_switch_sequences_keep_one_owner_and_its_command_every_tick(
 
 
 def test_strict_switch_with_failing_activation_changes_nothing(stack: SupervisedStack) -> None:
-    """A STRICT switch whose incoming controller fails to activate leaves the previous controllers
-    active and commanding, and rolls back the other incoming one.
-    """
+    """A STRICT switch whose incoming controller fails to activate leaves the previous controllers active and commanding, and rolls back the other incoming one."""
     s = stack
     to_baseline(s)
     reply = s.switch(
@@ -236,9 +234,7 @@ def test_best_effort_drops_the_failing_activation_and_switches_the_rest(
 def test_conflicting_activation_is_rejected_naming_interface_and_holder(
     stack: SupervisedStack, strict: bool
 ) -> None:
-    """Activating a controller whose interfaces are held (holder not deactivated) is refused under
-    both strictness modes, naming the interface and its holder; nothing changes.
-    """
+    """Activating a controller whose interfaces are held (holder not deactivated) is refused under both strictness modes, naming the interface and its holder; nothing changes."""
     s = stack
     to_baseline(s)
     reply = s.switch(["wam_computed_torque", "twil_linearizing"], ["twil_effort"], strict=strict)
@@ -251,9 +247,7 @@ def test_conflicting_activation_is_rejected_naming_interface_and_holder(
 
 
 def test_switch_while_paused_completes_at_the_paused_tick(stack: SupervisedStack) -> None:
-    """A switch requested while the simulator is paused completes (its table applies from the tick
-    the simulator stands at) and the new owner commands that tick once resumed.
-    """
+    """A switch requested while the simulator is paused completes (its table applies from the tick the simulator stands at) and the new owner commands that tick once resumed."""
     s = stack
     to_baseline(s)
     tick = s.pause()
@@ -270,8 +264,10 @@ def test_switch_while_paused_completes_at_the_paused_tick(stack: SupervisedStack
 
 
 def test_switch_to_a_frozen_host_while_paused_times_out_cleanly(stack: SupervisedStack) -> None:
-    """Paused simulator, frozen host: the switch fails with a timeout message within its limit
-    (never hangs), nothing changes, and the late activation is rolled back once the host wakes.
+    """Paused simulator, frozen host.
+
+    The switch fails with a timeout message within its limit (never hangs), nothing changes, and the
+    late activation is rolled back once the host wakes.
     """
     s = stack
     to_baseline(s)

@@ -1,5 +1,7 @@
-"""`mobman view --foxglove` as a process against a running simulator: a Foxglove WebSocket client
-gets joint states, per-link transforms that give the WAM's forward kinematics, and the URDF.
+"""`mobman view --foxglove` as a process against a running simulator.
+
+A Foxglove WebSocket client gets joint states, per-link transforms that give the WAM's forward
+kinematics, and the URDF.
 """
 
 from __future__ import annotations
@@ -165,9 +167,7 @@ def test_joint_states_arrive_as_valid_messages(live: dict) -> None:
 
 
 def test_link_transforms_give_the_forward_kinematics_at_the_rate(live: dict) -> None:
-    """Transforms come every 1/rate s of sim time, and wam_mount → wam_tool composed from them equals the DH
-    forward kinematics of the joint state of the same stamp (1e-6).
-    """
+    """Transforms come every 1/rate s of sim time, and wam_mount → wam_tool composed from them equals the DH forward kinematics of the joint state of the same stamp (1e-6)."""
     states = {
         s.stamp_ns: s
         for s in (

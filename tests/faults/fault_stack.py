@@ -1,6 +1,8 @@
-"""The stack the fault tests run: sim (twil_wam, lockstep, apply log), twil_ctrl, wam_ctrl,
-supervisor (spawn list: twil_effort + wam_gravity_hold), ident and recorder, as processes on
-loopback; plus the apply-log audit and the liveness probes every fault test reports with.
+"""The stack the fault tests run.
+
+Sim (twil_wam, lockstep, apply log), twil_ctrl, wam_ctrl, supervisor (spawn list: twil_effort +
+wam_gravity_hold), ident and recorder, as processes on loopback; plus the apply-log audit and the
+liveness probes every fault test reports with.
 """
 
 from __future__ import annotations
@@ -211,10 +213,7 @@ def audit(stack: SupervisedStack, since_tick: int = 0) -> Audit:
 def unguarded(
     a: Audit, trips: dict[str, list[int]], window: int = WATCHDOG_TICKS
 ) -> list[tuple[str, str, int, int]]:
-    """Runs longer than ``window`` whose owner's watchdog did not trip within ``window`` + 1 ticks
-    of the run's start (``trips``: controller → ticks of its watchdog trip events): an actuator left
-    uncommanded beyond the watchdog.
-    """
+    """Runs longer than ``window`` whose owner's watchdog did not trip within ``window`` + 1 ticks of the run's start (``trips``: controller → ticks of its watchdog trip events): an actuator left uncommanded beyond the watchdog."""
     return [
         (i, o, t0, n)
         for i, o, t0, n in a.runs

@@ -1,6 +1,8 @@
-"""Bus faults on one stack: SIGSTOP/SIGCONT of a controller host (1 s lease), a flood of
-malformed messages on every key expression (hypothesis, derandomized, >= 10,000), payloads over
-MAX_PAYLOAD_BYTES, duplicated and out-of-order ticks to the hosts and to the sim.
+"""Bus faults on one stack.
+
+SIGSTOP/SIGCONT of a controller host (1 s lease), a flood of malformed messages on every key
+expression (hypothesis, derandomized, >= 10,000), payloads over MAX_PAYLOAD_BYTES, duplicated and
+out-of-order ticks to the hosts and to the sim.
 """
 
 from __future__ import annotations
@@ -66,8 +68,10 @@ def flood_keys(s: FaultStack) -> list[str]:
 
 
 def test_sigstop_of_a_host_is_seen_by_the_lease_and_sigcont_recovers(stack: FaultStack) -> None:
-    """SIGSTOP of wam_ctrl: the sim's watchdog gives its actuators the safe command within the
-    window and the supervisor sees the host lost within ~the 1 s lease; after SIGCONT it lives on.
+    """SIGSTOP of wam_ctrl.
+
+    The sim's watchdog gives its actuators the safe command within the window and the supervisor
+    sees the host lost within ~the 1 s lease; after SIGCONT it lives on.
     """
     stack.events.clear()  # type: ignore[attr-defined]
     t0 = wait_ticks(stack, 100).tick
@@ -135,9 +139,7 @@ ENCODINGS = (
 
 
 def test_a_flood_of_malformed_messages_crashes_nothing(stack: FaultStack) -> None:
-    """>= 10,000 malformed payloads (hypothesis, derandomized) put on every key expression and sent as
-    queries: every process stays alive and answers its query, no actuator is left uncommanded.
-    """
+    """>= 10,000 malformed payloads (hypothesis, derandomized) put on every key expression and sent as queries: every process stays alive and answers its query, no actuator is left uncommanded."""
     session = stack.bus.session
     keys = flood_keys(stack)
     publishers = {key: session.declare_publisher(key) for key in keys}
@@ -162,14 +164,13 @@ def test_a_flood_of_malformed_messages_crashes_nothing(stack: FaultStack) -> Non
     def flood(payloads: list[tuple[bytes, str | None]], start: int) -> None:
         for i, (payload, encoding) in enumerate(payloads):
             key = keys[(start + i) % len(keys)]
-            if "/sim/" in key or "/host/" in key or "/supervisor/" in key or "/ident/" in key:
-                if (
-                    i % 8 == 0
-                ):  # queries are slower: every 8th one as a query, the rest as puts on the key
-                    for _ in session.get(key, payload=payload, encoding=encoding, timeout=0.2):
-                        pass
-                    sent[0] += 1
-                    continue
+            queried = ("/sim/", "/host/", "/supervisor/", "/ident/")
+            # queries are slower: every 8th one as a query, the rest as puts on the key
+            if any(part in key for part in queried) and i % 8 == 0:
+                for _ in session.get(key, payload=payload, encoding=encoding, timeout=0.2):
+                    pass
+                sent[0] += 1
+                continue
             publishers[key].put(payload, encoding=encoding)
             sent[0] += 1
 
@@ -220,8 +221,10 @@ def test_oversized_payloads_are_refused_and_crash_nothing(stack: FaultStack) -> 
 
 
 def test_duplicated_and_out_of_order_ticks_are_never_applied(stack: FaultStack) -> None:
-    """Old, duplicated and future ticks: JointStates to the hosts and commands on the owners' keys
-    to the sim are late (counted) and never applied; nothing crashes, no actuator uncommanded.
+    """Old, duplicated and future ticks.
+
+    JointStates to the hosts and commands on the owners' keys to the sim are late (counted) and
+    never applied; nothing crashes, no actuator uncommanded.
     """
     states = stack.bus.subscriber(stack.keys.joint_states("wam"), JointState, mode="latest")
     fake_state = stack.bus.publisher(stack.keys.joint_states("wam"), JointState)

@@ -1,7 +1,4 @@
-"""SIGKILL of each service in turn while the stack moves (twil_effort driving the wheels,
-wam_gravity_hold holding the arm), on one stack: ident, recorder, supervisor, twil_ctrl, wam_ctrl,
-then the simulator itself (restarted on its port: hosts and supervisor resume without restart).
-"""
+"""SIGKILL of each service in turn while the stack moves (twil_effort driving the wheels, wam_gravity_hold holding the arm), on one stack: ident, recorder, supervisor, twil_ctrl, wam_ctrl, then the simulator itself (restarted on its port: hosts and supervisor resume without restart)."""
 
 from __future__ import annotations
 
@@ -80,8 +77,10 @@ def test_killing_the_supervisor_disturbs_no_actuator(stack: FaultStack) -> None:
 def test_killing_a_host_leaves_no_actuator_uncommanded_beyond_the_watchdog(
     stack: FaultStack, host: str
 ) -> None:
-    """SIGKILL of a controller host: its actuators get the safe command, its watchdog trips within
-    the window, the sim and the other host go on; a restarted host is re-spawned by a switch.
+    """SIGKILL of a controller host.
+
+    Its actuators get the safe command, its watchdog trips within the window, the sim and the other
+    host go on; a restarted host is re-spawned by a switch.
     """
     controller = {"twil_ctrl": "twil_effort", "wam_ctrl": "wam_gravity_hold"}[host]
     t0, t1 = kill_and_report(stack, host)
@@ -103,8 +102,10 @@ def test_killing_a_host_leaves_no_actuator_uncommanded_beyond_the_watchdog(
 
 
 def test_sim_restart_hosts_and_supervisor_resume(stack: FaultStack) -> None:
-    """SIGKILL of the simulator and a restart on its port: hosts and supervisor, never restarted,
-    answer again, and the restarted sim gets every owner's commands (its own apply log).
+    """SIGKILL of the simulator and a restart on its port.
+
+    Hosts and supervisor, never restarted, answer again, and the restarted sim gets every owner's
+    commands (its own apply log).
     """
     pids = {n: p.pid for n, p in stack.processes.items() if n != "sim" and p.alive()}
     drive(stack)

@@ -35,7 +35,7 @@ def main() -> None:
         elif role == "serve":
             q = bus.queryable(bus.key("svc"), msgs.NameRequest)
             q.serve(lambda request: msgs.LifecycleReply(ok=True, message=f"hello {request.name}"))
-            slow = bus.queryable(bus.key("slow"), msgs.Empty)  # receives queries, never answers
+            _slow = bus.queryable(bus.key("slow"), msgs.Empty)  # receives queries, never answers
             bus.liveliness_token(bus.key("alive", "peer"))
             stop.wait()
         elif role == "fuzz":

@@ -1,5 +1,7 @@
-"""A network link with a fixed one-way delay, in user space: ``tc netem delay`` for kernels built
-without ``sch_netem`` (``CONFIG_NET_SCH_NETEM`` unset, as on this project's CI machines).
+"""A network link with a fixed one-way delay, in user space.
+
+``tc netem delay`` for kernels built without ``sch_netem`` (``CONFIG_NET_SCH_NETEM`` unset, as on
+this project's CI machines).
 
 ``python -m tests.procs.delay_line --outer A --inner B --delay-ms 1`` creates two point-to-point
 TUN devices ``A`` and ``B`` (in the caller's network namespace; the caller moves ``B`` into another
@@ -17,6 +19,7 @@ processes whose traffic it carries.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import ctypes
 import fcntl
 import os
@@ -109,10 +112,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--rt-priority", type=int, default=20, help="SCHED_FIFO priority (0: none)")
     args = parser.parse_args(argv)
     signal.signal(signal.SIGTERM, _raise_exit)
-    try:
+    with contextlib.suppress(OSError, AttributeError):
         ctypes.CDLL(None, use_errno=True).prctl(PR_SET_TIMERSLACK, 1, 0, 0, 0)
-    except (OSError, AttributeError):
-        pass
     if args.rt_priority > 0:
         try:
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(args.rt_priority))
