@@ -8,4 +8,5 @@ from mobman.control import (  # noqa: F401
     gravity_hold,
     joint_trajectory,
     linearization,
+    whole_body_reach,
 )
