@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from mobman.ident.estimator import JointStateRecord
 from mobman.models.differential_drive import u_to_wheel_speeds
 from mobman.models.twil import TwilParameters, twil_parameters_from_urdf
 
@@ -15,17 +15,8 @@ NAMES = ("twil_castor_swivel_joint", "twil_wheel_right_joint", "twil_wheel_left_
 PERIOD_NS = 1_000_000
 
 
-@dataclass(frozen=True)
-class State:
-    """A JointState-like record (the attributes the identifier reads)."""
-
-    tick: int
-    stamp_ns: int
-    names: tuple[str, ...]
-    position: tuple[float, ...]
-    velocity: tuple[float, ...]
-    effort: tuple[float, ...]
-    robot: str = "twil"
+#: The synthetic states' type (the identifier's own plain record).
+State = JointStateRecord
 
 
 def twil_model() -> TwilParameters:

@@ -52,6 +52,7 @@ __all__ = [
     "ConvergenceConfig",
     "TwilIdentifier",
     "JointStateLike",
+    "JointStateRecord",
     "FLAGS",
     "run_offline",
 ]
@@ -78,6 +79,32 @@ class JointStateLike(Protocol):
     position: Sequence[float]
     velocity: Sequence[float]
     effort: Sequence[float]
+
+
+@dataclass(frozen=True, slots=True)
+class JointStateRecord:
+    """A plain :class:`JointStateLike`: joint states rebuilt from recorded arrays or synthesized.
+
+    Unlike :class:`mobman.msgs.JointState` it does not validate (lengths, NaN), so the guards can
+    be fed what they guard against.
+
+    Attributes:
+        tick: Simulator tick.
+        stamp_ns: Simulation time [ns].
+        names: Joint names.
+        position: Joint positions [rad].
+        velocity: Joint velocities [rad/s].
+        effort: Measured efforts [N·m].
+        robot: Robot name (the identifier does not read it).
+    """
+
+    tick: int
+    stamp_ns: int
+    names: tuple[str, ...]
+    position: tuple[float, ...]
+    velocity: tuple[float, ...]
+    effort: tuple[float, ...]
+    robot: str = "twil"
 
 
 @dataclass(frozen=True)

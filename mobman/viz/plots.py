@@ -8,7 +8,6 @@ them from an MCAP recording (``mobman plot``).
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib
@@ -337,18 +336,6 @@ def plot_identification(
     return files
 
 
-@dataclass(frozen=True)
-class _State:
-    """The fields of a JointState the identifier reads."""
-
-    tick: int
-    stamp_ns: int
-    names: tuple[str, ...]
-    position: tuple[float, ...]
-    velocity: tuple[float, ...]
-    effort: tuple[float, ...]
-
-
 def p_diagonal_history(
     t: np.ndarray,
     names: Sequence[str],
@@ -374,7 +361,7 @@ def p_diagonal_history(
     Returns:
         (t_s (m,), diag P (m, 4)).
     """
-    from mobman.ident.estimator import TwilIdentifier
+    from mobman.ident.estimator import JointStateRecord, TwilIdentifier
 
     t = np.asarray(t, dtype=float)
     if len(t) < 2:
@@ -387,7 +374,7 @@ def p_diagonal_history(
     zeros = (0.0,) * len(names_t)
     for i, ti in enumerate(t):
         ident.update(
-            _State(
+            JointStateRecord(
                 round(ti / period_s),
                 round(ti * 1e9),
                 names_t,
