@@ -399,7 +399,10 @@ class NonSmoothBacksteppingController(LinearizingController):
     """Drives the base to a :class:`BaseGoal` (odom frame) — thesis ``NonSmoothBackstepController``.
 
     The pose comes from :attr:`odometry`, integrated here from the wheel angles at every update
-    (the host publishes it as ``BasePose``). Before the first goal it holds the pose it had at
+    (the host publishes it as ``BasePose``). An integrator given by the host is the host's, with
+    its parameters (from its robot description): the controller's ``wheel_radius_m`` and
+    ``half_track_m`` shape its law only, so ``set_parameters`` on one controller never moves the
+    odometry every other reader sees. Before the first goal it holds the pose it had at
     activation. Status: ``e``, ``psi``, ``alpha``, ``eta1``, ``eta2``, ``u1``, ``u2``, ``V1``,
     ``at_goal``, ``x_m``, ``y_m``, ``theta_rad``, ``saturated``, ``v1_bounded`` (1 when v1 was raised to
     ``min_linear_acceleration_m_s2``), ``heading_error_rad`` (x̄3 = θ − θ_goal wrapped to (−π, π]).
@@ -446,7 +449,8 @@ class NonSmoothBacksteppingController(LinearizingController):
     def _apply(self, p: BacksteppingParams) -> None:  # type: ignore[override]
         super()._apply(p)
         self.gains = p.gains()
-        self.odometry.radius_m, self.odometry.half_track_m = self.radius_m, self.half_track_m
+        if self._shared_odometry is None:  # its own integrator; a host's keeps the host's r and b
+            self.odometry.radius_m, self.odometry.half_track_m = self.radius_m, self.half_track_m
 
     def on_activate(self, state: JointStateView) -> None:
         q, _, _ = self.select(state)

@@ -102,11 +102,10 @@ class ControllerHost(Lifecycle, Tick, ComponentBase):
         self.odometry: Odometry | None = None
         self._odom_pub: Publisher[BasePose] | None = None
         if want_odometry:
-            from mobman import ROBOTS_DIR
-            from mobman.models.twil import twil_parameters_from_urdf
-
-            model = twil_parameters_from_urdf(ROBOTS_DIR / "twil.urdf")
-            self.odometry = Odometry(model.radius_m, model.half_track_m)
+            radius_m, half_track_m = odometry_parameters(config.robot_description)
+            # the host's own: a controller sharing it (``odometry`` constructor argument) never
+            # changes these, whatever its own wheel parameters
+            self.odometry = Odometry(radius_m, half_track_m)
             # batched: nothing waits on odometry within the tick (the command went out first)
             self._odom_pub = bus.publisher(
                 self.keys.odometry(self.robot), BasePose, express=False, outbox=self.outbox
@@ -263,4 +262,26 @@ class ControllerHost(Lifecycle, Tick, ComponentBase):
         self.auxiliary.close()
 
 
-__all__ = ["ControllerHost", "IDLE_S", "VERBS", "Refused"]
+def odometry_parameters(robot_description: str = "") -> tuple[float, float]:
+    """Wheel radius r [m] and half track b [m] of the host's odometry (eqs. (113)–(114)).
+
+    From the robot description (a ``robots/`` file name or a path) when it has Twil's wheel
+    joints, else from ``robots/twil.urdf``; never from a controller's parameters.
+    """
+    from pathlib import Path
+
+    from mobman import ROBOTS_DIR
+    from mobman.models.twil import LEFT_WHEEL_JOINT, RIGHT_WHEEL_JOINT, twil_parameters_from_urdf
+    from mobman.runtime.host.lifecycle import urdf_has_joints
+
+    urdf = "twil.urdf"
+    if robot_description and urdf_has_joints(
+        robot_description, (RIGHT_WHEEL_JOINT, LEFT_WHEEL_JOINT)
+    ):
+        urdf = robot_description
+    path = Path(urdf) if Path(urdf).is_absolute() else ROBOTS_DIR / urdf
+    model = twil_parameters_from_urdf(path)
+    return model.radius_m, model.half_track_m
+
+
+__all__ = ["ControllerHost", "IDLE_S", "VERBS", "Refused", "odometry_parameters"]
