@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pytest
 
 from mobman.control.computed_torque import ComputedTorqueController, LagrangeEulerWamModel
 from mobman.control.gravity_hold import GravityHoldController
@@ -93,7 +92,8 @@ def test_computed_torque_error_follows_the_critically_damped_law() -> None:
 
 def test_computed_torque_on_wam_converges_with_pinocchio_plant() -> None:
     """The WAM under computed torque with the thesis's Lagrange-Euler model, simulated by Pinocchio's ABA, converges to a 0.05 rad step on every joint (thesis 5.6)."""
-    pin = pytest.importorskip("pinocchio")
+    import pinocchio as pin
+
     from mobman.models.wam_pinocchio import WamPinocchioModel
 
     plant = WamPinocchioModel()

@@ -145,7 +145,8 @@ def test_computed_torque_flag_needs_the_joint_error_within_tolerance() -> None:
 
 def test_joint_trajectory_flag_is_about_the_trajectory_end() -> None:
     """Home → initial: the flag stays down along the trajectory (tracking error small, target far) and rises after its end with the arm within 0.01 rad of the target."""
-    pin = pytest.importorskip("pinocchio")
+    import pinocchio as pin
+
     from mobman.control.joint_trajectory import JointTrajectoryController
     from mobman.models.wam import HOME, INITIAL
     from mobman.models.wam_pinocchio import WamPinocchioModel

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
+import pinocchio as pin
 
 from mobman.control.interface import JointStateView
 from mobman.control.joint_trajectory import (
@@ -12,8 +12,6 @@ from mobman.control.joint_trajectory import (
     JointTrajectoryController,
 )
 from mobman.msgs.types import JointTarget
-
-pin = pytest.importorskip("pinocchio")
 
 
 def test_joint_trajectory_respects_limits_and_ends_at_target() -> None:

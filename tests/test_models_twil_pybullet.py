@@ -15,11 +15,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pybullet as pb
 import pytest
 
 from mobman.models.twil import ARM_INITIAL_Q, ARM_JOINTS, generic_base, twil_parameters_from_urdf
-
-pb = pytest.importorskip("pybullet")
 from services.sim.config import ContactParams
 from services.sim.world import configure_contacts
 

@@ -77,7 +77,8 @@ def test_fk_rejects_wrong_number_of_angles(app: typer.Typer) -> None:
 
 def test_ik_solutions_reach_the_pose(app: typer.Typer) -> None:
     """Ik --json on the FK pose of a random q returns solutions whose DH FK is that pose."""
-    wam_ik = pytest.importorskip("mobman.models.wam_ik")
+    from mobman.models import wam_ik
+
     q = np.random.default_rng(1234).uniform(
         0.5 * wam.POSITION_LOWER_RAD, 0.5 * wam.POSITION_UPPER_RAD
     )

@@ -356,7 +356,8 @@ class PyBulletRun:
 
 @pytest.fixture(scope="module")
 def pybullet_run(model: WholeBodyModel) -> PyBulletRun:
-    pb = pytest.importorskip("pybullet")
+    import pybullet as pb
+
     from services.sim.world import World
 
     q0_arm = np.array(ARM_INITIAL_Q)
