@@ -13,6 +13,7 @@ final poses 1 mm apart, both within 2 cm / 2°.
 from __future__ import annotations
 
 import math
+
 import numpy as np
 import pytest
 
