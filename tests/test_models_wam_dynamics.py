@@ -132,7 +132,7 @@ def test_gravity_torque_is_gradient_of_potential_energy() -> None:
 
 
 def test_joint2_holding_torque_at_initial_pose(pinocchio_model: WamPinocchioModel) -> None:
-    """At INITIAL the joint-2 holding torque is about −21 N·m (robots.md pitfall check), same in both models.
+    """At INITIAL the joint-2 holding torque is about −21 N·m (the dynamics check of mobman.models.wam), same in both models.
 
     Sign: q2 > 0 tilts the arm towards +x0 about z1 = +y0, gravity pulls it further that way, so the
     torque that holds it is negative: c2 = −9.81·Σ_{j≥2} m_j x_j (x_j the COM abscissae in frame 0).

@@ -1,4 +1,4 @@
-"""Forward kinematics of the WAM: the DH model against robots.md's table and against Pinocchio."""
+"""Forward kinematics of the WAM: the DH model against mobman.models.wam's FK checks and Pinocchio."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from mobman.models.wam_pinocchio import WamPinocchioModel
 
 HALF_PI = np.pi / 2
 
-# robots.md "Forward-kinematics checks" (tool = DH frame 7 with d7 = 0.06, in the shoulder frame 0).
+# The forward-kinematics checks of the mobman.models.wam docstring (tool = DH frame 7 with d7 = 0.06, in the shoulder frame 0).
 FK_TABLE = [
     (np.zeros(7), (0.0, 0.0, 0.91), (0.0, 0.0, 0.85)),
     (np.array([0, HALF_PI, 0, 0, 0, 0, 0]), (0.91, 0.0, 0.0), None),
@@ -69,17 +69,17 @@ def test_invert_transform_is_matrix_inverse() -> None:
 
 
 @pytest.mark.parametrize(("q", "tool", "wrist"), FK_TABLE)
-def test_dh_fk_reproduces_robots_md_table(
+def test_dh_fk_reproduces_the_fk_checks(
     q: np.ndarray, tool: tuple[float, ...], wrist: tuple[float, ...] | None
 ) -> None:
-    """The DH tool position (and wrist centre) match robots.md's FK-check row to its 5 decimals."""
+    """The DH tool position (and wrist centre) match the FK-check row to its 5 decimals."""
     np.testing.assert_allclose(wam.forward_kinematics(q)[:3, 3], tool, atol=5e-6)
     if wrist is not None:
         np.testing.assert_allclose(wam.wrist_centre(q), wrist, atol=5e-6)
 
 
 def test_dh_fk_rotations_of_table_rows() -> None:
-    """The tool rotation is I at q = 0 and rows [0 0 1; 0 1 0; −1 0 0] at q4 = π/2 (robots.md)."""
+    """The tool rotation is I at q = 0 and rows [0 0 1; 0 1 0; −1 0 0] at q4 = π/2 (the FK checks)."""
     np.testing.assert_allclose(wam.forward_kinematics(np.zeros(7))[:3, :3], np.eye(3), atol=1e-15)
     expected = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])
     np.testing.assert_allclose(wam.forward_kinematics(FK_TABLE[2][0])[:3, :3], expected, atol=1e-15)

@@ -1,8 +1,8 @@
 """Analytic WAM inverse kinematics (mobman.models.wam_ik), thesis §2.3.3.
 
 Checked against forward kinematics: ``mobman.models.wam.forward_kinematics`` and, independently,
-a minimal DH product written here from the table in robots.md (validated on robots.md's check
-values). The arm angle's definition is checked against Appendix F's printed formula (298)–(301).
+a minimal DH product written here from thesis Table 3 (validated on the forward-kinematics
+checks of the :mod:`mobman.models.wam` docstring). The arm angle's definition is checked against Appendix F's printed formula (298)–(301).
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from mobman.models import wam_ik as ik
 N_ROUNDTRIP = 1000
 TOL = 1e-9
 
-# robots.md DH table: (a [m], alpha [rad], d [m]); d7 set per call.
+# Thesis Table 3 (libbarrett wam7w.conf): (a [m], alpha [rad], d [m]); d7 set per call.
 _DH_A = (0.0, 0.0, 0.045, -0.045, 0.0, 0.0, 0.0)
 _DH_ALPHA = (-math.pi / 2, math.pi / 2, -math.pi / 2, math.pi / 2, -math.pi / 2, math.pi / 2, 0.0)
 _DH_D = (0.0, 0.0, 0.55, 0.0, 0.3, 0.0)
@@ -90,10 +90,10 @@ def random_q_within_limits(rng: np.random.Generator, n: int) -> np.ndarray:
         ((0, -2, 0, 3.13, 0, 0, 0), (-0.21245, 0, 0.00633)),
     ],
 )
-def test_own_dh_helper_matches_robots_md_checks(
+def test_own_dh_helper_matches_the_fk_checks(
     q: tuple[float, ...], position: tuple[float, ...]
 ) -> None:
-    """The test's own DH product reproduces the FK check positions of robots.md (to 1e-5 m)."""
+    """The test's own DH product reproduces the FK check positions of mobman.models.wam (to 1e-5 m)."""
     np.testing.assert_allclose(own_dh_frames(np.array(q, float))[7][:3, 3], position, atol=1e-5)
 
 
@@ -172,7 +172,7 @@ def test_elbow_point_lies_at_the_arm_angle_on_the_elbow_circle() -> None:
 
 
 def test_elbow_out_and_elbow_in_both_returned() -> None:
-    """At a pose where both are within limits, solutions with θ4 = φ_off ± δ (robots.md |SW| law) are returned."""
+    """At a pose where both are within limits, solutions with θ4 = φ_off ± δ (the |SW| law of mobman.models.wam) are returned."""
     q = np.array([0.3, 0.6, 1.4, 0.9, 0.5, 0.7, -0.3])
     target = wam.forward_kinematics(q)
     wrist = target[:3, 3] - 0.06 * target[:3, 2]

@@ -58,7 +58,7 @@ def test_regenerating_gives_the_checked_in_urdf() -> None:
 
 
 def test_urdf_joint_limits_and_zero_damping(urdf_root: ET.Element) -> None:
-    """Each WAM joint has robots.md's limits (effort = OpenRAVE peak) and damping = friction = 0."""
+    """Each WAM joint has the limits of mobman.models.wam (effort = OpenRAVE peak) and damping = friction = 0."""
     joints = {j.get("name"): j for j in urdf_root.iter("joint")}
     for i, name in enumerate(wam.JOINT_NAMES):
         limit = joints[name].find("limit")

@@ -8,7 +8,7 @@ For a linear-in-the-parameters model y(n+1) = phi(n)^T theta + e (247), (252):
     P      = (I - K phi^T) P / lambda                          (256, corrected)
 
 The thesis prints (256) as P = (I - K theta^T) P; the update that makes P the inverse of the
-(weighted) information matrix is (I - K phi^T) P (see /work/shared/seed/README.md, known slips).
+(weighted) information matrix is (I - K phi^T) P (a slip in the text: theta for phi).
 P is symmetrised after every update, (P + P^T) / 2, so round-off never makes it asymmetric.
 lambda = 1 is the thesis's algorithm; 0 < lambda < 1 discounts old data (forgetting factor).
 

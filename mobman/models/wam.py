@@ -9,11 +9,40 @@ Frames:
       :data:`T_SHOULDER_IN_MOUNT` (eq. 131) from the mount, **same orientation as the mount**.
       The thesis's extra Table-3 row "0: α = −π" is *not* applied: (131) itself is a pure
       translation, and Rx(−π) would point z₀ down (an arm hanging under its base). The FK checks
-      of robots.md are relative to this frame 0.
+      below are relative to this frame 0.
     * DH frame i (i = 1..7) is attached after joint i; frame 7 is the tool (d₇ = 0.06 m in the thesis,
       0.0609 m in libbarrett).
 
 Gravity is (0, 0, −9.81) m/s² in the mount frame, hence also in the shoulder frame.
+
+Sources of the numbers (public data, no file of those projects copied): DH table libbarrett
+``wam7w.conf`` / thesis Table 3; shoulder offset (0.22, 0.14, 0.346) m, thesis eq. (131) and
+``ufrgs_wam``; inertial data Barrett "WAM Inertial Specifications AC-02" via OpenRAVE
+``wam7.kinbody.xml`` (link-1 mass 10.76768767 kg as in libbarrett; OpenRAVE lists 8.3936); limits
+and rotor inertias OpenRAVE, torque saturation libbarrett; poses libbarrett (home
+(0, −2, 0, 3.13, 0, 0, 0)) and the thesis / ``ufrgs_wam`` scripts (home (0, −2, 0, 3.1, 0, 0, 0),
+initial (0, 0.75, 0, 1.5, 0, 0.9, 0)).
+
+Reference checks (the tests hold them):
+    * Forward kinematics, tool = DH frame 7 with d₇ = 0.06 m, in the shoulder frame 0:
+
+      ======================================  ================================  ===================
+      q [rad]                                 tool position [m]                 wrist centre [m]
+      ======================================  ================================  ===================
+      all zero                                (0, 0, 0.91), R = I               (0, 0, 0.85)
+      (0, π/2, 0, 0, 0, 0, 0)                 (0.91, 0, 0)
+      (0, 0, 0, π/2, 0, 0, 0)                 (0.405, 0, 0.595),                (0.345, 0, 0.595)
+                                              R rows [0 0 1; 0 1 0; −1 0 0]
+      (0, −2, 0, 3.13, 0, 0, 0) (libbarrett)  (−0.21245, 0, 0.00633)            (−0.26672, 0, −0.01927)
+      ======================================  ================================  ===================
+
+    * Shoulder–wrist distance (inverse kinematics, :mod:`mobman.models.wam_ik`):
+      |SW|² = l_U² + l_F² + 2 l_U l_F cos(θ4 − φ_off), l_U = √(d3² + a3²) = 0.5518378 m,
+      l_F = √(d5² + a4²) = 0.3033562 m, φ_off = atan(a3/d3) + atan(|a4|/d5) = 0.2305263 rad;
+      the wrist centre is reachable for |SW| ≤ 0.855194 m (0.85 m with the arm straight, θ4 = 0).
+    * Dynamics: at :data:`INITIAL` the joint-2 holding torque is about −21 N·m. Public URDFs that
+      leave Barrett's COMs in DH frame i instead of moving them into the URDF link frame
+      (COM_urdf = R c + p, L_urdf = R L Rᵀ) get −8.0 N·m there.
 """
 
 from __future__ import annotations
@@ -110,7 +139,7 @@ def wam_dh(d7: float = D7_THESIS_M) -> tuple[DHRow, ...]:
 WAM_DH: tuple[DHRow, ...] = wam_dh(D7_THESIS_M)
 
 # ---------------------------------------------------------------------------------------------
-# Limits (robots.md "Limits"). EFFORT_LIMITS_NM are OpenRAVE's peak torques, used as the URDF
+# Limits (OpenRAVE's WAM description, module docstring "Sources"). EFFORT_LIMITS_NM are OpenRAVE's peak torques, used as the URDF
 # effort limits; libbarrett saturates its commands much lower (TORQUE_SATURATION_LIBBARRETT_NM).
 # ---------------------------------------------------------------------------------------------
 POSITION_LOWER_RAD: NDArray[np.float64] = np.array([-2.6, -2.0, -2.8, -0.9, -4.8, -1.6, -2.2])

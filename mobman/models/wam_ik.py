@@ -80,7 +80,8 @@ from mobman.models.wam import D7_THESIS_M, DH_A_M, DH_D_M, POSITION_LOWER_RAD, P
 
 FloatArray = NDArray[np.float64]
 
-# DH constants of the 7-DOF WAM (thesis Table 3, robots.md), metres, from the single source.
+# DH constants of the 7-DOF WAM (thesis Table 3, libbarrett wam7w.conf), metres, from the single
+# source (mobman.models.wam).
 A3_M: Final = float(DH_A_M[2])
 A4_M: Final = float(DH_A_M[3])
 D3_M: Final = float(DH_D_M[2])
@@ -215,7 +216,7 @@ def _into_limits(q: FloatArray) -> tuple[FloatArray, NDArray[np.bool_]]:
     shifted = q + _TWO_PI * np.ceil((lo - q) / _TWO_PI)
     inside = shifted <= hi
     wrapped = np.where(inside, shifted, np.pi - np.mod(np.pi - q, _TWO_PI))
-    return wrapped, inside.all(axis=1)
+    return wrapped, np.asarray(inside.all(axis=1), dtype=np.bool_)
 
 
 def _check_pose(t: ArrayLike) -> FloatArray:

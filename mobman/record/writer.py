@@ -3,7 +3,7 @@
 ``json`` messages, ``jsonschema`` schemas, key-expression channels, attachments, periodic flushes
 and splitting by size or duration.
 
-Conventions of a mobman MCAP file (see ``mobman/record/README.md``):
+Conventions of a mobman MCAP file (this list is their reference):
 
 - one channel per key expression: ``topic`` = the key expression, ``message_encoding`` =
   ``json``, metadata ``{"key_expr": …, "message_type": "mobman.JointState"}``;

@@ -1,6 +1,6 @@
 """The simulator service: the hardware of the stack. It owns time and runs the tick protocol.
 
-One tick k (DESIGN.md, "The data path: one tick"):
+One tick k (the tick protocol; its realtime policies: ARCHITECTURE.md, "Timing of the control path"):
 
 1. At the boundary, install the claim table due for tick k (if any) and answer the
    ``set_claims`` queries waiting for it with ``effective_tick = k``.
