@@ -237,6 +237,27 @@ def payload(
     _finish(summary, data, m.plot, json_file, plot_dir)
 
 
+@scenario_app.command("reach")
+def reach(
+    point: tuple[float, float, float] = typer.Option(
+        (2.0, 1.0, 0.9), "--point", help="The tool's goal X Y Z in metres, world frame."
+    ),
+    duration: float = typer.Option(
+        30.0, "--duration", help="Longest simulated time [s] (it stops 1 s after the goal)."
+    ),
+    json_file: Path | None = JsonOpt,
+    plot_dir: Path | None = PlotOpt,
+    log_dir: Path | None = LogOpt,
+    placement: str | None = PlacementOpt,
+) -> None:
+    """#18: the WAM's tool to a world point, base and arm on the whole-body Jacobian (ground-truth error)."""
+    _place(placement)
+    from mobman.scenarios import reach as m
+
+    summary, data = m.run(point, duration_s=duration, log_dir=log_dir)
+    _finish(summary, data, m.plot, json_file, plot_dir)
+
+
 def register(app: typer.Typer) -> None:
     """Add the ``scenario`` command group (identification comes from mobman.cli.ident_cmd)."""
     from mobman.cli.backstepping_set_cmd import register_scenario as register_backstepping_set

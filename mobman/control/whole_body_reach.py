@@ -10,9 +10,10 @@ pose kinematic model (90), so the base's nonholonomic constraint holds by constr
 commanded base motion never has a lateral component; the wheels get (v ± bω)/r). The law is
 
     ẋ_d = s(t) · v_max · tanh(K |e| / v_max) · e / |e|          (task velocity, saturated)
-    u = J_W⁺ ẋ_d + (I − J_W⁺ J) u_0,  J_W⁺ = W⁻¹ Jᵀ (J W⁻¹ Jᵀ + λ² I)⁻¹
+    u = J_λ⁺ ẋ_d + (I − J⁺ J) u_0,  J_λ⁺ = W⁻¹ Jᵀ (J W⁻¹ Jᵀ + λ² I)⁻¹
 
-(weighted damped least squares; W = diag(w_v, w_ω, w_arm)), u_0 = (0, 0, k_0 (q_nom − q)) pulls
+(weighted damped least squares; W = diag(w_v, w_ω, w_arm); J⁺ = J_0⁺ the undamped one, so the
+null-space term leaves no steady-state error), u_0 = (0, 0, k_0 (q_nom − q)) pulls
 the arm toward a nominal pose in the null space of the task, so that the base carries the long
 motion and the arm stays away from its singularities and limits. u is then scaled by one factor
 so that |v| ≤ v_max, |ω| ≤ ω_max, |q̇_i| ≤ q̇_max,i (its direction, hence ṗ's, kept). s(t) ramps
@@ -95,6 +96,8 @@ ARM_ROBOT = "wam"
 #: The arm's nominal pose of the null-space term [rad] (``initial`` of the scenarios: the tool
 #: 0.53 m ahead of the axle, 1.10 m high).
 NOMINAL_ARM_RAD: tuple[float, ...] = (0.0, 0.75, 0.0, 1.5, 0.0, 0.9, 0.0)
+#: Regularization [m²] of the null-space projector's J W⁻¹ Jᵀ (numerical only).
+_RANK_FLOOR = 1e-9
 _WAM_VELOCITY_LIMITS_RAD_S = (1.57, 1.05, 2.09, 2.09, 4.19, 4.19, 1.05)
 
 
@@ -143,7 +146,7 @@ class ReachLawParams:
     )
     urdf: str = "twil_wam.urdf"
     d7_m: float = 0.06
-    reached_tolerance_m: float = 0.002
+    reached_tolerance_m: float = 0.001
     reached_speed_m_s: float = 0.002
     settle_time_s: float = 0.25
 
@@ -298,11 +301,15 @@ def reach_velocity(
         xd = np.zeros(3)
     w_inv, limits, nominal = _law_arrays(p)
     jw = jac * w_inv  # J W⁻¹
-    gram = jw @ jac.T + (p.damping_m**2) * np.eye(3)
-    pinv = np.linalg.solve(gram, jw).T  # W⁻¹ Jᵀ (J W⁻¹ Jᵀ + λ² I)⁻¹, (9, 3)
+    gram = jw @ jac.T
+    pinv = np.linalg.solve(gram + (p.damping_m**2) * np.eye(3), jw).T  # W⁻¹ Jᵀ (J W⁻¹ Jᵀ + λ² I)⁻¹
     u0 = np.zeros(9)
     u0[2:] = p.null_gain_1_s * (nominal - q)
-    u = pinv @ (xd - jac @ u0) + u0
+    # the null-space projector with the undamped J_W⁺ (J has full rank 3 while the tool is off
+    # the axle's vertical: the base spans the plane, the arm the height), so that the secondary
+    # task leaves no steady-state error; damped only near a rank loss
+    exact = np.linalg.solve(gram + _RANK_FLOOR * np.eye(3), jw).T
+    u = pinv @ xd + u0 - exact @ (jac @ u0)
     ratio = float(np.max(np.abs(u) / limits))
     scale = 1.0 / ratio if ratio > 1.0 else 1.0
     return ReachVelocity(u * scale, e, tool, xd, scale)

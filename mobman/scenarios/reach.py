@@ -100,15 +100,14 @@ def run(
         arm_cmd = s.collect(s.keys.effort_command("wam", ARM), JointEffortCommand)
         base_status = s.collect(s.keys.status("twil", BASE), ControllerStatus)
         arm_status = s.collect(s.keys.status("wam", ARM), ControllerStatus)
-        kept: dict[str, list[Any]] = {k: [] for k in ("gt", "arm", "bc", "ac", "bs", "as")}
-        pairs = (
-            ("gt", truth),
-            ("arm", arm),
-            ("bc", base_cmd),
-            ("ac", arm_cmd),
-            ("bs", base_status),
-            ("as", arm_status),
-        )
+        collectors = {
+            "gt": truth,
+            "arm": arm,
+            "bc": base_cmd,
+            "ac": arm_cmd,
+            "bs": base_status,
+            "as": arm_status,
+        }
         time.sleep(0.05)
         ticks, total = 0, int(round(duration_s * 1000))
         reached_at: int | None = None
@@ -118,9 +117,9 @@ def run(
             s.step(n)
             ticks += n
             time.sleep(0.01)
-            for key, c in pairs:
-                kept[key].extend(c.messages())
-            both = all(kept[k] and kept[k][-1].goal_reached for k in ("bs", "as"))
+            for c in collectors.values():
+                c.messages()  # drains the subscribers' queues (keeps them short)
+            both = all((m := collectors[k].messages()) and m[-1].goal_reached for k in ("bs", "as"))
             if both and reached_at is None:
                 reached_at = ticks
             elif not both:
@@ -129,8 +128,7 @@ def run(
                 break
         wall_s = time.monotonic() - wall
         time.sleep(0.1)
-        for key, c in pairs:
-            kept[key].extend(c.messages())
+        kept = {key: c.messages() for key, c in collectors.items()}
     t, q, qd, _ = joint_rows(kept["arm"], WAM_JOINTS)
     data = {
         "point": target,

@@ -404,6 +404,42 @@ def _fault_check(s: dict[str, Any]) -> list[Row]:
     return rows
 
 
+def _reach_run(
+    points: tuple[tuple[float, float, float], ...],
+) -> Callable[[Path, Path], tuple[dict[str, Any], list[Path]]]:
+    def run(log_dir: Path, plot_dir: Path) -> tuple[dict[str, Any], list[Path]]:
+        from mobman.scenarios import reach
+
+        summary, data = reach.run_points(points, log_dir=log_dir)
+        return summary, list(reach.plot(data, plot_dir))
+
+    return run
+
+
+def _reach_check(s: dict[str, Any]) -> list[Row]:
+    rows: list[Row] = []
+    for r in s["points"]:
+        where = _fmt(r["point_in_world_m"])
+        rows.append(
+            _lt(
+                f"tool error in the world (ground truth), point {where} [m]",
+                r["tool_error_world_m"],
+                0.005,
+                "m",
+                "(chapter 6 proposal; not in the thesis)",
+            )
+        )
+        rows.append(
+            Row(
+                f"time to converge within 5 mm, point {where} [s]",
+                _fmt(r["time_to_converge_s"]),
+                "(reported)",
+                None,
+            )
+        )
+    return rows
+
+
 def _available(module: str) -> bool:
     return importlib.util.find_spec(f"mobman.scenarios.{module}") is not None
 
@@ -522,6 +558,18 @@ def jobs(quick: bool = False) -> list[Job]:
             "chapter 6 proposal",
         )
     )
+    if _available("reach"):
+        from mobman.scenarios.reach import JOB_POINTS
+
+        out.append(
+            Job(
+                "reach",
+                "Reach: the tool to world points, base and arm on the whole-body Jacobian (issue 18)",
+                _reach_run(JOB_POINTS[:1] if quick else JOB_POINTS),
+                _reach_check,
+                "chapter 6 proposal (eqs. 190-192 used for a task)",
+            )
+        )
     if _available("fault"):
         out.append(
             Job(
