@@ -279,3 +279,71 @@ def test_a_silent_owner_costs_lockstep_its_deadline_only_until_it_trips() -> Non
         assert after < 10 * deadline_s  # waiting for it would take 20 deadlines
     finally:
         r.close()
+
+
+class _FakeCan:
+    """Stands for a vendor's CAN library: it records the torques and returns a fixed sample."""
+
+    def __init__(self) -> None:
+        self.sent: list[list[float]] = []
+        self.enabled = False
+
+    def enable(self, torque_timeout_s: float) -> None:
+        self.enabled = True
+
+    def disable(self) -> None:
+        self.enabled = False
+
+    def latest_sample(self) -> tuple[list[float], list[float]]:
+        return [0.1 * i for i in range(7)], [0.0] * 7
+
+    def send_torques(self, efforts) -> None:  # type: ignore[no-untyped-def]
+        self.sent.append(list(efforts))
+
+
+def _readme_driver() -> type:
+    """The ``WamDriverBackend`` of services/sim/README.md's "Plugging in a real robot", executed."""
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "services/sim/README.md").read_text()
+    section = text[text.index("## Plugging in a real robot") :]
+    code = section[section.index("```python") + len("```python") : section.index("```\n", 1)]
+    scope: dict[str, object] = {}
+    exec(compile(code, "README.md", "exec"), scope)
+    return scope["WamDriverBackend"]  # type: ignore[return-value]
+
+
+def test_the_readme_driver_skeleton_runs_under_the_service() -> None:
+    """The documented driver skeleton is a Backend: the service mixes, clamps and sends its efforts."""
+    from services.sim.backend import Backend
+
+    can = _FakeCan()
+    driver = _readme_driver()(can, [10.0] * 7)
+    assert isinstance(driver, Backend)
+    cfg = load_sim_config(
+        None,
+        {"world": "wam", "mode": "realtime", "claims": {"wam_joint_1/effort": "arm"}},
+        environ={},
+    )
+    network = MemoryNetwork()
+    sim = SimService(cfg, network.bus(PREFIX), backend=driver)
+    try:
+        ctl = network.bus(PREFIX)
+        pub = ctl.publisher(Keys(PREFIX).effort_command("wam", "arm"), JointEffortCommand)
+        pub.put(
+            JointEffortCommand(
+                controller="arm",
+                tick=0,
+                stamp_ns=0,
+                names=("wam_joint_1", "wam_joint_2"),
+                effort=(50.0, 1.0),
+            )
+        )
+        sim.pacer.reset()
+        sim.run_tick()
+        assert can.enabled
+        assert can.sent == [[10.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]]  # clamped; joint 2 not owned
+        assert sim.stats().rejected_commands == 1
+    finally:
+        sim.close()
+    assert not can.enabled

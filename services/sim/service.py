@@ -89,6 +89,8 @@ class SimService(TickProtocol, SimQueries, Colocation, ComponentBase):
         apply_log: Write the per-tick applied-owner log here (:mod:`services.sim.apply_log`).
         hosts: Controller hosts to run in this process (placement colocated): their configuration
             and controllers (:func:`mobman.runtime.host.parse_host_command`).
+        backend: The hardware to run (a driver, a test's backend); None: the one ``config``
+            names (:func:`services.sim.backend.make_backend`). The service closes it.
     """
 
     name = "sim"
@@ -99,13 +101,14 @@ class SimService(TickProtocol, SimQueries, Colocation, ComponentBase):
         bus: Bus,
         apply_log: str | Path | None = None,
         hosts: Sequence[tuple[HostConfig, ControllersConfig]] = (),
+        backend: Backend | None = None,
     ) -> None:
         self.config = config
         self.bus = bus
         self.keys = Keys(bus.prefix)
         #: The hardware (:class:`services.sim.backend.Backend`), in its initial state: everything
         #: below talks to it only through the protocol.
-        self.world: Backend = make_backend(config)
+        self.world: Backend = backend if backend is not None else make_backend(config)
         w = self.world
         self.interfaces = tuple(effort_interface(n) for n in w.actuated_names)
         self.table = ClaimTable(self.interfaces, dict(config.claims))
