@@ -1,5 +1,4 @@
-"""Kinematics of the Twil + WAM mobile manipulator (thesis §2.5, eqs. 190-192) and, beyond the
-thesis, the whole-body end-effector Jacobian with respect to (v, omega, q_dot_1..7).
+"""Kinematics of the Twil + WAM mobile manipulator (thesis §2.5, eqs. 190-192) and, beyond the thesis, the whole-body end-effector Jacobian with respect to (v, omega, q_dot_1..7).
 
 Frames: world {0}; chassis = ``twil_base_link`` ({Xc, Yc}, centre of the wheel axle; placed at
 the axle height ``chassis_height_m`` above the floor, where (191) puts z = 0 — the constant
@@ -17,10 +16,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import NDArray
 
 from mobman.errors import ModelError
 from mobman.models import wam
 from mobman.models.twil import ROOT_LINK, _link_poses, _read_urdf
+
+#: A vector argument: a sequence of floats or a float array.
+Vector = Sequence[float] | NDArray[np.float64]
 
 MOUNT_LINK = "wam_mount"
 
@@ -83,7 +86,7 @@ class MobileManipulator:
         p = twil_parameters_from_urdf(path)
         return cls(mount_in_chassis_from_urdf(path), p.radius_m, d7_m)
 
-    def tool_in_world(self, pose: Sequence[float], q: Sequence[float]) -> np.ndarray:
+    def tool_in_world(self, pose: Vector, q: Vector) -> np.ndarray:
         """0T_garra = 0T_chassi · chassi_T_base · base_T_garra (192).
 
         Args:
@@ -95,10 +98,11 @@ class MobileManipulator:
         )
         return t_c @ self.mount_in_chassis @ wam.forward_kinematics_in_mount(q, self.d7_m)
 
-    def jacobian(self, pose: Sequence[float], q: Sequence[float]) -> np.ndarray:
-        """Whole-body geometric Jacobian (6 x 9) of the tool: [linear velocity; angular velocity]
-        in the world frame as a function of (v, omega, q_dot_1..7), with the base moving by the
-        pose kinematic model (90).
+    def jacobian(self, pose: Vector, q: Vector) -> np.ndarray:
+        """Whole-body geometric Jacobian (6 x 9) of the tool.
+
+        [linear velocity; angular velocity] in the world frame as a function of (v, omega,
+        q_dot_1..7), with the base moving by the pose kinematic model (90).
         """
         theta = float(pose[2])
         t_c = chassis_in_world(float(pose[0]), float(pose[1]), theta, self.chassis_height_m)
@@ -119,22 +123,20 @@ class MobileManipulator:
 
     def tool_velocity_fd(
         self,
-        pose: Sequence[float],
-        q: Sequence[float],
-        u: Sequence[float],
-        q_dot: Sequence[float],
+        pose: Vector,
+        q: Vector,
+        u: Vector,
+        q_dot: Vector,
         dt: float = 1e-6,
     ) -> np.ndarray:
-        """Tool twist by central finite differences of :meth:`tool_in_world` along the exact
-        base motion (for tests).
-        """
+        """Tool twist by central finite differences of :meth:`tool_in_world` along the exact base motion (for tests)."""
         from mobman.models.differential_drive import integrate_pose
 
-        pose = np.asarray(pose, dtype=float)
-        q = np.asarray(q, dtype=float)
-        q_dot = np.asarray(q_dot, dtype=float)
-        a = self.tool_in_world(integrate_pose(pose, u[0], u[1], -dt), q - dt * q_dot)
-        b = self.tool_in_world(integrate_pose(pose, u[0], u[1], dt), q + dt * q_dot)
+        pose_0 = np.asarray(pose, dtype=float)
+        q_0 = np.asarray(q, dtype=float)
+        q_dot_0 = np.asarray(q_dot, dtype=float)
+        a = self.tool_in_world(integrate_pose(pose_0, u[0], u[1], -dt), q_0 - dt * q_dot_0)
+        b = self.tool_in_world(integrate_pose(pose_0, u[0], u[1], dt), q_0 + dt * q_dot_0)
         lin = (b[:3, 3] - a[:3, 3]) / (2 * dt)
         ang = _rotation_log(b[:3, :3] @ a[:3, :3].T) / (2 * dt)
         return np.concatenate([lin, ang])

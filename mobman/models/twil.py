@@ -1,6 +1,8 @@
-"""The Twil differential-drive base: kinematics (90), (94), the (v, omega) dynamic model
-(121)-(123) with K1...K8 from physical parameters read from a URDF and G^-1 (196). Wheel-speed
-conversions and odometry (dead reckoning) are in :mod:`mobman.models.differential_drive`.
+"""The Twil differential-drive base.
+
+Kinematics (90), (94), the (v, omega) dynamic model (121)-(123) with K1...K8 from physical
+parameters read from a URDF and G^-1 (196). Wheel-speed conversions and odometry (dead reckoning)
+are in :mod:`mobman.models.differential_drive`.
 
 Sign conventions (consistent with ``robots/twil.urdf``):
 
@@ -40,7 +42,7 @@ from __future__ import annotations
 import math
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -98,6 +100,16 @@ def _origin(el: ET.Element | None) -> np.ndarray:
     return t
 
 
+def _attribute(el: ET.Element | None, attr: str, where: str) -> str:
+    """The attribute ``attr`` of the URDF element ``el``; a ModelError naming it when absent."""
+    value = None if el is None else el.get(attr)
+    if value is None:
+        raise ModelError(
+            f"URDF: {where} has no {attr!r}", hint="give the element the attribute URDF requires"
+        )
+    return value
+
+
 @dataclass(frozen=True)
 class _Inertial:
     mass: float
@@ -134,14 +146,19 @@ def _read_urdf(
             inertials[name] = _Inertial(0.0, np.zeros(3), np.zeros((3, 3)))
             continue
         o = _origin(el.find("origin"))
-        mass = float(el.find("mass").get("value"))  # type: ignore[union-attr]
-        i = el.find("inertia")
-        g = lambda k: float(i.get(k, "0"))  # type: ignore[union-attr]
+        mass = float(_attribute(el.find("mass"), "value", f"the mass of link {name}"))
+        inertia = el.find("inertia")
+        if inertia is None:
+            raise ModelError(
+                f"URDF: link {name} has an inertial without an inertia",
+                hint="give every <inertial> its <inertia ixx=… …/>",
+            )
+        i = {k: float(inertia.get(k, "0")) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
         tensor = np.array(
             [
-                [g("ixx"), g("ixy"), g("ixz")],
-                [g("ixy"), g("iyy"), g("iyz")],
-                [g("ixz"), g("iyz"), g("izz")],
+                [i["ixx"], i["ixy"], i["ixz"]],
+                [i["ixy"], i["iyy"], i["iyz"]],
+                [i["ixz"], i["iyz"], i["izz"]],
             ]
         )
         inertials[name] = _Inertial(mass, o[:3, 3].copy(), o[:3, :3] @ tensor @ o[:3, :3].T)
@@ -149,7 +166,7 @@ def _read_urdf(
     for j in root.findall("joint"):
         ax = j.find("axis")
         axis = (
-            np.array([float(v) for v in ax.get("xyz").split()])
+            np.array([float(v) for v in ax.get("xyz", "1 0 0").split()])
             if ax is not None
             else np.array([1.0, 0, 0])
         )
@@ -157,8 +174,8 @@ def _read_urdf(
             _Joint(
                 j.get("name", ""),
                 j.get("type", "fixed"),
-                j.find("parent").get("link"),  # type: ignore[union-attr]
-                j.find("child").get("link"),  # type: ignore[union-attr]
+                _attribute(j.find("parent"), "link", f"the parent of joint {j.get('name')}"),
+                _attribute(j.find("child"), "link", f"the child of joint {j.get('name')}"),
                 _origin(j.find("origin")),
                 axis,
             )
@@ -215,7 +232,7 @@ def _wheel_radius(link: ET.Element) -> float:
             for shape in ("sphere", "cylinder"):
                 s = g.find(shape)
                 if s is not None:
-                    return float(s.get("radius"))
+                    return float(_attribute(s, "radius", f"the {shape} of {link.get('name')}"))
     raise ModelError(
         f"no sphere/cylinder geometry on wheel link {link.get('name')}",
         hint="give the wheel a sphere or cylinder collision shape of the wheel radius",
@@ -315,6 +332,7 @@ class TwilParameters:
 
     @property
     def total_mass_kg(self) -> float:
+        """Body and both drive wheels [kg]."""
         return self.body_mass_kg + 2 * self.wheel_mass_kg
 
     @property
@@ -328,7 +346,7 @@ class TwilParameters:
         return np.array([[0.5 / self.K7, 0.5 / self.K8], [0.5 / self.K7, -0.5 / self.K8]])
 
     def f(self, u: np.ndarray) -> np.ndarray:
-        """f(u) of (123): -[[0, K5], [K6, 0]] [u1 u2, u2^2]."""
+        """The velocity term of (123): -[[0, K5], [K6, 0]] [u1 u2, u2^2] for u = (u1, u2)."""
         v, w = float(u[0]), float(u[1])
         return -np.array([self.K5 * w * w, self.K6 * v * w])
 
@@ -341,6 +359,7 @@ class TwilParameters:
         return self.G_inv @ (np.asarray(accel, dtype=float) + self.f(u))
 
     def as_dict(self) -> dict[str, float]:
+        """Every parameter by field name, as floats (``mobman model twil --json``)."""
         from dataclasses import fields
 
         return {f.name: float(getattr(self, f.name)) for f in fields(self)}
@@ -495,14 +514,8 @@ def generic_base(p: TwilParameters, castor_dynamics: bool = False) -> WheeledBas
         body_com = first / m_all
         body_i = i_all - m_all * float(body_com @ body_com)
         body_m = m_all
-        castor = Wheel(
-            WheelType.CASTOR,
-            math.pi,
-            p.castor_l_m,
-            math.pi / 2,
-            p.castor_radius_m,
-            p.castor_d_m,
-            name="castor",
+        castor = replace(
+            castor,
             mass_kg=p.castor_wheel_mass_kg,
             spin_inertia_kgm2=p.castor_wheel_spin_inertia_kgm2,
             diameter_inertia_kgm2=p.castor_wheel_diameter_inertia_kgm2,
@@ -538,8 +551,9 @@ def pose_model(theta: float) -> np.ndarray:
 
 
 def configuration_model(q: np.ndarray, p: TwilParameters) -> np.ndarray:
-    """S(q) of (94) for q = (x, y, theta, beta_3, phi_r, phi_l, phi_3), derived (not copied):
-    rows from (55)-(56) with the Table 2 parameters.
+    """S(q) of (94) for q = (x, y, theta, beta_3, phi_r, phi_l, phi_3), derived (not copied).
+
+    Rows from (55)-(56) with the Table 2 parameters.
     """
     return generic_base(p).configuration_model(np.asarray(q, dtype=float))
 

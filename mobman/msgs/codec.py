@@ -6,7 +6,7 @@ The Zenoh encoding of every sample is ``application/json;<schema name>``, e.g.
 
 from __future__ import annotations
 
-from typing import TypeVar
+from typing import Any, TypeVar
 
 import msgspec
 
@@ -17,7 +17,7 @@ M = TypeVar("M", bound=Message)
 
 ENCODING_PREFIX = "application/json;"
 _encoder = msgspec.json.Encoder()
-_decoders: dict[type, msgspec.json.Decoder] = {}
+_decoders: dict[type, msgspec.json.Decoder[Any]] = {}
 
 
 def encoding_for(message_type: type[Message]) -> str:
@@ -41,7 +41,7 @@ def encode(message: Message) -> bytes:
 encode_fast = _encoder.encode
 
 
-def decoder_for(message_type: type[M]) -> msgspec.json.Decoder:
+def decoder_for(message_type: type[M]) -> msgspec.json.Decoder[M]:
     """The cached msgspec decoder of ``message_type``.
 
     Decodes and validates; raises :data:`DECODE_ERRORS`, which :func:`decode_failure` turns into a
