@@ -47,9 +47,7 @@ def goal(
 
 
 def test_arguments_are_checked_against_the_controller_type(stack: SupervisedStack) -> None:
-    """Exit 2 naming what was expected for a wrong count, a type without goals and --wait on
-    accelerations; exit 1 for an inactive controller; each a one-line error.
-    """
+    """Exit 2 naming what was expected for a wrong count, a type without goals and --wait on accelerations; exit 1 for an inactive controller; each a one-line error."""
     short = goal(stack, "twil_backstepping", "1", "1")
     assert (
         short.returncode == 2
@@ -73,9 +71,7 @@ def test_arguments_are_checked_against_the_controller_type(stack: SupervisedStac
 
 
 def test_backstepping_goal_is_reached_within_2_cm_and_2_degrees(stack: SupervisedStack) -> None:
-    """Goal twil_backstepping 1 1 1.5708 --wait exits 0 once reached, with feedback on the way, and
-    the ground truth then stands within 2 cm and 2° of the goal.
-    """
+    """Goal twil_backstepping 1 1 1.5708 --wait exits 0 once reached, with feedback on the way, and the ground truth then stands within 2 cm and 2° of the goal."""
     assert stack.switch(["twil_backstepping"], ["twil_effort"]).ok
     truth = stack.bus.subscriber(stack.keys.ground_truth("twil"), BasePose, mode="latest")
     out = goal(stack, "twil_backstepping", *map(str, GOAL), "--wait", "--timeout", "60", "--json")

@@ -33,7 +33,7 @@ from mobman.runtime.stack import (
     stack_variables,
 )
 
-ROOT = COMPOSE_FILE.parent
+ROOT = COMPOSE_FILE.resolve().parent  # the package data links to the checkout's compose file
 REQUIRED = {"sim", "twil_ctrl", "wam_ctrl", "ident", "supervisor", "recorder"}
 
 

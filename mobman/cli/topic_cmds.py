@@ -1,5 +1,6 @@
-"""``mobman topic …`` and ``mobman call``: look at and poke the bus (like ``ros2 topic`` and
-``ros2 service call``).
+"""``mobman topic …`` and ``mobman call``: look at and poke the bus.
+
+Like ``ros2 topic`` and ``ros2 service call``.
 
     mobman topic list [-v] [--window S] [--json]    keys with type and publishers (-v: rate, sessions)
     mobman topic echo KEY [-n N] [--json]           messages, YAML-like (--json: one JSON object a line)
@@ -239,8 +240,9 @@ class RateSummary:
 
 @dataclass
 class RateStats:
-    """Arrival times of one key over the last ``window_s`` seconds (receive times, like ``ros2
-    topic hz``).
+    """Arrival times of one key over the last ``window_s`` seconds.
+
+    Receive times, like ``ros2 topic hz``.
 
     Args:
         window_s: Statistics cover the arrivals of this many seconds before the report [s].
@@ -309,8 +311,10 @@ class TopicInfo:
 def collect_topics(
     bus: Any, *, verbose: bool, window_s: float, timeout_s: float = 1.0
 ) -> list[TopicInfo]:
-    """The stack's topics from the publisher tokens (and, ``verbose``, from ``window_s`` of
-    traffic on ``<prefix>/**``: rates, and keys published without a token).
+    """The stack's topics from the publisher tokens.
+
+    And, ``verbose``, from ``window_s`` of traffic on ``<prefix>/**``: rates, and keys published
+    without a token.
     """
     from mobman.bus import Keys
 
