@@ -18,7 +18,7 @@ _PASS_THROUGH = {"allow_extra_args": True, "ignore_unknown_options": True, "help
 SERVICES = {
     "sim": (
         "services.sim.service",
-        "Run the PyBullet simulator service (e.g. --world twil_wam --mode lockstep).",
+        "Run the simulator service (e.g. --world twil_wam --mode lockstep --backend pybullet|model).",
     ),
     "twil-host": ("services.twil_ctrl.service", "Run the Twil controller host (twil_ctrl)."),
     "wam-host": ("services.wam_ctrl.service", "Run the WAM controller host (wam_ctrl)."),
