@@ -107,7 +107,7 @@ def test_config_file_loads_and_overrides() -> None:
 
     cfg = load_adapt_config(None, {"stable_estimates": 7})
     assert cfg.stable_estimates == 7 and cfg.scale_floor["K5"] > 0
-    conv = convergence_config("config/adapt.yaml")
+    conv = convergence_config("adapt.yaml")
     assert len(conv.scale_floor) == 4 and conv.window > 0
 
 
@@ -223,3 +223,90 @@ def test_push_goes_to_the_supervisor_when_alive_else_to_the_host(
         and got[0].details["via"] == ("supervisor" if supervisor else "host")
     )
     assert svc.counts["pushed"] == 1 and svc.counts["offered"] == 3
+
+
+PAYLOAD_NAMES = (
+    "payload_mass_kg",
+    "payload_com_x_in_tool_m",
+    "payload_com_y_in_tool_m",
+    "payload_com_z_in_tool_m",
+)
+
+
+def test_payload_estimates_map_to_the_arm_and_base_controllers_parameters() -> None:
+    """The payload's mass and COM components become payload_mass_kg and one payload_com_in_tool_m (#18)."""
+    values = dict(zip(PAYLOAD_NAMES, (4.0, 0.05, 0.0, 0.03)))
+    assert controller_parameters(values) == {
+        "payload_mass_kg": 4.0,
+        "payload_com_in_tool_m": (0.05, 0.0, 0.03),
+    }
+    with pytest.raises(ConfigError):
+        AdaptConfig(parameters=("payload_mass_kg", "payload_com_x_in_tool_m"))
+
+
+def test_payload_config_gates_on_the_com_floor() -> None:
+    """adapt_payload.yaml: a COM near zero is judged against its 0.2 m floor, so a converged payload passes."""
+    from mobman.resources import config_file
+    from services.adapt.service import load_adapt_config
+
+    cfg = load_adapt_config(config_file("adapt_payload.yaml"))
+    gate = AdaptationGate(cfg)
+    theta = [4.0, 0.05, 0.0, 0.03]
+    cov = [(0.001 * 4.0) ** 2, 1e-8, 1e-8, 1e-8]
+    decisions = [gate.offer(PAYLOAD_NAMES, theta, cov, True) for _ in range(cfg.stable_estimates)]
+    assert [d.push for d in decisions] == [False] * (cfg.stable_estimates - 1) + [True]
+    assert gate.offer(PAYLOAD_NAMES, theta, [1.0, 1e-8, 1e-8, 1e-8], True).reason == "covariance"
+
+
+def test_one_push_goes_to_every_target(bus_pair) -> None:  # type: ignore[no-untyped-def]
+    """With two targets (arm and base controllers) one passing estimate is sent to both hosts, then counted once."""
+    from mobman.bus import Keys
+    from mobman.msgs import ParameterEstimate
+    from services.adapt.service import AdaptService
+
+    service_bus, other = bus_pair
+    keys = Keys(other.prefix)
+    wam_calls: list = []
+    twil_calls: list = []
+    stop = threading.Event()
+    threads = [
+        _fake_target(other, keys.host("wam_ctrl", "set_parameters"), wam_calls, stop),
+        _fake_target(other, keys.host("twil_ctrl", "set_parameters"), twil_calls, stop),
+    ]
+    svc = AdaptService(
+        service_bus,
+        AdaptationGate(
+            AdaptConfig(
+                parameters=PAYLOAD_NAMES,
+                stable_estimates=1,
+                scale_floor=dict.fromkeys(PAYLOAD_NAMES[1:], 0.2),
+            )
+        ),
+        "wam_trajectory",
+        "wam_ctrl",
+        robot="wam",
+        via="host",
+        also=(("twil_backstepping", "twil_ctrl"),),
+    )
+    time.sleep(0.5)
+    estimate = ParameterEstimate(
+        robot="wam",
+        tick=1000,
+        stamp_ns=10**9,
+        names=PAYLOAD_NAMES,
+        values=(4.0, 0.05, 0.0, 0.03),
+        covariance=(1e-8,) * 4,
+        converged=True,
+    )
+    try:
+        svc.handle(estimate)
+    finally:
+        stop.set()
+        for t in threads:
+            t.join(2.0)
+    assert [c.name for c in wam_calls] == ["wam_trajectory"]
+    assert [c.name for c in twil_calls] == ["twil_backstepping"]
+    sent = dict(twil_calls[0].parameters)
+    assert sent["payload_mass_kg"] == pytest.approx(4.0)
+    assert tuple(sent["payload_com_in_tool_m"]) == pytest.approx((0.05, 0.0, 0.03))
+    assert svc.counts["pushed"] == 1 and svc.counts["failed"] == 0

@@ -155,3 +155,18 @@ def test_backstepping_drives_with_the_scheduled_k(whole_body: WholeBodyModel) ->
     c.accept_auxiliary_state("wam", arm_state(Q_ARM))
     bc = whole_body.base_constants(Q_ARM)
     assert (c.model.k5, c.model.k6, c.model.k8) == pytest.approx((bc.K5, bc.K6, bc.K8), rel=1e-12)
+
+
+def test_a_pushed_payload_enters_the_scheduled_k(whole_body: WholeBodyModel) -> None:
+    """set_parameters with a tool payload makes the scheduled K's those of the model carrying it (#18)."""
+    c = linearizing(schedule_coupling=False)
+    c.accept_auxiliary_state("wam", arm_state(Q_ARM))
+    unloaded = c.model
+    c.set_parameters({"payload_mass_kg": 4.0, "payload_com_in_tool_m": (0.05, 0.0, 0.03)})
+    bc = whole_body.with_payload(4.0, (0.05, 0.0, 0.03)).base_constants(Q_ARM)
+    assert (c.model.k5, c.model.k6, c.model.k7, c.model.k8) == pytest.approx(
+        (bc.K5, bc.K6, bc.K7, bc.K8), rel=1e-12
+    )
+    assert abs(c.model.k8 / unloaded.k8 - 1.0) > 0.05  # 4 kg at the tool: a real change
+    c.set_parameters({"payload_mass_kg": 0.0})
+    assert c.model == unloaded

@@ -107,14 +107,17 @@ def test_recovers_the_payload_from_a_pybullet_run() -> None:
 
 
 def _swing_onto_the_limits(ident: PayloadIdentifier, payload: Payload) -> None:
-    """Computed torque without the payload (Kp 25, Kd 10) sweeping the WAM; the hidden payload
-    drags the wrist (D_77 ~ 1e-4 kg·m² in the model) onto its position limits.
+    """Sweep the WAM by computed torque without the payload (Kp 25, Kd 10).
+
+    The hidden payload drags the wrist (D_77 ~ 1e-4 kg·m² in the model) onto its limits. The upper arm
+    starts upright, so the sagging arm keeps the tool off the floor (floor contact would be
+    another force the regression lacks).
     """
     from services.sim.world import World
 
     world = World("wam", payload=payload)
     model = WamPinocchioModel()
-    q0 = np.array([0.0, 0.75, 0.0, 1.5, 0.0, 0.9, 0.0])
+    q0 = np.array([0.0, 0.0, 0.0, 1.2, 0.0, 0.9, 0.0])
     world.set_initial_state(dict(zip(world.joint_names, q0.tolist())))
     amplitude = np.array([0.5, 0.3, 0.5, 0.4, 0.8, 0.7, 1.2])
     freq_hz = np.array([0.5, 0.7, 0.6, 0.8, 0.9, 1.1, 1.3])

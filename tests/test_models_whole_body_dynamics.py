@@ -532,3 +532,22 @@ def test_frozen_k_misses_the_arm_reaction(pybullet_run: PyBulletRun) -> None:
         pybullet_run.pose_frozen_k[-1, 2] - pybullet_run.pose_measured[-1, 2],
     )
     assert frozen[1] > 0.3 and frozen[1] > 100 * coupled[1]
+
+
+def test_with_payload_equals_the_urdf_carrying_it(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """K5…K8 of with_payload(m, c) equal those of twil_wam.urdf with the payload as the tool's inertial (#18)."""
+    from mobman.models.payload import Payload, urdf_with_payload
+    from mobman.resources import robot_file
+
+    payload = Payload(3.0, (0.04, -0.02, 0.05))
+    text = urdf_with_payload(robot_file("twil_wam.urdf").read_text(), payload)
+    path = tmp_path / "twil_wam_payload.urdf"
+    path.write_text(text)
+    q_arm = np.array([0.3, -0.9, 0.2, 1.8, -0.4, 0.7, 0.5])
+    plain = WholeBodyModel()
+    loaded = plain.with_payload(payload.mass_kg, payload.com_in_tool_m)
+    a, b = loaded.base_constants(q_arm), WholeBodyModel(path).base_constants(q_arm)
+    got, expected = (a.K5, a.K6, a.K7, a.K8), (b.K5, b.K6, b.K7, b.K8)
+    assert np.allclose(got, expected, rtol=1e-9, atol=0.0)
+    assert plain.payload.mass_kg == 0.0 and loaded.payload == payload
+    assert abs(plain.base_constants(q_arm).K8 / a.K8 - 1.0) > 0.01

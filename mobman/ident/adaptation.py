@@ -1,4 +1,7 @@
-"""The adaptation gate: when may identified K5...K8 replace a controller's model constants?
+"""The adaptation gate: when may identified parameters replace a controller's model constants?
+
+The parameters are K5...K8 of the base (``TwilIdentifier``) or, #18, a payload at the WAM's tool
+(``PayloadIdentifier``: mass and centre of mass; :data:`GATEABLE`).
 
 Thesis Fig. 75 closes the loop identification → controller: the estimates of the RLS identifier
 (:class:`mobman.ident.estimator.TwilIdentifier`, published as ``ParameterEstimate``) are handed to
@@ -33,10 +36,25 @@ from dataclasses import dataclass, field
 
 from mobman.errors import ConfigError
 
-__all__ = ["AdaptConfig", "GateDecision", "AdaptationGate", "controller_parameters"]
+__all__ = [
+    "AdaptConfig",
+    "GateDecision",
+    "AdaptationGate",
+    "controller_parameters",
+    "GATEABLE",
+    "PAYLOAD_COM",
+    "PAYLOAD_MASS",
+]
 
 #: Estimate names → controller parameter names (``linearizing``, ``nonsmooth_backstepping``).
 PARAMETER_OF: dict[str, str] = {"K5": "k5", "K6": "k6", "K7": "k7", "K8": "k8"}
+#: The payload identifier's estimate names (:data:`mobman.ident.payload.PAYLOAD_NAMES`): the mass
+#: → ``payload_mass_kg``, the COM's three components → ``payload_com_in_tool_m`` (one vector), the
+#: parameters of every arm controller (computed torque) and of the scheduled base controllers
+#: (K(q_arm) with the payload at the tool, #18).
+PAYLOAD_MASS = "payload_mass_kg"
+PAYLOAD_COM = ("payload_com_x_in_tool_m", "payload_com_y_in_tool_m", "payload_com_z_in_tool_m")
+GATEABLE: tuple[str, ...] = (*PARAMETER_OF, PAYLOAD_MASS, *PAYLOAD_COM)
 
 
 @dataclass(frozen=True)
@@ -44,7 +62,8 @@ class AdaptConfig:
     """Thresholds of the gate (module docstring, tests 1-4).
 
     Attributes:
-        parameters: Estimate names handed to the controller (subset of K5...K8).
+        parameters: Estimate names handed to the controller (K5...K8, or the payload's mass
+            with its three COM components; :data:`GATEABLE`).
         require_converged: Test 1 (the identifier's converged flag).
         max_relative_std: Test 2, largest sqrt(cov_i) / s_i.
         scale_floor: Per-name floor of the scale s_i (same units as the parameter); missing = 0.
@@ -63,10 +82,15 @@ class AdaptConfig:
 
     def __post_init__(self) -> None:
         for name in self.parameters:
-            if name not in PARAMETER_OF:
-                raise ConfigError(
-                    "adapt.parameters", "names among " + ", ".join(PARAMETER_OF), name
-                )
+            if name not in GATEABLE:
+                raise ConfigError("adapt.parameters", "names among " + ", ".join(GATEABLE), name)
+        gated_com = [n for n in PAYLOAD_COM if n in self.parameters]
+        if gated_com and (len(gated_com) != 3 or PAYLOAD_MASS not in self.parameters):
+            raise ConfigError(
+                "adapt.parameters",
+                "the payload as payload_mass_kg with all three payload_com_*_in_tool_m",
+                list(self.parameters),
+            )
         if self.stable_estimates < 1:
             raise ConfigError("adapt.stable_estimates", "an integer >= 1", self.stable_estimates)
         for key in ("max_relative_std", "max_relative_change", "min_relative_update"):
@@ -98,9 +122,23 @@ class GateDecision:
     relative_spread: dict[str, float] = field(default_factory=dict)
 
 
-def controller_parameters(values: dict[str, float]) -> dict[str, float]:
-    """Estimate names (K5...) → the controller's parameter names (k5...)."""
-    return {PARAMETER_OF[k]: float(v) for k, v in values.items()}
+def controller_parameters(values: dict[str, float]) -> dict[str, float | tuple[float, ...]]:
+    """Estimate names → the controller's parameters.
+
+    K5...K8 → k5...k8; ``payload_mass_kg`` stays; the three ``payload_com_*_in_tool_m`` → one
+    ``payload_com_in_tool_m`` (x, y, z) [m].
+
+    Args:
+        values: Estimate name → value (the gate's candidate).
+    """
+    out: dict[str, float | tuple[float, ...]] = {
+        PARAMETER_OF[k]: float(v) for k, v in values.items() if k in PARAMETER_OF
+    }
+    if PAYLOAD_MASS in values:
+        out[PAYLOAD_MASS] = float(values[PAYLOAD_MASS])
+    if all(n in values for n in PAYLOAD_COM):
+        out["payload_com_in_tool_m"] = tuple(float(values[n]) for n in PAYLOAD_COM)
+    return out
 
 
 class AdaptationGate:

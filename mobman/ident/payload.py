@@ -21,7 +21,13 @@ Reported: the payload as a point mass, mass m and centre of mass m·c / m in the
 too (they are in the equation) but not reported.
 
 Guards, as :class:`mobman.ident.estimator.TwilIdentifier`'s: ``malformed``, ``nan``,
-``duplicate``, ``stale``, ``gap`` and ``outlier`` (|q̈| > ``max_abs_qdd_rad_s2``).
+``duplicate``, ``stale``, ``gap`` and ``outlier`` (|q̈| > ``max_abs_qdd_rad_s2``); and ``limit``:
+a sample with a joint within ``limit_margin_rad`` of its position limit (the model's) at k−1 or k
+is not used, because the simulator's limit constraint then pushes the joint with a force the
+effort state does not report. Measured (#18): with a 4 kg payload unknown to computed torque the
+wrist (D_77 = 1e-4 kg·m² without it, so Kp·D_77 = 0.0025 N·m/rad of feedback against ~2 N·m of
+gravity) fell onto its limits during the excitation, and those samples biased the estimate to
+3.90 kg and 2.9 mm off (2.5 %): enough to leave 2.4 rad of wrist error under the pushed model.
 Convergence: every ``window`` samples the mass and COM are compared with those of ``window``
 samples before; converged when the mass moved less than ``max_relative_change`` · m, the COM
 less than ``max_com_change_m``, and sqrt(σ² P) of m below ``max_relative_std`` · m.
@@ -63,7 +69,15 @@ PAYLOAD_NAMES: tuple[str, ...] = (
     "payload_com_y_in_tool_m",
     "payload_com_z_in_tool_m",
 )
-PAYLOAD_FLAGS: tuple[str, ...] = ("nan", "malformed", "duplicate", "stale", "gap", "outlier")
+PAYLOAD_FLAGS: tuple[str, ...] = (
+    "nan",
+    "malformed",
+    "duplicate",
+    "stale",
+    "gap",
+    "outlier",
+    "limit",
+)
 N_PARAMS = 10
 
 
@@ -96,6 +110,8 @@ class PayloadIdentifier:
         p0: Initial P = p0 I.
         forgetting: RLS forgetting factor λ (1 = none).
         max_abs_qdd_rad_s2: Outlier bound on |q̈| [rad/s²].
+        limit_margin_rad: A sample with a joint this close to its position limit [rad] (the
+            model's limits) is rejected (``limit``; module docstring). ``inf`` rejects nothing.
         convergence: Convergence test.
         robot: Robot name (the estimate's).
     """
@@ -109,6 +125,7 @@ class PayloadIdentifier:
         forgetting: float = 1.0,
         max_abs_qdd_rad_s2: float = 500.0,
         convergence: PayloadConvergence | None = None,
+        limit_margin_rad: float = 0.02,
     ) -> None:
         if model is None:
             from mobman.models.wam_pinocchio import WamPinocchioModel
@@ -119,6 +136,11 @@ class PayloadIdentifier:
         self.joints = tuple(joints)
         self.rls = RecursiveLeastSquares(N_PARAMS, None, p0, forgetting)
         self.max_abs_qdd_rad_s2 = float(max_abs_qdd_rad_s2)
+        self.limit_margin_rad = float(limit_margin_rad)
+        margin = self.limit_margin_rad if math.isfinite(self.limit_margin_rad) else -math.inf
+        #: Positions [rad] outside which a sample is rejected (``limit``).
+        self.lower_rad = np.asarray(model.lowerPositionLimit, dtype=np.float64) + margin
+        self.upper_rad = np.asarray(model.upperPositionLimit, dtype=np.float64) - margin
         self.convergence = convergence or PayloadConvergence()
         self._index: tuple[tuple[str, ...], list[int]] | None = None
         self.reset()
@@ -213,8 +235,13 @@ class PayloadIdentifier:
         qdd = (qd - prev[3]) / ((stamp - prev[1]) * 1e-9)
         if float(np.abs(qdd).max()) > self.max_abs_qdd_rad_s2:
             return self._flag("outlier")
+        if self._near_limit(prev[2]) or self._near_limit(q):
+            return self._flag("limit")
         self.sample(prev[2], prev[3], qdd, tau)
         return ()
+
+    def _near_limit(self, q: FloatArray) -> bool:
+        return bool(np.any(q < self.lower_rad) or np.any(q > self.upper_rad))
 
     def _check_convergence(self) -> None:
         if self.samples < self._next_check:

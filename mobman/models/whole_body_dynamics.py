@@ -159,7 +159,7 @@ class WholeBodyModel:
         except (RuntimeError, ValueError) as exc:
             raise ModelError(
                 f"cannot build the whole-body Pinocchio model: {exc}",
-                hint="regenerate it with python robots/make_twil_wam_urdf.py",
+                hint="regenerate it with python mobman/data/robots/make_twil_wam_urdf.py",
                 urdf_path=str(urdf_path),
             ) from exc
         needed = (
@@ -211,6 +211,37 @@ class WholeBodyModel:
         self._g = s_nu.T @ selection
         self._q_template = pin.neutral(model)
         self._lower = np.tril_indices(model.nv, -1)
+        from mobman.models.payload import Payload
+
+        #: The payload at the tool the model carries (:meth:`with_payload`; none by default).
+        self.payload: Payload = Payload()
+
+    def with_payload(self, mass_kg: float, com_in_tool_m: Sequence[float]) -> WholeBodyModel:
+        """A copy whose tool link carries a point payload (extension, #18).
+
+        The payload (:class:`mobman.models.payload.Payload`) is added to the body of
+        ``wam_joint_7`` (:func:`mobman.models.payload.add_payload`), so H, f and
+        :meth:`base_constants` (K5…K8(q_arm)) include it.
+
+        Args:
+            mass_kg: Payload mass [kg] (>= 0; 0 gives an unchanged copy).
+            com_in_tool_m: Its centre of mass in the tool frame ``wam_tool`` (3,) [m].
+
+        Raises:
+            ModelError: A negative or non-finite mass, or a bad centre of mass.
+        """
+        import copy
+
+        from mobman.models.payload import Payload, add_payload
+
+        payload = Payload(float(mass_kg), tuple(float(v) for v in com_in_tool_m))  # type: ignore[arg-type]
+        out = copy.copy(self)
+        base = getattr(self, "_model_without_payload", self.model)
+        out._model_without_payload = base
+        out.model = add_payload(base, payload) if payload.mass_kg > 0.0 else base.copy()
+        out.data = out.model.createData()
+        out.payload = payload
+        return out
 
     # ------------------------------------------------------------------ configuration
     @property

@@ -8,10 +8,13 @@ ruckig trajectories) does not know. World ``wam`` (fixed base), lockstep.
    the WAM's speed limits, ``time_scale``) while the identification service
    (``services.ident --estimator payload``: RLS on joint 7's columns of Pinocchio's torque
    regressor, :mod:`mobman.ident.payload`) reads the joint states.
-2. **Gate and push**: once the last :data:`GATE_ESTIMATES` estimates are converged and their
-   masses agree within :data:`GATE_MASS_SPREAD` (relative) and their COMs within
-   :data:`GATE_COM_SPREAD_M`, the estimate goes to the controller by ``set_parameters``
-   (``payload_mass_kg``, ``payload_com_in_tool_m``) on the WAM host, applied at a tick boundary.
+2. **Gate and push**: ``services.adapt --robot wam --config adapt_payload.yaml`` (the gated
+   adaptation path, :class:`mobman.ident.adaptation.AdaptationGate`: converged, covariance,
+   stable over 3 estimates, a change worth a push) sends ``payload_mass_kg`` and
+   ``payload_com_in_tool_m`` by ``set_parameters`` to the arm's ``wam_trajectory`` and, on
+   ``twil_wam``, to the base's ``twil_backstepping`` (its scheduled K(q_arm) then carry the
+   payload at the tool); each host applies them at a tick boundary. The scenario waits until
+   every target has had a push.
 3. **Measure**: back to the start pose (:data:`RECOVER_S`, not measured), then the same moves again; the tracking error is max |q_r − q| over the joints and
    this phase (the controller's ``error_<joint>`` status).
 
@@ -20,13 +23,26 @@ the same phase 3: ``arm_tracking_error_rad`` should be within 1.5× its
 ``arm_tracking_error_known_rad``. ``arm_tracking_error_unknown_rad`` is phase 1's error with the
 payload unknown (what the identification buys).
 
-Not done here: the base part of the issue's acceptance (a base goal during the run on
-``twil_wam``): ``position_error_m`` and ``heading_error_rad`` are ``null``, see the summary's
-``base_goal``.
+Why 4 kg failed (measured, 4 kg at (0.05, 0, 0.03) m): computed torque's feedback is
+D(q)(Kp e + Kd ė), and without the payload the wrist's D_77 is 1e-4 kg·m² (0.0101 with it), so
+the unknown payload's ~2 N·m of gravity drags the wrist onto its position limits during the
+excitation. The simulator's limit constraint forces are not in the effort state, and those samples
+biased the estimate to 3.90 kg, 2.9 mm off; pushed, that model left 2.37 rad of wrist error (the
+known run: 0.00037 rad). The identifier now refuses samples within 0.02 rad of a limit
+(:mod:`mobman.ident.payload`, flag ``limit``): 4 kg is then identified to 2e-8 relative, and the
+tracking equals the known run's (ratio 1.00).
+
+``world="twil_wam"`` (the base holds its pose under ``twil_backstepping`` while the arm moves,
+then drives to :data:`BASE_GOAL` with the arm at :data:`START`; ``position_error_m``,
+``heading_error_rad`` in ground truth) runs but does not pass yet: measured with 4 kg, the
+fixed-base identifier is biased by the base's rocking (3.39-3.97 kg over the pushes), the arm's
+default gains track to 0.032 rad even knowing the payload, and the base ends 1.1 m from its goal
+in 12 s in both runs. On ``wam`` those two keys are ``null``.
 """
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -37,11 +53,14 @@ import numpy as np
 from mobman.msgs import ControllerStatus, JointTarget, ParameterEstimate
 from mobman.runtime.launch import bus_args
 from mobman.scenarios.harness import (
+    TWIL_WHEELS,
     WAM_JOINTS,
     Stack,
     claims_for,
     joint_rows,
+    pose_rows,
     status_table,
+    twil_host,
     wam_host,
 )
 from mobman.scenarios.plotting import line_plot
@@ -56,6 +75,14 @@ EXCITATION: tuple[tuple[float, ...], ...] = (
     (0.3, 0.5, 0.8, 2.2, 0.5, -0.9, 0.6),
     START,
 )
+#: Base controller on ``twil_wam`` (K(q_arm) scheduled, with the payload once pushed).
+BASE_CONTROLLER = "twil_backstepping"
+#: The gate's thresholds (``services.adapt --config``; packaged config file).
+ADAPT_CONFIG = "adapt_payload.yaml"
+#: The base's goal on ``twil_wam`` (x [m], y [m], θ [rad]), odometry frame.
+BASE_GOAL: tuple[float, float, float] = (1.0, 0.5, math.pi / 2)
+#: Simulation time given to the base for its goal [s].
+BASE_S = 12.0
 GATE_ESTIMATES = 3
 GATE_MASS_SPREAD = 0.005
 GATE_COM_SPREAD_M = 0.001
@@ -155,6 +182,22 @@ def _phase_error(status: dict[str, np.ndarray], t0: float, t1: float) -> float:
     return float(np.abs(errors).max())
 
 
+def _base_goal_errors(
+    truth: Sequence[Any], goal: Sequence[float], t_from_s: float
+) -> dict[str, float]:
+    """Ground-truth errors of the base at the end, goal (x, y, θ) in the world frame [m, rad]."""
+    rows = pose_rows([m for m in truth if m.stamp_ns * 1e-9 >= t_from_s])
+    if not len(rows):
+        return {"position_error_m": float("nan"), "heading_error_rad": float("nan")}
+    x, y, th = rows[-1, 1:4]
+    dth = (th - goal[2] + math.pi) % (2 * math.pi) - math.pi
+    return {
+        "position_error_m": float(math.hypot(x - goal[0], y - goal[1])),
+        "heading_error_rad": float(abs(dth)),
+        "base_drift_before_goal_m": float(math.hypot(rows[0, 1], rows[0, 2])),
+    }
+
+
 def _run_once(
     mass_kg: float,
     com_in_tool_m: Sequence[float],
@@ -163,23 +206,40 @@ def _run_once(
     time_scale: float,
     log_dir: Path | None,
     ident_timeout_s: float,
+    world: str = "wam",
+    base_goal: Sequence[float] = BASE_GOAL,
+    base_s: float = BASE_S,
 ) -> dict[str, Any]:
+    from mobman.msgs import ActivityEvent, BaseGoal, BasePose
+    from mobman.resources import config_file
+
+    mobile = world == "twil_wam"
     sim_args = [
         "--payload-kg",
         repr(float(mass_kg)),
         "--payload-com",
         *(repr(float(v)) for v in com_in_tool_m),
     ]
-    stack = Stack(
-        "wam",
-        [wam_host(CONTROLLER, args=("--status-every", "1", "--no-preload"))],
-        claims_for(CONTROLLER, WAM_JOINTS),
-        log_dir=log_dir,
-        sim_args=sim_args,
-    )
+    hosts = [wam_host(CONTROLLER, args=("--status-every", "1", "--no-preload"))]
+    claims = claims_for(CONTROLLER, WAM_JOINTS)
+    if mobile:
+        sim_args += ["--set", "lockstep_deadline_s=10.0"]
+        hosts.append(
+            twil_host(
+                BASE_CONTROLLER,
+                args=("--status-every", "50", "--robot-description", "twil_wam.urdf"),
+            )
+        )
+        claims.update(claims_for(BASE_CONTROLLER, TWIL_WHEELS))
+    stack = Stack(world, hosts, claims, log_dir=log_dir, sim_args=sim_args)
     limits = _limits(time_scale)
     durations = _durations(EXCITATION, START, limits)
+    payload_params = {
+        "payload_mass_kg": float(mass_kg),
+        "payload_com_in_tool_m": [float(v) for v in com_in_tool_m],
+    }
     with stack as s:
+        targets = [f"{CONTROLLER}@{HOST}"] + ([f"{BASE_CONTROLLER}@twil_ctrl"] if mobile else [])
         s.processes["ident"] = s.group.start_module(
             "ident",
             "services.ident",
@@ -194,40 +254,87 @@ def _run_once(
             ],
         )
         _wait_alive(s, "ident")
+        if not known:  # the estimate reaches the controllers only through the gated path
+            s.processes["adapt"] = s.group.start_module(
+                "adapt",
+                "services.adapt",
+                [
+                    *(a for t in targets for a in ("--controller", t)),
+                    "--robot",
+                    "wam",
+                    "--config",
+                    str(config_file(ADAPT_CONFIG)),
+                    "--via",
+                    "host",
+                    *bus_args(s.peer_config()),
+                ],
+            )
+            _wait_alive(s, "adapt")
         estimates = s.collect(s.keys.estimate("wam"), ParameterEstimate)
+        activity = s.collect(s.keys.activity("adapt"), ActivityEvent)
         states = s.joint_states("wam")
         status = s.collect(s.keys.status("wam", CONTROLLER), ControllerStatus)
+        truth = s.collect(s.keys.ground_truth("twil"), BasePose) if mobile else None
         time.sleep(0.3)
-        s.set_initial_state(dict(zip(WAM_JOINTS, START)))
+        s.set_initial_state(
+            dict(zip(WAM_JOINTS, START)), **({"base_pose": (0.0, 0.0, 0.0)} if mobile else {})
+        )
         params: dict[str, Any] = dict(limits)
         if known:
-            params.update(
-                payload_mass_kg=float(mass_kg),
-                payload_com_in_tool_m=[float(v) for v in com_in_tool_m],
-            )
+            params.update(payload_params)
+            if mobile:
+                s.set_parameters("twil_ctrl", BASE_CONTROLLER, payload_params)
         s.set_parameters(HOST, CONTROLLER, params)
         s.step(1)
         excite = _one_pass(s, durations, 0.001)
-        # the identifier reads the queue at its own pace: wait until it has the whole pass
+        # the identifier and the gate read at their own pace: wait until the gate opened (the
+        # push's activity events from every target) or the identifier has the whole pass
         last_tick = int(round(excite[1] * 1000)) - 1
-        pushed: dict[str, Any] | None = None
+        events: list[Any] = []
         deadline = time.monotonic() + ident_timeout_s
         while time.monotonic() < deadline:
+            events += activity.messages()
             got = estimates.messages()
-            if got and got[-1].tick >= last_tick - 100:
+            pushed_to = {e.details.get("controller") for e in events if e.kind == "adapt"}
+            if not known and len(pushed_to) == len(targets):
+                break
+            if known and got and got[-1].tick >= last_tick - 100:
                 break
             time.sleep(0.1)
-        got = estimates.messages()
-        candidate = gate(got)
-        if not known and candidate is not None:
-            s.set_parameters(HOST, CONTROLLER, candidate)
-            pushed = candidate
+        time.sleep(0.3)
+        events += activity.messages()
+        pushes = [e for e in events if e.kind == "adapt"]
+        failed = [e for e in events if e.kind == "adapt_failed"]
+        pushed: dict[str, Any] | None = None
+        if pushes:
+            d = pushes[-1].details
+            pushed = {
+                "payload_mass_kg": float(d["payload_mass_kg"]),
+                "payload_com_in_tool_m": [float(d[f"payload_com_{a}_in_tool_m"]) for a in "xyz"],
+            }
         # back to the start pose under the pushed model, unmeasured: the first pass may have left
         # the wrist far off (its tiny inertia gives the unknown payload's torques little resistance)
         s.publish(s.keys.reference("wam", CONTROLLER), JointTarget(position=START))
         time.sleep(0.05)
         s.step(int(round(RECOVER_S * 1000)))
         measure = _one_pass(s, durations, excite[1] + RECOVER_S)
+        base: dict[str, float] = {}
+        if mobile:
+            # the base drives to its goal with the arm holding the payload at the start pose
+            goal_t0 = measure[1]
+            s.publish(
+                s.keys.reference("twil", BASE_CONTROLLER),
+                BaseGoal(
+                    x_m=float(base_goal[0]),
+                    y_m=float(base_goal[1]),
+                    theta_rad=float(base_goal[2]),
+                    frame="odom",
+                ),
+            )
+            time.sleep(0.05)
+            s.step(int(round(base_s * 1000)))
+            time.sleep(0.2)
+            base = _base_goal_errors(truth.messages(), base_goal, goal_t0)  # type: ignore[union-attr]
         time.sleep(0.2)
         t, q, _, tau = joint_rows(states.messages(), WAM_JOINTS)
         st = status_table(status.messages())
@@ -239,13 +346,17 @@ def _run_once(
         "tau": tau,
         "status": st,
         "pushed": pushed,
+        "pushes": len(pushes),
+        "failed_pushes": len(failed),
+        "pushed_to": sorted({e.details.get("controller", "") for e in pushes}),
         "estimates": [(e.stamp_ns * 1e-9, *e.values[:4], e.converged) for e in got],
-        "estimate_at_push": candidate,
+        "estimate_at_push": pushed,
         "final_estimate": None if final is None else list(final.values[:4]),
         "excite_s": excite,
         "measure_s": measure,
         "error_excite_rad": _phase_error(st, *excite),
         "error_measure_rad": _phase_error(st, *measure),
+        "base": base,
     }
 
 
@@ -256,6 +367,9 @@ def run(
     time_scale: float = 0.5,
     log_dir: Path | None = None,
     ident_timeout_s: float = 60.0,
+    world: str = "wam",
+    base_goal: Sequence[float] = BASE_GOAL,
+    base_s: float = BASE_S,
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     """The payload scenario (module docstring); returns (summary, data).
 
@@ -265,7 +379,13 @@ def run(
         time_scale: The WAM's velocity/acceleration/jerk limits × s, s², s³ for the moves.
         log_dir: Where the processes' logs go.
         ident_timeout_s: How long to wait for the identifier to catch up with the pass [s].
+        world: ``wam`` (fixed base) or ``twil_wam`` (then the base drives to ``base_goal``).
+        base_goal: Goal (x [m], y [m], θ [rad]) of the base in the odometry frame (= the world
+            frame at the start) on ``twil_wam``.
+        base_s: Simulation time [s] the base is given for its goal.
     """
+    if world not in ("wam", "twil_wam"):
+        raise ValueError(f"world {world!r}: use wam or twil_wam")
     com = [float(v) for v in com_in_tool_m]
     unknown = _run_once(
         mass_kg,
@@ -274,6 +394,9 @@ def run(
         time_scale=time_scale,
         log_dir=log_dir,
         ident_timeout_s=ident_timeout_s,
+        world=world,
+        base_goal=base_goal,
+        base_s=base_s,
     )
     known = _run_once(
         mass_kg,
@@ -282,6 +405,9 @@ def run(
         time_scale=time_scale,
         log_dir=log_dir,
         ident_timeout_s=ident_timeout_s,
+        world=world,
+        base_goal=base_goal,
+        base_s=base_s,
     )
     pushed = unknown["pushed"]
     est = unknown["estimate_at_push"] or {}
@@ -307,9 +433,16 @@ def run(
         if err_known > 0
         else float("nan"),
         "arm_tracking_error_unknown_rad": unknown["error_excite_rad"],
-        "position_error_m": None,
-        "heading_error_rad": None,
-        "base_goal": "not run: the payload scenario runs on the fixed-base wam world (the base part is left to do)",
+        "position_error_m": unknown["base"].get("position_error_m"),
+        "heading_error_rad": unknown["base"].get("heading_error_rad"),
+        "position_error_known_m": known["base"].get("position_error_m"),
+        "heading_error_known_rad": known["base"].get("heading_error_rad"),
+        "base_drift_before_goal_m": unknown["base"].get("base_drift_before_goal_m"),
+        "world": world,
+        "base_goal": list(base_goal) if world == "twil_wam" else None,
+        "pushes": unknown["pushes"],
+        "failed_pushes": unknown["failed_pushes"],
+        "pushed_to": unknown["pushed_to"],
         "time_scale": float(time_scale),
         "duration_per_pass_s": float(unknown["measure_s"][1] - unknown["measure_s"][0]),
     }

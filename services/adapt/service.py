@@ -45,6 +45,7 @@ from mobman.msgs import (
     ParameterEstimate,
     SetParametersRequest,
 )
+from mobman.resources import config_file
 from mobman.runtime.service import (
     BusOptions,
     setup_logging,
@@ -54,7 +55,7 @@ from mobman.runtime.service import (
 
 log = logging.getLogger("mobman.adapt")
 
-DEFAULT_CONFIG = Path(__file__).resolve().parents[2] / "config" / "adapt.yaml"
+DEFAULT_CONFIG = config_file("adapt.yaml")
 DEFAULT_HOST = "twil_ctrl"
 VIAS = ("auto", "supervisor", "host")
 
@@ -94,11 +95,15 @@ class AdaptService:
     Args:
         bus: An open bus (not closed by the service).
         gate: The adaptation gate.
-        controller: Controller whose K's to set.
+        controller: Controller whose parameters to set.
         host: Controller host running it.
         robot: Robot whose estimates to read.
         via: ``auto`` (supervisor if alive, else host), ``supervisor`` or ``host``.
         timeout_s: Query timeout [s].
+        also: More (controller, host) targets that get the same parameters on every push, in
+            order after the first (#18: the identified payload into the arm's computed torque
+            and the base's scheduled K(q_arm)). The gate counts a push only when every target
+            accepted it.
     """
 
     def __init__(
@@ -110,6 +115,7 @@ class AdaptService:
         robot: str = "twil",
         via: str = "auto",
         timeout_s: float = 5.0,
+        also: tuple[tuple[str, str], ...] = (),
     ) -> None:
         if via not in VIAS:
             raise MobmanError(f"via {via!r}", hint="use auto, supervisor or host")
@@ -121,6 +127,8 @@ class AdaptService:
             robot,
         )
         self.via, self.timeout_s = via, timeout_s
+        #: Every (controller, host) pushed to, the first one first.
+        self.targets: tuple[tuple[str, str], ...] = ((controller, host), *also)
         self.keys = keys = Keys(bus.prefix)
         self._estimates = bus.subscriber(
             keys.estimate(robot), ParameterEstimate, mode="queue", depth=100_000
@@ -135,9 +143,9 @@ class AdaptService:
         self._seq = 0
 
     # ------------------------------------------------------------------ pushing
-    def _routes(self) -> list[tuple[str, str]]:
+    def _routes(self, host_name: str) -> list[tuple[str, str]]:
         supervisor = ("supervisor", self.keys.supervisor("set_parameters"))
-        host = ("host", self.keys.host(self.host, "set_parameters"))
+        host = ("host", self.keys.host(host_name, "set_parameters"))
         if self.via == "supervisor":
             return [supervisor]
         if self.via == "host":
@@ -148,13 +156,15 @@ class AdaptService:
             else [host]
         )
 
-    def _send(self, parameters: dict[str, float]) -> tuple[str, LifecycleReply | None, str]:
+    def _send(
+        self, parameters: dict[str, float], controller: str, host: str
+    ) -> tuple[str, LifecycleReply | None, str]:
         request = SetParametersRequest(
-            name=self.controller, parameters=controller_parameters(parameters)
+            name=controller, parameters=controller_parameters(parameters)
         )
         error = ""
         via = ""
-        for via, key in self._routes():
+        for via, key in self._routes(host):
             try:
                 reply = self.bus.call(key, request, LifecycleReply, timeout_s=self.timeout_s)
             except BusError as exc:  # no answer (QueryTimeout) or an Error reply (RemoteError)
@@ -193,33 +203,38 @@ class AdaptService:
             self.counts["passed"] += 1
         if not decision.push:
             return
-        via, reply, error = self._send(decision.parameters)
         values = {k.lower(): f"{v:.12g}" for k, v in decision.parameters.items()}
-        if reply is None:
-            self.counts["failed"] += 1
+        accepted = True
+        for controller, host in self.targets:
+            via, reply, error = self._send(decision.parameters, controller, host)
+            if reply is None:
+                accepted = False
+                self.counts["failed"] += 1
+                self._event(
+                    "adapt_failed",
+                    f"set_parameters of '{controller}' failed: {error}",
+                    estimate,
+                    {"via": via, "controller": controller, "error": error[:1000], **values},
+                )
+                continue
+            log.info("pushed %s to %s via %s: %s", values, controller, via, reply.message)
             self._event(
-                "adapt_failed",
-                f"set_parameters of '{self.controller}' failed: {error}",
+                "adapt",
+                f"{controller}: {', '.join(f'{k}={v}' for k, v in values.items())} ({reply.message})",
                 estimate,
-                {"via": via, "error": error[:1000], **values},
+                {
+                    "via": via,
+                    "controller": controller,
+                    "estimate_tick": str(estimate.tick),
+                    "reply": reply.message[:1000],
+                    **values,
+                },
             )
+        if not accepted:
             return
         self.gate.pushed(decision.parameters)
         self.counts["pushed"] += 1
         self.last_push_tick = estimate.tick
-        log.info("pushed %s to %s via %s: %s", values, self.controller, via, reply.message)
-        self._event(
-            "adapt",
-            f"{self.controller}: {', '.join(f'{k}={v}' for k, v in values.items())} ({reply.message})",
-            estimate,
-            {
-                "via": via,
-                "controller": self.controller,
-                "estimate_tick": str(estimate.tick),
-                "reply": reply.message[:1000],
-                **values,
-            },
-        )
 
     def stats(self) -> ControllerStatus:
         """Counters as a ControllerStatus."""
@@ -261,11 +276,13 @@ class AdaptService:
 
 @with_bus_options
 def run(
-    controller: str = typer.Option(
-        "twil_backstepping",
+    controller: list[str] = typer.Option(
+        ["twil_backstepping"],
         "--controller",
         "--adapt",
-        help="CONTROLLER[@HOST] to adapt (host default twil_ctrl).",
+        help="CONTROLLER[@HOST] to adapt (host default twil_ctrl); repeat for more targets of "
+        "the same parameters (e.g. the payload into wam_trajectory@wam_ctrl and "
+        "twil_backstepping@twil_ctrl).",
     ),
     robot: str = typer.Option("twil", "--robot", help="Robot whose estimates to use."),
     config: Path = typer.Option(
@@ -289,7 +306,8 @@ def run(
 
     setup_logging("adapt", log_level)
     try:
-        name, host = parse_target(controller)
+        targets = [parse_target(c) for c in controller]
+        name, host = targets[0]
         gate = AdaptationGate(
             load_adapt_config(config, dict(parse_override(o) for o in (override or ())))
         )
@@ -301,7 +319,7 @@ def run(
         raise typer.Exit(2) from None
     stop = stop_event_on_signals()
     with Bus(cfg) as bus:
-        AdaptService(bus, gate, name, host, robot, via, timeout).run(stop)
+        AdaptService(bus, gate, name, host, robot, via, timeout, tuple(targets[1:])).run(stop)
 
 
 cli_app = typer.Typer(
