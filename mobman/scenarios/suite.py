@@ -404,6 +404,54 @@ def _fault_check(s: dict[str, Any]) -> list[Row]:
     return rows
 
 
+def _payload_run(
+    mass_kg: float, com_in_tool_m: tuple[float, float, float]
+) -> Callable[[Path, Path], tuple[dict[str, Any], list[Path]]]:
+    def run(log_dir: Path, plot_dir: Path) -> tuple[dict[str, Any], list[Path]]:
+        from mobman.scenarios import payload
+
+        summary, data = payload.run(mass_kg, com_in_tool_m, log_dir=log_dir)
+        return summary, list(payload.plot(data, plot_dir))
+
+    return run
+
+
+def _payload_check(s: dict[str, Any]) -> list[Row]:
+    """Issue 18's payload targets: mass within 5 %, COM within 1 cm, tracking <= 1.5x known and < 0.01 rad."""
+    known = s.get("arm_tracking_error_known_rad")
+    err = s.get("arm_tracking_error_rad")
+    ratio = s.get("arm_tracking_error_ratio_identified_over_known")
+    rows = [
+        Row(
+            "pushed through the gated path (services.adapt)",
+            f"{s.get('pushes', 0)} push(es) to {', '.join(s.get('pushed_to', [])) or 'none'}",
+            "pushed, none failed",
+            bool(s.get("pushed")) and not s.get("failed_pushes"),
+        ),
+        _lt("payload mass error (relative)", s.get("payload_mass_error_relative"), 0.05),
+        _lt("payload COM error [m]", s.get("payload_com_error_m"), 0.01, "m"),
+        Row(
+            "arm tracking, identified / known payload",
+            _fmt(ratio),
+            "<= 1.5",
+            ratio is not None and ratio <= 1.5,
+            "",
+            "" if ratio is not None and ratio <= 1.5 else _over(ratio, 1.5),
+        ),
+        _lt("arm tracking error, identified payload [rad]", err, 0.01, "rad"),
+    ]
+    if known is not None:
+        rows.append(
+            Row("arm tracking error, known payload [rad]", _fmt(known), "(reference)", None)
+        )
+    if s.get("position_error_m") is not None:
+        rows.append(_lt("base position error [m]", s["position_error_m"], 0.02, "m"))
+        rows.append(
+            _lt("base heading error [rad]", s["heading_error_rad"], math.radians(2.0), "rad")
+        )
+    return rows
+
+
 def _reach_run(
     points: tuple[tuple[float, float, float], ...],
 ) -> Callable[[Path, Path], tuple[dict[str, Any], list[Path]]]:
@@ -568,6 +616,16 @@ def jobs(quick: bool = False) -> list[Job]:
                 _reach_run(JOB_POINTS[:1] if quick else JOB_POINTS),
                 _reach_check,
                 "chapter 6 proposal (eqs. 190-192 used for a task)",
+            )
+        )
+    if not quick and _available("payload"):
+        out.append(
+            Job(
+                "payload_4kg",
+                "Unknown 4 kg tool payload, identified and pushed through the gated path (issue 18)",
+                _payload_run(4.0, (0.05, 0.0, 0.03)),
+                _payload_check,
+                "chapter 6 proposal (on-line identification into the controller)",
             )
         )
     if _available("fault"):
