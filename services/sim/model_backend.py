@@ -208,8 +208,11 @@ class ModelBackend:
                 "world", f"a URDF actuating exactly {order} (it actuates {actuated_urdf})", world
             )
         self._tau_index = np.array([actuated_urdf.index(n) for n in order])
-        self._wheel_slots = (
-            (names.index(RIGHT_WHEEL_JOINT), names.index(LEFT_WHEEL_JOINT)) if not fixed else ()
+        #: (right, left) wheel slots in a copy's joints (worlds with the base)
+        self._wheel_slots: tuple[int, int] = (
+            (names.index(RIGHT_WHEEL_JOINT), names.index(LEFT_WHEEL_JOINT))
+            if not fixed
+            else (-1, -1)
         )
         self._arm_slots = [names.index(n) for n in ARM_JOINTS] if world != "twil" else []
         self._actuated_slots = [names.index(n) for n in actuated_urdf]
@@ -290,9 +293,9 @@ class ModelBackend:
             for k in range(self.copies):
                 self._q_body.append(
                     self._body.configuration(
-                        self._pose[k],
+                        self._pose[k].tolist(),
                         self._position[k, self._arm_slots],
-                        self._position[k, list(self._wheel_slots)],
+                        self._position[k, list(self._wheel_slots)].tolist(),
                     )
                 )
         for i in range(len(self.applied)):
@@ -372,7 +375,7 @@ class ModelBackend:
         qd_free = u_full[2:]
         q_arm, qd_arm = self._stop_at_limits(body.arm_positions(q), qd_free)
         if qd_arm is not qd_free:  # a stop: the configuration takes the clamped arm
-            q = body.configuration(body.base_pose(q), q_arm, body.wheel_angles(q))
+            q = body.configuration(body.base_pose(q).tolist(), q_arm, body.wheel_angles(q).tolist())
         self._q_body[k] = q
         self._pose[k] = body.base_pose(q)
         position[self._arm_slots] = q_arm

@@ -271,9 +271,9 @@ class PyBulletBackend:
         self.joint_indices = self._groups[0][1]
         self.actuated_indices = self._groups[0][2]
         self.robots: dict[str, tuple[int, ...]] = {}
-        for i, j in enumerate(joints):
-            self.robots.setdefault(j.robot, ())
-            self.robots[j.robot] += (i,)
+        for i, spec in enumerate(joints):
+            self.robots.setdefault(spec.robot, ())
+            self.robots[spec.robot] += (i,)
         #: free-base copies: the base robot's name (``twil``, ``twil_2`` …) → copy index (0-based)
         self.bases: dict[str, int] = (
             {} if fixed else {copy_robot_name("twil", k + 1): k for k in range(copies)}
@@ -285,9 +285,11 @@ class PyBulletBackend:
                 pb.changeDynamics(
                     body, link, linearDamping=0.0, angularDamping=0.0, physicsClientId=cid
                 )
-            for j in joints:
-                if j.body == body:
-                    pb.changeDynamics(body, j.index, jointDamping=j.damping, physicsClientId=cid)
+            for spec in joints:
+                if spec.body == body:
+                    pb.changeDynamics(
+                        body, spec.index, jointDamping=spec.damping, physicsClientId=cid
+                    )
             # the floor once; every copy's links get the same values (one URDF), kept from copy 1
             friction = configure_contacts(
                 body, self.floor if k == 0 else None, self.contacts, physics_client_id=cid
