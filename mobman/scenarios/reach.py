@@ -233,8 +233,10 @@ def run_points(
     ``tool_error_world_m``; the data is the last run's.
     """
     runs, data = [], {}
-    for point in points:
-        summary, data = run(point, **kwargs)
+    log_dir = kwargs.pop("log_dir", None)
+    for i, point in enumerate(points):
+        logs = None if log_dir is None else Path(log_dir) / f"point_{i + 1}"
+        summary, data = run(point, log_dir=logs, **kwargs)
         runs.append(summary)
     return {
         "scenario": "reach",
@@ -249,11 +251,12 @@ def run_points(
 
 
 def plot(data: dict[str, Any], directory: Path) -> list[Path]:
-    """Base and tool x–y paths in the world; the tool's ground-truth error over time."""
+    """Base and tool x–y paths in the world; the tool's ground-truth error (all, the last 5 s)."""
     gt = data["ground_truth"]
     t, tool = tool_in_world_ground_truth(data)
     point = np.asarray(data["point"])
     err = np.linalg.norm(tool - point, axis=1) if len(tool) else np.zeros(0)
+    late = t >= (t[-1] - 5.0 if len(t) else 0.0)
     d = Path(directory)
     return [
         line_plot(
@@ -281,6 +284,14 @@ def plot(data: dict[str, Any], directory: Path) -> list[Path]:
             xlabel="t [s]",
             ylabel="[m]",
             title="tool error in the world",
+        ),
+        line_plot(
+            d / "reach_error_final.png",
+            t[late],
+            {"|p* − p| (ground truth)": 1000.0 * err[late], "5 mm": np.full(late.sum(), 5.0)},
+            xlabel="t [s]",
+            ylabel="[mm]",
+            title="tool error in the world, the last 5 s",
         ),
     ]
 
