@@ -9,17 +9,10 @@ from pathlib import Path
 
 import typer
 
+from mobman.cli.output import fail_with
 from mobman.errors import MobmanError
 
 _DEFAULT_URDF = Path(__file__).resolve().parents[2] / "robots" / "twil.urdf"
-
-
-def _fail(error: MobmanError, as_json: bool) -> None:
-    if as_json:
-        typer.echo(json.dumps({"error": error.message, "hint": error.hint}))
-    else:
-        typer.secho(f"error: {error}", fg="red", err=True)
-    raise typer.Exit(1)
 
 
 def register(model_app: typer.Typer) -> None:
@@ -39,7 +32,7 @@ def register(model_app: typer.Typer) -> None:
         try:
             p = twil_parameters_from_urdf(urdf, list(arm) if arm else None)
         except MobmanError as exc:
-            _fail(exc, as_json)
+            fail_with(exc, as_json)
             return
         data = {
             "urdf": str(urdf),
@@ -77,7 +70,7 @@ def register(model_app: typer.Typer) -> None:
             cls = base.mobility()
             sigma = base.sigma()
         except MobmanError as exc:
-            _fail(exc, as_json)
+            fail_with(exc, as_json)
             return
         data = {
             "wheels": str(wheels),

@@ -13,6 +13,7 @@ import numpy as np
 import typer
 from numpy.typing import NDArray
 
+from mobman.cli.output import fail_with
 from mobman.errors import MobmanError
 
 _NUMBERS_OK = {"ignore_unknown_options": True}  # lets "-2.0" through as an argument
@@ -38,14 +39,6 @@ def _floats(values: list[str], count: int, what: str) -> NDArray[np.float64]:
         return np.array([float(v) for v in values])
     except ValueError as exc:
         raise typer.BadParameter(f"{what}: {exc}") from exc
-
-
-def _fail(error: MobmanError, as_json: bool) -> None:
-    if as_json:
-        typer.echo(json.dumps({"error": error.message, "hint": error.hint}))
-    else:
-        typer.secho(f"error: {error}", fg="red", err=True)
-    raise typer.Exit(1)
 
 
 def register(model_app: typer.Typer) -> None:
@@ -121,7 +114,7 @@ def register(model_app: typer.Typer) -> None:
         quaternion = values[3:]
         norm = float(np.linalg.norm(quaternion))
         if not np.isfinite(norm) or norm < 1e-9:
-            _fail(
+            fail_with(
                 ModelError("quaternion has zero length", hint="give a unit quaternion QX QY QZ QW"),
                 as_json,
             )
@@ -131,7 +124,7 @@ def register(model_app: typer.Typer) -> None:
         try:
             solutions = inverse_kinematics(target, phi=phi, d7=d7, within_limits=not all_solutions)
         except MobmanError as error:
-            _fail(error, as_json)
+            fail_with(error, as_json)
             return
         errors = [float(np.abs(wam.forward_kinematics(s, d7) - target).max()) for s in solutions]
         result = {

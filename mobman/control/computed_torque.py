@@ -352,9 +352,7 @@ class ComputedTorqueController(Controller):
     def compute(
         self, tick: int, t_s: float, dt_s: float, state: JointStateView
     ) -> tuple[FloatArray, tuple[float, ...]]:
-        q, qd, _ = self.select(state)
-        if not (np.isfinite(q).all() and np.isfinite(qd).all()):
-            raise ControllerError("joint state is not finite", hint="check the state source")
+        q, qd = self.select_finite(state)
         q_r, qd_r, qdd_r = self.reference_at(t_s, q, qd)
         tau = computed_torque(self.model, q, qd, q_r, qd_r, qdd_r, self._kp, self._kd)
         out = np.clip(tau, -self._limits, self._limits)

@@ -100,9 +100,7 @@ class GravityHoldController(ComputedTorqueController):
     def compute(
         self, tick: int, t_s: float, dt_s: float, state: JointStateView
     ) -> tuple[FloatArray, tuple[float, ...]]:
-        q, qd, _ = self.select(state)
-        if not (np.isfinite(q).all() and np.isfinite(qd).all()):
-            raise ControllerError("joint state is not finite", hint="check the state source")
+        q, qd = self.select_finite(state)
         err = self._q_r - q
         tau = self._gravity(q) + self._kp * err - self._kd * qd
         out = np.clip(tau, -self._limits, self._limits)

@@ -522,6 +522,18 @@ class Controller:
         idx = self._indices(state)
         return state.position[idx], state.velocity[idx], state.effort[idx]
 
+    def select_finite(self, state: JointStateView) -> tuple[FloatArray, FloatArray]:
+        """(position, velocity) of :attr:`joints`, in their order, checked finite.
+
+        Raises:
+            ControllerError: A position or velocity is NaN or infinite (the update then fails
+                safe, as every exception of :meth:`compute` does).
+        """
+        q, qd, _ = self.select(state)
+        if not (np.isfinite(q).all() and np.isfinite(qd).all()):
+            raise ControllerError("joint state is not finite", hint="check the state source")
+        return q, qd
+
     def _fail(self, error: str) -> UpdateResult:
         self.failed_updates += 1
         self.goal_monitor.reset()

@@ -678,9 +678,7 @@ class WholeBodyReachArmController(ComputedTorqueController):
     ) -> tuple[FloatArray, tuple[float, ...]]:
         """q̇ of the law → q_r += q̇ dt → τ of (257)."""
         p: ReachArmParams = self.params
-        q, qd, _ = self.select(state)
-        if not (np.isfinite(q).all() and np.isfinite(qd).all()):
-            raise ControllerError("joint state is not finite", hint="check the state source")
+        q, qd = self.select_finite(state)
         qd_law = np.zeros(7)
         within = False
         if self.base_seen:

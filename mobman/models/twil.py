@@ -59,6 +59,19 @@ CASTOR_WHEEL_JOINT = "twil_castor_wheel_joint"
 ARM_JOINTS = tuple(f"wam_joint_{i}" for i in range(1, 8))
 ROOT_LINK = "twil_base_link"
 
+
+def twil_urdf_name(world: str) -> str:
+    """The URDF file name of the Twil in simulator world ``world``.
+
+    Args:
+        world: A simulator world (``twil``, ``twil_wam``, …).
+
+    Returns:
+        ``twil_wam.urdf`` (the base carrying the WAM) on ``twil_wam``, else ``twil.urdf``.
+    """
+    return "twil_wam.urdf" if world == "twil_wam" else "twil.urdf"
+
+
 #: Thesis/ufrgs_wam scripted arm pose "initial".
 ARM_INITIAL_Q = (0.0, 0.75, 0.0, 1.5, 0.0, 0.9, 0.0)
 
@@ -570,6 +583,7 @@ __all__ = [
     "RIGHT_WHEEL_JOINT",
     "LEFT_WHEEL_JOINT",
     "WHEEL_JOINTS",
+    "twil_urdf_name",
     "CASTOR_SWIVEL_JOINT",
     "CASTOR_WHEEL_JOINT",
 ]

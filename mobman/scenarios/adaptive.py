@@ -54,7 +54,12 @@ from typing import Any
 import numpy as np
 
 from mobman.models.differential_drive import wrap_angle
-from mobman.models.twil import ARM_INITIAL_Q, ARM_JOINTS, twil_parameters_from_urdf
+from mobman.models.twil import (
+    ARM_INITIAL_Q,
+    ARM_JOINTS,
+    twil_parameters_from_urdf,
+    twil_urdf_name,
+)
 from mobman.scenarios.harness import (
     TWIL_WHEELS,
     Stack,
@@ -89,14 +94,10 @@ __all__ = [
 ]
 
 
-def _urdf(world: str) -> Path:
-    return ROBOTS / ("twil_wam.urdf" if world == "twil_wam" else "twil.urdf")
-
-
 def true_parameters(world: str) -> dict[str, float]:
     """Model K5...K8 (controller names k5...k8) of ``world`` (``twil_wam``: arm at the initial pose)."""
     p = twil_parameters_from_urdf(
-        _urdf(world), list(ARM_INITIAL_Q) if world == "twil_wam" else None
+        ROBOTS / twil_urdf_name(world), list(ARM_INITIAL_Q) if world == "twil_wam" else None
     )
     return {"k5": p.K5, "k6": p.K6, "k7": p.K7, "k8": p.K8}
 
@@ -189,7 +190,7 @@ def run(
                         "--robot",
                         "twil",
                         "--urdf",
-                        str(_urdf(world)),
+                        str(ROBOTS / twil_urdf_name(world)),
                         "--decimation",
                         "100",
                         "--config",

@@ -35,7 +35,13 @@ import numpy as np
 
 from mobman.ident.estimator import TwilIdentifier, run_offline
 from mobman.ident.regressors import PARAM_NAMES
-from mobman.models.twil import ARM_INITIAL_Q, ARM_JOINTS, WHEEL_JOINTS, twil_parameters_from_urdf
+from mobman.models.twil import (
+    ARM_INITIAL_Q,
+    ARM_JOINTS,
+    WHEEL_JOINTS,
+    twil_parameters_from_urdf,
+    twil_urdf_name,
+)
 
 ROBOTS = Path(__file__).resolve().parents[2] / "robots"
 
@@ -48,10 +54,6 @@ __all__ = [
     "plot_history",
     "write_summary",
 ]
-
-
-def _urdf(world: str) -> Path:
-    return ROBOTS / ("twil_wam.urdf" if world == "twil_wam" else "twil.urdf")
 
 
 def run_identification(
@@ -127,7 +129,7 @@ def run_identification(
                 "--robot",
                 "twil",
                 "--urdf",
-                str(_urdf(world)),
+                str(ROBOTS / twil_urdf_name(world)),
                 "--decimation",
                 str(decimation),
                 *bus_args(h.peer_config()),
@@ -190,9 +192,11 @@ def run_identification(
     states_log = log_dir / "twil_joint_states.jsonl"
     write_jsonl(recorded, states_log, key=keys.joint_states("twil"))
     # offline: same identifier over the same samples
-    offline = TwilIdentifier.from_parameters(twil_parameters_from_urdf(_urdf(world)))
+    offline = TwilIdentifier.from_parameters(
+        twil_parameters_from_urdf(ROBOTS / twil_urdf_name(world))
+    )
     history = run_offline(offline, recorded, history_every=history_every)
-    params = twil_parameters_from_urdf(_urdf(world), arm)
+    params = twil_parameters_from_urdf(ROBOTS / twil_urdf_name(world), arm)
     model = np.array([params.K5, params.K6, params.K7, params.K8])
     values = np.array(final.values)
     std = np.sqrt(np.array(final.covariance))

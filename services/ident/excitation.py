@@ -59,9 +59,9 @@ def run_source(
     """Answer ticks until ``stop``; returns the wheel ticks answered."""
     import numpy as np
 
-    from mobman.models.twil import twil_parameters_from_urdf
+    from mobman.models.twil import twil_parameters_from_urdf, twil_urdf_name
 
-    urdf = ROBOTS / ("twil_wam.urdf" if world == "twil_wam" else "twil.urdf")
+    urdf = ROBOTS / twil_urdf_name(world)
     params = twil_parameters_from_urdf(urdf, arm_q)
     law = WheelExcitation(profile_for_world(world), params.K7, params.K8)
     keys = Keys(bus.prefix)
