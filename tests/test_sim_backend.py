@@ -182,3 +182,38 @@ def test_model_backend_copies_are_independent() -> None:
     assert backend.base_pose(0)[3] == 0.0
     assert backend.base_pose(1)[3] > 0.0
     assert backend.base_pose(1)[1] == pytest.approx(2.0)
+
+
+def test_twil_wam_coupling_agrees_with_pybullet() -> None:
+    """Wheels driven, arm swung under PD: the model's base follows PyBullet's within 2 mm.
+
+    Measured 0.2 mm, 0.6 mrad, ω 0.05 % of its 1.5 rad/s range over 1 s. The swing is kept
+    moderate: at 3.3× it the two ended 30 cm apart (not analysed; ARCHITECTURE.md measured a
+    wheel slipping at larger swings, which the model's exact constraints cannot do).
+    """
+    from services.sim.world import PyBulletBackend
+
+    model = WholeBodyModel(robots_dir() / "twil_wam.urdf")
+    q0 = np.array((0.0, 0.75, 0.0, 1.5, 0.0, 0.9, 0.0))
+    kp = np.array([200.0, 200.0, 100.0, 100.0, 2.0, 2.0, 0.2])
+    kd = np.array([20.0, 20.0, 10.0, 10.0, 0.05, 0.05, 0.005])  # stable for the light wrist
+    amplitude = np.array([0.24, 0.0, 0.0, 0.15, 0.0, 0.0, 0.0])
+    finals, omegas = {}, {}
+    for backend in (PyBulletBackend("twil_wam"), ModelBackend("twil_wam")):
+        backend.set_initial_state({f"wam_joint_{i}": a for i, a in enumerate(q0, 1)})
+        arm = [backend.joint_names.index(f"wam_joint_{i}") for i in range(1, 8)]
+        omega = []
+        for k in range(1000):
+            position, velocity, _ = backend.read_joints()
+            q, qd = np.array(position)[arm], np.array(velocity)[arm]
+            reference = q0 + amplitude * math.sin(2.0 * math.pi * k / 1000)
+            g = model.arm_gravity(model.configuration((0.0, 0.0, 0.0), q))
+            backend.step([1.0, 0.6, *(g + kp * (reference - q) - kd * qd)])
+            omega.append(backend.base_pose()[4])
+        finals[backend.backend] = backend.base_pose()
+        omegas[backend.backend] = np.ptp(omega)
+        backend.close()
+    pb, mb = finals["pybullet"], finals["model"]
+    assert math.dist(pb[:2], mb[:2]) < 2e-3
+    assert abs(pb[2] - mb[2]) < 5e-3
+    assert abs(pb[4] - mb[4]) < 0.01 * omegas["pybullet"]
