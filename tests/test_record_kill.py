@@ -21,11 +21,9 @@ def test_sigkilled_recorder_loses_at_most_the_last_second(tmp_path: Path) -> Non
         arrivals: list[
             tuple[int, int]
         ] = []  # (tick, monotonic ns at arrival), stamped in the callback
-        clock = h.bus.session.declare_subscriber(
+        clock = h.bus.raw_subscriber(
             h.keys.clock(),
-            lambda s: arrivals.append(
-                (decode(s.payload.to_bytes(), Clock).tick, time.monotonic_ns())
-            ),
+            lambda s: arrivals.append((decode(s.payload, Clock).tick, time.monotonic_ns())),
         )
         rec = h.group.start_module(
             "recorder", "services.recorder", ["-a", "-o", str(out), *bus_args(h.peer_config())]
@@ -39,7 +37,7 @@ def test_sigkilled_recorder_loses_at_most_the_last_second(tmp_path: Path) -> Non
         rec.signal(signal.SIGKILL)
         rec.popen.wait(timeout=5)
         time.sleep(0.2)
-        clock.undeclare()
+        clock.close()
         seen = list(arrivals)
     assert not is_finished(out)
     before = [tick for tick, t in seen if t <= kill_ns - 1_000_000_000]

@@ -103,14 +103,14 @@ def test_rate_1_keeps_order_bytes_and_timing(net) -> None:  # type: ignore[no-un
 
     log_ns = np.array([m.log_time_ns for m in read_messages(path)])
     raw: list[tuple[bytes, int]] = []
-    sub = bus.session.declare_subscriber(
-        f"{prefix}/sim/clock", lambda s: raw.append((s.payload.to_bytes(), time.monotonic_ns()))
+    sub = bus.raw_subscriber(
+        f"{prefix}/sim/clock", lambda s: raw.append((s.payload, time.monotonic_ns()))
     )
     proc = start_player(group, path, port, prefix)
     deadline = time.monotonic() + 20
     while len(raw) < N and time.monotonic() < deadline:
         time.sleep(0.05)
-    sub.undeclare()
+    sub.close()
     assert [p for p, _ in raw] == payloads, proc.log_tail()
     recv = np.array([t for _, t in raw], dtype=np.int64)
     err = (recv - recv[0]) - (log_ns - log_ns[0])

@@ -8,6 +8,7 @@ reply. Nothing raised by a payload ever reaches a service loop.
 
 from __future__ import annotations
 
+import contextlib
 import heapq
 import itertools
 import logging
@@ -16,7 +17,7 @@ import threading
 import time
 from collections import Counter
 from collections.abc import Callable, Iterator
-from typing import Any, Generic, Literal, TypeVar
+from typing import Any, Generic, Literal, NamedTuple, TypeVar
 
 import msgspec
 import zenoh
@@ -25,7 +26,6 @@ from mobman.bus.config import BusConfig
 from mobman.bus.keys import Keys
 from mobman.errors import BusError, ErrorCode, MessageError, QueryTimeout, RemoteError, error_code
 from mobman.msgs import Error, Message, codec
-from mobman.msgs.base import type_for_schema
 
 M = TypeVar("M", bound=Message)
 R = TypeVar("R", bound=Message)
@@ -55,8 +55,10 @@ def encoding_of(message_type: type[Message]) -> zenoh.Encoding:
 
 
 class Received(msgspec.Struct, Generic[M], frozen=True, gc=False):
-    """A decoded sample with where and when it arrived (immutable; a msgspec Struct because one
-    is built per sample and that is ~6x cheaper than a frozen dataclass).
+    """A decoded sample with where and when it arrived.
+
+    Immutable; a msgspec Struct because one is built per sample and that is ~6x cheaper than a
+    frozen dataclass.
 
     Attributes:
         key_expr: Key expression of the sample.
@@ -108,8 +110,10 @@ class RejectCounter:
 
 
 class Outbox:
-    """Messages of one tick sent together: publishers declared with this outbox append their
-    encoded messages, :meth:`flush` puts them all at once, in order.
+    """Messages of one tick sent together.
+
+    Publishers declared with this outbox append their encoded messages, :meth:`flush` puts them all
+    at once, in order.
 
     Zenoh writes a message as soon as its transmit task is free, so puts spread over a tick cost
     one write (and one wake-up of the transmit thread, and of every receiver's) each; the same
@@ -137,8 +141,9 @@ class Outbox:
 
 
 class Publisher(Generic[M]):
-    """Publishes messages of one type on one key expression (at once, or at the flush of its
-    :class:`Outbox`).
+    """Publishes messages of one type on one key expression.
+
+    At once, or at the flush of its :class:`Outbox`.
     """
 
     def __init__(
@@ -203,10 +208,7 @@ class Publisher(Generic[M]):
         self.sent += 1
 
     def wait_matched(self, timeout_s: float) -> bool:
-        """Wait until a subscriber matching this publisher is known (in this session or one
-        reachable), at most ``timeout_s``; returns whether one is (a put before that reaches
-        nobody: ``mobman topic pub --once``).
-        """
+        """Wait until a subscriber matching this publisher is known (in this session or one reachable), at most ``timeout_s``; returns whether one is (a put before that reaches nobody: ``mobman topic pub --once``)."""
         deadline = time.monotonic() + timeout_s
         while not self._publisher.matching_status.matching:
             if time.monotonic() >= deadline:
@@ -219,11 +221,107 @@ class Publisher(Generic[M]):
         for declared in (self._token, self._publisher):
             if declared is None:
                 continue
-            try:
+            with contextlib.suppress(Exception):  # already closed with the session
                 declared.undeclare()
-            except Exception:  # already closed with the session
-                pass
         self._token = None
+
+
+class RawSample(NamedTuple):
+    """A sample as it came off the wire, undecoded (a :class:`RawSubscriber`'s).
+
+    Attributes:
+        key_expr: The sample's key expression.
+        payload: Its bytes as received.
+        encoding: Its Zenoh encoding as a string (``<mime>;<schema name>`` for the stack's types).
+        timestamp_ns: Its Zenoh timestamp [ns since the Unix epoch] (stamped on arrival by the
+            session's clock when the bus was opened with ``timestamping/enabled``, or earlier by
+            a router or publisher that stamps), or None when it carries none.
+    """
+
+    key_expr: str
+    payload: bytes
+    encoding: str
+    timestamp_ns: int | None
+
+
+def _raw_sample(sample: zenoh.Sample) -> RawSample:
+    ts = sample.timestamp
+    return RawSample(
+        str(sample.key_expr),
+        sample.payload.to_bytes(),
+        str(sample.encoding),
+        ts.get_time_as_ntp64().as_nanos() if ts is not None else None,
+    )
+
+
+class RawSubscriber:
+    """Samples of any type on a key expression, undecoded (recorders, tools, tests).
+
+    Without a callback the samples wait in Zenoh's own FIFO channel (the session's default
+    handler, 256 samples; when it is full Zenoh's receiving thread waits, so none is dropped)
+    and :meth:`take` takes them one by one in the consumer's thread: no Python runs per message
+    on Zenoh's threads. With ``callback`` each sample is handed to it on Zenoh's thread instead
+    (it must only copy: tests stamping arrival times). Nothing is validated: the caller decodes
+    (and counts rejects) itself.
+    """
+
+    def __init__(
+        self,
+        bus: Bus,
+        key_expr: str,
+        callback: Callable[[RawSample], None] | None = None,
+    ) -> None:
+        self.key_expr = key_expr
+        self.closed = False
+        if callback is None:
+            self._subscriber = bus.session.declare_subscriber(key_expr)
+            self._try_recv = self._subscriber.try_recv
+        else:
+
+            def on_sample(sample: zenoh.Sample) -> None:  # Zenoh callback: copy and hand off
+                callback(_raw_sample(sample))
+
+            self._subscriber = bus.session.declare_subscriber(key_expr, on_sample)
+            self._try_recv = None
+
+    def take(self) -> RawSample | None:
+        """The next sample waiting, or None (none waiting, closed, or a callback subscriber)."""
+        if self.closed or self._try_recv is None:
+            return None
+        try:
+            sample = self._try_recv()
+        except Exception:  # channel closed with the subscriber or the session
+            self.closed = True
+            return None
+        return None if sample is None else _raw_sample(sample)
+
+    def close(self) -> None:
+        """Undeclare the subscriber (idempotent)."""
+        self.closed = True
+        with contextlib.suppress(Exception):  # already closed with the session
+            self._subscriber.undeclare()
+
+
+class RawPublisher:
+    """Puts bytes with any encoding on one key expression, unvalidated (fault injection, tools)."""
+
+    def __init__(self, bus: Bus, key_expr: str) -> None:
+        self.key_expr = key_expr
+        self._publisher = bus.session.declare_publisher(key_expr)
+        self.sent = 0
+
+    def put(self, payload: bytes, encoding: str | None = None) -> None:
+        """Put ``payload`` with ``encoding`` (None: Zenoh's default, ``zenoh/bytes``)."""
+        if encoding is None:
+            self._publisher.put(payload)
+        else:
+            self._publisher.put(payload, encoding=zenoh.Encoding(encoding))
+        self.sent += 1
+
+    def close(self) -> None:
+        """Undeclare the publisher (idempotent)."""
+        with contextlib.suppress(Exception):  # already closed with the session
+            self._publisher.undeclare()
 
 
 WAKE_ENCODING = "zenoh/bytes;mobman.wake"
@@ -338,12 +436,10 @@ class Alarms:
 
     def wake_now(self, key: str) -> None:
         """Put a wake-up on ``key`` at once (unblocks a consumer that is closing)."""
-        try:
+        with contextlib.suppress(Exception):
             self._session.put(
                 key, b"0", encoding=_WAKE, allowed_destination=zenoh.Locality.SESSION_LOCAL
             )
-        except Exception:
-            pass
 
     def close(self) -> None:
         """Stop the alarm thread."""
@@ -538,10 +634,8 @@ class Subscriber(Generic[M]):
         if not self._closed:
             self._closed = True
             self._alarms.wake_now(self._wake_key)
-        try:
+        with contextlib.suppress(Exception):
             self._subscriber.undeclare()
-        except Exception:
-            pass
 
 
 class IncomingQuery(Generic[M]):
@@ -573,16 +667,15 @@ class IncomingQuery(Generic[M]):
     def finish(self) -> None:
         """Release the query (the querier sees the end of replies)."""
         self.answered = True
-        try:
+        with contextlib.suppress(Exception):
             self._query.drop()
-        except Exception:
-            pass
 
 
 class Arrivals:
-    """Counts the queries arriving at a group of queryables and wakes who waits for one (a
-    component's dispatch: one thread can then block on every verb at once). The Zenoh callback
-    only bumps the count under a lock and sets the event.
+    """Counts the queries arriving at a group of queryables and wakes who waits for one.
+
+    A component's dispatch: one thread can then block on every verb at once. The Zenoh callback only
+    bumps the count under a lock and sets the event.
     """
 
     def __init__(self) -> None:
@@ -692,10 +785,8 @@ class Queryable(Generic[M]):
         self._stop.set()
         if self._worker is not None:
             self._worker.join(timeout=1.0)
-        try:
+        with contextlib.suppress(Exception):
             self._queryable.undeclare()
-        except Exception:
-            pass
 
 
 def answer(incoming: IncomingQuery[M], handler: Callable[[M], Message]) -> None:
@@ -768,10 +859,8 @@ class LivelinessWatcher:
 
     def close(self) -> None:
         """Undeclare the watcher."""
-        try:
+        with contextlib.suppress(Exception):
             self._subscriber.undeclare()
-        except Exception:
-            pass
 
 
 class Bus:
@@ -834,9 +923,10 @@ class Bus:
         remote_only: bool = False,
         outbox: Outbox | None = None,
     ) -> Publisher[M]:
-        """Declare a typed publisher (``express`` = no batching, for per-tick topics;
-        ``remote_only`` = not delivered to subscribers of this session; ``outbox`` = sent at the
-        outbox's flush, see :class:`Outbox`).
+        """Declare a typed publisher.
+
+        ``express`` = no batching, for per-tick topics; ``remote_only`` = not delivered to
+        subscribers of this session; ``outbox`` = sent at the outbox's flush, see :class:`Outbox`.
         """
         pub = Publisher(self, key_expr, message_type, express, remote_only, outbox)
         self._closables.append(pub)
@@ -854,6 +944,20 @@ class Bus:
         sub = Subscriber(self, key_expr, message_type, mode, depth)
         self._closables.append(sub)
         return sub
+
+    def raw_subscriber(
+        self, key_expr: str, callback: Callable[[RawSample], None] | None = None
+    ) -> RawSubscriber:
+        """Declare a subscriber of undecoded samples of any type (see :class:`RawSubscriber`)."""
+        sub = RawSubscriber(self, key_expr, callback)
+        self._closables.append(sub)
+        return sub
+
+    def raw_publisher(self, key_expr: str) -> RawPublisher:
+        """Declare a publisher of unvalidated bytes (see :class:`RawPublisher`)."""
+        pub = RawPublisher(self, key_expr)
+        self._closables.append(pub)
+        return pub
 
     # -- queries
     def queryable(
@@ -946,10 +1050,7 @@ class Bus:
         return len(list(info.peers_zid())) + len(list(info.routers_zid()))
 
     def wait_connected(self, timeout_s: float, *, settle_s: float = 0.2) -> bool:
-        """Block until the session has a link to a peer or router (at most ``timeout_s``), then
-        ``settle_s`` more so the other side's declarations (queryables, subscribers) have arrived
-        and the first query or put is routed; returns whether a link came up.
-        """
+        """Block until the session has a link to a peer or router (at most ``timeout_s``), then ``settle_s`` more so the other side's declarations (queryables, subscribers) have arrived and the first query or put is routed; returns whether a link came up."""
         deadline = time.monotonic() + timeout_s
         while not self.connected():
             if time.monotonic() >= deadline:
@@ -969,10 +1070,7 @@ class Bus:
     def _declare_publisher_token(
         self, key_expr: str, message_type: type[Message]
     ) -> zenoh.LivelinessToken | None:
-        """The liveliness token announcing a typed publisher (see :meth:`Keys.publisher_token`),
-        or None for a key outside the prefix (not part of the stack) or a concrete key Zenoh
-        refuses as a token.
-        """
+        """The liveliness token announcing a typed publisher (see :meth:`Keys.publisher_token`), or None for a key outside the prefix (not part of the stack) or a concrete key Zenoh refuses as a token."""
         head = self.config.prefix + "/"
         if not key_expr.startswith(head) or "*" in key_expr or "$" in key_expr:
             return None
@@ -986,8 +1084,9 @@ class Bus:
             return None
 
     def liveliness_keys(self, key_expr: str, *, timeout_s: float = 1.0) -> list[str]:
-        """Keys of the liveliness tokens alive now matching ``key_expr`` (a liveliness query:
-        every reachable session answers; waits at most ``timeout_s``).
+        """Keys of the liveliness tokens alive now matching ``key_expr``.
+
+        A liveliness query: every reachable session answers; waits at most ``timeout_s``.
         """
         keys = []
         for reply in self.session.liveliness().get(key_expr, timeout=timeout_s):
@@ -1022,18 +1121,11 @@ class Bus:
             except Exception:
                 pass
         self.alarms.close()
-        try:
+        with contextlib.suppress(Exception):
             self.session.close()
-        except Exception:
-            pass
 
     def __enter__(self) -> Bus:
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.close()
-
-
-def schema_known(schema_name: str) -> bool:
-    """Whether ``schema_name`` is a registered message type."""
-    return type_for_schema(schema_name) is not None

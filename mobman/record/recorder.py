@@ -111,26 +111,17 @@ class RawSubscriber:
         self.accepted = 0
         self.dropped = 0
         self.untimestamped = 0
-        self._subscriber = bus.session.declare_subscriber(key_expr)
-        self._try_recv = self._subscriber.try_recv
-        self._closed = False
+        self._subscriber = bus.raw_subscriber(key_expr)
+        self._take = self._subscriber.take
 
     def take(self) -> tuple[str, bytes, str, int] | None:
         """The next sample waiting, undecoded: (key, payload, encoding, receive ns), or None."""
-        if self._closed:
-            return None
-        try:
-            sample = self._try_recv()
-        except Exception:  # channel closed with the subscriber or the session
-            self._closed = True
-            return None
+        sample = self._take()
         if sample is None:
             return None
         self.received += 1
-        ts = sample.timestamp
-        if ts is not None:
-            receive_ns = ts.get_time_as_ntp64().as_nanos()
-        else:
+        key_expr, payload, encoding, receive_ns = sample
+        if receive_ns is None:
             if not self.untimestamped:
                 log.warning(
                     "samples on %s carry no Zenoh timestamp: receive times are the times they were "
@@ -139,7 +130,7 @@ class RawSubscriber:
                 )
             self.untimestamped += 1
             receive_ns = time.time_ns()
-        return str(sample.key_expr), sample.payload.to_bytes(), str(sample.encoding), receive_ns
+        return key_expr, payload, encoding, receive_ns
 
     def recv(self, timeout_s: float | None = None) -> RawReceived | None:
         """Next valid sample, or None when none arrives within ``timeout_s`` (polls every ms)."""
@@ -147,7 +138,9 @@ class RawSubscriber:
         while True:
             item = self.take()
             if item is None:
-                if self._closed or (deadline is not None and time.monotonic() >= deadline):
+                if self._subscriber.closed or (
+                    deadline is not None and time.monotonic() >= deadline
+                ):
                     return None
                 time.sleep(0.001)
                 continue
@@ -174,11 +167,7 @@ class RawSubscriber:
 
     def close(self) -> None:
         """Undeclare the subscriber."""
-        self._closed = True
-        try:
-            self._subscriber.undeclare()
-        except Exception:  # already closed with the session
-            pass
+        self._subscriber.close()
 
 
 class _Route:

@@ -140,9 +140,8 @@ ENCODINGS = (
 
 def test_a_flood_of_malformed_messages_crashes_nothing(stack: FaultStack) -> None:
     """>= 10,000 malformed payloads (hypothesis, derandomized) put on every key expression and sent as queries: every process stays alive and answers its query, no actuator is left uncommanded."""
-    session = stack.bus.session
     keys = flood_keys(stack)
-    publishers = {key: session.declare_publisher(key) for key in keys}
+    publishers = {key: stack.bus.raw_publisher(key) for key in keys}
     sent = [0]
     t0 = stack.sim_stats().tick
 
@@ -167,11 +166,10 @@ def test_a_flood_of_malformed_messages_crashes_nothing(stack: FaultStack) -> Non
             queried = ("/sim/", "/host/", "/supervisor/", "/ident/")
             # queries are slower: every 8th one as a query, the rest as puts on the key
             if any(part in key for part in queried) and i % 8 == 0:
-                for _ in session.get(key, payload=payload, encoding=encoding, timeout=0.2):
-                    pass
+                stack.bus.query_raw(key, payload, encoding, timeout_s=0.2)
                 sent[0] += 1
                 continue
-            publishers[key].put(payload, encoding=encoding)
+            publishers[key].put(payload, encoding)
             sent[0] += 1
 
     flood()
@@ -191,7 +189,6 @@ def test_a_flood_of_malformed_messages_crashes_nothing(stack: FaultStack) -> Non
 
 def test_oversized_payloads_are_refused_and_crash_nothing(stack: FaultStack) -> None:
     """Payloads over MAX_PAYLOAD_BYTES on the command, state and query keys: counted, never decoded."""
-    session = stack.bus.session
     big = b'{"robot": "twil", "names": [' + b'"x",' * (MAX_PAYLOAD_BYTES // 4) + b'"x"]}'
     assert len(big) > MAX_PAYLOAD_BYTES
     before = stack.sim_stats().malformed
@@ -206,8 +203,7 @@ def test_oversized_payloads_are_refused_and_crash_nothing(stack: FaultStack) -> 
             big, "application/json;mobman.JointEffortCommand"
         )
     for key in (stack.keys.sim("set_claims"), stack.keys.supervisor("switch")):
-        for _ in session.get(key, payload=big, timeout=2.0):
-            pass
+        stack.bus.query_raw(key, big, None, timeout_s=2.0)
     wait_ticks(stack, 300)
     after = stack.sim_stats().malformed
     probe = stack.probe()
