@@ -11,6 +11,9 @@
 ARG BASE_IMAGE=python:3.11-slim
 FROM ${BASE_IMAGE}
 ARG WHEELHOUSE=""
+# EXTRAS: pip extras of mobman installed in the image (viz: rerun-sdk, for the compose `viewer`
+# service's `mobman view`; empty: services only, about 700 MB smaller).
+ARG EXTRAS="viz"
 
 ENV PYTHONDONTWRITEBYTECODE=1 PYTHONUNBUFFERED=1 PIP_NO_CACHE_DIR=1 PIP_DISABLE_PIP_VERSION_CHECK=1 MPLBACKEND=Agg \
     VIRTUAL_ENV=/opt/venv PATH=/opt/venv/bin:$PATH
@@ -33,16 +36,17 @@ COPY mobman/__init__.py mobman/__init__.py
 COPY services/__init__.py services/__init__.py
 RUN set -e; index=""; if [ -n "${WHEELHOUSE}" ]; then index="--no-index --find-links /tmp/wheels"; fi; \
     pip install -q $index --upgrade pip setuptools wheel 2>/dev/null || true; \
-    pip install -q $index . && pip uninstall -q -y mobman && rm -rf /tmp/wheels
+    spec=.; if [ -n "${EXTRAS}" ]; then spec=".[${EXTRAS}]"; fi; \
+    pip install -q $index "$spec" && pip uninstall -q -y mobman && rm -rf /tmp/wheels
 
 # The sources (not `COPY . .`: a wheelhouse in the context must not land in the image).
 COPY mobman mobman
 COPY services services
-COPY robots robots
-COPY config config
-COPY schemas schemas
+# mobman/data/docker-compose.yml (package data: the topology of `mobman up`) links to this file.
+COPY docker-compose.yml docker-compose.yml
 RUN pip install -q --no-index --no-build-isolation --no-deps -e . \
  && python -c "import mobman, services.sim, zenoh, pybullet, pinocchio" \
+ && python -c "from mobman import resources as r; r.robot_file('twil_wam.urdf'); r.config_file('controllers.yaml'); assert (r.data_dir() / 'docker-compose.yml').is_file()" \
  && mkdir -p /mobman/out && chown mobman:mobman /mobman/out
 
 USER mobman

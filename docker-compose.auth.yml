@@ -1,5 +1,5 @@
 # The authenticated deployment: every service logs in to the router with its own user name and
-# password and the router enforces config/acl.yaml (default deny: only the sim publishes joint
+# password and the router enforces acl.yaml (mobman/data/config) (default deny: only the sim publishes joint
 # states, only controller hosts publish efforts, only the supervisor installs claim tables, only
 # the operator may call switch). Use it on top of docker-compose.yml:
 #
@@ -9,7 +9,7 @@
 #
 # All services run in client mode, so every message passes through the router and its policy;
 # the router is this repository's Python router (services/router), which reads the roles file.
-# tests/test_launch_auth.py checks this file against docker-compose.yml and config/acl.yaml.
+# tests/test_launch_auth.py checks this file against docker-compose.yml and mobman/data/config/acl.yaml.
 
 x-client: &client
   MOBMAN_BUS_MODE: client
@@ -27,7 +27,7 @@ services:
         WHEELHOUSE: ${MOBMAN_WHEELHOUSE:-}
     working_dir: /mobman
     command: ["python", "-m", "services.router", "--listen", "tcp/0.0.0.0:7447", "--prefix", "${MOBMAN_PREFIX:-mobman}",
-              "--acl", "config/acl.yaml", "--users", "/run/secrets/users.txt"]
+              "--acl", "acl.yaml", "--users", "/run/secrets/users.txt"]
     volumes: ["./secrets/users.txt:/run/secrets/users.txt:ro"]
     # root, as eclipse/zenoh runs: `mobman auth init` writes users.txt readable by its owner only
     # (0600), and its owner on the host is rarely the image's uid 1000; the other services get

@@ -95,14 +95,14 @@ services:
 
   twil_ctrl:
     <<: *service
-    command: ["python", "-m", "services.twil_ctrl", "--config", "${MOBMAN_CONTROLLERS:-config/controllers.yaml}", "--robot-description", "${MOBMAN_WORLD:-twil_wam}.urdf"]
+    command: ["python", "-m", "services.twil_ctrl", "--config", "${MOBMAN_CONTROLLERS:-controllers.yaml}", "--robot-description", "${MOBMAN_WORLD:-twil_wam}.urdf"]
     environment: *control
     healthcheck: {<<: *health, test: ["CMD", "python", "-m", "mobman.bus.health", "host/twil_ctrl"]}
     x-mobman: {alive: host/twil_ctrl}
 
   wam_ctrl:
     <<: *service
-    command: ["python", "-m", "services.wam_ctrl", "--config", "${MOBMAN_CONTROLLERS:-config/controllers.yaml}", "--robot-description", "${MOBMAN_WORLD:-twil_wam}.urdf"]
+    command: ["python", "-m", "services.wam_ctrl", "--config", "${MOBMAN_CONTROLLERS:-controllers.yaml}", "--robot-description", "${MOBMAN_WORLD:-twil_wam}.urdf"]
     environment: *control
     healthcheck: {<<: *health, test: ["CMD", "python", "-m", "mobman.bus.health", "host/wam_ctrl"]}
     x-mobman: {alive: host/wam_ctrl}
@@ -116,7 +116,7 @@ services:
 
   supervisor:
     <<: *service
-    command: ["python", "-m", "services.supervisor", "--config", "${MOBMAN_CONTROLLERS:-config/controllers.yaml}"]
+    command: ["python", "-m", "services.supervisor", "--config", "${MOBMAN_CONTROLLERS:-controllers.yaml}"]
     environment: *bus
     healthcheck: {<<: *health, test: ["CMD", "python", "-m", "mobman.bus.health", "supervisor"]}
     x-mobman: {alive: supervisor}

@@ -1,11 +1,10 @@
 """mobman: control stack for the Twil + Barrett WAM mobile manipulator over Zenoh."""
 
-from pathlib import Path
+from mobman.resources import config_dir, robots_dir, schemas_dir
 
 __version__ = "0.1.0"
 
-#: Repository root (robots/, config/, schemas/ live here).
-REPO_ROOT = Path(__file__).resolve().parent.parent
-ROBOTS_DIR = REPO_ROOT / "robots"
-SCHEMAS_DIR = REPO_ROOT / "schemas"
-CONFIG_DIR = REPO_ROOT / "config"
+#: The packaged data folders (``mobman/data/…``, see :mod:`mobman.resources`).
+ROBOTS_DIR = robots_dir()
+SCHEMAS_DIR = schemas_dir()
+CONFIG_DIR = config_dir()

@@ -14,7 +14,7 @@
 #  8. docker compose down;
 #  9. validates the MCAP written to ./out through the volume, and that nothing is left.
 # --auth: the same on top of docker-compose.auth.yml (every service logs in, the router enforces
-# config/acl.yaml): passwords from `mobman auth init` (into secrets/, removed after unless it was
+# mobman/data/config/acl.yaml): passwords from `mobman auth init` (into secrets/, removed after unless it was
 # there), the host's CLI logs in as the operator, and a session without credentials, from the
 # host and from a container, is refused.
 # Prints one summary line with the timings. Needs root (apt, dockerd).

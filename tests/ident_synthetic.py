@@ -2,15 +2,14 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 
+from mobman import ROBOTS_DIR
 from mobman.ident.estimator import JointStateRecord
 from mobman.models.differential_drive import u_to_wheel_speeds
 from mobman.models.twil import TwilParameters, twil_parameters_from_urdf
 
-ROBOTS = Path(__file__).resolve().parents[1] / "robots"
+ROBOTS = ROBOTS_DIR
 NAMES = ("twil_castor_swivel_joint", "twil_wheel_right_joint", "twil_wheel_left_joint")
 PERIOD_NS = 1_000_000
 

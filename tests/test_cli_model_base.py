@@ -3,15 +3,15 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import typer
 from typer.testing import CliRunner
 
+from mobman import ROBOTS_DIR
 from mobman.cli.model_base import register
 from mobman.models.twil import ARM_INITIAL_Q, twil_parameters_from_urdf
 
-ROBOTS = Path(__file__).resolve().parents[1] / "robots"
+ROBOTS = ROBOTS_DIR
 
 
 def _app() -> typer.Typer:

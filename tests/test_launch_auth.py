@@ -6,11 +6,12 @@ from pathlib import Path
 
 import yaml
 
-from mobman import CONFIG_DIR, REPO_ROOT
+from mobman import CONFIG_DIR
 from mobman.bus.acl import load_roles
 
-AUTH = REPO_ROOT / "docker-compose.auth.yml"
-BASE = REPO_ROOT / "docker-compose.yml"
+ROOT = Path(__file__).resolve().parents[1]  # the checkout: compose files are deployment files
+AUTH = ROOT / "docker-compose.auth.yml"
+BASE = ROOT / "docker-compose.yml"
 
 
 def test_every_service_of_the_topology_has_credentials_of_a_known_user():
@@ -28,10 +29,10 @@ def test_every_service_of_the_topology_has_credentials_of_a_known_user():
 
 
 def test_router_enforces_the_roles_file_with_authentication():
-    """The authenticated router runs services.router with --acl config/acl.yaml and a users dictionary."""
+    """The authenticated router runs services.router with --acl acl.yaml (the packaged roles file) and a users dictionary."""
     router = yaml.safe_load(AUTH.read_text())["services"]["zenoh"]
     command = router["command"]
     assert command[:3] == ["python", "-m", "services.router"]
-    assert command[command.index("--acl") + 1] == "config/acl.yaml"
+    assert command[command.index("--acl") + 1] == "acl.yaml"
     assert "--users" in command
-    assert (REPO_ROOT / command[command.index("--acl") + 1]).is_file()
+    assert (CONFIG_DIR / command[command.index("--acl") + 1]).is_file()

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 
+from mobman import ROBOTS_DIR
 from mobman.models import wam
 from mobman.models.mobile_manipulator import MobileManipulator, chassis_in_world
 
-ROBOTS = Path(__file__).resolve().parents[1] / "robots"
+ROBOTS = ROBOTS_DIR
 
 
 def _urdf_tool_pose(pose: np.ndarray, q: np.ndarray) -> np.ndarray:

@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import dataclasses
 import importlib.util
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from mobman import ROBOTS_DIR
 from mobman.models.twil import ARM_INITIAL_Q, generic_base, twil_parameters_from_urdf
 
-ROBOTS = Path(__file__).resolve().parents[1] / "robots"
+ROBOTS = ROBOTS_DIR
 CASES = [
     ("twil.urdf", None),
     ("twil_wam.urdf", ARM_INITIAL_Q),

@@ -18,11 +18,12 @@ import numpy as np
 import pybullet as pb
 import pytest
 
+from mobman import ROBOTS_DIR
 from mobman.models.twil import ARM_INITIAL_Q, ARM_JOINTS, generic_base, twil_parameters_from_urdf
 from services.sim.config import ContactParams
 from services.sim.world import configure_contacts
 
-ROBOTS = Path(__file__).resolve().parents[1] / "robots"
+ROBOTS = ROBOTS_DIR
 DT = 1e-3
 
 

@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
+from mobman import ROBOTS_DIR
 from mobman.errors import ModelError
 from mobman.models.wmr import (
     Wheel,
@@ -17,7 +16,7 @@ from mobman.models.wmr import (
     wheel_positions,
 )
 
-WHEELS = Path(__file__).resolve().parents[1] / "robots" / "wheels"
+WHEELS = ROBOTS_DIR / "wheels"
 TABLE_1 = {
     "twil": (2, 0),
     "omni3": (3, 0),
@@ -133,7 +132,7 @@ def test_dynamics_conserve_power() -> None:
     """
     from mobman.models.twil import generic_base, twil_parameters_from_urdf
 
-    urdf = Path(__file__).resolve().parents[1] / "robots" / "twil.urdf"
+    urdf = ROBOTS_DIR / "twil.urdf"
     base = generic_base(twil_parameters_from_urdf(urdf), castor_dynamics=True)
     rng = np.random.default_rng(1234)
     for _ in range(5):

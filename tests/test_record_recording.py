@@ -12,6 +12,7 @@ import pytest
 from jsonschema import Draft202012Validator
 from mcap.reader import make_reader
 
+from mobman import CONFIG_DIR, ROBOTS_DIR, SCHEMAS_DIR
 from mobman.record.reader import bag_info, read_messages
 from tests.record_helpers import record_open_loop, validate_mcap
 
@@ -87,10 +88,7 @@ def test_channels_carry_key_and_type(scenario: dict) -> None:
         assert channel.metadata["message_type"] == schema.name
         if "derived_from" not in channel.metadata and not channel.topic.startswith("foxglove/"):
             assert channel.metadata["key_expr"] == channel.topic
-            assert (
-                schema.data
-                == (Path(__file__).parents[1] / "schemas" / f"{schema.name}.json").read_bytes()
-            )
+            assert schema.data == (SCHEMAS_DIR / f"{schema.name}.json").read_bytes()
 
 
 def test_publish_time_is_the_stamp(scenario: dict) -> None:
@@ -107,13 +105,9 @@ def test_urdfs_and_config_are_attached(scenario: dict) -> None:
     """The robots' URDFs and the controllers configuration travel inside the file, byte for byte."""
     with open(scenario["path"], "rb") as f:
         attachments = {a.name: a.data for a in make_reader(f).iter_attachments()}
-    root = Path(__file__).parents[1]
     for name in ("twil.urdf", "wam.urdf", "twil_wam.urdf"):
-        assert attachments[f"robots/{name}"] == (root / "robots" / name).read_bytes()
-    assert (
-        attachments["config/controllers.yaml"]
-        == (root / "config" / "controllers.yaml").read_bytes()
-    )
+        assert attachments[f"robots/{name}"] == (ROBOTS_DIR / name).read_bytes()
+    assert attachments["config/controllers.yaml"] == (CONFIG_DIR / "controllers.yaml").read_bytes()
 
 
 def test_foxglove_pose_channels(scenario: dict) -> None:

@@ -30,6 +30,7 @@ import yaml
 
 from mobman.bus.keys import PUBLISHER_TOKENS
 from mobman.errors import ConfigError
+from mobman.resources import config_path
 
 VERBS: dict[str, list[tuple[str, list[str]]]] = {
     # A declared publisher only sends when it knows of a matching subscriber, so the publisher
@@ -61,7 +62,7 @@ def load_roles(path: str | Path) -> list[Role]:
     Raises:
         ConfigError: Unknown verb, missing users, or a malformed file.
     """
-    data = yaml.safe_load(Path(path).read_text()) or {}
+    data = yaml.safe_load(config_path(path).read_text()) or {}
     roles_data = data.get("roles")
     if not isinstance(roles_data, dict) or not roles_data:
         raise ConfigError("roles", "a table of roles", roles_data, source=str(path))

@@ -20,8 +20,9 @@ from pathlib import Path
 import typer
 
 from mobman.errors import MessageError, MobmanError
+from mobman.resources import robots_dir
 
-_ROBOTS = Path(__file__).resolve().parents[2] / "robots"
+_ROBOTS = robots_dir()
 
 
 def joint_states_from_jsonl(

@@ -30,6 +30,7 @@ import yaml
 
 from mobman.control.interface import controller_types, parse_params
 from mobman.errors import ConfigError, ControllerError
+from mobman.resources import config_file, config_path
 
 __all__ = [
     "ControllerManagerConfig",
@@ -39,7 +40,7 @@ __all__ = [
     "parse_controllers_config",
 ]
 
-DEFAULT_PATH = Path(__file__).resolve().parents[2] / "config" / "controllers.yaml"
+DEFAULT_PATH = config_file("controllers.yaml")
 
 
 @dataclass(frozen=True)
@@ -253,7 +254,7 @@ def load_controllers_config(path: str | Path = DEFAULT_PATH) -> ControllersConfi
     Raises:
         ConfigError: Missing/unreadable file or any bad key (named, with the file).
     """
-    p = Path(path)
+    p = config_path(path)
     if not p.is_file():
         raise ConfigError("<file>", "an existing controllers YAML file", str(p))
     try:

@@ -56,7 +56,7 @@ class WamPinocchioModel:
         except (RuntimeError, ValueError) as exc:
             raise ModelError(
                 f"cannot build the WAM Pinocchio model: {exc}",
-                hint="regenerate it with python robots/make_wam_urdf.py",
+                hint="regenerate it with python mobman/data/robots/make_wam_urdf.py",
                 urdf_path=str(urdf_path),
             ) from exc
         names = tuple(model.names[1:])

@@ -19,6 +19,7 @@ from typing import Any, Literal, TypeVar, Union, get_args, get_origin, get_type_
 import yaml
 
 from mobman.errors import ConfigError
+from mobman.resources import config_path
 
 T = TypeVar("T")
 
@@ -29,7 +30,7 @@ def read_file(path: str | Path) -> dict[str, Any]:
     Raises:
         ConfigError: The file is missing, unreadable or not a mapping.
     """
-    p = Path(path)
+    p = config_path(path)
     if not p.is_file():
         raise ConfigError("<file>", "an existing configuration file", str(p))
     text = p.read_text()

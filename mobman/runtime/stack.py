@@ -40,11 +40,11 @@ from typing import Any
 import yaml
 
 from mobman.errors import ConfigError
+from mobman.resources import data_dir
 from mobman.runtime.launch import Machine, ProcessGroup, ServiceProcess, free_port
 
-ROOT = Path(__file__).resolve().parents[2]
 #: The compose file shipped with the repository.
-COMPOSE_FILE = ROOT / "docker-compose.yml"
+COMPOSE_FILE = data_dir() / "docker-compose.yml"
 #: Placement of ``mobman up`` and of the main job: the controller hosts in the simulator's process.
 #: Measured (README, benchmarks): twil_wam lockstep with every service runs several times faster
 #: than ``isolated`` and realtime 1 kHz keeps its deadlines; compose keeps ``isolated``.

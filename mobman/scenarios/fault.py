@@ -25,11 +25,12 @@ from typing import Any
 import numpy as np
 
 from mobman.msgs import ActivityEvent, ClaimsReply, Empty, JointTarget
+from mobman.resources import config_file
 from mobman.runtime.launch import bus_args
 from mobman.scenarios.harness import WAM_JOINTS, HostSpec, Stack, claims_for, joint_rows, wam_host
 from mobman.scenarios.plotting import line_plot
 
-CONFIG = Path(__file__).resolve().parents[2] / "config" / "fault.yaml"
+CONFIG = config_file("fault.yaml")
 CONTROLLER, FALLBACK = "wam_trajectory", "wam_backup_hold"
 
 

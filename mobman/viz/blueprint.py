@@ -6,7 +6,12 @@ Robot in 3D, x–y paths, efforts, joints, controller status and parameter estim
 
 from __future__ import annotations
 
-import rerun.blueprint as rrb
+from mobman.extras import missing_extra
+
+try:
+    import rerun.blueprint as rrb
+except ModuleNotFoundError as exc:  # the viz extra
+    raise missing_extra(exc, "viz") from exc
 
 
 def default_blueprint() -> rrb.Blueprint:

@@ -5,7 +5,12 @@ from __future__ import annotations
 import tempfile
 from pathlib import Path
 
-import rerun as rr
+from mobman.extras import missing_extra
+
+try:
+    import rerun as rr
+except ModuleNotFoundError as exc:  # the viz extra
+    raise missing_extra(exc, "viz") from exc
 
 from mobman.errors import MessageError
 from mobman.msgs import codec

@@ -6,7 +6,12 @@ import threading
 import time
 from pathlib import Path
 
-import rerun as rr
+from mobman.extras import missing_extra
+
+try:
+    import rerun as rr
+except ModuleNotFoundError as exc:  # the viz extra
+    raise missing_extra(exc, "viz") from exc
 
 from mobman import ROBOTS_DIR
 from mobman.bus import Bus

@@ -17,8 +17,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from mobman.errors import MobmanError
+from mobman.resources import robots_dir
 
-ROBOTS = Path(__file__).resolve().parents[2] / "robots"
+ROBOTS = robots_dir()
 FIGURES = ("open_loop", "linearization", "backstepping", "identification", "wam_step")
 
 

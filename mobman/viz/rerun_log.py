@@ -31,7 +31,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import rerun as rr
+
+from mobman.extras import missing_extra
+
+try:
+    import rerun as rr
+except ModuleNotFoundError as exc:  # the viz extra
+    raise missing_extra(exc, "viz") from exc
 
 from mobman.msgs import (
     BasePose,

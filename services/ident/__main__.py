@@ -1,4 +1,4 @@
-"""``python -m services.ident [--robot twil] [--urdf robots/twil.urdf] [--decimation N] [bus options]``."""
+"""``python -m services.ident [--robot twil] [--urdf twil.urdf] [--decimation N] [bus options]``."""
 
 import os
 

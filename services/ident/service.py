@@ -1,7 +1,7 @@
 """The identification service (thesis 3.2.5, Fig. 49): joint states in, ParameterEstimate out.
 
-``python -m services.ident [--robot twil] [--urdf robots/twil.urdf]
-[--decimation N] [--config config/adapt.yaml] [bus options]``
+``python -m services.ident [--robot twil] [--urdf twil.urdf]
+[--decimation N] [--config adapt.yaml] [bus options]``
 
 ``python -m services.ident --estimator payload --robot wam [--decimation N] [bus options]``
 identifies a payload at the WAM's tool instead (:class:`mobman.ident.payload.PayloadIdentifier`:
@@ -47,12 +47,13 @@ from mobman.bus import Bus, Keys
 from mobman.errors import MobmanError
 from mobman.ident.estimator import ConvergenceConfig, GuardConfig, TwilIdentifier
 from mobman.msgs import ControllerStatus, Empty, JointState, ParameterEstimate
+from mobman.resources import robot_file, robot_path
 from mobman.runtime.component import ComponentBase, Query, run_component
 from mobman.runtime.service import BusOptions, with_bus_options
 
 log = logging.getLogger("mobman.ident")
 
-DEFAULT_URDF = Path(__file__).resolve().parents[2] / "robots" / "twil.urdf"
+DEFAULT_URDF = robot_file("twil.urdf")
 VERBS = ("estimate", "stats", "reset")
 #: When no state is waiting, the loop sleeps this long before looking again [s]. Estimates (every
 #: ``decimation`` ticks) and query replies wait at most this long; each wake-up costs more than the
@@ -214,7 +215,9 @@ def run(
         help="twil (K5...K8 of the base) or payload (a payload at the WAM's tool).",
     ),
     urdf: Path = typer.Option(
-        DEFAULT_URDF, "--urdf", help="URDF giving the wheel radius and track."
+        DEFAULT_URDF,
+        "--urdf",
+        help="URDF giving the wheel radius and track (path or packaged name).",
     ),
     decimation: int = typer.Option(100, "--decimation", help="Publish an estimate every N ticks."),
     forgetting: float = typer.Option(
@@ -245,7 +248,7 @@ def run(
             identifier: Any = make_payload_identifier(forgetting=forgetting)
         else:
             identifier = make_identifier(
-                urdf,
+                robot_path(urdf),
                 None,
                 p0=p0,
                 forgetting=forgetting,

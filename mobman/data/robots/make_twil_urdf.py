@@ -5,7 +5,7 @@ Every number of the description lives in :data:`PARAMS` below, each tagged with 
 
 * ``THESIS`` — taken from the thesis (Fig. 25 URDF excerpt, Table 2, eq. 190);
 * ``ASSUMED`` — not given anywhere; a plausible value for a base of this size. Change it here,
-  re-run ``python robots/make_twil_urdf.py`` and commit the regenerated ``robots/twil.urdf``
+  re-run ``python mobman/data/robots/make_twil_urdf.py`` and commit the regenerated ``robots/twil.urdf``
   (``tests/test_models_twil_urdf.py`` fails while the two disagree).
 
 Frames and conventions (documented once, here):

@@ -2,13 +2,13 @@
 """Generate ``robots/wam.urdf`` (Barrett WAM 7-DOF) from the numbers in ``mobman/models/wam.py``.
 
 Usage:
-    python robots/make_wam_urdf.py            # (re)write robots/wam.urdf
-    python robots/make_wam_urdf.py --check    # exit 1 if robots/wam.urdf is not what this writes
+    python mobman/data/robots/make_wam_urdf.py            # (re)write wam.urdf beside it
+    python mobman/data/robots/make_wam_urdf.py --check    # exit 1 if robots/wam.urdf is not what this writes
 
 Sources of the numbers (all held in mobman/models/wam.py): DH table libbarrett ``wam7w.conf`` /
 thesis Table 3 (d₇ = 0.06 m, thesis); base offset thesis eq. (131); masses, COMs and inertias Barrett
 "WAM Inertial Specifications AC-02" (via OpenRAVE ``wam7.kinbody.xml``, link-1 mass from libbarrett);
-limits: robots.md (effort = OpenRAVE peak torques). Geometry: simple cylinders and boxes sized by eye.
+limits: OpenRAVE (effort = its peak torques). Geometry: simple cylinders and boxes sized by eye.
 
 Frame layout (how the URDF realises the standard DH chain Tᵢ = Rz(θᵢ)Tz(dᵢ)Tx(aᵢ)Rx(αᵢ)):
     * ``wam_mount`` (root) → fixed → ``wam_link_base`` at (0.22, 0.14, 0.346), no rotation:
@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 ROBOTS_DIR = Path(__file__).resolve().parent
-REPO_ROOT = ROBOTS_DIR.parent
+REPO_ROOT = ROBOTS_DIR.parents[2]  # mobman/data/robots → the checkout (run as a script)
 if str(REPO_ROOT) not in sys.path:
     sys.path.insert(0, str(REPO_ROOT))
 
@@ -258,7 +258,8 @@ def main(argv: list[str] | None = None) -> int:
         current = URDF_PATH.read_text() if URDF_PATH.exists() else ""
         if current != text:
             print(
-                f"{URDF_PATH} is out of date: run python robots/make_wam_urdf.py", file=sys.stderr
+                f"{URDF_PATH} is out of date: run python mobman/data/robots/make_wam_urdf.py",
+                file=sys.stderr,
             )
             return 1
         print(f"{URDF_PATH} is up to date")
