@@ -128,12 +128,6 @@ def raw_ceiling_ticks_per_s(world: str, seconds: float) -> float:
         w.close()
 
 
-def remote_ticks_per_s(world: str, seconds: float, log_dir: Path) -> tuple[float, SimStats]:
-    """Lockstep ticks per second with one remote effort player per robot part."""
-    rate, stats, _ = remote_cycle(world, seconds, log_dir)
-    return rate, stats
-
-
 def parts_of(world: str, copies: int = 1) -> tuple[list[str], list[Player]]:
     """Claims (``--claim`` arguments) and one effort player per robot part of each copy."""
     claims: list[str] = []

@@ -74,7 +74,6 @@ class CartesianGoalController(JointTrajectoryController):
 
     def __init__(self, name: str, model: ArmDynamics | None = None) -> None:
         super().__init__(name, model)
-        self.last_solution: FloatArray | None = None
 
     def on_configure(self, params: CartesianGoalParams) -> None:
         if len(self.joints) != 7:
@@ -99,7 +98,6 @@ class CartesianGoalController(JointTrajectoryController):
         solutions = wam_ik.inverse_kinematics(target, phi=phi, d7=d7)
         q1 = nearest_solution(solutions, q)
         self.start_trajectory(t_s, state, q1, minimum_duration_s=reference.duration_s)
-        self.last_solution = q1
 
 
 register_controller_type(CartesianGoalController.type_name, CartesianGoalController)

@@ -599,7 +599,6 @@ class WholeBodyReachArmController(ComputedTorqueController):
         self.goal = _ReachGoal()
         self.base_seen = False
         self.last: ReachVelocity | None = None
-        self._qd_law = np.zeros(7)
         self._lower = np.full(7, -math.inf)
         self._upper = np.full(7, math.inf)
         self._task_status = (0.0,) * 8

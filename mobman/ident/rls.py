@@ -111,7 +111,6 @@ class RecursiveLeastSquares:
         self.P: FloatArray = p
         self.updates = 0
         self.loss = 0.0
-        self._pphi = np.empty(n_params)
 
     def reset(self) -> None:
         """Back to theta0 and P0, no data."""
@@ -119,10 +118,6 @@ class RecursiveLeastSquares:
         self.P = self._p0.copy()
         self.updates = 0
         self.loss = 0.0
-
-    def predict(self, phi: ArrayLike) -> float:
-        """y_hat = phi^T theta (253)."""
-        return float(np.dot(phi, self.theta))
 
     def update(self, phi: ArrayLike, y: float) -> RlsStep:
         """One RLS step with regressor ``phi`` (p,) and measurement ``y``.

@@ -224,18 +224,6 @@ def _link_poses(
     return poses, by_child
 
 
-def _descendants(joints: list[_Joint], link: str) -> set[str]:
-    out = {link}
-    changed = True
-    while changed:
-        changed = False
-        for j in joints:
-            if j.parent in out and j.child not in out:
-                out.add(j.child)
-                changed = True
-    return out
-
-
 def _wheel_radius(link: ET.Element) -> float:
     for tag in ("collision", "visual"):
         for el in link.findall(tag):
