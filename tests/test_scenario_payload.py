@@ -1,4 +1,4 @@
-"""The payload scenario over Zenoh: a hidden 2 kg tool payload with a 5 cm COM offset, identified and pushed."""
+"""The payload scenario over Zenoh: hidden 2 kg and 4 kg tool payloads with COM offsets, identified and pushed through the gated path."""
 
 from __future__ import annotations
 
@@ -19,9 +19,13 @@ KEYS = (
 )
 
 
-@pytest.fixture(scope="module")
-def summary(tmp_path_factory: pytest.TempPathFactory) -> dict:
-    out, _ = payload.run(2.0, (0.05, 0.0, 0.0), log_dir=tmp_path_factory.mktemp("payload"))
+CASES = {"2kg": (2.0, (0.05, 0.0, 0.0)), "4kg": (4.0, (0.05, 0.0, 0.03))}
+
+
+@pytest.fixture(scope="module", params=list(CASES))
+def summary(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> dict:
+    mass, com = CASES[request.param]
+    out, _ = payload.run(mass, com, log_dir=tmp_path_factory.mktemp("payload"))
     return out
 
 
@@ -32,8 +36,9 @@ def test_summary_has_the_issue_keys(summary: dict) -> None:
 
 def test_identified_mass_within_5_percent(summary: dict) -> None:
     """The identified mass is within 5 % of the simulator's, and it was pushed."""
+    mass = summary["payload_mass_true_kg"]
     assert summary["pushed"]
-    assert abs(summary["payload_mass_estimate_kg"] - 2.0) < 0.05 * 2.0
+    assert abs(summary["payload_mass_estimate_kg"] - mass) < 0.05 * mass
 
 
 def test_identified_com_within_1_cm(summary: dict) -> None:
@@ -52,3 +57,9 @@ def test_tracking_with_identified_payload_within_1_5x_known_and_under_0_01_rad(
 def test_unknown_payload_tracks_measurably_worse(summary: dict) -> None:
     """Before the push (payload unknown) the tracking error is over 10x the identified run's."""
     assert summary["arm_tracking_error_unknown_rad"] > 10 * summary["arm_tracking_error_rad"]
+
+
+def test_the_estimate_went_through_the_gated_adaptation_path(summary: dict) -> None:
+    """services.adapt pushed the payload to the arm's controller, and no push failed."""
+    assert "wam_trajectory" in summary["pushed_to"] and summary["pushes"] >= 1
+    assert summary["failed_pushes"] == 0

@@ -53,6 +53,8 @@ import numpy as np
 from mobman.msgs import ControllerStatus, JointTarget, ParameterEstimate
 from mobman.runtime.launch import bus_args
 from mobman.scenarios.harness import (
+    ARM_KD,
+    ARM_KP,
     TWIL_WHEELS,
     WAM_JOINTS,
     Stack,
@@ -81,11 +83,8 @@ BASE_CONTROLLER = "twil_backstepping"
 ADAPT_CONFIG = "adapt_payload.yaml"
 #: The base's goal on ``twil_wam`` (x [m], y [m], θ [rad]), odometry frame.
 BASE_GOAL: tuple[float, float, float] = (1.0, 0.5, math.pi / 2)
-#: Simulation time given to the base for its goal [s].
-BASE_S = 12.0
-GATE_ESTIMATES = 3
-GATE_MASS_SPREAD = 0.005
-GATE_COM_SPREAD_M = 0.001
+#: Simulation time given to the base for its goal [s] (the backstepping scenario's horizon).
+BASE_S = 30.0
 #: Time after each move's planned end [s].
 SETTLE_S = 0.3
 #: Between the push and the measured pass: back to :data:`START` [s].
@@ -136,8 +135,10 @@ def _durations(
 
 
 def _one_pass(s: Stack, durations: Sequence[float], t0_s: float) -> tuple[float, float]:
-    """Send the excitation goals in turn from simulation time ``t0_s``, each after the previous
-    one's planned end (+ :data:`SETTLE_S`); returns the pass's (start, end) times [s].
+    """Send the excitation goals in turn from simulation time ``t0_s``.
+
+    Each goal goes after the previous one's planned end (+ :data:`SETTLE_S`). Returns the pass's
+    (start, end) times [s].
     """
     key = s.keys.reference("wam", CONTROLLER)
     now = t0_s
@@ -155,22 +156,6 @@ def _wait_alive(s: Stack, service: str, timeout_s: float = 30.0) -> None:
     if not watcher.wait_for(s.keys.alive(service), True, timeout_s):
         proc = s.processes.get(service)
         raise TimeoutError(f"{service} did not come up:\n{proc.log_tail() if proc else ''}")
-
-
-def gate(estimates: Sequence[ParameterEstimate]) -> dict[str, Any] | None:
-    """The payload to push, or None: the last :data:`GATE_ESTIMATES` estimates converged, masses
-    within :data:`GATE_MASS_SPREAD` (relative) and COMs within :data:`GATE_COM_SPREAD_M` [m].
-    """
-    last = list(estimates)[-GATE_ESTIMATES:]
-    if len(last) < GATE_ESTIMATES or not all(e.converged for e in last):
-        return None
-    values = np.array([e.values[:4] for e in last])
-    mass = float(values[-1, 0])
-    if mass <= 0.0 or np.ptp(values[:, 0]) > GATE_MASS_SPREAD * mass:
-        return None
-    if np.linalg.norm(np.ptp(values[:, 1:4], axis=0)) > GATE_COM_SPREAD_M:
-        return None
-    return {"payload_mass_kg": mass, "payload_com_in_tool_m": [float(v) for v in values[-1, 1:4]]}
 
 
 def _phase_error(status: dict[str, np.ndarray], t0: float, t1: float) -> float:
@@ -280,6 +265,8 @@ def _run_once(
             dict(zip(WAM_JOINTS, START)), **({"base_pose": (0.0, 0.0, 0.0)} if mobile else {})
         )
         params: dict[str, Any] = dict(limits)
+        if mobile:  # the base's motion disturbs the arm's fixed-base model: stiffer gains
+            params.update(kp=ARM_KP, kd=ARM_KD)
         if known:
             params.update(payload_params)
             if mobile:
@@ -494,4 +481,4 @@ def plot(data: dict[str, Any], directory: Path) -> list[Path]:
     return files
 
 
-__all__ = ["run", "plot", "gate", "EXCITATION", "CONTROLLER"]
+__all__ = ["run", "plot", "EXCITATION", "CONTROLLER", "BASE_CONTROLLER", "BASE_GOAL"]
