@@ -53,6 +53,7 @@ def host(tmp_path: Path) -> Iterator[tuple[ControllerHost, Bus]]:
         controllers_file=tmp_path / "controllers.yaml",
         odometry=False,
         robot_description="twil_wam.urdf",
+        activate=("base",),
     )
     h = ControllerHost(config, bus, command_sink=lambda command: None)
     try:

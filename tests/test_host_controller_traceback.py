@@ -47,6 +47,7 @@ def host(tmp_path: Path) -> Iterator[tuple[ControllerHost, list[JointEffortComma
         robot="twil",
         controllers_file=tmp_path / "controllers.yaml",
         odometry=False,
+        activate=("base",),
     )
     h = ControllerHost(config, bus, command_sink=sent.append)
     try:

@@ -16,6 +16,7 @@ import pytest
 
 from mobman.bus import Keys
 from mobman.bus.memory import MemoryBus, MemoryIncomingQuery, MemoryNetwork
+from mobman.models.twil import WHEEL_JOINTS
 from mobman.msgs import (
     ActivateRequest,
     ActivityEvent,
@@ -37,7 +38,7 @@ from mobman.msgs import (
 from mobman.runtime.host import ControllerHost, HostConfig
 
 HOST = "twil_ctrl"
-WHEELS = ("twil_wheel_right_joint", "twil_wheel_left_joint")
+WHEELS = WHEEL_JOINTS
 BACKSTEPPING = """
 backstepping:
   type: nonsmooth_backstepping
@@ -364,3 +365,21 @@ def test_the_host_odometry_parameters_come_from_its_robot_description() -> None:
     ):
         model = twil_parameters_from_urdf(ROBOTS_DIR / urdf)
         assert odometry_parameters(description) == (model.radius_m, model.half_track_m)
+
+
+def test_the_host_never_activates_an_active_true_controller_on_its_own(rig: Rig) -> None:
+    """active: true in the configuration is the supervisor's start-up list: the host leaves it inactive and sends nothing."""
+    rig.step(5)
+    assert states(rig)["effort"] == "inactive"
+    assert rig.commands == []
+
+
+def test_a_controller_named_to_activate_is_activated_on_the_first_state(tmp_path: Path) -> None:
+    """A host told to activate a controller (a stack without a supervisor) activates it at the first state's tick."""
+    r = Rig(tmp_path, activate=("slow",))
+    try:
+        r.step(3)
+        assert [c.tick for c in r.commands if c.controller == "slow"] == [1, 2, 3]
+        assert states(r)["effort"] == "inactive"
+    finally:
+        r.close()

@@ -32,15 +32,12 @@ from mobman.msgs import (
     ClaimsReply,
     DeactivateRequest,
     DroppedController,
-    Empty,
     Error,
     LifecycleReply,
-    ListControllersReply,
     SetClaimsRequest,
     SwitchReply,
     SwitchRequest,
 )
-from mobman.runtime.component import ErrorCode
 from services.supervisor.config import MAX_SWITCH_S
 from services.supervisor.context import SupervisorContext
 from services.supervisor.registry import SwitchRejected, plan_switch
@@ -207,6 +204,7 @@ def switch(
 
 
 def activate_on_host(ctx: SupervisorContext, name: str, deadline: float) -> tuple[bool, str]:
+    """Activate ``name`` on its host before ``deadline`` (monotonic [s]); (ok, why not)."""
     with ctx.lock:
         state = ctx.reg.controllers[name]
     reply = ctx.host_call(
@@ -218,27 +216,13 @@ def activate_on_host(ctx: SupervisorContext, name: str, deadline: float) -> tupl
     )
     if isinstance(reply, LifecycleReply) and reply.ok:
         return True, ""
-    if isinstance(reply, Error) and reply.code == ErrorCode.INVALID_STATE:
-        # activated meanwhile by its host (start-up activation): check
-        check = ctx.host_call(
-            state.host,
-            "list_controllers",
-            Empty(),
-            ListControllersReply,
-            max(0.5, deadline - time.monotonic()),
-        )
-        if isinstance(check, ListControllersReply):
-            for c in check.controllers:
-                if c.name == name and c.state == "active":
-                    with ctx.lock:
-                        ctx.reg.update(c)
-                    return True, ""
     why = reply.message if isinstance(reply, (Error, LifecycleReply)) else str(reply)
     code = f"{reply.code}: " if isinstance(reply, Error) else ""
     return False, f"host {state.host} did not activate '{name}': {code}{why}"
 
 
 def deactivate_on_host(ctx: SupervisorContext, name: str, timeout_s: float) -> tuple[bool, str]:
+    """Deactivate ``name`` on its host if it is active; (ok, why not)."""
     with ctx.lock:
         state = ctx.reg.controllers.get(name)
     if state is None or state.state != "active":
@@ -252,6 +236,7 @@ def deactivate_on_host(ctx: SupervisorContext, name: str, timeout_s: float) -> t
 
 
 def rollback(ctx: SupervisorContext, activated: list[str]) -> None:
+    """Deactivate again what a failed switch's prepare activated (failures are logged)."""
     futures = [
         ctx.pool.submit(deactivate_on_host, ctx, n, ctx.config.deactivate_timeout_s)
         for n in activated
@@ -263,6 +248,7 @@ def rollback(ctx: SupervisorContext, activated: list[str]) -> None:
 
 
 def requeue(ctx: SupervisorContext, claims: dict[str, str]) -> None:
+    """Send the previous claim table again behind a timed-out one (the last installed wins)."""
     try:
         reply = ctx.bus.query(
             ctx.keys.sim("set_claims"),

@@ -57,8 +57,12 @@ types registered in :mod:`mobman.control` (plus ``--plugin`` modules), for one r
   pose at the first state received (and again after the simulator's tick goes backwards, i.e. a
   simulator reset).
 
-Until the supervisor exists, the controllers named with ``--activate`` (or, without it, those with
-``active: true`` in the configuration) are activated on the first joint state.
+**Start-up**: the host loads and configures the controllers of its name in the configuration
+(``--no-preload``: only those named with ``--activate``) and activates none of them on its own:
+the supervisor's start-up list (the ``active: true`` ones) activates them with a switch, like any
+other activation, so nothing is activated twice. Only a stack without a supervisor (the
+scenarios' harness, benchmarks, tests) names controllers with ``--activate``; they are activated
+on the first joint state.
 
 Modules: :mod:`.config` (what a host runs, plugins), :mod:`.slot` (one controller with its
 endpoints and timing), :mod:`.auxiliary` (other robots' states), :mod:`.lifecycle` (the transitions and the reports), :mod:`.tick` (one

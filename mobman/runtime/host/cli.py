@@ -36,7 +36,7 @@ def host_cli(default_host: str, default_robot: str) -> Any:
         activate: list[str] | None = typer.Option(
             None,
             "--activate",
-            help="Controller to activate on the first joint state (repeatable; default: active: true in the config).",
+            help="Controller to activate on the first joint state, for a stack without a supervisor (repeatable; default: none: the supervisor's start-up list activates the active: true ones).",
         ),
         host_name: str = typer.Option(
             default_host, "--host-name", help="Host name (queries under <prefix>/host/NAME/…)."
@@ -116,7 +116,7 @@ def _host_config(
         host_name=host_name,
         robot=robot,
         controllers_file=Path(config),
-        activate=tuple(activate) if activate else None,
+        activate=tuple(activate or ()),
         preload=preload,
         status_every_ticks=status_every,
         odometry=odometry,

@@ -20,8 +20,10 @@ class HostConfig:
         host_name: Name of the host (``twil_ctrl``, ``wam_ctrl``): key of its queries and token.
         robot: Robot whose joint states it reads and whose joints its controllers command.
         controllers_file: ``controllers.yaml`` (its entries with ``host: <host_name>``).
-        activate: Controllers to activate on the first joint state; ``None`` = those with
-            ``active: true`` in the file.
+        activate: Controllers to activate on the first joint state, for a stack without a
+            supervisor (the scenarios' harness, benchmarks, tests): none by default. The host
+            never activates the file's ``active: true`` controllers on its own: the supervisor's
+            start-up list does, through a switch, so start-up activation happens once.
         preload: Load and configure every controller of this host in the file at start (else only
             the ones to activate).
         status_every_ticks: Publish each controller's status every this many updates (>= 1).
@@ -42,7 +44,7 @@ class HostConfig:
     host_name: str
     robot: str
     controllers_file: Path = DEFAULT_PATH
-    activate: tuple[str, ...] | None = None
+    activate: tuple[str, ...] = ()
     preload: bool = True
     status_every_ticks: int = 10
     odometry: bool | None = None

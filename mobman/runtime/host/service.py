@@ -140,17 +140,15 @@ class ControllerHost(Lifecycle, Tick, ComponentBase):
     # ------------------------------------------------------------------ startup
     def _startup(self) -> None:
         mine = self.controllers_config.for_host(self.name)
-        if self.config.activate is None:
-            to_activate = tuple(n for n, c in mine.items() if c.active)
-        else:
-            to_activate = self.config.activate
-            for name in to_activate:
-                if name not in mine:
-                    raise ConfigError(
-                        "activate",
-                        "controllers of host " + self.name + ": " + ", ".join(sorted(mine)),
-                        name,
-                    )
+        # only what it is told to (no supervisor); ``active: true`` is the supervisor's start-up list
+        to_activate = self.config.activate
+        for name in to_activate:
+            if name not in mine:
+                raise ConfigError(
+                    "activate",
+                    "controllers of host " + self.name + ": " + ", ".join(sorted(mine)),
+                    name,
+                )
         names = list(mine) if self.config.preload else list(to_activate)
         for name in names:
             self._load(LoadRequest(name=name))
