@@ -6,9 +6,10 @@ import numpy as np
 
 from mobman.control.effort_forward import EffortForwardController
 from mobman.control.interface import JointStateView
+from mobman.models.twil import WHEEL_JOINTS
 from mobman.msgs.types import EffortReference
 
-JOINTS = ("twil_wheel_right_joint", "twil_wheel_left_joint")
+JOINTS = WHEEL_JOINTS
 
 
 def test_effort_forward_times_out_to_zero() -> None:

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 from mobman.control import controller_types
 from mobman.control.config import load_controllers_config
+from mobman.models.twil import WHEEL_JOINTS
 from mobman.runtime.host.lifecycle import robot_description_for
 
-WHEELS = ["twil_wheel_right_joint", "twil_wheel_left_joint"]
+WHEELS = list(WHEEL_JOINTS)
 
 
 def test_base_controllers_take_the_whole_robots_urdf() -> None:

@@ -18,6 +18,7 @@ import pytest
 from typer.testing import CliRunner
 
 from mobman.bus import Bus, BusConfig
+from mobman.models.twil import WHEEL_JOINTS
 from mobman.msgs import ControllerStatus, Empty, JointState, ParameterEstimate, SimControlReply
 from mobman.record.player import Player, PlayerOptions
 from mobman.record.reader import read_messages
@@ -28,7 +29,7 @@ pytestmark = pytest.mark.slow
 
 TICKS = 5000
 RATE = 4.0
-WHEELS = ("twil_wheel_right_joint", "twil_wheel_left_joint")
+WHEELS = WHEEL_JOINTS
 K = ("K5", "K6", "K7", "K8")
 
 

@@ -8,10 +8,11 @@ from pathlib import Path
 import pytest
 
 from mobman.bus import Bus, BusConfig, Keys
+from mobman.models.twil import WHEEL_JOINTS
 from mobman.msgs import Empty, JointState, SimControlReply, SimStats, StepRequest
 from mobman.runtime.launch import ProcessGroup, bus_args, free_port
 
-WHEELS = ("twil_wheel_right_joint", "twil_wheel_left_joint")
+WHEELS = WHEEL_JOINTS
 
 
 def _peer(router: str, prefix: str) -> BusConfig:

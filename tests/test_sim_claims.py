@@ -5,10 +5,11 @@ from __future__ import annotations
 import pytest
 
 from mobman.errors import ControllerError
+from mobman.models.twil import WHEEL_JOINTS
 from services.sim.claims import ClaimTable, CommandMixer
 from services.sim.watchdog import Watchdog
 
-JOINTS = ("twil_wheel_right_joint", "twil_wheel_left_joint")
+JOINTS = WHEEL_JOINTS
 IFACES = tuple(j + "/effort" for j in JOINTS)
 LIMITS = (20.0, 20.0)
 

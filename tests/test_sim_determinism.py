@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+from mobman.models.twil import WHEEL_JOINTS
 from mobman.msgs import Empty, JointState, SimControlReply, encode
 from services.sim.harness import Player, SimHarness
 
@@ -14,7 +15,7 @@ pytestmark = pytest.mark.slow
 
 TICKS = 400
 WAM = tuple(f"wam_joint_{i}" for i in range(1, 8))
-TWIL = ("twil_wheel_right_joint", "twil_wheel_left_joint")
+TWIL = WHEEL_JOINTS
 
 
 def record(log_dir: Path) -> dict[str, list[bytes]]:

@@ -19,6 +19,7 @@ from mobman.bus import Keys
 from mobman.bus.memory import MemoryBus, MemoryNetwork
 from mobman.control.config import load_controllers_config
 from mobman.errors import ControllerError, SwitchRejected
+from mobman.models.twil import WHEEL_JOINTS
 from mobman.msgs import (
     ActivityEvent,
     ClaimsReply,
@@ -40,7 +41,7 @@ from services.supervisor.registry import HostInfo, Registry, plan_switch
 from services.supervisor.service import SupervisorService
 
 P = "sip"
-WHEELS = ("twil_wheel_right_joint", "twil_wheel_left_joint")
+WHEELS = WHEEL_JOINTS
 WHEEL_IFACES = tuple(f"{j}/effort" for j in WHEELS)
 CONFIG = """
 controller_manager:

@@ -9,11 +9,12 @@ import numpy as np
 import pytest
 
 import mobman.viz.series
+from mobman.models.twil import WHEEL_JOINTS
 from mobman.models.unicycle import commanded_path
 from mobman.viz import plots
 from mobman.viz.series import NamedSeries, RecordingSeries
 
-WHEELS = ("twil_wheel_right_joint", "twil_wheel_left_joint")
+WHEELS = WHEEL_JOINTS
 P0 = 1e6  # TwilIdentifier's default P0 = p0 I
 
 

@@ -7,13 +7,14 @@ from collections.abc import Iterator
 
 import pytest
 
+from mobman.models.twil import WHEEL_JOINTS
 from mobman.msgs import ActivityEvent, ClaimsReply, EffortReference
 from tests.faults.fault_stack import WATCHDOG_TICKS, FaultStack, audit, unguarded, wait_ticks
 from tests.supervisor_stack import owning
 
 pytestmark = [pytest.mark.faults, pytest.mark.slow]
 
-WHEELS = ("twil_wheel_right_joint", "twil_wheel_left_joint")
+WHEELS = WHEEL_JOINTS
 
 
 @pytest.fixture(scope="module")

@@ -23,6 +23,7 @@ import sys
 import time
 
 from mobman.bus import Bus, BusConfig
+from mobman.models.twil import WHEEL_JOINTS
 from mobman.msgs import (
     ActivityEvent,
     ControllerState,
@@ -31,7 +32,7 @@ from mobman.msgs import (
 )
 
 HOST, CONTROLLER, ROBOT = "fakehost", "skipper", "twil"
-JOINTS = ("twil_wheel_right_joint", "twil_wheel_left_joint")
+JOINTS = WHEEL_JOINTS
 
 
 def main() -> None:
