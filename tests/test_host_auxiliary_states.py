@@ -13,14 +13,14 @@ import numpy as np
 import pytest
 
 from mobman.bus import Bus, BusConfig, Keys
-from mobman.models.twil import ARM_JOINTS
+from mobman.models.twil import ARM_JOINTS, WHEEL_JOINTS
 from mobman.models.whole_body_dynamics import WholeBodyModel
 from mobman.msgs import JointState
 from mobman.runtime.host import ControllerHost, HostConfig
 from mobman.runtime.host.auxiliary import copy_robot
 from mobman.runtime.launch import free_port
 
-WHEELS = ("twil_wheel_right_joint", "twil_wheel_left_joint")
+WHEELS = WHEEL_JOINTS
 CONFIG = """
 controller_manager:
   update_rate: 1000

@@ -13,11 +13,12 @@ from pathlib import Path
 import pytest
 
 from mobman.bus import Bus, BusConfig
+from mobman.models.twil import WHEEL_JOINTS
 from mobman.msgs import JointEffortCommand, JointState
 from mobman.runtime.host import ControllerHost, HostConfig
 from mobman.runtime.launch import free_port
 
-WHEELS = ("twil_wheel_right_joint", "twil_wheel_left_joint")
+WHEELS = WHEEL_JOINTS
 CONFIG = """
 controller_manager:
   update_rate: 1000
