@@ -1,5 +1,7 @@
-"""``out/report.md``: the scenarios of ``mobman main``, their metrics next to the targets and the
-thesis's results, the figures (PNG, relative links) and the recordings.
+"""``out/report.md``.
+
+The scenarios of ``mobman main``, their metrics next to the targets and the thesis's results, the
+figures (PNG, relative links) and the recordings.
 """
 
 from __future__ import annotations

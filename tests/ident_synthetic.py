@@ -24,8 +24,10 @@ def twil_model() -> TwilParameters:
 
 
 def exciting_torques(n: int, rng: np.random.Generator, hold: int = 50) -> np.ndarray:
-    """(n, 2) torques (tau_r, tau_l): PRBS-like random levels held ``hold`` ticks, plus feedback-free
-    mean zero; amplitudes about 1 N·m.
+    """(n, 2) torques (tau_r, tau_l).
+
+    PRBS-like random levels held ``hold`` ticks, plus feedback-free mean zero; amplitudes about 1
+    N·m.
     """
     levels = rng.uniform(-1.0, 1.0, size=(n // hold + 1, 2))
     return np.repeat(levels, hold, axis=0)[:n]
@@ -39,9 +41,7 @@ def simulate(
     u0: tuple[float, float] = (0.2, 1.0),
     substeps: int = 2,
 ) -> list[State]:
-    """States of the K-model driven by ``torques`` (tau of row k applied over tick k-1 -> k),
-    integrated with RK4; wheel velocities with Gaussian noise [rad/s].
-    """
+    """States of the K-model driven by ``torques`` (tau of row k applied over tick k-1 -> k), integrated with RK4; wheel velocities with Gaussian noise [rad/s]."""
     dt = PERIOD_NS * 1e-9 / substeps
     u = np.array(u0, dtype=float)
     phi = np.zeros(2)

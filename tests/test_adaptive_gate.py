@@ -175,8 +175,10 @@ def _estimate(converged: bool = True):  # type: ignore[no-untyped-def]
 def test_push_goes_to_the_supervisor_when_alive_else_to_the_host(
     bus_pair, supervisor: bool
 ) -> None:  # type: ignore[no-untyped-def]
-    """A passing estimate is sent once as SetParametersRequest{k5..k8}: via the supervisor if its token is alive,
-    else via the host; an ActivityEvent kind 'adapt' on <prefix>/activity/adapt says which.
+    """A passing estimate is sent once as SetParametersRequest{k5..k8}.
+
+    Via the supervisor if its token is alive, else via the host; an ActivityEvent kind 'adapt' on
+    <prefix>/activity/adapt says which.
     """
     from mobman.bus import Keys
     from mobman.msgs import ActivityEvent

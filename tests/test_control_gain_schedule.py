@@ -1,5 +1,7 @@
-"""Gain scheduling of the base controllers (issue 18, an extension): K5…K8 and the coupling H_vω
-from the whole-body model at the arm's configuration, refreshed every ``schedule_period_s``.
+"""Gain scheduling of the base controllers (issue 18, an extension).
+
+K5…K8 and the coupling H_vω from the whole-body model at the arm's configuration, refreshed every
+``schedule_period_s``.
 """
 
 from __future__ import annotations

@@ -30,15 +30,19 @@ def _k_from_generic(urdf: str, arm_q: tuple[float, ...] | None) -> dict[str, flo
     base = generic_base(p)
     q = np.zeros(base.n_q)
     q[3] = np.pi / 2
-    accel = lambda u, tau: base.configuration_dynamics(q, np.asarray(u, float)).acceleration(
-        np.r_[tau, 0.0]
-    )
+
+    def accel(u, tau):
+        return base.configuration_dynamics(q, np.asarray(u, float)).acceleration(np.r_[tau, 0.0])
+
     k7, k8 = accel([0, 0], [1.0, 0.0])
     k5 = accel([0, 1], [0.0, 0.0])[0]
     k6 = accel([1, 1], [0.0, 0.0])[1]
     r, b = p.radius_m, p.half_track_m
     t = np.array([[r / 2, r / 2], [r / (2 * b), -r / (2 * b)]])  # u = T nu, nu = wheel speeds
-    nu_dot = lambda nu: np.linalg.solve(t, accel(t @ nu, [0.0, 0.0]))
+
+    def nu_dot(nu):
+        return np.linalg.solve(t, accel(t @ nu, [0.0, 0.0]))
+
     k3, k4 = nu_dot(
         np.array([1.0, 0.0])
     )  # nu = (1, 0): [phi_r^2 - phi_r phi_l, phi_l^2 - ...] = (1, 0)

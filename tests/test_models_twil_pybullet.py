@@ -101,7 +101,10 @@ def _errors(
     u = _simulate(ROBOTS / urdf, tau, arm_q, stop + 1)
     du_meas = u[stop] - u[start]
     tau_a = np.asarray(tau, dtype=float)
-    k_model = lambda uu: p.acceleration(uu, tau_a)
+
+    def k_model(uu):
+        return p.acceleration(uu, tau_a)
+
     du_k = _predict(k_model, u[start], stop - start) - u[start]
     scale = np.maximum(np.abs(du_meas), 1e-3 * np.max(np.abs(du_meas)))
     return {"measured": du_meas, "K": du_k, "err_K": np.abs(du_k - du_meas) / scale}
@@ -136,9 +139,11 @@ def _castor_model_change(
 
 
 def test_models_predict_pybullet_twil_wam_arm_forward() -> None:
-    """On twil_wam.urdf (arm frozen at the initial pose), turning from rest: the K-model's omega
-    is within 5 %, and the COM-offset effect K5 omega^2 on v is within 5 % both with the castor's
-    swivel dynamics (generic model) and with the (now light) castor lumped (K-model).
+    """On twil_wam.urdf (arm frozen at the initial pose), turning from rest.
+
+    The K-model's omega is within 5 %, and the COM-offset effect K5 omega^2 on v is within 5 % both
+    with the castor's swivel dynamics (generic model) and with the (now light) castor lumped
+    (K-model).
     """
     urdf, tau, n = "twil_wam.urdf", (3.0, -3.0), 400
     p = twil_parameters_from_urdf(ROBOTS / urdf, ARM_INITIAL_Q)
@@ -154,9 +159,7 @@ def test_models_predict_pybullet_twil_wam_arm_forward() -> None:
 
 
 def test_castor_dynamics_measured_effect() -> None:
-    """Turning from rest, the generic model with castor dynamics is at least as close to PyBullet
-    as the K-model (which lumps the castor rigidly) over the first 50 ms.
-    """
+    """Turning from rest, the generic model with castor dynamics is at least as close to PyBullet as the K-model (which lumps the castor rigidly) over the first 50 ms."""
     p = twil_parameters_from_urdf(ROBOTS / "twil.urdf")
     base = generic_base(p, castor_dynamics=True)
     tau = np.array([1.0, -1.0])

@@ -1,5 +1,7 @@
-"""The coupled base + arm dynamics (mobman.models.whole_body_dynamics): structure, the thesis's base
-model as its arm-still special case, energy, and PyBullet with base and arm moving at once.
+"""The coupled base + arm dynamics (mobman.models.whole_body_dynamics).
+
+Structure, the thesis's base model as its arm-still special case, energy, and PyBullet with base and
+arm moving at once.
 
 The PyBullet part runs the simulator's own world (services.sim.world.World("twil_wam"): 1 ms step,
 inertias from the URDF, damping 0, velocity motors off, torques re-applied every step, the

@@ -62,7 +62,9 @@ def test_non_coaxial_fixed_wheels_rejected() -> None:
 
 
 def _rk4(base: WheeledBase, q: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:
-    f = lambda x: base.configuration_model(x) @ u
+    def f(x):
+        return base.configuration_model(x) @ u
+
     k1 = f(q)
     k2 = f(q + 0.5 * dt * k1)
     k3 = f(q + 0.5 * dt * k2)
@@ -72,9 +74,7 @@ def _rk4(base: WheeledBase, q: np.ndarray, u: np.ndarray, dt: float) -> np.ndarr
 
 @pytest.mark.parametrize("name", FREE)
 def test_integrated_motion_satisfies_rolling_and_sliding_geometrically(name: str) -> None:
-    """Along q_dot = S(q) u with random inputs, every wheel centre's velocity (finite
-    differences of its geometric position) rolls without slipping and does not slide.
-    """
+    """Along q_dot = S(q) u with random inputs, every wheel centre's velocity (finite differences of its geometric position) rolls without slipping and does not slide."""
     rng = np.random.default_rng(1234)
     base = load_base(WHEELS / f"{name}.yaml")
     q = np.zeros(base.n_q)
@@ -127,8 +127,9 @@ def test_thesis_constraint_residuals_vanish_on_s_q_u(name: str) -> None:
 
 
 def test_dynamics_conserve_power() -> None:
-    """With castor dynamics, d/dt of the kinetic energy along H u_dot + f = G tau equals the
-    wheel power tau . phi_dot (checks f against the mass matrix).
+    """With castor dynamics, d/dt of the kinetic energy equals the wheel power tau . phi_dot.
+
+    Along H u_dot + f = G tau (checks f against the mass matrix).
     """
     from mobman.models.twil import generic_base, twil_parameters_from_urdf
 
@@ -142,12 +143,15 @@ def test_dynamics_conserve_power() -> None:
         tau = np.array([*rng.uniform(-2, 2, 2), 0.0])
         dyn = base.configuration_dynamics(q, u)
         u_dot = dyn.acceleration(tau)
-        energy = lambda qq, uu: (
-            0.5
-            * (base.configuration_model(qq) @ uu)
-            @ base.mass_matrix(qq)
-            @ (base.configuration_model(qq) @ uu)
-        )
+
+        def energy(qq, uu):
+            return (
+                0.5
+                * (base.configuration_model(qq) @ uu)
+                @ base.mass_matrix(qq)
+                @ (base.configuration_model(qq) @ uu)
+            )
+
         h = 1e-6
         q_dot = base.configuration_model(q) @ u
         de = (energy(q + h * q_dot, u + h * u_dot) - energy(q - h * q_dot, u - h * u_dot)) / (2 * h)

@@ -41,9 +41,7 @@ def test_file_passes_independent_validator(scenario: dict) -> None:
 
 
 def test_counts_equal_what_was_published(scenario: dict) -> None:
-    """Bag info counts per key equal the messages an independent subscriber saw, and the
-    simulator's own tick count; nothing is lost.
-    """
+    """Bag info counts per key equal the messages an independent subscriber saw, and the simulator's own tick count; nothing is lost."""
     info = bag_info(scenario["path"])
     recorded = {k: c.count for k, c in info.channels.items() if not c.derived}
     assert recorded == dict(scenario["seen"])
@@ -94,7 +92,7 @@ def test_channels_carry_key_and_type(scenario: dict) -> None:
 def test_publish_time_is_the_stamp(scenario: dict) -> None:
     """publish_time is the message's stamp_ns and log_time the (later, wall-clock) receive time."""
     with open(scenario["path"], "rb") as f:
-        for _, channel, message in make_reader(f).iter_messages(
+        for _, _channel, message in make_reader(f).iter_messages(
             topics=[f"{scenario['prefix']}/twil/joint_states"]
         ):
             assert message.publish_time == json.loads(message.data)["stamp_ns"]
@@ -111,9 +109,7 @@ def test_urdfs_and_config_are_attached(scenario: dict) -> None:
 
 
 def test_foxglove_pose_channels(scenario: dict) -> None:
-    """The ground-truth pose is also on foxglove.PoseInFrame and foxglove.FrameTransform channels whose
-    messages validate against Foxglove's field lists and match the BasePose.
-    """
+    """The ground-truth pose is also on foxglove.PoseInFrame and foxglove.FrameTransform channels whose messages validate against Foxglove's field lists and match the BasePose."""
     with open(scenario["path"], "rb") as f:
         reader = make_reader(f)
         by_topic: dict[str, list[dict]] = {}

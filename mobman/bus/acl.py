@@ -1,5 +1,7 @@
-"""Authenticated deployment: roles (config/acl.yaml) → the router's Zenoh access-control config,
-and the user/password credentials of every service.
+"""Authenticated deployment.
+
+Roles (config/acl.yaml) → the router's Zenoh access-control config, and the user/password
+credentials of every service.
 
 The router sees every message (all services connect to it in client mode), so it is where the
 policy is enforced: default deny, and per role an allow rule for each verb:
@@ -140,8 +142,9 @@ def access_control(roles: list[Role], prefix: str) -> dict[str, Any]:
 
 
 def with_publisher_tokens(grants: dict[str, tuple[str, ...]]) -> dict[str, tuple[str, ...]]:
-    """``grants`` plus the ``alive`` grants of the publisher tokens of what they may publish
-    (``{p}/K`` → ``{p}/_pub/*/*/K``, see the module docstring).
+    """``grants`` plus the ``alive`` grants of the publisher tokens of what they may publish.
+
+    ``{p}/K`` → ``{p}/_pub/*/*/K``, see the module docstring.
     """
     published = grants.get("publish", ())
     if not published:

@@ -1,5 +1,7 @@
-"""``mobman ident run FILE``: the identification of K5...K8 offline, over a saved log; and the
-``identification`` scenario command for the ``mobman scenario`` group.
+"""``mobman ident run FILE``.
+
+The identification of K5...K8 offline, over a saved log; and the ``identification`` scenario command
+for the ``mobman scenario`` group.
 
 FILE is either an MCAP recording (``.mcap``, ``mobman bag record``: its ``mobman.JointState``
 messages of the robot, in file order = receive order, read by :mod:`mobman.record.reader`; split
@@ -16,18 +18,22 @@ from __future__ import annotations
 import json
 from collections.abc import Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import typer
 
 from mobman.errors import MessageError, MobmanError
 from mobman.resources import robots_dir
 
+if TYPE_CHECKING:  # imported where used: the command group loads without the message types
+    from mobman.msgs import JointState
+
 _ROBOTS = robots_dir()
 
 
 def joint_states_from_jsonl(
     path: str | Path, robot: str = "twil", skipped: list[int] | None = None
-) -> Iterator[JointState]:  # type: ignore[name-defined]
+) -> Iterator[JointState]:
     """Validated JointStates of ``robot`` from a JSON-lines log, in file order.
 
     Args:
@@ -43,7 +49,7 @@ def joint_states_from_jsonl(
     from mobman.msgs import JointState
 
     try:
-        handle = open(path, encoding="utf-8")
+        handle = open(path, encoding="utf-8")  # noqa: SIM115 (closed by the with below)
     except OSError as exc:
         raise MobmanError(
             f"cannot read {path}: {exc}", hint="pass a JSON-lines file written by mobman echo"
@@ -76,7 +82,7 @@ def joint_states_from_jsonl(
 
 def joint_states_from_mcap(
     path: str | Path, robot: str = "twil", skipped: list[int] | None = None
-) -> Iterator[JointState]:  # type: ignore[name-defined]
+) -> Iterator[JointState]:
     """Validated JointStates of ``robot`` from an MCAP recording, in file (= receive) order.
 
     Args:
@@ -108,7 +114,7 @@ def joint_states_from_mcap(
 
 def joint_states_from_file(
     path: str | Path, robot: str = "twil", skipped: list[int] | None = None
-) -> Iterator[JointState]:  # type: ignore[name-defined]
+) -> Iterator[JointState]:
     """:func:`joint_states_from_mcap` for ``.mcap`` files, :func:`joint_states_from_jsonl` otherwise."""
     if Path(path).suffix == ".mcap":
         return joint_states_from_mcap(path, robot, skipped)

@@ -1,6 +1,7 @@
-"""Coupled dynamics of the Twil base and the WAM arm: the thesis's H(q) u̇ + f(q, u) = G τ (86),
-(121)-(123) extended to the arm joints (an **extension**: the thesis proposes it in chapter 6 and
-models base and arm separately).
+"""Coupled dynamics of the Twil base and the WAM arm.
+
+The thesis's H(q) u̇ + f(q, u) = G τ (86), (121)-(123) extended to the arm joints (an **extension**:
+the thesis proposes it in chapter 6 and models base and arm separately).
 
 Model. Pinocchio builds the rigid bodies of ``robots/twil_wam.urdf`` on a planar root joint
 (x, y, θ of ``twil_base_link``, the centre of the wheel axle) with the two drive wheels and the
@@ -255,9 +256,7 @@ class WholeBodyModel:
         q_arm: ArrayLike | None = None,
         wheel_angles_rad: Sequence[float] = (0.0, 0.0),
     ) -> NDArray[np.float64]:
-        """Pinocchio configuration from the base pose (x [m], y [m], θ [rad]) of ``twil_base_link``,
-        the arm angles q_1..7 [rad] (zeros if None) and the wheel angles (φ_r, φ_l) [rad].
-        """
+        """Pinocchio configuration from the base pose (x [m], y [m], θ [rad]) of ``twil_base_link``, the arm angles q_1..7 [rad] (zeros if None) and the wheel angles (φ_r, φ_l) [rad]."""
         q = self._q_template.copy()
         x, y, theta = (float(p) for p in pose)
         q[:4] = (x, y, math.cos(theta), math.sin(theta))
@@ -288,8 +287,10 @@ class WholeBodyModel:
         )
 
     def integrate(self, q: ArrayLike, u: ArrayLike, dt_s: float) -> NDArray[np.float64]:
-        """Configuration after moving with constant u for ``dt_s`` [s] (exact on the planar group:
-        the base follows an arc, as :func:`mobman.models.differential_drive.integrate_pose`).
+        """Configuration after moving with constant u for ``dt_s`` [s].
+
+        Exact on the planar group: the base follows an arc, as
+        :func:`mobman.models.differential_drive.integrate_pose`.
         """
         return pin.integrate(
             self.model, np.asarray(q, dtype=float), self._s_nu @ np.asarray(u, dtype=float) * dt_s
@@ -326,8 +327,9 @@ class WholeBodyModel:
         return self._s_nu.T @ m @ self._s_nu
 
     def velocity_terms(self, q: ArrayLike, u: ArrayLike) -> NDArray[np.float64]:
-        """f(q, u) = S_νᵀ (C(q, ν) ν + g(q)), ν = S_ν u (9,) [N, N·m] (76) extended: centrifugal and
-        Coriolis terms of base and arm together plus the arm's gravity torques.
+        """f(q, u) = S_νᵀ (C(q, ν) ν + g(q)), ν = S_ν u (9,) [N, N·m] (76) extended.
+
+        Centrifugal and Coriolis terms of base and arm together plus the arm's gravity torques.
         """
         nu = self._s_nu @ np.asarray(u, dtype=float)
         return self._s_nu.T @ pin.nonLinearEffects(
@@ -336,8 +338,9 @@ class WholeBodyModel:
 
     @property
     def input_matrix(self) -> NDArray[np.float64]:
-        """G (9, 9): rows (v, ω, q̇_1..7), columns (τ_right, τ_left, τ_1..7); G[:2, :2] = [[1/r, 1/r],
-        [b/r, -b/r]] [1/m], the arm block I_7 (a copy).
+        """G (9, 9): rows (v, ω, q̇_1..7), columns (τ_right, τ_left, τ_1..7).
+
+        G[:2, :2] = [[1/r, 1/r], [b/r, -b/r]] [1/m], the arm block I_7 (a copy).
         """
         return self._g.copy()
 
@@ -412,8 +415,10 @@ class WholeBodyModel:
     def arm_reaction_on_base(
         self, q: ArrayLike, u: ArrayLike, q_ddot_arm: ArrayLike
     ) -> NDArray[np.float64]:
-        """w_arm = -(H_ba q̈_a + f_b(q, u) - f_b(q, (u_b, 0))) (2,) [N, N·m]: the generalised force
-        the moving arm exerts on the base along (v, ω) (module docstring; zero with the arm still).
+        """w_arm = -(H_ba q̈_a + f_b(q, u) - f_b(q, (u_b, 0))) (2,) [N, N·m].
+
+        The generalised force the moving arm exerts on the base along (v, ω) (module docstring; zero
+        with the arm still).
 
         Args:
             q: Configuration.
@@ -430,9 +435,7 @@ class WholeBodyModel:
     def base_acceleration(
         self, q: ArrayLike, u: ArrayLike, tau_wheels: ArrayLike, q_ddot_arm: ArrayLike
     ) -> NDArray[np.float64]:
-        """(v̇, ω̇) [m/s², rad/s²] for wheel torques (τ_r, τ_l) [N·m] while the arm moves with the
-        given q̈_a [rad/s²] (whatever arm torques realise it): H_bb u̇_b = G_b τ_w - f_b - H_ba q̈_a.
-        """
+        """(v̇, ω̇) [m/s², rad/s²] for wheel torques (τ_r, τ_l) [N·m] while the arm moves with the given q̈_a [rad/s²] (whatever arm torques realise it): H_bb u̇_b = G_b τ_w - f_b - H_ba q̈_a."""
         u = np.asarray(u, dtype=float)
         h = self.mass_matrix(q)
         rhs = self._g[:2, :2] @ np.asarray(tau_wheels, dtype=float) - self.velocity_terms(q, u)[:2]

@@ -82,10 +82,20 @@ def plot_open_loop(
     """Thesis 5.2 (Figs. 37–48): torque steps [N·m], x × y [m], x(t) and y(t), wheel speeds [rad/s].
 
     Args:
+        out_dir: Folder of the PNG files.
         t: Time of the torques and wheel speeds [s].
         torques: (n, k) applied torques.
-        x, y: Base position [m] at ``t_pose`` (default ``t``).
+        torque_names: The k torques' legend names.
+        x: Base x in the world [m] at ``t_pose``.
+        y: Base y in the world [m] at ``t_pose``.
         wheel_speeds: (n, m) wheel angular velocities at ``t_speeds`` (default ``t``).
+        wheel_names: The m wheels' legend names.
+        t_pose: Times of ``x`` and ``y`` [s] (default ``t``).
+        t_speeds: Times of ``wheel_speeds`` [s] (default ``t``).
+        prefix: File name prefix.
+
+    Returns:
+        The PNG files written.
     """
     t_pose = t if t_pose is None else t_pose
     t_speeds = t if t_speeds is None else t_speeds
@@ -140,11 +150,22 @@ def plot_linearization(
     (:func:`mobman.models.unicycle.commanded_path`) is drawn dashed on both.
 
     Args:
+        out_dir: Folder of the PNG files.
         t: Times [s] of every series.
-        v, omega: Measured velocities [m/s], [rad/s].
+        v: Measured linear velocity [m/s].
+        omega: Measured angular velocity [rad/s].
         torques: (n, k) wheel torques [N·m].
-        x, y, theta: Measured pose [m, m, rad].
+        torque_names: The k torques' legend names.
+        v_ref: Reference linear velocity [m/s], drawn dashed.
+        omega_ref: Reference angular velocity [rad/s], drawn dashed.
+        prefix: File name prefix.
+        x: Measured base x in the world [m].
+        y: Measured base y in the world [m].
+        theta: Measured heading [rad].
         accelerations: (n, 2) commanded (v̇ [m/s²], ω̇ [rad/s²]) held at ``t``.
+
+    Returns:
+        The PNG files written.
     """
     t = np.asarray(t, dtype=float)
     ref = None
@@ -225,9 +246,11 @@ def plot_backstepping(
     prefix: str = "backstepping",
     torques: tuple[np.ndarray, np.ndarray, Sequence[str]] | None = None,
 ) -> list[Path]:
-    """Thesis 5.5 (non-smooth backstepping): x × y path, x, y, θ over time, the wheel torques
-    (Fig. 65: ``torques`` = (t [s], (n, k) τ [N·m], names) → ``<prefix>_torques.png``) and the
-    controller internals (e, ψ, α, η, u …) from ControllerStatus.
+    """Thesis 5.5 (non-smooth backstepping).
+
+    X × y path, x, y, θ over time, the wheel torques (Fig. 65: ``torques`` = (t [s], (n, k) τ [N·m],
+    names) → ``<prefix>_torques.png``) and the controller internals (e, ψ, α, η, u …) from
+    ControllerStatus.
     """
     paths = {"ground truth": (x, y)}
     if odometry is not None:
@@ -283,20 +306,25 @@ def plot_identification(
     p_diagonal: np.ndarray | None = None,
     t_p: np.ndarray | None = None,
 ) -> list[Path]:
-    """Thesis 5.3: RLS estimates of K5…K8 over time (Figs. 50–53), diag P (Figs. 54–57) and the
-    variance of the estimates σ̂²·diag P.
+    """Thesis 5.3: RLS estimates of K5…K8 over time (Figs. 50–53), diag P (Figs. 54–57) and the variance of the estimates σ̂²·diag P.
 
     The thesis's Figs. 54–57 and Table 4 show the diagonal of the RLS matrix P (eq. 256), which is
     not a covariance by itself: the variance of the estimate is σ̂²P (σ̂² the equation-noise
     variance, :mod:`mobman.ident.rls`), what ParameterEstimate.covariance carries.
 
     Args:
+        out_dir: Folder of the PNG files.
         t: Times [s] of ``values`` and ``covariance``.
         values: (n, k) estimates.
         names: The k parameter names.
         covariance: (n, k) diag σ̂²P [unit²] → ``<prefix>_covariance.png``.
         reference: Model values drawn as horizontal lines.
+        prefix: File name prefix.
         p_diagonal: (m, k) diag P at ``t_p`` (default ``t``) → ``<prefix>_p_diagonal.png``.
+        t_p: Times of ``p_diagonal`` [s] (default ``t``).
+
+    Returns:
+        The PNG files written.
     """
     k = len(names)
     fig, axes = plt.subplots(k, 1, figsize=(6.5, 1.8 * k + 1), sharex=True, squeeze=False)
@@ -355,8 +383,10 @@ def p_diagonal_history(
     Args:
         t: Stamps of the joint states [s] (n,); ticks are numbered from them at their median period.
         names: Joint names of the columns.
-        velocity, effort: (n, k) joint velocities [rad/s] and efforts [N·m].
-        radius_m, half_track_m: Wheel radius r and half track b [m].
+        velocity: (n, k) joint velocities [rad/s].
+        effort: (n, k) joint efforts [N·m].
+        radius_m: Wheel radius r [m].
+        half_track_m: Half track b [m].
         points: At most this many rows are returned.
 
     Returns:

@@ -240,9 +240,15 @@ def build_urdf() -> str:
     ztop = value("top_plate_z")
     body_h = ztop - z0
     rad = value("chassis_radius")
-    cyl = lambda radius, length: f'<cylinder radius="{_f(radius)}" length="{_f(length)}"/>'
-    box = lambda sx, sy, sz: f'<box size="{_f(sx)} {_f(sy)} {_f(sz)}"/>'
-    sph = lambda radius: f'<sphere radius="{_f(radius)}"/>'
+
+    def cyl(radius: float, length: float) -> str:
+        return f'<cylinder radius="{_f(radius)}" length="{_f(length)}"/>'
+
+    def box(sx: float, sy: float, sz: float) -> str:
+        return f'<box size="{_f(sx)} {_f(sy)} {_f(sz)}"/>'
+
+    def sph(radius: float) -> str:
+        return f'<sphere radius="{_f(radius)}"/>'
 
     out = [
         '<?xml version="1.0"?>\n',

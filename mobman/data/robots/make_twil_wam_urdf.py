@@ -1,6 +1,8 @@
 #!/usr/bin/env python3
-"""Compose ``robots/twil_wam.urdf``: the WAM (``robots/wam.urdf``) mounted on the Twil
-(``robots/twil.urdf``) at the Twil's ``wam_mount`` link.
+"""Compose ``robots/twil_wam.urdf``.
+
+The WAM (``robots/wam.urdf``) mounted on the Twil (``robots/twil.urdf``) at the Twil's ``wam_mount``
+link.
 
 Both inputs are generated files (``make_twil_urdf.py``, ``make_wam_urdf.py``); this script only
 merges them: every link and joint of the WAM is added to the Twil, except the WAM's root link

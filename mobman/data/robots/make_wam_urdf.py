@@ -40,7 +40,7 @@ REPO_ROOT = ROBOTS_DIR.parents[2]  # mobman/data/robots → the checkout (run as
 if str(REPO_ROOT) not in sys.path:
     sys.path.insert(0, str(REPO_ROOT))
 
-from mobman.models import wam
+from mobman.models import wam  # noqa: E402 (after sys.path points at the checkout: run as a script)
 
 URDF_PATH = ROBOTS_DIR / "wam.urdf"
 
