@@ -155,7 +155,10 @@ def _split(text: str) -> tuple[str, ...]:
 def bus_config_from_env(
     base: BusConfig | None = None, environ: dict[str, str] | None = None
 ) -> BusConfig:
-    """Apply ``MOBMAN_BUS_*`` variables (MODE, LISTEN, CONNECT, MULTICAST, PREFIX, LEASE_MS, USER, PASSWORD, CONFIG_FILE, CONGESTION_CONTROL) on top of ``base``.
+    """Apply the ``MOBMAN_BUS_*`` variables on top of ``base``.
+
+    MODE, LISTEN, CONNECT, MULTICAST, PREFIX, LEASE_MS, USER, PASSWORD, CONFIG_FILE,
+    CONGESTION_CONTROL.
 
     Raises:
         ConfigError: A variable has a value of the wrong form.

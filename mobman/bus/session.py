@@ -208,7 +208,11 @@ class Publisher(Generic[M]):
         self.sent += 1
 
     def wait_matched(self, timeout_s: float) -> bool:
-        """Wait until a subscriber matching this publisher is known (in this session or one reachable), at most ``timeout_s``; returns whether one is (a put before that reaches nobody: ``mobman topic pub --once``)."""
+        """Wait until a subscriber matching this publisher is known, at most ``timeout_s``.
+
+        In this session or one reachable. Returns whether one is (a put before that reaches nobody:
+        ``mobman topic pub --once``).
+        """
         deadline = time.monotonic() + timeout_s
         while not self._publisher.matching_status.matching:
             if time.monotonic() >= deadline:
@@ -1050,7 +1054,11 @@ class Bus:
         return len(list(info.peers_zid())) + len(list(info.routers_zid()))
 
     def wait_connected(self, timeout_s: float, *, settle_s: float = 0.2) -> bool:
-        """Block until the session has a link to a peer or router (at most ``timeout_s``), then ``settle_s`` more so the other side's declarations (queryables, subscribers) have arrived and the first query or put is routed; returns whether a link came up."""
+        """Block until the session has a link to a peer or router (at most ``timeout_s``).
+
+        Then ``settle_s`` more so the other side's declarations (queryables, subscribers) have
+        arrived and the first query or put is routed; returns whether a link came up.
+        """
         deadline = time.monotonic() + timeout_s
         while not self.connected():
             if time.monotonic() >= deadline:
@@ -1070,7 +1078,11 @@ class Bus:
     def _declare_publisher_token(
         self, key_expr: str, message_type: type[Message]
     ) -> zenoh.LivelinessToken | None:
-        """The liveliness token announcing a typed publisher (see :meth:`Keys.publisher_token`), or None for a key outside the prefix (not part of the stack) or a concrete key Zenoh refuses as a token."""
+        """The liveliness token announcing a typed publisher (see :meth:`Keys.publisher_token`).
+
+        None for a key outside the prefix (not part of the stack) or a concrete key Zenoh refuses as
+        a token.
+        """
         head = self.config.prefix + "/"
         if not key_expr.startswith(head) or "*" in key_expr or "$" in key_expr:
             return None

@@ -30,7 +30,11 @@ def register_scenario(scenario_app: typer.Typer) -> None:
         log_dir: Path | None = LogOpt,
         placement: str | None = PlacementOpt,
     ) -> None:
-        """Backstepping from (0, 0, 0) to each of a seeded set of random goals (within 3 m, any heading, behind, beside, a few cm away with a large turn), lockstep; final errors in ground truth."""
+        """Backstepping from (0, 0, 0) to each of a seeded set of random goals, lockstep.
+
+        Goals within 3 m, any heading, behind, beside, a few cm away with a large turn; final errors
+        in ground truth.
+        """
         _place(placement)
         from mobman.scenarios import backstepping_set as m
 

@@ -172,7 +172,11 @@ def register(app: typer.Typer) -> None:
         *,
         bus_options: service.BusOptions,
     ) -> None:
-        """Show the live stack in Rerun (robot, paths, efforts, joints, status, estimates), or with --foxglove serve it to Foxglove (ws://HOST:PORT: messages, link transforms, URDF)."""
+        """Show the live stack in Rerun, or with --foxglove serve it to Foxglove.
+
+        Rerun: robot, paths, efforts, joints, status, estimates. Foxglove (ws://HOST:PORT):
+        messages, link transforms, URDF.
+        """
         from mobman.bus import Bus
         from mobman.viz.live import view_live
 

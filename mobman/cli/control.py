@@ -82,7 +82,11 @@ class _Supervisor:
 
 @contextlib.contextmanager
 def _supervisor(options: BusOptions, wait_s: float) -> Iterator[_Supervisor]:
-    """The command's bus (:func:`mobman.runtime.service.cli_bus`: the local stack unless told otherwise, linked before the first query); exits 1 with the reason when there is none."""
+    """The command's bus; exits 1 with the reason when there is none.
+
+    :func:`mobman.runtime.service.cli_bus`: the local stack unless told otherwise, linked before the
+    first query.
+    """
     from mobman.errors import MobmanError
     from mobman.runtime.service import cli_bus
 

@@ -231,7 +231,10 @@ def run_up(
 
 
 def detach_up(argv: list[str], endpoint: str, log_dir: Path, wait_s: float, echo: Any) -> int:
-    """Run ``mobman up ARGV`` in the background (its own session, output to ``log_dir/up.log``) and return once its state file says every service is live (0), or once it has exited (1, with the tail of its log).
+    """Run ``mobman up ARGV`` in the background and wait until its stack is live.
+
+    It runs in its own session, output to ``log_dir/up.log``. Returns once its state file says every
+    service is live (0), or once it has exited (1, with the tail of its log).
 
     Raises:
         EndpointTaken: Something already listens on ``endpoint``.

@@ -1,4 +1,6 @@
-"""Kinematics of the Twil + WAM mobile manipulator (thesis §2.5, eqs. 190-192) and, beyond the thesis, the whole-body end-effector Jacobian with respect to (v, omega, q_dot_1..7).
+"""Kinematics of the Twil + WAM mobile manipulator (thesis §2.5, eqs. 190-192).
+
+Beyond the thesis, the whole-body end-effector Jacobian with respect to (v, omega, q_dot_1..7).
 
 Frames: world {0}; chassis = ``twil_base_link`` ({Xc, Yc}, centre of the wheel axle; placed at
 the axle height ``chassis_height_m`` above the floor, where (191) puts z = 0 — the constant

@@ -148,7 +148,11 @@ def payload_parameters_in_link7(payload: Payload) -> NDArray[np.float64]:
 
 
 def payload_from_parameters(theta: ArrayLike, min_mass_kg: float = 1e-6) -> Payload:
-    """The point mass of inertial parameters ``theta`` (the first four of Pinocchio's order, in joint 7's frame: m, m·c): mass m and COM m·c / m in the tool frame (mass floored at ``min_mass_kg`` for the division)."""
+    """The point mass of inertial parameters ``theta``: mass m and COM m·c / m in the tool frame.
+
+    ``theta``'s first four are Pinocchio's order in joint 7's frame (m, m·c); the mass is floored at
+    ``min_mass_kg`` for the division.
+    """
     th = np.asarray(theta, dtype=np.float64).reshape(-1)
     mass = float(th[0])
     com = th[1:4] / max(mass, min_mass_kg) - np.asarray(TOOL_IN_LINK7_M)

@@ -256,7 +256,11 @@ class WholeBodyModel:
         q_arm: ArrayLike | None = None,
         wheel_angles_rad: Sequence[float] = (0.0, 0.0),
     ) -> NDArray[np.float64]:
-        """Pinocchio configuration from the base pose (x [m], y [m], θ [rad]) of ``twil_base_link``, the arm angles q_1..7 [rad] (zeros if None) and the wheel angles (φ_r, φ_l) [rad]."""
+        """Pinocchio configuration of a base pose, arm angles and wheel angles.
+
+        The base pose (x [m], y [m], θ [rad]) of ``twil_base_link``, the arm angles q_1..7 [rad]
+        (zeros if None) and the wheel angles (φ_r, φ_l) [rad].
+        """
         q = self._q_template.copy()
         x, y, theta = (float(p) for p in pose)
         q[:4] = (x, y, math.cos(theta), math.sin(theta))
@@ -435,7 +439,11 @@ class WholeBodyModel:
     def base_acceleration(
         self, q: ArrayLike, u: ArrayLike, tau_wheels: ArrayLike, q_ddot_arm: ArrayLike
     ) -> NDArray[np.float64]:
-        """(v̇, ω̇) [m/s², rad/s²] for wheel torques (τ_r, τ_l) [N·m] while the arm moves with the given q̈_a [rad/s²] (whatever arm torques realise it): H_bb u̇_b = G_b τ_w - f_b - H_ba q̈_a."""
+        """Base accelerations (v̇, ω̇) [m/s², rad/s²] for wheel torques while the arm moves.
+
+        Wheel torques (τ_r, τ_l) [N·m], the arm moving with the given q̈_a [rad/s²] (whatever arm
+        torques realise it): H_bb u̇_b = G_b τ_w - f_b - H_ba q̈_a.
+        """
         u = np.asarray(u, dtype=float)
         h = self.mass_matrix(q)
         rhs = self._g[:2, :2] @ np.asarray(tau_wheels, dtype=float) - self.velocity_terms(q, u)[:2]

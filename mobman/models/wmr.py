@@ -424,7 +424,11 @@ class WheeledBase:
             )
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
-        """Generalised inertia M(q) of the kinetic energy T = 1/2 q_dot^T M(q) q_dot (69, 260), summed over the chassis body, the wheels (translation, rotation about the vertical, spin) and the castor forks; q = (xi, beta_o, phi)."""
+        """Generalised inertia M(q) of the kinetic energy T = 1/2 q_dot^T M(q) q_dot (69, 260).
+
+        Summed over the chassis body, the wheels (translation, rotation about the vertical, spin)
+        and the castor forks; q = (xi, beta_o, phi).
+        """
         self._check_dynamics()
         q = np.asarray(q, dtype=float)
         n = self.n_q

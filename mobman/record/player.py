@@ -1,4 +1,7 @@
-"""The replay loop: publish a recording back onto Zenoh with its recorded timing, with controls as queries under ``<prefix>/player/<verb>`` (pause, resume, toggle, step, burst, seek, set_rate, get_rate, status, stop).
+"""The replay loop: publish a recording back onto Zenoh with its recorded timing.
+
+Controls are queries under ``<prefix>/player/<verb>`` (pause, resume, toggle, step, burst, seek,
+set_rate, get_rate, status, stop).
 
 The player is a component (:mod:`mobman.runtime.component`): the controls are answered on its
 dispatch's worker (``step`` and ``burst``, which wait for the loop to publish, on its pool).

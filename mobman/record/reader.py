@@ -81,7 +81,11 @@ def _iter_file(
     stats: dict[str, int] | None,
     log_time_order: bool = False,
 ) -> Iterator[RecordedMessage]:
-    """The messages of one file, in file order or (``log_time_order``) in log-time order, ties in file order (a finished file through its chunk index; an unfinished one sorted in memory)."""
+    """The messages of one file, in file order or (``log_time_order``) in log-time order.
+
+    Ties stay in file order (a finished file through its chunk index; an unfinished one sorted in
+    memory).
+    """
     finished = is_finished(path)
     if log_time_order and not finished:
         yield from sorted(_iter_file(path, topics, stats), key=lambda m: m.log_time_ns)

@@ -113,7 +113,11 @@ _MESSAGE_FIXED_BYTES = 2 + 4 + 8 + 8
 
 
 class _FastMessageIndex(MessageIndex):
-    """A MessageIndex record whose (log time, offset) entries are kept in one flat ``array('Q')`` and written with one copy (same bytes as the base class's per-entry writes)."""
+    """A MessageIndex record whose entries are kept in one flat ``array('Q')``.
+
+    The (log time, offset) entries are written with one copy (same bytes as the base class's
+    per-entry writes).
+    """
 
     def __init__(self, channel_id: int) -> None:
         super().__init__(channel_id=channel_id, records=[])
@@ -132,7 +136,10 @@ class _FastMessageIndex(MessageIndex):
 
 
 class _FastWriter(Writer):
-    """``mcap.writer.Writer`` whose :meth:`add_message` appends a Message record to the chunk in progress with one ``struct.pack`` instead of building a record object and seven writes.
+    """``mcap.writer.Writer`` whose :meth:`add_message` packs a Message record in one call.
+
+    It appends the record to the chunk in progress with one ``struct.pack`` instead of building a
+    record object and seven writes.
 
     Bytes, message indexes, chunk indexes and statistics are exactly those of the base class
     (it does the same bookkeeping on the base class's own state); everything else — schemas,

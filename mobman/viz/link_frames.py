@@ -1,4 +1,6 @@
-"""Per-link ``foxglove.FrameTransform`` messages from the stack's joint states and ground truth, at a viewer's rate, so Foxglove's 3D panel moves the URDF's links (recordings and the live server).
+"""Per-link ``foxglove.FrameTransform`` messages from the stack's joint states and ground truth.
+
+At a viewer's rate, so Foxglove's 3D panel moves the URDF's links (recordings and the live server).
 
 For a URDF (default ``robots/twil_wam.urdf``) a :class:`LinkFrameStream` turns
 
