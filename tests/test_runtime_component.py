@@ -370,3 +370,31 @@ def test_every_error_code_is_documented_in_the_schemas_readme():
     text = (SCHEMAS_DIR / "README.md").read_text()
     missing = [c.value for c in ErrorCode if f"| `{c.value}` |" not in text]
     assert missing == []
+
+
+def test_a_loop_query_whose_call_times_out_replies_timeout_on_the_wire():
+    """A loop handler (as the simulator's) whose own call times out replies `timeout`, not a class name or `internal`."""
+    from mobman.bus.memory import MemoryBus, MemoryNetwork
+    from mobman.errors import QueryTimeout
+
+    network = MemoryNetwork()
+    server, client = MemoryBus("rc", network), MemoryBus("rc", network)
+
+    def handler(_: msgs.Empty) -> msgs.Message:
+        raise QueryTimeout("rc/sim/stats", 0.5)
+
+    dispatch = QueryDispatch(
+        server,  # type: ignore[arg-type]
+        lambda verb: f"rc/sim/{verb}",
+        [Query("stats", msgs.Empty, handler, runs_in="loop")],
+        name="t",
+        linger_s=0.0,
+    )
+    try:
+        pending = client.send_query("rc/sim/stats", msgs.Empty())
+        assert dispatch.poll() == 1 and pending.wait(1.0)
+        assert isinstance(pending.result, msgs.Error) and pending.result.code == "timeout"
+    finally:
+        dispatch.close()
+        server.close()
+        client.close()
