@@ -132,3 +132,30 @@ wam_gravity_hold:
     natural_frequency_rad_s: 10.0
     damping_ratio: 1.0
   active: true
+
+# whole-body reach (issue 18, an extension): the tool to a world point, base and arm together on
+# the whole-body Jacobian (mobman/control/whole_body_reach.py). One law, two halves (a host runs
+# one robot's controllers): switch both in together, give both the same point_in_world_m
+twil_reach:
+  type: whole_body_reach_base
+  robot: twil
+  host: twil_ctrl
+  joints: [twil_wheel_right_joint, twil_wheel_left_joint]
+  params:
+    urdf: twil_wam.urdf
+    effort_limits: 20.0
+    gain_schedule: true
+    schedule_period_s: 0.01
+    schedule_coupling: true
+  fallback_controllers: [twil_effort]
+
+wam_reach:
+  type: whole_body_reach_arm
+  robot: wam
+  host: wam_ctrl
+  params:
+    model: pinocchio
+    urdf: twil_wam.urdf
+    kp: 400.0
+    kd: 40.0
+  fallback_controllers: [wam_gravity_hold]
