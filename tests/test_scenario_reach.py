@@ -2,7 +2,7 @@
 
 The target is the issue's: the final tool error < 5 mm in ground truth (the simulator's base
 pose composed with the arm's FK at the measured joints), for a point the arm alone cannot reach.
-Measured (lockstep, colocated): (2.5, 0.5, 0.8) 0.79 mm, (0, 2, 1.2) 1.11 mm, (-2, -1, 0.6)
+Measured (lockstep, colocated): (2.5, 0.5, 0.8) 0.56 mm, (0, 2, 1.2) 1.11 mm, (-2, -1, 0.6)
 0.89 mm, converged within 5 mm after 12-15 s; odometry drift at the end 0.5-0.9 mm.
 """
 
