@@ -41,6 +41,26 @@ def _lines(ax: plt.Axes, t: np.ndarray, values: np.ndarray, labels: Sequence[str
     ax.grid(True, alpha=0.3)
 
 
+def _time_figure(
+    out_dir: Path,
+    name: str,
+    t: np.ndarray,
+    values: np.ndarray,
+    labels: Sequence[str],
+    ylabel: str | None,
+    title: str,
+    figsize: tuple[float, float] = (6, 3.5),
+) -> Path:
+    """One axes of ``values`` (one column per label) over ``t`` [s], saved as ``name``.png."""
+    fig, ax = plt.subplots(figsize=figsize)
+    _lines(ax, t, values, labels)
+    ax.set_xlabel("t [s]")
+    if ylabel is not None:
+        ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    return _save(fig, out_dir, name)
+
+
 def plot_xy(
     out_dir: Path,
     name: str,
@@ -100,29 +120,44 @@ def plot_open_loop(
     t_pose = t if t_pose is None else t_pose
     t_speeds = t if t_speeds is None else t_speeds
     files = []
-    fig, ax = plt.subplots(figsize=(6, 3.5))
-    _lines(ax, t, torques, list(torque_names))
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("τ [N·m]")
-    ax.set_title("wheel torque steps (thesis Figs. 37, 41, 45)")
-    files.append(_save(fig, out_dir, f"{prefix}_torque"))
+    files.append(
+        _time_figure(
+            out_dir,
+            f"{prefix}_torque",
+            t,
+            torques,
+            list(torque_names),
+            "τ [N·m]",
+            "wheel torque steps (thesis Figs. 37, 41, 45)",
+        )
+    )
     files.append(
         plot_xy(
             out_dir, f"{prefix}_xy", {"base": (x, y)}, title="x(t) × y(t) (thesis Figs. 38, 42, 46)"
         )
     )
-    fig, ax = plt.subplots(figsize=(6, 3.5))
-    _lines(ax, t_pose, np.column_stack([x, y]), ["x(t)", "y(t)"])
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("position [m]")
-    ax.set_title("x(t) and y(t) (thesis Figs. 39, 43, 47)")
-    files.append(_save(fig, out_dir, f"{prefix}_x_y_t"))
-    fig, ax = plt.subplots(figsize=(6, 3.5))
-    _lines(ax, t_speeds, wheel_speeds, list(wheel_names))
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("φ̇ [rad/s]")
-    ax.set_title("wheel speeds (thesis Figs. 40, 44, 48)")
-    files.append(_save(fig, out_dir, f"{prefix}_wheel_speeds"))
+    files.append(
+        _time_figure(
+            out_dir,
+            f"{prefix}_x_y_t",
+            t_pose,
+            np.column_stack([x, y]),
+            ["x(t)", "y(t)"],
+            "position [m]",
+            "x(t) and y(t) (thesis Figs. 39, 43, 47)",
+        )
+    )
+    files.append(
+        _time_figure(
+            out_dir,
+            f"{prefix}_wheel_speeds",
+            t_speeds,
+            wheel_speeds,
+            list(wheel_names),
+            "φ̇ [rad/s]",
+            "wheel speeds (thesis Figs. 40, 44, 48)",
+        )
+    )
     return files
 
 
@@ -256,18 +291,29 @@ def plot_backstepping(
     if odometry is not None:
         paths["odometry"] = odometry
     files = [plot_xy(out_dir, f"{prefix}_xy", paths, goal=None if goal is None else goal[:2])]
-    fig, ax = plt.subplots(figsize=(6, 3.5))
-    _lines(ax, t_pose, np.column_stack([x, y, theta]), ["x [m]", "y [m]", "θ [rad]"])
-    ax.set_xlabel("t [s]")
-    ax.set_title("pose")
-    files.append(_save(fig, out_dir, f"{prefix}_pose"))
+    files.append(
+        _time_figure(
+            out_dir,
+            f"{prefix}_pose",
+            t_pose,
+            np.column_stack([x, y, theta]),
+            ["x [m]", "y [m]", "θ [rad]"],
+            None,
+            "pose",
+        )
+    )
     if torques is not None and len(torques[0]):
-        fig, ax = plt.subplots(figsize=(6, 3.5))
-        _lines(ax, torques[0], torques[1], list(torques[2]))
-        ax.set_xlabel("t [s]")
-        ax.set_ylabel("τ [N·m]")
-        ax.set_title("wheel torques (thesis Fig. 65)")
-        files.append(_save(fig, out_dir, f"{prefix}_torques"))
+        files.append(
+            _time_figure(
+                out_dir,
+                f"{prefix}_torques",
+                torques[0],
+                torques[1],
+                list(torques[2]),
+                "τ [N·m]",
+                "wheel torques (thesis Fig. 65)",
+            )
+        )
     if len(status_names):
         groups = [("e", "psi", "alpha", "ψ", "α"), ("eta",), ("u", "v", "tau")]
         fig, axes = plt.subplots(3, 1, figsize=(6.5, 7), sharex=True)
@@ -306,7 +352,9 @@ def plot_identification(
     p_diagonal: np.ndarray | None = None,
     t_p: np.ndarray | None = None,
 ) -> list[Path]:
-    """Thesis 5.3: RLS estimates of K5…K8 over time (Figs. 50–53), diag P (Figs. 54–57) and the variance of the estimates σ̂²·diag P.
+    """Thesis 5.3: RLS estimates of K5…K8 over time (Figs. 50–53) and diag P (Figs. 54–57).
+
+    Also the variance of the estimates σ̂²·diag P.
 
     The thesis's Figs. 54–57 and Table 4 show the diagonal of the RLS matrix P (eq. 256), which is
     not a covariance by itself: the variance of the estimate is σ̂²P (σ̂² the equation-noise
@@ -442,19 +490,31 @@ def plot_wam_step(
     ax.set_title("joint positions (dashed: reference)")
     files.append(_save(fig, out_dir, f"{prefix}_positions"))
     if q_ref is not None:
-        fig, ax = plt.subplots(figsize=(6.5, 4))
-        _lines(ax, t, q_ref - q, [f"e {n}" for n in names])
-        ax.set_xlabel("t [s]")
-        ax.set_ylabel("e [rad]")
-        ax.set_title("tracking errors")
-        files.append(_save(fig, out_dir, f"{prefix}_errors"))
+        files.append(
+            _time_figure(
+                out_dir,
+                f"{prefix}_errors",
+                t,
+                q_ref - q,
+                [f"e {n}" for n in names],
+                "e [rad]",
+                "tracking errors",
+                figsize=(6.5, 4),
+            )
+        )
     if efforts is not None:
-        fig, ax = plt.subplots(figsize=(6.5, 4))
-        _lines(ax, t, efforts, list(names))
-        ax.set_xlabel("t [s]")
-        ax.set_ylabel("τ [N·m]")
-        ax.set_title("joint efforts")
-        files.append(_save(fig, out_dir, f"{prefix}_efforts"))
+        files.append(
+            _time_figure(
+                out_dir,
+                f"{prefix}_efforts",
+                t,
+                efforts,
+                list(names),
+                "τ [N·m]",
+                "joint efforts",
+                figsize=(6.5, 4),
+            )
+        )
     return files
 
 
