@@ -23,6 +23,7 @@ def test_shipped_controllers_yaml_loads_and_configures() -> None:
         "wam_trajectory",
         "wam_cartesian",
         "wam_gravity_hold",
+        "wam_reach",
     }
     for name, entry in config.controllers.items():
         c = create_controller(entry.type, name)
