@@ -42,7 +42,7 @@ from typing import Any
 
 import numpy as np
 
-from mobman.models.differential_drive import wrap_angles
+from mobman.models.differential_drive import arc_step, u_to_wheel_speeds, wrap_angles
 from mobman.msgs import (
     ActivateRequest,
     BaseGoal,
@@ -406,7 +406,8 @@ def ideal_base_path(
 ) -> np.ndarray:
     """The base's designed path: the scenario's backstepping controller (its configured
     parameters) on the ideal base its linearization promises, u̇ = a (195), from rest at the
-    origin with the goal from t = 0, integrated per tick (unicycle kinematics (91), Euler).
+    origin with the goal from t = 0, integrated per tick (unicycle kinematics (91): the exact arc
+    of each tick's (v, ω), :func:`~mobman.models.differential_drive.arc_step`).
 
     Returns:
         (x [m], y [m], θ [rad]) at the times ``t_s`` [s] (nearest tick), shape (len(t_s), 3).
@@ -437,7 +438,7 @@ def ideal_base_path(
     goal = BaseGoal(x_m=base_goal[0], y_m=base_goal[1], theta_rad=base_goal[2], frame="odom")
     for k in range(n):
         path[k] = (x, y, th)
-        qd = ((v + b * w) / r, (v - b * w) / r)
+        qd = u_to_wheel_speeds(v, w, r, b)
         state = JointStateView.from_arrays(
             names, (phi_r, phi_l), qd, tick=k, stamp_ns=k * int(tick_s * 1e9)
         )
@@ -445,9 +446,7 @@ def ideal_base_path(
         a1, a2 = model_acceleration(
             v, w, float(result.efforts[0]), float(result.efforts[1]), c.model
         )
-        x += v * math.cos(th) * tick_s
-        y += v * math.sin(th) * tick_s
-        th += w * tick_s
+        x, y, th = arc_step(x, y, th, v * tick_s, w * tick_s)
         phi_r += qd[0] * tick_s
         phi_l += qd[1] * tick_s
         v += a1 * tick_s
