@@ -14,5 +14,5 @@ PY=${PYTHON:-python3}
 mkdir -p "$DIR"
 "$PY" -m pip download -q -d "$DIR" --only-binary=:all: --python-version 3.11 \
   --platform manylinux2014_x86_64 --platform manylinux_2_17_x86_64 --platform manylinux_2_28_x86_64 \
-  . setuptools wheel pip 2>&1 | grep -v "^WARNING: Location" || true
+  ".[viz]" setuptools wheel pip 2>&1 | grep -v "^WARNING: Location" || true
 echo "$DIR: $(ls "$DIR" | wc -l) wheels, $(du -sm "$DIR" | cut -f1) MB"
