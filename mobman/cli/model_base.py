@@ -1,5 +1,5 @@
 """``mobman model twil|wmr``: the Twil's physical parameters and K1...K8, and the mobility
-analysis of any wheeled base from a wheel file (robots/wheels/*.yaml).
+analysis of any wheeled base from a wheel file (``mobman/data/robots/wheels/*.yaml``).
 """
 
 from __future__ import annotations
@@ -11,8 +11,9 @@ import typer
 
 from mobman.cli.output import fail_with
 from mobman.errors import MobmanError
+from mobman.resources import robot_file, robot_path
 
-_DEFAULT_URDF = Path(__file__).resolve().parents[2] / "robots" / "twil.urdf"
+_DEFAULT_URDF = robot_file("twil.urdf")
 
 
 def register(model_app: typer.Typer) -> None:
@@ -20,7 +21,11 @@ def register(model_app: typer.Typer) -> None:
 
     @model_app.command("twil")
     def twil(
-        urdf: Path = typer.Option(_DEFAULT_URDF, "--urdf", help="twil.urdf or twil_wam.urdf."),
+        urdf: Path = typer.Option(
+            _DEFAULT_URDF,
+            "--urdf",
+            help="URDF path, or a packaged robot file: twil.urdf, twil_wam.urdf.",
+        ),
         arm: tuple[float, float, float, float, float, float, float] | None = typer.Option(
             None, "--arm", help="Arm joint angles Q1..Q7 [rad] (twil_wam.urdf; default zeros)."
         ),
@@ -29,6 +34,7 @@ def register(model_app: typer.Typer) -> None:
         """Physical parameters read from the URDF and the (v, omega) model constants K1...K8."""
         from mobman.models.twil import twil_parameters_from_urdf
 
+        urdf = robot_path(urdf)
         try:
             p = twil_parameters_from_urdf(urdf, list(arm) if arm else None)
         except MobmanError as exc:
@@ -58,13 +64,16 @@ def register(model_app: typer.Typer) -> None:
     @model_app.command("wmr")
     def wmr(
         wheels: Path = typer.Option(
-            ..., "--wheels", help="Wheel file (YAML/JSON), e.g. robots/wheels/twil.yaml."
+            ...,
+            "--wheels",
+            help="Wheel file (YAML/JSON): a path, or a packaged one, e.g. wheels/twil.yaml.",
         ),
         as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
     ) -> None:
         """Degree of mobility and steerability, class (Table 1) and Sigma of a wheeled base."""
         from mobman.models.wmr import load_base
 
+        wheels = robot_path(wheels)
         try:
             base = load_base(wheels)
             cls = base.mobility()

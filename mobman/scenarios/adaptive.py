@@ -60,6 +60,7 @@ from mobman.models.twil import (
     twil_parameters_from_urdf,
     twil_urdf_name,
 )
+from mobman.resources import config_file, robots_dir
 from mobman.scenarios.harness import (
     TWIL_WHEELS,
     Stack,
@@ -73,8 +74,8 @@ from mobman.scenarios.harness import (
 CONTROLLER = "twil_backstepping"
 ARM_CONTROLLER = "wam_trajectory"
 MODES = ("true", "off", "adaptive")
-ROBOTS = Path(__file__).resolve().parents[2] / "robots"
-CONFIG = Path(__file__).resolve().parents[2] / "config" / "adapt.yaml"
+ROBOTS = robots_dir()
+CONFIG = config_file("adapt.yaml")
 DEFAULT_GOAL = (1.0, 0.5, math.pi / 2)
 ARM_POSES: dict[str, tuple[float, ...]] = {
     "initial": ARM_INITIAL_Q,

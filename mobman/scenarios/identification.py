@@ -12,7 +12,7 @@ Processes, all on one loopback Zenoh network with a prefix of their own:
 The scenario records the ``twil`` joint states it sees, the published estimates and the ground
 truth; afterwards it runs the same identifier offline over the recorded states (history for the
 plots, and a check that it reproduces the service's final estimate), and compares with the
-model values of ``mobman model twil [--urdf robots/twil_wam.urdf --arm Q1..Q7]``
+model values of ``mobman model twil [--urdf twil_wam.urdf --arm Q1..Q7]``
 (:func:`mobman.models.twil.twil_parameters_from_urdf`).
 
 Summary keys: ``estimates``, ``model``, ``covariance`` (diag sigma^2 P), ``p_diagonal`` (diag P,
@@ -42,8 +42,9 @@ from mobman.models.twil import (
     twil_parameters_from_urdf,
     twil_urdf_name,
 )
+from mobman.resources import robots_dir
 
-ROBOTS = Path(__file__).resolve().parents[2] / "robots"
+ROBOTS = robots_dir()
 
 __all__ = [
     "run_identification",
@@ -208,7 +209,7 @@ def run_identification(
         "wall_s": wall_s,
         "model_command": "mobman model twil --json"
         if arm is None
-        else "mobman model twil --urdf robots/twil_wam.urdf --arm "
+        else "mobman model twil --urdf twil_wam.urdf --arm "
         + " ".join(f"{q:g}" for q in arm)
         + " --json",
         "names": list(PARAM_NAMES),

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import logging
 import threading
-from pathlib import Path
 
 import typer
 
@@ -32,6 +31,7 @@ from mobman.ident.excitation import WheelExcitation, profile_for_world
 from mobman.models.differential_drive import wheel_speeds_to_u
 from mobman.models.twil import WHEEL_JOINTS
 from mobman.msgs import JointEffortCommand, JointState
+from mobman.resources import robots_dir
 from mobman.runtime.service import (
     BusOptions,
     setup_logging,
@@ -40,7 +40,7 @@ from mobman.runtime.service import (
 )
 
 log = logging.getLogger("mobman.ident.excitation")
-ROBOTS = Path(__file__).resolve().parents[2] / "robots"
+ROBOTS = robots_dir()
 #: Natural frequency of the arm hold [rad/s]. The K-model treats the arm as rigid: a soft hold
 #: (10 rad/s) let the arm lag the base's yaw (0.3 rad deviations) and K8 came out 35 % high; at
 #: 100 rad/s the arm stays within ~4 mrad of its pose (1 ms period: wn T = 0.1, stable).
