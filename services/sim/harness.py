@@ -1,6 +1,7 @@
-"""Start a simulator and effort players as processes on loopback, for tests, scenarios and
-benchmarks: peer mode, multicast off, explicit ``tcp/127.0.0.1`` endpoints on free ports, a key
-prefix of its own, everything stopped on exit.
+"""Start a simulator and effort players as processes on loopback, for tests and benchmarks.
+
+Peer mode, multicast off, explicit ``tcp/127.0.0.1`` endpoints on free ports, a key prefix of
+its own, everything stopped on exit.
 """
 
 from __future__ import annotations
@@ -54,12 +55,15 @@ class SimHarness:
         world: World to simulate.
         sim_args: Extra simulator arguments (``--set key=value`` …).
         players: Effort players to start with it.
+        backend: The simulator's backend (``pybullet``, ``model``); None: its default, or
+            ``MOBMAN_SIM_BACKEND``, which the process inherits.
     """
 
     log_dir: Path
     world: str = "twil"
     sim_args: Sequence[str] = ()
     players: Sequence[Player] = ()
+    backend: str | None = None
     group: ProcessGroup = field(init=False)
     sim_port: int = field(init=False, default=0)
     prefix: str = field(init=False, default="")
@@ -93,7 +97,15 @@ class SimHarness:
             mode="peer", listen=(f"tcp/127.0.0.1:{self.sim_port}",), prefix=self.prefix
         )
         self.sim = self.group.start_module(
-            "sim", "services.sim", ["--world", self.world, *self.sim_args, *bus_args(sim_bus)]
+            "sim",
+            "services.sim",
+            [
+                "--world",
+                self.world,
+                *(["--backend", self.backend] if self.backend else []),
+                *self.sim_args,
+                *bus_args(sim_bus),
+            ],
         )
         self.bus = Bus(self.peer_config())
         watcher = self.bus.liveliness_watcher(self.keys.alive("**"))

@@ -213,8 +213,9 @@ class SimService(TickProtocol, SimQueries, Colocation, ComponentBase):
         realtime = self.config.mode == "realtime"
         max_ticks = self.config.max_ticks
         log.info(
-            "sim %s (%s, period %.3g ms) on prefix %s%s%s",
+            "sim %s on %s (%s, period %.3g ms) on prefix %s%s%s",
             self.config.world,
+            getattr(self.world, "backend", type(self.world).__name__),
             self.config.mode,
             self.period_ns / 1e6,
             self.bus.prefix,
