@@ -19,6 +19,7 @@ from mobman.control.backstepping import (
 )
 from mobman.control.interface import JointStateView
 from mobman.control.linearization import model_acceleration
+from mobman.models.differential_drive import u_to_wheel_speeds
 from mobman.msgs.types import BaseGoal
 
 DT_S = 1e-3
@@ -34,7 +35,7 @@ class TwilPlant:
 
     def state(self, t_s: float) -> JointStateView:
         x = self.s
-        speeds = np.array([(x[3] + self.b * x[4]) / self.r, (x[3] - self.b * x[4]) / self.r])
+        speeds = np.array(u_to_wheel_speeds(x[3], x[4], self.r, self.b))
         return JointStateView(
             self.names, np.array([x[5], x[6]]), speeds, np.zeros(2), stamp_ns=int(t_s * 1e9)
         )
@@ -48,8 +49,7 @@ class TwilPlant:
             w,
             a1,
             a2,
-            (v + self.b * w) / self.r,
-            (v - self.b * w) / self.r,
+            *u_to_wheel_speeds(v, w, self.r, self.b),
         ]
 
     def step(self, tau: np.ndarray, dt: float) -> None:

@@ -6,6 +6,7 @@ import numpy as np
 
 from mobman.control.interface import JointStateView
 from mobman.control.linearization import LinearizingController, model_acceleration
+from mobman.models.differential_drive import u_to_wheel_speeds
 from mobman.msgs.types import BaseAcceleration
 
 
@@ -18,10 +19,8 @@ def _controller(**params: object) -> LinearizingController:
 def _state(
     c: LinearizingController, v: float, w: float, phi: tuple[float, float] = (0.0, 0.0)
 ) -> JointStateView:
-    r, b = c.radius_m, c.half_track_m
-    return JointStateView(
-        c.joints, np.array(phi), np.array([(v + b * w) / r, (v - b * w) / r]), np.zeros(2)
-    )
+    speeds = u_to_wheel_speeds(v, w, c.radius_m, c.half_track_m)
+    return JointStateView(c.joints, np.array(phi), np.array(speeds), np.zeros(2))
 
 
 def test_linearizing_torque_gives_the_reference_acceleration() -> None:
