@@ -16,6 +16,7 @@ from scipy.optimize import brentq
 from mobman.errors import ModelError, UnreachableError
 from mobman.models import wam
 from mobman.models import wam_ik as ik
+from mobman.models.differential_drive import wrap_angles
 
 N_ROUNDTRIP = 1000
 TOL = 1e-9
@@ -57,7 +58,7 @@ def pose_error(q: np.ndarray, target: np.ndarray, d7: float = 0.06) -> tuple[flo
 
 def wrapped_distance(a: np.ndarray, b: np.ndarray) -> float:
     """Largest joint difference modulo 2π [rad]."""
-    return float(np.abs(np.remainder(a - b + np.pi, 2 * np.pi) - np.pi).max())
+    return float(np.abs(wrap_angles(np.asarray(a) - np.asarray(b))).max())
 
 
 def appendix_f_rotation(p: np.ndarray, p_n: np.ndarray) -> np.ndarray:

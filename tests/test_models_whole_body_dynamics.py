@@ -23,7 +23,7 @@ import pytest
 from mobman import ROBOTS_DIR
 from mobman.errors import ModelError
 from mobman.models import wam
-from mobman.models.differential_drive import integrate_pose
+from mobman.models.differential_drive import integrate_pose, wrap_angles
 from mobman.models.twil import (
     ARM_INITIAL_Q,
     ARM_JOINTS,
@@ -125,7 +125,7 @@ def test_configuration_model_matches_pinocchio_motion(model: WholeBodyModel) -> 
             return np.r_[model.base_pose(qq), model.wheel_angles(qq), model.arm_positions(qq)]
 
         dq = coords(model.integrate(q, u, h)) - coords(model.integrate(q, u, -h))
-        dq[2:5] = (dq[2:5] + np.pi) % (2 * np.pi) - np.pi
+        dq[2:5] = wrap_angles(dq[2:5])
         np.testing.assert_allclose(
             dq / (2 * h), model.configuration_model(model.base_pose(q)[2]) @ u, atol=1e-6
         )

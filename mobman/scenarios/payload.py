@@ -50,6 +50,7 @@ from typing import Any
 
 import numpy as np
 
+from mobman.models.differential_drive import wrap_angle
 from mobman.msgs import ControllerStatus, JointTarget, ParameterEstimate
 from mobman.runtime.launch import bus_args
 from mobman.scenarios.harness import (
@@ -175,7 +176,7 @@ def _base_goal_errors(
     if not len(rows):
         return {"position_error_m": float("nan"), "heading_error_rad": float("nan")}
     x, y, th = rows[-1, 1:4]
-    dth = (th - goal[2] + math.pi) % (2 * math.pi) - math.pi
+    dth = wrap_angle(float(th - goal[2]))
     return {
         "position_error_m": float(math.hypot(x - goal[0], y - goal[1])),
         "heading_error_rad": float(abs(dth)),

@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from mobman.models.differential_drive import wrap_angle
 from mobman.msgs import BasePose, ControllerStatus, JointEffortCommand
 from mobman.scenarios.harness import (
     TWIL_WHEELS,
@@ -182,7 +183,7 @@ def summarize(data: dict[str, Any], tolerance_m: float = 0.005) -> dict[str, Any
     if len(gt) and "x_m" in bs and len(bs["x_m"]):
         k = int(np.searchsorted(gt[:, 0], bs["t"][-1] - 1e-7).clip(0, len(gt) - 1))
         drift_m = float(np.hypot(bs["x_m"][-1] - gt[k, 1], bs["y_m"][-1] - gt[k, 2]))
-        drift_rad = float(abs((bs["theta_rad"][-1] - gt[k, 3] + math.pi) % (2 * math.pi) - math.pi))
+        drift_rad = abs(wrap_angle(float(bs["theta_rad"][-1] - gt[k, 3])))
     lateral = np.zeros(0)
     if len(gt) > 2:  # ground-truth velocity across the heading (the constraint's violation)
         dt = np.diff(gt[:, 0])
