@@ -89,16 +89,20 @@ class BusOptions:
         Raises:
             ConfigError: A value of the wrong form.
         """
-        try:
-            config = bus_config(
+
+        def build(on: BusConfig | None) -> BusConfig:
+            return bus_config(
                 self.prefix,
                 self.zenoh_mode,
                 self.listen,
                 self.connect,
                 self.multicast,
                 self.lease_ms,
-                base=base,
+                base=on,
             )
+
+        try:
+            config = build(base)
         except ConfigError as exc:
             # client mode from the environment (MOBMAN_BUS_MODE=client, as an authenticated
             # operator runs) is checked before the command line's endpoints are applied: a client
@@ -110,16 +114,7 @@ class BusOptions:
             )
             if exc.key != "bus.connect" or not connect:
                 raise
-            with_connect = (base or BusConfig()).with_overrides(connect=connect)
-            return bus_config(
-                self.prefix,
-                self.zenoh_mode,
-                self.listen,
-                self.connect,
-                self.multicast,
-                self.lease_ms,
-                base=with_connect,
-            )
+            return build((base or BusConfig()).with_overrides(connect=connect))
         if (
             find == "none"
             or config.listen
