@@ -12,6 +12,7 @@ import time
 import numpy as np
 
 from mobman.control import JointStateView, create_controller
+from mobman.models.twil import WHEEL_JOINTS
 from mobman.msgs.types import (
     BaseAcceleration,
     BaseGoal,
@@ -20,7 +21,7 @@ from mobman.msgs.types import (
     JointTarget,
 )
 
-TWIL = ("twil_wheel_right_joint", "twil_wheel_left_joint")
+TWIL = WHEEL_JOINTS
 
 
 def _time(controller, states, references, n: int) -> tuple[float, float]:

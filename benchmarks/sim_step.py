@@ -20,11 +20,12 @@ from pathlib import Path
 import zenoh  # the ceiling below is raw zenoh-python by definition
 from bus_roundtrip import raw_config  # same directory: the raw baseline's session config
 
+from mobman.models.twil import WHEEL_JOINTS
 from mobman.msgs import JointState, SimControlReply, SimStats
 from services.sim.harness import Player, SimHarness
 from services.sim.world import World, copy_joint_name, copy_robot_name
 
-TWIL = ("twil_wheel_right_joint", "twil_wheel_left_joint")
+TWIL = WHEEL_JOINTS
 WAM = tuple(f"wam_joint_{i}" for i in range(1, 8))
 PARTS = {
     "twil": [("twil", "base", TWIL)],
