@@ -54,20 +54,14 @@ __all__ = [
     "JointStateLike",
     "JointStateRecord",
     "FLAGS",
+    "STATE_FLAGS",
     "run_offline",
 ]
 
-#: Every guard flag, in reporting order.
-FLAGS = (
-    "nan",
-    "malformed",
-    "duplicate",
-    "stale",
-    "gap",
-    "outlier",
-    "unexciting_linear",
-    "unexciting_angular",
-)
+#: The flags of the guards every identifier applies to its joint states, in reporting order.
+STATE_FLAGS: tuple[str, ...] = ("nan", "malformed", "duplicate", "stale", "gap", "outlier")
+#: Every guard flag of the Twil identifier, in reporting order.
+FLAGS = (*STATE_FLAGS, "unexciting_linear", "unexciting_angular")
 
 
 class JointStateLike(Protocol):

@@ -47,7 +47,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from mobman.ident.estimator import estimate_fields
+from mobman.ident.estimator import STATE_FLAGS, estimate_fields
 from mobman.ident.rls import RecursiveLeastSquares
 from mobman.models.payload import Payload, payload_from_parameters
 
@@ -69,15 +69,7 @@ PAYLOAD_NAMES: tuple[str, ...] = (
     "payload_com_y_in_tool_m",
     "payload_com_z_in_tool_m",
 )
-PAYLOAD_FLAGS: tuple[str, ...] = (
-    "nan",
-    "malformed",
-    "duplicate",
-    "stale",
-    "gap",
-    "outlier",
-    "limit",
-)
+PAYLOAD_FLAGS: tuple[str, ...] = (*STATE_FLAGS, "limit")
 N_PARAMS = 10
 
 
