@@ -1,1 +1,1 @@
-"""services.supervisor"""
+"""The supervisor service (controller manager): see :mod:`services.supervisor.service`."""

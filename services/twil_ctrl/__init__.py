@@ -1,1 +1,1 @@
-"""services.twil_ctrl"""
+"""The Twil controller host service: see :mod:`services.twil_ctrl.service`."""

@@ -1,1 +1,1 @@
-"""services.wam_ctrl"""
+"""The WAM controller host service: see :mod:`services.wam_ctrl.service`."""
