@@ -185,8 +185,10 @@ def polar_coordinates(
     psi_previous: float | None = None,
     alpha_previous: float | None = None,
 ) -> tuple[float, float, float]:
-    """(e, ψ, α) of (199)–(201). ψ, α are unwrapped next to the previous values when given;
-    at e = 0, where ψ is undefined, ψ is the previous value (or 0).
+    """(e, ψ, α) of (199)–(201).
+
+    ψ, α are unwrapped next to the previous values when given; at e = 0, where ψ is undefined, ψ is
+    the previous value (or 0).
     """
     e = math.hypot(xb1, xb2)
     if e > 1e-12:
@@ -428,6 +430,7 @@ class NonSmoothBacksteppingController(LinearizingController):
 
     @property
     def status_names(self) -> tuple[str, ...]:
+        """Polar errors, the law's terms, V1, the odometry pose, saturation and heading error."""
         return (
             "e",
             "psi",
@@ -453,6 +456,7 @@ class NonSmoothBacksteppingController(LinearizingController):
             self.odometry.radius_m, self.odometry.half_track_m = self.radius_m, self.half_track_m
 
     def on_activate(self, state: JointStateView) -> None:
+        """Start (or resynchronise) the odometry at the wheel angles and hold the pose as the goal."""
         q, _, _ = self.select(state)
         t_s = state.stamp_ns * 1e-9
         if self.odometry.started:
@@ -470,6 +474,7 @@ class NonSmoothBacksteppingController(LinearizingController):
         self.goal_monitor.reset()
 
     def accept_reference(self, reference: BaseGoal, t_s: float, state: JointStateView) -> None:  # type: ignore[override]
+        """Take a goal pose in the odom frame (other frames are refused)."""
         if reference.frame != "odom":
             raise ControllerError(
                 f"goal frame '{reference.frame}' is not supported",
@@ -480,6 +485,7 @@ class NonSmoothBacksteppingController(LinearizingController):
     def compute(
         self, tick: int, t_s: float, dt_s: float, state: JointStateView
     ) -> tuple[FloatArray, tuple[float, ...]]:
+        """The backstepping accelerations (222)-(235) from the odometry pose to the goal, then τ (195)."""
         q, qd, _ = self.select(state)
         p: BacksteppingParams = self.params
         qdr, qdl = float(qd[0]), float(qd[1])

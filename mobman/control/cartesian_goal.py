@@ -10,7 +10,7 @@ On each target: the pose → analytic IK (:func:`mobman.models.wam_ik.inverse_ki
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import ClassVar
 
 import numpy as np
 
@@ -69,13 +69,14 @@ class CartesianGoalController(JointTrajectoryController):
     description = (
         "WAM tool pose goal (shoulder frame): analytic IK + joint trajectory + computed torque"
     )
-    reference_type: Any = CartesianTarget
-    params_type: Any = CartesianGoalParams
+    reference_type: ClassVar[type | None] = CartesianTarget
+    params_type: ClassVar[type] = CartesianGoalParams
 
     def __init__(self, name: str, model: ArmDynamics | None = None) -> None:
         super().__init__(name, model)
 
-    def on_configure(self, params: CartesianGoalParams) -> None:
+    def on_configure(self, params: CartesianGoalParams) -> None:  # type: ignore[override]
+        """Configure as the joint trajectory controller; only the seven WAM joints are accepted."""
         if len(self.joints) != 7:
             raise ControllerError(
                 "cartesian_goal needs the seven WAM joints",
@@ -84,9 +85,10 @@ class CartesianGoalController(JointTrajectoryController):
             )
         super().on_configure(params)
 
-    def accept_reference(
+    def accept_reference(  # type: ignore[override]
         self, reference: CartesianTarget, t_s: float, state: JointStateView
-    ) -> None:  # type: ignore[override]
+    ) -> None:
+        """Solve the tool pose goal by the analytic IK and plan a joint trajectory to it."""
         from mobman.models import wam_ik
 
         q, _, _ = self.select(state)

@@ -30,7 +30,7 @@ from __future__ import annotations
 import copy
 import math
 from dataclasses import dataclass
-from typing import Any, Protocol, runtime_checkable
+from typing import Any, ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -75,9 +75,7 @@ class ArmDynamics(Protocol):
 
 
 class LagrangeEulerWamModel:
-    """The thesis's Lagrange–Euler WAM dynamics (:mod:`mobman.models.wam`, eqs. 186–189) as an
-    :class:`ArmDynamics` (with ``rnea`` from one evaluation of D, h, c).
-    """
+    """The thesis's Lagrange–Euler WAM dynamics (:mod:`mobman.models.wam`, eqs. 186–189) as an :class:`ArmDynamics` (with ``rnea`` from one evaluation of D, h, c)."""
 
     def __init__(self, d7: float | None = None) -> None:
         from mobman.models import wam
@@ -86,23 +84,26 @@ class LagrangeEulerWamModel:
         self._d7 = wam.D7_THESIS_M if d7 is None else d7
 
     def mass_matrix(self, q: ArrayLike) -> NDArray[np.float64]:
+        """D(q) (187) [kg·m²] (7, 7)."""
         return self._wam.lagrange_euler_mass_matrix(q, self._d7)
 
     def nonlinear_effects(self, q: ArrayLike, qd: ArrayLike) -> NDArray[np.float64]:
+        """h(q, q̇) + c(q) (188)-(189) [N·m] (7,)."""
         _, h, c = self._wam.lagrange_euler_dynamics(q, qd, self._d7)
         return h + c
 
     def gravity(self, q: ArrayLike) -> NDArray[np.float64]:
+        """c(q) (189): the gravity torques [N·m] (7,)."""
         return self._wam.lagrange_euler_gravity(q, self._d7)
 
     def rnea(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> NDArray[np.float64]:
+        """Inverse dynamics τ = D q̈ + h + c (186) [N·m] (7,)."""
         d, h, c = self._wam.lagrange_euler_dynamics(q, qd, self._d7)
         return d @ np.asarray(qdd, dtype=np.float64) + h + c
 
 
 def make_arm_model(kind: str) -> ArmDynamics:
-    """``pinocchio`` (:class:`mobman.models.wam_pinocchio.WamPinocchioModel` on robots/wam.urdf) or
-    ``lagrange_euler`` (:class:`LagrangeEulerWamModel`).
+    """``pinocchio`` (:class:`mobman.models.wam_pinocchio.WamPinocchioModel` on robots/wam.urdf) or ``lagrange_euler`` (:class:`LagrangeEulerWamModel`).
 
     Raises:
         ControllerError: Unknown kind, or the model cannot be built.
@@ -167,8 +168,7 @@ class ArmControllerParams:
 
 
 def model_with_payload(base: Any, mass_kg: float, com_in_tool_m: tuple[float, float, float]) -> Any:
-    """``base`` (a :class:`~mobman.models.wam_pinocchio.WamPinocchioModel`) with a point payload
-    added to joint 7's body; ``base`` itself when the mass is 0.
+    """``base`` (a :class:`~mobman.models.wam_pinocchio.WamPinocchioModel`) with a point payload added to joint 7's body; ``base`` itself when the mass is 0.
 
     Raises:
         ControllerError: A bad payload, or a model that is not Pinocchio's.
@@ -242,8 +242,8 @@ class ComputedTorqueController(Controller):
 
     type_name = "computed_torque"
     description = "WAM computed torque (thesis 257): JointTarget -> joint torques"
-    reference_type: Any = JointTarget
-    params_type: Any = ComputedTorqueParams
+    reference_type: ClassVar[type | None] = JointTarget
+    params_type: ClassVar[type] = ComputedTorqueParams
     structural_params = frozenset({"joints", "model"})
 
     def __init__(self, name: str, model: ArmDynamics | None = None) -> None:
@@ -257,6 +257,7 @@ class ComputedTorqueController(Controller):
 
     @property
     def status_names(self) -> tuple[str, ...]:
+        """Per-joint tracking errors, their norm, saturated joints and the distance to the goal."""
         return tuple(f"error_{j}" for j in self.joints) + (
             "error_norm",
             "saturated",
@@ -288,10 +289,12 @@ class ComputedTorqueController(Controller):
                 "kp and kd must be >= 0", hint="give non-negative gains", key="kp"
             )
 
-    def _payload(self, p: Any) -> tuple[float, tuple[float, ...]]:
-        return float(p.payload_mass_kg), tuple(float(v) for v in p.payload_com_in_tool_m)
+    def _payload(self, p: Any) -> tuple[float, tuple[float, float, float]]:
+        x, y, z = p.payload_com_in_tool_m
+        return float(p.payload_mass_kg), (float(x), float(y), float(z))
 
     def on_configure(self, params: Any) -> None:
+        """Build the arm model (with the payload), the torque limits and the gains."""
         self._base_model = (
             self._given_model if self._given_model is not None else make_arm_model(params.model)
         )
@@ -302,16 +305,19 @@ class ComputedTorqueController(Controller):
         self._q_r, self._qd_r, self._qdd_r = np.zeros(n), np.zeros(n), np.zeros(n)
 
     def on_parameters(self, old: Any, new: Any) -> None:
+        """Apply new gains and limits; rebuild the model only when the payload changed."""
         if self._payload(new) != self._payload(old):
             self.model = model_with_payload(self._base_model, *self._payload(new))
         self._limits = self._limits_for(new)
         self._gains(new)
 
     def on_cleanup(self) -> None:
+        """Drop the model built at configure (back to the one given at construction)."""
         self.model = self._given_model
         self._base_model = self._given_model
 
     def on_activate(self, state: JointStateView) -> None:
+        """Hold the joint positions the arm has at activation."""
         q, _, _ = self.select(state)
         self.hold(q)
 
@@ -333,6 +339,7 @@ class ComputedTorqueController(Controller):
         return arr if order is None else arr[order]
 
     def accept_reference(self, reference: JointTarget, t_s: float, state: JointStateView) -> None:
+        """Take (q_r, q̇_r, q̈_r) in the target's joint order (missing velocities and accelerations: zero)."""
         order = self.joint_order(reference.names)
         self._q_r = self._vector(reference.position, order, "position")
         self._qd_r = self._vector(reference.velocity, order, "velocity")
@@ -352,6 +359,7 @@ class ComputedTorqueController(Controller):
     def compute(
         self, tick: int, t_s: float, dt_s: float, state: JointStateView
     ) -> tuple[FloatArray, tuple[float, ...]]:
+        """Computed torque (257) on the reference at ``t_s``, clamped; the goal monitor updated."""
         q, qd = self.select_finite(state)
         q_r, qd_r, qdd_r = self.reference_at(t_s, q, qd)
         tau = computed_torque(self.model, q, qd, q_r, qd_r, qdd_r, self._kp, self._kd)

@@ -66,9 +66,11 @@ class EffortForwardController(Controller):
 
     @property
     def status_names(self) -> tuple[str, ...]:
+        """Age of the effort command [s], whether it timed out, and how many joints saturated."""
         return ("age_s", "timed_out", "saturated")
 
     def on_configure(self, params: EffortForwardParams) -> None:
+        """Check the limits; start with zero efforts and no command."""
         self._limits = self._check_limits(params)
         self._effort = np.zeros(len(self.joints))
         self._stamp_s = None
@@ -82,15 +84,18 @@ class EffortForwardController(Controller):
         return limits
 
     def on_parameters(self, old: EffortForwardParams, new: EffortForwardParams) -> None:
+        """Take new effort limits."""
         self._limits = self._check_limits(new)
 
     def on_activate(self, state: JointStateView) -> None:
+        """Forget any earlier command: zero efforts until one arrives."""
         self._effort[:] = 0.0
         self._stamp_s = None
 
     def accept_reference(
         self, reference: EffortReference, t_s: float, state: JointStateView
     ) -> None:
+        """Take the efforts [N·m] in the reference's joint order and when they came."""
         order = self.joint_order(reference.names)
         effort = np.asarray(reference.effort, dtype=np.float64)
         self._effort = effort if order is None else effort[order]
@@ -99,6 +104,7 @@ class EffortForwardController(Controller):
     def compute(
         self, tick: int, t_s: float, dt_s: float, state: JointStateView
     ) -> tuple[FloatArray, tuple[float, ...]]:
+        """The last efforts, clamped; zero before the first command and once it is older than its timeout."""
         self.select(state)  # checks the joints are present
         if self._stamp_s is None:
             return np.zeros(len(self.joints)), (-1.0, 0.0, 0.0)

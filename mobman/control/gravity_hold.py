@@ -66,6 +66,7 @@ class GravityHoldController(ComputedTorqueController):
 
     @property
     def status_names(self) -> tuple[str, ...]:
+        """Per-joint errors from the hold pose, their norm and how many joints saturated."""
         return tuple(f"error_{j}" for j in self.joints) + ("error_norm", "saturated")
 
     def _gains(self, p: Any) -> None:
@@ -84,10 +85,12 @@ class GravityHoldController(ComputedTorqueController):
         return g(q) if g is not None else self.model.nonlinear_effects(q, self._zero)
 
     def on_activate(self, state: JointStateView) -> None:
+        """Hold the activation pose; the PD gains scaled by the inertia there."""
         super().on_activate(state)
         self._scale_gains(self.params)
 
     def on_parameters(self, old: Any, new: Any) -> None:
+        """Apply new parameters and rescale the gains at the hold pose."""
         super().on_parameters(old, new)
         self._scale_gains(new)
 
@@ -100,6 +103,7 @@ class GravityHoldController(ComputedTorqueController):
     def compute(
         self, tick: int, t_s: float, dt_s: float, state: JointStateView
     ) -> tuple[FloatArray, tuple[float, ...]]:
+        """Gravity compensation plus the joint PD about the hold pose, clamped."""
         q, qd = self.select_finite(state)
         err = self._q_r - q
         tau = self._gravity(q) + self._kp * err - self._kd * qd

@@ -353,9 +353,9 @@ class Controller:
 
     @property
     def auxiliary_robots(self) -> tuple[str, ...]:
-        """Other robots whose joint states the controller reads but does not command (override;
-        may depend on the parameters, read after configure): the host subscribes to them and
-        hands each one to :meth:`accept_auxiliary_state` before an update. Default: none.
+        """Other robots whose joint states the controller reads but does not command (override; may depend on the parameters, read after configure): the host subscribes to them and hands each one to :meth:`accept_auxiliary_state` before an update.
+
+        Default: none.
         """
         return ()
 
@@ -397,10 +397,11 @@ class Controller:
         """Take a new reference (already of :attr:`reference_type`); raise ControllerError to reject."""
 
     def accept_auxiliary_state(self, robot: str, state: JointStateView) -> None:
-        """Take the joint state of an :attr:`auxiliary_robots` robot (the host calls it before an
-        update, at most once per state, with the newest state of a tick before the update's).
-        May raise; the host counts the failure and the update goes on with what the controller
-        had.
+        """Take the joint state of an :attr:`auxiliary_robots` robot.
+
+        The host calls it before an update, at most once per state, with the newest state of a tick
+        before the update's. May raise; the host counts the failure and the update goes on with what
+        the controller had.
         """
 
     def compute(

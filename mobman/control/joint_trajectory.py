@@ -21,7 +21,7 @@ joint 2 at 15 %, mostly gravity; ``benchmarks/controllers.py`` prints the check)
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from ruckig import InputParameter, Result, Ruckig, Trajectory
@@ -113,8 +113,9 @@ class JointTrajectoryParams(ComputedTorqueParams):
 
 
 class JointTrajectoryController(ComputedTorqueController):
-    """Computed torque along a ruckig trajectory to each :class:`JointTarget` (its position, and
-    optionally final velocity/acceleration).
+    """Computed torque along a ruckig trajectory to each :class:`JointTarget`.
+
+    Its position, and optionally final velocity/acceleration.
 
     Status: as ``computed_torque`` (``goal_error_rad`` to the trajectory's end) plus
     ``trajectory_time_s`` (time along it, −1 when none) and ``trajectory_duration_s``.
@@ -122,8 +123,8 @@ class JointTrajectoryController(ComputedTorqueController):
 
     type_name = "joint_trajectory"
     description = "WAM computed torque along a jerk-limited trajectory to a JointTarget (ruckig)"
-    reference_type: Any = JointTarget
-    params_type: Any = JointTrajectoryParams
+    reference_type: ClassVar[type | None] = JointTarget
+    params_type: ClassVar[type] = JointTrajectoryParams
 
     def __init__(self, name: str, model: ArmDynamics | None = None) -> None:
         super().__init__(name, model)
@@ -134,6 +135,7 @@ class JointTrajectoryController(ComputedTorqueController):
 
     @property
     def status_names(self) -> tuple[str, ...]:
+        """The computed-torque status plus the time along the trajectory and its duration [s]."""
         return super().status_names + ("trajectory_time_s", "trajectory_duration_s")
 
     def _limit(self, value: Any, wam_default: tuple[float, ...], key: str) -> FloatArray:
@@ -157,15 +159,18 @@ class JointTrajectoryController(ComputedTorqueController):
         self._jmax = self._limit(p.max_jerk, WAM_JERK_LIMITS_RAD_S3, "max_jerk")
 
     def on_configure(self, params: JointTrajectoryParams) -> None:
+        """Configure the computed torque and the velocity, acceleration and jerk limits."""
         super().on_configure(params)
         self._limits_from(params)
         self.trajectory = None
 
     def on_parameters(self, old: Any, new: Any) -> None:
+        """Apply new parameters and trajectory limits (a trajectory under way keeps its plan)."""
         super().on_parameters(old, new)
         self._limits_from(new)
 
     def on_activate(self, state: JointStateView) -> None:
+        """Hold the activation pose, with no trajectory."""
         super().on_activate(state)
         self.trajectory = None
 
@@ -198,6 +203,7 @@ class JointTrajectoryController(ComputedTorqueController):
         self.target_position = np.array(q1, dtype=np.float64)
 
     def accept_reference(self, reference: JointTarget, t_s: float, state: JointStateView) -> None:
+        """Plan a jerk-limited trajectory from where the arm is going now to the target, from ``t_s``."""
         order = self.joint_order(reference.names)
         q1 = self._vector(reference.position, order, "position")
         qd1 = self._vector(reference.velocity, order, "velocity")
@@ -219,6 +225,7 @@ class JointTrajectoryController(ComputedTorqueController):
     def reference_at(
         self, t_s: float, q: FloatArray, qd: FloatArray
     ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """The trajectory's (q, q̇, q̈) at ``t_s`` (the hold reference before the first one)."""
         if self.trajectory is None:
             return self._q_r, self._qd_r, self._qdd_r
         return self._sample(t_s)
@@ -226,6 +233,7 @@ class JointTrajectoryController(ComputedTorqueController):
     def compute(
         self, tick: int, t_s: float, dt_s: float, state: JointStateView
     ) -> tuple[FloatArray, tuple[float, ...]]:
+        """Computed torque along the trajectory; the status gains its time and duration."""
         out, status = super().compute(tick, t_s, dt_s, state)
         if self.trajectory is None:
             return out, status + (-1.0, 0.0)

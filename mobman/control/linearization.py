@@ -29,7 +29,7 @@ import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -109,8 +109,9 @@ def linearizing_torque(
 def model_acceleration(
     v: float, omega: float, tau_right: float, tau_left: float, k: TwilDynamicsParams
 ) -> tuple[float, float]:
-    """u̇ = −f(u) + G τ (240): (v̇ [m/s²], ω̇ [rad/s²]); with the coupling of ``k`` (extension),
-    u̇ = H_bb⁻¹ (G_b τ − f_b).
+    """u̇ = −f(u) + G τ (240).
+
+    (v̇ [m/s²], ω̇ [rad/s²]); with the coupling of ``k`` (extension), u̇ = H_bb⁻¹ (G_b τ − f_b).
     """
     b1 = k.k5 * omega * omega + k.k7 * (tau_right + tau_left)
     b2 = k.k6 * v * omega + k.k8 * (tau_right - tau_left)
@@ -239,8 +240,7 @@ def resolve_base_model(p: TwilBaseParams) -> tuple[float, float, TwilDynamicsPar
 
 
 class ArmGainSchedule:
-    """The base's K(q_arm) from the whole-body model, held between refreshes (extension, module
-    docstring): K5…K8 of (121)–(123) at the arm's configuration, and the coupling H_vω.
+    """The base's K(q_arm) from the whole-body model, held between refreshes (extension, module docstring): K5…K8 of (121)–(123) at the arm's configuration, and the coupling H_vω.
 
     Args:
         whole_body: The model (:class:`mobman.models.whole_body_dynamics.WholeBodyModel`).
@@ -321,8 +321,10 @@ class ArmGainSchedule:
         return TwilDynamicsParams(bc.K5, bc.K6, bc.K7, bc.K8, cv, cw)
 
     def due(self, stamp_ns: int) -> bool:
-        """Whether an arm state of time ``stamp_ns`` [ns] refreshes the K's (the first one, one a
-        period after the last refresh, or one from before it: a simulator reset).
+        """Whether an arm state of time ``stamp_ns`` [ns] refreshes the K's.
+
+        The first one, one a period after the last refresh, or one from before it: a simulator
+        reset.
         """
         last = self.stamp_ns
         return last is None or stamp_ns < last or stamp_ns - last >= self.period_ns
@@ -384,8 +386,8 @@ class LinearizingController(Controller):
 
     type_name = "linearizing"
     description = "Twil feedback linearization (thesis 195): BaseAcceleration -> wheel torques"
-    reference_type = BaseAcceleration
-    params_type = LinearizingParams
+    reference_type: ClassVar[type | None] = BaseAcceleration
+    params_type: ClassVar[type] = LinearizingParams
     structural_params = frozenset({"joints", "urdf"})
 
     def __init__(self, name: str) -> None:
@@ -405,6 +407,7 @@ class LinearizingController(Controller):
 
     @property
     def status_names(self) -> tuple[str, ...]:
+        """The velocities u = (v, ω), the commanded accelerations (a1, a2) and the saturated torques."""
         return ("u1", "u2", "a1", "a2", "saturated")
 
     @property
@@ -462,24 +465,29 @@ class LinearizingController(Controller):
             self.model = self._with_fixed_k(schedule.model)  # type: ignore[arg-type]
 
     def on_configure(self, params: LinearizingParams) -> None:
+        """Resolve the base model (K's, r, b), the gain schedule and the torque limits."""
         self._apply(params)
 
     def on_parameters(self, old: LinearizingParams, new: LinearizingParams) -> None:
+        """Apply new parameters as at configure (the schedule keeps the arm's K's)."""
         self._apply(new)
 
     def on_activate(self, state: JointStateView) -> None:
+        """Start with zero commanded accelerations."""
         self._accel = (0.0, 0.0)
         self._stamp_s = None
 
     def accept_reference(
         self, reference: BaseAcceleration, t_s: float, state: JointStateView
     ) -> None:
+        """Take the commanded accelerations (v̇ [m/s²], ω̇ [rad/s²]) and when they came."""
         self._accel = (reference.v_dot_m_s2, reference.omega_dot_rad_s2)
         self._stamp_s = t_s
 
     def compute(
         self, tick: int, t_s: float, dt_s: float, state: JointStateView
     ) -> tuple[FloatArray, tuple[float, ...]]:
+        """τ = G⁻¹ (a + f(u)) (195), clamped; zero torques once the command is older than its timeout."""
         _, qd, _ = self.select(state)
         v, w = wheel_speeds_to_u(float(qd[0]), float(qd[1]), self.radius_m, self.half_track_m)
         a1, a2 = self._accel

@@ -70,10 +70,10 @@ from mobman.control.linearization import (
     TwilBaseParams,
     linearizing_torque,
     urdf_path,
-    wheel_speeds_to_u,
 )
 from mobman.control.odometry import Odometry
 from mobman.errors import ControllerError
+from mobman.models.differential_drive import wheel_speeds_to_u
 from mobman.models.twil import LEFT_WHEEL_JOINT, RIGHT_WHEEL_JOINT
 
 __all__ = [

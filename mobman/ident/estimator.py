@@ -415,8 +415,10 @@ class TwilIdentifier:
 def run_offline(
     identifier: TwilIdentifier, states: Iterable[JointStateLike], history_every: int = 0
 ) -> list[dict[str, Any]]:
-    """Feed ``states`` in order; return a history of (tick, values, p_diagonal, covariance) every
-    ``history_every`` states (0 = none). The same calls the on-line service makes.
+    """Feed ``states`` in order.
+
+    Return a history of (tick, values, p_diagonal, covariance) every ``history_every`` states (0 =
+    none). The same calls the on-line service makes.
     """
     history: list[dict[str, Any]] = []
     for i, state in enumerate(states):

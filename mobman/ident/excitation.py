@@ -64,8 +64,10 @@ class ExcitationProfile:
 
 
 def profile_for_world(world: str) -> ExcitationProfile:
-    """The documented default profile: ``twil`` as above; ``twil_wam`` gentler (arm forward, COM
-    0.7 m high: |v_dot| <~ 0.5 m/s^2 and v omega <~ 0.7 m/s^2 keep it far from tipping).
+    """The documented default profile: ``twil`` as above; ``twil_wam`` gentler.
+
+    Arm forward, COM 0.7 m high: |v_dot| <~ 0.5 m/s^2 and v omega <~ 0.7 m/s^2 keep it far from
+    tipping.
     """
     if world == "twil_wam":
         return ExcitationProfile(

@@ -172,8 +172,9 @@ class PayloadIdentifier:
 
     # ------------------------------------------------------------------ data
     def sample(self, q: FloatArray, qd: FloatArray, qdd: FloatArray, tau: FloatArray) -> None:
-        """One sample: 7 scalar RLS updates of τ − RNEA_known = Y_7 θ (q [rad], q̇ [rad/s],
-        q̈ [rad/s²], τ [N·m]).
+        """One sample: 7 scalar RLS updates of τ − RNEA_known = Y_7 θ.
+
+        Q [rad], q̇ [rad/s], q̈ [rad/s²], τ [N·m].
         """
         y = tau - pin.rnea(self.model, self.data, q, qd, qdd)
         regressor = pin.computeJointTorqueRegressor(self.model, self.data, q, qd, qdd)[
@@ -276,8 +277,10 @@ class PayloadIdentifier:
 
     @property
     def covariance(self) -> FloatArray:
-        """Diag of the covariance of :attr:`values` (σ² P of (m, m·c) through the Jacobian of
-        c = m·c / m; 0 until there are more scalar updates than parameters).
+        """Diag of the covariance of :attr:`values`.
+
+        Σ² P of (m, m·c) through the Jacobian of c = m·c / m; 0 until there are more scalar updates
+        than parameters.
         """
         if self.rls.updates <= N_PARAMS:
             return np.zeros(4)

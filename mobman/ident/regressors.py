@@ -1,5 +1,4 @@
-"""Regressors of the Twil identification (thesis 3.2.5, eqs. 240-252) and the differentiator
-that turns successive joint states into samples (y, phi).
+"""Regressors of the Twil identification (thesis 3.2.5, eqs. 240-252) and the differentiator that turns successive joint states into samples (y, phi).
 
 Model (241), (242), with u = (v, omega) and tau = (tau_right, tau_left) (mobman.models.twil):
 
@@ -92,7 +91,8 @@ def sample_from_states(
     Args:
         u_prev: (v, omega) of the earlier state.
         u_now: (v, omega) of the later state.
-        tau_right, tau_left: Torques [N·m] applied over the interval (the later state's efforts).
+        tau_right: Right wheel torque [N·m] applied over the interval (the later state's effort).
+        tau_left: Left wheel torque [N·m] applied over the interval (the later state's effort).
         period_s: Time between the states [s] (> 0).
         at: Where the quadratic regressors are evaluated: the interval's midpoint (default,
             second order) or its start (the thesis's (243), (248)).

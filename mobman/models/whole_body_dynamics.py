@@ -216,6 +216,8 @@ class WholeBodyModel:
 
         #: The payload at the tool the model carries (:meth:`with_payload`; none by default).
         self.payload: Payload = Payload()
+        #: The model without the payload, which :meth:`with_payload` adds a payload to.
+        self._model_without_payload: pin.Model = self.model
 
     def with_payload(self, mass_kg: float, com_in_tool_m: Sequence[float]) -> WholeBodyModel:
         """A copy whose tool link carries a point payload (extension, #18).
@@ -237,7 +239,7 @@ class WholeBodyModel:
 
         payload = Payload(float(mass_kg), tuple(float(v) for v in com_in_tool_m))  # type: ignore[arg-type]
         out = copy.copy(self)
-        base = getattr(self, "_model_without_payload", self.model)
+        base = self._model_without_payload
         out._model_without_payload = base
         out.model = add_payload(base, payload) if payload.mass_kg > 0.0 else base.copy()
         out.data = out.model.createData()
