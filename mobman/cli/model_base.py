@@ -1,5 +1,7 @@
-"""``mobman model twil|wmr``: the Twil's physical parameters and K1...K8, and the mobility
-analysis of any wheeled base from a wheel file (``mobman/data/robots/wheels/*.yaml``).
+"""``mobman model twil|wmr``.
+
+The Twil's physical parameters and K1...K8, and the mobility analysis of any wheeled base from a
+wheel file (``mobman/data/robots/wheels/*.yaml``).
 """
 
 from __future__ import annotations
