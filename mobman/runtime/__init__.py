@@ -1,1 +1,1 @@
-"""mobman.runtime"""
+"""mobman.runtime: config loading, process launching, loop pacing, the controller host, components."""

@@ -100,8 +100,10 @@ def _send(incoming: IncomingQuery[Any], result: Message) -> None:
 
 
 class Deferred:
-    """A reply a handler gives later: return it from the handler, keep it, and call
-    :meth:`reply` or :meth:`fail` once (from any thread).
+    """A reply a handler gives later.
+
+    Return it from the handler, keep it, and call :meth:`reply` or :meth:`fail` once (from any
+    thread).
     """
 
     def __init__(self) -> None:
@@ -203,9 +205,10 @@ class _Declared:
 
 
 class QueryDispatch:
-    """The queries of one component: one queryable per verb under ``key_of(verb)``, one worker
-    thread for every worker verb (started only if there is one), a pool for blocking handlers,
-    and :meth:`poll` for the loop's verbs.
+    """The queries of one component.
+
+    One queryable per verb under ``key_of(verb)``, one worker thread for every worker verb (started
+    only if there is one), a pool for blocking handlers, and :meth:`poll` for the loop's verbs.
 
     Args:
         bus: Open bus (its queryables close with it too).
@@ -354,9 +357,10 @@ class QueryDispatch:
         return False
 
     def wait(self, timeout_s: float, others: Sequence[QueryDispatch] = ()) -> bool:
-        """Block until a loop query of this dispatch (or of ``others``) waits, at most
-        ``timeout_s``; True if one does. ``others`` sharing this dispatch's arrivals wake it at
-        once; others are looked at every ``idle_s``.
+        """Block until a loop query of this dispatch (or of ``others``) waits, at most ``timeout_s``; True if one does.
+
+        ``others`` sharing this dispatch's arrivals wake it at once; others are looked at every
+        ``idle_s``.
         """
         deadline = time.monotonic() + timeout_s
         event = self.loop_arrivals.event
@@ -371,8 +375,9 @@ class QueryDispatch:
             event.wait(remaining if shared else min(remaining, self.idle_s))
 
     def poll(self, timeout_s: float = 0.0) -> int:
-        """Answer every loop query waiting, in the caller's thread (the loop, at a tick boundary);
-        with ``timeout_s`` > 0, first wait that long for one. Returns the queries handled.
+        """Answer every loop query waiting, in the caller's thread (the loop, at a tick boundary).
+
+        With ``timeout_s`` > 0, first wait that long for one. Returns the queries handled.
         """
         if not self.waiting() and (timeout_s <= 0 or not self.wait(timeout_s)):
             return 0
@@ -391,9 +396,7 @@ class QueryDispatch:
         return [t for t in ([self._thread] if self._thread else []) + pool if t.is_alive()]
 
     def close(self, timeout_s: float = 2.0) -> None:
-        """Stop the worker and the pool (a blocked handler is waited for up to ``timeout_s``),
-        release unsettled deferred queries and undeclare the queryables (idempotent).
-        """
+        """Stop the worker and the pool (a blocked handler is waited for up to ``timeout_s``), release unsettled deferred queries and undeclare the queryables (idempotent)."""
         if self._closed:
             return
         self._closed = True
@@ -438,8 +441,10 @@ class Component(Protocol):
 
 
 class ComponentBase:
-    """A :class:`Component` with its :class:`QueryDispatch` (``self.dispatch``, opened by
-    :meth:`open_queries` once the handlers can run, closed by :meth:`close`).
+    """A :class:`Component` with its :class:`QueryDispatch`.
+
+    ``self.dispatch``, opened by :meth:`open_queries` once the handlers can run, closed by
+    :meth:`close`.
     """
 
     name: str = "component"
@@ -477,11 +482,12 @@ def run_component(
     *,
     log_level: str = "INFO",
 ) -> C:
-    """The ``main`` of a service command: log as ``name``; ``prepare()`` reads the configuration and
-    returns the bus configuration and how to build the component on the open bus; a MobmanError
-    from either prints ``error: …`` and exits with code 2; then SIGTERM/SIGINT set the loop's
-    ``stop``, the component runs until then and is closed, and so is the bus. Returns the
-    (closed) component.
+    """The ``main`` of a service command.
+
+    Log as ``name``; ``prepare()`` reads the configuration and returns the bus configuration and how
+    to build the component on the open bus; a MobmanError from either prints ``error: …`` and exits
+    with code 2; then SIGTERM/SIGINT set the loop's ``stop``, the component runs until then and is
+    closed, and so is the bus. Returns the (closed) component.
     """
     import typer
 

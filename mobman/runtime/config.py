@@ -1,5 +1,7 @@
-"""Typed configuration: frozen dataclasses filled from defaults, then a file, then the
-environment, then CLI overrides; every value is checked against its annotation at load.
+"""Typed configuration.
+
+Frozen dataclasses filled from defaults, then a file, then the environment, then CLI overrides;
+every value is checked against its annotation at load.
 
 A dotted key addresses nested dataclasses (``bus.prefix``). Errors name the bad key, what was
 expected and what was found (:class:`mobman.errors.ConfigError`).
@@ -53,8 +55,9 @@ def read_file(path: str | Path) -> dict[str, Any]:
 
 
 def _coerce(value: Any, annotation: Any, key: str, source: str) -> Any:
-    """Check/convert ``value`` to ``annotation`` (scalars, tuples, lists, dicts, Literals,
-    Optionals, nested dataclasses).
+    """Check/convert ``value`` to ``annotation``.
+
+    Scalars, tuples, lists, dicts, Literals, Optionals, nested dataclasses.
     """
     origin = get_origin(annotation)
     args = get_args(annotation)
@@ -224,9 +227,7 @@ def load_config(
     overrides: dict[str, Any] | None = None,
     environ: dict[str, str] | None = None,
 ) -> T:
-    """Load ``cls``: its defaults, then ``path`` (optionally one ``section`` of it), then
-    ``<env_prefix><KEY>`` environment variables (``__`` separates nesting: ``MOBMAN_SIM_BUS__PREFIX``),
-    then ``overrides`` (dotted keys, e.g. from ``--set bus.prefix=x``).
+    """Load ``cls``: its defaults, then ``path`` (optionally one ``section`` of it), then ``<env_prefix><KEY>`` environment variables (``__`` separates nesting: ``MOBMAN_SIM_BUS__PREFIX``), then ``overrides`` (dotted keys, e.g. from ``--set bus.prefix=x``).
 
     Raises:
         ConfigError: Any bad key or value, naming it.

@@ -7,6 +7,7 @@ terminated (SIGTERM, then SIGKILL) when their :class:`ProcessGroup` closes or th
 from __future__ import annotations
 
 import atexit
+import contextlib
 import os
 import signal
 import socket
@@ -51,9 +52,10 @@ def bus_args(config: BusConfig) -> list[str]:
 
 @dataclass(frozen=True)
 class Machine:
-    """Another machine that service processes run on, reached over the network (a stack spread
-    over hosts: :class:`mobman.runtime.stack.LocalStack`'s ``machines``, the scenario
-    :class:`~mobman.scenarios.harness.Stack`'s ``hosts_on``).
+    """Another machine that service processes run on, reached over the network.
+
+    A stack spread over hosts: :class:`mobman.runtime.stack.LocalStack`'s ``machines``, the scenario
+    :class:`~mobman.scenarios.harness.Stack`'s ``hosts_on``.
 
     Attributes:
         address: Its IP address: its processes listen on it (``tcp/<address>:0``, a port of
@@ -96,7 +98,7 @@ class ServiceProcess:
     def start(self) -> ServiceProcess:
         """Start the process in its own process group."""
         self.log_path.parent.mkdir(parents=True, exist_ok=True)
-        log = open(self.log_path, "ab")
+        log = open(self.log_path, "ab")  # noqa: SIM115 (the child's output; closed once it is started)
         env = dict(os.environ)
         env.setdefault("PYTHONUNBUFFERED", "1")
         if self.env:
@@ -129,19 +131,15 @@ class ServiceProcess:
     def signal(self, sig: int) -> None:
         """Send ``sig`` to the process group."""
         if self.popen is not None and self.popen.poll() is None:
-            try:
+            with contextlib.suppress(ProcessLookupError):
                 os.killpg(self.popen.pid, sig)
-            except ProcessLookupError:
-                pass
 
     def kill(self) -> None:
         """SIGKILL now (fault injection)."""
         self.signal(signal.SIGKILL)
         if self.popen is not None:
-            try:
+            with contextlib.suppress(subprocess.TimeoutExpired):
                 self.popen.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                pass
 
     def stop(self, timeout_s: float = 5.0) -> int | None:
         """SIGTERM, wait, then SIGKILL; returns the exit code."""
@@ -226,7 +224,5 @@ def wait_until(predicate, timeout_s: float, period_s: float = 0.02) -> bool:  # 
 @atexit.register
 def _stop_all() -> None:
     for proc in list(_LIVE):
-        try:
+        with contextlib.suppress(Exception):
             proc.stop(timeout_s=2.0)
-        except Exception:
-            pass

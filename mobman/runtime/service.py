@@ -11,7 +11,7 @@ import signal
 import threading
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
-from typing import Any, Literal, Optional, TypeVar
+from typing import Any, Literal, TypeVar
 
 import typer
 
@@ -75,8 +75,9 @@ class BusOptions:
     def config(
         self, base: BusConfig | None = None, *, find: Literal["stack", "hub", "none"] = "stack"
     ) -> BusConfig:
-        """Defaults (or ``base``), then ``MOBMAN_BUS_*``, then these options (:func:`bus_config`);
-        then, if nothing says where to listen or connect, where the local stack is.
+        """Defaults (or ``base``), then ``MOBMAN_BUS_*``, then these options (:func:`bus_config`).
+
+        Then, if nothing says where to listen or connect, where the local stack is.
 
         Args:
             base: Values from a file.
@@ -131,22 +132,19 @@ class BusOptions:
 
 #: (parameter, typer option, annotation) of every bus option, in help order.
 _BUS_PARAMETERS: tuple[tuple[str, Any, Any], ...] = (
-    ("prefix", PrefixOpt, Optional[str]),
-    ("zenoh_mode", ZenohModeOpt, Optional[str]),
-    ("listen", ListenOpt, Optional[list[str]]),
-    ("connect", ConnectOpt, Optional[list[str]]),
-    ("multicast", MulticastOpt, Optional[bool]),
-    ("lease_ms", LeaseOpt, Optional[int]),
+    ("prefix", PrefixOpt, str | None),
+    ("zenoh_mode", ZenohModeOpt, str | None),
+    ("listen", ListenOpt, list[str] | None),
+    ("connect", ConnectOpt, list[str] | None),
+    ("multicast", MulticastOpt, bool | None),
+    ("lease_ms", LeaseOpt, int | None),
 )
 
 F = TypeVar("F", bound=Callable[..., Any])
 
 
 def with_bus_options(command: F) -> F:
-    """Give a typer command the bus options (``--prefix``, ``--zenoh-mode``, ``--listen``,
-    ``--connect``, ``--multicast/--no-multicast``, ``--lease-ms``); the command receives them as
-    one keyword-only argument ``bus_options: BusOptions`` (declared without a default).
-    """
+    """Give a typer command the bus options (``--prefix``, ``--zenoh-mode``, ``--listen``, ``--connect``, ``--multicast/--no-multicast``, ``--lease-ms``); the command receives them as one keyword-only argument ``bus_options: BusOptions`` (declared without a default)."""
     signature = inspect.signature(command)
     if "bus_options" not in signature.parameters:
         raise TypeError(
@@ -203,9 +201,7 @@ def cli_bus(
     wait_s: float = 5.0,
     find: Literal["stack", "hub", "none"] = "stack",
 ) -> Iterator[Any]:
-    """Open the bus of a command that talks to a stack (``mobman control …``, ``topic …``,
-    ``call``): connect where :meth:`BusOptions.config` says, and wait until a peer is linked,
-    so the first query is routed rather than timing out.
+    """Open the bus of a command that talks to a stack (``mobman control …``, ``topic …``, ``call``): connect where :meth:`BusOptions.config` says, and wait until a peer is linked, so the first query is routed rather than timing out.
 
     Args:
         options: The command's bus options.
@@ -245,9 +241,7 @@ RT_PRIORITY_ENV = "MOBMAN_RT_PRIORITY"
 
 
 def apply_realtime_priority(who: str, environ: dict[str, str] | None = None) -> int:
-    """Run this process's threads under SCHED_FIFO at ``$MOBMAN_RT_PRIORITY``, as a real robot's
-    control loop runs (ros2_control's controller manager does the same): a thread of the control
-    path that wakes up preempts every ordinary process at once, whatever the observers load.
+    """Run this process's threads under SCHED_FIFO at ``$MOBMAN_RT_PRIORITY``, as a real robot's control loop runs (ros2_control's controller manager does the same): a thread of the control path that wakes up preempts every ordinary process at once, whatever the observers load.
 
     Call it before the bus opens: the threads created afterwards (Zenoh's runtime, the bus's
     alarm thread) inherit the policy. Only for processes whose threads block between ticks (the

@@ -65,9 +65,10 @@ def interpolate(text: str, variables: Mapping[str, str]) -> str:
             return "$"
         name = m.group("braced") or m.group("plain")
         value = variables.get(name)
-        if m.group("default") is not None:
-            if value is None or (value == "" and ":-" in m.group(0)):
-                return m.group("default")
+        if m.group("default") is not None and (
+            value is None or (value == "" and ":-" in m.group(0))
+        ):
+            return m.group("default")
         return "" if value is None else value
 
     return _VAR.sub(sub, text)
@@ -136,9 +137,10 @@ class Topology:
     placement: str = "isolated"
 
     def placed(self, placement: str, without: Sequence[str] = ()) -> Topology:
-        """The topology with ``placement`` applied: each guest service leaves the list and its
-        command is handed to its host service as ``--colocate "<command>"`` (its liveliness
-        token is then declared by the host's process).
+        """The topology with ``placement`` applied.
+
+        Each guest service leaves the list and its command is handed to its host service as
+        ``--colocate "<command>"`` (its liveliness token is then declared by the host's process).
 
         Raises:
             ConfigError: An unknown placement, or one naming unknown services.
@@ -585,8 +587,10 @@ class LocalStack:
         return rows
 
     def poll(self) -> list[ServiceStatus]:
-        """Services whose state changed since the last poll: exited, lost their liveliness token, or
-        live again after losing it (each transition reported once).
+        """Services whose state changed since the last poll.
+
+        Exited, lost their liveliness token, or live again after losing it (each transition reported
+        once).
         """
         if self._watcher is not None:
             while self._watcher.next_event(0.0) is not None:
@@ -606,9 +610,7 @@ class LocalStack:
         return {name: proc.pid for name, proc in self.processes.items()}
 
     def stop(self, timeout_s: float = 10.0) -> None:
-        """Close the session, SIGTERM every service at once, SIGKILL what is left after ``timeout_s``;
-        the router last (so the services can say goodbye through it).
-        """
+        """Close the session, SIGTERM every service at once, SIGKILL what is left after ``timeout_s``; the router last (so the services can say goodbye through it)."""
         if self._bus is not None:
             try:
                 self._bus.close()

@@ -135,8 +135,9 @@ def write_state(state: StackState, path: Path | None = None) -> Path:
 
 
 def read_state(endpoint: str, path: Path | None = None) -> StackState | None:
-    """The state of the stack on ``endpoint``, or None if none runs (a file left by a ``mobman up``
-    that died is removed).
+    """The state of the stack on ``endpoint``, or None if none runs.
+
+    A file left by a ``mobman up`` that died is removed.
     """
     path = path or state_path(endpoint)
     try:
@@ -160,8 +161,9 @@ def remove_state(state: StackState, path: Path | None = None) -> None:
 
 
 def listening_pids(port: int) -> list[int]:
-    """Processes holding a TCP socket listening on ``port`` (Linux ``/proc``; [] elsewhere or when
-    they cannot be seen).
+    """Processes holding a TCP socket listening on ``port``.
+
+    Linux ``/proc``; [] elsewhere or when they cannot be seen.
     """
     inodes: set[str] = set()
     for table in ("/proc/net/tcp", "/proc/net/tcp6"):
@@ -205,8 +207,10 @@ def command_line(pid: int) -> str:
 
 
 def endpoint_holder(endpoint: str) -> str:
-    """Who holds ``endpoint``: a ``mobman up`` stack (from its state file), else the process that
-    listens on it, else "another process".
+    """Who holds ``endpoint``.
+
+    A ``mobman up`` stack (from its state file), else the process that listens on it, else "another
+    process".
     """
     state = read_state(endpoint)
     if state is not None:

@@ -1,6 +1,6 @@
-"""Joint states of other robots for the controllers of a host (``Controller.auxiliary_robots``):
-the base's gain-scheduled controllers read the arm's joint positions (``wam``) on the ``twil``
-host.
+"""Joint states of other robots for the controllers of a host (``Controller.auxiliary_robots``).
+
+The base's gain-scheduled controllers read the arm's joint positions (``wam``) on the ``twil`` host.
 
 One queue subscriber per robot on ``<prefix>/<robot>/joint_states``, drained at every tick of the
 host. Before the update of tick k a controller gets the newest state of a tick **before k**: the
@@ -26,8 +26,9 @@ QUEUE_DEPTH = 10000
 
 
 def copy_robot(robot: str, host_robot: str) -> str:
-    """The robot ``robot`` of the same world copy as ``host_robot`` (``wam`` for ``twil``,
-    ``wam_2`` for ``twil_2``).
+    """The robot ``robot`` of the same world copy as ``host_robot``.
+
+    ``wam`` for ``twil``, ``wam_2`` for ``twil_2``.
     """
     m = re.fullmatch(r".+(_\d+)", host_robot)
     return robot + m.group(1) if m else robot

@@ -1,5 +1,7 @@
-"""The controller host's command line: ``python -m services.twil_ctrl …`` (isolated), and the same
-command parsed for a host that runs inside another component's process (colocated).
+"""The controller host's command line.
+
+``python -m services.twil_ctrl …`` (isolated), and the same command parsed for a host that runs
+inside another component's process (colocated).
 """
 
 from __future__ import annotations
@@ -106,8 +108,9 @@ def _host_config(
     robot_description: str = "",
     **_: Any,
 ) -> tuple[HostConfig, ControllersConfig]:
-    """A host's configuration from its command-line values (plugins imported first: the
-    controllers file may name their types).
+    """A host's configuration from its command-line values.
+
+    Plugins imported first: the controllers file may name their types.
 
     Raises:
         MobmanError: A bad value, plugin or controllers file.
@@ -129,10 +132,9 @@ def _host_config(
 
 
 def parse_host_command(argv: Sequence[str]) -> tuple[HostConfig, ControllersConfig]:
-    """A controller host's configuration from its service command, to run it in another
-    component's process (placement ``colocated``): ``services.twil_ctrl --config FILE --activate
-    NAME …`` takes the same options as ``python -m services.twil_ctrl``. Bus options, if any, are
-    ignored: a colocated host shares its process's session.
+    """A controller host's configuration from its service command, to run it in another component's process (placement ``colocated``): ``services.twil_ctrl --config FILE --activate NAME …`` takes the same options as ``python -m services.twil_ctrl``.
+
+    Bus options, if any, are ignored: a colocated host shares its process's session.
 
     Raises:
         ConfigError: Not a host service, or options it does not take.

@@ -1,5 +1,6 @@
-"""The controller host component: its queries, its start-up, its loop (isolated) or its steps
-from the simulator's loop (colocated).
+"""The controller host component.
+
+Its queries, its start-up, its loop (isolated) or its steps from the simulator's loop (colocated).
 """
 
 from __future__ import annotations
@@ -158,8 +159,9 @@ class ControllerHost(Lifecycle, Tick, ComponentBase):
 
     # ------------------------------------------------------------------ the boundary
     def _boundary(self) -> None:
-        """At a tick boundary (loop thread only): the activations that waited for a state, then
-        every query waiting.
+        """At a tick boundary (loop thread only).
+
+        The activations that waited for a state, then every query waiting.
         """
         if self._waiting:
             self._retry_waiting()
@@ -200,17 +202,16 @@ class ControllerHost(Lifecycle, Tick, ComponentBase):
         return bool(self._waiting)
 
     def idle(self) -> None:
-        """Between ticks (no state for a while, or colocated with the simulator paused): apply
-        the requests waiting.
+        """Between ticks (no state for a while, or colocated with the simulator paused).
+
+        Apply the requests waiting.
         """
         self._boundary()
         if self._own_outbox:
             self.outbox.flush()
 
     def step(self, msg: JointState) -> None:
-        """Handle one new joint state (:meth:`Tick.step`), then send the tick's statuses and
-        odometry together (own outbox; colocated, the simulator flushes its outbox).
-        """
+        """Handle one new joint state (:meth:`Tick.step`), then send the tick's statuses and odometry together (own outbox; colocated, the simulator flushes its outbox)."""
         super().step(msg)
         if self._own_outbox:
             self.outbox.flush()

@@ -1,5 +1,7 @@
-"""One controller on a host: the controller, its bus endpoints, its pending reference, its last
-command and its update-time statistics.
+"""One controller on a host.
+
+The controller, its bus endpoints, its pending reference, its last command and its update-time
+statistics.
 """
 
 from __future__ import annotations
@@ -60,13 +62,16 @@ class ControllerSlot:
 
     @property
     def name(self) -> str:
+        """The controller's name."""
         return self.controller.name
 
     def reset_timing(self) -> None:
+        """Zero the update-duration statistics and the tick counters."""
         self.durations_ns.clear()
         self.max_ns = self.overruns = self.ticks = self.updates = self.failed = 0
 
     def close(self) -> None:
+        """Undeclare the command and status publishers and the reference subscriber."""
         for endpoint in (self.cmd_pub, self.status_pub, self.ref_sub):
             if endpoint is not None:
                 endpoint.close()

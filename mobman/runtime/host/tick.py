@@ -1,6 +1,8 @@
-"""One tick of a controller host: at the boundary the queries waiting, then per active controller
-its reference, its update (or the zero-order hold between updates of a slower controller), its
-command and its status, then the wheel odometry.
+"""One tick of a controller host.
+
+At the boundary the queries waiting, then per active controller its reference, its update (or the
+zero-order hold between updates of a slower controller), its command and its status, then the wheel
+odometry.
 
 :class:`Tick` is a mixin of :class:`mobman.runtime.host.service.ControllerHost`.
 """
