@@ -183,8 +183,9 @@ def run_realtime(
     hosts_on: Machine | None = None,
     address: str = "127.0.0.1",
 ) -> tuple[dict[str, Any], dict[str, Any]]:
-    """The goal on the whole compose stack with the simulator in realtime mode (1 kHz wall clock);
-    returns (summary, data) like :func:`run`, the summary with ``mode``, ``placement`` and the
+    """The goal on the whole compose stack with the simulator in realtime mode (1 kHz wall clock).
+
+    Returns (summary, data) like :func:`run`, the summary with ``mode``, ``placement`` and the
     simulator's counters of the approach.
 
     ``hosts_on`` (a :class:`~mobman.runtime.launch.Machine`, placement ``isolated``) runs both
@@ -408,8 +409,10 @@ def summarize(
 
 
 def plot(data: dict[str, Any], directory: Path) -> list[Path]:
-    """Thesis Figs. 65–70: wheel torques τ_right, τ_left over time (Fig. 65, ``backstepping_torques.png``,
-    the commanded efforts), x, y, x–y, heading, η1, η2, u1, u2.
+    """Thesis Figs. 65–70.
+
+    Wheel torques τ_right, τ_left over time (Fig. 65, ``backstepping_torques.png``, the commanded
+    efforts), x, y, x–y, heading, η1, η2, u1, u2.
     """
     gt, cmd, st = data["ground_truth"], data["commands"], data["status"]
     t = gt[:, 0]

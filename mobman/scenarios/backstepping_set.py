@@ -185,7 +185,8 @@ def run(
     """Drive to every goal of the set (or the ``indices`` among them), each in its own stack.
 
     Args:
-        seed, count: The set (:func:`generate_goals`).
+        seed: Seed of the set (:func:`generate_goals`).
+        count: Number of goals in the set (:func:`generate_goals`).
         indices: Run only these goals of the set (a subset keeps the seeded values).
         settle_s: Simulated time [s] the run continues after the controller's ``goal_reached``.
         log_dir: Where the processes' logs go (one sub-directory per goal).

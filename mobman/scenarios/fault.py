@@ -1,5 +1,7 @@
-"""Scenario ``fault``: the WAM controller host is killed (SIGKILL) mid-motion; the supervisor's
-fallback takes over from a second host.
+"""Scenario ``fault``.
+
+The WAM controller host is killed (SIGKILL) mid-motion; the supervisor's fallback takes over from a
+second host.
 
 World ``wam``. ``wam_trajectory`` (host ``wam_ctrl``) moves home → initial; its fallback
 ``wam_backup_hold`` (``gravity_hold``, host ``wam_backup``, config/fault.yaml) waits inactive on

@@ -1,6 +1,8 @@
-"""The scenario harness: a simulator and controller hosts as separate processes, in lockstep over
-Zenoh on loopback, with a session of its own that sets the initial state, sends references,
-steps the simulator and collects topics. Everything is stopped on exit, even on error.
+"""The scenario harness.
+
+A simulator and controller hosts as separate processes, in lockstep over Zenoh on loopback, with a
+session of its own that sets the initial state, sends references, steps the simulator and collects
+topics. Everything is stopped on exit, even on error.
 
 Each stack gets a fresh key prefix and fresh TCP ports (peer mode, multicast off, explicit
 ``tcp/127.0.0.1`` endpoints): several stacks (parallel tests) never see each other. With
@@ -19,7 +21,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Generic, TypeVar
+from typing import TYPE_CHECKING, Any, Generic, TypeVar
 
 from mobman.bus import Bus, BusConfig, Keys, Subscriber
 from mobman.models.twil import ARM_JOINTS, WHEEL_JOINTS
@@ -36,14 +38,19 @@ from mobman.msgs import (
 )
 from mobman.runtime.launch import Machine, ProcessGroup, ServiceProcess, bus_args, free_port
 
+if TYPE_CHECKING:  # the row helpers import numpy where they run
+    import numpy as np
+
 #: Where controller hosts run: their own processes, or inside the simulator's.
 PLACEMENTS = ("isolated", "colocated")
 _placement: list[str] = []
 
 
 def default_placement() -> str:
-    """The placement of stacks that name none: :func:`set_default_placement`'s, else
-    :data:`mobman.runtime.stack.DEFAULT_PLACEMENT` (``mobman up``'s and the main job's).
+    """The placement of stacks that name none.
+
+    :func:`set_default_placement`'s, else :data:`mobman.runtime.stack.DEFAULT_PLACEMENT` (``mobman
+    up``'s and the main job's).
     """
     if _placement:
         return _placement[-1]
@@ -180,9 +187,7 @@ class Stack:
         return Keys(self.prefix)
 
     def peer_config(self, machine: Machine | None = None) -> BusConfig:
-        """A peer listening on a fresh port of :attr:`address` (of ``machine``'s address, if
-        given), connected to the simulator.
-        """
+        """A peer listening on a fresh port of :attr:`address` (of ``machine``'s address, if given), connected to the simulator."""
         listen = (
             f"tcp/{self.address}:{free_port(self.address)}"
             if machine is None
@@ -391,10 +396,7 @@ ARM_KP, ARM_KD = 400.0, 40.0
 
 
 def arm_parameters(time_scale: float = ARM_TIME_SCALE) -> dict[str, Any]:
-    """Parameters of the arm's ``joint_trajectory``/``cartesian_goal`` controllers while the base
-    drives: :data:`ARM_KP`, :data:`ARM_KD` and the WAM's limits time-scaled by ``time_scale``
-    (velocity × s, acceleration × s², jerk × s³: the same trajectory shapes, 1/s as long).
-    """
+    """Parameters of the arm's ``joint_trajectory``/``cartesian_goal`` controllers while the base drives: :data:`ARM_KP`, :data:`ARM_KD` and the WAM's limits time-scaled by ``time_scale`` (velocity × s, acceleration × s², jerk × s³: the same trajectory shapes, 1/s as long)."""
     from mobman.control.joint_trajectory import (
         WAM_ACCELERATION_LIMITS_RAD_S2,
         WAM_JERK_LIMITS_RAD_S3,

@@ -113,7 +113,8 @@ def analytic_path(
 
     Args:
         gt: Ground truth rows (t [s], x [m], y [m], θ [rad], v [m/s], ω [rad/s]).
-        a1, a2: Commanded v̇ [m/s²] and ω̇ [rad/s²].
+        a1: Commanded v̇ [m/s²].
+        a2: Commanded ω̇ [rad/s²].
         t0_s: When the command takes effect [s]; the initial state is the ground truth's there.
     """
     t = gt[:, 0]

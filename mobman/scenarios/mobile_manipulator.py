@@ -1,5 +1,7 @@
-"""Scenario ``mobile_manipulator``: both controllers at once on the ``twil_wam`` world — the
-thesis's proposal (chapter 6) of driving the base and moving the arm simultaneously.
+"""Scenario ``mobile_manipulator``.
+
+Both controllers at once on the ``twil_wam`` world — the thesis's proposal (chapter 6) of driving
+the base and moving the arm simultaneously.
 
 * the base: ``twil_backstepping`` (twil_ctrl) drives from (0, 0, 0) to ``base_goal`` (odom frame),
   with K5...K8 scheduled on the arm's configuration (below), or, with ``gain_schedule=False``,
@@ -404,10 +406,12 @@ def ideal_base_path(
     base_k: dict[str, float] | None = None,
     tick_s: float = 1e-3,
 ) -> np.ndarray:
-    """The base's designed path: the scenario's backstepping controller (its configured
-    parameters) on the ideal base its linearization promises, u̇ = a (195), from rest at the
-    origin with the goal from t = 0, integrated per tick (unicycle kinematics (91): the exact arc
-    of each tick's (v, ω), :func:`~mobman.models.differential_drive.arc_step`).
+    """The base's designed path.
+
+    The scenario's backstepping controller (its configured parameters) on the ideal base its
+    linearization promises, u̇ = a (195), from rest at the origin with the goal from t = 0,
+    integrated per tick (unicycle kinematics (91): the exact arc of each tick's (v, ω),
+    :func:`~mobman.models.differential_drive.arc_step`).
 
     Returns:
         (x [m], y [m], θ [rad]) at the times ``t_s`` [s] (nearest tick), shape (len(t_s), 3).
@@ -466,10 +470,7 @@ RATIO_KEYS = {
 
 
 def compare(**kwargs: Any) -> tuple[dict[str, Any], dict[str, Any]]:
-    """Run the scenario with constant K's, then with scheduled K's (the same arguments otherwise,
-    lockstep); returns the scheduled run's (summary, data) with the constant run's summary under
-    ``constant_k`` and the ratios of :data:`RATIO_KEYS` (< 1: scheduling helps).
-    """
+    """Run the scenario with constant K's, then with scheduled K's (the same arguments otherwise, lockstep); returns the scheduled run's (summary, data) with the constant run's summary under ``constant_k`` and the ratios of :data:`RATIO_KEYS` (< 1: scheduling helps)."""
     log_dir = kwargs.pop("log_dir", None)
     constant, _ = run(
         **kwargs,

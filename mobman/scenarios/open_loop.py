@@ -1,5 +1,4 @@
-"""Thesis §5.2: open-loop torque steps on the Twil's wheels through ``twil_effort``
-(``effort_forward``, its EffortReference topic), from rest at the origin.
+"""Thesis §5.2: open-loop torque steps on the Twil's wheels through ``twil_effort`` (``effort_forward``, its EffortReference topic), from rest at the origin.
 
 Cases: ``left`` (τ on the left wheel only), ``right``, ``both`` (right at 0, the same torque on
 the left ``delay_s`` later). The reference is sent at tick 1 (and the left one of ``both`` at
@@ -128,9 +127,10 @@ def run(
 
 
 def plot(data: dict[str, Any], directory: Path) -> list[Path]:
-    """Per case: torque step (Figs. 37, 41, 45), x–y (38, 42, 46), x(t) and y(t) (39, 43, 47),
-    wheel speeds (40, 44, 48). The torque figure needs ``wheel_efforts`` (what :func:`run_case`
-    returns); data without it gets the other three.
+    """Per case: torque step (Figs. 37, 41, 45), x–y (38, 42, 46), x(t) and y(t) (39, 43, 47), wheel speeds (40, 44, 48).
+
+    The torque figure needs ``wheel_efforts`` (what :func:`run_case` returns); data without it gets
+    the other three.
     """
     out = []
     for case, d in data.items():

@@ -28,7 +28,9 @@ def line_plot(
         path: PNG file to write.
         x: x values shared by the series.
         series: label → y values.
-        xlabel, ylabel, title: Axis labels (with units) and title.
+        xlabel: x-axis label, with units.
+        ylabel: y-axis label, with units.
+        title: Figure title.
         equal_axes: Same scale on both axes (x–y paths).
         xs: label → x values of a series that has its own.
         styles: label → matplotlib line style (``"--"`` for an analytic or reference curve).

@@ -1,5 +1,7 @@
-"""Cartesian tool goals with ``wam_cartesian``: analytic IK (thesis §2.3.3) → trajectory →
-computed torque, one goal after the other from the initial pose.
+"""Cartesian tool goals with ``wam_cartesian``.
+
+Analytic IK (thesis §2.3.3) → trajectory → computed torque, one goal after the other from the
+initial pose.
 
 The goals are reachable by construction: the tool poses (shoulder frame, d7 = 0.06 m) of joint
 configurations drawn with a seeded generator inside the joint limits shrunk by 20 %. Measured per

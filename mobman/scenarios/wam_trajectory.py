@@ -1,5 +1,7 @@
-"""Large WAM moves with ``wam_trajectory``: computed torque (257) along a ruckig trajectory (the
-thesis's §5.6 remark that large motions need a trajectory generator), e.g. home → initial.
+"""Large WAM moves with ``wam_trajectory``.
+
+Computed torque (257) along a ruckig trajectory (the thesis's §5.6 remark that large motions need a
+trajectory generator), e.g. home → initial.
 
 Measured: final joint errors, the largest tracking error q_r(t) − q(t) along the trajectory, the
 largest commanded effort per joint against the WAM's limits, clamped updates.
