@@ -1,5 +1,6 @@
-"""The effort source of the identification scenario: exciting wheel torques and, on ``twil_wam``,
-an arm held in place.
+"""The effort source of the identification scenario.
+
+Exciting wheel torques and, on ``twil_wam``, an arm held in place.
 
 ``python -m services.ident.excitation --world twil|twil_wam [--controller excite]
 [--arm-controller arm_hold] [bus options]``

@@ -66,8 +66,9 @@ ESTIMATORS = ("twil", "payload")
 
 
 def make_payload_identifier(**kwargs: object) -> Any:
-    """The payload identifier the service runs with ``--estimator payload`` (the known arm:
-    Pinocchio's model of ``robots/wam.urdf``).
+    """The payload identifier the service runs with ``--estimator payload``.
+
+    The known arm: Pinocchio's model of ``robots/wam.urdf``.
     """
     from mobman.ident.payload import PayloadIdentifier
 

@@ -1,5 +1,7 @@
-"""The stack's Zenoh router, in Python: what ``mobman up`` runs in place of the ``eclipse/zenoh``
-container, and the router of the authenticated deployment (``docker-compose.auth.yml``).
+"""The stack's Zenoh router, in Python.
+
+What ``mobman up`` runs in place of the ``eclipse/zenoh`` container, and the router of the
+authenticated deployment (``docker-compose.auth.yml``).
 
 Peers that connect to it learn each other through gossip and then talk directly, as behind
 ``zenohd``. In the authenticated deployment every other service connects to it in client mode,

@@ -1,5 +1,7 @@
-"""Per-tick log of what the simulator applied (``--apply-log FILE``): JSON lines, for auditing the
-claim table against the commands (tests of the supervisor's switches, fault analyses).
+"""Per-tick log of what the simulator applied (``--apply-log FILE``).
+
+JSON lines, for auditing the claim table against the commands (tests of the supervisor's switches,
+fault analyses).
 
 Line 1 is a header ``{"interfaces": [...]}`` (the command interfaces, in the order of every
 later list). Then one line per tick, written after the commands of the tick were collected and
@@ -33,7 +35,7 @@ class ApplyLog:
     def __init__(self, path: str | Path, interfaces: Sequence[str], flush_every: int = 200) -> None:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._file: TextIO | None = open(self.path, "w", encoding="utf-8")
+        self._file: TextIO | None = open(self.path, "w", encoding="utf-8")  # noqa: SIM115 (closed by close())
         self._file.write(json.dumps({"interfaces": list(interfaces)}) + "\n")
         self._flush_every = max(1, flush_every)
         self._pending = 0

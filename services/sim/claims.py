@@ -1,5 +1,4 @@
-"""The claim table: which controller owns each command interface, and the per-tick mixing of
-the controllers' commands into one effort vector (pure Python, no I/O).
+"""The claim table: which controller owns each command interface, and the per-tick mixing of the controllers' commands into one effort vector (pure Python, no I/O).
 
 Rules (ros2_control's exclusivity per command interface, plus the tick boundary):
 
@@ -106,8 +105,9 @@ class ClaimTable:
         return pending
 
     def boundary(self, tick: int) -> list[PendingClaims]:
-        """Install, at the boundary before ``tick``, every pending table that is due (in request
-        order; the last one wins, the earlier ones are in force for zero ticks).
+        """Install, at the boundary before ``tick``, every pending table that is due.
+
+        In request order; the last one wins, the earlier ones are in force for zero ticks.
 
         Returns:
             The tables installed at this boundary.
@@ -267,9 +267,10 @@ class CommandMixer:
         return held
 
     def forget_commands(self, controllers: Iterable[str] | None = None) -> None:
-        """Drop the newest command of ``controllers`` (None: of every controller; a reset, the tick
-        goes back). At a claim change, the new owners' (their commands of before it, computed while
-        not owning, are never held).
+        """Drop the newest command of ``controllers``.
+
+        None: of every controller; a reset, the tick goes back. At a claim change, the new owners'
+        (their commands of before it, computed while not owning, are never held).
         """
         if controllers is None:
             self.newest.clear()

@@ -1,11 +1,13 @@
-"""Placement ``colocated``: controller hosts inside the simulator's process, as gz_ros2_control
-runs the controller manager inside Gazebo. At step 2 of the tick the loop hands each host its
-robot's JointState and takes the commands the host returns directly (no wake-up of another
-process or thread); the hosts keep their queries, liveliness tokens, statuses, events and
-references on the bus, and their commands still go out on their keys (to the other processes
-only), so the supervisor, the claim table, the watchdog and every observer see what they see
-with isolated hosts. A host that raises is counted (``host_faults``) and its owners miss the
-tick: the safe command and the watchdog, as when a host process dies.
+"""Placement ``colocated``.
+
+Controller hosts inside the simulator's process, as gz_ros2_control runs the controller manager
+inside Gazebo. At step 2 of the tick the loop hands each host its robot's JointState and takes the
+commands the host returns directly (no wake-up of another process or thread); the hosts keep their
+queries, liveliness tokens, statuses, events and references on the bus, and their commands still go
+out on their keys (to the other processes only), so the supervisor, the claim table, the watchdog
+and every observer see what they see with isolated hosts. A host that raises is counted
+(``host_faults``) and its owners miss the tick: the safe command and the watchdog, as when a host
+process dies.
 
 :class:`Colocation` is a mixin of :class:`services.sim.service.SimService`.
 """
@@ -74,8 +76,10 @@ class Colocation:
         ]
 
     def _all_local(self, owners: frozenset[str]) -> bool:
-        """Whether every owner is a controller of a colocated host (recomputed when the claim
-        table changes, and every second for controllers loaded or unloaded meanwhile).
+        """Whether every owner is a controller of a colocated host.
+
+        Recomputed when the claim table changes, and every second for controllers loaded or unloaded
+        meanwhile.
         """
         key = (self.table.version, self.tick // 1000)
         if key != self._local_key:
@@ -96,8 +100,10 @@ class Colocation:
         self.mixer.offer(msg.controller, msg.tick, msg.names, msg.effort)
 
     def _step_hosts(self) -> None:
-        """Hand each colocated host its robot's JointState of this tick (it answers through
-        :meth:`_offer_local`). A host that raises misses the tick; the loop goes on.
+        """Hand each colocated host its robot's JointState of this tick.
+
+        It answers through :meth:`_offer_local`. A host that raises misses the tick; the loop goes
+        on.
         """
         states = self._last_states
         for host, index in self.hosts:

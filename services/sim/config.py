@@ -19,8 +19,9 @@ MAX_COPIES = 64
 
 @dataclass(frozen=True)
 class ContactParams:
-    """Contact parameters of the floor and the body's links (``[sim.contacts]``, applied by
-    :func:`services.sim.world.configure_contacts`).
+    """Contact parameters of the floor and the body's links.
+
+    ``[sim.contacts]``, applied by :func:`services.sim.world.configure_contacts`.
 
     Bullet combines the coefficients of two touching bodies by **multiplying** them (measured:
     a box sliding on the plane decelerates at 0.27 g with PyBullet's defaults 0.5 × 0.5, at 1.03 g
@@ -91,8 +92,9 @@ class ContactParams:
 
 @dataclass(frozen=True)
 class PayloadParams:
-    """A payload at the WAM's tool that only the simulator knows (``[sim.payload]``,
-    ``--payload-kg``/``--payload-com``; :mod:`mobman.models.payload`).
+    """A payload at the WAM's tool that only the simulator knows.
+
+    ``[sim.payload]``, ``--payload-kg``/``--payload-com``; :mod:`mobman.models.payload`.
 
     A point mass written into the URDF's massless ``wam_tool`` link (its inertial), so PyBullet
     lumps it into ``wam_link_7`` as it lumps any fixed link.

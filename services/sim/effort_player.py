@@ -1,11 +1,13 @@
-"""A minimal remote controller for tests, scenarios and benchmarks: plays a scripted torque
-profile into the simulator, answering every JointState tick with a JointEffortCommand.
+r"""A minimal remote controller for tests, scenarios and benchmarks.
+
+Plays a scripted torque profile into the simulator, answering every JointState tick with a
+JointEffortCommand.
 
 The profile is a list of steps ``JOINT@T=EFFORT``: from simulation time T [s] on, JOINT gets
 EFFORT [N·m] (the latest step at or before the state's ``stamp_ns`` wins; before its first step a
 joint gets 0). The output depends only on the states' stamps, so a lockstep run is reproducible.
 
-``python -m services.sim.effort_player --robot twil --controller player \\
+``python -m services.sim.effort_player --robot twil --controller player \
     --joints twil_wheel_left_joint,twil_wheel_right_joint --step twil_wheel_left_joint@0.5=0.2``
 """
 
@@ -84,9 +86,7 @@ class TorqueProfile:
 def play(
     bus: Bus, robot: str, controller: str, profile: TorqueProfile, stop, delay_s: float = 0.0
 ) -> int:  # type: ignore[no-untyped-def]
-    """Answer every new JointState tick of ``robot`` until ``stop`` is set, each ``delay_s`` [s]
-    after it arrived (a slow or distant controller); returns ticks answered.
-    """
+    """Answer every new JointState tick of ``robot`` until ``stop`` is set, each ``delay_s`` [s] after it arrived (a slow or distant controller); returns ticks answered."""
     keys = Keys(bus.prefix)
     states = bus.subscriber(keys.joint_states(robot), JointState, mode="latest")
     pub = bus.publisher(keys.effort_command(robot, controller), JointEffortCommand)

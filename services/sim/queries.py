@@ -1,7 +1,9 @@
-"""The simulator's control queries (``<prefix>/sim/<verb>``): loop queries of its component, each
-answered by the tick loop at a tick boundary, so every change happens between two ticks. ``step``
-and ``set_claims`` answer later (a :class:`~mobman.runtime.component.Deferred`): once the ticks
-have run, once the claim table is installed. The message types are in :mod:`mobman.msgs.sim`.
+"""The simulator's control queries (``<prefix>/sim/<verb>``).
+
+Loop queries of its component, each answered by the tick loop at a tick boundary, so every change
+happens between two ticks. ``step`` and ``set_claims`` answer later (a
+:class:`~mobman.runtime.component.Deferred`): once the ticks have run, once the claim table is
+installed. The message types are in :mod:`mobman.msgs.sim`.
 
 :class:`SimQueries` is a mixin of :class:`services.sim.service.SimService`.
 """

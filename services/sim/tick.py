@@ -1,6 +1,7 @@
-"""The tick protocol of the simulator (see :mod:`services.sim.service` for the steps): the claim
-boundary, the states out, the commands in (from other processes over the bus, from colocated
-hosts directly), the stale-command policy, the watchdog and the physics step.
+"""The tick protocol of the simulator (see :mod:`services.sim.service` for the steps).
+
+The claim boundary, the states out, the commands in (from other processes over the bus, from
+colocated hosts directly), the stale-command policy, the watchdog and the physics step.
 
 :class:`TickProtocol` is a mixin of :class:`services.sim.service.SimService`.
 """
@@ -35,11 +36,12 @@ class TickProtocol:
     """One tick of the simulator, and its events and outputs (mixin)."""
 
     def _recovers(self, tick: int) -> bool:
-        """Whether a command of ``tick`` may recover a tripped owner: any command in lockstep (which
-        stopped waiting for it, so its commands arrive late until it is waited for again); in
-        realtime only one for the current tick: an owner that is always late stays tripped and
-        gets the safe command, instead of tripping and recovering every few ticks on held
-        commands (the stale-command policy).
+        """Whether a command of ``tick`` may recover a tripped owner.
+
+        Any command in lockstep (which stopped waiting for it, so its commands arrive late until it
+        is waited for again); in realtime only one for the current tick: an owner that is always
+        late stays tripped and gets the safe command, instead of tripping and recovering every few
+        ticks on held commands (the stale-command policy).
         """
         return self._hold_age == 0 or tick == self.mixer.tick
 

@@ -62,8 +62,9 @@ class Watchdog:
         return newly, recovered
 
     def heard(self, controller: str) -> bool:
-        """A command of ``controller`` arrived (any tick). Returns True if it was tripped and has
-        now recovered.
+        """A command of ``controller`` arrived (any tick).
+
+        Returns True if it was tripped and has now recovered.
         """
         if controller in self.tripped:
             self.tripped.discard(controller)

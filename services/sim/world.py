@@ -1,5 +1,7 @@
-"""The PyBullet world of the simulator: one robot body on a flat floor, its joints split into
-robots, efforts in, joint states and the base's ground-truth pose out.
+"""The PyBullet world of the simulator.
+
+One robot body on a flat floor, its joints split into robots, efforts in, joint states and the
+base's ground-truth pose out.
 
 Modelling choices (they make the simulated robot the one the models in ``mobman.models``
 describe; change them only on purpose):
@@ -47,6 +49,7 @@ describe; change them only on purpose):
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import tempfile
@@ -342,8 +345,10 @@ class PyBulletBackend:
         joint_positions: Mapping[str, float] | None = None,
         base_pose: tuple[float, float, float] | None = None,
     ) -> None:
-        """Store the state :meth:`reset` returns to (and apply it now). ``base_pose`` is copy 1's;
-        copy k stands ``copy_spacing_m`` · (k − 1) from it along +y, same heading.
+        """Store the state :meth:`reset` returns to (and apply it now).
+
+        ``base_pose`` is copy 1's; copy k stands ``copy_spacing_m`` · (k − 1) from it along +y, same
+        heading.
 
         Raises:
             ConfigError: A joint name the world does not have.
@@ -381,9 +386,7 @@ class PyBulletBackend:
             self.applied[i] = 0.0
 
     def step(self, efforts: Sequence[float], substeps: int = 1) -> None:
-        """Apply ``efforts`` (already clamped, one per actuated joint) for ``substeps`` physics
-        steps, re-applying them before each.
-        """
+        """Apply ``efforts`` (already clamped, one per actuated joint) for ``substeps`` physics steps, re-applying them before each."""
         cid = self.cid
         forces = list(efforts)
         self.applied[:] = forces
@@ -405,8 +408,9 @@ class PyBulletBackend:
             pb.stepSimulation(physicsClientId=cid)
 
     def read_joints(self) -> tuple[list[float], list[float], list[float]]:
-        """Positions [rad], velocities [rad/s] and measured efforts [N·m] of every movable joint
-        (order of :attr:`joint_names`).
+        """Positions [rad], velocities [rad/s] and measured efforts [N·m] of every movable joint.
+
+        Order of :attr:`joint_names`.
         """
         cid = self.cid
         if len(self._groups) == 1:
@@ -450,10 +454,8 @@ class PyBulletBackend:
 
     def close(self) -> None:
         """Disconnect the physics client (idempotent)."""
-        try:
+        with contextlib.suppress(pb.error):
             pb.disconnect(physicsClientId=self.cid)
-        except pb.error:
-            pass
 
 
 #: The name this class had before the backend seam (the tests and the model checks use it).

@@ -1,1 +1,1 @@
-"""The supervisor service (controller manager): see :mod:`services.supervisor.service`."""
+"""services.supervisor: the controller manager (spawn, switch transactions, fallbacks)."""

@@ -1,6 +1,8 @@
-"""What every part of the supervisor shares: the registry and its locks, the simulator's tick,
-the activity events, the calls to the hosts, and the job queue of the changes made in the
-background (registry rebuilds, fallbacks, rollbacks, the start-up list).
+"""What every part of the supervisor shares.
+
+The registry and its locks, the simulator's tick, the activity events, the calls to the hosts, and
+the job queue of the changes made in the background (registry rebuilds, fallbacks, rollbacks, the
+start-up list).
 
 Locks: ``lock`` guards the registry data (held briefly, never across a query); ``txn`` lets one
 change (a switch, a lifecycle request, a rebuild, a fallback) run at a time.
@@ -80,8 +82,9 @@ class SupervisorContext:
         self._events = bus.publisher(self.keys.activity(SOURCE), ActivityEvent, express=False)
 
     def sim_tick(self) -> int:
-        """The simulator's current tick, asked of it (``sim/stats``); the last one known (-1 at
-        first) if it does not answer within 0.5 s.
+        """The simulator's current tick, asked of it (``sim/stats``).
+
+        The last one known (-1 at first) if it does not answer within 0.5 s.
 
         Asked when needed (a switch's start and its ``timeout_ticks``) rather than followed on
         the 1 kHz clock topic: that subscription woke the supervisor's Zenoh receive threads every
@@ -107,10 +110,7 @@ class SupervisorContext:
         return self.txn.acquire(timeout=timeout_s)
 
     def event(self, kind: str, message: str, **details: str) -> ActivityEvent:
-        """Publish an ActivityEvent carrying every controller's state (and keep it as the latest),
-        stamped with the newest tick known (never a query: an event must not wait for a
-        simulator that is itself waiting, e.g. in lockstep for a dead owner).
-        """
+        """Publish an ActivityEvent carrying every controller's state (and keep it as the latest), stamped with the newest tick known (never a query: an event must not wait for a simulator that is itself waiting, e.g. in lockstep for a dead owner)."""
         with self.lock:
             event = ActivityEvent(
                 seq=self.seq,
@@ -130,8 +130,10 @@ class SupervisorContext:
     def host_call(
         self, host: str, verb: str, request: Message, reply_type: type, timeout_s: float
     ) -> Message:
-        """Query ``<prefix>/host/<host>/<verb>``; a timeout is an Error ``timeout``. A lifecycle
-        reply updates the registry; a change asked for here is expected (its event needs no rebuild).
+        """Query ``<prefix>/host/<host>/<verb>``; a timeout is an Error ``timeout``.
+
+        A lifecycle reply updates the registry; a change asked for here is expected (its event needs
+        no rebuild).
         """
         name = getattr(request, "name", "")
         if verb in CHANGING_VERBS:

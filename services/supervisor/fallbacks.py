@@ -106,6 +106,7 @@ def refresh_sim(ctx: SupervisorContext) -> bool:
 
 # ---------------------------------------------------------------------- fallbacks (under txn)
 def fallbacks_of(ctx: SupervisorContext, name: str) -> tuple[str, ...]:
+    """The controllers to fall back to when ``name`` fails: its registered ones, else the config's."""
     with ctx.lock:
         state = ctx.reg.controllers.get(name)
     if state is not None and state.fallback_controllers:
@@ -191,8 +192,10 @@ def fallback(ctx: SupervisorContext, failed: tuple[str, ...], why: str) -> Switc
 
 # ---------------------------------------------------------------------- events (the loop; never block)
 def on_liveliness(ctx: SupervisorContext, key: str, alive: bool) -> None:
-    """A liveliness token came or went: the simulator (rebuild its claims, or report it lost) or
-    a host (rebuild its entries, or mark its controllers dead and fall back from those owning).
+    """A liveliness token came or went.
+
+    The simulator (rebuild its claims, or report it lost) or a host (rebuild its entries, or mark
+    its controllers dead and fall back from those owning).
     """
     if key == ctx.keys.alive("sim"):
         ctx.sim_alive = alive
@@ -222,8 +225,9 @@ def on_liveliness(ctx: SupervisorContext, key: str, alive: bool) -> None:
 
 
 def on_activity(ctx: SupervisorContext, ev: ActivityEvent) -> None:
-    """A host's event: an update error of an owning controller → its fallback; a lifecycle change
-    the supervisor did not ask for → rebuild that host's entries.
+    """A host's event: an update error of an owning controller → its fallback.
+
+    A lifecycle change the supervisor did not ask for → rebuild that host's entries.
     """
     if ev.source in (SOURCE, "sim"):
         return

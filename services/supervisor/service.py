@@ -135,9 +135,7 @@ class SupervisorService(ComponentBase):
             log.exception("%s failed", handler.__name__)
 
     def _check_spawn(self) -> None:
-        """Queue the start-up switch once the simulator and the listed controllers' hosts are known
-        (or ``spawn_wait_s`` has passed).
-        """
+        """Queue the start-up switch once the simulator and the listed controllers' hosts are known (or ``spawn_wait_s`` has passed)."""
         ctx = self.ctx
         configured = ctx.controllers_config.controllers
         hosts = {configured[n].host for n in self._spawn_names if n in configured}

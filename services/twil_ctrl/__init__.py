@@ -1,1 +1,1 @@
-"""The Twil controller host service: see :mod:`services.twil_ctrl.service`."""
+"""services.twil_ctrl: the controller host of the Twil base."""

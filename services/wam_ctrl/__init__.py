@@ -1,1 +1,1 @@
-"""The WAM controller host service: see :mod:`services.wam_ctrl.service`."""
+"""services.wam_ctrl: the controller host of the WAM arm."""
