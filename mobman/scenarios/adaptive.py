@@ -141,8 +141,9 @@ def run(
     log_dir: Path | None = None,
     chunk_ticks: int = 500,
 ) -> tuple[dict[str, Any], dict[str, Any]]:
-    """Every mode of ``modes``, in order, on one stack (the simulator is reset to tick 0 between
-    them: same start, goal and horizon); returns (summary, data).
+    """Every mode of ``modes``, in order, on one stack; returns (summary, data).
+
+    The simulator is reset to tick 0 between them: same start, goal and horizon.
 
     Raises:
         ValueError: Unknown mode or world.
