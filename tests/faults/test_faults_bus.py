@@ -177,6 +177,8 @@ def test_a_flood_of_malformed_messages_crashes_nothing(stack: FaultStack) -> Non
     probe = stack.probe()
     a = audit(stack, t0)
     rejects = stack.sim_stats().malformed
+    for publisher in publishers.values():  # undeclared here, not with the stack's bus
+        publisher.close()
     print(
         f"flood: {sent[0]} malformed messages on {len(keys)} key expressions; sim counted {rejects} malformed commands; "
         f"probe {probe}; longest uncommanded {a.longest_uncommanded}"
