@@ -75,7 +75,10 @@ class ArmDynamics(Protocol):
 
 
 class LagrangeEulerWamModel:
-    """The thesis's Lagrange–Euler WAM dynamics (:mod:`mobman.models.wam`, eqs. 186–189) as an :class:`ArmDynamics` (with ``rnea`` from one evaluation of D, h, c)."""
+    """The thesis's Lagrange–Euler WAM dynamics (eqs. 186–189) as an :class:`ArmDynamics`.
+
+    From :mod:`mobman.models.wam`, with ``rnea`` from one evaluation of D, h, c.
+    """
 
     def __init__(self, d7: float | None = None) -> None:
         from mobman.models import wam
@@ -103,7 +106,10 @@ class LagrangeEulerWamModel:
 
 
 def make_arm_model(kind: str) -> ArmDynamics:
-    """``pinocchio`` (:class:`mobman.models.wam_pinocchio.WamPinocchioModel` on robots/wam.urdf) or ``lagrange_euler`` (:class:`LagrangeEulerWamModel`).
+    """The arm model of a controller: ``pinocchio`` or ``lagrange_euler``.
+
+    ``pinocchio``: :class:`mobman.models.wam_pinocchio.WamPinocchioModel` on robots/wam.urdf;
+    ``lagrange_euler``: :class:`LagrangeEulerWamModel`.
 
     Raises:
         ControllerError: Unknown kind, or the model cannot be built.
@@ -168,7 +174,9 @@ class ArmControllerParams:
 
 
 def model_with_payload(base: Any, mass_kg: float, com_in_tool_m: tuple[float, float, float]) -> Any:
-    """``base`` (a :class:`~mobman.models.wam_pinocchio.WamPinocchioModel`) with a point payload added to joint 7's body; ``base`` itself when the mass is 0.
+    """``base`` with a point payload added to joint 7's body (``base`` itself when the mass is 0).
+
+    ``base`` is a :class:`~mobman.models.wam_pinocchio.WamPinocchioModel`.
 
     Raises:
         ControllerError: A bad payload, or a model that is not Pinocchio's.

@@ -353,7 +353,10 @@ class Controller:
 
     @property
     def auxiliary_robots(self) -> tuple[str, ...]:
-        """Other robots whose joint states the controller reads but does not command (override; may depend on the parameters, read after configure): the host subscribes to them and hands each one to :meth:`accept_auxiliary_state` before an update.
+        """Other robots whose joint states the controller reads but does not command.
+
+        Override; may depend on the parameters, read after configure. The host subscribes to them
+        and hands each one to :meth:`accept_auxiliary_state` before an update.
 
         Default: none.
         """

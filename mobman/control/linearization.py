@@ -240,7 +240,10 @@ def resolve_base_model(p: TwilBaseParams) -> tuple[float, float, TwilDynamicsPar
 
 
 class ArmGainSchedule:
-    """The base's K(q_arm) from the whole-body model, held between refreshes (extension, module docstring): K5…K8 of (121)–(123) at the arm's configuration, and the coupling H_vω.
+    """The base's K(q_arm) from the whole-body model, held between refreshes.
+
+    An extension (module docstring): K5…K8 of (121)–(123) at the arm's configuration, and the
+    coupling H_vω.
 
     Args:
         whole_body: The model (:class:`mobman.models.whole_body_dynamics.WholeBodyModel`).

@@ -1,4 +1,6 @@
-"""Regressors of the Twil identification (thesis 3.2.5, eqs. 240-252) and the differentiator that turns successive joint states into samples (y, phi).
+"""Regressors of the Twil identification (thesis 3.2.5, eqs. 240-252).
+
+And the differentiator that turns successive joint states into samples (y, phi).
 
 Model (241), (242), with u = (v, omega) and tau = (tau_right, tau_left) (mobman.models.twil):
 

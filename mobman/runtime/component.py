@@ -396,7 +396,11 @@ class QueryDispatch:
         return [t for t in ([self._thread] if self._thread else []) + pool if t.is_alive()]
 
     def close(self, timeout_s: float = 2.0) -> None:
-        """Stop the worker and the pool (a blocked handler is waited for up to ``timeout_s``), release unsettled deferred queries and undeclare the queryables (idempotent)."""
+        """Stop the worker and the pool and undeclare the queryables (idempotent).
+
+        A blocked handler is waited for up to ``timeout_s``; unsettled deferred queries are
+        released.
+        """
         if self._closed:
             return
         self._closed = True

@@ -227,7 +227,11 @@ def load_config(
     overrides: dict[str, Any] | None = None,
     environ: dict[str, str] | None = None,
 ) -> T:
-    """Load ``cls``: its defaults, then ``path`` (optionally one ``section`` of it), then ``<env_prefix><KEY>`` environment variables (``__`` separates nesting: ``MOBMAN_SIM_BUS__PREFIX``), then ``overrides`` (dotted keys, e.g. from ``--set bus.prefix=x``).
+    """Load ``cls``: its defaults, then ``path``, the environment, then ``overrides``.
+
+    ``path`` optionally one ``section`` of it; the environment: ``<env_prefix><KEY>`` variables
+    (``__`` separates nesting: ``MOBMAN_SIM_BUS__PREFIX``); ``overrides``: dotted keys, e.g. from
+    ``--set bus.prefix=x``.
 
     Raises:
         ConfigError: Any bad key or value, naming it.

@@ -144,7 +144,12 @@ F = TypeVar("F", bound=Callable[..., Any])
 
 
 def with_bus_options(command: F) -> F:
-    """Give a typer command the bus options (``--prefix``, ``--zenoh-mode``, ``--listen``, ``--connect``, ``--multicast/--no-multicast``, ``--lease-ms``); the command receives them as one keyword-only argument ``bus_options: BusOptions`` (declared without a default)."""
+    """Give a typer command the bus options as one argument, ``bus_options: BusOptions``.
+
+    The options: ``--prefix``, ``--zenoh-mode``, ``--listen``, ``--connect``,
+    ``--multicast/--no-multicast``, ``--lease-ms``. The command declares ``bus_options``
+    keyword-only, without a default.
+    """
     signature = inspect.signature(command)
     if "bus_options" not in signature.parameters:
         raise TypeError(
@@ -201,7 +206,10 @@ def cli_bus(
     wait_s: float = 5.0,
     find: Literal["stack", "hub", "none"] = "stack",
 ) -> Iterator[Any]:
-    """Open the bus of a command that talks to a stack (``mobman control …``, ``topic …``, ``call``): connect where :meth:`BusOptions.config` says, and wait until a peer is linked, so the first query is routed rather than timing out.
+    """Open the bus of a command that talks to a stack and wait until a peer is linked.
+
+    For ``mobman control …``, ``topic …``, ``call``: connect where :meth:`BusOptions.config` says,
+    and wait for the link so the first query is routed rather than timing out.
 
     Args:
         options: The command's bus options.
@@ -241,7 +249,11 @@ RT_PRIORITY_ENV = "MOBMAN_RT_PRIORITY"
 
 
 def apply_realtime_priority(who: str, environ: dict[str, str] | None = None) -> int:
-    """Run this process's threads under SCHED_FIFO at ``$MOBMAN_RT_PRIORITY``, as a real robot's control loop runs (ros2_control's controller manager does the same): a thread of the control path that wakes up preempts every ordinary process at once, whatever the observers load.
+    """Run this process's threads under SCHED_FIFO at ``$MOBMAN_RT_PRIORITY``.
+
+    As a real robot's control loop runs (ros2_control's controller manager does the same): a thread
+    of the control path that wakes up preempts every ordinary process at once, whatever the
+    observers load.
 
     Call it before the bus opens: the threads created afterwards (Zenoh's runtime, the bus's
     alarm thread) inherit the policy. Only for processes whose threads block between ticks (the

@@ -610,7 +610,11 @@ class LocalStack:
         return {name: proc.pid for name, proc in self.processes.items()}
 
     def stop(self, timeout_s: float = 10.0) -> None:
-        """Close the session, SIGTERM every service at once, SIGKILL what is left after ``timeout_s``; the router last (so the services can say goodbye through it)."""
+        """Close the session and stop every service, the router last.
+
+        SIGTERM to every service at once, SIGKILL to what is left after ``timeout_s``; the router
+        last, so the services can say goodbye through it.
+        """
         if self._bus is not None:
             try:
                 self._bus.close()

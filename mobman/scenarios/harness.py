@@ -396,7 +396,12 @@ ARM_KP, ARM_KD = 400.0, 40.0
 
 
 def arm_parameters(time_scale: float = ARM_TIME_SCALE) -> dict[str, Any]:
-    """Parameters of the arm's ``joint_trajectory``/``cartesian_goal`` controllers while the base drives: :data:`ARM_KP`, :data:`ARM_KD` and the WAM's limits time-scaled by ``time_scale`` (velocity × s, acceleration × s², jerk × s³: the same trajectory shapes, 1/s as long)."""
+    """Parameters of the arm's trajectory controllers while the base drives.
+
+    For ``joint_trajectory``/``cartesian_goal``: :data:`ARM_KP`, :data:`ARM_KD` and the WAM's limits
+    time-scaled by ``time_scale`` (velocity × s, acceleration × s², jerk × s³: the same trajectory
+    shapes, 1/s as long).
+    """
     from mobman.control.joint_trajectory import (
         WAM_ACCELERATION_LIMITS_RAD_S2,
         WAM_JERK_LIMITS_RAD_S3,

@@ -470,7 +470,12 @@ RATIO_KEYS = {
 
 
 def compare(**kwargs: Any) -> tuple[dict[str, Any], dict[str, Any]]:
-    """Run the scenario with constant K's, then with scheduled K's (the same arguments otherwise, lockstep); returns the scheduled run's (summary, data) with the constant run's summary under ``constant_k`` and the ratios of :data:`RATIO_KEYS` (< 1: scheduling helps)."""
+    """Run the scenario with constant K's, then with scheduled K's, and compare.
+
+    The same arguments otherwise, lockstep. Returns the scheduled run's (summary, data) with the
+    constant run's summary under ``constant_k`` and the ratios of :data:`RATIO_KEYS` (< 1:
+    scheduling helps).
+    """
     log_dir = kwargs.pop("log_dir", None)
     constant, _ = run(
         **kwargs,

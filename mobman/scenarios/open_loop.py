@@ -1,4 +1,6 @@
-"""Thesis §5.2: open-loop torque steps on the Twil's wheels through ``twil_effort`` (``effort_forward``, its EffortReference topic), from rest at the origin.
+"""Thesis §5.2: open-loop torque steps on the Twil's wheels, from rest at the origin.
+
+Through ``twil_effort`` (``effort_forward``, its EffortReference topic).
 
 Cases: ``left`` (τ on the left wheel only), ``right``, ``both`` (right at 0, the same torque on
 the left ``delay_s`` later). The reference is sent at tick 1 (and the left one of ``both`` at

@@ -1,4 +1,6 @@
-"""The claim table: which controller owns each command interface, and the per-tick mixing of the controllers' commands into one effort vector (pure Python, no I/O).
+"""The claim table: which controller owns each command interface, and the per-tick mixing.
+
+The mixing turns the controllers' commands into one effort vector (pure Python, no I/O).
 
 Rules (ros2_control's exclusivity per command interface, plus the tick boundary):
 

@@ -86,7 +86,10 @@ class TorqueProfile:
 def play(
     bus: Bus, robot: str, controller: str, profile: TorqueProfile, stop, delay_s: float = 0.0
 ) -> int:  # type: ignore[no-untyped-def]
-    """Answer every new JointState tick of ``robot`` until ``stop`` is set, each ``delay_s`` [s] after it arrived (a slow or distant controller); returns ticks answered."""
+    """Answer every new JointState tick of ``robot`` until ``stop`` is set; returns ticks answered.
+
+    Each ``delay_s`` [s] after it arrived (a slow or distant controller).
+    """
     keys = Keys(bus.prefix)
     states = bus.subscriber(keys.joint_states(robot), JointState, mode="latest")
     pub = bus.publisher(keys.effort_command(robot, controller), JointEffortCommand)

@@ -110,7 +110,11 @@ class SupervisorContext:
         return self.txn.acquire(timeout=timeout_s)
 
     def event(self, kind: str, message: str, **details: str) -> ActivityEvent:
-        """Publish an ActivityEvent carrying every controller's state (and keep it as the latest), stamped with the newest tick known (never a query: an event must not wait for a simulator that is itself waiting, e.g. in lockstep for a dead owner)."""
+        """Publish an ActivityEvent carrying every controller's state, and keep it as the latest.
+
+        Stamped with the newest tick known (never a query: an event must not wait for a simulator
+        that is itself waiting, e.g. in lockstep for a dead owner).
+        """
         with self.lock:
             event = ActivityEvent(
                 seq=self.seq,

@@ -132,7 +132,10 @@ def _host_config(
 
 
 def parse_host_command(argv: Sequence[str]) -> tuple[HostConfig, ControllersConfig]:
-    """A controller host's configuration from its service command, to run it in another component's process (placement ``colocated``): ``services.twil_ctrl --config FILE --activate NAME …`` takes the same options as ``python -m services.twil_ctrl``.
+    """A controller host's configuration from its service command, to run it colocated.
+
+    In another component's process (placement ``colocated``): ``services.twil_ctrl --config FILE
+    --activate NAME …`` takes the same options as ``python -m services.twil_ctrl``.
 
     Bus options, if any, are ignored: a colocated host shares its process's session.
 

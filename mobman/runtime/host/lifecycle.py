@@ -1,4 +1,6 @@
-"""The controller lifecycle on a host (ros2_control's: unconfigured → inactive ⇄ active → finalized), applied at tick boundaries, and what the host reports about its controllers.
+"""The controller lifecycle on a host, applied at tick boundaries, and what the host reports.
+
+ros2_control's lifecycle: unconfigured → inactive ⇄ active → finalized.
 
 :class:`Lifecycle` is a mixin of :class:`mobman.runtime.host.service.ControllerHost`: it holds
 ``slots`` and turns each lifecycle verb into a transition or a :class:`Refused` with its
@@ -409,7 +411,12 @@ __all__ = ["Lifecycle", "VERBS"]
 
 
 def robot_description_for(cls: type[Any], params: dict[str, Any], robot_description: str) -> str:
-    """The ``urdf`` a controller of type ``cls`` configured with ``params`` gets from its host's robot description: the description, if the type's parameters take a ``urdf``, ``params`` set none and the description has the controller's joints; else '' (the controller's own default, or what its configuration says)."""
+    """The ``urdf`` a controller of type ``cls`` configured with ``params`` gets from its host.
+
+    The host's robot description, if the type's parameters take a ``urdf``, ``params`` set none and
+    the description has the controller's joints; else '' (the controller's own default, or what its
+    configuration says).
+    """
     if not robot_description or "urdf" in params or not _takes_urdf(cls):
         return ""
     joints = params.get("joints") or _default_joints(cls)

@@ -211,7 +211,10 @@ class ControllerHost(Lifecycle, Tick, ComponentBase):
             self.outbox.flush()
 
     def step(self, msg: JointState) -> None:
-        """Handle one new joint state (:meth:`Tick.step`), then send the tick's statuses and odometry together (own outbox; colocated, the simulator flushes its outbox)."""
+        """Handle one new joint state (:meth:`Tick.step`), then send the tick's statuses and odometry.
+
+        Together, through the host's own outbox (colocated, the simulator flushes its outbox).
+        """
         super().step(msg)
         if self._own_outbox:
             self.outbox.flush()
