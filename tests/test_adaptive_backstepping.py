@@ -90,3 +90,37 @@ def test_adaptive_loop_removes_most_of_the_degradation(result: dict) -> None:
     excess_adaptive = result["adaptive_over_true"] - 1.0
     assert excess_off > 0.0, result["iae_m_s"]
     assert excess_adaptive <= (1.0 - RECOVERED) * excess_off, result["iae_m_s"]
+
+
+@pytest.fixture(scope="module")
+def whole_robot(tmp_path_factory: pytest.TempPathFactory) -> dict:
+    summary, _ = adaptive.run(world="twil_wam", log_dir=tmp_path_factory.mktemp("adaptive_wr"))
+    print(json.dumps({k: v for k, v in summary.items() if k != "runs"}, indent=1, default=str))
+    print(json.dumps(summary["runs"], indent=1, default=str))
+    return summary
+
+
+def test_whole_robot_pushes_the_payload_into_base_and_arm(whole_robot: dict) -> None:
+    """On twil_wam the gate pushes the identified payload to twil_backstepping and wam_trajectory, none failing."""
+    run = whole_robot["runs"]["adaptive"]
+    assert {"twil_backstepping", "wam_trajectory"} <= set(run["pushed_to"]), run
+    assert run["failed_pushes"] == 0
+    assert run["payload_mass_pushed_kg"] == pytest.approx(
+        whole_robot["payload_mass_true_kg"], rel=0.05
+    )
+
+
+def test_whole_robot_adaptive_within_10_percent_of_the_true_payload_run(whole_robot: dict) -> None:
+    """With the arm moving, the adaptive run's ∫|e|dt is within 10 % of the run with the true payload."""
+    ratio = whole_robot["integral_error_ratio_adaptive_over_true"]
+    assert abs(ratio - 1.0) <= WITHIN, whole_robot["iae_m_s"]
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="measured (#18): a 2 kg payload believed 1.4 kg in base and arm gives off/true 0.975, "
+    "not worse; 4 kg makes the wheels slip (odometry 2.2 m off) in every mode",
+)
+def test_whole_robot_30_percent_light_payload_is_worse(whole_robot: dict) -> None:
+    """A 30 % light payload in base and arm makes ∫|e|dt worse than the true payload's (deterministic runs)."""
+    assert whole_robot["integral_error_ratio_off_over_true"] > WORSE, whole_robot["iae_m_s"]

@@ -27,7 +27,12 @@ Measured on the ground truth of the approach only: ``iae_m_s`` = ∫|e| dt, e = 
 axle centre to the goal position (world frame: ground-truth pose at the switch ⊕ goal), over the
 fixed horizon (same start, goal and horizon in every mode); final position and heading errors.
 
-On ``twil_wam`` the arm (``wam_trajectory`` on the WAM host, computed torque along jerk-limited
+On ``twil_wam`` (#18) :func:`run` runs :func:`run_whole_robot` instead: what is identified there
+is what stays constant while the arm moves, the payload at the tool, and the controllers get it
+through the gated path (the base's scheduled K(q_arm) with the payload, the arm's computed
+torque with it); see that function. ``whole_robot=False`` keeps the constant-K variant below.
+
+Constant-K variant on ``twil_wam``: the arm (``wam_trajectory`` on the WAM host, computed torque along jerk-limited
 trajectories) starts at the forward ``initial`` pose and moves between ``arm_poses`` every
 ``arm_period_s`` during the approach, shifting the mass distribution (K5...K8 change with it);
 "true" K's are those of the initial pose. The arm runs with the mobile_manipulator scenario's
@@ -140,10 +145,14 @@ def run(
     config: Path = CONFIG,
     log_dir: Path | None = None,
     chunk_ticks: int = 500,
+    whole_robot: bool = True,
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     """Every mode of ``modes``, in order, on one stack; returns (summary, data).
 
-    The simulator is reset to tick 0 between them: same start, goal and horizon.
+    The simulator is reset to tick 0 between modes: same start, goal and horizon. On
+    ``twil_wam`` with ``whole_robot`` (the default) this is :func:`run_whole_robot` (the payload
+    identified, K(q_arm) scheduled); ``whole_robot=False`` keeps the constant-K identification
+    there, which cannot converge while the arm moves (module docstring).
 
     Raises:
         ValueError: Unknown mode or world.
@@ -157,6 +166,10 @@ def run(
             raise ValueError(f"mode {mode!r}: use one of {', '.join(MODES)}")
     if world not in ("twil", "twil_wam"):
         raise ValueError(f"world {world!r}: use twil or twil_wam")
+    if world == "twil_wam" and whole_robot:
+        return run_whole_robot(
+            goal=goal, horizon_s=horizon_s, modes=modes, arm_period_s=arm_period_s, log_dir=log_dir
+        )
     log_dir = Path(log_dir or tempfile.mkdtemp(prefix="mobman-adaptive-"))
     runs: dict[str, Any] = {}
     data: dict[str, Any] = {}
@@ -242,6 +255,7 @@ def run(
         for m in ("off", "adaptive"):
             if m in iaes:
                 summary[f"{m}_over_true"] = iaes[m] / iaes["true"]
+                summary[f"integral_error_ratio_{m}_over_true"] = iaes[m] / iaes["true"]
     return summary, data
 
 
@@ -447,6 +461,244 @@ def _run_mode(
         "mode": mode,
         "estimates": [(m.stamp_ns * 1e-9, m.values, m.converged) for m in published],
     }
+    return summary, data
+
+
+# ---------------------------------------------------------------------- whole robot (#18)
+#: The hidden payload of the whole-robot modes (``--world twil_wam``): mass [kg], COM in the tool
+#: frame [m] (the main job's payload case).
+WHOLE_ROBOT_PAYLOAD: tuple[float, tuple[float, float, float]] = (2.0, (0.05, 0.0, 0.03))
+#: The arm's speed limits × this during the excitation pass (jerk-limited, as the payload scenario).
+EXCITE_TIME_SCALE = 0.3
+#: The payload's mass that the ``off`` and ``adaptive`` modes start from, relative to the true one.
+PAYLOAD_SCALE = 0.7
+#: Gate thresholds of the payload (packaged config file).
+PAYLOAD_CONFIG = "adapt_payload.yaml"
+
+
+def _whole_robot_stack(log_dir: Path, payload: tuple[float, Sequence[float]]) -> Stack:
+    from mobman.scenarios.payload import START
+
+    mass, com = payload
+    sim_args = [
+        "--set",
+        "lockstep_deadline_s=10.0",
+        "--payload-kg",
+        repr(float(mass)),
+        "--payload-com",
+        *(repr(float(v)) for v in com),
+    ]
+    for j, q in zip(ARM_JOINTS, START):
+        sim_args += ["--set", f"initial_joint_positions.{j}={q}"]
+    hosts = [
+        twil_host(
+            CONTROLLER, args=("--status-every", "10", "--robot-description", "twil_wam.urdf")
+        ),
+        wam_host(ARM_CONTROLLER),
+    ]
+    claims = {**claims_for(CONTROLLER, TWIL_WHEELS), **claims_for(ARM_CONTROLLER, ARM_JOINTS)}
+    return Stack("twil_wam", hosts, claims, log_dir=log_dir, sim_args=sim_args)
+
+
+def run_whole_robot(
+    *,
+    goal: Sequence[float] = DEFAULT_GOAL,
+    horizon_s: float = 10.0,
+    payload: tuple[float, Sequence[float]] = WHOLE_ROBOT_PAYLOAD,
+    payload_scale: float = PAYLOAD_SCALE,
+    modes: Sequence[str] = MODES,
+    arm_period_s: float = 3.0,
+    log_dir: Path | None = None,
+    push_timeout_s: float = 120.0,
+    excite_time_scale: float = EXCITE_TIME_SCALE,
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The adaptive loop for the whole robot (``twil_wam``, the arm moving; #18).
+
+    What is identified is what stays constant while the arm moves: the payload at the tool (mass
+    and centre of mass, :mod:`mobman.ident.payload`), not K5…K8, which change with the arm's pose.
+    The controllers carry it: the base's ``twil_backstepping`` schedules K(q_arm) on the
+    whole-body model with the payload at the tool, the arm's ``wam_trajectory`` runs computed
+    torque on the arm model with it. Modes: ``true`` (both know the simulator's payload),
+    ``off`` (both believe ``payload_scale`` × its mass: 30 % wrong), ``adaptive`` (start as
+    ``off``; ``services.ident --estimator payload`` + ``services.adapt`` with
+    ``adapt_payload.yaml`` push the identified payload into both through the gated path).
+
+    Protocol per mode (simulator reset to tick 0 between modes): 1. the base holds its pose
+    (backstepping before a goal) while the arm runs the payload scenario's excitation pass
+    (:data:`mobman.scenarios.payload.EXCITATION`); in ``adaptive`` the scenario then waits until
+    the gate has pushed to both controllers; 2. the base's goal ``goal`` (relative to the
+    odometry pose at the switch) is sent and, for ``horizon_s``, the arm moves between
+    :data:`ARM_POSES` every ``arm_period_s``. Measured on ground truth over phase 2: ∫|e| dt.
+
+    Measured (lockstep, 2 kg at (0.05, 0, 0.03) m, goal (1, 0.5, 90°), 10 s, 109 s wall for the
+    three modes): ∫|e| dt true 6.232, off 6.075, adaptive 6.232 m·s, so adaptive / true = 1.0000
+    (pushed 2.012 kg, COM 5 mm off, to both controllers) but off / true = 0.975: a 30 % light
+    payload does not make the base track worse (the scheduled K's move by less than the
+    backstepping's velocity loop absorbs). With 4 kg the wheels slip under the arm's reaction in
+    every mode (odometry 2.2 m from ground truth after 10 s), so the payload is 2 kg. The base ends
+    0.13-0.15 m from the goal at 10 s in all modes (the approach is not over). One stack per mode:
+    after a simulator reset the base controller held the previous mode's end pose.
+
+    Returns:
+        (summary, data): the summary has per mode ``iae_m_s`` and the ratios
+        ``integral_error_ratio_adaptive_over_true`` and ``integral_error_ratio_off_over_true``.
+    """
+    from mobman.msgs import (
+        ActivityEvent,
+        BaseGoal,
+        BasePose,
+        JointTarget,
+        ParameterEstimate,
+    )
+    from mobman.resources import config_file
+    from mobman.runtime.launch import bus_args
+    from mobman.scenarios import payload as payload_scenario
+
+    mass, com = float(payload[0]), [float(v) for v in payload[1]]
+    log_dir = Path(log_dir or tempfile.mkdtemp(prefix="mobman-adaptive-wr-"))
+    runs: dict[str, Any] = {}
+    data: dict[str, Any] = {}
+    t0 = time.monotonic()
+    limits = payload_scenario._limits(excite_time_scale)
+    durations = payload_scenario._durations(
+        payload_scenario.EXCITATION, payload_scenario.START, limits
+    )
+    for mode in modes:
+        if mode not in MODES:
+            raise ValueError(f"mode {mode!r}: use one of {', '.join(MODES)}")
+        # one stack per mode: after a simulator reset the base controller would hold the
+        # previous mode's end pose (measured: 0.3 m and 1.7 rad off before the approach)
+        with _whole_robot_stack(log_dir / mode, (mass, com)) as s:
+            keys = s.keys
+            truth = s.collect(keys.ground_truth("twil"), BasePose)
+            odometry = s.collect(keys.odometry("twil"), BasePose)
+            activity = s.collect(keys.activity("adapt"), ActivityEvent)
+            estimates = s.collect(keys.estimate("wam"), ParameterEstimate)
+            watcher = s.bus.liveliness_watcher(keys.alive("**"))
+            believed = mass if mode == "true" else mass * payload_scale
+            carried = {"payload_mass_kg": believed, "payload_com_in_tool_m": com}
+            s.set_parameters("twil_ctrl", CONTROLLER, {"gain_schedule": True, **carried})
+            s.set_parameters("wam_ctrl", ARM_CONTROLLER, {**arm_parameters(), **carried})
+            s.set_parameters("wam_ctrl", ARM_CONTROLLER, limits)
+            if mode == "adaptive":
+                s.processes["ident"] = s.group.start_module(
+                    "ident",
+                    "services.ident",
+                    ["--estimator", "payload", "--robot", "wam", "--decimation", "100"]
+                    + bus_args(s.peer_config()),
+                )
+                s.processes["adapt"] = s.group.start_module(
+                    "adapt",
+                    "services.adapt",
+                    [
+                        "--controller",
+                        f"{CONTROLLER}@twil_ctrl",
+                        "--controller",
+                        f"{ARM_CONTROLLER}@wam_ctrl",
+                        "--robot",
+                        "wam",
+                        "--config",
+                        str(config_file(PAYLOAD_CONFIG)),
+                        "--via",
+                        "host",
+                        *bus_args(s.peer_config()),
+                    ],
+                )
+                s._wait_alive(watcher, "ident", keys.alive("ident"))
+                s._wait_alive(watcher, "adapt", keys.alive("adapt"))
+            time.sleep(0.5)
+            for c in (truth, odometry, activity, estimates):
+                c.clear()
+            mode_t0 = time.monotonic()
+            # 1. the arm's excitation pass, the base holding its pose
+            s.step(1)
+            excite = payload_scenario._one_pass(s, durations, 0.001)
+            events: list[Any] = []
+            if mode == "adaptive":
+                deadline = time.monotonic() + push_timeout_s
+                while time.monotonic() < deadline:
+                    events += activity.messages()
+                    done = {e.details.get("controller") for e in events if e.kind == "adapt"}
+                    if {CONTROLLER, ARM_CONTROLLER} <= done:
+                        break
+                    time.sleep(0.1)
+            time.sleep(0.2)
+            gt_switch, od_switch = truth.messages()[-1], odometry.messages()[-1]
+            goal_world = compose((gt_switch.x_m, gt_switch.y_m, gt_switch.theta_rad), goal)
+            goal_odom = compose((od_switch.x_m, od_switch.y_m, od_switch.theta_rad), goal)
+            switch_s = gt_switch.stamp_ns * 1e-9
+            # 2. the goal approach, the arm moving
+            s.publish(
+                keys.reference("twil", CONTROLLER),
+                BaseGoal(x_m=goal_odom[0], y_m=goal_odom[1], theta_rad=goal_odom[2], frame="odom"),
+            )
+            poses = list(ARM_POSES)
+            done_s, k = 0.0, 0
+            while done_s < horizon_s - 1e-9:
+                k = (k + 1) % len(poses)
+                s.publish(
+                    keys.reference("wam", ARM_CONTROLLER), JointTarget(position=ARM_POSES[poses[k]])
+                )
+                time.sleep(0.05)
+                n = min(arm_period_s, horizon_s - done_s)
+                s.step(int(round(n * 1000)))
+                done_s += n
+            time.sleep(0.3)
+            events += activity.messages()
+            gt = pose_rows(truth.messages())
+            od = pose_rows(odometry.messages())
+            approach = gt[(gt[:, 0] > switch_s + 1e-9) & (gt[:, 0] <= switch_s + horizon_s + 1e-9)]
+            fx, fy, fth = approach[-1, 1:4]
+            pushes = [e for e in events if e.kind == "adapt"]
+            last = pushes[-1].details if pushes else {}
+            runs[mode] = {
+                "mode": mode,
+                "payload_mass_believed_kg": believed,
+                "payload_mass_pushed_kg": float(last["payload_mass_kg"]) if last else None,
+                "payload_com_pushed_in_tool_m": [
+                    float(last[f"payload_com_{a}_in_tool_m"]) for a in "xyz"
+                ]
+                if last
+                else None,
+                "pushes": len(pushes),
+                "pushed_to": sorted({e.details.get("controller", "") for e in pushes}),
+                "failed_pushes": len([e for e in events if e.kind == "adapt_failed"]),
+                "switch_pose_ground_truth": [gt_switch.x_m, gt_switch.y_m, gt_switch.theta_rad],
+                "excite_s": list(excite),
+                "iae_m_s": iae(approach, goal_world[:2], 1e-3),
+                "approach_ticks": int(len(approach)),
+                "final_position_error_m": float(math.hypot(fx - goal_world[0], fy - goal_world[1])),
+                "final_heading_error_rad": abs(wrap_angle(float(fth - goal_world[2]))),
+                "wall_s": time.monotonic() - mode_t0,
+                # odometry against ground truth at the end (wheel slip shows here)
+                "odometry_error_final_m": float(math.hypot(od[-1, 1] - fx, od[-1, 2] - fy))
+                if len(od)
+                else None,
+            }
+            data[mode] = {
+                "approach": approach,
+                "goal_world": goal_world,
+                "ground_truth": gt,
+                "mode": mode,
+            }
+
+    iaes = {m: r["iae_m_s"] for m, r in runs.items()}
+    summary: dict[str, Any] = {
+        "scenario": "adaptive",
+        "world": "twil_wam",
+        "identified": "payload (mass, centre of mass) at the tool",
+        "payload_mass_true_kg": mass,
+        "payload_com_true_in_tool_m": com,
+        "payload_scale_off": payload_scale,
+        "runs": runs,
+        "iae_m_s": iaes,
+        "wall_s": time.monotonic() - t0,
+    }
+    if "true" in iaes:
+        for m in ("off", "adaptive"):
+            if m in iaes:
+                summary[f"{m}_over_true"] = iaes[m] / iaes["true"]
+                summary[f"integral_error_ratio_{m}_over_true"] = iaes[m] / iaes["true"]
     return summary, data
 
 

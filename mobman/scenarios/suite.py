@@ -336,6 +336,39 @@ def _adaptive_check(s: dict[str, Any]) -> list[Row]:
     return rows
 
 
+def _whole_robot_adaptive_check(s: dict[str, Any]) -> list[Row]:
+    """Issue 18: adaptive within 10 % of the true model's ∫|e|dt, a 30 % wrong payload worse (> 1.10)."""
+    adaptive = s.get("integral_error_ratio_adaptive_over_true")
+    off = s.get("integral_error_ratio_off_over_true")
+    run = s.get("runs", {}).get("adaptive", {})
+    adaptive_ok = adaptive is not None and abs(adaptive - 1.0) <= 0.10
+    off_ok = off is not None and off > 1.10
+    return [
+        Row(
+            "payload pushed to base and arm (gated path)",
+            ", ".join(run.get("pushed_to", [])) or "none",
+            "twil_backstepping, wam_trajectory",
+            {"twil_backstepping", "wam_trajectory"} <= set(run.get("pushed_to", [])),
+        ),
+        Row(
+            "∫|e|dt adaptive / true",
+            _fmt(adaptive),
+            "within 1 ± 0.10",
+            adaptive_ok,
+            "Fig. 75 (for the whole robot)",
+            "" if adaptive_ok else "outside 1 ± 0.10",
+        ),
+        Row(
+            "∫|e|dt off (30 % light payload) / true",
+            _fmt(off),
+            "> 1.10",
+            off_ok,
+            "",
+            "" if off_ok else "not measurably worse at 1.10",
+        ),
+    ]
+
+
 def _mm_check(s: dict[str, Any]) -> list[Row]:
     return [
         _lt(
@@ -597,6 +630,16 @@ def jobs(quick: bool = False) -> list[Job]:
                     "Fig. 75",
                 )
             )
+    if not quick and _available("adaptive"):
+        out.append(
+            Job(
+                "adaptive_twil_wam",
+                "Adaptive, whole robot: the payload identified while the arm moves (issue 18)",
+                _module_job("adaptive", world="twil_wam"),
+                _whole_robot_adaptive_check,
+                "chapter 6 proposal (Fig. 75 for base and arm)",
+            )
+        )
     out.append(
         Job(
             "mobile_manipulator",
