@@ -33,11 +33,14 @@ known run: 0.00037 rad). The identifier now refuses samples within 0.02 rad of a
 tracking equals the known run's (ratio 1.00).
 
 ``world="twil_wam"`` (the base holds its pose under ``twil_backstepping`` while the arm moves,
-then drives to :data:`BASE_GOAL` with the arm at :data:`START`; ``position_error_m``,
-``heading_error_rad`` in ground truth) runs but does not pass yet: measured with 4 kg, the
-fixed-base identifier is biased by the base's rocking (3.39-3.97 kg over the pushes), the arm's
-default gains track to 0.032 rad even knowing the payload, and the base ends 1.1 m from its goal
-in 12 s in both runs. On ``wam`` those two keys are ``null``.
+then drives to :data:`BASE_GOAL` for :data:`BASE_S` with the arm at :data:`START`; the arm at
+kp 400 / kd 40; ``position_error_m``, ``heading_error_rad`` in ground truth) runs but does not
+pass. Measured with 4 kg: the fixed-base identifier, fed while the base rocks under the arm's
+reaction, pushed 3.81 kg and a COM 2.8 cm off (the first pushes 3.39-3.97 kg); the unknown
+payload's first pass threw the arm about (4.2 rad), and the pushed model left 4.7 rad; knowing the
+payload the arm tracked to 0.0032 rad but the base ended 1.14 m and 2.3 rad from its goal (the
+same with 12 s and 30 s: the wheels slip under the arm's 4 kg; ``adaptive --world twil_wam``
+measured odometry 2.2 m from ground truth with 4 kg, 1 mm with 2 kg). On ``wam`` those two keys are ``null``.
 """
 
 from __future__ import annotations
