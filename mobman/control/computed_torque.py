@@ -30,7 +30,7 @@ from __future__ import annotations
 import copy
 import math
 from dataclasses import dataclass
-from typing import Any, ClassVar, Protocol, runtime_checkable
+from typing import Any, ClassVar, Protocol, cast, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -149,8 +149,8 @@ def computed_torque(
     a = qdd_r + kd * (qd_r - qd) + kp * (q_r - q)
     rnea = getattr(model, "rnea", None)
     if rnea is not None:
-        return rnea(q, qd, a)
-    return model.mass_matrix(q) @ a + model.nonlinear_effects(q, qd)
+        return cast("FloatArray", rnea(q, qd, a))
+    return cast("FloatArray", model.mass_matrix(q) @ a + model.nonlinear_effects(q, qd))
 
 
 @dataclass(frozen=True)

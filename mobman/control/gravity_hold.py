@@ -11,7 +11,7 @@ so every joint gets about the same natural frequency ωn and damping ζ.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -82,7 +82,9 @@ class GravityHoldController(ComputedTorqueController):
 
     def _gravity(self, q: FloatArray) -> FloatArray:
         g = getattr(self.model, "gravity", None)
-        return g(q) if g is not None else self.model.nonlinear_effects(q, self._zero)
+        return cast(
+            "FloatArray", g(q) if g is not None else self.model.nonlinear_effects(q, self._zero)
+        )
 
     def on_activate(self, state: JointStateView) -> None:
         """Hold the activation pose; the PD gains scaled by the inertia there."""

@@ -16,6 +16,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -98,7 +99,10 @@ class MobileManipulator:
         t_c = chassis_in_world(
             float(pose[0]), float(pose[1]), float(pose[2]), self.chassis_height_m
         )
-        return t_c @ self.mount_in_chassis @ wam.forward_kinematics_in_mount(q, self.d7_m)
+        return cast(
+            "np.ndarray",
+            t_c @ self.mount_in_chassis @ wam.forward_kinematics_in_mount(q, self.d7_m),
+        )
 
     def jacobian(self, pose: Vector, q: Vector) -> np.ndarray:
         """Whole-body geometric Jacobian (6 x 9) of the tool.

@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 import pinocchio as pin
@@ -72,7 +73,10 @@ class Payload:
     @property
     def com_in_link7_m(self) -> NDArray[np.float64]:
         """The centre of mass in joint 7's frame [m]."""
-        return np.asarray(self.com_in_tool_m, dtype=np.float64) + np.asarray(TOOL_IN_LINK7_M)
+        return cast(
+            "NDArray[np.float64]",
+            np.asarray(self.com_in_tool_m, dtype=np.float64) + np.asarray(TOOL_IN_LINK7_M),
+        )
 
 
 def urdf_with_payload(urdf_xml: str, payload: Payload) -> str:

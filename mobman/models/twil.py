@@ -44,6 +44,7 @@ import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
@@ -99,7 +100,7 @@ def _rpy_to_matrix(rpy: Sequence[float]) -> np.ndarray:
 def _axis_angle(axis: np.ndarray, angle: float) -> np.ndarray:
     a = axis / np.linalg.norm(axis)
     k = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
-    return np.eye(3) + math.sin(angle) * k + (1 - math.cos(angle)) * k @ k
+    return cast("np.ndarray", np.eye(3) + math.sin(angle) * k + (1 - math.cos(angle)) * k @ k)
 
 
 def _origin(el: ET.Element | None) -> np.ndarray:
@@ -353,11 +354,11 @@ class TwilParameters:
 
     def acceleration(self, u: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """u_dot = -f(u) + G tau (123); tau = (tau_right, tau_left) [N·m] -> (v_dot, omega_dot)."""
-        return -self.f(u) + self.G @ np.asarray(tau, dtype=float)
+        return cast("np.ndarray", -self.f(u) + self.G @ np.asarray(tau, dtype=float))
 
     def linearizing_torque(self, u: np.ndarray, accel: np.ndarray) -> np.ndarray:
         """Tau = G^-1 (a + f(u)) (195): the torques giving u_dot = a."""
-        return self.G_inv @ (np.asarray(accel, dtype=float) + self.f(u))
+        return cast("np.ndarray", self.G_inv @ (np.asarray(accel, dtype=float) + self.f(u)))
 
     def as_dict(self) -> dict[str, float]:
         """Every parameter by field name, as floats (``mobman model twil --json``)."""

@@ -47,6 +47,8 @@ Reference checks (the tests hold them):
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -302,7 +304,7 @@ def forward_kinematics(q: ArrayLike, d7: float = D7_THESIS_M) -> NDArray[np.floa
     pose = transforms[0]
     for i in range(1, N_JOINTS):
         pose = pose @ transforms[i]
-    return pose
+    return cast("NDArray[np.float64]", pose)
 
 
 def forward_kinematics_in_mount(q: ArrayLike, d7: float = D7_THESIS_M) -> NDArray[np.float64]:
@@ -329,7 +331,7 @@ def wrist_centre(q: ArrayLike) -> NDArray[np.float64]:
     """
     transforms = link_transforms(q)
     pose = transforms[0] @ transforms[1] @ transforms[2] @ transforms[3] @ transforms[4]
-    return pose[:3, 3].copy()
+    return cast("NDArray[np.float64]", pose[:3, 3].copy())
 
 
 # ---------------------------------------------------------------------------------------------
@@ -447,7 +449,7 @@ def _velocity_terms(
     omega_before += weighted
     s = np.cumsum(omega_before @ weighted, axis=0)
     composite = _reverse_cumsum(s @ world_j)
-    return np.einsum("iab,iab->i", composite, twists)
+    return cast("NDArray[np.float64]", np.einsum("iab,iab->i", composite, twists))
 
 
 def _gravity(frames: NDArray[np.float64], twists: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -541,8 +543,14 @@ def lagrange_euler_dynamics_literal(
         if i < j or i < k:
             return np.zeros((4, 4))
         if k >= j:  # i ≥ k ≥ j
-            return chain[0][j - 1] @ q_op @ chain[j - 1][k - 1] @ q_op @ chain[k - 1][i]
-        return chain[0][k - 1] @ q_op @ chain[k - 1][j - 1] @ q_op @ chain[j - 1][i]  # i ≥ j ≥ k
+            return cast(
+                "NDArray[np.float64]",
+                chain[0][j - 1] @ q_op @ chain[j - 1][k - 1] @ q_op @ chain[k - 1][i],
+            )
+        return cast(
+            "NDArray[np.float64]",
+            chain[0][k - 1] @ q_op @ chain[k - 1][j - 1] @ q_op @ chain[j - 1][i],
+        )  # i ≥ j ≥ k
 
     j_links = PSEUDO_INERTIAS
     d_matrix = np.zeros((n, n))

@@ -70,7 +70,7 @@ Singular cases (documented behaviour):
 from __future__ import annotations
 
 import math
-from typing import Final
+from typing import Final, cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -195,7 +195,7 @@ def _zyz(m: FloatArray, sign: float) -> tuple[float, float, float]:
 
 def _rotation_0_to_3(q: FloatArray) -> FloatArray:
     """``⁰R₃ = Rz(θ1)·Ry(θ2)·Rz(θ3)·Rx(−π/2)`` (the product of the first three DH rotations)."""
-    return _rz(q[0]) @ _ry(q[1]) @ _rz(q[2]) @ _RX_HALF_PI.T
+    return cast("FloatArray", _rz(q[0]) @ _ry(q[1]) @ _rz(q[2]) @ _RX_HALF_PI.T)
 
 
 def _into_limits(q: FloatArray) -> tuple[FloatArray, NDArray[np.bool_]]:

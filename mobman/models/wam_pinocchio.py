@@ -13,6 +13,7 @@ returned are fresh (Pinocchio's bindings copy out of ``Data``), so callers may k
 from __future__ import annotations
 
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 import pinocchio as pin
@@ -84,47 +85,61 @@ class WamPinocchioModel:
         """Joint-space inertia matrix M(q) [kg·m²] (CRBA, both triangles filled), shape (7, 7)."""
         mass = pin.crba(self.model, self.data, np.asarray(q, dtype=float))
         mass[self._lower] = mass.T[self._lower]
-        return mass
+        return cast("NDArray[np.float64]", mass)
 
     def nonlinear_effects(self, q: ArrayLike, qd: ArrayLike) -> NDArray[np.float64]:
         """h(q, q̇) + g(q) [N·m]: Coriolis, centrifugal and gravity torques, shape (7,)."""
-        return pin.nonLinearEffects(
-            self.model, self.data, np.asarray(q, dtype=float), np.asarray(qd, dtype=float)
+        return cast(
+            "NDArray[np.float64]",
+            pin.nonLinearEffects(
+                self.model, self.data, np.asarray(q, dtype=float), np.asarray(qd, dtype=float)
+            ),
         )
 
     def coriolis_centrifugal(self, q: ArrayLike, qd: ArrayLike) -> NDArray[np.float64]:
         """h(q, q̇) = C(q, q̇) q̇ [N·m] without gravity (eq. 188's h), shape (7,)."""
         q = np.asarray(q, dtype=float)
         qd = np.asarray(qd, dtype=float)
-        return pin.nonLinearEffects(self.model, self.data, q, qd) - pin.computeGeneralizedGravity(
-            self.model, self.data, q
+        return cast(
+            "NDArray[np.float64]",
+            pin.nonLinearEffects(self.model, self.data, q, qd)
+            - pin.computeGeneralizedGravity(self.model, self.data, q),
         )
 
     def gravity(self, q: ArrayLike) -> NDArray[np.float64]:
         """Gravity torques g(q) [N·m] (eq. 189's c): the torques that hold the arm still, shape (7,)."""
-        return pin.computeGeneralizedGravity(self.model, self.data, np.asarray(q, dtype=float))
+        return cast(
+            "NDArray[np.float64]",
+            pin.computeGeneralizedGravity(self.model, self.data, np.asarray(q, dtype=float)),
+        )
 
     def rnea(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> NDArray[np.float64]:
         """Inverse dynamics τ = M q̈ + h + g [N·m] (recursive Newton–Euler), shape (7,)."""
-        return pin.rnea(
-            self.model,
-            self.data,
-            np.asarray(q, dtype=float),
-            np.asarray(qd, dtype=float),
-            np.asarray(qdd, dtype=float),
+        return cast(
+            "NDArray[np.float64]",
+            pin.rnea(
+                self.model,
+                self.data,
+                np.asarray(q, dtype=float),
+                np.asarray(qd, dtype=float),
+                np.asarray(qdd, dtype=float),
+            ),
         )
 
     def coriolis_matrix(self, q: ArrayLike, qd: ArrayLike) -> NDArray[np.float64]:
         """Coriolis matrix C(q, q̇) with h = C q̇ and Ṁ − 2C skew-symmetric, shape (7, 7)."""
-        return pin.computeCoriolisMatrix(
-            self.model, self.data, np.asarray(q, dtype=float), np.asarray(qd, dtype=float)
+        return cast(
+            "NDArray[np.float64]",
+            pin.computeCoriolisMatrix(
+                self.model, self.data, np.asarray(q, dtype=float), np.asarray(qd, dtype=float)
+            ),
         )
 
     # ------------------------------------------------------------------ kinematics
     def tool_pose_in_mount(self, q: ArrayLike) -> NDArray[np.float64]:
         """Tool (DH frame 7) pose in the mount frame, 4×4 homogeneous transform."""
         pin.framesForwardKinematics(self.model, self.data, np.asarray(q, dtype=float))
-        return self.data.oMf[self.tool_frame_id].homogeneous
+        return cast("NDArray[np.float64]", self.data.oMf[self.tool_frame_id].homogeneous)
 
     def tool_pose_in_shoulder(self, q: ArrayLike) -> NDArray[np.float64]:
         """Tool pose in the shoulder frame 0 (comparable with :func:`mobman.models.wam.forward_kinematics`)."""
@@ -137,7 +152,7 @@ class WamPinocchioModel:
                 f"no frame '{frame}' in the WAM model", hint="use a link name of robots/wam.urdf"
             )
         pin.framesForwardKinematics(self.model, self.data, np.asarray(q, dtype=float))
-        return self.data.oMf[self.model.getFrameId(frame)].homogeneous
+        return cast("NDArray[np.float64]", self.data.oMf[self.model.getFrameId(frame)].homogeneous)
 
     def tool_jacobian(
         self, q: ArrayLike, reference: pin.ReferenceFrame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -149,6 +164,9 @@ class WamPinocchioModel:
             reference: ``LOCAL_WORLD_ALIGNED`` (default: velocity of the tool origin, mount/shoulder
                 axes), ``LOCAL`` (tool axes) or ``WORLD`` (spatial, at the mount origin).
         """
-        return pin.computeFrameJacobian(
-            self.model, self.data, np.asarray(q, dtype=float), self.tool_frame_id, reference
+        return cast(
+            "NDArray[np.float64]",
+            pin.computeFrameJacobian(
+                self.model, self.data, np.asarray(q, dtype=float), self.tool_frame_id, reference
+            ),
         )

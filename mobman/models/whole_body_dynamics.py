@@ -58,6 +58,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 import pinocchio as pin
@@ -271,7 +272,7 @@ class WholeBodyModel:
         q[self._q_left : self._q_left + 2] = (math.cos(phi_l), math.sin(phi_l))
         if q_arm is not None:
             q[self._q_arm] = self._arm(q_arm)
-        return q
+        return cast("NDArray[np.float64]", q)
 
     def base_pose(self, q: ArrayLike) -> NDArray[np.float64]:
         """(x [m], y [m], θ [rad]) of ``twil_base_link`` in the world."""
@@ -280,7 +281,7 @@ class WholeBodyModel:
 
     def arm_positions(self, q: ArrayLike) -> NDArray[np.float64]:
         """Arm joint angles q_1..7 [rad]."""
-        return np.asarray(q, dtype=float)[self._q_arm].copy()
+        return cast("NDArray[np.float64]", np.asarray(q, dtype=float)[self._q_arm].copy())
 
     def wheel_angles(self, q: ArrayLike) -> NDArray[np.float64]:
         """(φ_r, φ_l) [rad] in (-π, π]."""
@@ -298,8 +299,13 @@ class WholeBodyModel:
         Exact on the planar group: the base follows an arc, as
         :func:`mobman.models.differential_drive.integrate_pose`.
         """
-        return pin.integrate(
-            self.model, np.asarray(q, dtype=float), self._s_nu @ np.asarray(u, dtype=float) * dt_s
+        return cast(
+            "NDArray[np.float64]",
+            pin.integrate(
+                self.model,
+                np.asarray(q, dtype=float),
+                self._s_nu @ np.asarray(u, dtype=float) * dt_s,
+            ),
         )
 
     # ------------------------------------------------------------------ kinematics
@@ -324,7 +330,7 @@ class WholeBodyModel:
 
     def velocity(self, u: ArrayLike) -> NDArray[np.float64]:
         """Pinocchio's ν = S_ν u [m/s, rad/s]."""
-        return self._s_nu @ np.asarray(u, dtype=float)
+        return cast("NDArray[np.float64]", self._s_nu @ np.asarray(u, dtype=float))
 
     # ------------------------------------------------------------------ dynamics
     def mass_matrix(self, q: ArrayLike) -> NDArray[np.float64]:
@@ -338,8 +344,10 @@ class WholeBodyModel:
         Centrifugal and Coriolis terms of base and arm together plus the arm's gravity torques.
         """
         nu = self._s_nu @ np.asarray(u, dtype=float)
-        return self._s_nu.T @ pin.nonLinearEffects(
-            self.model, self.data, np.asarray(q, dtype=float), nu
+        return cast(
+            "NDArray[np.float64]",
+            self._s_nu.T
+            @ pin.nonLinearEffects(self.model, self.data, np.asarray(q, dtype=float), nu),
         )
 
     @property
@@ -365,7 +373,7 @@ class WholeBodyModel:
     def arm_gravity(self, q: ArrayLike) -> NDArray[np.float64]:
         """Arm gravity torques g_a(q) [N·m] (7,): the arm rows of f at u = 0 (the base rows are 0)."""
         g = pin.computeGeneralizedGravity(self.model, self.data, np.asarray(q, dtype=float))
-        return g[self._v_arm].copy()
+        return cast("NDArray[np.float64]", g[self._v_arm].copy())
 
     def kinetic_energy(self, q: ArrayLike, u: ArrayLike) -> float:
         """T = ½ uᵀ H(q) u [J]."""
@@ -436,7 +444,9 @@ class WholeBodyModel:
         u_base_only[:2] = u[:2]
         h = self.mass_matrix(q)
         f_coupling = self.velocity_terms(q, u)[:2] - self.velocity_terms(q, u_base_only)[:2]
-        return -(h[:2, 2:] @ np.asarray(q_ddot_arm, dtype=float) + f_coupling)
+        return cast(
+            "NDArray[np.float64]", -(h[:2, 2:] @ np.asarray(q_ddot_arm, dtype=float) + f_coupling)
+        )
 
     def base_acceleration(
         self, q: ArrayLike, u: ArrayLike, tau_wheels: ArrayLike, q_ddot_arm: ArrayLike
@@ -456,7 +466,7 @@ class WholeBodyModel:
     def _full_mass_matrix(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
         m = pin.crba(self.model, self.data, q)
         m[self._lower] = m.T[self._lower]  # CRBA fills the upper triangle
-        return m
+        return cast("NDArray[np.float64]", m)
 
     @staticmethod
     def _arm(q_arm: ArrayLike) -> NDArray[np.float64]:
