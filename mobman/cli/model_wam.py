@@ -147,6 +147,6 @@ def register(model_app: typer.Typer) -> None:
         for name in wam.JOINT_NAMES:
             table.add_column(name.removeprefix("wam_"), justify="right")
         table.add_column("FK error", justify="right")
-        for i, (solution, error) in enumerate(zip(solutions, errors)):
-            table.add_row(str(i), *(f"{v:+.4f}" for v in solution), f"{error:.1e}")
+        for i, (solution, fk_error) in enumerate(zip(solutions, errors)):
+            table.add_row(str(i), *(f"{v:+.4f}" for v in solution), f"{fk_error:.1e}")
         Console().print(table)

@@ -450,7 +450,7 @@ class Recorder:
                     rejects.reject(key, f"unknown schema {route.schema_name!r}")
                     continue
                 try:
-                    message = codec.decode(payload, route.message_type, key_expr=key)
+                    message: Any = codec.decode(payload, route.message_type, key_expr=key)
                 except MessageError as exc:
                     rejects.reject(key, exc.message)
                     continue

@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from mobman import ROBOTS_DIR
-from mobman.bus import Bus
+from mobman.bus import Bus, Subscriber
 from mobman.errors import MobmanError
 from mobman.record.writer import schema_text
 from mobman.viz import foxglove as fox
@@ -200,7 +200,7 @@ def serve_foxglove(
     log.info("Foxglove WebSocket server on ws://%s:%d (prefix %s)", host, bound, bus.prefix)
     if ready is not None:
         ready(bound)
-    sub = bus.subscriber(bus.key("**"), None, mode="queue", depth=100_000)
+    sub: Subscriber[Any] = bus.subscriber(bus.key("**"), None, mode="queue", depth=100_000)
     from mobman.msgs import codec
 
     encode = codec.encode_fast

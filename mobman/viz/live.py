@@ -14,7 +14,8 @@ except ModuleNotFoundError as exc:  # the viz extra
     raise missing_extra(exc, "viz") from exc
 
 from mobman import ROBOTS_DIR
-from mobman.bus import Bus
+from mobman.bus import Bus, Subscriber
+from mobman.msgs import Message
 from mobman.viz.blueprint import default_blueprint
 from mobman.viz.rerun_log import RerunSink
 
@@ -60,7 +61,7 @@ def view_live(
         )
     urdf_path = Path(urdf) if urdf else ROBOTS_DIR / f"{world}.urdf"
     sink = RerunSink(rec, urdf_path if urdf_path.exists() else None)
-    sub = bus.subscriber(bus.key("**"), None, mode="queue", depth=1_000_000)
+    sub: Subscriber[Message] = bus.subscriber(bus.key("**"), None, mode="queue", depth=1_000_000)
     start = time.monotonic()
     last_flush = start
     n = 0
