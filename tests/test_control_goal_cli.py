@@ -11,8 +11,9 @@ from collections.abc import Iterator
 
 import pytest
 
+from mobman.bus import Keys
 from mobman.models.differential_drive import wrap_angle
-from mobman.msgs import BasePose
+from mobman.msgs import BasePose, ControllerStatus
 from mobman.runtime.launch import bus_args
 from mobman.scenarios.harness import twil_host
 from tests.supervisor_stack import SupervisedStack, owning, running
@@ -111,6 +112,12 @@ def test_switching_the_controller_away_exits_4(stack: SupervisedStack) -> None:
     """While waiting, a switch to twil_effort ends the wait with exit 4 saying it was switched away."""
     if not owning(stack.controllers(), "twil_backstepping"):
         assert stack.switch(["twil_backstepping"], ["twil_effort"]).ok
+    statuses = stack.bus.subscriber(
+        Keys(stack.bus.prefix).status("twil", "twil_backstepping"), ControllerStatus
+    )
+    first = statuses.recv(timeout_s=30.0)
+    assert first is not None, "no status from twil_backstepping"
+    accepted0 = first.message.accepted_references
     proc = subprocess.Popen(
         command(stack, "twil_backstepping", "1", "0", "0", "--wait", "--timeout", "60"),
         stdout=subprocess.PIPE,
@@ -118,8 +125,13 @@ def test_switching_the_controller_away_exits_4(stack: SupervisedStack) -> None:
         text=True,
     )
     try:
-        time.sleep(4.0)
-        assert proc.poll() is None, proc.communicate()
+        # Switch away only once the CLI's goal was taken (it is then waiting), however slow it starts.
+        deadline = time.monotonic() + 60.0
+        taken = False
+        while not taken and time.monotonic() < deadline and proc.poll() is None:
+            received = statuses.recv(timeout_s=0.5)
+            taken = received is not None and received.message.accepted_references > accepted0
+        assert taken and proc.poll() is None, proc.communicate()
         assert stack.switch(["twil_effort"], ["twil_backstepping"]).ok
         _, stderr = proc.communicate(timeout=30)
     finally:

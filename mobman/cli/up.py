@@ -291,6 +291,10 @@ def detach_up(argv: list[str], endpoint: str, log_dir: Path, wait_s: float, echo
     return 0
 
 
+#: How long `mobman status` waits for every running service's liveliness token [s].
+LIVELINESS_WAIT_S = 3.0
+
+
 def status_rows(state: Any, alive: set[str] | None = None) -> list[Any]:
     """The rows of ``mobman up``'s table for a stack known from its state file.
 
@@ -459,8 +463,17 @@ def register(app: typer.Typer) -> None:
             with Bus(BusConfig(connect=(state.endpoint,), prefix=state.prefix)) as bus:
                 if bus.wait_connected(3.0, settle_s=0.0):
                     watcher = bus.liveliness_watcher(f"{state.prefix}/alive/**")
-                    time.sleep(0.3)
-                    alive = set(watcher.alive)
+                    # Tokens arrive over a short while: wait for every running service's, at most
+                    # LIVELINESS_WAIT_S (a loaded machine took more than 0.3 s).
+                    expected = {
+                        r.alive_key for r in status_rows(state, None) if r.running and r.alive_key
+                    }
+                    deadline = time.monotonic() + LIVELINESS_WAIT_S
+                    while True:
+                        alive = set(watcher.alive)
+                        if expected <= alive or time.monotonic() >= deadline:
+                            break
+                        time.sleep(0.05)
         except Exception as exc:  # the table still says what runs
             console.print(f"[yellow]could not ask the stack's liveliness: {exc}[/]")
         rows = status_rows(state, alive if alive is not None else set())
