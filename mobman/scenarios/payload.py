@@ -87,6 +87,11 @@ BASE_CONTROLLER = "twil_backstepping"
 ADAPT_CONFIG = "adapt_payload.yaml"
 #: The base's goal on ``twil_wam`` (x [m], y [m], θ [rad]), odometry frame.
 BASE_GOAL: tuple[float, float, float] = (1.0, 0.5, math.pi / 2)
+#: The arm's pose while the base drives on ``twil_wam`` [rad]: upper arm tilted back, forearm folded
+#: over the base, so the whole robot's centre of mass stays 11 cm behind the wheel axle with any
+#: payload of 0-4 kg (at :data:`START` a 4 kg payload brings it to 1.3 cm behind the axle, and the
+#: base, on two wheels and one rear castor, tips forward when it brakes).
+CARRY: tuple[float, ...] = (0.0, -0.5, 0.0, 2.0, 0.0, 0.5, 0.0)
 #: Simulation time given to the base for its goal [s] (the backstepping scenario's horizon).
 BASE_S = 30.0
 #: Time after each move's planned end [s].
@@ -311,8 +316,12 @@ def _run_once(
         measure = _one_pass(s, durations, excite[1] + RECOVER_S)
         base: dict[str, float] = {}
         if mobile:
-            # the base drives to its goal with the arm holding the payload at the start pose
-            goal_t0 = measure[1]
+            # the arm folds to CARRY (COM well behind the axle), then holds it while the base drives
+            carry_s = _durations((CARRY,), START, limits)[0] + SETTLE_S
+            s.publish(s.keys.reference("wam", CONTROLLER), JointTarget(position=CARRY))
+            time.sleep(0.05)
+            s.step(int(round(carry_s * 1000)))
+            goal_t0 = measure[1] + carry_s
             s.publish(
                 s.keys.reference("twil", BASE_CONTROLLER),
                 BaseGoal(
