@@ -149,6 +149,12 @@ class TwilBaseParams:
             WholeBodyModel.with_payload`; the identified payload of #18, pushed through the
             gated adaptation path). Not used by unscheduled K's.
         payload_com_in_tool_m: Its centre of mass in the tool frame ``wam_tool`` [m].
+        chassis_mass_kg: With ``gain_schedule``, the chassis's mass [kg] (the root body of the
+            whole-body model: the base with everything rigid on it) that the scheduled K(q_arm)
+            use; ``None``: the URDF's. The base's inertial parameter identified while the arm
+            moves (:mod:`mobman.ident.base_inertia`, #18), pushed through the gated path.
+        chassis_inertia_kgm2: Likewise the chassis's yaw inertia about its centre of mass
+            [kg·m²]; ``None``: the URDF's.
     """
 
     joints: tuple[str, ...] = WHEEL_JOINTS
@@ -165,8 +171,14 @@ class TwilBaseParams:
     schedule_coupling: bool = True
     payload_mass_kg: float = 0.0
     payload_com_in_tool_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    chassis_mass_kg: float | None = None
+    chassis_inertia_kgm2: float | None = None
 
     def __post_init__(self) -> None:
+        for key in ("chassis_mass_kg", "chassis_inertia_kgm2"):
+            value = getattr(self, key)
+            if value is not None and not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"{key} must be a finite number > 0, got {value}")
         if not (math.isfinite(self.payload_mass_kg) and self.payload_mass_kg >= 0.0):
             raise ValueError(
                 f"payload_mass_kg must be a finite number >= 0 kg, got {self.payload_mass_kg}"
@@ -262,8 +274,11 @@ class ArmGainSchedule:
         from mobman.models.twil import ARM_JOINTS
 
         self.whole_body = whole_body
+        #: The URDF's model (:meth:`set_chassis` changes the chassis of a copy of it).
+        self.urdf_model = whole_body
         #: The model without a payload (:meth:`set_payload` adds one to a copy of it).
         self.unloaded = whole_body
+        self._chassis: tuple[float, float] | None = None
         self.arm_joints: tuple[str, ...] = ARM_JOINTS
         self.period_ns = int(round(period_s * 1e9))
         self.coupling = coupling
@@ -311,6 +326,24 @@ class ArmGainSchedule:
         payload = Payload(float(mass_kg), tuple(float(v) for v in com_in_tool_m))  # type: ignore[arg-type]
         if payload == getattr(self.whole_body, "payload", Payload()):
             return False
+        self.whole_body = self.unloaded.with_payload(payload.mass_kg, payload.com_in_tool_m)
+        return True
+
+    def set_chassis(self, mass_kg: float | None, inertia_kgm2: float | None) -> bool:
+        """Use this chassis mass [kg] and yaw inertia [kg·m²] in the K's; returns whether it changed.
+
+        ``None`` for either: the URDF's value. The payload is kept.
+        """
+        urdf = self.urdf_model
+        chassis = (
+            float(urdf.chassis_mass_kg if mass_kg is None else mass_kg),
+            float(urdf.chassis_inertia_kgm2 if inertia_kgm2 is None else inertia_kgm2),
+        )
+        if chassis == (self._chassis or (urdf.chassis_mass_kg, urdf.chassis_inertia_kgm2)):
+            return False
+        self._chassis = chassis
+        self.unloaded = urdf.with_chassis(*chassis)
+        payload = self.whole_body.payload
         self.whole_body = self.unloaded.with_payload(payload.mass_kg, payload.com_in_tool_m)
         return True
 
@@ -462,6 +495,7 @@ class LinearizingController(Controller):
             int(round(p.schedule_period_s * 1e9)),
             p.schedule_coupling,
         )
+        schedule.set_chassis(p.chassis_mass_kg, p.chassis_inertia_kgm2)
         schedule.set_payload(p.payload_mass_kg, p.payload_com_in_tool_m)
         if schedule.q_arm_rad is not None:  # new parameters keep the arm's K's, recomputed at once
             schedule.set_arm(schedule.q_arm_rad)

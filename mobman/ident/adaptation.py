@@ -54,7 +54,9 @@ PARAMETER_OF: dict[str, str] = {"K5": "k5", "K6": "k6", "K7": "k7", "K8": "k8"}
 #: (K(q_arm) with the payload at the tool, #18).
 PAYLOAD_MASS = "payload_mass_kg"
 PAYLOAD_COM = ("payload_com_x_in_tool_m", "payload_com_y_in_tool_m", "payload_com_z_in_tool_m")
-GATEABLE: tuple[str, ...] = (*PARAMETER_OF, PAYLOAD_MASS, *PAYLOAD_COM)
+#: The chassis's inertial parameters (#18, :mod:`mobman.ident.base_inertia`), pushed as they are named.
+CHASSIS = ("chassis_mass_kg", "chassis_inertia_kgm2")
+GATEABLE: tuple[str, ...] = (*PARAMETER_OF, PAYLOAD_MASS, *PAYLOAD_COM, *CHASSIS)
 
 
 @dataclass(frozen=True)
@@ -125,7 +127,7 @@ class GateDecision:
 def controller_parameters(values: dict[str, float]) -> dict[str, float | tuple[float, ...]]:
     """Estimate names → the controller's parameters.
 
-    K5...K8 → k5...k8; ``payload_mass_kg`` stays; the three ``payload_com_*_in_tool_m`` → one
+    K5...K8 → k5...k8; ``payload_mass_kg``, ``chassis_mass_kg`` and ``chassis_inertia_kgm2`` stay; the three ``payload_com_*_in_tool_m`` → one
     ``payload_com_in_tool_m`` (x, y, z) [m].
 
     Args:
@@ -134,6 +136,9 @@ def controller_parameters(values: dict[str, float]) -> dict[str, float | tuple[f
     out: dict[str, float | tuple[float, ...]] = {
         PARAMETER_OF[k]: float(v) for k, v in values.items() if k in PARAMETER_OF
     }
+    for name in CHASSIS:
+        if name in values:
+            out[name] = float(values[name])
     if PAYLOAD_MASS in values:
         out[PAYLOAD_MASS] = float(values[PAYLOAD_MASS])
     if all(n in values for n in PAYLOAD_COM):

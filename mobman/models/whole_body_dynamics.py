@@ -247,6 +247,60 @@ class WholeBodyModel:
         out.payload = payload
         return out
 
+    @property
+    def chassis_mass_kg(self) -> float:
+        """Mass [kg] of the chassis: the root body (everything rigid on ``twil_base_link``)."""
+        return float(self.model.inertias[1].mass)
+
+    @property
+    def chassis_inertia_kgm2(self) -> float:
+        """Yaw inertia [kg·m²] of the chassis about its own centre of mass (vertical axis)."""
+        return float(self.model.inertias[1].inertia[2, 2])
+
+    @property
+    def chassis_com_in_base_m(self) -> NDArray[np.float64]:
+        """Centre of mass (3,) [m] of the chassis in ``twil_base_link`` (from the URDF, fixed)."""
+        return np.array(self.model.inertias[1].lever, dtype=np.float64)
+
+    def with_chassis(self, mass_kg: float, inertia_kgm2: float) -> WholeBodyModel:
+        """A copy whose chassis has mass ``mass_kg`` and yaw inertia ``inertia_kgm2`` (#18).
+
+        The chassis is the root body (the URDF's chassis with everything rigid on it, the castor
+        lumped); its centre of mass stays where the URDF puts it, its rotational inertia is
+        scaled so that the yaw entry about the centre of mass is ``inertia_kgm2``. These two are
+        the base's inertial parameters that the base-inertia identifier estimates
+        (:mod:`mobman.ident.base_inertia`); H_vv, H_ωω and m d of :meth:`base_constants` are affine
+        in them. The payload (:meth:`with_payload`) is kept.
+
+        Args:
+            mass_kg: Chassis mass [kg] (> 0).
+            inertia_kgm2: Chassis yaw inertia about its centre of mass [kg·m²] (> 0).
+
+        Raises:
+            ModelError: A mass or inertia that is not a finite positive number.
+        """
+        import copy
+
+        m, izz = float(mass_kg), float(inertia_kgm2)
+        if not (math.isfinite(m) and m > 0.0 and math.isfinite(izz) and izz > 0.0):
+            raise ModelError(
+                f"chassis mass {m} kg and yaw inertia {izz} kg·m² must be finite and > 0",
+                hint="give the chassis's mass [kg] and yaw inertia about its COM [kg·m²]",
+            )
+
+        def rebuilt(model: pin.Model) -> pin.Model:
+            out_model = model.copy()
+            old = out_model.inertias[1]
+            rot = np.array(old.inertia, dtype=float) * (izz / float(old.inertia[2, 2]))
+            out_model.inertias[1] = pin.Inertia(m, np.array(old.lever), rot)
+            return out_model
+
+        out = copy.copy(self)
+        out.model = rebuilt(self.model)
+        out.data = out.model.createData()
+        out._model_without_payload = rebuilt(self._model_without_payload)
+        return out
+
     # ------------------------------------------------------------------ configuration
     @property
     def nq(self) -> int:

@@ -104,6 +104,9 @@ class AdaptService:
             order after the first (#18: the identified payload into the arm's computed torque
             and the base's scheduled K(q_arm)). The gate counts a push only when every target
             accepted it.
+        name: The service's name in its keys (``activity/<name>``, ``<name>/stats``,
+            ``alive/<name>``): two gates on one bus need two names (#18: the payload's and the
+            chassis's).
     """
 
     def __init__(
@@ -116,6 +119,7 @@ class AdaptService:
         via: str = "auto",
         timeout_s: float = 5.0,
         also: tuple[tuple[str, str], ...] = (),
+        name: str = "adapt",
     ) -> None:
         if via not in VIAS:
             raise MobmanError(f"via {via!r}", hint="use auto, supervisor or host")
@@ -133,10 +137,11 @@ class AdaptService:
         self._estimates = bus.subscriber(
             keys.estimate(robot), ParameterEstimate, mode="queue", depth=100_000
         )
-        self._activity = bus.publisher(keys.activity("adapt"), ActivityEvent, express=False)
-        self._stats_q = bus.queryable(bus.key("adapt", "stats"), Empty)
+        self.name = name
+        self._activity = bus.publisher(keys.activity(name), ActivityEvent, express=False)
+        self._stats_q = bus.queryable(bus.key(name, "stats"), Empty)
         self._supervisor = bus.liveliness_watcher(keys.alive("supervisor"))
-        self._token = bus.liveliness_token(keys.alive("adapt"))
+        self._token = bus.liveliness_token(keys.alive(name))
         self.counts: Counter[str] = Counter()
         self.reasons: Counter[str] = Counter()
         self.last_push_tick = -1
@@ -297,6 +302,9 @@ def run(
     timeout: float = typer.Option(
         5.0, "--timeout", help="set_parameters query timeout in seconds."
     ),
+    service_name: str = typer.Option(
+        "adapt", "--name", help="Name in the keys (activity/NAME, NAME/stats, alive/NAME)."
+    ),
     *,
     bus_options: BusOptions,
     log_level: str = typer.Option("INFO", "--log-level", help="Logging level."),
@@ -319,7 +327,9 @@ def run(
         raise typer.Exit(2) from None
     stop = stop_event_on_signals()
     with Bus(cfg) as bus:
-        AdaptService(bus, gate, name, host, robot, via, timeout, tuple(targets[1:])).run(stop)
+        AdaptService(
+            bus, gate, name, host, robot, via, timeout, tuple(targets[1:]), service_name
+        ).run(stop)
 
 
 cli_app = typer.Typer(

@@ -8,6 +8,12 @@ identifies a payload at the WAM's tool instead (:class:`mobman.ident.payload.Pay
 estimate names ``payload_mass_kg``, ``payload_com_{x,y,z}_in_tool_m``; the arm's base must be
 still).
 
+``python -m services.ident --estimator base [--decimation N] [bus options]`` identifies the
+base's inertial parameters while the arm moves, on ``twil_wam`` (#18:
+:class:`mobman.ident.base_inertia.BaseInertiaIdentifier`: estimate names ``chassis_mass_kg``,
+``chassis_inertia_kgm2`` and the payload's; it reads ``twil``'s and ``wam``'s joint states and
+publishes on ``ident/twil/estimate``).
+
 (``--config``: the ``ident.convergence`` table sets the convergence test, see
 :class:`mobman.ident.estimator.ConvergenceConfig`; used by the adaptive loop, ``services/adapt``.)
 
@@ -62,7 +68,19 @@ VERBS = ("estimate", "stats", "reset")
 IDLE_POLL_S = 0.02
 
 
-ESTIMATORS = ("twil", "payload")
+ESTIMATORS = ("twil", "payload", "base")
+#: The second robot the ``base`` estimator reads (``update_arm``).
+ARM_ROBOT = "wam"
+
+
+def make_base_inertia_identifier(**kwargs: object) -> Any:
+    """The base-inertia identifier the service runs with ``--estimator base``.
+
+    The known robot: the whole-body model of ``robots/twil_wam.urdf``.
+    """
+    from mobman.ident.base_inertia import BaseInertiaIdentifier
+
+    return BaseInertiaIdentifier(**kwargs)  # type: ignore[arg-type]
 
 
 def make_payload_identifier(**kwargs: object) -> Any:
@@ -110,12 +128,19 @@ class IdentService(ComponentBase):
             ``reset``, ``last_tick``, ``last_stamp_ns``).
         robot: Robot whose joint states to read.
         decimation: Publish an estimate every this many new ticks.
+        name: The service's name in its keys (``<name>/<verb>``, ``alive/<name>``): two
+            identifiers on one bus need two names (#18: the payload's and the base's).
     """
 
     name = "ident"
 
     def __init__(
-        self, bus: Bus, identifier: Any, robot: str = "twil", decimation: int = 100
+        self,
+        bus: Bus,
+        identifier: Any,
+        robot: str = "twil",
+        decimation: int = 100,
+        name: str = "ident",
     ) -> None:
         if decimation < 1:
             raise MobmanError(f"decimation {decimation} < 1", hint="publish every N >= 1 ticks")
@@ -127,9 +152,16 @@ class IdentService(ComponentBase):
         self._states = bus.subscriber(
             keys.joint_states(robot), JointState, mode="queue", depth=100_000
         )
+        #: The arm's states for an identifier of the whole robot (one with ``update_arm``).
+        self._arm_states = (
+            bus.subscriber(keys.joint_states(ARM_ROBOT), JointState, mode="queue", depth=100_000)
+            if hasattr(identifier, "update_arm")
+            else None
+        )
         self._pub = bus.publisher(keys.estimate(robot), ParameterEstimate, express=False)
-        self.open_queries(bus, lambda verb: bus.key("ident", verb))
-        self._token = bus.liveliness_token(keys.alive("ident"))
+        self.name = name
+        self.open_queries(bus, lambda verb: bus.key(name, verb))
+        self._token = bus.liveliness_token(keys.alive(name))
         self.published = 0
         self.errors = 0
         self._since_publish = 0
@@ -193,7 +225,15 @@ class IdentService(ComponentBase):
             # drain in batches and sleep when caught up: the estimate is not needed within the
             # tick, and a consumer that never blocks on the channel is never woken per message
             handled = 0
-            while handled < 1000 and (received := self._states.poll()) is not None:
+            arm = self._arm_states
+            while arm is not None and handled < 1000 and (got := arm.poll()) is not None:
+                try:
+                    self.identifier.update_arm(got.message)
+                except Exception:
+                    self.errors += 1
+                    log.exception("arm state failed")
+                handled += 1
+            while handled < 2000 and (received := self._states.poll()) is not None:
                 self.handle(received.message)
                 handled += 1
             assert self.dispatch is not None
@@ -213,7 +253,8 @@ def run(
     estimator: str = typer.Option(
         "twil",
         "--estimator",
-        help="twil (K5...K8 of the base) or payload (a payload at the WAM's tool).",
+        help="twil (K5...K8 of the base), payload (a payload at the WAM's tool) or base "
+        "(the chassis's mass and yaw inertia and the payload, on twil_wam with the arm moving).",
     ),
     urdf: Path = typer.Option(
         DEFAULT_URDF,
@@ -233,6 +274,9 @@ def run(
         "--config",
         help="YAML/TOML with an 'ident.convergence' table (ConvergenceConfig), e.g. config/adapt.yaml.",
     ),
+    service_name: str = typer.Option(
+        "ident", "--name", help="Name in the keys (NAME/<verb>, alive/NAME)."
+    ),
     *,
     bus_options: BusOptions,
     log_level: str = typer.Option("INFO", "--log-level", help="Logging level."),
@@ -247,6 +291,8 @@ def run(
             )
         if estimator == "payload":
             identifier: Any = make_payload_identifier(forgetting=forgetting)
+        elif estimator == "base":
+            identifier = make_base_inertia_identifier(forgetting=forgetting)
         else:
             identifier = make_identifier(
                 robot_path(urdf),
@@ -257,7 +303,9 @@ def run(
                 convergence=convergence_config(config),
             )
         name = robot or ("wam" if estimator == "payload" else "twil")
-        return bus_options.config(), lambda bus: IdentService(bus, identifier, name, decimation)
+        return bus_options.config(), lambda bus: IdentService(
+            bus, identifier, name, decimation, service_name
+        )
 
     run_component("ident", prepare, log_level=log_level)
 
@@ -269,6 +317,7 @@ __all__ = [
     "IdentService",
     "make_identifier",
     "make_payload_identifier",
+    "make_base_inertia_identifier",
     "ESTIMATORS",
     "convergence_config",
     "run",
