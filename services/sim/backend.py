@@ -190,6 +190,42 @@ def copy_joint_name(joint: str, copy: int) -> str:
     return joint if copy == 1 else f"{copy_robot_name(robot_of_joint(joint), copy)}/{joint}"
 
 
+class InitialState(Protocol):
+    """What :func:`store_initial_state` reads and writes (both backends have it)."""
+
+    joint_names: tuple[str, ...]
+    initial_positions: dict[str, float]
+    initial_base: tuple[float, float, float]
+
+
+def store_initial_state(
+    backend: InitialState,
+    joint_positions: Mapping[str, float] | None,
+    base_pose: tuple[float, float, float] | None,
+) -> None:
+    """Check and store the state a backend's ``reset`` returns to (both backends' one copy).
+
+    Args:
+        backend: Has ``initial_positions`` (joint name -> [rad]), ``joint_names`` and
+            ``initial_base`` (x [m], y [m], θ [rad]).
+        joint_positions: New initial positions [rad] of some joints (others keep theirs).
+        base_pose: New initial base pose of copy 1, or None to keep it.
+
+    Raises:
+        ConfigError: A joint name the world does not have.
+    """
+    for name, value in (joint_positions or {}).items():
+        if name not in backend.initial_positions:
+            raise ConfigError(
+                f"initial_joint_positions.{name}",
+                "a joint of " + ", ".join(backend.joint_names),
+                value,
+            )
+        backend.initial_positions[name] = float(value)
+    if base_pose is not None:
+        backend.initial_base = (float(base_pose[0]), float(base_pose[1]), float(base_pose[2]))
+
+
 def describe(backend: Backend) -> BackendDescription:
     """The interfaces of ``backend`` (:class:`BackendDescription`)."""
     return BackendDescription(

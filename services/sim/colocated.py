@@ -90,13 +90,7 @@ class Colocation:
 
     def _offer_local(self, msg: JointEffortCommand) -> None:
         """A command from a colocated host (the loop's thread, inside :meth:`_step_hosts`)."""
-        if self._recovers(msg.tick) and self.watchdog.heard(msg.controller):
-            self._event(
-                "watchdog",
-                f"controller {msg.controller} answers again: its commands are applied",
-                controller=msg.controller,
-                state="recovered",
-            )
+        self._heard(msg)
         self.mixer.offer(msg.controller, msg.tick, msg.names, msg.effort)
 
     def _step_hosts(self) -> None:

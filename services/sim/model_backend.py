@@ -55,11 +55,17 @@ from pathlib import Path
 import numpy as np
 
 from mobman.errors import ConfigError, ModelError
-from mobman.models.differential_drive import integrate_pose
+from mobman.models.differential_drive import integrate_pose, u_to_wheel_speeds, wrap_angle
 from mobman.models.payload import Payload, urdf_with_payload
 from mobman.models.twil import LEFT_WHEEL_JOINT, RIGHT_WHEEL_JOINT, twil_parameters_from_urdf
 from mobman.resources import robots_dir
-from services.sim.backend import JointSpec, copy_joint_name, copy_robot_name, robot_of_joint
+from services.sim.backend import (
+    JointSpec,
+    copy_joint_name,
+    copy_robot_name,
+    robot_of_joint,
+    store_initial_state,
+)
 
 #: world name → (URDF file, fixed base); the PyBullet world's (services.sim.world.WORLDS).
 MODEL_WORLDS: dict[str, tuple[str, bool]] = {
@@ -267,16 +273,7 @@ class ModelBackend:
         Raises:
             ConfigError: A joint name the world does not have.
         """
-        for name, value in (joint_positions or {}).items():
-            if name not in self.initial_positions:
-                raise ConfigError(
-                    f"initial_joint_positions.{name}",
-                    "a joint of " + ", ".join(self.joint_names),
-                    value,
-                )
-            self.initial_positions[name] = float(value)
-        if base_pose is not None:
-            self.initial_base = (float(base_pose[0]), float(base_pose[1]), float(base_pose[2]))
+        store_initial_state(self, joint_positions, base_pose)
         self.reset()
 
     def reset(self) -> None:
@@ -347,7 +344,7 @@ class ModelBackend:
                 w + dt * (k6 * v * w + k8 * (tau_r - tau_l)),
             )
             pose = integrate_pose(pose, v, w, dt)
-            rate_r, rate_l = (v + b * w) / r, (v - b * w) / r
+            rate_r, rate_l = u_to_wheel_speeds(v, w, r, b)
             phi_r += dt * rate_r
             phi_l += dt * rate_l
         self._pose[k] = pose
@@ -385,8 +382,7 @@ class ModelBackend:
         r, b = self.wheel_radius_m, self.half_track_m
         right, left = self._wheel_slots
         v, w = float(u[0]), float(u[1])
-        velocity[right] = (v + b * w) / r
-        velocity[left] = (v - b * w) / r
+        velocity[right], velocity[left] = u_to_wheel_speeds(v, w, r, b)
         position[right] += dt * velocity[right]
         position[left] += dt * velocity[left]
 
@@ -429,7 +425,7 @@ class ModelBackend:
             (x [m], y [m], θ [rad] in (-π, π], v [m/s], ω [rad/s]).
         """
         x, y, theta = (float(p) for p in self._pose[copy])
-        theta = math.atan2(math.sin(theta), math.cos(theta))
+        theta = wrap_angle(theta)
         return x, y, theta, float(self._u[copy, 0]), float(self._u[copy, 1])
 
     def close(self) -> None:

@@ -45,6 +45,16 @@ class TickProtocol:
         """
         return self._hold_age == 0 or tick == self.mixer.tick
 
+    def _heard(self, msg: JointEffortCommand) -> None:
+        """Tell the watchdog ``msg``'s owner answered; an event if that recovers it."""
+        if self._recovers(msg.tick) and self.watchdog.heard(msg.controller):
+            self._event(
+                "watchdog",
+                f"controller {msg.controller} answers again: its commands are applied",
+                controller=msg.controller,
+                state="recovered",
+            )
+
     # ------------------------------------------------------------------ events and outputs
     def _event(self, kind: str, message: str, **details: str) -> None:
         self._activity_pub.put(
@@ -142,13 +152,7 @@ class TickProtocol:
         if msg.controller != key_controller:
             self.mixer.rejected += len(msg.names) or 1
             return
-        if self._recovers(msg.tick) and self.watchdog.heard(msg.controller):
-            self._event(
-                "watchdog",
-                f"controller {msg.controller} answers again: its commands are applied",
-                controller=msg.controller,
-                state="recovered",
-            )
+        self._heard(msg)
         names = msg.names
         if self._qualified:  # <prefix>/<robot>/effort_command/<controller>
             table = self._qualified.get(received.key_expr.rsplit("/", 3)[-3])

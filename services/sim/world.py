@@ -60,6 +60,7 @@ import pybullet as pb
 
 from mobman.errors import ConfigError, ModelError
 from mobman.models.payload import Payload, urdf_with_payload
+from mobman.models.twil import WHEEL_JOINTS
 from mobman.resources import robots_dir
 from services.sim.backend import (
     ROBOT_PREFIXES,
@@ -67,6 +68,7 @@ from services.sim.backend import (
     copy_joint_name,
     copy_robot_name,
     robot_of_joint,
+    store_initial_state,
 )
 from services.sim.config import ContactParams
 
@@ -80,7 +82,7 @@ WORLDS: dict[str, tuple[str, bool]] = {
     "twil_wam": ("twil_wam.urdf", False),
 }
 #: joints whose child link is a drive wheel / the castor wheel (contact classes of configure_contacts)
-DRIVE_WHEEL_JOINTS: tuple[str, ...] = ("twil_wheel_right_joint", "twil_wheel_left_joint")
+DRIVE_WHEEL_JOINTS: tuple[str, ...] = WHEEL_JOINTS
 CASTOR_WHEEL_JOINTS: tuple[str, ...] = ("twil_castor_wheel_joint",)
 
 
@@ -353,16 +355,7 @@ class PyBulletBackend:
         Raises:
             ConfigError: A joint name the world does not have.
         """
-        for name, value in (joint_positions or {}).items():
-            if name not in self.initial_positions:
-                raise ConfigError(
-                    f"initial_joint_positions.{name}",
-                    "a joint of " + ", ".join(self.joint_names),
-                    value,
-                )
-            self.initial_positions[name] = float(value)
-        if base_pose is not None:
-            self.initial_base = (float(base_pose[0]), float(base_pose[1]), float(base_pose[2]))
+        store_initial_state(self, joint_positions, base_pose)
         self.reset()
 
     def reset(self) -> None:
