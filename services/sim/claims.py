@@ -285,12 +285,5 @@ class CommandMixer:
         """Per joint, the owner in the claim table read at :meth:`begin` (None = unowned)."""
         return self._slot_owner
 
-    def clear_owner(self, controller: str) -> None:
-        """Put ``controller``'s joints back to the safe command for the current tick."""
-        for i, owner in enumerate(self._slot_owner):
-            if owner == controller:
-                self.effort[i] = 0.0
-                self.applied_by[i] = None
-
 
 __all__ = ["ClaimTable", "PendingClaims", "CommandMixer", "effort_interface", "joint_of_interface"]
