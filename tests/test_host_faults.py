@@ -49,7 +49,7 @@ def test_raising_controller_gets_safe_command_and_error_status(
     plugin = PLUGIN
     config = tmp_path / "controllers.yaml"
     config.write_text(CONFIG)
-    host = twil_host(args=("--plugin", str(plugin), "--status-every", "1"), config=config)
+    host = twil_host("flaky", args=("--plugin", str(plugin), "--status-every", "1"), config=config)
     with Stack(
         "twil",
         [host],
