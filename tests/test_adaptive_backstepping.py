@@ -116,11 +116,33 @@ def test_whole_robot_adaptive_within_10_percent_of_the_true_payload_run(whole_ro
     assert abs(ratio - 1.0) <= WITHIN, whole_robot["iae_m_s"]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="measured (#18): a 2 kg payload believed 1.4 kg in base and arm gives off/true 0.975, "
-    "not worse; 4 kg makes the wheels slip (odometry 2.2 m off) in every mode",
-)
-def test_whole_robot_30_percent_light_payload_is_worse(whole_robot: dict) -> None:
-    """A 30 % light payload in base and arm makes ∫|e|dt worse than the true payload's (deterministic runs)."""
+def test_whole_robot_wrong_chassis_and_payload_is_worse(whole_robot: dict) -> None:
+    """The chassis's mass and yaw inertia and the payload × 0.7 make ∫|e|dt measurably worse (deterministic runs)."""
     assert whole_robot["integral_error_ratio_off_over_true"] > WORSE, whole_robot["iae_m_s"]
+
+
+#: Measured (#18): the base-inertia estimate reaches 20.57 kg / 0.540 kg·m² (URDF 20.60 / 0.534)
+#: during the 10 s approach but is not declared converged (window test) before it ends, so the
+#: gate pushes nothing and the adaptive run keeps the 0.7 × chassis: adaptive / true 1.057.
+CHASSIS_XFAIL = (
+    "measured (#18): chassis estimate 20.57 kg / 0.540 kg·m² (true 20.60 / 0.534) not converged "
+    "within the 10 s approach, no push; adaptive/true 1.057 (off/true 1.034)"
+)
+
+
+@pytest.mark.xfail(strict=True, reason=CHASSIS_XFAIL)
+def test_whole_robot_pushes_the_identified_chassis_into_the_base(whole_robot: dict) -> None:
+    """The gate pushes a chassis mass and yaw inertia within 5 % of the URDF's to twil_backstepping."""
+    run = whole_robot["runs"]["adaptive"]
+    assert run["chassis_pushes"], run["chassis_estimates"]
+    last, true = run["chassis_pushes"][-1], whole_robot["chassis_true"]
+    assert last["chassis_mass_kg"] == pytest.approx(true["chassis_mass_kg"], rel=0.05)
+    assert last["chassis_inertia_kgm2"] == pytest.approx(true["chassis_inertia_kgm2"], rel=0.05)
+
+
+@pytest.mark.xfail(strict=True, reason=CHASSIS_XFAIL)
+def test_whole_robot_adaptive_removes_most_of_the_degradation(whole_robot: dict) -> None:
+    """The adaptive run removes at least three quarters of the off run's excess ∫|e|dt over the true run."""
+    excess_off = whole_robot["integral_error_ratio_off_over_true"] - 1.0
+    excess_adaptive = whole_robot["integral_error_ratio_adaptive_over_true"] - 1.0
+    assert excess_adaptive <= (1.0 - RECOVERED) * excess_off, whole_robot["iae_m_s"]

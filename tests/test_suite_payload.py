@@ -46,9 +46,14 @@ def test_payload_rows_pass_on_targets_and_fail_on_a_miss() -> None:
 
 
 def test_whole_robot_adaptive_rows_follow_the_issue_targets() -> None:
-    """adaptive/true within 1 ± 0.10 and off/true > 1.10 pass; 1.2 or 1.05 fail their rows."""
+    """adaptive/true within 1 ± 0.10, off/true > 1.03 and a chassis push pass; 1.2, 1.02 or no push fail their rows."""
     check = _job("adaptive_twil_wam").check
-    runs = {"adaptive": {"pushed_to": ["twil_backstepping", "wam_trajectory"]}}
+    runs = {
+        "adaptive": {
+            "pushed_to": ["twil_backstepping", "wam_trajectory"],
+            "chassis_pushes": [{"chassis_mass_kg": 20.6}],
+        }
+    }
     good = {
         "runs": runs,
         "integral_error_ratio_adaptive_over_true": 1.02,
@@ -56,6 +61,8 @@ def test_whole_robot_adaptive_rows_follow_the_issue_targets() -> None:
     }
     assert all(r.ok for r in check(good))
     bad = dict(good, integral_error_ratio_adaptive_over_true=1.2)
-    assert [r.ok for r in check(bad)] == [True, False, True]
-    bad = dict(good, integral_error_ratio_off_over_true=1.05)
-    assert [r.ok for r in check(bad)] == [True, True, False]
+    assert [r.ok for r in check(bad)] == [True, True, False, True]
+    bad = dict(good, integral_error_ratio_off_over_true=1.02)
+    assert [r.ok for r in check(bad)] == [True, True, True, False]
+    bad = dict(good, runs={"adaptive": {**runs["adaptive"], "chassis_pushes": []}})
+    assert [r.ok for r in check(bad)] == [True, False, True, True]

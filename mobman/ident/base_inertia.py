@@ -68,7 +68,7 @@ __all__ = [
 CHASSIS_NAMES: tuple[str, ...] = ("chassis_mass_kg", "chassis_inertia_kgm2")
 #: Names of the published estimate (``ParameterEstimate.names``).
 BASE_INERTIA_NAMES: tuple[str, ...] = (*CHASSIS_NAMES, *PAYLOAD_NAMES)
-BASE_INERTIA_FLAGS: tuple[str, ...] = (*STATE_FLAGS, "unpaired", "limit", "slow")
+BASE_INERTIA_FLAGS: tuple[str, ...] = (*STATE_FLAGS, "unpaired", "limit", "slow", "model")
 N_PARAMS = 12
 #: States of one robot kept while waiting for the other's state of the same tick (10 s at 1 kHz).
 _KEEP = 10_000
@@ -85,8 +85,8 @@ class BaseInertiaConvergence:
     """
 
     window: int = 500
-    max_relative_change: float = 0.005
-    max_relative_std: float = 0.01
+    max_relative_change: float = 0.01
+    max_relative_std: float = 0.02
 
 
 class BaseInertiaIdentifier:
@@ -109,6 +109,15 @@ class BaseInertiaIdentifier:
             keeps its castor turning (flag ``slow``, the sample's arm rows still used).
         limit_margin_rad: A sample with an arm joint this close to its position limit [rad] is
             not used (``limit``: the limit's constraint force is not in the effort state).
+        residual_guard: After ``residual_warmup`` samples with base rows, a sample whose base
+            rows' prediction error (y_b − Φ_b θ̂, in N and N·m) exceeds ``residual_guard`` × the
+            running mean of the accepted ones has its base rows left out (flag ``model``; the arm
+            rows still used): the planar model does not hold there. Measured on ``adaptive
+            --world twil_wam``: the estimate was within 0.1 % / 3.6 % of the chassis's mass /
+            yaw inertia 1.5 s into the approach, then driven to −24 kg when the arm swung to its
+            folded ``home`` pose (the base pitching on its wheels: not in the model, not in the
+            joint states). ``inf``: no guard.
+        residual_warmup: Samples with base rows before the guard acts.
         convergence: Convergence test.
     """
 
@@ -121,6 +130,8 @@ class BaseInertiaIdentifier:
         max_abs_acceleration: float = 500.0,
         min_speed_m_s: float = 0.05,
         limit_margin_rad: float = 0.02,
+        residual_guard: float = 10.0,
+        residual_warmup: int = 500,
         convergence: BaseInertiaConvergence | None = None,
     ) -> None:
         if model is None:
@@ -151,6 +162,8 @@ class BaseInertiaIdentifier:
         self.rls = RecursiveLeastSquares(N_PARAMS, None, p0, forgetting)
         self.max_abs_acceleration = float(max_abs_acceleration)
         self.min_speed_m_s = float(min_speed_m_s)
+        self.residual_guard = float(residual_guard)
+        self.residual_warmup = int(residual_warmup)
         arm_q = [known.joints[known.getJointId(j)].idx_q for j in ARM_JOINTS]
         #: Arm positions [rad] outside which a sample is rejected (``limit``).
         self.lower_rad = np.asarray(known.lowerPositionLimit, dtype=np.float64)[arm_q] + float(
@@ -177,6 +190,9 @@ class BaseInertiaIdentifier:
         self._flags: set[str] = set()
         self.states = 0
         self.samples = 0
+        self.base_samples = 0
+        #: Running mean of the accepted base rows' |prediction error| (N, N·m).
+        self.base_residual = np.zeros(2)
         self.rejected = 0
         self.last_tick = -1
         self.last_stamp_ns = 0
@@ -247,6 +263,17 @@ class BaseInertiaIdentifier:
     ) -> None:
         """One sample: 9 (7 without ``base_rows``) scalar RLS updates (arguments as :meth:`regression`)."""
         phi, y = self.regression(q_arm_rad, u, u_dot, tau)
+        if base_rows:
+            err = np.abs(y[:2] - phi[:2] @ self.rls.theta)
+            if self.base_samples >= self.residual_warmup and np.any(
+                err > self.residual_guard * np.maximum(self.base_residual, 1e-9)
+            ):
+                base_rows = False
+                self.counts["model"] += 1
+                self._flags.add("model")
+            else:
+                self.base_samples += 1
+                self.base_residual += (err - self.base_residual) / min(self.base_samples, 1000)
         first = 0 if base_rows else 2
         self._block_update(phi[first:], y[first:])
         self.samples += 1

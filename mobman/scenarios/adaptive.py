@@ -474,6 +474,11 @@ EXCITE_TIME_SCALE = 0.3
 PAYLOAD_SCALE = 0.7
 #: Gate thresholds of the payload (packaged config file).
 PAYLOAD_CONFIG = "adapt_payload.yaml"
+#: The chassis's mass and yaw inertia that ``off`` and ``adaptive`` start from, relative to the
+#: URDF's (the simulator's).
+CHASSIS_SCALE = 0.7
+#: Gate thresholds of the chassis (packaged config file).
+BASE_CONFIG = "adapt_base.yaml"
 
 
 def _whole_robot_stack(log_dir: Path, payload: tuple[float, Sequence[float]]) -> Stack:
@@ -511,6 +516,8 @@ def run_whole_robot(
     log_dir: Path | None = None,
     push_timeout_s: float = 120.0,
     excite_time_scale: float = EXCITE_TIME_SCALE,
+    chassis_scale: float = CHASSIS_SCALE,
+    chassis_scale_true: float = 1.0,
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     """The adaptive loop for the whole robot (``twil_wam``, the arm moving; #18).
 
@@ -518,10 +525,17 @@ def run_whole_robot(
     and centre of mass, :mod:`mobman.ident.payload`), not K5…K8, which change with the arm's pose.
     The controllers carry it: the base's ``twil_backstepping`` schedules K(q_arm) on the
     whole-body model with the payload at the tool, the arm's ``wam_trajectory`` runs computed
-    torque on the arm model with it. Modes: ``true`` (both know the simulator's payload),
-    ``off`` (both believe ``payload_scale`` × its mass: 30 % wrong), ``adaptive`` (start as
-    ``off``; ``services.ident --estimator payload`` + ``services.adapt`` with
-    ``adapt_payload.yaml`` push the identified payload into both through the gated path).
+    torque on the arm model with it. The base's own inertial parameters are constant too: the
+    chassis's mass and yaw inertia (``chassis_mass_kg``, ``chassis_inertia_kgm2`` of the
+    scheduler, :meth:`~mobman.models.whole_body_dynamics.WholeBodyModel.with_chassis`). Modes:
+    ``true`` (both controllers know the simulator's payload, the base the URDF's chassis),
+    ``off`` (both believe ``payload_scale`` × the payload's mass, the base ``chassis_scale`` ×
+    the chassis's mass and yaw inertia: 30 % wrong), ``adaptive`` (start as ``off``;
+    ``services.ident --estimator payload`` + ``services.adapt`` with ``adapt_payload.yaml`` push
+    the identified payload into both, and ``services.ident --estimator base --name ident_base``
+    + ``services.adapt --name adapt_base`` with ``adapt_base.yaml`` the identified chassis
+    (:mod:`mobman.ident.base_inertia`) into the base, all through the gated path; the chassis
+    is identified only while the base drives, so its push comes during the approach).
 
     Protocol per mode (simulator reset to tick 0 between modes): 1. the base holds its pose
     (backstepping before a goal) while the arm runs the payload scenario's excitation pass
@@ -530,11 +544,16 @@ def run_whole_robot(
     odometry pose at the switch) is sent and, for ``horizon_s``, the arm moves between
     :data:`ARM_POSES` every ``arm_period_s``. Measured on ground truth over phase 2: ∫|e| dt.
 
-    Measured (lockstep, 2 kg at (0.05, 0, 0.03) m, goal (1, 0.5, 90°), 10 s, 109 s wall for the
-    three modes): ∫|e| dt true 6.232, off 6.075, adaptive 6.232 m·s, so adaptive / true = 1.0000
-    (pushed 2.012 kg, COM 5 mm off, to both controllers) but off / true = 0.975: a 30 % light
-    payload does not make the base track worse (the scheduled K's move by less than the
-    backstepping's velocity loop absorbs). With 4 kg the wheels slip under the arm's reaction in
+    Measured before the chassis was added (payload only wrong): ∫|e| dt true 6.232, off 6.075,
+    adaptive 6.232 m·s, so a 30 % light payload did not make the base track worse (off / true
+    0.975: a 2 kg payload barely moves K(q_arm)). The chassis's mass and yaw inertia × 0.7 alone
+    (K7 +17 %, K8 +13 %): ``true`` with that chassis 6.586 m·s, × 1.057; ``true`` run three
+    times: 6.232130157505805 m·s each time (lockstep, bit-identical). Both × 0.7 (``off``):
+    6.442 m·s, off / true 1.034 (the light payload partly offsets the light chassis).
+    ``adaptive``: payload pushed (2.012 kg) to both; the base-inertia estimate (only while the
+    base drives, so from the approach on) reaches 20.57 kg / 0.540 kg·m² (URDF 20.60 / 0.534)
+    but is not declared converged within the 10 s, so no chassis push: 6.585 m·s, adaptive /
+    true 1.057 (the cost of the light chassis alone; the right payload no longer offsets it). With 4 kg the wheels slip under the arm's reaction in
     every mode (odometry 2.2 m from ground truth after 10 s), so the payload is 2 kg. The base ends
     0.13-0.15 m from the goal at 10 s in all modes (the approach is not over). One stack per mode:
     after a simulator reset the base controller held the previous mode's end pose.
@@ -574,10 +593,14 @@ def run_whole_robot(
             odometry = s.collect(keys.odometry("twil"), BasePose)
             activity = s.collect(keys.activity("adapt"), ActivityEvent)
             estimates = s.collect(keys.estimate("wam"), ParameterEstimate)
+            activity_base = s.collect(keys.activity("adapt_base"), ActivityEvent)
+            estimates_base = s.collect(keys.estimate("twil"), ParameterEstimate)
             watcher = s.bus.liveliness_watcher(keys.alive("**"))
             believed = mass if mode == "true" else mass * payload_scale
             carried = {"payload_mass_kg": believed, "payload_com_in_tool_m": com}
-            s.set_parameters("twil_ctrl", CONTROLLER, {"gain_schedule": True, **carried})
+            believed_chassis = chassis_scale_true if mode == "true" else chassis_scale
+            chassis = _chassis_parameters(believed_chassis)
+            s.set_parameters("twil_ctrl", CONTROLLER, {"gain_schedule": True, **carried, **chassis})
             s.set_parameters("wam_ctrl", ARM_CONTROLLER, {**arm_parameters(), **carried})
             s.set_parameters("wam_ctrl", ARM_CONTROLLER, limits)
             if mode == "adaptive":
@@ -604,20 +627,47 @@ def run_whole_robot(
                         *bus_args(s.peer_config()),
                     ],
                 )
+                s.processes["ident_base"] = s.group.start_module(
+                    "ident_base",
+                    "services.ident",
+                    ["--estimator", "base", "--name", "ident_base", "--decimation", "100"]
+                    + bus_args(s.peer_config()),
+                )
+                s.processes["adapt_base"] = s.group.start_module(
+                    "adapt_base",
+                    "services.adapt",
+                    [
+                        "--controller",
+                        f"{CONTROLLER}@twil_ctrl",
+                        "--robot",
+                        "twil",
+                        "--name",
+                        "adapt_base",
+                        "--config",
+                        str(config_file(BASE_CONFIG)),
+                        "--via",
+                        "host",
+                        *bus_args(s.peer_config()),
+                    ],
+                )
                 s._wait_alive(watcher, "ident", keys.alive("ident"))
                 s._wait_alive(watcher, "adapt", keys.alive("adapt"))
+                s._wait_alive(watcher, "ident_base", keys.alive("ident_base"))
+                s._wait_alive(watcher, "adapt_base", keys.alive("adapt_base"))
             time.sleep(0.5)
-            for c in (truth, odometry, activity, estimates):
+            for c in (truth, odometry, activity, estimates, activity_base, estimates_base):
                 c.clear()
             mode_t0 = time.monotonic()
             # 1. the arm's excitation pass, the base holding its pose
             s.step(1)
-            excite = payload_scenario._one_pass(s, durations, 0.001)
+            excite = _excitation_pass(s, durations)
             events: list[Any] = []
+            base_events: list[Any] = []
             if mode == "adaptive":
                 deadline = time.monotonic() + push_timeout_s
                 while time.monotonic() < deadline:
                     events += activity.messages()
+                    base_events += activity_base.messages()
                     done = {e.details.get("controller") for e in events if e.kind == "adapt"}
                     if {CONTROLLER, ARM_CONTROLLER} <= done:
                         break
@@ -645,6 +695,9 @@ def run_whole_robot(
                 done_s += n
             time.sleep(0.3)
             events += activity.messages()
+            base_events += activity_base.messages()
+            base_pushes = [e for e in base_events if e.kind == "adapt"]
+            base_estimates = estimates_base.messages()
             gt = pose_rows(truth.messages())
             od = pose_rows(odometry.messages())
             approach = gt[(gt[:, 0] > switch_s + 1e-9) & (gt[:, 0] <= switch_s + horizon_s + 1e-9)]
@@ -661,6 +714,26 @@ def run_whole_robot(
                 if last
                 else None,
                 "pushes": len(pushes),
+                "chassis_believed": chassis,
+                "chassis_pushes": [
+                    {
+                        "estimate_tick": int(e.details.get("estimate_tick", -1)),
+                        "switch_tick": int(round(switch_s * 1000)),
+                        **{k: float(e.details[k]) for k in chassis if k in e.details},
+                    }
+                    for e in base_pushes
+                ],
+                "chassis_final_estimate": dict(
+                    zip(base_estimates[-1].names, base_estimates[-1].values)
+                )
+                if base_estimates
+                else None,
+                "chassis_estimates": [
+                    [e.tick, *e.values[:2], e.converged] for e in base_estimates[::10]
+                ],
+                "chassis_final_estimate_converged": base_estimates[-1].converged
+                if base_estimates
+                else None,
                 "pushed_to": sorted({e.details.get("controller", "") for e in pushes}),
                 "failed_pushes": len([e for e in events if e.kind == "adapt_failed"]),
                 "switch_pose_ground_truth": [gt_switch.x_m, gt_switch.y_m, gt_switch.theta_rad],
@@ -686,10 +759,12 @@ def run_whole_robot(
     summary: dict[str, Any] = {
         "scenario": "adaptive",
         "world": "twil_wam",
-        "identified": "payload (mass, centre of mass) at the tool",
+        "identified": "payload (mass, centre of mass) at the tool; chassis mass and yaw inertia",
         "payload_mass_true_kg": mass,
         "payload_com_true_in_tool_m": com,
         "payload_scale_off": payload_scale,
+        "chassis_scale_off": chassis_scale,
+        "chassis_true": _chassis_parameters(1.0),
         "runs": runs,
         "iae_m_s": iaes,
         "wall_s": time.monotonic() - t0,
@@ -700,6 +775,29 @@ def run_whole_robot(
                 summary[f"{m}_over_true"] = iaes[m] / iaes["true"]
                 summary[f"integral_error_ratio_{m}_over_true"] = iaes[m] / iaes["true"]
     return summary, data
+
+
+def _excitation_pass(s: Stack, durations: Sequence[float]) -> tuple[float, float]:
+    """The payload scenario's excitation pass (whichever signature its ``_one_pass`` has today)."""
+    import inspect
+
+    from mobman.scenarios import payload as payload_scenario
+
+    one_pass: Any = payload_scenario._one_pass
+    if "goals" in inspect.signature(one_pass).parameters:
+        return one_pass(s, payload_scenario.EXCITATION, durations, 0.001)  # type: ignore[no-any-return]
+    return one_pass(s, durations, 0.001)  # type: ignore[no-any-return]
+
+
+def _chassis_parameters(scale: float) -> dict[str, float]:
+    """``chassis_mass_kg`` and ``chassis_inertia_kgm2`` at ``scale`` × the URDF's (twil_wam)."""
+    from mobman.models.whole_body_dynamics import WholeBodyModel
+
+    urdf = WholeBodyModel(ROBOTS / "twil_wam.urdf")
+    return {
+        "chassis_mass_kg": scale * urdf.chassis_mass_kg,
+        "chassis_inertia_kgm2": scale * urdf.chassis_inertia_kgm2,
+    }
 
 
 def plot(data: dict[str, Any], directory: Path) -> list[Path]:

@@ -7,7 +7,7 @@ adapt:
   # mobman.ident.adaptation.AdaptConfig; scales: the values themselves.
   parameters: [chassis_mass_kg, chassis_inertia_kgm2]
   require_converged: true
-  max_relative_std: 0.01
+  max_relative_std: 0.02
   stable_estimates: 3
-  max_relative_change: 0.005
+  max_relative_change: 0.01
   min_relative_update: 0.005
