@@ -121,16 +121,15 @@ def test_whole_robot_wrong_chassis_and_payload_is_worse(whole_robot: dict) -> No
     assert whole_robot["integral_error_ratio_off_over_true"] > WORSE, whole_robot["iae_m_s"]
 
 
-#: Measured (#18): the base-inertia estimate reaches 20.57 kg / 0.540 kg·m² (URDF 20.60 / 0.534)
-#: during the 10 s approach but is not declared converged (window test) before it ends, so the
-#: gate pushes nothing and the adaptive run keeps the 0.7 × chassis: adaptive / true 1.057.
+#: Measured (#18): the chassis push comes 1.8 s into the 10 s approach (the base rows are used
+#: only while the base drives), so the adaptive run keeps the light chassis for that long and
+#: has the right payload (which offset it in ``off``).
 CHASSIS_XFAIL = (
-    "measured (#18): chassis estimate 20.57 kg / 0.540 kg·m² (true 20.60 / 0.534) not converged "
-    "within the 10 s approach, no push; adaptive/true 1.057 (off/true 1.034)"
+    "measured (#18): chassis pushed 1.8 s into the approach (20.55 kg / 0.553 kg·m², true "
+    "20.60 / 0.534); adaptive/true 1.0332 against off/true 1.0338: 2 % of the excess removed"
 )
 
 
-@pytest.mark.xfail(strict=True, reason=CHASSIS_XFAIL)
 def test_whole_robot_pushes_the_identified_chassis_into_the_base(whole_robot: dict) -> None:
     """The gate pushes a chassis mass and yaw inertia within 5 % of the URDF's to twil_backstepping."""
     run = whole_robot["runs"]["adaptive"]

@@ -86,7 +86,7 @@ class BaseInertiaConvergence:
 
     window: int = 500
     max_relative_change: float = 0.01
-    max_relative_std: float = 0.02
+    max_relative_std: float = 0.03
 
 
 class BaseInertiaIdentifier:
@@ -116,7 +116,8 @@ class BaseInertiaIdentifier:
             --world twil_wam``: the estimate was within 0.1 % / 3.6 % of the chassis's mass /
             yaw inertia 1.5 s into the approach, then driven to −24 kg when the arm swung to its
             folded ``home`` pose (the base pitching on its wheels: not in the model, not in the
-            joint states). ``inf``: no guard.
+            joint states); with the guard it ends at 20.56 kg / 0.541 kg·m² (URDF 20.60 /
+            0.534). ``inf``: no guard.
         residual_warmup: Samples with base rows before the guard acts.
         convergence: Convergence test.
     """

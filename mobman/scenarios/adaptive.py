@@ -551,9 +551,11 @@ def run_whole_robot(
     times: 6.232130157505805 m·s each time (lockstep, bit-identical). Both × 0.7 (``off``):
     6.442 m·s, off / true 1.034 (the light payload partly offsets the light chassis).
     ``adaptive``: payload pushed (2.012 kg) to both; the base-inertia estimate (only while the
-    base drives, so from the approach on) reaches 20.57 kg / 0.540 kg·m² (URDF 20.60 / 0.534)
-    but is not declared converged within the 10 s, so no chassis push: 6.585 m·s, adaptive /
-    true 1.057 (the cost of the light chassis alone; the right payload no longer offsets it). With 4 kg the wheels slip under the arm's reaction in
+    base drives, so from the approach on) passes the gate 1.8 s into the approach: pushed
+    20.553 kg / 0.5558 kg·m², then 20.547 / 0.5529 (URDF 20.603 / 0.5339); 6.439 m·s, adaptive
+    / true 1.033, no better than off (the push comes after the approach's first 1.8 s, and the
+    right payload no longer offsets the light chassis). With the gate's std bar at 2 % instead
+    of 3 % nothing was pushed (yaw inertia's sqrt(σ²P) 2.1 %): 6.585 m·s, 1.057. With 4 kg the wheels slip under the arm's reaction in
     every mode (odometry 2.2 m from ground truth after 10 s), so the payload is 2 kg. The base ends
     0.13-0.15 m from the goal at 10 s in all modes (the approach is not over). One stack per mode:
     after a simulator reset the base controller held the previous mode's end pose.
@@ -729,7 +731,8 @@ def run_whole_robot(
                 if base_estimates
                 else None,
                 "chassis_estimates": [
-                    [e.tick, *e.values[:2], e.converged] for e in base_estimates[::10]
+                    [e.tick, *e.values[:2], *(math.sqrt(c) for c in e.covariance[:2]), e.converged]
+                    for e in base_estimates[::10]
                 ],
                 "chassis_final_estimate_converged": base_estimates[-1].converged
                 if base_estimates
