@@ -221,8 +221,13 @@ def payload(
         "--com",
         help="Its centre of mass X Y Z in metres in the tool frame wam_tool (DH frame 7).",
     ),
-    time_scale: float = typer.Option(
-        0.5, "--time-scale", help="The WAM's speed limits x s for the moves."
+    time_scale: float | None = typer.Option(
+        None,
+        "--time-scale",
+        help="The WAM's speed limits x s for the moves (default 0.5 on wam, 0.25 on twil_wam).",
+    ),
+    world: str = typer.Option(
+        "wam", "--world", help="wam (fixed base) or twil_wam (then the base drives to its goal)."
     ),
     json_file: Path | None = JsonOpt,
     plot_dir: Path | None = PlotOpt,
@@ -233,7 +238,7 @@ def payload(
     _place(placement)
     from mobman.scenarios import payload as m
 
-    summary, data = m.run(mass, com, time_scale=time_scale, log_dir=log_dir)
+    summary, data = m.run(mass, com, time_scale=time_scale, log_dir=log_dir, world=world)
     _finish(summary, data, m.plot, json_file, plot_dir)
 
 

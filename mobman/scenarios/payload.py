@@ -32,15 +32,34 @@ known run: 0.00037 rad). The identifier now refuses samples within 0.02 rad of a
 (:mod:`mobman.ident.payload`, flag ``limit``): 4 kg is then identified to 2e-8 relative, and the
 tracking equals the known run's (ratio 1.00).
 
-``world="twil_wam"`` (the base holds its pose under ``twil_backstepping`` while the arm moves,
-then drives to :data:`BASE_GOAL` for :data:`BASE_S` with the arm at :data:`START`; the arm at
-kp 400 / kd 40; ``position_error_m``, ``heading_error_rad`` in ground truth) runs but does not
-pass. Measured with 4 kg: the fixed-base identifier, fed while the base rocks under the arm's
-reaction, pushed 3.81 kg and a COM 2.8 cm off (the first pushes 3.39-3.97 kg); the unknown
-payload's first pass threw the arm about (4.2 rad), and the pushed model left 4.7 rad; knowing the
-payload the arm tracked to 0.0032 rad but the base ended 1.14 m and 2.3 rad from its goal (the
-same with 12 s and 30 s: the wheels slip under the arm's 4 kg; ``adaptive --world twil_wam``
-measured odometry 2.2 m from ground truth with 4 kg, 1 mm with 2 kg). On ``wam`` those two keys are ``null``.
+``world="twil_wam"``: the base holds its pose under ``twil_backstepping`` while the arm moves
+(excitation at :data:`TIME_SCALE` 0.25, the shoulder tilted back by
+:data:`MOBILE_SHOULDER_OFFSET_RAD`, the arm at kp 400 / kd 40); with the payload unknown the arm
+first holds its start pose until the gate pushed a first model (at most :data:`HOLD_MAX_S`), and
+the gate is stopped after the excitation (identify, then use); then the arm folds to
+:data:`CARRY` and the base drives to :data:`BASE_GOAL` for :data:`BASE_S` with K(q_arm) carrying
+the pushed payload (``position_error_m``, ``heading_error_rad`` in ground truth; on ``wam`` they
+are ``null``).
+
+The cause of the base's failure (measured, #18): not the wheel contacts (μ = 1 rubber on floor,
+pyramid friction, unchanged) but the robot's balance. The Twil stands on two wheels and one rear
+castor; at :data:`START` the whole robot's centre of mass is 6.0 cm behind the wheel axle with no
+payload, 1.3 cm with 4 kg (``WholeBodyModel.with_payload(...).base_constants(q).mass_com_x_kgm``),
+so braking or the wrist sagging tips the base forward, its rear castor lifted: knowing the payload, with no
+excitation at all, the base spun 0.82 rad within 1 s and ended 1.22 m / 2.4 rad from its goal
+(0 kg and 2 kg: 5.5 / 5.3 mm). In :data:`CARRY` the centre of mass is 11 cm behind the axle for
+0–4 kg: the known 4 kg run ends 5.5 mm / 1.2 mrad from the goal. The tipped base also biases the
+fixed-base identifier (gravity no longer along the arm's base z).
+
+Measured with 4 kg at (0.05, 0, 0.03) m, lockstep, colocated: knowing the payload, the base ends
+5.6 mm / 1.4 mrad from its goal and the arm tracks to 0.00039 rad (passes). With the payload
+unknown it still fails: before the first push the arm cannot hold 4 kg (the wrist sags ~1 rad at
+START, 5.0 rad of error over the hold and the excitation) and throws the base about (1.23 m of
+drift before the goal), so the estimate (3.92 kg, COM 1.6 cm off, 379 pushes) and the base goal
+(2.0 m, 2.2 rad) miss; without the hold, the freeze and the shoulder offset the same run gave
+3.97 kg / 4.7 mm and the base 8.2 mm / 10 mrad but 0.80 rad of arm error, and a repeat of it
+5.7 rad unknown, 1.9 m of drift: the unknown phase is not reproducible while the arm flails. Left
+to do: an arm law that holds an unknown 4 kg (feedback not scaled by the payload-free D(q)).
 """
 
 from __future__ import annotations
@@ -81,6 +100,23 @@ EXCITATION: tuple[tuple[float, ...], ...] = (
     (0.3, 0.5, 0.8, 2.2, 0.5, -0.9, 0.6),
     START,
 )
+#: Shoulder (joint 2) offset of the whole excitation on ``twil_wam`` [rad]: tilted back, the robot's
+#: centre of mass stays >= 5.4 cm behind the wheel axle at every goal with 4 kg (1.3 cm at
+#: :data:`START`, where the base tips forward on its wheels under the arm).
+MOBILE_SHOULDER_OFFSET_RAD = -0.6
+
+
+def _poses(world: str) -> tuple[tuple[float, ...], tuple[tuple[float, ...], ...]]:
+    """The start pose and the excitation goals of ``world`` [rad]."""
+    if world != "twil_wam":
+        return START, EXCITATION
+
+    def shift(q: tuple[float, ...]) -> tuple[float, ...]:
+        return (q[0], q[1] + MOBILE_SHOULDER_OFFSET_RAD, *q[2:])
+
+    return shift(START), tuple(shift(g) for g in EXCITATION)
+
+
 #: Base controller on ``twil_wam`` (K(q_arm) scheduled, with the payload once pushed).
 BASE_CONTROLLER = "twil_backstepping"
 #: The gate's thresholds (``services.adapt --config``; packaged config file).
@@ -94,6 +130,12 @@ BASE_GOAL: tuple[float, float, float] = (1.0, 0.5, math.pi / 2)
 CARRY: tuple[float, ...] = (0.0, -0.5, 0.0, 2.0, 0.0, 0.5, 0.0)
 #: Simulation time given to the base for its goal [s] (the backstepping scenario's horizon).
 BASE_S = 30.0
+#: The excitation's time scale per world (the WAM's limits × s, s², s³): slower on the mobile
+#: base, whose two wheels and one castor take the arm's reaction (at 0.5 the 4 kg estimate was
+#: 3.81 kg, 2.8 cm off, with the base rocking; at 0.25, 3.97 kg, 4.7 mm).
+TIME_SCALE: dict[str, float] = {"wam": 0.5, "twil_wam": 0.25}
+#: On ``twil_wam``, longest hold at :data:`START` before the excitation, waiting for a first push [s].
+HOLD_MAX_S = 20.0
 #: Time after each move's planned end [s].
 SETTLE_S = 0.3
 #: Between the push and the measured pass: back to :data:`START` [s].
@@ -143,7 +185,12 @@ def _durations(
     return out
 
 
-def _one_pass(s: Stack, durations: Sequence[float], t0_s: float) -> tuple[float, float]:
+def _one_pass(
+    s: Stack,
+    goals: Sequence[Sequence[float]],
+    durations: Sequence[float],
+    t0_s: float,
+) -> tuple[float, float]:
     """Send the excitation goals in turn from simulation time ``t0_s``.
 
     Each goal goes after the previous one's planned end (+ :data:`SETTLE_S`). Returns the pass's
@@ -151,7 +198,7 @@ def _one_pass(s: Stack, durations: Sequence[float], t0_s: float) -> tuple[float,
     """
     key = s.keys.reference("wam", CONTROLLER)
     now = t0_s
-    for goal, duration in zip(EXCITATION, durations):
+    for goal, duration in zip(goals, durations):
         s.publish(key, JointTarget(position=tuple(float(v) for v in goal)))
         time.sleep(0.05)
         ticks = int(round((duration + SETTLE_S) * 1000))
@@ -227,7 +274,8 @@ def _run_once(
         claims.update(claims_for(BASE_CONTROLLER, TWIL_WHEELS))
     stack = Stack(world, hosts, claims, log_dir=log_dir, sim_args=sim_args)
     limits = _limits(time_scale)
-    durations = _durations(EXCITATION, START, limits)
+    start, goals = _poses(world)
+    durations = _durations(goals, start, limits)
     payload_params = {
         "payload_mass_kg": float(mass_kg),
         "payload_com_in_tool_m": [float(v) for v in com_in_tool_m],
@@ -271,7 +319,7 @@ def _run_once(
         truth = s.collect(s.keys.ground_truth("twil"), BasePose) if mobile else None
         time.sleep(0.3)
         s.set_initial_state(
-            dict(zip(WAM_JOINTS, START)), **({"base_pose": (0.0, 0.0, 0.0)} if mobile else {})
+            dict(zip(WAM_JOINTS, start)), **({"base_pose": (0.0, 0.0, 0.0)} if mobile else {})
         )
         params: dict[str, Any] = dict(limits)
         if mobile:  # the base's motion disturbs the arm's fixed-base model: stiffer gains
@@ -282,22 +330,42 @@ def _run_once(
                 s.set_parameters("twil_ctrl", BASE_CONTROLLER, payload_params)
         s.set_parameters(HOST, CONTROLLER, params)
         s.step(1)
-        excite = _one_pass(s, durations, 0.001)
+        t_excite_s = 0.001
+        events: list[Any] = []
+        if mobile and not known:
+            # hold START until the gate pushed a first model: moved with the payload unknown, the
+            # arm flails (the wrist's D_77 is 1e-4 kg·m² without it) and throws the base about
+            for _ in range(int(HOLD_MAX_S / 0.5)):
+                events += activity.messages()
+                if {e.details.get("controller") for e in events if e.kind == "adapt"} >= set(
+                    targets
+                ):
+                    break
+                s.step(500)
+                t_excite_s += 0.5
+                time.sleep(0.2)
+        excite = _one_pass(s, goals, durations, t_excite_s)
         # the identifier and the gate read at their own pace: wait until the gate opened (the
         # push's activity events from every target) or the identifier has the whole pass
         last_tick = int(round(excite[1] * 1000)) - 1
-        events: list[Any] = []
         deadline = time.monotonic() + ident_timeout_s
         while time.monotonic() < deadline:
             events += activity.messages()
             got = estimates.messages()
             pushed_to = {e.details.get("controller") for e in events if e.kind == "adapt"}
-            if not known and len(pushed_to) == len(targets):
+            caught_up = bool(got) and got[-1].tick >= last_tick - 100
+            if not known and len(pushed_to) == len(targets) and (caught_up or not mobile):
                 break
             if known and got and got[-1].tick >= last_tick - 100:
                 break
             time.sleep(0.1)
         time.sleep(0.3)
+        if mobile and not known:
+            # identify, then use: the gate's last push is the excitation's estimate; the measured
+            # pass and the base's drive run on it (samples of the base rocking or driving, which
+            # the fixed-base regressor cannot explain, push no more models)
+            time.sleep(1.0)
+            s.processes["adapt"].stop()
         events += activity.messages()
         pushes = [e for e in events if e.kind == "adapt"]
         failed = [e for e in events if e.kind == "adapt_failed"]
@@ -310,14 +378,15 @@ def _run_once(
             }
         # back to the start pose under the pushed model, unmeasured: the first pass may have left
         # the wrist far off (its tiny inertia gives the unknown payload's torques little resistance)
-        s.publish(s.keys.reference("wam", CONTROLLER), JointTarget(position=START))
+        s.publish(s.keys.reference("wam", CONTROLLER), JointTarget(position=start))
         time.sleep(0.05)
-        s.step(int(round(RECOVER_S * 1000)))
-        measure = _one_pass(s, durations, excite[1] + RECOVER_S)
+        recover_s = RECOVER_S * max(1.0, 0.5 / time_scale)
+        s.step(int(round(recover_s * 1000)))
+        measure = _one_pass(s, goals, durations, excite[1] + recover_s)
         base: dict[str, float] = {}
         if mobile:
             # the arm folds to CARRY (COM well behind the axle), then holds it while the base drives
-            carry_s = _durations((CARRY,), START, limits)[0] + SETTLE_S
+            carry_s = _durations((CARRY,), start, limits)[0] + SETTLE_S
             s.publish(s.keys.reference("wam", CONTROLLER), JointTarget(position=CARRY))
             time.sleep(0.05)
             s.step(int(round(carry_s * 1000)))
@@ -354,7 +423,7 @@ def _run_once(
         "final_estimate": None if final is None else list(final.values[:4]),
         "excite_s": excite,
         "measure_s": measure,
-        "error_excite_rad": _phase_error(st, *excite),
+        "error_excite_rad": _phase_error(st, 0.001, excite[1]),
         "error_measure_rad": _phase_error(st, *measure),
         "base": base,
     }
@@ -364,7 +433,7 @@ def run(
     mass_kg: float = 2.0,
     com_in_tool_m: Sequence[float] = (0.05, 0.0, 0.0),
     *,
-    time_scale: float = 0.5,
+    time_scale: float | None = None,
     log_dir: Path | None = None,
     ident_timeout_s: float = 60.0,
     world: str = "wam",
@@ -376,7 +445,8 @@ def run(
     Args:
         mass_kg: The simulator's payload mass [kg].
         com_in_tool_m: Its centre of mass in the tool frame [m].
-        time_scale: The WAM's velocity/acceleration/jerk limits × s, s², s³ for the moves.
+        time_scale: The WAM's velocity/acceleration/jerk limits × s, s², s³ for the moves;
+            None: :data:`TIME_SCALE` of the world (0.5 on ``wam``, 0.25 on ``twil_wam``).
         log_dir: Where the processes' logs go.
         ident_timeout_s: How long to wait for the identifier to catch up with the pass [s].
         world: ``wam`` (fixed base) or ``twil_wam`` (then the base drives to ``base_goal``).
@@ -386,6 +456,8 @@ def run(
     """
     if world not in ("wam", "twil_wam"):
         raise ValueError(f"world {world!r}: use wam or twil_wam")
+    if time_scale is None:
+        time_scale = TIME_SCALE[world]
     com = [float(v) for v in com_in_tool_m]
     unknown = _run_once(
         mass_kg,
