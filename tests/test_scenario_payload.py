@@ -63,3 +63,58 @@ def test_the_estimate_went_through_the_gated_adaptation_path(summary: dict) -> N
     """services.adapt pushed the payload to the arm's controller, and no push failed."""
     assert "wam_trajectory" in summary["pushed_to"] and summary["pushes"] >= 1
     assert summary["failed_pushes"] == 0
+
+
+MOBILE_UNKNOWN = pytest.mark.xfail(
+    strict=True,
+    reason="twil_wam, 4 kg unknown: the arm flails before the first push and throws the base "
+    "(measured 3.92 kg, COM 1.6 cm off, base 2.0 m / 2.2 rad off; payload.py docstring)",
+)
+
+
+@pytest.fixture(scope="module")
+def mobile_summary(tmp_path_factory: pytest.TempPathFactory) -> dict:
+    """One twil_wam run with a hidden 4 kg payload (COM (0.05, 0, 0.03) m), both stacks."""
+    out, _ = payload.run(
+        4.0, (0.05, 0.0, 0.03), world="twil_wam", log_dir=tmp_path_factory.mktemp("payload_twil")
+    )
+    return out
+
+
+@MOBILE_UNKNOWN
+def test_twil_wam_base_goal_within_2_cm_and_2_degrees(mobile_summary: dict) -> None:
+    """On twil_wam the base ends within 2 cm and 2 deg of its goal in ground truth, 4 kg identified."""
+    assert mobile_summary["position_error_m"] < 0.02
+    assert mobile_summary["heading_error_rad"] < np.radians(2.0)
+
+
+def test_twil_wam_base_goal_with_known_payload_within_2_cm_and_2_degrees(
+    mobile_summary: dict,
+) -> None:
+    """On twil_wam the base ends within 2 cm and 2 deg of its goal when the payload is known."""
+    assert mobile_summary["position_error_known_m"] < 0.02
+    assert mobile_summary["heading_error_known_rad"] < np.radians(2.0)
+
+
+@MOBILE_UNKNOWN
+def test_twil_wam_identified_payload_within_5_percent_and_1_cm(mobile_summary: dict) -> None:
+    """On twil_wam the 4 kg payload is identified within 5 % (mass) and 1 cm (COM) and pushed."""
+    assert mobile_summary["pushed"]
+    assert abs(mobile_summary["payload_mass_estimate_kg"] - 4.0) < 0.05 * 4.0
+    assert mobile_summary["payload_com_error_m"] < 0.01
+
+
+def test_carry_pose_keeps_the_centre_of_mass_behind_the_axle() -> None:
+    """In CARRY the robot's COM is >= 10 cm behind the wheel axle for 0-4 kg; at START 4 kg brings it under 2 cm."""
+    from mobman.models.whole_body_dynamics import WholeBodyModel
+    from mobman.resources import robot_file
+
+    model = WholeBodyModel(str(robot_file("twil_wam.urdf")))
+
+    def behind_axle_m(mass_kg: float, q: tuple[float, ...]) -> float:
+        m = model.with_payload(mass_kg, (0.05, 0.0, 0.03)) if mass_kg > 0 else model
+        k = m.base_constants(np.array(q))
+        return -k.mass_com_x_kgm / k.effective_mass_kg
+
+    assert all(behind_axle_m(m, payload.CARRY) >= 0.10 for m in (0.0, 1.0, 2.0, 4.0))
+    assert behind_axle_m(4.0, payload.START) < 0.02
