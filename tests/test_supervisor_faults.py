@@ -73,7 +73,14 @@ def test_raising_controller_falls_back_and_the_simulator_lives_on(
         time.sleep(0.2)
         s.resume()
         s.wait_controllers(lambda st: owning(st, "twil_effort"), timeout_s=30.0)
-        time.sleep(0.3)
+        # Let the simulator step well past the fallback's first tick (a loaded machine steps slowly).
+        deadline = time.monotonic() + 30.0
+        while time.monotonic() < deadline:
+            time.sleep(0.1)
+            _, records = s.read_log()
+            ticks = [int(r["tick"]) for r in records if r["applied"][0] == "twil_effort"]  # type: ignore[index, call-overload]
+            if ticks and max(ticks) > min(ticks) + 150:
+                break
         s.pause()
         time.sleep(0.2)
         _, records = s.read_log()
