@@ -265,6 +265,30 @@ def run_one(mode: str, **kwargs: Any) -> tuple[dict[str, Any], dict[str, Any]]:
     return summary["runs"][mode], data[mode]
 
 
+def _wait_identifier(s: Stack, name: str, tick: int, timeout_s: float = 120.0) -> bool:
+    """Wait until identifier ``name`` has read the joint states up to ``tick``.
+
+    The paused simulator does not wait for the identification service; on a loaded machine the
+    service fell thousands of ticks behind, and its estimate came after the approach it was meant
+    for. Waiting at each chunk's end makes what the identifier has seen a function of the ticks
+    run, not of the machine's load. Returns False (and goes on) if it does not catch up in
+    ``timeout_s`` [s].
+    """
+    from mobman.errors import QueryTimeout
+    from mobman.msgs import ControllerStatus, Empty
+
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        try:
+            st = s.bus.call(s.bus.key(name, "stats"), Empty(), ControllerStatus, timeout_s=5.0)
+            if st.tick >= tick:
+                return True
+        except QueryTimeout:
+            pass
+        time.sleep(0.02)
+    return False
+
+
 def _step(s: Stack, ticks: int, chunk: int, counters: dict[str, int], start_tick: int) -> int:
     """Run the paused simulator ``ticks`` ticks from ``start_tick``; returns the next tick.
 
@@ -693,7 +717,9 @@ def run_whole_robot(
                 )
                 time.sleep(0.05)
                 n = min(arm_period_s, horizon_s - done_s)
-                s.step(int(round(n * 1000)))
+                next_tick = s.step(int(round(n * 1000)))
+                if mode == "adaptive":
+                    _wait_identifier(s, "ident_base", next_tick - 2)
                 done_s += n
             time.sleep(0.3)
             events += activity.messages()
