@@ -457,9 +457,8 @@ class Alarms:
 class Subscriber(Generic[M]):
     """Receives messages of one type (or any registered type) on a key expression.
 
-    ``mode="latest"`` keeps only the newest samples (states); ``mode="queue"`` keeps every sample,
-    in order, up to ``depth`` (events, commands). Both are Zenoh ring channels: when full, the
-    oldest sample is dropped, and a publisher is never blocked by a consumer that does not drain.
+    ``mode="latest"`` keeps only the newest samples (states: Zenoh ring channel);
+    ``mode="queue"`` keeps every sample up to ``depth`` (events, commands: Zenoh FIFO channel).
     Decoding and validation happen in the consumer's thread; ``receive_ns`` is the time the
     consumer took the sample from the channel.
     """
@@ -494,11 +493,10 @@ class Subscriber(Generic[M]):
         # string), its decoder, and the key itself when no other key can match.
         self._own_encoding = encoding_of(message_type) if message_type is not None else None
         self._decoder = codec.decoder_for(message_type) if message_type is not None else None
-        # A ring of 2, not 1: a wake-up racing a fresh sample must not evict it. A queue is a
-        # ring too, never a FifoChannel: a full FIFO channel blocks Zenoh's callback, and so the
-        # put of a publisher in this session or the session's receive thread, until someone
-        # drains it (a colocated host that never ticked hung the simulator at tick 10,001 so).
-        handler = zenoh.handlers.RingChannel(2 if mode == "latest" else max(1, depth))
+        # A ring of 2, not 1: a wake-up racing a fresh sample must not evict it.
+        handler = (
+            zenoh.handlers.RingChannel(2) if mode == "latest" else zenoh.handlers.FifoChannel(depth)
+        )
         self._subscriber = bus.session.declare_subscriber(key_expr, handler)
         declared = str(self._subscriber.key_expr)
         self._fixed_key = declared if ("*" not in declared and "$" not in declared) else None
