@@ -154,14 +154,14 @@ class MemoryPublisher(Generic[M]):
 
 
 class MemorySubscriber(Generic[M]):
-    """Receives the messages of a key expression: the newest only (``latest``) or a FIFO."""
+    """Receives the messages of a key expression: the newest only (``latest``) or a FIFO (``queue`` and ``ring`` alike: full, it drops its oldest)."""
 
     def __init__(
         self,
         bus: MemoryBus,
         key_expr: str,
         message_type: type[M] | None,
-        mode: Literal["latest", "queue"],
+        mode: Literal["latest", "queue", "ring"],
         depth: int,
     ) -> None:
         self.key_expr = key_expr
@@ -495,7 +495,7 @@ class MemoryBus:
         key_expr: str,
         message_type: type[M] | None,
         *,
-        mode: Literal["latest", "queue"] = "queue",
+        mode: Literal["latest", "queue", "ring"] = "queue",
         depth: int = 10_000,
     ) -> MemorySubscriber[M]:
         """Declare a typed subscriber (``message_type=None`` accepts any message)."""

@@ -458,7 +458,11 @@ class Subscriber(Generic[M]):
     """Receives messages of one type (or any registered type) on a key expression.
 
     ``mode="latest"`` keeps only the newest samples (states: Zenoh ring channel);
-    ``mode="queue"`` keeps every sample up to ``depth`` (events, commands: Zenoh FIFO channel).
+    ``mode="queue"`` keeps every sample up to ``depth`` (events, commands: Zenoh FIFO channel; when
+    it is full, Zenoh's callback waits for the consumer, which blocks a publisher of the same
+    session or the session's receiving thread: only for consumers that always drain);
+    ``mode="ring"`` keeps the newest ``depth`` in order and drops the oldest, never blocking anyone
+    (a consumer that may stop draining; Zenoh preallocates the ring, so keep ``depth`` small).
     Decoding and validation happen in the consumer's thread; ``receive_ns`` is the time the
     consumer took the sample from the channel.
     """
@@ -468,11 +472,13 @@ class Subscriber(Generic[M]):
         bus: Bus,
         key_expr: str,
         message_type: type[M] | None,
-        mode: Literal["latest", "queue"],
+        mode: Literal["latest", "queue", "ring"],
         depth: int,
     ) -> None:
-        if mode not in ("latest", "queue"):
-            raise BusError(f"unknown subscriber mode {mode!r}", hint="use 'latest' or 'queue'")
+        if mode not in ("latest", "queue", "ring"):
+            raise BusError(
+                f"unknown subscriber mode {mode!r}", hint="use 'latest', 'queue' or 'ring'"
+            )
         self.key_expr = key_expr
         self.message_type = message_type
         self.mode = mode
@@ -495,7 +501,9 @@ class Subscriber(Generic[M]):
         self._decoder = codec.decoder_for(message_type) if message_type is not None else None
         # A ring of 2, not 1: a wake-up racing a fresh sample must not evict it.
         handler = (
-            zenoh.handlers.RingChannel(2) if mode == "latest" else zenoh.handlers.FifoChannel(depth)
+            zenoh.handlers.FifoChannel(depth)
+            if mode == "queue"
+            else zenoh.handlers.RingChannel(2 if mode == "latest" else max(1, depth))
         )
         self._subscriber = bus.session.declare_subscriber(key_expr, handler)
         declared = str(self._subscriber.key_expr)
@@ -941,7 +949,7 @@ class Bus:
         key_expr: str,
         message_type: type[M] | None,
         *,
-        mode: Literal["latest", "queue"] = "queue",
+        mode: Literal["latest", "queue", "ring"] = "queue",
         depth: int = 10_000,
     ) -> Subscriber[M]:
         """Declare a typed subscriber (``message_type=None`` accepts any registered schema)."""

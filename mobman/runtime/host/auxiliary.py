@@ -2,7 +2,7 @@
 
 The base's gain-scheduled controllers read the arm's joint positions (``wam``) on the ``twil`` host.
 
-One queue subscriber per robot on ``<prefix>/<robot>/joint_states``, drained at every tick of the
+One ring subscriber per robot on ``<prefix>/<robot>/joint_states``, drained at every tick of the
 host. Before the update of tick k a controller gets the newest state of a tick **before k**: the
 simulator publishes every robot's state of tick k−1 before the host's robot's state of tick k
 (in the same order on one link, isolated; flushed at the end of tick k−1 when colocated, where
@@ -21,7 +21,9 @@ from mobman.bus import Bus, Keys, Subscriber
 from mobman.control import JointStateView
 from mobman.msgs import JointState
 
-#: Depth of each robot's queue (drained every tick; states of ticks to come wait in it).
+#: Depth of each robot's ring (drained every tick; states of ticks to come wait in it). A ring, not
+#: a FIFO queue: a host that does not tick (a robotless host colocated in the simulator) never
+#: drains it, and a full FIFO blocked the simulator's put of that robot's state at tick 10,001.
 QUEUE_DEPTH = 10000
 
 
@@ -66,7 +68,7 @@ class AuxiliaryStates:
             if robot not in self._subs:
                 key = self._keys.joint_states(copy_robot(robot, self._host_robot))
                 self._subs[robot] = self._bus.subscriber(
-                    key, JointState, mode="queue", depth=QUEUE_DEPTH
+                    key, JointState, mode="ring", depth=QUEUE_DEPTH
                 )
                 self._ahead[robot] = []
                 self.received[robot] = 0
