@@ -23,6 +23,23 @@ of joint 7 of the Pinocchio model (:func:`mobman.models.payload.add_payload`), s
 include it. It may change while active (``set_parameters``: the identified payload of
 :mod:`mobman.ident.payload`, pushed through the adaptation path); the ``lagrange_euler`` model
 takes none.
+
+Feedback inertia floor (``feedback_inertia_floor_kgm2`` Λ, past the thesis): the feedback of
+(257) is D(q)(Kp e + Kd ė), so its stiffness at joint j is D_jj Kp_j [N·m/rad]. The WAM's wrist
+has D_66 = 7.6e-4 and D_77 = 7e-5 kg·m² at the thesis's initial pose, and a 4 kg payload at
+(0.05, 0, 0.03) m in the tool frame (D_66 0.043, D_77 0.010 with it) that the model does not know
+pulls 2 N·m on joint 6: the wrist falls onto its limits (at Kp = 400, 8.4 rad by the linear
+estimate). With
+
+    τ = D(q) [q̈r + Kd ė + Kp e] + Λ (Kd ė + Kp e) + h(q, q̇) + c(q)
+
+the stiffness is at least Λ_j Kp_j whatever the load. With a perfect model the error obeys
+(D + Λ) (ë + Kd ė + Kp e) = 0 near the reference, the same poles as (257); the price is the
+sampled loop: without a load, joint j's feedback is (1 + Λ_j / D_jj) times (257)'s, so Λ_j must
+stay within about 15 D_jj at 1 kHz with Kd = 40 (measured on a Pinocchio plant with a one-tick
+delay: Λ_7 = 0.002 kg·m² (29 D_77) left the unloaded wrist ringing at 0.04 rad). Λ = (0, 0.5, 0, 0.3, 0.01, 0.01, 0.001)
+holds the unknown 4 kg within 0.064 rad at (0, 0.15, 0, 1.5, 0, 0.9, 0), against 0.82 rad
+without (tests/test_control_computed_torque_payload.py).
 """
 
 from __future__ import annotations
@@ -144,13 +161,23 @@ def computed_torque(
     qdd_r: FloatArray,
     kp: FloatArray,
     kd: FloatArray,
+    inertia_floor: FloatArray | None = None,
 ) -> FloatArray:
-    """τ of (257) [N·m], unclamped."""
-    a = qdd_r + kd * (qd_r - qd) + kp * (q_r - q)
+    """τ of (257) [N·m], unclamped; with ``inertia_floor`` Λ [kg·m²] also + Λ (Kd ė + Kp e).
+
+    Λ (diagonal, per joint) scales the feedback only, never the feedforward D(q) q̈r (module
+    docstring, "Feedback inertia floor"); ``None`` or zeros: (257) as in the thesis.
+    """
+    feedback = kd * (qd_r - qd) + kp * (q_r - q)
+    a = qdd_r + feedback
     rnea = getattr(model, "rnea", None)
     if rnea is not None:
-        return cast("FloatArray", rnea(q, qd, a))
-    return cast("FloatArray", model.mass_matrix(q) @ a + model.nonlinear_effects(q, qd))
+        tau = cast("FloatArray", rnea(q, qd, a))
+    else:
+        tau = cast("FloatArray", model.mass_matrix(q) @ a + model.nonlinear_effects(q, qd))
+    if inertia_floor is not None:
+        tau = tau + inertia_floor * feedback
+    return tau
 
 
 @dataclass(frozen=True)
@@ -215,6 +242,9 @@ class ComputedTorqueParams(ArmControllerParams):
     Attributes:
         kp: Proportional gain Kp [1/s²], one number or one per joint (diagonal).
         kd: Derivative gain Kd [1/s], one number or one per joint.
+        feedback_inertia_floor_kgm2: Λ [kg·m²], one number or one per joint (>= 0): the
+            feedback is scaled by D(q) + Λ instead of D(q) (module docstring, "Feedback inertia
+            floor"); 0: the thesis's (257).
         reached_tolerance_rad: max |q_goal − q| over the joints [rad] within which the goal
             counts as reached (> 0; module docstring).
         reached_velocity_rad_s: max |q̇| [rad/s] at most, for the arm to count as settled (> 0).
@@ -224,6 +254,7 @@ class ComputedTorqueParams(ArmControllerParams):
 
     kp: float | tuple[float, ...] = 25.0
     kd: float | tuple[float, ...] = 10.0
+    feedback_inertia_floor_kgm2: float | tuple[float, ...] = 0.0
     reached_tolerance_rad: float = 0.01
     reached_velocity_rad_s: float = 0.05
     settle_time_s: float = 0.25
@@ -261,6 +292,7 @@ class ComputedTorqueController(Controller):
         self._base_model: Any = model
         n = 0
         self._kp = self._kd = self._limits = np.zeros(n)
+        self._inertia_floor: FloatArray | None = None
         self._q_r = self._qd_r = self._qdd_r = np.zeros(n)
 
     @property
@@ -296,6 +328,14 @@ class ComputedTorqueController(Controller):
             raise ControllerError(
                 "kp and kd must be >= 0", hint="give non-negative gains", key="kp"
             )
+        floor = per_joint(p.feedback_inertia_floor_kgm2, n, "feedback_inertia_floor_kgm2")
+        if np.any(floor < 0.0):
+            raise ControllerError(
+                "feedback_inertia_floor_kgm2 must be >= 0",
+                hint="give non-negative inertias [kg·m²] (0: the thesis's law)",
+                key="feedback_inertia_floor_kgm2",
+            )
+        self._inertia_floor = floor if np.any(floor > 0.0) else None
 
     def _payload(self, p: Any) -> tuple[float, tuple[float, float, float]]:
         x, y, z = p.payload_com_in_tool_m
@@ -370,7 +410,9 @@ class ComputedTorqueController(Controller):
         """Computed torque (257) on the reference at ``t_s``, clamped; the goal monitor updated."""
         q, qd = self.select_finite(state)
         q_r, qd_r, qdd_r = self.reference_at(t_s, q, qd)
-        tau = computed_torque(self.model, q, qd, q_r, qd_r, qdd_r, self._kp, self._kd)
+        tau = computed_torque(
+            self.model, q, qd, q_r, qd_r, qdd_r, self._kp, self._kd, self._inertia_floor
+        )
         out = np.clip(tau, -self._limits, self._limits)
         err = q_r - q
         goal_error = float(np.max(np.abs(self.goal_position() - q))) if len(q) else 0.0

@@ -708,7 +708,15 @@ class WholeBodyReachArmController(ComputedTorqueController):
         self._q_r = np.clip(self._q_r + qd_law * step, self._lower, self._upper)
         self._qd_r = qd_law
         tau = computed_torque(
-            self.model, q, qd, self._q_r, self._qd_r, self._qdd_r, self._kp, self._kd
+            self.model,
+            q,
+            qd,
+            self._q_r,
+            self._qd_r,
+            self._qdd_r,
+            self._kp,
+            self._kd,
+            self._inertia_floor,
         )
         out = np.clip(tau, -self._limits, self._limits)
         err_q = self._q_r - q
