@@ -94,6 +94,8 @@ def play(
     states = bus.subscriber(keys.joint_states(robot), JointState, mode="latest")
     pub = bus.publisher(keys.effort_command(robot, controller), JointEffortCommand)
     bus.liveliness_token(keys.alive(f"effort_player/{controller}"))
+    # and one per robot: two players of one controller on two robots share the first token
+    bus.liveliness_token(keys.alive(f"effort_player/{controller}/{robot}"))
     names = profile.joints
     last_tick = -2
     answered = 0

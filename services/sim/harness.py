@@ -120,7 +120,7 @@ class SimHarness:
         return self
 
     def start_player(self, player: Player, *, watcher=None, wait_s: float = 20.0) -> ServiceProcess:  # type: ignore[no-untyped-def]
-        """Start one more effort player and wait for its liveliness token."""
+        """Start one more effort player and wait for its liveliness token (its robot's: another robot's player may have the controller's)."""
         assert self.bus is not None
         proc = self.group.start_module(
             f"player_{player.controller}_{len(self.group.processes)}",
@@ -130,7 +130,7 @@ class SimHarness:
         self.player_procs[player.controller] = proc
         watcher = watcher or self.bus.liveliness_watcher(self.keys.alive("**"))
         if not watcher.wait_for(
-            self.keys.alive(f"effort_player/{player.controller}"), True, wait_s
+            self.keys.alive(f"effort_player/{player.controller}/{player.robot}"), True, wait_s
         ):
             raise TimeoutError(f"player {player.controller} did not come up:\n" + proc.log_tail())
         return proc
