@@ -65,10 +65,10 @@ def test_the_estimate_went_through_the_gated_adaptation_path(summary: dict) -> N
     assert summary["failed_pushes"] == 0
 
 
-MOBILE_UNKNOWN = pytest.mark.xfail(
+MOBILE_RATIO = pytest.mark.xfail(
     strict=True,
-    reason="twil_wam, 4 kg unknown: the arm flails before the first push and throws the base "
-    "(measured 3.92 kg, COM 1.6 cm off, base 2.0 m / 2.2 rad off; payload.py docstring)",
+    reason="twil_wam, 4 kg: tracking with the identified payload 0.66 mrad against 0.34 mrad known "
+    "(1.9x): the estimate's 0.47 mm of COM error on joint 7's 26 N·m/rad (payload.py docstring)",
 )
 
 
@@ -81,7 +81,6 @@ def mobile_summary(tmp_path_factory: pytest.TempPathFactory) -> dict:
     return out
 
 
-@MOBILE_UNKNOWN
 def test_twil_wam_base_goal_within_2_cm_and_2_degrees(mobile_summary: dict) -> None:
     """On twil_wam the base ends within 2 cm and 2 deg of its goal in ground truth, 4 kg identified."""
     assert mobile_summary["position_error_m"] < 0.02
@@ -96,12 +95,24 @@ def test_twil_wam_base_goal_with_known_payload_within_2_cm_and_2_degrees(
     assert mobile_summary["heading_error_known_rad"] < np.radians(2.0)
 
 
-@MOBILE_UNKNOWN
 def test_twil_wam_identified_payload_within_5_percent_and_1_cm(mobile_summary: dict) -> None:
     """On twil_wam the 4 kg payload is identified within 5 % (mass) and 1 cm (COM) and pushed."""
     assert mobile_summary["pushed"]
     assert abs(mobile_summary["payload_mass_estimate_kg"] - 4.0) < 0.05 * 4.0
     assert mobile_summary["payload_com_error_m"] < 0.01
+
+
+def test_twil_wam_tracking_with_the_identified_payload_under_0_01_rad(mobile_summary: dict) -> None:
+    """On twil_wam the arm tracks the measured pass within 0.01 rad with the identified 4 kg."""
+    assert mobile_summary["arm_tracking_error_rad"] < 0.01
+
+
+@MOBILE_RATIO
+def test_twil_wam_tracking_with_the_identified_payload_within_1_5x_known(
+    mobile_summary: dict,
+) -> None:
+    """On twil_wam the tracking error with the identified payload is within 1.5x that of the run that knows it."""
+    assert mobile_summary["arm_tracking_error_ratio_identified_over_known"] <= 1.5
 
 
 def test_carry_pose_keeps_the_centre_of_mass_behind_the_axle() -> None:

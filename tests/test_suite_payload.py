@@ -24,11 +24,10 @@ def _job(name: str) -> suite.Job:
 
 
 def test_main_job_runs_the_payload_and_whole_robot_adaptive_scenarios() -> None:
-    """jobs() has payload_4kg and adaptive_twil_wam (not in the quick set)."""
-    names = [j.name for j in suite.jobs()]
-    assert "payload_4kg" in names and "adaptive_twil_wam" in names
-    quick = [j.name for j in suite.jobs(quick=True)]
-    assert "payload_4kg" not in quick and "adaptive_twil_wam" not in quick
+    """jobs() has payload_4kg, payload_twil_wam_4kg and adaptive_twil_wam (not in the quick set)."""
+    wanted = {"payload_4kg", "payload_twil_wam_4kg", "adaptive_twil_wam"}
+    assert wanted <= {j.name for j in suite.jobs()}
+    assert not wanted & {j.name for j in suite.jobs(quick=True)}
 
 
 def test_payload_rows_pass_on_targets_and_fail_on_a_miss() -> None:

@@ -34,9 +34,10 @@ tracking equals the known run's (ratio 1.00).
 
 ``world="twil_wam"``: the base holds its pose under ``twil_backstepping`` while the arm moves
 (excitation at :data:`TIME_SCALE` 0.25, the shoulder tilted back by
-:data:`MOBILE_SHOULDER_OFFSET_RAD`, the arm at kp 400 / kd 40); with the payload unknown the arm
-first holds its start pose until the gate pushed a first model (at most :data:`HOLD_MAX_S`), and
-the gate is stopped after the excitation (identify, then use); then the arm folds to
+:data:`MOBILE_SHOULDER_OFFSET_RAD`, the arm at :data:`ARM_MOBILE_KP` / :data:`ARM_MOBILE_KD` with
+the feedback inertia floor :data:`ARM_FEEDBACK_INERTIA_FLOOR_KGM2`); with the payload unknown the
+arm first holds its start pose until the gate pushed a first model (at most :data:`HOLD_MAX_S`),
+and the gate is stopped after the excitation (identify, then use); then the arm folds to
 :data:`CARRY` and the base drives to :data:`BASE_GOAL` for :data:`BASE_S` with K(q_arm) carrying
 the pushed payload (``position_error_m``, ``heading_error_rad`` in ground truth; on ``wam`` they
 are ``null``).
@@ -52,14 +53,25 @@ excitation at all, the base spun 0.82 rad within 1 s and ended 1.22 m / 2.4 rad 
 fixed-base identifier (gravity no longer along the arm's base z).
 
 Measured with 4 kg at (0.05, 0, 0.03) m, lockstep, colocated: knowing the payload, the base ends
-5.6 mm / 1.4 mrad from its goal and the arm tracks to 0.00039 rad (passes). With the payload
-unknown it still fails: before the first push the arm cannot hold 4 kg (the wrist sags ~1 rad at
-START, 5.0 rad of error over the hold and the excitation) and throws the base about (1.23 m of
-drift before the goal), so the estimate (3.92 kg, COM 1.6 cm off, 379 pushes) and the base goal
-(2.0 m, 2.2 rad) miss; without the hold, the freeze and the shoulder offset the same run gave
-3.97 kg / 4.7 mm and the base 8.2 mm / 10 mrad but 0.80 rad of arm error, and a repeat of it
-5.7 rad unknown, 1.9 m of drift: the unknown phase is not reproducible while the arm flails. Left
-to do: an arm law that holds an unknown 4 kg (feedback not scaled by the payload-free D(q)).
+5.6 mm / 1.4 mrad from its goal and the arm tracks to 0.00034 rad. Unknown, before the feedback
+inertia floor: the arm could not hold 4 kg (the wrist sagged ~1 rad at START, 5.0 rad of error
+over the hold and the excitation) and threw the base about (1.23 m of drift), so the estimate
+(3.92 kg, COM 1.6 cm off) and the base goal (2.0 m, 2.2 rad) missed. With the floor (and the
+gains above; the gate's update threshold 0.2 mm, ``adapt_payload.yaml``): 3.995 kg, COM 0.47 mm
+off, the unknown phase's error 0.064 rad, base drift 1.3 cm, the base 5.6 mm / 1.35 mrad from its
+goal, the arm 0.66 mrad with the identified payload against 0.34 mrad knowing it: **1.9x, over
+the issue's 1.5x**. The remainder is the estimate's: 0.47 mm of COM error is 18 mN·m on joint 7,
+whose stiffness (D_77 + Λ_7) Kp_7 is 26 N·m/rad (the static error that leaves, 0.7 mrad, is the
+measured one). What was tried: Kp_7 400 (COM 0.16 mm off but 1.75 mrad, 5.1x) and 6400 with
+Λ_7 = 2e-4 (the hold's early pushes, COM 9 cm off along the unobservable direction of one static
+pose, then threw the arm: 5.6 rad); no hold (the excitation with the payload unknown: 4 kg fine to
+3.99 kg / 3 mm until a swing tipped the base, then 2.4 kg and 5.3 rad; 1 kg 0.997 kg but COM
+1.5 mm, 13.7x). **1 kg fails** with these settings (same COM): the gate pushed estimates from the
+static hold, whose COM is unobservable along gravity (the identifier's σ²P test passes because a
+static fit is exact), the first 8 cm off; the arm then swung (4.8 rad), so 1.013 kg, COM 8.3 cm
+off, base 2.9 m off (known: 5.7 mm). Left to do: an excitation test in the identifier's
+convergence (P itself, not σ²P, small in every direction of (m, m·c)), and a whole-body payload
+regressor (the identifier reads the fixed-base one while the base rocks).
 """
 
 from __future__ import annotations
@@ -76,8 +88,6 @@ from mobman.models.differential_drive import wrap_angle
 from mobman.msgs import ControllerStatus, JointTarget, ParameterEstimate
 from mobman.runtime.launch import bus_args
 from mobman.scenarios.harness import (
-    ARM_KD,
-    ARM_KP,
     TWIL_WHEELS,
     WAM_JOINTS,
     Stack,
@@ -117,6 +127,16 @@ def _poses(world: str) -> tuple[tuple[float, ...], tuple[tuple[float, ...], ...]
     return shift(START), tuple(shift(g) for g in EXCITATION)
 
 
+#: The arm's feedback inertia floor Λ on ``twil_wam`` [kg·m²] (``feedback_inertia_floor_kgm2`` of
+#: :mod:`mobman.control.computed_torque`): the feedback's stiffness does not fall with the wrist's
+#: payload-free inertia, so the arm holds the payload before it is identified.
+ARM_FEEDBACK_INERTIA_FLOOR_KGM2: tuple[float, ...] = (0.0, 0.5, 0.0, 0.3, 0.005, 0.005, 0.0005)
+#: The arm's gains on ``twil_wam`` (Kp [1/s²], Kd [1/s]): ωn 20 rad/s, 40 on joints 5-6 and 50 on
+#: joint 7, ζ = 1 (measured stable with :data:`ARM_FEEDBACK_INERTIA_FLOOR_KGM2`; Kp_7 6400 was
+#: not). The wrist's stiffness (D_jj + Λ_j) Kp_j sets the error a payload estimate's residual
+#: leaves (4 kg: 0.16 mm of COM error is 6 mN·m on joint 7, 1.4 mrad at Kp 400).
+ARM_MOBILE_KP: tuple[float, ...] = (400.0, 400.0, 400.0, 400.0, 1600.0, 1600.0, 2500.0)
+ARM_MOBILE_KD: tuple[float, ...] = (40.0, 40.0, 40.0, 40.0, 80.0, 80.0, 100.0)
 #: Base controller on ``twil_wam`` (K(q_arm) scheduled, with the payload once pushed).
 BASE_CONTROLLER = "twil_backstepping"
 #: The gate's thresholds (``services.adapt --config``; packaged config file).
@@ -323,7 +343,11 @@ def _run_once(
         )
         params: dict[str, Any] = dict(limits)
         if mobile:  # the base's motion disturbs the arm's fixed-base model: stiffer gains
-            params.update(kp=ARM_KP, kd=ARM_KD)
+            params.update(
+                kp=list(ARM_MOBILE_KP),
+                kd=list(ARM_MOBILE_KD),
+                feedback_inertia_floor_kgm2=list(ARM_FEEDBACK_INERTIA_FLOOR_KGM2),
+            )
         if known:
             params.update(payload_params)
             if mobile:
@@ -333,8 +357,10 @@ def _run_once(
         t_excite_s = 0.001
         events: list[Any] = []
         if mobile and not known:
-            # hold START until the gate pushed a first model: moved with the payload unknown, the
-            # arm flails (the wrist's D_77 is 1e-4 kg·m² without it) and throws the base about
+            # hold START until the gate pushed a first model (the feedback inertia floor holds
+            # the unknown payload there): excited with the payload unknown from the start, the
+            # 4 kg estimate was good (3.99 kg, 3 mm) until a swing tipped the base, then jumped
+            # to 2.4 kg / 21 cm and the pushed model threw the arm about (5.3 rad, 4.3 m of drift)
             for _ in range(int(HOLD_MAX_S / 0.5)):
                 events += activity.messages()
                 if {e.details.get("controller") for e in events if e.kind == "adapt"} >= set(

@@ -455,12 +455,12 @@ def _fault_check(s: dict[str, Any]) -> list[Row]:
 
 
 def _payload_run(
-    mass_kg: float, com_in_tool_m: tuple[float, float, float]
+    mass_kg: float, com_in_tool_m: tuple[float, float, float], world: str = "wam"
 ) -> Callable[[Path, Path], tuple[dict[str, Any], list[Path]]]:
     def run(log_dir: Path, plot_dir: Path) -> tuple[dict[str, Any], list[Path]]:
         from mobman.scenarios import payload
 
-        summary, data = payload.run(mass_kg, com_in_tool_m, log_dir=log_dir)
+        summary, data = payload.run(mass_kg, com_in_tool_m, log_dir=log_dir, world=world)
         return summary, list(payload.plot(data, plot_dir))
 
     return run
@@ -684,6 +684,16 @@ def jobs(quick: bool = False) -> list[Job]:
                 "payload_4kg",
                 "Unknown 4 kg tool payload, identified and pushed through the gated path (issue 18)",
                 _payload_run(4.0, (0.05, 0.0, 0.03)),
+                _payload_check,
+                "chapter 6 proposal (on-line identification into the controller)",
+            )
+        )
+        out.append(
+            Job(
+                "payload_twil_wam_4kg",
+                "Unknown 4 kg tool payload on the mobile manipulator: identified while the base "
+                "holds, then the base drives to its goal with it (issue 18)",
+                _payload_run(4.0, (0.05, 0.0, 0.03), world="twil_wam"),
                 _payload_check,
                 "chapter 6 proposal (on-line identification into the controller)",
             )
