@@ -69,9 +69,17 @@ pose, then threw the arm: 5.6 rad); no hold (the excitation with the payload unk
 1.5 mm, 13.7x). **1 kg fails** with these settings (same COM): the gate pushed estimates from the
 static hold, whose COM is unobservable along gravity (the identifier's σ²P test passes because a
 static fit is exact), the first 8 cm off; the arm then swung (4.8 rad), so 1.013 kg, COM 8.3 cm
-off, base 2.9 m off (known: 5.7 mm). Left to do: an excitation test in the identifier's
-convergence (P itself, not σ²P, small in every direction of (m, m·c)), and a whole-body payload
-regressor (the identifier reads the fixed-base one while the base rocks).
+off, base 2.9 m off (known: 5.7 mm). Tried and dropped (measured, 1 kg and 4 kg each): an
+excitation test in the identifier's convergence (P itself, not σ²P, small in every direction of
+(m, m·c): 0.033 of p0 after 2 s at rest, 4e-8 to 7e-6 after 8 s of wrist motion), with wrist-only
+passes (joints 5-7, ±0.6-0.8 rad, time scale 0.1 or 0.25) in place of the static hold: 1 kg then
+passes everything but the ratio (0.9993 kg, COM 0.34 mm, base 5.7 mm, 0.69 mrad, 4.2x), but 4 kg
+fails in all three variants in the same way: the first push is good (3.995 kg, COM 1-4 mm off),
+it lands while the arm moves, the next estimates degrade (3.81 kg, COM 3.5 cm off) and the arm
+flails (5.4 rad, base 2-3 m off); a push landing at rest (the static hold) does not. Left to do:
+find why a payload push mid-motion throws the 4 kg arm (the base's K(q_arm) gets it at the same
+tick), then the excitation test and the wrist passes; and a whole-body payload regressor (the
+identifier reads the fixed-base one while the base rocks).
 """
 
 from __future__ import annotations
