@@ -39,7 +39,7 @@ Pure numpy / Pinocchio.
 
 from __future__ import annotations
 
-from collections import Counter, OrderedDict
+from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, cast
@@ -48,7 +48,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from mobman.ident.estimator import STATE_FLAGS, estimate_fields
+from mobman.ident.estimator import STATE_FLAGS, CountedIdentifier
 from mobman.ident.payload import PAYLOAD_NAMES
 from mobman.ident.rls import RecursiveLeastSquares
 from mobman.models.payload import LINK7_JOINT, payload_from_parameters
@@ -89,7 +89,7 @@ class BaseInertiaConvergence:
     max_relative_std: float = 0.03
 
 
-class BaseInertiaIdentifier:
+class BaseInertiaIdentifier(CountedIdentifier):
     """RLS identification of the chassis (m_c, I_c) and the payload on the whole robot.
 
     Feed the base's joint states with :meth:`update` and the arm's with :meth:`update_arm`, in
@@ -121,6 +121,9 @@ class BaseInertiaIdentifier:
         residual_warmup: Samples with base rows before the guard acts.
         convergence: Convergence test.
     """
+
+    PARAMETER_NAMES = BASE_INERTIA_NAMES
+    FLAG_NAMES = BASE_INERTIA_FLAGS
 
     def __init__(
         self,
@@ -187,25 +190,12 @@ class BaseInertiaIdentifier:
         self._waiting: OrderedDict[int, tuple[int, FloatArray, FloatArray, FloatArray]] = (
             OrderedDict()
         )
-        self.counts: Counter[str] = Counter()
-        self._flags: set[str] = set()
-        self.states = 0
-        self.samples = 0
+        self._reset_counters()
         self.base_samples = 0
         #: Running mean of the accepted base rows' |prediction error| (N, N·m).
         self.base_residual = np.zeros(2)
-        self.rejected = 0
-        self.last_tick = -1
-        self.last_stamp_ns = 0
-        self.converged = False
         self._snapshot: FloatArray | None = None
         self._next_check = self.convergence.window
-
-    def _flag(self, name: str) -> tuple[str, ...]:
-        self.counts[name] += 1
-        self._flags.add(name)
-        self.rejected += 1
-        return (name,)
 
     @staticmethod
     def _order(
@@ -435,18 +425,3 @@ class BaseInertiaIdentifier:
         out = np.zeros(len(BASE_INERTIA_NAMES))
         out[:3] = d[:3]
         return cast("FloatArray", np.where(np.isfinite(out), np.clip(out, 0.0, None), 0.0))
-
-    def estimate(self, clear_flags: bool = True) -> dict[str, Any]:
-        """The fields of a ``mobman.msgs.ParameterEstimate`` (without ``robot``)."""
-        return estimate_fields(self, BASE_INERTIA_NAMES, BASE_INERTIA_FLAGS, clear_flags)
-
-    def stats(self) -> dict[str, int]:
-        """Counters: states seen, samples used, rejections, scalar updates and every flag."""
-        out = {
-            "states": self.states,
-            "samples": self.samples,
-            "rejected": self.rejected,
-            "updates": self.rls.updates,
-        }
-        out.update({f: int(self.counts.get(f, 0)) for f in BASE_INERTIA_FLAGS})
-        return out

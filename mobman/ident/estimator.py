@@ -34,7 +34,7 @@ import math
 from collections import Counter
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import Any, Literal, Protocol
+from typing import Any, ClassVar, Literal, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -51,6 +51,7 @@ __all__ = [
     "GuardConfig",
     "ConvergenceConfig",
     "TwilIdentifier",
+    "CountedIdentifier",
     "JointStateLike",
     "JointStateRecord",
     "FLAGS",
@@ -162,6 +163,53 @@ def estimate_fields(
         "converged": identifier.converged,
         "flags": flags,
     }
+
+
+class CountedIdentifier:
+    """The counters, flags, estimate and stats of a joint-state RLS identifier (a mixin).
+
+    A subclass sets :attr:`PARAMETER_NAMES` and :attr:`FLAG_NAMES`, has ``rls`` (one
+    :class:`~mobman.ident.rls.RecursiveLeastSquares`), ``values`` and ``covariance``, and calls
+    :meth:`_reset_counters` from its ``reset``. Used by the payload and base-inertia identifiers.
+    """
+
+    #: The parameters' names, in the order of ``values``.
+    PARAMETER_NAMES: ClassVar[tuple[str, ...]]
+    #: Every flag it may raise, in reporting order.
+    FLAG_NAMES: ClassVar[tuple[str, ...]]
+    rls: RecursiveLeastSquares
+
+    def _reset_counters(self) -> None:
+        self.counts: Counter[str] = Counter()
+        self._flags: set[str] = set()
+        self.states = 0
+        self.samples = 0
+        self.rejected = 0
+        self.last_tick = -1
+        self.last_stamp_ns = 0
+        self.converged = False
+
+    def _flag(self, name: str) -> tuple[str, ...]:
+        """Count a rejected state under ``name``; returns ``(name,)`` (the flags it raised)."""
+        self.counts[name] += 1
+        self._flags.add(name)
+        self.rejected += 1
+        return (name,)
+
+    def estimate(self, clear_flags: bool = True) -> dict[str, Any]:
+        """The fields of a ``mobman.msgs.ParameterEstimate`` (without ``robot``)."""
+        return estimate_fields(self, self.PARAMETER_NAMES, self.FLAG_NAMES, clear_flags)
+
+    def stats(self) -> dict[str, int]:
+        """Counters: states seen, samples used, rejections, scalar updates and every flag."""
+        out = {
+            "states": self.states,
+            "samples": self.samples,
+            "rejected": self.rejected,
+            "updates": self.rls.updates,
+        }
+        out.update({f: int(self.counts.get(f, 0)) for f in self.FLAG_NAMES})
+        return out
 
 
 class TwilIdentifier:

@@ -38,7 +38,6 @@ Pure numpy / Pinocchio.
 from __future__ import annotations
 
 import math
-from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -47,7 +46,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from mobman.ident.estimator import STATE_FLAGS, estimate_fields
+from mobman.ident.estimator import STATE_FLAGS, CountedIdentifier
 from mobman.ident.rls import RecursiveLeastSquares
 from mobman.models.payload import Payload, payload_from_parameters
 
@@ -92,7 +91,7 @@ class PayloadConvergence:
     min_mass_kg: float = 0.1
 
 
-class PayloadIdentifier:
+class PayloadIdentifier(CountedIdentifier):
     """RLS identification of a payload at the WAM's tool from joint states (module docstring).
 
     Args:
@@ -107,6 +106,9 @@ class PayloadIdentifier:
         convergence: Convergence test.
         robot: Robot name (the estimate's).
     """
+
+    PARAMETER_NAMES = PAYLOAD_NAMES
+    FLAG_NAMES = PAYLOAD_FLAGS
 
     def __init__(
         self,
@@ -142,22 +144,9 @@ class PayloadIdentifier:
         """Forget all data: θ = 0, P = P0, zero counters."""
         self.rls.reset()
         self._prev: tuple[int, int, FloatArray, FloatArray] | None = None
-        self.counts: Counter[str] = Counter()
-        self._flags: set[str] = set()
-        self.states = 0
-        self.samples = 0
-        self.rejected = 0
-        self.last_tick = -1
-        self.last_stamp_ns = 0
-        self.converged = False
+        self._reset_counters()
         self._snapshot: Payload | None = None
         self._next_check = self.convergence.window
-
-    def _flag(self, name: str) -> tuple[str, ...]:
-        self.counts[name] += 1
-        self._flags.add(name)
-        self.rejected += 1
-        return (name,)
 
     def _order(self, names: Sequence[str]) -> list[int] | None:
         key = tuple(names)
@@ -295,18 +284,3 @@ class PayloadIdentifier:
             jac[1 + i, 1 + i] = 1.0 / m
         out = np.diag(jac @ cov @ jac.T)
         return np.where(np.isfinite(out), np.clip(out, 0.0, None), 0.0)
-
-    def estimate(self, clear_flags: bool = True) -> dict[str, Any]:
-        """The fields of a ``mobman.msgs.ParameterEstimate`` (without ``robot``)."""
-        return estimate_fields(self, PAYLOAD_NAMES, PAYLOAD_FLAGS, clear_flags)
-
-    def stats(self) -> dict[str, int]:
-        """Counters: states seen, samples used, rejections, scalar updates and every flag."""
-        out = {
-            "states": self.states,
-            "samples": self.samples,
-            "rejected": self.rejected,
-            "updates": self.rls.updates,
-        }
-        out.update({f: int(self.counts.get(f, 0)) for f in PAYLOAD_FLAGS})
-        return out
