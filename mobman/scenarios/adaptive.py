@@ -198,7 +198,7 @@ def run(
             if i > 0:
                 _back_to_start(s, world)
             if mode == "adaptive":
-                s.processes["ident"] = s.group.start_module(
+                s.start_service(
                     "ident",
                     "services.ident",
                     [
@@ -212,22 +212,14 @@ def run(
                         str(config),
                         "--forgetting",
                         str(ident_forgetting),
-                        *bus_args(s.peer_config()),
                     ],
                 )
-                s.processes["adapt"] = s.group.start_module(
+                s.start_service(
                     "adapt",
                     "services.adapt",
-                    [
-                        "--controller",
-                        f"{CONTROLLER}@twil_ctrl",
-                        "--config",
-                        str(config),
-                        *bus_args(s.peer_config()),
-                    ],
+                    ["--controller", f"{CONTROLLER}@twil_ctrl", "--config", str(config)],
                 )
-                s._wait_alive(watcher, "ident", keys.alive("ident"))
-                s._wait_alive(watcher, "adapt", keys.alive("adapt"))
+                s.wait_alive("ident", "adapt")
             time.sleep(0.5)  # subscriptions propagate to every peer
             for c in collectors.values():
                 c.clear()
@@ -595,8 +587,6 @@ def run_whole_robot(
         JointTarget,
         ParameterEstimate,
     )
-    from mobman.resources import config_file
-    from mobman.runtime.launch import bus_args
     from mobman.scenarios import payload as payload_scenario
 
     mass, com = float(payload[0]), [float(v) for v in payload[1]]
@@ -621,7 +611,6 @@ def run_whole_robot(
             estimates = s.collect(keys.estimate("wam"), ParameterEstimate)
             activity_base = s.collect(keys.activity("adapt_base"), ActivityEvent)
             estimates_base = s.collect(keys.estimate("twil"), ParameterEstimate)
-            watcher = s.bus.liveliness_watcher(keys.alive("**"))
             believed = mass if mode == "true" else mass * payload_scale
             carried = {"payload_mass_kg": believed, "payload_com_in_tool_m": com}
             believed_chassis = chassis_scale_true if mode == "true" else chassis_scale
@@ -630,56 +619,24 @@ def run_whole_robot(
             s.set_parameters("wam_ctrl", ARM_CONTROLLER, {**arm_parameters(), **carried})
             s.set_parameters("wam_ctrl", ARM_CONTROLLER, limits)
             if mode == "adaptive":
-                s.processes["ident"] = s.group.start_module(
+                s.start_service(
                     "ident",
                     "services.ident",
-                    ["--estimator", "payload", "--robot", "wam", "--decimation", "100"]
-                    + bus_args(s.peer_config()),
+                    ["--estimator", "payload", "--robot", "wam", "--decimation", "100"],
                 )
-                s.processes["adapt"] = s.group.start_module(
+                s.start_adapter(
                     "adapt",
-                    "services.adapt",
-                    [
-                        "--controller",
-                        f"{CONTROLLER}@twil_ctrl",
-                        "--controller",
-                        f"{ARM_CONTROLLER}@wam_ctrl",
-                        "--robot",
-                        "wam",
-                        "--config",
-                        str(config_file(PAYLOAD_CONFIG)),
-                        "--via",
-                        "host",
-                        *bus_args(s.peer_config()),
-                    ],
+                    "wam",
+                    [f"{CONTROLLER}@twil_ctrl", f"{ARM_CONTROLLER}@wam_ctrl"],
+                    PAYLOAD_CONFIG,
                 )
-                s.processes["ident_base"] = s.group.start_module(
+                s.start_service(
                     "ident_base",
                     "services.ident",
-                    ["--estimator", "base", "--name", "ident_base", "--decimation", "100"]
-                    + bus_args(s.peer_config()),
+                    ["--estimator", "base", "--name", "ident_base", "--decimation", "100"],
                 )
-                s.processes["adapt_base"] = s.group.start_module(
-                    "adapt_base",
-                    "services.adapt",
-                    [
-                        "--controller",
-                        f"{CONTROLLER}@twil_ctrl",
-                        "--robot",
-                        "twil",
-                        "--name",
-                        "adapt_base",
-                        "--config",
-                        str(config_file(BASE_CONFIG)),
-                        "--via",
-                        "host",
-                        *bus_args(s.peer_config()),
-                    ],
-                )
-                s._wait_alive(watcher, "ident", keys.alive("ident"))
-                s._wait_alive(watcher, "adapt", keys.alive("adapt"))
-                s._wait_alive(watcher, "ident_base", keys.alive("ident_base"))
-                s._wait_alive(watcher, "adapt_base", keys.alive("adapt_base"))
+                s.start_adapter("adapt_base", "twil", [f"{CONTROLLER}@twil_ctrl"], BASE_CONFIG)
+                s.wait_alive("ident", "adapt", "ident_base", "adapt_base")
             time.sleep(0.5)
             for c in (truth, odometry, activity, estimates, activity_base, estimates_base):
                 c.clear()

@@ -255,6 +255,40 @@ class Stack:
             )
         time.sleep(0.3)  # let every subscription propagate to every peer
 
+    def start_service(self, name: str, module: str, args: Sequence[str]) -> ServiceProcess:
+        """Start ``module`` as ``name`` (``processes[name]``) on this stack's bus; see :meth:`wait_alive`."""
+        proc = self.group.start_module(name, module, [*args, *bus_args(self.peer_config())])
+        self.processes[name] = proc
+        return proc
+
+    def start_adapter(
+        self, name: str, robot: str, controllers: Sequence[str], config: str
+    ) -> ServiceProcess:
+        """``services.adapt`` as ``name``: ``robot``'s estimates through the gate of the packaged ``config`` to ``controllers`` (``NAME@HOST``), via their hosts."""
+        from mobman.resources import config_file
+
+        return self.start_service(
+            name,
+            "services.adapt",
+            [
+                *(a for c in controllers for a in ("--controller", c)),
+                "--robot",
+                robot,
+                "--name",
+                name,
+                "--config",
+                str(config_file(config)),
+                "--via",
+                "host",
+            ],
+        )
+
+    def wait_alive(self, *names: str) -> None:
+        """Wait until each service started by :meth:`start_service` shows its token ``alive/NAME``."""
+        watcher = self.bus.liveliness_watcher(self.keys.alive("**"))
+        for name in names:
+            self._wait_alive(watcher, name, self.keys.alive(name))
+
     def _wait_alive(self, watcher: Any, name: str, key: str) -> None:
         deadline = time.monotonic() + self.wait_s
         proc = self.processes[name]

@@ -94,7 +94,6 @@ import numpy as np
 
 from mobman.models.differential_drive import wrap_angle
 from mobman.msgs import ControllerStatus, JointTarget, ParameterEstimate
-from mobman.runtime.launch import bus_args
 from mobman.scenarios.harness import (
     TWIL_WHEELS,
     WAM_JOINTS,
@@ -235,13 +234,6 @@ def _one_pass(
     return t0_s, now
 
 
-def _wait_alive(s: Stack, service: str, timeout_s: float = 30.0) -> None:
-    watcher = s.bus.liveliness_watcher(s.keys.alive("**"))
-    if not watcher.wait_for(s.keys.alive(service), True, timeout_s):
-        proc = s.processes.get(service)
-        raise TimeoutError(f"{service} did not come up:\n{proc.log_tail() if proc else ''}")
-
-
 def _phase_error(status: dict[str, np.ndarray], t0: float, t1: float) -> float:
     t = status["t"]
     window = (t >= t0) & (t <= t1)
@@ -280,7 +272,6 @@ def _run_once(
     base_s: float = BASE_S,
 ) -> dict[str, Any]:
     from mobman.msgs import ActivityEvent, BaseGoal, BasePose
-    from mobman.resources import config_file
 
     mobile = world == "twil_wam"
     sim_args = [
@@ -310,36 +301,15 @@ def _run_once(
     }
     with stack as s:
         targets = [f"{CONTROLLER}@{HOST}"] + ([f"{BASE_CONTROLLER}@twil_ctrl"] if mobile else [])
-        s.processes["ident"] = s.group.start_module(
+        s.start_service(
             "ident",
             "services.ident",
-            [
-                "--estimator",
-                "payload",
-                "--robot",
-                "wam",
-                "--decimation",
-                "100",
-                *bus_args(s.peer_config()),
-            ],
+            ["--estimator", "payload", "--robot", "wam", "--decimation", "100"],
         )
-        _wait_alive(s, "ident")
+        s.wait_alive("ident")
         if not known:  # the estimate reaches the controllers only through the gated path
-            s.processes["adapt"] = s.group.start_module(
-                "adapt",
-                "services.adapt",
-                [
-                    *(a for t in targets for a in ("--controller", t)),
-                    "--robot",
-                    "wam",
-                    "--config",
-                    str(config_file(ADAPT_CONFIG)),
-                    "--via",
-                    "host",
-                    *bus_args(s.peer_config()),
-                ],
-            )
-            _wait_alive(s, "adapt")
+            s.start_adapter("adapt", "wam", targets, ADAPT_CONFIG)
+            s.wait_alive("adapt")
         estimates = s.collect(s.keys.estimate("wam"), ParameterEstimate)
         activity = s.collect(s.keys.activity("adapt"), ActivityEvent)
         states = s.joint_states("wam")
