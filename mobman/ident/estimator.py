@@ -52,6 +52,7 @@ __all__ = [
     "ConvergenceConfig",
     "TwilIdentifier",
     "CountedIdentifier",
+    "IdentifierCounters",
     "JointStateLike",
     "JointStateRecord",
     "FLAGS",
@@ -165,8 +166,25 @@ def estimate_fields(
     }
 
 
-class CountedIdentifier:
-    """The counters, flags, estimate and stats of a joint-state RLS identifier (a mixin).
+class IdentifierCounters:
+    """The counters every joint-state identifier keeps (a mixin; :func:`estimate_fields` reads them).
+
+    A subclass calls :meth:`_reset_counters` from its ``reset``.
+    """
+
+    def _reset_counters(self) -> None:
+        self.counts: Counter[str] = Counter()
+        self._flags: set[str] = set()
+        self.states = 0
+        self.samples = 0
+        self.rejected = 0
+        self.last_tick = -1
+        self.last_stamp_ns = 0
+        self.converged = False
+
+
+class CountedIdentifier(IdentifierCounters):
+    """The flags, estimate and stats of a joint-state identifier with one RLS (a mixin).
 
     A subclass sets :attr:`PARAMETER_NAMES` and :attr:`FLAG_NAMES`, has ``rls`` (one
     :class:`~mobman.ident.rls.RecursiveLeastSquares`), ``values`` and ``covariance``, and calls
@@ -178,16 +196,6 @@ class CountedIdentifier:
     #: Every flag it may raise, in reporting order.
     FLAG_NAMES: ClassVar[tuple[str, ...]]
     rls: RecursiveLeastSquares
-
-    def _reset_counters(self) -> None:
-        self.counts: Counter[str] = Counter()
-        self._flags: set[str] = set()
-        self.states = 0
-        self.samples = 0
-        self.rejected = 0
-        self.last_tick = -1
-        self.last_stamp_ns = 0
-        self.converged = False
 
     def _flag(self, name: str) -> tuple[str, ...]:
         """Count a rejected state under ``name``; returns ``(name,)`` (the flags it raised)."""
@@ -212,7 +220,7 @@ class CountedIdentifier:
         return out
 
 
-class TwilIdentifier:
+class TwilIdentifier(IdentifierCounters):
     """RLS identification of K5...K8 from joint states.
 
     Args:
@@ -275,14 +283,7 @@ class TwilIdentifier:
         self.linear.reset()
         self.angular.reset()
         self._prev: tuple[int, int, tuple[float, float]] | None = None  # (tick, stamp_ns, u)
-        self.counts: Counter[str] = Counter()
-        self._flags: set[str] = set()
-        self.states = 0
-        self.samples = 0
-        self.rejected = 0
-        self.last_tick = -1
-        self.last_stamp_ns = 0
-        self.converged = False
+        self._reset_counters()
         self._snapshot: FloatArray | None = None
         self._next_check = self.convergence.window
 
