@@ -248,6 +248,8 @@ class SimService(TickProtocol, SimQueries, Colocation, ComponentBase):
             if self.paused:
                 self.step_budget -= 1
                 if self.step_budget == 0:
+                    if self._apply_log is not None:  # complete on disk when the step returns
+                        self._apply_log.flush()
                     reply = self._reply(True, f"stepped to tick {self.tick}")
                     for d in self._step_waiters:
                         d.reply(reply)
