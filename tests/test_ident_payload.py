@@ -155,3 +155,105 @@ def test_samples_at_a_joint_limit_are_refused_and_leave_the_estimate_unbiased() 
     print("guarded", est, "unguarded", biased)
     assert unguarded.counts["limit"] == 0
     assert abs(biased.mass_kg - payload.mass_kg) > 2 * abs(est.mass_kg - payload.mass_kg)
+
+
+# ----------------------------------------------------------------------------- on a moving base
+NAMES = tuple(f"wam_joint_{i}" for i in range(1, 8))
+
+
+@dataclass
+class _BaseState:
+    tick: int
+    stamp_ns: int
+    position_m: tuple[float, ...]
+    orientation_xyzw: tuple[float, ...]
+    linear_velocity_m_s: tuple[float, ...]
+    angular_velocity_rad_s: tuple[float, ...]
+
+
+def _floating() -> PayloadIdentifier:
+    from mobman.models.floating_base import FloatingBaseArm
+
+    return PayloadIdentifier(floating_base=FloatingBaseArm())
+
+
+def test_recovers_the_payload_on_the_moving_twil_from_pybullet() -> None:
+    """Swinging on the Twil (chassis rocking 1-3 mrad, wheels pushing), 4 kg hidden: the floating-base identifier gets m within 0.01 % and the COM within 0.05 mm; the fixed-base one misses the COM by > 1 cm."""
+    from test_models_floating_base import rocking_run
+
+    payload = Payload(4.0, (0.05, 0.0, 0.03))
+    _, samples = rocking_run(payload)
+    floating, fixed = _floating(), PayloadIdentifier()
+    for q, qd, qdd, tau, base in samples:
+        floating.sample(q, qd, qdd, tau, base)
+        fixed.sample(q, qd, qdd, tau)
+
+    def com_error(ident: PayloadIdentifier) -> float:
+        return float(
+            np.linalg.norm(np.subtract(ident.payload.com_in_tool_m, payload.com_in_tool_m))
+        )
+
+    assert floating.payload.mass_kg == pytest.approx(4.0, rel=1e-4)
+    assert com_error(floating) < 5e-5
+    assert com_error(fixed) > 0.01
+
+
+def _moving_states(n: int, payload: Payload, seed: int) -> tuple[list[_State], list[_BaseState]]:
+    """Joint and base states of a chassis on a random smooth motion, efforts exact from the model."""
+    from mobman.models.floating_base import FloatingBaseArm, base_acceleration, base_twist
+
+    model = FloatingBaseArm()
+    loaded = FloatingBaseArm()
+    from mobman.models.payload import add_payload
+
+    loaded.model = add_payload(model.model, payload)
+    loaded.data = loaded.model.createData()
+    rng = np.random.default_rng(seed)
+    dt = 1e-3
+    q, qd = rng.uniform(-1.0, 1.0, 7), rng.uniform(-0.5, 0.5, 7)
+    position = np.array([0.3, -0.2, 0.1])
+    yaw, v, w = 0.4, np.array([0.2, 0.05, 0.01]), np.array([0.01, -0.02, 0.3])
+    joints, bases = [], []
+    tau = np.zeros(7)
+    for k in range(n):
+        half = 0.5 * yaw
+        orn = (0.0, 0.0, float(np.sin(half)), float(np.cos(half)))
+        joints.append(_State(k, k * 1_000_000, NAMES, q.tolist(), qd.tolist(), tau.tolist()))
+        bases.append(_BaseState(k, k * 1_000_000, tuple(position), orn, tuple(v), tuple(w)))
+        qdd, vd, wd = rng.uniform(-2, 2, 7), rng.uniform(-1, 1, 3), rng.uniform(-1, 1, 3)
+        tau = loaded.arm_torques(
+            position, orn, q, base_twist(orn, v, w), qd, base_acceleration(orn, v, w, vd, wd), qdd
+        )
+        qd, v, w = qd + dt * qdd, v + dt * vd, w + dt * wd
+        q, position, yaw = q + dt * qd, position + dt * v, yaw + dt * w[2]
+    return joints, bases
+
+
+def test_joint_states_wait_for_the_base_state_of_their_tick() -> None:
+    """Fed all joint states first, or all base states first, the floating-base identifier uses every sample and gets the same payload."""
+    payload = Payload(2.0, (0.02, -0.01, 0.05))
+    joints, bases = _moving_states(300, payload, seed=5)
+    first, second = _floating(), _floating()
+    for state in joints:
+        first.update(state)
+    assert first.rls.updates == 0  # nothing without the chassis's motion
+    for state in bases:
+        first.update_base(state)
+        second.update_base(state)
+    for state in joints:
+        second.update(state)
+    assert first.samples == second.samples == 299
+    np.testing.assert_allclose(first.parameters, second.parameters, rtol=1e-9, atol=1e-12)
+    assert first.payload.mass_kg == pytest.approx(2.0, rel=1e-3)
+
+
+def test_a_missing_base_state_drops_its_joint_state_as_unpaired() -> None:
+    """A joint state whose tick has no base state (a later one came) is flagged unpaired, and the chain restarts after it."""
+    joints, bases = _moving_states(10, PAYLOAD, seed=6)
+    ident = _floating()
+    for state in bases[:4] + bases[5:]:
+        ident.update_base(state)
+    flags = [ident.update(state) for state in joints]
+    assert flags[4] == ("unpaired",)
+    assert ident.stats()["unpaired"] == 1
+    assert ident.samples == 10 - 1 - 2  # k = 1..3, then 6..9 (5 starts the chain again)

@@ -65,24 +65,23 @@ def test_the_estimate_went_through_the_gated_adaptation_path(summary: dict) -> N
     assert summary["failed_pushes"] == 0
 
 
-MOBILE_RATIO = pytest.mark.xfail(
-    strict=True,
-    reason="twil_wam, 4 kg: tracking with the identified payload 0.66 mrad against 0.34 mrad known "
-    "(1.9x): the estimate's 0.47 mm of COM error on joint 7's 26 N·m/rad (payload.py docstring)",
-)
+MOBILE_CASES = {"1kg": (1.0, (0.05, 0.0, 0.03)), "4kg": (4.0, (0.05, 0.0, 0.03))}
 
 
-@pytest.fixture(scope="module")
-def mobile_summary(tmp_path_factory: pytest.TempPathFactory) -> dict:
-    """One twil_wam run with a hidden 4 kg payload (COM (0.05, 0, 0.03) m), both stacks."""
+@pytest.fixture(scope="module", params=list(MOBILE_CASES))
+def mobile_summary(
+    request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
+) -> dict:
+    """One twil_wam run per payload of 1-4 kg (COM (0.05, 0, 0.03) m), hidden and known."""
+    mass, com = MOBILE_CASES[request.param]
     out, _ = payload.run(
-        4.0, (0.05, 0.0, 0.03), world="twil_wam", log_dir=tmp_path_factory.mktemp("payload_twil")
+        mass, com, world="twil_wam", log_dir=tmp_path_factory.mktemp("payload_twil")
     )
     return out
 
 
 def test_twil_wam_base_goal_within_2_cm_and_2_degrees(mobile_summary: dict) -> None:
-    """On twil_wam the base ends within 2 cm and 2 deg of its goal in ground truth, 4 kg identified."""
+    """On twil_wam the base ends within 2 cm and 2 deg of its goal in ground truth, the payload identified."""
     assert mobile_summary["position_error_m"] < 0.02
     assert mobile_summary["heading_error_rad"] < np.radians(2.0)
 
@@ -96,18 +95,18 @@ def test_twil_wam_base_goal_with_known_payload_within_2_cm_and_2_degrees(
 
 
 def test_twil_wam_identified_payload_within_5_percent_and_1_cm(mobile_summary: dict) -> None:
-    """On twil_wam the 4 kg payload is identified within 5 % (mass) and 1 cm (COM) and pushed."""
+    """On twil_wam the payload is identified within 5 % (mass) and 1 cm (COM) and pushed."""
+    mass = mobile_summary["payload_mass_true_kg"]
     assert mobile_summary["pushed"]
-    assert abs(mobile_summary["payload_mass_estimate_kg"] - 4.0) < 0.05 * 4.0
+    assert abs(mobile_summary["payload_mass_estimate_kg"] - mass) < 0.05 * mass
     assert mobile_summary["payload_com_error_m"] < 0.01
 
 
 def test_twil_wam_tracking_with_the_identified_payload_under_0_01_rad(mobile_summary: dict) -> None:
-    """On twil_wam the arm tracks the measured pass within 0.01 rad with the identified 4 kg."""
+    """On twil_wam the arm tracks the measured pass within 0.01 rad with the identified payload."""
     assert mobile_summary["arm_tracking_error_rad"] < 0.01
 
 
-@MOBILE_RATIO
 def test_twil_wam_tracking_with_the_identified_payload_within_1_5x_known(
     mobile_summary: dict,
 ) -> None:

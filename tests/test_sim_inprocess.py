@@ -347,3 +347,36 @@ def test_the_readme_driver_skeleton_runs_under_the_service() -> None:
     finally:
         sim.close()
     assert not can.enabled
+
+
+def test_base_state_is_published_only_when_asked_and_agrees_with_ground_truth() -> None:
+    """publish_base_state on: one BaseState per tick whose planar part is the tick's BasePose; off (default): none."""
+    import math
+
+    from mobman.msgs import BasePose, BaseState
+
+    for enabled in (False, True):
+        r = Rig(publish_base_state=enabled)
+        try:
+            states = r.ctl.subscriber(r.keys.base_state("twil"), BaseState, mode="queue")
+            truth = r.ctl.subscriber(r.keys.ground_truth("twil"), BasePose, mode="queue")
+            for _ in range(3):
+                r.tick(base=(0.5, 0.3))
+            r.sim._between_ticks()
+            got = [m.message for m in states.drain()]
+            poses = {m.message.tick: m.message for m in truth.drain()}
+        finally:
+            r.close()
+        if not enabled:
+            assert got == []
+            continue
+        assert [m.tick for m in got] == sorted(poses)[-len(got) :] and len(got) >= 3
+        for m in got:
+            pose = poses[m.tick]
+            x, y, z, w = m.orientation_xyzw
+            assert m.frame == "world"
+            assert m.position_m[:2] == pytest.approx((pose.x_m, pose.y_m), abs=1e-12)
+            assert 2 * math.atan2(z, w) == pytest.approx(pose.theta_rad, abs=1e-12)
+            vx, vy, _ = m.linear_velocity_m_s
+            assert math.hypot(vx, vy) == pytest.approx(abs(pose.v_m_s), abs=1e-12)
+            assert m.angular_velocity_rad_s[2] == pytest.approx(pose.omega_rad_s, abs=1e-12)

@@ -117,3 +117,20 @@ def test_twil_wam_splits_one_body_into_two_robots() -> None:
         assert len(world.actuated_names) == 9
     finally:
         world.close()
+
+
+def test_base_state_velocity_is_the_derivative_of_its_position(twil: World) -> None:
+    """The 6-DOF ground truth: its origin is the planar ground truth's, and its velocity the finite difference of its position (3D)."""
+    twil.reset()
+    for _ in range(300):
+        twil.step([0.4, -0.1])
+    p0, orn0, v0, _ = twil.base_state()
+    x, y, theta, v, _ = twil.base_pose()
+    assert p0[:2] == pytest.approx((x, y), abs=1e-12)
+    assert 2 * math.atan2(orn0[2], orn0[3]) == pytest.approx(theta, abs=1e-3)  # nearly level
+    twil.step([0.4, -0.1])
+    p1, orn1, v1, _ = twil.base_state()
+    # semi-implicit Euler: the position moved by the new velocity
+    assert np.subtract(p1, p0) / 1e-3 == pytest.approx(np.array(v1), abs=2e-4)
+    assert math.hypot(*np.array(v0)[:2]) == pytest.approx(abs(v), abs=1e-3)
+    assert sum(c * c for c in orn1) == pytest.approx(1.0, abs=1e-6)  # PyBullet's float precision

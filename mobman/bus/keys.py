@@ -58,6 +58,10 @@ class Keys:
         """BasePose from the simulator."""
         return self._k(robot, "ground_truth")
 
+    def base_state(self, robot: str) -> str:
+        """BaseState (6-DOF ground truth) from the simulator, when ``publish_base_state`` is on."""
+        return self._k(robot, "base_state")
+
     def odometry(self, robot: str) -> str:
         """BasePose estimated from the wheels."""
         return self._k(robot, "odometry")

@@ -13,8 +13,18 @@ with Y_7 the last 10 columns of Pinocchio's joint-torque regressor
 The sample of two successive joint states k−1, k (one control tick, the simulator's one physics
 step): q = q_{k−1}, q̇ = q̇_{k−1}, q̈ = (q̇_k − q̇_{k−1}) / Δt and τ = the effort state k reports
 (the effort applied from k−1 to k). That is PyBullet's semi-implicit Euler step exactly, so the
-equation holds to round-off in simulation. The base must not move (world ``wam``, or the Twil at
-rest): the fixed-base model sees no base acceleration.
+equation holds to round-off in simulation. The fixed-base model holds on a base that does not
+move (world ``wam``).
+
+On a moving base (``twil_wam``; ``floating_base``, :class:`mobman.models.floating_base.
+FloatingBaseArm`): RNEA_known and Y_7 are the arm rows of the Twil+WAM on a free-flyer root, given
+the chassis's 6-DOF motion from its base states (:meth:`PayloadIdentifier.update_base`,
+``mobman.msgs.BaseState``): the pose and body twist of k−1 and the acceleration from the
+world-frame velocities of k−1 and k. Each joint state waits for the base state of its tick
+(``unpaired``: it never came). Measured (#18, 4 kg, the excitation of ``mobman scenario payload
+--world twil_wam``): with the fixed-base model the true payload left 0.3-0.9 N·m rms of residual
+on joints 1-3 (the chassis pitching and rolling on its wheels and castor) and the estimate's
+centre of mass was 0.7 mm off.
 
 Reported: the payload as a point mass, mass m and centre of mass m·c / m in the tool frame
 (:func:`mobman.models.payload.payload_from_parameters`); the rotational parameters are estimated
@@ -38,6 +48,7 @@ Pure numpy / Pinocchio.
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -48,6 +59,7 @@ from numpy.typing import NDArray
 
 from mobman.ident.estimator import STATE_FLAGS, CountedIdentifier
 from mobman.ident.rls import RecursiveLeastSquares
+from mobman.models.floating_base import FloatingBaseArm, base_acceleration, base_twist
 from mobman.models.payload import Payload, payload_from_parameters
 
 FloatArray = NDArray[np.float64]
@@ -68,8 +80,12 @@ PAYLOAD_NAMES: tuple[str, ...] = (
     "payload_com_y_in_tool_m",
     "payload_com_z_in_tool_m",
 )
-PAYLOAD_FLAGS: tuple[str, ...] = (*STATE_FLAGS, "limit")
+PAYLOAD_FLAGS: tuple[str, ...] = (*STATE_FLAGS, "limit", "unpaired")
+#: Joint states kept while waiting for the base state of the same tick (10 s at 1 kHz).
+_KEEP = 10_000
 N_PARAMS = 10
+#: A base state as kept: (stamp [ns], position [m], orientation (x, y, z, w), v_w [m/s], ω_w [rad/s]).
+BaseMotion = tuple[int, tuple[float, ...], tuple[float, ...], FloatArray, FloatArray]
 
 
 @dataclass(frozen=True)
@@ -120,6 +136,7 @@ class PayloadIdentifier(CountedIdentifier):
         max_abs_qdd_rad_s2: float = 500.0,
         convergence: PayloadConvergence | None = None,
         limit_margin_rad: float = 0.02,
+        floating_base: FloatingBaseArm | None = None,
     ) -> None:
         if model is None:
             from mobman.models.wam_pinocchio import WamPinocchioModel
@@ -136,6 +153,9 @@ class PayloadIdentifier(CountedIdentifier):
         self.lower_rad = np.asarray(model.lowerPositionLimit, dtype=np.float64) + margin
         self.upper_rad = np.asarray(model.upperPositionLimit, dtype=np.float64) - margin
         self.convergence = convergence or PayloadConvergence()
+        #: The arm on its moving chassis (None: the fixed-base ``model``); with it, every joint
+        #: state waits for the base state of its tick (:meth:`update_base`).
+        self.floating_base = floating_base
         self._index: tuple[tuple[str, ...], list[int]] | None = None
         self.reset()
 
@@ -143,7 +163,11 @@ class PayloadIdentifier(CountedIdentifier):
     def reset(self) -> None:
         """Forget all data: θ = 0, P = P0, zero counters."""
         self.rls.reset()
-        self._prev: tuple[int, int, FloatArray, FloatArray] | None = None
+        self._prev: tuple[int, int, FloatArray, FloatArray, BaseMotion | None] | None = None
+        self._waiting: OrderedDict[int, tuple[int, FloatArray, FloatArray, FloatArray]] = (
+            OrderedDict()
+        )
+        self._bases: OrderedDict[int, BaseMotion] = OrderedDict()
         self._reset_counters()
         self._snapshot: Payload | None = None
         self._next_check = self.convergence.window
@@ -160,15 +184,31 @@ class PayloadIdentifier(CountedIdentifier):
         return order
 
     # ------------------------------------------------------------------ data
-    def sample(self, q: FloatArray, qd: FloatArray, qdd: FloatArray, tau: FloatArray) -> None:
+    def sample(
+        self,
+        q: FloatArray,
+        qd: FloatArray,
+        qdd: FloatArray,
+        tau: FloatArray,
+        base: tuple[Sequence[float], Sequence[float], FloatArray, FloatArray] | None = None,
+    ) -> None:
         """One sample: 7 scalar RLS updates of τ − RNEA_known = Y_7 θ.
 
-        Q [rad], q̇ [rad/s], q̈ [rad/s²], τ [N·m].
+        Q [rad], q̇ [rad/s], q̈ [rad/s²], τ [N·m]; ``base``: the chassis's (position [m],
+        orientation (x, y, z, w), body twist, body acceleration) for :attr:`floating_base`
+        (:mod:`mobman.models.floating_base`), None on a fixed base.
         """
-        y = tau - pin.rnea(self.model, self.data, q, qd, qdd)
-        regressor = pin.computeJointTorqueRegressor(self.model, self.data, q, qd, qdd)[
-            :, -N_PARAMS:
-        ]
+        if base is None:
+            y = tau - pin.rnea(self.model, self.data, q, qd, qdd)
+            regressor = pin.computeJointTorqueRegressor(self.model, self.data, q, qd, qdd)[
+                :, -N_PARAMS:
+            ]
+        else:
+            fb = self.floating_base
+            assert fb is not None
+            position, orientation, twist, acceleration = base
+            y = tau - fb.arm_torques(position, orientation, q, twist, qd, acceleration, qdd)
+            regressor = fb.tool_regressor(position, orientation, q, twist, qd, acceleration, qdd)
         for row, value in zip(regressor, y):
             self.rls.update(row, float(value))
         self.samples += 1
@@ -202,24 +242,108 @@ class PayloadIdentifier(CountedIdentifier):
         if not (np.isfinite(q).all() and np.isfinite(qd).all() and np.isfinite(tau).all()):
             self._prev = None
             return self._flag("nan")
+        if self.floating_base is None:
+            return self._chain(tick, stamp, q, qd, tau, None)
+        self._waiting[tick] = (stamp, q, qd, tau)
+        while len(self._waiting) > _KEEP:
+            self._waiting.popitem(last=False)
+            self._prev = None
+            self._flag("unpaired")
+        return self._drain()
+
+    def update_base(self, state: Any) -> tuple[str, ...]:
+        """Feed one of the chassis's base states (``mobman.msgs.BaseState``-like). Never raises.
+
+        Used with :attr:`floating_base`; a bad state is flagged (``malformed``, ``nan``).
+
+        Returns:
+            The flags the joint states it completed raised.
+        """
+        try:
+            motion: BaseMotion = (
+                int(state.stamp_ns),
+                tuple(float(v) for v in state.position_m),
+                tuple(float(v) for v in state.orientation_xyzw),
+                np.array(state.linear_velocity_m_s, dtype=np.float64),
+                np.array(state.angular_velocity_rad_s, dtype=np.float64),
+            )
+            if len(motion[1]) != 3 or len(motion[2]) != 4 or motion[3].shape != (3,):
+                return self._flag("malformed")
+            if motion[4].shape != (3,) or not all(
+                math.isfinite(v) for v in (*motion[1], *motion[2], *motion[3], *motion[4])
+            ):
+                return self._flag("nan")
+            self._bases[int(state.tick)] = motion
+            while len(self._bases) > _KEEP:
+                self._bases.popitem(last=False)
+            return self._drain()
+        except (TypeError, ValueError, IndexError, AttributeError, OverflowError):
+            return self._flag("malformed")
+
+    def _drain(self) -> tuple[str, ...]:
+        """Use every waiting joint state whose base state has come, in tick order."""
+        flags: tuple[str, ...] = ()
+        while self._waiting:
+            tick = next(iter(self._waiting))
+            base = self._bases.get(tick)
+            if base is None:
+                if self._bases and next(reversed(self._bases)) > tick:
+                    # base states come in tick order: a later one came, this tick's never will
+                    self._waiting.popitem(last=False)
+                    self._prev = None
+                    flags += self._flag("unpaired")
+                    continue
+                break
+            stamp, q, qd, tau = self._waiting.pop(tick)
+            flags += self._chain(tick, stamp, q, qd, tau, base)
+        return flags
+
+    def _chain(
+        self,
+        tick: int,
+        stamp: int,
+        q: FloatArray,
+        qd: FloatArray,
+        tau: FloatArray,
+        base: BaseMotion | None,
+    ) -> tuple[str, ...]:
+        """Chain state k onto k−1 and sample (q, q̇)_{k−1}, q̈ = Δq̇/Δt, τ_k (module docstring)."""
         prev = self._prev
         if prev is not None:
             if tick == prev[0] and stamp == prev[1]:
                 return self._flag("duplicate")
             if tick <= prev[0] or stamp <= prev[1]:
                 return self._flag("stale")
-        self._prev = (tick, stamp, q, qd)
+        self._prev = (tick, stamp, q, qd, base)
         self.last_tick, self.last_stamp_ns = tick, stamp
         if prev is None:
             return ()
         if tick != prev[0] + 1:
             return self._flag("gap")
-        qdd = (qd - prev[3]) / ((stamp - prev[1]) * 1e-9)
+        dt_s = (stamp - prev[1]) * 1e-9
+        qdd = (qd - prev[3]) / dt_s
         if float(np.abs(qdd).max()) > self.max_abs_qdd_rad_s2:
             return self._flag("outlier")
         if self._near_limit(prev[2]) or self._near_limit(q):
             return self._flag("limit")
-        self.sample(prev[2], prev[3], qdd, tau)
+        motion = None
+        if base is not None:
+            before = prev[4]
+            assert before is not None
+            _, position, orientation, velocity, angular = before
+            motion = (
+                position,
+                orientation,
+                base_twist(orientation, velocity, angular),
+                base_acceleration(
+                    orientation,
+                    velocity,
+                    angular,
+                    (base[3] - velocity) / dt_s,
+                    (base[4] - angular) / dt_s,
+                ),
+            )
+        self.sample(prev[2], prev[3], qdd, tau, motion)
         return ()
 
     def _near_limit(self, q: FloatArray) -> bool:

@@ -145,6 +145,55 @@ class BasePose(Message, frozen=True):
         check_finite("pose", (self.x_m, self.y_m, self.theta_rad, self.v_m_s, self.omega_rad_s))
 
 
+Vector3 = tuple[float, float, float]
+Quaternion = tuple[float, float, float, float]
+
+
+class BaseState(Message, frozen=True):
+    """Ground truth of a mobile base's whole rigid-body motion (6 DOF), as Gazebo's p3d plugin.
+
+    :class:`BasePose` is the planar part; this one also carries the chassis's height, pitch and
+    roll and their rates, which a base on wheels and a castor shows when the arm it carries swings
+    (the payload identifier on ``twil_wam`` reads it, :mod:`mobman.ident.payload`). Published by
+    the simulator only when ``publish_base_state`` is on (``mobman sim --set
+    publish_base_state=true``).
+
+    Attributes:
+        robot: Robot name.
+        frame: Frame of every field (``world``).
+        tick: Tick of the data.
+        stamp_ns: Simulation time [ns].
+        position_m: Origin of the root link frame (Twil: ``twil_base_link``, the axle centre) in
+            ``frame`` [m].
+        orientation_xyzw: Rotation of the root link frame to ``frame``, unit quaternion (x, y, z, w).
+        linear_velocity_m_s: Velocity of that origin in ``frame`` [m/s].
+        angular_velocity_rad_s: Angular velocity of the root link in ``frame`` [rad/s].
+    """
+
+    robot: Name
+    frame: Name
+    tick: Tick
+    stamp_ns: StampNs
+    position_m: Vector3
+    orientation_xyzw: Quaternion
+    linear_velocity_m_s: Vector3
+    angular_velocity_rad_s: Vector3
+
+    def __post_init__(self) -> None:
+        check_finite(
+            "base state",
+            (
+                *self.position_m,
+                *self.orientation_xyzw,
+                *self.linear_velocity_m_s,
+                *self.angular_velocity_rad_s,
+            ),
+        )
+        norm = sum(v * v for v in self.orientation_xyzw)
+        if not 0.98 <= norm <= 1.02:
+            raise ValueError(f"orientation_xyzw has squared norm {norm}, not a unit quaternion")
+
+
 class BaseGoal(Message, frozen=True):
     """Goal pose for the base's pose controller (thesis 3.2.2, x_r).
 

@@ -649,8 +649,8 @@ def run_whole_robot(
             if mode == "adaptive":
                 deadline = time.monotonic() + push_timeout_s
                 while time.monotonic() < deadline:
-                    events += activity.messages()
-                    base_events += activity_base.messages()
+                    events = list(activity.messages())
+                    base_events = list(activity_base.messages())
                     done = {e.details.get("controller") for e in events if e.kind == "adapt"}
                     if {CONTROLLER, ARM_CONTROLLER} <= done:
                         break
@@ -679,8 +679,8 @@ def run_whole_robot(
                     _wait_identifier(s, "ident_base", next_tick - 2)
                 done_s += n
             time.sleep(0.3)
-            events += activity.messages()
-            base_events += activity_base.messages()
+            events = list(activity.messages())
+            base_events = list(activity_base.messages())
             base_pushes = [e for e in base_events if e.kind == "adapt"]
             base_estimates = estimates_base.messages()
             gt = pose_rows(truth.messages())

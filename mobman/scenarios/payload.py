@@ -52,34 +52,38 @@ excitation at all, the base spun 0.82 rad within 1 s and ended 1.22 m / 2.4 rad 
 0–4 kg: the known 4 kg run ends 5.5 mm / 1.2 mrad from the goal. The tipped base also biases the
 fixed-base identifier (gravity no longer along the arm's base z).
 
-Measured with 4 kg at (0.05, 0, 0.03) m, lockstep, colocated: knowing the payload, the base ends
-5.6 mm / 1.4 mrad from its goal and the arm tracks to 0.00034 rad. Unknown, before the feedback
-inertia floor: the arm could not hold 4 kg (the wrist sagged ~1 rad at START, 5.0 rad of error
-over the hold and the excitation) and threw the base about (1.23 m of drift), so the estimate
-(3.92 kg, COM 1.6 cm off) and the base goal (2.0 m, 2.2 rad) missed. With the floor (and the
-gains above; the gate's update threshold 0.2 mm, ``adapt_payload.yaml``): 3.995 kg, COM 0.47 mm
-off, the unknown phase's error 0.064 rad, base drift 1.3 cm, the base 5.6 mm / 1.35 mrad from its
-goal, the arm 0.66 mrad with the identified payload against 0.34 mrad knowing it: **1.9x, over
-the issue's 1.5x**. The remainder is the estimate's: 0.47 mm of COM error is 18 mN·m on joint 7,
-whose stiffness (D_77 + Λ_7) Kp_7 is 26 N·m/rad (the static error that leaves, 0.7 mrad, is the
-measured one). What was tried: Kp_7 400 (COM 0.16 mm off but 1.75 mrad, 5.1x) and 6400 with
-Λ_7 = 2e-4 (the hold's early pushes, COM 9 cm off along the unobservable direction of one static
-pose, then threw the arm: 5.6 rad); no hold (the excitation with the payload unknown: 4 kg fine to
-3.99 kg / 3 mm until a swing tipped the base, then 2.4 kg and 5.3 rad; 1 kg 0.997 kg but COM
-1.5 mm, 13.7x). **1 kg fails** with these settings (same COM): the gate pushed estimates from the
-static hold, whose COM is unobservable along gravity (the identifier's σ²P test passes because a
-static fit is exact), the first 8 cm off; the arm then swung (4.8 rad), so 1.013 kg, COM 8.3 cm
-off, base 2.9 m off (known: 5.7 mm). Tried and dropped (measured, 1 kg and 4 kg each): an
-excitation test in the identifier's convergence (P itself, not σ²P, small in every direction of
-(m, m·c): 0.033 of p0 after 2 s at rest, 4e-8 to 7e-6 after 8 s of wrist motion), with wrist-only
-passes (joints 5-7, ±0.6-0.8 rad, time scale 0.1 or 0.25) in place of the static hold: 1 kg then
-passes everything but the ratio (0.9993 kg, COM 0.34 mm, base 5.7 mm, 0.69 mrad, 4.2x), but 4 kg
-fails in all three variants in the same way: the first push is good (3.995 kg, COM 1-4 mm off),
-it lands while the arm moves, the next estimates degrade (3.81 kg, COM 3.5 cm off) and the arm
-flails (5.4 rad, base 2-3 m off); a push landing at rest (the static hold) does not. Left to do:
-find why a payload push mid-motion throws the 4 kg arm (the base's K(q_arm) gets it at the same
-tick), then the excitation test and the wrist passes; and a whole-body payload regressor (the
-identifier reads the fixed-base one while the base rocks).
+The identifier on ``twil_wam`` reads the chassis's 6-DOF motion (the simulator's
+``publish_base_state``, ``services.ident --base-state twil``) and regresses on the arm rows of the
+robot on a free-flyer root (:mod:`mobman.models.floating_base`). Measured with 4 kg at
+(0.05, 0, 0.03) m, lockstep, colocated. The fixed-base regressor it replaces left 0.3-0.9 N·m rms of
+residual on joints 1-3 with the true payload: the chassis pitches and rolls on its wheels and
+castor and drifts 1.3 cm under the arm's swing. Its best estimate was 3.995 kg with the COM 0.43-0.47
+mm off. That is 18 mN·m on joint 7, whose stiffness (D_77 + Λ_7) Kp_7 is 26 N·m/rad. So the arm
+tracked to 0.66-0.91 mrad with the identified payload against 0.34 mrad knowing it: 1.9-2.7x,
+over the issue's 1.5x. With the floating-base regressor the residual is 1e-6 N·m rms. The
+hold's first push (1.4 s) is 3.9999997 kg with the COM 3e-8 m off, and the ratio is 1.00.
+
+Measured on ``twil_wam`` with the COM at (0.05, 0, 0.03) m (identified / known payload):
+
+| payload | mass estimate | COM error | arm, identified / known | ratio | base goal (identified) |
+|---|---|---|---|---|---|
+| 1 kg | 0.99999992 kg | 1.6e-7 m | 0.163 / 0.163 mrad | 1.00 | 5.7 mm, 1.7 mrad |
+| 2.5 kg | 2.4999998 kg | 5.1e-8 m | 0.249 / 0.249 mrad | 1.00 | 5.6 mm, 1.4 mrad |
+| 4 kg | 3.9999997 kg | 3.2e-8 m | 0.343 / 0.343 mrad | 1.00 | 5.6 mm, 1.4 mrad |
+
+What was tried on the fixed-base regressor before that, and dropped (measured):
+
+- Kp_7 400: COM 0.16 mm off but 1.75 mrad, 5.1x.
+- Kp_7 6400 with Λ_7 = 2e-4: the hold's early pushes were 9 cm off along the unobservable
+  direction of one static pose, then threw the arm (5.6 rad).
+- No hold, the excitation with the payload unknown: 4 kg was fine to 3.99 kg / 3 mm until a swing
+  tipped the base, then 2.4 kg and 5.3 rad. 1 kg: 0.997 kg, but COM 1.5 mm off and 13.7x.
+- An excitation test in the identifier's convergence (P itself, not σ²P), with wrist-only passes
+  in place of the static hold: 1 kg passed everything but the ratio (4.2x), and 4 kg flailed
+  after a push mid-motion (5.4 rad, base 2-3 m off).
+- The fixed-base regressor on the wrist rows only (joints 4-7; offline, on a recorded excitation):
+  COM 0.31 mm off, against 0.69 mm on all rows. The planar whole-body regressor (the base's v and ω
+  from its wheels): 0.66 mm.
 """
 
 from __future__ import annotations
@@ -282,8 +286,11 @@ def _run_once(
     ]
     hosts = [wam_host(CONTROLLER, args=("--status-every", "1", "--no-preload"))]
     claims = claims_for(CONTROLLER, WAM_JOINTS)
+    ident_args = ["--estimator", "payload", "--robot", "wam", "--decimation", "100"]
     if mobile:
-        sim_args += ["--set", "lockstep_deadline_s=10.0"]
+        # the identifier reads the chassis's 6-DOF motion (mobman.models.floating_base)
+        sim_args += ["--set", "lockstep_deadline_s=10.0", "--set", "publish_base_state=true"]
+        ident_args += ["--base-state", "twil"]
         hosts.append(
             twil_host(
                 BASE_CONTROLLER,
@@ -301,11 +308,7 @@ def _run_once(
     }
     with stack as s:
         targets = [f"{CONTROLLER}@{HOST}"] + ([f"{BASE_CONTROLLER}@twil_ctrl"] if mobile else [])
-        s.start_service(
-            "ident",
-            "services.ident",
-            ["--estimator", "payload", "--robot", "wam", "--decimation", "100"],
-        )
+        s.start_service("ident", "services.ident", ident_args)
         s.wait_alive("ident")
         if not known:  # the estimate reaches the controllers only through the gated path
             s.start_adapter("adapt", "wam", targets, ADAPT_CONFIG)
@@ -340,7 +343,7 @@ def _run_once(
             # 4 kg estimate was good (3.99 kg, 3 mm) until a swing tipped the base, then jumped
             # to 2.4 kg / 21 cm and the pushed model threw the arm about (5.3 rad, 4.3 m of drift)
             for _ in range(int(HOLD_MAX_S / 0.5)):
-                events += activity.messages()
+                events = list(activity.messages())
                 if {e.details.get("controller") for e in events if e.kind == "adapt"} >= set(
                     targets
                 ):
@@ -354,7 +357,7 @@ def _run_once(
         last_tick = int(round(excite[1] * 1000)) - 1
         deadline = time.monotonic() + ident_timeout_s
         while time.monotonic() < deadline:
-            events += activity.messages()
+            events = list(activity.messages())
             got = estimates.messages()
             pushed_to = {e.details.get("controller") for e in events if e.kind == "adapt"}
             caught_up = bool(got) and got[-1].tick >= last_tick - 100
@@ -366,11 +369,10 @@ def _run_once(
         time.sleep(0.3)
         if mobile and not known:
             # identify, then use: the gate's last push is the excitation's estimate; the measured
-            # pass and the base's drive run on it (samples of the base rocking or driving, which
-            # the fixed-base regressor cannot explain, push no more models)
+            # pass and the base's drive run on it
             time.sleep(1.0)
             s.processes["adapt"].stop()
-        events += activity.messages()
+        events = list(activity.messages())
         pushes = [e for e in events if e.kind == "adapt"]
         failed = [e for e in events if e.kind == "adapt_failed"]
         pushed: dict[str, Any] | None = None

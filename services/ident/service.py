@@ -6,7 +6,9 @@
 ``python -m services.ident --estimator payload --robot wam [--decimation N] [bus options]``
 identifies a payload at the WAM's tool instead (:class:`mobman.ident.payload.PayloadIdentifier`:
 estimate names ``payload_mass_kg``, ``payload_com_{x,y,z}_in_tool_m``; the arm's base must be
-still).
+still). With ``--base-state ROBOT`` (``twil`` on ``twil_wam``) it identifies on a moving base: it
+also reads ``<prefix>/ROBOT/base_state`` (the simulator's ``publish_base_state``) and pairs each
+arm state with the chassis's motion of its tick (:mod:`mobman.models.floating_base`).
 
 ``python -m services.ident --estimator base [--decimation N] [bus options]`` identifies the
 base's inertial parameters while the arm moves, on ``twil_wam`` (#18:
@@ -52,7 +54,7 @@ import typer
 from mobman.bus import Bus, Keys
 from mobman.errors import MobmanError
 from mobman.ident.estimator import ConvergenceConfig, GuardConfig, TwilIdentifier
-from mobman.msgs import ControllerStatus, Empty, JointState, ParameterEstimate
+from mobman.msgs import BaseState, ControllerStatus, Empty, JointState, ParameterEstimate
 from mobman.resources import robot_file, robot_path
 from mobman.runtime.component import ComponentBase, Query, run_component
 from mobman.runtime.service import BusOptions, with_bus_options
@@ -83,13 +85,18 @@ def make_base_inertia_identifier(**kwargs: object) -> Any:
     return BaseInertiaIdentifier(**kwargs)  # type: ignore[arg-type]
 
 
-def make_payload_identifier(**kwargs: object) -> Any:
+def make_payload_identifier(floating_base: bool = False, **kwargs: object) -> Any:
     """The payload identifier the service runs with ``--estimator payload``.
 
-    The known arm: Pinocchio's model of ``robots/wam.urdf``.
+    The known arm: Pinocchio's model of ``robots/wam.urdf``; with ``floating_base``, the arm rows
+    of ``robots/twil_wam.urdf`` on a free-flyer root (it then needs the base's states).
     """
     from mobman.ident.payload import PayloadIdentifier
 
+    if floating_base:
+        from mobman.models.floating_base import FloatingBaseArm
+
+        kwargs["floating_base"] = FloatingBaseArm()
     return PayloadIdentifier(**kwargs)  # type: ignore[arg-type]
 
 
@@ -141,6 +148,7 @@ class IdentService(ComponentBase):
         robot: str = "twil",
         decimation: int = 100,
         name: str = "ident",
+        base_state_robot: str | None = None,
     ) -> None:
         if decimation < 1:
             raise MobmanError(f"decimation {decimation} < 1", hint="publish every N >= 1 ticks")
@@ -158,6 +166,19 @@ class IdentService(ComponentBase):
             if hasattr(identifier, "update_arm")
             else None
         )
+        #: The chassis's 6-DOF states for an identifier on a moving base (one with ``update_base``).
+        self._base_states = (
+            bus.subscriber(
+                keys.base_state(base_state_robot), BaseState, mode="queue", depth=100_000
+            )
+            if base_state_robot is not None
+            else None
+        )
+        if self._base_states is not None and not hasattr(identifier, "update_base"):
+            raise MobmanError(
+                f"{type(identifier).__name__} does not read base states",
+                hint="--base-state goes with --estimator payload",
+            )
         self._pub = bus.publisher(keys.estimate(robot), ParameterEstimate, express=False)
         self.name = name
         self.open_queries(bus, lambda verb: bus.key(name, verb))
@@ -233,6 +254,14 @@ class IdentService(ComponentBase):
                     self.errors += 1
                     log.exception("arm state failed")
                 handled += 1
+            bases = self._base_states
+            while bases is not None and handled < 1000 and (base := bases.poll()) is not None:
+                try:
+                    self.identifier.update_base(base.message)
+                except Exception:
+                    self.errors += 1
+                    log.exception("base state failed")
+                handled += 1
             while handled < 2000 and (received := self._states.poll()) is not None:
                 self.handle(received.message)
                 handled += 1
@@ -277,6 +306,12 @@ def run(
     service_name: str = typer.Option(
         "ident", "--name", help="Name in the keys (NAME/<verb>, alive/NAME)."
     ),
+    base_state: str | None = typer.Option(
+        None,
+        "--base-state",
+        help="Payload on a moving base: also read ROBOT/base_state (the simulator's "
+        "publish_base_state), e.g. twil on twil_wam.",
+    ),
     *,
     bus_options: BusOptions,
     log_level: str = typer.Option("INFO", "--log-level", help="Logging level."),
@@ -289,8 +324,15 @@ def run(
                 f"unknown estimator {estimator!r}",
                 hint="use --estimator " + " or ".join(ESTIMATORS),
             )
+        if base_state is not None and estimator != "payload":
+            raise MobmanError(
+                f"--base-state with --estimator {estimator}",
+                hint="--base-state goes with --estimator payload",
+            )
         if estimator == "payload":
-            identifier: Any = make_payload_identifier(forgetting=forgetting)
+            identifier: Any = make_payload_identifier(
+                floating_base=base_state is not None, forgetting=forgetting
+            )
         elif estimator == "base":
             identifier = make_base_inertia_identifier(forgetting=forgetting)
         else:
@@ -304,7 +346,7 @@ def run(
             )
         name = robot or ("wam" if estimator == "payload" else "twil")
         return bus_options.config(), lambda bus: IdentService(
-            bus, identifier, name, decimation, service_name
+            bus, identifier, name, decimation, service_name, base_state
         )
 
     run_component("ident", prepare, log_level=log_level)

@@ -101,6 +101,16 @@ class BackendDescription:
     bases: tuple[str, ...]
 
 
+#: A root link's rigid-body motion in the world: position [m], orientation (x, y, z, w), velocity of
+#: its origin [m/s] and angular velocity [rad/s], all in world axes (``mobman.msgs.BaseState``).
+BaseMotion = tuple[
+    tuple[float, float, float],
+    tuple[float, float, float, float],
+    tuple[float, float, float],
+    tuple[float, float, float],
+]
+
+
 @runtime_checkable
 class Backend(Protocol):
     """The hardware under the simulator service (module docstring).
@@ -137,6 +147,10 @@ class Backend(Protocol):
 
     def base_pose(self, copy: int = 0) -> tuple[float, float, float, float, float]:
         """(x [m], y [m], θ [rad], v [m/s], ω [rad/s]) of a copy's ``twil_base_link`` in the world."""
+        ...
+
+    def base_state(self, copy: int = 0) -> BaseMotion:
+        """6-DOF ground truth of a copy's ``twil_base_link`` in the world (:class:`BaseMotion`)."""
         ...
 
     def step(self, efforts: Sequence[float], substeps: int = 1) -> None:

@@ -155,6 +155,9 @@ class SimConfig:
             interfaces ``<robot>_k/<joint>/effort`` (:mod:`services.sim.world`).
         copy_spacing_m: Distance [m] between consecutive copies along +y.
         payload: A payload at the WAM's tool (:class:`PayloadParams`; worlds with the WAM only).
+        publish_base_state: Also publish each free base's 6-DOF ground truth (``BaseState`` on
+            ``<robot>/base_state``, every ``publish_every_ticks``) beside its planar ``BasePose``;
+            off by default (one more message per tick and base).
         bus: How to join the Zenoh network.
     """
 
@@ -178,6 +181,7 @@ class SimConfig:
     copies: int = 1
     copy_spacing_m: float = 2.0
     payload: PayloadParams = field(default_factory=PayloadParams)
+    publish_base_state: bool = False
     bus: BusConfig = field(default_factory=BusConfig)
 
     def __post_init__(self) -> None:

@@ -60,6 +60,7 @@ from mobman.models.payload import Payload, urdf_with_payload
 from mobman.models.twil import LEFT_WHEEL_JOINT, RIGHT_WHEEL_JOINT, twil_parameters_from_urdf
 from mobman.resources import robots_dir
 from services.sim.backend import (
+    BaseMotion,
     JointSpec,
     copy_joint_name,
     copy_robot_name,
@@ -427,6 +428,21 @@ class ModelBackend:
         x, y, theta = (float(p) for p in self._pose[copy])
         theta = wrap_angle(theta)
         return x, y, theta, float(self._u[copy, 0]), float(self._u[copy, 1])
+
+    def base_state(self, copy: int = 0) -> BaseMotion:
+        """6-DOF ground truth of a copy's ``twil_base_link``: planar (z = 0, level, no pitch or roll).
+
+        The model's base moves in the plane only (module docstring), so the height and the pitch
+        and roll rates are 0 and the orientation is the yaw θ.
+        """
+        x, y, theta, v, omega = self.base_pose(copy)
+        half = 0.5 * theta
+        return (
+            (x, y, 0.0),
+            (0.0, 0.0, math.sin(half), math.cos(half)),
+            (v * math.cos(theta), v * math.sin(theta), 0.0),
+            (0.0, 0.0, omega),
+        )
 
     def close(self) -> None:
         """Nothing to release (idempotent)."""

@@ -51,6 +51,7 @@ from mobman.control.config import ControllersConfig
 from mobman.msgs import (
     ActivityEvent,
     BasePose,
+    BaseState,
     ClaimsReply,
     Clock,
     JointEffortCommand,
@@ -167,6 +168,20 @@ class SimService(TickProtocol, SimQueries, Colocation, ComponentBase):
             )
             for robot, copy in w.bases.items()
         ]
+        self._base_state_pubs = (
+            [
+                (
+                    robot,
+                    copy,
+                    bus.publisher(
+                        self.keys.base_state(robot), BaseState, express=False, outbox=self.outbox
+                    ),
+                )
+                for robot, copy in w.bases.items()
+            ]
+            if self.config.publish_base_state
+            else []
+        )
         self._activity_pub = bus.publisher(self.keys.activity("sim"), ActivityEvent, express=False)
         self._stats_pub = bus.publisher(
             self.keys.sim("statistics"), SimStats, express=False, outbox=self.outbox

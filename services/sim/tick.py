@@ -10,9 +10,21 @@ from __future__ import annotations
 
 import logging
 import time
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from mobman.msgs import ActivityEvent, BasePose, ClaimsReply, Clock, JointEffortCommand, JointState
+from mobman.msgs import (
+    ActivityEvent,
+    BasePose,
+    BaseState,
+    ClaimsReply,
+    Clock,
+    JointEffortCommand,
+    JointState,
+)
+
+if TYPE_CHECKING:
+    from mobman.bus.session import Publisher
+    from services.sim.backend import Backend
 
 log = logging.getLogger("mobman.sim")
 
@@ -34,6 +46,10 @@ WORK_RESERVE_STEP_MAX_S = 100e-6
 
 class TickProtocol:
     """One tick of the simulator, and its events and outputs (mixin)."""
+
+    #: Set by the service (``SimService.__init__``).
+    world: Backend
+    _base_state_pubs: list[tuple[str, int, Publisher[BaseState]]]
 
     def _recovers(self, tick: int) -> bool:
         """Whether a command of ``tick`` may recover a tripped owner.
@@ -142,6 +158,20 @@ class TickProtocol:
                     theta_rad=theta,
                     v_m_s=v,
                     omega_rad_s=omega,
+                )
+            )
+        for robot, copy, pub in self._base_state_pubs:
+            position, orientation, velocity, angular = self.world.base_state(copy)
+            pub.put(
+                BaseState(
+                    robot=robot,
+                    frame="world",
+                    tick=tick,
+                    stamp_ns=stamp_ns,
+                    position_m=position,
+                    orientation_xyzw=orientation,
+                    linear_velocity_m_s=velocity,
+                    angular_velocity_rad_s=angular,
                 )
             )
 

@@ -64,6 +64,7 @@ from mobman.models.twil import WHEEL_JOINTS
 from mobman.resources import robots_dir
 from services.sim.backend import (
     ROBOT_PREFIXES,
+    BaseMotion,
     JointSpec,
     copy_joint_name,
     copy_robot_name,
@@ -444,6 +445,32 @@ class PyBulletBackend:
         vy = lin[1] + ang[2] * rx - ang[0] * rz
         v = vx * math.cos(theta) + vy * math.sin(theta)
         return pos[0], pos[1], theta, v, ang[2]
+
+    def base_state(self, copy: int = 0) -> BaseMotion:
+        """6-DOF ground truth of a copy's root link frame (Twil: ``twil_base_link``), world axes.
+
+        PyBullet's base pose and velocity are its centre of mass's; the origin's velocity is
+        v_com + ω × (p_origin − p_com), as :meth:`base_pose`.
+        """
+        cid = self.cid
+        body = self.bodies[copy]
+        com_pos, com_orn = pb.getBasePositionAndOrientation(body, physicsClientId=cid)
+        lin, ang = pb.getBaseVelocity(body, physicsClientId=cid)
+        pos, orn = pb.multiplyTransforms(
+            com_pos, com_orn, *self._link_in_inertial, physicsClientId=cid
+        )
+        rx, ry, rz = pos[0] - com_pos[0], pos[1] - com_pos[1], pos[2] - com_pos[2]
+        velocity = (
+            lin[0] + ang[1] * rz - ang[2] * ry,
+            lin[1] + ang[2] * rx - ang[0] * rz,
+            lin[2] + ang[0] * ry - ang[1] * rx,
+        )
+        return (
+            (pos[0], pos[1], pos[2]),
+            (orn[0], orn[1], orn[2], orn[3]),
+            velocity,
+            (ang[0], ang[1], ang[2]),
+        )
 
     def close(self) -> None:
         """Disconnect the physics client (idempotent)."""
