@@ -104,6 +104,34 @@ class MobileManipulator:
             t_c @ self.mount_in_chassis @ wam.forward_kinematics_in_mount(q, self.d7_m),
         )
 
+    def tool_in_world_6dof(
+        self, position_m: Sequence[float], orientation_xyzw: Sequence[float], q: Vector
+    ) -> np.ndarray:
+        """0T_garra with the chassis's 6-DOF pose instead of (191)'s level one (extension, #18).
+
+        (192) with 0T_chassi from the chassis frame's measured position and orientation
+        (``mobman.msgs.BaseState``): it keeps the height, pitch and roll that (191) drops.
+
+        Args:
+            position_m: Origin of the chassis frame (``twil_base_link``) in the world (3,) [m].
+            orientation_xyzw: Its rotation to the world, unit quaternion (x, y, z, w).
+            q: WAM joint angles (7,) [rad].
+        """
+        x, y, z, w = (float(v) for v in orientation_xyzw)
+        n = math.sqrt(x * x + y * y + z * z + w * w)
+        x, y, z, w = x / n, y / n, z / n, w / n
+        t_c = np.eye(4)
+        t_c[:3, :3] = [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+        t_c[:3, 3] = [float(v) for v in position_m]
+        return cast(
+            "np.ndarray",
+            t_c @ self.mount_in_chassis @ wam.forward_kinematics_in_mount(q, self.d7_m),
+        )
+
     def jacobian(self, pose: Vector, q: Vector) -> np.ndarray:
         """Whole-body geometric Jacobian (6 x 9) of the tool.
 

@@ -10,11 +10,15 @@ pseudo-inverse; the base only ever gets a unicycle velocity (v, ω), tracked thr
 feedback linearization (195) with K's scheduled on the arm; the arm integrates its q̇ and tracks
 it with computed torque (257).
 
-Measured in **ground truth**: the tool position in the world is the simulator's ground-truth base
-pose (``twil/ground_truth``: x, y, θ of ``twil_base_link``) composed with the arm's forward
-kinematics (192) at the measured joint angles (the simulator publishes no link poses; the planar
-ground truth ignores the chassis's pitch and roll on its suspensionless wheels and castor).
-``tool_error_world_m`` is the final distance to the point; also the time from which the error
+Measured in **ground truth**: the tool position in the world is the chassis's 6-DOF ground truth
+(``twil/base_state``, the simulator's ``publish_base_state``: position and orientation of
+``twil_base_link``) composed with the arm's forward kinematics (192) at the measured joint angles
+(:meth:`mobman.models.mobile_manipulator.MobileManipulator.tool_in_world_6dof`; equal to PyBullet's
+``wam_tool`` link within 1e-7 m, ``tests/test_models_mobile_manipulator.py``).
+``tool_error_world_level_m`` is the same with the planar ground truth (``twil/ground_truth``,
+level at the wheel radius, as (191)): it ignores the chassis's pitch and roll on its wheels and
+castor, which moved the tool by up to 3.7 mm in that test. ``tool_error_world_m`` is the final
+distance to the point; also the time from which the error
 stays below ``tolerance_m`` (``time_to_converge_s``), the final base pose, the odometry's drift
 (controllers' pose against ground truth), the lateral (non-holonomic) slip speed of the base
 in ground truth, and efforts against the limits.
@@ -30,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from mobman.models.differential_drive import wrap_angle
-from mobman.msgs import BasePose, ControllerStatus, JointEffortCommand
+from mobman.msgs import BasePose, BaseState, ControllerStatus, JointEffortCommand
 from mobman.scenarios.harness import (
     TWIL_WHEELS,
     WAM_JOINTS,
@@ -86,6 +90,7 @@ def run(
         ],
         {**claims_for(BASE, TWIL_WHEELS), **claims_for(ARM, WAM_JOINTS)},
         log_dir=log_dir,
+        sim_args=["--set", "publish_base_state=true"],  # the tool's ground truth in 6 DOF
         **({"placement": placement} if placement else {}),
     )
     law = {"point_in_world_m": list(target), **(parameters or {})}
@@ -96,6 +101,7 @@ def run(
         s.set_parameters("twil_ctrl", BASE, law)
         s.set_parameters("wam_ctrl", ARM, law)
         truth = s.collect(s.keys.ground_truth("twil"), BasePose)
+        base_state = s.collect(s.keys.base_state("twil"), BaseState)
         arm = s.joint_states("wam")
         base_cmd = s.collect(s.keys.effort_command("twil", BASE), JointEffortCommand)
         arm_cmd = s.collect(s.keys.effort_command("wam", ARM), JointEffortCommand)
@@ -103,6 +109,7 @@ def run(
         arm_status = s.collect(s.keys.status("wam", ARM), ControllerStatus)
         collectors = {
             "gt": truth,
+            "bst": base_state,
             "arm": arm,
             "bc": base_cmd,
             "ac": arm_cmd,
@@ -134,6 +141,7 @@ def run(
     data = {
         "point": target,
         "ground_truth": pose_rows(kept["gt"]),
+        "base_state": base_state_rows(kept["bst"]),
         "t": t,
         "q": q,
         "qd": qd,
@@ -147,22 +155,40 @@ def run(
     return summarize(data, tolerance_m), data
 
 
-def tool_in_world_ground_truth(data: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
-    """(t [s], tool positions (n, 3) [m]): ground-truth base pose ∘ FK of the measured joints."""
+def base_state_rows(states: list[BaseState]) -> np.ndarray:
+    """(n, 8): t [s], position (3) [m], orientation (x, y, z, w) of the chassis (6-DOF truth)."""
+    return np.array(
+        [(m.stamp_ns * 1e-9, *m.position_m, *m.orientation_xyzw) for m in states], dtype=float
+    ).reshape(-1, 8)
+
+
+def tool_in_world_ground_truth(
+    data: dict[str, Any], level: bool = False
+) -> tuple[np.ndarray, np.ndarray]:
+    """(t [s], tool positions (n, 3) [m]): the chassis's ground truth ∘ FK of the measured joints.
+
+    The chassis's 6-DOF base state (:meth:`MobileManipulator.tool_in_world_6dof`); ``level``: its
+    planar ground truth at the wheel radius, level, as (191) (off by the chassis's pitch and roll).
+    """
     from mobman import ROBOTS_DIR
     from mobman.control.whole_body_reach import ReachLawParams
     from mobman.models.mobile_manipulator import MobileManipulator
 
     mm = MobileManipulator.from_urdf(ROBOTS_DIR / "twil_wam.urdf", ReachLawParams().d7_m)
-    gt, t, q = data["ground_truth"], data["t"], data["q"]
+    gt = data["ground_truth"] if level else data.get("base_state", np.zeros((0, 8)))
+    t, q = data["t"], data["q"]
     if not len(gt) or not len(t):
         return np.zeros(0), np.zeros((0, 3))
     # the same tick: ground truth and joint states share the simulator's stamps
     index = np.clip(np.searchsorted(gt[:, 0], t - 1e-7), 0, len(gt) - 1)
-    tool = np.array(
-        [mm.tool_in_world(gt[k, 1:4], qi)[:3, 3] for k, qi in zip(index, q, strict=True)]
-    )
-    return t, tool
+    if level:
+        poses = [mm.tool_in_world(gt[k, 1:4], qi) for k, qi in zip(index, q, strict=True)]
+    else:
+        poses = [
+            mm.tool_in_world_6dof(gt[k, 1:4], gt[k, 4:8], qi)
+            for k, qi in zip(index, q, strict=True)
+        ]
+    return t, np.array([p[:3, 3] for p in poses])
 
 
 def summarize(data: dict[str, Any], tolerance_m: float = 0.005) -> dict[str, Any]:
@@ -171,6 +197,7 @@ def summarize(data: dict[str, Any], tolerance_m: float = 0.005) -> dict[str, Any
 
     point = np.asarray(data["point"])
     t, tool = tool_in_world_ground_truth(data)
+    _, level = tool_in_world_ground_truth(data, level=True)
     err = np.linalg.norm(tool - point, axis=1) if len(tool) else np.array([math.inf])
     outside = np.nonzero(err >= tolerance_m)[0]
     converged = None
@@ -202,6 +229,9 @@ def summarize(data: dict[str, Any], tolerance_m: float = 0.005) -> dict[str, Any
         "point_in_world_m": [float(v) for v in point],
         "tool_error_world_m": float(err[-1]),
         "tool_final_in_world_m": [float(v) for v in tool[-1]] if len(tool) else [],
+        "tool_error_world_level_m": float(np.linalg.norm(level[-1] - point))
+        if len(level)
+        else math.nan,
         "initial_distance_m": dist0,
         "time_to_converge_s": converged,
         "tolerance_m": tolerance_m,
