@@ -64,9 +64,27 @@ def test_level_still_base_gives_the_fixed_base_arm(arm: FloatingBaseArm) -> None
             pin.rnea(fixed, data, q, qd, qdd),
             atol=1e-9,
         )
+        torques, regressor = arm.arm_rows(position, orientation, q, zero, qd, zero, qdd)
+        np.testing.assert_allclose(torques, pin.rnea(fixed, data, q, qd, qdd), atol=1e-9)
         np.testing.assert_allclose(
-            arm.tool_regressor(position, orientation, q, zero, qd, zero, qdd),
+            regressor,
             pin.computeJointTorqueRegressor(fixed, data, q, qd, qdd)[:, -10:],
+            atol=1e-9,
+        )
+
+
+def test_regressor_rows_times_the_parameters_are_rnea(arm: FloatingBaseArm) -> None:
+    """On a tilted, moving, accelerating chassis, arm_rows' torques (Y π) equal RNEA's arm rows."""
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        q, qd, qdd = rng.uniform(-1.5, 1.5, 7), rng.uniform(-1, 1, 7), rng.uniform(-3, 3, 7)
+        rotation = _rz(rng.uniform(-3, 3)) @ _ry(rng.uniform(-0.2, 0.2))
+        twist, acc = rng.uniform(-1, 1, 6), rng.uniform(-2, 2, 6)
+        position = tuple(rng.uniform(-1, 1, 3))
+        torques, _ = arm.arm_rows(position, _xyzw(rotation), q, twist, qd, acc, qdd)
+        np.testing.assert_allclose(
+            torques,
+            arm.arm_torques(position, _xyzw(rotation), q, twist, qd, acc, qdd),
             atol=1e-9,
         )
 

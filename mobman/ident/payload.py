@@ -207,8 +207,8 @@ class PayloadIdentifier(CountedIdentifier):
             fb = self.floating_base
             assert fb is not None
             position, orientation, twist, acceleration = base
-            y = tau - fb.arm_torques(position, orientation, q, twist, qd, acceleration, qdd)
-            regressor = fb.tool_regressor(position, orientation, q, twist, qd, acceleration, qdd)
+            known, regressor = fb.arm_rows(position, orientation, q, twist, qd, acceleration, qdd)
+            y = tau - known
         for row, value in zip(regressor, y):
             self.rls.update(row, float(value))
         self.samples += 1

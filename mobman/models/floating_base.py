@@ -140,6 +140,10 @@ class FloatingBaseArm:
         tool = model.getJointId(ARM_JOINTS[-1])
         #: Joint 7's 10 columns of the joint-torque regressor.
         self.tool_columns = slice(_PARAMS_PER_BODY * (tool - 1), _PARAMS_PER_BODY * tool)
+        #: π: every body's 10 inertial parameters, in the regressor's column order.
+        self._parameters = np.concatenate(
+            [model.inertias[i].toDynamicParameters() for i in range(1, model.njoints)]
+        )
         self._q = pin.neutral(model)
         self._nu = np.zeros(model.nv)
         self._a = np.zeros(model.nv)
@@ -192,7 +196,7 @@ class FloatingBaseArm:
         )
         return cast("FloatArray", pin.rnea(self.model, self.data, q, nu, a)[self.arm_v].copy())
 
-    def tool_regressor(
+    def arm_rows(
         self,
         position_m: Sequence[float],
         orientation_xyzw: Sequence[float],
@@ -201,14 +205,16 @@ class FloatingBaseArm:
         qd_arm: ArrayLike,
         acceleration: ArrayLike,
         qdd_arm: ArrayLike,
-    ) -> FloatArray:
-        """Y_7 (7, 10): the arm rows and joint 7's columns of the joint-torque regressor.
+    ) -> tuple[FloatArray, FloatArray]:
+        """(τ_arm (7,) [N·m], Y_7 (7, 10)) from one joint-torque regressor, arguments as :meth:`arm_torques`.
 
-        τ_arm changes by Y_7 θ when joint 7's body gains the inertial parameters θ (Pinocchio's
-        order m, m·c, I about joint 7's origin). Arguments as :meth:`arm_torques`.
+        Y is Pinocchio's joint-torque regressor (τ = Y π, π the bodies' inertial parameters): its
+        arm rows times the model's π are :meth:`arm_torques`, and among them joint 7's 10 columns
+        are Y_7: τ_arm changes by Y_7 θ when joint 7's body gains the inertial parameters θ
+        (Pinocchio's order m, m·c, I about joint 7's origin).
         """
         q, nu, a = self._fill(
             position_m, orientation_xyzw, q_arm, twist, qd_arm, acceleration, qdd_arm
         )
-        y = pin.computeJointTorqueRegressor(self.model, self.data, q, nu, a)
-        return cast("FloatArray", y[self.arm_v, self.tool_columns].copy())
+        y = pin.computeJointTorqueRegressor(self.model, self.data, q, nu, a)[self.arm_v]
+        return y @ self._parameters, y[:, self.tool_columns].copy()

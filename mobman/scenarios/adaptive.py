@@ -495,6 +495,10 @@ PAYLOAD_CONFIG = "adapt_payload.yaml"
 CHASSIS_SCALE = 0.7
 #: Gate thresholds of the chassis (packaged config file).
 BASE_CONFIG = "adapt_base.yaml"
+#: The base's excitation drive before the approach, every mode: a goal (x [m], y [m], θ [rad])
+#: relative to the pose after the arm's excitation, given :data:`BASE_EXCITATION_S` [s].
+BASE_EXCITATION_GOAL: tuple[float, float, float] = (0.6, -0.3, -math.pi / 3)
+BASE_EXCITATION_S = 6.0
 
 
 def _whole_robot_stack(log_dir: Path, payload: tuple[float, Sequence[float]]) -> Stack:
@@ -504,6 +508,8 @@ def _whole_robot_stack(log_dir: Path, payload: tuple[float, Sequence[float]]) ->
     sim_args = [
         "--set",
         "lockstep_deadline_s=10.0",
+        "--set",
+        "publish_base_state=true",  # the payload identifier reads the chassis's 6-DOF motion
         "--payload-kg",
         repr(float(mass)),
         "--payload-com",
@@ -534,6 +540,8 @@ def run_whole_robot(
     excite_time_scale: float = EXCITE_TIME_SCALE,
     chassis_scale: float = CHASSIS_SCALE,
     chassis_scale_true: float = 1.0,
+    base_excitation: Sequence[float] = BASE_EXCITATION_GOAL,
+    base_excitation_s: float = BASE_EXCITATION_S,
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     """The adaptive loop for the whole robot (``twil_wam``, the arm moving; #18).
 
@@ -622,7 +630,10 @@ def run_whole_robot(
                 s.start_service(
                     "ident",
                     "services.ident",
-                    ["--estimator", "payload", "--robot", "wam", "--decimation", "100"],
+                    [
+                        *("--estimator", "payload", "--robot", "wam", "--decimation", "100"),
+                        *("--base-state", "twil"),
+                    ],
                 )
                 s.start_adapter(
                     "adapt",
@@ -653,6 +664,29 @@ def run_whole_robot(
                     base_events = list(activity_base.messages())
                     done = {e.details.get("controller") for e in events if e.kind == "adapt"}
                     if {CONTROLLER, ARM_CONTROLLER} <= done:
+                        break
+                    time.sleep(0.1)
+            # 1b. the base's excitation drive, every mode: the chassis's mass and yaw inertia are
+            # identified only while the base drives (identify, then control, as Fig. 75)
+            od_now = odometry.messages()[-1]
+            excite_goal = compose((od_now.x_m, od_now.y_m, od_now.theta_rad), base_excitation)
+            s.publish(
+                keys.reference("twil", CONTROLLER),
+                BaseGoal(
+                    x_m=excite_goal[0], y_m=excite_goal[1], theta_rad=excite_goal[2], frame="odom"
+                ),
+            )
+            time.sleep(0.05)
+            base_excite_from = od_now.stamp_ns * 1e-9
+            for _ in range(int(round(base_excitation_s / 0.5))):
+                next_tick = s.step(500)
+                if mode == "adaptive":
+                    _wait_identifier(s, "ident_base", next_tick - 2)
+            if mode == "adaptive":
+                deadline = time.monotonic() + push_timeout_s
+                while time.monotonic() < deadline:
+                    base_events = list(activity_base.messages())
+                    if any(e.kind == "adapt" for e in base_events):
                         break
                     time.sleep(0.1)
             time.sleep(0.2)
@@ -724,6 +758,7 @@ def run_whole_robot(
                 "failed_pushes": len([e for e in events if e.kind == "adapt_failed"]),
                 "switch_pose_ground_truth": [gt_switch.x_m, gt_switch.y_m, gt_switch.theta_rad],
                 "excite_s": list(excite),
+                "base_excite_s": [base_excite_from, base_excite_from + base_excitation_s],
                 "iae_m_s": iae(approach, goal_world[:2], 1e-3),
                 "approach_ticks": int(len(approach)),
                 "final_position_error_m": float(math.hypot(fx - goal_world[0], fy - goal_world[1])),

@@ -431,18 +431,8 @@ class PyBulletBackend:
         Returns:
             (x [m], y [m], θ [rad], v [m/s] forward speed of the frame origin, ω [rad/s] yaw rate).
         """
-        cid = self.cid
-        body = self.bodies[copy]
-        com_pos, com_orn = pb.getBasePositionAndOrientation(body, physicsClientId=cid)
-        lin, ang = pb.getBaseVelocity(body, physicsClientId=cid)
-        pos, orn = pb.multiplyTransforms(
-            com_pos, com_orn, *self._link_in_inertial, physicsClientId=cid
-        )
+        pos, orn, (vx, vy, _), ang = self.base_state(copy)
         theta = _yaw_of(orn)
-        # velocity of the frame origin: v_com + ω × (p_origin - p_com)
-        rx, ry, rz = pos[0] - com_pos[0], pos[1] - com_pos[1], pos[2] - com_pos[2]
-        vx = lin[0] + ang[1] * rz - ang[2] * ry
-        vy = lin[1] + ang[2] * rx - ang[0] * rz
         v = vx * math.cos(theta) + vy * math.sin(theta)
         return pos[0], pos[1], theta, v, ang[2]
 
