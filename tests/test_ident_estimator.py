@@ -171,3 +171,18 @@ def test_estimate_has_the_parameter_estimate_fields() -> None:
         and msg.samples == ident.samples
         and all(c > 0 for c in msg.covariance)
     )
+
+
+def test_tick_pairing_gives_a_state_up_only_once_the_other_stream_passed_its_tick() -> None:
+    """TickPairing pairs by tick in order, keeps waiting while the other stream may still bring the tick, and gives it up (None) once a later tick came."""
+    from mobman.ident.estimator import TickPairing
+
+    pairing: TickPairing[str, str] = TickPairing(keep=3)
+    for tick in (1, 2, 3):
+        assert pairing.wait(tick, f"w{tick}") == 0
+    pairing.offer(1, "o1")
+    assert list(pairing.pairs()) == [(1, "w1", "o1")]
+    assert list(pairing.pairs()) == []  # tick 2 may still come
+    pairing.offer(3, "o3")
+    assert list(pairing.pairs()) == [(2, "w2", None), (3, "w3", "o3")]
+    assert [pairing.wait(t, "x") for t in (4, 5, 6, 7)] == [0, 0, 0, 1]  # keeps the newest 3

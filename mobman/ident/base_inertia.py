@@ -39,7 +39,6 @@ Pure numpy / Pinocchio.
 
 from __future__ import annotations
 
-from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, cast
@@ -48,7 +47,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from mobman.ident.estimator import STATE_FLAGS, CountedIdentifier
+from mobman.ident.estimator import STATE_FLAGS, CountedIdentifier, TickPairing
 from mobman.ident.payload import PAYLOAD_NAMES
 from mobman.ident.rls import RecursiveLeastSquares
 from mobman.models.payload import LINK7_JOINT, payload_from_parameters
@@ -186,10 +185,11 @@ class BaseInertiaIdentifier(CountedIdentifier):
         """Forget all data: θ = 0, P = P0, zero counters."""
         self.rls.reset()
         self._prev: tuple[int, int, FloatArray, FloatArray, FloatArray] | None = None
-        self._arm: OrderedDict[int, tuple[int, FloatArray, FloatArray, FloatArray]] = OrderedDict()
-        self._waiting: OrderedDict[int, tuple[int, FloatArray, FloatArray, FloatArray]] = (
-            OrderedDict()
-        )
+        #: Wheel states waiting for the arm state of their tick.
+        self._pairing: TickPairing[
+            tuple[int, FloatArray, FloatArray, FloatArray],
+            tuple[int, FloatArray, FloatArray, FloatArray],
+        ] = TickPairing(_KEEP)
         self._reset_counters()
         self.base_samples = 0
         #: Running mean of the accepted base rows' |prediction error| (N, N·m).
@@ -299,9 +299,7 @@ class BaseInertiaIdentifier(CountedIdentifier):
             q, qd, tau = self._read(state, index[1])
             if not (np.isfinite(q).all() and np.isfinite(qd).all() and np.isfinite(tau).all()):
                 return self._flag("nan")
-            self._arm[int(state.tick)] = (int(state.stamp_ns), q, qd, tau)
-            while len(self._arm) > _KEEP:
-                self._arm.popitem(last=False)
+            self._pairing.offer(int(state.tick), (int(state.stamp_ns), q, qd, tau))
             return self._drain()
         except (TypeError, ValueError, IndexError, AttributeError, OverflowError):
             return self._flag("malformed")
@@ -326,9 +324,9 @@ class BaseInertiaIdentifier(CountedIdentifier):
             if not (np.isfinite(phid).all() and np.isfinite(tau).all()):
                 self._prev = None
                 return self._flag("nan")
-            self._waiting[int(state.tick)] = (int(state.stamp_ns), phi, phid, tau)
-            while len(self._waiting) > _KEEP:
-                self._waiting.popitem(last=False)
+            for _ in range(
+                self._pairing.wait(int(state.tick), (int(state.stamp_ns), phi, phid, tau))
+            ):
                 self._prev = None
                 self._flag("unpaired")
             return self._drain()
@@ -339,13 +337,12 @@ class BaseInertiaIdentifier(CountedIdentifier):
     def _drain(self) -> tuple[str, ...]:
         """Use every waiting wheel state whose arm state has come, in tick order."""
         flags: tuple[str, ...] = ()
-        while self._waiting:
-            tick = next(iter(self._waiting))
-            if tick not in self._arm:
-                break
-            stamp, _, phid, tau_w = self._waiting.pop(tick)
-            _, q, qd, tau_a = self._arm[tick]
-            flags += self._chain(tick, stamp, phid, tau_w, q, qd, tau_a)
+        for tick, (stamp, _, phid, tau_w), arm in self._pairing.pairs():
+            if arm is None:  # a later arm state came: this tick's never will
+                self._prev = None
+                flags += self._flag("unpaired")
+            else:
+                flags += self._chain(tick, stamp, phid, tau_w, arm[1], arm[2], arm[3])
         return flags
 
     def _chain(
@@ -362,18 +359,9 @@ class BaseInertiaIdentifier(CountedIdentifier):
         u = np.concatenate(
             [[r * (phid[0] + phid[1]) / 2.0, r * (phid[0] - phid[1]) / (2.0 * b)], qd]
         )
-        prev = self._prev
-        if prev is not None:
-            if tick == prev[0] and stamp == prev[1]:
-                return self._flag("duplicate")
-            if tick <= prev[0] or stamp <= prev[1]:
-                return self._flag("stale")
-        self._prev = (tick, stamp, q, u, tau_w)
-        self.last_tick, self.last_stamp_ns = tick, stamp
+        prev, flags = self._link((tick, stamp, q, u, tau_w))
         if prev is None:
-            return ()
-        if tick != prev[0] + 1:
-            return self._flag("gap")
+            return flags
         u_dot = (u - prev[3]) / ((stamp - prev[1]) * 1e-9)
         if float(np.abs(u_dot).max()) > self.max_abs_acceleration:
             return self._flag("outlier")

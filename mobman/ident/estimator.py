@@ -31,10 +31,10 @@ Pure numpy (no message types: the caller builds a ``ParameterEstimate`` from :me
 from __future__ import annotations
 
 import math
-from collections import Counter
-from collections.abc import Iterable, Sequence
+from collections import Counter, OrderedDict
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
-from typing import Any, ClassVar, Literal, Protocol
+from typing import Any, ClassVar, Generic, Literal, Protocol, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -53,6 +53,7 @@ __all__ = [
     "TwilIdentifier",
     "CountedIdentifier",
     "IdentifierCounters",
+    "TickPairing",
     "JointStateLike",
     "JointStateRecord",
     "FLAGS",
@@ -183,6 +184,57 @@ class IdentifierCounters:
         self.converged = False
 
 
+#: A chain record: (tick, stamp [ns], whatever the identifier keeps of the state).
+ChainRecord = tuple[Any, ...]
+_W = TypeVar("_W")
+_O = TypeVar("_O")
+#: States of one stream kept while waiting for the other's state of the same tick (10 s at 1 kHz).
+PAIRING_KEEP = 10_000
+
+
+class TickPairing(Generic[_W, _O]):
+    """States of one stream that wait for the state of the same tick of another (both in tick order).
+
+    An identifier that reads two streams (the base-inertia one: wheels and arm; the payload one on
+    a moving base: arm and chassis) waits with each state of its main stream (:meth:`wait`) for the
+    other stream's state of that tick (:meth:`offer`), then takes them in tick order
+    (:meth:`pairs`). The other stream comes in tick order, so once it has a later tick the
+    missing one never comes: the waiting state is given up (paired with None).
+
+    Args:
+        keep: How many states each side keeps (the oldest go first).
+    """
+
+    def __init__(self, keep: int = PAIRING_KEEP) -> None:
+        self.keep = int(keep)
+        self.waiting: OrderedDict[int, _W] = OrderedDict()
+        self.other: OrderedDict[int, _O] = OrderedDict()
+
+    def wait(self, tick: int, item: _W) -> int:
+        """Keep ``item`` of the main stream until the other's ``tick`` comes; returns how many were dropped."""
+        self.waiting[tick] = item
+        dropped = 0
+        while len(self.waiting) > self.keep:
+            self.waiting.popitem(last=False)
+            dropped += 1
+        return dropped
+
+    def offer(self, tick: int, item: _O) -> None:
+        """Keep ``item`` of the other stream (the newest :attr:`keep`)."""
+        self.other[tick] = item
+        while len(self.other) > self.keep:
+            self.other.popitem(last=False)
+
+    def pairs(self) -> Iterator[tuple[int, _W, _O | None]]:
+        """(tick, waiting item, the other's item or None if it never comes), in tick order."""
+        while self.waiting:
+            tick = next(iter(self.waiting))
+            other = self.other.get(tick)
+            if other is None and not (self.other and next(reversed(self.other)) > tick):
+                return  # may still come
+            yield tick, self.waiting.pop(tick), other
+
+
 class CountedIdentifier(IdentifierCounters):
     """The flags, estimate and stats of a joint-state identifier with one RLS (a mixin).
 
@@ -196,6 +248,8 @@ class CountedIdentifier(IdentifierCounters):
     #: Every flag it may raise, in reporting order.
     FLAG_NAMES: ClassVar[tuple[str, ...]]
     rls: RecursiveLeastSquares
+    #: The chain's last record (:meth:`_link`), None at its start.
+    _prev: Any
 
     def _flag(self, name: str) -> tuple[str, ...]:
         """Count a rejected state under ``name``; returns ``(name,)`` (the flags it raised)."""
@@ -203,6 +257,30 @@ class CountedIdentifier(IdentifierCounters):
         self._flags.add(name)
         self.rejected += 1
         return (name,)
+
+    def _link(self, record: ChainRecord) -> tuple[ChainRecord | None, tuple[str, ...]]:
+        """Chain the state ``record`` = (tick, stamp_ns, …) onto the previous one (``_prev``).
+
+        Returns:
+            (previous record, ()) when ``record`` is the next tick's, so a sample can be formed;
+            else (None, flags): ``duplicate`` (the same tick and stamp) or ``stale`` (back in tick
+            or time), neither kept; ``gap`` (a tick skipped), kept as the new chain's start; ()
+            when it starts a chain.
+        """
+        tick, stamp = int(record[0]), int(record[1])
+        prev: ChainRecord | None = self._prev
+        if prev is not None:
+            if tick == prev[0] and stamp == prev[1]:
+                return None, self._flag("duplicate")
+            if tick <= prev[0] or stamp <= prev[1]:
+                return None, self._flag("stale")
+        self._prev = record
+        self.last_tick, self.last_stamp_ns = tick, stamp
+        if prev is None:
+            return None, ()
+        if tick != prev[0] + 1:
+            return None, self._flag("gap")
+        return prev, ()
 
     def estimate(self, clear_flags: bool = True) -> dict[str, Any]:
         """The fields of a ``mobman.msgs.ParameterEstimate`` (without ``robot``)."""

@@ -48,7 +48,6 @@ Pure numpy / Pinocchio.
 from __future__ import annotations
 
 import math
-from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -57,7 +56,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from mobman.ident.estimator import STATE_FLAGS, CountedIdentifier
+from mobman.ident.estimator import STATE_FLAGS, CountedIdentifier, TickPairing
 from mobman.ident.rls import RecursiveLeastSquares
 from mobman.models.floating_base import FloatingBaseArm, base_acceleration, base_twist
 from mobman.models.payload import Payload, payload_from_parameters
@@ -81,8 +80,6 @@ PAYLOAD_NAMES: tuple[str, ...] = (
     "payload_com_z_in_tool_m",
 )
 PAYLOAD_FLAGS: tuple[str, ...] = (*STATE_FLAGS, "limit", "unpaired")
-#: Joint states kept while waiting for the base state of the same tick (10 s at 1 kHz).
-_KEEP = 10_000
 N_PARAMS = 10
 #: A base state as kept: (stamp [ns], position [m], orientation (x, y, z, w), v_w [m/s], ω_w [rad/s]).
 BaseMotion = tuple[int, tuple[float, ...], tuple[float, ...], FloatArray, FloatArray]
@@ -164,10 +161,10 @@ class PayloadIdentifier(CountedIdentifier):
         """Forget all data: θ = 0, P = P0, zero counters."""
         self.rls.reset()
         self._prev: tuple[int, int, FloatArray, FloatArray, BaseMotion | None] | None = None
-        self._waiting: OrderedDict[int, tuple[int, FloatArray, FloatArray, FloatArray]] = (
-            OrderedDict()
+        #: Arm states waiting for the base state of their tick (with :attr:`floating_base`).
+        self._pairing: TickPairing[tuple[int, FloatArray, FloatArray, FloatArray], BaseMotion] = (
+            TickPairing()
         )
-        self._bases: OrderedDict[int, BaseMotion] = OrderedDict()
         self._reset_counters()
         self._snapshot: Payload | None = None
         self._next_check = self.convergence.window
@@ -244,9 +241,7 @@ class PayloadIdentifier(CountedIdentifier):
             return self._flag("nan")
         if self.floating_base is None:
             return self._chain(tick, stamp, q, qd, tau, None)
-        self._waiting[tick] = (stamp, q, qd, tau)
-        while len(self._waiting) > _KEEP:
-            self._waiting.popitem(last=False)
+        for _ in range(self._pairing.wait(tick, (stamp, q, qd, tau))):
             self._prev = None
             self._flag("unpaired")
         return self._drain()
@@ -273,9 +268,7 @@ class PayloadIdentifier(CountedIdentifier):
                 math.isfinite(v) for v in (*motion[1], *motion[2], *motion[3], *motion[4])
             ):
                 return self._flag("nan")
-            self._bases[int(state.tick)] = motion
-            while len(self._bases) > _KEEP:
-                self._bases.popitem(last=False)
+            self._pairing.offer(int(state.tick), motion)
             return self._drain()
         except (TypeError, ValueError, IndexError, AttributeError, OverflowError):
             return self._flag("malformed")
@@ -283,19 +276,12 @@ class PayloadIdentifier(CountedIdentifier):
     def _drain(self) -> tuple[str, ...]:
         """Use every waiting joint state whose base state has come, in tick order."""
         flags: tuple[str, ...] = ()
-        while self._waiting:
-            tick = next(iter(self._waiting))
-            base = self._bases.get(tick)
-            if base is None:
-                if self._bases and next(reversed(self._bases)) > tick:
-                    # base states come in tick order: a later one came, this tick's never will
-                    self._waiting.popitem(last=False)
-                    self._prev = None
-                    flags += self._flag("unpaired")
-                    continue
-                break
-            stamp, q, qd, tau = self._waiting.pop(tick)
-            flags += self._chain(tick, stamp, q, qd, tau, base)
+        for tick, (stamp, q, qd, tau), base in self._pairing.pairs():
+            if base is None:  # a later base state came: this tick's never will
+                self._prev = None
+                flags += self._flag("unpaired")
+            else:
+                flags += self._chain(tick, stamp, q, qd, tau, base)
         return flags
 
     def _chain(
@@ -308,18 +294,9 @@ class PayloadIdentifier(CountedIdentifier):
         base: BaseMotion | None,
     ) -> tuple[str, ...]:
         """Chain state k onto k−1 and sample (q, q̇)_{k−1}, q̈ = Δq̇/Δt, τ_k (module docstring)."""
-        prev = self._prev
-        if prev is not None:
-            if tick == prev[0] and stamp == prev[1]:
-                return self._flag("duplicate")
-            if tick <= prev[0] or stamp <= prev[1]:
-                return self._flag("stale")
-        self._prev = (tick, stamp, q, qd, base)
-        self.last_tick, self.last_stamp_ns = tick, stamp
+        prev, flags = self._link((tick, stamp, q, qd, base))
         if prev is None:
-            return ()
-        if tick != prev[0] + 1:
-            return self._flag("gap")
+            return flags
         dt_s = (stamp - prev[1]) * 1e-9
         qdd = (qd - prev[3]) / dt_s
         if float(np.abs(qdd).max()) > self.max_abs_qdd_rad_s2:
