@@ -210,7 +210,7 @@ def _moving_states(n: int, payload: Payload, seed: int) -> tuple[list[_State], l
     loaded.data = loaded.model.createData()
     rng = np.random.default_rng(seed)
     dt = 1e-3
-    q, qd = rng.uniform(-1.0, 1.0, 7), rng.uniform(-0.5, 0.5, 7)
+    q, qd = rng.uniform(-0.8, 0.8, 7), rng.uniform(-0.5, 0.5, 7)  # within every joint limit
     position = np.array([0.3, -0.2, 0.1])
     yaw, v, w = 0.4, np.array([0.2, 0.05, 0.01]), np.array([0.01, -0.02, 0.3])
     joints, bases = [], []
