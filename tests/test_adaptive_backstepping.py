@@ -121,15 +121,6 @@ def test_whole_robot_wrong_chassis_and_payload_is_worse(whole_robot: dict) -> No
     assert whole_robot["integral_error_ratio_off_over_true"] > WORSE, whole_robot["iae_m_s"]
 
 
-#: Measured (#18): the chassis push comes 1.8 s into the 10 s approach (the base rows are used
-#: only while the base drives), so the adaptive run keeps the light chassis for that long and
-#: has the right payload (which offset it in ``off``).
-CHASSIS_XFAIL = (
-    "measured (#18): chassis pushed 1.8 s into the approach (20.55 kg / 0.553 kg·m², true "
-    "20.60 / 0.534); adaptive/true 1.0332 against off/true 1.0338: 2 % of the excess removed"
-)
-
-
 def test_whole_robot_pushes_the_identified_chassis_into_the_base(whole_robot: dict) -> None:
     """The gate pushes a chassis mass within 5 % and a yaw inertia within 10 % of the URDF's to twil_backstepping.
 
@@ -144,9 +135,8 @@ def test_whole_robot_pushes_the_identified_chassis_into_the_base(whole_robot: di
     assert last["chassis_inertia_kgm2"] == pytest.approx(true["chassis_inertia_kgm2"], rel=0.10)
 
 
-@pytest.mark.xfail(strict=True, reason=CHASSIS_XFAIL)
 def test_whole_robot_adaptive_removes_most_of_the_degradation(whole_robot: dict) -> None:
-    """The adaptive run removes at least three quarters of the off run's excess ∫|e|dt over the true run."""
+    """The adaptive run removes at least three quarters of the off run's excess ∫|e|dt over the true run (measured 93 %: the chassis pushed during the base's excitation drive)."""
     excess_off = whole_robot["integral_error_ratio_off_over_true"] - 1.0
     excess_adaptive = whole_robot["integral_error_ratio_adaptive_over_true"] - 1.0
     assert excess_adaptive <= (1.0 - RECOVERED) * excess_off, whole_robot["iae_m_s"]

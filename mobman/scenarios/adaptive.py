@@ -495,8 +495,8 @@ PAYLOAD_CONFIG = "adapt_payload.yaml"
 CHASSIS_SCALE = 0.7
 #: Gate thresholds of the chassis (packaged config file).
 BASE_CONFIG = "adapt_base.yaml"
-#: The base's excitation drive before the approach, every mode: a goal (x [m], y [m], θ [rad])
-#: relative to the pose after the arm's excitation, given :data:`BASE_EXCITATION_S` [s].
+#: The base's excitation drive between the arm's excitation and the approach, every mode: a goal
+#: (x [m], y [m], θ [rad]) relative to the odometry pose then, given :data:`BASE_EXCITATION_S` [s].
 BASE_EXCITATION_GOAL: tuple[float, float, float] = (0.6, -0.3, -math.pi / 3)
 BASE_EXCITATION_S = 6.0
 
@@ -508,8 +508,6 @@ def _whole_robot_stack(log_dir: Path, payload: tuple[float, Sequence[float]]) ->
     sim_args = [
         "--set",
         "lockstep_deadline_s=10.0",
-        "--set",
-        "publish_base_state=true",  # the payload identifier reads the chassis's 6-DOF motion
         "--payload-kg",
         repr(float(mass)),
         "--payload-com",
@@ -559,12 +557,14 @@ def run_whole_robot(
     the identified payload into both, and ``services.ident --estimator base --name ident_base``
     + ``services.adapt --name adapt_base`` with ``adapt_base.yaml`` the identified chassis
     (:mod:`mobman.ident.base_inertia`) into the base, all through the gated path; the chassis
-    is identified only while the base drives, so its push comes during the approach).
+    is identified only while the base drives: during the base's excitation drive).
 
     Protocol per mode (simulator reset to tick 0 between modes): 1. the base holds its pose
     (backstepping before a goal) while the arm runs the payload scenario's excitation pass
     (:data:`mobman.scenarios.payload.EXCITATION`); in ``adaptive`` the scenario then waits until
-    the gate has pushed to both controllers; 2. the base's goal ``goal`` (relative to the
+    the gate has pushed to both controllers; 1b. the base drives to :data:`BASE_EXCITATION_GOAL`
+    (relative) for :data:`BASE_EXCITATION_S`, the arm still; in ``adaptive`` the scenario then
+    waits for the chassis's push (identify, then control, as Fig. 75); 2. the base's goal ``goal`` (relative to the
     odometry pose at the switch) is sent and, for ``horizon_s``, the arm moves between
     :data:`ARM_POSES` every ``arm_period_s``. Measured on ground truth over phase 2: ∫|e| dt.
 
@@ -583,6 +583,24 @@ def run_whole_robot(
     every mode (odometry 2.2 m from ground truth after 10 s), so the payload is 2 kg. The base ends
     0.13-0.15 m from the goal at 10 s in all modes (the approach is not over). One stack per mode:
     after a simulator reset the base controller held the previous mode's end pose.
+
+    Until #18's last session the approach came right after the arm's excitation (no 1b), so the
+    chassis was identified during the approach (the numbers above). With the base's excitation
+    drive (1b): ∫|e| dt true 6.503, off 6.823, adaptive 6.524 m·s, off / true 1.049, adaptive /
+    true 1.003, so the adaptive run removes 93 % of the excess. The chassis is pushed 4.6 s
+    before the approach (20.600 kg / 0.548 kg·m², URDF 20.603 / 0.534), and then again as the
+    estimate moves (20.59 / 0.552 at the end).
+
+    Tried and dropped (measured): folding the arm to the payload scenario's ``CARRY`` before the
+    drive (6.05 s at time scale 0.3). In ``true`` mode the fold alone yawed the base 0.32 rad, and
+    its odometry ended 0.64 m from ground truth (slip). ∫|e| dt rose from 6.23 to 8.79 m·s, and
+    the base ended 0.74 m from its goal.
+    The payload identifier on the moving base (``--base-state twil``, as the payload scenario's):
+    its push, exact (1.99999994 kg, COM 1e-8 m off), came during the arm's excitation instead of
+    at its end, and the base-inertia estimate then converged to a chassis of -21.7 kg (every push
+    refused by the controller's validation): adaptive / true 1.056, worse than ``off``. With the
+    fixed-base payload identifier it stays at 20.55 kg (measured on the same code). Not yet
+    understood; the scenario keeps the fixed-base payload identifier.
 
     Returns:
         (summary, data): the summary has per mode ``iae_m_s`` and the ratios
@@ -630,10 +648,7 @@ def run_whole_robot(
                 s.start_service(
                     "ident",
                     "services.ident",
-                    [
-                        *("--estimator", "payload", "--robot", "wam", "--decimation", "100"),
-                        *("--base-state", "twil"),
-                    ],
+                    ["--estimator", "payload", "--robot", "wam", "--decimation", "100"],
                 )
                 s.start_adapter(
                     "adapt",
@@ -666,29 +681,32 @@ def run_whole_robot(
                     if {CONTROLLER, ARM_CONTROLLER} <= done:
                         break
                     time.sleep(0.1)
-            # 1b. the base's excitation drive, every mode: the chassis's mass and yaw inertia are
-            # identified only while the base drives (identify, then control, as Fig. 75)
-            od_now = odometry.messages()[-1]
-            excite_goal = compose((od_now.x_m, od_now.y_m, od_now.theta_rad), base_excitation)
-            s.publish(
-                keys.reference("twil", CONTROLLER),
-                BaseGoal(
-                    x_m=excite_goal[0], y_m=excite_goal[1], theta_rad=excite_goal[2], frame="odom"
-                ),
-            )
-            time.sleep(0.05)
-            base_excite_from = od_now.stamp_ns * 1e-9
-            for _ in range(int(round(base_excitation_s / 0.5))):
-                next_tick = s.step(500)
+            if base_excitation_s > 0.0:
+                # 1b. the base's excitation drive, every mode: the chassis's mass and yaw inertia
+                # are identified only while the base drives (identify, then control, Fig. 75)
+                od_now = odometry.messages()[-1]
+                excite_goal = compose((od_now.x_m, od_now.y_m, od_now.theta_rad), base_excitation)
+                s.publish(
+                    keys.reference("twil", CONTROLLER),
+                    BaseGoal(
+                        x_m=excite_goal[0],
+                        y_m=excite_goal[1],
+                        theta_rad=excite_goal[2],
+                        frame="odom",
+                    ),
+                )
+                time.sleep(0.05)
+                for _ in range(int(round(base_excitation_s / 0.5))):
+                    next_tick = s.step(500)
+                    if mode == "adaptive":
+                        _wait_identifier(s, "ident_base", next_tick - 2)
                 if mode == "adaptive":
-                    _wait_identifier(s, "ident_base", next_tick - 2)
-            if mode == "adaptive":
-                deadline = time.monotonic() + push_timeout_s
-                while time.monotonic() < deadline:
-                    base_events = list(activity_base.messages())
-                    if any(e.kind == "adapt" for e in base_events):
-                        break
-                    time.sleep(0.1)
+                    deadline = time.monotonic() + push_timeout_s
+                    while time.monotonic() < deadline:
+                        base_events = list(activity_base.messages())
+                        if any(e.kind in ("adapt", "adapt_failed") for e in base_events):
+                            break
+                        time.sleep(0.1)
             time.sleep(0.2)
             gt_switch, od_switch = truth.messages()[-1], odometry.messages()[-1]
             goal_world = compose((gt_switch.x_m, gt_switch.y_m, gt_switch.theta_rad), goal)
@@ -758,7 +776,6 @@ def run_whole_robot(
                 "failed_pushes": len([e for e in events if e.kind == "adapt_failed"]),
                 "switch_pose_ground_truth": [gt_switch.x_m, gt_switch.y_m, gt_switch.theta_rad],
                 "excite_s": list(excite),
-                "base_excite_s": [base_excite_from, base_excite_from + base_excitation_s],
                 "iae_m_s": iae(approach, goal_world[:2], 1e-3),
                 "approach_ticks": int(len(approach)),
                 "final_position_error_m": float(math.hypot(fx - goal_world[0], fy - goal_world[1])),
