@@ -257,3 +257,20 @@ def test_a_missing_base_state_drops_its_joint_state_as_unpaired() -> None:
     assert flags[4] == ("unpaired",)
     assert ident.stats()["unpaired"] == 1
     assert ident.samples == 10 - 1 - 2  # k = 1..3, then 6..9 (5 starts the chain again)
+
+
+def test_a_repeated_state_waiting_for_its_base_state_is_a_duplicate_and_reset_forgets_the_waiting() -> (
+    None
+):
+    """A joint state repeated while its tick waits is flagged duplicate (not kept twice); reset() drops the waiting states and the kept base states."""
+    joints, bases = _moving_states(5, PAYLOAD, seed=8)
+    ident = _floating()
+    assert ident.update(joints[0]) == ()
+    assert ident.update(joints[0]) == ("duplicate",)
+    ident.reset()
+    for state in bases:
+        ident.update_base(state)
+    ident.reset()
+    for state in joints:
+        ident.update(state)
+    assert ident.samples == 0 and ident.stats()["duplicate"] == 0  # nothing paired after reset

@@ -18,8 +18,9 @@ from services.ident.service import IdentService, cli_app, make_payload_identifie
 PREFIX = "identfb"
 
 
-def test_service_pairs_arm_and_base_states_and_publishes_the_payload() -> None:
-    """A payload identifier on a moving base, fed JointState and BaseState on the bus (base states last), publishes the payload within 0.1 %."""
+@pytest.mark.parametrize("base_first", [False, True])
+def test_service_pairs_arm_and_base_states_and_publishes_the_payload(base_first: bool) -> None:
+    """Fed JointState and BaseState on the bus, either stream first (the simulator sends joint states first), the service samples every tick, publishes once every 100 ticks and gets the payload within 0.1 %."""
     from test_ident_payload import _moving_states
 
     payload = Payload(3.0, (0.04, 0.01, 0.05))
@@ -33,22 +34,8 @@ def test_service_pairs_arm_and_base_states_and_publishes_the_payload() -> None:
     estimates = feeder.subscriber(keys.estimate("wam"), ParameterEstimate, mode="queue")
     arm_pub = feeder.publisher(keys.joint_states("wam"), JointState)
     base_pub = feeder.publisher(keys.base_state("twil"), BaseState)
-    stop = threading.Event()
-    thread = threading.Thread(target=service.run, args=(stop,), daemon=True)
-    thread.start()
-    try:
-        for j in joints:
-            arm_pub.put(
-                JointState(
-                    robot="wam",
-                    tick=j.tick,
-                    stamp_ns=j.stamp_ns,
-                    names=j.names,
-                    position=tuple(j.position),
-                    velocity=tuple(j.velocity),
-                    effort=tuple(j.effort),
-                )
-            )
+
+    def publish_bases() -> None:
         for b in bases:
             base_pub.put(
                 BaseState(
@@ -62,16 +49,46 @@ def test_service_pairs_arm_and_base_states_and_publishes_the_payload() -> None:
                     angular_velocity_rad_s=b.angular_velocity_rad_s,
                 )
             )
+
+    stop = threading.Event()
+    thread = threading.Thread(target=service.run, args=(stop,), daemon=True)
+    thread.start()
+    try:
+
+        def consumed(n: int) -> None:
+            deadline = time.monotonic() + 10.0
+            while time.monotonic() < deadline and service.identifier.states < n:
+                time.sleep(0.01)
+
+        if base_first:
+            publish_bases()
+            time.sleep(0.2)
+        for j in joints:
+            arm_pub.put(
+                JointState(
+                    robot="wam",
+                    tick=j.tick,
+                    stamp_ns=j.stamp_ns,
+                    names=j.names,
+                    position=tuple(j.position),
+                    velocity=tuple(j.velocity),
+                    effort=tuple(j.effort),
+                )
+            )
+        consumed(len(joints))  # every joint state waits before a base state comes
+        if not base_first:
+            publish_bases()
         deadline = time.monotonic() + 20.0
         got: list[ParameterEstimate] = []
-        while time.monotonic() < deadline and len(got) < 3:
-            got += [r.message for r in estimates.drain()]
+        while time.monotonic() < deadline and service.identifier.samples < 399:
             time.sleep(0.02)
+        time.sleep(0.3)
+        got += [r.message for r in estimates.drain()]
     finally:
         stop.set()
         thread.join(5.0)
         service.close()
-    assert len(got) >= 3, "fewer than 3 estimates in 20 s"
+    assert len(got) == 4, f"{len(got)} estimates for 400 ticks at decimation 100"
     assert service.identifier.samples == 399, {
         k: v for k, v in service.identifier.stats().items() if v
     }

@@ -105,4 +105,4 @@ def test_tool_from_the_6dof_base_state_is_pybullets_tool_link() -> None:
     finally:
         world.close()
     assert worst_6dof < 1e-5
-    assert worst_level > 10 * worst_6dof
+    assert worst_level > 1e-3  # the tilt the level composition drops (measured 3.7 mm)

@@ -376,6 +376,7 @@ def test_base_state_is_published_only_when_asked_and_agrees_with_ground_truth() 
             x, y, z, w = m.orientation_xyzw
             assert m.frame == "world"
             assert m.position_m[:2] == pytest.approx((pose.x_m, pose.y_m), abs=1e-12)
+            assert m.position_m[2] == pytest.approx(r.sim.world.wheel_radius_m)  # the axle's height
             assert 2 * math.atan2(z, w) == pytest.approx(pose.theta_rad, abs=1e-12)
             vx, vy, _ = m.linear_velocity_m_s
             assert math.hypot(vx, vy) == pytest.approx(abs(pose.v_m_s), abs=1e-12)

@@ -23,8 +23,8 @@ the chassis's 6-DOF motion from its base states (:meth:`PayloadIdentifier.update
 world-frame velocities of k−1 and k. Each joint state waits for the base state of its tick
 (``unpaired``: it never came). Measured (#18, 4 kg, the excitation of ``mobman scenario payload
 --world twil_wam``): with the fixed-base model the true payload left 0.3-0.9 N·m rms of residual
-on joints 1-3 (the chassis pitching and rolling on its wheels and castor) and the estimate's
-centre of mass was 0.7 mm off.
+on joints 1-3 (the chassis pitching and rolling on its wheels and castor), and the estimate's
+centre of mass was 0.43-0.47 mm off on line (0.69 mm in a batch fit of one recorded excitation).
 
 Reported: the payload as a point mass, mass m and centre of mass m·c / m in the tool frame
 (:func:`mobman.models.payload.payload_from_parameters`); the rotational parameters are estimated
@@ -221,7 +221,8 @@ class PayloadIdentifier(CountedIdentifier):
         try:
             return self._update(state)
         except (TypeError, ValueError, IndexError, AttributeError, OverflowError):
-            self._prev = None
+            if self.floating_base is None:
+                self._prev = None
             return self._flag("malformed")
 
     def _update(self, state: Any) -> tuple[str, ...]:
@@ -237,13 +238,17 @@ class PayloadIdentifier(CountedIdentifier):
         qd = np.array([state.velocity[i] for i in order], dtype=np.float64)
         tau = np.array([state.effort[i] for i in order], dtype=np.float64)
         if not (np.isfinite(q).all() and np.isfinite(qd).all() and np.isfinite(tau).all()):
-            self._prev = None
+            if (
+                self.floating_base is None
+            ):  # (floating: earlier ticks may still wait; the next is a gap)
+                self._prev = None
             return self._flag("nan")
         if self.floating_base is None:
             return self._chain(tick, stamp, q, qd, tau, None)
+        if tick in self._pairing.waiting:  # the same tick again while it waits for its base state
+            return self._flag("duplicate" if self._pairing.waiting[tick][0] == stamp else "stale")
         for _ in range(self._pairing.wait(tick, (stamp, q, qd, tau))):
-            self._prev = None
-            self._flag("unpaired")
+            self._flag("unpaired")  # the chain restarts at the next sample (a gap)
         return self._drain()
 
     def update_base(self, state: Any) -> tuple[str, ...]:
@@ -277,8 +282,7 @@ class PayloadIdentifier(CountedIdentifier):
         """Use every waiting joint state whose base state has come, in tick order."""
         flags: tuple[str, ...] = ()
         for tick, (stamp, q, qd, tau), base in self._pairing.pairs():
-            if base is None:  # a later base state came: this tick's never will
-                self._prev = None
+            if base is None:  # a later base state came: this tick's never will (the next is a gap)
                 flags += self._flag("unpaired")
             else:
                 flags += self._chain(tick, stamp, q, qd, tau, base)

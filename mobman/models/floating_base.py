@@ -6,7 +6,8 @@ arm swings, the chassis does not only drive and turn (the planar motion of
 height changes. A fixed-base model of the arm (``robots/wam.urdf``) does not see any of that.
 Measured on a 4 kg payload identification (#18): the fixed-base model's joint-torque residual
 with the true payload was 0.3 to 0.9 N·m rms on joints 1 to 3, and it biased the payload's centre
-of mass by 0.7 mm. The planar whole-body model did not remove it (0.3 to 0.9 N·m as well).
+of mass by 0.43-0.47 mm on line (0.69 mm in a batch fit of one recorded excitation). The planar
+whole-body model did not remove it (0.3 to 0.9 N·m as well, 0.66 mm).
 
 Model. Pinocchio builds ``robots/twil_wam.urdf`` on a free-flyer root joint at ``twil_base_link``
 (the axle centre; PyBullet's base link). The wheels and the castor are locked. They are not in

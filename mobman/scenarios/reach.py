@@ -14,7 +14,7 @@ Measured in **ground truth**: the tool position in the world is the chassis's 6-
 (``twil/base_state``, the simulator's ``publish_base_state``: position and orientation of
 ``twil_base_link``) composed with the arm's forward kinematics (192) at the measured joint angles
 (:meth:`mobman.models.mobile_manipulator.MobileManipulator.tool_in_world_6dof`; equal to PyBullet's
-``wam_tool`` link within 1e-7 m, ``tests/test_models_mobile_manipulator.py``).
+``wam_tool`` link within 1e-5 m, measured 8e-8 m, ``tests/test_models_mobile_manipulator.py``).
 ``tool_error_world_level_m`` is the same with the planar ground truth (``twil/ground_truth``,
 level at the wheel radius, as (191)): it ignores the chassis's pitch and roll on its wheels and
 castor, which moved the tool by up to 3.7 mm in that test. ``tool_error_world_m`` is the final
@@ -175,7 +175,9 @@ def tool_in_world_ground_truth(
     from mobman.models.mobile_manipulator import MobileManipulator
 
     mm = MobileManipulator.from_urdf(ROBOTS_DIR / "twil_wam.urdf", ReachLawParams().d7_m)
-    gt = data["ground_truth"] if level else data.get("base_state", np.zeros((0, 8)))
+    if not level and not len(data.get("base_state", ())):  # data saved before base states
+        level = True
+    gt = data["ground_truth"] if level else data["base_state"]
     t, q = data["t"], data["q"]
     if not len(gt) or not len(t):
         return np.zeros(0), np.zeros((0, 3))

@@ -174,10 +174,11 @@ class IdentService(ComponentBase):
             if base_state_robot is not None
             else None
         )
-        if self._base_states is not None and not hasattr(identifier, "update_base"):
+        if self._base_states is not None and getattr(identifier, "floating_base", None) is None:
             raise MobmanError(
-                f"{type(identifier).__name__} does not read base states",
-                hint="--base-state goes with --estimator payload",
+                f"{type(identifier).__name__} has no floating base to read base states with",
+                hint="--base-state goes with --estimator payload "
+                "(make_payload_identifier(floating_base=True))",
             )
         self._pub = bus.publisher(keys.estimate(robot), ParameterEstimate, express=False)
         self.name = name
@@ -194,6 +195,8 @@ class IdentService(ComponentBase):
         """The counters as a ControllerStatus (names = counter names)."""
         counts = self.identifier.stats()
         counts.update(published=self.published, dropped=self._states.dropped, errors=self.errors)
+        if self._base_states is not None:
+            counts["dropped_base_states"] = self._base_states.dropped
         return ControllerStatus(
             controller="ident",
             tick=max(self.identifier.last_tick, -1),
@@ -211,19 +214,29 @@ class IdentService(ComponentBase):
 
     def handle(self, state: JointState) -> None:
         """Feed one state; publish every ``decimation`` ticks that advanced the chain."""
+        self._feed(self.identifier.update, state, "sample")
+
+    def handle_base(self, state: BaseState) -> None:
+        """Feed one base state: it may complete the waiting joint states of its tick."""
+        self._feed(self.identifier.update_base, state, "base state")
+
+    def _feed(self, update: Callable[[Any], Any], state: Any, what: str) -> None:
         before = self.identifier.last_tick
         try:
-            self.identifier.update(state)
+            update(state)
         except Exception:
             self.errors += 1
-            log.exception("sample at tick %s failed", getattr(state, "tick", "?"))
+            log.exception("%s at tick %s failed", what, getattr(state, "tick", "?"))
             return
-        if self.identifier.last_tick != before:
-            self._since_publish += 1
-            if self._since_publish >= self.decimation:
-                self._since_publish = 0
-                self._pub.put(self._estimate())
-                self.published += 1
+        # the ticks the chain advanced by (a base state can complete several waiting ones)
+        advanced = self.identifier.last_tick - before if self.identifier.last_tick > before else 0
+        if self.identifier.last_tick != before and advanced == 0:
+            advanced = 1  # a new chain (reset, or a tick from before)
+        self._since_publish += advanced
+        if advanced and self._since_publish >= self.decimation:
+            self._since_publish = 0
+            self._pub.put(self._estimate())
+            self.published += 1
 
     def queries(self) -> Sequence[Query[Any]]:
         """``estimate``, ``stats`` and ``reset``: loop queries, answered between two batches of states."""
@@ -256,11 +269,7 @@ class IdentService(ComponentBase):
                 handled += 1
             bases = self._base_states
             while bases is not None and handled < 1000 and (base := bases.poll()) is not None:
-                try:
-                    self.identifier.update_base(base.message)
-                except Exception:
-                    self.errors += 1
-                    log.exception("base state failed")
+                self.handle_base(base.message)
                 handled += 1
             while handled < 2000 and (received := self._states.poll()) is not None:
                 self.handle(received.message)

@@ -157,7 +157,9 @@ class SimConfig:
         payload: A payload at the WAM's tool (:class:`PayloadParams`; worlds with the WAM only).
         publish_base_state: Also publish each free base's 6-DOF ground truth (``BaseState`` on
             ``<robot>/base_state``, every ``publish_every_ticks``) beside its planar ``BasePose``;
-            off by default (one more message per tick and base).
+            off by default (one more message per tick and base). The payload identifier on a
+            moving base pairs every joint state with the base state of its tick, so it needs
+            ``publish_every_ticks`` 1 (with N > 1 it flags N − 1 of N states ``unpaired``).
         bus: How to join the Zenoh network.
     """
 

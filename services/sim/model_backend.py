@@ -430,15 +430,16 @@ class ModelBackend:
         return x, y, theta, float(self._u[copy, 0]), float(self._u[copy, 1])
 
     def base_state(self, copy: int = 0) -> BaseMotion:
-        """6-DOF ground truth of a copy's ``twil_base_link``: planar (z = 0, level, no pitch or roll).
+        """6-DOF ground truth of a copy's ``twil_base_link``: planar, level, at the axle's height.
 
-        The model's base moves in the plane only (module docstring), so the height and the pitch
-        and roll rates are 0 and the orientation is the yaw θ.
+        The model's base moves in the plane only (module docstring): the frame's origin (the axle
+        centre) stays at the wheel radius above the floor, pitch and roll and their rates are 0,
+        and the orientation is the yaw θ.
         """
         x, y, theta, v, omega = self.base_pose(copy)
         half = 0.5 * theta
         return (
-            (x, y, 0.0),
+            (x, y, float(self.wheel_radius_m)),
             (0.0, 0.0, math.sin(half), math.cos(half)),
             (v * math.cos(theta), v * math.sin(theta), 0.0),
             (0.0, 0.0, omega),
