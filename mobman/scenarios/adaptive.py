@@ -599,8 +599,15 @@ def run_whole_robot(
     its push, exact (1.99999994 kg, COM 1e-8 m off), came during the arm's excitation instead of
     at its end, and the base-inertia estimate then converged to a chassis of -21.7 kg (every push
     refused by the controller's validation): adaptive / true 1.056, worse than ``off``. With the
-    fixed-base payload identifier it stays at 20.55 kg (measured on the same code). Not yet
-    understood; the scenario keeps the fixed-base payload identifier.
+    fixed-base payload identifier it stays at 20.55 kg (measured on the same code). Traced
+    (without the base's excitation drive): with the payload known from 1.4 s the arm swings as
+    planned, and at 21 s its third excitation move spins the holding base (ground truth: |ω| up to
+    0.33 rad/s, |v| < 0.05 m/s), its wheels slipping. The base-inertia identifier's first base
+    rows (it takes them once its wheel-derived |v| ≥ 0.05 m/s) come from that slip, which the
+    planar no-slip regressor cannot explain: the chassis jumped from its prior 0 to -21.4 kg and
+    the payload part from 1.99 kg to garbage, and the estimate never recovered. A slip guard on
+    the base rows (wheel-derived against the 6-DOF base state's velocity) is left to do; the
+    scenario keeps the fixed-base payload identifier.
 
     Returns:
         (summary, data): the summary has per mode ``iae_m_s`` and the ratios
