@@ -40,9 +40,8 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from mobman.errors import ModelError
 from mobman.models.twil import ARM_JOINTS
-from mobman.models.whole_body_dynamics import WHOLE_BODY_URDF_PATH
+from mobman.models.whole_body_dynamics import WHOLE_BODY_URDF_PATH, load_on_root_joint
 
 __all__ = ["FloatingBaseArm", "base_twist", "base_acceleration"]
 
@@ -114,21 +113,7 @@ class FloatingBaseArm:
     """
 
     def __init__(self, urdf_path: str | Path = WHOLE_BODY_URDF_PATH) -> None:
-        try:
-            full = pin.buildModelFromUrdf(str(urdf_path), pin.JointModelFreeFlyer())
-        except (RuntimeError, ValueError) as exc:
-            raise ModelError(
-                f"cannot build the floating-base Pinocchio model: {exc}",
-                hint="regenerate it with python mobman/data/robots/make_twil_wam_urdf.py",
-                urdf_path=str(urdf_path),
-            ) from exc
-        missing = [name for name in ARM_JOINTS if not full.existJointName(name)]
-        if missing:
-            raise ModelError(
-                f"URDF {urdf_path} lacks joints {missing}",
-                hint="use robots/twil_wam.urdf (the Twil base carrying the WAM)",
-                joints=missing,
-            )
+        full = load_on_root_joint(urdf_path, pin.JointModelFreeFlyer(), (), "floating-base")
         keep = {"universe", "root_joint", *ARM_JOINTS}
         locked = [full.getJointId(name) for name in full.names if name not in keep]
         model = pin.buildReducedModel(full, locked, pin.neutral(full)) if locked else full

@@ -81,6 +81,7 @@ __all__ = [
     "BaseConstants",
     "WholeBodyDynamics",
     "WholeBodyModel",
+    "load_on_root_joint",
 ]
 
 WHOLE_BODY_URDF_PATH: Path = ROBOTS_DIR / "twil_wam.urdf"
@@ -141,6 +142,32 @@ class WholeBodyDynamics:
         return np.linalg.solve(self.G, self.H @ np.asarray(u_dot, dtype=float) + self.f)
 
 
+def load_on_root_joint(
+    urdf_path: str | Path, root_joint: pin.JointModel, needed: Sequence[str], what: str
+) -> pin.Model:
+    """Pinocchio's model of a Twil + WAM URDF on ``root_joint``, checked for the arm's and ``needed`` joints.
+
+    Raises:
+        ModelError: The URDF cannot be loaded, or lacks ``wam_joint_1..7`` or a ``needed`` joint.
+    """
+    try:
+        full = pin.buildModelFromUrdf(str(urdf_path), root_joint)
+    except (RuntimeError, ValueError) as exc:
+        raise ModelError(
+            f"cannot build the {what} Pinocchio model: {exc}",
+            hint="regenerate it with python mobman/data/robots/make_twil_wam_urdf.py",
+            urdf_path=str(urdf_path),
+        ) from exc
+    missing = [name for name in (*needed, *ARM_JOINTS) if not full.existJointName(name)]
+    if missing:
+        raise ModelError(
+            f"URDF {urdf_path} lacks joints {missing}",
+            hint="use robots/twil_wam.urdf (the Twil base carrying the WAM)",
+            joints=missing,
+        )
+    return full
+
+
 class WholeBodyModel:
     """Pinocchio model of the Twil + WAM with the base's nonholonomic constraints (module docstring).
 
@@ -156,28 +183,12 @@ class WholeBodyModel:
     """
 
     def __init__(self, urdf_path: str | Path = WHOLE_BODY_URDF_PATH) -> None:
-        try:
-            full = pin.buildModelFromUrdf(str(urdf_path), pin.JointModelPlanar())
-        except (RuntimeError, ValueError) as exc:
-            raise ModelError(
-                f"cannot build the whole-body Pinocchio model: {exc}",
-                hint="regenerate it with python mobman/data/robots/make_twil_wam_urdf.py",
-                urdf_path=str(urdf_path),
-            ) from exc
-        needed = (
-            RIGHT_WHEEL_JOINT,
-            LEFT_WHEEL_JOINT,
-            CASTOR_SWIVEL_JOINT,
-            CASTOR_WHEEL_JOINT,
-            *ARM_JOINTS,
+        full = load_on_root_joint(
+            urdf_path,
+            pin.JointModelPlanar(),
+            (RIGHT_WHEEL_JOINT, LEFT_WHEEL_JOINT, CASTOR_SWIVEL_JOINT, CASTOR_WHEEL_JOINT),
+            "whole-body",
         )
-        missing = [name for name in needed if not full.existJointName(name)]
-        if missing:
-            raise ModelError(
-                f"URDF {urdf_path} lacks joints {missing}",
-                hint="use robots/twil_wam.urdf (the Twil base carrying the WAM)",
-                joints=missing,
-            )
         locked = [full.getJointId(CASTOR_SWIVEL_JOINT), full.getJointId(CASTOR_WHEEL_JOINT)]
         model = pin.buildReducedModel(
             full, locked, pin.neutral(full)
