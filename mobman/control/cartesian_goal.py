@@ -18,6 +18,7 @@ from mobman.control.computed_torque import ArmDynamics
 from mobman.control.interface import FloatArray, JointStateView, register_controller_type
 from mobman.control.joint_trajectory import JointTrajectoryController, JointTrajectoryParams
 from mobman.errors import ControllerError
+from mobman.models.urdf_kinematics import pose_from_position_quaternion
 from mobman.msgs.types import CartesianTarget
 
 __all__ = [
@@ -26,21 +27,6 @@ __all__ = [
     "pose_from_position_quaternion",
     "nearest_solution",
 ]
-
-
-def pose_from_position_quaternion(
-    position_m: tuple[float, ...], quaternion_xyzw: tuple[float, ...]
-) -> FloatArray:
-    """4x4 homogeneous transform from a position [m] and a unit quaternion (x, y, z, w)."""
-    x, y, z, w = np.asarray(quaternion_xyzw, dtype=np.float64) / np.linalg.norm(quaternion_xyzw)
-    t = np.eye(4)
-    t[:3, :3] = [
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ]
-    t[:3, 3] = position_m
-    return t
 
 
 def nearest_solution(solutions: list[FloatArray], q: FloatArray) -> FloatArray:

@@ -41,6 +41,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from mobman.models.twil import ARM_JOINTS
+from mobman.models.urdf_kinematics import pose_from_position_quaternion
 from mobman.models.whole_body_dynamics import WHOLE_BODY_URDF_PATH, load_on_root_joint
 
 __all__ = ["FloatingBaseArm", "base_twist", "base_acceleration"]
@@ -51,10 +52,7 @@ _PARAMS_PER_BODY = 10
 
 
 def _rotation(orientation_xyzw: Sequence[float]) -> FloatArray:
-    x, y, z, w = (float(v) for v in orientation_xyzw)
-    quat = pin.Quaternion(w, x, y, z)
-    quat.normalize()
-    return cast("FloatArray", quat.toRotationMatrix())
+    return pose_from_position_quaternion((0.0, 0.0, 0.0), orientation_xyzw)[:3, :3]
 
 
 def base_twist(

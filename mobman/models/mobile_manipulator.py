@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 from mobman.errors import ModelError
 from mobman.models import wam
 from mobman.models.twil import ROOT_LINK, _link_poses, _read_urdf
+from mobman.models.urdf_kinematics import pose_from_position_quaternion
 
 #: A vector argument: a sequence of floats or a float array.
 Vector = Sequence[float] | NDArray[np.float64]
@@ -117,16 +118,7 @@ class MobileManipulator:
             orientation_xyzw: Its rotation to the world, unit quaternion (x, y, z, w).
             q: WAM joint angles (7,) [rad].
         """
-        x, y, z, w = (float(v) for v in orientation_xyzw)
-        n = math.sqrt(x * x + y * y + z * z + w * w)
-        x, y, z, w = x / n, y / n, z / n, w / n
-        t_c = np.eye(4)
-        t_c[:3, :3] = [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-        t_c[:3, 3] = [float(v) for v in position_m]
+        t_c = pose_from_position_quaternion(position_m, orientation_xyzw)
         return cast(
             "np.ndarray",
             t_c @ self.mount_in_chassis @ wam.forward_kinematics_in_mount(q, self.d7_m),

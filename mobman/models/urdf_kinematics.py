@@ -34,6 +34,7 @@ __all__ = [
     "rotation_of_rpy",
     "rotation_about_axis",
     "quaternion_xyzw",
+    "pose_from_position_quaternion",
 ]
 
 #: Joint types this module moves; ``floating`` and ``planar`` joints are refused.
@@ -67,6 +68,24 @@ def rotation_about_axis(axis: ArrayLike, angle_rad: float) -> NDArray[np.float64
             [z * x * t - y * s, z * y * t + x * s, c + z * z * t],
         ]
     )
+
+
+def pose_from_position_quaternion(
+    position_m: Sequence[float], quaternion_xyzw: Sequence[float]
+) -> NDArray[np.float64]:
+    """4x4 homogeneous transform from a position [m] and a quaternion (x, y, z, w), normalised.
+
+    The inverse of :func:`quaternion_xyzw` for the rotation.
+    """
+    x, y, z, w = np.asarray(quaternion_xyzw, dtype=np.float64) / np.linalg.norm(quaternion_xyzw)
+    t = np.eye(4)
+    t[:3, :3] = [
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ]
+    t[:3, 3] = position_m
+    return t
 
 
 def quaternion_xyzw(rotation: ArrayLike) -> NDArray[np.float64]:
