@@ -228,10 +228,10 @@ class IdentService(ComponentBase):
             self.errors += 1
             log.exception("%s at tick %s failed", what, getattr(state, "tick", "?"))
             return
-        # the ticks the chain advanced by (a base state can complete several waiting ones)
-        advanced = self.identifier.last_tick - before if self.identifier.last_tick > before else 0
-        if self.identifier.last_tick != before and advanced == 0:
-            advanced = 1  # a new chain (reset, or a tick from before)
+        # the ticks the chain advanced by (a base state can complete several waiting ones); a
+        # chain that restarted lower (after a reset) counts as one
+        after = self.identifier.last_tick
+        advanced = after - before if after > before else int(after != before)
         self._since_publish += advanced
         if advanced and self._since_publish >= self.decimation:
             self._since_publish = 0
