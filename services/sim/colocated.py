@@ -57,6 +57,8 @@ class Colocation:
                     command_sink=self._offer_local,
                     outbox=self.outbox,
                     arrivals=self.dispatch.loop_arrivals,  # a query to a host wakes the paused loop
+                    # every robot's state is handed over (_step_hosts), none subscribed to
+                    local_robots=frozenset(robot_index),
                 )
                 self.hosts.append((host, robot_index.get(host_config.robot, -1)))
         except BaseException:
@@ -104,6 +106,9 @@ class Colocation:
             if index < 0:
                 continue
             try:
+                if host.auxiliary.robots:  # the other robots' states, before they are flushed
+                    for _, msg in states:
+                        host.auxiliary.offer(msg)
                 host.step(states[index][1])
             except Exception:
                 self.host_faults += 1

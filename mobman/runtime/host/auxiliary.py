@@ -10,6 +10,12 @@ the states of tick k are handed over before they are flushed), so that state has
 either placement, and a lockstep run stays deterministic, while one of tick k may or may not have.
 
 Copies of a world (``--copies``): a host of ``twil_2`` reads ``wam_2`` for ``wam``.
+
+A host colocated in the simulator is handed the other robots' states by the simulator's loop
+(:meth:`AuxiliaryStates.offer`, the robots of ``local_robots``) instead of subscribing to them:
+the same states in the same order, without a trip through Zenoh and a decode inside the
+simulator's own process. The view of a state is built when a controller asks for it, not at
+every tick.
 """
 
 from __future__ import annotations
@@ -43,41 +49,79 @@ class AuxiliaryStates:
         bus: The host's bus.
         keys: Its keys.
         host_robot: The host's robot (for the copy suffix).
+        local_robots: Robots (their names in the world) whose states the owner hands over with
+            :meth:`offer`, so none is subscribed to (a host colocated in their simulator).
     """
 
-    def __init__(self, bus: Bus, keys: Keys, host_robot: str) -> None:
+    def __init__(
+        self, bus: Bus, keys: Keys, host_robot: str, local_robots: frozenset[str] = frozenset()
+    ) -> None:
         self._bus = bus
         self._keys = keys
         self._host_robot = host_robot
-        self._subs: dict[str, Subscriber[JointState]] = {}
+        self._local_robots = local_robots
+        self._subs: dict[str, Subscriber[JointState] | None] = {}
+        #: Declared robot name by world robot name, for the robots handed over by :meth:`offer`.
+        self._offered: dict[str, str] = {}
         #: States of the current tick or later, by declared robot name (they wait for their tick).
         self._ahead: dict[str, list[JointState]] = {}
         #: The newest state of a tick before the current one, by declared robot name.
-        self.latest: dict[str, JointStateView] = {}
-        #: How many states each robot delivered to :attr:`latest`.
+        self._newest: dict[str, JointState] = {}
+        self._views: dict[str, JointStateView] = {}
+        #: How many states each robot delivered (a new newest state before the tick).
         self.received: dict[str, int] = {}
 
     @property
     def robots(self) -> tuple[str, ...]:
-        """The robots subscribed to (declared names)."""
+        """The robots wanted (declared names), subscribed to or handed over."""
         return tuple(self._subs)
 
+    @property
+    def latest(self) -> dict[str, JointStateView]:
+        """The newest state of a tick before the current one, as a view, by declared robot name."""
+        return {robot: view for robot in self._newest if (view := self.view(robot)) is not None}
+
+    def view(self, robot: str) -> JointStateView | None:
+        """The newest state of ``robot`` (declared name) before the current tick, or None.
+
+        The same object until a newer state arrives (built once per state, when asked for).
+        """
+        msg = self._newest.get(robot)
+        if msg is None:
+            return None
+        view = self._views.get(robot)
+        if view is None or view.tick != msg.tick:
+            view = self._views[robot] = JointStateView.from_msg(msg)
+        return view
+
     def want(self, robots: Sequence[str]) -> None:
-        """Subscribe to the robots not yet subscribed to."""
+        """Subscribe to (or expect an :meth:`offer` of) the robots not yet wanted."""
         for robot in robots:
-            if robot not in self._subs:
-                key = self._keys.joint_states(copy_robot(robot, self._host_robot))
+            if robot in self._subs:
+                continue
+            actual = copy_robot(robot, self._host_robot)
+            if actual in self._local_robots:
+                self._subs[robot] = None
+                self._offered[actual] = robot
+            else:
                 self._subs[robot] = self._bus.subscriber(
-                    key, JointState, mode="ring", depth=QUEUE_DEPTH
+                    self._keys.joint_states(actual), JointState, mode="ring", depth=QUEUE_DEPTH
                 )
-                self._ahead[robot] = []
-                self.received[robot] = 0
+            self._ahead[robot] = []
+            self.received[robot] = 0
+
+    def offer(self, msg: JointState) -> None:
+        """A state handed over by the owner (its robot in ``local_robots``); others are ignored."""
+        robot = self._offered.get(msg.robot)
+        if robot is not None:
+            self._ahead[robot].append(msg)
 
     def advance(self, tick: int) -> None:
-        """Take what arrived; :attr:`latest` becomes the newest state of a tick before ``tick``."""
+        """Take what arrived; the newest state becomes that of a tick before ``tick``."""
         for robot, sub in self._subs.items():
             waiting = self._ahead[robot]
-            waiting.extend(r.message for r in sub.drain())
+            if sub is not None:
+                waiting.extend(r.message for r in sub.drain())
             if not waiting:
                 continue
             newest: JointState | None = None
@@ -90,23 +134,27 @@ class AuxiliaryStates:
                     ahead.append(msg)
             self._ahead[robot] = ahead
             if newest is not None:
-                old = self.latest.get(robot)
+                old = self._newest.get(robot)
                 if old is None or newest.tick != old.tick:
-                    self.latest[robot] = JointStateView.from_msg(newest)
+                    self._newest[robot] = newest
                     self.received[robot] += 1
 
     def reset(self) -> None:
         """Forget every state (the simulator's tick went back: a reset)."""
-        self.latest.clear()
+        self._newest.clear()
+        self._views.clear()
         for robot, sub in self._subs.items():
-            sub.drain()
+            if sub is not None:
+                sub.drain()
             self._ahead[robot] = []
 
     def close(self) -> None:
         """Undeclare the subscribers."""
         for sub in self._subs.values():
-            sub.close()
+            if sub is not None:
+                sub.close()
         self._subs.clear()
+        self._offered.clear()
 
 
 __all__ = ["QUEUE_DEPTH", "AuxiliaryStates", "copy_robot"]

@@ -65,6 +65,7 @@ class ControllerHost(Lifecycle, Tick, ComponentBase):
         command_sink: Callable[[JointEffortCommand], None] | None = None,
         outbox: Outbox | None = None,
         arrivals: Arrivals | None = None,
+        local_robots: frozenset[str] = frozenset(),
     ) -> None:
         for plugin in config.plugins:
             import_plugin(plugin)
@@ -98,7 +99,8 @@ class ControllerHost(Lifecycle, Tick, ComponentBase):
         )
         self._activity = bus.publisher(self.keys.activity(self.name), ActivityEvent, express=False)
         #: Other robots' joint states the controllers read (``Controller.auxiliary_robots``).
-        self.auxiliary = AuxiliaryStates(bus, self.keys, self.robot)
+        # (those of ``local_robots`` handed over by the simulator that hosts this host)
+        self.auxiliary = AuxiliaryStates(bus, self.keys, self.robot, local_robots)
         want_odometry = config.odometry if config.odometry is not None else self.robot == "twil"
         self.odometry: Odometry | None = None
         self._odom_pub: Publisher[BasePose] | None = None

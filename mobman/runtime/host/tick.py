@@ -100,7 +100,7 @@ class Tick:
             reference, slot.pending_reference = slot.pending_reference, None
             n = len(c.joints)
             t0 = time.perf_counter_ns()
-            if self.auxiliary.latest:
+            if slot.controller.auxiliary_robots:
                 self._hand_auxiliary(slot)
             try:
                 result = c.update(tick, t_s, dt_s, view, reference)
@@ -179,9 +179,9 @@ class Tick:
     def _hand_auxiliary(self, slot: ControllerSlot) -> None:
         """Give the controller each auxiliary robot's newest state it has not had yet."""
         c = slot.controller
-        latest = self.auxiliary.latest
+        auxiliary = self.auxiliary
         for robot in c.auxiliary_robots:
-            view = latest.get(robot)
+            view = auxiliary.view(robot)
             if view is None or slot.auxiliary_seen.get(robot) is view:
                 continue
             slot.auxiliary_seen[robot] = view
