@@ -120,6 +120,17 @@ class RawSubscriber:
         if sample is None:
             return None
         self.received += 1
+        return self._stamped(sample)
+
+    def take_all(self) -> list[tuple[str, bytes, str, int]]:
+        """Every sample waiting now, undecoded, as :meth:`take` gives them one by one."""
+        samples = self._subscriber.take_all()
+        self.received += len(samples)
+        if any(s[3] is None for s in samples):
+            return [self._stamped(s) for s in samples]
+        return samples  # type: ignore[return-value]
+
+    def _stamped(self, sample: tuple[str, bytes, str, int | None]) -> tuple[str, bytes, str, int]:
         key_expr, payload, encoding, receive_ns = sample
         if receive_ns is None:
             if not self.untimestamped:
@@ -389,7 +400,8 @@ class Recorder:
         subscribers = self.subscribers
         if len(subscribers) == 1:
             sub = subscribers[0]
-            yield sub, iter(sub.take, None)
+            while batch := sub.take_all():  # what came meanwhile too, as one take did
+                yield sub, batch
             return
         # A sample is stamped on arrival and then appended to its subscriber's channel, and the
         # channels are read one after the other: one stamped before the cut-off is in its channel
@@ -398,7 +410,7 @@ class Recorder:
         cutoff_ns = time.time_ns() - MERGE_HOLD_BACK_NS
         taken = self._held_back
         for i, sub in enumerate(subscribers):
-            taken.extend((raw[3], i, raw) for raw in iter(sub.take, None))
+            taken.extend((raw[3], i, raw) for raw in sub.take_all())
         taken.sort(key=_receive_ns)
         split = (
             len(taken) if self._final else bisect.bisect_right(taken, cutoff_ns, key=_receive_ns)
