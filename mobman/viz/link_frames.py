@@ -30,6 +30,7 @@ or the file ``robots/twil_wam.urdf``).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -122,10 +123,22 @@ class LinkFrameStream:
         self._joints_of: dict[str, tuple[UrdfJoint, ...]] = {}
         # fixed joints never move: their messages' bodies are computed once
         self._fixed: dict[str, tuple[list[float], list[float]]] = {}
+        # a moving joint's origin, once: (prismatic?, origin translation, origin rotation as a
+        # quaternion and as rows, unit axis in the child frame)
+        self._moving: dict[str, _MovingJoint] = {}
         for joint in kinematics.joints:
+            t = joint.transform_origin_in_parent
             if not joint.movable:
-                t = joint.transform_origin_in_parent
                 self._fixed[joint.name] = (t[:3, 3].tolist(), quaternion_xyzw(t[:3, :3]).tolist())
+            else:
+                axis = joint.axis_in_child / np.linalg.norm(joint.axis_in_child)
+                self._moving[joint.name] = (
+                    joint.kind == "prismatic",
+                    tuple(t[:3, 3].tolist()),
+                    tuple(quaternion_xyzw(t[:3, :3]).tolist()),
+                    tuple(tuple(row) for row in t[:3, :3].tolist()),
+                    tuple(axis.tolist()),
+                )
 
     @classmethod
     def for_world(
@@ -205,8 +218,9 @@ class LinkFrameStream:
             if fixed is not None:
                 translation, rotation = fixed
             else:
-                t = joint.transform_child_in_parent(float(positions.get(joint.name, 0.0)))
-                translation, rotation = t[:3, 3], quaternion_xyzw(t[:3, :3])
+                translation, rotation = _child_in_parent(
+                    self._moving[joint.name], float(positions.get(joint.name, 0.0))
+                )
             out.append(
                 LinkTransform(
                     stamp,
@@ -216,6 +230,43 @@ class LinkFrameStream:
                 )
             )
         return out
+
+
+_MovingJoint = tuple[
+    bool,
+    tuple[float, ...],
+    tuple[float, ...],
+    tuple[tuple[float, ...], ...],
+    tuple[float, ...],
+]
+
+
+def _child_in_parent(
+    joint: _MovingJoint, position: float
+) -> tuple[tuple[float, ...], tuple[float, float, float, float]]:
+    """Translation [m] and quaternion (x, y, z, w) of a moving joint's child in its parent.
+
+    The origin's transform composed with the joint's motion, as
+    :meth:`UrdfJoint.transform_child_in_parent`, in scalar arithmetic (no 4×4 products: the
+    recorder computes this for every moving link at the transforms' rate).
+    """
+    prismatic, origin, (ox, oy, oz, ow), rows, (ax, ay, az) = joint
+    if prismatic:
+        d = (ax * position, ay * position, az * position)
+        translation = tuple(
+            o + r[0] * d[0] + r[1] * d[1] + r[2] * d[2] for o, r in zip(origin, rows)
+        )
+        return translation, (ox, oy, oz, ow)
+    half = 0.5 * position
+    s, c = math.sin(half), math.cos(half)
+    mx, my, mz, mw = ax * s, ay * s, az * s, c
+    # origin ⊗ motion (Hamilton product, xyzw)
+    return origin, (
+        ow * mx + ox * mw + oy * mz - oz * my,
+        ow * my - ox * mz + oy * mw + oz * mx,
+        ow * mz + ox * my - oy * mx + oz * mw,
+        ow * mw - ox * mx - oy * my - oz * mz,
+    )
 
 
 __all__ = [
