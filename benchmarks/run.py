@@ -1,6 +1,8 @@
 """All benchmarks in one command, each figure against a baseline measured in the same run.
 
     python benchmarks/run.py [--quick] [--out out/benchmarks.md] [--json out/benchmarks.json] [--only cycle,lockstep,realtime,controllers,switch,recorder,scaling]
+    python benchmarks/run.py --gate [--trials 3] [--seconds 8]   # the CPU regression gate (gate.py)
+    python benchmarks/run.py --plot-history [PNG]                 # history.jsonl over the runs
 
 Rows (figure | baseline | ratio):
 
@@ -18,7 +20,10 @@ Rows (figure | baseline | ratio):
   ``twil_2`` …), one remote effort player process per base over Zenoh, lockstep: wall-clock cost
   per tick vs the same N-robot world's bare PyBullet tick.
 
-The table goes to stdout and, as markdown, to ``--out``.
+The table goes to stdout and, as markdown, to ``--out``; a full run (every benchmark, not
+``--quick``) appends its figures, date, commit and load to ``benchmarks/history.jsonl``. Every
+window starts after a warm-up (realtime: :data:`REALTIME_WARMUP_S`, whose misses are reported
+apart), so ``--quick`` measures the same thing as a full run over a shorter window.
 """
 
 from __future__ import annotations
@@ -69,8 +74,9 @@ def full_stack(
     log_dir: Path,
     body: Callable[[object, object], dict[str, float]],
     placement: str = "isolated",
+    warmup_s: float = 1.0,
 ) -> dict[str, float]:
-    """Run ``body(stack, bus)`` against the compose topology as local processes (recorder on), with ``placement`` applied (``isolated``: a process per service; ``colocated``: hosts in the sim)."""
+    """Run ``body(stack, bus)`` against the compose topology as local processes (recorder on), with ``placement`` applied (``isolated``: a process per service; ``colocated``: hosts in the sim), ``warmup_s`` after the claims are installed."""
     from mobman.runtime.launch import free_port
     from mobman.runtime.stack import COMPOSE_FILE, LocalStack, load_topology, stack_variables
 
@@ -106,7 +112,7 @@ def full_stack(
                 )
                 asked = float("inf")
             time.sleep(0.2)
-        time.sleep(1.0)
+        time.sleep(warmup_s)
         result = body(stack, bus)
         result["owners"] = float(len(set(claims.claims.values())))
         result["services"] = float(len(stack.processes))
@@ -130,7 +136,11 @@ def cpu_s(pid: int) -> float:
 
 
 def lockstep_rtf(
-    world: str, seconds: float, log_dir: Path, placement: str = "isolated"
+    world: str,
+    seconds: float,
+    log_dir: Path,
+    placement: str = "isolated",
+    warmup_s: float = 1.0,
 ) -> dict[str, float]:
     """Lockstep real-time factor of ``world`` with every service running, and the CPU time each service uses per simulated tick (``cpu_us.<service>``)."""
 
@@ -152,17 +162,31 @@ def lockstep_rtf(
         out.update({f"cpu_us.{name}": (c1[name] - c0[name]) / ticks * 1e6 for name in pids})
         return out
 
-    out = full_stack(world, realtime=False, log_dir=log_dir, body=body, placement=placement)
+    out = full_stack(
+        world, realtime=False, log_dir=log_dir, body=body, placement=placement, warmup_s=warmup_s
+    )
     out["bare_rtf"] = sim_step.bare_ticks_per_s(world) * 1e-3
     return out
 
 
+#: Realtime runs: seconds after the claims are installed that no window counts. Start-up (the
+#: services' first ticks, the recorder's first chunk, Zenoh's first routes) misses ticks that a
+#: running stack does not; its misses are reported apart (``warmup_miss_rate``).
+REALTIME_WARMUP_S = 5.0
+
+
 def realtime_1khz(seconds: float, log_dir: Path, placement: str = "isolated") -> dict[str, float]:
-    """Realtime twil_wam at 1 kHz with every service: period error and deadline-miss rate."""
+    """Realtime twil_wam at 1 kHz with every service: period error and deadline-miss rate.
+
+    Over a window of ``seconds`` that starts :data:`REALTIME_WARMUP_S` after the claims are
+    installed; the warm-up's own misses are reported apart.
+    """
 
     def body(stack: object, bus: object) -> dict[str, float]:
         prefix = stack.prefix  # type: ignore[attr-defined]
         states = bus.subscriber(f"{prefix}/twil/joint_states", JointState, mode="queue")  # type: ignore[attr-defined]
+        sw = bus.call(f"{prefix}/sim/stats", Empty(), SimStats, timeout_s=10.0)  # type: ignore[attr-defined]
+        time.sleep(REALTIME_WARMUP_S)
         s0 = bus.call(f"{prefix}/sim/stats", Empty(), SimStats, timeout_s=10.0)  # type: ignore[attr-defined]
         arrivals: list[tuple[int, int]] = []
         end = time.monotonic() + seconds
@@ -194,11 +218,14 @@ def realtime_1khz(seconds: float, log_dir: Path, placement: str = "isolated") ->
             "stale": delta(s0.stale_by_controller, s1.stale_by_controller),
             "safe": delta(s0.safe_by_controller, s1.safe_by_controller),
             "trips": float(s1.watchdog_trips - s0.watchdog_trips),
+            "warmup_ticks": float(s0.ticks - sw.ticks),
+            "warmup_misses": float(s0.misses - sw.misses),
         }
 
     out = full_stack("twil_wam", realtime=True, log_dir=log_dir, body=body, placement=placement)
     owner_ticks = max(out["fresh"] + out["stale"] + out["safe"], 1.0)
     out["miss_rate"] = out["misses"] / max(out["ticks"] * out["owners"], 1.0)
+    out["warmup_miss_rate"] = out["warmup_misses"] / max(out["warmup_ticks"] * out["owners"], 1.0)
     out["stale_rate"] = out["stale"] / owner_ticks
     out["safe_rate"] = out["safe"] / owner_ticks
     return out
@@ -270,6 +297,7 @@ def build(
             for p in PLACEMENTS
         }
         iso, colo = both["isolated"], both["colocated"]
+        keys["bare_rtf_twil_wam"] = iso["bare_rtf"]
         keys["lockstep_rtf_twil_wam_all_isolated"] = iso["rtf"]
         keys["lockstep_rtf_twil_wam_all_colocated"] = colo["rtf"]
         add(
@@ -302,6 +330,7 @@ def build(
         both = {p: realtime_1khz(seconds, tmp / f"realtime_{p}", p) for p in PLACEMENTS}
         for p, r in both.items():
             keys[f"realtime_miss_pct_twil_wam_all_{p}"] = 100.0 * r["miss_rate"]
+            keys[f"realtime_warmup_miss_pct_twil_wam_all_{p}"] = 100.0 * r["warmup_miss_rate"]
             keys[f"realtime_safe_pct_twil_wam_all_{p}"] = 100.0 * r["safe_rate"]
             keys[f"realtime_stale_pct_twil_wam_all_{p}"] = 100.0 * r["stale_rate"]
         iso, colo = both["isolated"], both["colocated"]
@@ -318,13 +347,22 @@ def build(
             "targets ≤ 5% | ≤ 0.5%",
         )
         add(
+            f"realtime 1 kHz misses during the {REALTIME_WARMUP_S:.0f} s warm-up before the window (not in the rows above): isolated | colocated",
+            f"{100 * iso['warmup_miss_rate']:.2f}% | {100 * colo['warmup_miss_rate']:.2f}%",
+            f"{iso['warmup_ticks']:.0f} | {colo['warmup_ticks']:.0f} ticks",
+            "start-up, reported apart",
+        )
+        add(
             "realtime 1 kHz owner-ticks given the held (stale) / the safe command: isolated | colocated",
             f"{100 * iso['stale_rate']:.2f}% / {100 * iso['safe_rate']:.2f}% | {100 * colo['stale_rate']:.2f}% / {100 * colo['safe_rate']:.2f}%",
             f"watchdog trips {iso['trips']:.0f} | {colo['trips']:.0f}",
             "target safe ≤ 0.5% isolated",
         )
         for world in ("twil", "twil_wam"):
-            c = sim_step.realtime_misses(world, seconds / 2, tmp / f"realtime_{world}_players")
+            c = sim_step.realtime_misses(
+                world, seconds / 2, tmp / f"realtime_{world}_players", warmup_s=REALTIME_WARMUP_S
+            )
+            keys[f"realtime_control_path_miss_pct_{world}"] = 100.0 * c["miss_rate"]
             add(
                 f"realtime 1 kHz deadline misses, `{world}`, sim + {c['owners']:.0f} effort player(s) only, {seconds / 2:.0f} s",
                 f"{c['miss_rate'] * 100:.2f}% ({c['misses']:.0f} of {c['ticks'] * c['owners']:.0f})",
@@ -371,9 +409,143 @@ def build(
     return rows
 
 
+#: One line per full run: when, which commit, the machine's load and bare speed, the figures.
+HISTORY_FILE = ROOT / "benchmarks" / "history.jsonl"
+
+
+def git_commit() -> str:
+    """The checked-out commit (short), with ``+dirty`` when the tree has uncommitted changes."""
+    import subprocess
+
+    def git(*a: str) -> str:
+        return subprocess.run(
+            ["git", *a], cwd=ROOT, capture_output=True, text=True, check=False
+        ).stdout.strip()
+
+    commit = git("rev-parse", "--short", "HEAD") or "unknown"
+    dirty = git("status", "--porcelain", "--untracked-files=no")
+    return commit + ("+dirty" if dirty else "")
+
+
+def append_history(keys: dict[str, float], header: dict[str, object], path: Path) -> None:
+    """Append one full run's line to the history file."""
+    import json
+
+    line = {**header, "figures": {k: round(v, 4) for k, v in sorted(keys.items())}}
+    with path.open("a") as f:
+        f.write(json.dumps(line) + "\n")
+
+
+def plot_history(path: Path, out: Path) -> Path:
+    """Plot the history's figures over its runs to ``out`` (PNG); returns ``out``.
+
+    CPU per tick is shown in bare-tick units (divided by the same run's bare PyBullet tick), so
+    runs on machines of different speeds compare.
+    """
+    import json
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    runs = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    if not runs:
+        raise SystemExit(f"error: {path} holds no run (a full run of benchmarks/run.py adds one)")
+    labels = [f"{r['date'][:10]}\n{r['commit']}" for r in runs]
+    x = list(range(len(runs)))
+
+    def series(key: str, per_bare: bool = False) -> list[float]:
+        values = []
+        for r in runs:
+            f = r["figures"]
+            v = f.get(key, float("nan"))
+            if per_bare:
+                v = v * f.get("bare_rtf_twil_wam", float("nan")) / 1000.0
+            values.append(v)
+        return values
+
+    fig, axes = plt.subplots(2, 2, figsize=(12, 8), sharex=True)
+    panels = [
+        (
+            axes[0][0],
+            "lockstep real-time factor, twil_wam, all services",
+            [
+                ("colocated", series("lockstep_rtf_twil_wam_all_colocated")),
+                ("isolated", series("lockstep_rtf_twil_wam_all_isolated")),
+            ],
+        ),
+        (
+            axes[0][1],
+            "CPU per tick / bare PyBullet tick CPU (same run)",
+            [
+                ("colocated, all", series("cpu_us_per_tick_twil_wam_all_colocated", True)),
+                ("isolated, all", series("cpu_us_per_tick_twil_wam_all_isolated", True)),
+                ("recorder, colocated", series("cpu_us_per_tick_recorder_colocated", True)),
+                ("recorder, isolated", series("cpu_us_per_tick_recorder", True)),
+            ],
+        ),
+        (
+            axes[1][0],
+            "realtime 1 kHz misses [%]",
+            [
+                ("all services, isolated", series("realtime_miss_pct_twil_wam_all_isolated")),
+                ("all services, colocated", series("realtime_miss_pct_twil_wam_all_colocated")),
+                ("control path alone, twil_wam", series("realtime_control_path_miss_pct_twil_wam")),
+            ],
+        ),
+        (
+            axes[1][1],
+            "bare PyBullet tick, twil_wam [× real time] (the machine)",
+            [("bare", series("bare_rtf_twil_wam"))],
+        ),
+    ]
+    for ax, title, lines in panels:
+        for name, values in lines:
+            ax.plot(x, values, marker="o", label=name)
+        ax.set_title(title, fontsize=10)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    for ax in axes[1]:
+        ax.set_xticks(x, labels, fontsize=7, rotation=45, ha="right")
+    fig.suptitle(f"mobman benchmark history ({path.name}, {len(runs)} runs)")
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
 def main() -> None:
+    if "--gate" in sys.argv[1:]:
+        import gate
+
+        sys.exit(gate.main([a for a in sys.argv[1:] if a != "--gate"]))
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument(
+        "--gate",
+        action="store_true",
+        help="Run the CPU regression gate instead (benchmarks/gate.py; its options follow).",
+    )
+    parser.add_argument(
+        "--history",
+        type=Path,
+        default=HISTORY_FILE,
+        help="A full run (no --quick, no --only) appends its line here.",
+    )
+    parser.add_argument(
+        "--no-history", action="store_true", help="Do not append this run to the history."
+    )
+    parser.add_argument(
+        "--plot-history",
+        nargs="?",
+        const=ROOT / "out" / "benchmarks_history.png",
+        type=Path,
+        default=None,
+        metavar="PNG",
+        help="Plot the history (default out/benchmarks_history.png) and exit.",
     )
     parser.add_argument(
         "--quick", action="store_true", help="Shorter runs (realtime 10 s instead of 60 s)."
@@ -391,6 +563,10 @@ def main() -> None:
         help="Also write the acceptance figures (numbers, no units) here.",
     )
     args = parser.parse_args()
+    if args.plot_history is not None:
+        print(f"written to {plot_history(args.history, args.plot_history)}")
+        return
+    default_only = parser.get_default("only")
     only = set(args.only.split(","))
     load_before = os.getloadavg()
     started = time.monotonic()
@@ -426,6 +602,20 @@ def main() -> None:
         for key, value in sorted(keys.items()):
             print(f"{key} = {value:.4g}")
         print(f"written to {args.json}")
+    if not args.quick and args.only == default_only and not args.no_history:
+        append_history(
+            keys,
+            {
+                "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+                "commit": git_commit(),
+                "cores": os.cpu_count(),
+                "load_before": round(load_before[0], 2),
+                "load_after": round(load_after[0], 2),
+                "duration_s": round(time.monotonic() - started),
+            },
+            args.history,
+        )
+        print(f"appended to {args.history}")
 
 
 if __name__ == "__main__":

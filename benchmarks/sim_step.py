@@ -147,13 +147,15 @@ def parts_of(world: str, copies: int = 1) -> tuple[list[str], list[Player]]:
     return claims, players
 
 
-def realtime_misses(world: str, seconds: float, log_dir: Path) -> dict[str, float]:
-    """Realtime mode at 1 kHz with only the simulator and one effort player per robot part (no observer): ticks, real-time factor, deadline misses and their rate over owner-ticks."""
+def realtime_misses(
+    world: str, seconds: float, log_dir: Path, warmup_s: float = 1.0
+) -> dict[str, float]:
+    """Realtime mode at 1 kHz with only the simulator and one effort player per robot part (no observer): ticks, real-time factor, deadline misses and their rate over owner-ticks, in a window that starts ``warmup_s`` after the resume."""
     claims, players = parts_of(world)
     sim_args = [*claims, "--mode", "realtime", "--start-paused", "--log-level", "WARNING"]
     with SimHarness(log_dir, world, sim_args, players) as h:
         h.call("resume", None, SimControlReply)
-        time.sleep(1.0)  # warm-up
+        time.sleep(warmup_s)
         s0 = h.call("stats", None, SimStats)
         time.sleep(seconds)
         s1 = h.call("stats", None, SimStats)

@@ -1,0 +1,186 @@
+"""The CPU regression gate: the stack's CPU per simulated tick against the bare PyBullet tick's.
+
+    python benchmarks/run.py --gate [--trials 3] [--seconds 8] [--json out/gate.json]
+    python benchmarks/gate.py [same options]
+
+What it measures, in one run on one machine:
+
+* the **bare tick**: the CPU time [µs] of one :func:`sim_step.physics_tick` of ``twil_wam`` in
+  this process (PyBullet's step, every joint read, the base's pose), the fastest of three
+  repeats of :data:`BARE_TICKS` ticks;
+* the **stack**: ``twil_wam`` in lockstep with every service of ``docker-compose.yml`` running
+  (recorder on), colocated and isolated, the CPU time of every service's process per simulated
+  tick over a window that starts :data:`WARMUP_S` after the stack is up.
+
+Each figure is divided by the bare tick's CPU of the same trial, so the ratio does not depend on
+how fast the machine is, and CPU time, not wall time, so it depends little on what else runs. The
+gate takes the median over ``--trials`` trials and fails (exit 1) when a ratio exceeds its stored
+reference (:data:`REFERENCE_FILE`) by more than the reference's margin.
+
+The reference changes only in a commit that says why (``--write-reference`` prints the new
+figures and writes them; the margin and the reason are the committer's).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+import sim_step  # noqa: E402  (benchmarks/ on sys.path above)
+
+#: The stored reference of each ratio, its margin and why it is what it is.
+REFERENCE_FILE = ROOT / "benchmarks" / "gate_reference.json"
+#: Ticks of one bare-tick repeat.
+BARE_TICKS = 4000
+#: Seconds between the stack being up and the start of a window (start-up is not measured).
+WARMUP_S = 2.0
+#: The gated figures: name → (placement, what is summed: "all" services or one service's name).
+FIGURES: dict[str, tuple[str, str]] = {
+    "stack_colocated": ("colocated", "all"),
+    "recorder_colocated": ("colocated", "recorder"),
+    "stack_isolated": ("isolated", "all"),
+    "recorder_isolated": ("isolated", "recorder"),
+}
+
+
+def bare_tick_cpu_us(world: str = "twil_wam", ticks: int = BARE_TICKS, repeats: int = 3) -> float:
+    """CPU time [µs] of one bare PyBullet tick of ``world`` in this process (fastest repeat)."""
+    from services.sim.world import World
+
+    w = World(world)
+    zeros = [0.0] * len(w.actuated_names)
+    try:
+        for _ in range(300):  # warm-up
+            sim_step.physics_tick(w, zeros)
+        best = float("inf")
+        for _ in range(repeats):
+            t0 = time.process_time()
+            for _ in range(ticks):
+                sim_step.physics_tick(w, zeros)
+            best = min(best, (time.process_time() - t0) / ticks * 1e6)
+        return best
+    finally:
+        w.close()
+
+
+def stack_cpu_us(placement: str, seconds: float, log_dir: Path) -> dict[str, float]:
+    """CPU time [µs] per simulated tick of each service of the lockstep ``twil_wam`` stack."""
+    import run  # benchmarks/run.py: the stack as local processes
+
+    r = run.lockstep_rtf("twil_wam", seconds, log_dir, placement, warmup_s=WARMUP_S)
+    out = {k.split(".", 1)[1]: v for k, v in r.items() if k.startswith("cpu_us.")}
+    out["all"] = sum(out.values())
+    out["rtf"] = r["rtf"]
+    return out
+
+
+def measure(trials: int, seconds: float, progress: bool = True) -> dict[str, object]:
+    """Run ``trials`` trials; per figure its ratio in each trial and the median."""
+    per_trial: list[dict[str, float]] = []
+    with tempfile.TemporaryDirectory(prefix="mobman_gate_") as tmp:
+        for trial in range(trials):
+            bare = bare_tick_cpu_us()
+            stacks = {
+                p: stack_cpu_us(p, seconds, Path(tmp) / f"{trial}_{p}")
+                for p in ("colocated", "isolated")
+            }
+            row: dict[str, float] = {"bare_tick_cpu_us": bare}
+            for name, (placement, part) in FIGURES.items():
+                row[name] = stacks[placement].get(part, 0.0) / bare
+                row[f"{name}_cpu_us"] = stacks[placement].get(part, 0.0)
+            row["rtf_colocated"] = stacks["colocated"]["rtf"]
+            row["rtf_isolated"] = stacks["isolated"]["rtf"]
+            per_trial.append(row)
+            if progress:
+                print(
+                    f"trial {trial + 1}/{trials}: bare tick {bare:.1f} µs CPU; "
+                    + ", ".join(f"{n} {row[n]:.2f} ({row[n + '_cpu_us']:.0f} µs)" for n in FIGURES),
+                    flush=True,
+                )
+    medians = {k: statistics.median(r[k] for r in per_trial) for k in per_trial[0]}
+    return {"trials": per_trial, "median": medians}
+
+
+def load_reference(path: Path = REFERENCE_FILE) -> dict[str, object]:
+    """The stored reference: ``{"margin": m, "ratios": {figure: ratio}, "why": "..."}``."""
+    return json.loads(path.read_text())
+
+
+def verdict(
+    medians: dict[str, float], reference: dict[str, object]
+) -> list[tuple[str, float, float, float, bool]]:
+    """Per gated figure: (name, measured, reference, limit, passed)."""
+    margin = float(reference["margin"])  # type: ignore[arg-type]
+    ratios: dict[str, float] = reference["ratios"]  # type: ignore[assignment]
+    rows = []
+    for name in FIGURES:
+        if name not in ratios:
+            continue
+        limit = ratios[name] * (1.0 + margin)
+        rows.append((name, medians[name], ratios[name], limit, medians[name] <= limit))
+    return rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the gate; 0 when every figure is within its limit, 1 otherwise."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--trials", type=int, default=3, help="Trials (the median is gated).")
+    parser.add_argument("--seconds", type=float, default=8.0, help="Window of each trial [s].")
+    parser.add_argument("--reference", type=Path, default=REFERENCE_FILE)
+    parser.add_argument("--json", type=Path, default=None, help="Write the result here.")
+    parser.add_argument(
+        "--write-reference",
+        action="store_true",
+        help="Store these medians as the reference (keeps the margin; say why in the commit).",
+    )
+    args = parser.parse_args(argv)
+    load = os.getloadavg()[0]
+    started = time.monotonic()
+    result = measure(args.trials, args.seconds)
+    medians: dict[str, float] = result["median"]  # type: ignore[assignment]
+    reference = load_reference(args.reference)
+    rows = verdict(medians, reference)
+    print(
+        f"\ngate: median of {args.trials} trials, {time.monotonic() - started:.0f} s, "
+        f"load average before {load:.2f}; bare tick {medians['bare_tick_cpu_us']:.1f} µs CPU; "
+        f"margin {100 * float(reference['margin']):.0f} %"  # type: ignore[arg-type]
+    )
+    print("| figure (CPU per tick / bare tick CPU) | measured | reference | limit | |")
+    print("|---|---|---|---|---|")
+    for name, measured, ref, limit, ok in rows:
+        print(f"| {name} | {measured:.2f} | {ref:.2f} | {limit:.2f} | {'pass' if ok else 'FAIL'} |")
+    failed = [r[0] for r in rows if not r[4]]
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(
+            json.dumps({**result, "failed": failed, "load_before": load}, indent=2) + "\n"
+        )
+    if args.write_reference:
+        reference["ratios"] = {n: round(medians[n], 3) for n in FIGURES}
+        args.reference.write_text(json.dumps(reference, indent=2) + "\n")
+        print(f"reference written to {args.reference}: say why in the commit")
+        return 0
+    if failed:
+        print(
+            f"gate FAILED: {', '.join(failed)} above the reference by more than the margin. "
+            "Profile the tick (README, Benchmarks) and fix the cost; change the reference only "
+            "in a commit that says why.",
+            file=sys.stderr,
+        )
+        return 1
+    print("gate passed")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
