@@ -111,17 +111,37 @@ def measure(trials: int, seconds: float, progress: bool = True) -> dict[str, obj
     return {"trials": per_trial, "median": medians}
 
 
+def cpu_model() -> str:
+    """The processor's model name (``/proc/cpuinfo``), or ``unknown``."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return "unknown"
+
+
 def load_reference(path: Path = REFERENCE_FILE) -> dict[str, object]:
-    """The stored reference: ``{"margin": m, "ratios": {figure: ratio}, "why": "..."}``."""
+    """The stored reference.
+
+    ``{"margin": m, "machines": {cpu model: {"ratios": {figure: ratio}, "why": "..."}}}``: the
+    ratios depend a little on the processor (its caches, its system calls), so each model has
+    its own, measured on a quiet machine of it.
+    """
     return json.loads(path.read_text())
 
 
 def verdict(
-    medians: dict[str, float], reference: dict[str, object]
+    medians: dict[str, float], reference: dict[str, object], model: str
 ) -> list[tuple[str, float, float, float, bool]]:
-    """Per gated figure: (name, measured, reference, limit, passed)."""
+    """Per gated figure of ``model``'s reference: (name, measured, reference, limit, passed).
+
+    Empty when the reference has no figures for ``model``.
+    """
     margin = float(reference["margin"])  # type: ignore[arg-type]
-    ratios: dict[str, float] = reference["ratios"]  # type: ignore[assignment]
+    machines: dict[str, dict[str, object]] = reference["machines"]  # type: ignore[assignment]
+    ratios: dict[str, float] = machines.get(model, {}).get("ratios", {})  # type: ignore[assignment]
     rows = []
     for name in FIGURES:
         if name not in ratios:
@@ -149,11 +169,12 @@ def main(argv: list[str] | None = None) -> int:
     result = measure(args.trials, args.seconds)
     medians: dict[str, float] = result["median"]  # type: ignore[assignment]
     reference = load_reference(args.reference)
-    rows = verdict(medians, reference)
+    model = cpu_model()
+    rows = verdict(medians, reference, model)
     print(
         f"\ngate: median of {args.trials} trials, {time.monotonic() - started:.0f} s, "
-        f"load average before {load:.2f}; bare tick {medians['bare_tick_cpu_us']:.1f} µs CPU; "
-        f"margin {100 * float(reference['margin']):.0f} %"  # type: ignore[arg-type]
+        f"load average before {load:.2f}; {model}, bare tick {medians['bare_tick_cpu_us']:.1f} µs "
+        f"CPU; margin {100 * float(reference['margin']):.0f} %"  # type: ignore[arg-type]
     )
     print("| figure (CPU per tick / bare tick CPU) | measured | reference | limit | |")
     print("|---|---|---|---|---|")
@@ -166,9 +187,20 @@ def main(argv: list[str] | None = None) -> int:
             json.dumps({**result, "failed": failed, "load_before": load}, indent=2) + "\n"
         )
     if args.write_reference:
-        reference["ratios"] = {n: round(medians[n], 3) for n in FIGURES}
+        machines: dict[str, dict[str, object]] = reference["machines"]  # type: ignore[assignment]
+        machines[model] = {
+            "ratios": {n: round(medians[n], 3) for n in FIGURES},
+            "why": "(say why here and in the commit)",
+        }
         args.reference.write_text(json.dumps(reference, indent=2) + "\n")
-        print(f"reference written to {args.reference}: say why in the commit")
+        print(f"reference for {model} written to {args.reference}: say why in it and the commit")
+        return 0
+    if not rows:
+        print(
+            f"gate: no reference for this processor ({model}) in {args.reference}: nothing "
+            "gated. Measure one on a quiet machine of it (--trials 5 --write-reference) and "
+            "commit it with the reason."
+        )
         return 0
     if failed:
         print(

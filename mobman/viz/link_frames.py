@@ -31,6 +31,7 @@ or the file ``robots/twil_wam.urdf``).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -215,6 +216,8 @@ class LinkFrameStream:
         encode = foxglove.link_transform
         for joint in joints:
             fixed = self._fixed.get(joint.name)
+            translation: Sequence[float]
+            rotation: Sequence[float]
             if fixed is not None:
                 translation, rotation = fixed
             else:
