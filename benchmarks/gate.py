@@ -13,9 +13,11 @@ What it measures, in one run on one machine:
   tick over a window that starts :data:`WARMUP_S` after the stack is up.
 
 Each figure is divided by the bare tick's CPU of the same trial, so the ratio does not depend on
-how fast the machine is, and CPU time, not wall time, so it depends little on what else runs. The
-gate takes the median over ``--trials`` trials and fails (exit 1) when a ratio exceeds its stored
-reference (:data:`REFERENCE_FILE`) by more than the reference's margin.
+how fast the machine is, and CPU time, not wall time, is measured. Every trial runs on one CPU
+at raised priority (:func:`pin`): what a tick costs in CPU depends on how many cores its
+processes share, and pinned the figure stays what it is whatever else the machine does. The gate
+takes the median over ``--trials`` trials and fails (exit 1) when a ratio exceeds its stored
+reference (:data:`REFERENCE_FILE`, per processor model) by more than the reference's margin.
 
 The reference changes only in a commit that says why (``--write-reference`` prints the new
 figures and writes them; the margin and the reason are the committer's).
@@ -111,6 +113,27 @@ def measure(trials: int, seconds: float, progress: bool = True) -> dict[str, obj
     return {"trials": per_trial, "median": medians}
 
 
+def pin(cpu: int) -> str:
+    """Run this process and every process it starts on ``cpu`` alone, at raised priority.
+
+    What a tick costs in CPU depends on how many cores its processes share: the stack spread over
+    two idle cores wakes its processes on the other core, on one core it switches between them
+    (measured here: colocated stack 230 µs per tick on two idle cores, 315 µs pinned to one; with a
+    busy loop on one of the two cores, 305 µs unpinned and 310 µs pinned). On one core, ahead of
+    the machine's other work (nice -15 when root), the figure stays what it is on a quiet machine.
+    Returns how the trials run, for the report.
+    """
+    if cpu < 0 or not hasattr(os, "sched_setaffinity"):
+        return "not pinned"
+    os.sched_setaffinity(0, {cpu})
+    try:
+        os.nice(-15 - os.nice(0))
+        priority = "nice -15"
+    except PermissionError:
+        priority = f"nice {os.nice(0)}"
+    return f"pinned to CPU {cpu}, {priority}"
+
+
 def cpu_model() -> str:
     """The processor's model name (``/proc/cpuinfo``), or ``unknown``."""
     try:
@@ -163,7 +186,14 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="Store these medians as the reference (keeps the margin; say why in the commit).",
     )
+    parser.add_argument(
+        "--cpu",
+        type=int,
+        default=(os.cpu_count() or 1) - 1,
+        help="The one CPU that the trials run on (default the last); -1: no pinning.",
+    )
     args = parser.parse_args(argv)
+    pinned = pin(args.cpu)
     load = os.getloadavg()[0]
     started = time.monotonic()
     result = measure(args.trials, args.seconds)
@@ -172,7 +202,7 @@ def main(argv: list[str] | None = None) -> int:
     model = cpu_model()
     rows = verdict(medians, reference, model)
     print(
-        f"\ngate: median of {args.trials} trials, {time.monotonic() - started:.0f} s, "
+        f"\ngate: median of {args.trials} trials ({pinned}), {time.monotonic() - started:.0f} s, "
         f"load average before {load:.2f}; {model}, bare tick {medians['bare_tick_cpu_us']:.1f} µs "
         f"CPU; margin {100 * float(reference['margin']):.0f} %"  # type: ignore[arg-type]
     )
