@@ -109,7 +109,7 @@ def test_urdfs_and_config_are_attached(scenario: dict) -> None:
 
 
 def test_foxglove_pose_channels(scenario: dict) -> None:
-    """The ground-truth pose is also on foxglove.PoseInFrame and foxglove.FrameTransform channels whose messages validate against Foxglove's field lists and match the BasePose."""
+    """The ground-truth pose is also on foxglove.PoseInFrame and foxglove.FrameTransform channels, one copy per period of the 30 Hz default rate, whose messages validate against Foxglove's field lists and match the BasePose of their stamp."""
     with open(scenario["path"], "rb") as f:
         reader = make_reader(f)
         by_topic: dict[str, list[dict]] = {}
@@ -125,8 +125,20 @@ def test_foxglove_pose_channels(scenario: dict) -> None:
     assert {p[0] for p in poses} == {"foxglove.PoseInFrame"} and {t[0] for t in tfs} == {
         "foxglove.FrameTransform"
     }
-    assert len(poses) == len(tfs) == len(truth)
-    for (_, base), (_, pose), (_, tf) in zip(truth, poses, tfs):
+    assert len(poses) == len(tfs)
+    period_ns = round(1e9 / 30.0)
+    stamps = [p["timestamp"]["sec"] * 10**9 + p["timestamp"]["nsec"] for _, p in poses]
+    buckets = [s // period_ns for s in stamps]
+    # the first pose of each period of sim time, every period (ticks are 1 ms apart)
+    assert buckets == list(range(buckets[0], buckets[0] + len(buckets)))
+    assert len(poses) >= TICKS // 34
+    by_stamp = {base["stamp_ns"]: base for _, base in truth}
+    first_of: dict[int, int] = {}
+    for stamp in sorted(by_stamp):
+        first_of.setdefault(stamp // period_ns, stamp)
+    assert stamps == [first_of[b] for b in buckets]
+    matched = [(by_stamp[s], p, t) for s, (_, p), (_, t) in zip(stamps, poses, tfs)]
+    for base, pose, tf in matched:
         assert set(pose) == {"timestamp", "frame_id", "pose"}
         assert set(tf) == {
             "timestamp",

@@ -19,9 +19,9 @@ from typing import Any
 
 from mobman import CONFIG_DIR, ROBOTS_DIR
 from mobman.bus import MAX_PAYLOAD_BYTES, Bus
-from mobman.errors import MessageError
+from mobman.errors import ConfigError, MessageError
 from mobman.msgs import ActivityEvent, BasePose, JointState, codec, type_for_schema
-from mobman.record.lost import ChannelCounter, LossCounter, counter_of
+from mobman.record.lost import ChannelCounter, LossCounter
 from mobman.record.writer import Attachment, McapRecordWriter, attachment_from_file
 from mobman.viz import foxglove
 from mobman.viz.link_frames import DEFAULT_RATE_HZ, LinkFrameStream, link_topic
@@ -192,6 +192,7 @@ class _Route:
         "has_stamp",
         "counter_field",
         "pose_topics",
+        "pose_due_ns",
         "links_topic",
         "is_event",
     )
@@ -204,6 +205,8 @@ class _Route:
         self.has_stamp = False
         self.counter_field: str | None = None
         self.pose_topics: tuple[str, str] | None = None
+        #: The stamp from which the next Foxglove copies of this key's poses are due [ns].
+        self.pose_due_ns = -1
         self.links_topic: str | None = None
         self.is_event = False
 
@@ -262,6 +265,11 @@ class Recorder:
         foxglove_copies: Also write BasePose as ``foxglove.PoseInFrame``/``FrameTransform``, the
             per-link ``foxglove.FrameTransform`` of ``links`` and the URDF on ``/robot_description``.
         links: The per-link transforms (default: ``robots/twil_wam.urdf`` at 30 Hz of sim time).
+        pose_copies_rate_hz: Foxglove copies of each BasePose key per second of sim time [Hz]
+            (None: the link transforms' rate; 0: every pose). The copies feed Foxglove's 3D
+            panel, which the link transforms feed at their rate; every pose is in its own
+            channel at its full rate whatever this is. At 1 kHz the copies cost the recorder
+            about 7 µs per tick of twil_wam.
     """
 
     def __init__(
@@ -273,6 +281,7 @@ class Recorder:
         exclude: str | None = None,
         foxglove_copies: bool = True,
         links: LinkFrameStream | None = None,
+        pose_copies_rate_hz: float | None = None,
     ) -> None:
         self.bus = bus
         self.writer = writer
@@ -285,6 +294,14 @@ class Recorder:
         self.foxglove_copies = foxglove_copies
         self.links = (links or LinkFrameStream.for_world("twil_wam")) if foxglove_copies else None
         self._base_height_m = self.links.base_height_m if self.links is not None else 0.0
+        if pose_copies_rate_hz is None:
+            pose_copies_rate_hz = self.links.rate_hz if self.links is not None else DEFAULT_RATE_HZ
+        if pose_copies_rate_hz < 0:
+            raise ConfigError(
+                "pose_copies_rate_hz", "a rate >= 0 [Hz] (0: every pose)", pose_copies_rate_hz
+            )
+        #: Period of the Foxglove pose copies [ns] (0: every pose).
+        self._pose_period_ns = round(1e9 / pose_copies_rate_hz) if pose_copies_rate_hz > 0 else 0
         self._description_part = -1
         self.lost = LossCounter()
         self._held_back: list[tuple[int, int, tuple[str, bytes, str, int]]] = []
@@ -314,33 +331,19 @@ class Recorder:
         self._routes[(key, encoding)] = route
         return route
 
-    def _write(self, item: RawReceived) -> None:
-        """Write one validated sample (and its Foxglove copies)."""
-        key = item.key_expr
-        if self.exclude is not None and self.exclude.search(key):
-            self.stats.excluded += 1
-            return
-        message = item.message
-        stamp = getattr(message, "stamp_ns", None)
-        publish_ns = stamp if stamp is not None else item.receive_wall_ns
-        self.writer.write(key, item.schema_name, item.payload, item.receive_wall_ns, publish_ns)
-        by_key = self.stats.by_key
-        by_key[key] = by_key.get(key, 0) + 1
-        self.stats.messages += 1
-        if type(message) is ActivityEvent:
-            self.lost.add_event(key, message, item.receive_wall_ns)
-        else:
-            self.lost.add(key, counter_of(message), item.receive_wall_ns)
-        if self.foxglove_copies and type(message) is BasePose:
-            self._write_pose_copies(
-                key, foxglove.derived_topics(key), message, item.receive_wall_ns, publish_ns
-            )
-        if self.links is not None and type(message) in (JointState, BasePose):
-            self._write_links(key, link_topic(key), message, item.receive_wall_ns)
-
     def _write_pose_copies(
-        self, key: str, topics: tuple[str, str], pose: BasePose, log_ns: int, publish_ns: int
+        self, route: _Route, pose: BasePose, log_ns: int, publish_ns: int
     ) -> None:
+        """The Foxglove copies of ``pose`` when due (every pose with a period of 0)."""
+        period = self._pose_period_ns
+        if period:
+            stamp = pose.stamp_ns
+            # due, or the sim time went back (a reset): copies again from there
+            if stamp < route.pose_due_ns and stamp >= route.pose_due_ns - period:
+                return
+            route.pose_due_ns = (stamp // period + 1) * period
+        key, topics = route.key, route.pose_topics
+        assert topics is not None
         pose_in_frame, frame_transform = foxglove.pose_copies(pose, self._base_height_m)
         self.writer.write(topics[0], foxglove.POSE_IN_FRAME, pose_in_frame, log_ns, publish_ns, key)
         self.writer.write(
@@ -481,7 +484,7 @@ class Recorder:
                             counter = lost_channels[key] = ChannelCounter()
                         counter.add(value, receive_ns)
                 if route.pose_topics is not None:
-                    self._write_pose_copies(key, route.pose_topics, message, receive_ns, publish_ns)
+                    self._write_pose_copies(route, message, receive_ns, publish_ns)
                 if route.links_topic is not None:
                     self._write_links(key, route.links_topic, message, receive_ns)
         return n
@@ -582,6 +585,7 @@ def run_recording(
     world: str = "twil_wam",
     urdf: str | Path | None = None,
     tf_rate_hz: float = DEFAULT_RATE_HZ,
+    pose_copies_rate_hz: float | None = None,
 ) -> tuple[RecorderStats, list[Path]]:
     """Record until ``stop`` (or the limits).
 
@@ -589,7 +593,8 @@ def run_recording(
     ``<prefix>/alive/recorder``.
 
     ``world`` (its URDF, or ``urdf``) and ``tf_rate_hz`` [Hz of simulation time] make the
-    per-link Foxglove transforms (:mod:`mobman.viz.link_frames`).
+    per-link Foxglove transforms (:mod:`mobman.viz.link_frames`); ``pose_copies_rate_hz`` is
+    :class:`Recorder`'s.
 
     Returns:
         The counters and the files written.
@@ -606,7 +611,9 @@ def run_recording(
         metadata=recording_metadata(bus, keys or [bus.key("**")]),
     )
     links = LinkFrameStream.for_world(world, urdf=urdf, rate_hz=tf_rate_hz)
-    recorder = Recorder(bus, writer, keys, exclude=exclude, links=links)
+    recorder = Recorder(
+        bus, writer, keys, exclude=exclude, links=links, pose_copies_rate_hz=pose_copies_rate_hz
+    )
     bus.liveliness_token(bus.key("alive", "recorder"))
     if ready is not None:
         ready(recorder)

@@ -60,6 +60,12 @@ def record_command(
     tf_rate: float = typer.Option(
         30.0, "--tf-rate", help="Per-link Foxglove transforms per second of sim time [Hz]."
     ),
+    pose_rate: float | None = typer.Option(
+        None,
+        "--pose-rate",
+        help="Foxglove PoseInFrame/FrameTransform copies of each base pose per second of sim "
+        "time [Hz] (default: --tf-rate; 0: every pose). The poses themselves are recorded in full.",
+    ),
     *,
     bus_options: BusOptions,
 ) -> None:
@@ -85,6 +91,7 @@ def record_command(
             world=world,
             urdf=urdf,
             tf_rate_hz=tf_rate,
+            pose_copies_rate_hz=pose_rate,
         )
     log.info(
         "wrote %d messages to %s in %.1f s (%.0f msgs/s), lost %d, rejected %d, dropped %d",
