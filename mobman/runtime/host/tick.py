@@ -109,7 +109,8 @@ class Tick:
                     efforts = np.asarray(efforts, dtype=np.float64)
                 ok, error, status = result.ok, result.error, result.status
                 reached = bool(result.goal_reached)
-                if efforts.shape != (n,) or not np.isfinite(efforts).all():
+                # (a few values: Python's isfinite over the list beats numpy's isfinite + all)
+                if efforts.shape != (n,) or not all(map(math.isfinite, efforts.tolist())):
                     efforts, ok, error = np.zeros(n), False, f"bad command {result.efforts!r}"
             except Exception as exc:
                 efforts, ok, error, status = np.zeros(n), False, f"{type(exc).__name__}: {exc}", ()
