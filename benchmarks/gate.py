@@ -6,7 +6,7 @@
 What it measures, in one run on one machine:
 
 * the **bare tick**: the CPU time [µs] of one :func:`sim_step.physics_tick` of ``twil_wam`` in
-  this process (PyBullet's step, every joint read, the base's pose), the fastest of three
+  this process (PyBullet's step, every joint read, the base's pose), the fastest of five
   repeats of :data:`BARE_TICKS` ticks;
 * the **stack**: ``twil_wam`` in lockstep with every service of ``docker-compose.yml`` running
   (recorder on), colocated and isolated, the CPU time of every service's process per simulated
@@ -55,7 +55,7 @@ FIGURES: dict[str, tuple[str, str]] = {
 }
 
 
-def bare_tick_cpu_us(world: str = "twil_wam", ticks: int = BARE_TICKS, repeats: int = 3) -> float:
+def bare_tick_cpu_us(world: str = "twil_wam", ticks: int = BARE_TICKS, repeats: int = 5) -> float:
     """CPU time [µs] of one bare PyBullet tick of ``world`` in this process (fastest repeat)."""
     from services.sim.world import World
 
@@ -148,7 +148,8 @@ def cpu_model() -> str:
 def load_reference(path: Path = REFERENCE_FILE) -> dict[str, object]:
     """The stored reference.
 
-    ``{"margin": m, "machines": {cpu model: {"ratios": {figure: ratio}, "why": "..."}}}``: the
+    ``{"margins": {figure: m}, "machines": {cpu model: {"ratios": {figure: ratio}, "why": ...}}}``:
+    a figure fails above ``ratio * (1 + m)``. The
     ratios depend a little on the processor (its caches, its system calls), so each model has
     its own, measured on a quiet machine of it.
     """
@@ -162,14 +163,14 @@ def verdict(
 
     Empty when the reference has no figures for ``model``.
     """
-    margin = float(reference["margin"])  # type: ignore[arg-type]
+    margins: dict[str, float] = reference["margins"]  # type: ignore[assignment]
     machines: dict[str, dict[str, object]] = reference["machines"]  # type: ignore[assignment]
     ratios: dict[str, float] = machines.get(model, {}).get("ratios", {})  # type: ignore[assignment]
     rows = []
     for name in FIGURES:
         if name not in ratios:
             continue
-        limit = ratios[name] * (1.0 + margin)
+        limit = ratios[name] * (1.0 + float(margins[name]))
         rows.append((name, medians[name], ratios[name], limit, medians[name] <= limit))
     return rows
 
@@ -204,7 +205,7 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"\ngate: median of {args.trials} trials ({pinned}), {time.monotonic() - started:.0f} s, "
         f"load average before {load:.2f}; {model}, bare tick {medians['bare_tick_cpu_us']:.1f} µs "
-        f"CPU; margin {100 * float(reference['margin']):.0f} %"  # type: ignore[arg-type]
+        f"CPU"
     )
     print("| figure (CPU per tick / bare tick CPU) | measured | reference | limit | |")
     print("|---|---|---|---|---|")
