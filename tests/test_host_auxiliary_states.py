@@ -104,3 +104,40 @@ def test_the_controller_gets_the_newest_state_of_a_tick_before_its_own(
 def test_a_copy_reads_its_own_arm() -> None:
     """The host of twil_2 (a world copy) reads wam_2 for 'wam'; the first copy reads wam."""
     assert (copy_robot("wam", "twil_2"), copy_robot("wam", "twil")) == ("wam_2", "wam")
+
+
+def test_a_colocated_host_is_handed_the_arm_state_without_subscribing(tmp_path: Path) -> None:
+    """A host colocated with the arm (local_robots) subscribes to nothing and its controller gets the newest offered state of a tick before its own."""
+    (tmp_path / "controllers.yaml").write_text(CONFIG)
+    bus = Bus(
+        BusConfig(
+            mode="peer",
+            listen=(f"tcp/127.0.0.1:{free_port()}",),
+            multicast=False,
+            prefix=f"aux{free_port()}",
+        )
+    )
+    config = HostConfig(
+        host_name="twil_ctrl",
+        robot="twil",
+        controllers_file=tmp_path / "controllers.yaml",
+        odometry=False,
+        robot_description="twil_wam.urdf",
+        activate=("base",),
+    )
+    h = ControllerHost(
+        config, bus, command_sink=lambda command: None, local_robots=frozenset({"twil", "wam"})
+    )
+    try:
+        assert h.auxiliary.robots == ("wam",) and h.auxiliary._subs == {"wam": None}
+        # what the simulator's loop does at each tick: every robot's state, then the host's step
+        for tick in (0, 1, 2):
+            h.auxiliary.offer(state("wam", ARM_JOINTS, np.full(7, 0.1 * tick), tick))
+            h.auxiliary.offer(state("twil", WHEELS, np.zeros(2), tick))  # its own: ignored
+            h.step(state("twil", WHEELS, np.zeros(2), tick))
+        schedule = h.slots["base"].controller.schedule
+        assert schedule is not None and schedule.tick == 1
+        assert h.auxiliary.received == {"wam": 2}
+    finally:
+        h.close()
+        bus.close()
