@@ -16,7 +16,9 @@ Each figure is divided by the bare tick's CPU of the same trial, so the ratio do
 how fast the machine is, and CPU time, not wall time, is measured. Every trial runs on one CPU
 at raised priority (:func:`pin`): what a tick costs in CPU depends on how many cores its
 processes share, and pinned the figure stays what it is whatever else the machine does. The gate
-takes the median over ``--trials`` trials and fails (exit 1) when a ratio exceeds its stored
+takes each figure's least value over ``--trials`` trials (other work on the machine only adds CPU
+to a trial: under a test suite's load a trial now and then measured 25 % more, never less) and
+fails (exit 1) when that exceeds its stored
 reference (:data:`REFERENCE_FILE`, per processor model) by more than the reference's margin.
 
 The reference changes only in a commit that says why (``--write-reference`` prints the new
@@ -87,7 +89,7 @@ def stack_cpu_us(placement: str, seconds: float, log_dir: Path) -> dict[str, flo
 
 
 def measure(trials: int, seconds: float, progress: bool = True) -> dict[str, object]:
-    """Run ``trials`` trials; per figure its ratio in each trial and the median."""
+    """Run ``trials`` trials; per figure its ratio in each trial, the minimum and the median."""
     per_trial: list[dict[str, float]] = []
     with tempfile.TemporaryDirectory(prefix="mobman_gate_") as tmp:
         for trial in range(trials):
@@ -109,8 +111,10 @@ def measure(trials: int, seconds: float, progress: bool = True) -> dict[str, obj
                     + ", ".join(f"{n} {row[n]:.2f} ({row[n + '_cpu_us']:.0f} µs)" for n in FIGURES),
                     flush=True,
                 )
+    # the least disturbed trial: other work on the machine only ever adds CPU to a trial
+    best = {k: min(r[k] for r in per_trial) for k in per_trial[0]}
     medians = {k: statistics.median(r[k] for r in per_trial) for k in per_trial[0]}
-    return {"trials": per_trial, "median": medians}
+    return {"trials": per_trial, "min": best, "median": medians}
 
 
 def pin(cpu: int) -> str:
@@ -157,7 +161,7 @@ def load_reference(path: Path = REFERENCE_FILE) -> dict[str, object]:
 
 
 def verdict(
-    medians: dict[str, float], reference: dict[str, object], model: str
+    figures: dict[str, float], reference: dict[str, object], model: str
 ) -> list[tuple[str, float, float, float, bool]]:
     """Per gated figure of ``model``'s reference: (name, measured, reference, limit, passed).
 
@@ -171,21 +175,21 @@ def verdict(
         if name not in ratios:
             continue
         limit = ratios[name] * (1.0 + float(margins[name]))
-        rows.append((name, medians[name], ratios[name], limit, medians[name] <= limit))
+        rows.append((name, figures[name], ratios[name], limit, figures[name] <= limit))
     return rows
 
 
 def main(argv: list[str] | None = None) -> int:
     """Run the gate; 0 when every figure is within its limit, 1 otherwise."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--trials", type=int, default=3, help="Trials (the median is gated).")
+    parser.add_argument("--trials", type=int, default=3, help="Trials (the least is gated).")
     parser.add_argument("--seconds", type=float, default=8.0, help="Window of each trial [s].")
     parser.add_argument("--reference", type=Path, default=REFERENCE_FILE)
     parser.add_argument("--json", type=Path, default=None, help="Write the result here.")
     parser.add_argument(
         "--write-reference",
         action="store_true",
-        help="Store these medians as the reference (keeps the margin; say why in the commit).",
+        help="Store these figures as this processor's reference (say why in it and the commit).",
     )
     parser.add_argument(
         "--cpu",
@@ -198,13 +202,13 @@ def main(argv: list[str] | None = None) -> int:
     load = os.getloadavg()[0]
     started = time.monotonic()
     result = measure(args.trials, args.seconds)
-    medians: dict[str, float] = result["median"]  # type: ignore[assignment]
+    best: dict[str, float] = result["min"]  # type: ignore[assignment]
     reference = load_reference(args.reference)
     model = cpu_model()
-    rows = verdict(medians, reference, model)
+    rows = verdict(best, reference, model)
     print(
-        f"\ngate: median of {args.trials} trials ({pinned}), {time.monotonic() - started:.0f} s, "
-        f"load average before {load:.2f}; {model}, bare tick {medians['bare_tick_cpu_us']:.1f} µs "
+        f"\ngate: the least of {args.trials} trials ({pinned}), {time.monotonic() - started:.0f} s, "
+        f"load average before {load:.2f}; {model}, bare tick {best['bare_tick_cpu_us']:.1f} µs "
         f"CPU"
     )
     print("| figure (CPU per tick / bare tick CPU) | measured | reference | limit | |")
@@ -220,7 +224,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.write_reference:
         machines: dict[str, dict[str, object]] = reference["machines"]  # type: ignore[assignment]
         machines[model] = {
-            "ratios": {n: round(medians[n], 3) for n in FIGURES},
+            "ratios": {n: round(best[n], 3) for n in FIGURES},
             "why": "(say why here and in the commit)",
         }
         args.reference.write_text(json.dumps(reference, indent=2) + "\n")
