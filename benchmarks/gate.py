@@ -81,34 +81,44 @@ def stack_cpu_us(placement: str, seconds: float, log_dir: Path) -> dict[str, flo
     """CPU time [µs] per simulated tick of each service of the lockstep ``twil_wam`` stack."""
     import run  # benchmarks/run.py: the stack as local processes
 
-    r = run.lockstep_rtf("twil_wam", seconds, log_dir, placement, warmup_s=WARMUP_S)
+    try:
+        r = run.lockstep_rtf("twil_wam", seconds, log_dir, placement, warmup_s=WARMUP_S)
+    except TypeError:  # an older tree's run.py (bisecting with this gate): its 1 s warm-up
+        r = run.lockstep_rtf("twil_wam", seconds, log_dir, placement)
     out = {k.split(".", 1)[1]: v for k, v in r.items() if k.startswith("cpu_us.")}
     out["all"] = sum(out.values())
     out["rtf"] = r["rtf"]
     return out
 
 
-def measure(trials: int, seconds: float, progress: bool = True) -> dict[str, object]:
+def measure(
+    trials: int,
+    seconds: float,
+    progress: bool = True,
+    placements: tuple[str, ...] = ("colocated", "isolated"),
+) -> dict[str, object]:
     """Run ``trials`` trials; per figure its ratio in each trial, the minimum and the median."""
     per_trial: list[dict[str, float]] = []
     with tempfile.TemporaryDirectory(prefix="mobman_gate_") as tmp:
         for trial in range(trials):
             bare = bare_tick_cpu_us()
-            stacks = {
-                p: stack_cpu_us(p, seconds, Path(tmp) / f"{trial}_{p}")
-                for p in ("colocated", "isolated")
-            }
+            stacks = {p: stack_cpu_us(p, seconds, Path(tmp) / f"{trial}_{p}") for p in placements}
             row: dict[str, float] = {"bare_tick_cpu_us": bare}
             for name, (placement, part) in FIGURES.items():
-                row[name] = stacks[placement].get(part, 0.0) / bare
-                row[f"{name}_cpu_us"] = stacks[placement].get(part, 0.0)
-            row["rtf_colocated"] = stacks["colocated"]["rtf"]
-            row["rtf_isolated"] = stacks["isolated"]["rtf"]
+                if placement in stacks:
+                    row[name] = stacks[placement].get(part, 0.0) / bare
+                    row[f"{name}_cpu_us"] = stacks[placement].get(part, 0.0)
+            for placement, stack in stacks.items():
+                row[f"rtf_{placement}"] = stack["rtf"]
             per_trial.append(row)
             if progress:
                 print(
                     f"trial {trial + 1}/{trials}: bare tick {bare:.1f} µs CPU; "
-                    + ", ".join(f"{n} {row[n]:.2f} ({row[n + '_cpu_us']:.0f} µs)" for n in FIGURES),
+                    + ", ".join(
+                        f"{n} {row[n]:.2f} ({row[n + '_cpu_us']:.0f} µs)"
+                        for n in FIGURES
+                        if n in row
+                    ),
                     flush=True,
                 )
     # the least disturbed trial: other work on the machine only ever adds CPU to a trial
@@ -172,7 +182,7 @@ def verdict(
     ratios: dict[str, float] = machines.get(model, {}).get("ratios", {})  # type: ignore[assignment]
     rows = []
     for name in FIGURES:
-        if name not in ratios:
+        if name not in ratios or name not in figures:
             continue
         limit = ratios[name] * (1.0 + float(margins[name]))
         rows.append((name, figures[name], ratios[name], limit, figures[name] <= limit))
@@ -197,11 +207,17 @@ def main(argv: list[str] | None = None) -> int:
         default=(os.cpu_count() or 1) - 1,
         help="The one CPU that the trials run on (default the last); -1: no pinning.",
     )
+    parser.add_argument(
+        "--placements",
+        default="colocated,isolated",
+        help="Which placements to measure (bisecting: colocated alone halves a run).",
+    )
     args = parser.parse_args(argv)
+    placements = tuple(p for p in args.placements.split(",") if p)
     pinned = pin(args.cpu)
     load = os.getloadavg()[0]
     started = time.monotonic()
-    result = measure(args.trials, args.seconds)
+    result = measure(args.trials, args.seconds, placements=placements)
     best: dict[str, float] = result["min"]  # type: ignore[assignment]
     reference = load_reference(args.reference)
     model = cpu_model()
@@ -224,7 +240,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.write_reference:
         machines: dict[str, dict[str, object]] = reference["machines"]  # type: ignore[assignment]
         machines[model] = {
-            "ratios": {n: round(best[n], 3) for n in FIGURES},
+            "ratios": {n: round(best[n], 3) for n in FIGURES if n in best},
             "why": "(say why here and in the commit)",
         }
         args.reference.write_text(json.dumps(reference, indent=2) + "\n")
