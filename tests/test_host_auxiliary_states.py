@@ -36,8 +36,10 @@ base:
 """
 
 
-@pytest.fixture
-def host(tmp_path: Path) -> Iterator[tuple[ControllerHost, Bus]]:
+def make_host(
+    tmp_path: Path, local_robots: frozenset[str] = frozenset()
+) -> tuple[ControllerHost, Bus]:
+    """A twil host on a bus of its own, stepped directly as the simulator steps a colocated one."""
     (tmp_path / "controllers.yaml").write_text(CONFIG)
     bus = Bus(
         BusConfig(
@@ -55,7 +57,21 @@ def host(tmp_path: Path) -> Iterator[tuple[ControllerHost, Bus]]:
         robot_description="twil_wam.urdf",
         activate=("base",),
     )
-    h = ControllerHost(config, bus, command_sink=lambda command: None)
+    try:
+        return (
+            ControllerHost(
+                config, bus, command_sink=lambda command: None, local_robots=local_robots
+            ),
+            bus,
+        )
+    except BaseException:
+        bus.close()
+        raise
+
+
+@pytest.fixture
+def host(tmp_path: Path) -> Iterator[tuple[ControllerHost, Bus]]:
+    h, bus = make_host(tmp_path)
     try:
         yield h, bus
     finally:
@@ -108,26 +124,7 @@ def test_a_copy_reads_its_own_arm() -> None:
 
 def test_a_colocated_host_is_handed_the_arm_state_without_subscribing(tmp_path: Path) -> None:
     """A host colocated with the arm (local_robots) subscribes to nothing and its controller gets the newest offered state of a tick before its own."""
-    (tmp_path / "controllers.yaml").write_text(CONFIG)
-    bus = Bus(
-        BusConfig(
-            mode="peer",
-            listen=(f"tcp/127.0.0.1:{free_port()}",),
-            multicast=False,
-            prefix=f"aux{free_port()}",
-        )
-    )
-    config = HostConfig(
-        host_name="twil_ctrl",
-        robot="twil",
-        controllers_file=tmp_path / "controllers.yaml",
-        odometry=False,
-        robot_description="twil_wam.urdf",
-        activate=("base",),
-    )
-    h = ControllerHost(
-        config, bus, command_sink=lambda command: None, local_robots=frozenset({"twil", "wam"})
-    )
+    h, bus = make_host(tmp_path, frozenset({"twil", "wam"}))
     try:
         assert h.auxiliary.robots == ("wam",) and h.auxiliary._subs == {"wam": None}
         # what the simulator's loop does at each tick: every robot's state, then the host's step

@@ -9,22 +9,14 @@ import numpy as np
 import pybullet_data
 import pytest
 
-from mobman.models.urdf_kinematics import UrdfKinematics
+from mobman.models.urdf_kinematics import UrdfKinematics, pose_from_position_quaternion
 from mobman.msgs import JointState
 from mobman.viz.link_frames import LinkFrameStream
 
 
 def _matrix(message: dict) -> np.ndarray:
     t, r = message["translation"], message["rotation"]
-    x, y, z, w = r["x"], r["y"], r["z"], r["w"]
-    m = np.eye(4)
-    m[:3, :3] = [
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ]
-    m[:3, 3] = [t["x"], t["y"], t["z"]]
-    return m
+    return pose_from_position_quaternion((t["x"], t["y"], t["z"]), (r["x"], r["y"], r["z"], r["w"]))
 
 
 @pytest.mark.parametrize("urdf", ["cartpole.urdf", "kuka_iiwa/model.urdf", "r2d2.urdf"])
