@@ -256,6 +256,10 @@ def build(
     keys = {} if keys is None else keys
 
     def add(what: str, figure: str, baseline: str, ratio: str) -> None:
+        # "isolated | colocated" inside a cell would split the markdown row: a divides sign
+        what, figure, baseline, ratio = (
+            c.replace(" | ", " ∣ ") for c in (what, figure, baseline, ratio)
+        )
         rows.append((what, figure, baseline, ratio))
         print(f"| {what} | {figure} | {baseline} | {ratio} |", flush=True)
 
