@@ -127,14 +127,22 @@ def test_a_colocated_host_is_handed_the_arm_state_without_subscribing(tmp_path: 
     h, bus = make_host(tmp_path, frozenset({"twil", "wam"}))
     try:
         assert h.auxiliary.robots == ("wam",) and h.auxiliary._subs == {"wam": None}
-        # what the simulator's loop does at each tick: every robot's state, then the host's step
-        for tick in (0, 1, 2):
-            h.auxiliary.offer(state("wam", ARM_JOINTS, np.full(7, 0.1 * tick), tick))
-            h.auxiliary.offer(state("twil", WHEELS, np.zeros(2), tick))  # its own: ignored
-            h.step(state("twil", WHEELS, np.zeros(2), tick))
+
+        # what the simulator's loop does at each tick: the host's step, then every robot's state
+        def tick(k: int) -> None:
+            h.step(state("twil", WHEELS, np.zeros(2), k))
+            h.auxiliary.offer(state("wam", ARM_JOINTS, np.full(7, 0.1 * k), k))
+            h.auxiliary.offer(state("twil", WHEELS, np.zeros(2), k))  # its own: ignored
+
+        for k in (0, 1, 2, 3):
+            tick(k)
         schedule = h.slots["base"].controller.schedule
-        assert schedule is not None and schedule.tick == 1
-        assert h.auxiliary.received == {"wam": 2}
+        assert schedule is not None and schedule.tick == 2
+        assert h.auxiliary.received == {"wam": 3}
+        # a reset (the tick goes back to 0): the state of the reset's tick reaches tick 1
+        tick(0)
+        tick(1)
+        assert schedule.tick == 0
     finally:
         h.close()
         bus.close()

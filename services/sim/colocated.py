@@ -106,10 +106,13 @@ class Colocation:
             if index < 0:
                 continue
             try:
-                if host.auxiliary.robots:  # the other robots' states, before they are flushed
+                host.step(states[index][1])
+                # then this tick's states of the other robots, for its next step: when a
+                # subscription would have had them (at the flush after the step), so a reset at
+                # this step or a robot wanted from this step on misses none
+                if host.auxiliary.robots:
                     for _, msg in states:
                         host.auxiliary.offer(msg)
-                host.step(states[index][1])
             except Exception:
                 self.host_faults += 1
                 if self.host_faults <= 10 or self.host_faults % 1000 == 0:
