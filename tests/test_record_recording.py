@@ -185,3 +185,16 @@ def test_foxglove_schema_texts_are_valid_json_schemas() -> None:
     for name, doc in FOXGLOVE_SCHEMAS.items():
         Draft202012Validator.check_schema(doc)
         assert doc["title"] == name
+
+
+@pytest.mark.parametrize("rate_hz", [-1.0, float("nan"), float("inf")])
+def test_a_pose_copy_rate_that_is_not_a_rate_is_refused(rate_hz: float) -> None:
+    """A negative, NaN or infinite --pose-rate is refused at configure time with a ConfigError naming it."""
+    from types import SimpleNamespace
+
+    from mobman.errors import ConfigError
+    from mobman.record.recorder import Recorder
+
+    bus = SimpleNamespace(prefix="p", key=lambda *parts: "p/" + "/".join(parts))
+    with pytest.raises(ConfigError, match="pose_copies_rate_hz"):
+        Recorder(bus, writer=None, pose_copies_rate_hz=rate_hz)  # type: ignore[arg-type]

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import bisect
 import logging
+import math
 import re
 import threading
 import time
@@ -296,7 +297,7 @@ class Recorder:
         self._base_height_m = self.links.base_height_m if self.links is not None else 0.0
         if pose_copies_rate_hz is None:
             pose_copies_rate_hz = self.links.rate_hz if self.links is not None else DEFAULT_RATE_HZ
-        if pose_copies_rate_hz < 0:
+        if not math.isfinite(pose_copies_rate_hz) or pose_copies_rate_hz < 0:
             raise ConfigError(
                 "pose_copies_rate_hz", "a rate >= 0 [Hz] (0: every pose)", pose_copies_rate_hz
             )
