@@ -16,9 +16,9 @@ Each figure is divided by the bare tick's CPU of the same trial, so the ratio do
 how fast the machine is, and CPU time, not wall time, is measured. Every trial runs on one CPU
 at raised priority (:func:`pin`): what a tick costs in CPU depends on how many cores its
 processes share, and pinned the figure stays what it is whatever else the machine does. The gate
-takes each figure's least value over ``--trials`` trials (other work on the machine only adds CPU
-to a trial: under a test suite's load a trial now and then measured 25 % more, never less) and
-fails (exit 1) when that exceeds its stored
+takes each figure's least CPU per tick over ``--trials`` trials, divided by the least bare tick
+(other work on the machine only adds CPU to a trial: under a test suite's load a trial now and
+then measured 25 % more, never less) and fails (exit 1) when that exceeds its stored
 reference (:data:`REFERENCE_FILE`, per processor model) by more than the reference's margin.
 
 The reference changes only in a commit that says why (``--write-reference`` prints the new
@@ -28,6 +28,7 @@ figures and writes them; the margin and the reason are the committer's).
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import os
 import statistics
@@ -81,9 +82,9 @@ def stack_cpu_us(placement: str, seconds: float, log_dir: Path) -> dict[str, flo
     """CPU time [µs] per simulated tick of each service of the lockstep ``twil_wam`` stack."""
     import run  # benchmarks/run.py: the stack as local processes
 
-    try:
+    if "warmup_s" in inspect.signature(run.lockstep_rtf).parameters:
         r = run.lockstep_rtf("twil_wam", seconds, log_dir, placement, warmup_s=WARMUP_S)
-    except TypeError:  # an older tree's run.py (bisecting with this gate): its 1 s warm-up
+    else:  # an older tree's run.py (bisecting with this gate): its own 1 s warm-up
         r = run.lockstep_rtf("twil_wam", seconds, log_dir, placement)
     out = {k.split(".", 1)[1]: v for k, v in r.items() if k.startswith("cpu_us.")}
     out["all"] = sum(out.values())
@@ -121,8 +122,13 @@ def measure(
                     ),
                     flush=True,
                 )
-    # the least disturbed trial: other work on the machine only ever adds CPU to a trial
+    # other work on the machine only ever adds CPU to a trial: each figure is the least CPU per
+    # tick of its trials over the least bare tick of the run (not the least of the per-trial
+    # ratios, which a disturbed bare tick would lower)
     best = {k: min(r[k] for r in per_trial) for k in per_trial[0]}
+    for name in FIGURES:
+        if f"{name}_cpu_us" in best:
+            best[name] = best[f"{name}_cpu_us"] / best["bare_tick_cpu_us"]
     medians = {k: statistics.median(r[k] for r in per_trial) for k in per_trial[0]}
     return {"trials": per_trial, "min": best, "median": medians}
 
@@ -139,7 +145,10 @@ def pin(cpu: int) -> str:
     """
     if cpu < 0 or not hasattr(os, "sched_setaffinity"):
         return "not pinned"
-    os.sched_setaffinity(0, {cpu})
+    try:
+        os.sched_setaffinity(0, {cpu})
+    except OSError as exc:  # a CPU this process may not use (a container's cpuset)
+        return f"not pinned (CPU {cpu}: {exc.strerror})"
     try:
         os.nice(-15 - os.nice(0))
         priority = "nice -15"
@@ -204,8 +213,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--cpu",
         type=int,
-        default=(os.cpu_count() or 1) - 1,
-        help="The one CPU that the trials run on (default the last); -1: no pinning.",
+        default=max(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else -1,
+        help="The one CPU that the trials run on (default the last this process may use); "
+        "-1: no pinning.",
     )
     parser.add_argument(
         "--placements",

@@ -222,7 +222,10 @@ def realtime_1khz(seconds: float, log_dir: Path, placement: str = "isolated") ->
             "warmup_misses": float(s0.misses - sw.misses),
         }
 
-    out = full_stack("twil_wam", realtime=True, log_dir=log_dir, body=body, placement=placement)
+    # the body's own warm-up is the whole of it: the first stats are taken as the claims install
+    out = full_stack(
+        "twil_wam", realtime=True, log_dir=log_dir, body=body, placement=placement, warmup_s=0.0
+    )
     owner_ticks = max(out["fresh"] + out["stale"] + out["safe"], 1.0)
     out["miss_rate"] = out["misses"] / max(out["ticks"] * out["owners"], 1.0)
     out["warmup_miss_rate"] = out["warmup_misses"] / max(out["warmup_ticks"] * out["owners"], 1.0)
