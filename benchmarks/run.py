@@ -430,7 +430,10 @@ def git_commit() -> str:
         ).stdout.strip()
 
     commit = git("rev-parse", "--short", "HEAD") or "unknown"
-    dirty = git("status", "--porcelain", "--untracked-files=no")
+    # the history file itself changes with every full run: it does not make the code dirty
+    dirty = git(
+        "status", "--porcelain", "--untracked-files=no", "--", ".", ":!benchmarks/history.jsonl"
+    )
     return commit + ("+dirty" if dirty else "")
 
 
