@@ -302,25 +302,15 @@ class RawSubscriber:
     def take_all(self) -> list[RawSample]:
         """Every sample waiting now, in order (empty: none waiting, closed, or a callback subscriber).
 
-        One Python loop for the batch: a recorder taking a 1 kHz tick's samples pays no call per
-        sample beyond Zenoh's own.
+        One loop for the batch: a recorder taking a 1 kHz tick's samples pays one conversion per
+        sample (:func:`_raw_sample`) and no call of its own.
         """
         try_recv = self._try_recv
         if self.closed or try_recv is None:
             return []
         out: list[RawSample] = []
-        append = out.append
         try:
-            while (sample := try_recv()) is not None:
-                ts = sample.timestamp
-                append(
-                    RawSample(
-                        str(sample.key_expr),
-                        sample.payload.to_bytes(),
-                        str(sample.encoding),
-                        ts.get_time_as_ntp64().as_nanos() if ts is not None else None,
-                    )
-                )
+            out.extend(_raw_sample(sample) for sample in iter(try_recv, None))
         except Exception:  # channel closed with the subscriber or the session
             self.closed = True
         return out
