@@ -107,12 +107,6 @@ class Colocation:
                 continue
             try:
                 host.step(states[index][1])
-                # then this tick's states of the other robots, for its next step: when a
-                # subscription would have had them (at the flush after the step), so a reset at
-                # this step or a robot wanted from this step on misses none
-                if host.auxiliary.robots:
-                    for _, msg in states:
-                        host.auxiliary.offer(msg)
             except Exception:
                 self.host_faults += 1
                 if self.host_faults <= 10 or self.host_faults % 1000 == 0:
@@ -122,6 +116,12 @@ class Colocation:
                         self.tick,
                         self.host_faults,
                     )
+            # then this tick's states of the other robots, for its next step, whether this one
+            # failed or not: when a subscription would have had them (at the flush after the
+            # step), so a reset at this step or a robot wanted from this step on misses none
+            if host.auxiliary.robots:
+                for _, msg in states:
+                    host.auxiliary.offer(msg)
 
     def _idle_hosts(self, robotless_only: bool = False) -> None:
         for host, index in self.hosts:
