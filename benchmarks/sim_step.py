@@ -137,7 +137,9 @@ def parts_of(world: str, copies: int = 1) -> tuple[list[str], list[Player]]:
         for robot, name, joints in PARTS[world]:
             owner = name if copy == 1 else f"{name}_{copy}"
             claims += [
-                a for j in joints for a in ("--claim", f"{copy_joint_name(j, copy)}/effort={owner}")
+                a
+                for j in joints
+                for a in ("--claim", f"{copy_joint_name(j, robot, copy)}/effort={owner}")
             ]
             players.append(
                 Player(

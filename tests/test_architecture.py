@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-PURE = ["mobman/models", "mobman/control", "mobman/ident"]
+PURE = ["mobman/models", "mobman/control", "mobman/ident", "mobman/description"]
 IO_LIBRARIES = {"zenoh", "pybullet", "pybullet_data", "rerun", "mcap", "services"}
 
 

@@ -19,6 +19,7 @@ import pybullet as pb
 import pytest
 
 from mobman import ROBOTS_DIR
+from mobman.description import load_robot_file
 from mobman.models.twil import ARM_INITIAL_Q, ARM_JOINTS, generic_base, twil_parameters_from_urdf
 from services.sim.config import ContactParams
 from services.sim.world import configure_contacts
@@ -45,7 +46,9 @@ def _simulate(
         names = {pb.getJointInfo(body, i, physicsClientId=cid)[1].decode(): i for i in range(n)}
         for i in range(-1, n):
             pb.changeDynamics(body, i, linearDamping=0.0, angularDamping=0.0, physicsClientId=cid)
-        configure_contacts(body, plane, ContactParams(), physics_client_id=cid)
+        configure_contacts(
+            body, plane, ContactParams(), load_robot_file(urdf.stem), physics_client_id=cid
+        )
         for i in range(n):
             pb.setJointMotorControl2(body, i, pb.VELOCITY_CONTROL, force=0.0, physicsClientId=cid)
         if arm_q is not None:  # freeze the arm: velocity motors holding zero speed (a rigid lock)

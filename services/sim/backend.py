@@ -14,7 +14,7 @@ A backend
   ``position``/``velocity``/``effort`` state interfaces; :meth:`Backend.describe`);
 * reads the state: :meth:`Backend.read_joints` (positions [rad], velocities [rad/s], measured
   efforts [N·m], in :attr:`Backend.joint_names` order) and :meth:`Backend.base_pose` (ground
-  truth of a free base's ``twil_base_link`` in the world);
+  truth of a free base's root link in the world);
 * takes efforts, already mixed by the claim table and clamped to the limits, one per actuated
   joint, and advances time: :meth:`Backend.step` (``substeps`` steps of ``physics_dt_s``);
 * resets to an initial state: :meth:`Backend.reset`, :meth:`Backend.set_initial_state`.
@@ -38,12 +38,11 @@ from typing import TYPE_CHECKING, Protocol, runtime_checkable
 from mobman.errors import ConfigError, ModelError
 
 if TYPE_CHECKING:
+    from mobman.description import RobotFile
     from services.sim.config import SimConfig
 
 #: Backend names of ``--backend`` / ``SimConfig.backend`` / ``MOBMAN_SIM_BACKEND``.
 BACKENDS: tuple[str, ...] = ("pybullet", "model")
-#: joint-name prefix → robot name
-ROBOT_PREFIXES: tuple[tuple[str, str], ...] = (("twil_", "twil"), ("wam_", "wam"))
 
 
 @dataclass(frozen=True)
@@ -53,7 +52,7 @@ class JointSpec:
     Attributes:
         name: Joint name in the simulator: the URDF name (copy 1) or ``<robot>/<URDF name>``.
         index: The backend's own joint index (PyBullet's joint index; the model's slot).
-        robot: Robot it belongs to (``twil``, ``wam``, ``twil_2`` …).
+        robot: The robot-file group (bus robot) it belongs to (``base``, ``arm``, ``base_2`` …).
         effort_limit: URDF effort limit [N·m] (0 = passive).
         damping: URDF joint damping [N·m·s/rad].
         friction: URDF joint friction [N·m].
@@ -82,7 +81,7 @@ class BackendDescription:
 
     Attributes:
         backend: ``pybullet``, ``model`` or a driver's name.
-        world: ``twil``, ``wam`` or ``twil_wam``.
+        world: The robot file's name (``twil_wam``, ``tiago`` …).
         physics_dt_s: One step of :meth:`Backend.step` [s].
         command_interfaces: ``<joint>/effort`` of every actuated joint.
         effort_limits_nm: Their limits [N·m] (the mixer clamps to them).
@@ -116,7 +115,7 @@ class Backend(Protocol):
     """The hardware under the simulator service (module docstring).
 
     Attributes:
-        name: The world (``twil``, ``wam``, ``twil_wam``).
+        name: The robot file's name (the world).
         backend: The backend's name (``pybullet``, ``model``).
         fixed_base: Whether the world has no free base (``wam``).
         physics_dt_s: One physics step [s].
@@ -126,7 +125,7 @@ class Backend(Protocol):
         actuated_names: Their names.
         effort_limits: Their effort limits [N·m].
         robots: Robot name → indices into :attr:`joints` (one JointState each).
-        bases: Free-base robot (``twil``, ``twil_2`` …) → copy index (0-based).
+        bases: Free-base group (``base``, ``base_2`` …) → copy index (0-based).
     """
 
     name: str
@@ -146,11 +145,11 @@ class Backend(Protocol):
         ...
 
     def base_pose(self, copy: int = 0) -> tuple[float, float, float, float, float]:
-        """(x [m], y [m], θ [rad], v [m/s], ω [rad/s]) of a copy's ``twil_base_link`` in the world."""
+        """(x [m], y [m], θ [rad], v [m/s], ω [rad/s]) of a copy's root link in the world."""
         ...
 
     def base_state(self, copy: int = 0) -> BaseMotion:
-        """6-DOF ground truth of a copy's ``twil_base_link`` in the world (:class:`BaseMotion`)."""
+        """6-DOF ground truth of a copy's root link in the world (:class:`BaseMotion`)."""
         ...
 
     def step(self, efforts: Sequence[float], substeps: int = 1) -> None:
@@ -174,34 +173,33 @@ class Backend(Protocol):
         ...
 
 
-def robot_of_joint(name: str) -> str:
-    """The robot a joint belongs to, from its name prefix.
-
-    Raises:
-        ModelError: The name has no known prefix.
-    """
-    for prefix, robot in ROBOT_PREFIXES:
-        if name.startswith(prefix):
-            return robot
-    raise ModelError(
-        f"joint {name!r} belongs to no known robot", hint="prefix joint names with twil_ or wam_"
-    )
-
-
 def copy_robot_name(robot: str, copy: int) -> str:
-    """Name of ``robot`` on copy ``copy`` of the world (1-based): ``twil``, ``twil_2``, …."""
+    """Name of group ``robot`` on copy ``copy`` of the world (1-based): ``base``, ``base_2``, …."""
     return robot if copy == 1 else f"{robot}_{copy}"
 
 
-def copy_joint_name(joint: str, copy: int) -> str:
-    """Simulator name of URDF joint ``joint`` on copy ``copy`` (1-based).
+def copy_joint_name(joint: str, robot: str, copy: int) -> str:
+    """Simulator name of URDF joint ``joint`` of group ``robot`` on copy ``copy`` (1-based).
 
-    The URDF name on copy 1, ``<robot>_k/<joint>`` on copy k ≥ 2 (``twil_2/twil_wheel_left_joint``).
+    The URDF name on copy 1, ``<robot>_k/<joint>`` on copy k ≥ 2 (``base_2/wheel_left_joint``).
+    """
+    return joint if copy == 1 else f"{copy_robot_name(robot, copy)}/{joint}"
+
+
+def robot_joints(robot_file: RobotFile, urdf_joints: Sequence[str]) -> dict[str, str]:
+    """URDF joint → its group, for the movable joints a backend found in the simulated URDF.
 
     Raises:
-        ModelError: The joint belongs to no known robot.
+        ModelError: A movable joint in no group (held joints are welded before loading).
     """
-    return joint if copy == 1 else f"{copy_robot_name(robot_of_joint(joint), copy)}/{joint}"
+    owner = robot_file.group_of_joint
+    stray = [j for j in urdf_joints if j not in owner]
+    if stray:
+        raise ModelError(
+            f"joints {stray} of {robot_file.urdf_path} are in no group of robot '{robot_file.name}'",
+            hint="add them to a group of the robot file, or hold them (hold: {joint: position})",
+        )
+    return {j: owner[j] for j in urdf_joints}
 
 
 class InitialState(Protocol):
@@ -313,5 +311,5 @@ __all__ = [
     "copy_robot_name",
     "describe",
     "make_backend",
-    "robot_of_joint",
+    "robot_joints",
 ]

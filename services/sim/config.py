@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from mobman.bus.config import BusConfig
+from mobman.description import load_robot_file
 from mobman.errors import ConfigError
 from mobman.runtime.config import load_config
 
@@ -122,7 +123,8 @@ class SimConfig:
     """What the simulator simulates and how it paces itself.
 
     Attributes:
-        world: ``twil``, ``wam`` (fixed base) or ``twil_wam``.
+        world: The robot file simulated: a packaged robot's name (``twil``, ``wam``, ``twil_wam``)
+            or the path of a robot file (:mod:`mobman.description.robot_file`).
         backend: The hardware under the tick protocol (:mod:`services.sim.backend`):
             ``pybullet`` (the PyBullet world, default) or ``model`` (the project's own models
             integrated at ``physics_dt_s``: :mod:`services.sim.model_backend`). ``--backend``,
@@ -163,7 +165,7 @@ class SimConfig:
         bus: How to join the Zenoh network.
     """
 
-    world: Literal["twil", "wam", "twil_wam"] = "twil_wam"
+    world: str = "twil_wam"
     backend: Literal["pybullet", "model"] = "pybullet"
     mode: Literal["lockstep", "realtime"] = "lockstep"
     physics_dt_s: float = 0.001
@@ -217,9 +219,12 @@ class SimConfig:
                 "a distance >= 1 m (the robots must not touch)",
                 self.copy_spacing_m,
             )
-        if self.payload.mass_kg > 0.0 and self.world == "twil":
+        robot = load_robot_file(self.world, key="world")
+        if self.payload.mass_kg > 0.0 and not robot.arms:
             raise ConfigError(
-                "payload.mass_kg", "0 on the world twil (it has no arm)", self.payload.mass_kg
+                "payload.mass_kg",
+                f"0 on the robot {robot.name} (it has no arm)",
+                self.payload.mass_kg,
             )
 
     @property

@@ -54,6 +54,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mobman.description import load_robot_file
 from mobman.errors import ConfigError, ModelError
 from mobman.models.differential_drive import integrate_pose, u_to_wheel_speeds, wrap_angle
 from mobman.models.payload import Payload, urdf_with_payload
@@ -64,11 +65,10 @@ from services.sim.backend import (
     JointSpec,
     copy_joint_name,
     copy_robot_name,
-    robot_of_joint,
     store_initial_state,
 )
 
-#: world name → (URDF file, fixed base); the PyBullet world's (services.sim.world.WORLDS).
+#: world name → (URDF file, fixed base); the PyBullet world's (the packaged robot files).
 MODEL_WORLDS: dict[str, tuple[str, bool]] = {
     "twil": ("twil.urdf", False),
     "wam": ("wam.urdf", True),
@@ -171,15 +171,17 @@ class ModelBackend:
         self.copies = copies
 
         per_copy = urdf_joints(xml)
+        self.robot_file = load_robot_file(world)
+        owner = self.robot_file.group_of_joint
         joints: list[JointSpec] = []
         for k in range(1, copies + 1):
             for slot, (urdf_name, limit, damping, friction) in enumerate(per_copy):
-                robot = copy_robot_name(robot_of_joint(urdf_name), k)
+                group = owner[urdf_name]
                 joints.append(
                     JointSpec(
-                        copy_joint_name(urdf_name, k),
+                        copy_joint_name(urdf_name, group, k),
                         slot,
-                        robot,
+                        copy_robot_name(group, k),
                         limit,
                         damping,
                         friction,
@@ -197,7 +199,13 @@ class ModelBackend:
             self.robots.setdefault(j.robot, ())
             self.robots[j.robot] += (i,)
         self.bases: dict[str, int] = (
-            {} if fixed else {copy_robot_name("twil", k + 1): k for k in range(copies)}
+            {}
+            if fixed
+            else {
+                copy_robot_name(b.name, k + 1): k
+                for b in self.robot_file.bases[:1]
+                for k in range(copies)
+            }
         )
         self._n = len(per_copy)
         names = [n for n, *_ in per_copy]

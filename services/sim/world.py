@@ -1,24 +1,27 @@
-"""The PyBullet world of the simulator.
+"""The PyBullet world of the simulator: any robot file's URDF on a flat floor.
 
-One robot body on a flat floor, its joints split into robots, efforts in, joint states and the
-base's ground-truth pose out.
+One robot body (or ``copies`` of it), its joints split into the robot file's groups, efforts in,
+joint states and the base's ground-truth pose out.
 
 Modelling choices (they make the simulated robot the one the models in ``mobman.models``
 describe; change them only on purpose):
 
 * Gravity 9.81 m/s² along -z; a static plane at z = 0; physics step ``physics_dt_s`` (1 ms).
-* URDF loaded with ``URDF_USE_INERTIA_FROM_FILE`` (PyBullet otherwise recomputes inertias from
-  the collision shapes). ``wam`` has a fixed base at the world origin; ``twil`` and ``twil_wam``
-  are free bodies whose root link ``twil_base_link`` (the axle centre, at axle height) is placed
-  so that the lowest collision point touches the floor.
+* The URDF loaded is the robot file's, prepared (:func:`mobman.description.robot_file.simulated_urdf`:
+  ``package://`` meshes resolved through the package path, held joints welded where they are
+  held). It is loaded with ``URDF_USE_INERTIA_FROM_FILE`` (PyBullet otherwise recomputes inertias
+  from the collision shapes). A ``fixed_base`` robot (an arm) has its root at the world origin; a
+  robot with a ``diff_drive`` group is a free body whose root link (the Twil's ``twil_base_link``,
+  the axle centre) is placed so that the lowest collision point touches the floor.
 * PyBullet's default linear and angular damping (0.04) is set to 0 on every link
   (``changeDynamics``): the thesis's models have no such damping. Joint damping is set to the
   URDF's ``<dynamics damping>``; the URDF's ``<dynamics friction>`` is realised as PyBullet's
   velocity motor with target velocity 0 and maximum force = friction (Coulomb-like), 0 = motor
   disabled, which is the default ``VELOCITY_CONTROL`` with force 0 that torque control needs.
-* A joint is **actuated** (gets an ``<joint>/effort`` command interface) when its URDF effort
-  limit is > 0 (Twil: the two wheels; WAM: its seven joints); the other movable joints (castor
-  swivel and wheel) are passive but have state interfaces. Commands are clamped to ±limit.
+* The groups decide the interfaces: a group's actuated joints (an arm's joints, a base's wheels)
+  get an ``<joint>/effort`` command interface, limited by the robot file's effort limit (the
+  URDF's unless overridden); a base's passive joints (a jointed caster's swivel and wheel) have
+  state interfaces only. Commands are clamped to ±limit.
 * Torques go in with ``setJointMotorControlArray(TORQUE_CONTROL)``, re-applied before every
   physics step (PyBullet forgets them after each step).
 * Measured effort = the effort applied to the joint over the last tick (after clamping) for
@@ -26,24 +29,23 @@ describe; change them only on purpose):
   zero joint damping/friction nothing else acts on a joint).
 * Contacts (:func:`configure_contacts`, values from :class:`services.sim.config.ContactParams`,
   ``[sim.contacts]``): Bullet multiplies the two bodies' coefficients, so floor 1.0 × drive
-  wheels 1.0 = an effective 1.0 (rubber on a floor); castor wheel 1.0; other links PyBullet's
-  0.5; rolling and spinning friction 0 (the models have none; the castor swivels freely on its
-  contact point); restitution 0; Bullet's rigid contact. PyBullet's defaults (0.5 × 0.5 = 0.25)
-  let the wheels slip under the controllers' accelerations. Friction is Bullet's pyramid, not its
-  cone (``enableConeFriction=0``): the cone lets slowly rolling wheels creep sideways with no
-  friction force, a heading drift the odometry cannot see (``ContactParams.cone_friction``).
-* Joint names decide the robot: ``twil_*`` → ``twil``, ``wam_*`` → ``wam``; in ``twil_wam`` one
-  body carries both robots.
+  wheels 1.0 = an effective 1.0 (rubber on a floor); a rolling (jointed) caster link 1.0; a fixed
+  caster link 0, frictionless (it stands for a swivel caster the URDF welds to the chassis); other
+  links PyBullet's 0.5; rolling and spinning friction 0 (the models have none); restitution 0;
+  Bullet's rigid contact. PyBullet's defaults (0.5 × 0.5 = 0.25) let the wheels slip under the
+  controllers' accelerations. Friction is Bullet's pyramid, not its cone
+  (``enableConeFriction=0``): the cone lets slowly rolling wheels creep sideways with no friction
+  force, a heading drift the odometry cannot see (``ContactParams.cone_friction``).
 * ``copies`` > 1 loads that many bodies of the same URDF (N robots in one world, for scaling).
   Copy 1 is the world as above; copy k ≥ 2 stands ``copy_spacing_m`` · (k − 1) further along
-  +y, its robots are named ``<robot>_k`` (``twil_2``, ``wam_2``) and its joints are qualified
-  ``<robot>_k/<URDF joint>`` inside the simulator (interfaces ``twil_2/twil_wheel_left_joint/effort``),
-  while its JointState carries the plain URDF names, so a controller of ``twil`` runs unchanged
-  on ``twil_2``.
-* ``payload`` (worlds with the WAM): a point mass at the tool, written into the URDF's massless
-  ``wam_tool`` link (its ``<inertial>``: the mass at the centre of mass given in the tool frame,
-  :func:`mobman.models.payload.urdf_with_payload`) before loading, so PyBullet lumps it into
-  ``wam_link_7`` as it does any fixed link, and Pinocchio's model of that URDF (or
+  +y, its groups are named ``<group>_k`` (``base_2``, ``arm_2``) and its joints are qualified
+  ``<group>_k/<URDF joint>`` inside the simulator (interfaces ``base_2/wheel_left_joint/effort``),
+  while its JointState carries the plain URDF names, so a controller of ``base`` runs unchanged
+  on ``base_2``.
+* ``payload`` (robots whose URDF has the WAM's massless ``wam_tool`` link): a point mass at the
+  tool, written into that link's ``<inertial>`` (the mass at the centre of mass given in the tool
+  frame, :func:`mobman.models.payload.urdf_with_payload`) before loading, so PyBullet lumps it
+  into the last arm link as it does any fixed link, and Pinocchio's model of that URDF (or
   :func:`mobman.models.payload.add_payload`) is the same robot. The controllers are not told.
 """
 
@@ -54,37 +56,43 @@ import math
 import os
 import tempfile
 from collections.abc import Mapping, Sequence
-from pathlib import Path
 
 import pybullet as pb
 
+from mobman.description import RobotFile, load_robot_file
+from mobman.description.robot_file import simulated_urdf
 from mobman.errors import ConfigError, ModelError
 from mobman.models.payload import Payload, urdf_with_payload
-from mobman.models.twil import WHEEL_JOINTS
-from mobman.resources import robots_dir
 from services.sim.backend import (
-    ROBOT_PREFIXES,
     BaseMotion,
     JointSpec,
     copy_joint_name,
     copy_robot_name,
-    robot_of_joint,
+    robot_joints,
     store_initial_state,
 )
 from services.sim.config import ContactParams
 
-ROBOTS_DIR = robots_dir()
 GRAVITY_M_S2 = 9.81
+#: Gap [m] between the shapes and the floor above which a spawn height from bounding boxes is
+#: lowered onto the floor (PyBulletBackend._lowest_point_below_base).
+SPAWN_GAP_M = 1e-3
 
-#: world name → (URDF file, fixed base)
-WORLDS: dict[str, tuple[str, bool]] = {
-    "twil": ("twil.urdf", False),
-    "wam": ("wam.urdf", True),
-    "twil_wam": ("twil_wam.urdf", False),
-}
-#: joints whose child link is a drive wheel / the castor wheel (contact classes of configure_contacts)
-DRIVE_WHEEL_JOINTS: tuple[str, ...] = WHEEL_JOINTS
-CASTOR_WHEEL_JOINTS: tuple[str, ...] = ("twil_castor_wheel_joint",)
+
+def contact_links(robot: RobotFile) -> tuple[frozenset[str], frozenset[str], frozenset[str]]:
+    """(drive wheel links, rolling caster links, fixed caster links) of a robot file's bases.
+
+    A caster link carried by a movable joint rolls (``castor_lateral_friction``); one the URDF
+    welds to the chassis stands for a swivel caster it does not model, so it gets no friction.
+    """
+    urdf = robot.urdf
+    wheels = frozenset(urdf.joint[w].child for b in robot.bases for w in b.wheels)
+    rolling, fixed = set(), set()
+    for b in robot.bases:
+        for link in b.casters:
+            parent = urdf.parent_joint.get(link)
+            (rolling if parent is not None and parent.movable else fixed).add(link)
+    return wheels, frozenset(rolling), frozenset(fixed)
 
 
 def _yaw_of(q: Sequence[float]) -> float:
@@ -93,12 +101,18 @@ def _yaw_of(q: Sequence[float]) -> float:
 
 
 def configure_contacts(
-    body: int, floor: int | None, contacts: ContactParams, *, physics_client_id: int = 0
+    body: int,
+    floor: int | None,
+    contacts: ContactParams,
+    robot: RobotFile | None = None,
+    *,
+    physics_client_id: int = 0,
 ) -> dict[int, float]:
     """Set the contact parameters of ``body``'s links and of the ``floor`` (``changeDynamics``).
 
-    Drive wheels (children of :data:`DRIVE_WHEEL_JOINTS`) get ``wheel_lateral_friction``, the
-    castor wheel ``castor_lateral_friction``, every other link ``body_lateral_friction``; every
+    Drive wheels get ``wheel_lateral_friction``, rolling caster links ``castor_lateral_friction``,
+    fixed caster links 0 (:func:`contact_links`, from ``robot``'s groups; None: no wheels or
+    casters), every other link ``body_lateral_friction``; every
     link and the floor get the rolling/spinning friction, restitution and (when enabled) contact
     stiffness/damping; the engine gets the friction model (cone or pyramid). The simulator and ``tests/test_models_twil_pybullet.py`` both call this,
     so the model tests measure the world the simulator runs.
@@ -107,6 +121,7 @@ def configure_contacts(
         body: PyBullet body id.
         floor: Body id of the floor plane (None: leave it alone).
         contacts: The parameters.
+        robot: The robot file whose base groups name the wheels and casters.
         physics_client_id: PyBullet client.
 
     Returns:
@@ -133,13 +148,16 @@ def configure_contacts(
             physicsClientId=cid,
             **common,
         )
+    wheels, rolling, fixed = contact_links(robot) if robot is not None else ((),) * 3
     set_on: dict[int, float] = {}
     for link in range(-1, pb.getNumJoints(body, physicsClientId=cid)):
-        name = pb.getJointInfo(body, link, physicsClientId=cid)[1].decode() if link >= 0 else ""
-        if name in DRIVE_WHEEL_JOINTS:
+        name = pb.getJointInfo(body, link, physicsClientId=cid)[12].decode() if link >= 0 else ""
+        if name in wheels:
             mu = contacts.wheel_lateral_friction
-        elif name in CASTOR_WHEEL_JOINTS:
+        elif name in rolling:
             mu = contacts.castor_lateral_friction
+        elif name in fixed:
+            mu = 0.0
         else:
             mu = contacts.body_lateral_friction
         pb.changeDynamics(body, link, lateralFriction=mu, physicsClientId=cid, **common)
@@ -153,17 +171,17 @@ class PyBulletBackend:
     The simulator's default :class:`services.sim.backend.Backend` (``--backend pybullet``).
 
     Args:
-        world: ``twil``, ``wam`` or ``twil_wam``.
+        world: A robot file (:func:`mobman.description.load_robot_file`: a packaged robot's name,
+            ``twil``, ``wam``, ``twil_wam``, or a YAML file's path), or a loaded one.
         physics_dt_s: Physics step [s].
         gui: Open the PyBullet GUI instead of the headless DIRECT client.
-        robots_dir: Where the URDFs are.
         contacts: Contact parameters (:func:`configure_contacts`); None: ``ContactParams()``.
         copies: Bodies of the world's URDF to load (robots of copy k ≥ 2 are ``<robot>_k``).
         copy_spacing_m: Distance [m] along +y between consecutive copies.
         payload: A point mass at the WAM's tool (None or mass 0: none; module docstring).
 
     Raises:
-        ConfigError: Unknown world, missing URDF, copies < 1, or a payload on a world without
+        ConfigError: An unknown or bad robot file, copies < 1, or a payload on a world without
             the WAM's tool.
     """
 
@@ -171,24 +189,26 @@ class PyBulletBackend:
 
     def __init__(
         self,
-        world: str,
+        world: str | RobotFile,
         *,
         physics_dt_s: float = 0.001,
         gui: bool = False,
-        robots_dir: Path | None = None,
         contacts: ContactParams | None = None,
         copies: int = 1,
         copy_spacing_m: float = 2.0,
         payload: Payload | None = None,
     ) -> None:
-        if world not in WORLDS:
-            raise ConfigError("world", "one of " + ", ".join(WORLDS), world)
+        robot = world if isinstance(world, RobotFile) else load_robot_file(world)
         if copies < 1:
             raise ConfigError("copies", "an integer >= 1", copies)
-        file_name, fixed = WORLDS[world]
-        path = (robots_dir or ROBOTS_DIR) / file_name
-        if not path.is_file():
-            raise ConfigError("world", f"a world whose URDF exists ({path} is missing)", world)
+        try:
+            path = simulated_urdf(robot)
+        except ModelError as exc:
+            raise ConfigError(
+                "world", f"a robot whose URDF loads ({exc.message})", str(world)
+            ) from None
+        fixed = robot.fixed_base
+        self.robot_file = robot
         self.payload = payload if payload is not None and payload.mass_kg > 0.0 else None
         if self.payload is not None:
             try:
@@ -199,7 +219,7 @@ class PyBulletBackend:
                     f"0 on a world without the WAM's tool ({exc})",
                     self.payload.mass_kg,
                 ) from None
-        self.name = world
+        self.name = robot.name
         self.fixed_base = fixed
         self.physics_dt_s = physics_dt_s
         self.copy_spacing_m = float(copy_spacing_m)
@@ -233,19 +253,28 @@ class PyBulletBackend:
         self.base_link = pb.getBodyInfo(self.body, physicsClientId=cid)[0].decode()
 
         joints: list[JointSpec] = []
+        movable = [
+            info[1].decode()
+            for j in range(pb.getNumJoints(self.body, physicsClientId=cid))
+            if (info := pb.getJointInfo(self.body, j, physicsClientId=cid))[2] != pb.JOINT_FIXED
+        ]
+        try:
+            owner = robot_joints(robot, movable)
+        except ModelError as exc:
+            raise ConfigError("world", exc.message, str(world)) from None
         for k, body in enumerate(self.bodies, start=1):
             for j in range(pb.getNumJoints(body, physicsClientId=cid)):
                 info = pb.getJointInfo(body, j, physicsClientId=cid)
                 if info[2] == pb.JOINT_FIXED:
                     continue
                 urdf_name = info[1].decode()
-                robot = copy_robot_name(robot_of_joint(urdf_name), k)
+                group = owner[urdf_name]
                 joints.append(
                     JointSpec(
-                        copy_joint_name(urdf_name, k),
+                        copy_joint_name(urdf_name, group, k),
                         j,
-                        robot,
-                        float(info[10]),
+                        copy_robot_name(group, k),
+                        robot.effort_limits.get(urdf_name, 0.0),
                         float(info[6]),
                         float(info[7]),
                         body,
@@ -280,10 +309,10 @@ class PyBulletBackend:
         for i, spec in enumerate(joints):
             self.robots.setdefault(spec.robot, ())
             self.robots[spec.robot] += (i,)
-        #: free-base copies: the base robot's name (``twil``, ``twil_2`` …) → copy index (0-based)
-        self.bases: dict[str, int] = (
-            {} if fixed else {copy_robot_name("twil", k + 1): k for k in range(copies)}
-        )
+        #: free-base copies: the base group's name (``base``, ``base_2`` …) → copy index (0-based)
+        self.bases: dict[str, int] = {
+            copy_robot_name(b.name, k + 1): k for b in robot.bases[:1] for k in range(copies)
+        }
 
         self.contacts = contacts if contacts is not None else ContactParams()
         for k, body in enumerate(self.bodies):
@@ -298,7 +327,7 @@ class PyBulletBackend:
                     )
             # the floor once; every copy's links get the same values (one URDF), kept from copy 1
             friction = configure_contacts(
-                body, self.floor if k == 0 else None, self.contacts, physics_client_id=cid
+                body, self.floor if k == 0 else None, self.contacts, robot, physics_client_id=cid
             )
             if k == 0:
                 self.lateral_friction = friction
@@ -322,6 +351,13 @@ class PyBulletBackend:
 
     # ------------------------------------------------------------------ set-up helpers
     def _lowest_point_below_base(self) -> float:
+        """Height [m] of the root link frame with the robot at rest on the floor, all joints at 0.
+
+        The lowest point of the links' bounding boxes, which is the contact point for a sphere or
+        upright cylinder (the Twil's wheels); a mesh's or a rotated cylinder's box can reach lower
+        than the shape, so when the shapes then stand more than :data:`SPAWN_GAP_M` above the
+        floor (PyBullet's closest points), the robot is lowered by that gap.
+        """
         cid = self.cid
         pb.resetBasePositionAndOrientation(self.body, [0, 0, 0], [0, 0, 0, 1], physicsClientId=cid)
         for idx in self.joint_indices:
@@ -331,7 +367,11 @@ class PyBulletBackend:
             pb.getAABB(self.body, link, physicsClientId=cid)[0][2]
             for link in range(-1, pb.getNumJoints(self.body, physicsClientId=cid))
         )
-        return -low
+        height = -low
+        self._set_base_frame(self.body, 0.0, 0.0, height, 0.0)
+        points = pb.getClosestPoints(self.body, self.floor, 1.0, physicsClientId=cid)
+        gap = min((p[8] for p in points), default=0.0)
+        return height - gap if gap > SPAWN_GAP_M else height
 
     def _set_base_frame(self, body: int, x: float, y: float, z: float, theta: float) -> None:
         """Place ``body``'s root link frame (not its centre of mass) at (x, y, z) with yaw theta."""
@@ -423,7 +463,7 @@ class PyBulletBackend:
         return position, velocity, effort
 
     def base_pose(self, copy: int = 0) -> tuple[float, float, float, float, float]:
-        """Ground truth of a copy's root link frame (Twil: twil_base_link, the axle centre).
+        """Ground truth of a copy's root link frame (the Twil's: ``twil_base_link``, the axle centre).
 
         Args:
             copy: Which copy (0-based; :attr:`bases` maps robot names to it).
@@ -437,7 +477,7 @@ class PyBulletBackend:
         return pos[0], pos[1], theta, v, ang[2]
 
     def base_state(self, copy: int = 0) -> BaseMotion:
-        """6-DOF ground truth of a copy's root link frame (Twil: ``twil_base_link``), world axes.
+        """6-DOF ground truth of a copy's root link frame , world axes.
 
         PyBullet's base pose and velocity are its centre of mass's; the origin's velocity is
         v_com + ω × (p_origin − p_com), as :meth:`base_pose`.
@@ -476,14 +516,9 @@ __all__ = [
     "PyBulletBackend",
     "World",
     "JointSpec",
-    "ROBOT_PREFIXES",
     "copy_robot_name",
     "copy_joint_name",
     "configure_contacts",
-    "DRIVE_WHEEL_JOINTS",
-    "CASTOR_WHEEL_JOINTS",
-    "WORLDS",
-    "robot_of_joint",
-    "ROBOTS_DIR",
+    "contact_links",
     "GRAVITY_M_S2",
 ]
