@@ -4,6 +4,12 @@ Kinematics (90), (94), the (v, omega) dynamic model (121)-(123) with K1...K8 fro
 parameters read from a URDF and G^-1 (196). Wheel-speed conversions and odometry (dead reckoning)
 are in :mod:`mobman.models.differential_drive`.
 
+The parameters come from any differential-drive URDF: :func:`diff_drive_parameters_from_urdf`
+takes the drive wheels' joints, freezes every other joint at a pose (an arm, a torso) and measures
+from the axle centre in the root link's axes (e.g. the TIAGo of example-robot-data, whose root
+``base_footprint`` is on the floor); :func:`twil_parameters_from_urdf` is its Twil case.
+:data:`DiffDriveParameters` is :class:`TwilParameters` under its generic name.
+
 Sign conventions (consistent with ``robots/twil.urdf``):
 
 * u = (v, omega): v [m/s] is the forward (+Xc) speed of the centre of the wheel axle, omega
@@ -41,7 +47,7 @@ from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import cast
@@ -225,7 +231,8 @@ def _link_poses(
     return poses, by_child
 
 
-def _wheel_radius(link: ET.Element) -> float:
+def _primitive_radius(link: ET.Element) -> float | None:
+    """The radius of the link's first sphere/cylinder (collision before visual); None if none."""
     for tag in ("collision", "visual"):
         for el in link.findall(tag):
             g = el.find("geometry")
@@ -235,6 +242,13 @@ def _wheel_radius(link: ET.Element) -> float:
                 s = g.find(shape)
                 if s is not None:
                     return float(_attribute(s, "radius", f"the {shape} of {link.get('name')}"))
+    return None
+
+
+def _wheel_radius(link: ET.Element) -> float:
+    radius = _primitive_radius(link)
+    if radius is not None:
+        return radius
     raise ModelError(
         f"no sphere/cylinder geometry on wheel link {link.get('name')}",
         hint="give the wheel a sphere or cylinder collision shape of the wheel radius",
@@ -264,6 +278,11 @@ class TwilParameters:
         castor_fork_mass_kg, castor_fork_com_m, castor_fork_inertia_kgm2: castor inertial data
             (already included in the lumped body; used by :func:`generic_base`).
         K1 ... K8: Constants of (105), (111), (121).
+
+    From :func:`diff_drive_parameters_from_urdf`, ``com_x_m``, ``com_y_m`` and
+    ``body_inertia_z_kgm2`` also hold what the URDF's drive wheels have beyond the ideal ones
+    (a COM off the wheel joint, inertia products); for the Twil's ideal wheels they are the
+    body's own.
     """
 
     radius_m: float
@@ -373,47 +392,265 @@ def _k5_to_k8(p: TwilParameters) -> tuple[float, float, float, float]:
     return md / me, -md / ie, 1.0 / (p.radius_m * me), p.half_track_m / (p.radius_m * ie)
 
 
-def twil_parameters_from_urdf(
-    path: str | Path, arm_q: Sequence[float] | None = None
-) -> TwilParameters:
-    """Physical parameters and K1...K8 of a Twil described by a URDF.
+#: The generic name of :class:`TwilParameters`: the (v, omega) model of any differential drive.
+DiffDriveParameters = TwilParameters
 
-    All links but the two drive wheels (chassis, battery, CPU, castor at swivel angle 0 and,
-    for ``twil_wam.urdf``, the arm frozen at ``arm_q``) are lumped into one rigid body.
+_DIRECTION_TOL = 1e-6  # on unit vectors: the sine of the largest angle taken as parallel
+_MOVABLE = ("revolute", "continuous", "prismatic")
+
+
+def _tree_root(joints: list[_Joint], links: dict[str, ET.Element]) -> str:
+    """The URDF's root link: the one link no joint carries (isolated links aside)."""
+    children = {j.child for j in joints}
+    parents = {j.parent for j in joints}
+    roots = sorted(n for n in links if n not in children and (n in parents or len(links) == 1))
+    if len(roots) != 1:
+        raise ModelError(
+            f"URDF has {len(roots)} root links {roots}, expected one",
+            hint="give the URDF one tree, or pass root_link",
+        )
+    return roots[0]
+
+
+def _root_of(link: str, joints: list[_Joint]) -> str:
+    """The root of the tree holding ``link`` (walking parent joints up)."""
+    by_child = {j.child: j for j in joints}
+    seen = {link}
+    while link in by_child:
+        link = by_child[link].parent
+        if link in seen:
+            raise ModelError(f"URDF has a joint loop through {link}", hint="URDF must be a tree")
+        seen.add(link)
+    return link
+
+
+def _subtree(link: str, joints: list[_Joint]) -> list[str]:
+    """``link`` and every link below it."""
+    out, stack = [], [link]
+    while stack:
+        name = stack.pop()
+        out.append(name)
+        stack.extend(j.child for j in joints if j.parent == name)
+    return out
+
+
+@dataclass(frozen=True)
+class _DriveWheel:
+    mass: float
+    centre: np.ndarray  # wheel joint origin, relative to the axle centre (root axes)
+    com: np.ndarray  # relative to the axle centre
+    axis: np.ndarray  # unit spin axis (root axes)
+    inertia: np.ndarray  # about the COM (root axes)
+    spin_inertia: float  # about the axle line
+
+
+def _drive_wheel(
+    joint: _Joint,
+    joints: list[_Joint],
+    inertials: dict[str, _Inertial],
+    poses: dict[str, np.ndarray],
+    mid: np.ndarray,
+) -> _DriveWheel:
+    """One drive wheel: its link and everything rigid below it, in axle-centre coordinates."""
+    t = poses[joint.child]
+    rot = t[:3, :3]
+    axis = rot @ (joint.axis / np.linalg.norm(joint.axis))
+    parts = [n for n in _subtree(joint.child, joints) if n in poses and inertials[n].mass != 0.0]
+    if parts == [joint.child] or not parts:
+        iw = inertials[joint.child]
+        mass, com = iw.mass, rot @ iw.com + t[:3, 3]
+        tensor = rot @ iw.inertia @ rot.T
+    else:  # a wheel link carrying e.g. a tyre or hub link: one rigid wheel
+        mass = float(sum(inertials[n].mass for n in parts))
+        coms = {n: poses[n][:3, :3] @ inertials[n].com + poses[n][:3, 3] for n in parts}
+        com = sum(inertials[n].mass * coms[n] for n in parts) / mass
+        tensor = np.zeros((3, 3))
+        for n in parts:
+            r_n, dc = poses[n][:3, :3], coms[n] - com
+            tensor = tensor + r_n @ inertials[n].inertia @ r_n.T
+            tensor = tensor + inertials[n].mass * (float(dc @ dc) * np.eye(3) - np.outer(dc, dc))
+    centre = t[:3, 3] - mid
+    off = com - t[:3, 3]
+    off_axis = np.cross(axis, off)  # the COM's offset from the axle line (balanced wheel: 0)
+    spin = float(axis @ tensor @ axis) + mass * float(off_axis @ off_axis)
+    return _DriveWheel(float(mass), centre, com - mid, axis, tensor, spin)
+
+
+def _check_coaxial(
+    path: str | Path, names: tuple[str, str], right: _DriveWheel, left: _DriveWheel
+) -> None:
+    """The drive wheels share one axle along the root's +y, right wheel at -y, axes along +y."""
+    where = f"URDF {path}: drive wheels {names[0]!r} (right), {names[1]!r} (left)"
+    sep = left.centre - right.centre
+    dist = float(np.linalg.norm(sep))
+    if dist < 1e-9:
+        raise ModelError(f"{where} have the same centre", hint="give two distinct wheel joints")
+    u = sep / dist
+    if (
+        np.linalg.norm(np.cross(right.axis, left.axis)) > _DIRECTION_TOL
+        or np.linalg.norm(np.cross(u, right.axis)) > _DIRECTION_TOL
+    ):
+        raise ModelError(
+            f"{where} are not coaxial (axes {np.round(right.axis, 6).tolist()}, "
+            f"{np.round(left.axis, 6).tolist()}, centres {np.round(sep, 6).tolist()} apart)",
+            hint="a differential drive needs both wheel axes on the line through the two wheel "
+            "centres; check the wheel joints' origins and axes",
+        )
+    if float(right.axis @ left.axis) < 0.0:
+        raise ModelError(
+            f"{where}: the wheel axes point in opposite directions",
+            hint="the model needs both axes along the root's +y (a positive rate of each wheel "
+            "drives forward); flip one joint's <axis>",
+        )
+    e_y = np.array([0.0, 1.0, 0.0])
+    if np.linalg.norm(np.cross(u, e_y)) > _DIRECTION_TOL:
+        raise ModelError(
+            f"{where}: the axle {np.round(u, 6).tolist()} is not along the root's y axis",
+            hint="pass a root_link whose x is forward, y along the axle and z up",
+        )
+    if float(u @ e_y) < 0.0:
+        raise ModelError(
+            f"{where}: the right wheel is on the +y side",
+            hint="pass wheels=(right, left): the right wheel is at -y of the root",
+        )
+    if float(right.axis @ e_y) < 0.0:
+        raise ModelError(
+            f"{where}: both wheel axes point along -y (a positive wheel rate drives backward)",
+            hint="the model needs the axes along +y; flip the wheel joints' <axis>",
+        )
+
+
+def diff_drive_parameters_from_urdf(
+    path: str | Path,
+    wheels: tuple[str, str],
+    joint_positions: Mapping[str, float] | None = None,
+    root_link: str | None = None,
+    *,
+    wheel_radius_m: float | None = None,
+    castor: tuple[str, str] | None = None,
+) -> DiffDriveParameters:
+    """Physical parameters and K1...K8 of any differential-drive robot described by a URDF.
+
+    Every link but the two drive wheels (each with whatever is rigid below it) is lumped into one
+    rigid body, every movable joint frozen at ``joint_positions`` (0 when not given): an arm at a
+    pose, a torso, castors. The reference point is the thesis's: the centre of the wheel axle
+    (midpoint of the two wheel centres), axes those of ``root_link`` (x forward, y along the
+    axle to the left, z up); COM offsets (``com_x_m`` = d, ``com_y_m``, ``com_z_m``) are from
+    that point. The odometry parameters are ``radius_m`` (r) and ``half_track_m`` (b).
+
+    The K-form idealises each drive wheel as mass m_w at (0, -/+b) spinning about +y; what the
+    URDF's wheels have beyond that (a COM off the joint origin, unequal wheels, inertia products
+    between the spin and yaw axes) is moved into the body's effective first moments and yaw
+    inertia, so that m_e, I_e, -m_c y_c and m_c d equal the exact H_vv, H_omega-omega,
+    H_v-omega and centripetal coefficient of the rigid robot at that pose (the spin of a wheel
+    whose COM is off its axle is taken about the axle line; its coupling with the other
+    velocities is ignored). With ideal wheels, as on the Twil, nothing is moved.
 
     Args:
-        path: ``robots/twil.urdf`` or ``robots/twil_wam.urdf``.
-        arm_q: Seven arm joint angles [rad] (``wam_joint_1..7``); zeros if None.
+        path: The URDF.
+        wheels: The drive wheels' joints, (right, left): the order of tau and of the wheel
+            speeds. Revolute or continuous, coaxial, axes along the root's +y (a positive rate
+            drives forward), the right wheel at -y.
+        joint_positions: Positions [rad or m] of movable joints by name; others are at 0.
+        root_link: The link whose axes the model uses; the URDF's root link if None.
+        wheel_radius_m: The drive wheel radius r [m]; if None, the radius of the right wheel
+            link's sphere or cylinder (collision before visual).
+        castor: The (swivel, wheel) joints of a Twil-like castor whose inertial data to report
+            for :func:`generic_base` (the castor stays lumped in the body); None for none (fixed
+            casters, as the TIAGo's: the ``castor_*`` fields then keep their defaults, the
+            Twil's nominal castor, which :func:`generic_base` would use).
 
     Raises:
-        ModelError: if the URDF lacks the Twil wheel joints or is malformed.
+        ModelError: the URDF is malformed, lacks a named joint, the wheels are not coaxial along
+            the root's y (or are swapped, or their axes point along -y), ``joint_positions``
+            names a joint that does not move, or the wheel radius is neither given nor
+            readable from sphere/cylinder geometry.
     """
-    inertials, links, joints = _read_urdf(path)
-    q: dict[str, float] = {}
-    if arm_q is not None:
-        if len(arm_q) != 7:
-            raise ModelError(f"arm_q has {len(arm_q)} values", hint="give 7 arm joint angles")
-        q.update(dict(zip(ARM_JOINTS, (float(a) for a in arm_q))))
-    poses, _ = _link_poses(joints, ROOT_LINK, q)
+    urdf = _read_urdf(path)
+    _, _, joints = urdf
     jmap = {j.name: j for j in joints}
-    for name in (RIGHT_WHEEL_JOINT, LEFT_WHEEL_JOINT):
+    q = {str(k): float(v) for k, v in (joint_positions or {}).items()}
+    bad = sorted(n for n in q if n not in jmap or jmap[n].kind not in _MOVABLE)
+    if bad:
+        raise ModelError(
+            f"URDF {path} has no movable joints {bad}",
+            hint="joint_positions names revolute, continuous or prismatic joints of the URDF",
+        )
+    if wheel_radius_m is not None and not (math.isfinite(wheel_radius_m) and wheel_radius_m > 0.0):
+        raise ModelError(
+            f"wheel_radius_m = {wheel_radius_m}", hint="give the wheel radius in metres (> 0)"
+        )
+    if len(wheels) != 2 or wheels[0] == wheels[1]:
+        raise ModelError(
+            f"wheels = {wheels}", hint="give the two drive wheel joints, (right, left)"
+        )
+    pair = (str(wheels[0]), str(wheels[1]))
+    radius = None if wheel_radius_m is None else float(wheel_radius_m)
+    return _diff_drive_parameters(urdf, path, pair, q, root_link, radius, castor)
+
+
+def _diff_drive_parameters(
+    urdf: tuple[dict[str, _Inertial], dict[str, ET.Element], list[_Joint]],
+    path: str | Path,
+    wheels: tuple[str, str],
+    q: dict[str, float],
+    root_link: str | None,
+    wheel_radius_m: float | None,
+    castor_joints: tuple[str, str] | None,
+) -> TwilParameters:
+    inertials, links, joints = urdf
+    jmap = {j.name: j for j in joints}
+    for name in wheels:
         if name not in jmap:
             raise ModelError(
-                f"URDF {path} has no joint {name}", hint="use robots/twil.urdf or twil_wam.urdf"
+                f"URDF {path} has no joint {name}", hint="pass the drive wheel joints' names"
             )
-    wheel_links = {jmap[RIGHT_WHEEL_JOINT].child, jmap[LEFT_WHEEL_JOINT].child}
+        if jmap[name].kind not in ("revolute", "continuous"):
+            raise ModelError(
+                f"URDF {path}: wheel joint {name} is {jmap[name].kind}",
+                hint="the drive wheels' joints are continuous (or revolute)",
+            )
+    if root_link is not None and root_link not in links:
+        raise ModelError(f"URDF {path} has no link {root_link}", hint="pass one of its links")
+    tree_root = _tree_root(joints, links) if root_link is None else _root_of(root_link, joints)
+    poses, _ = _link_poses(joints, tree_root, q)
+    if root_link is not None and root_link != tree_root:
+        t_inv = np.eye(4)
+        t_inv[:3, :3] = poses[root_link][:3, :3].T
+        t_inv[:3, 3] = -t_inv[:3, :3] @ poses[root_link][:3, 3]
+        poses = {n: t_inv @ t for n, t in poses.items()}
+    wr, wl = jmap[wheels[0]], jmap[wheels[1]]
+    wheel_links: set[str] = set()
+    for w in (wr, wl):
+        wheel_links.update(_subtree(w.child, joints))
 
-    # Drive wheels.
-    wr = jmap[RIGHT_WHEEL_JOINT]
-    wl = jmap[LEFT_WHEEL_JOINT]
-    b = 0.5 * (abs(poses[wr.child][1, 3]) + abs(poses[wl.child][1, 3]))
-    r = _wheel_radius(links[wr.child])
-    iw = inertials[wr.child]
-    rot = poses[wr.child][:3, :3]
-    axis_world = rot @ (wr.axis / np.linalg.norm(wr.axis))
-    tensor = rot @ iw.inertia @ rot.T
-    i_spin = float(axis_world @ tensor @ axis_world)
-    i_diam = float(tensor[2, 2])
+    # Drive wheels, about the axle centre (the model's reference point).
+    mid = 0.5 * (poses[wr.child][:3, 3] + poses[wl.child][:3, 3])
+    right = _drive_wheel(wr, joints, inertials, poses, mid)
+    left = _drive_wheel(wl, joints, inertials, poses, mid)
+    _check_coaxial(path, wheels, right, left)
+    b = 0.5 * (abs(right.centre[1]) + abs(left.centre[1]))
+    if wheel_radius_m is not None:
+        r = float(wheel_radius_m)
+    else:
+        radius = _primitive_radius(links[wr.child])
+        if radius is None:
+            raise ModelError(
+                f"URDF {path}: wheel link {wr.child} has no sphere/cylinder geometry",
+                hint="pass wheel_radius_m (the robot file's wheel radius)",
+            )
+        r = radius
+        other = _primitive_radius(links[wl.child])
+        if other is not None and abs(other - r) > 1e-9 * r:
+            raise ModelError(
+                f"URDF {path}: drive wheel radii differ ({r} m, {other} m)",
+                hint="the model needs equal wheels; pass wheel_radius_m to choose one",
+            )
+    if not (math.isfinite(r) and r > 0.0):
+        raise ModelError(f"URDF {path}: wheel radius {r}", hint="give the wheel a radius > 0")
+    m_w = 0.5 * (right.mass + left.mass)
+    i_spin = 0.5 * (right.spin_inertia + left.spin_inertia)
+    i_diam = 0.5 * (float(right.inertia[2, 2]) + float(left.inertia[2, 2]))
 
     # Lumped body.
     mass, first = 0.0, np.zeros(3)
@@ -426,15 +663,37 @@ def twil_parameters_from_urdf(
         items.append((inert.mass, com, t[:3, :3] @ inert.inertia @ t[:3, :3].T))
         mass += inert.mass
         first += inert.mass * com
+    if mass <= 0.0:
+        raise ModelError(f"URDF {path}: no mass besides the drive wheels", hint="check <inertial>s")
     com = first / mass
     izz = sum(i[2, 2] + m * ((c[0] - com[0]) ** 2 + (c[1] - com[1]) ** 2) for m, c, i in items)
+    com = com - mid
+
+    # What the real wheels have beyond the ideal ones (exactly 0 for the Twil's): into the body.
+    e_z = np.array([0.0, 0.0, 1.0])
+    j_za = [float(e_z @ w.inertia @ w.axis) for w in (right, left)]
+    d_x = right.mass * right.com[0] + left.mass * left.com[0]
+    d_y = (right.mass * right.com[1] + left.mass * left.com[1]) - (j_za[0] + j_za[1]) / r
+    d_y -= b * (right.spin_inertia - left.spin_inertia) / r**2
+    d_z = sum(
+        w.mass * (w.com[0] ** 2 + w.com[1] ** 2 - b**2) for w in (right, left)
+    ) + 2.0 * b / r * (j_za[0] - j_za[1])
+    izz = izz + d_z - d_x * (2.0 * com[0] + d_x / mass) - d_y * (2.0 * com[1] + d_y / mass)
+    com_x = com[0] + d_x / mass
+    com_y = com[1] + d_y / mass
 
     # Castor inertial data (for the generic model).
     castor: dict[str, float] = {}
-    if CASTOR_SWIVEL_JOINT in jmap and CASTOR_WHEEL_JOINT in jmap:
-        sw, cw = jmap[CASTOR_SWIVEL_JOINT], jmap[CASTOR_WHEEL_JOINT]
-        p_sw = poses[sw.child][:3, 3]
-        p_cw = poses[cw.child][:3, 3]
+    if castor_joints is not None:
+        for name in castor_joints:
+            if name not in jmap or jmap[name].kind not in ("revolute", "continuous"):
+                raise ModelError(
+                    f"URDF {path} has no revolute/continuous castor joint {name}",
+                    hint="castor = (swivel joint, wheel joint) of a jointed castor, or None",
+                )
+        sw, cw = jmap[castor_joints[0]], jmap[castor_joints[1]]
+        p_sw = poses[sw.child][:3, 3] - mid
+        p_cw = poses[cw.child][:3, 3] - mid
         fork = inertials[sw.child]
         fork_com = poses[sw.child][:3, :3] @ fork.com + p_sw
         cwi = inertials[cw.child]
@@ -457,14 +716,52 @@ def twil_parameters_from_urdf(
         radius_m=r,
         half_track_m=float(b),
         body_mass_kg=float(mass),
-        com_x_m=float(com[0]),
-        com_y_m=float(com[1]),
+        com_x_m=float(com_x),
+        com_y_m=float(com_y),
         com_z_m=float(com[2]),
         body_inertia_z_kgm2=float(izz),
-        wheel_mass_kg=iw.mass,
+        wheel_mass_kg=m_w,
         wheel_spin_inertia_kgm2=i_spin,
         wheel_diameter_inertia_kgm2=i_diam,
         **castor,
+    )
+
+
+def twil_parameters_from_urdf(
+    path: str | Path, arm_q: Sequence[float] | None = None
+) -> TwilParameters:
+    """Physical parameters and K1...K8 of a Twil described by a URDF.
+
+    All links but the two drive wheels (chassis, battery, CPU, castor at swivel angle 0 and,
+    for ``twil_wam.urdf``, the arm frozen at ``arm_q``) are lumped into one rigid body. The Twil
+    case of :func:`diff_drive_parameters_from_urdf` (wheels :data:`WHEEL_JOINTS`, root
+    ``twil_base_link``, the castor :data:`CASTOR_SWIVEL_JOINT`, :data:`CASTOR_WHEEL_JOINT` when
+    the URDF has it).
+
+    Args:
+        path: ``robots/twil.urdf`` or ``robots/twil_wam.urdf``.
+        arm_q: Seven arm joint angles [rad] (``wam_joint_1..7``); zeros if None.
+
+    Raises:
+        ModelError: if the URDF lacks the Twil wheel joints or is malformed.
+    """
+    urdf = _read_urdf(path)
+    q: dict[str, float] = {}
+    if arm_q is not None:
+        if len(arm_q) != 7:
+            raise ModelError(f"arm_q has {len(arm_q)} values", hint="give 7 arm joint angles")
+        q.update(dict(zip(ARM_JOINTS, (float(a) for a in arm_q))))
+    _link_poses(urdf[2], ROOT_LINK, q)  # twil_base_link must be the root ("not connected")
+    jmap = {j.name: j for j in urdf[2]}
+    for name in (RIGHT_WHEEL_JOINT, LEFT_WHEEL_JOINT):
+        if name not in jmap:
+            raise ModelError(
+                f"URDF {path} has no joint {name}", hint="use robots/twil.urdf or twil_wam.urdf"
+            )
+    castor = (CASTOR_SWIVEL_JOINT, CASTOR_WHEEL_JOINT)
+    has_castor = all(name in jmap for name in castor)
+    return _diff_drive_parameters(
+        urdf, path, WHEEL_JOINTS, q, ROOT_LINK, None, castor if has_castor else None
     )
 
 
@@ -563,6 +860,8 @@ def configuration_model(q: np.ndarray, p: TwilParameters) -> np.ndarray:
 __all__ = [
     "TwilParameters",
     "twil_parameters_from_urdf",
+    "DiffDriveParameters",
+    "diff_drive_parameters_from_urdf",
     "generic_base",
     "castor_angles_from_joints",
     "pose_model",
