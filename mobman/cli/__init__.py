@@ -25,6 +25,7 @@ from mobman.cli import (
     ident_cmd,  # mobman ident
     main_cmd,  # mobman main (+ scenario mobile_manipulator, fault)
     model,  # mobman model
+    robot_cmd,  # mobman robot inspect, init
     scenario,  # mobman scenario
     schemas_cmd,  # mobman schemas
     services_cmd,  # mobman sim, twil-host, wam-host, ident-service, router
@@ -37,6 +38,7 @@ for _module in (
     topic_cmds,
     schemas_cmd,
     model,
+    robot_cmd,
     bag,
     ident_cmd,
     scenario,

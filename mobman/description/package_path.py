@@ -9,7 +9,9 @@ The path is, in order:
   ``example-robot-data`` and Pinocchio's own data land.
 
 An entry may be a package's own folder (its name is ``NAME``) or a folder holding packages
-(``NAME`` is a sub-folder), as ``ROS_PACKAGE_PATH`` entries are.
+(``NAME`` is a sub-folder), as ``ROS_PACKAGE_PATH`` entries are. When none holds it, the URDF's
+own folder and its parents are tried last, as PyBullet does (a description shipped beside its
+mesh package, such as ``pybullet_data/xarm``).
 """
 
 from __future__ import annotations
@@ -54,12 +56,15 @@ def package_path(environ: Mapping[str, str] | None = None) -> tuple[Path, ...]:
     return tuple(out)
 
 
-def resolve_package_uri(uri: str, search: Sequence[Path] | None = None) -> Path:
+def resolve_package_uri(
+    uri: str, search: Sequence[Path] | None = None, urdf_folder: Path | None = None
+) -> Path:
     """The file a ``package://NAME/rest`` URI names.
 
     Args:
         uri: The URI (a plain path is returned as it is).
         search: Folders to search (default :func:`package_path`).
+        urdf_folder: The folder of the URDF that names it: it and its parents are tried last.
 
     Raises:
         ModelError: No folder of the path holds package ``NAME``.
@@ -68,6 +73,8 @@ def resolve_package_uri(uri: str, search: Sequence[Path] | None = None) -> Path:
         return Path(uri)
     name, _, rest = uri[len(PACKAGE_PREFIX) :].partition("/")
     folders = tuple(package_path() if search is None else search)
+    if urdf_folder is not None:
+        folders += (urdf_folder, *urdf_folder.parents)
     for folder in folders:
         if folder.name == name and folder.is_dir():
             return folder / rest

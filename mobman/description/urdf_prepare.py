@@ -11,6 +11,8 @@ it writes a copy (once per content, under ``$MOBMAN_CACHE_DIR`` or the temporary
   the joint's motion at its hold position (a rotation about its axis, or a translation along it),
   so the links stand exactly where the moving joint would hold them, and no controller or motor
   has to hold them;
+* every other link without an ``<inertial>`` gets :data:`BARE_LINK_MASS_KG`: PyBullet gives such
+  a link 1 kg (a kilogram at a TIAGo's wrist frames that no model has), Pinocchio none;
 * with ``free_root``, a root link without mass (a ``base_footprint``) gets
   :data:`ROOT_MASS_KG` and a tiny inertia: PyBullet makes a body whose root has no mass static,
   so a base whose root is a massless frame would never move.
@@ -33,6 +35,10 @@ import numpy as np
 from mobman.description.package_path import PACKAGE_PREFIX, resolve_package_uri
 from mobman.errors import ModelError
 
+#: Mass [kg] given to a link the URDF gives no ``<inertial>`` (see the module docstring).
+BARE_LINK_MASS_KG = 1e-6
+#: Its principal inertias [kg·m²].
+BARE_LINK_INERTIA_KGM2 = 1e-12
 #: Mass [kg] given to a massless root link of a free base (see the module docstring).
 ROOT_MASS_KG = 1e-3
 #: Its principal inertias [kg·m²].
@@ -97,7 +103,7 @@ def _weld(joint: ET.Element, position: float) -> None:
     if origin is None:
         origin = ET.SubElement(joint, "origin")
     xyz = _numbers(origin.get("xyz"))
-    rot = rotation_of_rpy(_numbers(origin.get("rpy")))
+    rot = rotation_of_rpy(tuple(_numbers(origin.get("rpy"))))
     ax_el = joint.find("axis")
     axis = _numbers(ax_el.get("xyz")) if ax_el is not None else np.array([1.0, 0.0, 0.0])
     axis = axis / np.linalg.norm(axis)
@@ -113,14 +119,36 @@ def _weld(joint: ET.Element, position: float) -> None:
             joint.remove(el)
 
 
+def _add_inertial(link: ET.Element, mass_kg: float, inertia_kgm2: float) -> None:
+    inertial = ET.SubElement(link, "inertial")
+    ET.SubElement(inertial, "mass", value=repr(mass_kg))
+    i = repr(inertia_kgm2)
+    ET.SubElement(inertial, "inertia", ixx=i, iyy=i, izz=i, ixy="0", ixz="0", iyz="0")
+
+
+def _give_bare_links_mass(root: ET.Element, root_link: str) -> bool:
+    changed = False
+    for link in root.findall("link"):
+        if link.get("name", "") != root_link and link.find("inertial") is None:
+            _add_inertial(link, BARE_LINK_MASS_KG, BARE_LINK_INERTIA_KGM2)
+            changed = True
+    return changed
+
+
+def _root_link(root: ET.Element) -> str:
+    children = {
+        c.get("link", "") for j in root.findall("joint") if (c := j.find("child")) is not None
+    }
+    roots = [
+        el.get("name", "") for el in root.findall("link") if el.get("name", "") not in children
+    ]
+    return roots[0] if roots else ""
+
+
 def _give_root_mass(root: ET.Element) -> bool:
     links = {el.get("name", ""): el for el in root.findall("link")}
-    children = {
-        j.find("child").get("link", "")
-        for j in root.findall("joint")
-        if j.find("child") is not None
-    }  # type: ignore[union-attr]
-    roots = [name for name in links if name not in children]
+    name = _root_link(root)
+    roots = [name] if name else []
     if not roots:
         return False
     link = links[roots[0]]
@@ -130,10 +158,7 @@ def _give_root_mass(root: ET.Element) -> bool:
         return False
     if inertial is not None:
         link.remove(inertial)
-    inertial = ET.SubElement(link, "inertial")
-    ET.SubElement(inertial, "mass", value=repr(ROOT_MASS_KG))
-    i = repr(ROOT_INERTIA_KGM2)
-    ET.SubElement(inertial, "inertia", ixx=i, iyy=i, izz=i, ixy="0", ixz="0", iyz="0")
+    _add_inertial(link, ROOT_MASS_KG, ROOT_INERTIA_KGM2)
     return True
 
 
@@ -167,7 +192,7 @@ def prepared_urdf_text(
         if not name:
             continue
         if name.startswith(PACKAGE_PREFIX):
-            mesh.set("filename", str(resolve_package_uri(name, search)))
+            mesh.set("filename", str(resolve_package_uri(name, search, folder)))
             changed = True
         elif name.startswith("file://"):
             mesh.set("filename", name[len("file://") :])
@@ -181,6 +206,7 @@ def prepared_urdf_text(
             if name in hold and joint.get("type") in ("revolute", "continuous", "prismatic"):
                 _weld(joint, float(hold[name]))
                 changed = True
+    changed = _give_bare_links_mass(root, _root_link(root)) or changed
     if free_root:
         changed = _give_root_mass(root) or changed
     if not changed:
