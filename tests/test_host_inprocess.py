@@ -353,18 +353,24 @@ def test_closing_the_host_withdraws_its_liveliness(rig: Rig) -> None:
 
 
 def test_the_host_odometry_parameters_come_from_its_robot_description() -> None:
-    """The host's r and b are its robot description's (twil_wam.urdf), and twil.urdf's without one."""
+    """The host's r and b are its robot description's (twil_wam.urdf), else its robot file's URDF (twil.urdf)."""
     from mobman import ROBOTS_DIR
+    from mobman.description import load_robot_file
     from mobman.models.twil import twil_parameters_from_urdf
     from mobman.runtime.host.service import odometry_parameters
 
+    robot = load_robot_file("twil")
+    wheels = robot.bases[0].wheels
     for description, urdf in (
         ("twil_wam.urdf", "twil_wam.urdf"),
         ("", "twil.urdf"),
         ("wam.urdf", "twil.urdf"),
     ):
         model = twil_parameters_from_urdf(ROBOTS_DIR / urdf)
-        assert odometry_parameters(description) == (model.radius_m, model.half_track_m)
+        assert odometry_parameters(robot, wheels, description) == (
+            model.radius_m,
+            model.half_track_m,
+        )
 
 
 def test_the_host_never_activates_an_active_true_controller_on_its_own(rig: Rig) -> None:

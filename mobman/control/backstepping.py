@@ -449,6 +449,12 @@ class NonSmoothBacksteppingController(LinearizingController):
             "heading_error_rad",
         )
 
+    def on_configure(self, params: BacksteppingParams) -> None:  # type: ignore[override]
+        """Share the host's odometry (the context's) if it has one, then configure as linearizing."""
+        if self.context.odometry is not None:
+            self._shared_odometry = self.odometry = self.context.odometry
+        super().on_configure(params)  # type: ignore[arg-type]
+
     def _apply(self, p: BacksteppingParams) -> None:  # type: ignore[override]
         super()._apply(p)
         self.gains = p.gains()

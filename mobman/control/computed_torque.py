@@ -52,6 +52,7 @@ from typing import Any, ClassVar, Protocol, cast, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from mobman.control.context import ControllerContext
 from mobman.control.goal import check_goal_tolerances
 from mobman.control.interface import (
     Controller,
@@ -122,17 +123,38 @@ class LagrangeEulerWamModel:
         return d @ np.asarray(qdd, dtype=np.float64) + h + c
 
 
-def make_arm_model(kind: str) -> ArmDynamics:
+def make_arm_model(
+    kind: str, context: ControllerContext | None = None, joints: tuple[str, ...] = ()
+) -> ArmDynamics:
     """The arm model of a controller: ``pinocchio`` or ``lagrange_euler``.
 
-    ``pinocchio``: :class:`mobman.models.wam_pinocchio.WamPinocchioModel` on robots/wam.urdf;
-    ``lagrange_euler``: :class:`LagrangeEulerWamModel`.
+    ``pinocchio``: with a context whose group is an arm of a robot file,
+    :class:`mobman.models.arm_pinocchio.ArmPinocchioModel` of that group (its model URDF, the
+    other joints locked where the robot file holds or starts them); without one, the thesis's
+    :class:`mobman.models.wam_pinocchio.WamPinocchioModel` on robots/wam.urdf.
+    ``lagrange_euler``: :class:`LagrangeEulerWamModel` (the thesis's WAM equations).
+
+    Args:
+        kind: ``pinocchio`` or ``lagrange_euler``.
+        context: Where the controller runs.
+        joints: The controller's joints (the group's when empty).
 
     Raises:
         ControllerError: Unknown kind, or the model cannot be built.
     """
+    arm = context.arm() if context is not None else None
     try:
         if kind == "pinocchio":
+            if arm is not None and context is not None and context.robot is not None:
+                from mobman.models.arm_pinocchio import ArmPinocchioModel
+
+                robot = context.robot
+                return ArmPinocchioModel(
+                    robot.model_urdf(arm.name),
+                    joints or arm.joints,
+                    arm.tool_frame,
+                    robot.locked_positions(),
+                )
             from mobman.models.wam_pinocchio import WamPinocchioModel
 
             return WamPinocchioModel()
@@ -141,7 +163,7 @@ def make_arm_model(kind: str) -> ArmDynamics:
     except (MobmanError, ImportError, OSError) as exc:
         raise ControllerError(
             f"cannot build the '{kind}' arm model: {exc}",
-            hint="check robots/wam.urdf and the model modules",
+            hint="check the robot file's arm group (mobman robot inspect FILE.urdf)",
             key="model",
         ) from None
     raise ControllerError(
@@ -185,15 +207,17 @@ class ArmControllerParams:
     """Parameters shared by the arm controllers.
 
     Attributes:
-        joints: Joints commanded (default the WAM's seven, in order).
-        effort_limits: |τ| limit [N·m], one number or one per joint; ``None``: the WAM's
-            peak torques (:data:`mobman.models.wam.EFFORT_LIMITS_NM`) for the WAM joints.
+        joints: Joints commanded (default: the arm group's joints; without a robot file, the
+            WAM's seven, in order).
+        effort_limits: |τ| limit [N·m], one number or one per joint; ``None``: the robot file's
+            (the URDF's) limits; without a robot file, the WAM's peak torques
+            (:data:`mobman.models.wam.EFFORT_LIMITS_NM`) for the WAM joints.
         model: ``pinocchio`` or ``lagrange_euler`` (ignored when a model is passed to the constructor).
         payload_mass_kg: Mass of a point payload at the tool [kg] (0: none; module docstring).
         payload_com_in_tool_m: Its centre of mass in the tool frame ``wam_tool`` [m].
     """
 
-    joints: tuple[str, ...] = WAM_JOINTS
+    joints: tuple[str, ...] = ()
     effort_limits: float | tuple[float, ...] | None = None
     model: str = "pinocchio"
     payload_mass_kg: float = 0.0
@@ -305,8 +329,20 @@ class ComputedTorqueController(Controller):
         )
 
     # ---- configuration -------------------------------------------------------------------
+    def default_joints(self) -> tuple[str, ...]:
+        """The arm group's joints (the WAM's seven without a robot file)."""
+        arm = self.context.arm()
+        return arm.joints if arm is not None else WAM_JOINTS
+
     def _limits_for(self, p: ArmControllerParams) -> FloatArray:
         n = len(self.joints)
+        robot = self.context.robot
+        if (
+            p.effort_limits is None
+            and robot is not None
+            and all(j in robot.effort_limits for j in self.joints)
+        ):
+            return np.array([robot.effort_limits[j] for j in self.joints], dtype=np.float64)
         if p.effort_limits is None:
             if self.joints == WAM_JOINTS:
                 from mobman.models.wam import EFFORT_LIMITS_NM
@@ -344,7 +380,9 @@ class ComputedTorqueController(Controller):
     def on_configure(self, params: Any) -> None:
         """Build the arm model (with the payload), the torque limits and the gains."""
         self._base_model = (
-            self._given_model if self._given_model is not None else make_arm_model(params.model)
+            self._given_model
+            if self._given_model is not None
+            else make_arm_model(params.model, self.context, self.joints)
         )
         self.model = model_with_payload(self._base_model, *self._payload(params))
         self._limits = self._limits_for(params)

@@ -47,6 +47,7 @@ from typing import Any, ClassVar, Union, get_args, get_origin, get_type_hints
 import numpy as np
 from numpy.typing import NDArray
 
+from mobman.control.context import ControllerContext
 from mobman.control.goal import GoalMonitor
 from mobman.errors import ControllerError
 
@@ -319,6 +320,7 @@ class Controller:
         self.last_reference_error = ""
         self.failed_updates = 0
         self.goal_monitor = GoalMonitor()
+        self.context = ControllerContext()
 
     # ---- declarations --------------------------------------------------------------------
     @property
@@ -423,13 +425,22 @@ class Controller:
                 state=self._state.value,
             )
 
-    def configure(self, params: Mapping[str, Any] | None = None) -> None:
+    def configure(
+        self, params: Mapping[str, Any] | None = None, context: ControllerContext | None = None
+    ) -> None:
         """Unconfigured → inactive.
+
+        Args:
+            params: The parameters (the type's ``params_type`` fields).
+            context: Where it runs (:class:`~mobman.control.context.ControllerContext`); None:
+                keep the one it has (none: models from its parameters).
 
         Raises:
             ControllerError: Wrong state or bad parameters (the message names the key).
         """
         self._require("configure", LifecycleState.UNCONFIGURED)
+        if context is not None:
+            self.context = context
         parsed = parse_params(self.params_type, dict(params or {}))
         joints = tuple(getattr(parsed, "joints", ()) or ()) or self.default_joints()
         if not joints:

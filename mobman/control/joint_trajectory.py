@@ -48,6 +48,8 @@ __all__ = [
 WAM_VELOCITY_LIMITS_RAD_S: tuple[float, ...] = (1.57, 1.05, 2.09, 2.09, 4.19, 4.19, 1.05)
 WAM_ACCELERATION_LIMITS_RAD_S2: tuple[float, ...] = (2.0, 2.0, 4.0, 4.0, 8.0, 8.0, 4.0)
 WAM_JERK_LIMITS_RAD_S3: tuple[float, ...] = tuple(10.0 * a for a in WAM_ACCELERATION_LIMITS_RAD_S2)
+#: Other arms: the time [s] to reach the URDF's velocity limit at the default acceleration limit.
+RAMP_TIME_S = 0.5
 
 
 def plan_trajectory(
@@ -102,9 +104,12 @@ class JointTrajectoryParams(ComputedTorqueParams):
     """Parameters of ``joint_trajectory`` (plus :class:`ComputedTorqueParams`).
 
     Attributes:
-        max_velocity: [rad/s], one or per joint; ``None``: the WAM's limits for the WAM joints.
-        max_acceleration: [rad/s²]; ``None``: :data:`WAM_ACCELERATION_LIMITS_RAD_S2`.
-        max_jerk: [rad/s³]; ``None``: :data:`WAM_JERK_LIMITS_RAD_S3`.
+        max_velocity: [rad/s], one or per joint; ``None``: the WAM's limits for the WAM joints,
+            the URDF's velocity limits for other joints.
+        max_acceleration: [rad/s²]; ``None``: :data:`WAM_ACCELERATION_LIMITS_RAD_S2` for the
+            WAM, the URDF's velocity limit / :data:`RAMP_TIME_S` for other joints.
+        max_jerk: [rad/s³]; ``None``: :data:`WAM_JERK_LIMITS_RAD_S3` for the WAM, 10 × the
+            acceleration limit per second for other joints.
     """
 
     max_velocity: float | tuple[float, ...] | None = None
@@ -138,25 +143,47 @@ class JointTrajectoryController(ComputedTorqueController):
         """The computed-torque status plus the time along the trajectory and its duration [s]."""
         return super().status_names + ("trajectory_time_s", "trajectory_duration_s")
 
-    def _limit(self, value: Any, wam_default: tuple[float, ...], key: str) -> FloatArray:
+    def _urdf_defaults(self) -> tuple[FloatArray, FloatArray, FloatArray] | None:
+        """Velocity, acceleration and jerk limits from the URDF's velocity limits, if it has them.
+
+        a_max = v_max / :data:`RAMP_TIME_S` (full speed in that time), j_max = 10 a_max per second
+        (the WAM's tables keep that ratio too).
+        """
+        joints = self.context.urdf_joint_limits(self.joints)
+        if joints is None or not all(j.velocity > 0.0 for j in joints.values()):
+            return None
+        vmax = np.array([joints[j].velocity for j in self.joints], dtype=np.float64)
+        amax = vmax / RAMP_TIME_S
+        return vmax, amax, 10.0 * amax
+
+    def _limit(self, value: Any, default: Any, key: str) -> FloatArray:
         n = len(self.joints)
         if value is None:
-            if self.joints != WAM_JOINTS:
+            if default is None:
                 raise ControllerError(
-                    f"'{key}' is required for non-WAM joints", hint=f"set '{key}'", key=key
+                    f"'{key}' is required: the URDF gives no velocity limits for {self.joints}",
+                    hint=f"set '{key}'",
+                    key=key,
                 )
-            value = wam_default
+            value = default
         arr = per_joint(value, n, key)
         if np.any(arr <= 0.0):
             raise ControllerError(f"'{key}' must be > 0", hint=f"give positive '{key}'", key=key)
         return arr
 
     def _limits_from(self, p: JointTrajectoryParams) -> None:
-        self._vmax = self._limit(p.max_velocity, WAM_VELOCITY_LIMITS_RAD_S, "max_velocity")
-        self._amax = self._limit(
-            p.max_acceleration, WAM_ACCELERATION_LIMITS_RAD_S2, "max_acceleration"
-        )
-        self._jmax = self._limit(p.max_jerk, WAM_JERK_LIMITS_RAD_S3, "max_jerk")
+        defaults: tuple[Any, Any, Any]
+        if self.joints == WAM_JOINTS:
+            defaults = (
+                WAM_VELOCITY_LIMITS_RAD_S,
+                WAM_ACCELERATION_LIMITS_RAD_S2,
+                WAM_JERK_LIMITS_RAD_S3,
+            )
+        else:
+            defaults = self._urdf_defaults() or (None, None, None)
+        self._vmax = self._limit(p.max_velocity, defaults[0], "max_velocity")
+        self._amax = self._limit(p.max_acceleration, defaults[1], "max_acceleration")
+        self._jmax = self._limit(p.max_jerk, defaults[2], "max_jerk")
 
     def on_configure(self, params: JointTrajectoryParams) -> None:
         """Configure the computed torque and the velocity, acceleration and jerk limits."""

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
@@ -157,14 +158,14 @@ class TwilBaseParams:
             [kg·m²]; ``None``: the URDF's.
     """
 
-    joints: tuple[str, ...] = WHEEL_JOINTS
+    joints: tuple[str, ...] = ()
     wheel_radius_m: float | None = None
     half_track_m: float | None = None
     k5: float | None = None
     k6: float | None = None
     k7: float | None = None
     k8: float | None = None
-    urdf: str = "twil.urdf"
+    urdf: str = ""
     effort_limits: float | tuple[float, ...] = 20.0
     gain_schedule: bool = False
     schedule_period_s: float = 0.01
@@ -189,7 +190,7 @@ class TwilBaseParams:
             raise ValueError(
                 f"payload_com_in_tool_m must be three finite numbers [m], got {self.payload_com_in_tool_m}"
             )
-        if len(self.joints) != 2:
+        if self.joints and len(self.joints) != 2:
             raise ValueError(f"joints must be (right wheel, left wheel), got {self.joints}")
         if not (math.isfinite(self.schedule_period_s) and self.schedule_period_s >= 0.0):
             raise ValueError(
@@ -201,6 +202,10 @@ class TwilBaseParams:
                 raise ValueError(f"{key} must be > 0, got {value}")
 
 
+#: The base model without a robot file or a ``urdf`` parameter: the thesis's Twil.
+DEFAULT_URDF = "twil.urdf"
+
+
 def urdf_path(urdf: str) -> Path:
     """A ``robots/`` file name or an absolute path, as a path."""
     from mobman import ROBOTS_DIR
@@ -208,8 +213,19 @@ def urdf_path(urdf: str) -> Path:
     return Path(urdf) if Path(urdf).is_absolute() else ROBOTS_DIR / urdf
 
 
-def resolve_base_model(p: TwilBaseParams) -> tuple[float, float, TwilDynamicsParams]:
+def resolve_base_model(
+    p: TwilBaseParams,
+    wheels: tuple[str, str] = WHEEL_JOINTS,
+    urdf: str | None = None,
+    joint_positions: Mapping[str, float] | None = None,
+) -> tuple[float, float, TwilDynamicsParams]:
     """(r, b, K) with every ``None`` filled from the URDF model.
+
+    Args:
+        p: The parameters.
+        wheels: The (right, left) wheel joints.
+        urdf: The URDF (default ``p.urdf``, '' meaning ``robots/twil.urdf``).
+        joint_positions: The other joints' positions the body is lumped at (default 0).
 
     Raises:
         ControllerError: The URDF cannot be read, or the constants are invalid.
@@ -218,15 +234,15 @@ def resolve_base_model(p: TwilBaseParams) -> tuple[float, float, TwilDynamicsPar
     model_values: dict[str, float] = {}
     if any(v is None for v in missing):
         from mobman.errors import ModelError
-        from mobman.models.twil import twil_parameters_from_urdf
+        from mobman.models.twil import diff_drive_parameters_from_urdf
 
-        path = urdf_path(p.urdf)
+        path = urdf_path((p.urdf if urdf is None else urdf) or DEFAULT_URDF)
         try:
-            m = twil_parameters_from_urdf(path)
+            m = diff_drive_parameters_from_urdf(path, wheels, joint_positions)
         except (ModelError, OSError) as exc:
             raise ControllerError(
-                f"cannot compute the Twil model from {path}: {exc}",
-                hint="set 'urdf' to an existing Twil URDF or give wheel_radius_m, half_track_m, k5..k8",
+                f"cannot compute the base model from {path}: {exc}",
+                hint="set 'urdf' to the base's URDF or give wheel_radius_m, half_track_m, k5..k8",
                 key="urdf",
             ) from None
         model_values = {
@@ -461,10 +477,35 @@ class LinearizingController(Controller):
         """The scheduled K's with those the parameters give explicitly in their place."""
         return dataclasses.replace(k, **self._fixed_k) if self._fixed_k else k
 
+    def default_joints(self) -> tuple[str, ...]:
+        """The base group's wheels (the Twil's without a robot file)."""
+        base = self.context.base()
+        return base.wheels if base is not None else WHEEL_JOINTS
+
+    def model_urdf(self, p: TwilBaseParams) -> str:
+        """The URDF of the base model: ``urdf``, else the robot file's, else robots/twil.urdf."""
+        if p.urdf:
+            return p.urdf
+        robot = self.context.robot
+        if robot is not None and all(j in robot.urdf.joint for j in self.joints):
+            return str(robot.urdf_path)
+        return DEFAULT_URDF
+
+    def _lumped_positions(self, urdf: str) -> dict[str, float] | None:
+        """The robot file's resting positions when the model is its URDF (else None: zeros)."""
+        robot = self.context.robot
+        if robot is None or urdf != str(robot.urdf_path):
+            return None
+        return robot.rest_positions()
+
     def _apply(self, p: TwilBaseParams) -> None:
-        self.radius_m, self.half_track_m, self.constant_model = resolve_base_model(p)
+        urdf = self.model_urdf(p)
+        wheels = (self.joints[0], self.joints[1])
+        self.radius_m, self.half_track_m, self.constant_model = resolve_base_model(
+            p, wheels, urdf, self._lumped_positions(urdf)
+        )
         self.model = self.constant_model
-        self._apply_schedule(p)
+        self._apply_schedule(dataclasses.replace(p, urdf=urdf))
         limits = per_joint(p.effort_limits, 2, "effort_limits", allow_inf=True)
         if np.any(limits <= 0.0):
             raise ControllerError(

@@ -467,6 +467,12 @@ class WholeBodyReachBaseController(LinearizingController):
                     "the arm's joint state lacks a WAM joint", hint="robot wam: wam_joint_1..7"
                 ) from None
 
+    def on_configure(self, params: ReachBaseParams) -> None:  # type: ignore[override]
+        """Share the host's odometry (the context's) if it has one, then configure."""
+        if self.context.odometry is not None:
+            self.odometry = self.context.odometry
+        super().on_configure(params)  # type: ignore[arg-type]
+
     def _apply(self, p: ReachBaseParams) -> None:  # type: ignore[override]
         super()._apply(p)
         self.kinematics, _, _ = _kinematics(p)

@@ -60,6 +60,7 @@ __all__ = [
     "ROBOT_FILE_SUFFIXES",
     "load_robot_file",
     "packaged_robot_names",
+    "packaged_robot_with_group",
     "robot_file_from_mapping",
     "simulated_urdf",
 ]
@@ -188,12 +189,43 @@ class RobotFile:
         """The arm groups."""
         return tuple(g for g in self.groups.values() if isinstance(g, ArmGroup))
 
+    def group_of_robot(self, robot: str) -> str | None:
+        """The group a bus robot is a copy of: ``base`` for ``base`` and ``base_2`` (None: none)."""
+        if robot in self.groups:
+            return robot
+        head, _, copy = robot.rpartition("_")
+        return head if head in self.groups and copy.isdigit() and int(copy) >= 2 else None
+
     def model_urdf(self, group: str) -> Path:
         """The URDF a group's models are built from."""
         g = self.group(group)
         if isinstance(g, ArmGroup) and g.model_urdf:
             return Path(g.model_urdf)
         return self.urdf_path
+
+    def initial_pose(self, group: str) -> tuple[float, ...]:
+        """A group's starting joint positions.
+
+        Its ``initial``, else ``initial_positions``, else 0 clipped into each joint's limits.
+        """
+        g = self.group(group)
+        if isinstance(g, ArmGroup) and g.initial:
+            return g.initial
+        urdf = self.urdf
+        return tuple(
+            self.initial_positions.get(j, min(max(0.0, urdf.joint[j].lower), urdf.joint[j].upper))
+            for j in g.state_joints
+        )
+
+    def rest_positions(self) -> dict[str, float]:
+        """Every movable joint → where the robot starts.
+
+        Groups at :meth:`initial_pose`, the other joints at :meth:`locked_positions`.
+        """
+        out = self.locked_positions()
+        for g in self.groups.values():
+            out.update(zip(g.state_joints, self.initial_pose(g.name)))
+        return out
 
     def locked_positions(self) -> dict[str, float]:
         """Every movable joint in no arm group → the position a model of an arm locks it at.
@@ -350,9 +382,9 @@ def robot_file_from_mapping(data: Mapping[str, Any], path: Path | None = None) -
             raise ConfigError(
                 f"initial_positions.{j}", "a joint of a group (held joints take hold:)", value
             )
-    for j in urdf.movable_joints:
-        if j.name not in owner and j.name not in hold:
-            hold[j.name] = min(max(0.0, j.lower), j.upper)
+    for uj in urdf.movable_joints:
+        if uj.name not in owner and uj.name not in hold:
+            hold[uj.name] = min(max(0.0, uj.lower), uj.upper)
     limits: dict[str, float] = {}
     for g in groups.values():
         for j in g.actuated:
@@ -384,6 +416,14 @@ def robot_file_from_mapping(data: Mapping[str, Any], path: Path | None = None) -
         effort_limits=limits,
         path=path,
     )
+
+
+def packaged_robot_with_group(robot: str) -> str | None:
+    """The first packaged robot file (by name) with a group that bus robot ``robot`` is (a copy of)."""
+    for name in packaged_robot_names():
+        if load_robot_file(name).group_of_robot(robot) is not None:
+            return name
+    return None
 
 
 def packaged_robot_names() -> tuple[str, ...]:

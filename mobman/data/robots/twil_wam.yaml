@@ -13,4 +13,3 @@ groups:
     tool_frame: wam_tool
     # the arm's models are the fixed-mount WAM's (its dynamics do not depend on the chassis at rest)
     model_urdf: wam.urdf
-    initial: [0.0, 0.75, 0.0, 1.5, 0.0, 0.9, 0.0]

@@ -6,4 +6,3 @@ groups:
     kind: arm
     joints: [wam_joint_1, wam_joint_2, wam_joint_3, wam_joint_4, wam_joint_5, wam_joint_6, wam_joint_7]
     tool_frame: wam_tool
-    initial: [0.0, 0.75, 0.0, 1.5, 0.0, 0.9, 0.0]

@@ -23,7 +23,7 @@ def host_cli(default_host: str, default_robot: str) -> Any:
     """A typer app running a controller host (``python -m services.twil_ctrl``, ``mobman host …``).
 
     Args:
-        default_host: Host name when ``--host-name`` is not given.
+        default_host: Host name when ``--host-name`` is not given ('': ``<robot>_ctrl``).
         default_robot: Robot when ``--robot`` is not given.
     """
     import typer
@@ -60,6 +60,11 @@ def host_cli(default_host: str, default_robot: str) -> Any:
         plugin: list[str] | None = typer.Option(
             None, "--plugin", help="Module or .py file registering controller types (repeatable)."
         ),
+        robot_file: str = typer.Option(
+            "",
+            "--robot-file",
+            help="Robot file (packaged name or YAML path) whose group --robot is (default: the packaged one with that group).",
+        ),
         robot_description: str = typer.Option(
             "",
             "--robot-description",
@@ -82,11 +87,12 @@ def host_cli(default_host: str, default_robot: str) -> Any:
                 odometry=odometry,
                 plugin=plugin,
                 robot_description=robot_description,
+                robot_file=robot_file,
             )
-            apply_realtime_priority(host_name)  # a host blocks between states
+            apply_realtime_priority(cfg.host_name)  # a host blocks between states
             return bus_options.config(), lambda bus: ControllerHost(cfg, bus, controllers)
 
-        run_component(host_name, prepare, log_level=log_level)
+        run_component(host_name or f"{robot}_ctrl", prepare, log_level=log_level)
 
     app = typer.Typer(
         add_completion=False, help=f"Controller host ({default_host}, robot {default_robot})."
@@ -106,6 +112,7 @@ def _host_config(
     odometry: bool | None,
     plugin: Sequence[str] | None,
     robot_description: str = "",
+    robot_file: str = "",
     **_: Any,
 ) -> tuple[HostConfig, ControllersConfig]:
     """A host's configuration from its command-line values.
@@ -116,7 +123,7 @@ def _host_config(
         MobmanError: A bad value, plugin or controllers file.
     """
     cfg = HostConfig(
-        host_name=host_name,
+        host_name=host_name or f"{robot}_ctrl",
         robot=robot,
         controllers_file=Path(config),
         activate=tuple(activate or ()),
@@ -125,6 +132,7 @@ def _host_config(
         odometry=odometry,
         plugins=tuple(plugin or ()),
         robot_description=robot_description,
+        robot_file=robot_file,
     )
     for spec in cfg.plugins:
         import_plugin(spec)

@@ -27,7 +27,8 @@ class HostConfig:
         preload: Load and configure every controller of this host in the file at start (else only
             the ones to activate).
         status_every_ticks: Publish each controller's status every this many updates (>= 1).
-        odometry: Publish wheel odometry; ``None`` = when the robot is ``twil``.
+        odometry: Publish wheel odometry; ``None`` = when the robot is a ``diff_drive`` group of
+            the robot file.
         timing_window: Updates kept for the p50/p99 statistics.
         query_wait_s: How long a query waits for the loop (and ``activate`` for a first state) [s].
         plugins: Modules (dotted names or ``.py`` paths) imported at start to register more
@@ -39,6 +40,10 @@ class HostConfig:
             give the world's URDF, so on ``twil_wam`` the base controllers use K5…K8 of the
             base with the arm (at the arm's zero pose, where the simulator starts it) rather
             than of the bare base.
+        robot_file: The robot file (:mod:`mobman.description.robot_file`: a packaged robot's
+            name or a YAML path) whose group ``robot`` is (or is a copy of); '' = the first
+            packaged robot file with such a group. Its controllers get it in their
+            :class:`~mobman.control.context.ControllerContext`.
     """
 
     host_name: str
@@ -52,6 +57,7 @@ class HostConfig:
     query_wait_s: float = 30.0
     plugins: tuple[str, ...] = ()
     robot_description: str = ""
+    robot_file: str = ""
 
     def __post_init__(self) -> None:
         if self.status_every_ticks < 1:

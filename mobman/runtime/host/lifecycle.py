@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import inspect
 import logging
 import math
 from collections.abc import Sequence
@@ -19,6 +18,7 @@ from typing import Any
 
 from mobman.control import controller_types, create_controller
 from mobman.control.config import ControllerConfig
+from mobman.control.context import ControllerContext
 from mobman.errors import ControllerError
 from mobman.msgs import (
     ActivateRequest,
@@ -68,6 +68,10 @@ class Lifecycle:
     """Lifecycle transitions, reports and events of a host's controllers (mixin)."""
 
     slots: dict[str, ControllerSlot]
+    robot_file: Any
+    group: str
+    odometry: Any
+    period_s: float
 
     def _do(self, verb: str, request: Message) -> Message:
         if verb == "load":
@@ -207,11 +211,8 @@ class Lifecycle:
         model_urdf = robot_description_for(cls, params, self.config.robot_description)
         if model_urdf:
             params["urdf"] = model_urdf
-        kwargs: dict[str, Any] = {}
-        if self.odometry is not None and "odometry" in inspect.signature(cls.__init__).parameters:
-            kwargs["odometry"] = self.odometry
         try:
-            controller = create_controller(type_name, name, **kwargs)
+            controller = create_controller(type_name, name)
         except ControllerError as exc:
             raise Refused(ErrorCode.UNKNOWN_TYPE, exc.message, exc.hint) from None
         rate = entry.update_rate if entry is not None else 0.0
@@ -247,6 +248,16 @@ class Lifecycle:
         self._changed(slot, "load")
         return slot
 
+    def controller_context(self) -> ControllerContext:
+        """What this host tells its controllers at configure (robot file, group, odometry, period)."""
+        return ControllerContext(
+            robot=self.robot_file,
+            group=self.group,
+            odometry=self.odometry,
+            period_s=self.period_s,
+            logger=logging.getLogger(f"mobman.host.{self.name}"),
+        )
+
     def _divisor(self, rate_hz: float, name: str) -> int:
         if rate_hz <= 0:
             return 1
@@ -264,7 +275,7 @@ class Lifecycle:
         slot = self._slot(name)
         self._require(slot, "configure", "unconfigured")
         try:
-            slot.controller.configure(slot.configure_params)
+            slot.controller.configure(slot.configure_params, self.controller_context())
         except ControllerError as exc:
             raise Refused(ErrorCode.INVALID_PARAMETERS, exc.message, exc.hint) from None
         slot.last_efforts = (0.0,) * len(slot.controller.joints)

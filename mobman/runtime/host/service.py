@@ -10,11 +10,15 @@ import math
 import threading
 import time
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any
 
+from mobman import ROBOTS_DIR
 from mobman.bus import Arrivals, Bus, Keys, Outbox, Publisher, Subscriber
 from mobman.control import JointStateView, Odometry
 from mobman.control.config import ControllersConfig, load_controllers_config
+from mobman.description import DiffDriveGroup, RobotFile, load_robot_file
+from mobman.description.robot_file import packaged_robot_with_group
 from mobman.errors import ConfigError, ControllerError, MobmanError
 from mobman.msgs import (
     ActivateRequest,
@@ -74,6 +78,8 @@ class ControllerHost(Lifecycle, Tick, ComponentBase):
         self.keys = Keys(bus.prefix)
         self.name = config.host_name
         self.robot = config.robot
+        self.robot_file, group = host_robot_file(config)
+        self.group = group
         self.controllers_config = (
             controllers
             if controllers is not None
@@ -101,11 +107,24 @@ class ControllerHost(Lifecycle, Tick, ComponentBase):
         #: Other robots' joint states the controllers read (``Controller.auxiliary_robots``).
         # (those of ``local_robots`` handed over by the simulator that hosts this host)
         self.auxiliary = AuxiliaryStates(bus, self.keys, self.robot, local_robots)
-        want_odometry = config.odometry if config.odometry is not None else self.robot == "twil"
+        base = self.robot_file.group(group) if self.robot_file is not None and group else None
+        is_base = isinstance(base, DiffDriveGroup)
+        want_odometry = config.odometry if config.odometry is not None else is_base
         self.odometry: Odometry | None = None
         self._odom_pub: Publisher[BasePose] | None = None
+        self._wheels: tuple[str, str] | None = (
+            base.wheels if isinstance(base, DiffDriveGroup) else None
+        )
         if want_odometry:
-            radius_m, half_track_m = odometry_parameters(config.robot_description)
+            if self._wheels is None:
+                raise ConfigError(
+                    "odometry", f"false: robot {self.robot} is no diff_drive group", True
+                )
+            radius_m, half_track_m = odometry_parameters(
+                self.robot_file,
+                self._wheels,
+                config.robot_description,  # type: ignore[arg-type]
+            )
             # the host's own: a controller sharing it (``odometry`` constructor argument) never
             # changes these, whatever its own wheel parameters
             self.odometry = Odometry(radius_m, half_track_m)
@@ -266,26 +285,48 @@ class ControllerHost(Lifecycle, Tick, ComponentBase):
         self.auxiliary.close()
 
 
-def odometry_parameters(robot_description: str = "") -> tuple[float, float]:
+def host_robot_file(config: HostConfig) -> tuple[RobotFile | None, str]:
+    """The robot file of a host and the group its robot is (a copy of).
+
+    ``config.robot_file``, else the first packaged robot file with that group (none: (None, '')).
+
+    Raises:
+        ConfigError: The robot file does not load, or has no such group.
+    """
+    spec = config.robot_file or packaged_robot_with_group(config.robot)
+    if not spec:
+        return None, ""
+    robot = load_robot_file(spec, key="robot_file")
+    group = robot.group_of_robot(config.robot)
+    if group is None:
+        raise ConfigError(
+            "robot",
+            "a group of robot file " + str(spec) + " (" + ", ".join(robot.groups) + ")",
+            config.robot,
+        )
+    return robot, group
+
+
+def odometry_parameters(
+    robot: RobotFile, wheels: tuple[str, str], robot_description: str = ""
+) -> tuple[float, float]:
     """Wheel radius r [m] and half track b [m] of the host's odometry (eqs. (113)–(114)).
 
-    From the robot description (a ``robots/`` file name or a path) when it has Twil's wheel
-    joints, else from ``robots/twil.urdf``; never from a controller's parameters.
+    From the robot description (a ``robots/`` file name or a path) when it has the base's wheel
+    joints, else from the robot file's URDF; never from a controller's parameters.
     """
-    from pathlib import Path
-
-    from mobman import ROBOTS_DIR
-    from mobman.models.twil import LEFT_WHEEL_JOINT, RIGHT_WHEEL_JOINT, twil_parameters_from_urdf
+    from mobman.models.twil import diff_drive_parameters_from_urdf
     from mobman.runtime.host.lifecycle import urdf_has_joints
 
-    urdf = "twil.urdf"
-    if robot_description and urdf_has_joints(
-        robot_description, (RIGHT_WHEEL_JOINT, LEFT_WHEEL_JOINT)
-    ):
-        urdf = robot_description
-    path = Path(urdf) if Path(urdf).is_absolute() else ROBOTS_DIR / urdf
-    model = twil_parameters_from_urdf(path)
+    path = robot.urdf_path
+    if robot_description and urdf_has_joints(robot_description, wheels):
+        path = (
+            Path(robot_description)
+            if Path(robot_description).is_absolute()
+            else ROBOTS_DIR / robot_description
+        )
+    model = diff_drive_parameters_from_urdf(path, wheels)
     return model.radius_m, model.half_track_m
 
 
-__all__ = ["ControllerHost", "IDLE_S", "VERBS", "Refused", "odometry_parameters"]
+__all__ = ["ControllerHost", "IDLE_S", "VERBS", "Refused", "host_robot_file", "odometry_parameters"]

@@ -18,7 +18,6 @@ import numpy as np
 
 from mobman.bus import Publisher
 from mobman.control import JointStateView, Odometry
-from mobman.models.twil import LEFT_WHEEL_JOINT, RIGHT_WHEEL_JOINT
 from mobman.msgs import BasePose, ControllerStatus, JointEffortCommand, JointState
 from mobman.runtime.host.auxiliary import AuxiliaryStates
 from mobman.runtime.host.slot import ControllerSlot
@@ -41,17 +40,16 @@ class Tick:
     _odom_pub: Publisher[BasePose] | None = None
     _wheel_index: tuple[int, int] | None = None
     _wheel_names: tuple[str, ...] | None = None
+    _wheels: tuple[str, str] | None = None
 
     def _odometry_step(self, view: JointStateView) -> None:
         odom = self.odometry
         if odom is None or self._odom_pub is None:
             return
         if self._wheel_names is not view.names:
+            right, left = self._wheels or ("", "")
             try:
-                self._wheel_index = (
-                    view.names.index(RIGHT_WHEEL_JOINT),
-                    view.names.index(LEFT_WHEEL_JOINT),
-                )
+                self._wheel_index = (view.names.index(right), view.names.index(left))
             except ValueError:
                 self._wheel_index = None
             self._wheel_names = view.names
@@ -265,4 +263,4 @@ class Tick:
         self._answered_tick = msg.tick
 
 
-__all__ = ["Tick", "RIGHT_WHEEL_JOINT", "LEFT_WHEEL_JOINT", "DISCARD_EVERY_TICKS"]
+__all__ = ["Tick", "DISCARD_EVERY_TICKS"]
