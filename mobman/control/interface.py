@@ -31,12 +31,36 @@ Contract of :meth:`Controller.update` (the host relies on it):
 
 Subclasses override the ``on_*`` hooks and :meth:`Controller.compute`; they declare their
 parameters as a frozen dataclass :attr:`Controller.params_type` (see :func:`parse_params`).
+
+Controller types from other packages (like ROS's pluginlib): a distribution declares each of its
+types as an entry point of group ``mobman.controllers`` (:data:`CONTROLLER_ENTRY_POINT_GROUP`)
+whose name is the type name and whose value is a ``module:Class`` of a :class:`Controller`
+subclass::
+
+    # the third party's pyproject.toml
+    [project.entry-points."mobman.controllers"]
+    hello_effort = "mobman_hello:HelloController"
+
+Once that distribution is installed (or on ``sys.path``), every controller host, the supervisor
+and ``controllers.yaml`` know ``hello_effort`` (``mobman control types`` lists it, ``mobman
+control load NAME --type hello_effort`` loads it). :func:`controller_types` loads the built-in
+types, then the entry points, once per process, on its first call. **The entry point's name is
+the type name**: the class is registered under it whatever its :attr:`Controller.type_name` says
+(a different non-empty ``type_name`` is logged as a warning; an empty one is fine). An entry point
+that cannot be loaded (an ImportError or any other exception at import), whose value is no
+Controller subclass, or whose name is taken by another class (a built-in type, another
+distribution) is skipped with a warning on the ``mobman.control`` logger naming the distribution
+and the error; the other types load. A single ``.py`` file or a module that calls
+:func:`register_controller_type` itself still works through the hosts' ``--plugin`` option
+(:func:`mobman.runtime.host.import_plugin`).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import enum
+import importlib.metadata
+import logging
 import math
 import types
 import typing
@@ -61,6 +85,7 @@ __all__ = [
     "register_controller_type",
     "controller_types",
     "create_controller",
+    "CONTROLLER_ENTRY_POINT_GROUP",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -628,6 +653,12 @@ class Controller:
 
 _REGISTRY: dict[str, type[Controller]] = {}
 _BUILTINS_LOADED = False
+_ENTRY_POINTS_LOADED = False
+
+#: Entry-point group of third-party controller types (name: type name, value: ``module:Class``).
+CONTROLLER_ENTRY_POINT_GROUP = "mobman.controllers"
+
+log = logging.getLogger("mobman.control")
 
 
 def register_controller_type(name: str, cls: type[Controller]) -> None:
@@ -655,9 +686,79 @@ def _load_builtins() -> None:
         import mobman.control.builtin  # noqa: F401  (registers the built-in types)
 
 
+def _distribution(entry_point: importlib.metadata.EntryPoint) -> str:
+    """``name version`` of the distribution declaring ``entry_point`` (``?`` when unknown)."""
+    dist = getattr(entry_point, "dist", None)
+    if dist is None:
+        return "?"
+    return f"{dist.name} {dist.version}"
+
+
+def _register_entry_point(entry_point: importlib.metadata.EntryPoint) -> None:
+    """Load one ``mobman.controllers`` entry point and register its class under its name.
+
+    Raises:
+        Exception: Whatever importing it raises; ControllerError when it is no Controller
+            subclass or its name is taken by another class.
+    """
+    cls = entry_point.load()
+    if not (isinstance(cls, type) and issubclass(cls, Controller)):
+        raise ControllerError(
+            f"{entry_point.value} is {cls!r}, not a Controller subclass",
+            hint="point the entry point at a subclass of mobman.control.Controller",
+        )
+    if cls.type_name and cls.type_name != entry_point.name:
+        log.warning(
+            "controller entry point '%s' (%s, distribution %s): class %s says type_name '%s'; "
+            "registered as '%s' (the entry point's name is the type name)",
+            entry_point.name,
+            entry_point.value,
+            _distribution(entry_point),
+            cls.__qualname__,
+            cls.type_name,
+            entry_point.name,
+        )
+    register_controller_type(entry_point.name, cls)
+
+
+def _load_entry_points() -> None:
+    """Register every ``mobman.controllers`` entry point, once; a broken one is skipped, logged."""
+    global _ENTRY_POINTS_LOADED
+    if _ENTRY_POINTS_LOADED:
+        return
+    # set first: a plugin calling controller_types() at import must not recurse
+    _ENTRY_POINTS_LOADED = True
+    try:
+        found = importlib.metadata.entry_points(group=CONTROLLER_ENTRY_POINT_GROUP)
+    except Exception as exc:  # a corrupt dist-info must not stop the stack
+        log.warning("cannot read the '%s' entry points: %s", CONTROLLER_ENTRY_POINT_GROUP, exc)
+        return
+    seen: set[tuple[str, str]] = set()
+    for entry_point in found:
+        if (entry_point.name, entry_point.value) in seen:  # the same distribution twice on the path
+            continue
+        seen.add((entry_point.name, entry_point.value))
+        try:
+            _register_entry_point(entry_point)
+        except Exception as exc:
+            log.warning(
+                "skipping controller type '%s' = '%s' of distribution %s: %s: %s",
+                entry_point.name,
+                entry_point.value,
+                _distribution(entry_point),
+                type(exc).__name__,
+                exc,
+            )
+
+
 def controller_types() -> dict[str, type[Controller]]:
-    """All registered controller types by name (the built-in ones included)."""
+    """All registered controller types by name.
+
+    The built-in ones, the ``mobman.controllers`` entry points (loaded on the first call; see the
+    module docstring) and any registered by :func:`register_controller_type`.
+    """
     _load_builtins()
+    _load_entry_points()
     return dict(_REGISTRY)
 
 

@@ -23,7 +23,18 @@ Backends: :class:`services.sim.world.PyBulletBackend` (``--backend pybullet``, t
 PyBullet world), :class:`services.sim.model_backend.ModelBackend` (``--backend model``: the
 project's own models integrated at a fixed step, fast and deterministic). :func:`make_backend`
 builds the one a :class:`services.sim.config.SimConfig` names. A driver for a real robot is a
-third one (``services/sim/README.md``, "Plugging in a real robot").
+third one (``services/sim/README.md``, "Plugging in a real robot"), which another distribution
+provides as an entry point of group ``mobman.backends`` (:data:`BACKEND_ENTRY_POINT_GROUP`)::
+
+    # the driver's pyproject.toml
+    [project.entry-points."mobman.backends"]
+    wam_can = "wam_driver:make_backend"   # factory(config: SimConfig) -> Backend, or a class
+
+The entry point's name is the backend's name (``--backend wam_can``); its value is a callable
+taking the :class:`~services.sim.config.SimConfig` and returning a :class:`Backend` (a factory
+function, or the backend class itself). :func:`available_backends` lists the built-in names and
+the entry points' (without importing them: :class:`SimConfig` checks its ``backend`` against
+it); :func:`make_backend` imports only the one chosen. Built-in names cannot be replaced.
 
 This module has no PyBullet and no Zenoh: the in-process tests build backends and the service's
 logic on it.
@@ -31,7 +42,9 @@ logic on it.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+import importlib.metadata
+import logging
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
@@ -41,8 +54,14 @@ if TYPE_CHECKING:
     from mobman.description import RobotFile
     from services.sim.config import SimConfig
 
-#: Backend names of ``--backend`` / ``SimConfig.backend`` / ``MOBMAN_SIM_BACKEND``.
+#: Built-in backend names of ``--backend`` / ``SimConfig.backend`` / ``MOBMAN_SIM_BACKEND``
+#: (:func:`available_backends` adds the ``mobman.backends`` entry points).
 BACKENDS: tuple[str, ...] = ("pybullet", "model")
+
+#: Entry-point group of third-party backends (name: backend name, value: ``module:factory``).
+BACKEND_ENTRY_POINT_GROUP = "mobman.backends"
+
+log = logging.getLogger("mobman.sim")
 
 
 @dataclass(frozen=True)
@@ -259,11 +278,121 @@ def describe(backend: Backend) -> BackendDescription:
     )
 
 
+#: A backend entry point's value: builds the backend for a configuration (a function or a class).
+BackendFactory = Callable[["SimConfig"], "Backend"]
+
+_ENTRY_POINTS: dict[str, importlib.metadata.EntryPoint] | None = None
+
+
+def _distribution(entry_point: importlib.metadata.EntryPoint) -> str:
+    """``name version`` of the distribution declaring ``entry_point`` (``?`` when unknown)."""
+    dist = getattr(entry_point, "dist", None)
+    return "?" if dist is None else f"{dist.name} {dist.version}"
+
+
+def _backend_entry_points() -> dict[str, importlib.metadata.EntryPoint]:
+    """The ``mobman.backends`` entry points by name, read once per process (not imported).
+
+    One under a built-in name, or a second one under a taken name, is skipped with a warning.
+    """
+    global _ENTRY_POINTS
+    if _ENTRY_POINTS is None:
+        found: dict[str, importlib.metadata.EntryPoint] = {}
+        try:
+            listed = importlib.metadata.entry_points(group=BACKEND_ENTRY_POINT_GROUP)
+        except Exception as exc:  # a corrupt dist-info must not stop the simulator
+            log.warning("cannot read the '%s' entry points: %s", BACKEND_ENTRY_POINT_GROUP, exc)
+            listed = importlib.metadata.EntryPoints(())
+        for entry_point in listed:
+            name = entry_point.name
+            if name in BACKENDS or (name in found and found[name].value != entry_point.value):
+                log.warning(
+                    "skipping backend '%s' = '%s' of distribution %s: the name is taken by %s",
+                    name,
+                    entry_point.value,
+                    _distribution(entry_point),
+                    "a built-in backend" if name in BACKENDS else found[name].value,
+                )
+                continue
+            found.setdefault(name, entry_point)
+        _ENTRY_POINTS = found
+    return _ENTRY_POINTS
+
+
+def available_backends() -> tuple[str, ...]:
+    """The backend names: the built-in ones, then the ``mobman.backends`` entry points' (sorted)."""
+    return BACKENDS + tuple(sorted(_backend_entry_points()))
+
+
+def _unknown_backend(name: str) -> ConfigError:
+    return ConfigError(
+        "backend",
+        "one of "
+        + ", ".join(available_backends())
+        + f" (built-in, or an installed '{BACKEND_ENTRY_POINT_GROUP}' entry point)",
+        name,
+    )
+
+
+def check_backend_name(name: str) -> str:
+    """``name`` if it names a backend (:func:`available_backends`).
+
+    Raises:
+        ConfigError: It does not, listing the ones that exist.
+    """
+    if name not in available_backends():
+        raise _unknown_backend(name)
+    return name
+
+
+def _plugin_backend(config: SimConfig) -> Backend:
+    """Build the entry-point backend ``config.backend`` names.
+
+    Raises:
+        ConfigError: No such entry point, it cannot be imported, or it built no Backend.
+    """
+    entry_point = _backend_entry_points().get(config.backend)
+    if entry_point is None:
+        raise _unknown_backend(config.backend)
+    where = f"{config.backend} = {entry_point.value} (distribution {_distribution(entry_point)})"
+    try:
+        factory = entry_point.load()
+    except Exception as exc:
+        raise ConfigError(
+            "backend",
+            f"an importable '{BACKEND_ENTRY_POINT_GROUP}' entry point",
+            f"{where}: {type(exc).__name__}: {exc}",
+        ) from None
+    if not callable(factory):
+        raise ConfigError(
+            "backend",
+            "an entry point naming a factory(config) -> Backend or a backend class",
+            f"{where}: {factory!r}",
+        )
+    backend = factory(config)
+    if not isinstance(backend, Backend):
+        members = [*Backend.__annotations__]
+        members += [n for n, v in vars(Backend).items() if callable(v) and not n.startswith("_")]
+        missing = [m for m in members if not hasattr(backend, m)]
+        raise ConfigError(
+            "backend",
+            "a factory returning a services.sim.backend.Backend",
+            f"{where}: {type(backend).__name__}"
+            + (f" lacking {', '.join(missing)}" if missing else ""),
+        )
+    return backend
+
+
 def make_backend(config: SimConfig) -> Backend:
     """The backend ``config.backend`` names, built for ``config``'s world, in its initial state.
 
+    ``pybullet`` and ``model`` are built here; any other name is a ``mobman.backends`` entry point
+    (module docstring), called with ``config``.
+
     Raises:
-        ConfigError: An unknown backend, or what the backend refuses of the configuration.
+        ConfigError: An unknown backend (the message lists the available ones), an entry point
+            that cannot be loaded or builds no Backend, or what the backend refuses of the
+            configuration.
     """
     from mobman.models.payload import Payload
 
@@ -294,7 +423,7 @@ def make_backend(config: SimConfig) -> Backend:
             payload=payload,
         )
     else:
-        raise ConfigError("backend", "one of " + ", ".join(BACKENDS), config.backend)
+        backend = _plugin_backend(config)
     backend.set_initial_state(
         config.initial_joint_positions,
         config.initial_base_pose if not backend.fixed_base else None,
@@ -304,7 +433,11 @@ def make_backend(config: SimConfig) -> Backend:
 
 __all__ = [
     "BACKENDS",
+    "BACKEND_ENTRY_POINT_GROUP",
     "Backend",
+    "BackendFactory",
+    "available_backends",
+    "check_backend_name",
     "BackendDescription",
     "JointSpec",
     "copy_joint_name",

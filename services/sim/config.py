@@ -11,6 +11,7 @@ from mobman.bus.config import BusConfig
 from mobman.description import load_robot_file
 from mobman.errors import ConfigError
 from mobman.runtime.config import load_config
+from services.sim.backend import check_backend_name
 
 ENV_PREFIX = "MOBMAN_SIM_"
 SECTION = "sim"
@@ -126,9 +127,11 @@ class SimConfig:
         world: The robot file simulated: a packaged robot's name (``twil``, ``wam``, ``twil_wam``)
             or the path of a robot file (:mod:`mobman.description.robot_file`).
         backend: The hardware under the tick protocol (:mod:`services.sim.backend`):
-            ``pybullet`` (the PyBullet world, default) or ``model`` (the project's own models
-            integrated at ``physics_dt_s``: :mod:`services.sim.model_backend`). ``--backend``,
-            ``[sim] backend``, ``MOBMAN_SIM_BACKEND`` (which the scenarios' simulators inherit).
+            ``pybullet`` (the PyBullet world, default), ``model`` (the project's own models
+            integrated at ``physics_dt_s``: :mod:`services.sim.model_backend`) or the name of an
+            installed ``mobman.backends`` entry point (a driver; checked at load time against
+            :func:`services.sim.backend.available_backends`). ``--backend``, ``[sim] backend``,
+            ``MOBMAN_SIM_BACKEND`` (which the scenarios' simulators inherit).
         mode: ``lockstep`` (wait for every owner's command of tick k, up to a deadline, then
             step: deterministic, as fast as possible) or ``realtime`` (wall-clock period; late
             commands are misses).
@@ -166,7 +169,7 @@ class SimConfig:
     """
 
     world: str = "twil_wam"
-    backend: Literal["pybullet", "model"] = "pybullet"
+    backend: str = "pybullet"
     mode: Literal["lockstep", "realtime"] = "lockstep"
     physics_dt_s: float = 0.001
     control_period_ticks: int = 1
@@ -189,6 +192,7 @@ class SimConfig:
     bus: BusConfig = field(default_factory=BusConfig)
 
     def __post_init__(self) -> None:
+        check_backend_name(self.backend)
         if not 1e-5 <= self.physics_dt_s <= 0.1:
             raise ConfigError("physics_dt_s", "a step in [1e-5, 0.1] s", self.physics_dt_s)
         if self.control_period_ticks < 1:

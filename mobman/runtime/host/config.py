@@ -32,7 +32,9 @@ class HostConfig:
         timing_window: Updates kept for the p50/p99 statistics.
         query_wait_s: How long a query waits for the loop (and ``activate`` for a first state) [s].
         plugins: Modules (dotted names or ``.py`` paths) imported at start to register more
-            controller types.
+            controller types (``--plugin``: a single file). Installed distributions need none:
+            their ``mobman.controllers`` entry points are loaded by
+            :func:`mobman.control.controller_types`.
         robot_description: URDF of the robot as it is simulated (a file in ``robots/`` or a
             path; ros2_control's ``robot_description``): a controller whose parameters take a
             ``urdf`` and whose configuration sets none computes its model from it, if it has the
@@ -70,6 +72,9 @@ class HostConfig:
 
 def import_plugin(spec: str) -> None:
     """Import a module that registers controller types: a dotted name or a ``.py`` file path.
+
+    For a module or file not installed as a distribution; an installed one declares its types as
+    ``mobman.controllers`` entry points instead (:mod:`mobman.control.interface`).
 
     Raises:
         ConfigError: It cannot be imported.
