@@ -17,3 +17,8 @@ hold:
   torso_lift_joint: 0.15
   head_1_joint: 0.0
   head_2_joint: 0.0
+# The URDF's joint damping (0.5-1 N·m·s/rad) and friction (1 N·m) are Gazebo's: on the wrist's
+# light links PyBullet's explicit damping diverges (the arm held on a fixed base: 3.4 rad off in
+# 5 s) and the friction motors let the held arm creep 2 mrad in 5 s on the free base.
+joint_damping: false
+joint_friction: false

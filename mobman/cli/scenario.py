@@ -111,6 +111,11 @@ def backstepping(
         help="lockstep (sim + host, deterministic) or realtime (the whole compose stack at 1 kHz wall clock: "
         "recorder, ident and supervisor too; the switch goes through the supervisor).",
     ),
+    robot: str | None = typer.Option(
+        None,
+        "--robot",
+        help="Robot file to drive (its diff_drive group; arms hold their pose); default the thesis's Twil.",
+    ),
     json_file: Path | None = JsonOpt,
     plot_dir: Path | None = PlotOpt,
     log_dir: Path | None = LogOpt,
@@ -123,8 +128,17 @@ def backstepping(
     if mode not in ("lockstep", "realtime"):
         typer.secho(f"error: --mode {mode!r}: use lockstep or realtime", fg="red", err=True)
         raise typer.Exit(2)
-    runner = m.run_realtime if mode == "realtime" else m.run
-    summary, data = runner((goal[0], goal[1], goal[2]), duration_s=duration, log_dir=log_dir)
+    xyz = (goal[0], goal[1], goal[2])
+    if robot is not None:
+        if mode != "lockstep":
+            typer.secho("error: --robot runs in lockstep only", fg="red", err=True)
+            raise typer.Exit(2)
+        summary, data = _any_robot(
+            lambda: m.run(xyz, duration_s=duration, log_dir=log_dir, robot=robot)
+        )
+    else:
+        runner = m.run_realtime if mode == "realtime" else m.run
+        summary, data = runner(xyz, duration_s=duration, log_dir=log_dir)
     _finish(summary, data, m.plot, json_file, plot_dir)
 
 
@@ -261,6 +275,75 @@ def reach(
 
     summary, data = m.run(point, duration_s=duration, log_dir=log_dir)
     _finish(summary, data, m.plot, json_file, plot_dir)
+
+
+RobotOpt = typer.Option(
+    ..., "--robot", help="Robot file: a packaged robot's name or a YAML path (mobman robot init)."
+)
+GroupOpt = typer.Option(None, "--group", help="The arm group (default: the robot's only arm).")
+
+
+@scenario_app.command("hold")
+def hold(
+    robot: str = RobotOpt,
+    group: str | None = GroupOpt,
+    seconds: float = typer.Option(10.0, "--seconds", help="Simulated time to hold [s]."),
+    json_file: Path | None = JsonOpt,
+    plot_dir: Path | None = PlotOpt,
+    log_dir: Path | None = LogOpt,
+    placement: str | None = PlacementOpt,
+) -> None:
+    """Any robot: hold an arm at its initial pose with gravity_hold; max_drift_rad in the summary."""
+    _place(placement)
+    from mobman.scenarios import any_robot as m
+
+    summary, data = _any_robot(lambda: m.run_hold(robot, group, seconds=seconds, log_dir=log_dir))
+    _finish(summary, data, m.plot, json_file, plot_dir, tag=f"{summary['robot']}_hold")
+
+
+@scenario_app.command(
+    "trajectory", context_settings={"allow_extra_args": True, "ignore_unknown_options": True}
+)
+def trajectory(
+    ctx: typer.Context,
+    robot: str = RobotOpt,
+    group: str | None = GroupOpt,
+    to: str = typer.Option(
+        ...,
+        "--to",
+        help="Target joint positions [rad], one per joint of the group: --to Q1 Q2 … (spaces or commas).",
+    ),
+    settle: float = typer.Option(2.0, "--settle", help="Simulated time after the trajectory [s]."),
+    json_file: Path | None = JsonOpt,
+    plot_dir: Path | None = PlotOpt,
+    log_dir: Path | None = LogOpt,
+    placement: str | None = PlacementOpt,
+) -> None:
+    """Any robot: an arm along a joint trajectory (joint_trajectory, URDF limits) to --to."""
+    _place(placement)
+    from mobman.scenarios import any_robot as m
+
+    words = [w for part in [to, *ctx.args] for w in part.replace(",", " ").split()]
+    try:
+        target = tuple(float(w) for w in words)
+    except ValueError:
+        typer.secho(f"error: --to takes numbers, got {' '.join(words)}", fg="red", err=True)
+        raise typer.Exit(2) from None
+    summary, data = _any_robot(
+        lambda: m.run_trajectory(robot, target, group, settle_s=settle, log_dir=log_dir)
+    )
+    _finish(summary, data, m.plot, json_file, plot_dir, tag=f"{summary['robot']}_trajectory")
+
+
+def _any_robot(run: Callable[[], tuple[dict[str, Any], Any]]) -> tuple[dict[str, Any], Any]:
+    """Run a scenario on a robot file; a bad robot file or group is a clear error (exit 2)."""
+    from mobman.errors import MobmanError
+
+    try:
+        return run()
+    except (ValueError, MobmanError) as exc:
+        typer.secho(f"error: {exc}", fg="red", err=True)
+        raise typer.Exit(2) from None
 
 
 def register(app: typer.Typer) -> None:

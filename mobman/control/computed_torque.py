@@ -130,7 +130,8 @@ def make_arm_model(
 
     ``pinocchio``: with a context whose group is an arm of a robot file,
     :class:`mobman.models.arm_pinocchio.ArmPinocchioModel` of that group (its model URDF, the
-    other joints locked where the robot file holds or starts them); without one, the thesis's
+    other joints locked where the robot file holds or starts them, the URDF's joint damping when
+    the simulator applies it); without one, the thesis's
     :class:`mobman.models.wam_pinocchio.WamPinocchioModel` on robots/wam.urdf.
     ``lagrange_euler``: :class:`LagrangeEulerWamModel` (the thesis's WAM equations).
 
@@ -149,11 +150,19 @@ def make_arm_model(
                 from mobman.models.arm_pinocchio import ArmPinocchioModel
 
                 robot = context.robot
+                names = joints or arm.joints
+                urdf = robot.urdf
+                damping = (
+                    [urdf.joint[j].damping if j in urdf.joint else 0.0 for j in names]
+                    if robot.joint_damping
+                    else None
+                )
                 return ArmPinocchioModel(
                     robot.model_urdf(arm.name),
-                    joints or arm.joints,
+                    names,
                     arm.tool_frame,
                     robot.locked_positions(),
+                    damping=damping,
                 )
             from mobman.models.wam_pinocchio import WamPinocchioModel
 

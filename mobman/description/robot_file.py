@@ -33,6 +33,9 @@ Keys (all but ``urdf`` and ``groups`` optional):
   ``hold`` position, 0 clipped into its limits by default: a torso, a head, fingers.
 * ``initial_positions``: joint → initial position of a grouped joint.
 * ``effort_limits``: joint → effort limit [N·m] replacing the URDF's (a grouped joint needs one).
+* ``joint_damping``, ``joint_friction``: simulate the URDF's ``<dynamics damping>`` and
+  ``friction`` (default true). Descriptions written for Gazebo give light distal links damping
+  that PyBullet's explicit integration cannot take: set false to simulate the joints without them.
 
 A group's name is a bus key segment: lower case letters, digits and ``_``.
 """
@@ -143,6 +146,8 @@ class RobotFile:
         initial_positions: Grouped joint → initial position.
         effort_limits: Joint → effort limit [N·m] (grouped joints; URDF's unless overridden).
         path: The YAML file (None: built in memory).
+        joint_damping: Whether the simulator applies the URDF's joint damping.
+        joint_friction: Whether the simulator applies the URDF's joint friction.
     """
 
     name: str
@@ -153,6 +158,8 @@ class RobotFile:
     initial_positions: dict[str, float] = field(default_factory=dict)
     effort_limits: dict[str, float] = field(default_factory=dict)
     path: Path | None = None
+    joint_damping: bool = True
+    joint_friction: bool = True
 
     @property
     def urdf(self) -> UrdfInfo:
@@ -339,7 +346,17 @@ def robot_file_from_mapping(data: Mapping[str, Any], path: Path | None = None) -
     Raises:
         ConfigError: A missing or bad key, naming it and what it expects.
     """
-    allowed = {"name", "urdf", "fixed_base", "groups", "hold", "initial_positions", "effort_limits"}
+    allowed = {
+        "name",
+        "urdf",
+        "fixed_base",
+        "groups",
+        "hold",
+        "initial_positions",
+        "effort_limits",
+        "joint_damping",
+        "joint_friction",
+    }
     if not isinstance(data, Mapping):
         raise ConfigError("robot file", "a mapping with urdf and groups", data)
     extra = sorted(set(data) - allowed)
@@ -405,6 +422,12 @@ def robot_file_from_mapping(data: Mapping[str, Any], path: Path | None = None) -
         raise ConfigError("fixed_base", "true or false", fixed)
     if fixed and has_base:
         raise ConfigError("fixed_base", "false with a diff_drive group (a base drives)", fixed)
+    dynamics = {}
+    for key in ("joint_damping", "joint_friction"):
+        value = data.get(key, True)
+        if not isinstance(value, bool):
+            raise ConfigError(key, "true or false", value)
+        dynamics[key] = value
     name = data.get("name") or (path.stem if path is not None else urdf.name)
     return RobotFile(
         name=str(name),
@@ -415,6 +438,7 @@ def robot_file_from_mapping(data: Mapping[str, Any], path: Path | None = None) -
         initial_positions=initial,
         effort_limits=limits,
         path=path,
+        **dynamics,
     )
 
 

@@ -1,7 +1,10 @@
 """The rigid-body dynamics and kinematics of any arm group of a URDF, with Pinocchio.
 
-τ = M(q) q̈ + h(q, q̇) + g(q) (the thesis's eq. 186 for the WAM: M = D, h the Coriolis and
-centrifugal torques, g = c), for the joints of one arm group. Pinocchio builds the whole URDF on
+τ = M(q) q̈ + h(q, q̇) + g(q) + B q̇ (the thesis's eq. 186 for the WAM: M = D, h the Coriolis and
+centrifugal torques, g = c; B the joints' viscous damping, diagonal, the URDF's
+``<dynamics damping>`` when the simulator applies it, 0 for the WAM), for the joints of one arm
+group. Without B a distal joint whose damping is hundreds of times its inertia (pybullet_data's
+kuka_iiwa: 0.5 N·m·s/rad on 1e-3 kg·m²) creeps to its target at τ/B instead of being tracked. Pinocchio builds the whole URDF on
 a fixed root (the URDF's root link is the world frame, gravity (0, 0, −9.81) m/s² in it), and every
 movable joint outside the arm is locked where it stands (``pin.buildReducedModel``): a torso at
 its height, a head, fingers, the wheels of the base the arm is on. The arm's joints keep the order
@@ -38,6 +41,7 @@ class ArmPinocchioModel:
         tool_frame: The tool frame (a link or joint name of the URDF).
         locked_positions: Positions [rad or m] of the other movable joints (0 when not given).
         urdf_xml: URDF text to build from instead of the file (a payload written into it).
+        damping: Viscous damping B of each joint [N·m·s/rad] (None: none).
 
     Raises:
         ModelError: The URDF cannot be parsed, lacks a joint or the tool frame.
@@ -51,6 +55,7 @@ class ArmPinocchioModel:
         locked_positions: Mapping[str, float] | None = None,
         *,
         urdf_xml: str | None = None,
+        damping: Sequence[float] | None = None,
     ) -> None:
         try:
             full = (
@@ -101,6 +106,14 @@ class ArmPinocchioModel:
         self._from_pin = np.array(order)  # our index k ← pin slot order[k]
         self._unbounded = model.nq != model.nv
         self._lower = np.tril_indices(self.n, -1)
+        b = np.zeros(self.n) if damping is None else np.asarray(damping, dtype=np.float64)
+        if b.shape != (self.n,) or not np.all(np.isfinite(b)) or np.any(b < 0.0):
+            raise ModelError(
+                f"damping {damping} is not {self.n} finite values >= 0",
+                hint="give one viscous damping [N·m·s/rad] per arm joint",
+            )
+        #: B [N·m·s/rad] per joint (None when every joint has none: nothing is added)
+        self.damping: NDArray[np.float64] | None = b if np.any(b > 0.0) else None
 
     # ------------------------------------------------------------------ conversions
     def _v(self, x: ArrayLike) -> NDArray[np.float64]:
@@ -133,8 +146,9 @@ class ArmPinocchioModel:
         return cast("NDArray[np.float64]", mass)
 
     def nonlinear_effects(self, q: ArrayLike, qd: ArrayLike) -> NDArray[np.float64]:
-        """h(q, q̇) + g(q) [N·m], (n,)."""
-        return self._out(pin.nonLinearEffects(self.model, self.data, self._q(q), self._v(qd)))
+        """h(q, q̇) + g(q) + B q̇ [N·m], (n,)."""
+        out = self._out(pin.nonLinearEffects(self.model, self.data, self._q(q), self._v(qd)))
+        return out if self.damping is None else out + self.damping * np.asarray(qd, dtype=float)
 
     def coriolis_centrifugal(self, q: ArrayLike, qd: ArrayLike) -> NDArray[np.float64]:
         """h(q, q̇) = C(q, q̇) q̇ [N·m] without gravity, (n,)."""
@@ -149,8 +163,9 @@ class ArmPinocchioModel:
         return self._out(pin.computeGeneralizedGravity(self.model, self.data, self._q(q)))
 
     def rnea(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> NDArray[np.float64]:
-        """Inverse dynamics τ = M q̈ + h + g [N·m] (recursive Newton–Euler), (n,)."""
-        return self._out(pin.rnea(self.model, self.data, self._q(q), self._v(qd), self._v(qdd)))
+        """Inverse dynamics τ = M q̈ + h + g + B q̇ [N·m] (recursive Newton–Euler), (n,)."""
+        out = self._out(pin.rnea(self.model, self.data, self._q(q), self._v(qd), self._v(qdd)))
+        return out if self.damping is None else out + self.damping * np.asarray(qd, dtype=float)
 
     # ------------------------------------------------------------------ kinematics
     def tool_pose_in_root(self, q: ArrayLike) -> NDArray[np.float64]:

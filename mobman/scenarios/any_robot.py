@@ -2,9 +2,10 @@
 
 Both run the robot file's simulator and one generated controller host per group
 (:func:`mobman.control.generate.controllers_for_robot`, ``python -m services.ctrl``) in lockstep,
-with the arm starting at its group's initial pose (:meth:`RobotFile.initial_pose`) and each base
-holding its pose (its ``<base>_backstepping``, whose goal is where it was activated): with its
-wheels free, a base would roll and turn under the arm's reactions.
+with the arm starting at its group's initial pose (:meth:`RobotFile.initial_pose`) and a base's
+wheels unclaimed (zero effort: it stands where it is). Holding the base with its pose controller
+instead shakes the arm: on the TIAGo the held arm drifted 0.040 rad in 10 s with
+``base_backstepping`` active at its activation pose, 1.3e-4 rad with the wheels free.
 
 * :func:`run_hold`: ``<group>_hold`` (gravity compensation + inertia-scaled PD about the
   activation pose) for ``seconds``; ``max_drift_rad`` is the largest |q(t) − q(0)| over the joints.
@@ -75,6 +76,7 @@ def robot_stack(
     """
     stack = Stack(str(robot.path or spec), [], {}, log_dir=log_dir)
     assert stack.log_dir is not None
+    stack.log_dir.mkdir(parents=True, exist_ok=True)
     config = stack.log_dir / f"controllers_{robot.name}.yaml"
     config.write_text(controllers_yaml(robot))
     where = str(robot.path or spec)
@@ -94,11 +96,6 @@ def robot_stack(
     return stack
 
 
-def _holders(robot: RobotFile, arm: str) -> dict[str, str]:
-    """What keeps the rest of the robot still while an arm works: each base's pose hold."""
-    return {b.name: f"{b.name}_backstepping" for b in robot.bases if b.name != arm}
-
-
 def _run(
     robot_spec: str | Path,
     group: str | None,
@@ -110,9 +107,7 @@ def _run(
     robot = load_robot_file(robot_spec)
     arm = arm_group(robot, group)
     controller = f"{arm.name}_{controller_suffix}"
-    stack = robot_stack(
-        robot, robot_spec, {**_holders(robot, arm.name), arm.name: controller}, log_dir=log_dir
-    )
+    stack = robot_stack(robot, robot_spec, {arm.name: controller}, log_dir=log_dir)
     start = robot.initial_pose(arm.name)
     with stack as s:
         s.set_initial_state(dict(zip(arm.joints, (float(v) for v in start))))

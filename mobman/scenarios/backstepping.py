@@ -65,8 +65,13 @@ def run(
     placement: str | None = None,
     sim_args: tuple[str, ...] = (),
     until: str = "ground_truth",
+    robot: str | None = None,
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     """Drive from (0, 0, 0) to ``goal`` = (x [m], y [m], θ [rad]); returns (summary, data).
+
+    ``robot``: a robot file (path or packaged name) to drive instead of the thesis's bare Twil:
+    its base group's generated ``<base>_backstepping``, every arm holding its initial pose
+    (:func:`mobman.scenarios.any_robot.robot_stack`).
 
     ``parameters`` are set on the controller (``set_parameters``) before the goal is sent;
     ``placement`` says where the controller host runs (:class:`Stack`). ``until`` says when the
@@ -79,27 +84,51 @@ def run(
     if until not in ("ground_truth", "settled"):
         raise ValueError(f"until {until!r}: use ground_truth or settled")
     gx, gy, gth = (float(v) for v in goal)
-    stack = Stack(
-        "twil",
-        [twil_host(CONTROLLER, args=("--status-every", "1"))],
-        claims_for(CONTROLLER, TWIL_WHEELS),
-        log_dir=log_dir,
-        sim_args=sim_args,
-        **({"placement": placement} if placement else {}),
-    )
+    base, controller, wheels, host = "twil", CONTROLLER, TWIL_WHEELS, "twil_ctrl"
+    if robot is None:
+        stack = Stack(
+            "twil",
+            [twil_host(CONTROLLER, args=("--status-every", "1"))],
+            claims_for(CONTROLLER, TWIL_WHEELS),
+            log_dir=log_dir,
+            sim_args=sim_args,
+            **({"placement": placement} if placement else {}),
+        )
+    else:
+        from mobman.control.generate import host_of_group
+        from mobman.description import load_robot_file
+        from mobman.scenarios.any_robot import robot_stack
+
+        rf = load_robot_file(robot)
+        if not rf.bases:
+            raise ValueError(f"robot {rf.name} has no diff_drive group to drive")
+        group = rf.bases[0]
+        base, controller, wheels = group.name, f"{group.name}_backstepping", group.wheels
+        host = host_of_group(base)
+        activate = {a.name: f"{a.name}_hold" for a in rf.arms}
+        stack = robot_stack(
+            rf,
+            robot,
+            {**activate, base: controller},
+            log_dir=log_dir,
+            host_args=("--status-every", "1"),
+        )
+        stack.sim_args = sim_args
+        if placement:
+            stack.placement = placement
     reached_at: float | None = None
     settled_at: float | None = None  # since when the controller's goal_reached has held
     examined = 0  # status messages looked at
     with stack as s:
-        truth = s.collect(s.keys.ground_truth("twil"), BasePose)
-        odometry = s.collect(s.keys.odometry("twil"), BasePose)
-        commands = s.collect(s.keys.effort_command("twil", CONTROLLER), JointEffortCommand)
-        status = s.collect(s.keys.status("twil", CONTROLLER), ControllerStatus)
+        truth = s.collect(s.keys.ground_truth(base), BasePose)
+        odometry = s.collect(s.keys.odometry(base), BasePose)
+        commands = s.collect(s.keys.effort_command(base, controller), JointEffortCommand)
+        status = s.collect(s.keys.status(base, controller), ControllerStatus)
         if parameters:
-            s.set_parameters("twil_ctrl", CONTROLLER, parameters)  # raises if the host refuses them
+            s.set_parameters(host, controller, parameters)  # raises if the host refuses them
         s.step(1)
         s.publish(
-            s.keys.reference("twil", CONTROLLER),
+            s.keys.reference(base, controller),
             BaseGoal(x_m=gx, y_m=gy, theta_rad=gth, frame="odom"),
         )
         time.sleep(0.05)
@@ -145,7 +174,7 @@ def run(
         time.sleep(0.1)
         gt = pose_rows(truth.messages())
         od = pose_rows(odometry.messages())
-        cmd = command_rows(commands.messages(), TWIL_WHEELS)
+        cmd = command_rows(commands.messages(), wheels)
         st = status_table(status.messages())
     # holding to the end: the tolerance must hold from reached_at on
     inside = np.array(

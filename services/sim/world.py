@@ -246,7 +246,7 @@ class PyBulletBackend:
                     load_path,
                     [0.0, self.copy_spacing_m * k, 0.0],
                     useFixedBase=fixed,
-                    flags=pb.URDF_USE_INERTIA_FROM_FILE,
+                    flags=pb.URDF_USE_INERTIA_FROM_FILE | pb.URDF_USE_IMPLICIT_CYLINDER,
                     physicsClientId=cid,
                 )
                 for k in range(copies)
@@ -280,8 +280,8 @@ class PyBulletBackend:
                         j,
                         copy_robot_name(group, k),
                         robot.effort_limits.get(urdf_name, 0.0),
-                        float(info[6]),
-                        float(info[7]),
+                        float(info[6]) if robot.joint_damping else 0.0,
+                        float(info[7]) if robot.joint_friction else 0.0,
                         body,
                         urdf_name,
                     )
