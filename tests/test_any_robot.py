@@ -30,31 +30,22 @@ needs_erd = pytest.mark.skipif(
 )
 
 
-def kuka_file(tmp_path: Path) -> Path:
-    """pybullet_data's kuka_iiwa as `mobman robot init` proposes it."""
-    out = tmp_path / "kuka.yaml"
-    result = CliRunner().invoke(
-        app, ["robot", "init", str(PYBULLET / "kuka_iiwa" / "model.urdf"), "-o", str(out)]
-    )
+def init_file(urdf: Path, tmp_path: Path) -> Path:
+    """The robot file `mobman robot init` proposes for ``urdf``."""
+    out = tmp_path / f"{urdf.parent.name}.yaml"
+    result = CliRunner().invoke(app, ["robot", "init", str(urdf), "-o", str(out)])
     assert result.exit_code == 0, result.output
     return out
 
 
+def kuka_file(tmp_path: Path) -> Path:
+    """pybullet_data's kuka_iiwa as `mobman robot init` proposes it."""
+    return init_file(PYBULLET / "kuka_iiwa" / "model.urdf", tmp_path)
+
+
 def xarm6_file(tmp_path: Path) -> Path:
-    """pybullet_data's xarm6 (its meshes' package beside it), simulated without its Gazebo joint dynamics."""
-    out = tmp_path / "xarm6.yaml"
-    out.write_text(
-        f"urdf: {PYBULLET / 'xarm' / 'xarm6_robot.urdf'}\n"
-        "groups:\n"
-        "  arm:\n"
-        "    kind: arm\n"
-        "    joints: [joint1, joint2, joint3, joint4, joint5, joint6]\n"
-        "    tool_frame: link6\n"
-        "    initial: [0.0, -0.3, -0.6, 0.0, 0.9, 0.0]\n"
-        "joint_damping: false\n"
-        "joint_friction: false\n"
-    )
-    return out
+    """pybullet_data's xarm6 as `mobman robot init` proposes it (its Gazebo wrist dynamics off)."""
+    return init_file(PYBULLET / "xarm" / "xarm6_robot.urdf", tmp_path)
 
 
 ARMS = {

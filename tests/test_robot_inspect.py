@@ -370,3 +370,29 @@ def test_inspect_of_a_missing_file_exits_1_with_the_error() -> None:
     result = CliRunner().invoke(_app(), ["robot", "inspect", "/no/such.urdf", "--json"])
     assert result.exit_code == 1
     assert set(json.loads(result.stdout)) == {"error", "hint"}
+
+
+def test_init_turns_off_damping_and_friction_the_simulator_cannot_take_on_the_xarm6(tmp_path):
+    """The xarm6's Gazebo damping and friction on its light wrist are proposed off (joint_damping/joint_friction: false)."""
+    import pybullet_data
+
+    from mobman.description.inspect import inspect_urdf, proposal_yaml
+    from mobman.description.robot_file import robot_file_from_mapping
+
+    urdf = Path(pybullet_data.getDataPath()) / "xarm" / "xarm6_robot.urdf"
+    report = inspect_urdf(urdf)
+    assert "joint6" in report.proposal.stiff_damping
+    assert "joint6" in report.proposal.stiff_friction
+    out = tmp_path / "xarm6.yaml"
+    robot = robot_file_from_mapping(yaml.safe_load(proposal_yaml(report, urdf, out)), out)
+    assert robot.joint_damping is False and robot.joint_friction is False
+
+
+def test_init_keeps_the_joint_dynamics_of_the_kuka_iiwa():
+    """kuka_iiwa's damping (0.5 on 1e-3 kg·m² and more) is within the 1 ms step: nothing is turned off."""
+    import pybullet_data
+
+    from mobman.description.inspect import inspect_urdf
+
+    report = inspect_urdf(Path(pybullet_data.getDataPath()) / "kuka_iiwa" / "model.urdf")
+    assert report.proposal.stiff_damping == () and report.proposal.stiff_friction == ()

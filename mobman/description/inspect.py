@@ -229,12 +229,19 @@ class Proposal:
             (0 clipped into them).
         effort_placeholders: Actuated joints whose URDF gives no effort limit
             (:func:`proposal_yaml` writes :data:`EFFORT_PLACEHOLDER` for them).
+        stiff_damping: Grouped joints whose URDF damping stops their own inertia within one
+            simulator step (:func:`stiff_damping`): the proposal sets ``joint_damping: false``.
+        stiff_friction: Grouped joints whose URDF friction is over :data:`FRICTION_RATIO` times
+            the torque that gives their own inertia the acceleration limit (:func:`stiff_friction`):
+            the proposal sets ``joint_friction: false``.
     """
 
     groups: tuple[ArmProposal | BaseProposal, ...]
     hold: tuple[tuple[str, float], ...] = ()
     initial_positions: tuple[tuple[str, float], ...] = ()
     effort_placeholders: tuple[str, ...] = ()
+    stiff_damping: tuple[str, ...] = ()
+    stiff_friction: tuple[str, ...] = ()
 
     @property
     def base(self) -> BaseProposal | None:
@@ -261,6 +268,8 @@ class Proposal:
             "hold": dict(self.hold),
             "initial_positions": dict(self.initial_positions),
             "effort_limits": {j: EFFORT_PLACEHOLDER for j in self.effort_placeholders},
+            **({"joint_damping": False} if self.stiff_damping else {}),
+            **({"joint_friction": False} if self.stiff_friction else {}),
         }
 
 
@@ -805,6 +814,77 @@ def _warnings(info: UrdfInfo, proposal: Proposal, base_warnings: list[str]) -> l
 # --- entry points --------------------------------------------------------------------------
 
 
+#: The simulator's physics step [s] the damping check assumes.
+PHYSICS_DT_S = 1e-3
+
+
+#: Coulomb friction over this many times I · a_max (a_max: the URDF's velocity limit reached in
+#: half a second, as the generated trajectories do) stalls a controller without a friction model.
+FRICTION_RATIO = 10.0
+
+
+def joint_inertias(info: UrdfInfo, positions: Mapping[str, float]) -> dict[str, float]:
+    """Each movable joint's inertia [kg·m² or kg].
+
+    Pinocchio's mass matrix diagonal on the fixed root at ``positions`` (0 where not given);
+    empty when Pinocchio cannot build the URDF.
+    """
+    if info.path is None:
+        return {}
+    try:
+        import pinocchio as pin
+
+        model = pin.buildModelFromUrdf(str(info.path))
+    except (ImportError, RuntimeError, ValueError):
+        return {}
+    data = model.createData()
+    q = pin.neutral(model)
+    for jid in range(1, model.njoints):
+        jm = model.joints[jid]
+        value = float(positions.get(model.names[jid], 0.0))
+        if jm.nq == 2:
+            q[jm.idx_q], q[jm.idx_q + 1] = math.cos(value), math.sin(value)
+        elif jm.nq == 1:
+            q[jm.idx_q] = value
+    mass = pin.crba(model, data, q)
+    return {
+        model.names[jid]: float(mass[model.joints[jid].idx_v, model.joints[jid].idx_v])
+        for jid in range(1, model.njoints)
+        if model.joints[jid].nv == 1
+    }
+
+
+def stiff_damping(
+    info: UrdfInfo, joints: Sequence[str], inertia: Mapping[str, float], dt_s: float = PHYSICS_DT_S
+) -> tuple[str, ...]:
+    """The ``joints`` whose URDF damping c exceeds I / dt (I: their inertia).
+
+    Such a damping stops the joint within one explicit step, which PyBullet's integrator cannot
+    take (it oscillates and drifts).
+    """
+    return tuple(
+        j
+        for j in joints
+        if j in inertia
+        and info.joint[j].damping > 0.0
+        and info.joint[j].damping * dt_s > inertia[j]
+    )
+
+
+def stiff_friction(
+    info: UrdfInfo, joints: Sequence[str], inertia: Mapping[str, float]
+) -> tuple[str, ...]:
+    """The ``joints`` whose URDF friction exceeds :data:`FRICTION_RATIO` · I · a_max."""
+    out = []
+    for j in joints:
+        uj = info.joint[j]
+        if j not in inertia or uj.friction <= 0.0 or uj.velocity <= 0.0:
+            continue
+        if uj.friction > FRICTION_RATIO * inertia[j] * uj.velocity / 0.5:
+            out.append(j)
+    return tuple(out)
+
+
 def inspect_urdf_info(info: UrdfInfo) -> UrdfReport:
     """:func:`inspect_urdf` of an already read URDF."""
     root = info.root_link
@@ -834,7 +914,22 @@ def inspect_urdf_info(info: UrdfInfo) -> UrdfReport:
         for j in actuated
         if not (math.isfinite(info.joint[j].effort) and info.joint[j].effort > 0.0)
     )
-    proposal = Proposal(groups, hold, initial, placeholders)
+    inertia = joint_inertias(info, {**dict(hold), **dict(initial)})
+    stiff = stiff_damping(info, actuated, inertia)
+    if stiff:
+        base_warnings.append(
+            f"the URDF damping of {_some(stiff)} stops their own inertia within one 1 ms step "
+            "(damping · dt > inertia): PyBullet's explicit step would make them oscillate and "
+            "drift, so the proposal sets joint_damping: false"
+        )
+    sticky = stiff_friction(info, actuated, inertia)
+    if sticky:
+        base_warnings.append(
+            f"the URDF friction of {_some(sticky)} is over {FRICTION_RATIO:g} times the torque "
+            "that accelerates their own inertia at their limits: the controllers, which have no "
+            "friction model, would stall on them, so the proposal sets joint_friction: false"
+        )
+    proposal = Proposal(groups, hold, initial, placeholders, stiff, sticky)
     owner = proposal.group_of_joint()
     joints = tuple(
         JointReport(
@@ -1026,6 +1121,18 @@ def proposal_yaml(report: UrdfReport, urdf_path: str | Path, out_path: str | Pat
         lines.append("effort_limits:")
         for name in proposal.effort_placeholders:
             lines.append(f"  {_scalar(name)}: {_number(EFFORT_PLACEHOLDER)}  # TODO")
+    if proposal.stiff_damping:
+        lines.append(
+            "# the URDF's joint damping is too stiff for the simulator's 1 ms step on "
+            + ", ".join(proposal.stiff_damping)
+        )
+        lines.append("joint_damping: false")
+    if proposal.stiff_friction:
+        lines.append(
+            "# the URDF's joint friction stalls controllers without a friction model on "
+            + ", ".join(proposal.stiff_friction)
+        )
+        lines.append("joint_friction: false")
     if report.warnings:
         lines.append("# Warnings (mobman robot inspect):")
         for w in report.warnings:

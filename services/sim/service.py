@@ -314,13 +314,16 @@ class SimService(TickProtocol, SimQueries, Colocation, ComponentBase):
 @with_bus_options
 def run(
     world: str | None = typer.Option(
-        None, "--world", help="twil, wam or twil_wam (default twil_wam)."
+        None,
+        "--world",
+        help="The robot file simulated: a packaged robot (twil, wam, twil_wam; default twil_wam) or a YAML path (mobman robot init).",
     ),
     backend: str | None = typer.Option(
         None,
         "--backend",
-        help="The hardware: pybullet (the PyBullet world, default) or model (the project's own "
-        "models at a fixed step: fast, deterministic, no contacts); also MOBMAN_SIM_BACKEND.",
+        help="The hardware: pybullet (the PyBullet world, default), model (the project's own "
+        "models at a fixed step: fast, deterministic, no contacts) or an installed mobman.backends "
+        "entry point; also MOBMAN_SIM_BACKEND.",
     ),
     mode: str | None = typer.Option(
         None, "--mode", help="lockstep or realtime (default lockstep)."
@@ -333,7 +336,7 @@ def run(
         None, "--claim", help="Initial claim INTERFACE=CONTROLLER (repeatable)."
     ),
     copies: int | None = typer.Option(
-        None, "--copies", help="Copies of the world's robots (twil, twil_2, …; default 1)."
+        None, "--copies", help="Copies of the world's robots (groups base, base_2, …; default 1)."
     ),
     payload_kg: float | None = typer.Option(
         None,

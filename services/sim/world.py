@@ -52,6 +52,7 @@ describe; change them only on purpose):
 from __future__ import annotations
 
 import contextlib
+import logging
 import math
 import os
 import tempfile
@@ -74,6 +75,7 @@ from services.sim.backend import (
 from services.sim.config import ContactParams
 
 GRAVITY_M_S2 = 9.81
+log = logging.getLogger("mobman.sim")
 #: Gap [m] between the shapes and the floor above which a spawn height from bounding boxes is
 #: lowered onto the floor (PyBulletBackend._lowest_point_below_base).
 SPAWN_GAP_M = 1e-3
@@ -360,8 +362,42 @@ class PyBulletBackend:
         }
         self.initial_base: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self.reset()
+        self.stiff_damping = self._check_damping()
 
     # ------------------------------------------------------------------ set-up helpers
+    def _check_damping(self) -> tuple[str, ...]:
+        """The joints whose URDF damping PyBullet's explicit step cannot take (warned once).
+
+        A joint of damping c [N·m·s/rad] and effective inertia I [kg·m²] (the mass matrix's
+        diagonal at the initial pose) has c·dt/I > 1 when the damping would stop it within one
+        step: PyBullet then overshoots (the TIAGo's wrist on its Gazebo URDF, c = 1 on
+        I ≈ 1e-5, drifted 3.4 rad in 5 s).
+        """
+        cid = self.cid
+        mine = [j for j in self.joints if j.body == self.body]
+        if not any(j.damping > 0.0 for j in mine):
+            return ()
+        positions = [self.initial_positions[j.name] for j in mine]
+        mass = pb.calculateMassMatrix(self.body, positions, physicsClientId=cid)
+        offset = len(mass) - len(mine)  # a free base's six coordinates come first
+        stiff = tuple(
+            j.urdf_name
+            for i, j in enumerate(mine)
+            if j.damping > 0.0
+            and j.damping * self.physics_dt_s > mass[offset + i][offset + i]
+        )
+        if stiff:
+            log.warning(
+                "%s: the URDF damping of %s exceeds what PyBullet's explicit %g s step can take "
+                "(damping * dt > inertia): they may oscillate and drift; set joint_damping: false "
+                "in the robot file to simulate them without it",
+                self.name,
+                ", ".join(stiff),
+                self.physics_dt_s,
+            )
+        return stiff
+
+
     def _lowest_point_below_base(self) -> float:
         """Height [m] of the root link frame with the robot at rest on the floor, all joints at 0.
 

@@ -2,12 +2,13 @@
 
 A host is the process-side half of ros2_control's controller manager (thesis §4.2.5–4.2.6: "read
 → update every active controller → write" at 1 kHz). It owns any number of controllers of the
-types registered in :mod:`mobman.control` (plus ``--plugin`` modules), for one robot
-(``twil`` or ``wam``), and:
+types registered in :mod:`mobman.control` (plus ``mobman.controllers`` entry points and
+``--plugin`` modules), for one robot: a group of a robot file (``--robot-file``; ``base``,
+``arm``, the thesis's ``twil`` and ``wam``), and:
 
 * **the loop** — on every new JointState of its robot (``<prefix>/<robot>/joint_states``,
   latest-value subscriber) it first applies, at this tick boundary, every lifecycle request and
-  parameter change waiting; then it publishes the odometry (Twil); then each active controller
+  parameter change waiting; then it publishes the odometry (a base); then each active controller
   answers the tick with one JointEffortCommand on ``<prefix>/<robot>/effort_command/<name>``
   tagged with the state's tick. Every active controller answers **every** tick (the lockstep
   simulator waits for its owners). A state re-sent by the simulator (same tick) is not answered
@@ -21,7 +22,7 @@ types registered in :mod:`mobman.control` (plus ``--plugin`` modules), for one r
   to the controller's next update. References that arrive while the controller is not active are
   discarded (a reference is for the active controller, never a stale goal for a later activation).
 * **auxiliary states** — a controller whose ``auxiliary_robots`` names other robots (the base's
-  gain-scheduled controllers: ``wam``) gets, before each update, the newest joint state of each
+  gain-scheduled controllers name the arm) gets, before each update, the newest joint state of each
   of them of a tick before the update's (:mod:`.auxiliary`: deterministic in lockstep, in either
   placement), through ``accept_auxiliary_state``; a state it refuses is counted and logged.
 * **status** — ControllerStatus on ``<prefix>/<robot>/<name>/status`` every
@@ -37,6 +38,9 @@ types registered in :mod:`mobman.control` (plus ``--plugin`` modules), for one r
 * **timing** — per controller: update duration p50/p99 over a window of recent updates, the
   maximum since activation, and overruns (an update longer than the controller's period); in
   the ``get_state`` and ``list`` replies (:class:`mobman.msgs.ControllerTiming`).
+* **context** — each controller is configured with a
+  :class:`~mobman.control.context.ControllerContext`: the robot file, its group, the odometry,
+  the period and a logger, from which it builds its models and default limits.
 * **lifecycle queries** on ``<prefix>/host/<host>/<verb>``; see :mod:`mobman.msgs.host` for the
   table of verbs, request and reply types and error codes. They are the host component's loop
   queries (:mod:`mobman.runtime.component`): answered in the loop's thread at a tick boundary
@@ -50,10 +54,11 @@ types registered in :mod:`mobman.control` (plus ``--plugin`` modules), for one r
   through ``command_sink`` (:func:`parse_host_command` reads the same command line).
 * **liveliness** — token ``<prefix>/alive/host/<host>``; an ActivityEvent (kind
   ``controller_state``) on ``<prefix>/activity/<host>`` on every lifecycle change.
-* **odometry** (robot ``twil``) — BasePose (frame ``odom``) on ``<prefix>/twil/odometry`` every
-  tick from the wheel angles (:class:`mobman.control.Odometry`), whichever controller is active.
-  Controller types taking an ``odometry`` constructor argument (``nonsmooth_backstepping``)
-  share this integrator, so their goals are in the published odom frame. The odom frame is the
+* **odometry** (a ``diff_drive`` group) — BasePose (frame ``odom``) on ``<prefix>/<robot>/odometry``
+  every tick from the group's wheel angles (:class:`mobman.control.Odometry`; r and b from the
+  robot description or the robot file's URDF), whichever controller is active. Controllers get
+  this integrator in their :class:`~mobman.control.context.ControllerContext` at configure
+  (``nonsmooth_backstepping`` shares it), so their goals are in the published odom frame. The odom frame is the
   pose at the first state received (and again after the simulator's tick goes backwards, i.e. a
   simulator reset).
 

@@ -55,7 +55,9 @@ def host_cli(default_host: str, default_robot: str) -> Any:
             10, "--status-every", help="Publish each controller's status every N updates."
         ),
         odometry: bool | None = typer.Option(
-            None, "--odometry/--no-odometry", help="Publish wheel odometry (default: robot twil)."
+            None,
+            "--odometry/--no-odometry",
+            help="Publish wheel odometry (default: when the robot is a diff_drive group).",
         ),
         plugin: list[str] | None = typer.Option(
             None, "--plugin", help="Module or .py file registering controller types (repeatable)."
@@ -165,7 +167,7 @@ def parse_host_command(argv: Sequence[str]) -> tuple[HostConfig, ControllersConf
         app = module.cli_app
     except (ImportError, AttributeError):
         raise ConfigError(
-            "colocate", "a host service module (services.twil_ctrl, services.wam_ctrl)", module_name
+            "colocate", "a host service module (services.ctrl, services.twil_ctrl, …)", module_name
         ) from None
     command = typer.main.get_command(app)
     try:
