@@ -27,6 +27,9 @@ class ControllerContext:
             its models given or named in its parameters).
         group: The group (bus robot) whose joints it commands.
         odometry: The host's odometry of its base group (None: no base, or no odometry).
+        robot_description: The host's ``--robot-description`` (a ``robots/`` file name or a
+            path; ros2_control's ``robot_description``): the URDF as simulated, from which a
+            controller whose parameters name no ``urdf`` builds its model ('' = none given).
         period_s: The control period [s].
         logger: Where it logs.
     """
@@ -34,6 +37,7 @@ class ControllerContext:
     robot: RobotFile | None = None
     group: str = ""
     odometry: Any = None
+    robot_description: str = ""
     period_s: float = 0.001
     logger: logging.Logger = field(default_factory=lambda: logging.getLogger("mobman.control"))
 
@@ -54,6 +58,25 @@ class ControllerContext:
             return None
         g = self.robot.groups[self.group]
         return g if isinstance(g, DiffDriveGroup) else None
+
+    def description_with(self, joints: tuple[str, ...]) -> str:
+        """The robot description if its URDF has every one of ``joints`` (else '')."""
+        if not self.robot_description or not joints:
+            return ""
+        from pathlib import Path
+
+        from mobman.description.urdf import read_urdf
+        from mobman.errors import ModelError
+        from mobman.resources import robots_dir
+
+        path = Path(self.robot_description)
+        if not path.is_absolute():
+            path = robots_dir() / path
+        try:
+            names = read_urdf(path).joint
+        except ModelError:
+            return ""
+        return self.robot_description if all(j in names for j in joints) else ""
 
     def urdf_joint_limits(self, joints: tuple[str, ...]) -> dict[str, Any] | None:
         """The URDF's joints (:class:`mobman.description.urdf.UrdfJoint`) for ``joints``, if all known."""

@@ -483,9 +483,16 @@ class LinearizingController(Controller):
         return base.wheels if base is not None else WHEEL_JOINTS
 
     def model_urdf(self, p: TwilBaseParams) -> str:
-        """The URDF of the base model: ``urdf``, else the robot file's, else robots/twil.urdf."""
+        """The URDF of the base model.
+
+        ``urdf``, else the host's robot description when it has the wheels, else the robot
+        file's URDF, else robots/twil.urdf.
+        """
         if p.urdf:
             return p.urdf
+        described = self.context.description_with(self.joints)
+        if described:
+            return described
         robot = self.context.robot
         if robot is not None and all(j in robot.urdf.joint for j in self.joints):
             return str(robot.urdf_path)

@@ -9,7 +9,6 @@ ros2_control's lifecycle: unconfigured → inactive ⇄ active → finalized.
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 import logging
 import math
@@ -207,10 +206,6 @@ class Lifecycle:
         joints = request.joints or (entry.joints if entry is not None else ())
         if joints:
             params["joints"] = list(joints)
-        cls = types_[type_name]
-        model_urdf = robot_description_for(cls, params, self.config.robot_description)
-        if model_urdf:
-            params["urdf"] = model_urdf
         try:
             controller = create_controller(type_name, name)
         except ControllerError as exc:
@@ -254,6 +249,7 @@ class Lifecycle:
             robot=self.robot_file,
             group=self.group,
             odometry=self.odometry,
+            robot_description=self.config.robot_description,
             period_s=self.period_s,
             logger=logging.getLogger(f"mobman.host.{self.name}"),
         )
@@ -419,35 +415,6 @@ class Lifecycle:
 
 
 __all__ = ["Lifecycle", "VERBS"]
-
-
-def robot_description_for(cls: type[Any], params: dict[str, Any], robot_description: str) -> str:
-    """The ``urdf`` a controller of type ``cls`` configured with ``params`` gets from its host.
-
-    The host's robot description, if the type's parameters take a ``urdf``, ``params`` set none and
-    the description has the controller's joints; else '' (the controller's own default, or what its
-    configuration says).
-    """
-    if not robot_description or "urdf" in params or not _takes_urdf(cls):
-        return ""
-    joints = params.get("joints") or _default_joints(cls)
-    return robot_description if urdf_has_joints(robot_description, joints) else ""
-
-
-def _takes_urdf(cls: type[Any]) -> bool:
-    """Whether a controller type's parameters have a ``urdf`` (the model it computes from)."""
-    params_type = getattr(cls, "params_type", None)
-    return dataclasses.is_dataclass(params_type) and any(
-        f.name == "urdf" for f in dataclasses.fields(params_type)
-    )
-
-
-def _default_joints(cls: type[Any]) -> tuple[str, ...]:
-    """The joints a controller type commands when its configuration names none."""
-    for f in dataclasses.fields(cls.params_type):
-        if f.name == "joints" and f.default is not dataclasses.MISSING:
-            return tuple(f.default)  # type: ignore[arg-type]
-    return ()
 
 
 @functools.lru_cache(maxsize=16)
