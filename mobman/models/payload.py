@@ -79,25 +79,31 @@ class Payload:
         )
 
 
-def urdf_with_payload(urdf_xml: str, payload: Payload) -> str:
-    """The URDF text with ``payload`` as the ``wam_tool`` link's inertial (mass, origin = COM).
+#: A tool link this light [kg] counts as massless (the simulator gives links the URDF leaves
+#: without an inertial a microgram).
+BARE_MASS_KG = 1e-6
 
-    The tool link of the shipped URDFs is massless, so its inertial becomes exactly the payload's.
+
+def urdf_with_payload(urdf_xml: str, payload: Payload, tool_link: str = TOOL_LINK) -> str:
+    """The URDF text with ``payload`` as the tool link's inertial (mass, origin = COM).
+
+    The tool link (the WAM's ``wam_tool`` by default; an arm group's tool frame) must be
+    massless, as the shipped URDFs' is, so its inertial becomes exactly the payload's.
 
     Raises:
-        ModelError: The URDF has no ``wam_tool`` link, or that link already has a mass.
+        ModelError: The URDF has no such link, or that link already has a mass.
     """
-    pattern = re.compile(r'(<link\s+name="' + TOOL_LINK + r'"\s*>)(.*?)(</link>)', re.S)
+    pattern = re.compile(r'(<link\s+name="' + re.escape(tool_link) + r'"\s*>)(.*?)(</link>)', re.S)
     found = pattern.search(urdf_xml)
     if found is None:
         raise ModelError(
-            f"the URDF has no link {TOOL_LINK!r}",
-            hint="use robots/wam.urdf or robots/twil_wam.urdf",
+            f"the URDF has no link {tool_link!r}",
+            hint="put the payload on an arm whose tool frame is a massless link",
         )
     mass = re.search(r'<mass\s+value="([^"]+)"', found.group(2))
-    if mass is not None and float(mass.group(1)) != 0.0:
+    if mass is not None and float(mass.group(1)) > BARE_MASS_KG:
         raise ModelError(
-            f"{TOOL_LINK} already has a mass ({mass.group(1)} kg)",
+            f"{tool_link} already has a mass ({mass.group(1)} kg)",
             hint="start from the shipped URDF",
         )
     x, y, z = (repr(float(v)) for v in payload.com_in_tool_m)

@@ -192,6 +192,11 @@ class Backend(Protocol):
         ...
 
 
+def payload_link(robot: RobotFile) -> str:
+    """The link a payload is written into: the first arm group's tool frame (none: '')."""
+    return robot.arms[0].tool_frame if robot.arms else ""
+
+
 def copy_robot_name(robot: str, copy: int) -> str:
     """Name of group ``robot`` on copy ``copy`` of the world (1-based): ``base``, ``base_2``, …."""
     return robot if copy == 1 else f"{robot}_{copy}"
@@ -444,5 +449,6 @@ __all__ = [
     "copy_robot_name",
     "describe",
     "make_backend",
+    "payload_link",
     "robot_joints",
 ]

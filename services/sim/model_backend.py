@@ -93,6 +93,7 @@ from services.sim.backend import (
     JointSpec,
     copy_joint_name,
     copy_robot_name,
+    payload_link,
     robot_joints,
     store_initial_state,
 )
@@ -383,11 +384,11 @@ class ModelBackend:
         self.payload = payload if payload is not None and payload.mass_kg > 0.0 else None
         if self.payload is not None:
             try:
-                xml = urdf_with_payload(xml, self.payload)
+                xml = urdf_with_payload(xml, self.payload, payload_link(robot))
             except ModelError as exc:
                 raise ConfigError(
                     "payload.mass_kg",
-                    f"0 on a world without the WAM's tool ({exc})",
+                    f"0 on a robot without a massless tool link ({exc})",
                     self.payload.mass_kg,
                 ) from None
         self.robot_file = robot

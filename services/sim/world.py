@@ -69,6 +69,7 @@ from services.sim.backend import (
     JointSpec,
     copy_joint_name,
     copy_robot_name,
+    payload_link,
     robot_joints,
     store_initial_state,
 )
@@ -219,11 +220,11 @@ class PyBulletBackend:
         self.payload = payload if payload is not None and payload.mass_kg > 0.0 else None
         if self.payload is not None:
             try:
-                payload_xml = urdf_with_payload(path.read_text(), self.payload)
+                payload_xml = urdf_with_payload(path.read_text(), self.payload, payload_link(robot))
             except ModelError as exc:
                 raise ConfigError(
                     "payload.mass_kg",
-                    f"0 on a world without the WAM's tool ({exc})",
+                    f"0 on a robot without a massless tool link ({exc})",
                     self.payload.mass_kg,
                 ) from None
         self.name = robot.name
@@ -383,8 +384,7 @@ class PyBulletBackend:
         stiff = tuple(
             j.urdf_name
             for i, j in enumerate(mine)
-            if j.damping > 0.0
-            and j.damping * self.physics_dt_s > mass[offset + i][offset + i]
+            if j.damping > 0.0 and j.damping * self.physics_dt_s > mass[offset + i][offset + i]
         )
         if stiff:
             log.warning(
@@ -396,7 +396,6 @@ class PyBulletBackend:
                 self.physics_dt_s,
             )
         return stiff
-
 
     def _lowest_point_below_base(self) -> float:
         """Height [m] of the root link frame with the robot at rest on the floor, all joints at 0.
