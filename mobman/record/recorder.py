@@ -265,7 +265,7 @@ class Recorder:
         exclude: Regular expression; matching key expressions are not recorded.
         foxglove_copies: Also write BasePose as ``foxglove.PoseInFrame``/``FrameTransform``, the
             per-link ``foxglove.FrameTransform`` of ``links`` and the URDF on ``/robot_description``.
-        links: The per-link transforms (default: ``robots/twil_wam.urdf`` at 30 Hz of sim time).
+        links: The per-link transforms (default: the ``twil_wam`` robot's at 30 Hz of sim time).
         pose_copies_rate_hz: Foxglove copies of each BasePose key per second of sim time [Hz]
             (None: the link transforms' rate; 0: every pose). The copies feed Foxglove's 3D
             panel, which the link transforms feed at their rate; every pose is in its own
@@ -583,7 +583,7 @@ def run_recording(
     duration_s: float = 0.0,
     max_messages: int = 0,
     ready: Callable[[Recorder], None] | None = None,
-    world: str = "twil_wam",
+    world: str | Path = "twil_wam",
     urdf: str | Path | None = None,
     tf_rate_hz: float = DEFAULT_RATE_HZ,
     pose_copies_rate_hz: float | None = None,
@@ -593,15 +593,20 @@ def run_recording(
     The body of ``mobman bag record`` and of the ``recorder`` service. Declares the liveliness token
     ``<prefix>/alive/recorder``.
 
-    ``world`` (its URDF, or ``urdf``) and ``tf_rate_hz`` [Hz of simulation time] make the
-    per-link Foxglove transforms (:mod:`mobman.viz.link_frames`); ``pose_copies_rate_hz`` is
+    ``world`` (a robot file, packaged name or path: the URDF the simulator loads for it, or
+    ``urdf``) and ``tf_rate_hz`` [Hz of simulation time] make the per-link Foxglove transforms
+    (:meth:`mobman.viz.link_frames.LinkFrameStream.for_world`); ``pose_copies_rate_hz`` is
     :class:`Recorder`'s.
 
     Returns:
         The counters and the files written.
+
+    Raises:
+        ConfigError: ``world`` is no robot file that loads.
     """
     stop = stop or threading.Event()
     keys = list(key_exprs)
+    links = LinkFrameStream.for_world(world, urdf=urdf, rate_hz=tf_rate_hz)
     writer = McapRecordWriter(
         output,
         split_size_bytes=split_size_bytes,
@@ -611,7 +616,6 @@ def run_recording(
         attachments=default_attachments(extra_attachments),
         metadata=recording_metadata(bus, keys or [bus.key("**")]),
     )
-    links = LinkFrameStream.for_world(world, urdf=urdf, rate_hz=tf_rate_hz)
     recorder = Recorder(
         bus, writer, keys, exclude=exclude, links=links, pose_copies_rate_hz=pose_copies_rate_hz
     )

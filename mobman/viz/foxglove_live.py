@@ -11,8 +11,10 @@ What a client (Foxglove: Open connection → Foxglove WebSocket → ``ws://local
 | ``foxglove/links/<key>/tf`` | ``foxglove.FrameTransform`` | per-link transforms from each joint-state and ground-truth key, at ``tf_rate_hz`` of sim time (:mod:`mobman.viz.link_frames`) |
 | ``/robot_description`` | ``std_msgs/String`` | the URDF text (sent when a client subscribes, and every few seconds) |
 
-The URDF is also the ``/robot_description`` parameter (Parameters capability) and the asset
-``package://mobman/robots/<file>.urdf`` (so a URDF layer with that URL loads it from the server).
+The URDF (the one the simulator loads for the world's robot file) is also the
+``/robot_description`` parameter (Parameters capability) and the asset
+``package://mobman/robots/<file>.urdf``, ``<file>`` its file name (so a URDF layer with that URL
+loads it from the server; the packaged robots' URDFs are served too).
 Messages go out as they arrive (the server drops a slow client's oldest data, never the bus).
 """
 
@@ -57,13 +59,18 @@ def _sdk() -> Any:
     return foxglove
 
 
-def robot_asset(uri: str) -> bytes | None:
-    """The bytes of ``package://mobman/robots/<file>`` (a file of ``robots/``), else None."""
+def robot_asset(uri: str, urdf: Path | None = None) -> bytes | None:
+    """The bytes of ``package://mobman/robots/<file>``, else None.
+
+    ``<file>``: a file of ``robots/``, or the name of ``urdf`` (the served robot's URDF).
+    """
     if not uri.startswith(ASSET_PREFIX):
         return None
     name = uri[len(ASSET_PREFIX) :]
-    path = ROBOTS_DIR / name
-    if "/" in name or ".." in name or not path.is_file():
+    if "/" in name or ".." in name:
+        return None
+    path = urdf if urdf is not None and name == urdf.name else ROBOTS_DIR / name
+    if not path.is_file():
         return None
     return path.read_bytes()
 
@@ -147,7 +154,7 @@ def serve_foxglove(
     *,
     host: str = "127.0.0.1",
     port: int = DEFAULT_PORT,
-    world: str = "twil_wam",
+    world: str | Path = "twil_wam",
     urdf: str | Path | None = None,
     tf_rate_hz: float = DEFAULT_RATE_HZ,
     stop: threading.Event | None = None,
@@ -160,7 +167,8 @@ def serve_foxglove(
         bus: Open bus.
         host: Address to bind (``0.0.0.0`` for other machines).
         port: TCP port (0 = any free one).
-        world: Simulator world (its URDF and base: :func:`mobman.viz.link_frames.world_urdf`).
+        world: Simulator world: a robot file, packaged name or path (its simulated URDF, base
+            and groups: :meth:`mobman.viz.link_frames.LinkFrameStream.for_world`).
         urdf: Another URDF instead of the world's.
         tf_rate_hz: Link transforms per second of sim time, per source [Hz].
         stop: Set to end.
@@ -172,6 +180,7 @@ def serve_foxglove(
 
     Raises:
         FoxgloveUnavailable: foxglove-sdk is not installed.
+        ConfigError: ``world`` is no robot file that loads.
         MobmanError: The port cannot be bound.
     """
     foxglove = _sdk()
@@ -179,6 +188,7 @@ def serve_foxglove(
 
     stop = stop or threading.Event()
     links = LinkFrameStream.for_world(world, urdf=urdf, rate_hz=tf_rate_hz)
+    served = Path(links.kinematics.source)
     context = foxglove.Context()
     bridge = FoxgloveBridge(links, context)
     try:
@@ -188,7 +198,7 @@ def serve_foxglove(
             port=port,
             capabilities=[Capability.Parameters],
             server_listener=_listener(bridge, links.kinematics.urdf_xml),
-            asset_handler=robot_asset,
+            asset_handler=lambda uri: robot_asset(uri, served),
             context=context,
         )
     except Exception as exc:  # the SDK raises its own error types (port in use …)

@@ -52,7 +52,8 @@ def record_command(
         "twil_wam",
         "--world",
         envvar="MOBMAN_WORLD",
-        help="twil, wam or twil_wam: the URDF of the Foxglove link transforms.",
+        help="Robot file (a packaged robot's name, e.g. twil_wam, or a FILE.yaml) whose "
+        "simulated URDF the Foxglove link transforms follow.",
     ),
     urdf: Path | None = typer.Option(
         None, "--urdf", help="URDF of the link transforms instead of the world's."
