@@ -148,7 +148,9 @@ def register(app: typer.Typer) -> None:
         urdf: Path | None = typer.Option(
             None, "--urdf", help="Robot description (default robots/<world>.urdf)."
         ),
-        world: str = typer.Option("twil_wam", "--world", help="twil, wam or twil_wam."),
+        world: str = typer.Option(
+            "twil_wam", "--world", help="The robot file (packaged name or YAML path) of the URDF."
+        ),
         save: Path | None = typer.Option(
             None, "--save", help="Write an .rrd instead of streaming to a viewer."
         ),

@@ -272,12 +272,15 @@ class JointTarget(Message, frozen=True):
 
 
 class CartesianTarget(Message, frozen=True):
-    """Cartesian tool goal for the arm, in the shoulder frame (DH frame 0).
+    """Cartesian tool goal for the arm.
+
+    In the WAM's shoulder frame (DH frame 0); for other arms in their URDF's root frame (the
+    world for a fixed-base arm).
 
     Attributes:
         position_m: Tool position (x, y, z) [m].
         quaternion_xyzw: Tool orientation as a unit quaternion (x, y, z, w).
-        arm_angle_rad: Redundancy parameter φ of the IK; omitted = keep the current one.
+        arm_angle_rad: Redundancy parameter φ of the WAM's IK; omitted = keep the current one.
         duration_s: Requested duration of the motion [s]; 0 = as fast as the limits allow.
     """
 
