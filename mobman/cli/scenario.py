@@ -264,16 +264,27 @@ def reach(
     duration: float = typer.Option(
         30.0, "--duration", help="Longest simulated time [s] (it stops 1 s after the goal)."
     ),
+    robot: str | None = typer.Option(
+        None,
+        "--robot",
+        help="Robot file with one diff_drive and one arm group (its generated <group>_reach "
+        "controllers); default the thesis's Twil + WAM.",
+    ),
     json_file: Path | None = JsonOpt,
     plot_dir: Path | None = PlotOpt,
     log_dir: Path | None = LogOpt,
     placement: str | None = PlacementOpt,
 ) -> None:
-    """#18: the WAM's tool to a world point, base and arm on the whole-body Jacobian (ground-truth error)."""
+    """#18: an arm's tool to a world point, base and arm on the whole-body Jacobian (ground-truth error)."""
     _place(placement)
     from mobman.scenarios import reach as m
 
-    summary, data = m.run(point, duration_s=duration, log_dir=log_dir)
+    if robot is not None:
+        summary, data = _any_robot(
+            lambda: m.run(point, duration_s=duration, log_dir=log_dir, robot=robot)
+        )
+    else:
+        summary, data = m.run(point, duration_s=duration, log_dir=log_dir)
     _finish(summary, data, m.plot, json_file, plot_dir)
 
 

@@ -8,7 +8,12 @@ scenarios run a robot nobody configured. Every group gets a host ``<group>_ctrl`
   active at start), ``<group>_computed_torque`` and ``<group>_trajectory`` (``joint_trajectory``,
   velocity limits from the URDF), the last two falling back to the hold;
 * a ``diff_drive`` group: ``<group>_effort`` (active at start), ``<group>_linearizing`` and
-  ``<group>_backstepping`` (``nonsmooth_backstepping``), falling back to the effort controller.
+  ``<group>_backstepping`` (``nonsmooth_backstepping``), falling back to the effort controller;
+* a robot with one ``diff_drive`` group and one ``arm`` group, both halves of the whole-body reach
+  (:mod:`mobman.control.whole_body_reach`, switched in together): ``<base>_reach``
+  (``whole_body_reach_base``, constant K's of the URDF, falling back to the base's effort
+  controller) and ``<arm>_reach`` (``whole_body_reach_arm``, computed torque at
+  :data:`REACH_ARM_KP` / :data:`REACH_ARM_KD`, falling back to the arm's hold).
 
 Effort limits come from the robot file (the URDF's unless it overrides them); gains are the
 types' defaults. A user's own ``controllers.yaml`` replaces all of this.
@@ -29,6 +34,10 @@ __all__ = ["controllers_for_robot", "controllers_yaml", "host_of_group"]
 HOLD_NATURAL_FREQUENCY_RAD_S = 30.0
 #: controller_manager.update_rate of the generated configuration [Hz] (the simulator's tick).
 UPDATE_RATE_HZ = 1000
+#: Computed-torque gains of the generated ``<arm>_reach`` (ωn = 20 rad/s, ζ = 1, as the Twil +
+#: WAM's ``wam_reach``; the generated holds run at ωn = 30 rad/s on the same models).
+REACH_ARM_KP = 400.0
+REACH_ARM_KD = 40.0
 
 
 def host_of_group(group: str) -> str:
@@ -90,6 +99,27 @@ def controllers_for_robot(robot: RobotFile) -> dict[str, Any]:
             "type": "nonsmooth_backstepping",
             "params": {"effort_limits": limits},
             "fallback_controllers": [f"{b.name}_effort"],
+        }
+    if len(robot.bases) == 1 and len(robot.arms) == 1:
+        b, g = robot.bases[0], robot.arms[0]
+        out[f"{b.name}_reach"] = {
+            "robot": b.name,
+            "host": host_of_group(b.name),
+            "joints": list(b.wheels),
+            "type": "whole_body_reach_base",
+            "params": {
+                "effort_limits": [robot.effort_limits[j] for j in b.wheels],
+                "gain_schedule": False,
+            },
+            "fallback_controllers": [f"{b.name}_effort"],
+        }
+        out[f"{g.name}_reach"] = {
+            "robot": g.name,
+            "host": host_of_group(g.name),
+            "joints": list(g.joints),
+            "type": "whole_body_reach_arm",
+            "params": {"model": "pinocchio", "kp": REACH_ARM_KP, "kd": REACH_ARM_KD},
+            "fallback_controllers": [f"{g.name}_hold"],
         }
     return out
 
