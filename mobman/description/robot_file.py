@@ -498,4 +498,8 @@ def simulated_urdf(robot: RobotFile) -> Path:
     """The URDF a simulator loads for ``robot`` (:func:`mobman.description.urdf_prepare.prepared_urdf`)."""
     from mobman.description.urdf_prepare import prepared_urdf
 
-    return prepared_urdf(robot.urdf_path, robot.hold, free_root=not robot.fixed_base)
+    urdf = robot.urdf
+    wheels = [urdf.joint[w].child for b in robot.bases for w in b.wheels]
+    return prepared_urdf(
+        robot.urdf_path, robot.hold, free_root=not robot.fixed_base, wheel_links=wheels
+    )

@@ -13,6 +13,11 @@ it writes a copy (once per content, under ``$MOBMAN_CACHE_DIR`` or the temporary
   has to hold them;
 * every other link without an ``<inertial>`` gets :data:`BARE_LINK_MASS_KG`: PyBullet gives such
   a link 1 kg (a kilogram at a TIAGo's wrist frames that no model has), Pinocchio none;
+* each drive wheel link (``wheel_links``) whose collision is a cylinder collides as a sphere of
+  its radius: a flat cylinder stands on the floor on one point of a rim (PyBullet put the
+  TIAGo's right wheel on its outer rim, the left on its inner, 4 cm apart), so the base turned
+  about a point 19 mm off its axle centre and its odometry drifted 19 mm per radian; a sphere
+  touches at the centre of the tread, where the rolling model has it;
 * with ``free_root``, a root link without mass (a ``base_footprint``) gets
   :data:`ROOT_MASS_KG` and a tiny inertia: PyBullet makes a body whose root has no mass static,
   so a base whose root is a massless frame would never move.
@@ -135,6 +140,23 @@ def _give_bare_links_mass(root: ET.Element, root_link: str) -> bool:
     return changed
 
 
+def _round_wheels(root: ET.Element, wheel_links: frozenset[str]) -> bool:
+    changed = False
+    for link in root.findall("link"):
+        if link.get("name", "") not in wheel_links:
+            continue
+        for collision in link.findall("collision"):
+            geometry = collision.find("geometry")
+            cylinder = geometry.find("cylinder") if geometry is not None else None
+            if geometry is None or cylinder is None:
+                continue
+            radius = cylinder.get("radius", "0")
+            geometry.remove(cylinder)
+            ET.SubElement(geometry, "sphere", radius=radius)
+            changed = True
+    return changed
+
+
 def _root_link(root: ET.Element) -> str:
     children = {
         c.get("link", "") for j in root.findall("joint") if (c := j.find("child")) is not None
@@ -169,6 +191,7 @@ def prepared_urdf_text(
     search: Sequence[Path] | None = None,
     *,
     free_root: bool = False,
+    wheel_links: Sequence[str] = (),
 ) -> str | None:
     """The URDF ``text`` with meshes made absolute and ``hold`` joints welded (None: unchanged).
 
@@ -178,6 +201,7 @@ def prepared_urdf_text(
         hold: Joint name → position it is welded at [rad or m].
         search: Package path (default :func:`mobman.description.package_path.package_path`).
         free_root: The root is free (a base): give a massless root link a mass.
+        wheel_links: Drive wheel links whose cylinder collisions become spheres.
 
     Raises:
         ModelError: Not XML, or a mesh whose package is on no folder of the package path.
@@ -207,6 +231,7 @@ def prepared_urdf_text(
                 _weld(joint, float(hold[name]))
                 changed = True
     changed = _give_bare_links_mass(root, _root_link(root)) or changed
+    changed = _round_wheels(root, frozenset(wheel_links)) or changed
     if free_root:
         changed = _give_root_mass(root) or changed
     if not changed:
@@ -222,7 +247,13 @@ def cache_dir() -> Path:
     return folder
 
 
-def prepared_urdf(urdf_path: Path, hold: Mapping[str, float], *, free_root: bool = False) -> Path:
+def prepared_urdf(
+    urdf_path: Path,
+    hold: Mapping[str, float],
+    *,
+    free_root: bool = False,
+    wheel_links: Sequence[str] = (),
+) -> Path:
     """The file to load for ``urdf_path`` with ``hold`` (module docstring).
 
     Raises:
@@ -232,7 +263,9 @@ def prepared_urdf(urdf_path: Path, hold: Mapping[str, float], *, free_root: bool
         text = urdf_path.read_text()
     except OSError as exc:
         raise ModelError(f"cannot read {urdf_path}: {exc}", hint="give an existing URDF") from None
-    out = prepared_urdf_text(text, urdf_path.parent, hold, free_root=free_root)
+    out = prepared_urdf_text(
+        text, urdf_path.parent, hold, free_root=free_root, wheel_links=wheel_links
+    )
     if out is None:
         return urdf_path
     digest = hashlib.sha256(out.encode()).hexdigest()[:16]
