@@ -98,3 +98,25 @@ def test_the_tiago_base_reaches_a_goal_in_ground_truth(tmp_path):
     )
     assert summary["position_error_m"] < 0.02
     assert summary["heading_error_rad"] < math.radians(2.0)
+
+
+@pytest.mark.parametrize("name", sorted(ARMS))
+def test_every_generated_controller_configures_on_the_robot(name, tmp_path):
+    """Each controller generated for the robot (effort, hold, computed torque, trajectory, cartesian; the base's and the reach on the TIAGo) configures with its context."""
+    from mobman.control import create_controller
+    from mobman.control.config import parse_controllers_config
+    from mobman.control.context import ControllerContext
+    from mobman.control.generate import controllers_for_robot
+    from mobman.description import load_robot_file
+
+    robot = load_robot_file(_robot(name, tmp_path))
+    config = parse_controllers_config(controllers_for_robot(robot))
+    kinds = {g.kind for g in robot.groups.values()}
+    assert len(config.controllers) == 5 * len(robot.arms) + 3 * len(robot.bases) + (
+        2 if {"arm", "diff_drive"} <= kinds else 0
+    )
+    for cname, entry in config.controllers.items():
+        controller = create_controller(entry.type, cname)
+        params = {**entry.params, **({"joints": list(entry.joints)} if entry.joints else {})}
+        controller.configure(params, ControllerContext(robot=robot, group=entry.robot))
+        assert controller.state.value == "inactive", cname

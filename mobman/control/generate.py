@@ -5,8 +5,9 @@
 scenarios run a robot nobody configured. Every group gets a host ``<group>_ctrl``:
 
 * an arm group: ``<group>_effort`` (``effort_forward``), ``<group>_hold`` (``gravity_hold``,
-  active at start), ``<group>_computed_torque`` and ``<group>_trajectory`` (``joint_trajectory``,
-  velocity limits from the URDF), the last two falling back to the hold;
+  active at start), ``<group>_computed_torque``, ``<group>_trajectory`` (``joint_trajectory``,
+  velocity limits from the URDF) and ``<group>_cartesian`` (``cartesian_goal``: numerical IK in
+  the URDF's root frame), falling back to the hold;
 * a ``diff_drive`` group: ``<group>_effort`` (active at start), ``<group>_linearizing`` and
   ``<group>_backstepping`` (``nonsmooth_backstepping``), falling back to the effort controller;
 * a robot with one ``diff_drive`` group and one ``arm`` group, both halves of the whole-body reach
@@ -75,6 +76,12 @@ def controllers_for_robot(robot: RobotFile) -> dict[str, Any]:
         out[f"{g.name}_trajectory"] = {
             **common,
             "type": "joint_trajectory",
+            "params": {"model": "pinocchio"},
+            "fallback_controllers": [f"{g.name}_hold"],
+        }
+        out[f"{g.name}_cartesian"] = {
+            **common,
+            "type": "cartesian_goal",
             "params": {"model": "pinocchio"},
             "fallback_controllers": [f"{g.name}_hold"],
         }
