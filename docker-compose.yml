@@ -17,6 +17,11 @@
 #
 # x-mobman (ignored by docker compose) tells `mobman up` the liveliness token each service
 # declares (<prefix>/alive/<alive>) and, for the router, what runs locally instead of zenohd.
+#
+# This is the thesis robot's topology. `mobman up --robot robot.yaml` runs any robot file on it:
+# the controller hosts (alive host/...) make way for one `services.ctrl` host <group>_ctrl per
+# group of the robot, ident (the Twil's identification) is left out, and the sim, recorder and
+# supervisor get the robot file and its controllers.yaml (mobman.runtime.stack.robot_topology).
 
 x-mobman:
   # Placements: which services share a process (`mobman up --placement NAME`, `mobman scenario …

@@ -2,14 +2,22 @@
 
 The whole stack of ``docker-compose.yml`` as local processes, without containers.
 
-``mobman up [--config stack.toml] [--world twil|wam|twil_wam] [--realtime] [--record FILE] [--view]
-[--endpoint E] [--detach]`` starts the router on the stack's endpoint (``tcp/127.0.0.1:7447``,
-or ``$MOBMAN_CONNECT``: the one every other ``mobman`` command connects to by default) and sim,
-twil_ctrl, wam_ctrl, ident, supervisor (and the recorder with ``--record``, the Rerun viewer with
-``--view``), waits for their liveliness, prints a status table and keeps watching: a service that
-exits or loses its liveliness is reported. Ctrl-C, SIGTERM or ``mobman down`` stops everything
-(SIGTERM to each process group, SIGKILL after 5 s). With ``--detach`` it returns once every
-service is live and the stack runs on in the background.
+``mobman up [--config stack.toml] [--world twil|wam|twil_wam | --robot robot.yaml]
+[--controllers controllers.yaml] [--realtime] [--record FILE] [--view] [--endpoint E] [--detach]``
+starts the router on the stack's endpoint (``tcp/127.0.0.1:7447``, or ``$MOBMAN_CONNECT``: the
+one every other ``mobman`` command connects to by default) and sim, twil_ctrl, wam_ctrl, ident,
+supervisor (and the recorder with ``--record``, the Rerun viewer with ``--view``), waits for their
+liveliness, prints a status table and keeps watching: a service that exits or loses its liveliness
+is reported. Ctrl-C, SIGTERM or ``mobman down`` stops everything (SIGTERM to each process group,
+SIGKILL after 5 s). With ``--detach`` it returns once every service is live and the stack runs on
+in the background.
+
+``--robot`` runs any robot file instead of the thesis world
+(:func:`mobman.runtime.stack.robot_topology`): the sim on that file, one ``services.ctrl`` host
+``<group>_ctrl`` per group, the supervisor, and the recorder / viewer when asked. The hosts and the
+supervisor read ``--controllers``, or a controllers.yaml generated for the robot
+(:func:`mobman.control.generate.controllers_yaml`) into the log folder. ident, the Twil's
+identification, runs with the thesis robots only.
 """
 
 from __future__ import annotations
@@ -55,8 +63,8 @@ def _table(rows: list[Any], prefix: str, endpoint: str) -> Any:
 def read_stack_config(path: Path) -> dict[str, Any]:
     """The ``[stack]`` table of a stack.toml (or the whole file if it has none).
 
-    Keys: compose, prefix, world, realtime, record, view, without, log_dir, controllers, wait_s, placement
-    and an ``[stack.env]`` table of extra interpolation variables.
+    Keys: compose, prefix, world, robot, realtime, record, view, without, log_dir, controllers, wait_s,
+    placement and an ``[stack.env]`` table of extra interpolation variables.
     """
     from mobman.runtime.config import read_file
 
@@ -66,6 +74,7 @@ def read_stack_config(path: Path) -> dict[str, Any]:
         "compose",
         "prefix",
         "world",
+        "robot",
         "realtime",
         "record",
         "view",
@@ -102,16 +111,21 @@ def run_up(
     endpoint: str | None = None,
     stop: threading.Event | None = None,
     echo: Any = None,
+    robot: str | Path | None = None,
 ) -> int:
     """Start the stack, watch it until ``stop`` (or SIGTERM/SIGINT), stop it.
+
+    ``robot`` (a robot file's path or packaged name) runs that robot instead of ``world`` (module
+    docstring).
 
     Returns the exit code (0, or 1 if a service died on the way).
 
     Raises:
         EndpointTaken: Something already listens on ``endpoint`` (the message says what).
-        ConfigError: ``endpoint`` is not ``tcp/<host>:<port>``.
+        ConfigError: ``endpoint`` is not ``tcp/<host>:<port>``, or a bad robot file.
     """
     from rich.console import Console
+    from rich.markup import escape
 
     from mobman.bus.config import endpoint_host_port, stack_endpoints
     from mobman.errors import EndpointTaken
@@ -122,6 +136,7 @@ def run_up(
         DEFAULT_PLACEMENT,
         LocalStack,
         load_topology,
+        robot_topology,
         stack_variables,
     )
 
@@ -131,6 +146,13 @@ def run_up(
     host, port = endpoint_host_port(endpoint)
     if not endpoint_free(endpoint):
         raise EndpointTaken(endpoint, stack_state.endpoint_holder(endpoint))
+    log_dir = Path(
+        log_dir or Path("out") / "logs" / f"up_{time.strftime('%Y%m%d_%H%M%S')}"
+    ).resolve()
+    robot_file = None
+    notes: list[str] = []
+    if robot is not None:
+        robot_file, controllers, notes = _robot_setup(robot, controllers, log_dir)
     variables = stack_variables(
         prefix=prefix,
         world=world,
@@ -140,14 +162,24 @@ def run_up(
         router_port=port,
         router_host=host,
         extra=env,
+        robot=robot_file,
     )
-    topology = load_topology(compose or COMPOSE_FILE, variables).placed(
-        placement or DEFAULT_PLACEMENT, without or ()
-    )
+    topology = load_topology(compose or COMPOSE_FILE, variables)
+    if robot_file is not None:
+        assert controllers is not None
+        kept = {s.name for s in topology.services if not (s.alive or "").startswith("host/")}
+        topology = robot_topology(topology, robot_file, controllers)
+        left = sorted(kept - {s.name for s in topology.services})
+        if left:
+            notes.append(
+                f"left out: {', '.join(left)} (the thesis robots' only: ident identifies the "
+                "Twil's base)"
+            )
+            without = [w for w in without or () if w not in left]
+    topology = topology.placed(placement or DEFAULT_PLACEMENT, without or ())
     profiles = [p for p, on in (("record", record is not None), ("view", view)) if on]
-    log_dir = Path(
-        log_dir or Path("out") / "logs" / f"up_{time.strftime('%Y%m%d_%H%M%S')}"
-    ).resolve()
+    for note in notes:
+        say(escape(note))
     stack = LocalStack(
         topology,
         prefix,
@@ -230,6 +262,46 @@ def run_up(
     return 1 if failed else 0
 
 
+#: How the lines ``mobman up --robot`` says before starting begin (``--detach`` repeats them).
+_ROBOT_NOTES = ("robot ", "controllers ", "left out: ")
+
+
+def _robot_setup(
+    robot: str | Path, controllers: Path | None, log_dir: Path
+) -> tuple[Any, Path, list[str]]:
+    """The robot file of ``--robot``, its controllers file and what ``mobman up`` says about them.
+
+    The controllers file is generated into ``log_dir`` when not given.
+
+    Raises:
+        ConfigError: No such robot file, or one that does not load.
+    """
+    from mobman.control.generate import controllers_yaml
+    from mobman.description import load_robot_file
+    from mobman.runtime.stack import robot_hosts
+
+    robot_file = load_robot_file(robot, key="--robot")
+    if controllers is None:
+        log_dir.mkdir(parents=True, exist_ok=True)
+        controllers = log_dir / f"controllers_{robot_file.name}.yaml"
+        controllers.write_text(controllers_yaml(robot_file))
+        origin = "generated; --controllers FILE to give your own"
+    else:
+        controllers = Path(controllers).resolve()
+        if not controllers.is_file():
+            raise ConfigError("--controllers", "an existing controllers.yaml", str(controllers))
+        origin = "given"
+    hosts = ", ".join(
+        f"{host} ({robot_file.groups[group].kind} {group})"
+        for group, host in robot_hosts(robot_file)
+    )
+    notes = [
+        f"robot {robot_file.name} ({robot_file.path}): hosts {hosts}",
+        f"controllers {controllers} ({origin})",
+    ]
+    return robot_file, controllers, notes
+
+
 def detach_up(argv: list[str], endpoint: str, log_dir: Path, wait_s: float, echo: Any) -> int:
     """Run ``mobman up ARGV`` in the background and wait until its stack is live.
 
@@ -250,6 +322,7 @@ def detach_up(argv: list[str], endpoint: str, log_dir: Path, wait_s: float, echo
         raise EndpointTaken(endpoint, stack_state.endpoint_holder(endpoint))
     log_dir.mkdir(parents=True, exist_ok=True)
     log_path = log_dir / "up.log"
+    offset = log_path.stat().st_size if log_path.exists() else 0
     with open(log_path, "ab") as log:
         child = subprocess.Popen(
             [
@@ -285,6 +358,13 @@ def detach_up(argv: list[str], endpoint: str, log_dir: Path, wait_s: float, echo
             echo(f"[red]mobman up did not come up[/] (log {log_path}):\n" + "\n".join(tail))
             return 1
         time.sleep(0.1)
+    with open(log_path, "rb") as f:  # what it said of the robot before starting
+        f.seek(offset)
+        for line in f.read().decode(errors="replace").splitlines():
+            if line.startswith("starting "):
+                break
+            if line.startswith(_ROBOT_NOTES):
+                echo(line, markup=False)
     echo(_table(status_rows(state), state.prefix, state.endpoint))
     echo(f"stack up on {state.endpoint} (mobman up pid {child.pid}; logs in {log_dir})")
     echo("  mobman status · mobman logs SERVICE [-f] · mobman down")
@@ -347,10 +427,22 @@ def register(app: typer.Typer) -> None:
         config: Path | None = typer.Option(
             None,
             "--config",
-            help="stack.toml ([stack] compose, prefix, world, realtime, record, view, without, env).",
+            help="stack.toml ([stack] compose, prefix, world, robot, controllers, realtime, record, view, without, env).",
         ),
         world: str | None = typer.Option(
-            None, "--world", help="twil, wam or twil_wam (default twil_wam)."
+            None, "--world", help="The thesis world: twil, wam or twil_wam (default twil_wam)."
+        ),
+        robot: str | None = typer.Option(
+            None,
+            "--robot",
+            help="Run this robot file instead (a YAML path or packaged name): the sim on it, one "
+            "controller host <group>_ctrl per group, the supervisor.",
+        ),
+        controllers: Path | None = typer.Option(
+            None,
+            "--controllers",
+            help="controllers.yaml of the hosts and the supervisor (default: the repository's; "
+            "with --robot one generated for the robot, written to the log folder).",
         ),
         realtime: bool | None = typer.Option(
             None, "--realtime/--lockstep", help="Simulator pacing (default lockstep)."
@@ -392,7 +484,7 @@ def register(app: typer.Typer) -> None:
             help="Run in the background: return once every service is live.",
         ),
     ) -> None:
-        """Start the stack (router, sim, twil_ctrl, wam_ctrl, ident, supervisor) as local processes."""
+        """Start the stack (router, sim, twil_ctrl, wam_ctrl, ident, supervisor; with --robot the robot's hosts) as local processes."""
         import sys
 
         from rich.console import Console
@@ -409,6 +501,19 @@ def register(app: typer.Typer) -> None:
 
         endpoint = endpoint or stack_endpoints()[0]
         endpoint_host_port(endpoint)  # a ConfigError before anything starts
+        given_robot = robot
+        robot = pick(robot, "robot", None)
+        # --robot on the command line wins over the file's world; both at one level conflict
+        if robot and (world is not None or (given_robot is None and "world" in file_cfg)):
+            raise ConfigError(
+                "--world",
+                "no world with --robot (the robot file is the world)",
+                world or file_cfg.get("world"),
+            )
+        if robot:
+            from mobman.description import load_robot_file
+
+            load_robot_file(robot, key="--robot")  # a ConfigError here, not in the background
         if detach:
             argv = (
                 [a for a in sys.argv[2:] if a not in ("--detach", "-d")]
@@ -437,12 +542,13 @@ def register(app: typer.Typer) -> None:
             view=bool(pick(view, "view", False)),
             without=list(pick(without, "without", []) or []),
             log_dir=path(pick(log_dir, "log_dir", None)),
-            controllers=path(file_cfg.get("controllers")),
+            controllers=path(pick(controllers, "controllers", None)),
             wait_s=float(file_cfg.get("wait_s", 60.0)),
             env={str(k): str(v) for k, v in (file_cfg.get("env") or {}).items()},
             placement=pick(placement, "placement", None),
             state_file=state_file,
             endpoint=endpoint,
+            robot=None if robot in (None, "") else str(robot),
         )
         raise typer.Exit(code)
 
@@ -509,7 +615,7 @@ def register(app: typer.Typer) -> None:
     def logs(
         service: str = typer.Argument(
             ...,
-            help="A service of the stack (sim, twil_ctrl, supervisor …; `up` for mobman up's own).",
+            help="A service of the stack (sim, twil_ctrl or <group>_ctrl, supervisor …; `up` for mobman up's own).",
         ),
         follow: bool = typer.Option(
             False, "--follow", "-f", help="Keep printing what it writes (Ctrl-C stops)."

@@ -16,7 +16,10 @@ same commands and environment, as child processes of this machine:
 * ``${VAR}``, ``${VAR:-default}`` and ``$$`` are interpolated as docker compose does, from the
   variables :func:`stack_variables` builds out of ``mobman up``'s options;
 * services with ``profiles`` start only when one of their profiles is enabled (``record``,
-  ``view``), as with ``docker compose --profile``.
+  ``view``), as with ``docker compose --profile``;
+* the file's topology is the thesis robot's (``--world twil|wam|twil_wam``); :func:`robot_topology`
+  turns it into the stack of any robot file (``mobman up --robot robot.yaml``): one generic
+  controller host per group of the robot in place of the file's hosts.
 
 Each service declares a liveliness token ``<prefix>/alive/<x-mobman.alive>``; :meth:`LocalStack.start`
 waits for all of them, :meth:`LocalStack.poll` reports services that exited or lost their token,
@@ -35,13 +38,16 @@ import uuid
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import yaml
 
 from mobman.errors import ConfigError
 from mobman.resources import data_dir
 from mobman.runtime.launch import Machine, ProcessGroup, ServiceProcess, free_port
+
+if TYPE_CHECKING:
+    from mobman.description import RobotFile
 
 #: The compose file shipped with the repository.
 COMPOSE_FILE = data_dir() / "docker-compose.yml"
@@ -51,6 +57,10 @@ COMPOSE_FILE = data_dir() / "docker-compose.yml"
 DEFAULT_PLACEMENT = "colocated"
 #: Environment variable set in every process ``mobman up`` starts (finds them all again).
 MARKER_ENV = "MOBMAN_UP_ID"
+#: The packaged robots of the thesis: the worlds of the compose file's own topology (``--world``).
+THESIS_WORLDS = ("twil", "wam", "twil_wam")
+#: The compose file's services that only a thesis robot runs (the Twil's identification).
+THESIS_ONLY = ("ident",)
 
 _VAR = re.compile(
     r"\$(?:\$|\{(?P<braced>[A-Za-z_][A-Za-z0-9_]*)(?::?-(?P<default>[^}]*))?\}|(?P<plain>[A-Za-z_][A-Za-z0-9_]*))"
@@ -313,16 +323,21 @@ def stack_variables(
     router_port: int | None = None,
     router_host: str | None = None,
     extra: Mapping[str, str] | None = None,
+    robot: RobotFile | None = None,
 ) -> dict[str, str]:
-    """The interpolation variables of ``mobman up``'s options (on top of the environment)."""
-    if world not in ("twil", "wam", "twil_wam"):
+    """The interpolation variables of ``mobman up``'s options (on top of the environment).
+
+    With ``robot`` (``mobman up --robot``) the world is that robot file (:func:`robot_world`) and
+    ``world`` is not used.
+    """
+    if robot is None and world not in THESIS_WORLDS:
         raise ConfigError("--world", "twil, wam or twil_wam", world)
     out = dict(os.environ)
     out.update(extra or {})
     out.update(
         {
             "MOBMAN_PREFIX": prefix,
-            "MOBMAN_WORLD": world,
+            "MOBMAN_WORLD": world if robot is None else robot_world(robot),
             "MOBMAN_SIM_MODE": "realtime" if realtime else "lockstep",
         }
     )
@@ -338,6 +353,111 @@ def stack_variables(
     if router_host is not None:
         out["MOBMAN_ROUTER_HOST"] = router_host
     return out
+
+
+def is_thesis_robot(robot: RobotFile) -> bool:
+    """Whether ``robot`` is a packaged thesis robot (``twil``, ``wam``, ``twil_wam``)."""
+    from mobman.resources import robots_dir
+
+    return (
+        robot.name in THESIS_WORLDS
+        and robot.path == (robots_dir() / f"{robot.name}.yaml").resolve()
+    )
+
+
+def robot_world(robot: RobotFile) -> str:
+    """What the services' ``--world`` names for ``robot``: a thesis robot's name, else its file."""
+    if is_thesis_robot(robot):
+        return robot.name
+    if robot.path is None:
+        raise ConfigError("--robot", "a robot file (YAML)", robot.name)
+    return str(robot.path)
+
+
+def robot_hosts(robot: RobotFile) -> list[tuple[str, str]]:
+    """(group, controller host) of each group of ``robot``, in file order (``<group>_ctrl``).
+
+    The thesis's ``twil_wam`` gives the compose file's own hosts: (twil, twil_ctrl), (wam, wam_ctrl).
+    """
+    from mobman.control.generate import host_of_group
+
+    return [(name, host_of_group(name)) for name in robot.groups]
+
+
+def _is_host(spec: ServiceSpec) -> bool:
+    return spec.alive is not None and spec.alive.startswith("host/")
+
+
+def robot_topology(topology: Topology, robot: RobotFile, controllers: Path) -> Topology:
+    """``topology`` (the thesis's) running ``robot`` instead: the stack of ``mobman up --robot``.
+
+    * The file's controller hosts (``x-mobman.alive: host/…``) make way, at the first one's place
+      and with its environment, for one generic host per group (:func:`robot_hosts`):
+      ``python -m services.ctrl --robot-file FILE --robot GROUP --config CONTROLLERS``,
+      liveliness ``host/<group>_ctrl``; placements naming the file's hosts name these instead.
+    * :data:`THESIS_ONLY` services are left out unless ``robot`` is a thesis robot.
+
+    The ``--world`` of the sim, the recorder and the viewer and the supervisor's ``--config`` come
+    from the variables (``stack_variables(robot=robot, controllers=controllers)``: the robot file,
+    and the same controllers file as the hosts').
+
+    Raises:
+        ConfigError: The topology has no controller host to replace, or ``robot`` no file.
+    """
+    old = [s for s in topology.services if _is_host(s)]
+    if not old:
+        raise ConfigError(
+            f"{topology.path}: services",
+            "controller hosts (x-mobman.alive: host/<name>) to run the robot's groups on",
+            "none",
+        )
+    where = str(robot.path) if robot.path is not None else robot_world(robot)
+    hosts = [
+        replace(
+            old[0],
+            name=host,
+            command=(
+                "python",
+                "-m",
+                "services.ctrl",
+                "--robot-file",
+                where,
+                "--robot",
+                group,
+                "--config",
+                str(Path(controllers).resolve()),
+            ),
+            alive=f"host/{host}",
+        )
+        for group, host in robot_hosts(robot)
+    ]
+    names = [h.name for h in hosts]
+    old_names = {s.name for s in old}
+    thesis = is_thesis_robot(robot)
+    services: list[ServiceSpec] = []
+    for spec in topology.services:
+        if _is_host(spec):
+            if spec is old[0]:
+                services += hosts
+            continue
+        if spec.name in THESIS_ONLY and not thesis:
+            continue
+        services.append(spec)
+    placements: dict[str, dict[str, tuple[str, ...]]] = {}
+    for pname, groups in topology.placements.items():
+        placed: dict[str, tuple[str, ...]] = {}
+        for host, members in groups.items():
+            if host in old_names:
+                continue
+            out: list[str] = []
+            for m in members:
+                if m not in old_names:
+                    out.append(m)
+                elif not set(names) & set(out):
+                    out += names
+            placed[host] = tuple(out)
+        placements[pname] = placed
+    return replace(topology, services=tuple(services), placements=placements)
 
 
 def local_argv(command: Sequence[str]) -> list[str]:
@@ -665,8 +785,14 @@ __all__ = [
     "Topology",
     "LocalStack",
     "ServiceStatus",
+    "THESIS_WORLDS",
+    "THESIS_ONLY",
     "load_topology",
     "stack_variables",
+    "is_thesis_robot",
+    "robot_world",
+    "robot_hosts",
+    "robot_topology",
     "interpolate",
     "local_argv",
     "rewrite_endpoints",
