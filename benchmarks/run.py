@@ -76,20 +76,47 @@ def full_stack(
     placement: str = "isolated",
     warmup_s: float = 1.0,
 ) -> dict[str, float]:
-    """Run ``body(stack, bus)`` against the compose topology as local processes (recorder on), with ``placement`` applied (``isolated``: a process per service; ``colocated``: hosts in the sim), ``warmup_s`` after the claims are installed."""
+    """Run ``body(stack, bus)`` against the compose topology as local processes (recorder on), with ``placement`` applied (``isolated``: a process per service; ``colocated``: hosts in the sim), ``warmup_s`` after the claims are installed.
+
+    ``world``: a thesis world (the compose file's topology), or a robot file's path (its
+    ``mobman up --robot`` topology: one generated host per group, no ident).
+    """
     from mobman.runtime.launch import free_port
-    from mobman.runtime.stack import COMPOSE_FILE, LocalStack, load_topology, stack_variables
+    from mobman.runtime.stack import (
+        COMPOSE_FILE,
+        THESIS_WORLDS,
+        LocalStack,
+        load_topology,
+        robot_topology,
+        stack_variables,
+    )
 
     port = free_port()
     prefix = f"bench{port}"
+    robot = None
+    controllers = None
+    if world not in THESIS_WORLDS:
+        from mobman.control.generate import controllers_yaml
+        from mobman.description import load_robot_file
+
+        robot = load_robot_file(world)
+        log_dir.mkdir(parents=True, exist_ok=True)
+        controllers = log_dir / f"controllers_{robot.name}.yaml"
+        controllers.write_text(controllers_yaml(robot))
     variables = stack_variables(
         prefix=prefix,
         world=world,
         realtime=realtime,
         record=log_dir / "stack.mcap",
         router_port=port,
+        robot=robot,
+        controllers=controllers,
     )
-    topology = load_topology(COMPOSE_FILE, variables).placed(placement)
+    topology = load_topology(COMPOSE_FILE, variables)
+    if robot is not None:
+        assert controllers is not None
+        topology = robot_topology(topology, robot, controllers)
+    topology = topology.placed(placement)
     with LocalStack(
         topology, prefix, log_dir, profiles=("record",), router_port=port, wait_s=90.0
     ) as stack:
@@ -167,6 +194,10 @@ def lockstep_rtf(
     )
     out["bare_rtf"] = sim_step.bare_ticks_per_s(world) * 1e-3
     return out
+
+
+#: The third-party mobile manipulator of the benchmarks (PyPI's example-robot-data).
+TIAGO = Path(__file__).resolve().parent.parent / "examples" / "robots" / "tiago.yaml"
 
 
 #: Realtime runs: seconds after the claims are installed that no window counts. Start-up (the
@@ -332,6 +363,25 @@ def build(
                 f"real time needs {totals[p] / 1000:.2f} cores"
                 + (" (target ≤ 1500 µs, recorder ≤ 250 µs)" if p == "isolated" else ""),
             )
+    if "lockstep" in only:
+        tiago = lockstep_rtf(
+            str(TIAGO), 3.0 if quick else 10.0, tmp / "lockstep_tiago_colocated", "colocated"
+        )
+        tiago_cpu = {
+            k.split(".", 1)[1]: v for k, v in tiago.items() if k.startswith("cpu_us.") and v > 0.5
+        }
+        keys["lockstep_rtf_tiago_all_colocated"] = tiago["rtf"]
+        keys["cpu_us_per_tick_tiago_all_colocated"] = sum(tiago_cpu.values())
+        keys["bare_rtf_tiago"] = tiago["bare_rtf"]
+        add(
+            f"lockstep real-time factor `tiago` (examples/robots/tiago.yaml), all services, colocated ({tiago['services']:.0f} processes)",
+            f"{tiago['rtf']:.2f}×; {sum(tiago_cpu.values()):.0f} µs per tick: "
+            + ", ".join(
+                f"{k} {v:.0f}" for k, v in sorted(tiago_cpu.items(), key=lambda kv: -kv[1])
+            ),
+            f"bare PyBullet {tiago['bare_rtf']:.1f}×",
+            f"{tiago['rtf'] / tiago['bare_rtf']:.3f} of bare; misses {tiago['misses']:.0f} (target ≥ 2.0)",
+        )
     if "realtime" in only:
         seconds = 10.0 if quick else 60.0
         both = {p: realtime_1khz(seconds, tmp / f"realtime_{p}", p) for p in PLACEMENTS}
