@@ -61,6 +61,7 @@ import yaml
 
 from mobman.description.package_path import PACKAGE_PREFIX, package_path, resolve_package_uri
 from mobman.description.urdf import UrdfInfo, UrdfJoint, read_urdf
+from mobman.description.urdf_prepare import rotation_of_rpy
 from mobman.errors import ModelError
 
 __all__ = [
@@ -325,19 +326,7 @@ def _finite_or_none(value: float) -> float | None:
 
 def _rotation(rpy: Sequence[float]) -> np.ndarray:
     """R = Rz(yaw) Ry(pitch) Rx(roll) (URDF's fixed-axis roll, pitch, yaw)."""
-    r, p, y = rpy
-    cr, sr, cp, sp, cy, sy = (
-        math.cos(r),
-        math.sin(r),
-        math.cos(p),
-        math.sin(p),
-        math.cos(y),
-        math.sin(y),
-    )
-    rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
-    ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
-    rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
-    return np.asarray(rz @ ry @ rx)
+    return rotation_of_rpy(rpy)
 
 
 @dataclass(frozen=True)
@@ -837,16 +826,9 @@ def joint_inertias(info: UrdfInfo, positions: Mapping[str, float]) -> dict[str, 
         model = pin.buildModelFromUrdf(str(info.path))
     except (ImportError, RuntimeError, ValueError):
         return {}
-    data = model.createData()
-    q = pin.neutral(model)
-    for jid in range(1, model.njoints):
-        jm = model.joints[jid]
-        value = float(positions.get(model.names[jid], 0.0))
-        if jm.nq == 2:
-            q[jm.idx_q], q[jm.idx_q + 1] = math.cos(value), math.sin(value)
-        elif jm.nq == 1:
-            q[jm.idx_q] = value
-    mass = pin.crba(model, data, q)
+    from mobman.models.arm_pinocchio import configuration
+
+    mass = pin.crba(model, model.createData(), configuration(model, positions))
     return {
         model.names[jid]: float(mass[model.joints[jid].idx_v, model.joints[jid].idx_v])
         for jid in range(1, model.njoints)

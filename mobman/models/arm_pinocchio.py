@@ -27,7 +27,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from mobman.errors import ModelError
 
-__all__ = ["ArmPinocchioModel", "GRAVITY_M_S2"]
+__all__ = [
+    "ArmPinocchioModel",
+    "GRAVITY_M_S2",
+    "configuration",
+    "reduced_model",
+    "set_joint_position",
+]
 
 GRAVITY_M_S2 = 9.81
 
@@ -77,15 +83,7 @@ class ArmPinocchioModel:
                 hint="name the arm's joints as the URDF does",
                 joints=tuple(joints),
             )
-        locked = dict(locked_positions or {})
-        lock_ids = [full.getJointId(n) for n in names[1:] if n not in joints]
-        if lock_ids:
-            q_ref = pin.neutral(full)
-            for jid in lock_ids:
-                _set_joint(full, q_ref, jid, float(locked.get(names[jid], 0.0)))
-            model = pin.buildReducedModel(full, lock_ids, q_ref)
-        else:
-            model = full
+        model = reduced_model(full, joints, locked_positions or {})
         if not model.existFrame(tool_frame):
             raise ModelError(
                 f"URDF {urdf_path} has no frame '{tool_frame}'",
@@ -196,9 +194,39 @@ class ArmPinocchioModel:
         return cast("NDArray[np.float64]", jac if self._identity else jac[:, self._from_pin])
 
 
-def _set_joint(model: pin.Model, q: NDArray[np.float64], jid: int, value: float) -> None:
+def set_joint_position(model: pin.Model, q: NDArray[np.float64], jid: int, value: float) -> None:
+    """Write joint ``jid``'s position ``value`` [rad or m] into the configuration ``q``.
+
+    An unbounded revolute joint (nq 2) takes (cos, sin); joints with more coordinates are left.
+    """
     j = model.joints[jid]
-    if j.nq == 2 and j.nv == 1:  # unbounded revolute: (cos, sin)
+    if j.nq == 2 and j.nv == 1:
         q[j.idx_q], q[j.idx_q + 1] = math.cos(value), math.sin(value)
     elif j.nq == 1:
         q[j.idx_q] = value
+
+
+def configuration(model: pin.Model, positions: Mapping[str, float]) -> NDArray[np.float64]:
+    """The configuration of ``model`` with its joints at ``positions`` (neutral where not given)."""
+    q = pin.neutral(model)
+    for jid in range(1, model.njoints):
+        set_joint_position(model, q, jid, float(positions.get(model.names[jid], 0.0)))
+    return cast("NDArray[np.float64]", q)
+
+
+def reduced_model(
+    full: pin.Model, free: Sequence[str] | set[str], locked: Mapping[str, float], first: int = 1
+) -> pin.Model:
+    """``full`` with every joint from index ``first`` on that is not in ``free`` locked.
+
+    Each locked joint stands at ``locked[name]`` (0 when not given); ``full`` itself when
+    nothing is locked (``first`` 2 skips a root joint such as a planar base's).
+    """
+    names = list(full.names)
+    lock_ids = [full.getJointId(n) for n in names[first:] if n not in free]
+    if not lock_ids:
+        return full
+    q_ref = pin.neutral(full)
+    for jid in lock_ids:
+        set_joint_position(full, q_ref, jid, float(locked.get(names[jid], 0.0)))
+    return pin.buildReducedModel(full, lock_ids, q_ref)

@@ -76,7 +76,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from typing import Any, cast
+from typing import cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -211,16 +211,9 @@ class _MobileBody:
 
         self._pin = pin
         full = pin.buildModelFromXML(xml, pin.JointModelPlanar())
-        free = {*wheels, *arm_joints}
-        names = list(full.names)
-        lock_ids = sorted(full.getJointId(n) for n in names[2:] if n not in free)
-        if lock_ids:
-            q_ref = pin.neutral(full)
-            for jid in lock_ids:
-                _set_joint(full, q_ref, jid, float(locked.get(names[jid], 0.0)))
-            model = pin.buildReducedModel(full, lock_ids, q_ref)
-        else:
-            model = full
+        from mobman.models.arm_pinocchio import reduced_model
+
+        model = reduced_model(full, {*wheels, *arm_joints}, locked, first=2)
         self.model = model
         self.data = model.createData()
         self.wheel_radius_m = float(radius_m)
@@ -322,14 +315,6 @@ class _MobileBody:
             "NDArray[np.float64]",
             self._s_nu.T @ self._pin.nonLinearEffects(self.model, self.data, q, nu),
         )
-
-
-def _set_joint(model: Any, q: NDArray[np.float64], jid: int, value: float) -> None:
-    j = model.joints[jid]
-    if j.nq == 2 and j.nv == 1:  # unbounded revolute: (cos, sin)
-        q[j.idx_q], q[j.idx_q + 1] = math.cos(value), math.sin(value)
-    elif j.nq == 1:
-        q[j.idx_q] = value
 
 
 class ModelBackend:
@@ -777,9 +762,9 @@ def _axle_centre(
 
     model = pin.buildModelFromXML(xml)
     data = model.createData()
-    q = pin.neutral(model)
-    for jid in range(1, model.njoints):
-        _set_joint(model, q, jid, float(positions.get(model.names[jid], 0.0)))
+    from mobman.models.arm_pinocchio import configuration
+
+    q = configuration(model, positions)
     pin.forwardKinematics(model, data, q)
     mid = 0.5 * (
         np.array(data.oMi[model.getJointId(wheels[0])].translation)
