@@ -98,7 +98,8 @@ def _below(kinematics: UrdfKinematics, joint: str) -> set[tuple[str, str]]:
 
 def _pinocchio_in_root(urdf: Path, q: dict[str, float], frame: str) -> np.ndarray:
     """``frame`` in the root link by Pinocchio's forward kinematics (root welded; other joints at 0)."""
-    pin = pytest.importorskip("pinocchio")
+    import pinocchio as pin
+
     model = pin.buildModelFromUrdf(str(urdf))
     data = model.createData()
     config = pin.neutral(model)
