@@ -275,7 +275,7 @@ def reach(
     log_dir: Path | None = LogOpt,
     placement: str | None = PlacementOpt,
 ) -> None:
-    """#18: an arm's tool to a world point, base and arm on the whole-body Jacobian (ground-truth error)."""
+    """An arm's tool to a world point, base and arm on the whole-body Jacobian (ground-truth error)."""
     _place(placement)
     from mobman.scenarios import reach as m
 
