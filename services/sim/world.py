@@ -80,10 +80,6 @@ log = logging.getLogger("mobman.sim")
 #: Gap [m] between the shapes and the floor above which a spawn height from bounding boxes is
 #: lowered onto the floor (PyBulletBackend._lowest_point_below_base).
 SPAWN_GAP_M = 1e-3
-#: A caster link further [m] than this above the floor at the spawn pose makes the robot settle.
-SETTLE_GAP_M = 1e-6
-#: Physics steps a robot that does not rest on its spawn contacts settles for at each reset.
-SETTLE_STEPS = 1500
 
 
 def contact_links(robot: RobotFile) -> tuple[frozenset[str], frozenset[str], frozenset[str]]:
@@ -352,10 +348,6 @@ class PyBulletBackend:
         self._inertial_in_link = (tuple(dyn[3]), tuple(dyn[4]))
         self._link_in_inertial = pb.invertTransform(dyn[3], dyn[4])
         self.spawn_height_m = 0.0 if fixed else self._lowest_point_below_base()
-        self._settles = False
-        if not fixed:
-            self._set_base_frame(self.body, 0.0, 0.0, self.spawn_height_m, 0.0)
-            self._settles = not self._rests_on_spawn_contacts()
         self.applied = [0.0] * len(self.actuated)
         rest = robot.rest_positions()  # the robot file's initial poses (0 where it gives none)
         self.initial_positions: dict[str, float] = {
@@ -463,55 +455,8 @@ class PyBulletBackend:
                 self._set_base_frame(
                     body, x, y + self.copy_spacing_m * k, self.spawn_height_m, theta
                 )
-        if self._settles:
-            self._settle()
         for i in range(len(self.applied)):
             self.applied[i] = 0.0
-
-    def _rests_on_spawn_contacts(self) -> bool:
-        """Whether every caster link touches the floor at the spawn pose (then it rests there)."""
-        cid = self.cid
-        _, rolling, fixed = contact_links(self.robot_file)
-        casters = rolling | fixed
-        if not casters:
-            return True
-        links = {
-            pb.getJointInfo(self.body, i, physicsClientId=cid)[12].decode(): i
-            for i in range(pb.getNumJoints(self.body, physicsClientId=cid))
-        }
-        for name in casters:
-            points = pb.getClosestPoints(
-                self.body, self.floor, 1.0, linkIndexA=links[name], physicsClientId=cid
-            )
-            if min((p[8] for p in points), default=1.0) > SETTLE_GAP_M:
-                return False
-        return True
-
-    def _settle(self) -> None:
-        """Let each copy come to rest on its wheels and casters, its joints held where they start.
-
-        :data:`SETTLE_STEPS` physics steps with every joint reset to its initial position each
-        step (so neither the arm nor the wheels move), then every velocity zeroed: the pose a
-        robot whose casters stand above the floor at the spawn pose (the TIAGo's, by 1 mm in
-        PyBullet) drops and tips to. The Twil rests on its spawn contacts and is never settled.
-        """
-        cid = self.cid
-        for _ in range(SETTLE_STEPS):
-            for spec in self.joints:
-                pb.resetJointState(
-                    spec.body,
-                    spec.index,
-                    self.initial_positions[spec.name],
-                    0.0,
-                    physicsClientId=cid,
-                )
-            pb.stepSimulation(physicsClientId=cid)
-        for spec in self.joints:
-            pb.resetJointState(
-                spec.body, spec.index, self.initial_positions[spec.name], 0.0, physicsClientId=cid
-            )
-        for body in self.bodies:
-            pb.resetBaseVelocity(body, [0, 0, 0], [0, 0, 0], physicsClientId=cid)
 
     def step(self, efforts: Sequence[float], substeps: int = 1) -> None:
         """Apply ``efforts`` (already clamped, one per actuated joint) for ``substeps`` physics steps, re-applying them before each."""
